@@ -1,0 +1,38 @@
+cmake_minimum_required(VERSION 3.25)
+project(posemend VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release by default: training and the throughput floors are meaningless in Debug.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(POSEMEND_NATIVE "Compile with -march=native" ON)
+option(POSEMEND_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(POSEMEND_OPENMP "Use OpenMP for threaded kernels" ON)
+option(POSEMEND_TESTS "Build the GoogleTest suite" ON)
+option(POSEMEND_BENCHMARKS "Build the benchmarks" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(cmake/Options.cmake)
+include(cmake/Dependencies.cmake)
+
+# One folder, one target. mocap and nn depend on Eigen (and OpenMP) only; train and infer
+# build on both; infer never links train.
+add_subdirectory(mocap)
+add_subdirectory(nn)
+add_subdirectory(infer)
+add_subdirectory(train)
+add_subdirectory(cli)
+
+if(POSEMEND_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(POSEMEND_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,8 @@
+# Benchmarks: plain executables that compare against a baseline in the same run and print ratios.
+file(GLOB POSEMEND_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
+foreach(src ${POSEMEND_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE posemend_train posemend_infer posemend_mocap posemend_warnings)
+  target_compile_definitions(${name} PRIVATE POSEMEND_SHARED_DEFAULT="${PROJECT_SOURCE_DIR}/../shared")
+endforeach()

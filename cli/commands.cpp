@@ -1,0 +1,107 @@
+#include "cli/commands.h"
+
+#include <cstdlib>
+
+namespace posemend::cli {
+
+// Each command's entry point, defined in its cmd_*.cpp.
+int run_version(int argc, char** argv);
+
+namespace {
+const Command kCommands[] = {
+    {"version", "print the version and the feature layout version", run_version},
+};
+}  // namespace
+
+const Command* find_command(const std::string& name) {
+  for (const Command& c : kCommands)
+    if (name == c.name) return &c;
+  return nullptr;
+}
+
+void print_usage(std::FILE* out) {
+  std::fprintf(out, "usage: posemend COMMAND [options]   (posemend COMMAND --help for its options)\n\ncommands:\n");
+  for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
+}
+
+Args::Args(int argc, char** argv, std::vector<std::string> value_options, std::vector<std::string> flag_options,
+           std::vector<std::string> multi_options) {
+  auto contains = [](const std::vector<std::string>& v, const std::string& s) {
+    for (const auto& x : v)
+      if (x == s) return true;
+    return false;
+  };
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      values_["--help"];
+      continue;
+    }
+    if (a.rfind("--", 0) == 0 && a.size() > 2) {
+      std::string value;
+      bool inline_value = false;
+      if (const auto eq = a.find('='); eq != std::string::npos) {
+        value = a.substr(eq + 1);
+        a = a.substr(0, eq);
+        inline_value = true;
+      }
+      if (contains(flag_options, a)) {
+        if (inline_value) throw UsageError(a + " takes no value");
+        values_[a];
+      } else if (contains(value_options, a)) {
+        if (!inline_value) {
+          if (i + 1 >= argc) throw UsageError(a + " needs a value");
+          value = argv[++i];
+        }
+        values_[a] = {value};
+      } else if (contains(multi_options, a)) {
+        auto& v = values_[a];
+        if (inline_value) v.push_back(value);
+        while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) v.emplace_back(argv[++i]);
+        if (v.empty()) throw UsageError(a + " needs at least one value");
+      } else {
+        throw UsageError("unknown option '" + a + "'");
+      }
+    } else {
+      positional_.push_back(a);
+    }
+  }
+}
+
+bool Args::has(const std::string& key) const { return values_.count(key) != 0; }
+
+std::string Args::get(const std::string& key, const std::string& fallback) const {
+  const auto it = values_.find(key);
+  return it == values_.end() || it->second.empty() ? fallback : it->second.front();
+}
+
+std::string Args::required(const std::string& key) const {
+  if (!has(key)) throw UsageError("missing required option " + key);
+  return get(key);
+}
+
+double Args::get_double(const std::string& key, double fallback) const {
+  if (!has(key)) return fallback;
+  const std::string s = get(key);
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str() || *end != '\0') throw UsageError(key + ": '" + s + "' is not a number");
+  return v;
+}
+
+long Args::get_int(const std::string& key, long fallback) const {
+  if (!has(key)) return fallback;
+  const std::string s = get(key);
+  char* end = nullptr;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (end == s.c_str() || *end != '\0') throw UsageError(key + ": '" + s + "' is not an integer");
+  return v;
+}
+
+const std::vector<std::string>& Args::values(const std::string& key) const {
+  static const std::vector<std::string> kEmpty;
+  const auto it = values_.find(key);
+  return it == values_.end() ? kEmpty : it->second;
+}
+
+}  // namespace posemend::cli

@@ -1,0 +1,48 @@
+// The command table of the posemend tool and the small argument parser the commands share.
+#pragma once
+
+#include <cstdio>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace posemend::cli {
+
+// Bad command-line usage: printed with a pointer to --help, exit status 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(int argc, char** argv);  // argv[0] is the command name
+};
+
+const Command* find_command(const std::string& name);
+void print_usage(std::FILE* out);
+
+// Parses `--key value`, `--flag` and positional arguments against a declared option set.
+// Unknown options are a UsageError.
+class Args {
+ public:
+  // value_options take a value; flag_options do not. multi_options take one or more values
+  // up to the next option.
+  Args(int argc, char** argv, std::vector<std::string> value_options, std::vector<std::string> flag_options,
+       std::vector<std::string> multi_options = {});
+  bool has(const std::string& key) const;
+  std::string get(const std::string& key, const std::string& fallback = "") const;
+  std::string required(const std::string& key) const;
+  double get_double(const std::string& key, double fallback) const;
+  long get_int(const std::string& key, long fallback) const;
+  const std::vector<std::string>& values(const std::string& key) const;
+  const std::vector<std::string>& positional() const { return positional_; }
+  bool help() const { return has("--help"); }
+
+ private:
+  std::map<std::string, std::vector<std::string>> values_;
+  std::vector<std::string> positional_;
+};
+
+}  // namespace posemend::cli

@@ -1,0 +1,11 @@
+# nn: layers, losses, optimisers, models. Eigen (and OpenMP) only.
+file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(POSEMEND_NN_SOURCES)
+  add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
+else()
+  add_library(posemend_nn INTERFACE)
+endif()
+if(POSEMEND_NN_SOURCES)
+  target_include_directories(posemend_nn PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
+endif()

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Installs what posemend needs from Debian's packages, only what is missing (idempotent).
+# Usage: scripts/setup.sh [--bench]   (--bench adds what the PyTorch comparison needs)
+set -euo pipefail
+pkgs=(build-essential cmake libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
+      googletest python3-numpy python3-scipy)
+if [[ "${1:-}" == "--bench" ]]; then pkgs+=(python3-torch); fi
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO=sudo
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all Debian packages present"
+fi

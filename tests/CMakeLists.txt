@@ -1,0 +1,19 @@
+# One GoogleTest executable per test_*.cpp; data-dependent tests find ../shared through
+# POSEMEND_SHARED (default: the shared/ folder beside the checkout) and skip when it is absent.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+set(POSEMEND_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared")
+file(GLOB POSEMEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(src ${POSEMEND_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE posemend_train posemend_infer posemend_mocap GTest::gtest_main posemend_warnings)
+  target_compile_definitions(${name} PRIVATE
+    POSEMEND_SHARED_DEFAULT="${POSEMEND_SHARED_DEFAULT}"
+    POSEMEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    POSEMEND_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    POSEMEND_BINARY="$<TARGET_FILE:posemend>")
+  add_dependencies(${name} posemend)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()

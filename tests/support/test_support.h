@@ -1,0 +1,32 @@
+// Helpers shared by the tests: where ../shared is, and skipping when it is absent.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace posemend::test {
+
+// The shared data folder: $POSEMEND_SHARED if set, else ../shared beside the checkout.
+std::string shared_dir();
+// shared_dir() + "/" + rel if it exists, else "" (the caller skips).
+std::string shared_path(const std::string& rel);
+// The project's source tree and the tests' own small data files.
+std::string source_dir();
+std::string test_data(const std::string& rel);
+// The posemend binary built beside the tests.
+std::string posemend_binary();
+// A fresh empty temporary directory for one test.
+std::string temp_dir(const std::string& tag);
+// Runs a shell command, returns its exit status and captures stdout+stderr.
+int run_command(const std::string& cmd, std::string* output);
+
+}  // namespace posemend::test
+
+// Skips the current test with a message naming what is missing.
+#define POSEMEND_REQUIRE_SHARED(path_var, rel)                                                       \
+  const std::string path_var = ::posemend::test::shared_path(rel);                                   \
+  if (path_var.empty()) {                                                                             \
+    GTEST_SKIP() << "shared data not found: " << ::posemend::test::shared_dir() << "/" << (rel)      \
+                 << " (set POSEMEND_SHARED to the shared/ folder)";                                   \
+  }
