@@ -1,0 +1,229 @@
+#include "mocap/amc.h"
+
+#include <cmath>
+
+#include "mocap/text.h"
+
+namespace posemend {
+
+namespace {
+
+// Open-addressed lookup of segment names that are predicted from the previous frame: AMC
+// writers emit bones in the same order every frame, so the common case is one comparison.
+struct BoneLookup {
+  const AsfSkeleton& sk;
+  std::vector<int> order;  // segment index seen at each line position in the previous frame
+  explicit BoneLookup(const AsfSkeleton& s) : sk(s) {}
+  int find(std::string_view name, std::size_t position) {
+    if (position < order.size()) {
+      const int guess = order[position];
+      if (sk.names[static_cast<std::size_t>(guess)] == name) return guess;
+    }
+    const auto it = sk.index.find(std::string(name));
+    const int found = it == sk.index.end() ? -1 : it->second;
+    if (found >= 0) {
+      if (position < order.size()) order[position] = found;
+      else order.push_back(found);
+    }
+    return found;
+  }
+};
+
+}  // namespace
+
+AmcMotion parse_amc(std::string_view text, const std::string& file_name, const AsfSkeleton& skeleton,
+                    const AmcOptions& options) {
+  TextScanner s(text, file_name);
+  AmcMotion m;
+  m.file = file_name;
+  m.channel_count = skeleton.channel_count;
+  bool degrees = skeleton.degrees;
+
+  s.skip_empty_lines('#');
+  if (s.at_end()) s.fail_here("empty file, expected an AMC motion (:FULLY-SPECIFIED, :DEGREES, then numbered frames)");
+  while (!s.at_end() && s.peek() == ':') {
+    const Token kw = s.token();
+    if (kw.text == ":FULLY-SPECIFIED") {
+    } else if (kw.text == ":DEGREES") {
+      degrees = true;
+    } else if (kw.text == ":RADIANS") {
+      degrees = false;
+    } else {
+      s.fail(kw, "unknown keyword '" + std::string(kw.text) + "', expected :FULLY-SPECIFIED, :DEGREES or :RADIANS");
+    }
+    s.next_line();
+    s.skip_empty_lines('#');
+  }
+  const double to_rad = degrees ? M_PI / 180.0 : 1.0;
+
+  // Segments that carry values; each must appear once in every frame.
+  std::vector<int> needed;
+  for (int i = 0; i < skeleton.segment_count(); ++i)
+    if (!skeleton.dof[static_cast<std::size_t>(i)].empty()) needed.push_back(i);
+  std::vector<int> seen_in_frame(static_cast<std::size_t>(skeleton.segment_count()), -1);
+  BoneLookup lookup(skeleton);
+  m.values.reserve(text.size() / 8);
+
+  int expected_number = -1;
+  Token frame_token;
+  auto finish_frame = [&](const Token& at_next) {
+    for (int seg : needed)
+      if (seen_in_frame[static_cast<std::size_t>(seg)] != m.frames - 1)
+        s.fail(at_next, "frame " + std::to_string(expected_number - 1) + " (line " + std::to_string(frame_token.line) +
+                            ") is missing bone '" + skeleton.names[static_cast<std::size_t>(seg)] +
+                            "', expected one line for every bone with dof");
+  };
+
+  std::size_t line_in_frame = 0;
+  while (true) {
+    s.skip_empty_lines('#');
+    if (s.at_end()) break;
+    const Token first = s.token();
+    const char c0 = first.text[0];
+    if (c0 >= '0' && c0 <= '9') {
+      const long long number = s.to_int(first, "frame number");
+      if (m.frames > 0) finish_frame(first);
+      if (expected_number >= 0 && number != expected_number)
+        s.fail(first, "frame " + std::to_string(number) + " follows frame " + std::to_string(expected_number - 1) +
+                          ", expected frame " + std::to_string(expected_number) + " (frames must be consecutive)");
+      if (m.frames == 0) m.first_frame = static_cast<int>(number);
+      expected_number = static_cast<int>(number) + 1;
+      frame_token = first;
+      ++m.frames;
+      m.values.resize(m.values.size() + static_cast<std::size_t>(m.channel_count), 0.0);
+      line_in_frame = 0;
+      if (!s.at_line_end()) {
+        const Token extra = s.token();
+        s.fail(extra, "unexpected '" + std::string(extra.text) + "' after the frame number, expected a new line");
+      }
+      s.next_line();
+      continue;
+    }
+    if (m.frames == 0) s.fail(first, "bone line '" + std::string(first.text) + "' before the first frame number, expected a frame number");
+    const int seg = lookup.find(first.text, line_in_frame++);
+    if (seg < 0) s.fail(first, "unknown bone '" + std::string(first.text) + "', expected a bone of " + skeleton.file);
+    const auto& dofs = skeleton.dof[static_cast<std::size_t>(seg)];
+    if (dofs.empty()) s.fail(first, "bone '" + std::string(first.text) + "' has no dof in the skeleton, expected no line for it");
+    if (seen_in_frame[static_cast<std::size_t>(seg)] == m.frames - 1)
+      s.fail(first, "bone '" + std::string(first.text) + "' appears twice in frame " + std::to_string(expected_number - 1));
+    seen_in_frame[static_cast<std::size_t>(seg)] = m.frames - 1;
+    double* out = m.values.data() + static_cast<std::size_t>(m.frames - 1) * static_cast<std::size_t>(m.channel_count) +
+                  skeleton.channel_offset[static_cast<std::size_t>(seg)];
+    std::size_t k = 0;
+    while (!s.at_line_end()) {
+      const Token v = s.token();
+      if (k >= dofs.size())
+        s.fail(v, "bone '" + std::string(first.text) + "' has more than " + std::to_string(dofs.size()) +
+                      " values, its dof needs " + std::to_string(dofs.size()));
+      double x = 0;
+      if (!parse_finite_double(v.text, x)) s.to_double(v, "bone '" + std::string(first.text) + "' value " + std::to_string(k + 1));
+      const Dof d = dofs[k];
+      out[k] = (d >= Dof::kRx) ? x * to_rad : x;
+      ++k;
+    }
+    if (k != dofs.size())
+      s.fail(first, "bone '" + std::string(first.text) + "' has " + std::to_string(k) + " value" + (k == 1 ? "" : "s") +
+                        ", its dof needs " + std::to_string(dofs.size()));
+    s.next_line();
+  }
+  if (m.frames == 0) s.fail_here("no frames, expected numbered frames after the header");
+  const Token at_end{{}, s.line(), s.column()};
+  if (options.strict || m.frames < 2) {
+    finish_frame(at_end);
+    return m;
+  }
+  std::string missing;
+  const std::size_t cc = static_cast<std::size_t>(m.channel_count);
+  double* last = m.values.data() + static_cast<std::size_t>(m.frames - 1) * cc;
+  for (int seg : needed) {
+    const auto si = static_cast<std::size_t>(seg);
+    if (seen_in_frame[si] == m.frames - 1) continue;
+    missing += (missing.empty() ? "'" : ", '") + skeleton.names[si] + "'";
+    const auto off = static_cast<std::size_t>(skeleton.channel_offset[si]);
+    for (std::size_t k = 0; k < skeleton.dof[si].size(); ++k) last[off + k] = last[off + k - cc];
+  }
+  if (!missing.empty())
+    m.warnings.push_back(file_name + ":" + std::to_string(at_end.line) + ": warning: the file ends inside frame " +
+                         std::to_string(expected_number - 1) + " (missing " + missing + "), completed from frame " +
+                         std::to_string(expected_number - 2));
+  return m;
+}
+
+AmcMotion read_amc(const std::string& path, const AsfSkeleton& skeleton, const AmcOptions& options) {
+  const std::string text = read_text_file(path);
+  return parse_amc(text, path, skeleton, options);
+}
+
+namespace {
+
+// Left-multiplies r by the elementary rotation about `axis` (r := R_axis(angle) * r).
+inline void rotate_in_place(Mat3& r, int axis, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+  for (int col = 0; col < 3; ++col) {
+    const double ra = r(a, col), rb = r(b, col);
+    r(a, col) = c * ra - s * rb;
+    r(b, col) = s * ra + c * rb;
+  }
+}
+
+void pose_frame(const AsfSkeleton& sk, const double* values, Vec3* start, Vec3* end, Quat* rot, Mat3* global) {
+  const int n = sk.segment_count();
+  // Root: translation and rotation in the :root order.
+  Vec3 t = sk.root_position_m;
+  Mat3 r = Mat3::Identity();
+  const auto& root_dof = sk.dof[0];
+  for (std::size_t k = 0; k < root_dof.size(); ++k) {
+    const Dof d = root_dof[k];
+    const double v = values == nullptr ? 0.0 : values[k];
+    if (d <= Dof::kTz) t[static_cast<int>(d)] += v * sk.metres_per_unit;
+    else rotate_in_place(r, static_cast<int>(d) - 3, v);
+  }
+  global[0] = sk.axis[0] * r * sk.axis_inverse[0];
+  start[0] = t;
+  end[0] = t;
+  rot[0] = Quat(global[0]);
+  for (int i = 1; i < n; ++i) {
+    const auto si = static_cast<std::size_t>(i);
+    const auto p = static_cast<std::size_t>(sk.parent[si]);
+    Mat3 local = Mat3::Identity();
+    const auto& dofs = sk.dof[si];
+    const double* v = values == nullptr ? nullptr : values + sk.channel_offset[si];
+    for (std::size_t k = 0; k < dofs.size(); ++k)
+      rotate_in_place(local, static_cast<int>(dofs[k]) - 3, v == nullptr ? 0.0 : v[k]);
+    global[si].noalias() = global[p] * (sk.axis[si] * local * sk.axis_inverse[si]);
+    start[si] = end[p];
+    end[si] = start[si] + global[si] * sk.offset_m[si];
+    rot[si] = Quat(global[si]);
+  }
+}
+
+}  // namespace
+
+SegmentTrack amc_forward_kinematics(const AsfSkeleton& sk, const AmcMotion& motion, double fps) {
+  POSEMEND_CHECK(motion.channel_count == sk.channel_count, "motion read for another skeleton");
+  SegmentTrack tr;
+  tr.source = motion.file;
+  tr.names = sk.names;
+  tr.parent = sk.parent;
+  tr.fps = fps;
+  tr.frames = motion.frames;
+  const auto n = static_cast<std::size_t>(sk.segment_count());
+  std::vector<Mat3> global(n);
+  tr.rest_start_m.resize(n);
+  tr.rest_end_m.resize(n);
+  tr.rest_rotation.resize(n);
+  pose_frame(sk, nullptr, tr.rest_start_m.data(), tr.rest_end_m.data(), tr.rest_rotation.data(), global.data());
+  const std::size_t total = n * static_cast<std::size_t>(motion.frames);
+  tr.start_m.resize(total);
+  tr.end_m.resize(total);
+  tr.rotation.resize(total);
+  for (int f = 0; f < motion.frames; ++f) {
+    const std::size_t base = static_cast<std::size_t>(f) * n;
+    pose_frame(sk, motion.values.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(motion.channel_count),
+               tr.start_m.data() + base, tr.end_m.data() + base, tr.rotation.data() + base, global.data());
+  }
+  return tr;
+}
+
+}  // namespace posemend

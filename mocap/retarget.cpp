@@ -1,0 +1,223 @@
+#include "mocap/retarget.h"
+
+#include <cmath>
+#include <limits>
+
+#include "mocap/text.h"
+
+namespace posemend {
+
+namespace {
+
+bool parse_axis(std::string_view s, Vec3& axis) {
+  static constexpr std::pair<std::string_view, int> kAxes[] = {{"+x", 0}, {"-x", 0}, {"+y", 1},
+                                                               {"-y", 1}, {"+z", 2}, {"-z", 2}};
+  for (const auto& [name, a] : kAxes)
+    if (s == name) {
+      axis = Vec3::Unit(a) * (name[0] == '-' ? -1.0 : 1.0);
+      return true;
+    }
+  return false;
+}
+
+std::string axis_text(const Vec3& a) {
+  for (int i = 0; i < 3; ++i)
+    if (std::abs(a[i]) > 0.5) return std::string(a[i] > 0 ? "+" : "-") + "xyz"[i];
+  return "?";
+}
+
+}  // namespace
+
+SkeletonMapping parse_mapping(std::string_view text, const std::string& file_name) {
+  TextScanner s(text, file_name);
+  SkeletonMapping m;
+  m.file = file_name;
+  std::array<bool, kJointCount> seen{};
+  s.skip_empty_lines('#');
+  if (s.at_end()) s.fail_here("empty mapping file, expected 'source NAME' and one line per Kinect17 joint");
+  while (true) {
+    s.skip_empty_lines('#');
+    if (s.at_end()) break;
+    const Token first = s.token();
+    if (first.text == "source") {
+      m.source = std::string(s.rest_of_line().text);
+      continue;
+    }
+    const int j = joint_index(first.text);
+    if (j < 0) s.fail(first, "unknown Kinect17 joint '" + std::string(first.text) + "', expected a name from mocap/kinect17.h");
+    if (seen[static_cast<std::size_t>(j)]) s.fail(first, "joint '" + std::string(first.text) + "' mapped twice");
+    seen[static_cast<std::size_t>(j)] = true;
+    JointSource& js = m.joints[static_cast<std::size_t>(j)];
+    js.where = s.location(first);
+    const Token parent = s.token();
+    const int want_parent = kJointParent[static_cast<std::size_t>(j)];
+    const std::string want_parent_name = want_parent < 0 ? "-" : std::string(kJointNames[static_cast<std::size_t>(want_parent)]);
+    if (parent.text != want_parent_name)
+      s.fail(parent, "parent of '" + std::string(first.text) + "' is '" + std::string(parent.text) +
+                         "', the Kinect17 layout has '" + want_parent_name + "'");
+    const Token pos = s.token();
+    if (pos.empty()) s.fail(pos, "missing position segment, expected JOINT PARENT SEGMENT T ROTATION_SEGMENT AXIS");
+    js.position_segment = std::string(pos.text);
+    const Token t = s.token();
+    js.t = s.to_double(t, "fraction t");
+    if (js.t < 0 || js.t > 1) s.fail(t, "fraction t = " + std::string(t.text) + ", expected a value in [0, 1]");
+    const Token rot = s.token();
+    if (rot.empty()) s.fail(rot, "missing rotation segment, expected JOINT PARENT SEGMENT T ROTATION_SEGMENT AXIS");
+    js.rotation_segment = std::string(rot.text);
+    const Token axis = s.token();
+    if (j == kWaist) {
+      if (axis.text != "frame") s.fail(axis, "the waist's axis is '" + std::string(axis.text) + "', expected 'frame'");
+    } else {
+      Vec3 a;
+      if (!parse_axis(axis.text, a)) s.fail(axis, "canonical axis '" + std::string(axis.text) + "', expected +x, -x, +y, -y, +z or -z");
+      if (!a.isApprox(canonical_axis(j)))
+        s.fail(axis, "canonical axis of '" + std::string(first.text) + "' is " + std::string(axis.text) +
+                         ", the Kinect17 layout has " + axis_text(canonical_axis(j)));
+    }
+    if (!s.at_line_end()) {
+      const Token extra = s.token();
+      s.fail(extra, "unexpected '" + std::string(extra.text) + "', expected the end of the line");
+    }
+    s.next_line();
+  }
+  for (int j = 0; j < kJointCount; ++j)
+    if (!seen[static_cast<std::size_t>(j)])
+      s.fail_here("joint '" + std::string(kJointNames[static_cast<std::size_t>(j)]) + "' is not mapped, expected all 17 Kinect17 joints");
+  return m;
+}
+
+SkeletonMapping read_mapping(const std::string& path) {
+  const std::string text = read_text_file(path);
+  return parse_mapping(text, path);
+}
+
+Retargeter::Retargeter(const SkeletonMapping& mapping, const SegmentTrack& structure)
+    : segment_count_(structure.segment_count()),
+      rest_start_(structure.rest_start_m),
+      rest_end_(structure.rest_end_m),
+      rest_rotation_(structure.rest_rotation) {
+  auto resolve = [&](const std::string& name, const JointSource& js) {
+    const int s = structure.find(name);
+    if (s < 0)
+      throw InputError(js.where, "segment '" + name + "' is not in " + structure.source + ", expected a segment of the source skeleton");
+    return s;
+  };
+  std::array<Vec3, kJointCount> rest_pos{};
+  for (int j = 0; j < kJointCount; ++j) {
+    const JointSource& js = mapping.joints[static_cast<std::size_t>(j)];
+    Resolved& r = joints_[static_cast<std::size_t>(j)];
+    r.position_segment = resolve(js.position_segment, js);
+    r.t = js.t;
+    r.rotation_segment = resolve(js.rotation_segment, js);
+    const auto ps = static_cast<std::size_t>(r.position_segment);
+    rest_pos[static_cast<std::size_t>(j)] = rest_start_[ps] + r.t * (rest_end_[ps] - rest_start_[ps]);
+  }
+  for (int j = 1; j < kJointCount; ++j)
+    rest_length_m_[static_cast<std::size_t>(j)] =
+        (rest_pos[static_cast<std::size_t>(j)] - rest_pos[static_cast<std::size_t>(kJointParent[static_cast<std::size_t>(j)])]).norm();
+  for (int j = 0; j < kJointCount; ++j) {
+    Resolved& r = joints_[static_cast<std::size_t>(j)];
+    const auto rs = static_cast<std::size_t>(r.rotation_segment);
+    Quat align = Quat::Identity();
+    if (j != kWaist) {
+      Vec3 dir = rest_end_[rs] - rest_start_[rs];
+      if (dir.norm() < 1e-9) {
+        // A zero-length source segment (e.g. a BVH head whose End Site has no offset): align
+        // with the bone that leads into the joint instead.
+        dir = rest_pos[static_cast<std::size_t>(j)] - rest_pos[static_cast<std::size_t>(kJointParent[static_cast<std::size_t>(j)])];
+      }
+      align = shortest_rotation(canonical_axis(j), dir);
+    }
+    r.offset = (rest_rotation_[rs].conjugate() * align).normalized();
+  }
+}
+
+PoseSequence Retargeter::run(const SegmentTrack& track, const std::string& name) const {
+  POSEMEND_CHECK(track.segment_count() == segment_count_, "track has another structure than the retargeter was built for");
+  PoseSequence seq;
+  seq.name = name;
+  seq.fps = track.fps;
+  seq.resize(track.frames);
+  std::array<Vec3, kJointCount> raw{};
+  for (int f = 0; f < track.frames; ++f) {
+    Vec3* pos = seq.position_m.data() + PoseSequence::at(f, 0);
+    for (int j = 0; j < kJointCount; ++j) {
+      const Resolved& r = joints_[static_cast<std::size_t>(j)];
+      const std::size_t ps = track.at(f, r.position_segment);
+      raw[static_cast<std::size_t>(j)] = track.start_m[ps] + r.t * (track.end_m[ps] - track.start_m[ps]);
+      seq.rotation[PoseSequence::at(f, j)] =
+          positive_hemisphere((track.rotation[track.at(f, r.rotation_segment)] * r.offset).normalized());
+    }
+    pos[0] = raw[0];
+    for (int j = 1; j < kJointCount; ++j) {  // parents precede children in the layout
+      const auto sj = static_cast<std::size_t>(j);
+      const auto p = static_cast<std::size_t>(kJointParent[sj]);
+      const Vec3 d = raw[sj] - raw[p];
+      const double n = d.norm();
+      pos[j] = n > 1e-12 ? Vec3(pos[p] + d * (rest_length_m_[sj] / n)) : Vec3(pos[p] + d);
+    }
+  }
+  return seq;
+}
+
+PoseSequence Retargeter::rest_pose() const {
+  PoseSequence seq;
+  seq.name = "rest";
+  seq.resize(1);
+  for (int j = 0; j < kJointCount; ++j) {
+    const Resolved& r = joints_[static_cast<std::size_t>(j)];
+    const auto ps = static_cast<std::size_t>(r.position_segment);
+    seq.position_m[static_cast<std::size_t>(j)] = rest_start_[ps] + r.t * (rest_end_[ps] - rest_start_[ps]);
+    seq.rotation[static_cast<std::size_t>(j)] =
+        positive_hemisphere((rest_rotation_[static_cast<std::size_t>(r.rotation_segment)] * r.offset).normalized());
+  }
+  return seq;
+}
+
+void rotations_from_positions(PoseSequence& seq, const std::vector<Vec3>* leaf_targets) {
+  for (int f = 0; f < seq.frames; ++f) {
+    const Vec3* p = seq.position_m.data() + PoseSequence::at(f, 0);
+    Quat* q = seq.rotation.data() + PoseSequence::at(f, 0);
+    // Waist: the body frame.
+    Vec3 y = p[kTorso] - p[kWaist];
+    Vec3 x = p[kLeftHip] - p[kRightHip];
+    if (y.norm() > 1e-9 && x.norm() > 1e-9) {
+      y.normalize();
+      x = (x - x.dot(y) * y);
+      if (x.norm() > 1e-9) {
+        x.normalize();
+        Mat3 r;
+        r.col(0) = x;
+        r.col(1) = y;
+        r.col(2) = x.cross(y);
+        q[kWaist] = positive_hemisphere(Quat(r).normalized());
+      } else {
+        q[kWaist] = Quat::Identity();
+      }
+    } else {
+      q[kWaist] = Quat::Identity();
+    }
+    for (int j = 1; j < kJointCount; ++j) {
+      const int child = kJointChild[static_cast<std::size_t>(j)];
+      Vec3 target = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
+      if (child >= 0) target = p[child];
+      else if (leaf_targets != nullptr) target = (*leaf_targets)[PoseSequence::at(f, j)];
+      const Vec3 dir = target - p[j];
+      if (target.allFinite() && dir.norm() > 1e-9) {
+        q[j] = shortest_rotation(canonical_axis(j), dir);
+      } else {
+        q[j] = q[kJointParent[static_cast<std::size_t>(j)]];  // parents come first in the layout
+      }
+    }
+  }
+}
+
+std::array<double, kJointCount> bone_lengths(const PoseSequence& seq, int frame) {
+  std::array<double, kJointCount> len{};
+  for (int j = 1; j < kJointCount; ++j)
+    len[static_cast<std::size_t>(j)] =
+        (seq.position_m[PoseSequence::at(frame, j)] - seq.position_m[PoseSequence::at(frame, kJointParent[static_cast<std::size_t>(j)])]).norm();
+  return len;
+}
+
+}  // namespace posemend
