@@ -6,9 +6,11 @@ namespace posemend::cli {
 
 // Each command's entry point, defined in its cmd_*.cpp.
 int run_version(int argc, char** argv);
+int run_convert(int argc, char** argv);
 
 namespace {
 const Command kCommands[] = {
+    {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
     {"version", "print the version and the feature layout version", run_version},
 };
 }  // namespace

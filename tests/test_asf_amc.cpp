@@ -6,6 +6,7 @@
 
 #include "mocap/amc.h"
 #include "mocap/asf.h"
+#include "mocap/motion_source.h"
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 #include "support/test_support.h"
@@ -169,40 +170,20 @@ TEST(Amc, TruncatedLastFrameIsCompletedWithAWarningUnlessStrict) {
 
 namespace {
 
-struct Trial {
-  std::string asf, amc, name;
-};
-
-std::vector<Trial> all_trials(const std::string& root) {
-  std::vector<Trial> out;
-  std::vector<fs::path> dirs;
-  for (const auto& d : fs::directory_iterator(root + "/subjects")) dirs.push_back(d.path());
-  std::sort(dirs.begin(), dirs.end());
-  for (const auto& d : dirs) {
-    const std::string subject = d.filename().string();
-    std::vector<fs::path> amcs;
-    for (const auto& f : fs::directory_iterator(d))
-      if (f.path().extension() == ".amc") amcs.push_back(f.path());
-    std::sort(amcs.begin(), amcs.end());
-    for (const auto& a : amcs) out.push_back({(d / (subject + ".asf")).string(), a.string(), a.stem().string()});
-  }
-  return out;
-}
-
 SkeletonMapping cmu_mapping() { return read_mapping(test::source_dir() + "/configs/skeletons/cmu_asf.tsv"); }
 
 }  // namespace
 
 TEST(CmuData, EveryTrialParsesIsRigidAndAlignsItsAxes) {
   POSEMEND_REQUIRE_SHARED(cmu, "data/cmu");
-  const std::vector<Trial> trials = all_trials(cmu);
+  const std::vector<CmuTrial> trials = find_cmu_trials(cmu);
   EXPECT_EQ(trials.size(), 221u);
   const SkeletonMapping mapping = cmu_mapping();
   long frames = 0;
   double worst_spread = 0, worst_axis_deg = 0;
   std::string last_asf;
   AsfSkeleton sk;
-  for (const Trial& t : trials) {
+  for (const CmuTrial& t : trials) {
     if (t.asf != last_asf) {
       sk = AsfSkeleton::build(read_asf(t.asf));
       last_asf = t.asf;

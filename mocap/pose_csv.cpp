@@ -1,0 +1,229 @@
+#include "mocap/pose_csv.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <unistd.h>
+
+#include "mocap/text.h"
+
+namespace posemend {
+
+Convention parse_convention(const std::string& s) {
+  if (s == "native") return Convention::kNative;
+  if (s == "unity") return Convention::kUnity;
+  throw std::invalid_argument("convention '" + s + "', expected native or unity");
+}
+
+const char* convention_name(Convention c) { return c == Convention::kUnity ? "unity" : "native"; }
+
+PoseSequence with_convention(const PoseSequence& seq, Convention to) {
+  if (to == Convention::kNative) return seq;
+  PoseSequence out = seq;
+  for (auto& p : out.position_m) p = mirror_x(p);
+  for (auto& q : out.rotation) q = mirror_x(q);
+  return out;
+}
+
+namespace {
+void append_number(std::string& out, double v) {
+  char buf[32];
+  // 9 significant digits: positions to the micrometre, quaternions to 1e-9.
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 9);
+  out.append(buf, r.ptr);
+}
+}  // namespace
+
+std::string format_pose_csv(const PoseSequence& seq_native, Convention convention) {
+  const PoseSequence seq = with_convention(seq_native, convention);
+  std::string out;
+  out.reserve(static_cast<std::size_t>(seq.frames) * kJointCount * 90 + 128);
+  out += "# posemend kinect17 csv v1 convention=";
+  out += convention_name(convention);
+  out += " fps=";
+  append_number(out, seq.fps);
+  out += "\nframe,joint,x,y,z,qx,qy,qz,qw,confidence\n";
+  for (int f = 0; f < seq.frames; ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      out += std::to_string(f);
+      out += ',';
+      out += kJointNames[static_cast<std::size_t>(j)];
+      const Vec3& p = seq.position_m[i];
+      const Quat& q = seq.rotation[i];
+      for (double v : {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), static_cast<double>(seq.confidence[i])}) {
+        out += ',';
+        append_number(out, v);
+      }
+      out += '\n';
+    }
+  }
+  return out;
+}
+
+void write_file_atomically(const std::string& path, std::string_view data) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError({path, 0, 0}, "cannot open '" + tmp + "' for writing");
+    out.write(data.data(), static_cast<std::streamsize>(data.size()));
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw InputError({path, 0, 0}, "write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw InputError({path, 0, 0}, "cannot rename the temporary file into place: " + ec.message());
+  }
+}
+
+void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention) {
+  write_file_atomically(path, format_pose_csv(seq, convention));
+}
+
+PoseCsv parse_pose_csv(std::string_view text, const std::string& file_name, Convention convention, double fps) {
+  TextScanner s(text, file_name);
+  PoseCsv result;
+  result.file_convention = convention;
+  PoseSequence& seq = result.sequence;
+  seq.fps = fps;
+  s.skip_empty_lines();
+  if (s.at_end()) s.fail_here("empty file, expected a Kinect17 CSV (frame,joint,x,y,z,qx,qy,qz,qw,confidence)");
+  if (s.peek() == '#') {
+    const Token comment = s.rest_of_line();
+    const std::string c(comment.text);
+    if (const auto p = c.find("convention="); p != std::string::npos) {
+      const std::string v = c.substr(p + 11, c.find(' ', p) == std::string::npos ? std::string::npos : c.find(' ', p) - p - 11);
+      try {
+        result.file_convention = parse_convention(v);
+      } catch (const std::invalid_argument& e) {
+        s.fail(comment, e.what());
+      }
+    }
+    if (const auto p = c.find("fps="); p != std::string::npos) {
+      const auto end = c.find(' ', p);
+      double v = 0;
+      if (!parse_finite_double(c.substr(p + 4, end == std::string::npos ? std::string::npos : end - p - 4), v) || v <= 0)
+        s.fail(comment, "fps in the comment line is not a positive number");
+      seq.fps = v;
+      result.had_fps = true;
+    }
+  }
+  s.skip_empty_lines();
+  const Token header = s.rest_of_line();
+  if (header.text != "frame,joint,x,y,z,qx,qy,qz,qw,confidence")
+    s.fail(header, "header '" + std::string(header.text) + "', expected 'frame,joint,x,y,z,qx,qy,qz,qw,confidence'");
+
+  std::vector<std::array<bool, kJointCount>> seen;
+  int line_of_frame_start = 0;
+  while (true) {
+    s.skip_empty_lines();
+    if (s.at_end()) break;
+    const Token row = s.rest_of_line();
+    // Split on commas, keeping columns for messages.
+    std::string_view fields[10];
+    int cols[10];
+    int n = 0;
+    std::size_t start = 0;
+    for (std::size_t i = 0; i <= row.text.size(); ++i) {
+      if (i == row.text.size() || row.text[i] == ',') {
+        if (n < 10) {
+          fields[n] = row.text.substr(start, i - start);
+          cols[n] = row.column + static_cast<int>(start);
+        }
+        ++n;
+        start = i + 1;
+      }
+    }
+    if (n != 10) s.fail(row, "row has " + std::to_string(n) + " fields, expected 10 (frame,joint,x,y,z,qx,qy,qz,qw,confidence)");
+    auto tok = [&](int k) { return Token{fields[k], row.line, cols[k]}; };
+    const long long frame = s.to_int(tok(0), "frame");
+    if (frame < 0) s.fail(tok(0), "negative frame number");
+    if (frame == seq.frames) {
+      if (seq.frames > 0) {
+        for (int j = 0; j < kJointCount; ++j)
+          if (!seen.back()[static_cast<std::size_t>(j)])
+            s.fail(tok(0), "frame " + std::to_string(frame - 1) + " (from line " + std::to_string(line_of_frame_start) +
+                               ") has no row for joint '" + std::string(kJointNames[static_cast<std::size_t>(j)]) + "'");
+      }
+      seen.push_back({});
+      seq.frames += 1;
+      seq.position_m.resize(static_cast<std::size_t>(seq.frames) * kJointCount, Vec3::Zero());
+      seq.rotation.resize(static_cast<std::size_t>(seq.frames) * kJointCount, Quat::Identity());
+      seq.confidence.resize(static_cast<std::size_t>(seq.frames) * kJointCount, 0.0f);
+      line_of_frame_start = row.line;
+    } else if (seq.frames == 0) {
+      s.fail(tok(0), "first frame is " + std::to_string(frame) + ", expected 0 (frames are numbered from 0)");
+    } else if (frame != seq.frames - 1) {
+      s.fail(tok(0), "frame " + std::to_string(frame) + " after frame " + std::to_string(seq.frames - 1) + ", expected frame " +
+                         std::to_string(seq.frames - 1) + " or " + std::to_string(seq.frames) + " (frames must be consecutive from 0)");
+    }
+    const int j = joint_index(fields[1]);
+    if (j < 0) s.fail(tok(1), "unknown joint '" + std::string(fields[1]) + "', expected a Kinect17 joint name");
+    auto& seen_frame = seen.back();
+    if (seen_frame[static_cast<std::size_t>(j)]) s.fail(tok(1), "joint '" + std::string(fields[1]) + "' twice in frame " + std::to_string(frame));
+    seen_frame[static_cast<std::size_t>(j)] = true;
+    double v[8];
+    static const char* kNames[8] = {"x", "y", "z", "qx", "qy", "qz", "qw", "confidence"};
+    for (int k = 0; k < 8; ++k) v[k] = s.to_double(tok(k + 2), kNames[k]);
+    const std::size_t i = PoseSequence::at(seq.frames - 1, j);
+    const float conf = static_cast<float>(v[7]);
+    if (conf < 0 || conf > 1) s.fail(tok(9), "confidence " + std::string(fields[9]) + ", expected a value in [0, 1]");
+    Quat q(v[6], v[3], v[4], v[5]);
+    const double qn = q.norm();
+    if (conf > 0 && std::abs(qn - 1) > 1e-3)
+      s.fail(tok(5), "rotation of '" + std::string(fields[1]) + "' has norm " + std::to_string(qn) + ", expected a unit quaternion");
+    seq.position_m[i] = Vec3(v[0], v[1], v[2]);
+    seq.rotation[i] = qn > 0 ? Quat(q.coeffs() / qn) : Quat::Identity();
+    seq.confidence[i] = conf;
+  }
+  if (seq.frames == 0) s.fail_here("no rows, expected at least one frame");
+  for (int j = 0; j < kJointCount; ++j)
+    if (!seen.back()[static_cast<std::size_t>(j)])
+      s.fail_here("frame " + std::to_string(seq.frames - 1) + " (from line " + std::to_string(line_of_frame_start) +
+                  ") has no row for joint '" + std::string(kJointNames[static_cast<std::size_t>(j)]) + "'");
+  if (result.file_convention == Convention::kUnity) seq = with_convention(seq, Convention::kUnity);  // back to native
+  return result;
+}
+
+PoseCsv read_pose_csv(const std::string& path, Convention convention, double fps) {
+  const std::string text = read_text_file(path);
+  return parse_pose_csv(text, path, convention, fps);
+}
+
+PoseSequence resample(const PoseSequence& seq, double fps) {
+  POSEMEND_CHECK(fps > 0 && seq.fps > 0, "frame rates must be positive");
+  if (seq.frames == 0 || std::abs(fps - seq.fps) < 1e-12) {
+    PoseSequence same = seq;
+    same.fps = fps;
+    return same;
+  }
+  const double duration = (seq.frames - 1) / seq.fps;
+  const int out_frames = static_cast<int>(std::floor(duration * fps + 1e-9)) + 1;
+  PoseSequence out;
+  out.name = seq.name;
+  out.fps = fps;
+  out.resize(out_frames);
+  for (int k = 0; k < out_frames; ++k) {
+    const double src = k * seq.fps / fps;
+    const int a = std::min(static_cast<int>(std::floor(src)), seq.frames - 1);
+    const int b = std::min(a + 1, seq.frames - 1);
+    const double t = src - a;
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t ia = PoseSequence::at(a, j), ib = PoseSequence::at(b, j), o = PoseSequence::at(k, j);
+      out.position_m[o] = (1 - t) * seq.position_m[ia] + t * seq.position_m[ib];
+      out.rotation[o] = positive_hemisphere(slerp_shortest(seq.rotation[ia], seq.rotation[ib], t));
+      out.confidence[o] = t < 0.5 ? seq.confidence[ia] : seq.confidence[ib];
+    }
+  }
+  return out;
+}
+
+}  // namespace posemend

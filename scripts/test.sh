@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# Set-up, build and the full test suite: the README's test command and what CI runs.
+# Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+build=${POSEMEND_BUILD_DIR:-build}
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release ${POSEMEND_CMAKE_ARGS:-}
+cmake --build "$build" -j"$(nproc)"
+ctest --test-dir "$build" --output-on-failure -j"$(nproc)"
