@@ -110,15 +110,20 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     double* out = m.values.data() + static_cast<std::size_t>(m.frames - 1) * static_cast<std::size_t>(m.channel_count) +
                   skeleton.channel_offset[static_cast<std::size_t>(seg)];
     std::size_t k = 0;
-    while (!s.at_line_end()) {
-      const Token v = s.token();
-      if (k >= dofs.size())
-        s.fail(v, "bone '" + std::string(first.text) + "' has more than " + std::to_string(dofs.size()) +
-                      " values, its dof needs " + std::to_string(dofs.size()));
-      double x = 0;
-      if (!parse_finite_double(v.text, x)) s.to_double(v, "bone '" + std::string(first.text) + "' value " + std::to_string(k + 1));
-      const Dof d = dofs[k];
-      out[k] = (d >= Dof::kRx) ? x * to_rad : x;
+    double x = 0;
+    while (true) {
+      if (k == dofs.size()) {
+        if (!s.at_line_end()) {
+          const Token extra = s.token();
+          s.fail(extra, "bone '" + std::string(first.text) + "' has more than " + std::to_string(dofs.size()) +
+                            " values, its dof needs " + std::to_string(dofs.size()));
+        }
+        break;
+      }
+      const TextScanner::Scan r = s.next_double(x);
+      if (r == TextScanner::Scan::kEnd) break;
+      if (r == TextScanner::Scan::kBad) s.to_double(s.token(), "bone '" + std::string(first.text) + "' value " + std::to_string(k + 1));
+      out[k] = (dofs[k] >= Dof::kRx) ? x * to_rad : x;
       ++k;
     }
     if (k != dofs.size())
@@ -156,45 +161,44 @@ AmcMotion read_amc(const std::string& path, const AsfSkeleton& skeleton, const A
 
 namespace {
 
-// Left-multiplies r by the elementary rotation about `axis` (r := R_axis(angle) * r).
-inline void rotate_in_place(Mat3& r, int axis, double angle) {
-  const double c = std::cos(angle), s = std::sin(angle);
-  const int a = (axis + 1) % 3, b = (axis + 2) % 3;
-  for (int col = 0; col < 3; ++col) {
-    const double ra = r(a, col), rb = r(b, col);
-    r(a, col) = c * ra - s * rb;
-    r(b, col) = s * ra + c * rb;
-  }
+// Quaternion products are cheaper than 3x3 matrix products and give the output rotation
+// directly. q := q * (rotation about `axis` by angle): the dof rotations compose so that the
+// first listed dof is applied first, R = R_last * ... * R_first, i.e. q_R = q_last * ... * q_first.
+inline Quat axis_quat(int axis, double angle) {
+  const double h = 0.5 * angle;
+  const double c = std::cos(h), s = std::sin(h);
+  return Quat(c, axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);
 }
 
-void pose_frame(const AsfSkeleton& sk, const double* values, Vec3* start, Vec3* end, Quat* rot, Mat3* global) {
+void pose_frame(const AsfSkeleton& sk, const std::vector<Quat>& axis_q, const double* values, Vec3* start, Vec3* end,
+                Quat* rot) {
   const int n = sk.segment_count();
   // Root: translation and rotation in the :root order.
   Vec3 t = sk.root_position_m;
-  Mat3 r = Mat3::Identity();
+  Quat r = Quat::Identity();
   const auto& root_dof = sk.dof[0];
   for (std::size_t k = 0; k < root_dof.size(); ++k) {
     const Dof d = root_dof[k];
     const double v = values == nullptr ? 0.0 : values[k];
     if (d <= Dof::kTz) t[static_cast<int>(d)] += v * sk.metres_per_unit;
-    else rotate_in_place(r, static_cast<int>(d) - 3, v);
+    else r = axis_quat(static_cast<int>(d) - 3, v) * r;
   }
-  global[0] = sk.axis[0] * r * sk.axis_inverse[0];
+  rot[0] = (axis_q[0] * r * axis_q[0].conjugate()).normalized();
   start[0] = t;
   end[0] = t;
-  rot[0] = Quat(global[0]);
   for (int i = 1; i < n; ++i) {
     const auto si = static_cast<std::size_t>(i);
     const auto p = static_cast<std::size_t>(sk.parent[si]);
-    Mat3 local = Mat3::Identity();
+    Quat local = Quat::Identity();
     const auto& dofs = sk.dof[si];
-    const double* v = values == nullptr ? nullptr : values + sk.channel_offset[si];
-    for (std::size_t k = 0; k < dofs.size(); ++k)
-      rotate_in_place(local, static_cast<int>(dofs[k]) - 3, v == nullptr ? 0.0 : v[k]);
-    global[si].noalias() = global[p] * (sk.axis[si] * local * sk.axis_inverse[si]);
+    if (values != nullptr) {
+      const double* v = values + sk.channel_offset[si];
+      for (std::size_t k = 0; k < dofs.size(); ++k) local = axis_quat(static_cast<int>(dofs[k]) - 3, v[k]) * local;
+    }
+    const Quat g = sk.axis_is_identity[si] ? Quat(rot[p] * local) : Quat(rot[p] * (axis_q[si] * local * axis_q[si].conjugate()));
+    rot[si] = g;
     start[si] = end[p];
-    end[si] = start[si] + global[si] * sk.offset_m[si];
-    rot[si] = Quat(global[si]);
+    end[si] = start[si] + g._transformVector(sk.offset_m[si]);
   }
 }
 
@@ -209,19 +213,20 @@ SegmentTrack amc_forward_kinematics(const AsfSkeleton& sk, const AmcMotion& moti
   tr.fps = fps;
   tr.frames = motion.frames;
   const auto n = static_cast<std::size_t>(sk.segment_count());
-  std::vector<Mat3> global(n);
+  std::vector<Quat> axis_q(n);
+  for (std::size_t i = 0; i < n; ++i) axis_q[i] = Quat(sk.axis[i]).normalized();
   tr.rest_start_m.resize(n);
   tr.rest_end_m.resize(n);
   tr.rest_rotation.resize(n);
-  pose_frame(sk, nullptr, tr.rest_start_m.data(), tr.rest_end_m.data(), tr.rest_rotation.data(), global.data());
+  pose_frame(sk, axis_q, nullptr, tr.rest_start_m.data(), tr.rest_end_m.data(), tr.rest_rotation.data());
   const std::size_t total = n * static_cast<std::size_t>(motion.frames);
   tr.start_m.resize(total);
   tr.end_m.resize(total);
   tr.rotation.resize(total);
   for (int f = 0; f < motion.frames; ++f) {
     const std::size_t base = static_cast<std::size_t>(f) * n;
-    pose_frame(sk, motion.values.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(motion.channel_count),
-               tr.start_m.data() + base, tr.end_m.data() + base, tr.rotation.data() + base, global.data());
+    pose_frame(sk, axis_q, motion.values.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(motion.channel_count),
+               tr.start_m.data() + base, tr.end_m.data() + base, tr.rotation.data() + base);
   }
   return tr;
 }

@@ -408,6 +408,7 @@ AsfSkeleton AsfSkeleton::build(const RawAsf& raw) {
     if (std::find(sk.names.begin(), sk.names.end(), b.name) == sk.names.end())
       throw InputError(b.where, "bone '" + b.name + "' is not attached in :hierarchy");
 
+  for (const Mat3& c : sk.axis) sk.axis_is_identity.push_back(c == Mat3::Identity() ? 1 : 0);
   int offset = 0;
   for (std::size_t i = 0; i < sk.names.size(); ++i) {
     sk.channel_offset.push_back(offset);

@@ -73,6 +73,7 @@ struct AsfSkeleton {
   std::vector<Vec3> offset_m;              // direction * length, metres, global rest frame
   std::vector<Mat3> axis;                  // C: the bone's local frame in the global rest frame
   std::vector<Mat3> axis_inverse;          // C^-1
+  std::vector<char> axis_is_identity;      // C == I exactly (axis 0 0 0): M = R, no products
   std::vector<std::vector<Dof>> dof;       // per segment; the root's is its `:root order`
   std::vector<int> channel_offset;         // first value of the segment in a motion frame
   int channel_count = 0;                   // values per motion frame

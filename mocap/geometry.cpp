@@ -33,8 +33,10 @@ Quat shortest_rotation(const Vec3& from, const Vec3& to) {
 }
 
 double rotation_angle_between(const Quat& a, const Quat& b) {
-  const double d = std::min(1.0, std::abs(a.normalized().dot(b.normalized())));
-  return 2.0 * std::acos(d);
+  // atan2 of the relative rotation's vector and scalar parts: accurate near zero, where
+  // acos(|a.b|) loses half the digits.
+  const Quat r = a.normalized().conjugate() * b.normalized();
+  return 2.0 * std::atan2(r.vec().norm(), std::abs(r.w()));
 }
 
 double angle_between(const Vec3& a, const Vec3& b) {

@@ -27,7 +27,8 @@ LoadedMotion load_motion(const std::vector<std::string>& paths, const MotionSour
     const AsfSkeleton sk = AsfSkeleton::build(read_asf(paths[0]));
     const AmcMotion motion = read_amc(paths[1], sk, AmcOptions{options.strict});
     out.warnings = motion.warnings;
-    const SegmentTrack track = amc_forward_kinematics(sk, motion, options.amc_fps);
+    SegmentTrack track = amc_forward_kinematics(sk, motion, options.amc_fps);
+    track.source = paths[1];
     out.mapping = options.mapping_file.empty() ? options.mapping_dir + "/cmu_asf.tsv" : options.mapping_file;
     out.sequence = Retargeter(read_mapping(out.mapping), track).run(track, stem(paths[1]));
     out.format = "asf/amc";
@@ -35,7 +36,8 @@ LoadedMotion load_motion(const std::vector<std::string>& paths, const MotionSour
   }
   if (paths.size() == 1 && extension(paths[0]) == ".bvh") {
     const BvhFile bvh = read_bvh(paths[0]);
-    const SegmentTrack track = bvh_to_segments(bvh, options.bvh_metres_per_unit);
+    SegmentTrack track = bvh_to_segments(bvh, options.bvh_metres_per_unit);
+    track.source = paths[0];
     if (!options.mapping_file.empty()) {
       out.mapping = options.mapping_file;
     } else if (track.find("LeftUpLeg") >= 0) {

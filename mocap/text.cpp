@@ -120,7 +120,7 @@ Token TextScanner::rest_of_line() {
   return t;
 }
 
-bool parse_finite_double(std::string_view s, double& out) {
+bool parse_finite_double_slow(std::string_view s, double& out) {
   if (s.empty()) return false;
   const char* first = s.data();
   const char* last = s.data() + s.size();

@@ -14,6 +14,70 @@ namespace posemend {
 // Reads a whole file into memory. Throws InputError naming the path when it cannot be read.
 std::string read_text_file(const std::string& path);
 
+// std::from_chars behind parse_finite_double, for what the fast path declines.
+bool parse_finite_double_slow(std::string_view s, double& out);
+
+namespace detail {
+// Clinger's fast path: a decimal with at most 15 significant digits and a power-of-ten
+// exponent of magnitude <= 22 converts exactly (both factors are exact doubles and one IEEE
+// multiplication or division rounds correctly). Motion files are almost all such numbers;
+// everything else goes to std::from_chars. Returns false when the fast path does not apply.
+inline bool clinger_fast_path(const char* p, const char* last, double& out) {
+  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                      1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  bool negative = false;
+  if (p != last && (*p == '-' || *p == '+')) negative = *p++ == '-';
+  std::uint64_t mantissa = 0;
+  int digits = 0, exponent = 0;
+  bool any = false;
+  while (p != last && *p >= '0' && *p <= '9') {
+    if (mantissa != 0 || *p != '0') ++digits;
+    mantissa = mantissa * 10 + static_cast<std::uint64_t>(*p++ - '0');
+    any = true;
+    if (digits > 15) return false;
+  }
+  if (p != last && *p == '.') {
+    ++p;
+    while (p != last && *p >= '0' && *p <= '9') {
+      if (mantissa != 0 || *p != '0') ++digits;
+      mantissa = mantissa * 10 + static_cast<std::uint64_t>(*p++ - '0');
+      --exponent;
+      any = true;
+      if (digits > 15) return false;
+    }
+  }
+  if (!any) return false;
+  if (p != last && (*p == 'e' || *p == 'E')) {
+    ++p;
+    bool exp_negative = false;
+    if (p != last && (*p == '-' || *p == '+')) exp_negative = *p++ == '-';
+    int e = 0;
+    bool exp_digits = false;
+    while (p != last && *p >= '0' && *p <= '9') {
+      e = e * 10 + (*p++ - '0');
+      exp_digits = true;
+      if (e > 1000) return false;
+    }
+    if (!exp_digits) return false;
+    exponent += exp_negative ? -e : e;
+  }
+  if (p != last) return false;
+  const double m = static_cast<double>(mantissa);
+  if (exponent >= 0 && exponent <= 22) out = m * kPow10[exponent];
+  else if (exponent < 0 && exponent >= -22) out = m / kPow10[-exponent];
+  else return false;
+  if (negative) out = -out;
+  return true;
+}
+}  // namespace detail
+
+// Parses a finite double from the whole of `s` (locale-free). Returns false if `s` is not a
+// number or is NaN/inf.
+inline bool parse_finite_double(std::string_view s, double& out) {
+  return detail::clinger_fast_path(s.data(), s.data() + s.size(), out) || parse_finite_double_slow(s, out);
+}
+
+
 // A whitespace-delimited token and where it starts.
 struct Token {
   std::string_view text;
@@ -48,6 +112,24 @@ class TextScanner {
   // Peeks at the next character after blanks on this line ('\0' at line end).
   char peek();
 
+  // The hot path of numeric formats: skips blanks and reads the next token of this line as a
+  // finite double into `out`. Returns kEnd (consuming nothing) at the end of the line and kBad,
+  // with the scanner at the offending token, when it is not a finite number (the caller then
+  // reports it with to_double(token(), ...), which throws the located error).
+  enum class Scan { kOk, kEnd, kBad };
+  Scan next_double(double& out) {
+    const char* p = text_.data() + pos_;
+    const char* end = text_.data() + text_.size();
+    while (p != end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+    pos_ = static_cast<std::size_t>(p - text_.data());
+    if (p == end || *p == '\n') return Scan::kEnd;
+    const char* q = p;
+    while (q != end && *q != ' ' && *q != '\t' && *q != '\r' && *q != '\n' && *q != '\f' && *q != '\v') ++q;
+    if (!parse_finite_double(std::string_view(p, static_cast<std::size_t>(q - p)), out)) return Scan::kBad;
+    pos_ = static_cast<std::size_t>(q - text_.data());
+    return Scan::kOk;
+  }
+
   // Number conversions: the whole token must be the number; NaN and infinities are rejected.
   // `what` names the value in the message ("bone 'lfemur' value 2").
   double to_double(const Token& t, const std::string& what) const;
@@ -65,9 +147,5 @@ class TextScanner {
   std::size_t line_start_ = 0;
   int line_ = 1;
 };
-
-// Parses a finite double from the whole of `s` (locale-free). Returns false if `s` is not a
-// number or is NaN/inf.
-bool parse_finite_double(std::string_view s, double& out);
 
 }  // namespace posemend

@@ -1,0 +1,117 @@
+// Full training step (forward, MAE on raw outputs, backward, Adam) of the paper's network
+// (112 -> 1000 + ReLU -> 1 residual block of width 1000 -> 112, z-score inside) on random data,
+// at batch 256 and 1024 with 1 and 2 OpenMP threads. Prints samples/s (median of the reps after
+// warm-up), the achieved GFLOP/s counted as 6 * weights per sample (as torch_reference.py's
+// gflops_6W), and a per-phase breakdown. Compare with /work/shared/bench/torch_reference.py:
+// about 22,000 samples/s at batch 256 on 1 thread, 31,000-33,000 at batch 1024 on 2 threads.
+//
+// Usage: bench_nn_train_step [reps=5] [seconds_per_rep=0.3]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "nn/model.h"
+#include "nn/train_step.h"
+
+using namespace posemend::nn;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+void set_threads(int n) {
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#else
+  (void)n;
+#endif
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int reps = argc > 1 ? std::atoi(argv[1]) : 5;
+  const double target_s = argc > 2 ? std::atof(argv[2]) : 0.3;
+  const Index n_samples = 8192;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  Matrix clean(112, n_samples), noisy(112, n_samples);
+  for (Index i = 0; i < clean.size(); ++i) {
+    clean.data()[i] = normal(rng);
+    noisy.data()[i] = clean.data()[i] + 0.1f * normal(rng);
+  }
+  std::printf("nn train step, paper network (112-1000-[1000]-112), MAE, Adam; reps=%d, ~%.2fs each\n", reps, target_s);
+  std::printf("%6s %7s %12s %10s %10s %10s %10s %10s\n", "batch", "threads", "samples/s", "GFLOP/s", "fwd ms",
+              "loss ms", "bwd ms", "adam ms");
+  for (const Index batch : {Index{256}, Index{1024}}) {
+    for (const int threads : {1, 2}) {
+      set_threads(threads);
+      Model model = build_model(ModelSpec{});
+      fit_zscore(model, noisy, clean);
+      Workspace ws;
+      Optimizer opt = Adam(model.parameter_count());
+      const LossSpec mae;
+      const Index batches = n_samples / batch;
+      Index next = 0;
+      auto step = [&] {
+        const Index start = (next++ % batches) * batch;
+        train_step(model, ws, opt, mae, noisy.middleCols(start, batch), clean.middleCols(start, batch), 1e-3f);
+      };
+      for (int i = 0; i < 3; ++i) step();
+      // Calibrate the steps per rep.
+      auto t0 = Clock::now();
+      int calib = 0;
+      while (seconds_since(t0) < 0.1) {
+        step();
+        ++calib;
+      }
+      const int inner = std::max(1, static_cast<int>(target_s / (seconds_since(t0) / calib)));
+      std::vector<double> rates;
+      for (int r = 0; r < reps; ++r) {
+        t0 = Clock::now();
+        for (int i = 0; i < inner; ++i) step();
+        rates.push_back(static_cast<double>(batch) * inner / seconds_since(t0));
+      }
+      // Per-phase breakdown (median over a few steps).
+      std::vector<double> tf, tl, tb, ta;
+      for (int i = 0; i < 7; ++i) {
+        const Index start = (next++ % batches) * batch;
+        const auto x = noisy.middleCols(start, batch);
+        const auto y = clean.middleCols(start, batch);
+        auto t = Clock::now();
+        const ConstMatMap pred = forward(model, x, ws);
+        tf.push_back(seconds_since(t));
+        t = Clock::now();
+        MatMap dl = ws.loss_gradient(model);
+        loss(mae, pred, y, dl);
+        tl.push_back(seconds_since(t));
+        t = Clock::now();
+        backward(model, x, dl, ws);
+        tb.push_back(seconds_since(t));
+        t = Clock::now();
+        posemend::nn::step(opt, model.params, model.grads, 1e-3f);
+        ta.push_back(seconds_since(t));
+      }
+      const double sps = median(rates);
+      const double gflops = sps * 6.0 * static_cast<double>(weight_count(model)) / 1e9;
+      std::printf("%6ld %7d %12.0f %10.1f %10.3f %10.3f %10.3f %10.3f\n", static_cast<long>(batch), threads, sps, gflops,
+                  1e3 * median(tf), 1e3 * median(tl), 1e3 * median(tb), 1e3 * median(ta));
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
