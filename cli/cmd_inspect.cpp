@@ -1,0 +1,234 @@
+// posemend inspect: how often real sensor skeletons have occluded joints (the paper's Figure 3),
+// for one MSR Action3D file, one Kinect17 CSV, or a folder of them.
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <system_error>
+#include <unistd.h>
+#include <vector>
+
+#include "cli/commands.h"
+#include "cli/config_dir.h"
+#include "mocap/error.h"
+#include "mocap/msr.h"
+#include "mocap/pose_csv.h"
+
+namespace posemend::cli {
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: posemend inspect FILE|DIR [--json OUT] [options]\n"
+    "\n"
+    "Counts occluded Kinect17 joints per frame in real sensor skeletons: MSR Action3D files\n"
+    "(*_skeleton3D.txt; any other non-.csv file is read as MSR too) or the paper's Kinect17 CSV\n"
+    "(*.csv, confidence 0 = occluded). A folder is read non-recursively (its *_skeleton3D.txt and\n"
+    "*.csv files). Prints the histogram of frames with 0, 1, 2, ... occluded joints, the share of\n"
+    "frames with at least one, and per-joint occlusion rates, all over frames with a skeleton;\n"
+    "frames without one (MSR: c = 0 on all 20 lines; CSV: all 17 joints occluded) are counted apart.\n"
+    "A file that cannot be read is reported and the others are still counted, but the exit status\n"
+    "is then 1 and no --json is written.\n"
+    "\n"
+    "options:\n"
+    "  --json OUT        also write the figures as JSON (atomically)\n"
+    "  --mapping FILE    MSR skeleton mapping (default: configs/skeletons/msr_action3d.tsv)\n"
+    "  --fps F           MSR frame rate (default 15; the files do not say)\n"
+    "  --verbose         one line per file\n";
+
+std::size_t idx(int i) { return static_cast<std::size_t>(i); }
+
+struct OcclusionStats {
+  long msr_files = 0, csv_files = 0;
+  long frames = 0, no_skeleton = 0;
+  std::array<long, kJointCount + 1> histogram{};  // [k]: frames with a skeleton and k occluded joints
+  std::array<long, kJointCount> per_joint{};      // frames with a skeleton where the joint is occluded
+
+  long skeleton_frames() const { return frames - no_skeleton; }
+  long with_occlusion() const { return skeleton_frames() - histogram[0]; }
+  int max_occluded() const {
+    for (int k = kJointCount; k > 0; --k)
+      if (histogram[idx(k)] > 0) return k;
+    return 0;
+  }
+
+  // `skeleton_missing` (per frame, optional) flags frames without a skeleton; without it, a frame
+  // whose 17 joints are all occluded is one.
+  void add(const PoseSequence& seq, const std::vector<char>* skeleton_missing) {
+    for (int f = 0; f < seq.frames; ++f) {
+      ++frames;
+      int occluded = 0;
+      for (int j = 0; j < kJointCount; ++j) occluded += seq.confidence[PoseSequence::at(f, j)] == 0.0f ? 1 : 0;
+      const bool none = skeleton_missing != nullptr ? (*skeleton_missing)[idx(f)] != 0 : occluded == kJointCount;
+      if (none) {
+        ++no_skeleton;
+        continue;
+      }
+      ++histogram[idx(occluded)];
+      for (int j = 0; j < kJointCount; ++j) per_joint[idx(j)] += seq.confidence[PoseSequence::at(f, j)] == 0.0f ? 1 : 0;
+    }
+  }
+};
+
+double share(long part, long whole) { return whole > 0 ? static_cast<double>(part) / static_cast<double>(whole) : 0.0; }
+
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string format_json(const std::string& input, const OcclusionStats& st) {
+  std::string j = "{\n";
+  char buf[128];
+  auto num = [&](const char* key, long v, bool comma = true) {
+    std::snprintf(buf, sizeof buf, "  \"%s\": %ld%s\n", key, v, comma ? "," : "");
+    j += buf;
+  };
+  j += "  \"input\": " + json_string(input) + ",\n";
+  num("msr_files", st.msr_files);
+  num("csv_files", st.csv_files);
+  num("frames", st.frames);
+  num("frames_with_skeleton", st.skeleton_frames());
+  num("frames_without_skeleton", st.no_skeleton);
+  j += "  \"occluded_joints_histogram\": [";
+  for (int k = 0; k <= kJointCount; ++k) j += (k > 0 ? ", " : "") + std::to_string(st.histogram[idx(k)]);
+  j += "],\n";
+  num("frames_with_occlusion", st.with_occlusion());
+  std::snprintf(buf, sizeof buf, "  \"share_with_occlusion\": %.6f,\n", share(st.with_occlusion(), st.skeleton_frames()));
+  j += buf;
+  num("max_occluded_per_frame", st.max_occluded());
+  j += "  \"per_joint_occlusion_rate\": {";
+  for (int k = 0; k < kJointCount; ++k) {
+    std::snprintf(buf, sizeof buf, "%s\"%s\": %.6f", k > 0 ? ", " : "", std::string(kJointNames[idx(k)]).c_str(),
+                  share(st.per_joint[idx(k)], st.skeleton_frames()));
+    j += buf;
+  }
+  j += "}\n}\n";
+  return j;
+}
+
+void print_report(const std::string& input, const OcclusionStats& st, long failed) {
+  std::printf("input            %s (%ld MSR file%s, %ld CSV file%s%s)\n", input.c_str(), st.msr_files,
+              st.msr_files == 1 ? "" : "s", st.csv_files, st.csv_files == 1 ? "" : "s",
+              failed > 0 ? (", " + std::to_string(failed) + " unreadable").c_str() : "");
+  std::printf("frames           %ld: %ld with a skeleton, %ld without (counted apart, %.2f%%)\n", st.frames,
+              st.skeleton_frames(), st.no_skeleton, 100 * share(st.no_skeleton, st.frames));
+  std::printf("occluded Kinect17 joints per frame (frames with a skeleton):\n");
+  std::printf("  occluded    frames    share\n");
+  const int top = std::max(st.max_occluded(), 1);
+  long most = 1;
+  for (int k = 0; k <= top; ++k) most = std::max(most, st.histogram[idx(k)]);
+  for (int k = 0; k <= top; ++k) {
+    const long n = st.histogram[idx(k)];
+    const int bar = static_cast<int>(40 * n / most);
+    std::printf("  %8d  %8ld  %6.2f%%  %s\n", k, n, 100 * share(n, st.skeleton_frames()), std::string(idx(bar), '#').c_str());
+  }
+  std::printf("with occlusion   %ld of %ld frames (%.2f%%), 1 to %d occluded joints per pose\n", st.with_occlusion(),
+              st.skeleton_frames(), 100 * share(st.with_occlusion(), st.skeleton_frames()), st.max_occluded());
+  std::printf("per-joint occlusion rate (frames with a skeleton):\n");
+  for (int k = 0; k < kJointCount; ++k)
+    std::printf("  %-15s %6.2f%%  (%ld)\n", std::string(kJointNames[idx(k)]).c_str(),
+                100 * share(st.per_joint[idx(k)], st.skeleton_frames()), st.per_joint[idx(k)]);
+}
+
+bool is_csv(const std::filesystem::path& p) { return p.extension() == ".csv"; }
+
+}  // namespace
+
+int run_inspect(int argc, char** argv) {
+  const Args a(argc, argv, {"--json", "--mapping", "--fps"}, {"--verbose"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.positional().size() != 1) throw UsageError("expected one FILE or DIR to inspect");
+  const double fps = a.get_double("--fps", 15.0);
+  if (!(fps > 0)) throw UsageError("--fps must be positive");
+  const std::string input = a.positional().front();
+  const std::string json_out = a.get("--json");
+  const bool verbose = a.has("--verbose");
+
+  std::error_code ec;
+  const bool is_dir = std::filesystem::is_directory(input, ec);
+  std::vector<std::string> files;
+  if (is_dir) {
+    for (const auto& e : std::filesystem::directory_iterator(input, ec)) {
+      if (!e.is_regular_file()) continue;
+      const std::string p = e.path().string();
+      if (is_msr_file_name(p) || is_csv(e.path())) files.push_back(p);
+    }
+    if (ec) throw InputError({input, 0, 0}, "cannot list the folder: " + ec.message());
+    std::sort(files.begin(), files.end());
+    if (files.empty())
+      throw InputError({input, 0, 0}, "no MSR skeleton files (*_skeleton3D.txt) or Kinect17 CSVs (*.csv) in this folder");
+  } else {
+    if (!std::filesystem::exists(input, ec)) throw InputError({input, 0, 0}, "no such file or folder");
+    files.push_back(input);
+  }
+
+  // The mapping is read (once, and a bad one is fatal) only when there are MSR files.
+  MsrMapping mapping;
+  if (std::any_of(files.begin(), files.end(), [](const std::string& f) { return !is_csv(f); }))
+    mapping = read_msr_mapping(a.get("--mapping", config_dir() + "/skeletons/msr_action3d.tsv"));
+
+  OcclusionStats st;
+  long failed = 0;
+  const bool tty = ::isatty(2) != 0;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const std::string& file = files[i];
+    const long frames_before = st.frames, no_skel_before = st.no_skeleton, clean_before = st.histogram[0];
+    try {
+      if (is_csv(file)) {
+        const PoseCsv csv = read_pose_csv(file);
+        st.add(csv.sequence, nullptr);
+        ++st.csv_files;
+      } else {
+        const MsrRecording rec = read_msr(file, mapping, fps);
+        st.add(rec.sequence, &rec.no_skeleton);
+        ++st.msr_files;
+      }
+      if (verbose)
+        std::printf("%s: %ld frames, %ld without a skeleton, %ld with occlusions\n", file.c_str(), st.frames - frames_before,
+                    st.no_skeleton - no_skel_before,
+                    (st.frames - frames_before) - (st.no_skeleton - no_skel_before) - (st.histogram[0] - clean_before));
+    } catch (const InputError& e) {
+      if (!is_dir) throw;
+      if (tty) std::fprintf(stderr, "\n");
+      std::fprintf(stderr, "%s\n", e.what());
+      ++failed;
+    }
+    if (is_dir && !verbose) {
+      if (tty) std::fprintf(stderr, "\rinspect: %zu/%zu files", i + 1, files.size());
+      else if ((i + 1) % 50 == 0 || i + 1 == files.size()) std::fprintf(stderr, "inspect: %zu/%zu files\n", i + 1, files.size());
+    }
+  }
+  if (is_dir && tty && !verbose) std::fprintf(stderr, "\n");
+
+  print_report(input, st, failed);
+  if (failed > 0) {
+    std::fprintf(stderr, "inspect: %ld of %zu files could not be read%s\n", failed, files.size(),
+                 json_out.empty() ? "" : "; no JSON written");
+    return 1;
+  }
+  if (!json_out.empty()) {
+    write_file_atomically(json_out, format_json(input, st));
+    std::printf("written          %s\n", json_out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace posemend::cli
