@@ -3,7 +3,7 @@ file(GLOB POSEMEND_INFER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 if(POSEMEND_INFER_SOURCES)
   add_library(posemend_infer STATIC ${POSEMEND_INFER_SOURCES})
   target_include_directories(posemend_infer PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(posemend_infer PUBLIC posemend_mocap posemend_nn PRIVATE posemend_warnings)
+  target_link_libraries(posemend_infer PUBLIC posemend_mocap posemend_nn posemend_hdf5 nlohmann_json::nlohmann_json PRIVATE posemend_warnings)
 else()
   add_library(posemend_infer INTERFACE)
   target_link_libraries(posemend_infer INTERFACE posemend_mocap posemend_nn)

@@ -1,0 +1,68 @@
+// posemend prepare: the CMU set -> one HDF5 file of clean and corrupted features (train/prepare.h).
+#include <cstdio>
+#include <filesystem>
+
+#include "cli/commands.h"
+#include "cli/config_dir.h"
+#include "train/prepare.h"
+
+namespace posemend::cli {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: posemend prepare --cmu DIR --out cmu.h5 [--config configs/prepare.json] [--print-config]\n"
+    "\n"
+    "Reads every CMU trial (DIR/subjects/SS/SS.asf, SS_TT.amc), resamples it, encodes it with the pose\n"
+    "pipeline and writes the clean features with three corrupted variants (occlusions, displacements,\n"
+    "both), per-row transforms, sequences and splits to one HDF5 file (layout: README, 'Data formats').\n"
+    "A trial that cannot be read is skipped with a warning and counted. Prints the mean absolute error\n"
+    "between clean and corrupted features, the figure the paper's 'Corrupt' row reports.\n"
+    "\n"
+    "options:\n"
+    "  --cmu DIR          CMU folder\n"
+    "  --out FILE         output HDF5 (written to a temporary name, renamed when complete)\n"
+    "  --config FILE      JSON config; unknown keys are errors (see --print-config)\n"
+    "  --print-config     print every key with its default and description, and exit\n"
+    "  --quiet            no progress on stderr\n";
+}  // namespace
+
+int run_prepare(int argc, char** argv) {
+  const Args a(argc, argv, {"--cmu", "--out", "--config"}, {"--print-config", "--quiet"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.has("--print-config")) {
+    ConfigReference ref;
+    PrepareConfig::from_json(nullptr, "defaults", &ref);
+    std::fputs(ref.describe().c_str(), stdout);
+    std::printf("\n%s\n", ref.defaults().dump(2).c_str());
+    return 0;
+  }
+  const std::string cmu = a.required("--cmu");
+  const std::string out = a.required("--out");
+  nlohmann::json j;
+  const nlohmann::json* jp = nullptr;
+  std::string config_file = "defaults";
+  if (a.has("--config")) {
+    config_file = a.get("--config");
+    j = read_json_file(config_file);
+    jp = &j;
+  }
+  const PrepareConfig config = PrepareConfig::from_json(jp, config_file);
+  if (const auto parent = std::filesystem::path(out).parent_path(); !parent.empty()) std::filesystem::create_directories(parent);
+  const PrepareSummary s = prepare_dataset(cmu, out, config, config_dir() + "/skeletons", !a.has("--quiet"));
+  for (const auto& w : s.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  std::printf("prepared        %s\n", out.c_str());
+  std::printf("trials          %d read, %d skipped\n", s.trials, s.skipped);
+  std::printf("rows            %ld at %g Hz (from %ld source frames); %ld test rows (%.1f%%, subjects",
+              s.rows, config.fps, s.source_frames, s.test_rows, 100.0 * static_cast<double>(s.test_rows) / static_cast<double>(s.rows));
+  for (const auto& t : config.test_subjects) std::printf(" %s", t.c_str());
+  std::printf(")\n");
+  std::printf("corruption MAE  occlusions %.4f   displacements %.4f   both %.4f\n", s.mae_occlusions, s.mae_displacements, s.mae_both);
+  std::printf("paper (Table 2) occlusions 0.0618   displacements 0.0127   both 0.0724\n");
+  std::printf("time            %.2f s\n", s.seconds);
+  return 0;
+}
+
+}  // namespace posemend::cli

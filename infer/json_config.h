@@ -1,0 +1,69 @@
+// Reading JSON configs with every default in code: each key is read through ConfigNode, which
+// checks its type and range, names the JSON path in every error
+// (`prepare.json: /noise/sigma: expected a number >= 0, got -3`), rejects unknown keys, and
+// records (path, default, description) so that the complete reference config can be printed by
+// reading an empty one.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace posemend {
+
+// The reference config collected while reading: one entry per key, in reading order.
+struct ConfigReference {
+  struct Entry {
+    std::string path;
+    nlohmann::json default_value;
+    std::string description;
+  };
+  std::vector<Entry> entries;
+  // The defaults as one JSON document.
+  nlohmann::json defaults() const;
+  // `path = default   # description`, one line per key.
+  std::string describe() const;
+};
+
+class ConfigNode {
+ public:
+  // `value` may be null (every key takes its default). `file` names the source in errors.
+  ConfigNode(const nlohmann::json* value, std::string file, std::string path, ConfigReference* reference);
+
+  double number(const std::string& key, double fallback, const std::string& description, double min = -1e300,
+                double max = 1e300);
+  long integer(const std::string& key, long fallback, const std::string& description, long min = -(1L << 62),
+               long max = 1L << 62);
+  bool boolean(const std::string& key, bool fallback, const std::string& description);
+  std::string string(const std::string& key, const std::string& fallback, const std::string& description);
+  std::string choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& options,
+                     const std::string& description);
+  std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback,
+                                   const std::string& description);
+  std::vector<double> numbers(const std::string& key, const std::vector<double>& fallback, const std::string& description);
+  // A nested object; call finish() on it too.
+  ConfigNode child(const std::string& key);
+  // True when the key is present in the JSON.
+  bool has(const std::string& key) const;
+  const nlohmann::json* raw(const std::string& key) const;
+  // Rejects keys that were never read.
+  void finish() const;
+
+  [[noreturn]] void fail(const std::string& key, const std::string& message) const;
+  std::string path_of(const std::string& key) const { return path_ + "/" + key; }
+
+ private:
+  const nlohmann::json* get(const std::string& key, const nlohmann::json& fallback, const std::string& description);
+  const nlohmann::json* value_;
+  std::string file_, path_;
+  ConfigReference* reference_;
+  std::set<std::string> read_;
+};
+
+// Parses a JSON file; syntax errors name the file, line and column. Throws InputError.
+nlohmann::json read_json_file(const std::string& path);
+
+}  // namespace posemend
