@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "mocap/fast_sincos.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -161,18 +162,28 @@ AmcMotion read_amc(const std::string& path, const AsfSkeleton& skeleton, const A
 
 namespace {
 
-// Quaternion products are cheaper than 3x3 matrix products and give the output rotation
-// directly. q := q * (rotation about `axis` by angle): the dof rotations compose so that the
-// first listed dof is applied first, R = R_last * ... * R_first, i.e. q_R = q_last * ... * q_first.
-inline Quat axis_quat(int axis, double angle) {
-  const double h = 0.5 * angle;
-  const double c = std::cos(h), s = std::sin(h);
-  return Quat(c, axis == 0 ? s : 0.0, axis == 1 ? s : 0.0, axis == 2 ? s : 0.0);
-}
+// Per-frame scratch: the sine and cosine of every half angle of a frame, computed in one
+// vectorised pass (mocap/fast_sincos.h).
+struct HalfAngles {
+  std::vector<double> half, s, c;
+};
 
+// Quaternion products are cheaper than 3x3 matrix products and give the output rotation
+// directly. The dof rotations compose so that the first listed dof is applied first:
+// R = R_last * ... * R_first, i.e. q_R = q_last * ... * q_first.
 void pose_frame(const AsfSkeleton& sk, const std::vector<Quat>& axis_q, const double* values, Vec3* start, Vec3* end,
-                Quat* rot) {
+                Quat* rot, HalfAngles& h) {
   const int n = sk.segment_count();
+  const auto channels = static_cast<std::size_t>(sk.channel_count);
+  h.half.resize(channels);
+  h.s.resize(channels);
+  h.c.resize(channels);
+  for (std::size_t k = 0; k < channels; ++k) h.half[k] = values == nullptr ? 0.0 : 0.5 * values[k];
+  sincos_many(h.half.data(), h.s.data(), h.c.data(), channels);
+  auto axis_quat_at = [&](int axis, std::size_t channel) {
+    const double sv = h.s[channel];
+    return Quat(h.c[channel], axis == 0 ? sv : 0.0, axis == 1 ? sv : 0.0, axis == 2 ? sv : 0.0);
+  };
   // Root: translation and rotation in the :root order.
   Vec3 t = sk.root_position_m;
   Quat r = Quat::Identity();
@@ -181,7 +192,7 @@ void pose_frame(const AsfSkeleton& sk, const std::vector<Quat>& axis_q, const do
     const Dof d = root_dof[k];
     const double v = values == nullptr ? 0.0 : values[k];
     if (d <= Dof::kTz) t[static_cast<int>(d)] += v * sk.metres_per_unit;
-    else r = axis_quat(static_cast<int>(d) - 3, v) * r;
+    else r = axis_quat_at(static_cast<int>(d) - 3, k) * r;
   }
   rot[0] = (axis_q[0] * r * axis_q[0].conjugate()).normalized();
   start[0] = t;
@@ -192,8 +203,8 @@ void pose_frame(const AsfSkeleton& sk, const std::vector<Quat>& axis_q, const do
     Quat local = Quat::Identity();
     const auto& dofs = sk.dof[si];
     if (values != nullptr) {
-      const double* v = values + sk.channel_offset[si];
-      for (std::size_t k = 0; k < dofs.size(); ++k) local = axis_quat(static_cast<int>(dofs[k]) - 3, v[k]) * local;
+      const auto off = static_cast<std::size_t>(sk.channel_offset[si]);
+      for (std::size_t k = 0; k < dofs.size(); ++k) local = axis_quat_at(static_cast<int>(dofs[k]) - 3, off + k) * local;
     }
     const Quat g = sk.axis_is_identity[si] ? Quat(rot[p] * local) : Quat(rot[p] * (axis_q[si] * local * axis_q[si].conjugate()));
     rot[si] = g;
@@ -218,7 +229,8 @@ SegmentTrack amc_forward_kinematics(const AsfSkeleton& sk, const AmcMotion& moti
   tr.rest_start_m.resize(n);
   tr.rest_end_m.resize(n);
   tr.rest_rotation.resize(n);
-  pose_frame(sk, axis_q, nullptr, tr.rest_start_m.data(), tr.rest_end_m.data(), tr.rest_rotation.data());
+  HalfAngles scratch;
+  pose_frame(sk, axis_q, nullptr, tr.rest_start_m.data(), tr.rest_end_m.data(), tr.rest_rotation.data(), scratch);
   const std::size_t total = n * static_cast<std::size_t>(motion.frames);
   tr.start_m.resize(total);
   tr.end_m.resize(total);
@@ -226,7 +238,7 @@ SegmentTrack amc_forward_kinematics(const AsfSkeleton& sk, const AmcMotion& moti
   for (int f = 0; f < motion.frames; ++f) {
     const std::size_t base = static_cast<std::size_t>(f) * n;
     pose_frame(sk, axis_q, motion.values.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(motion.channel_count),
-               tr.start_m.data() + base, tr.end_m.data() + base, tr.rotation.data() + base);
+               tr.start_m.data() + base, tr.end_m.data() + base, tr.rotation.data() + base, scratch);
   }
   return tr;
 }

@@ -77,3 +77,20 @@ TEST(Kinect17, LayoutIsConsistent) {
   EXPECT_EQ(joint_index("right_ankle"), kRightAnkle);
   EXPECT_EQ(joint_index("nose"), -1);
 }
+
+#include "mocap/fast_sincos.h"
+
+TEST(FastSinCos, AgreesWithLibm) {
+  std::vector<double> x;
+  for (int i = -200000; i <= 200000; ++i) x.push_back(i * 1e-4);        // [-20, 20] rad, every 1e-4
+  for (int i = 0; i < 1000; ++i) x.push_back(-5e4 + i * 100.0 + 0.123); // large arguments
+  for (double v : {0.0, -0.0, M_PI / 4, M_PI / 2, M_PI, 3 * M_PI / 2, 1e-300}) x.push_back(v);
+  std::vector<double> s(x.size()), c(x.size());
+  sincos_many(x.data(), s.data(), c.data(), x.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    worst = std::max(worst, std::abs(s[i] - std::sin(x[i])));
+    worst = std::max(worst, std::abs(c[i] - std::cos(x[i])));
+  }
+  EXPECT_LT(worst, 5e-16);
+}

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "mocap/motion_source.h"
+#include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
@@ -167,4 +168,28 @@ TEST(Pipeline, RunningMedianScaleIgnoresOutliersAndMatchesTheStream) {
     EXPECT_EQ(t.scale_m, enc.transforms[static_cast<std::size_t>(f)].scale_m);
     for (int k = 0; k < kFeatureCount; ++k) ASSERT_EQ(row[static_cast<std::size_t>(k)], enc.features[static_cast<std::size_t>(f * kFeatureCount + k)]);
   }
+}
+
+TEST(Pipeline, SensorOcclusionsEncodeExactlyAsTheNoiseModelCorruptsFeatures) {
+  // A joint a sensor reports with confidence 0 must reach the network exactly as a training
+  // occlusion does: encode(confidence 0 at mask) == corrupt(encode(clean)) with that mask.
+  const PoseSequence clean = moving(50);
+  const EncodedSequence enc = encode_sequence(clean, {});
+  NoiseParams p;
+  p.occlusion_prob = 1.0;
+  std::vector<float> corrupted(enc.features.size());
+  std::vector<RowCorruption> masks(static_cast<std::size_t>(clean.frames));
+  corrupt_rows(enc.features, corrupted, 0, p, NoiseVariant::kOcclusions, 7, masks);
+  PoseSequence sensor = clean;
+  for (int f = 0; f < clean.frames; ++f)
+    for (int j = 1; j < kJointCount; ++j)
+      if (masks[static_cast<std::size_t>(f)].occluded & (1u << (j - 1))) sensor.confidence[PoseSequence::at(f, j)] = 0;
+  // The scale comes from the clean first frame in both (the sensor's occluded bones are skipped).
+  std::vector<float> from_sensor(enc.features.size(), -1.0f);
+  for (int f = 0; f < clean.frames; ++f) {
+    const std::size_t i = PoseSequence::at(f, 0);
+    encode_frame(&sensor.position_m[i], &sensor.rotation[i], &sensor.confidence[i], enc.transforms[0].scale_m, WaistAlignment::kFull,
+                 from_sensor.data() + static_cast<std::size_t>(f) * kFeatureCount, nullptr);
+  }
+  EXPECT_EQ(from_sensor, corrupted);
 }

@@ -1,0 +1,37 @@
+// Time of `posemend prepare` over the shared CMU set (221 trials) with 1 thread and with all
+// cores, and their ratio. The floor: under 20 s on this 2-core machine.
+// Usage: bench_prepare [CMU_DIR]
+#include <omp.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "train/prepare.h"
+
+int main(int argc, char** argv) {
+  using namespace posemend;
+  std::string dir = std::string(POSEMEND_SHARED_DEFAULT) + "/data/cmu";
+  if (const char* env = std::getenv("POSEMEND_SHARED")) dir = std::string(env) + "/data/cmu";
+  if (argc > 1) dir = argv[1];
+  if (!std::filesystem::is_directory(dir)) {
+    std::printf("bench_prepare: skipped, no CMU folder at %s\n", dir.c_str());
+    return 0;
+  }
+  const std::string out = std::filesystem::temp_directory_path() / "posemend-bench-prepare.h5";
+  const PrepareConfig config = PrepareConfig::from_json(nullptr, "defaults");
+  const int cores = omp_get_num_procs();
+  double t1 = 0, tn = 0;
+  for (int threads : {1, cores}) {
+    omp_set_num_threads(threads);
+    const PrepareSummary s = prepare_dataset(dir, out, config, std::string(POSEMEND_SOURCE_DIR) + "/configs/skeletons", false);
+    std::printf("prepare, %d thread%s: %.2f s for %d trials, %ld rows (%.0f source frames/s)\n", threads, threads == 1 ? "" : "s",
+                s.seconds, s.trials, s.rows, static_cast<double>(s.source_frames) / s.seconds);
+    (threads == 1 ? t1 : tn) = s.seconds;
+  }
+  std::printf("speed-up with %d threads: %.2fx; floor 20 s -> %s\n", cores, t1 / tn, tn < 20 ? "met" : "NOT met");
+  std::filesystem::remove(out);
+  return 0;
+}
