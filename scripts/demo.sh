@@ -1,17 +1,35 @@
 #!/usr/bin/env bash
-# The main job end to end: set-up, build, then convert the CMU data it finds to Kinect17 CSV
-# and print a summary. Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
-#   CMU_DIR defaults to ../shared/data/cmu (or $POSEMEND_SHARED/data/cmu); OUT_DIR to out/demo.
+# The main job end to end: set-up, build, then on the data it finds:
+#   1. convert every CMU trial to Kinect17 CSV and summarise it;
+#   2. prepare the training file (clean + corrupted features) and print the corruption figures;
+#   3. inspect the real Kinect recordings' occlusions (when present).
+# Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
+#   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
+#   OUT_DIR to out/demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-cmu=${1:-${POSEMEND_SHARED:-../shared}/data/cmu}
+shared=${POSEMEND_SHARED:-../shared}
+cmu=${1:-$shared/data/cmu}
 out=${2:-out/demo}
 if [[ ! -d "$cmu" ]]; then
   echo "demo: no CMU folder at '$cmu'; pass one: scripts/demo.sh /path/to/cmu (DIR/subjects/SS/SS.asf)" >&2
   exit 2
 fi
+start=$(date +%s)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target posemend
 mkdir -p "$out"
-build/cli/posemend convert --cmu "$cmu" --out-dir "$out/csv" --fps 30
+pm=build/cli/posemend
+echo "== 1. convert: CMU -> Kinect17 CSV (30 Hz) =="
+$pm convert --cmu "$cmu" --out-dir "$out/csv" --fps 30
+echo
+echo "== 2. prepare: the training file =="
+$pm prepare --cmu "$cmu" --out "$out/cmu.h5"
+if [[ -d "$shared/data/kinect/msr-action3d" ]]; then
+  echo
+  echo "== 3. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
+  $pm inspect "$shared/data/kinect/msr-action3d" --json "$out/msr_occlusions.json"
+fi
+echo
+echo "demo: done in $(( $(date +%s) - start )) s; outputs in $out/"
