@@ -1,0 +1,60 @@
+// Basic types of the nn library: float32 matrices with the batch as columns, views into them,
+// the one GEMM entry point, and the always-on check for API misuse.
+//
+// Layout. Every activation matrix is column-major `features x batch`: one column is one sample,
+// so a sample-contiguous array of N poses (N x 112 floats, row-major, as datasets store them)
+// is already a 112 x N matrix and can be viewed without a copy. Weights are column-major
+// `out x in`, so a dense forward is the plain product W * X (no transpose) and the gradient
+// products are dW = dY * X^T and dX = W^T * dY.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+
+namespace posemend::nn {
+
+using Index = Eigen::Index;
+using Matrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
+using Vector = Eigen::Matrix<float, Eigen::Dynamic, 1>;
+// Views. Ref accepts matrices, maps and column blocks without copying (any outer stride).
+using MatRef = Eigen::Ref<Matrix>;
+using ConstMatRef = Eigen::Ref<const Matrix>;
+using MatMap = Eigen::Map<Matrix>;
+using ConstMatMap = Eigen::Map<const Matrix>;
+using VecMap = Eigen::Map<Vector>;
+using ConstVecMap = Eigen::Map<const Vector>;
+
+// Thrown by every always-on check for programmer misuse (wrong shapes, bad specs, calling
+// out of order). what() reads `nn/file.cpp:LINE: message`.
+class ShapeError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+[[noreturn]] void nn_check_failed(const char* file, int line, const std::string& message);
+
+// "R x C" for messages.
+std::string shape_str(Index rows, Index cols);
+template <class M>
+std::string shape_of(const M& m) {
+  return shape_str(m.rows(), m.cols());
+}
+
+// C = alpha * op(A) * op(B) + beta * C, op(X) = X or X^T. The ONE matrix-product entry point of
+// the library: every layer goes through it so that the backend can be swapped. beta == 0 means
+// C is overwritten (its previous content, even NaN, is ignored). Requires conforming shapes
+// (checked) and C not aliasing A or B.
+void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
+          float beta, MatRef c);
+
+}  // namespace posemend::nn
+
+// Always-on check for API misuse: throws posemend::nn::ShapeError (a std::invalid_argument) whose
+// message names the file, the line and `message` (build it with the shapes involved).
+#define POSEMEND_NN_CHECK(cond, message)                                          \
+  do {                                                                            \
+    if (!(cond)) ::posemend::nn::nn_check_failed(__FILE__, __LINE__, (message)); \
+  } while (false)

@@ -1,0 +1,21 @@
+// One training step (forward, loss on raw outputs, backward, optimiser update) and evaluation,
+// composed from nn/model.h, nn/loss.h and nn/optim.h. No allocation while the batch does not grow.
+#pragma once
+
+#include "nn/loss.h"
+#include "nn/model.h"
+#include "nn/optim.h"
+
+namespace posemend::nn {
+
+// inputs: model.inputs() x batch, targets: model.outputs() x batch (raw features). Returns the
+// loss BEFORE the update. Writes model.grads, then updates model.params with lr.
+double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec,
+                  const ConstMatRef& inputs, const ConstMatRef& targets, float lr);
+
+// The loss of the model on (inputs, targets), processed in chunks of at most max_batch
+// columns; the mean over all entries, like loss().
+double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs,
+                const ConstMatRef& targets, Index max_batch = 4096);
+
+}  // namespace posemend::nn
