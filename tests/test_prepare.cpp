@@ -89,12 +89,14 @@ TEST(Prepare, WritesTheDocumentedLayoutAndSkipsABadTrial) {
   const auto start = f.read_int64("/sequences/start"), length = f.read_int64("/sequences/length");
   const auto frame = f.read_int32("/rows/frame"), seq = f.read_int32("/rows/sequence");
   const auto test_rows = f.read_uint8("/splits/subject");
+  const auto subject = f.read_int32("/rows/subject");
   for (std::size_t k = 0; k < names.size(); ++k)
     for (std::int64_t i = 0; i < length[k]; ++i) {
       const auto r = static_cast<std::size_t>(start[k] + i);
       ASSERT_EQ(seq[r], static_cast<int>(k));
       ASSERT_EQ(frame[r], i) << "rows keep time order";
       ASSERT_EQ(test_rows[r], names[k] == "16_01" ? 1 : 0) << "subject 16 is held out";
+      ASSERT_EQ(subject[r], names[k] == "16_01" ? 16 : 2);
     }
   EXPECT_EQ(f.int_attribute("/", "feature_layout_version"), kFeatureLayoutVersion);
   EXPECT_EQ(f.string_attribute("/", "format"), "posemend-prepared");

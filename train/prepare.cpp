@@ -143,7 +143,8 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   PrepareSummary sum;
   std::vector<std::string> names, subjects, amc_hashes, asf_hashes;
   std::vector<std::int64_t> starts, lengths;
-  std::vector<std::int32_t> row_sequence, row_frame;
+  std::vector<std::int32_t> row_sequence, row_frame, row_subject;
+  std::vector<double> sequence_scale;
   std::vector<float> clean;
   std::vector<double> scale, waist_pos, waist_rot, waist_res;
   std::vector<std::uint8_t> split_subject;
@@ -164,11 +165,19 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     asf_hashes.push_back(r.asf_hash);
     starts.push_back(static_cast<std::int64_t>(row_frame.size()));
     lengths.push_back(r.encoded.frames);
+    sequence_scale.push_back(r.encoded.frames > 0 ? r.encoded.transforms[0].scale_m : 0.0);
+    int subject_number = -1;
+    try {
+      subject_number = std::stoi(trials[i].subject);
+    } catch (const std::exception&) {
+      subject_number = -1;  // a non-numeric subject folder: see /sequences/subject
+    }
     bool test = false;
     for (const auto& s : config.test_subjects) test = test || s == trials[i].subject;
     for (int f = 0; f < r.encoded.frames; ++f) {
       row_sequence.push_back(seq_index);
       row_frame.push_back(f);
+      row_subject.push_back(subject_number);
       const FrameTransform& t = r.encoded.transforms[static_cast<std::size_t>(f)];
       scale.push_back(t.scale_m);
       waist_pos.insert(waist_pos.end(), {t.waist_position_m.x(), t.waist_position_m.y(), t.waist_position_m.z()});
@@ -228,6 +237,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     f.create_group("/rows");
     f.write("/rows/sequence", row_sequence, {rows});
     f.write("/rows/frame", row_frame, {rows});
+    f.write("/rows/subject", row_subject, {rows});
     f.write("/rows/scale_m", scale, {rows});
     f.write("/rows/waist_position_m", waist_pos, {rows, 3});
     f.write("/rows/waist_rotation", waist_rot, {rows, 4});
@@ -244,6 +254,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     f.write_strings("/sequences/asf_hash", asf_hashes);
     f.write("/sequences/start", starts, {starts.size()});
     f.write("/sequences/length", lengths, {lengths.size()});
+    f.write("/sequences/scale_m", sequence_scale, {sequence_scale.size()});
     std::string joints;
     for (int j = 1; j < kJointCount; ++j) {
       if (j > 1) joints += ',';

@@ -5,6 +5,7 @@
 //                               N x 112 float32, the same row order in all four
 //   /rows/sequence              N int32: index into /sequences/*
 //   /rows/frame                 N int32: frame within its sequence (time order)
+//   /rows/subject               N int32: the CMU subject number (-1 if its folder is not a number)
 //   /rows/scale_m               N float64: mu, the bone-length scale of the row
 //   /rows/waist_position_m      N x 3 float64, /rows/waist_rotation N x 4 (x, y, z, w),
 //   /rows/waist_residual        N x 4: what decoding needs (mocap/pipeline.h FrameTransform)
@@ -14,6 +15,7 @@
 //   /splits/random_frames       N uint8: the paper's random split of individual frames
 //   /sequences/name, /sequences/subject, /sequences/amc_hash, /sequences/asf_hash  strings
 //   /sequences/start, /sequences/length                       int64
+//   /sequences/scale_m          float64: the scale of the sequence's first row
 //   attributes on /: format ("posemend-prepared"), format_version, feature_layout_version,
 //   joint_names, fps, alignment, scale_mode, noise (JSON), seed, default_split, config (JSON),
 //   mae_occlusions, mae_displacements, mae_both, trials_skipped
