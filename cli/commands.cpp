@@ -8,6 +8,7 @@ namespace posemend::cli {
 int run_version(int argc, char** argv);
 int run_convert(int argc, char** argv);
 int run_prepare(int argc, char** argv);
+int run_train(int argc, char** argv);
 int run_inspect(int, char**);
 
 namespace {
@@ -15,6 +16,7 @@ const Command kCommands[] = {
     {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
+    {"train", "train a denoiser from a JSON config with k-fold cross-validation; checkpoints, --resume", run_train},
     {"version", "print the version and the feature layout version", run_version},
 };
 }  // namespace

@@ -8,9 +8,9 @@
 
 namespace posemend {
 
-nlohmann::json ConfigReference::defaults() const {
+nlohmann::json ConfigReference::defaults(std::size_t first) const {
   nlohmann::json out = nlohmann::json::object();
-  for (const Entry& e : entries) out[nlohmann::json::json_pointer(e.path)] = e.default_value;
+  for (std::size_t i = first; i < entries.size(); ++i) out[nlohmann::json::json_pointer(entries[i].path)] = entries[i].default_value;
   return out;
 }
 

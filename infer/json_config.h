@@ -22,8 +22,8 @@ struct ConfigReference {
     std::string description;
   };
   std::vector<Entry> entries;
-  // The defaults as one JSON document.
-  nlohmann::json defaults() const;
+  // The defaults as one JSON document (of the entries from index `first` on).
+  nlohmann::json defaults(std::size_t first = 0) const;
   // `path = default   # description`, one line per key.
   std::string describe() const;
 };

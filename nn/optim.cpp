@@ -63,6 +63,23 @@ void Adam::step(VecRef params, const ConstVecRef& grads, float lr) {
   });
 }
 
+void Adam::restore(const Vector& first_moment, const Vector& second_moment, std::int64_t steps) {
+  POSEMEND_NN_CHECK(first_moment.size() == m_.size() && second_moment.size() == v_.size() && steps >= 0,
+                    "Adam state does not fit: " + std::to_string(first_moment.size()) + " moments for " +
+                        std::to_string(m_.size()) + " parameters");
+  m_ = first_moment;
+  v_ = second_moment;
+  t_ = steps;
+}
+
+void Sgd::restore(const Vector& momentum_buffer, std::int64_t steps) {
+  POSEMEND_NN_CHECK(momentum_buffer.size() == u_.size() && steps >= 0,
+                    "SGD state does not fit: " + std::to_string(momentum_buffer.size()) + " values for " +
+                        std::to_string(u_.size()) + " parameters");
+  u_ = momentum_buffer;
+  t_ = steps;
+}
+
 Sgd::Sgd(Index parameter_count, const SgdConfig& config) : config_(config), u_(Vector::Zero(parameter_count)) {
   POSEMEND_NN_CHECK(config.momentum >= 0.0f && config.weight_decay >= 0.0f,
                     "Sgd: momentum and weight_decay must be >= 0");

@@ -35,6 +35,9 @@ class Adam {
   const AdamConfig& config() const { return config_; }
   const Vector& first_moment() const { return m_; }   // parameter_count
   const Vector& second_moment() const { return v_; }  // parameter_count
+  // Restores the state saved from first_moment(), second_moment() and steps() (checkpoints).
+  // Sizes must match parameter_count() (checked).
+  void restore(const Vector& first_moment, const Vector& second_moment, std::int64_t steps);
 
  private:
   AdamConfig config_;
@@ -56,6 +59,9 @@ class Sgd {
   void step(VecRef params, const ConstVecRef& grads, float lr);
   std::int64_t steps() const { return t_; }
   Index parameter_count() const { return u_.size(); }
+  const Vector& momentum_buffer() const { return u_; }  // parameter_count
+  // Restores the state saved from momentum_buffer() and steps() (checkpoints).
+  void restore(const Vector& momentum_buffer, std::int64_t steps);
 
  private:
   SgdConfig config_;

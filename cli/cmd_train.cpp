@@ -1,0 +1,72 @@
+// posemend train: a model from a JSON config on the prepared file (train/trainer.h).
+#include <csignal>
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "train/trainer.h"
+
+namespace posemend::cli {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: posemend train --config configs/X.json --data cmu.h5 --out runs/NAME [--resume]\n"
+    "       posemend train --print-config\n"
+    "\n"
+    "Trains the denoiser on the prepared file (posemend prepare) with k-fold cross-validation over\n"
+    "the training split, then writes the final model. Output folder: model.h5, metrics.csv, cv.json,\n"
+    "config.json (resolved), train.log; checkpoint.h5 while running (every epoch, atomically).\n"
+    "Ctrl-C saves a checkpoint and exits; --resume continues. A loss that turns NaN or explodes\n"
+    "stops the run with a message and keeps the last good checkpoint.\n"
+    "\n"
+    "options:\n"
+    "  --config FILE     JSON config (unknown keys are errors; see --print-config)\n"
+    "  --data FILE       prepared HDF5 file\n"
+    "  --out DIR         output folder\n"
+    "  --resume          continue from DIR/checkpoint.h5\n"
+    "  --threads N       override the config's thread count\n"
+    "  --print-config    print every key with its default and description, and exit\n"
+    "  --quiet           no progress bar\n";
+
+void on_sigint(int) { g_stop_requested.store(true); }
+}  // namespace
+
+int run_train(int argc, char** argv) {
+  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--print-config", "--quiet"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.has("--print-config")) {
+    ConfigReference ref;
+    TrainConfig::from_json(nullptr, "defaults", &ref);
+    std::fputs(ref.describe().c_str(), stdout);
+    std::printf("\n%s\n", ref.defaults().dump(2).c_str());
+    return 0;
+  }
+  const std::string data = a.required("--data");
+  const std::string out = a.required("--out");
+  nlohmann::json j;
+  const nlohmann::json* jp = nullptr;
+  std::string file = "defaults";
+  if (a.has("--config")) {
+    file = a.get("--config");
+    j = read_json_file(file);
+    jp = &j;
+  }
+  if (a.has("--threads")) {
+    if (jp == nullptr) {
+      j = nlohmann::json::object();
+      jp = &j;
+    }
+    j["threads"] = a.get_int("--threads", 0);
+  }
+  const TrainConfig config = TrainConfig::from_json(jp, file);
+  std::signal(SIGINT, on_sigint);
+  const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"));
+  std::signal(SIGINT, SIG_DFL);
+  if (s.interrupted) return 130;
+  std::printf("validation MAE  %.5f +- %.5f (%zu folds)\nmodel           %s\n", s.cv_mean, s.cv_std, s.folds.size(), s.model_path.c_str());
+  return 0;
+}
+
+}  // namespace posemend::cli

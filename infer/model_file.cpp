@@ -1,0 +1,164 @@
+#include "infer/model_file.h"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
+
+#include "infer/h5.h"
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+
+namespace posemend {
+
+nn::ModelSpec read_model_spec(ConfigNode& n) {
+  nn::ModelSpec s;
+  s.kind = n.choice("kind", "resnet", {"resnet", "simple"}, "architecture: input dense + residual blocks, or a dense stack") == "resnet"
+               ? nn::ModelKind::resnet
+               : nn::ModelKind::simple;
+  s.width = n.integer("width", 1000, "hidden width", 1, 1 << 16);
+  s.blocks = n.integer("blocks", 1, "resnet: residual blocks; simple: hidden dense layers", 0, 1000);
+  s.layers_per_block = n.integer("layers_per_block", 1, "resnet: dense layers inside each residual block", 1, 100);
+  const std::string act = n.choice("activation", "relu", {"relu", "leaky_relu", "elu"}, "hidden activation");
+  s.activation.kind = act == "relu" ? nn::ActivationKind::relu : act == "elu" ? nn::ActivationKind::elu : nn::ActivationKind::leaky_relu;
+  s.activation.alpha = static_cast<float>(n.number("activation_alpha", 0.01, "leaky ReLU slope or ELU scale", 0, 10));
+  s.init = n.choice("init", "he", {"he", "glorot"}, "weight initialisation") == "he" ? nn::Init::he : nn::Init::glorot;
+  s.zscore = n.boolean("zscore", true, "z-score inputs and de-normalise outputs inside the model");
+  if (s.kind == nn::ModelKind::simple && s.blocks < 1) n.fail("blocks", "a simple model needs at least 1 hidden layer");
+  try {
+    nn::validate(s);
+  } catch (const std::invalid_argument& e) {
+    n.fail("activation_alpha", e.what());
+  }
+  return s;
+}
+
+nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
+  std::string act = s.activation.kind == nn::ActivationKind::relu ? "relu" : s.activation.kind == nn::ActivationKind::elu ? "elu" : "leaky_relu";
+  return {{"kind", s.kind == nn::ModelKind::resnet ? "resnet" : "simple"},
+          {"width", s.width},
+          {"blocks", s.blocks},
+          {"layers_per_block", s.layers_per_block},
+          {"activation", act},
+          {"activation_alpha", s.activation.alpha},
+          {"init", s.init == nn::Init::he ? "he" : "glorot"},
+          {"zscore", s.zscore}};
+}
+
+namespace {
+
+std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
+
+nn::ZScore* zscore_layer(nn::Model& m, bool first) {
+  if (m.layers.empty()) return nullptr;
+  return std::get_if<nn::ZScore>(first ? &m.layers.front() : &m.layers.back());
+}
+
+}  // namespace
+
+void save_model(const std::string& path, const ModelFile& m) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  try {
+    h5::File f = h5::File::create(tmp);
+    f.set_attribute("/", "format", std::string("posemend-model"));
+    f.set_attribute("/", "format_version", static_cast<std::int64_t>(kModelFormatVersion));
+    f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
+    f.set_attribute("/", "architecture", model_spec_to_json(m.spec).dump());
+    f.set_attribute("/", "pipeline", m.pipeline.dump());
+    f.set_attribute("/", "training", m.training.dump());
+    f.write("/params", to_std(m.model.params), {static_cast<hsize_t>(m.model.params.size())});
+    nn::Model copy = m.model;  // zscore_layer needs a mutable model
+    f.create_group("/zscore");
+    const nn::ZScore* in = zscore_layer(copy, true);
+    const nn::ZScore* out = zscore_layer(copy, false);
+    if (in != nullptr && out != nullptr) {
+      f.write("/zscore/input_mean", to_std(in->mean), {static_cast<hsize_t>(in->mean.size())});
+      f.write("/zscore/input_std", to_std(in->std), {static_cast<hsize_t>(in->std.size())});
+      f.write("/zscore/target_mean", to_std(out->mean), {static_cast<hsize_t>(out->mean.size())});
+      f.write("/zscore/target_std", to_std(out->std), {static_cast<hsize_t>(out->std.size())});
+    }
+    f.create_group("/metrics");
+    std::vector<std::int32_t> epoch;
+    std::vector<double> tl, vl, lr, sec;
+    for (const auto& e : m.metrics) {
+      epoch.push_back(e.epoch);
+      tl.push_back(e.train_loss);
+      vl.push_back(e.val_loss);
+      lr.push_back(e.lr);
+      sec.push_back(e.seconds);
+    }
+    const hsize_t n = m.metrics.size();
+    f.write("/metrics/epoch", epoch, {n});
+    f.write("/metrics/train_loss", tl, {n});
+    f.write("/metrics/val_loss", vl, {n});
+    f.write("/metrics/lr", lr, {n});
+    f.write("/metrics/seconds", sec, {n});
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw InputError({path, 0, 0}, "cannot rename the finished model file into place: " + ec.message());
+  }
+}
+
+ModelFile load_model(const std::string& path) {
+  const h5::File f = h5::File::open_read(path);
+  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-model")
+    throw InputError({path, 0, 0}, "not a posemend model file (attribute 'format' is not \"posemend-model\")");
+  const auto version = f.int_attribute("/", "format_version");
+  if (version != kModelFormatVersion)
+    throw InputError({path, 0, 0}, "model format version " + std::to_string(version) + " is not supported; this build reads version " +
+                                       std::to_string(kModelFormatVersion));
+  const auto layout = f.int_attribute("/", "feature_layout_version");
+  if (layout != kFeatureLayoutVersion)
+    throw InputError({path, 0, 0}, "feature layout version " + std::to_string(layout) + " is not supported; this build uses version " +
+                                       std::to_string(kFeatureLayoutVersion));
+  ModelFile m;
+  nlohmann::json arch;
+  try {
+    arch = nlohmann::json::parse(f.string_attribute("/", "architecture"));
+    m.pipeline = nlohmann::json::parse(f.string_attribute("/", "pipeline"));
+    m.training = nlohmann::json::parse(f.string_attribute("/", "training"));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError({path, 0, 0}, std::string("attribute is not valid JSON: ") + e.what());
+  }
+  ConfigNode node(&arch, path + " (architecture)", "", nullptr);
+  m.spec = read_model_spec(node);
+  node.finish();
+  m.model = nn::build_model(m.spec);
+  const std::vector<float> params = f.read_float("/params");
+  if (static_cast<nn::Index>(params.size()) != m.model.parameter_count())
+    throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
+                                       std::to_string(m.model.parameter_count()));
+  m.model.params = Eigen::Map<const nn::Vector>(params.data(), static_cast<nn::Index>(params.size()));
+  if (m.spec.zscore) {
+    nn::ZScore* in = zscore_layer(m.model, true);
+    nn::ZScore* out = zscore_layer(m.model, false);
+    POSEMEND_CHECK(in != nullptr && out != nullptr, "a zscore model has zscore layers");
+    auto load = [&](const char* name, nn::Vector& v, nn::Index n) {
+      const std::vector<float> x = f.read_float(name);
+      if (static_cast<nn::Index>(x.size()) != n)
+        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(x.size()) + " values, expected " + std::to_string(n));
+      for (float s : x)
+        if (!std::isfinite(s)) throw InputError({path, 0, 0}, std::string("object '") + name + "': not finite");
+      v = Eigen::Map<const nn::Vector>(x.data(), n);
+    };
+    load("/zscore/input_mean", in->mean, m.spec.inputs);
+    load("/zscore/input_std", in->std, m.spec.inputs);
+    load("/zscore/target_mean", out->mean, m.spec.outputs);
+    load("/zscore/target_std", out->std, m.spec.outputs);
+  }
+  if (f.exists("/metrics/epoch")) {
+    const auto e = f.read_int32("/metrics/epoch");
+    const auto tl = f.read_double("/metrics/train_loss"), vl = f.read_double("/metrics/val_loss"), lr = f.read_double("/metrics/lr"),
+               sec = f.read_double("/metrics/seconds");
+    for (std::size_t i = 0; i < e.size(); ++i) m.metrics.push_back({e[i], tl[i], vl[i], lr[i], sec[i]});
+  }
+  return m;
+}
+
+}  // namespace posemend

@@ -1,0 +1,49 @@
+// The model file: one versioned HDF5 file holding everything needed to run a trained denoiser.
+//
+//   attributes on /: format = "posemend-model", format_version (1), feature_layout_version,
+//     architecture (JSON, the model section of the training config), pipeline (JSON: skeleton,
+//     joint order, alignment, scale mode, fps), training (JSON: resolved config, seed, data
+//     file hash, git revision, created)
+//   /params                   P float32: every Dense's W (column-major, out x in) then b, in
+//                             layer order (nn/model.h)
+//   /zscore/input_mean, /zscore/input_std, /zscore/target_mean, /zscore/target_std
+//                             112 float32 each: the model maps raw features to raw features
+//   /metrics/epoch, /metrics/train_loss, /metrics/val_loss, /metrics/lr, /metrics/seconds
+//                             per-epoch curves of the final training run
+// Readable with h5py: f["params"][:], json.loads(f.attrs["architecture"]).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "infer/json_config.h"
+#include "nn/model.h"
+
+namespace posemend {
+
+inline constexpr int kModelFormatVersion = 1;
+
+// The model section of a config: reads (and documents) every key of nn::ModelSpec.
+nn::ModelSpec read_model_spec(ConfigNode& node);
+nlohmann::json model_spec_to_json(const nn::ModelSpec& spec);
+
+struct EpochMetrics {
+  int epoch = 0;
+  double train_loss = 0, val_loss = 0, lr = 0, seconds = 0;
+};
+
+struct ModelFile {
+  nn::ModelSpec spec;
+  nn::Model model;
+  nlohmann::json pipeline = nlohmann::json::object();
+  nlohmann::json training = nlohmann::json::object();
+  std::vector<EpochMetrics> metrics;
+};
+
+// Writes atomically (temporary file, renamed).
+void save_model(const std::string& path, const ModelFile& m);
+// Checks the format and versions (naming what is supported) and that the parameters fit the
+// architecture. Throws InputError naming the file and object.
+ModelFile load_model(const std::string& path);
+
+}  // namespace posemend

@@ -1,0 +1,225 @@
+// Training: config errors, folds, the model file, determinism, interruption and resume,
+// divergence. Runs on a small synthetic prepared file, so it needs no shared data.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "infer/h5.h"
+#include "infer/model_file.h"
+#include "mocap/error.h"
+#include <map>
+#include "mocap/kinect17.h"
+#include "mocap/noise.h"
+#include "support/test_support.h"
+#include "train/folds.h"
+#include "train/prepare.h"
+#include "train/trainer.h"
+
+using namespace posemend;
+namespace fs = std::filesystem;
+
+namespace {
+
+// A prepared file with the real layout and synthetic, learnable content: smooth "poses" whose
+// corrupted variants come from the real noise model.
+std::string synthetic_prepared(const std::string& dir, int sequences = 12, int frames = 40) {
+  const std::string path = dir + "/synthetic.h5";
+  const std::size_t n = static_cast<std::size_t>(sequences * frames);
+  std::vector<float> clean(n * kFeatureCount);
+  std::vector<std::int32_t> seq(n), frame(n), subject(n);
+  std::vector<std::uint8_t> test(n), random_split(n);
+  std::vector<std::string> names;
+  std::vector<std::int64_t> start, length;
+  for (int s = 0; s < sequences; ++s) {
+    names.push_back(std::to_string(s));
+    names.back().insert(0, 1, 't');
+    start.push_back(s * frames);
+    length.push_back(frames);
+    for (int f = 0; f < frames; ++f) {
+      const std::size_t r = static_cast<std::size_t>(s * frames + f);
+      seq[r] = s;
+      frame[r] = f;
+      subject[r] = s % 4;
+      test[r] = s % 4 == 3 ? 1 : 0;
+      random_split[r] = r % 10 == 0 ? 1 : 0;
+      for (int k = 0; k < kFeatureCount; ++k)
+        clean[r * kFeatureCount + static_cast<std::size_t>(k)] = static_cast<float>(std::sin(0.1 * f + 0.3 * k + s) * (k % 7 < 3 ? 2.0 : 0.5));
+    }
+  }
+  NoiseParams p;
+  p.occlusion_prob = 0.5;
+  std::vector<float> occ(clean.size()), disp(clean.size()), both(clean.size());
+  corrupt_rows(clean, occ, 0, p, NoiseVariant::kOcclusions, 3);
+  corrupt_rows(clean, disp, 0, p, NoiseVariant::kDisplacements, 3);
+  corrupt_rows(clean, both, 0, p, NoiseVariant::kBoth, 3);
+  h5::File f = h5::File::create(path);
+  f.create_group("/features");
+  for (const auto& [name, v] : {std::pair{"clean", &clean}, {"occlusions", &occ}, {"displacements", &disp}, {"both", &both}})
+    f.write(std::string("/features/") + name, *v, {n, kFeatureCount});
+  f.create_group("/rows");
+  f.write("/rows/sequence", seq, {n});
+  f.write("/rows/frame", frame, {n});
+  f.write("/rows/subject", subject, {n});
+  f.create_group("/splits");
+  f.write("/splits/subject", test, {n});
+  f.write("/splits/random_frames", random_split, {n});
+  f.create_group("/sequences");
+  f.write_strings("/sequences/name", names);
+  f.write("/sequences/start", start, {start.size()});
+  f.write("/sequences/length", length, {length.size()});
+  f.set_attribute("/", "format", std::string("posemend-prepared"));
+  f.set_attribute("/", "format_version", static_cast<std::int64_t>(kPreparedFormatVersion));
+  f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
+  f.set_attribute("/", "fps", 30.0);
+  f.set_attribute("/", "alignment", std::string("full"));
+  f.set_attribute("/", "scale_mode", std::string("first-frame"));
+  f.set_attribute("/", "default_split", std::string("subject"));
+  return path;
+}
+
+TrainConfig tiny_config(const std::string& extra = "{}") {
+  nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 16}, "epochs": 3, "batch_size": 32, "threads": 1,
+      "cross_validation": {"folds": 2}, "early_stopping": {"patience": 0}})");
+  j.merge_patch(nlohmann::json::parse(extra));
+  return TrainConfig::from_json(&j, "tiny.json");
+}
+
+std::string config_error(const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text);
+  try {
+    TrainConfig::from_json(&j, "t.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+}  // namespace
+
+TEST(TrainConfig, EveryErrorNamesItsJsonPath) {
+  EXPECT_EQ(config_error("{}"), "no error");
+  EXPECT_EQ(config_error(R"({"model": {"width": -3}})"), "t.json: error: /model/width: expected an integer in [1, 65536], got -3");
+  EXPECT_EQ(config_error(R"({"model": {"depth": 3}})").substr(0, 47), "t.json: error: /model/depth: unknown key, expec");
+  EXPECT_EQ(config_error(R"({"optimizer": {"kind": "rmsprop"}})"), "t.json: error: /optimizer/kind: expected one of adam, sgd, got \"rmsprop\"");
+  EXPECT_EQ(config_error(R"({"loss": {"joint_weights": [1, 2]}})"),
+            "t.json: error: /loss/joint_weights: expected 16 weights (one per non-waist joint), got 2");
+  EXPECT_EQ(config_error(R"({"batch_size": "big"})"), "t.json: error: /batch_size: expected an integer, got \"big\"");
+  EXPECT_EQ(config_error(R"({"cross_validation": {"folds": 1}})"), "t.json: error: /cross_validation/folds: expected an integer in [2, 1000], got 1");
+  EXPECT_EQ(config_error(R"({"model": []})"), "t.json: error: /model: expected an object, got []");
+  // The reference config lists every key with a description, and reads back to the defaults.
+  ConfigReference ref;
+  TrainConfig::from_json(nullptr, "defaults", &ref);
+  EXPECT_GE(ref.entries.size(), 30u);
+  for (const auto& e : ref.entries) EXPECT_FALSE(e.description.empty()) << e.path;
+  const nlohmann::json d = ref.defaults();
+  EXPECT_EQ(TrainConfig::from_json(&d, "d.json").resolved, TrainConfig::from_json(nullptr, "-").resolved);
+}
+
+TEST(Folds, AreDisjointCoverTheDataKeepGroupsAndBalance) {
+  std::vector<std::int64_t> groups;
+  for (int g = 0; g < 50; ++g)
+    for (int i = 0; i < 10 + (g * 7) % 23; ++i) groups.push_back(g);
+  const std::vector<int> fold = assign_folds(groups, 10, 5);
+  ASSERT_EQ(fold.size(), groups.size());
+  std::vector<long> count(10, 0);
+  std::map<std::int64_t, int> fold_of_group;
+  for (std::size_t i = 0; i < groups.size(); ++i) {
+    ASSERT_GE(fold[i], 0);
+    ASSERT_LT(fold[i], 10);
+    ++count[static_cast<std::size_t>(fold[i])];
+    const auto [it, inserted] = fold_of_group.emplace(groups[i], fold[i]);
+    EXPECT_EQ(it->second, fold[i]) << "group " << groups[i] << " straddles folds";
+  }
+  const auto [lo, hi] = std::minmax_element(count.begin(), count.end());
+  EXPECT_LE(*hi - *lo, 33) << "folds within one group's size of each other";
+  EXPECT_EQ(assign_folds(groups, 10, 5), fold) << "seeded";
+  EXPECT_NE(assign_folds(groups, 10, 6), fold);
+}
+
+TEST(ModelFile, SaveThenLoadGivesIdenticalOutputsAndChecksVersions) {
+  const std::string dir = test::temp_dir("model");
+  nn::ModelSpec spec;
+  spec.width = 24;
+  spec.blocks = 2;
+  spec.seed = 9;
+  ModelFile m;
+  m.spec = spec;
+  m.model = nn::build_model(spec);
+  nn::Matrix x = nn::Matrix::Random(112, 50), y = nn::Matrix::Random(112, 50) * 3.0f;
+  nn::fit_zscore(m.model, x, y);
+  m.metrics = {{1, 0.5, 0.4, 1e-3, 1.0}};
+  m.training = {{"seed", 9}};
+  save_model(dir + "/m.h5", m);
+  const ModelFile back = load_model(dir + "/m.h5");
+  nn::Workspace w1, w2;
+  const nn::Matrix a = nn::forward(m.model, x, w1);
+  const nn::Matrix b = nn::forward(back.model, x, w2);
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f);
+  ASSERT_EQ(back.metrics.size(), 1u);
+  EXPECT_EQ(back.training["seed"], 9);
+  {
+    h5::File f = h5::File::create(dir + "/v2.h5");
+    f.set_attribute("/", "format", std::string("posemend-model"));
+    f.set_attribute("/", "format_version", static_cast<std::int64_t>(2));
+  }
+  try {
+    load_model(dir + "/v2.h5");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir + "/v2.h5: error: model format version 2 is not supported; this build reads version 1");
+  }
+  std::ofstream(dir + "/text.h5") << "not hdf5";
+  EXPECT_THROW(load_model(dir + "/text.h5"), InputError);
+  fs::remove_all(dir);
+}
+
+TEST(Train, WritesItsOutputsLearnsAndIsDeterministicOnOneThread) {
+  const std::string dir = test::temp_dir("train");
+  const std::string data = synthetic_prepared(dir);
+  const TrainConfig c = tiny_config(R"({"epochs": 6})");
+  const TrainSummary s = train_model(c, data, dir + "/a", false, false);
+  ASSERT_EQ(s.folds.size(), 2u);
+  for (const char* f : {"model.h5", "metrics.csv", "cv.json", "config.json", "train.log"}) EXPECT_TRUE(fs::exists(dir + "/a/" + f)) << f;
+  EXPECT_FALSE(fs::exists(dir + "/a/checkpoint.h5"));
+  const ModelFile m = load_model(dir + "/a/model.h5");
+  ASSERT_FALSE(m.metrics.empty());
+  EXPECT_LT(m.metrics.back().train_loss, m.metrics.front().train_loss) << "the loss falls";
+  EXPECT_EQ(m.training["data_hash"], file_hash(data));
+  // Same config, same seed, one thread: bit-identical weights.
+  train_model(c, data, dir + "/b", false, false);
+  EXPECT_EQ(load_model(dir + "/b/model.h5").model.params, m.model.params);
+  fs::remove_all(dir);
+}
+
+TEST(Train, ResumesAfterAnInterruptionToTheSameWeights) {
+  const std::string dir = test::temp_dir("resume");
+  const std::string data = synthetic_prepared(dir);
+  const TrainConfig c = tiny_config();
+  train_model(c, data, dir + "/straight", false, false);
+  g_stop_after_batches.store(25);  // in the middle of fold 1's third epoch
+  const TrainSummary cut = train_model(c, data, dir + "/cut", false, false);
+  EXPECT_TRUE(cut.interrupted);
+  EXPECT_TRUE(fs::exists(dir + "/cut/checkpoint.h5"));
+  EXPECT_FALSE(fs::exists(dir + "/cut/model.h5"));
+  // A new run into the same folder must not silently overwrite it.
+  EXPECT_THROW(train_model(c, data, dir + "/cut", false, false), InputError);
+  const TrainSummary resumed = train_model(c, data, dir + "/cut", true, false);
+  EXPECT_FALSE(resumed.interrupted);
+  EXPECT_EQ(load_model(dir + "/cut/model.h5").model.params, load_model(dir + "/straight/model.h5").model.params);
+  fs::remove_all(dir);
+}
+
+TEST(Train, StopsClearlyWhenTheLossDivergesAndKeepsTheCheckpoint) {
+  const std::string dir = test::temp_dir("diverge");
+  const std::string data = synthetic_prepared(dir);
+  const TrainConfig c = tiny_config(R"({"optimizer": {"kind": "sgd", "lr": 5.0, "momentum": 0.99}, "loss": {"kind": "mse"}, "epochs": 8})");
+  try {
+    train_model(c, data, dir + "/run", false, false);
+    FAIL() << "expected the run to stop";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the run diverged; the last good checkpoint is kept"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::exists(dir + "/run/checkpoint.h5"));
+  fs::remove_all(dir);
+}

@@ -1,0 +1,30 @@
+// The prepared training file (train/prepare.h) as training reads it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace posemend {
+
+struct TrainingData {
+  std::string path, hash;               // hash: FNV-1a 64 of the file
+  long rows = 0;
+  double fps = 0;
+  std::string alignment, scale_mode;    // pipeline settings the features were made with
+  std::vector<float> clean;             // rows x 112
+  std::vector<float> occlusions, displacements, both;  // rows x 112 each, loaded on request
+  std::vector<std::int32_t> sequence, subject;         // per row
+  std::vector<std::uint8_t> test;       // per row: 1 = test row of the chosen split
+  std::vector<std::string> sequence_names;
+  std::string split;                    // "subject" or "random_frames"
+
+  const float* row(const std::vector<float>& v, long r) const { return v.data() + static_cast<std::size_t>(r) * 112; }
+};
+
+// Reads the file. `variants` lists the corrupted variants to load ("occlusions",
+// "displacements", "both"); `split` is "subject", "random_frames" or "" (the file's default).
+// Throws InputError naming the file and the object for a missing or malformed part.
+TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split);
+
+}  // namespace posemend

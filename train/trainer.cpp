@@ -1,0 +1,616 @@
+#include "train/trainer.h"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdarg>
+#include <cstring>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+
+#include "infer/h5.h"
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+#include "mocap/noise.h"
+#include "mocap/pose_csv.h"
+#include "nn/train_step.h"
+#include "train/folds.h"
+
+#ifndef POSEMEND_GIT_REVISION
+#define POSEMEND_GIT_REVISION "unknown"
+#endif
+
+namespace posemend {
+
+std::atomic<bool> g_stop_requested{false};
+std::atomic<long> g_stop_after_batches{-1};
+
+namespace {
+// A float default as the short decimal it was written as (0.001, not 0.0010000000474974513).
+double dflt(float f) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.7g", static_cast<double>(f));
+  return std::strtod(buf, nullptr);
+}
+}  // namespace
+
+TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
+  TrainConfig c;
+  ConfigReference local;
+  ConfigReference* ref = reference != nullptr ? reference : &local;
+  const std::size_t first_entry = ref->entries.size();
+  ConfigNode root(j, file, "", ref);
+  {
+    ConfigNode m = root.child("model");
+    c.model = read_model_spec(m);
+    m.finish();
+  }
+  {
+    ConfigNode o = root.child("optimizer");
+    c.optimizer = o.choice("kind", c.optimizer, {"adam", "sgd"}, "optimiser");
+    c.lr = static_cast<float>(o.number("lr", dflt(c.lr), "base learning rate", 1e-9, 10));
+    c.adam.beta1 = static_cast<float>(o.number("beta1", dflt(c.adam.beta1), "Adam: first-moment decay", 0, 0.999999));
+    c.adam.beta2 = static_cast<float>(o.number("beta2", dflt(c.adam.beta2), "Adam: second-moment decay", 0, 0.999999999));
+    c.adam.eps = static_cast<float>(o.number("eps", dflt(c.adam.eps), "Adam: denominator epsilon", 1e-12, 1));
+    const float wd = static_cast<float>(o.number("weight_decay", 0.0, "decoupled (Adam) or L2 (SGD) weight decay", 0, 1));
+    c.adam.weight_decay = wd;
+    c.sgd.weight_decay = wd;
+    c.sgd.momentum = static_cast<float>(o.number("momentum", dflt(c.sgd.momentum), "SGD: momentum", 0, 0.9999));
+    o.finish();
+  }
+  {
+    ConfigNode s = root.child("schedule");
+    c.schedule = s.choice("kind", c.schedule, {"constant", "step", "cosine", "plateau"}, "learning-rate schedule");
+    c.step_epochs = static_cast<int>(s.integer("step_epochs", c.step_epochs, "step: epochs between decays", 1, 100000));
+    c.gamma = static_cast<float>(s.number("gamma", dflt(c.gamma), "step: decay factor", 1e-6, 1));
+    c.min_lr = static_cast<float>(s.number("min_lr", dflt(c.min_lr), "cosine and plateau: lowest learning rate", 0, 10));
+    c.plateau_patience = static_cast<int>(s.integer("patience", c.plateau_patience, "plateau: epochs without improvement before a decay", 0, 100000));
+    c.plateau_factor = static_cast<float>(s.number("factor", dflt(c.plateau_factor), "plateau: decay factor", 1e-6, 1));
+    s.finish();
+  }
+  {
+    ConfigNode l = root.child("loss");
+    const std::string k = l.choice("kind", "mae", {"mae", "mse", "huber"}, "training loss (MAE is the paper's metric)");
+    c.loss.kind = k == "mae" ? nn::LossKind::mae : k == "mse" ? nn::LossKind::mse : nn::LossKind::huber;
+    c.loss.huber_delta = static_cast<float>(l.number("huber_delta", dflt(c.loss.huber_delta), "huber: threshold", 1e-9, 1e9));
+    c.joint_weights = l.numbers("joint_weights", {}, "empty, or 16 per-joint weights (torso .. right_ankle) on the loss");
+    if (!c.joint_weights.empty() && c.joint_weights.size() != kFeatureJointCount)
+      l.fail("joint_weights", "expected 16 weights (one per non-waist joint), got " + std::to_string(c.joint_weights.size()));
+    for (double w : c.joint_weights)
+      if (!(w >= 0) || !std::isfinite(w)) l.fail("joint_weights", "weights must be finite and >= 0");
+    l.finish();
+    if (!c.joint_weights.empty()) {
+      c.loss.feature_weights.resize(kFeatureCount);
+      for (int i = 0; i < kFeatureCount; ++i)
+        c.loss.feature_weights[i] = static_cast<float>(c.joint_weights[static_cast<std::size_t>(i / kFeaturesPerJoint)]);
+    }
+  }
+  c.batch_size = static_cast<int>(root.integer("batch_size", c.batch_size, "mini-batch size", 1, 1 << 20));
+  c.epochs = static_cast<int>(root.integer("epochs", c.epochs, "most epochs per run", 1, 1000000));
+  {
+    ConfigNode e = root.child("early_stopping");
+    c.patience = static_cast<int>(e.integer("patience", c.patience, "epochs without a validation improvement before stopping (0: off)", 0, 1000000));
+    c.min_delta = e.number("min_delta", c.min_delta, "smallest validation MAE decrease that counts as an improvement", 0, 1e9);
+    e.finish();
+  }
+  c.seed = static_cast<std::uint64_t>(root.integer("seed", static_cast<long>(c.seed), "seed of initialisation and shuffling", 0));
+  c.threads = static_cast<int>(root.integer("threads", c.threads, "OpenMP threads (0: all cores); one thread gives bit-identical runs", 0, 1024));
+  {
+    ConfigNode d = root.child("data");
+    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix"},
+                       "training input variant against the clean target (mix: a random variant per row and epoch)");
+    c.split = d.choice("split", "", {"", "subject", "random_frames"}, "train/test split (empty: the data file's default)");
+    d.finish();
+  }
+  {
+    ConfigNode v = root.child("cross_validation");
+    c.folds = static_cast<int>(v.integer("folds", c.folds, "k folds over the training split (each validates on ~1/k)", 2, 1000));
+    c.group = v.choice("group", c.group, {"trial", "subject", "frame"},
+                       "what a fold keeps together (frame: the paper's, leaks neighbouring frames)");
+    c.final_model = v.choice("final", c.final_model, {"retrain", "best-fold"},
+                             "final model: retrained on the whole training split for the folds' mean best epoch, or the best fold's");
+    v.finish();
+  }
+  c.explode_factor = root.number("explode_factor", c.explode_factor, "stop when an epoch's training loss exceeds this multiple of the first's", 1, 1e12);
+  root.finish();
+  // The resolved config: every default, overlaid with what the file says.
+  nlohmann::json resolved = ref->defaults(first_entry);
+  if (j != nullptr) resolved.merge_patch(*j);
+  c.resolved = std::move(resolved);
+  return c;
+}
+
+namespace {
+
+// ---- output: a log that goes to stdout and train.log ----
+class Log {
+ public:
+  explicit Log(const std::string& path) : file_(path, std::ios::app) {}
+  void line(const std::string& s) {
+    std::printf("%s\n", s.c_str());
+    std::fflush(stdout);
+    file_ << s << '\n';
+    file_.flush();
+  }
+
+ private:
+  std::ofstream file_;
+};
+
+std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
+std::string fmt(const char* f, ...) {
+  char buf[1024];
+  va_list ap;
+  va_start(ap, f);
+  std::vsnprintf(buf, sizeof buf, f, ap);
+  va_end(ap);
+  return buf;
+}
+
+std::string duration_text(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const long t = std::lround(s);
+  if (t >= 3600) return fmt("%ldh%02ldm", t / 3600, (t / 60) % 60);
+  if (t >= 60) return fmt("%ldm%02lds", t / 60, t % 60);
+  return fmt("%lds", t);
+}
+
+// ---- the schedule, rebuilt from the config and replayed from the history on resume ----
+nn::LrSchedule make_schedule(const TrainConfig& c, int epochs) {
+  if (c.schedule == "step") return nn::StepLr{c.lr, c.step_epochs, c.gamma};
+  if (c.schedule == "cosine") return nn::CosineLr{c.lr, c.min_lr, epochs};
+  if (c.schedule == "plateau") {
+    nn::PlateauLr p;
+    p.base = c.lr;
+    p.patience = c.plateau_patience;
+    p.factor = c.plateau_factor;
+    p.min_lr = c.min_lr;
+    return p;
+  }
+  return nn::ConstantLr{c.lr};
+}
+
+nn::Optimizer make_optimizer(const TrainConfig& c, nn::Index n) {
+  if (c.optimizer == "sgd") return nn::Sgd(n, c.sgd);
+  return nn::Adam(n, c.adam);
+}
+
+// ---- the state of a run, saved after every epoch ----
+struct RunState {
+  std::string stage;                 // "fold" or "final"
+  int fold = 0;
+  int epoch = 0;                     // epochs completed
+  int best_epoch = 0;
+  double best_val = std::numeric_limits<double>::infinity();
+  int bad_epochs = 0;
+  std::vector<EpochMetrics> metrics;
+  nn::Vector params, best_params, m, v;
+  std::int64_t steps = 0;
+  std::vector<FoldResult> folds_done;
+  double first_train_loss = 0;
+};
+
+void save_checkpoint(const std::string& path, const RunState& s, const std::string& config_dump) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  try {
+    h5::File f = h5::File::create(tmp);
+    nlohmann::json st = {{"stage", s.stage},       {"fold", s.fold},           {"epoch", s.epoch},   {"best_epoch", s.best_epoch},
+                         {"best_val", std::isfinite(s.best_val) ? s.best_val : -1.0}, {"bad_epochs", s.bad_epochs},
+                         {"steps", s.steps},       {"first_train_loss", s.first_train_loss}, {"config", config_dump}};
+    nlohmann::json metrics = nlohmann::json::array();
+    for (const auto& e : s.metrics) metrics.push_back({e.epoch, e.train_loss, std::isfinite(e.val_loss) ? e.val_loss : -1.0, e.lr, e.seconds});
+    st["metrics"] = metrics;
+    nlohmann::json folds = nlohmann::json::array();
+    for (const auto& r : s.folds_done) folds.push_back({r.fold, r.train_rows, r.val_rows, r.best_epoch, r.best_val_mae, r.seconds});
+    st["folds_done"] = folds;
+    f.set_attribute("/", "format", std::string("posemend-checkpoint"));
+    f.set_attribute("/", "state", st.dump());
+    auto vec = [](const nn::Vector& x) { return std::vector<float>(x.data(), x.data() + x.size()); };
+    f.write("/params", vec(s.params), {static_cast<hsize_t>(s.params.size())});
+    f.write("/best_params", vec(s.best_params), {static_cast<hsize_t>(s.best_params.size())});
+    f.write("/m", vec(s.m), {static_cast<hsize_t>(s.m.size())});
+    f.write("/v", vec(s.v), {static_cast<hsize_t>(s.v.size())});
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+RunState load_checkpoint(const std::string& path, const std::string& config_dump) {
+  const h5::File f = h5::File::open_read(path);
+  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-checkpoint")
+    throw InputError({path, 0, 0}, "not a posemend checkpoint");
+  const nlohmann::json st = nlohmann::json::parse(f.string_attribute("/", "state"));
+  if (st["config"].get<std::string>() != config_dump)
+    throw InputError({path, 0, 0}, "the checkpoint was made with another config; resume with the same config and data (or start afresh)");
+  RunState s;
+  s.stage = st["stage"];
+  s.fold = st["fold"];
+  s.epoch = st["epoch"];
+  s.best_epoch = st["best_epoch"];
+  s.best_val = st["best_val"].get<double>() < 0 ? std::numeric_limits<double>::infinity() : st["best_val"].get<double>();
+  s.bad_epochs = st["bad_epochs"];
+  s.steps = st["steps"];
+  s.first_train_loss = st["first_train_loss"];
+  for (const auto& e : st["metrics"])
+    s.metrics.push_back({e[0].get<int>(), e[1].get<double>(), e[2].get<double>() < 0 ? std::nan("") : e[2].get<double>(), e[3].get<double>(), e[4].get<double>()});
+  for (const auto& r : st["folds_done"])
+    s.folds_done.push_back({r[0].get<int>(), r[1].get<long>(), r[2].get<long>(), r[3].get<int>(), r[4].get<double>(), r[5].get<double>()});
+  auto vec = [&](const char* name) {
+    const auto x = f.read_float(name);
+    return nn::Vector(Eigen::Map<const nn::Vector>(x.data(), static_cast<nn::Index>(x.size())));
+  };
+  s.params = vec("/params");
+  s.best_params = vec("/best_params");
+  s.m = vec("/m");
+  s.v = vec("/v");
+  return s;
+}
+
+// ---- one training run (a fold, or the final model) ----
+struct Rows {
+  std::vector<std::int64_t> train, val;
+};
+
+const std::vector<float>& input_variant(const TrainingData& d, const std::string& input, std::int64_t row, int epoch,
+                                        std::uint64_t seed) {
+  if (input == "occlusions") return d.occlusions;
+  if (input == "displacements") return d.displacements;
+  if (input == "both") return d.both;
+  noise_rng::Generator g(noise_rng::key(seed, static_cast<std::uint64_t>(row), 77, static_cast<std::uint64_t>(epoch)));
+  const auto k = g.below(3);
+  return k == 0 ? d.occlusions : k == 1 ? d.displacements : d.both;
+}
+
+void gather(const TrainingData& d, const std::vector<float>& source, const std::int64_t* rows, nn::Index n, nn::Matrix& out) {
+  out.resize(kFeatureCount, n);
+  for (nn::Index c = 0; c < n; ++c) std::memcpy(out.col(c).data(), d.row(source, rows[c]), sizeof(float) * kFeatureCount);
+}
+
+double validation_mae(const nn::Model& model, nn::Workspace& ws, const TrainingData& d, const std::string& input,
+                      const std::vector<std::int64_t>& rows, std::uint64_t seed) {
+  if (rows.empty()) return std::nan("");
+  nn::LossSpec mae;
+  double sum = 0;
+  const nn::Index chunk = 4096;
+  nn::Matrix in, target;
+  for (std::size_t first = 0; first < rows.size(); first += chunk) {
+    const auto n = static_cast<nn::Index>(std::min<std::size_t>(chunk, rows.size() - first));
+    // Validation uses a fixed variant choice (epoch 0) so that epochs are comparable.
+    in.resize(kFeatureCount, n);
+    for (nn::Index c = 0; c < n; ++c) {
+      const std::int64_t r = rows[first + static_cast<std::size_t>(c)];
+      std::memcpy(in.col(c).data(), d.row(input_variant(d, input, r, 0, seed), r), sizeof(float) * kFeatureCount);
+    }
+    gather(d, d.clean, rows.data() + first, n, target);
+    sum += nn::evaluate(model, ws, mae, in, target) * static_cast<double>(n);
+  }
+  return sum / static_cast<double>(rows.size());
+}
+
+struct Progress {
+  bool enabled = false, tty = false;
+  std::string label;
+  void update(long done, long total, double elapsed, double samples_per_s) {
+    if (!enabled || !tty) return;
+    const int width = 30;
+    const int filled = total > 0 ? static_cast<int>(width * done / total) : 0;
+    const double eta = samples_per_s > 0 ? static_cast<double>(total - done) / samples_per_s : -1;
+    std::fprintf(stderr, "\r%s [%s%s] %3d%% %8.0f samples/s  %s elapsed, ETA %s   ", label.c_str(), std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                 std::string(static_cast<std::size_t>(width - filled), '.').c_str(), total > 0 ? static_cast<int>(100 * done / total) : 0,
+                 samples_per_s, duration_text(elapsed).c_str(), duration_text(eta).c_str());
+    std::fflush(stderr);
+  }
+  void clear() {
+    if (enabled && tty) std::fprintf(stderr, "\r%*s\r", 110, "");
+  }
+};
+
+struct RunOutcome {
+  nn::Model model;       // the best weights (or the last, when there is no validation)
+  RunState state;
+  bool interrupted = false;
+};
+
+// Trains one run; resumes from `state` when it is not fresh. Saves a checkpoint after every
+// epoch (and on interruption). Returns with the best model.
+RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, int max_epochs, RunState state,
+               const std::string& checkpoint, const std::string& config_dump, Log& log, Progress& progress) {
+  RunOutcome out;
+  nn::ModelSpec spec = c.model;
+  spec.seed = c.seed + static_cast<std::uint64_t>(state.stage == "final" ? 1000 : state.fold);
+  nn::Model model = nn::build_model(spec);
+  {
+    // z-score statistics from this run's training rows (inputs: the training variant).
+    nn::Matrix in, target;
+    in.resize(kFeatureCount, static_cast<nn::Index>(rows.train.size()));
+    for (std::size_t i = 0; i < rows.train.size(); ++i)
+      std::memcpy(in.col(static_cast<nn::Index>(i)).data(), d.row(input_variant(d, c.input, rows.train[i], 0, c.seed), rows.train[i]),
+                  sizeof(float) * kFeatureCount);
+    gather(d, d.clean, rows.train.data(), static_cast<nn::Index>(rows.train.size()), target);
+    if (spec.zscore) nn::fit_zscore(model, in, target);
+  }
+  nn::Optimizer opt = make_optimizer(c, model.parameter_count());
+  if (state.epoch > 0) {
+    model.params = state.params;
+    std::visit([&](auto& o) {
+      using T = std::decay_t<decltype(o)>;
+      if constexpr (std::is_same_v<T, nn::Adam>) o.restore(state.m, state.v, state.steps);
+      else o.restore(state.m, state.steps);
+    }, opt);
+  } else {
+    state.best_params = model.params;
+    state.params = model.params;
+    save_checkpoint(checkpoint, state, config_dump);  // a good state to fall back on from the start
+  }
+  nn::LrSchedule schedule = make_schedule(c, max_epochs);
+  double last_val = std::nan("");
+  for (const auto& e : state.metrics) {  // replay the schedule's state
+    nn::learning_rate(schedule, e.epoch - 1, last_val);
+    last_val = e.val_loss;
+  }
+  nn::Workspace ws;
+  nn::Matrix in, target;
+  const auto n_train = static_cast<std::int64_t>(rows.train.size());
+  const std::int64_t batches = (n_train + c.batch_size - 1) / c.batch_size;
+  const auto t_run = std::chrono::steady_clock::now();
+  for (int epoch = state.epoch; epoch < max_epochs; ++epoch) {
+    const float lr = nn::learning_rate(schedule, epoch, last_val);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto perm = seeded_permutation(n_train, c.seed, (static_cast<std::uint64_t>(state.fold + 1) << 32) ^
+                                                              static_cast<std::uint64_t>(epoch) ^ (state.stage == "final" ? 0xf1ULL << 48 : 0));
+    std::vector<std::int64_t> batch_rows(static_cast<std::size_t>(c.batch_size));
+    double loss_sum = 0;
+    for (std::int64_t b = 0; b < batches; ++b) {
+      const std::int64_t first = b * c.batch_size;
+      const auto n = static_cast<nn::Index>(std::min<std::int64_t>(c.batch_size, n_train - first));
+      in.resize(kFeatureCount, n);
+      for (nn::Index k = 0; k < n; ++k) {
+        const std::int64_t r = rows.train[static_cast<std::size_t>(perm[static_cast<std::size_t>(first + k)])];
+        batch_rows[static_cast<std::size_t>(k)] = r;
+        std::memcpy(in.col(k).data(), d.row(input_variant(d, c.input, r, epoch, c.seed), r), sizeof(float) * kFeatureCount);
+      }
+      gather(d, d.clean, batch_rows.data(), n, target);
+      loss_sum += nn::train_step(model, ws, opt, c.loss, in, target, lr) * static_cast<double>(n);
+      if ((b & 15) == 0) {
+        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        progress.update(first + n, n_train, el, el > 0 ? static_cast<double>(first + n) / el : 0);
+      }
+      if (g_stop_after_batches.load() >= 0 && g_stop_after_batches.fetch_sub(1) == 0) g_stop_requested.store(true);
+      if (g_stop_requested.load()) {
+        g_stop_requested.store(false);
+        g_stop_after_batches.store(-1);
+        // Interrupted: keep the state at the start of this epoch (the epoch is redone on resume).
+        progress.clear();
+        save_checkpoint(checkpoint, state, config_dump);
+        log.line(fmt("interrupted in epoch %d: checkpoint saved (%s); continue with --resume", epoch + 1, checkpoint.c_str()));
+        out.interrupted = true;
+        out.state = state;
+        return out;
+      }
+    }
+    const double train_loss = loss_sum / static_cast<double>(n_train);
+    const double val = validation_mae(model, ws, d, c.input, rows.val, c.seed);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    progress.clear();
+    if (!std::isfinite(train_loss) || (state.first_train_loss > 0 && train_loss > c.explode_factor * state.first_train_loss)) {
+      throw std::runtime_error(fmt("%s%d, epoch %d: training loss %s (first epoch %.6g): the run diverged; the last good checkpoint "
+                                   "is kept in %s (lower the learning rate and --resume, or start afresh)",
+                                   state.stage == "final" ? "final model" : "fold ", state.stage == "final" ? 0 : state.fold + 1,
+                                   epoch + 1, std::isfinite(train_loss) ? fmt("%.6g exploded", train_loss).c_str() : "is not a number",
+                                   state.first_train_loss, checkpoint.c_str()));
+    }
+    if (epoch == 0) state.first_train_loss = train_loss;
+    state.metrics.push_back({epoch + 1, train_loss, val, lr, secs});
+    last_val = val;
+    bool stop = false;
+    if (std::isfinite(val)) {
+      if (val < state.best_val - c.min_delta) {
+        state.best_val = val;
+        state.best_epoch = epoch + 1;
+        state.best_params = model.params;
+        state.bad_epochs = 0;
+      } else if (c.patience > 0 && ++state.bad_epochs >= c.patience) {
+        stop = true;
+      }
+    } else {
+      state.best_params = model.params;
+      state.best_epoch = epoch + 1;
+    }
+    log.line(fmt("  %s epoch %3d/%d  train %.5f  val %s  lr %.2e  %.1fs  %.0f samples/s%s", progress.label.c_str(), epoch + 1, max_epochs,
+                 train_loss, std::isfinite(val) ? fmt("%.5f", val).c_str() : "-", static_cast<double>(lr), secs,
+                 static_cast<double>(n_train) / secs, stop ? "  (early stop)" : ""));
+    state.epoch = epoch + 1;
+    state.params = model.params;
+    std::visit([&](auto& o) {
+      using T = std::decay_t<decltype(o)>;
+      if constexpr (std::is_same_v<T, nn::Adam>) {
+        state.m = o.first_moment();
+        state.v = o.second_moment();
+      } else {
+        state.m = o.momentum_buffer();
+        state.v = nn::Vector();
+      }
+      state.steps = o.steps();
+    }, opt);
+    save_checkpoint(checkpoint, state, config_dump);
+    if (stop) break;
+  }
+  (void)t_run;
+  model.params = state.best_params;
+  out.model = std::move(model);
+  out.state = std::move(state);
+  return out;
+}
+
+void write_metrics_csv(const std::string& path, const std::vector<std::pair<std::string, std::vector<EpochMetrics>>>& runs) {
+  std::string s = "run,epoch,train_loss,val_loss,lr,seconds\n";
+  for (const auto& [name, ms] : runs)
+    for (const auto& e : ms)
+      s += fmt("%s,%d,%.8g,%s,%.6g,%.4f\n", name.c_str(), e.epoch, e.train_loss, std::isfinite(e.val_loss) ? fmt("%.8g", e.val_loss).c_str() : "",
+               e.lr, e.seconds);
+  write_file_atomically(path, s);
+}
+
+}  // namespace
+
+TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
+  const auto t_start = std::chrono::steady_clock::now();
+  std::filesystem::create_directories(out_dir);
+  if (c.threads > 0) omp_set_num_threads(c.threads);
+  const std::string checkpoint = out_dir + "/checkpoint.h5";
+  if (!resume && std::filesystem::exists(checkpoint))
+    throw InputError({checkpoint, 0, 0}, "a checkpoint of an unfinished run is here: continue it with --resume, or remove it");
+  if (resume && !std::filesystem::exists(checkpoint)) throw InputError({checkpoint, 0, 0}, "--resume: no checkpoint to resume from");
+  Log log(out_dir + "/train.log");
+  std::vector<std::string> variants;
+  if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
+  else variants = {c.input};
+  const TrainingData d = read_training_data(data_path, variants, c.split);
+  const std::string config_dump = c.resolved.dump() + "|" + d.hash;
+  write_file_atomically(out_dir + "/config.json", c.resolved.dump(2) + "\n");
+
+  // Training rows and their fold groups.
+  std::vector<std::int64_t> train_rows, groups;
+  for (long r = 0; r < d.rows; ++r) {
+    if (d.test[static_cast<std::size_t>(r)] != 0) continue;
+    train_rows.push_back(r);
+    groups.push_back(c.group == "trial" ? d.sequence[static_cast<std::size_t>(r)] : c.group == "subject" ? d.subject[static_cast<std::size_t>(r)] : r);
+  }
+  if (train_rows.size() < static_cast<std::size_t>(c.folds) * 2)
+    throw InputError({data_path, 0, 0}, fmt("%zu training rows are too few for %d folds", train_rows.size(), c.folds));
+  const std::vector<int> fold_of = assign_folds(groups, c.folds, c.seed);
+
+  RunState state;
+  state.stage = "fold";
+  if (resume) {
+    state = load_checkpoint(checkpoint, config_dump);
+    log.line(fmt("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
+  } else {
+    log.line(fmt("posemend train: %s, %ld rows (%zu training, split %s), input %s, %d folds grouped by %s", data_path.c_str(), d.rows,
+                 train_rows.size(), d.split.c_str(), c.input.c_str(), c.folds, c.group.c_str()));
+  }
+  Progress progress;
+  progress.enabled = progress_on;
+  progress.tty = ::isatty(2) != 0;
+  TrainSummary summary;
+  std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
+  for (const auto& f : state.folds_done) (void)f;
+
+  // Folds.
+  for (int k = state.stage == "fold" ? state.fold : c.folds; k < c.folds; ++k) {
+    Rows rows;
+    for (std::size_t i = 0; i < train_rows.size(); ++i) (fold_of[i] == k ? rows.val : rows.train).push_back(train_rows[i]);
+    if (state.stage != "fold" || state.fold != k) {
+      RunState fresh;
+      fresh.stage = "fold";
+      fresh.fold = k;
+      fresh.folds_done = state.folds_done;
+      state = fresh;
+    }
+    progress.label = fmt("fold %d/%d", k + 1, c.folds);
+    const auto t0 = std::chrono::steady_clock::now();
+    RunOutcome o = run(c, d, rows, c.epochs, state, checkpoint, config_dump, log, progress);
+    if (o.interrupted) {
+      summary.interrupted = true;
+      return summary;
+    }
+    FoldResult r{k, static_cast<long>(rows.train.size()), static_cast<long>(rows.val.size()), o.state.best_epoch, o.state.best_val,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+    log.line(fmt("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
+                 r.best_epoch, r.train_rows, r.val_rows));
+    state = o.state;
+    state.folds_done.push_back(r);
+    all_metrics.emplace_back(fmt("fold%d", k + 1), o.state.metrics);
+    if (c.final_model == "best-fold") {
+      // Keep the best fold's model so far in the out folder (written at the end).
+      const bool best = std::all_of(state.folds_done.begin(), state.folds_done.end() - 1,
+                                    [&](const FoldResult& x) { return r.best_val_mae <= x.best_val_mae; });
+      if (best) {
+        ModelFile mf;
+        mf.spec = c.model;
+        mf.model = o.model;
+        mf.metrics = o.state.metrics;
+        save_model(out_dir + "/best_fold.h5", mf);
+      }
+    }
+  }
+  summary.folds = state.folds_done;
+  double mean = 0, var = 0;
+  for (const auto& r : summary.folds) mean += r.best_val_mae;
+  mean /= static_cast<double>(summary.folds.size());
+  for (const auto& r : summary.folds) var += (r.best_val_mae - mean) * (r.best_val_mae - mean);
+  summary.cv_mean = mean;
+  summary.cv_std = summary.folds.size() > 1 ? std::sqrt(var / static_cast<double>(summary.folds.size() - 1)) : 0.0;
+  log.line(fmt("cross-validation: validation MAE %.5f +- %.5f over %zu folds", summary.cv_mean, summary.cv_std, summary.folds.size()));
+
+  // Final model.
+  ModelFile mf;
+  mf.spec = c.model;
+  if (c.final_model == "retrain") {
+    double epochs = 0;
+    for (const auto& r : summary.folds) epochs += r.best_epoch;
+    summary.final_epochs = std::max(1, static_cast<int>(std::lround(epochs / static_cast<double>(summary.folds.size()))));
+    if (state.stage != "final") {
+      RunState fresh;
+      fresh.stage = "final";
+      fresh.fold = c.folds;
+      fresh.folds_done = state.folds_done;
+      state = fresh;
+    }
+    Rows rows;
+    rows.train = train_rows;
+    progress.label = "final";
+    log.line(fmt("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", train_rows.size(), summary.final_epochs));
+    RunOutcome o = run(c, d, rows, summary.final_epochs, state, checkpoint, config_dump, log, progress);
+    if (o.interrupted) {
+      summary.interrupted = true;
+      return summary;
+    }
+    mf.model = std::move(o.model);
+    mf.metrics = o.state.metrics;
+    all_metrics.emplace_back("final", o.state.metrics);
+  } else {
+    ModelFile best = load_model(out_dir + "/best_fold.h5");
+    mf.model = std::move(best.model);
+    mf.metrics = best.metrics;
+    std::filesystem::remove(out_dir + "/best_fold.h5");
+  }
+  // Metadata: the pipeline the features were made with, and how the model was trained.
+  std::string joints;
+  for (int j = 0; j < kJointCount; ++j) {
+    if (j > 0) joints += ',';
+    joints += kJointNames[static_cast<std::size_t>(j)];
+  }
+  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", joints}, {"feature_layout_version", kFeatureLayoutVersion},
+                 {"alignment", d.alignment}, {"scale", d.scale_mode}, {"fps", d.fps}};
+  std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash}, {"git_revision", POSEMEND_GIT_REVISION},
+                 {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std}, {"final", c.final_model}};
+  summary.model_path = out_dir + "/model.h5";
+  save_model(summary.model_path, mf);
+  write_metrics_csv(out_dir + "/metrics.csv", all_metrics);
+  nlohmann::json cv = {{"folds", nlohmann::json::array()}, {"mean_val_mae", summary.cv_mean}, {"std_val_mae", summary.cv_std},
+                       {"group", c.group}, {"k", c.folds}, {"final", c.final_model}, {"final_epochs", summary.final_epochs}};
+  for (const auto& r : summary.folds)
+    cv["folds"].push_back({{"fold", r.fold + 1}, {"train_rows", r.train_rows}, {"val_rows", r.val_rows}, {"best_epoch", r.best_epoch},
+                           {"best_val_mae", r.best_val_mae}, {"seconds", r.seconds}});
+  write_file_atomically(out_dir + "/cv.json", cv.dump(2) + "\n");
+  std::filesystem::remove(checkpoint);
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  log.line(fmt("wrote %s (%ld parameters) in %s", summary.model_path.c_str(), static_cast<long>(mf.model.parameter_count()),
+               duration_text(summary.seconds).c_str()));
+  return summary;
+}
+
+}  // namespace posemend

@@ -1,0 +1,78 @@
+// `posemend train`: a model from a JSON config on the prepared CMU file, with k-fold
+// cross-validation over the training split, early stopping, per-epoch atomic checkpoints and
+// resume, and a final model (retrained on the whole training split, or the best fold's).
+#pragma once
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "infer/json_config.h"
+#include "infer/model_file.h"
+#include "nn/loss.h"
+#include "nn/model.h"
+#include "nn/optim.h"
+#include "train/dataset.h"
+
+namespace posemend {
+
+struct TrainConfig {
+  nn::ModelSpec model;
+  std::string optimizer = "adam";        // adam | sgd
+  float lr = 1e-3f;
+  nn::AdamConfig adam;
+  nn::SgdConfig sgd;
+  std::string schedule = "constant";     // constant | step | cosine | plateau
+  int step_epochs = 10;
+  float gamma = 0.5f, min_lr = 1e-6f, plateau_factor = 0.5f;
+  int plateau_patience = 5;
+  nn::LossSpec loss;
+  std::vector<double> joint_weights;     // empty or 16 (one per feature joint)
+  int batch_size = 256;
+  int epochs = 100;
+  int patience = 10;                     // early stopping; 0 = off
+  double min_delta = 0.0;
+  std::uint64_t seed = 1;
+  int threads = 0;                       // 0 = all cores
+  std::string input = "both";            // occlusions | displacements | both | mix
+  std::string split;                     // "" = the data file's default
+  int folds = 10;
+  std::string group = "trial";           // trial | subject | frame
+  std::string final_model = "retrain";   // retrain | best-fold
+  double explode_factor = 100.0;         // stop when a loss exceeds this x the first epoch's
+  nlohmann::json resolved;
+
+  static TrainConfig from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference = nullptr);
+};
+
+struct FoldResult {
+  int fold = 0;
+  long train_rows = 0, val_rows = 0;
+  int best_epoch = 0;
+  double best_val_mae = 0;
+  double seconds = 0;
+};
+
+struct TrainSummary {
+  std::vector<FoldResult> folds;
+  double cv_mean = 0, cv_std = 0;
+  int final_epochs = 0;
+  std::string model_path;
+  bool interrupted = false;
+  double seconds = 0;
+};
+
+// Set by a SIGINT handler: the trainer saves a checkpoint at the next batch and returns with
+// `interrupted`.
+extern std::atomic<bool> g_stop_requested;
+// For tests of interruption: when >= 0, requests a stop after this many more batches.
+extern std::atomic<long> g_stop_after_batches;
+
+// Trains into `out_dir` (created if needed): model.h5, metrics.csv, cv.json, config.json,
+// train.log, checkpoint.h5 (removed when done). With `resume`, continues from checkpoint.h5.
+// Throws InputError for bad data and std::runtime_error when the loss turns NaN or explodes
+// (the last good checkpoint is kept).
+TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
+                         bool progress);
+
+}  // namespace posemend
