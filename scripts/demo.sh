@@ -2,7 +2,8 @@
 # The main job end to end: set-up, build, then on the data it finds:
 #   1. convert every CMU trial to Kinect17 CSV and summarise it;
 #   2. prepare the training file (clean + corrupted features) and print the corruption figures;
-#   3. inspect the real Kinect recordings' occlusions (when present).
+#   3. train a denoiser with the fast config (3-fold cross-validation, then the final model);
+#   4. inspect the real Kinect recordings' occlusions (when present).
 # Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
 #   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
 #   OUT_DIR to out/demo.
@@ -26,9 +27,13 @@ $pm convert --cmu "$cmu" --out-dir "$out/csv" --fps 30
 echo
 echo "== 2. prepare: the training file =="
 $pm prepare --cmu "$cmu" --out "$out/cmu.h5"
+echo
+echo "== 3. train: configs/fast.json on occlusions + displacements =="
+rm -rf "$out/runs/fast"
+$pm train --config configs/fast.json --data "$out/cmu.h5" --out "$out/runs/fast"
 if [[ -d "$shared/data/kinect/msr-action3d" ]]; then
   echo
-  echo "== 3. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
+  echo "== 4. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
   $pm inspect "$shared/data/kinect/msr-action3d" --json "$out/msr_occlusions.json"
 fi
 echo
