@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/config_option.h"
 #include "train/prepare.h"
 
 namespace posemend::cli {
@@ -32,24 +33,11 @@ int run_prepare(int argc, char** argv) {
     std::fputs(kHelp, stdout);
     return 0;
   }
-  if (a.has("--print-config")) {
-    ConfigReference ref;
-    PrepareConfig::from_json(nullptr, "defaults", &ref);
-    std::fputs(ref.describe().c_str(), stdout);
-    std::printf("\n%s\n", ref.defaults().dump(2).c_str());
-    return 0;
-  }
+  if (a.has("--print-config")) return print_reference_config<PrepareConfig>();
   const std::string cmu = a.required("--cmu");
   const std::string out = a.required("--out");
-  nlohmann::json j;
-  const nlohmann::json* jp = nullptr;
-  std::string config_file = "defaults";
-  if (a.has("--config")) {
-    config_file = a.get("--config");
-    j = read_json_file(config_file);
-    jp = &j;
-  }
-  const PrepareConfig config = PrepareConfig::from_json(jp, config_file);
+  const ConfigArg cfg = read_config_option(a);
+  const PrepareConfig config = PrepareConfig::from_json(cfg.get(), cfg.file);
   if (const auto parent = std::filesystem::path(out).parent_path(); !parent.empty()) std::filesystem::create_directories(parent);
   const PrepareSummary s = prepare_dataset(cmu, out, config, config_dir() + "/skeletons", !a.has("--quiet"));
   for (const auto& w : s.warnings) std::fprintf(stderr, "%s\n", w.c_str());

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "cli/commands.h"
+#include "cli/config_option.h"
 #include "train/trainer.h"
 
 namespace posemend::cli {
@@ -36,31 +37,15 @@ int run_train(int argc, char** argv) {
     std::fputs(kHelp, stdout);
     return 0;
   }
-  if (a.has("--print-config")) {
-    ConfigReference ref;
-    TrainConfig::from_json(nullptr, "defaults", &ref);
-    std::fputs(ref.describe().c_str(), stdout);
-    std::printf("\n%s\n", ref.defaults().dump(2).c_str());
-    return 0;
-  }
+  if (a.has("--print-config")) return print_reference_config<TrainConfig>();
   const std::string data = a.required("--data");
   const std::string out = a.required("--out");
-  nlohmann::json j;
-  const nlohmann::json* jp = nullptr;
-  std::string file = "defaults";
-  if (a.has("--config")) {
-    file = a.get("--config");
-    j = read_json_file(file);
-    jp = &j;
-  }
+  ConfigArg cfg = read_config_option(a);
   if (a.has("--threads")) {
-    if (jp == nullptr) {
-      j = nlohmann::json::object();
-      jp = &j;
-    }
-    j["threads"] = a.get_int("--threads", 0);
+    if (!cfg.json) cfg.json = nlohmann::json::object();
+    (*cfg.json)["threads"] = a.get_int("--threads", 0);
   }
-  const TrainConfig config = TrainConfig::from_json(jp, file);
+  const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
   std::signal(SIGINT, on_sigint);
   const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"));
   std::signal(SIGINT, SIG_DFL);

@@ -223,3 +223,21 @@ TEST(Train, StopsClearlyWhenTheLossDivergesAndKeepsTheCheckpoint) {
   EXPECT_TRUE(fs::exists(dir + "/run/checkpoint.h5"));
   fs::remove_all(dir);
 }
+
+TEST(TrainCommand, BadConfigOrDataExitNonZeroWithTheLocation) {
+  const std::string dir = test::temp_dir("train-cli");
+  std::ofstream(dir + "/bad.json") << R"({"model": {"width": 0}})";
+  std::string out;
+  const std::string bin = test::posemend_binary();
+  EXPECT_EQ(test::run_command(bin + " train --config " + dir + "/bad.json --data x.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find("bad.json: error: /model/width: expected an integer in [1, 65536], got 0"), std::string::npos) << out;
+  std::ofstream(dir + "/syntax.json") << "{\n  \"epochs\": 3,\n  oops\n}";
+  EXPECT_EQ(test::run_command(bin + " train --config " + dir + "/syntax.json --data x.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find("syntax.json:3:3: error: invalid JSON"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(bin + " train --data " + dir + "/missing.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find("missing.h5: error: not an HDF5 file"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/run/model.h5"));
+  EXPECT_EQ(test::run_command(bin + " train --print-config", &out), 0);
+  EXPECT_NE(out.find("/cross_validation/folds = 10"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
