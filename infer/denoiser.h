@@ -1,0 +1,74 @@
+// Running a trained model on poses: the inference side of the one pose pipeline
+// (mocap/pipeline.h), the network (nn/) and the temporal filters (mocap/savgol.h,
+// mocap/filters.h). Offline for whole sequences, and a strictly causal streaming form.
+#pragma once
+
+#include <span>
+#include <string>
+
+#include "infer/model_file.h"
+#include "mocap/filters.h"
+#include "mocap/kinect17.h"
+#include "mocap/pipeline.h"
+#include "mocap/savgol.h"
+
+namespace posemend {
+
+// The temporal filter after the network. sg: centred Savitzky-Golay on the network's output
+// features (the paper, section 3.2.5; offline); sg-causal: its causal form (live, no delay);
+// one-euro: the One Euro filter on the decoded world positions (causal).
+struct FilterSettings {
+  enum class Kind { kNone, kSg, kSgCausal, kOneEuro };
+  Kind kind = Kind::kNone;
+  int sg_window = 7;
+  int sg_order = 2;
+  OneEuroParams one_euro;
+  static Kind parse(const std::string& name);  // none | sg | sg-causal | one-euro; throws std::invalid_argument
+};
+
+class Denoiser {
+ public:
+  explicit Denoiser(ModelFile model);
+  static Denoiser load(const std::string& path) { return Denoiser(load_model(path)); }
+
+  const ModelFile& model() const { return model_; }
+  // The pipeline the model was trained with (alignment, scale), from the model file.
+  const PipelineSettings& pipeline() const { return pipeline_; }
+  double fps() const { return fps_; }
+
+  // The network on raw feature rows (rows x 112 each, row-major); in and out may alias.
+  // Thread-safe with one workspace per thread.
+  void run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const;
+
+  // A whole sequence: encode (joints with confidence 0 get the occlusion encoding), network,
+  // filter, decode. `scale` overrides the model's scale mode (e.g. running median for a sensor
+  // recording). The result has confidence 1 everywhere: every joint is the model's estimate.
+  PoseSequence denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings = nullptr) const;
+
+ private:
+  ModelFile model_;
+  PipelineSettings pipeline_;
+  double fps_ = 30;
+};
+
+// Frame-by-frame denoising for live use: the scale is the running median of the frames seen so
+// far (StreamEncoder), the filter is causal (sg is treated as sg-causal), nothing looks ahead.
+class StreamDenoiser {
+ public:
+  StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter);
+  // One frame of 17 joints in (positions in metres, rotations, confidences; native convention),
+  // the denoised frame out.
+  void push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m, Quat* out_rotation);
+  void reset();
+
+ private:
+  const Denoiser& denoiser_;
+  FilterSettings filter_;
+  StreamEncoder encoder_;
+  FeatureSavgolStream sg_;
+  OneEuroFilter one_euro_;
+  nn::Workspace ws_;
+  std::vector<float> in_, out_;
+};
+
+}  // namespace posemend
