@@ -9,11 +9,13 @@ int run_version(int argc, char** argv);
 int run_convert(int argc, char** argv);
 int run_prepare(int argc, char** argv);
 int run_train(int argc, char** argv);
+int run_evaluate(int argc, char** argv);
 int run_inspect(int, char**);
 
 namespace {
 const Command kCommands[] = {
     {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
+    {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
     {"train", "train a denoiser from a JSON config with k-fold cross-validation; checkpoints, --resume", run_train},

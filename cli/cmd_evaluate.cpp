@@ -1,0 +1,55 @@
+// posemend evaluate: the paper's tables and the baselines on the held-out test split (train/evaluate.h).
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "mocap/pose_csv.h"
+#include "train/evaluate.h"
+
+namespace posemend::cli {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: posemend evaluate --models A.h5 [B.h5 ...] --data cmu.h5 [--json OUT.json] [options]\n"
+    "\n"
+    "On the test split of the prepared file (whole sequences in time order): the MAE over the 112\n"
+    "normalised features of each model and of the corrupted input itself, per test noise (both,\n"
+    "occlusions, displacements), without and with the Savitzky-Golay filter (the paper's Tables 2 and\n"
+    "4); the same cells in physical units after decoding (MPJPE mm, on occluded joints too, rotation\n"
+    "error, bone-length error, jitter); classic filters as baselines (hold last valid, linear\n"
+    "interpolation, One Euro default and tuned on training sequences, the Kinect SDK's Holt filter\n"
+    "with its two presets, Savitzky-Golay alone) with their latency; and the deployment protocol\n"
+    "(noise on world joints, the pipeline estimating scale and waist from the noisy input).\n"
+    "\n"
+    "options:\n"
+    "  --models FILE...     model files (labelled by the input they were trained on)\n"
+    "  --data FILE          prepared HDF5 file (posemend prepare)\n"
+    "  --split S            subject or random_frames (default: the file's default split)\n"
+    "  --sg-window M        Savitzky-Golay window (odd, default 7)\n"
+    "  --sg-order N         Savitzky-Golay polynomial order (default 2)\n"
+    "  --no-deployment      skip the deployment protocol\n"
+    "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
+}  // namespace
+
+int run_evaluate(int argc, char** argv) {
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json"}, {"--no-deployment", "--quiet"}, {"--models"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  EvalConfig c;
+  c.split = a.get("--split");
+  c.sg_window = static_cast<int>(a.get_int("--sg-window", c.sg_window));
+  c.sg_order = static_cast<int>(a.get_int("--sg-order", c.sg_order));
+  if (c.sg_window < 3 || c.sg_window % 2 == 0 || c.sg_order < 0 || c.sg_order >= c.sg_window)
+    throw UsageError("--sg-window must be odd and >= 3, and --sg-order below it");
+  c.deployment = !a.has("--no-deployment");
+  const EvalResult r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
+  std::fputs(r.tables().c_str(), stdout);
+  if (a.has("--json")) {
+    write_file_atomically(a.get("--json"), r.to_json().dump(2) + "\n");
+    std::printf("\nwritten %s\n", a.get("--json").c_str());
+  }
+  return 0;
+}
+
+}  // namespace posemend::cli
