@@ -25,6 +25,8 @@ constexpr const char* kHelp =
     "  --out DIR         output folder\n"
     "  --resume          continue from DIR/checkpoint.h5\n"
     "  --threads N       override the config's thread count\n"
+    "  --set PTR=VALUE   override one key by its JSON pointer, e.g. --set /data/input=occlusions\n"
+    "                    --set /model/width=512 (VALUE is read as JSON, else as a string); repeatable\n"
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bar\n";
 
@@ -32,7 +34,7 @@ void on_sigint(int) { g_stop_requested.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
-  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--print-config", "--quiet"});
+  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--print-config", "--quiet"}, {"--set"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -44,6 +46,22 @@ int run_train(int argc, char** argv) {
   if (a.has("--threads")) {
     if (!cfg.json) cfg.json = nlohmann::json::object();
     (*cfg.json)["threads"] = a.get_int("--threads", 0);
+  }
+  for (const std::string& kv : a.values("--set")) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || kv.empty() || kv[0] != '/') throw UsageError("--set " + kv + ": expected /json/pointer=value");
+    nlohmann::json value;
+    try {
+      value = nlohmann::json::parse(kv.substr(eq + 1));
+    } catch (const nlohmann::json::parse_error&) {
+      value = kv.substr(eq + 1);
+    }
+    if (!cfg.json) cfg.json = nlohmann::json::object();
+    try {
+      (*cfg.json)[nlohmann::json::json_pointer(kv.substr(0, eq))] = value;
+    } catch (const nlohmann::json::exception& e) {
+      throw UsageError("--set " + kv + ": " + e.what());
+    }
   }
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
   std::signal(SIGINT, on_sigint);

@@ -11,13 +11,17 @@ int run_prepare(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_evaluate(int argc, char** argv);
 int run_inspect(int, char**);
+int run_denoise(int argc, char** argv);
+int run_stream(int argc, char** argv);
 
 namespace {
 const Command kCommands[] = {
     {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
+    {"denoise", "denoise a recording (ASF/AMC, BVH, CSV, MSR Action3D) -> CSV, BVH or viewer JSON", run_denoise},
     {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
+    {"stream", "live denoising: one frame per line on stdin (CSV or JSON) -> one per line on stdout", run_stream},
     {"train", "train a denoiser from a JSON config with k-fold cross-validation; checkpoints, --resume", run_train},
     {"version", "print the version and the feature layout version", run_version},
 };

@@ -2,8 +2,10 @@
 # The main job end to end: set-up, build, then on the data it finds:
 #   1. convert every CMU trial to Kinect17 CSV and summarise it;
 #   2. prepare the training file (clean + corrupted features) and print the corruption figures;
-#   3. train a denoiser with the fast config (3-fold cross-validation, then the final model);
-#   4. inspect the real Kinect recordings' occlusions (when present).
+#   3. train three denoisers with the fast config (3-fold cross-validation, then the final
+#      model), on occlusions + displacements, occlusions only and displacements only;
+#   4. evaluate them on the held-out subjects against the input and classic filters;
+#   5. inspect the real Kinect recordings' occlusions (when present).
 # Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
 #   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
 #   OUT_DIR to out/demo.
@@ -28,12 +30,18 @@ echo
 echo "== 2. prepare: the training file =="
 $pm prepare --cmu "$cmu" --out "$out/cmu.h5"
 echo
-echo "== 3. train: configs/fast.json on occlusions + displacements =="
-rm -rf "$out/runs/fast"
-$pm train --config configs/fast.json --data "$out/cmu.h5" --out "$out/runs/fast"
+echo "== 3. train: configs/fast.json on each noise =="
+for noise in both occlusions displacements; do
+  rm -rf "$out/runs/$noise"
+  $pm train --config configs/fast.json --set /data/input=$noise --data "$out/cmu.h5" --out "$out/runs/$noise" --quiet |
+    grep -E "^(cross-validation|wrote)"
+done
+echo
+echo "== 4. evaluate on the held-out subjects =="
+$pm evaluate --models "$out"/runs/{both,occlusions,displacements}/model.h5 --data "$out/cmu.h5" --json "$out/evaluation.json" --quiet
 if [[ -d "$shared/data/kinect/msr-action3d" ]]; then
   echo
-  echo "== 4. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
+  echo "== 5. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
   $pm inspect "$shared/data/kinect/msr-action3d" --json "$out/msr_occlusions.json"
 fi
 echo

@@ -1,0 +1,278 @@
+// Per-frame end-to-end latency of live denoising (infer/denoiser.h StreamDenoiser::push: encode,
+// network, filter, decode) on ONE thread for the paper's network (112 -> 1000 ReLU -> one
+// residual block of 1000 -> 112, z-score inside; random weights), against PyTorch's batch-1
+// inference of the same network in the same run (/work/shared/bench/torch_reference.py
+// --mode infer, in the 'tuned' and 'asis' environments of shared/bench/torch_env.sh).
+//
+// posemend: a synthetic walking figure (1,000 distinct frames, cycled, a few joints occluded),
+// warm-up, then every frame timed alone with steady_clock; p50, p99 and max over --frames
+// frames (default 20,000) per filter (sg-causal, the live form of the paper's filter; none;
+// one-euro), plus the network alone (Denoiser::run_features on one row). PyTorch reports the
+// median of per-call medians (its network call only: no encode, filter or decode).
+// The issue's floor: p50 <= 60 us end to end (tuned torch ~98 us, ONNX Runtime ~86 us).
+//
+// Needs Debian's python3-torch for the PyTorch lines (bash benchmarks/setup_bench.sh installs
+// it); without it they are skipped with a message.
+// Usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--no-torch] [--torch-reps N=7]
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "infer/denoiser.h"
+#include "mocap/pipeline.h"
+#include "mocap/retarget.h"
+
+using namespace posemend;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+};
+
+Percentiles percentiles(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) {
+    const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
+                                                             std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1));
+    return v[i];
+  };
+  return {at(50), at(99), v.back()};
+}
+
+// A walking, turning figure (the tests' synthetic sequence), rotations from positions.
+PoseSequence walking(int frames) {
+  PoseSequence s;
+  s.fps = 30;
+  s.resize(frames);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / 30.0;
+    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
+    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
+    std::array<Vec3, kJointCount> l;
+    l[kWaist] = Vec3::Zero();
+    l[kTorso] = Vec3(0, 0.20, 0);
+    l[kCollar] = l[kTorso] + Vec3(0, 0.25, 0.01);
+    l[kNeck] = l[kCollar] + Vec3(0, 0.10, 0);
+    l[kHead] = l[kNeck] + Vec3(0, 0.15, 0.02);
+    const double arm = 1.2 + 0.3 * std::sin(2 * t), leg = 0.4 * std::sin(2 * t);
+    for (int side = 0; side < 2; ++side) {
+      const double sx = side == 0 ? 1.0 : -1.0;
+      const auto sh = static_cast<std::size_t>(side == 0 ? kLeftShoulder : kRightShoulder);
+      const auto hip = static_cast<std::size_t>(side == 0 ? kLeftHip : kRightHip);
+      const Vec3 arm_dir = Vec3(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t)).normalized();
+      l[sh] = l[kCollar] + Vec3(sx * 0.18, -0.02, 0);
+      l[sh + 1] = l[sh] + 0.28 * arm_dir;
+      l[sh + 2] = l[sh + 1] + 0.25 * arm_dir;
+      const double a = sx * leg;
+      l[hip] = Vec3(sx * 0.10, -0.05, 0);
+      l[hip + 1] = l[hip] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
+      l[hip + 2] = l[hip + 1] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
+    }
+    for (int j = 0; j < kJointCount; ++j) {
+      s.position_m[PoseSequence::at(f, j)] = root + yaw * l[static_cast<std::size_t>(j)];
+      s.confidence[PoseSequence::at(f, j)] = 1.0f;
+    }
+  }
+  rotations_from_positions(s);
+  // A few occlusions, as a sensor has them.
+  for (int f = 3; f < frames; f += 11) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  for (int f = 7; f < frames; f += 17) s.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
+  return s;
+}
+
+Denoiser paper_network(const PoseSequence& fit) {
+  ModelFile m;
+  m.spec = nn::ModelSpec{};  // resnet, width 1000, 1 block of 1 layer, relu, z-score: the paper's
+  m.spec.seed = 1;
+  m.model = nn::build_model(m.spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(2);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
+  nn::fit_zscore(m.model, x, x);
+  m.pipeline = {{"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
+  return Denoiser(std::move(m));
+}
+
+Percentiles time_stream(const Denoiser& d, const PoseSequence& s, FilterSettings::Kind kind, int warmup, int frames) {
+  FilterSettings fs;
+  fs.kind = kind;
+  StreamDenoiser stream(d, fs);
+  std::array<Vec3, kJointCount> pos;
+  std::array<Quat, kJointCount> rot;
+  std::vector<double> us;
+  us.reserve(static_cast<std::size_t>(frames));
+  for (int i = 0; i < warmup + frames; ++i) {
+    const std::size_t at = PoseSequence::at(i % s.frames, 0);
+    const auto t0 = Clock::now();
+    stream.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], pos.data(), rot.data());
+    const auto t1 = Clock::now();
+    if (i >= warmup) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  return percentiles(std::move(us));
+}
+
+Percentiles time_network(const Denoiser& d, const PoseSequence& s, int warmup, int frames) {
+  const EncodedSequence enc = encode_sequence(s, PipelineSettings{});
+  std::vector<float> out(kFeatureCount);
+  nn::Workspace ws;
+  std::vector<double> us;
+  us.reserve(static_cast<std::size_t>(frames));
+  for (int i = 0; i < warmup + frames; ++i) {
+    const std::span<const float> row(enc.features.data() + static_cast<std::size_t>(i % s.frames) * kFeatureCount, kFeatureCount);
+    const auto t0 = Clock::now();
+    d.run_features(row, out, ws);
+    const auto t1 = Clock::now();
+    if (i >= warmup) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  return percentiles(std::move(us));
+}
+
+std::optional<double> json_number(const std::string& json, const std::string& key) {
+  const std::string k = "\"" + key + "\": ";
+  const auto p = json.find(k);
+  if (p == std::string::npos) return std::nullopt;
+  char* end = nullptr;
+  const double v = std::strtod(json.c_str() + p + k.size(), &end);
+  if (end == json.c_str() + p + k.size()) return std::nullopt;
+  return v;
+}
+
+std::string shared_bench_dir() {
+  if (const char* env = std::getenv("POSEMEND_SHARED"); env != nullptr && *env != '\0') return std::string(env) + "/bench";
+  return std::string(POSEMEND_SHARED_DEFAULT) + "/bench";
+}
+
+struct TorchResult {
+  bool ok = false;
+  double median_us = 0, min_us = 0, max_us = 0;
+  std::string error;
+};
+
+TorchResult run_torch(const std::string& dir, const std::string& cfg, int reps) {
+  const std::string cmd = "cd '" + dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg +
+                          " 1 /usr/bin/python3 torch_reference.py --mode infer --threads 1 --arch base --reps " +
+                          std::to_string(reps) + "' 2>&1";
+  TorchResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) {
+    r.error = "cannot start: " + cmd;
+    return r;
+  }
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) out += buf.data();
+  const int status = pclose(pipe);
+  std::string json;
+  std::size_t start = 0;
+  while (start < out.size()) {
+    const std::size_t end = std::min(out.find('\n', start), out.size());
+    const std::string line = out.substr(start, end - start);
+    if (line.rfind("{", 0) == 0 && line.find("b1_latency_us_median") != std::string::npos) json = line;
+    start = end + 1;
+  }
+  const auto med = json_number(json, "b1_latency_us_median"), lo = json_number(json, "b1_min"), hi = json_number(json, "b1_max");
+  if (status != 0 || !med || !lo || !hi) {
+    r.error = "torch_reference.py failed (status " + std::to_string(status) + "): " + out.substr(0, 400);
+    return r;
+  }
+  r.ok = true;
+  r.median_us = *med;
+  r.min_us = *lo;
+  r.max_us = *hi;
+  return r;
+}
+
+std::string load_average() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 20000, warmup = 2000, torch_reps = 7;
+  bool no_torch = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
+    else if (a == "--warmup" && i + 1 < argc) warmup = std::atoi(argv[++i]);
+    else if (a == "--torch-reps" && i + 1 < argc) torch_reps = std::atoi(argv[++i]);
+    else if (a == "--no-torch") no_torch = true;
+    else {
+      std::fprintf(stderr, "usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--no-torch] [--torch-reps N=7]\n");
+      return 2;
+    }
+  }
+  if (frames < 1 || warmup < 0) {
+    std::fprintf(stderr, "bench_stream_latency: --frames must be >= 1 and --warmup >= 0\n");
+    return 2;
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(1);
+#endif
+  const PoseSequence s = walking(1000);
+  const Denoiser d = paper_network(s);
+  std::printf("bench_stream_latency: the paper's network (112 -> 1000 -> 1 residual block of 1000 -> 112, %ld weights, random),\n"
+              "one thread, %d frames timed one by one after %d of warm-up; load average %s\n\n",
+              static_cast<long>(nn::weight_count(d.model().model)), frames, warmup, load_average().c_str());
+  std::printf("%-52s %9s %9s %9s\n", "posemend (microseconds per frame)", "p50", "p99", "max");
+  const Percentiles net = time_network(d, s, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f\n", "network alone (run_features, 1 row)", net.p50, net.p99, net.max);
+  const Percentiles none = time_stream(d, s, FilterSettings::Kind::kNone, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream, filter none (encode+network+decode)", none.p50, none.p99, none.max);
+  const Percentiles euro = time_stream(d, s, FilterSettings::Kind::kOneEuro, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream, one-euro (encode+network+filter+decode)", euro.p50, euro.p99, euro.max);
+  const Percentiles sg = time_stream(d, s, FilterSettings::Kind::kSgCausal, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream, sg-causal (encode+network+filter+decode)", sg.p50, sg.p99, sg.max);
+  std::fflush(stdout);
+
+  std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: %s (%.1f us)\n", sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50);
+
+  if (no_torch) {
+    std::printf("PyTorch: skipped (--no-torch)\n");
+    return 0;
+  }
+  if (std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") != 0) {
+    std::printf("PyTorch not found (/usr/bin/python3 cannot import torch; run benchmarks/setup_bench.sh): skipping the comparison\n");
+    return 0;
+  }
+  const std::string dir = shared_bench_dir();
+  if (!std::filesystem::exists(dir + "/torch_reference.py")) {
+    std::printf("PyTorch reference not found (%s/torch_reference.py; set POSEMEND_SHARED): skipping the comparison\n", dir.c_str());
+    return 0;
+  }
+  std::printf("\nPyTorch batch-1 inference, network only, 1 thread (%s/torch_reference.py --mode infer):\n", dir.c_str());
+  for (const char* cfg : {"tuned", "asis"}) {
+    const TorchResult t = run_torch(dir, cfg, torch_reps);
+    if (!t.ok) {
+      std::printf("  %-6s failed: %s\n", cfg, t.error.c_str());
+      continue;
+    }
+    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx, "
+                "torch / posemend network alone = %.2fx\n",
+                cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / net.p50);
+  }
+  std::printf("load average after: %s\n", load_average().c_str());
+  return 0;
+}

@@ -1,0 +1,246 @@
+// posemend denoise: a recording (ASF/AMC, BVH, the paper's CSV, MSR Action3D) through a trained
+// denoiser (infer/denoiser.h) to the paper's CSV, a BVH with a Kinect17 hierarchy, or the viewer
+// JSON (infer/pose_json.h), optionally after corrupting a clean source with the noise model.
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "cli/commands.h"
+#include "cli/config_dir.h"
+#include "infer/denoiser.h"
+#include "infer/pose_json.h"
+#include "mocap/error.h"
+#include "mocap/kinect17_bvh.h"
+#include "mocap/motion_source.h"
+#include "mocap/msr.h"
+#include "mocap/noise.h"
+#include "mocap/pose_csv.h"
+#include "mocap/savgol.h"
+
+namespace posemend::cli {
+
+// The filter options shared with `posemend stream` (cmd_stream.cpp declares it). `allowed` lists
+// the filter names the command accepts.
+FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback);
+
+FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback) {
+  const std::string name = a.get("--filter", fallback);
+  bool ok = false;
+  std::string list;
+  for (const auto& s : allowed) {
+    ok = ok || s == name;
+    list += (list.empty() ? "" : ", ") + s;
+  }
+  if (!ok) throw UsageError("--filter: unknown filter '" + name + "', expected " + list);
+  FilterSettings f;
+  f.kind = FilterSettings::parse(name);
+  f.sg_window = static_cast<int>(a.get_int("--sg-window", f.sg_window));
+  f.sg_order = static_cast<int>(a.get_int("--sg-order", f.sg_order));
+  try {
+    validate_savgol(f.sg_window, f.sg_order);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--sg-window/--sg-order: ") + e.what());
+  }
+  f.one_euro.min_cutoff_hz = a.get_double("--min-cutoff", f.one_euro.min_cutoff_hz);
+  f.one_euro.beta = a.get_double("--beta", f.one_euro.beta);
+  f.one_euro.d_cutoff_hz = a.get_double("--d-cutoff", f.one_euro.d_cutoff_hz);
+  if (!(f.one_euro.min_cutoff_hz > 0)) throw UsageError("--min-cutoff must be positive (Hz)");
+  if (!(f.one_euro.beta >= 0)) throw UsageError("--beta must be >= 0");
+  if (!(f.one_euro.d_cutoff_hz > 0)) throw UsageError("--d-cutoff must be positive (Hz)");
+  return f;
+}
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: posemend denoise --model MODEL.h5 INPUT... --out OUT [options]\n"
+    "\n"
+    "Denoises one recording with a trained model: encode (occluded joints get the occlusion encoding),\n"
+    "network, temporal filter, decode. INPUT is SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv (the paper's\n"
+    "CSV, confidence 0 = occluded) or an MSR Action3D aAA_sSS_eEE_skeleton3D.txt (15 Hz, mapped with\n"
+    "configs/skeletons/msr_action3d.tsv). Every output joint is the model's estimate (confidence 1).\n"
+    "\n"
+    "options:\n"
+    "  --model FILE          the trained model (posemend train's model.h5)\n"
+    "  --out FILE            output; its format is --format or the extension (.csv, .bvh, .json)\n"
+    "  --format F            csv: the paper's CSV; bvh: Kinect17 hierarchy, ZYX Euler channels, metres\n"
+    "                        (Blender: import at scale 1); json: the viewer format (infer/pose_json.h)\n"
+    "  --filter F            none | sg (centred Savitzky-Golay, the paper) | sg-causal | one-euro (default sg)\n"
+    "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
+    "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
+    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0)\n"
+    "  --beta B              One Euro speed coefficient (default 0.0)\n"
+    "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
+    "  --scale S             first-frame | running-median: the bone-length scale (default: the model's)\n"
+    "  --convention C        native (default) | unity: of the CSV/JSON output, and of a CSV input without\n"
+    "                        a comment line (BVH output is always native: right-handed, y up)\n"
+    "  --compare             JSON only: also the input as read (occluded joints listed in \"occluded\") and,\n"
+    "                        with --corrupt, the ground truth (the clean source)\n"
+    "  --corrupt V           occlusions | displacements | both: corrupt the (clean) source first with the\n"
+    "                        world-space noise model (mocap/noise.h defaults: 16% of frames with 1-6\n"
+    "                        occluded joints, 25% of joints displaced by 3 cm); not for MSR recordings\n"
+    "  --seed N              seed of --corrupt (default 1)\n"
+    "  --fps F               resample the input to F frames/s first (default: keep the source's rate)\n"
+    "  --mapping FILE        skeleton mapping for ASF/AMC or BVH input (default: chosen from the source)\n"
+    "  --bvh-units M         metres per unit of a BVH INPUT (default 0.056444, CMU's)\n"
+    "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n"
+    "  --strict              a truncated last AMC frame is an error instead of being completed\n";
+
+std::string lower_extension(const std::string& p) {
+  std::string e = std::filesystem::path(p).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
+NoiseVariant parse_variant(const std::string& s) {
+  if (s == "occlusions") return NoiseVariant::kOcclusions;
+  if (s == "displacements") return NoiseVariant::kDisplacements;
+  if (s == "both") return NoiseVariant::kBoth;
+  throw UsageError("--corrupt: unknown variant '" + s + "', expected occlusions, displacements or both");
+}
+
+// Mean joint position error (metres) of `a` against `truth`, over joints tracked in `a` (all
+// joints when every confidence is 1), and how many joints that was.
+double mean_position_error(const PoseSequence& a, const PoseSequence& truth, long* count) {
+  double sum = 0;
+  long n = 0;
+  for (int f = 0; f < a.frames; ++f)
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      if (a.confidence[i] <= 0) continue;
+      sum += (a.position_m[i] - truth.position_m[i]).norm();
+      ++n;
+    }
+  if (count != nullptr) *count = n;
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+}  // namespace
+
+int run_denoise(int argc, char** argv) {
+  const Args a(argc, argv,
+               {"--model", "--out", "--format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
+                "--scale", "--convention", "--corrupt", "--seed", "--fps", "--mapping", "--bvh-units", "--bvh-out-units"},
+               {"--compare", "--strict"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  // Usage first, so that a wrong command line never waits for a model or a file.
+  const std::vector<std::string>& inputs = a.positional();
+  if (inputs.empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or *_skeleton3D.txt");
+  const std::string model_path = a.required("--model");
+  const std::string out = a.required("--out");
+  std::string format = a.get("--format");
+  if (format.empty()) {
+    const std::string ext = lower_extension(out);
+    if (ext == ".csv" || ext == ".bvh" || ext == ".json") format = ext.substr(1);
+    else throw UsageError("cannot tell the output format from '" + out + "'; give --format csv|bvh|json or a .csv, .bvh or .json name");
+  }
+  if (format != "csv" && format != "bvh" && format != "json")
+    throw UsageError("--format: unknown format '" + format + "', expected csv, bvh or json");
+  Convention convention = Convention::kNative;
+  try {
+    convention = parse_convention(a.get("--convention", "native"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--convention: ") + e.what());
+  }
+  if (format == "bvh" && convention != Convention::kNative)
+    throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
+  if (a.has("--compare") && format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
+  const FilterSettings filter = filter_settings_from_args(a, {"none", "sg", "sg-causal", "one-euro"}, "sg");
+  const bool msr = inputs.size() == 1 && is_msr_file_name(inputs[0]);
+  std::optional<NoiseVariant> variant;
+  if (a.has("--corrupt")) variant = parse_variant(a.get("--corrupt"));
+  if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
+  const long seed = a.get_int("--seed", 1);
+  if (seed < 0) throw UsageError("--seed must be >= 0");
+  if (variant && msr)
+    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); an MSR Action3D file is a real, already noisy recording");
+  const std::string scale = a.get("--scale");
+  if (!scale.empty() && scale != "first-frame" && scale != "running-median")
+    throw UsageError("--scale: unknown mode '" + scale + "', expected first-frame or running-median");
+  if (a.has("--fps") && !(a.get_double("--fps", 0) > 0)) throw UsageError("--fps must be positive");
+  const std::string bvh_out_units = a.get("--bvh-out-units", "m");
+  if (bvh_out_units != "m" && bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + bvh_out_units + "'");
+
+  const Denoiser denoiser = Denoiser::load(model_path);
+  PipelineSettings settings = denoiser.pipeline();
+  if (scale == "first-frame") settings.scale = ScaleMode::kFirstFrame;
+  if (scale == "running-median") settings.scale = ScaleMode::kRunningMedian;
+
+  // The source, in the native convention.
+  PoseSequence source;
+  std::string source_format;
+  if (msr) {
+    const MsrMapping mapping = read_msr_mapping(config_dir() + "/skeletons/msr_action3d.tsv");
+    MsrRecording rec = read_msr(inputs[0], mapping);
+    source = std::move(rec.sequence);
+    source_format = "msr action3d";
+  } else if (inputs.size() == 1 && lower_extension(inputs[0]) == ".csv") {
+    source = read_pose_csv(inputs[0], convention).sequence;
+    source_format = "csv";
+  } else {
+    MotionSourceOptions o;
+    o.mapping_dir = config_dir() + "/skeletons";
+    o.mapping_file = a.get("--mapping");
+    o.bvh_metres_per_unit = a.get_double("--bvh-units", o.bvh_metres_per_unit);
+    o.strict = a.has("--strict");
+    LoadedMotion m = load_motion(inputs, o);
+    for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+    source = std::move(m.sequence);
+    source_format = m.format;
+  }
+  if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
+  if (a.has("--fps")) source = resample(source, a.get_double("--fps", 0));
+
+  // The input the model sees, and the ground truth when there is one.
+  PoseSequence input = source;
+  const PoseSequence* ground_truth = nullptr;
+  if (variant) {
+    corrupt_sequence_world(source, input, WorldNoiseParams{}, *variant, static_cast<std::uint64_t>(seed));
+    ground_truth = &source;
+  }
+  const PoseSequence output = denoiser.denoise(input, filter, &settings);
+
+  const std::string filter_name = a.get("--filter", "sg");
+  std::string extra;
+  if (format == "csv") {
+    write_pose_csv(output, out, convention);
+  } else if (format == "bvh") {
+    Kinect17BvhOptions bo;
+    bo.units_per_metre = bvh_out_units == "cm" ? 100.0 : 1.0;
+    const Kinect17Bvh fit = kinect17_to_bvh(output, bo);
+    write_bvh_file(fit.bvh, out);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "; BVH (%s, ZYX) reproduces the denoised joints to mean %.2f mm, max %.2f mm",
+                  bvh_out_units == "cm" ? "centimetres" : "metres", fit.mean_error_m * 1e3, fit.max_error_m * 1e3);
+    extra = buf;
+  } else {
+    const PoseSequence out_c = with_convention(output, convention);
+    const PoseSequence in_c = with_convention(input, convention);
+    PoseSequence truth_c;
+    if (ground_truth != nullptr) truth_c = with_convention(*ground_truth, convention);
+    const bool compare = a.has("--compare");
+    const nlohmann::json doc = viewer_json(out_c, compare ? &in_c : nullptr, compare && ground_truth != nullptr ? &truth_c : nullptr,
+                                           &in_c, convention);
+    write_file_atomically(out, doc.dump() + "\n");
+  }
+  std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s -> %s (%s%s)%s\n", source.name.c_str(), output.frames,
+              output.fps, source_format.c_str(), filter_name.c_str(),
+              settings.scale == ScaleMode::kRunningMedian ? "running-median" : "first-frame", out.c_str(), format.c_str(),
+              format == "bvh" ? "" : (std::string(", ") + convention_name(convention) + " convention").c_str(), extra.c_str());
+  if (ground_truth != nullptr) {
+    long n_in = 0;
+    const double e_in = mean_position_error(input, *ground_truth, &n_in);
+    const double e_out = mean_position_error(output, *ground_truth, nullptr);
+    std::printf("against the clean source: input %.1f mm (tracked joints), output %.1f mm (all joints), mean joint position error\n",
+                e_in * 1e3, e_out * 1e3);
+  }
+  return 0;
+}
+
+}  // namespace posemend::cli

@@ -1,0 +1,164 @@
+// posemend stream: live, strictly causal denoising (infer/denoiser.h StreamDenoiser) of one frame
+// per line on stdin to one frame per line on stdout, with per-frame latency percentiles at EOF.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "infer/denoiser.h"
+#include "infer/pose_json.h"
+#include "mocap/error.h"
+#include "mocap/geometry.h"
+#include "mocap/pose_csv.h"
+#include "mocap/retarget.h"
+
+namespace posemend::cli {
+
+// Defined in cmd_denoise.cpp: the filter options both commands share.
+FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback);
+
+namespace {
+
+constexpr const char* kHelp =
+    "usage: posemend stream --model MODEL.h5 [options] < FRAMES > DENOISED\n"
+    "\n"
+    "Denoises a live stream, frame by frame and strictly causally: the bone-length scale is the running\n"
+    "median of the frames seen so far and the filter looks at past frames only. One frame per input line,\n"
+    "one denoised frame per output line in the same format, flushed at once. Joints in Kinect17 order:\n"
+    "  waist torso collar neck head left_shoulder left_elbow left_wrist right_shoulder right_elbow\n"
+    "  right_wrist left_hip left_knee left_ankle right_hip right_knee right_ankle\n"
+    "Positions in metres, rotations the global unit quaternions (x, y, z, w) of the Kinect17 convention,\n"
+    "confidence in [0, 1] (0 = occluded / not tracked).\n"
+    "\n"
+    "  csv:  136 comma-separated numbers: for each joint x,y,z,qx,qy,qz,qw,confidence\n"
+    "        (all 17 quaternions 0,0,0,0 = positions only: rotations are derived from the positions)\n"
+    "  json: {\"joints\": [[x,y,z,qx,qy,qz,qw,confidence], ... 17]}\n"
+    "        or positions only {\"joints\": [[x,y,z,confidence], ... 17]}\n"
+    "Output lines always carry rotations, and confidence 1 (every joint is the model's estimate).\n"
+    "Blank lines and lines starting with '#' are skipped. A malformed line gets one error on stderr\n"
+    "(stdin:LINE:COL: error: ...) and no output line; the stream goes on. At end of input, stderr gets\n"
+    "the per-frame latency (encode + network + filter + decode) percentiles p50, p99 and max in\n"
+    "microseconds. Exit status 0, or 1 when some line was rejected.\n"
+    "\n"
+    "options:\n"
+    "  --model FILE          the trained model (posemend train's model.h5)\n"
+    "  --input-format F      csv (default) | json\n"
+    "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
+    "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
+    "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
+    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0; the model's frame rate is the rate)\n"
+    "  --beta B              One Euro speed coefficient (default 0.0)\n"
+    "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
+    "  --convention C        native (default) | unity (x mirrored), of input and output alike\n";
+
+double percentile(const std::vector<double>& sorted, double p) {
+  if (sorted.empty()) return 0;
+  const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(sorted.size() - 1),
+                                                           std::ceil(p / 100.0 * static_cast<double>(sorted.size())) - 1));
+  return sorted[i];
+}
+
+}  // namespace
+
+int run_stream(int argc, char** argv) {
+  const Args a(argc, argv,
+               {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
+                "--convention"},
+               {});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");
+  const std::string model_path = a.required("--model");
+  const std::string input_format = a.get("--input-format", "csv");
+  if (input_format != "csv" && input_format != "json")
+    throw UsageError("--input-format: unknown format '" + input_format + "', expected csv or json");
+  const bool json = input_format == "json";
+  Convention convention = Convention::kNative;
+  try {
+    convention = parse_convention(a.get("--convention", "native"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--convention: ") + e.what());
+  }
+  const bool unity = convention == Convention::kUnity;
+  const FilterSettings filter = filter_settings_from_args(a, {"none", "sg-causal", "one-euro"}, "sg-causal");
+
+  const Denoiser denoiser = Denoiser::load(model_path);
+  StreamDenoiser stream(denoiser, filter);
+
+  std::ios::sync_with_stdio(false);
+  using Clock = std::chrono::steady_clock;
+  std::vector<double> latency_us, io_us;
+  latency_us.reserve(1 << 16);
+  io_us.reserve(1 << 16);
+  std::string line, text;
+  long line_number = 0, rejected = 0;
+  PoseSequence one;  // positions-only input: rotations_from_positions works on sequences
+  one.fps = denoiser.fps();
+  one.resize(1);
+  StreamFrame out;
+  out.confidence.fill(1.0f);
+  while (std::getline(std::cin, line)) {
+    ++line_number;
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const auto t_parse = Clock::now();
+    StreamFrame in;
+    try {
+      const SourceLocation where{"stdin", static_cast<int>(line_number), 0};
+      in = json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "%s\n", e.what());
+      std::fflush(stderr);
+      ++rejected;
+      continue;
+    }
+    if (unity)
+      for (int j = 0; j < kJointCount; ++j) {
+        in.position_m[static_cast<std::size_t>(j)] = mirror_x(in.position_m[static_cast<std::size_t>(j)]);
+        in.rotation[static_cast<std::size_t>(j)] = mirror_x(in.rotation[static_cast<std::size_t>(j)]);
+      }
+    if (!in.has_rotations) {
+      std::copy(in.position_m.begin(), in.position_m.end(), one.position_m.begin());
+      std::copy(in.confidence.begin(), in.confidence.end(), one.confidence.begin());
+      rotations_from_positions(one);
+      std::copy(one.rotation.begin(), one.rotation.end(), in.rotation.begin());
+    }
+    const auto t0 = Clock::now();
+    stream.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out.position_m.data(), out.rotation.data());
+    const auto t1 = Clock::now();
+    if (unity)
+      for (int j = 0; j < kJointCount; ++j) {
+        out.position_m[static_cast<std::size_t>(j)] = mirror_x(out.position_m[static_cast<std::size_t>(j)]);
+        out.rotation[static_cast<std::size_t>(j)] = mirror_x(out.rotation[static_cast<std::size_t>(j)]);
+      }
+    text = json ? format_stream_json_line(out) : format_stream_csv_line(out);
+    text.push_back('\n');
+    std::fwrite(text.data(), 1, text.size(), stdout);
+    std::fflush(stdout);
+    const auto t2 = Clock::now();
+    latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    io_us.push_back(std::chrono::duration<double, std::micro>((t0 - t_parse) + (t2 - t1)).count());
+  }
+  const std::size_t frames = latency_us.size();
+  std::sort(latency_us.begin(), latency_us.end());
+  std::sort(io_us.begin(), io_us.end());
+  if (frames == 0) {
+    std::fprintf(stderr, "stream: 0 frames, %ld line(s) rejected; no latency to report\n", rejected);
+  } else {
+    std::fprintf(stderr,
+                 "stream: %zu frames, %ld line(s) rejected\n"
+                 "latency per frame (encode + network + filter + decode): p50 %.1f us, p99 %.1f us, max %.1f us\n"
+                 "line parse (+ rotations from positions) + format + write: p50 %.1f us, p99 %.1f us, max %.1f us\n",
+                 frames, rejected, percentile(latency_us, 50), percentile(latency_us, 99), latency_us.back(),
+                 percentile(io_us, 50), percentile(io_us, 99), io_us.back());
+  }
+  return rejected > 0 ? 1 : 0;
+}
+
+}  // namespace posemend::cli

@@ -1,0 +1,236 @@
+#include "infer/pose_json.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+#include "mocap/error.h"
+#include "mocap/text.h"
+
+namespace posemend {
+
+namespace {
+
+constexpr int kValuesPerJoint = 8;
+constexpr int kCsvValues = kJointCount * kValuesPerJoint;  // 136
+constexpr std::array<const char*, kValuesPerJoint> kComponent = {"x", "y", "z", "qx", "qy", "qz", "qw", "confidence"};
+
+std::size_t idx(int j) { return static_cast<std::size_t>(j); }
+
+double round6(double v) { return std::round(v * 1e6) / 1e6; }
+
+nlohmann::json frame_json(const PoseSequence& s, int f) {
+  nlohmann::json pos = nlohmann::json::array(), rot = nlohmann::json::array();
+  for (int j = 0; j < kJointCount; ++j) {
+    const Vec3& p = s.position_m[PoseSequence::at(f, j)];
+    const Quat& q = s.rotation[PoseSequence::at(f, j)];
+    pos.push_back({round6(p.x()), round6(p.y()), round6(p.z())});
+    rot.push_back({round6(q.x()), round6(q.y()), round6(q.z()), round6(q.w())});
+  }
+  return {{"positions", std::move(pos)}, {"rotations", std::move(rot)}};
+}
+
+nlohmann::json sequence_json(const PoseSequence& s) {
+  nlohmann::json frames = nlohmann::json::array();
+  for (int f = 0; f < s.frames; ++f) frames.push_back(frame_json(s, f));
+  return frames;
+}
+
+std::string value_name(int field) {
+  return "joint '" + std::string(kJointNames[idx(field / kValuesPerJoint)]) + "' " + kComponent[idx(field % kValuesPerJoint)];
+}
+
+// Checks the values of one joint and stores them. `values` is [x y z qx qy qz qw c] or, when
+// !with_rotation, [x y z c]. Returns false when the quaternion is exactly zero.
+bool store_joint(StreamFrame& out, int j, const double* values, bool with_rotation, const SourceLocation& where) {
+  const double c = values[with_rotation ? 7 : 3];
+  if (c < 0 || c > 1) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", c);
+    throw InputError(where, "joint '" + std::string(kJointNames[idx(j)]) + "' confidence " + buf + " is outside [0, 1]");
+  }
+  out.position_m[idx(j)] = Vec3(values[0], values[1], values[2]);
+  out.confidence[idx(j)] = static_cast<float>(c);
+  if (!with_rotation) {
+    out.rotation[idx(j)] = Quat::Identity();
+    return false;
+  }
+  const Quat q(values[6], values[3], values[4], values[5]);
+  const double n = q.norm();
+  if (n == 0) {
+    out.rotation[idx(j)] = Quat::Identity();
+    return false;
+  }
+  out.rotation[idx(j)] = Quat(q.coeffs() / n);
+  return true;
+}
+
+// After all joints: a zero quaternion on every joint means positions-only; on some tracked
+// joints only, it is an error.
+void settle_rotations(StreamFrame& out, const std::array<bool, kJointCount>& has_q, const SourceLocation& where) {
+  bool any = false;
+  for (bool b : has_q) any = any || b;
+  out.has_rotations = any;
+  if (!any) return;
+  for (int j = 0; j < kJointCount; ++j)
+    if (!has_q[idx(j)] && out.confidence[idx(j)] > 0)
+      throw InputError(where, "joint '" + std::string(kJointNames[idx(j)]) +
+                                  "' has the quaternion (0, 0, 0, 0) but is tracked; give a unit quaternion, or zeros "
+                                  "on all 17 joints for positions-only input");
+}
+
+void append_float(std::string& s, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, static_cast<float>(v));
+  s.append(buf, r.ptr);
+}
+
+}  // namespace
+
+nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input, const PoseSequence* ground_truth,
+                           const PoseSequence* occlusion_source, Convention convention) {
+  POSEMEND_CHECK(input == nullptr || input->frames == output.frames, "viewer_json: input and output lengths differ");
+  POSEMEND_CHECK(ground_truth == nullptr || ground_truth->frames == output.frames,
+                 "viewer_json: ground truth and output lengths differ");
+  POSEMEND_CHECK(occlusion_source == nullptr || occlusion_source->frames == output.frames,
+                 "viewer_json: occlusion source and output lengths differ");
+  nlohmann::json names = nlohmann::json::array(), parents = nlohmann::json::array();
+  for (int j = 0; j < kJointCount; ++j) {
+    names.push_back(std::string(kJointNames[idx(j)]));
+    parents.push_back(kJointParent[idx(j)]);
+  }
+  nlohmann::json doc = {{"format", "posemend-viewer"},
+                        {"format_version", 1},
+                        {"convention", convention_name(convention)},
+                        {"units", "metres"},
+                        {"fps", output.fps},
+                        {"frames", output.frames},
+                        {"joint_names", std::move(names)},
+                        {"parents", std::move(parents)}};
+  nlohmann::json seqs = nlohmann::json::object();
+  if (input != nullptr) seqs["input"] = sequence_json(*input);
+  seqs["output"] = sequence_json(output);
+  if (ground_truth != nullptr) seqs["ground_truth"] = sequence_json(*ground_truth);
+  doc["sequences"] = std::move(seqs);
+  nlohmann::json occluded = nlohmann::json::array();
+  for (int f = 0; f < output.frames; ++f) {
+    nlohmann::json o = nlohmann::json::array();
+    if (occlusion_source != nullptr)
+      for (int j = 0; j < kJointCount; ++j)
+        if (occlusion_source->confidence[PoseSequence::at(f, j)] <= 0) o.push_back(j);
+    occluded.push_back(std::move(o));
+  }
+  doc["occluded"] = std::move(occluded);
+  return doc;
+}
+
+StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& where) {
+  StreamFrame out;
+  std::array<double, kCsvValues> v{};
+  std::size_t pos = 0;
+  int field = 0;
+  while (true) {
+    const std::size_t comma = std::min(line.find(',', pos), line.size());
+    std::size_t b = pos, e = comma;
+    while (b < e && (line[b] == ' ' || line[b] == '\t')) ++b;
+    while (e > b && (line[e - 1] == ' ' || line[e - 1] == '\t' || line[e - 1] == '\r')) --e;
+    const SourceLocation at{where.file, where.line, static_cast<int>(b) + 1};
+    if (field >= kCsvValues)
+      throw InputError(at, "more than " + std::to_string(kCsvValues) +
+                               " values; expected 17 joints x [x, y, z, qx, qy, qz, qw, confidence]");
+    const std::string_view tok = line.substr(b, e - b);
+    if (tok.empty()) throw InputError(at, value_name(field) + ": empty value, expected a number");
+    if (!parse_finite_double(tok, v[idx(field)]))
+      throw InputError(at, value_name(field) + ": '" + std::string(tok) + "' is not a finite number");
+    ++field;
+    if (comma >= line.size()) break;
+    pos = comma + 1;
+  }
+  if (field != kCsvValues)
+    throw InputError({where.file, where.line, 0}, "expected " + std::to_string(kCsvValues) +
+                                                      " comma-separated numbers (17 joints x [x, y, z, qx, qy, qz, qw, "
+                                                      "confidence]), got " + std::to_string(field));
+  std::array<bool, kJointCount> has_q{};
+  for (int j = 0; j < kJointCount; ++j)
+    has_q[idx(j)] = store_joint(out, j, &v[idx(j * kValuesPerJoint)], true, {where.file, where.line, 0});
+  settle_rotations(out, has_q, {where.file, where.line, 0});
+  return out;
+}
+
+StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& where) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(line.begin(), line.end());
+  } catch (const nlohmann::json::parse_error& e) {
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError({where.file, where.line, static_cast<int>(e.byte)}, "not valid JSON: " + what);
+  }
+  const SourceLocation at{where.file, where.line, 0};
+  if (!doc.is_object()) throw InputError(at, "expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
+  for (const auto& item : doc.items())
+    if (item.key() != "joints") throw InputError(at, "unknown key '" + item.key() + "', expected only \"joints\"");
+  if (!doc.contains("joints")) throw InputError(at, "missing \"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]");
+  const nlohmann::json& joints = doc["joints"];
+  if (!joints.is_array() || joints.size() != kJointCount)
+    throw InputError(at, "/joints: expected an array of 17 joints, got " +
+                             (joints.is_array() ? std::to_string(joints.size()) + " entries" : std::string(joints.type_name())));
+  StreamFrame out;
+  std::array<bool, kJointCount> has_q{};
+  std::size_t width = 0;
+  for (int j = 0; j < kJointCount; ++j) {
+    const nlohmann::json& jv = joints[idx(j)];
+    const std::string path = "/joints/" + std::to_string(j) + " (" + std::string(kJointNames[idx(j)]) + ")";
+    if (!jv.is_array() || (jv.size() != 8 && jv.size() != 4))
+      throw InputError(at, path + ": expected [x, y, z, qx, qy, qz, qw, confidence] or [x, y, z, confidence]");
+    if (j == 0) width = jv.size();
+    if (jv.size() != width)
+      throw InputError(at, path + ": has " + std::to_string(jv.size()) + " values, joint 0 has " + std::to_string(width) +
+                               " (every joint must have the same form)");
+    std::array<double, 8> v{};
+    for (std::size_t k = 0; k < width; ++k) {
+      if (!jv[k].is_number())
+        throw InputError(at, path + "/" + std::to_string(k) + ": expected a number, got " + std::string(jv[k].type_name()));
+      v[k] = jv[k].get<double>();
+    }
+    has_q[idx(j)] = store_joint(out, j, v.data(), width == 8, at);
+  }
+  settle_rotations(out, has_q, at);
+  return out;
+}
+
+std::string format_stream_csv_line(const StreamFrame& frame) {
+  std::string s;
+  s.reserve(1600);
+  for (int j = 0; j < kJointCount; ++j) {
+    const Vec3& p = frame.position_m[idx(j)];
+    const Quat& q = frame.rotation[idx(j)];
+    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.confidence[idx(j)]};
+    for (int k = 0; k < 8; ++k) {
+      if (j > 0 || k > 0) s.push_back(',');
+      append_float(s, vals[k]);
+    }
+  }
+  return s;
+}
+
+std::string format_stream_json_line(const StreamFrame& frame) {
+  std::string s = "{\"joints\":[";
+  s.reserve(1700);
+  for (int j = 0; j < kJointCount; ++j) {
+    const Vec3& p = frame.position_m[idx(j)];
+    const Quat& q = frame.rotation[idx(j)];
+    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.confidence[idx(j)]};
+    if (j > 0) s.push_back(',');
+    s.push_back('[');
+    for (int k = 0; k < 8; ++k) {
+      if (k > 0) s.push_back(',');
+      append_float(s, vals[k]);
+    }
+    s.push_back(']');
+  }
+  s += "]}";
+  return s;
+}
+
+}  // namespace posemend

@@ -1,0 +1,64 @@
+// Text forms of Kinect17 poses for viewers and live clients:
+//  - the viewer JSON that `posemend denoise --format json` writes (one file per sequence, with
+//    the input, the output and the ground truth side by side under --compare);
+//  - the one-frame-per-line formats of `posemend stream` (a CSV row or a JSON object).
+//
+// Viewer JSON (format_version 1), positions in metres in the stated convention, rotations as
+// unit quaternions [qx, qy, qz, qw] (the global rotations of mocap/kinect17.h), numbers rounded
+// to 1e-6:
+//   { "format": "posemend-viewer", "format_version": 1, "convention": "native" | "unity",
+//     "units": "metres", "fps": 30, "frames": N,
+//     "joint_names": ["waist", ... 17], "parents": [-1, 0, ... 17],
+//     "sequences": { "output": [FRAME x N], "input": [FRAME x N], "ground_truth": [FRAME x N] },
+//     "occluded": [[joint indices occluded in the input's frame f] x N] }
+//   FRAME = { "positions": [[x, y, z] x 17], "rotations": [[qx, qy, qz, qw] x 17] }
+// "input" and "ground_truth" are present only when given; "input" is the sequence as read
+// (occluded joints as the source has them; "occluded" marks them).
+//
+// Stream lines (one frame each, Kinect17 joint order, metres):
+//   CSV:  136 comma-separated numbers, 17 joints x [x, y, z, qx, qy, qz, qw, confidence]. A row
+//         whose 17 quaternions are all (0, 0, 0, 0) is positions-only.
+//   JSON: {"joints": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}, or positions-only
+//         {"joints": [[x, y, z, confidence] x 17]} (every joint the same length). No other keys.
+// Confidence is in [0, 1], 0 = occluded. Non-zero quaternions are normalised; a zero quaternion
+// is accepted only on an occluded joint or on every joint (positions-only).
+#pragma once
+
+#include <array>
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+#include "mocap/pose_csv.h"
+
+namespace posemend {
+
+// The viewer document. `output` is required; `input` and `ground_truth` may be null and, when
+// given, must have output's frame count (checked: std::logic_error). `occlusion_source` (usually
+// the input as read) gives "occluded": joints with confidence 0 per frame; null = none. All
+// sequences are expected in `convention` already (the caller converts; it is only recorded).
+nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input, const PoseSequence* ground_truth,
+                           const PoseSequence* occlusion_source, Convention convention);
+
+// One stream frame.
+struct StreamFrame {
+  std::array<Vec3, kJointCount> position_m;
+  std::array<Quat, kJointCount> rotation;
+  std::array<float, kJointCount> confidence{};
+  bool has_rotations = true;  // false: positions-only input (rotations are identity)
+};
+
+// Parse one line. `where` names the line (file "stdin", its line number); errors are InputErrors
+// at the offending column (CSV) or at the line (JSON), saying what was wrong and what was expected.
+StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& where);
+StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& where);
+
+// Format one frame (always with rotations; no line end). Numbers in the shortest form that reads
+// back to the same float (9 significant digits at most).
+std::string format_stream_csv_line(const StreamFrame& frame);
+std::string format_stream_json_line(const StreamFrame& frame);
+
+}  // namespace posemend

@@ -1,0 +1,621 @@
+// posemend denoise and stream (issue 5, inference side): outputs parse back, the BVH writer's
+// forward kinematics reproduces the joints, the viewer JSON's sequences, MSR input, the stream's
+// line protocol (errors, recovery, latency report) and offline sg-causal == stream.
+// Models are made without training (nn::build_model + fit_zscore + save_model): an exact
+// identity network for checks against the input, a random one for plumbing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "infer/denoiser.h"
+#include "infer/model_file.h"
+#include "infer/pose_json.h"
+#include "mocap/bvh.h"
+#include "mocap/error.h"
+#include "mocap/kinect17_bvh.h"
+#include "mocap/msr.h"
+#include "mocap/pipeline.h"
+#include "mocap/pose_csv.h"
+#include "mocap/retarget.h"
+#include "mocap/text.h"
+#include "support/test_support.h"
+
+namespace posemend {
+namespace {
+
+using test::posemend_binary;
+using test::run_command;
+using test::temp_dir;
+
+std::size_t u(int i) { return static_cast<std::size_t>(i); }
+
+// A rigid Kinect17 figure walking forward and turning: arms and legs swing, the body yaws.
+PoseSequence synthetic_sequence(int frames, double fps = 30) {
+  PoseSequence s;
+  s.name = "synthetic";
+  s.fps = fps;
+  s.resize(frames);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / fps;
+    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
+    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
+    std::array<Vec3, kJointCount> local;  // body frame, relative to the waist
+    local[kWaist] = Vec3::Zero();
+    local[kTorso] = Vec3(0, 0.20, 0);
+    local[kCollar] = local[kTorso] + Vec3(0, 0.25, 0.01);
+    local[kNeck] = local[kCollar] + Vec3(0, 0.10, 0);
+    local[kHead] = local[kNeck] + Vec3(0, 0.15, 0.02);
+    const double arm = 1.2 + 0.3 * std::sin(2 * t);
+    const double leg = 0.4 * std::sin(2 * t);
+    for (int side = 0; side < 2; ++side) {
+      const double sx = side == 0 ? 1.0 : -1.0;
+      const int sh = side == 0 ? kLeftShoulder : kRightShoulder;
+      const Vec3 arm_dir(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t));
+      local[u(sh)] = local[kCollar] + Vec3(sx * 0.18, -0.02, 0);
+      local[u(sh + 1)] = local[u(sh)] + 0.28 * arm_dir.normalized();
+      local[u(sh + 2)] = local[u(sh + 1)] + 0.25 * arm_dir.normalized();
+      const int hip = side == 0 ? kLeftHip : kRightHip;
+      const double a = sx * leg;
+      local[u(hip)] = Vec3(sx * 0.10, -0.05, 0);
+      local[u(hip + 1)] = local[u(hip)] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
+      local[u(hip + 2)] = local[u(hip + 1)] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
+    }
+    for (int j = 0; j < kJointCount; ++j) {
+      s.position_m[PoseSequence::at(f, j)] = root + yaw * local[u(j)];
+      s.confidence[PoseSequence::at(f, j)] = 1.0f;
+    }
+  }
+  rotations_from_positions(s);
+  return s;
+}
+
+enum class ModelKind { kIdentity, kRandom };
+
+// Writes a model to `path`. kIdentity: width 224, the first Dense [I; -I], the residual block
+// zero, the last Dense [I, -I], so that relu(x) - relu(-x) = x and the network returns its
+// input (up to float rounding of the z-score round trip). kRandom: width 64, He-initialised.
+// Z-scores are fitted on features of `fit` with some noise (no feature is constant).
+void write_model(const std::string& path, ModelKind kind, const PoseSequence& fit, const std::string& scale = "first-frame") {
+  nn::ModelSpec spec;
+  spec.kind = nn::ModelKind::resnet;
+  spec.width = kind == ModelKind::kIdentity ? 224 : 64;
+  spec.blocks = 1;
+  spec.layers_per_block = 1;
+  spec.seed = 7;
+  nn::Model model = nn::build_model(spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
+  nn::fit_zscore(model, x, x);
+  if (kind == ModelKind::kIdentity) {
+    model.params.setZero();
+    auto& first = std::get<nn::Dense>(model.layers[1]);
+    auto& last = std::get<nn::Dense>(model.layers[3]);
+    auto w1 = nn::weight_map(first, model.params.data());
+    auto w3 = nn::weight_map(last, model.params.data());
+    for (Eigen::Index i = 0; i < kFeatureCount; ++i) {
+      w1(i, i) = 1.0f;
+      w1(i + kFeatureCount, i) = -1.0f;
+      w3(i, i) = 1.0f;
+      w3(i, i + kFeatureCount) = -1.0f;
+    }
+  }
+  ModelFile m;
+  m.spec = spec;
+  m.model = std::move(model);
+  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", scale}, {"fps", 30.0}};
+  m.training = {{"note", "test model, not trained"}};
+  save_model(path, m);
+}
+
+std::string msr_mapping_path() { return test::source_dir() + "/configs/skeletons/msr_action3d.tsv"; }
+
+std::string read_file(const std::string& p) { return read_text_file(p); }
+
+int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n' ? 1 : 0;
+  return n;
+}
+
+// Runs `cmd` with its own redirections kept (run_command adds 2>&1 outside).
+int sh(const std::string& cmd, std::string* out = nullptr) { return run_command("{ " + cmd + "; }", out); }
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// A fixture with a temp dir, a clean CSV input and both models.
+class DenoiseCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = temp_dir("denoise");
+    clean_ = synthetic_sequence(60);
+    csv_ = dir_ + "/walk.csv";
+    write_pose_csv(clean_, csv_, Convention::kNative);
+    identity_ = dir_ + "/identity.h5";
+    random_ = dir_ + "/random.h5";
+    write_model(identity_, ModelKind::kIdentity, clean_);
+    write_model(random_, ModelKind::kRandom, clean_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string denoise(const std::string& args) { return posemend_binary() + " denoise " + args; }
+
+  std::string dir_, csv_, identity_, random_;
+  PoseSequence clean_;
+};
+
+// ------------------------------------------------------------------------------------------
+// denoise: outputs parse back
+
+TEST_F(DenoiseCli, CsvOutputParsesBackAndTheIdentityModelReturnsTheInput) {
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.csv") + " --filter none"), &out), 0)
+      << out;
+  EXPECT_NE(out.find("60 frames at 30 Hz (csv), filter none, scale first-frame"), std::string::npos) << out;
+  const PoseCsv back = read_pose_csv(dir_ + "/out.csv");
+  ASSERT_EQ(back.sequence.frames, clean_.frames);
+  double worst = 0, worst_rot = 0;
+  for (std::size_t i = 0; i < clean_.position_m.size(); ++i) {
+    worst = std::max(worst, (back.sequence.position_m[i] - clean_.position_m[i]).norm());
+    worst_rot = std::max(worst_rot, rotation_angle_between(back.sequence.rotation[i], clean_.rotation[i]));
+    EXPECT_EQ(back.sequence.confidence[i], 1.0f);
+  }
+  EXPECT_LT(worst, 1e-5);      // float features, 9-digit CSV
+  EXPECT_LT(worst_rot, 1e-4);  // radians
+}
+
+TEST_F(DenoiseCli, UnityConventionMirrorsTheCsvOutput) {
+  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/u.csv") +
+                                " --filter none --convention unity"),
+                        nullptr),
+            0);
+  const std::string text = read_file(dir_ + "/u.csv");
+  EXPECT_NE(text.find("convention=unity"), std::string::npos);
+  const PoseCsv back = read_pose_csv(dir_ + "/u.csv");  // back to native by its comment line
+  EXPECT_NEAR(back.sequence.position_m[PoseSequence::at(5, kLeftWrist)].x(), clean_.position_m[PoseSequence::at(5, kLeftWrist)].x(), 1e-5);
+}
+
+TEST_F(DenoiseCli, BvhOutputReadsBackAndItsForwardKinematicsReproducesTheJoints) {
+  // Identity model on a rigid figure: the BVH reproduces the denoised joints to float rounding.
+  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.bvh") + " --filter none"), nullptr), 0);
+  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.csv") + " --filter none"), nullptr), 0);
+  const BvhFile bvh = read_bvh(dir_ + "/out.bvh");
+  ASSERT_EQ(bvh.joints.size(), u(kJointCount));
+  ASSERT_EQ(bvh.frames, 60);
+  EXPECT_NEAR(bvh.frame_time_s, 1.0 / 30, 1e-12);
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_EQ(bvh.joints[u(j)].name, kJointNames[u(j)]);
+    EXPECT_EQ(bvh.joints[u(j)].parent, kJointParent[u(j)]);
+    ASSERT_EQ(bvh.joints[u(j)].channels.size(), j == 0 ? 6u : 3u);
+    const std::size_t r = j == 0 ? 3 : 0;
+    EXPECT_EQ(bvh.joints[u(j)].channels[r], BvhChannel::Zrotation);
+    EXPECT_EQ(bvh.joints[u(j)].channels[r + 1], BvhChannel::Yrotation);
+    EXPECT_EQ(bvh.joints[u(j)].channels[r + 2], BvhChannel::Xrotation);
+  }
+  // OFFSET lengths are the bone lengths (metres): upper arm 0.28, shin 0.40.
+  EXPECT_NEAR(bvh.joints[kLeftElbow].offset.norm(), 0.28, 1e-5);
+  EXPECT_NEAR(bvh.joints[kRightAnkle].offset.norm(), 0.40, 1e-5);
+  // The rest pose is the Kinect17 T-pose: the left arm along +x, the legs along -y.
+  EXPECT_NEAR(bvh.joints[kLeftElbow].offset.normalized().x(), 1.0, 1e-9);
+  EXPECT_NEAR(bvh.joints[kLeftKnee].offset.normalized().y(), -1.0, 1e-9);
+  const SegmentTrack fk = bvh_to_segments(bvh, 1.0);
+  const PoseSequence denoised = read_pose_csv(dir_ + "/out.csv").sequence;
+  double worst = 0;
+  for (int f = 0; f < fk.frames; ++f)
+    for (int j = 0; j < kJointCount; ++j)
+      worst = std::max(worst, (fk.start_m[fk.at(f, j)] - denoised.position_m[PoseSequence::at(f, j)]).norm());
+  EXPECT_LT(worst, 2e-6) << "max FK error " << worst << " m";
+}
+
+TEST_F(DenoiseCli, BvhOfARandomModelStillAimsEveryOneChildBoneExactly) {
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/r.bvh") + " --filter sg --bvh-out-units cm"), &out), 0)
+      << out;
+  EXPECT_NE(out.find("BVH (centimetres, ZYX) reproduces the denoised joints to mean"), std::string::npos) << out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/r.csv") + " --filter sg"), nullptr), 0);
+  const BvhFile bvh = read_bvh(dir_ + "/r.bvh");
+  const SegmentTrack fk = bvh_to_segments(bvh, 0.01);
+  const PoseSequence d = read_pose_csv(dir_ + "/r.csv").sequence;
+  // The random network's bones stretch from frame to frame, so positions cannot be exact; but every
+  // bone below a one-child joint points from its FK parent exactly at the denoised child.
+  double worst_angle = 0;
+  for (int f = 0; f < fk.frames; ++f)
+    for (int c = 1; c < kJointCount; ++c) {
+      const int p = kJointParent[u(c)];
+      if (p == kWaist || p == kCollar) continue;  // branching joints: best fit, not exact
+      const Vec3 fk_dir = fk.start_m[fk.at(f, c)] - fk.start_m[fk.at(f, p)];
+      const Vec3 target = d.position_m[PoseSequence::at(f, c)] - fk.start_m[fk.at(f, p)];
+      worst_angle = std::max(worst_angle, angle_between(fk_dir, target));
+    }
+  EXPECT_LT(worst_angle, 1e-5);
+}
+
+TEST(Kinect17Bvh, FitMatchesWhatTheFileGivesAndBoundsTheErrorByTheBoneLengthChange) {
+  // A rigid figure with noise on every joint: each one-child bone's error is at most its length
+  // change, and the library's own FK equals the written file's.
+  PoseSequence s = synthetic_sequence(40);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 0.005);
+  for (auto& p : s.position_m) p += Vec3(n(rng), n(rng), n(rng));
+  const Kinect17Bvh fit = kinect17_to_bvh(s);
+  const BvhFile back = parse_bvh(write_bvh(fit.bvh), "fit.bvh");
+  const SegmentTrack fk = bvh_to_segments(back, 1.0);
+  for (int f = 0; f < s.frames; ++f)
+    for (int j = 0; j < kJointCount; ++j)
+      EXPECT_LT((fk.start_m[fk.at(f, j)] - fit.fk_position_m[PoseSequence::at(f, j)]).norm(), 1e-9);
+  EXPECT_GT(fit.mean_error_m, 0.0);
+  EXPECT_LT(fit.mean_error_m, 0.02);   // 5 mm noise per axis
+  EXPECT_LT(fit.max_error_m, 0.08);
+  // Waist exact (position channels).
+  for (int f = 0; f < s.frames; ++f)
+    EXPECT_LT((fit.fk_position_m[PoseSequence::at(f, 0)] - s.position_m[PoseSequence::at(f, 0)]).norm(), 1e-9);
+}
+
+TEST(Kinect17Bvh, ARigidFigureIsReproducedToRoundingError) {
+  // Rigid bones and rigid branches (waist: torso + hips, collar: neck + shoulders), while the
+  // body yaws and the limbs swing: FK of the written file gives back every joint (measured:
+  // 7e-8 m at the shoulders, 1e-16 elsewhere; the 1e-6 tie of the branch fit to the input
+  // rotation is what remains).
+  const PoseSequence s = synthetic_sequence(60);
+  const Kinect17Bvh fit = kinect17_to_bvh(s);
+  EXPECT_LT(fit.max_error_m, 1e-6);
+  EXPECT_NEAR(fit.bone_length_m[kLeftElbow], 0.28, 1e-12);
+}
+
+TEST(Kinect17Bvh, EulerZyxRoundTrips) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> a(-3.1, 3.1), b(-1.5, 1.5);
+  for (int i = 0; i < 200; ++i) {
+    const Vec3 e(a(rng), b(rng), a(rng));
+    const Mat3 r = axis_rotation(2, e.z()) * axis_rotation(1, e.y()) * axis_rotation(0, e.x());
+    const Vec3 back = euler_zyx_from_matrix(r);
+    const Mat3 r2 = axis_rotation(2, back.z()) * axis_rotation(1, back.y()) * axis_rotation(0, back.x());
+    EXPECT_LT((r - r2).norm(), 1e-9);
+  }
+  const Mat3 lock = axis_rotation(2, 0.3) * axis_rotation(1, std::numbers::pi / 2) * axis_rotation(0, 0.2);
+  const Vec3 e = euler_zyx_from_matrix(lock);
+  EXPECT_LT((axis_rotation(2, e.z()) * axis_rotation(1, e.y()) * axis_rotation(0, e.x()) - lock).norm(), 1e-9);
+}
+
+// ------------------------------------------------------------------------------------------
+// denoise: the viewer JSON
+
+TEST_F(DenoiseCli, CompareJsonHasInputOutputAndGroundTruth) {
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/v.json") +
+                                " --compare --corrupt both --seed 3"),
+                        &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("against the clean source: input"), std::string::npos) << out;
+  const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/v.json"));
+  EXPECT_EQ(doc["format"], "posemend-viewer");
+  EXPECT_EQ(doc["fps"], 30.0);
+  EXPECT_EQ(doc["frames"], 60);
+  ASSERT_EQ(doc["joint_names"].size(), u(kJointCount));
+  EXPECT_EQ(doc["joint_names"][u(kLeftElbow)], "left_elbow");
+  EXPECT_EQ(doc["parents"][u(kLeftElbow)], kLeftShoulder);
+  const auto& seqs = doc["sequences"];
+  ASSERT_TRUE(seqs.contains("input") && seqs.contains("output") && seqs.contains("ground_truth")) << seqs.dump().substr(0, 200);
+  for (const char* name : {"input", "output", "ground_truth"}) {
+    ASSERT_EQ(seqs[name].size(), 60u) << name;
+    ASSERT_EQ(seqs[name][0]["positions"].size(), u(kJointCount));
+    ASSERT_EQ(seqs[name][0]["rotations"][0].size(), 4u);
+  }
+  // Ground truth = the clean source; input differs from it (corrupted), and its occluded joints
+  // are listed.
+  double gt_err = 0, in_diff = 0;
+  long occluded = 0;
+  for (int f = 0; f < 60; ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      const auto& g = seqs["ground_truth"][u(f)]["positions"][u(j)];
+      const Vec3 gv(g[0].get<double>(), g[1].get<double>(), g[2].get<double>());
+      gt_err = std::max(gt_err, (gv - clean_.position_m[PoseSequence::at(f, j)]).norm());
+      const auto& in = seqs["input"][u(f)]["positions"][u(j)];
+      in_diff = std::max(in_diff, (Vec3(in[0].get<double>(), in[1].get<double>(), in[2].get<double>()) - gv).norm());
+    }
+    occluded += static_cast<long>(doc["occluded"][u(f)].size());
+  }
+  EXPECT_LT(gt_err, 2e-6);
+  EXPECT_GT(in_diff, 0.01);
+  EXPECT_GT(occluded, 0);
+  ASSERT_EQ(doc["occluded"].size(), 60u);
+}
+
+TEST_F(DenoiseCli, PlainJsonHasTheOutputOnly) {
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/p.json")), nullptr), 0);
+  const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/p.json"));
+  EXPECT_TRUE(doc["sequences"].contains("output"));
+  EXPECT_FALSE(doc["sequences"].contains("input"));
+  EXPECT_FALSE(doc["sequences"].contains("ground_truth"));
+}
+
+// ------------------------------------------------------------------------------------------
+// denoise: MSR input
+
+TEST_F(DenoiseCli, MsrFixtureDenoises) {
+  std::string out;
+  const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.json") + " --compare"), &out), 0)
+      << out;
+  EXPECT_NE(out.find("3 frames at 15 Hz (msr action3d)"), std::string::npos) << out;
+  const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/m.json"));
+  EXPECT_TRUE(doc["sequences"].contains("input"));
+  EXPECT_FALSE(doc["sequences"].contains("ground_truth"));  // a real recording has none
+  EXPECT_EQ(doc["occluded"][2].size(), u(kJointCount));     // frame 3: no skeleton
+  EXPECT_GT(doc["occluded"][1].size(), 0u);                 // frame 2: elbow, head, neck
+}
+
+TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
+  POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.csv") + " --scale running-median"), &out), 0)
+      << out;
+  const PoseSequence back = read_pose_csv(dir_ + "/m.csv").sequence;
+  const MsrRecording rec = read_msr(msr, read_msr_mapping(msr_mapping_path()));
+  EXPECT_EQ(back.frames, rec.sequence.frames);
+  for (const auto& p : back.position_m) ASSERT_TRUE(p.allFinite());
+}
+
+// ------------------------------------------------------------------------------------------
+// denoise: errors (pinned text, exit status, no file left behind)
+
+TEST_F(DenoiseCli, UsageErrorsArePinned) {
+  struct Case {
+    std::string args, expected;
+  };
+  const std::string m = " --model " + q(random_) + " ";
+  const std::vector<Case> cases = {
+      {q(csv_) + " --out x.csv", "missing required option --model"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.txt"),
+       "cannot tell the output format from '" + dir_ + "/x.txt'; give --format csv|bvh|json or a .csv, .bvh or .json name"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --compare", "--compare needs JSON output (--format json or OUT.json)"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --filter kalman",
+       "--filter: unknown filter 'kalman', expected none, sg, sg-causal, one-euro"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --sg-window 6", "--sg-window/--sg-order:"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --corrupt noise",
+       "--corrupt: unknown variant 'noise', expected occlusions, displacements or both"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --seed 4", "--seed is the seed of --corrupt; give --corrupt too"},
+      {m + q(test::test_data("msr/a00_s00_e00_skeleton3D.txt")) + " --out " + q(dir_ + "/x.json") + " --corrupt both",
+       "--corrupt needs a clean source (ASF/AMC, BVH or CSV); an MSR Action3D file is a real, already noisy recording"},
+      {m + q(csv_) + " --out " + q(dir_ + "/x.bvh") + " --convention unity",
+       "--convention unity does not apply to BVH output (BVH is right-handed, y up: native)"},
+      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or *_skeleton3D.txt"},
+  };
+  for (const Case& c : cases) {
+    std::string out;
+    EXPECT_EQ(run_command(denoise(c.args), &out), 2) << c.args << "\n" << out;
+    EXPECT_NE(out.find("posemend denoise: " + c.expected), std::string::npos) << c.args << "\n" << out;
+  }
+}
+
+TEST_F(DenoiseCli, InputErrorsNameTheFileAndLineAndLeaveNoOutput) {
+  // A CSV with a bad number on line 3.
+  std::string text = read_file(csv_);
+  std::size_t line3 = 0;
+  for (int i = 0; i < 2; ++i) line3 = text.find('\n', line3) + 1;
+  const std::size_t comma = text.find(',', text.find(',', line3) + 1);
+  text.replace(comma + 1, 0, "x");
+  const std::string bad = dir_ + "/bad.csv";
+  std::ofstream(bad) << text;
+  std::string out;
+  EXPECT_EQ(run_command(denoise("--model " + q(random_) + " " + q(bad) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_EQ(out.rfind(bad + ":3:", 0), 0u) << out;
+  EXPECT_NE(out.find("error:"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/o.csv"));
+  // A model that is not one.
+  EXPECT_EQ(run_command(denoise("--model " + q(csv_) + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_NE(out.find(csv_), std::string::npos) << out;
+  EXPECT_EQ(run_command(denoise("--model " + q(dir_ + "/none.h5") + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_NE(out.find(dir_ + "/none.h5"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/o.csv"));
+}
+
+// ------------------------------------------------------------------------------------------
+// Stream line codec
+
+TEST(StreamLines, CsvRoundTripsAndPositionsOnlyIsDetected) {
+  StreamFrame f;
+  for (int j = 0; j < kJointCount; ++j) {
+    f.position_m[u(j)] = Vec3(0.1 * j, 1.0 + 0.01 * j, -0.5);
+    f.rotation[u(j)] = Quat(Eigen::AngleAxisd(0.1 * j, Vec3(1, 2, 3).normalized()));
+    f.confidence[u(j)] = j == 4 ? 0.0f : 1.0f;
+  }
+  const StreamFrame back = parse_stream_csv_line(format_stream_csv_line(f), {"stdin", 1, 0});
+  EXPECT_TRUE(back.has_rotations);
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_LT((back.position_m[u(j)] - f.position_m[u(j)]).norm(), 1e-6);
+    EXPECT_LT(rotation_angle_between(back.rotation[u(j)], f.rotation[u(j)]), 1e-6);
+    EXPECT_EQ(back.confidence[u(j)], f.confidence[u(j)]);
+  }
+  const StreamFrame jb = parse_stream_json_line(format_stream_json_line(f), {"stdin", 1, 0});
+  EXPECT_LT((jb.position_m[7] - f.position_m[7]).norm(), 1e-6);
+  std::string zeros;
+  for (int j = 0; j < kJointCount; ++j) zeros += std::string(j ? "," : "") + "0.1,1,2,0,0,0,0,1";
+  EXPECT_FALSE(parse_stream_csv_line(zeros, {"stdin", 1, 0}).has_rotations);
+  std::string pj = "{\"joints\": [";
+  for (int j = 0; j < kJointCount; ++j) pj += std::string(j ? "," : "") + "[0.1, 1, 2, 1]";
+  EXPECT_FALSE(parse_stream_json_line(pj + "]}", {"stdin", 1, 0}).has_rotations);
+}
+
+std::string error_of(bool json, const std::string& line) {
+  try {
+    if (json) parse_stream_json_line(line, {"stdin", 9, 0});
+    else parse_stream_csv_line(line, {"stdin", 9, 0});
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(StreamLines, ErrorsArePinned) {
+  std::string good;
+  for (int j = 0; j < kJointCount; ++j) good += std::string(j ? "," : "") + "0.1,1,2,0,0,0,1,1";
+  EXPECT_EQ(error_of(false, "1,2,3"),
+            "stdin:9: error: expected 136 comma-separated numbers (17 joints x [x, y, z, qx, qy, qz, qw, confidence]), got 3");
+  EXPECT_EQ(error_of(false, good + ",5"),
+            "stdin:9:" + std::to_string(good.size() + 2) + ": error: more than 136 values; expected 17 joints x [x, y, z, qx, qy, qz, qw, confidence]");
+  EXPECT_EQ(error_of(false, "0.1,abc" + good.substr(good.find(',', 4))), "stdin:9:5: error: joint 'waist' y: 'abc' is not a finite number");
+  EXPECT_EQ(error_of(false, "0.1,,1" + good.substr(good.find(',', 5))), "stdin:9:5: error: joint 'waist' y: empty value, expected a number");
+  std::string bad_c = good;
+  bad_c.replace(bad_c.size() - 1, 1, "2");
+  EXPECT_EQ(error_of(false, bad_c), "stdin:9: error: joint 'right_ankle' confidence 2 is outside [0, 1]");
+  std::string one_zero = good;
+  one_zero.replace(one_zero.find("0,0,0,1,1"), 9, "0,0,0,0,1");
+  EXPECT_EQ(error_of(false, one_zero),
+            "stdin:9: error: joint 'waist' has the quaternion (0, 0, 0, 0) but is tracked; give a unit quaternion, or zeros on all 17 "
+            "joints for positions-only input");
+  EXPECT_EQ(error_of(true, "{\"joints\": [], \"t\": 1}"), "stdin:9: error: unknown key 't', expected only \"joints\"");
+  EXPECT_EQ(error_of(true, "{\"joints\": [[1,2,3,1]]}"), "stdin:9: error: /joints: expected an array of 17 joints, got 1 entries");
+  EXPECT_EQ(error_of(true, "[1]"), "stdin:9: error: expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
+  EXPECT_EQ(error_of(true, "{\"joints\": ").rfind("stdin:9:", 0), 0u);
+  EXPECT_NE(error_of(true, "{\"joints\": ").find("error: not valid JSON: "), std::string::npos);
+}
+
+// ------------------------------------------------------------------------------------------
+// stream: a real MSR recording
+
+// The recording as stream lines: 17 x [x y z qx qy qz qw c], written with 17 significant digits
+// so that the stream sees exactly the doubles a CSV reader gets.
+std::string stream_lines(const PoseSequence& s) {
+  std::string text;
+  char buf[64];
+  for (int f = 0; f < s.frames; ++f) {
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      const Vec3& p = s.position_m[i];
+      const Quat& r = s.rotation[i];
+      const double v[8] = {p.x(), p.y(), p.z(), r.x(), r.y(), r.z(), r.w(), static_cast<double>(s.confidence[i])};
+      for (int k = 0; k < 8; ++k) {
+        std::snprintf(buf, sizeof buf, "%s%.17g", j == 0 && k == 0 ? "" : ",", v[k]);
+        text += buf;
+      }
+    }
+    text += '\n';
+  }
+  return text;
+}
+
+class StreamCli : public DenoiseCli {};
+
+TEST_F(StreamCli, RealMsrRecordingOneLinePerFrameRecoversFromAMalformedLineAndReportsLatency) {
+  POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
+  const MsrRecording rec = read_msr(msr, read_msr_mapping(msr_mapping_path()));
+  const PoseSequence& s = rec.sequence;
+  ASSERT_GT(s.frames, 20);
+  // Inject a malformed line after frame 10 (input line 11).
+  std::string text = stream_lines(s);
+  std::size_t at = 0;
+  for (int i = 0; i < 10; ++i) at = text.find('\n', at) + 1;
+  text.insert(at, "0.1,0.2,oops\n");
+  std::ofstream(dir_ + "/in.txt") << text;
+  std::string ignored;
+  const int rc = sh(posemend_binary() + " stream --model " + q(random_) + " < " + q(dir_ + "/in.txt") + " > " + q(dir_ + "/out.txt") +
+                        " 2> " + q(dir_ + "/err.txt"),
+                    &ignored);
+  EXPECT_EQ(rc, 1);  // a line was rejected
+  const std::string out = read_file(dir_ + "/out.txt");
+  const std::string err = read_file(dir_ + "/err.txt");
+  EXPECT_EQ(count_lines(out), s.frames) << err;
+  EXPECT_NE(err.find("stdin:11:9: error: joint 'waist' z: 'oops' is not a finite number"), std::string::npos) << err;
+  EXPECT_NE(err.find("stream: " + std::to_string(s.frames) + " frames, 1 line(s) rejected"), std::string::npos) << err;
+  EXPECT_NE(err.find("latency per frame (encode + network + filter + decode): p50 "), std::string::npos) << err;
+  EXPECT_NE(err.find(" us, p99 "), std::string::npos) << err;
+  EXPECT_NE(err.find(" us, max "), std::string::npos) << err;
+  // Every output line parses, with confidence 1 on every joint.
+  std::istringstream lines(out);
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const StreamFrame f = parse_stream_csv_line(line, {"out", ++n, 0});
+    for (float c : f.confidence) ASSERT_EQ(c, 1.0f);
+  }
+}
+
+TEST_F(StreamCli, OfflineSgCausalEqualsTheStream) {
+  // Both strictly causal with the running-median scale: the same frames give the same poses
+  // (up to the GEMM's summation order at batch 1 vs batch N and the 9-digit text).
+  PoseSequence s = synthetic_sequence(50);
+  // Some occlusions, as a sensor would have them.
+  for (int f = 5; f < 50; f += 7) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  write_pose_csv(s, dir_ + "/s.csv", Convention::kNative);
+  const PoseSequence as_read = read_pose_csv(dir_ + "/s.csv").sequence;
+  std::ofstream(dir_ + "/s.txt") << stream_lines(as_read);
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(dir_ + "/s.csv") + " --out " + q(dir_ + "/off.csv") +
+                                " --filter sg-causal --scale running-median"),
+                        nullptr),
+            0);
+  ASSERT_EQ(sh(posemend_binary() + " stream --model " + q(random_) + " --filter sg-causal < " + q(dir_ + "/s.txt") + " > " +
+               q(dir_ + "/on.txt") + " 2> /dev/null"),
+            0);
+  const PoseSequence off = read_pose_csv(dir_ + "/off.csv").sequence;
+  std::istringstream lines(read_file(dir_ + "/on.txt"));
+  std::string line;
+  int f = 0;
+  double worst = 0, worst_rot = 0;
+  while (std::getline(lines, line)) {
+    const StreamFrame on = parse_stream_csv_line(line, {"on", f + 1, 0});
+    for (int j = 0; j < kJointCount; ++j) {
+      worst = std::max(worst, (on.position_m[u(j)] - off.position_m[PoseSequence::at(f, j)]).norm());
+      worst_rot = std::max(worst_rot, rotation_angle_between(on.rotation[u(j)], off.rotation[PoseSequence::at(f, j)]));
+    }
+    ++f;
+  }
+  EXPECT_EQ(f, 50);
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_LT(worst_rot, 1e-4);
+}
+
+TEST_F(StreamCli, JsonPositionsOnlyInputGetsRotationsAndJsonOutput) {
+  std::string text;
+  for (int f = 0; f < 5; ++f) {
+    text += "{\"joints\": [";
+    for (int j = 0; j < kJointCount; ++j) {
+      const Vec3& p = clean_.position_m[PoseSequence::at(f, j)];
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "%s[%.9g, %.9g, %.9g, 1]", j ? "," : "", p.x(), p.y(), p.z());
+      text += buf;
+    }
+    text += "]}\n";
+  }
+  text += "\n# a comment\n";
+  std::ofstream(dir_ + "/j.txt") << text;
+  ASSERT_EQ(sh(posemend_binary() + " stream --model " + q(identity_) + " --input-format json --filter none < " + q(dir_ + "/j.txt") + " > " +
+               q(dir_ + "/j.out") + " 2> /dev/null"),
+            0);
+  std::istringstream lines(read_file(dir_ + "/j.out"));
+  std::string line;
+  int f = 0;
+  while (std::getline(lines, line)) {
+    const nlohmann::json doc = nlohmann::json::parse(line);
+    ASSERT_EQ(doc["joints"].size(), u(kJointCount));
+    ASSERT_EQ(doc["joints"][0].size(), 8u);
+    const StreamFrame fr = parse_stream_json_line(line, {"j.out", f + 1, 0});
+    // Identity model: positions come back (the running-median scale cancels in decode).
+    EXPECT_LT((fr.position_m[kLeftWrist] - clean_.position_m[PoseSequence::at(f, kLeftWrist)]).norm(), 1e-5);
+    ++f;
+  }
+  EXPECT_EQ(f, 5);
+}
+
+TEST_F(StreamCli, UsageErrorsArePinned) {
+  std::string out;
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --input-format xml < /dev/null", &out), 2);
+  EXPECT_NE(out.find("posemend stream: --input-format: unknown format 'xml', expected csv or json"), std::string::npos) << out;
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --filter sg < /dev/null", &out), 2);
+  EXPECT_NE(out.find("posemend stream: --filter: unknown filter 'sg', expected none, sg-causal, one-euro"), std::string::npos) << out;
+  EXPECT_EQ(run_command(posemend_binary() + " stream < /dev/null", &out), 2);
+  EXPECT_NE(out.find("posemend stream: missing required option --model"), std::string::npos) << out;
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " < /dev/null", &out), 0);
+  EXPECT_NE(out.find("stream: 0 frames, 0 line(s) rejected; no latency to report"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace posemend
