@@ -1,7 +1,11 @@
 // posemend evaluate: the paper's tables and the baselines on the held-out test split (train/evaluate.h).
 #include <cstdio>
 
+#include <cstdlib>
+#include <filesystem>
+
 #include "cli/commands.h"
+#include "cli/config_dir.h"
 #include "mocap/pose_csv.h"
 #include "train/evaluate.h"
 
@@ -27,11 +31,14 @@ constexpr const char* kHelp =
     "  --sg-window M        Savitzky-Golay window (odd, default 7)\n"
     "  --sg-order N         Savitzky-Golay polynomial order (default 2)\n"
     "  --no-deployment      skip the deployment protocol\n"
+    "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
+    "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
+    "  --no-kinect          skip the Kinect analog\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json"}, {"--no-deployment", "--quiet"}, {"--models"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -43,6 +50,18 @@ int run_evaluate(int argc, char** argv) {
   if (c.sg_window < 3 || c.sg_window % 2 == 0 || c.sg_order < 0 || c.sg_order >= c.sg_window)
     throw UsageError("--sg-window must be odd and >= 3, and --sg-order below it");
   c.deployment = !a.has("--no-deployment");
+  if (!a.has("--no-kinect")) {
+    std::string msr = a.get("--msr");
+    if (msr.empty()) {
+      const char* env = std::getenv("POSEMEND_SHARED");
+      const std::string shared = env != nullptr && *env != '\0' ? env : "../shared";
+      if (std::filesystem::is_directory(shared + "/data/kinect/msr-action3d")) msr = shared + "/data/kinect/msr-action3d";
+    } else if (!std::filesystem::is_directory(msr)) {
+      throw UsageError("--msr " + msr + ": not a directory");
+    }
+    c.msr_dir = msr;
+    c.msr_mapping = config_dir() + "/skeletons/msr_action3d.tsv";
+  }
   const EvalResult r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
   std::fputs(r.tables().c_str(), stdout);
   if (a.has("--json")) {

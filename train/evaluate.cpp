@@ -9,6 +9,9 @@
 #include "infer/denoiser.h"
 #include "infer/h5.h"
 #include "mocap/error.h"
+#include "mocap/msr.h"
+#include <filesystem>
+#include <algorithm>
 #include "mocap/pipeline.h"
 #include "mocap/savgol.h"
 #include "train/dataset.h"
@@ -177,6 +180,21 @@ World filter_positions(const TestSet& t, const Selection& sel, const std::string
   return out;
 }
 
+// The model's estimate where the input was occluded (the joint, and the rotations the occlusion
+// encoding reset), the input elsewhere. `mask(i)` is row i's occlusion mask.
+template <typename Mask>
+void blend_occluded(std::vector<float>& input, const std::vector<float>& pred, Mask&& mask) {
+  for (std::size_t i = 0; i < input.size() / kFeatureCount; ++i) {
+    const std::uint16_t occ = mask(i);
+    const std::uint16_t reset = rotation_reset_mask(occ);
+    for (int j = 0; j < kFeatureJointCount; ++j) {
+      const std::size_t o = i * kFeatureCount + static_cast<std::size_t>(j * kFeaturesPerJoint);
+      const int first = (occ & (1u << j)) ? 0 : (reset & (1u << j)) ? 3 : kFeaturesPerJoint;
+      for (int k = first; k < kFeaturesPerJoint; ++k) input[o + static_cast<std::size_t>(k)] = pred[o + static_cast<std::size_t>(k)];
+    }
+  }
+}
+
 std::string label_of(const ModelFile& m, const std::string& path) {
   try {
     return "trained on " + m.training.at("config").at("data").at("input").get<std::string>();
@@ -232,15 +250,7 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
       physical(t, sel, n, decode_rows(t, sel, pred), clean_w, true, c);
       m.cells[n] = c;
       std::vector<float> mixed = inputs[n];
-      for (std::size_t i = 0; i < sel.rows.size(); ++i) {
-        const std::uint16_t occ = mask_of(t, sel, n, i);
-        const std::uint16_t reset = rotation_reset_mask(occ);
-        for (int j = 0; j < kFeatureJointCount; ++j) {
-          const std::size_t o = i * kFeatureCount + static_cast<std::size_t>(j * kFeaturesPerJoint);
-          const int first = (occ & (1u << j)) ? 0 : (reset & (1u << j)) ? 3 : kFeaturesPerJoint;
-          for (int k = first; k < kFeaturesPerJoint; ++k) mixed[o + static_cast<std::size_t>(k)] = pred[o + static_cast<std::size_t>(k)];
-        }
-      }
+      blend_occluded(mixed, pred, [&](std::size_t i) { return mask_of(t, sel, n, i); });
       Cell h;
       h.mae = feature_mae(mixed, clean);
       h.mae_sg = feature_mae(sg_per_run(sel, mixed, config.sg_window, config.sg_order), clean);
@@ -390,6 +400,101 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
       }
     }
   }
+  // The Kinect analog of Tables 3 and 5: real Kinect v1 frames in which every joint is tracked,
+  // corrupted with the same noise model, denoised; MAE over the features (rotations derived
+  // from positions, as for any position-only sensor).
+  if (!config.msr_dir.empty()) {
+    if (progress) std::fprintf(stderr, "evaluate: Kinect (MSR Action3D) frames\n");
+    const MsrMapping mapping = read_msr_mapping(config.msr_mapping);
+    std::vector<std::string> files;
+    for (const auto& e : std::filesystem::directory_iterator(config.msr_dir))
+      if (is_msr_file_name(e.path().string())) files.push_back(e.path().string());
+    std::sort(files.begin(), files.end());
+    std::vector<float> kclean;
+    std::vector<std::pair<std::size_t, std::size_t>> kruns;  // rows [begin, end)
+    PipelineSettings settings;  // the paper's: full waist alignment, first-frame scale per run
+    for (const std::string& file : files) {
+      const MsrRecording rec = read_msr(file, mapping);
+      const PoseSequence& q = rec.sequence;
+      int f = 0;
+      while (f < q.frames) {
+        auto tracked = [&](int fr) {
+          for (int j = 0; j < kJointCount; ++j)
+            if (q.confidence[PoseSequence::at(fr, j)] <= 0) return false;
+          return true;
+        };
+        if (!tracked(f)) {
+          ++f;
+          continue;
+        }
+        int e = f;
+        while (e < q.frames && tracked(e)) ++e;
+        if (e - f >= config.sg_window) {
+          PoseSequence run;
+          run.fps = q.fps;
+          run.resize(e - f);
+          std::copy(q.position_m.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)),
+                    q.position_m.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(e, 0)), run.position_m.begin());
+          std::copy(q.rotation.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)),
+                    q.rotation.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(e, 0)), run.rotation.begin());
+          const EncodedSequence enc = encode_sequence(run, settings);
+          const std::size_t b = kclean.size() / kFeatureCount;
+          kclean.insert(kclean.end(), enc.features.begin(), enc.features.end());
+          kruns.emplace_back(b, kclean.size() / kFeatureCount);
+        }
+        f = e;
+      }
+    }
+    Selection ks;
+    ks.runs = kruns;
+    res.kinect_rows = static_cast<long>(kclean.size() / kFeatureCount);
+    res.kinect_runs = static_cast<int>(kruns.size());
+    const NoiseParams noise = calibrated_noise();
+    std::map<std::string, std::vector<float>> kin;
+    std::map<std::string, std::vector<RowCorruption>> kmask;
+    for (int k = 0; k < 3; ++k) {
+      std::vector<float> x(kclean.size());
+      std::vector<RowCorruption> masks(kclean.size() / kFeatureCount);
+      corrupt_rows(kclean, x, 0, noise, k == 0 ? NoiseVariant::kBoth : k == 1 ? NoiseVariant::kOcclusions : NoiseVariant::kDisplacements,
+                   config.seed, masks);
+      kin[kNoises[k]] = std::move(x);
+      kmask[kNoises[k]] = std::move(masks);
+    }
+    for (MethodResult& m : res.methods) {
+      if (m.kind == "model") {
+        const Denoiser den = Denoiser::load(m.file);
+        nn::Workspace ws;
+        for (const char* n : kNoises) {
+          std::vector<float> pred(kclean.size());
+          den.run_features(kin[n], pred, ws);
+          Cell c;
+          c.mae = feature_mae(pred, kclean);
+          c.mae_sg = feature_mae(sg_per_run(ks, pred, config.sg_window, config.sg_order), kclean);
+          m.kinect_cells[n] = c;
+        }
+      } else if (m.kind == "model-occluded-only") {
+        const Denoiser den = Denoiser::load(m.file);
+        nn::Workspace ws;
+        for (const char* n : kNoises) {
+          std::vector<float> pred(kclean.size());
+          den.run_features(kin[n], pred, ws);
+          std::vector<float> mixed = kin[n];
+          blend_occluded(mixed, pred, [&](std::size_t i) { return kmask[n][i].occluded; });
+          Cell c;
+          c.mae = feature_mae(mixed, kclean);
+          c.mae_sg = feature_mae(sg_per_run(ks, mixed, config.sg_window, config.sg_order), kclean);
+          m.kinect_cells[n] = c;
+        }
+      } else if (m.kind == "input") {
+        for (const char* n : kNoises) {
+          Cell c;
+          c.mae = feature_mae(kin[n], kclean);
+          c.mae_sg = c.mae;
+          m.kinect_cells[n] = c;
+        }
+      }
+    }
+  }
   return res;
 }
 
@@ -402,7 +507,8 @@ nlohmann::json EvalResult::to_json() const {
                           {"jitter_mm_per_frame2", num(c.jitter_mm)}, {"per_joint_mm", c.per_joint_mm}};
   };
   nlohmann::json j = {{"data", data}, {"data_hash", data_hash}, {"split", split}, {"test_rows", test_rows},
-                      {"test_sequences", test_sequences}, {"methods", nlohmann::json::array()}};
+                      {"test_sequences", test_sequences}, {"kinect_rows", kinect_rows}, {"kinect_runs", kinect_runs},
+                      {"methods", nlohmann::json::array()}};
   for (const auto& m : methods) {
     nlohmann::json mj = {{"name", m.name}, {"kind", m.kind}, {"latency_frames", m.latency}, {"cells", nlohmann::json::object()}};
     if (!m.file.empty()) {
@@ -413,6 +519,10 @@ nlohmann::json EvalResult::to_json() const {
     if (!m.deployment_cells.empty()) {
       mj["deployment"] = nlohmann::json::object();
       for (const auto& [n, c] : m.deployment_cells) mj["deployment"][n] = cell(c);
+    }
+    if (!m.kinect_cells.empty()) {
+      mj["kinect"] = nlohmann::json::object();
+      for (const auto& [n, c] : m.kinect_cells) mj["kinect"][n] = cell(c);
     }
     j["methods"].push_back(mj);
   }
@@ -472,6 +582,21 @@ std::string EvalResult::tables() const {
                     f(m.deployment_cells.at("occlusions").mpjpe_mm, 1).c_str(),
                     f(m.deployment_cells.at("displacements").mpjpe_mm, 1).c_str());
       o << line;
+    }
+  }
+  if (kinect_rows > 0) {
+    for (int table = 0; table < 2; ++table) {
+      o << "\nKinect test data: " << kinect_rows << " fully tracked MSR Action3D frames in " << kinect_runs
+        << " runs, with the noise model (" << (table == 0 ? "the paper's Table 3" : "with the Savitzky-Golay filter, the paper's Table 5") << ")\n";
+      o << "  method                                          both  occlusions  displacements\n";
+      for (const auto& m : methods) {
+        if (m.kinect_cells.empty()) continue;
+        auto v = [&](const char* n) { return table == 0 ? m.kinect_cells.at(n).mae : m.kinect_cells.at(n).mae_sg; };
+        char line[160];
+        std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s\n", m.name.c_str(), f(v("both"), 4).c_str(), f(v("occlusions"), 4).c_str(),
+                      f(v("displacements"), 4).c_str());
+        o << line;
+      }
     }
   }
   return o.str();

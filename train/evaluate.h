@@ -21,6 +21,8 @@ struct EvalConfig {
   WorldNoiseParams world_noise;  // for the deployment protocol (sigma in metres)
   std::uint64_t seed = 4242;
   int tune_sequences = 20;       // training sequences used to tune the One Euro filter
+  std::string msr_dir;           // MSR Action3D folder for the Kinect analog of Tables 3 and 5 ("" = skip)
+  std::string msr_mapping;       // configs/skeletons/msr_action3d.tsv
   EvalConfig() {
     world_noise.occlusion_prob = 0.535;
     world_noise.displacement_prob = 1.0;
@@ -47,12 +49,15 @@ struct MethodResult {
   std::string latency;       // frames of delay ("0", "3", "offline")
   std::map<std::string, Cell> cells;              // by test noise: both, occlusions, displacements
   std::map<std::string, Cell> deployment_cells;   // the deployment protocol
+  std::map<std::string, Cell> kinect_cells;       // real Kinect frames (MSR Action3D) + the noise model
 };
 
 struct EvalResult {
   std::string data, data_hash, split;
   long test_rows = 0;
   int test_sequences = 0;
+  long kinect_rows = 0;          // fully tracked MSR frames used
+  int kinect_runs = 0;
   std::vector<MethodResult> methods;
   nlohmann::json to_json() const;
   std::string tables() const;  // the printed report
