@@ -111,6 +111,19 @@ std::uint16_t mask_of(const TestSet& t, const Selection& sel, const std::string&
 
 double feature_mae(const std::vector<float>& a, const std::vector<float>& b) { return mean_absolute_error(a, b); }
 
+// Per-pose MAE, binned.
+std::vector<long> mae_histogram(const std::vector<float>& a, const std::vector<float>& b) {
+  std::vector<long> h(kHistogramBins, 0);
+  for (std::size_t r = 0; r < a.size() / kFeatureCount; ++r) {
+    double s = 0;
+    for (int k = 0; k < kFeatureCount; ++k)
+      s += std::abs(static_cast<double>(a[r * kFeatureCount + static_cast<std::size_t>(k)]) - static_cast<double>(b[r * kFeatureCount + static_cast<std::size_t>(k)]));
+    const auto bin = static_cast<int>(s / kFeatureCount / kHistogramBin);
+    ++h[static_cast<std::size_t>(std::min(bin, kHistogramBins - 1))];
+  }
+  return h;
+}
+
 std::vector<float> sg_per_run(const Selection& sel, const std::vector<float>& features, int window, int order) {
   std::vector<float> out(features.size());
   for (const auto& [b, e] : sel.runs) {
@@ -245,10 +258,37 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
       den.run_features(inputs[n], pred, ws);
       Cell c;
       c.mae = feature_mae(pred, clean);
+      c.mae_histogram = mae_histogram(pred, clean);
       const std::vector<float> smooth = sg_per_run(sel, pred, config.sg_window, config.sg_order);
       c.mae_sg = feature_mae(smooth, clean);
-      physical(t, sel, n, decode_rows(t, sel, pred), clean_w, true, c);
+      const World pred_w = decode_rows(t, sel, pred);
+      physical(t, sel, n, pred_w, clean_w, true, c);
       m.cells[n] = c;
+      if (std::string(n) != "displacements") {
+        // The example: the test pose with the most occluded joints (first such row).
+        std::size_t best = 0;
+        int most = -1;
+        for (std::size_t i = 0; i < sel.rows.size(); ++i) {
+          const int k = __builtin_popcount(mask_of(t, sel, n, i));
+          if (k > most) {
+            most = k;
+            best = i;
+          }
+        }
+        ExamplePose ex;
+        ex.sequence = t.d.sequence_names[static_cast<std::size_t>(t.d.sequence[static_cast<std::size_t>(sel.rows[best])])];
+        ex.model = m.name;
+        ex.noise = n;
+        ex.occluded = mask_of(t, sel, n, best);
+        ex.frame = static_cast<int>(sel.rows[best]);
+        for (int j = 0; j < kJointCount; ++j)
+          for (int k = 0; k < 3; ++k) {
+            ex.clean.push_back(clean_w.p[best * kJointCount + static_cast<std::size_t>(j)][k]);
+            ex.corrupt.push_back(inputs_w[n].p[best * kJointCount + static_cast<std::size_t>(j)][k]);
+            ex.predicted.push_back(pred_w.p[best * kJointCount + static_cast<std::size_t>(j)][k]);
+          }
+        res.examples.push_back(std::move(ex));
+      }
       std::vector<float> mixed = inputs[n];
       blend_occluded(mixed, pred, [&](std::size_t i) { return mask_of(t, sel, n, i); });
       Cell h;
@@ -270,6 +310,7 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
   for (const char* n : kNoises) {
     Cell c;
     c.mae = feature_mae(inputs[n], clean);
+    c.mae_histogram = mae_histogram(inputs[n], clean);
     c.mae_sg = feature_mae(sg_per_run(sel, inputs[n], config.sg_window, config.sg_order), clean);
     physical(t, sel, n, inputs_w[n], clean_w, true, c);
     input.cells[n] = c;
@@ -504,7 +545,8 @@ nlohmann::json EvalResult::to_json() const {
     return nlohmann::json{{"mae", num(c.mae)},           {"mae_sg", num(c.mae_sg)},
                           {"mpjpe_mm", num(c.mpjpe_mm)}, {"mpjpe_occluded_mm", num(c.mpjpe_occluded_mm)},
                           {"rotation_deg", num(c.rotation_deg)}, {"bone_mm", num(c.bone_mm)},
-                          {"jitter_mm_per_frame2", num(c.jitter_mm)}, {"per_joint_mm", c.per_joint_mm}};
+                          {"jitter_mm_per_frame2", num(c.jitter_mm)}, {"per_joint_mm", c.per_joint_mm},
+                          {"mae_histogram", c.mae_histogram}};
   };
   nlohmann::json j = {{"data", data}, {"data_hash", data_hash}, {"split", split}, {"test_rows", test_rows},
                       {"test_sequences", test_sequences}, {"kinect_rows", kinect_rows}, {"kinect_runs", kinect_runs},
@@ -526,6 +568,11 @@ nlohmann::json EvalResult::to_json() const {
     }
     j["methods"].push_back(mj);
   }
+  j["histogram_bin"] = kHistogramBin;
+  j["examples"] = nlohmann::json::array();
+  for (const auto& e : examples)
+    j["examples"].push_back({{"sequence", e.sequence}, {"model", e.model}, {"noise", e.noise}, {"row", e.frame}, {"occluded", e.occluded},
+                             {"clean", e.clean}, {"corrupt", e.corrupt}, {"predicted", e.predicted}});
   return j;
 }
 

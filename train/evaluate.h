@@ -40,6 +40,18 @@ struct Cell {
   double bone_mm = std::numeric_limits<double>::quiet_NaN();      // mean absolute bone-length error
   double jitter_mm = std::numeric_limits<double>::quiet_NaN();    // mean acceleration error, mm / frame^2
   std::vector<double> per_joint_mm;  // 16
+  std::vector<long> mae_histogram;   // per-pose MAE counts in bins of kHistogramBin (last bin: the rest)
+};
+
+inline constexpr double kHistogramBin = 0.005;
+inline constexpr int kHistogramBins = 40;
+
+// One test pose drawn three times (the paper's Figures 14-15): world positions of 17 joints.
+struct ExamplePose {
+  std::string sequence, model, noise;
+  int frame = 0;
+  std::vector<double> clean, corrupt, predicted;  // 17 x 3 each, metres
+  std::uint16_t occluded = 0;
 };
 
 struct MethodResult {
@@ -59,6 +71,7 @@ struct EvalResult {
   long kinect_rows = 0;          // fully tracked MSR frames used
   int kinect_runs = 0;
   std::vector<MethodResult> methods;
+  std::vector<ExamplePose> examples;
   nlohmann::json to_json() const;
   std::string tables() const;  // the printed report
 };

@@ -1,0 +1,84 @@
+// posemend sweep: many trainings of one base config and their leaderboard (train/sweep.h).
+#include <csignal>
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "cli/config_option.h"
+#include "train/sweep.h"
+
+namespace posemend::cli {
+
+namespace {
+constexpr const char* kHelp =
+    "usage: posemend sweep --config configs/sweep.json [--data cmu.h5] [--out runs/sweep] [--jobs N]\n"
+    "       posemend sweep --print-config\n"
+    "\n"
+    "Trains every point of a sweep: a base train config (base, or base_file) with some keys\n"
+    "overridden, either as the cartesian product of a grid {\"/model/width\": [256, 512], ...} or as a\n"
+    "list of points [{\"/model/width\": 256}, ...]; keys are JSON pointers into the train config.\n"
+    "Each point trains into OUT/NAME (NAME from its overrides, e.g. blocks=2_width=512) with k-fold\n"
+    "cross-validation; then OUT/leaderboard.csv, OUT/leaderboard.md (sorted by mean validation MAE,\n"
+    "with its std, parameters, training time and single-pose inference time) and\n"
+    "OUT/mae_vs_params.svg are written. A rerun skips the finished points of the same config and\n"
+    "data and resumes the unfinished ones. A failed point is reported and the sweep goes on (exit\n"
+    "status 1 at the end); Ctrl-C checkpoints the running points (exit status 130).\n"
+    "\n"
+    "options:\n"
+    "  --config FILE     sweep config (unknown keys are errors; see --print-config)\n"
+    "  --data FILE       prepared HDF5 file (overrides the config's data)\n"
+    "  --out DIR         output folder (overrides the config's out)\n"
+    "  --jobs N          points trained at once, each in its own posemend train process\n"
+    "                    (1: one after another in this process); the threads are divided\n"
+    "  --threads N       threads of the whole sweep (overrides the config's threads; 0: every core)\n"
+    "  --dry-run         list the points and their folders, train nothing\n"
+    "  --print-config    print every key with its default and description, and exit\n"
+    "  --quiet           no progress bars\n";
+
+void on_sigint(int) {
+  g_stop_requested.store(true);
+  g_sweep_stop.store(true);
+}
+}  // namespace
+
+int run_sweep(int argc, char** argv) {
+  const Args a(argc, argv, {"--config", "--data", "--out", "--jobs", "--threads"}, {"--dry-run", "--print-config", "--quiet"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.has("--print-config")) return print_reference_config<SweepConfig>();
+  if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'");
+  const std::string file = a.required("--config");
+  const nlohmann::json j = read_json_file(file);
+  SweepConfig config = SweepConfig::from_json(&j, file);
+  if (a.has("--data")) config.data = a.get("--data");
+  if (a.has("--out")) config.out = a.get("--out");
+  if (a.has("--jobs")) {
+    const long jobs = a.get_int("--jobs", 1);
+    if (jobs < 1 || jobs > 256) throw UsageError("--jobs: expected 1 to 256, got " + a.get("--jobs"));
+    config.jobs = static_cast<int>(jobs);
+  }
+  if (a.has("--threads")) {
+    const long threads = a.get_int("--threads", 0);
+    if (threads < 0 || threads > 1024) throw UsageError("--threads: expected 0 to 1024, got " + a.get("--threads"));
+    config.threads = static_cast<int>(threads);
+  }
+  if (a.has("--dry-run")) {
+    std::printf("%zu points:\n", config.points.size());
+    for (const auto& p : config.points) std::printf("  %s/%s  %s\n", config.out.c_str(), p.name.c_str(), p.overrides.dump().c_str());
+    return 0;
+  }
+  SweepOptions options;
+  options.progress = !a.has("--quiet");
+  std::signal(SIGINT, on_sigint);
+  const SweepSummary s = run_sweep(config, options);
+  std::signal(SIGINT, SIG_DFL);
+  if (s.interrupted) return 130;
+  if (s.failed > 0) {
+    std::fprintf(stderr, "posemend sweep: %d of %zu points failed (see above and %s/leaderboard.md)\n", s.failed, s.results.size(), config.out.c_str());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace posemend::cli

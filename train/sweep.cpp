@@ -1,0 +1,803 @@
+#include "train/sweep.h"
+
+#include <fcntl.h>
+#include <omp.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "infer/h5.h"
+#include "infer/model_file.h"
+#include "mocap/error.h"
+#include "mocap/pose_csv.h"
+#include "mocap/text.h"
+#include "train/prepare.h"
+
+namespace posemend {
+
+std::atomic<bool> g_sweep_stop{false};
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
+std::string fmt(const char* f, ...) {
+  char buf[2048];
+  va_list ap;
+  va_start(ap, f);
+  std::vsnprintf(buf, sizeof buf, f, ap);
+  va_end(ap);
+  return buf;
+}
+
+void say(const std::string& s) {
+  std::printf("%s\n", s.c_str());
+  std::fflush(stdout);
+}
+
+// RFC 6901: a key as one token of a JSON pointer.
+std::string escape_token(const std::string& key) {
+  std::string out;
+  for (const char ch : key) {
+    if (ch == '~') out += "~0";
+    else if (ch == '/') out += "~1";
+    else out += ch;
+  }
+  return out;
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string out;
+  for (const auto& s : v) {
+    if (!out.empty()) out += sep;
+    out += s;
+  }
+  return out;
+}
+
+[[noreturn]] void fail_at(const std::string& file, const std::string& path, const std::string& message) {
+  throw InputError({file, 0, 0}, path + ": " + message);
+}
+
+// Checks that `ptr` names a key or a section of the train config (as listed by its reference).
+void check_pointer(const std::string& ptr, const ConfigReference& train_ref, const std::string& file, const std::string& where) {
+  if (ptr.empty() || ptr[0] != '/')
+    fail_at(file, where, "expected a JSON pointer into the train config such as \"/model/width\", got \"" + ptr + "\"");
+  for (const auto& e : train_ref.entries)
+    if (e.path == ptr || e.path.rfind(ptr + "/", 0) == 0) return;
+  // Name what the parent section does have.
+  const std::string parent = ptr.substr(0, ptr.rfind('/'));
+  std::set<std::string> keys;
+  for (const auto& e : train_ref.entries) {
+    if (e.path.rfind(parent + "/", 0) != 0) continue;
+    const std::string rest = e.path.substr(parent.size() + 1);
+    keys.insert(rest.substr(0, rest.find('/')));
+  }
+  std::string message = "\"" + ptr + "\" is not a key of the train config";
+  if (!keys.empty())
+    message += std::string("; ") + (parent.empty() ? "/" : parent) + " has " + join(std::vector<std::string>(keys.begin(), keys.end()), ", ");
+  else
+    message += " (see posemend train --print-config)";
+  fail_at(file, where, message);
+}
+
+// A value as it appears in a point name.
+std::string value_text(const nlohmann::json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+
+std::string safe_name(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '.' || ch == '_' ||
+                    ch == '-' || ch == '+' || ch == '=';
+    out += ok ? ch : '-';
+  }
+  return out;
+}
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (const char ch : s) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// The label of each pointer in names: its last token, or the whole pointer with dots when two
+// pointers of the sweep end alike.
+std::map<std::string, std::string> pointer_labels(const std::vector<std::string>& pointers) {
+  std::map<std::string, int> count;
+  auto last = [](const std::string& p) { return p.substr(p.rfind('/') + 1); };
+  for (const auto& p : pointers) ++count[last(p)];
+  std::map<std::string, std::string> out;
+  for (const auto& p : pointers) {
+    if (count[last(p)] == 1) {
+      out[p] = last(p);
+    } else {
+      std::string s = p.substr(1);
+      std::replace(s.begin(), s.end(), '/', '.');
+      out[p] = s;
+    }
+  }
+  return out;
+}
+
+std::string point_name(const nlohmann::json& overrides, const std::map<std::string, std::string>& labels) {
+  std::vector<std::string> parts;
+  for (auto it = overrides.begin(); it != overrides.end(); ++it) parts.push_back(labels.at(it.key()) + "=" + value_text(it.value()));
+  if (parts.empty()) return "base";
+  std::string name = safe_name(join(parts, "_"));
+  if (name.size() > 120) name = name.substr(0, 100) + fmt("-%016llx", static_cast<unsigned long long>(fnv1a(name)));
+  return name;
+}
+
+// The resolved config without the thread count (which does not change what is trained, beyond
+// GEMM rounding, and is divided among the jobs of each run).
+nlohmann::json without_threads(nlohmann::json j) {
+  if (j.is_object()) j.erase("threads");
+  return j;
+}
+
+TrainConfig resolve_with_threads(const SweepPoint& p, int threads, const std::string& file) {
+  nlohmann::json j = p.train_json;
+  j["threads"] = threads;
+  return TrainConfig::from_json(&j, file);
+}
+
+std::string last_lines(const std::string& path, int n) {
+  std::string text;
+  try {
+    text = read_text_file(path);
+  } catch (const std::exception&) {
+    return "";
+  }
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (const auto cr = line.rfind('\r'); cr != std::string::npos) line = line.substr(cr + 1);  // progress bars
+    if (!line.empty()) lines.push_back(line);
+  }
+  const std::size_t first = lines.size() > static_cast<std::size_t>(n) ? lines.size() - static_cast<std::size_t>(n) : 0;
+  return join(std::vector<std::string>(lines.begin() + static_cast<std::ptrdiff_t>(first), lines.end()), "\n");
+}
+
+// Sum of the `seconds` column of metrics.csv: the time spent in epochs, folds and final model.
+double metrics_seconds(const std::string& path) {
+  const std::string text = read_text_file(path);
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);  // header
+  double sum = 0;
+  while (std::getline(in, line)) {
+    const auto comma = line.rfind(',');
+    if (comma == std::string::npos) continue;
+    double v = 0;
+    const char* first = line.data() + comma + 1;
+    const char* end = line.data() + line.size();
+    if (std::from_chars(first, end, v).ec == std::errc()) sum += v;
+  }
+  return sum;
+}
+
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (const char ch : s) {
+    if (ch == '"') out += '"';
+    out += ch;
+  }
+  return out + "\"";
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    if (ch == '&') out += "&amp;";
+    else if (ch == '<') out += "&lt;";
+    else if (ch == '>') out += "&gt;";
+    else if (ch == '"') out += "&quot;";
+    else out += ch;
+  }
+  return out;
+}
+
+std::string thousands(long v) {
+  std::string s = std::to_string(v < 0 ? -v : v);
+  for (int i = static_cast<int>(s.size()) - 3; i > 0; i -= 3) s.insert(static_cast<std::size_t>(i), ",");
+  return v < 0 ? "-" + s : s;
+}
+
+std::string si(double v) {
+  if (v >= 1e6) return fmt("%gM", v / 1e6);
+  if (v >= 1e3) return fmt("%gk", v / 1e3);
+  return fmt("%g", v);
+}
+
+}  // namespace
+
+SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
+  SweepConfig c;
+  c.file = file;
+  ConfigReference local;
+  ConfigReference* ref = reference != nullptr ? reference : &local;
+  // base, grid and points are JSON read whole (their contents are checked below); the rest
+  // through ConfigNode. Unknown keys are checked here against the whole set.
+  static const std::vector<std::string> kKeys = {"base", "base_file", "data", "folds", "grid", "inference_calls", "jobs", "out", "points", "threads"};
+  if (j != nullptr && !j->is_object()) fail_at(file, "/", "expected an object, got " + j->dump());
+  if (j != nullptr)
+    for (auto it = j->begin(); it != j->end(); ++it)
+      if (std::find(kKeys.begin(), kKeys.end(), it.key()) == kKeys.end())
+        fail_at(file, "/" + escape_token(it.key()), "unknown key, expected one of " + join(kKeys, ", "));
+  nlohmann::json scalars = j != nullptr ? *j : nlohmann::json::object();
+  for (const char* k : {"base", "grid", "points"}) scalars.erase(k);
+  ConfigNode root(j != nullptr ? &scalars : nullptr, file, "", ref);
+  ref->entries.push_back({"/base", nlohmann::json::object(), "the base train config, inline (or base_file; neither: the defaults)"});
+  c.base_file = root.string("base_file", "", "the base train config file, relative to the sweep file's folder (or base, inline)");
+  c.data = root.string("data", "", "prepared HDF5 file, relative to the working directory (--data overrides)");
+  c.out = root.string("out", "runs/sweep", "output folder, relative to the working directory (--out overrides)");
+  c.folds = static_cast<int>(root.integer("folds", 0, "cross_validation.folds of every point (0: the base's)", 0, 1000));
+  if (c.folds == 1) root.fail("folds", "expected 0 (the base's) or an integer in [2, 1000], got 1");
+  c.jobs = static_cast<int>(root.integer("jobs", 1, "points trained at once (--jobs overrides); 1: in this process, more: child processes", 1, 256));
+  c.threads = static_cast<int>(root.integer("threads", 0, "threads of the whole sweep (0: every core), divided among the jobs unless a point sets threads", 0, 1024));
+  c.inference_calls = root.integer("inference_calls", 2000, "forward passes (batch 1, one thread) timed per point; the median is reported", 1, 100000000);
+  ref->entries.push_back({"/grid", nlohmann::json::object(), "JSON pointer into the train config -> array of values: every combination is a point"});
+  ref->entries.push_back({"/points", nlohmann::json::array(), "or: a list of objects of JSON pointer -> value, one per point"});
+  root.finish();
+  if (j == nullptr) return c;
+
+  // The base.
+  nlohmann::json base = nlohmann::json::object();
+  const bool has_base = j->contains("base");
+  if (has_base && !c.base_file.empty()) fail_at(file, "/base_file", "give base or base_file, not both");
+  if (has_base) {
+    base = (*j)["base"];
+    if (!base.is_object()) fail_at(file, "/base", "expected an object (a train config), got " + base.dump());
+    try {
+      TrainConfig::from_json(&base, file);
+    } catch (const InputError& e) {
+      throw InputError({file, 0, 0}, "/base" + e.message());
+    }
+  } else if (!c.base_file.empty()) {
+    fs::path p(c.base_file);
+    if (p.is_relative()) p = fs::path(file).parent_path() / p;
+    c.base_file = p.string();
+    base = read_json_file(c.base_file);
+    TrainConfig::from_json(&base, c.base_file);  // its errors name the base file
+  }
+  if (c.folds > 0) {
+    if (!base.contains("cross_validation") || base["cross_validation"].is_null()) base["cross_validation"] = nlohmann::json::object();
+    base["cross_validation"]["folds"] = c.folds;
+  }
+
+  // The points: overrides and, per override, where its value is in the sweep config.
+  const bool has_grid = j->contains("grid"), has_points = j->contains("points");
+  if (has_grid && has_points) fail_at(file, "/points", "give grid or points, not both");
+  if (!has_grid && !has_points)
+    fail_at(file, "/grid", "missing: give grid (JSON pointer -> array of values) or points (an array of objects of JSON pointer -> value)");
+  ConfigReference train_ref;
+  TrainConfig::from_json(nullptr, "defaults", &train_ref);
+  struct Raw {
+    std::string where;
+    nlohmann::json overrides = nlohmann::json::object();
+    std::map<std::string, std::string> value_path;
+  };
+  std::vector<Raw> raws;
+  std::set<std::string> pointers;
+  if (has_grid) {
+    const nlohmann::json& grid = (*j)["grid"];
+    if (!grid.is_object() || grid.empty())
+      fail_at(file, "/grid", "expected an object of JSON pointer -> array of values, got " + grid.dump());
+    raws.push_back({"/grid", nlohmann::json::object(), {}});
+    for (auto it = grid.begin(); it != grid.end(); ++it) {  // keys in sorted order; the first varies slowest
+      const std::string where = "/grid/" + escape_token(it.key());
+      check_pointer(it.key(), train_ref, file, where);
+      if (!it.value().is_array() || it.value().empty()) fail_at(file, where, "expected a non-empty array of values, got " + it.value().dump());
+      for (std::size_t a = 0; a < it.value().size(); ++a)
+        for (std::size_t b = 0; b < a; ++b)
+          if (it.value()[a] == it.value()[b])
+            fail_at(file, where + "/" + std::to_string(a), "the same value as " + where + "/" + std::to_string(b));
+      pointers.insert(it.key());
+      std::vector<Raw> next;
+      for (const Raw& r : raws)
+        for (std::size_t i = 0; i < it.value().size(); ++i) {
+          Raw x = r;
+          x.overrides[it.key()] = it.value()[i];
+          x.value_path[it.key()] = where + "/" + std::to_string(i);
+          next.push_back(std::move(x));
+        }
+      raws = std::move(next);
+    }
+  } else {
+    const nlohmann::json& points = (*j)["points"];
+    if (!points.is_array() || points.empty())
+      fail_at(file, "/points", "expected a non-empty array of objects of JSON pointer -> value, got " + points.dump());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      Raw r;
+      r.where = "/points/" + std::to_string(i);
+      if (!points[i].is_object()) fail_at(file, r.where, "expected an object of JSON pointer -> value, got " + points[i].dump());
+      for (auto it = points[i].begin(); it != points[i].end(); ++it) {
+        const std::string where = r.where + "/" + escape_token(it.key());
+        check_pointer(it.key(), train_ref, file, where);
+        pointers.insert(it.key());
+        r.overrides[it.key()] = it.value();
+        r.value_path[it.key()] = where;
+      }
+      raws.push_back(std::move(r));
+    }
+  }
+  c.pointers.assign(pointers.begin(), pointers.end());
+  const auto labels = pointer_labels(c.pointers);
+  std::map<std::string, std::string> where_of_name;
+  for (const Raw& r : raws) {
+    SweepPoint p;
+    p.name = point_name(r.overrides, labels);
+    p.where = r.where;
+    p.overrides = r.overrides;
+    const std::string here = r.where == "/grid" ? "/grid (point " + p.name + ")" : r.where;
+    p.train_json = base;
+    for (auto it = r.overrides.begin(); it != r.overrides.end(); ++it) {
+      try {
+        p.train_json[nlohmann::json::json_pointer(it.key())] = it.value();
+      } catch (const nlohmann::json::exception& e) {
+        fail_at(file, r.value_path.at(it.key()), std::string("cannot set ") + it.key() + " on the base: " + e.what());
+      }
+    }
+    try {
+      p.config = TrainConfig::from_json(&p.train_json, file);
+    } catch (const InputError& e) {
+      // Report the error at the override that holds the bad value, when one does.
+      const std::string& m = e.message();
+      const std::string train_path = m.substr(0, m.find(": "));
+      std::string at = here;
+      for (const auto& [ptr, path] : r.value_path)
+        if (train_path == ptr || train_path.rfind(ptr + "/", 0) == 0) at = path;
+      throw InputError({file, 0, 0}, at + ": " + m);
+    }
+    const auto [it, inserted] = where_of_name.emplace(p.name, here);
+    if (!inserted) fail_at(file, here, "gives the point name " + p.name + " of " + it->second + " again: points must differ");
+    c.points.push_back(std::move(p));
+  }
+  return c;
+}
+
+double median_single_pose_seconds(const nn::Model& model, long calls) {
+  const int previous = omp_get_max_threads();
+  omp_set_num_threads(1);
+  nn::Workspace ws;
+  nn::Matrix x(model.inputs(), 1);
+  for (nn::Index i = 0; i < x.rows(); ++i) x(i, 0) = static_cast<float>(std::sin(0.37 * static_cast<double>(i)));
+  volatile float sink = 0;
+  for (int i = 0; i < 20; ++i) sink = sink + nn::forward(model, x, ws)(0, 0);
+  std::vector<double> t(static_cast<std::size_t>(std::max(1L, calls)));
+  for (double& s : t) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const float y = nn::forward(model, x, ws)(0, 0);
+    const auto t1 = std::chrono::steady_clock::now();
+    sink = sink + y;
+    s = std::chrono::duration<double>(t1 - t0).count();
+  }
+  omp_set_num_threads(previous);
+  std::nth_element(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(t.size() / 2), t.end());
+  return t[t.size() / 2];
+}
+
+std::string leaderboard_csv(const std::vector<SweepResult>& results, const std::vector<std::string>& pointers) {
+  std::string s = "rank,name,status,val_mae_mean,val_mae_std,folds,params,train_seconds,infer_us,threads";
+  for (const auto& p : pointers) s += "," + csv_field(p);
+  s += '\n';
+  int rank = 0;
+  for (const auto& r : results) {
+    if (r.finished)
+      s += fmt("%d,%s,%s,%.8g,%.8g,%d,%ld,%.3f,%.3f,%d", ++rank, csv_field(r.name).c_str(), r.status.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
+               r.params, r.train_seconds, r.infer_us, r.threads);
+    else
+      s += fmt(",%s,%s,,,,,,,", csv_field(r.name).c_str(), r.status.c_str());
+    for (const auto& p : pointers) {
+      s += ',';
+      if (r.overrides.contains(p)) s += csv_field(value_text(r.overrides[p]));
+    }
+    s += '\n';
+  }
+  return s;
+}
+
+std::string leaderboard_markdown(const std::vector<SweepResult>& results, const SweepConfig& config) {
+  std::string s = "# Sweep leaderboard\n\n";
+  s += fmt("Data `%s`, %zu points%s. Sorted by mean validation MAE over the cross-validation folds (± their standard deviation). "
+           "Training time: the sum of the epochs' seconds (folds and final model) on the point's threads. "
+           "Inference: the median of %ld calls of `nn::forward` on one pose (batch 1) on one thread.\n\n",
+           config.data.c_str(), results.size(), config.base_file.empty() ? "" : (", base `" + config.base_file + "`").c_str(),
+           config.inference_calls);
+  s += "| rank | point | val MAE | ± std | folds | parameters | training | inference (µs) | threads |\n";
+  s += "|---:|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  int rank = 0;
+  std::string others;
+  for (const auto& r : results) {
+    if (!r.finished) {
+      std::string m = r.message;
+      std::replace(m.begin(), m.end(), '\n', ' ');
+      others += "- `" + r.name + "`: " + r.status + (m.empty() ? "" : ": " + m) + "\n";
+      continue;
+    }
+    s += fmt("| %d | `%s` | %.5f | %.5f | %d | %s | %.*f s | %.1f | %d |\n", ++rank, r.name.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
+             thousands(r.params).c_str(), r.train_seconds < 10 ? 2 : 1, r.train_seconds, r.infer_us, r.threads);
+  }
+  if (!others.empty()) s += "\nNot finished:\n\n" + others;
+  return s;
+}
+
+std::string mae_vs_params_svg(const std::vector<SweepResult>& all) {
+  std::vector<const SweepResult*> pts;
+  for (const auto& r : all)
+    if (r.finished && r.params > 0) pts.push_back(&r);
+  const double W = 820, H = 520, left = 90, right = 40, top = 50, bottom = 70;
+  const double x0 = left, x1 = W - right, y0 = top, y1 = H - bottom;
+  std::string s = fmt("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\" "
+                      "font-family=\"sans-serif\" font-size=\"12\">\n",
+                      W, H, W, H);
+  s += fmt("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", W, H);
+  s += fmt("<text x=\"%.1f\" y=\"28\" text-anchor=\"middle\" font-size=\"15\">validation MAE against parameters</text>\n", W / 2);
+  // Ranges: log10 of parameters; MAE +- std.
+  double plo = 1, phi = 10, mlo = 0, mhi = 1;
+  if (!pts.empty()) {
+    plo = phi = static_cast<double>(pts[0]->params);
+    mlo = pts[0]->val_mae_mean - pts[0]->val_mae_std;
+    mhi = pts[0]->val_mae_mean + pts[0]->val_mae_std;
+    for (const auto* r : pts) {
+      plo = std::min(plo, static_cast<double>(r->params));
+      phi = std::max(phi, static_cast<double>(r->params));
+      mlo = std::min(mlo, r->val_mae_mean - r->val_mae_std);
+      mhi = std::max(mhi, r->val_mae_mean + r->val_mae_std);
+    }
+  }
+  double a = std::log10(plo), b = std::log10(phi);
+  const double xpad = std::max(0.1, 0.08 * (b - a));
+  a -= xpad;
+  b += xpad;
+  if (mhi - mlo < 1e-12) {
+    const double d = std::max(1e-6, 0.05 * std::abs(mlo));
+    mlo -= d;
+    mhi += d;
+  }
+  const double ypad = 0.08 * (mhi - mlo);
+  mlo -= ypad;
+  mhi += ypad;
+  auto X = [&](double params) { return x0 + (std::log10(params) - a) / (b - a) * (x1 - x0); };
+  auto Y = [&](double mae) { return y1 - (mae - mlo) / (mhi - mlo) * (y1 - y0); };
+  // x ticks: 1, 2, 5 x 10^k, or every integer multiple when that gives fewer than three.
+  std::vector<double> xt;
+  for (const std::vector<int>& mult : {std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
+    xt.clear();
+    for (int k = static_cast<int>(std::floor(a)); k <= static_cast<int>(std::ceil(b)); ++k)
+      for (const int m : mult) {
+        const double v = m * std::pow(10.0, k);
+        if (std::log10(v) >= a && std::log10(v) <= b) xt.push_back(v);
+      }
+    if (xt.size() >= 3) break;
+  }
+  // y ticks: a 1-2-5 step giving about five.
+  const double raw = (mhi - mlo) / 5;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / mag;
+  const double step = mag * (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10);
+  const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(step))));
+  s += "<g stroke=\"#e3e3e3\" stroke-width=\"1\">\n";
+  for (const double v : xt) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", X(v), y0, X(v), y1);
+  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", x0, Y(v), x1, Y(v));
+  s += "</g>\n";
+  s += fmt("<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"black\"/>\n", x0, y0, x1 - x0, y1 - y0);
+  // Minor ticks at every integer multiple of a power of ten: the mark of a log axis.
+  for (int k = static_cast<int>(std::floor(a)); k <= static_cast<int>(std::ceil(b)); ++k)
+    for (int m = 1; m <= 9; ++m) {
+      const double v = m * std::pow(10.0, k);
+      if (std::log10(v) >= a && std::log10(v) <= b) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 3);
+    }
+  for (const double v : xt) {
+    s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 5);
+    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n", X(v), y1 + 19, si(v).c_str());
+  }
+  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) {
+    s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", x0 - 5, Y(v), x0, Y(v));
+    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.*f</text>\n", x0 - 8, Y(v) + 4, decimals, std::abs(v) < step / 1e6 ? 0.0 : v);
+  }
+  s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">parameters (log scale)</text>\n", (x0 + x1) / 2, H - 22);
+  s += fmt("<text x=\"20\" y=\"%.1f\" text-anchor=\"middle\" transform=\"rotate(-90 20 %.1f)\">validation MAE (mean ± std over folds)</text>\n",
+           (y0 + y1) / 2, (y0 + y1) / 2);
+  if (pts.empty()) s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">no finished points</text>\n", (x0 + x1) / 2, (y0 + y1) / 2);
+  for (const auto* r : pts) {
+    const double cx = X(static_cast<double>(r->params)), cy = Y(r->val_mae_mean);
+    const double ya = Y(r->val_mae_mean - r->val_mae_std), yb = Y(r->val_mae_mean + r->val_mae_std);
+    s += fmt("<g stroke=\"#1f4e9a\"><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>"
+             "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/></g>\n",
+             cx, ya, cx, yb, cx - 4, ya, cx + 4, ya, cx - 4, yb, cx + 4, yb);
+    s += fmt("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"#1f77b4\"><title>%s: %.5f ± %.5f, %s parameters</title></circle>\n", cx, cy,
+             xml_escape(r->name).c_str(), r->val_mae_mean, r->val_mae_std, thousands(r->params).c_str());
+    const bool on_right = cx > (x0 + x1) / 2;
+    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"%s\" font-size=\"11\">%s</text>\n", on_right ? cx - 7 : cx + 7, cy - 6,
+             on_right ? "end" : "start", xml_escape(r->name).c_str());
+  }
+  s += "</svg>\n";
+  return s;
+}
+
+namespace {
+
+// What to do with one point in this run.
+struct Plan {
+  std::size_t index = 0;
+  std::string dir;
+  TrainConfig config;
+  bool resume = false;
+};
+
+struct Child {
+  pid_t pid = -1;
+  Plan plan;
+  std::chrono::steady_clock::time_point start;
+};
+
+// Reads the results of a finished point into r (r.finished stays false when they are not there).
+void read_results(SweepResult& r, const SweepConfig& c) {
+  try {
+    const nlohmann::json cv = read_json_file(r.dir + "/cv.json");
+    const ModelFile m = load_model(r.dir + "/model.h5");
+    r.val_mae_mean = cv.at("mean_val_mae").get<double>();
+    r.val_mae_std = cv.at("std_val_mae").get<double>();
+    r.folds = cv.at("k").get<int>();
+    r.params = static_cast<long>(m.model.parameter_count());
+    r.threads = m.training.contains("config") ? m.training["config"].value("threads", 0) : 0;
+    r.train_seconds = metrics_seconds(r.dir + "/metrics.csv");
+    r.infer_us = 1e6 * median_single_pose_seconds(m.model, c.inference_calls);
+    r.finished = true;
+  } catch (const std::exception& e) {
+    r.status = "failed";
+    r.message = std::string("cannot read its results: ") + e.what();
+  }
+}
+
+}  // namespace
+
+SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
+  SweepSummary summary;
+  g_sweep_stop.store(false);
+  if (c.points.empty()) throw InputError({c.file, 0, 0}, "/grid: the sweep has no points");
+  if (c.data.empty()) throw InputError({c.file, 0, 0}, "/data: no prepared data file: give data in the config or --data");
+  {
+    const h5::File f = h5::File::open_read(c.data);
+    if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-prepared")
+      throw InputError({c.data, 0, 0}, "not a prepared posemend dataset; make one with posemend prepare");
+  }
+  const std::string data_hash = file_hash(c.data);
+  fs::create_directories(c.out);
+  const std::size_t n = c.points.size();
+  std::vector<SweepResult> results(n);
+  std::vector<Plan> plans;
+  const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
+  auto tag = [&](std::size_t i) { return fmt("[%zu/%zu] %s", i + 1, n, c.points[i].name.c_str()); };
+  say(fmt("sweep: %zu points; data %s, out %s", n, c.data.c_str(), c.out.c_str()));
+  // Count the points to train first, to divide the threads.
+  std::vector<int> action(n, 0);  // 0 fresh, 1 resume, 2 skip, 3 failed
+  std::vector<int> resume_threads(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const SweepPoint& p = c.points[i];
+    SweepResult& r = results[i];
+    r.name = p.name;
+    r.dir = (fs::path(c.out) / p.name).string();
+    r.overrides = p.overrides;
+    const bool has_checkpoint = fs::exists(r.dir + "/checkpoint.h5");
+    const nlohmann::json want = without_threads(p.config.resolved);
+    if (!has_checkpoint && fs::exists(r.dir + "/cv.json") && fs::exists(r.dir + "/model.h5")) {
+      bool same = false;
+      try {
+        const ModelFile m = load_model(r.dir + "/model.h5");
+        same = m.training.contains("config") && without_threads(m.training["config"]) == want && m.training.contains("data_hash") &&
+               m.training["data_hash"].is_string() && m.training["data_hash"].get_ref<const std::string&>() == data_hash;
+      } catch (const std::exception&) {
+      }
+      if (same) {
+        action[i] = 2;
+        r.status = "skipped";
+        say(tag(i) + ": skipped: " + r.dir + " holds a finished run of the same config and data");
+        continue;
+      }
+      say(tag(i) + ": the finished run in " + r.dir + " has another config or data: training it again");
+    } else if (has_checkpoint) {
+      try {
+        const nlohmann::json had = read_json_file(r.dir + "/config.json");
+        if (without_threads(had) == want) {
+          action[i] = 1;
+          resume_threads[i] = had.value("threads", 0);
+        }
+      } catch (const std::exception&) {
+      }
+      if (action[i] != 1) {
+        action[i] = 3;
+        r.status = "failed";
+        r.message = r.dir + " holds an unfinished run of another config; remove the folder (or choose another --out) to train this point";
+        say(tag(i) + ": failed: " + r.message);
+      }
+    }
+  }
+  const long to_train = std::count_if(action.begin(), action.end(), [](int a) { return a == 0 || a == 1; });
+  const int jobs = static_cast<int>(std::max(1L, std::min<long>(c.jobs, to_train)));
+  const int per_job = std::max(1, cores / jobs);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (action[i] != 0 && action[i] != 1) continue;
+    Plan plan;
+    plan.index = i;
+    plan.dir = results[i].dir;
+    plan.resume = action[i] == 1;
+    const int own = c.points[i].config.threads;
+    const int threads = plan.resume ? resume_threads[i] : own > 0 ? own : per_job;
+    plan.config = resolve_with_threads(c.points[i], threads, c.file);
+    plans.push_back(std::move(plan));
+  }
+  say(fmt("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(),
+          static_cast<std::size_t>(std::count(action.begin(), action.end(), 1)), static_cast<std::size_t>(std::count(action.begin(), action.end(), 2)),
+          static_cast<std::size_t>(std::count(action.begin(), action.end(), 3)), jobs));
+
+  auto finish_line = [&](std::size_t i, double seconds) {
+    std::string mae;
+    try {
+      const nlohmann::json cv = read_json_file(results[i].dir + "/cv.json");
+      mae = fmt(", validation MAE %.5f +- %.5f", cv.at("mean_val_mae").get<double>(), cv.at("std_val_mae").get<double>());
+    } catch (const std::exception&) {
+    }
+    say(tag(i) + fmt(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));
+  };
+
+  if (jobs == 1) {
+    for (const Plan& plan : plans) {
+      SweepResult& r = results[plan.index];
+      if (g_sweep_stop.load()) {
+        r.status = "pending";
+        continue;
+      }
+      say(tag(plan.index) + fmt(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        const TrainSummary s = train_model(plan.config, c.data, plan.dir, plan.resume, o.progress);
+        if (s.interrupted) {
+          r.status = "interrupted";
+          r.message = "continue with the same sweep command (it resumes)";
+          summary.interrupted = true;
+          g_sweep_stop.store(true);
+          continue;
+        }
+        r.status = plan.resume ? "resumed" : "trained";
+        finish_line(plan.index, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      } catch (const std::exception& e) {
+        r.status = "failed";
+        r.message = e.what();
+        say(tag(plan.index) + ": failed: " + r.message);
+      }
+    }
+  } else {
+    // /proc/self/exe resolved here: the binary this process runs (the posemend tool itself).
+    const std::string exe = o.executable.empty() || o.executable == "/proc/self/exe" ? fs::read_symlink("/proc/self/exe").string() : o.executable;
+    std::vector<Child> running;
+    std::size_t next = 0;
+    bool forwarded = false;
+    while (next < plans.size() || !running.empty()) {
+      while (!g_sweep_stop.load() && running.size() < static_cast<std::size_t>(jobs) && next < plans.size()) {
+        const Plan& plan = plans[next++];
+        SweepResult& r = results[plan.index];
+        try {
+          fs::create_directories(plan.dir);
+          write_file_atomically(plan.dir + "/config.json", plan.config.resolved.dump(2) + "\n");
+        } catch (const std::exception& e) {
+          r.status = "failed";
+          r.message = e.what();
+          say(tag(plan.index) + ": failed: " + r.message);
+          continue;
+        }
+        // Everything the child needs is built before fork: after it only async-signal-safe calls.
+        std::vector<std::string> args = {exe, "train", "--config", plan.dir + "/config.json", "--data", c.data, "--out", plan.dir, "--quiet"};
+        if (plan.resume) args.emplace_back("--resume");
+        std::vector<char*> argv;
+        for (auto& s : args) argv.push_back(s.data());
+        argv.push_back(nullptr);
+        const std::string log = plan.dir + "/sweep.out";
+        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+        if (fd < 0) {
+          r.status = "failed";
+          r.message = "cannot create " + log;
+          say(tag(plan.index) + ": failed: " + r.message);
+          continue;
+        }
+        say(tag(plan.index) + fmt(": %s in a child process (%d thread%s; output in %s)", plan.resume ? "resuming" : "training", plan.config.threads,
+                                  plan.config.threads == 1 ? "" : "s", log.c_str()));
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+          ::dup2(fd, 1);
+          ::dup2(fd, 2);
+          ::execv(argv[0], argv.data());
+          ::_exit(127);
+        }
+        ::close(fd);
+        if (pid < 0) {
+          r.status = "failed";
+          r.message = "fork failed";
+          say(tag(plan.index) + ": failed: " + r.message);
+          continue;
+        }
+        running.push_back({pid, plan, std::chrono::steady_clock::now()});
+      }
+      if (g_sweep_stop.load()) {
+        if (!forwarded)
+          for (const Child& ch : running) ::kill(ch.pid, SIGINT);  // they checkpoint and exit 130
+        forwarded = true;
+        for (; next < plans.size(); ++next) results[plans[next].index].status = "pending";
+      }
+      for (std::size_t k = 0; k < running.size();) {
+        int status = 0;
+        const pid_t got = ::waitpid(running[k].pid, &status, WNOHANG);
+        if (got == 0 || (got < 0 && errno == EINTR)) {
+          ++k;
+          continue;
+        }
+        const Child ch = running[k];
+        running.erase(running.begin() + static_cast<std::ptrdiff_t>(k));
+        SweepResult& r = results[ch.plan.index];
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ch.start).count();
+        if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+          r.status = ch.plan.resume ? "resumed" : "trained";
+          finish_line(ch.plan.index, secs);
+        } else if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 130) {
+          r.status = "interrupted";
+          r.message = "continue with the same sweep command (it resumes)";
+          summary.interrupted = true;
+          say(tag(ch.plan.index) + ": interrupted (checkpoint saved)");
+        } else {
+          r.status = "failed";
+          const std::string why = got < 0 ? std::string("lost the child process")
+                                  : WIFSIGNALED(status) ? fmt("killed by signal %d", WTERMSIG(status))
+                                                        : fmt("exit status %d", WEXITSTATUS(status));
+          const std::string tail = last_lines(ch.plan.dir + "/sweep.out", 3);
+          r.message = why + (tail.empty() ? "" : ": " + tail);
+          say(tag(ch.plan.index) + ": failed (" + why + "); the end of " + ch.plan.dir + "/sweep.out:\n" + tail);
+        }
+      }
+      if (!running.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  if (g_sweep_stop.load()) summary.interrupted = true;
+
+  // Results of every finished point (those skipped too), timed now that no training runs.
+  for (SweepResult& r : results) {
+    if (r.status == "trained" || r.status == "resumed" || r.status == "skipped") read_results(r, c);
+    if (r.status == "failed") ++summary.failed;
+  }
+  std::vector<SweepResult> board = results;
+  std::stable_sort(board.begin(), board.end(), [](const SweepResult& x, const SweepResult& y) {
+    if (x.finished != y.finished) return x.finished;
+    return x.finished && x.val_mae_mean < y.val_mae_mean;
+  });
+  write_file_atomically(c.out + "/leaderboard.csv", leaderboard_csv(board, c.pointers));
+  const std::string md = leaderboard_markdown(board, c);
+  write_file_atomically(c.out + "/leaderboard.md", md);
+  write_file_atomically(c.out + "/mae_vs_params.svg", mae_vs_params_svg(board));
+  std::printf("\n%s\nwrote %s/leaderboard.csv, leaderboard.md, mae_vs_params.svg\n", md.c_str(), c.out.c_str());
+  std::fflush(stdout);
+  summary.results = std::move(board);
+  return summary;
+}
+
+}  // namespace posemend
