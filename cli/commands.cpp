@@ -11,6 +11,7 @@ int run_prepare(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_sweep(int argc, char** argv);
 int run_evaluate(int argc, char** argv);
+int run_report(int argc, char** argv);
 int run_inspect(int, char**);
 int run_denoise(int argc, char** argv);
 int run_stream(int argc, char** argv);
@@ -22,6 +23,7 @@ const Command kCommands[] = {
     {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
+    {"report", "evaluation JSON + training folders -> report.md with SVG figures", run_report},
     {"stream", "live denoising: one frame per line on stdin (CSV or JSON) -> one per line on stdout", run_stream},
     {"sweep", "train a grid or list of config variants (in parallel processes) -> leaderboard and MAE/parameters plot", run_sweep},
     {"train", "train a denoiser from a JSON config with k-fold cross-validation; checkpoints, --resume", run_train},

@@ -1,0 +1,247 @@
+#include "train/svg_chart.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+namespace posemend::svg {
+
+namespace {
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
+
+std::string label_num(double v) {
+  char b[32];
+  if (v != 0 && (std::abs(v) < 1e-3 || std::abs(v) >= 1e5)) std::snprintf(b, sizeof b, "%.1e", v);
+  else std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
+// "Nice" tick positions covering [lo, hi].
+std::vector<double> ticks(double lo, double hi, int want = 5) {
+  if (!(hi > lo)) hi = lo + 1;
+  const double raw = (hi - lo) / want;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (raw <= m * mag) {
+      step = m * mag;
+      break;
+    }
+  std::vector<double> t;
+  for (double v = std::ceil(lo / step) * step; v <= hi + step * 1e-9; v += step) t.push_back(std::abs(v) < step * 1e-9 ? 0.0 : v);
+  return t;
+}
+
+struct Frame {
+  double w = 720, h = 420, left = 70, right = 170, top = 40, bottom = 50;
+  double px(double x, double x0, double x1) const { return left + (x - x0) / (x1 - x0) * (w - left - right); }
+  double py(double y, double y0, double y1) const { return h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom); }
+};
+
+std::string header(const Frame& f, const std::string& title) {
+  return "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + num(f.w) + "\" height=\"" + num(f.h) + "\" viewBox=\"0 0 " + num(f.w) +
+         " " + num(f.h) + "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n" +
+         "<text x=\"" + num(f.w / 2) + "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">" + escape(title) + "</text>\n";
+}
+
+std::string legend(const Frame& f, const std::vector<std::pair<std::string, std::string>>& items) {
+  std::string s;
+  double y = f.top + 10;
+  for (const auto& [name, colour] : items) {
+    s += "<rect x=\"" + num(f.w - f.right + 15) + "\" y=\"" + num(y - 9) + "\" width=\"12\" height=\"12\" fill=\"" + colour + "\"/>";
+    s += "<text x=\"" + num(f.w - f.right + 32) + "\" y=\"" + num(y + 1) + "\">" + escape(name) + "</text>\n";
+    y += 18;
+  }
+  return s;
+}
+
+std::string axes(const Frame& f, double x0, double x1, double y0, double y1, const std::string& xl, const std::string& yl, bool log_y,
+                 bool x_ticks = true) {
+  std::string s;
+  s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(f.h - f.bottom) + "\" x2=\"" + num(f.w - f.right) + "\" y2=\"" + num(f.h - f.bottom) +
+       "\" stroke=\"black\"/>\n";
+  s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(f.top) + "\" x2=\"" + num(f.left) + "\" y2=\"" + num(f.h - f.bottom) + "\" stroke=\"black\"/>\n";
+  if (x_ticks)
+    for (double t : ticks(x0, x1)) {
+      const double x = f.px(t, x0, x1);
+      s += "<line x1=\"" + num(x) + "\" y1=\"" + num(f.h - f.bottom) + "\" x2=\"" + num(x) + "\" y2=\"" + num(f.h - f.bottom + 5) + "\" stroke=\"black\"/>";
+      s += "<text x=\"" + num(x) + "\" y=\"" + num(f.h - f.bottom + 18) + "\" text-anchor=\"middle\">" + label_num(t) + "</text>\n";
+    }
+  for (double t : ticks(y0, y1)) {
+    const double y = f.py(t, y0, y1);
+    s += "<line x1=\"" + num(f.left - 5) + "\" y1=\"" + num(y) + "\" x2=\"" + num(f.left) + "\" y2=\"" + num(y) + "\" stroke=\"black\"/>";
+    s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(f.w - f.right) + "\" y2=\"" + num(y) + "\" stroke=\"#eee\"/>";
+    s += "<text x=\"" + num(f.left - 8) + "\" y=\"" + num(y + 4) + "\" text-anchor=\"end\">" + label_num(log_y ? std::pow(10.0, t) : t) + "</text>\n";
+  }
+  s += "<text x=\"" + num((f.left + f.w - f.right) / 2) + "\" y=\"" + num(f.h - 12) + "\" text-anchor=\"middle\">" + escape(xl) + "</text>\n";
+  s += "<text transform=\"translate(16," + num((f.top + f.h - f.bottom) / 2) + ") rotate(-90)\" text-anchor=\"middle\">" + escape(yl) + "</text>\n";
+  return s;
+}
+
+}  // namespace
+
+std::string escape(const std::string& in) {
+  std::string s;
+  for (char c : in) {
+    if (c == '<') s += "&lt;";
+    else if (c == '>') s += "&gt;";
+    else if (c == '&') s += "&amp;";
+    else if (c == '"') s += "&quot;";
+    else s += c;
+  }
+  return s;
+}
+
+std::string line_chart(const std::string& title, const std::string& xl, const std::string& yl, const std::vector<Series>& series, bool log_y) {
+  Frame f;
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  auto ty = [&](double y) { return log_y ? std::log10(std::max(y, 1e-12)) : y; };
+  for (const auto& s : series)
+    for (std::size_t i = 0; i < s.x.size(); ++i) {
+      if (!std::isfinite(s.y[i])) continue;
+      x0 = std::min(x0, s.x[i]);
+      x1 = std::max(x1, s.x[i]);
+      y0 = std::min(y0, ty(s.y[i]));
+      y1 = std::max(y1, ty(s.y[i]));
+    }
+  if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  if (x1 <= x0) x1 = x0 + 1;
+  const double pad = (y1 - y0) * 0.05 + 1e-12;
+  y0 -= pad;
+  y1 += pad;
+  std::string out = header(f, title) + axes(f, x0, x1, y0, y1, xl, yl, log_y);
+  std::vector<std::pair<std::string, std::string>> items;
+  for (const auto& s : series) {
+    std::string pts;
+    for (std::size_t i = 0; i < s.x.size(); ++i)
+      if (std::isfinite(s.y[i])) pts += num(f.px(s.x[i], x0, x1)) + "," + num(f.py(ty(s.y[i]), y0, y1)) + " ";
+    out += "<polyline fill=\"none\" stroke=\"" + s.colour + "\" stroke-width=\"2\" points=\"" + pts + "\"/>\n";
+    items.emplace_back(s.name, s.colour);
+  }
+  return out + legend(f, items) + "</svg>\n";
+}
+
+std::string bar_chart(const std::string& title, const std::string& value_label, const std::vector<std::string>& labels,
+                      const std::vector<Series>& groups) {
+  Frame f;
+  f.left = 250;
+  f.h = std::max(260.0, 100.0 + 17.6 * static_cast<double>(labels.size() * std::max<std::size_t>(1, groups.size())));
+  double vmax = 0;
+  for (const auto& g : groups)
+    for (double v : g.y)
+      if (std::isfinite(v)) vmax = std::max(vmax, v);
+  if (vmax <= 0) vmax = 1;
+  std::string out = header(f, title);
+  const double band = (f.h - f.top - f.bottom) / static_cast<double>(std::max<std::size_t>(1, labels.size()));
+  const double bar = band * 0.8 / static_cast<double>(std::max<std::size_t>(1, groups.size()));
+  for (double t : ticks(0, vmax)) {
+    const double x = f.px(t, 0, vmax);
+    out += "<line x1=\"" + num(x) + "\" y1=\"" + num(f.top) + "\" x2=\"" + num(x) + "\" y2=\"" + num(f.h - f.bottom) + "\" stroke=\"#eee\"/>";
+    out += "<text x=\"" + num(x) + "\" y=\"" + num(f.h - f.bottom + 16) + "\" text-anchor=\"middle\">" + label_num(t) + "</text>\n";
+  }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    const double y = f.top + band * static_cast<double>(i);
+    out += "<text x=\"" + num(f.left - 8) + "\" y=\"" + num(y + band / 2 + 4) + "\" text-anchor=\"end\">" + escape(labels[i]) + "</text>\n";
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      const double v = i < groups[g].y.size() ? groups[g].y[i] : std::nan("");
+      if (!std::isfinite(v)) continue;
+      const double yy = y + band * 0.1 + bar * static_cast<double>(g);
+      out += "<rect x=\"" + num(f.left) + "\" y=\"" + num(yy) + "\" width=\"" + num(f.px(v, 0, vmax) - f.left) + "\" height=\"" + num(bar * 0.9) +
+             "\" fill=\"" + groups[g].colour + "\"><title>" + escape(labels[i] + ": " + label_num(v)) + "</title></rect>\n";
+    }
+  }
+  out += "<text x=\"" + num((f.left + f.w - f.right) / 2) + "\" y=\"" + num(f.h - 12) + "\" text-anchor=\"middle\">" + escape(value_label) + "</text>\n";
+  std::vector<std::pair<std::string, std::string>> items;
+  for (const auto& g : groups) items.emplace_back(g.name, g.colour);
+  return out + legend(f, items) + "</svg>\n";
+}
+
+std::string histogram_chart(const std::string& title, const std::string& xl, double bin, const std::vector<Series>& series) {
+  Frame f;
+  std::size_t bins = 0;
+  double ymax = 0, total = 0;
+  for (const auto& s : series) {
+    bins = std::max(bins, s.y.size());
+    double t = 0;
+    for (double v : s.y) t += v;
+    total = std::max(total, t);
+  }
+  for (const auto& s : series) {
+    double t = 0;
+    for (double v : s.y) t += v;
+    for (double v : s.y) ymax = std::max(ymax, t > 0 ? v / t : 0.0);
+  }
+  if (ymax <= 0) ymax = 1;
+  const double x1 = bin * static_cast<double>(bins);
+  std::string out = header(f, title) + axes(f, 0, x1, 0, ymax * 1.05, xl, "share of poses", false);
+  std::vector<std::pair<std::string, std::string>> items;
+  for (const auto& s : series) {
+    double t = 0;
+    for (double v : s.y) t += v;
+    std::string pts = num(f.px(0, 0, x1)) + "," + num(f.py(0, 0, ymax * 1.05)) + " ";
+    for (std::size_t i = 0; i < s.y.size(); ++i) {
+      const double share = t > 0 ? s.y[i] / t : 0;
+      pts += num(f.px(bin * static_cast<double>(i), 0, x1)) + "," + num(f.py(share, 0, ymax * 1.05)) + " ";
+      pts += num(f.px(bin * static_cast<double>(i + 1), 0, x1)) + "," + num(f.py(share, 0, ymax * 1.05)) + " ";
+    }
+    out += "<polyline fill=\"none\" stroke=\"" + s.colour + "\" stroke-width=\"2\" points=\"" + pts + "\"/>\n";
+    items.emplace_back(s.name, s.colour);
+  }
+  return out + legend(f, items) + "</svg>\n";
+}
+
+std::string skeleton_chart(const std::string& title, const std::vector<int>& parents, const std::vector<Skeleton>& skeletons,
+                           const std::vector<int>& marked) {
+  Frame f;
+  f.w = 520;
+  f.h = 560;
+  f.left = 20;
+  f.right = 150;
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const auto& s : skeletons)
+    for (std::size_t j = 0; j * 3 + 2 < s.xyz.size(); ++j) {
+      x0 = std::min(x0, s.xyz[j * 3]);
+      x1 = std::max(x1, s.xyz[j * 3]);
+      y0 = std::min(y0, s.xyz[j * 3 + 1]);
+      y1 = std::max(y1, s.xyz[j * 3 + 1]);
+    }
+  // Same scale on both axes.
+  const double span = std::max(x1 - x0, y1 - y0) * 1.1 + 1e-9;
+  const double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
+  x0 = cx - span / 2;
+  x1 = cx + span / 2;
+  y0 = cy - span / 2;
+  y1 = cy + span / 2;
+  std::string out = header(f, title);
+  std::vector<std::pair<std::string, std::string>> items;
+  for (const auto& s : skeletons) {
+    for (std::size_t j = 1; j < parents.size() && j * 3 + 2 < s.xyz.size(); ++j) {
+      const auto p = static_cast<std::size_t>(parents[j]);
+      out += "<line x1=\"" + num(f.px(s.xyz[p * 3], x0, x1)) + "\" y1=\"" + num(f.py(s.xyz[p * 3 + 1], y0, y1)) + "\" x2=\"" +
+             num(f.px(s.xyz[j * 3], x0, x1)) + "\" y2=\"" + num(f.py(s.xyz[j * 3 + 1], y0, y1)) + "\" stroke=\"" + s.colour +
+             "\" stroke-width=\"3\" stroke-opacity=\"0.8\"/>\n";
+    }
+    for (std::size_t j = 0; j * 3 + 2 < s.xyz.size(); ++j)
+      out += "<circle cx=\"" + num(f.px(s.xyz[j * 3], x0, x1)) + "\" cy=\"" + num(f.py(s.xyz[j * 3 + 1], y0, y1)) + "\" r=\"3.5\" fill=\"" +
+             s.colour + "\"/>\n";
+    items.emplace_back(s.name, s.colour);
+  }
+  if (!skeletons.empty())
+    for (int j : marked) {
+      const auto& s = skeletons.front();
+      const auto k = static_cast<std::size_t>(j);
+      if (k * 3 + 2 >= s.xyz.size()) continue;
+      out += "<circle cx=\"" + num(f.px(s.xyz[k * 3], x0, x1)) + "\" cy=\"" + num(f.py(s.xyz[k * 3 + 1], y0, y1)) +
+             "\" r=\"8\" fill=\"none\" stroke=\"black\" stroke-dasharray=\"2,2\"/>\n";
+    }
+  items.emplace_back("occluded (ring)", "none");
+  return out + legend(f, items) + "</svg>\n";
+}
+
+}  // namespace posemend::svg
