@@ -4,8 +4,11 @@
 #   2. prepare the training file (clean + corrupted features) and print the corruption figures;
 #   3. train three denoisers with the fast config (3-fold cross-validation, then the final
 #      model), on occlusions + displacements, occlusions only and displacements only;
-#   4. evaluate them on the held-out subjects against the input and classic filters;
-#   5. inspect the real Kinect recordings' occlusions (when present).
+#   4. evaluate them on the held-out subjects against the input and classic filters, and on
+#      real Kinect frames; then the same model trained and tested on the paper's random-frame
+#      split, to measure that split's leakage;
+#   5. write the report (report.md with SVG figures);
+#   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present).
 # Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
 #   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
 #   OUT_DIR to out/demo.
@@ -39,10 +42,29 @@ done
 echo
 echo "== 4. evaluate on the held-out subjects =="
 $pm evaluate --models "$out"/runs/{both,occlusions,displacements}/model.h5 --data "$out/cmu.h5" --json "$out/evaluation.json" --quiet
-if [[ -d "$shared/data/kinect/msr-action3d" ]]; then
+echo
+echo "== 4b. the paper's random-frame split (leaks neighbouring frames into the test set) =="
+rm -rf "$out/runs/both-random-frames"
+$pm train --config configs/fast.json --set /data/input=both --set /data/split=random_frames \
+  --set /cross_validation/group=frame --data "$out/cmu.h5" --out "$out/runs/both-random-frames" --quiet |
+  grep -E "^(cross-validation|wrote)"
+$pm evaluate --models "$out/runs/both-random-frames/model.h5" --data "$out/cmu.h5" --split random_frames \
+  --no-deployment --no-kinect --json "$out/evaluation_random_frames.json" --quiet | sed -n '1,12p'
+echo
+echo "== 5. report =="
+$pm report --eval "$out/evaluation.json" --runs "$out"/runs/{both,occlusions,displacements} --out "$out/report"
+msr="$shared/data/kinect/msr-action3d"
+if [[ -d "$msr" ]]; then
   echo
-  echo "== 5. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
+  echo "== 6. denoise a real Kinect recording (MSR Action3D a05_s01_e01) =="
+  $pm denoise --model "$out/runs/both/model.h5" "$msr/a05_s01_e01_skeleton3D.txt" --filter sg-causal --compare \
+    --out "$out/kinect_a05_s01_e01.json"
+  $pm denoise --model "$out/runs/both/model.h5" "$msr/a05_s01_e01_skeleton3D.txt" --filter sg-causal \
+    --out "$out/kinect_a05_s01_e01.bvh"
+  echo
+  echo "== 6b. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
   $pm inspect "$shared/data/kinect/msr-action3d" --json "$out/msr_occlusions.json"
 fi
 echo
-echo "demo: done in $(( $(date +%s) - start )) s; outputs in $out/"
+echo "demo: done in $(( $(date +%s) - start )) s on $(nproc) cores ($(lscpu | sed -n 's/^Model name: *//p')); outputs in $out/"
+echo "report: $out/report/report.md"
