@@ -1,10 +1,22 @@
-// The single GEMM backend: Eigen's own blocked product. Eigen parallelises a large product
-// with OpenMP over blocks of the result (never over the inner dimension), but it chooses its
-// inner-dimension blocking from the thread count, so the same product can round differently
-// with 1 and 2 threads. With a fixed thread count it is reproducible.
+// The single GEMM entry point. On AVX-512 builds (compiled with __AVX512F__, e.g. -march=native
+// on this project's Sapphire Rapids machines) products of at least kOwnGemmMinMacs multiply-adds
+// go to the library's own kernel (nn/gemm_avx512.cpp); everything else goes to Eigen's product.
+//
+// Threads. The own kernel splits C into disjoint ranges, one per OpenMP thread, and every
+// element is summed in the same order whatever the split, so its results are bit-identical for
+// any thread count. Eigen only handles products too small for it to thread. (Eigen's own
+// threaded GEMM, used by non-AVX-512 builds for large products, chooses its inner-dimension
+// blocking from the thread count, so there the same product can round differently with 1 and 2
+// threads; with a fixed thread count it is reproducible.)
 #include "nn/tensor.h"
 
 #include <string>
+
+#include "nn/gemm_avx512.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace posemend::nn {
 
@@ -34,17 +46,8 @@ void product_into(float alpha, const A& a, const B& b, float beta, MatRef& c) {
   }
 }
 
-}  // namespace
-
-void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
-          float beta, MatRef c) {
-  const Index m = transpose_a ? a.cols() : a.rows();
-  const Index ka = transpose_a ? a.rows() : a.cols();
-  const Index kb = transpose_b ? b.cols() : b.rows();
-  const Index n = transpose_b ? b.rows() : b.cols();
-  POSEMEND_NN_CHECK(ka == kb && c.rows() == m && c.cols() == n,
-                    "gemm: op(A) is " + shape_str(m, ka) + ", op(B) is " + shape_str(kb, n) + ", C is " +
-                        shape_of(c));
+void eigen_gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
+                float beta, MatRef& c) {
   if (transpose_a) {
     if (transpose_b) {
       product_into(alpha, a.transpose(), b.transpose(), beta, c);
@@ -58,6 +61,34 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
       product_into(alpha, a, b, beta, c);
     }
   }
+}
+
+int max_threads() {
+#ifdef _OPENMP
+  return omp_in_parallel() ? 1 : omp_get_max_threads();
+#else
+  return 1;
+#endif
+}
+
+}  // namespace
+
+void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
+          float beta, MatRef c) {
+  const Index m = transpose_a ? a.cols() : a.rows();
+  const Index ka = transpose_a ? a.rows() : a.cols();
+  const Index kb = transpose_b ? b.cols() : b.rows();
+  const Index n = transpose_b ? b.rows() : b.cols();
+  POSEMEND_NN_CHECK(ka == kb && c.rows() == m && c.cols() == n,
+                    "gemm: op(A) is " + shape_str(m, ka) + ", op(B) is " + shape_str(kb, n) + ", C is " +
+                        shape_of(c));
+  const double macs = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(ka);
+  if (detail::own_gemm_compiled() && macs >= detail::kOwnGemmMinMacs) {
+    detail::gemm_own(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(),
+                     beta, c.data(), c.outerStride(), max_threads());
+    return;
+  }
+  eigen_gemm(transpose_a, transpose_b, alpha, a, b, beta, c);
 }
 
 }  // namespace posemend::nn

@@ -16,10 +16,11 @@
 // Determinism. Same seed + same data order + ONE thread gives bit-identical weights (tested).
 // Our own loops never depend on the thread count: elementwise passes and the bias-gradient
 // reductions over the batch are split by rows (each row summed by one thread in column order),
-// Adam by fixed chunks, the loss is summed serially. The only place threads change bits is the
-// GEMM: Eigen picks its inner-dimension blocking from the thread count, so products large enough
-// to be threaded (e.g. width 1000) round differently with 1 and 2 threads (measured: ~7e-6 max
-// weight difference after 3 Adam steps). A fixed thread count is reproducible run to run.
+// Adam by fixed chunks, the loss is summed serially. The products (nn/gemm.cpp) do not depend on
+// it either: on AVX-512 machines the project's kernel computes each output element in one thread
+// in a fixed order, and small products (or other CPUs) use Eigen unthreaded. So the same seed
+// gives the same bits with 1 or 2 threads (tested). Only a build without AVX-512, where large
+// products fall back to Eigen's threaded GEMM, rounds differently with different thread counts.
 #pragma once
 
 #include <cstdint>

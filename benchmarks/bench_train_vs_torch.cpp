@@ -1,0 +1,392 @@
+// posemend's full training step (forward, MAE on raw outputs, backward, Adam) of the paper's
+// network (112 -> 1000 ReLU -> 1 residual block of 1000 -> 112, z-score inside) against Debian's
+// PyTorch 1.13 running the same step (/work/shared/bench/torch_reference.py), in ONE run, at
+// batch 256 and 1024 with 1 and 2 threads. PyTorch runs in the two environments that
+// shared/bench/torch_env.sh defines: 'asis' (thread counts set, the machine's environment
+// otherwise) and 'tuned' (OpenBLAS's AVX-512 kernels, malloc kept from trimming, passive OpenMP
+// waiting). For each point it prints samples/s (median of the reps after warm-up; min-max in
+// brackets), the ratios posemend/tuned and posemend/asis, posemend's GFLOP/s (6 * weights per
+// sample, torch_reference.py's gflops_6W convention) and its share of the product-only bound
+// (the step's eight matrix products timed alone, same shapes, same threads).
+//
+// Then (and alone with --products-only) one 1000 x 1000 x 256 product, nn::gemm (the own
+// AVX-512 kernel on AVX-512 builds) against Eigen's product, in GFLOP/s.
+//
+// Needs Debian's python3-torch for the PyTorch columns (bash benchmarks/setup_bench.sh installs
+// it); without it, only posemend's figures are printed. The reference script is run from where
+// it lives: $POSEMEND_SHARED/bench, else the shared/ folder beside the checkout.
+//
+// OpenMP waiting. 'tuned' PyTorch runs with OMP_WAIT_POLICY=PASSIVE; on this shared 2-core
+// machine that setting decides the 2-thread figures when another process keeps a core busy
+// (spinning workers lose their time slice to it). So posemend is measured twice: in this
+// process's environment as inherited (the headline column) and, in a child process of this
+// binary, with OMP_WAIT_POLICY=PASSIVE added as 'tuned' does for PyTorch (column "passive").
+//
+// Usage: bench_train_vs_torch [--products-only] [--no-torch] [--no-passive] [--reps N=5] [--seconds S=0.5]
+//        bench_train_vs_torch --posemend-only ...   (machine-readable posemend points, used for the child)
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "nn/gemm_avx512.h"
+#include "nn/model.h"
+#include "nn/train_step.h"
+
+using namespace posemend::nn;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct Stats {
+  double median = 0.0, min = 0.0, max = 0.0;
+};
+
+Stats stats(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return {v[v.size() / 2], v.front(), v.back()};
+}
+
+void set_threads(int n) {
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#else
+  (void)n;
+#endif
+}
+
+std::string load_average() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+// Calls f repeatedly: warm-up, calibration to ~target_s per rep, then `reps` reps; returns
+// seconds per call of each rep.
+std::vector<double> time_reps(const std::function<void()>& f, int reps, double target_s) {
+  for (int i = 0; i < 3; ++i) f();
+  auto t0 = Clock::now();
+  int calib = 0;
+  while (seconds_since(t0) < 0.1) {
+    f();
+    ++calib;
+  }
+  const int inner = std::max(1, static_cast<int>(target_s / (seconds_since(t0) / calib)));
+  std::vector<double> per_call;
+  for (int r = 0; r < reps; ++r) {
+    t0 = Clock::now();
+    for (int i = 0; i < inner; ++i) f();
+    per_call.push_back(seconds_since(t0) / inner);
+  }
+  return per_call;
+}
+
+std::vector<double> rates(const std::vector<double>& seconds, double work) {
+  std::vector<double> r;
+  for (double s : seconds) r.push_back(work / s);
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+// posemend
+
+struct PosemendPoint {
+  Stats sps;            // samples/s of the full step
+  Stats product_sps;    // samples/s bound of the step's products alone
+  double weights = 0.0;
+};
+
+PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const Matrix& noisy,
+                               const Matrix& clean) {
+  set_threads(threads);
+  Model model = build_model(ModelSpec{});
+  fit_zscore(model, noisy, clean);
+  Workspace ws;
+  Optimizer opt = Adam(model.parameter_count());
+  const LossSpec mae;
+  const Index batches = noisy.cols() / batch;
+  Index next = 0;
+  auto step = [&] {
+    const Index start = (next++ % batches) * batch;
+    train_step(model, ws, opt, mae, noisy.middleCols(start, batch), clean.middleCols(start, batch), 1e-3f);
+  };
+  PosemendPoint p;
+  p.weights = static_cast<double>(weight_count(model));
+  p.sps = stats(rates(time_reps(step, reps, target_s), static_cast<double>(batch)));
+
+  // The step's products alone, with the shapes, transposes and betas the layers use
+  // (nn/layers.cpp): forward W * X for the three Dense layers; backward dW = dY * X^T for all
+  // three and dX = W^T * dY for the last two (the residual block's accumulates, beta = 1).
+  const Index w = 1000, d = 112;
+  Matrix w1 = Matrix::Random(w, d), w2 = Matrix::Random(w, w), w3 = Matrix::Random(d, w);
+  Matrix x0 = Matrix::Random(d, batch), h1 = Matrix::Random(w, batch), h2 = Matrix::Random(w, batch);
+  Matrix h3 = Matrix::Random(w, batch), y = Matrix::Random(d, batch);
+  Matrix g3 = Matrix::Random(d, batch), g2 = Matrix::Random(w, batch), gx = Matrix::Random(w, batch);
+  Matrix dw1(w, d), dw2(w, w), dw3(d, w);
+  auto products = [&] {
+    gemm(false, false, 1.0f, w1, x0, 0.0f, h1);
+    gemm(false, false, 1.0f, w2, h1, 0.0f, h2);
+    gemm(false, false, 1.0f, w3, h3, 0.0f, y);
+    gemm(false, true, 1.0f, g3, h3, 0.0f, dw3);
+    gemm(true, false, 1.0f, w3, g3, 0.0f, gx);
+    gemm(false, true, 1.0f, g2, h1, 0.0f, dw2);
+    gemm(true, false, 1.0f, w2, g2, 1.0f, gx);
+    gemm(false, true, 1.0f, g2, x0, 0.0f, dw1);
+  };
+  p.product_sps = stats(rates(time_reps(products, reps, target_s), static_cast<double>(batch)));
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+// PyTorch (a child process per point)
+
+struct TorchPoint {
+  bool ok = false;
+  Stats sps;
+  std::string error;
+};
+
+std::optional<double> json_number(const std::string& line, const std::string& key) {
+  const std::string pattern = "\"" + key + "\":";
+  const auto pos = line.find(pattern);
+  if (pos == std::string::npos) return std::nullopt;
+  return std::strtod(line.c_str() + pos + pattern.size(), nullptr);
+}
+
+TorchPoint run_torch(const std::string& bench_dir, const std::string& cfg, Index batch, int threads, int reps) {
+  const std::string t = std::to_string(threads);
+  const std::string cmd = "cd '" + bench_dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg + " " + t +
+                          " /usr/bin/python3 torch_reference.py --mode train --threads " + t +
+                          " --arch base --batch " + std::to_string(batch) + " --reps " + std::to_string(reps) +
+                          "' 2>&1";
+  TorchPoint r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) {
+    r.error = "cannot start: " + cmd;
+    return r;
+  }
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) out += buf.data();
+  const int status = pclose(pipe);
+  std::string json;
+  std::size_t start = 0;
+  while (start < out.size()) {
+    const std::size_t end = std::min(out.find('\n', start), out.size());
+    const std::string line = out.substr(start, end - start);
+    if (line.rfind("{", 0) == 0 && line.find("samples_per_s_median") != std::string::npos) json = line;
+    start = end + 1;
+  }
+  const auto med = json_number(json, "samples_per_s_median");
+  const auto lo = json_number(json, "min");
+  const auto hi = json_number(json, "max");
+  if (status != 0 || !med || !lo || !hi) {
+    r.error = "torch_reference.py failed (status " + std::to_string(status) + "): " + out.substr(0, 400);
+    return r;
+  }
+  r.ok = true;
+  r.sps = {*med, *lo, *hi};
+  return r;
+}
+
+// posemend's four points measured by a child process of this binary with OMP_WAIT_POLICY=PASSIVE.
+std::vector<TorchPoint> run_passive_child(int reps, double target_s) {
+  const std::string cmd = "OMP_WAIT_POLICY=PASSIVE /proc/" + std::to_string(getpid()) +
+                          "/exe --posemend-only --reps " + std::to_string(reps) + " --seconds " +
+                          std::to_string(target_s) + " 2>&1";
+  std::vector<TorchPoint> points(4);
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) return points;
+  std::array<char, 512> buf{};
+  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) {
+    long batch = 0;
+    int threads = 0;
+    double med = 0, lo = 0, hi = 0;
+    if (std::sscanf(buf.data(), "POINT %ld %d %lf %lf %lf", &batch, &threads, &med, &lo, &hi) == 5) {
+      const std::size_t i = (batch == 256 ? 0u : 2u) + (threads == 1 ? 0u : 1u);
+      points[i].ok = true;
+      points[i].sps = {med, lo, hi};
+    }
+  }
+  pclose(pipe);
+  return points;
+}
+
+bool torch_available() { return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0; }
+
+std::string bench_dir() {
+  const char* env = std::getenv("POSEMEND_SHARED");
+  const std::string shared = env != nullptr && *env != '\0' ? env : POSEMEND_SHARED_DEFAULT;
+  return shared + "/bench";
+}
+
+// ---------------------------------------------------------------------------------------------
+// One product, own kernel vs Eigen
+
+void products_only(int reps, double target_s) {
+  const Index m = 1000, n = 256, k = 1000;
+  const double flop = 2.0 * static_cast<double>(m * n * k);
+  Matrix a = Matrix::Random(m, k), b = Matrix::Random(k, n), c(m, n), ce(m, n);
+  std::printf("\nGEMM alone, C(%ld x %ld) = A(%ld x %ld) * B(%ld x %ld), GFLOP/s median [min-max] of %d reps (%s)\n",
+              static_cast<long>(m), static_cast<long>(n), static_cast<long>(m), static_cast<long>(k),
+              static_cast<long>(k), static_cast<long>(n), reps,
+              detail::own_gemm_compiled() ? "nn::gemm = own AVX-512 kernel" : "no AVX-512: nn::gemm = Eigen");
+  std::printf("%7s %22s %22s %8s\n", "threads", "nn::gemm", "Eigen", "ratio");
+  for (const int threads : {1, 2}) {
+    set_threads(threads);
+    const Stats own = stats(rates(time_reps([&] { gemm(false, false, 1.0f, a, b, 0.0f, c); }, reps, target_s), flop / 1e9));
+    const Stats eig = stats(rates(time_reps([&] { ce.noalias() = a * b; }, reps, target_s), flop / 1e9));
+    std::printf("%7d %8.1f [%5.1f-%5.1f] %8.1f [%5.1f-%5.1f] %8.2f\n", threads, own.median, own.min, own.max,
+                eig.median, eig.min, eig.max, own.median / eig.median);
+    std::fflush(stdout);
+  }
+  const double diff = (c - ce).cwiseAbs().maxCoeff() / ce.cwiseAbs().maxCoeff();
+  std::printf("max |nn::gemm - Eigen| / max |Eigen| = %.2e\n", diff);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool only_products = false, no_torch = false, posemend_only = false, no_passive = false;
+  int reps = 5;
+  double target_s = 0.5;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--products-only") {
+      only_products = true;
+    } else if (arg == "--no-torch") {
+      no_torch = true;
+    } else if (arg == "--posemend-only") {
+      posemend_only = true;
+    } else if (arg == "--no-passive") {
+      no_passive = true;
+    } else if (arg == "--reps" && i + 1 < argc) {
+      reps = std::max(1, std::atoi(argv[++i]));
+    } else if (arg == "--seconds" && i + 1 < argc) {
+      target_s = std::atof(argv[++i]);
+    } else {
+      std::fprintf(stderr, "usage: %s [--products-only] [--no-torch] [--no-passive] [--posemend-only] [--reps N] [--seconds S]\n", argv[0]);
+      return 2;
+    }
+  }
+  if (!posemend_only) std::printf("load average at start: %s\n", load_average().c_str());
+  if (only_products) {
+    products_only(reps, target_s);
+    std::printf("load average at end: %s\n", load_average().c_str());
+    return 0;
+  }
+  const std::string dir = bench_dir();
+  const bool torch = !no_torch && torch_available();
+  if (!no_torch && !torch) {
+    std::printf("PyTorch not found (/usr/bin/python3 cannot import torch; run benchmarks/setup_bench.sh): "
+                "posemend's figures only\n");
+  }
+
+  const Index n_samples = 8192;
+  std::mt19937_64 rng(1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  Matrix clean(112, n_samples), noisy(112, n_samples);
+  for (Index i = 0; i < clean.size(); ++i) {
+    clean.data()[i] = normal(rng);
+    noisy.data()[i] = clean.data()[i] + 0.1f * normal(rng);
+  }
+  if (posemend_only) {
+    for (const Index batch : {Index{256}, Index{1024}}) {
+      for (const int threads : {1, 2}) {
+        const PosemendPoint p = measure_posemend(batch, threads, reps, target_s, noisy, clean);
+        std::printf("POINT %ld %d %.1f %.1f %.1f\n", static_cast<long>(batch), threads, p.sps.median, p.sps.min,
+                    p.sps.max);
+        std::fflush(stdout);
+      }
+    }
+    return 0;
+  }
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
+  std::printf("posemend: OMP_WAIT_POLICY=%s (as inherited); OPENBLAS_CORETYPE=%s in this environment\n",
+              wait_policy != nullptr ? wait_policy : "(unset)",
+              std::getenv("OPENBLAS_CORETYPE") != nullptr ? std::getenv("OPENBLAS_CORETYPE") : "(unset)");
+  std::printf("training step, paper network (112-1000-[1000]-112), MAE, Adam, fp32; samples/s median [min-max], "
+              "%d reps\n",
+              reps);
+  struct Row {
+    Index batch;
+    int threads;
+    PosemendPoint p;
+    TorchPoint tuned, asis;
+  };
+  std::vector<Row> rows;
+  for (const Index batch : {Index{256}, Index{1024}}) {
+    for (const int threads : {1, 2}) {
+      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, noisy, clean), {}, {}};
+      if (torch) {
+        r.tuned = run_torch(dir, "tuned", batch, threads, reps);
+        r.asis = run_torch(dir, "asis", batch, threads, reps);
+      }
+      std::printf("  measured batch %ld, %d thread(s): posemend %.0f samples/s; load average %s\n",
+                  static_cast<long>(batch), threads, r.p.sps.median, load_average().c_str());
+      std::fflush(stdout);
+      rows.push_back(r);
+    }
+  }
+  const bool passive = !no_passive && (wait_policy == nullptr || std::string(wait_policy) != "PASSIVE");
+  const std::vector<TorchPoint> passive_points = passive ? run_passive_child(reps, target_s) : std::vector<TorchPoint>(4);
+  auto cell = [](const TorchPoint& t) {
+    char s[64];
+    if (t.ok) {
+      std::snprintf(s, sizeof s, "%7.0f [%6.0f-%6.0f]", t.sps.median, t.sps.min, t.sps.max);
+    } else {
+      std::snprintf(s, sizeof s, "%23s", "-");
+    }
+    return std::string(s);
+  };
+  auto ratio = [](double num, const TorchPoint& t) {
+    char s[16];
+    if (t.ok) {
+      std::snprintf(s, sizeof s, "%6.2f", num / t.sps.median);
+    } else {
+      std::snprintf(s, sizeof s, "%6s", "-");
+    }
+    return std::string(s);
+  };
+  std::printf("\n%5s %3s | %23s %7s %5s %7s | %23s %23s | %6s %6s | %23s %6s %6s\n", "batch", "thr", "posemend",
+              "GFLOP/s", "prod%", "prodGF", "torch tuned", "torch asis", "/tuned", "/asis", "posemend passive",
+              "/tuned", "/asis");
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    const TorchPoint& pp = passive_points[i];
+    const double gf = r.p.sps.median * 6.0 * r.p.weights / 1e9;
+    const double prod_gf = r.p.product_sps.median * 6.0 * r.p.weights / 1e9;
+    std::printf("%5ld %3d | %7.0f [%6.0f-%6.0f] %7.1f %4.0f%% %7.1f | %s %s | %s %s | %s %s %s\n",
+                static_cast<long>(r.batch), r.threads, r.p.sps.median, r.p.sps.min, r.p.sps.max, gf,
+                100.0 * r.p.sps.median / r.p.product_sps.median, prod_gf, cell(r.tuned).c_str(), cell(r.asis).c_str(),
+                ratio(r.p.sps.median, r.tuned).c_str(), ratio(r.p.sps.median, r.asis).c_str(), cell(pp).c_str(),
+                pp.ok ? ratio(pp.sps.median, r.tuned).c_str() : "     -", pp.ok ? ratio(pp.sps.median, r.asis).c_str() : "     -");
+    for (const TorchPoint* t : {&r.tuned, &r.asis}) {
+      if (torch && !t->ok) std::printf("      %s\n", t->error.c_str());
+    }
+  }
+  std::printf("GFLOP/s = samples/s x 6 x %.0f weights; prod%% = step rate / rate of the step's products alone "
+              "(prodGF/s, same convention)\n",
+              static_cast<double>(weight_count(build_model(ModelSpec{}))));
+  products_only(reps, target_s);
+  std::printf("load average at end: %s\n", load_average().c_str());
+  return 0;
+}

@@ -1,0 +1,39 @@
+// Internal: the library's own AVX-512 fp32 GEMM behind nn::gemm (nn/tensor.h), on raw
+// column-major arrays. Declared here so that tests and benchmarks can call the kernel directly
+// (bypassing the small-shape fallback to Eigen) and compare it with Eigen's product.
+//
+// Design (nn/gemm_avx512.cpp): GotoBLAS/BLIS-style. op(A) is packed into 32-row micro-panels,
+// op(B) into 14-column micro-panels (thread-local, 64-byte aligned buffers that grow to the
+// largest block seen and are then reused, so no allocation after warm-up), and a 32 x 14
+// register tile (28 zmm accumulators, broadcast-FMA) runs over each inner-dimension block of at
+// most kMaxKc. Edge tiles use the same kernel with fewer columns / a 16-row half and masked
+// stores, so no C element outside the matrix is read or written.
+//
+// Determinism. Every element of C is computed by exactly one thread, as one FMA chain per
+// inner-dimension block in increasing k, and the blocks (a function of K alone) are added to C
+// in increasing order. Threads only split C into disjoint strips of rows or columns (whichever
+// thread takes a strip computes it the same way), so the result is bit-identical for any thread
+// count (tested in tests/test_nn_gemm.cpp).
+#pragma once
+
+#include "nn/tensor.h"
+
+namespace posemend::nn::detail {
+
+// True when this build contains the AVX-512 kernel (compiled with __AVX512F__); otherwise
+// gemm_own is not available and nn::gemm always uses Eigen.
+bool own_gemm_compiled();
+
+// C = alpha * op(A) * op(B) + beta * C, all column-major with leading dimensions lda/ldb/ldc,
+// op(A): m x k, op(B): k x n, C: m x n; m, n, k >= 0. beta == 0: C is not read. threads >= 1
+// (capped by the work; 1 inside an OpenMP parallel region). Requires own_gemm_compiled() and C
+// not overlapping A or B. Throws std::bad_alloc if a pack buffer cannot be allocated.
+void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a, Index lda,
+              const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
+
+// Below this many multiply-adds (m * n * k) nn::gemm uses Eigen's product instead: packing
+// does not pay for itself, and Eigen never threads such a small product (its threshold is far
+// above this), so the result does not depend on the thread count either.
+inline constexpr double kOwnGemmMinMacs = 32768.0;
+
+}  // namespace posemend::nn::detail
