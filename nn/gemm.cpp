@@ -1,6 +1,7 @@
 // The single GEMM entry point. On AVX-512 builds (compiled with __AVX512F__, e.g. -march=native
 // on this project's Sapphire Rapids machines) products of at least kOwnGemmMinMacs multiply-adds
-// go to the library's own kernel (nn/gemm_avx512.cpp); everything else goes to Eigen's product.
+// go to the library's own kernel (nn/gemm_avx512.cpp); everything else, matrix-vector products
+// (one column: batch-1 inference) included, goes to Eigen's product.
 //
 // Threads. The own kernel splits C into disjoint ranges, one per OpenMP thread, and every
 // element is summed in the same order whatever the split, so its results are bit-identical for
@@ -83,7 +84,9 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
                     "gemm: op(A) is " + shape_str(m, ka) + ", op(B) is " + shape_str(kb, n) + ", C is " +
                         shape_of(c));
   const double macs = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(ka);
-  if (detail::own_gemm_compiled() && macs >= detail::kOwnGemmMinMacs) {
+  // One column (batch 1, live inference): a matrix-vector product, bound by reading A once;
+  // Eigen runs it as GEMV, unthreaded, in a fixed order.
+  if (n > 1 && detail::own_gemm_compiled() && macs >= detail::kOwnGemmMinMacs) {
     detail::gemm_own(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(),
                      beta, c.data(), c.outerStride(), max_threads());
     return;
