@@ -7,6 +7,7 @@
 
 #include "infer/h5.h"
 #include "mocap/error.h"
+#include "mocap/text.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {
@@ -97,12 +98,7 @@ void save_model(const std::string& path, const ModelFile& m) {
     std::remove(tmp.c_str());
     throw;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError({path, 0, 0}, "cannot rename the finished model file into place: " + ec.message());
-  }
+  commit_temporary_file(tmp, path);
 }
 
 ModelFile load_model(const std::string& path) {

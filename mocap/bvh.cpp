@@ -509,24 +509,7 @@ std::string write_bvh(const BvhFile& bvh) {
 }
 
 void write_bvh_file(const BvhFile& bvh, const std::string& path) {
-  const std::string text = write_bvh(bvh);  // a broken BvhFile throws before any file is touched
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError({tmp, 0, 0}, "cannot open file for writing");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.close();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw InputError({tmp, 0, 0}, "write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError({path, 0, 0}, "cannot rename " + tmp + " onto it: " + ec.message());
-  }
+  write_file_atomically(path, write_bvh(bvh));  // a broken BvhFile throws before any file is touched
 }
 
 SegmentTrack bvh_to_segments(const BvhFile& bvh, double metres_per_unit) {

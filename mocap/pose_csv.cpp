@@ -64,26 +64,6 @@ std::string format_pose_csv(const PoseSequence& seq_native, Convention conventio
   return out;
 }
 
-void write_file_atomically(const std::string& path, std::string_view data) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError({path, 0, 0}, "cannot open '" + tmp + "' for writing");
-    out.write(data.data(), static_cast<std::streamsize>(data.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw InputError({path, 0, 0}, "write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError({path, 0, 0}, "cannot rename the temporary file into place: " + ec.message());
-  }
-}
-
 void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention) {
   write_file_atomically(path, format_pose_csv(seq, convention));
 }

@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "mocap/kinect17.h"
+#include "mocap/text.h"  // write_file_atomically
 
 namespace posemend {
 
@@ -41,9 +42,5 @@ PoseCsv read_pose_csv(const std::string& path, Convention convention = Conventio
 // Output frame k sits at time k / fps; the first frame is kept, and the last output frame is the
 // last one at or before the input's duration.
 PoseSequence resample(const PoseSequence& seq, double fps);
-
-// Writes `data` to `path` through a temporary file in the same directory, renamed into place,
-// so that no half-written file is ever left under `path`. Throws InputError on failure.
-void write_file_atomically(const std::string& path, std::string_view data);
 
 }  // namespace posemend

@@ -1,6 +1,10 @@
 #include "mocap/text.h"
 
 #include <charconv>
+#include <cstdarg>
+#include <cstdio>
+#include <filesystem>
+#include <unistd.h>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -160,5 +164,42 @@ void TextScanner::fail(const Token& at, const std::string& message) const {
 }
 
 void TextScanner::fail_here(const std::string& message) const { throw InputError(here(), message); }
+
+void write_file_atomically(const std::string& path, std::string_view data) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError({path, 0, 0}, "cannot open '" + tmp + "' for writing");
+    out.write(data.data(), static_cast<std::streamsize>(data.size()));
+    out.flush();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw InputError({path, 0, 0}, "write failed (disk full?)");
+    }
+  }
+  commit_temporary_file(tmp, path);
+}
+
+void commit_temporary_file(const std::string& tmp, const std::string& path) {
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw InputError({path, 0, 0}, "cannot rename the temporary file into place: " + ec.message());
+  }
+}
+
+std::string strprintf(const char* format, ...) {
+  va_list ap;
+  va_start(ap, format);
+  va_list copy;
+  va_copy(copy, ap);
+  const int n = std::vsnprintf(nullptr, 0, format, copy);
+  va_end(copy);
+  std::string out(n > 0 ? static_cast<std::size_t>(n) : 0, '\0');
+  if (n > 0) std::vsnprintf(out.data(), out.size() + 1, format, ap);
+  va_end(ap);
+  return out;
+}
 
 }  // namespace posemend

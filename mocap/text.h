@@ -14,6 +14,17 @@ namespace posemend {
 // Reads a whole file into memory. Throws InputError naming the path when it cannot be read.
 std::string read_text_file(const std::string& path);
 
+// Writes `data` to `path` through a temporary file in the same directory, renamed into place,
+// so that no half-written file is ever left under `path`. Throws InputError on failure.
+void write_file_atomically(const std::string& path, std::string_view data);
+
+// Renames the finished temporary file `tmp` onto `path` (removing `tmp` if that fails, and
+// throwing InputError naming `path`). The last step of every atomic write.
+void commit_temporary_file(const std::string& tmp, const std::string& path);
+
+// printf into a std::string (for messages and report lines).
+std::string strprintf(const char* format, ...) __attribute__((format(printf, 1, 2)));
+
 // std::from_chars behind parse_finite_double, for what the fast path declines.
 bool parse_finite_double_slow(std::string_view s, double& out);
 

@@ -279,12 +279,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     std::remove(tmp.c_str());
     throw;
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, out_path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError({out_path, 0, 0}, "cannot rename the finished file into place: " + ec.message());
-  }
+  commit_temporary_file(tmp, out_path);
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

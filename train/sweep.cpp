@@ -34,15 +34,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
-std::string fmt(const char* f, ...) {
-  char buf[2048];
-  va_list ap;
-  va_start(ap, f);
-  std::vsnprintf(buf, sizeof buf, f, ap);
-  va_end(ap);
-  return buf;
-}
 
 void say(const std::string& s) {
   std::printf("%s\n", s.c_str());
@@ -144,7 +135,7 @@ std::string point_name(const nlohmann::json& overrides, const std::map<std::stri
   for (auto it = overrides.begin(); it != overrides.end(); ++it) parts.push_back(labels.at(it.key()) + "=" + value_text(it.value()));
   if (parts.empty()) return "base";
   std::string name = safe_name(join(parts, "_"));
-  if (name.size() > 120) name = name.substr(0, 100) + fmt("-%016llx", static_cast<unsigned long long>(fnv1a(name)));
+  if (name.size() > 120) name = name.substr(0, 100) + strprintf("-%016llx", static_cast<unsigned long long>(fnv1a(name)));
   return name;
 }
 
@@ -225,9 +216,9 @@ std::string thousands(long v) {
 }
 
 std::string si(double v) {
-  if (v >= 1e6) return fmt("%gM", v / 1e6);
-  if (v >= 1e3) return fmt("%gk", v / 1e3);
-  return fmt("%g", v);
+  if (v >= 1e6) return strprintf("%gM", v / 1e6);
+  if (v >= 1e3) return strprintf("%gk", v / 1e3);
+  return strprintf("%g", v);
 }
 
 }  // namespace
@@ -405,10 +396,10 @@ std::string leaderboard_csv(const std::vector<SweepResult>& results, const std::
   int rank = 0;
   for (const auto& r : results) {
     if (r.finished)
-      s += fmt("%d,%s,%s,%.8g,%.8g,%d,%ld,%.3f,%.3f,%d", ++rank, csv_field(r.name).c_str(), r.status.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
+      s += strprintf("%d,%s,%s,%.8g,%.8g,%d,%ld,%.3f,%.3f,%d", ++rank, csv_field(r.name).c_str(), r.status.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
                r.params, r.train_seconds, r.infer_us, r.threads);
     else
-      s += fmt(",%s,%s,,,,,,,", csv_field(r.name).c_str(), r.status.c_str());
+      s += strprintf(",%s,%s,,,,,,,", csv_field(r.name).c_str(), r.status.c_str());
     for (const auto& p : pointers) {
       s += ',';
       if (r.overrides.contains(p)) s += csv_field(value_text(r.overrides[p]));
@@ -420,7 +411,7 @@ std::string leaderboard_csv(const std::vector<SweepResult>& results, const std::
 
 std::string leaderboard_markdown(const std::vector<SweepResult>& results, const SweepConfig& config) {
   std::string s = "# Sweep leaderboard\n\n";
-  s += fmt("Data `%s`, %zu points%s. Sorted by mean validation MAE over the cross-validation folds (± their standard deviation). "
+  s += strprintf("Data `%s`, %zu points%s. Sorted by mean validation MAE over the cross-validation folds (± their standard deviation). "
            "Training time: the sum of the epochs' seconds (folds and final model) on the point's threads. "
            "Inference: the median of %ld calls of `nn::forward` on one pose (batch 1) on one thread.\n\n",
            config.data.c_str(), results.size(), config.base_file.empty() ? "" : (", base `" + config.base_file + "`").c_str(),
@@ -436,7 +427,7 @@ std::string leaderboard_markdown(const std::vector<SweepResult>& results, const 
       others += "- `" + r.name + "`: " + r.status + (m.empty() ? "" : ": " + m) + "\n";
       continue;
     }
-    s += fmt("| %d | `%s` | %.5f | %.5f | %d | %s | %.*f s | %.1f | %d |\n", ++rank, r.name.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
+    s += strprintf("| %d | `%s` | %.5f | %.5f | %d | %s | %.*f s | %.1f | %d |\n", ++rank, r.name.c_str(), r.val_mae_mean, r.val_mae_std, r.folds,
              thousands(r.params).c_str(), r.train_seconds < 10 ? 2 : 1, r.train_seconds, r.infer_us, r.threads);
   }
   if (!others.empty()) s += "\nNot finished:\n\n" + others;
@@ -449,11 +440,11 @@ std::string mae_vs_params_svg(const std::vector<SweepResult>& all) {
     if (r.finished && r.params > 0) pts.push_back(&r);
   const double W = 820, H = 520, left = 90, right = 40, top = 50, bottom = 70;
   const double x0 = left, x1 = W - right, y0 = top, y1 = H - bottom;
-  std::string s = fmt("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\" "
+  std::string s = strprintf("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\" "
                       "font-family=\"sans-serif\" font-size=\"12\">\n",
                       W, H, W, H);
-  s += fmt("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", W, H);
-  s += fmt("<text x=\"%.1f\" y=\"28\" text-anchor=\"middle\" font-size=\"15\">validation MAE against parameters</text>\n", W / 2);
+  s += strprintf("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", W, H);
+  s += strprintf("<text x=\"%.1f\" y=\"28\" text-anchor=\"middle\" font-size=\"15\">validation MAE against parameters</text>\n", W / 2);
   // Ranges: log10 of parameters; MAE +- std.
   double plo = 1, phi = 10, mlo = 0, mhi = 1;
   if (!pts.empty()) {
@@ -499,38 +490,38 @@ std::string mae_vs_params_svg(const std::vector<SweepResult>& all) {
   const double step = mag * (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10);
   const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(step))));
   s += "<g stroke=\"#e3e3e3\" stroke-width=\"1\">\n";
-  for (const double v : xt) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", X(v), y0, X(v), y1);
-  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", x0, Y(v), x1, Y(v));
+  for (const double v : xt) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", X(v), y0, X(v), y1);
+  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", x0, Y(v), x1, Y(v));
   s += "</g>\n";
-  s += fmt("<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"black\"/>\n", x0, y0, x1 - x0, y1 - y0);
+  s += strprintf("<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"black\"/>\n", x0, y0, x1 - x0, y1 - y0);
   // Minor ticks at every integer multiple of a power of ten: the mark of a log axis.
   for (int k = static_cast<int>(std::floor(a)); k <= static_cast<int>(std::ceil(b)); ++k)
     for (int m = 1; m <= 9; ++m) {
       const double v = m * std::pow(10.0, k);
-      if (std::log10(v) >= a && std::log10(v) <= b) s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 3);
+      if (std::log10(v) >= a && std::log10(v) <= b) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 3);
     }
   for (const double v : xt) {
-    s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 5);
-    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n", X(v), y1 + 19, si(v).c_str());
+    s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 5);
+    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n", X(v), y1 + 19, si(v).c_str());
   }
   for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) {
-    s += fmt("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", x0 - 5, Y(v), x0, Y(v));
-    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.*f</text>\n", x0 - 8, Y(v) + 4, decimals, std::abs(v) < step / 1e6 ? 0.0 : v);
+    s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", x0 - 5, Y(v), x0, Y(v));
+    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.*f</text>\n", x0 - 8, Y(v) + 4, decimals, std::abs(v) < step / 1e6 ? 0.0 : v);
   }
-  s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">parameters (log scale)</text>\n", (x0 + x1) / 2, H - 22);
-  s += fmt("<text x=\"20\" y=\"%.1f\" text-anchor=\"middle\" transform=\"rotate(-90 20 %.1f)\">validation MAE (mean ± std over folds)</text>\n",
+  s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">parameters (log scale)</text>\n", (x0 + x1) / 2, H - 22);
+  s += strprintf("<text x=\"20\" y=\"%.1f\" text-anchor=\"middle\" transform=\"rotate(-90 20 %.1f)\">validation MAE (mean ± std over folds)</text>\n",
            (y0 + y1) / 2, (y0 + y1) / 2);
-  if (pts.empty()) s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">no finished points</text>\n", (x0 + x1) / 2, (y0 + y1) / 2);
+  if (pts.empty()) s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">no finished points</text>\n", (x0 + x1) / 2, (y0 + y1) / 2);
   for (const auto* r : pts) {
     const double cx = X(static_cast<double>(r->params)), cy = Y(r->val_mae_mean);
     const double ya = Y(r->val_mae_mean - r->val_mae_std), yb = Y(r->val_mae_mean + r->val_mae_std);
-    s += fmt("<g stroke=\"#1f4e9a\"><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>"
+    s += strprintf("<g stroke=\"#1f4e9a\"><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>"
              "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/></g>\n",
              cx, ya, cx, yb, cx - 4, ya, cx + 4, ya, cx - 4, yb, cx + 4, yb);
-    s += fmt("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"#1f77b4\"><title>%s: %.5f ± %.5f, %s parameters</title></circle>\n", cx, cy,
+    s += strprintf("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"#1f77b4\"><title>%s: %.5f ± %.5f, %s parameters</title></circle>\n", cx, cy,
              xml_escape(r->name).c_str(), r->val_mae_mean, r->val_mae_std, thousands(r->params).c_str());
     const bool on_right = cx > (x0 + x1) / 2;
-    s += fmt("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"%s\" font-size=\"11\">%s</text>\n", on_right ? cx - 7 : cx + 7, cy - 6,
+    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"%s\" font-size=\"11\">%s</text>\n", on_right ? cx - 7 : cx + 7, cy - 6,
              on_right ? "end" : "start", xml_escape(r->name).c_str());
   }
   s += "</svg>\n";
@@ -590,8 +581,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   std::vector<SweepResult> results(n);
   std::vector<Plan> plans;
   const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
-  auto tag = [&](std::size_t i) { return fmt("[%zu/%zu] %s", i + 1, n, c.points[i].name.c_str()); };
-  say(fmt("sweep: %zu points; data %s, out %s", n, c.data.c_str(), c.out.c_str()));
+  auto tag = [&](std::size_t i) { return strprintf("[%zu/%zu] %s", i + 1, n, c.points[i].name.c_str()); };
+  say(strprintf("sweep: %zu points; data %s, out %s", n, c.data.c_str(), c.out.c_str()));
   // Count the points to train first, to divide the threads.
   std::vector<int> action(n, 0);  // 0 fresh, 1 resume, 2 skip, 3 failed
   std::vector<int> resume_threads(n, 0);
@@ -649,7 +640,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     plan.config = resolve_with_threads(c.points[i], threads, c.file);
     plans.push_back(std::move(plan));
   }
-  say(fmt("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(),
+  say(strprintf("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(),
           static_cast<std::size_t>(std::count(action.begin(), action.end(), 1)), static_cast<std::size_t>(std::count(action.begin(), action.end(), 2)),
           static_cast<std::size_t>(std::count(action.begin(), action.end(), 3)), jobs));
 
@@ -657,10 +648,10 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     std::string mae;
     try {
       const nlohmann::json cv = read_json_file(results[i].dir + "/cv.json");
-      mae = fmt(", validation MAE %.5f +- %.5f", cv.at("mean_val_mae").get<double>(), cv.at("std_val_mae").get<double>());
+      mae = strprintf(", validation MAE %.5f +- %.5f", cv.at("mean_val_mae").get<double>(), cv.at("std_val_mae").get<double>());
     } catch (const std::exception&) {
     }
-    say(tag(i) + fmt(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));
+    say(tag(i) + strprintf(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));
   };
 
   if (jobs == 1) {
@@ -670,7 +661,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
         r.status = "pending";
         continue;
       }
-      say(tag(plan.index) + fmt(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
+      say(tag(plan.index) + strprintf(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
       const auto t0 = std::chrono::steady_clock::now();
       try {
         const TrainSummary s = train_model(plan.config, c.data, plan.dir, plan.resume, o.progress);
@@ -722,7 +713,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
           say(tag(plan.index) + ": failed: " + r.message);
           continue;
         }
-        say(tag(plan.index) + fmt(": %s in a child process (%d thread%s; output in %s)", plan.resume ? "resuming" : "training", plan.config.threads,
+        say(tag(plan.index) + strprintf(": %s in a child process (%d thread%s; output in %s)", plan.resume ? "resuming" : "training", plan.config.threads,
                                   plan.config.threads == 1 ? "" : "s", log.c_str()));
         const pid_t pid = ::fork();
         if (pid == 0) {
@@ -768,8 +759,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
         } else {
           r.status = "failed";
           const std::string why = got < 0 ? std::string("lost the child process")
-                                  : WIFSIGNALED(status) ? fmt("killed by signal %d", WTERMSIG(status))
-                                                        : fmt("exit status %d", WEXITSTATUS(status));
+                                  : WIFSIGNALED(status) ? strprintf("killed by signal %d", WTERMSIG(status))
+                                                        : strprintf("exit status %d", WEXITSTATUS(status));
           const std::string tail = last_lines(ch.plan.dir + "/sweep.out", 3);
           r.message = why + (tail.empty() ? "" : ": " + tail);
           say(tag(ch.plan.index) + ": failed (" + why + "); the end of " + ch.plan.dir + "/sweep.out:\n" + tail);

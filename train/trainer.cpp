@@ -20,6 +20,7 @@
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
+#include "mocap/text.h"
 #include "nn/train_step.h"
 #include "train/folds.h"
 
@@ -144,22 +145,13 @@ class Log {
   std::ofstream file_;
 };
 
-std::string fmt(const char* f, ...) __attribute__((format(printf, 1, 2)));
-std::string fmt(const char* f, ...) {
-  char buf[1024];
-  va_list ap;
-  va_start(ap, f);
-  std::vsnprintf(buf, sizeof buf, f, ap);
-  va_end(ap);
-  return buf;
-}
 
 std::string duration_text(double s) {
   if (!std::isfinite(s) || s < 0) return "?";
   const long t = std::lround(s);
-  if (t >= 3600) return fmt("%ldh%02ldm", t / 3600, (t / 60) % 60);
-  if (t >= 60) return fmt("%ldm%02lds", t / 60, t % 60);
-  return fmt("%lds", t);
+  if (t >= 3600) return strprintf("%ldh%02ldm", t / 3600, (t / 60) % 60);
+  if (t >= 60) return strprintf("%ldm%02lds", t / 60, t % 60);
+  return strprintf("%lds", t);
 }
 
 // ---- the schedule, rebuilt from the config and replayed from the history on resume ----
@@ -221,7 +213,7 @@ void save_checkpoint(const std::string& path, const RunState& s, const std::stri
     std::remove(tmp.c_str());
     throw;
   }
-  std::filesystem::rename(tmp, path);
+  commit_temporary_file(tmp, path);
 }
 
 RunState load_checkpoint(const std::string& path, const std::string& config_dump) {
@@ -391,7 +383,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
         // Interrupted: keep the state at the start of this epoch (the epoch is redone on resume).
         progress.clear();
         save_checkpoint(checkpoint, state, config_dump);
-        log.line(fmt("interrupted in epoch %d: checkpoint saved (%s); continue with --resume", epoch + 1, checkpoint.c_str()));
+        log.line(strprintf("interrupted in epoch %d: checkpoint saved (%s); continue with --resume", epoch + 1, checkpoint.c_str()));
         out.interrupted = true;
         out.state = state;
         return out;
@@ -402,10 +394,10 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     progress.clear();
     if (!std::isfinite(train_loss) || (state.first_train_loss > 0 && train_loss > c.explode_factor * state.first_train_loss)) {
-      throw std::runtime_error(fmt("%s%d, epoch %d: training loss %s (first epoch %.6g): the run diverged; the last good checkpoint "
+      throw std::runtime_error(strprintf("%s%d, epoch %d: training loss %s (first epoch %.6g): the run diverged; the last good checkpoint "
                                    "is kept in %s (lower the learning rate and --resume, or start afresh)",
                                    state.stage == "final" ? "final model" : "fold ", state.stage == "final" ? 0 : state.fold + 1,
-                                   epoch + 1, std::isfinite(train_loss) ? fmt("%.6g exploded", train_loss).c_str() : "is not a number",
+                                   epoch + 1, std::isfinite(train_loss) ? strprintf("%.6g exploded", train_loss).c_str() : "is not a number",
                                    state.first_train_loss, checkpoint.c_str()));
     }
     if (epoch == 0) state.first_train_loss = train_loss;
@@ -425,8 +417,8 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
       state.best_params = model.params;
       state.best_epoch = epoch + 1;
     }
-    log.line(fmt("  %s epoch %3d/%d  train %.5f  val %s  lr %.2e  %.1fs  %.0f samples/s%s", progress.label.c_str(), epoch + 1, max_epochs,
-                 train_loss, std::isfinite(val) ? fmt("%.5f", val).c_str() : "-", static_cast<double>(lr), secs,
+    log.line(strprintf("  %s epoch %3d/%d  train %.5f  val %s  lr %.2e  %.1fs  %.0f samples/s%s", progress.label.c_str(), epoch + 1, max_epochs,
+                 train_loss, std::isfinite(val) ? strprintf("%.5f", val).c_str() : "-", static_cast<double>(lr), secs,
                  static_cast<double>(n_train) / secs, stop ? "  (early stop)" : ""));
     state.epoch = epoch + 1;
     state.params = model.params;
@@ -455,7 +447,7 @@ void write_metrics_csv(const std::string& path, const std::vector<std::pair<std:
   std::string s = "run,epoch,train_loss,val_loss,lr,seconds\n";
   for (const auto& [name, ms] : runs)
     for (const auto& e : ms)
-      s += fmt("%s,%d,%.8g,%s,%.6g,%.4f\n", name.c_str(), e.epoch, e.train_loss, std::isfinite(e.val_loss) ? fmt("%.8g", e.val_loss).c_str() : "",
+      s += strprintf("%s,%d,%.8g,%s,%.6g,%.4f\n", name.c_str(), e.epoch, e.train_loss, std::isfinite(e.val_loss) ? strprintf("%.8g", e.val_loss).c_str() : "",
                e.lr, e.seconds);
   write_file_atomically(path, s);
 }
@@ -486,16 +478,16 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     groups.push_back(c.group == "trial" ? d.sequence[static_cast<std::size_t>(r)] : c.group == "subject" ? d.subject[static_cast<std::size_t>(r)] : r);
   }
   if (train_rows.size() < static_cast<std::size_t>(c.folds) * 2)
-    throw InputError({data_path, 0, 0}, fmt("%zu training rows are too few for %d folds", train_rows.size(), c.folds));
+    throw InputError({data_path, 0, 0}, strprintf("%zu training rows are too few for %d folds", train_rows.size(), c.folds));
   const std::vector<int> fold_of = assign_folds(groups, c.folds, c.seed);
 
   RunState state;
   state.stage = "fold";
   if (resume) {
     state = load_checkpoint(checkpoint, config_dump);
-    log.line(fmt("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
+    log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
-    log.line(fmt("posemend train: %s, %ld rows (%zu training, split %s), input %s, %d folds grouped by %s", data_path.c_str(), d.rows,
+    log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %d folds grouped by %s", data_path.c_str(), d.rows,
                  train_rows.size(), d.split.c_str(), c.input.c_str(), c.folds, c.group.c_str()));
   }
   Progress progress;
@@ -516,7 +508,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
       fresh.folds_done = state.folds_done;
       state = fresh;
     }
-    progress.label = fmt("fold %d/%d", k + 1, c.folds);
+    progress.label = strprintf("fold %d/%d", k + 1, c.folds);
     const auto t0 = std::chrono::steady_clock::now();
     RunOutcome o = run(c, d, rows, c.epochs, state, checkpoint, config_dump, log, progress);
     if (o.interrupted) {
@@ -525,11 +517,11 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     }
     FoldResult r{k, static_cast<long>(rows.train.size()), static_cast<long>(rows.val.size()), o.state.best_epoch, o.state.best_val,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
-    log.line(fmt("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
+    log.line(strprintf("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
                  r.best_epoch, r.train_rows, r.val_rows));
     state = o.state;
     state.folds_done.push_back(r);
-    all_metrics.emplace_back(fmt("fold%d", k + 1), o.state.metrics);
+    all_metrics.emplace_back(strprintf("fold%d", k + 1), o.state.metrics);
     if (c.final_model == "best-fold") {
       // Keep the best fold's model so far in the out folder (written at the end).
       const bool best = std::all_of(state.folds_done.begin(), state.folds_done.end() - 1,
@@ -550,7 +542,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   for (const auto& r : summary.folds) var += (r.best_val_mae - mean) * (r.best_val_mae - mean);
   summary.cv_mean = mean;
   summary.cv_std = summary.folds.size() > 1 ? std::sqrt(var / static_cast<double>(summary.folds.size() - 1)) : 0.0;
-  log.line(fmt("cross-validation: validation MAE %.5f +- %.5f over %zu folds", summary.cv_mean, summary.cv_std, summary.folds.size()));
+  log.line(strprintf("cross-validation: validation MAE %.5f +- %.5f over %zu folds", summary.cv_mean, summary.cv_std, summary.folds.size()));
 
   // Final model.
   ModelFile mf;
@@ -569,7 +561,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     Rows rows;
     rows.train = train_rows;
     progress.label = "final";
-    log.line(fmt("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", train_rows.size(), summary.final_epochs));
+    log.line(strprintf("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", train_rows.size(), summary.final_epochs));
     RunOutcome o = run(c, d, rows, summary.final_epochs, state, checkpoint, config_dump, log, progress);
     if (o.interrupted) {
       summary.interrupted = true;
@@ -608,7 +600,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   write_file_atomically(out_dir + "/cv.json", cv.dump(2) + "\n");
   std::filesystem::remove(checkpoint);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  log.line(fmt("wrote %s (%ld parameters) in %s", summary.model_path.c_str(), static_cast<long>(mf.model.parameter_count()),
+  log.line(strprintf("wrote %s (%ld parameters) in %s", summary.model_path.c_str(), static_cast<long>(mf.model.parameter_count()),
                duration_text(summary.seconds).c_str()));
   return summary;
 }
