@@ -11,6 +11,7 @@ int run_prepare(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_sweep(int argc, char** argv);
 int run_evaluate(int argc, char** argv);
+int run_export(int argc, char** argv);
 int run_report(int argc, char** argv);
 int run_inspect(int, char**);
 int run_denoise(int argc, char** argv);
@@ -21,6 +22,7 @@ const Command kCommands[] = {
     {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
     {"denoise", "denoise a recording (ASF/AMC, BVH, CSV, MSR Action3D) -> CSV, BVH or viewer JSON", run_denoise},
     {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
+    {"export", "a model file -> ONNX (input 'features' [N, 112], output 'denoised'), pipeline in its metadata", run_export},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
     {"report", "evaluation JSON + training folders -> report.md with SVG figures", run_report},

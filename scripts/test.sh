@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
+# Node packages for the ONNX tests (an independent runtime); without them those tests skip.
+scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
 build=${POSEMEND_BUILD_DIR:-build}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release ${POSEMEND_CMAKE_ARGS:-}
 cmake --build "$build" -j"$(nproc)"

@@ -1,0 +1,318 @@
+#include "infer/onnx_export.h"
+
+#include <bit>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <unistd.h>
+#include <variant>
+#include <vector>
+
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+
+namespace posemend {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Protobuf wire format: only what ONNX needs. A message is built into its own buffer and then
+// embedded length-delimited into its parent (sizes are small enough that the copies are cheap
+// next to the weights, which are written once, as raw bytes).
+
+class Message {
+ public:
+  const std::string& bytes() const { return b_; }
+
+  void varint_field(int field, std::uint64_t v) {
+    tag(field, 0);
+    varint(v);
+  }
+  void int_field(int field, std::int64_t v) { varint_field(field, static_cast<std::uint64_t>(v)); }
+  void float_field(int field, float v) {
+    tag(field, 5);
+    std::uint32_t u = 0;
+    std::memcpy(&u, &v, sizeof u);
+    for (int i = 0; i < 4; ++i) b_.push_back(static_cast<char>((u >> (8 * i)) & 0xffu));
+  }
+  void bytes_field(int field, const std::string& s) {
+    tag(field, 2);
+    varint(s.size());
+    b_ += s;
+  }
+  void message_field(int field, const Message& m) { bytes_field(field, m.bytes()); }
+  // Appends already-encoded fields (protobuf messages are concatenations of fields).
+  void append(const Message& fields) { b_ += fields.bytes(); }
+
+ private:
+  void tag(int field, int wire_type) { varint(static_cast<std::uint64_t>(field) << 3 | static_cast<std::uint64_t>(wire_type)); }
+  void varint(std::uint64_t v) {
+    while (v >= 0x80) {
+      b_.push_back(static_cast<char>((v & 0x7f) | 0x80));
+      v >>= 7;
+    }
+    b_.push_back(static_cast<char>(v));
+  }
+  std::string b_;
+};
+
+// ONNX field numbers (onnx/onnx.proto).
+namespace model_f { constexpr int ir_version = 1, producer_name = 2, producer_version = 3, doc_string = 6, graph = 7,
+                    opset_import = 8, metadata_props = 14; }
+namespace opset_f { constexpr int domain = 1, version = 2; }
+namespace entry_f { constexpr int key = 1, value = 2; }
+namespace graph_f { constexpr int node = 1, name = 2, initializer = 5, doc_string = 10, input = 11, output = 12; }
+namespace node_f { constexpr int input = 1, output = 2, name = 3, op_type = 4, attribute = 5; }
+namespace attr_f { constexpr int name = 1, f = 2, i = 3, type = 20; }
+namespace attr_type { constexpr int kFloat = 1, kInt = 2; }
+namespace tensor_f { constexpr int dims = 1, data_type = 2, name = 8, raw_data = 9; }
+namespace value_info_f { constexpr int name = 1, type = 2; }
+namespace type_f { constexpr int tensor_type = 1; }
+namespace tensor_type_f { constexpr int elem_type = 1, shape = 2; }
+namespace shape_f { constexpr int dim = 1; }
+namespace dim_f { constexpr int dim_value = 1, dim_param = 2; }
+constexpr int kFloatType = 1;  // TensorProto.DataType.FLOAT
+
+struct Attribute {
+  std::string name;
+  bool is_float = true;
+  float f = 0;
+  std::int64_t i = 0;
+};
+
+struct Node {
+  std::string op;
+  std::vector<std::string> inputs;
+  std::string output;
+  std::vector<Attribute> attrs;
+};
+
+// The graph under construction: nodes (kept as values until finish, so that the last one's
+// output can take the graph output's name), initializers, and fresh value names.
+class GraphBuilder {
+ public:
+  // A float initializer named `name` with shape `dims` holding `n` floats.
+  std::string initializer(const std::string& name, const std::vector<std::int64_t>& dims, const float* data, std::size_t n) {
+    Message t;
+    for (const std::int64_t d : dims) t.int_field(tensor_f::dims, d);
+    t.int_field(tensor_f::data_type, kFloatType);
+    t.bytes_field(tensor_f::name, name);
+    std::string raw(n * sizeof(float), '\0');
+    std::memcpy(raw.data(), data, raw.size());
+    if constexpr (std::endian::native == std::endian::big) {
+      // raw_data is little-endian by the ONNX spec.
+      for (std::size_t k = 0; k < n; ++k)
+        for (std::size_t a = 0, z = 3; a < z; ++a, --z) std::swap(raw[4 * k + a], raw[4 * k + z]);
+    }
+    t.bytes_field(tensor_f::raw_data, raw);
+    initializers_.message_field(graph_f::initializer, t);
+    return name;
+  }
+  std::string vector_initializer(const std::string& name, const nn::Vector& v) {
+    return initializer(name, {static_cast<std::int64_t>(v.size())}, v.data(), static_cast<std::size_t>(v.size()));
+  }
+
+  // Adds a node; returns its (single) output's name.
+  std::string node(const std::string& op, const std::vector<std::string>& inputs, const std::vector<Attribute>& attrs = {}) {
+    std::string out = op;
+    out += '_';
+    out += std::to_string(nodes_.size());
+    nodes_.push_back({op, inputs, out, attrs});
+    return out;
+  }
+
+  // The GraphProto's nodes and initializers; the value `result` becomes the output `name` (the
+  // last node's output is renamed, or an Identity added if `result` is not the last node's).
+  Message finish(const std::string& result, const std::string& name) {
+    if (nodes_.empty() || nodes_.back().output != result) node("Identity", {result});
+    nodes_.back().output = name;
+    Message graph;
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+      const Node& nd = nodes_[k];
+      Message n;
+      for (const std::string& in : nd.inputs) n.bytes_field(node_f::input, in);
+      n.bytes_field(node_f::output, nd.output);
+      std::string node_name = nd.op;
+      node_name += '_';
+      node_name += std::to_string(k);
+      n.bytes_field(node_f::name, node_name);
+      n.bytes_field(node_f::op_type, nd.op);
+      for (const Attribute& a : nd.attrs) {
+        Message am;
+        am.bytes_field(attr_f::name, a.name);
+        if (a.is_float) {
+          am.float_field(attr_f::f, a.f);
+          am.int_field(attr_f::type, attr_type::kFloat);
+        } else {
+          am.int_field(attr_f::i, a.i);
+          am.int_field(attr_f::type, attr_type::kInt);
+        }
+        n.message_field(node_f::attribute, am);
+      }
+      graph.message_field(graph_f::node, n);
+    }
+    graph.append(initializers_);
+    return graph;
+  }
+
+ private:
+  std::vector<Node> nodes_;
+  Message initializers_;  // the initializer fields, already encoded
+};
+
+Message float_rows_value_info(const std::string& name, std::int64_t features) {
+  Message dim_n, dim_f;
+  dim_n.bytes_field(dim_f::dim_param, "N");
+  dim_f.int_field(dim_f::dim_value, features);
+  Message shape;
+  shape.message_field(shape_f::dim, dim_n);
+  shape.message_field(shape_f::dim, dim_f);
+  Message tensor_type;
+  tensor_type.int_field(tensor_type_f::elem_type, kFloatType);
+  tensor_type.message_field(tensor_type_f::shape, shape);
+  Message type;
+  type.message_field(type_f::tensor_type, tensor_type);
+  Message vi;
+  vi.bytes_field(value_info_f::name, name);
+  vi.message_field(value_info_f::type, type);
+  return vi;
+}
+
+std::string activation(GraphBuilder& g, const nn::ActivationSpec& act, const std::string& x) {
+  switch (act.kind) {
+    case nn::ActivationKind::identity:
+      return x;
+    case nn::ActivationKind::relu:
+      return g.node("Relu", {x});
+    case nn::ActivationKind::leaky_relu:
+      return g.node("LeakyRelu", {x}, {{"alpha", true, act.alpha, 0}});
+    case nn::ActivationKind::elu:
+      return g.node("Elu", {x}, {{"alpha", true, act.alpha, 0}});
+  }
+  return x;
+}
+
+std::string dense(GraphBuilder& g, const nn::Dense& d, const float* params, const std::string& prefix, const std::string& x) {
+  // W (outputs x inputs, column-major) is the row-major [inputs, outputs] B of Y = X B + b.
+  const std::string w = g.initializer(prefix + "_W", {d.inputs, d.outputs}, params + d.weight_offset,
+                                      static_cast<std::size_t>(d.inputs * d.outputs));
+  const std::string b = g.initializer(prefix + "_b", {d.outputs}, params + d.bias_offset, static_cast<std::size_t>(d.outputs));
+  const std::string y = g.node("Gemm", {x, w, b}, {{"transB", false, 0, 0}});
+  return activation(g, d.act, y);
+}
+
+std::string json_text(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+
+}  // namespace
+
+std::string onnx_model_bytes(const ModelFile& mf) {
+  const nn::Model& model = mf.model;
+  const float* params = model.params.data();
+  if (model.layers.empty()) throw std::invalid_argument("ONNX export: the model has no layers");
+  for (std::size_t i = 0; i + 1 < model.layers.size(); ++i)
+    if (nn::output_size(model.layers[i]) != nn::input_size(model.layers[i + 1]))
+      throw std::invalid_argument("ONNX export: layer " + std::to_string(i) + " output does not fit layer " + std::to_string(i + 1));
+
+  GraphBuilder g;
+  std::string x = "features";
+  for (std::size_t i = 0; i < model.layers.size(); ++i) {
+    const std::string prefix = "layer" + std::to_string(i);
+    const nn::Layer& layer = model.layers[i];
+    if (const auto* z = std::get_if<nn::ZScore>(&layer)) {
+      const std::string mean = g.vector_initializer(prefix + "_mean", z->mean);
+      const std::string sd = g.vector_initializer(prefix + "_std", z->std);
+      if (z->direction == nn::ZScoreDirection::normalise) {
+        x = g.node("Div", {g.node("Sub", {x, mean}), sd});
+      } else {
+        x = g.node("Add", {g.node("Mul", {x, sd}), mean});
+      }
+    } else if (const auto* d = std::get_if<nn::Dense>(&layer)) {
+      x = dense(g, *d, params, prefix, x);
+    } else if (const auto* a = std::get_if<nn::Activation>(&layer)) {
+      x = activation(g, a->act, x);
+    } else if (const auto* r = std::get_if<nn::ResidualBlock>(&layer)) {
+      std::string h = x;
+      for (std::size_t k = 0; k < r->dense.size(); ++k) h = dense(g, r->dense[k], params, prefix + "_" + std::to_string(k), h);
+      x = g.node("Add", {x, h});
+    }
+  }
+  Message graph = g.finish(x, "denoised");
+  graph.bytes_field(graph_f::name, "posemend_denoiser");
+  graph.bytes_field(graph_f::doc_string,
+                    "posemend denoiser: raw feature rows [N, 112] in (feature layout of posemend's mocap/kinect17.h), raw "
+                    "denoised feature rows out; z-scoring is inside the graph");
+  graph.message_field(graph_f::input, float_rows_value_info("features", nn::input_size(model.layers.front())));
+  graph.message_field(graph_f::output, float_rows_value_info("denoised", nn::output_size(model.layers.back())));
+
+  Message m;
+  m.int_field(model_f::ir_version, kOnnxIrVersion);
+  Message opset;
+  opset.bytes_field(opset_f::domain, "");
+  opset.int_field(opset_f::version, kOnnxOpsetVersion);
+  m.message_field(model_f::opset_import, opset);
+  m.bytes_field(model_f::producer_name, "posemend");
+  m.bytes_field(model_f::producer_version, "0.1.0");
+  m.bytes_field(model_f::doc_string, "posemend skeleton denoiser (input 'features', output 'denoised')");
+  m.message_field(model_f::graph, graph);
+
+  // Metadata: what a runtime needs to build the input rows and read the output ones.
+  const nlohmann::json& p = mf.pipeline;
+  std::string joints;
+  for (std::size_t j = 0; j < kJointNames.size(); ++j) {
+    if (j > 0) joints += ',';
+    joints += kJointNames[j];
+  }
+  const std::vector<std::pair<std::string, nlohmann::json>> defaults = {
+      {"feature_layout_version", kFeatureLayoutVersion}, {"joint_order", joints}, {"skeleton", "kinect17"}};
+  std::vector<std::pair<std::string, std::string>> props;
+  for (const char* key : {"feature_layout_version", "joint_order", "skeleton", "fps", "alignment", "scale"}) {
+    if (p.is_object() && p.contains(key)) {
+      props.emplace_back(key, json_text(p.at(key)));
+      continue;
+    }
+    for (const auto& [k, v] : defaults)
+      if (k == key) props.emplace_back(key, json_text(v));
+  }
+  props.emplace_back("architecture", model_spec_to_json(mf.spec).dump());
+  for (const auto& [k, v] : props) {
+    Message e;
+    e.bytes_field(entry_f::key, k);
+    e.bytes_field(entry_f::value, v);
+    m.message_field(model_f::metadata_props, e);
+  }
+  return m.bytes();
+}
+
+void write_onnx(const ModelFile& model, const std::string& path) {
+  const std::string bytes = onnx_model_bytes(model);
+  std::string tmp = path;
+  tmp += ".tmp.";
+  tmp += std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError({path, 0, 0}, "cannot create the ONNX file (temporary " + tmp + ")");
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw InputError({path, 0, 0}, "cannot write the ONNX file (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw InputError({path, 0, 0}, "cannot rename the finished ONNX file into place: " + ec.message());
+  }
+}
+
+void export_onnx(const std::string& model_path, const std::string& onnx_path) {
+  if (!std::filesystem::exists(model_path)) throw InputError({model_path, 0, 0}, "model file not found");
+  const ModelFile m = load_model(model_path);
+  write_onnx(m, onnx_path);
+}
+
+}  // namespace posemend
