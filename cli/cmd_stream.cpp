@@ -53,7 +53,10 @@ constexpr const char* kHelp =
     "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0; the model's frame rate is the rate)\n"
     "  --beta B              One Euro speed coefficient (default 0.0)\n"
     "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
-    "  --convention C        native (default) | unity (x mirrored), of input and output alike\n";
+    "  --convention C        native (default) | unity (x mirrored), of input and output alike\n"
+    "  --precision P         fp32 (default) | fp16 | bf16: the network's weights for live use; fp16 reads\n"
+    "                        half the bytes per frame (about 3x faster on the paper's network) for ~1e-3\n"
+    "                        output difference (benchmarks/bench_half_latency)\n";
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;
@@ -67,7 +70,7 @@ double percentile(const std::vector<double>& sorted, double p) {
 int run_stream(int argc, char** argv) {
   const Args a(argc, argv,
                {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
-                "--convention"},
+                "--convention", "--precision"},
                {});
   if (a.help()) {
     std::fputs(kHelp, stdout);
@@ -88,7 +91,13 @@ int run_stream(int argc, char** argv) {
   const bool unity = convention == Convention::kUnity;
   const FilterSettings filter = filter_settings_from_args(a, {"none", "sg-causal", "one-euro"}, "sg-causal");
 
-  const Denoiser denoiser = Denoiser::load(model_path);
+  WeightPrecision precision = WeightPrecision::kFp32;
+  try {
+    precision = parse_weight_precision(a.get("--precision", "fp32"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--precision: ") + e.what());
+  }
+  const Denoiser denoiser = Denoiser::load(model_path, precision);
   StreamDenoiser stream(denoiser, filter);
 
   std::ios::sync_with_stdio(false);

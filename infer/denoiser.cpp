@@ -14,7 +14,16 @@ FilterSettings::Kind FilterSettings::parse(const std::string& name) {
   throw std::invalid_argument("filter '" + name + "', expected none, sg, sg-causal or one-euro");
 }
 
-Denoiser::Denoiser(ModelFile model) : model_(std::move(model)) {
+WeightPrecision parse_weight_precision(const std::string& s) {
+  if (s == "fp32") return WeightPrecision::kFp32;
+  if (s == "fp16") return WeightPrecision::kFp16;
+  if (s == "bf16") return WeightPrecision::kBf16;
+  throw std::invalid_argument("precision '" + s + "', expected fp32, fp16 or bf16");
+}
+
+Denoiser::Denoiser(ModelFile model, WeightPrecision streaming) : model_(std::move(model)) {
+  if (streaming != WeightPrecision::kFp32)
+    half_.emplace(model_.model, streaming == WeightPrecision::kFp16 ? HalfFormat::fp16 : HalfFormat::bf16);
   const nlohmann::json& p = model_.pipeline;
   if (p.contains("alignment") && p["alignment"] == "heading") pipeline_.alignment = WaistAlignment::kHeading;
   if (p.contains("scale") && p["scale"] == "running-median") pipeline_.scale = ScaleMode::kRunningMedian;
@@ -72,7 +81,8 @@ void StreamDenoiser::push(const Vec3* position_m, const Quat* rotation, const fl
                           Quat* out_rotation) {
   FrameTransform t;
   encoder_.push(position_m, rotation, confidence, in_.data(), &t);
-  denoiser_.run_features(in_, out_, ws_);
+  if (const HalfModel* h = denoiser_.half()) h->run(in_, out_, half_scratch_);
+  else denoiser_.run_features(in_, out_, ws_);
   if (filter_.kind == FilterSettings::Kind::kSg || filter_.kind == FilterSettings::Kind::kSgCausal) sg_.push(out_, out_);
   decode_frame(out_.data(), t, out_position_m, out_rotation);
   if (filter_.kind == FilterSettings::Kind::kOneEuro) {

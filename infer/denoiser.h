@@ -3,9 +3,11 @@
 // mocap/filters.h). Offline for whole sequences, and a strictly causal streaming form.
 #pragma once
 
+#include <optional>
 #include <span>
 #include <string>
 
+#include "infer/half_model.h"
 #include "infer/model_file.h"
 #include "mocap/filters.h"
 #include "mocap/kinect17.h"
@@ -26,10 +28,21 @@ struct FilterSettings {
   static Kind parse(const std::string& name);  // none | sg | sg-causal | one-euro; throws std::invalid_argument
 };
 
+// The weights live streaming uses at batch 1: fp32 as trained, or a half-size copy (fp16 or
+// bf16, fp32 arithmetic) that halves the bytes read per frame (infer/half_model.h). On the
+// paper's network fp16 costs about 1e-3 in the outputs and 0.0005% in MAE; measured in
+// benchmarks/bench_half_latency.cpp. Offline and batched runs always use fp32.
+enum class WeightPrecision { kFp32, kFp16, kBf16 };
+WeightPrecision parse_weight_precision(const std::string& s);  // fp32 | fp16 | bf16; std::invalid_argument
+
 class Denoiser {
  public:
-  explicit Denoiser(ModelFile model);
-  static Denoiser load(const std::string& path) { return Denoiser(load_model(path)); }
+  explicit Denoiser(ModelFile model, WeightPrecision streaming = WeightPrecision::kFp32);
+  static Denoiser load(const std::string& path, WeightPrecision streaming = WeightPrecision::kFp32) {
+    return Denoiser(load_model(path), streaming);
+  }
+  // The half-size copy used by StreamDenoiser, or null for fp32.
+  const HalfModel* half() const { return half_ ? &*half_ : nullptr; }
 
   const ModelFile& model() const { return model_; }
   // The pipeline the model was trained with (alignment, scale), from the model file.
@@ -49,6 +62,7 @@ class Denoiser {
   ModelFile model_;
   PipelineSettings pipeline_;
   double fps_ = 30;
+  std::optional<HalfModel> half_;
 };
 
 // Frame-by-frame denoising for live use: the scale is the running median of the frames seen so
@@ -68,6 +82,7 @@ class StreamDenoiser {
   FeatureSavgolStream sg_;
   OneEuroFilter one_euro_;
   nn::Workspace ws_;
+  HalfModel::Scratch half_scratch_;
   std::vector<float> in_, out_;
 };
 

@@ -1,0 +1,416 @@
+// Per-frame end-to-end latency of live denoising with fp32 weights (infer/denoiser.h
+// StreamDenoiser, Eigen GEMV) against 16-bit weights (infer/half_model.h: fp16 and bf16 with
+// fp32 accumulation) in the same run, on ONE thread, for the paper's network (112 -> 1000 ReLU
+// -> one residual block of 1000 -> 112, z-score inside; random weights fitted to a synthetic
+// walk, or a trained model with --model), plus the accuracy cost of the 16-bit weights.
+//
+// Latency: a synthetic walking figure (1,000 distinct frames, cycled, a few joints occluded);
+// every frame timed alone with steady_clock after a warm-up; p50, p99 and max over --frames
+// frames (default 20,000). The 16-bit streams repeat StreamDenoiser::push step by step
+// (StreamEncoder, network, causal Savitzky-Golay / One Euro, decode_frame), only the network
+// call differs. COLD rows: 8 MiB of other memory traffic (untimed) before every frame, as the
+// rest of an application would do in the 33 ms between frames; --frames / 4 frames. Variants are measured round-robin over --rounds rounds so that a load change
+// (another build on the machine) hits all of them alike; every round is printed.
+//
+// Accuracy: outputs of the 16-bit models against the fp32 model on many realistic rows (the
+// synthetic walk and, if ../shared is present, a few CMU trials: load_motion, resampled to
+// 30 Hz, encode_sequence, corrupted with corrupt_rows(calibrated_noise(), both)): max and mean
+// |y16 - y32|, and the MAE against the clean features of fp32 and of each 16-bit model.
+//
+// Usage: bench_half_latency [--frames N=20000] [--warmup N=2000] [--rounds N=2] [--model FILE.h5]
+//                           [--trials 02_01,02_05,...] [--no-cmu]
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+#include "infer/denoiser.h"
+#include "infer/half_model.h"
+#include "mocap/motion_source.h"
+#include "mocap/noise.h"
+#include "mocap/pipeline.h"
+#include "mocap/pose_csv.h"
+#include "mocap/retarget.h"
+#include "train/prepare.h"
+
+using namespace posemend;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Percentiles {
+  double p50 = 0, p99 = 0, max = 0;
+};
+
+Percentiles percentiles(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  auto at = [&](double p) {
+    const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
+                                                             std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1));
+    return v[i];
+  };
+  return {at(50), at(99), v.back()};
+}
+
+// A walking, turning figure (the tests' synthetic sequence), rotations from positions.
+PoseSequence walking(int frames) {
+  PoseSequence s;
+  s.fps = 30;
+  s.resize(frames);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / 30.0;
+    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
+    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
+    std::array<Vec3, kJointCount> l;
+    l[kWaist] = Vec3::Zero();
+    l[kTorso] = Vec3(0, 0.20, 0);
+    l[kCollar] = l[kTorso] + Vec3(0, 0.25, 0.01);
+    l[kNeck] = l[kCollar] + Vec3(0, 0.10, 0);
+    l[kHead] = l[kNeck] + Vec3(0, 0.15, 0.02);
+    const double arm = 1.2 + 0.3 * std::sin(2 * t), leg = 0.4 * std::sin(2 * t);
+    for (int side = 0; side < 2; ++side) {
+      const double sx = side == 0 ? 1.0 : -1.0;
+      const auto sh = static_cast<std::size_t>(side == 0 ? kLeftShoulder : kRightShoulder);
+      const auto hip = static_cast<std::size_t>(side == 0 ? kLeftHip : kRightHip);
+      const Vec3 arm_dir = Vec3(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t)).normalized();
+      l[sh] = l[kCollar] + Vec3(sx * 0.18, -0.02, 0);
+      l[sh + 1] = l[sh] + 0.28 * arm_dir;
+      l[sh + 2] = l[sh + 1] + 0.25 * arm_dir;
+      const double a = sx * leg;
+      l[hip] = Vec3(sx * 0.10, -0.05, 0);
+      l[hip + 1] = l[hip] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
+      l[hip + 2] = l[hip + 1] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
+    }
+    for (int j = 0; j < kJointCount; ++j) {
+      s.position_m[PoseSequence::at(f, j)] = root + yaw * l[static_cast<std::size_t>(j)];
+      s.confidence[PoseSequence::at(f, j)] = 1.0f;
+    }
+  }
+  rotations_from_positions(s);
+  // A few occlusions, as a sensor has them.
+  for (int f = 3; f < frames; f += 11) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  for (int f = 7; f < frames; f += 17) s.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
+  return s;
+}
+
+Denoiser paper_network(const PoseSequence& fit) {
+  ModelFile m;
+  m.spec = nn::ModelSpec{};  // resnet, width 1000, 1 block of 1 layer, relu, z-score: the paper's
+  m.spec.seed = 1;
+  m.model = nn::build_model(m.spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(2);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
+  nn::fit_zscore(m.model, x, x);
+  m.pipeline = {{"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
+  return Denoiser(std::move(m));
+}
+
+// StreamDenoiser::push with the network call replaced by a HalfModel: the same encoder, filters
+// and decoder, in the same order.
+class HalfStream {
+ public:
+  HalfStream(const Denoiser& d, const HalfModel& h, const FilterSettings& filter)
+      : half_(h),
+        filter_(filter),
+        encoder_(d.pipeline().alignment),
+        sg_(filter.sg_window, filter.sg_order),
+        one_euro_(kJointCount, d.fps(), filter.one_euro),
+        in_(kFeatureCount),
+        out_(kFeatureCount) {}
+
+  void push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m, Quat* out_rotation) {
+    FrameTransform t;
+    encoder_.push(position_m, rotation, confidence, in_.data(), &t);
+    half_.run(in_, out_, scratch_);
+    if (filter_.kind == FilterSettings::Kind::kSg || filter_.kind == FilterSettings::Kind::kSgCausal) sg_.push(out_, out_);
+    decode_frame(out_.data(), t, out_position_m, out_rotation);
+    if (filter_.kind == FilterSettings::Kind::kOneEuro) {
+      std::array<double, kJointCount * 3> xyz{}, filtered{};
+      std::array<std::uint8_t, kJointCount> valid{}, out_valid{};
+      for (int j = 0; j < kJointCount; ++j) {
+        for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(j * 3 + c)] = out_position_m[j][c];
+        valid[static_cast<std::size_t>(j)] = 1;
+      }
+      one_euro_.push(xyz, valid, filtered, out_valid);
+      for (int j = 0; j < kJointCount; ++j)
+        out_position_m[j] = Vec3(filtered[static_cast<std::size_t>(j * 3)], filtered[static_cast<std::size_t>(j * 3 + 1)],
+                                 filtered[static_cast<std::size_t>(j * 3 + 2)]);
+    }
+  }
+
+ private:
+  const HalfModel& half_;
+  FilterSettings filter_;
+  StreamEncoder encoder_;
+  FeatureSavgolStream sg_;
+  OneEuroFilter one_euro_;
+  HalfModel::Scratch scratch_;
+  std::vector<float> in_, out_;
+};
+
+// Stands for the rest of an application between two frames (33 ms at 30 Hz): reads and writes
+// 8 MiB, so that the weights are no longer in L2 (and partly not in L3) when the next frame
+// comes. Not timed.
+void other_work() {
+  static std::vector<std::uint64_t> junk(std::size_t{1} << 20);
+  for (std::size_t i = 0; i < junk.size(); i += 8) junk[i] += i;
+}
+
+// Times `step(i)` for warmup + frames calls, one by one (other_work() between calls if `cold`).
+Percentiles time_calls(const std::function<void(int)>& step, int warmup, int frames, bool cold = false) {
+  std::vector<double> us;
+  us.reserve(static_cast<std::size_t>(frames));
+  for (int i = 0; i < warmup + frames; ++i) {
+    if (cold) other_work();
+    const auto t0 = Clock::now();
+    step(i);
+    const auto t1 = Clock::now();
+    if (i >= warmup) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  return percentiles(std::move(us));
+}
+
+template <class Stream>
+Percentiles time_stream(Stream& stream, const PoseSequence& s, int warmup, int frames, bool cold = false) {
+  std::array<Vec3, kJointCount> pos;
+  std::array<Quat, kJointCount> rot;
+  return time_calls(
+      [&](int i) {
+        const std::size_t at = PoseSequence::at(i % s.frames, 0);
+        stream.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], pos.data(), rot.data());
+      },
+      warmup, frames, cold);
+}
+
+std::string load_average() {
+  std::ifstream f("/proc/loadavg");
+  std::string a, b, c;
+  f >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+std::string shared_dir() {
+  if (const char* env = std::getenv("POSEMEND_SHARED"); env != nullptr && *env != '\0') return env;
+  return POSEMEND_SHARED_DEFAULT;
+}
+
+struct RowSet {
+  std::string name;
+  std::vector<float> clean, noisy;  // rows x 112
+};
+
+struct Accuracy {
+  double max_diff = 0, sum_diff = 0, sum_err = 0;
+  std::size_t n = 0;
+};
+
+void print_accuracy(const Denoiser& d, const std::vector<HalfModel>& halves, const RowSet& set) {
+  const std::size_t rows = set.noisy.size() / kFeatureCount;
+  std::vector<float> y32(set.noisy.size());
+  nn::Workspace ws;
+  d.run_features(set.noisy, y32, ws);
+  double err32 = 0, err_in = 0;
+  for (std::size_t i = 0; i < y32.size(); ++i) {
+    err32 += std::abs(static_cast<double>(y32[i]) - static_cast<double>(set.clean[i]));
+    err_in += std::abs(static_cast<double>(set.noisy[i]) - static_cast<double>(set.clean[i]));
+  }
+  const auto n = static_cast<double>(y32.size());
+  std::printf("  %-34s %6zu rows: corrupted input MAE %.5f, fp32 MAE %.6f\n", set.name.c_str(), rows, err_in / n, err32 / n);
+  for (const HalfModel& h : halves) {
+    std::vector<float> y(set.noisy.size());
+    HalfModel::Scratch scratch;
+    h.run_rows(set.noisy, y, scratch);
+    double max_diff = 0, sum_diff = 0, err = 0, scale = 0;
+    for (std::size_t i = 0; i < y.size(); ++i) {
+      const double diff = std::abs(static_cast<double>(y[i]) - static_cast<double>(y32[i]));
+      max_diff = std::max(max_diff, diff);
+      sum_diff += diff;
+      err += std::abs(static_cast<double>(y[i]) - static_cast<double>(set.clean[i]));
+      scale = std::max(scale, std::abs(static_cast<double>(y32[i])));
+    }
+    std::printf("    %s: |y - y_fp32| max %.2e mean %.2e (max |y_fp32| %.2f); MAE %.6f, change vs fp32 %+.2e (%+.4f %%)\n",
+                to_string(h.format()), max_diff, sum_diff / n, scale, err / n, (err - err32) / n,
+                100.0 * (err - err32) / err32);
+  }
+}
+
+RowSet corrupted(const std::string& name, const EncodedSequence& enc, std::size_t first_row) {
+  RowSet r;
+  r.name = name;
+  r.clean = enc.features;
+  r.noisy.resize(r.clean.size());
+  corrupt_rows(r.clean, r.noisy, first_row, calibrated_noise(), NoiseVariant::kBoth, 20240311);
+  return r;
+}
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 20000, warmup = 2000, rounds = 2;
+  std::string model_path, trials = "02_01,02_05,02_06,07_01,09_01,16_15";
+  bool no_cmu = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
+    else if (a == "--warmup" && i + 1 < argc) warmup = std::atoi(argv[++i]);
+    else if (a == "--rounds" && i + 1 < argc) rounds = std::atoi(argv[++i]);
+    else if (a == "--model" && i + 1 < argc) model_path = argv[++i];
+    else if (a == "--trials" && i + 1 < argc) trials = argv[++i];
+    else if (a == "--no-cmu") no_cmu = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_half_latency [--frames N=20000] [--warmup N=2000] [--rounds N=2] [--model FILE.h5] "
+                   "[--trials 02_01,...] [--no-cmu]\n");
+      return 2;
+    }
+  }
+  if (frames < 1 || warmup < 0 || rounds < 1) {
+    std::fprintf(stderr, "bench_half_latency: --frames and --rounds must be >= 1 and --warmup >= 0\n");
+    return 2;
+  }
+#ifdef _OPENMP
+  omp_set_num_threads(1);
+#endif
+  const PoseSequence s = walking(1000);
+  const Denoiser d = model_path.empty() ? paper_network(s) : Denoiser::load(model_path);
+  const std::vector<HalfModel> halves{HalfModel(d.model().model, HalfFormat::fp16), HalfModel(d.model().model, HalfFormat::bf16)};
+  std::printf("bench_half_latency: %s (%ld weights: %.2f MB fp32, %.2f MB as 16-bit incl. padding), SIMD kernel %s,\n"
+              "one thread, %d frames timed one by one after %d of warm-up, %d round(s); load average %s\n\n",
+              model_path.empty() ? "the paper's network, random weights" : model_path.c_str(),
+              static_cast<long>(nn::weight_count(d.model().model)), 4e-6 * static_cast<double>(nn::weight_count(d.model().model)),
+              1e-6 * static_cast<double>(halves[0].weight_bytes()), HalfModel::simd() ? "AVX-512" : "OFF (scalar)", frames,
+              warmup, rounds, load_average().c_str());
+
+  const EncodedSequence enc = encode_sequence(s, PipelineSettings{});
+  auto row = [&](int i) {
+    return std::span<const float>(enc.features.data() + static_cast<std::size_t>(i % s.frames) * kFeatureCount, kFeatureCount);
+  };
+  std::vector<float> out(kFeatureCount);
+  nn::Workspace ws;
+  HalfModel::Scratch scratch;
+
+  struct Variant {
+    std::string name;
+    std::function<Percentiles()> run;
+  };
+  std::vector<Variant> variants;
+  variants.push_back({"network alone, fp32 (Denoiser::run_features)", [&] {
+                        return time_calls([&](int i) { d.run_features(row(i), out, ws); }, warmup, frames);
+                      }});
+  for (const HalfModel& h : halves)
+    variants.push_back({std::string("network alone, ") + to_string(h.format()) + " (HalfModel::run)", [&] {
+                          return time_calls([&](int i) { h.run(row(i), out, scratch); }, warmup, frames);
+                        }});
+  for (auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kNone}) {
+    const char* fname = kind == FilterSettings::Kind::kSgCausal ? "sg-causal" : "none";
+    variants.push_back({std::string("stream ") + fname + ", fp32 (StreamDenoiser)", [&d, &s, kind, warmup, frames] {
+                          FilterSettings fs;
+                          fs.kind = kind;
+                          StreamDenoiser st(d, fs);
+                          return time_stream(st, s, warmup, frames);
+                        }});
+    for (const HalfModel& h : halves)
+      variants.push_back({std::string("stream ") + fname + ", " + to_string(h.format()) + " (HalfStream)",
+                          [&d, &h, &s, kind, warmup, frames] {
+                            FilterSettings fs;
+                            fs.kind = kind;
+                            HalfStream st(d, h, fs);
+                            return time_stream(st, s, warmup, frames);
+                          }});
+  }
+
+  // The same with 8 MiB of other memory traffic between frames (caches no longer warm).
+  const int cold_frames = std::max(1, frames / 4), cold_warmup = std::min(warmup, 200);
+  variants.push_back({"COLD stream sg-causal, fp32 (StreamDenoiser)", [&d, &s, cold_warmup, cold_frames] {
+                        FilterSettings fs;
+                        fs.kind = FilterSettings::Kind::kSgCausal;
+                        StreamDenoiser st(d, fs);
+                        return time_stream(st, s, cold_warmup, cold_frames, true);
+                      }});
+  for (const HalfModel& h : halves)
+    variants.push_back({std::string("COLD stream sg-causal, ") + to_string(h.format()) + " (HalfStream)",
+                        [&d, &h, &s, cold_warmup, cold_frames] {
+                          FilterSettings fs;
+                          fs.kind = FilterSettings::Kind::kSgCausal;
+                          HalfStream st(d, h, fs);
+                          return time_stream(st, s, cold_warmup, cold_frames, true);
+                        }});
+
+  std::printf("%-52s %5s %9s %9s %9s\n", "microseconds per frame", "round", "p50", "p99", "max");
+  std::vector<std::vector<Percentiles>> results(variants.size());
+  for (int r = 0; r < rounds; ++r) {
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      const Percentiles p = variants[v].run();
+      results[v].push_back(p);
+      std::printf("%-52s %5d %9.1f %9.1f %9.1f\n", variants[v].name.c_str(), r + 1, p.p50, p.p99, p.max);
+      std::fflush(stdout);
+    }
+    std::printf("  (load average %s)\n", load_average().c_str());
+  }
+  std::printf("\nbest p50 over rounds (us):\n");
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    double best = results[v].front().p50;
+    for (const Percentiles& p : results[v]) best = std::min(best, p.p50);
+    std::printf("  %-52s %9.1f\n", variants[v].name.c_str(), best);
+  }
+
+  std::printf("\naccuracy cost of 16-bit weights (outputs on corrupted rows, raw feature units):\n");
+  print_accuracy(d, halves, corrupted("synthetic walk", enc, 0));
+  const std::string cmu = shared_dir() + "/data/cmu";
+  if (no_cmu) {
+    std::printf("  CMU trials: skipped (--no-cmu)\n");
+  } else if (!std::filesystem::exists(cmu)) {
+    std::printf("  CMU trials: %s not found (set POSEMEND_SHARED): skipped\n", cmu.c_str());
+  } else {
+    MotionSourceOptions o;
+    o.mapping_dir = std::string(POSEMEND_SOURCE_DIR) + "/configs/skeletons";
+    RowSet all;
+    all.name = "CMU, all listed trials";
+    std::size_t first_row = 0;
+    for (const std::string& t : split(trials)) {
+      const std::string subject = t.substr(0, t.find('_'));
+      const std::string dir = cmu + "/subjects/" + subject + "/";
+      try {
+        const PoseSequence p = resample(load_motion({dir + subject + ".asf", dir + t + ".amc"}, o).sequence, 30);
+        const EncodedSequence e = encode_sequence(p, d.pipeline());
+        RowSet r = corrupted("CMU " + t, e, first_row);
+        first_row += static_cast<std::size_t>(e.frames);
+        print_accuracy(d, halves, r);
+        all.clean.insert(all.clean.end(), r.clean.begin(), r.clean.end());
+        all.noisy.insert(all.noisy.end(), r.noisy.begin(), r.noisy.end());
+      } catch (const std::exception& e) {
+        std::printf("  CMU %s: skipped (%s)\n", t.c_str(), e.what());
+      }
+    }
+    if (!all.clean.empty()) print_accuracy(d, halves, all);
+  }
+  std::printf("load average after: %s\n", load_average().c_str());
+  return 0;
+}

@@ -1,0 +1,360 @@
+#include "infer/half_model.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <string>
+#include <type_traits>
+#include <variant>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#define POSEMEND_HALF_SIMD 1
+#else
+#define POSEMEND_HALF_SIMD 0
+#endif
+
+namespace posemend {
+
+namespace {
+
+constexpr nn::Index kPad = 32;  // halves per 64-byte line
+
+nn::Index round_up(nn::Index n) { return (n + kPad - 1) / kPad * kPad; }
+
+// The activations of nn/layers.cpp, elementwise in fp32 (same formulas, so identity/relu/leaky
+// give the same bits for the same pre-activation; elu uses std::expm1 like Eigen's expm1 up to
+// its last-bit accuracy).
+void activate(const nn::ActivationSpec& act, float* y, nn::Index n) {
+  const float alpha = act.alpha;
+  switch (act.kind) {
+    case nn::ActivationKind::identity:
+      return;
+    case nn::ActivationKind::relu:
+      for (nn::Index i = 0; i < n; ++i) y[i] = std::max(y[i], 0.0f);
+      return;
+    case nn::ActivationKind::leaky_relu:
+      for (nn::Index i = 0; i < n; ++i) y[i] = y[i] > 0.0f ? y[i] : alpha * y[i];
+      return;
+    case nn::ActivationKind::elu:
+      for (nn::Index i = 0; i < n; ++i) y[i] = y[i] > 0.0f ? y[i] : alpha * std::expm1(y[i]);
+      return;
+  }
+}
+
+#if POSEMEND_HALF_SIMD
+// 16 weights at p (32-byte aligned) widened to fp32.
+struct WidenFp16 {
+  static __m512 load(const std::uint16_t* p) {
+    return _mm512_cvtph_ps(_mm256_load_si256(reinterpret_cast<const __m256i*>(p)));
+  }
+};
+struct WidenBf16 {
+  static __m512 load(const std::uint16_t* p) {
+    const __m512i w = _mm512_cvtepu16_epi32(_mm256_load_si256(reinterpret_cast<const __m256i*>(p)));
+    return _mm512_castsi512_ps(_mm512_slli_epi32(w, 16));
+  }
+};
+
+// y[r] = dot(row r of w, x) for r in [0, rows): rows of `stride` halves (a multiple of 32), x
+// padded with zeros to stride. Four rows at a time, two accumulators per row: eight independent
+// FMA chains hide the FMA latency; the loads stream through the buffer in order.
+template <class Widen>
+void gemv_simd(const std::uint16_t* w, nn::Index rows, nn::Index stride, bool reverse, const float* x, float* y) {
+  const nn::Index blocks = rows / 4;
+  for (nn::Index bi = 0; bi < blocks; ++bi) {
+    const nn::Index r = 4 * (reverse ? blocks - 1 - bi : bi);
+    const std::uint16_t* w0 = w + r * stride;
+    const std::uint16_t* w1 = w0 + stride;
+    const std::uint16_t* w2 = w1 + stride;
+    const std::uint16_t* w3 = w2 + stride;
+    // Software prefetch (T0) of the next block of four rows, one line per row per step, on top
+    // of the hardware prefetcher. Measured on the paper's network (Sapphire Rapids, 2.5 MB of
+    // weights, more than L2): 75 -> 56 us p50; prefetching 8 or 16 rows ahead, into L2 only
+    // (T1) or non-temporally (NTA: 150+ us) was slower.
+    const bool prefetch = bi + 1 < blocks;
+    const std::uint16_t* next = reverse ? w0 - 4 * stride : w0 + 4 * stride;
+    __m512 a0 = _mm512_setzero_ps(), a1 = _mm512_setzero_ps(), a2 = _mm512_setzero_ps(), a3 = _mm512_setzero_ps();
+    __m512 b0 = _mm512_setzero_ps(), b1 = _mm512_setzero_ps(), b2 = _mm512_setzero_ps(), b3 = _mm512_setzero_ps();
+    for (nn::Index k = 0; k < stride; k += 32) {
+      const __m512 x0 = _mm512_load_ps(x + k);
+      const __m512 x1 = _mm512_load_ps(x + k + 16);
+      if (prefetch) {
+        _mm_prefetch(reinterpret_cast<const char*>(next + k), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(next + stride + k), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(next + 2 * stride + k), _MM_HINT_T0);
+        _mm_prefetch(reinterpret_cast<const char*>(next + 3 * stride + k), _MM_HINT_T0);
+      }
+      a0 = _mm512_fmadd_ps(Widen::load(w0 + k), x0, a0);
+      a1 = _mm512_fmadd_ps(Widen::load(w1 + k), x0, a1);
+      a2 = _mm512_fmadd_ps(Widen::load(w2 + k), x0, a2);
+      a3 = _mm512_fmadd_ps(Widen::load(w3 + k), x0, a3);
+      b0 = _mm512_fmadd_ps(Widen::load(w0 + k + 16), x1, b0);
+      b1 = _mm512_fmadd_ps(Widen::load(w1 + k + 16), x1, b1);
+      b2 = _mm512_fmadd_ps(Widen::load(w2 + k + 16), x1, b2);
+      b3 = _mm512_fmadd_ps(Widen::load(w3 + k + 16), x1, b3);
+    }
+    y[r] = _mm512_reduce_add_ps(_mm512_add_ps(a0, b0));
+    y[r + 1] = _mm512_reduce_add_ps(_mm512_add_ps(a1, b1));
+    y[r + 2] = _mm512_reduce_add_ps(_mm512_add_ps(a2, b2));
+    y[r + 3] = _mm512_reduce_add_ps(_mm512_add_ps(a3, b3));
+  }
+  for (nn::Index r = 4 * blocks; r < rows; ++r) {
+    const std::uint16_t* w0 = w + r * stride;
+    __m512 a0 = _mm512_setzero_ps(), b0 = _mm512_setzero_ps();
+    for (nn::Index k = 0; k < stride; k += 32) {
+      a0 = _mm512_fmadd_ps(Widen::load(w0 + k), _mm512_load_ps(x + k), a0);
+      b0 = _mm512_fmadd_ps(Widen::load(w0 + k + 16), _mm512_load_ps(x + k + 16), b0);
+    }
+    y[r] = _mm512_reduce_add_ps(_mm512_add_ps(a0, b0));
+  }
+}
+
+#endif
+
+}  // namespace
+
+const char* to_string(HalfFormat format) { return format == HalfFormat::fp16 ? "fp16" : "bf16"; }
+
+// Round to nearest even with integer arithmetic (F. Giesen's float_to_half_fast3_rtne), so the
+// stored weights are the same bits with or without F16C.
+std::uint16_t float_to_fp16(float f) {
+  const std::uint32_t x = std::bit_cast<std::uint32_t>(f);
+  const auto sign = static_cast<std::uint16_t>((x >> 16) & 0x8000u);
+  std::uint32_t a = x & 0x7fffffffu;
+  if (a >= 0x7f800000u)  // inf or NaN (NaN keeps a quiet payload bit)
+    return static_cast<std::uint16_t>(sign | 0x7c00u | (a > 0x7f800000u ? 0x200u | ((a >> 13) & 0x3ffu) : 0u));
+  if (a >= 0x477ff000u) return static_cast<std::uint16_t>(sign | 0x7c00u);  // rounds to >= 65520: infinity
+  if (a < 0x38800000u) {
+    // Below 2^-14: an fp16 subnormal. Adding 0.5f aligns the bits so that the FPU's own
+    // round-to-nearest-even does the rounding.
+    const float v = std::bit_cast<float>(a) + 0.5f;
+    return static_cast<std::uint16_t>(sign | (std::bit_cast<std::uint32_t>(v) - 0x3f000000u));
+  }
+  const std::uint32_t odd = (a >> 13) & 1u;
+  a += 0xc8000fffu;  // rebias the exponent (15 - 127) << 23, plus the rounding bias 0xfff
+  a += odd;
+  return static_cast<std::uint16_t>(sign | (a >> 13));
+}
+
+float fp16_to_float(std::uint16_t h) {
+  const std::uint32_t sign = static_cast<std::uint32_t>(h & 0x8000u) << 16;
+  const std::uint32_t em = h & 0x7fffu;
+  if (em >= 0x7c00u) return std::bit_cast<float>(sign | 0x7f800000u | ((em & 0x3ffu) << 13));
+  if (em < 0x400u) {
+    const float v = static_cast<float>(em) * 0x1p-24f;  // exact
+    return sign != 0 ? -v : v;
+  }
+  return std::bit_cast<float>(sign | ((em << 13) + 0x38000000u));
+}
+
+std::uint16_t float_to_bf16(float f) {
+  const std::uint32_t x = std::bit_cast<std::uint32_t>(f);
+  if ((x & 0x7fffffffu) > 0x7f800000u) return static_cast<std::uint16_t>((x >> 16) | 0x40u);  // quiet NaN
+  const std::uint32_t rounded = x + 0x7fffu + ((x >> 16) & 1u);
+  return static_cast<std::uint16_t>(rounded >> 16);
+}
+
+float bf16_to_float(std::uint16_t h) { return std::bit_cast<float>(static_cast<std::uint32_t>(h) << 16); }
+
+bool HalfModel::simd() { return POSEMEND_HALF_SIMD != 0; }
+
+void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into) {
+  POSEMEND_NN_CHECK(d.inputs > 0 && d.outputs > 0, "HalfModel: Dense of " + nn::shape_str(d.outputs, d.inputs));
+  HDense h;
+  h.inputs = d.inputs;
+  h.outputs = d.outputs;
+  h.stride = round_up(d.inputs);
+  h.offset = weights_.size();
+  h.act = d.act;
+  const nn::ConstMatMap w = nn::weight_map(d, params);  // outputs x inputs, column-major
+  const nn::ConstVecMap b = nn::bias_map(d, params);
+  h.bias.assign(b.data(), b.data() + b.size());
+  weights_.resize(h.offset + static_cast<std::size_t>(h.outputs * h.stride), 0);
+  for (nn::Index o = 0; o < d.outputs; ++o) {
+    std::uint16_t* row = weights_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
+    for (nn::Index i = 0; i < d.inputs; ++i) {
+      const float v = w(o, i);
+      const std::uint16_t q = format_ == HalfFormat::fp16 ? float_to_fp16(v) : float_to_bf16(v);
+      const float back = format_ == HalfFormat::fp16 ? fp16_to_float(q) : bf16_to_float(q);
+      POSEMEND_NN_CHECK(!std::isfinite(v) || std::isfinite(back),
+                        std::string("HalfModel: weight ") + std::to_string(v) + " (output " + std::to_string(o) +
+                            ", input " + std::to_string(i) + ") is out of " + to_string(format_) + " range");
+      row[i] = q;
+    }
+  }
+  max_width_ = std::max({max_width_, h.stride, round_up(h.outputs)});
+  into.push_back(std::move(h));
+}
+
+HalfModel::HalfModel(const nn::Model& model, HalfFormat format) : format_(format) {
+  POSEMEND_NN_CHECK(!model.layers.empty(), "HalfModel: the model has no layers");
+  const float* params = model.params.data();
+  nn::Index size = nn::input_size(model.layers.front());
+  inputs_ = size;
+  max_width_ = round_up(size);
+  for (std::size_t li = 0; li < model.layers.size(); ++li) {
+    const nn::Layer& layer = model.layers[li];
+    POSEMEND_NN_CHECK(nn::input_size(layer) == size, "HalfModel: layer " + std::to_string(li) + " takes " +
+                                                         std::to_string(nn::input_size(layer)) + " features, the previous gives " +
+                                                         std::to_string(size));
+    Step s;
+    s.size = size;
+    std::visit(
+        [&](const auto& l) {
+          using L = std::decay_t<decltype(l)>;
+          if constexpr (std::is_same_v<L, nn::ZScore>) {
+            POSEMEND_NN_CHECK(l.std.size() == l.mean.size(), "HalfModel: ZScore mean and std sizes differ");
+            s.kind = l.direction == nn::ZScoreDirection::normalise ? Step::Kind::zscore_normalise
+                                                                   : Step::Kind::zscore_denormalise;
+            s.mean.assign(l.mean.data(), l.mean.data() + l.mean.size());
+            s.std.assign(l.std.data(), l.std.data() + l.std.size());
+          } else if constexpr (std::is_same_v<L, nn::Dense>) {
+            s.kind = Step::Kind::dense;
+            add_dense(l, params, s.dense);
+          } else if constexpr (std::is_same_v<L, nn::Activation>) {
+            s.kind = Step::Kind::activation;
+            s.act = l.act;
+          } else {
+            static_assert(std::is_same_v<L, nn::ResidualBlock>);
+            POSEMEND_NN_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
+            s.kind = Step::Kind::residual;
+            for (const nn::Dense& d : l.dense) {
+              POSEMEND_NN_CHECK(d.inputs == l.width && d.outputs == l.width,
+                                "HalfModel: ResidualBlock of width " + std::to_string(l.width) + " holds a Dense of " +
+                                    nn::shape_str(d.outputs, d.inputs));
+              add_dense(d, params, s.dense);
+            }
+          }
+        },
+        layer);
+    size = nn::output_size(layer);
+    max_width_ = std::max(max_width_, round_up(size));
+    steps_.push_back(std::move(s));
+  }
+  outputs_ = size;
+}
+
+void HalfModel::prepare(Scratch& scratch) const {
+  const auto stride = static_cast<std::size_t>(max_width_);
+  if (scratch.stride_ < stride) {
+    scratch.data_.assign(3 * stride, 0.0f);
+    scratch.stride_ = stride;
+  }
+}
+
+template <bool kSimd>
+void HalfModel::dense_forward(const HDense& d, const float* x, float* y, bool reverse) const {
+  const std::uint16_t* w = weights_.data() + d.offset;
+  if constexpr (kSimd) {
+#if POSEMEND_HALF_SIMD
+    if (format_ == HalfFormat::fp16) {
+      gemv_simd<WidenFp16>(w, d.outputs, d.stride, reverse, x, y);
+    } else {
+      gemv_simd<WidenBf16>(w, d.outputs, d.stride, reverse, x, y);
+    }
+#else
+    (void)reverse;
+#endif
+  } else {
+    (void)reverse;
+    const bool fp16 = format_ == HalfFormat::fp16;
+    for (nn::Index o = 0; o < d.outputs; ++o) {
+      const std::uint16_t* row = w + o * d.stride;
+      float acc = 0.0f;
+      for (nn::Index i = 0; i < d.inputs; ++i) acc += (fp16 ? fp16_to_float(row[i]) : bf16_to_float(row[i])) * x[i];
+      y[o] = acc;
+    }
+  }
+  for (nn::Index o = 0; o < d.outputs; ++o) y[o] += d.bias[static_cast<std::size_t>(o)];
+  activate(d.act, y, d.outputs);
+  // The next product reads up to its padded stride: keep the padding zero (the buffer may hold
+  // a wider layer's values from earlier).
+  std::fill(y + d.outputs, y + round_up(d.outputs), 0.0f);
+}
+
+template <bool kSimd>
+void HalfModel::run_impl(const float* in, float* out, Scratch& scratch) const {
+  prepare(scratch);
+  float* buf[3] = {scratch.data_.data(), scratch.data_.data() + scratch.stride_, scratch.data_.data() + 2 * scratch.stride_};
+  // Alternate the direction in which the rows of each product are visited from one call to
+  // the next: the rows read last by the previous call are read first, while they are still in
+  // L2 (the weights are larger than L2, so a fixed order would find none of them there). The
+  // rows are independent, so the results do not change (each row's sum is the same).
+  const bool reverse = (scratch.calls_++ & 1u) != 0;
+  float* cur = buf[0];
+  std::copy(in, in + inputs_, cur);
+  std::fill(cur + inputs_, cur + round_up(inputs_), 0.0f);
+  int cur_i = 0;
+  for (const Step& s : steps_) {
+    switch (s.kind) {
+      case Step::Kind::zscore_normalise:
+        for (nn::Index i = 0; i < s.size; ++i) {
+          const auto u = static_cast<std::size_t>(i);
+          cur[i] = (cur[i] - s.mean[u]) / s.std[u];
+        }
+        break;
+      case Step::Kind::zscore_denormalise:
+        for (nn::Index i = 0; i < s.size; ++i) {
+          const auto u = static_cast<std::size_t>(i);
+          cur[i] = cur[i] * s.std[u] + s.mean[u];
+        }
+        break;
+      case Step::Kind::activation:
+        activate(s.act, cur, s.size);
+        break;
+      case Step::Kind::dense: {
+        const int next = (cur_i + 1) % 3;
+        dense_forward<kSimd>(s.dense.front(), cur, buf[next], reverse);
+        cur_i = next;
+        cur = buf[next];
+        break;
+      }
+      case Step::Kind::residual: {
+        // h stays in cur; the chain ping-pongs between the two other buffers.
+        const int a = (cur_i + 1) % 3, b = (cur_i + 2) % 3;
+        const float* x = cur;
+        int dst = a;
+        for (const HDense& d : s.dense) {
+          dense_forward<kSimd>(d, x, buf[dst], reverse);
+          x = buf[dst];
+          dst = dst == a ? b : a;
+        }
+        for (nn::Index i = 0; i < s.size; ++i) cur[i] += x[i];
+        break;
+      }
+    }
+  }
+  std::copy(cur, cur + outputs_, out);
+}
+
+void HalfModel::run(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
+  POSEMEND_NN_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
+                    "HalfModel::run: in has " + std::to_string(in.size()) + " floats, out " + std::to_string(out.size()) +
+                        "; the model maps " + std::to_string(inputs_) + " to " + std::to_string(outputs_));
+#if POSEMEND_HALF_SIMD
+  run_impl<true>(in.data(), out.data(), scratch);
+#else
+  run_impl<false>(in.data(), out.data(), scratch);
+#endif
+}
+
+void HalfModel::run_scalar(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
+  POSEMEND_NN_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
+                    "HalfModel::run_scalar: in has " + std::to_string(in.size()) + " floats, out " +
+                        std::to_string(out.size()) + "; the model maps " + std::to_string(inputs_) + " to " +
+                        std::to_string(outputs_));
+  run_impl<false>(in.data(), out.data(), scratch);
+}
+
+void HalfModel::run_rows(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
+  const auto ni = static_cast<std::size_t>(inputs_), no = static_cast<std::size_t>(outputs_);
+  POSEMEND_NN_CHECK(in.size() % ni == 0 && out.size() % no == 0 && in.size() / ni == out.size() / no,
+                    "HalfModel::run_rows: " + std::to_string(in.size()) + " input floats and " +
+                        std::to_string(out.size()) + " output floats are not rows of " + std::to_string(inputs_) +
+                        " and " + std::to_string(outputs_));
+  const std::size_t rows = in.size() / ni;
+  for (std::size_t r = 0; r < rows; ++r) run(in.subspan(r * ni, ni), out.subspan(r * no, no), scratch);
+}
+
+}  // namespace posemend
