@@ -247,7 +247,15 @@ int main(int argc, char** argv) {
   std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream, sg-causal (encode+network+filter+decode)", sg.p50, sg.p99, sg.max);
   std::fflush(stdout);
 
-  std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: %s (%.1f us)\n", sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50);
+  // The same network with half-size weights for live use (infer/half_model.h; accuracy cost in
+  // benchmarks/bench_half_latency.cpp).
+  const Denoiser d16(d.model(), WeightPrecision::kFp16);
+  const Percentiles sg16 = time_stream(d16, s, FilterSettings::Kind::kSgCausal, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream --precision fp16, sg-causal", sg16.p50, sg16.p99, sg16.max);
+  std::fflush(stdout);
+
+  std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us)\n",
+              sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50, sg16.p50 <= 60.0 ? "met" : "NOT met", sg16.p50);
 
   if (no_torch) {
     std::printf("PyTorch: skipped (--no-torch)\n");
@@ -269,9 +277,9 @@ int main(int argc, char** argv) {
       std::printf("  %-6s failed: %s\n", cfg, t.error.c_str());
       continue;
     }
-    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx, "
+    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx fp32, %.2fx fp16; "
                 "torch / posemend network alone = %.2fx\n",
-                cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / net.p50);
+                cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / sg16.p50, t.median_us / net.p50);
   }
   std::printf("load average after: %s\n", load_average().c_str());
   return 0;
