@@ -23,6 +23,9 @@ if [[ ! -d "$cmu" ]]; then
   exit 2
 fi
 start=$(date +%s)
+# Two OpenMP threads that spin-wait collapse when the other core is busy (README, "Measured");
+# sleeping waits cost little here.
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target posemend
 mkdir -p "$out"
