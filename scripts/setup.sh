@@ -3,7 +3,8 @@
 # Usage: scripts/setup.sh [--bench]   (--bench adds what the PyTorch comparison needs)
 set -euo pipefail
 pkgs=(build-essential cmake libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
-      googletest python3-numpy python3-scipy python3-onnx)
+      googletest python3-numpy python3-scipy python3-onnx
+      mono-mcs mono-runtime)
 if [[ "${1:-}" == "--bench" ]]; then pkgs+=(python3-torch); fi
 missing=()
 for p in "${pkgs[@]}"; do

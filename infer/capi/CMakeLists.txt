@@ -1,0 +1,66 @@
+# libposemend: the C ABI (infer/posemend.h) as a shared library for engines. Built from this
+# folder only (infer/CMakeLists.txt globs infer/*.cpp, not infer/capi/). Links posemend_infer
+# (which brings mocap and nn), never posemend_train. Only the posemend_* C functions are
+# exported: hidden visibility for our code, and a version script that also hides everything
+# the static libraries bring in.
+#
+# The target is posemend_shared (the name `posemend` is the command-line tool's); its file is
+# libposemend.so and its installed, imported name is posemend::posemend.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+add_library(posemend_shared SHARED ${CMAKE_CURRENT_SOURCE_DIR}/posemend_c.cpp)
+target_link_libraries(posemend_shared PRIVATE posemend_infer posemend_warnings)
+target_include_directories(posemend_shared PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/infer>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_definitions(posemend_shared PRIVATE POSEMEND_BUILDING POSEMEND_VERSION_STRING="${PROJECT_VERSION}")
+set_target_properties(posemend_shared PROPERTIES
+  OUTPUT_NAME posemend
+  EXPORT_NAME posemend
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}
+  C_VISIBILITY_PRESET hidden
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON
+  PUBLIC_HEADER ${PROJECT_SOURCE_DIR}/infer/posemend.h
+  INSTALL_RPATH "$ORIGIN")
+if(NOT APPLE AND NOT WIN32)
+  set(_posemend_map ${CMAKE_CURRENT_BINARY_DIR}/posemend.map)
+  file(WRITE ${_posemend_map} "{\n  global: posemend_*;\n  local: *;\n};\n")
+  target_link_options(posemend_shared PRIVATE "LINKER:--version-script=${_posemend_map}" "LINKER:--no-undefined")
+  set_property(TARGET posemend_shared APPEND PROPERTY LINK_DEPENDS ${_posemend_map})
+endif()
+
+install(TARGETS posemend_shared EXPORT posemendTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  PUBLIC_HEADER DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/infer/Posemend.cs DESTINATION ${CMAKE_INSTALL_DATADIR}/posemend)
+install(EXPORT posemendTargets NAMESPACE posemend:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/posemend)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/posemendConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/posemendConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/posemend)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/posemendConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/posemendConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/posemendConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/posemend)
+# The same imported name inside this build tree.
+add_library(posemend::posemend ALIAS posemend_shared)
+
+# tests/test_capi.cpp links the shared library. tests/CMakeLists.txt (added after this folder)
+# makes the test_capi target; a deferred call at the end of the top-level directory adds the
+# link and what the test needs to know.
+function(posemend_capi_wire_test)
+  if(TARGET test_capi)
+    target_link_libraries(test_capi PRIVATE posemend_shared)
+    target_compile_definitions(test_capi PRIVATE
+      POSEMEND_CAPI_LIBRARY="$<TARGET_FILE:posemend_shared>"
+      POSEMEND_CAPI_LIBRARY_DIR="$<TARGET_FILE_DIR:posemend_shared>"
+      POSEMEND_CAPI_BUILD_DIR="${PROJECT_BINARY_DIR}"
+      POSEMEND_CMAKE_COMMAND="${CMAKE_COMMAND}"
+      POSEMEND_C_COMPILER="${CMAKE_C_COMPILER}")
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL posemend_capi_wire_test)

@@ -1,0 +1,154 @@
+/* libposemend: the C ABI of the posemend denoiser, for engines (Unity through P/Invoke, see
+ * infer/Posemend.cs) and any C99 or C++ caller. This is the library's only public header.
+ *
+ * Skeleton: Kinect17, 17 joints in this order (feature layout version 1):
+ *   0 waist, 1 torso, 2 collar, 3 neck, 4 head, 5 left_shoulder, 6 left_elbow, 7 left_wrist,
+ *   8 right_shoulder, 9 right_elbow, 10 right_wrist, 11 left_hip, 12 left_knee, 13 left_ankle,
+ *   14 right_hip, 15 right_knee, 16 right_ankle.
+ * Conventions: POSEMEND_CONVENTION_NATIVE is the project's frame (right-handed, metres, y up,
+ * subject facing +z, subject's left on +x); POSEMEND_CONVENTION_UNITY is its mirror in x (Unity's
+ * left-handed frame, the paper's equation (1)): position (x, y, z) -> (-x, y, z), rotation
+ * (x, y, z, w) -> (x, -y, -z, w). Input and output of a call use the same convention.
+ *
+ * Errors: every call that can fail returns a posemend_status; POSEMEND_OK is 0. On failure
+ * posemend_last_error() gives a message for this thread (naming the file, argument or joint); on
+ * success it is set to "". No C++ exception leaves the library; null pointers and bad sizes are
+ * errors, never crashes. Output arguments are written only on success.
+ *
+ * Threads: a model is read-only once open and may be shared by any number of threads and
+ * streams. A stream owns its state and scratch memory: one thread at a time per stream (one
+ * stream per skeleton per thread is the intended use). Closing a model while streams made from
+ * it are alive is allowed: the streams keep the model's weights until they are destroyed.
+ *
+ * Lifetime: handles come from posemend_model_open / posemend_stream_create and go back through
+ * posemend_model_close / posemend_stream_destroy (both accept NULL). */
+#ifndef POSEMEND_H
+#define POSEMEND_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32)
+#  if defined(POSEMEND_BUILDING)
+#    define POSEMEND_API __declspec(dllexport)
+#  else
+#    define POSEMEND_API __declspec(dllimport)
+#  endif
+#else
+#  define POSEMEND_API __attribute__((visibility("default")))
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* The ABI version: bumped whenever a struct or a signature below changes. */
+#define POSEMEND_ABI_VERSION 1
+#define POSEMEND_JOINT_COUNT 17
+#define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
+#define POSEMEND_FEATURE_LAYOUT_VERSION 1
+
+typedef enum posemend_status {
+  POSEMEND_OK = 0,
+  POSEMEND_ERROR_NULL_ARGUMENT = 1,    /* a required pointer was NULL */
+  POSEMEND_ERROR_INVALID_ARGUMENT = 2, /* a bad size, option, enum value or non-finite input */
+  POSEMEND_ERROR_FILE = 3,             /* the model file is missing, unreadable or invalid */
+  POSEMEND_ERROR_OUT_OF_MEMORY = 4,
+  POSEMEND_ERROR_INTERNAL = 5          /* a bug in the library: please report the message */
+} posemend_status;
+
+typedef enum posemend_filter {
+  POSEMEND_FILTER_NONE = 0,
+  POSEMEND_FILTER_SG_CAUSAL = 1, /* causal Savitzky-Golay on the network's output features */
+  POSEMEND_FILTER_ONE_EURO = 2,  /* One Euro filter on the decoded positions (causal) */
+  POSEMEND_FILTER_SG = 3         /* centred Savitzky-Golay: batch calls only (a stream uses sg-causal) */
+} posemend_filter;
+
+typedef enum posemend_convention {
+  POSEMEND_CONVENTION_NATIVE = 0,
+  POSEMEND_CONVENTION_UNITY = 1
+} posemend_convention;
+
+/* One joint of one frame (32 bytes, no padding). position in metres; rotation the joint's global
+ * unit quaternion (x, y, z, w); confidence 0 = occluded / not tracked, else (0, 1]. An occluded
+ * joint's position and rotation are ignored (the model estimates it). If all 17 rotations of an
+ * input frame are (0, 0, 0, 0), rotations are computed from the positions (leaves take their
+ * parent's rotation). Output frames carry confidence 1 on every joint. */
+typedef struct posemend_joint {
+  float position[3];
+  float rotation[4];
+  float confidence;
+} posemend_joint;
+
+/* Options of a stream or a batch denoise. Fill with posemend_options_default, then change
+ * fields; struct_size must stay sizeof(posemend_options) (it guards against a caller built with
+ * another version of this header). */
+typedef struct posemend_options {
+  uint32_t struct_size;
+  int32_t filter;              /* posemend_filter; default POSEMEND_FILTER_SG_CAUSAL */
+  int32_t convention;          /* posemend_convention; default POSEMEND_CONVENTION_NATIVE */
+  int32_t sg_window;           /* odd, >= 3; default 7 */
+  int32_t sg_order;            /* in [0, sg_window - 1]; default 2 */
+  int32_t reserved;            /* 0 */
+  double one_euro_min_cutoff_hz; /* > 0; default 1 */
+  double one_euro_beta;          /* >= 0; default 0 */
+  double one_euro_d_cutoff_hz;   /* > 0; default 1 */
+} posemend_options;
+
+typedef struct posemend_model posemend_model;   /* opaque */
+typedef struct posemend_stream posemend_stream; /* opaque */
+
+/* ---- queries (never fail) ---- */
+POSEMEND_API const char* posemend_version(void);   /* library version, e.g. "0.1.0" */
+POSEMEND_API int32_t posemend_abi_version(void);   /* POSEMEND_ABI_VERSION of the library */
+POSEMEND_API int32_t posemend_feature_layout_version(void);
+POSEMEND_API int32_t posemend_feature_count(void); /* 112 */
+POSEMEND_API int32_t posemend_joint_count(void);   /* 17 */
+/* The joint's name ("waist", ...), NULL outside [0, 17). */
+POSEMEND_API const char* posemend_joint_name(int32_t joint);
+/* The last failed call's message on this thread, "" after a successful call. Never NULL; valid
+ * until the next call on this thread. */
+POSEMEND_API const char* posemend_last_error(void);
+POSEMEND_API const char* posemend_status_name(posemend_status status); /* "POSEMEND_OK", ... */
+
+/* Default options (see posemend_options). */
+POSEMEND_API posemend_status posemend_options_default(posemend_options* options);
+
+/* ---- models ---- */
+/* Opens a posemend model file (HDF5, infer/model_file.h). POSEMEND_ERROR_FILE names the file.
+ * May be called from any thread (opens are serialised inside: HDF5 is not thread-safe). */
+POSEMEND_API posemend_status posemend_model_open(const char* path, posemend_model** out_model);
+POSEMEND_API void posemend_model_close(posemend_model* model);
+/* The frame rate the model was trained at (Hz); the One Euro filter runs at this rate. */
+POSEMEND_API posemend_status posemend_model_fps(const posemend_model* model, double* out_fps);
+
+/* The network on raw feature rows: rows x 112 floats each, row-major, in and out may be the
+ * same buffer. No filter. rows may be 0. Thread-safe. */
+POSEMEND_API posemend_status posemend_model_run_features(const posemend_model* model, const float* in, float* out,
+                                                         size_t rows);
+/* A whole recording offline: frames x 17 joints in (frame-major, in options->convention), the
+ * denoised frames out (same layout; in and out must not overlap). The scale is the model's
+ * (first frame or running median), the filter any of posemend_filter (POSEMEND_FILTER_SG looks
+ * ahead). options may be NULL (defaults). frames may be 0. Thread-safe. */
+POSEMEND_API posemend_status posemend_model_denoise_frames(const posemend_model* model, const posemend_joint* in,
+                                                           posemend_joint* out, size_t frames,
+                                                           const posemend_options* options);
+
+/* ---- streams: one per skeleton, frame by frame, strictly causal ---- */
+/* The scale is the running median of the frames seen so far; POSEMEND_FILTER_SG is treated as
+ * sg-causal. options may be NULL (defaults). */
+POSEMEND_API posemend_status posemend_stream_create(const posemend_model* model, const posemend_options* options,
+                                                    posemend_stream** out_stream);
+POSEMEND_API void posemend_stream_destroy(posemend_stream* stream);
+/* One frame of 17 joints in, the denoised frame out (in and out may be the same array). A frame
+ * with a non-finite value or a confidence outside [0, 1] is rejected (the stream is unchanged). */
+POSEMEND_API posemend_status posemend_stream_push(posemend_stream* stream, const posemend_joint in[17],
+                                                  posemend_joint out[17]);
+/* Forgets all frames pushed (a new recording or a lost subject). */
+POSEMEND_API posemend_status posemend_stream_reset(posemend_stream* stream);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* POSEMEND_H */

@@ -1,0 +1,90 @@
+/* A C99 program against the installed posemend.h: opens the model given as argv[1], streams a
+ * small synthetic figure (positions only: rotations are computed from them), checks the results
+ * and the error paths, and prints "consumer ok" on success (exit status 0). */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "posemend.h"
+
+static int failures = 0;
+
+#define CHECK(cond)                                                                   \
+  do {                                                                                \
+    if (!(cond)) {                                                                    \
+      fprintf(stderr, "main.c:%d: check failed: %s (last error: %s)\n", __LINE__, #cond, \
+              posemend_last_error());                                                 \
+      ++failures;                                                                     \
+    }                                                                                 \
+  } while (0)
+
+/* A standing figure (native convention: y up, facing +z, left on +x), swaying in x. */
+static void figure(int frame, posemend_joint out[POSEMEND_JOINT_COUNT]) {
+  static const float base[POSEMEND_JOINT_COUNT][3] = {
+      {0.00f, 1.00f, 0.0f},  {0.00f, 1.20f, 0.0f},  {0.00f, 1.45f, 0.01f}, {0.00f, 1.55f, 0.01f},
+      {0.00f, 1.70f, 0.03f}, {0.18f, 1.43f, 0.0f},  {0.20f, 1.15f, 0.02f}, {0.21f, 0.90f, 0.05f},
+      {-0.18f, 1.43f, 0.0f}, {-0.20f, 1.15f, 0.02f}, {-0.21f, 0.90f, 0.05f}, {0.10f, 0.95f, 0.0f},
+      {0.11f, 0.53f, 0.02f}, {0.11f, 0.13f, 0.0f},  {-0.10f, 0.95f, 0.0f}, {-0.11f, 0.53f, 0.02f},
+      {-0.11f, 0.13f, 0.0f}};
+  const float sway = 0.05f * (float)sin(0.2 * frame);
+  int j;
+  memset(out, 0, sizeof(posemend_joint) * POSEMEND_JOINT_COUNT);
+  for (j = 0; j < POSEMEND_JOINT_COUNT; ++j) {
+    out[j].position[0] = base[j][0] + sway;
+    out[j].position[1] = base[j][1];
+    out[j].position[2] = base[j][2];
+    out[j].confidence = 1.0f;
+  }
+}
+
+int main(int argc, char** argv) {
+  posemend_model* model = NULL;
+  posemend_stream* stream = NULL;
+  posemend_options options;
+  posemend_joint in[POSEMEND_JOINT_COUNT], out[POSEMEND_JOINT_COUNT];
+  float features[2 * POSEMEND_FEATURE_COUNT];
+  int f, j, k;
+  double fps = 0;
+
+  if (argc != 2) {
+    fprintf(stderr, "usage: consumer MODEL.h5\n");
+    return 2;
+  }
+  CHECK(posemend_abi_version() == POSEMEND_ABI_VERSION);
+  CHECK(posemend_joint_count() == 17 && posemend_feature_count() == 112);
+  CHECK(strcmp(posemend_joint_name(0), "waist") == 0);
+  printf("libposemend %s\n", posemend_version());
+
+  CHECK(posemend_model_open("/nonexistent/model.h5", &model) == POSEMEND_ERROR_FILE);
+  CHECK(model == NULL);
+  CHECK(strstr(posemend_last_error(), "/nonexistent/model.h5") != NULL);
+
+  CHECK(posemend_model_open(argv[1], &model) == POSEMEND_OK);
+  if (model == NULL) return 1;
+  CHECK(posemend_model_fps(model, &fps) == POSEMEND_OK && fps > 0);
+  CHECK(posemend_options_default(&options) == POSEMEND_OK);
+  options.filter = POSEMEND_FILTER_ONE_EURO;
+  CHECK(posemend_stream_create(model, &options, &stream) == POSEMEND_OK);
+  CHECK(posemend_stream_push(NULL, in, out) == POSEMEND_ERROR_NULL_ARGUMENT);
+  for (f = 0; f < 30 && stream != NULL; ++f) {
+    figure(f, in);
+    CHECK(posemend_stream_push(stream, in, out) == POSEMEND_OK);
+    for (j = 0; j < POSEMEND_JOINT_COUNT; ++j)
+      for (k = 0; k < 3; ++k) CHECK(isfinite(out[j].position[k]));
+  }
+  CHECK(posemend_stream_reset(stream) == POSEMEND_OK);
+  posemend_stream_destroy(stream);
+
+  memset(features, 0, sizeof features);
+  CHECK(posemend_model_run_features(model, features, features, 2) == POSEMEND_OK);
+  CHECK(isfinite(features[0]) && isfinite(features[2 * POSEMEND_FEATURE_COUNT - 1]));
+  CHECK(posemend_model_run_features(model, NULL, features, 2) == POSEMEND_ERROR_NULL_ARGUMENT);
+  posemend_model_close(model);
+
+  if (failures != 0) {
+    fprintf(stderr, "%d checks failed\n", failures);
+    return 1;
+  }
+  printf("consumer ok: 30 frames streamed\n");
+  return 0;
+}

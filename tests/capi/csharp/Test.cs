@@ -1,0 +1,109 @@
+// The C# binding's test (tests/test_capi.cpp, CApiCSharp, compiles this with infer/Posemend.cs
+// and runs it under Mono with LD_LIBRARY_PATH at libposemend.so):
+//   mono Test.exe MODEL.h5 IN.csv OUT.csv
+// IN.csv: frame,joint,x,y,z,qx,qy,qz,qw,confidence, one line per joint (17 per frame, in joint
+// order), the Unity convention. Streams every frame through a Posemend.Denoiser (sg-causal,
+// Unity convention) and writes the denoised frames to OUT.csv in the same format, so that the
+// C++ test compares them with StreamDenoiser. Also checks the binding's error paths. Prints
+// "csharp ok: N frames" and exits 0 on success.
+using System;
+using System.Collections.Generic;
+using System.Globalization;
+using System.IO;
+using System.Runtime.InteropServices;
+
+static class Test {
+  static int failures = 0;
+  static void Check(bool ok, string what) {
+    if (!ok) {
+      Console.Error.WriteLine("Test.cs: check failed: " + what);
+      ++failures;
+    }
+  }
+
+  static int Main(string[] args) {
+    if (args.Length != 3) {
+      Console.Error.WriteLine("usage: Test.exe MODEL.h5 IN.csv OUT.csv");
+      return 2;
+    }
+    CultureInfo inv = CultureInfo.InvariantCulture;
+    Check(Posemend.Native.posemend_abi_version() == Posemend.AbiVersion, "ABI version");
+    Check(Posemend.Native.posemend_joint_count() == Posemend.JointCount, "joint count");
+    Check(Marshal.SizeOf(typeof(Posemend.Joint)) == 32, "sizeof Joint");
+    Check(Marshal.SizeOf(typeof(Posemend.Options)) == 48, "sizeof Options");
+    for (int j = 0; j < Posemend.JointCount; ++j)
+      Check(Marshal.PtrToStringAnsi(Posemend.Native.posemend_joint_name(j)) == Posemend.JointNames[j], "joint name " + j);
+    Console.WriteLine("libposemend " + Posemend.Version);
+
+    try {
+      Posemend.Model.Open("/nonexistent/model.h5");
+      Check(false, "opening a missing model throws");
+    } catch (Posemend.PosemendException e) {
+      Check(e.Status == Posemend.Status.File, "missing model: Status.File, got " + e.Status);
+      Check(e.Message.Contains("/nonexistent/model.h5"), "missing model: the message names the file: " + e.Message);
+    }
+
+    // Frames in.
+    List<Posemend.Joint> joints = new List<Posemend.Joint>();
+    foreach (string line in File.ReadAllLines(args[1])) {
+      if (line.Length == 0 || line[0] == '#' || line.StartsWith("frame")) continue;
+      string[] c = line.Split(',');
+      float[] v = new float[8];
+      for (int k = 0; k < 8; ++k) v[k] = float.Parse(c[k + 2], NumberStyles.Float, inv);
+      Check(int.Parse(c[1], inv) == joints.Count % Posemend.JointCount, "joint order in " + args[1]);
+      joints.Add(new Posemend.Joint(v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7]));
+    }
+    int frames = joints.Count / Posemend.JointCount;
+    Check(frames > 0 && joints.Count % Posemend.JointCount == 0, "whole frames in " + args[1]);
+
+    Posemend.Options options = Posemend.Options.Default();
+    options.filter = (int)Posemend.Filter.SgCausal;
+    options.convention = (int)Posemend.Convention.Unity;
+    Posemend.Options bad = options;
+    bad.sg_window = 4;
+    using (Posemend.Model model = Posemend.Model.Open(args[0])) {
+      Check(model.Fps > 0, "model fps");
+      try {
+        new Posemend.Denoiser(model, bad);
+        Check(false, "an even sg_window throws");
+      } catch (Posemend.PosemendException e) {
+        Check(e.Status == Posemend.Status.InvalidArgument && e.Message.Contains("sg_window"), "even sg_window: " + e.Message);
+      }
+      using (Posemend.Denoiser denoiser = new Posemend.Denoiser(model, options))
+      using (StreamWriter w = new StreamWriter(args[2])) {
+        w.WriteLine("frame,joint,x,y,z,qx,qy,qz,qw,confidence");
+        Posemend.Joint[] input = new Posemend.Joint[Posemend.JointCount];
+        Posemend.Joint[] output = new Posemend.Joint[Posemend.JointCount];
+        for (int f = 0; f < frames; ++f) {
+          joints.CopyTo(f * Posemend.JointCount, input, 0, Posemend.JointCount);
+          denoiser.Push(input, output);
+          for (int j = 0; j < Posemend.JointCount; ++j) {
+            Posemend.Joint o = output[j];
+            Check(!float.IsNaN(o.px) && !float.IsInfinity(o.px) && o.confidence == 1f, "finite output");
+            w.WriteLine(string.Format(inv, "{0},{1},{2:R},{3:R},{4:R},{5:R},{6:R},{7:R},{8:R},{9:R}", f, j, o.px, o.py, o.pz,
+                                      o.qx, o.qy, o.qz, o.qw, o.confidence));
+          }
+        }
+        try {
+          denoiser.Push(new Posemend.Joint[3], output);
+          Check(false, "a short frame throws");
+        } catch (ArgumentException) {
+        }
+        input[4].confidence = 2f;
+        try {
+          denoiser.Push(input, output);
+          Check(false, "confidence 2 throws");
+        } catch (Posemend.PosemendException e) {
+          Check(e.Status == Posemend.Status.InvalidArgument && e.Message.Contains("head"), "confidence 2: " + e.Message);
+        }
+        denoiser.Reset();
+      }
+    }
+    if (failures != 0) {
+      Console.Error.WriteLine(failures + " checks failed");
+      return 1;
+    }
+    Console.WriteLine("csharp ok: " + frames + " frames");
+    return 0;
+  }
+}

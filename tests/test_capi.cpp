@@ -1,0 +1,655 @@
+// libposemend, the C ABI (infer/posemend.h; issue 6): the shared library against the C++ it wraps
+// (StreamDenoiser, Denoiser::run_features, Denoiser::denoise), the Unity convention, errors for
+// null and bad arguments, streams in threads, the exported symbols, an installed package used by
+// a C99 consumer (tests/capi/consumer), and the C# binding under Mono (tests/capi/csharp).
+// This test links the shared library (infer/capi/CMakeLists.txt adds it); the C++ reference
+// comes from the static libraries, whose symbols the shared library does not export.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "infer/denoiser.h"
+#include "infer/model_file.h"
+#include "infer/posemend.h"
+#include "mocap/msr.h"
+#include "mocap/pipeline.h"
+#include "mocap/pose_csv.h"
+#include "mocap/retarget.h"
+#include "mocap/text.h"
+#include "support/test_support.h"
+
+#ifndef POSEMEND_CAPI_LIBRARY
+#error "infer/capi/CMakeLists.txt defines POSEMEND_CAPI_LIBRARY for test_capi"
+#endif
+
+namespace posemend {
+namespace {
+
+using test::run_command;
+using test::temp_dir;
+
+std::size_t u(int i) { return static_cast<std::size_t>(i); }
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// A rigid Kinect17 figure walking forward and turning (as in tests/test_denoise.cpp).
+PoseSequence synthetic_sequence(int frames, double phase = 0, double fps = 30) {
+  PoseSequence s;
+  s.name = "synthetic";
+  s.fps = fps;
+  s.resize(frames);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / fps + phase;
+    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
+    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
+    std::array<Vec3, kJointCount> local;
+    local[kWaist] = Vec3::Zero();
+    local[kTorso] = Vec3(0, 0.20, 0);
+    local[kCollar] = local[kTorso] + Vec3(0, 0.25, 0.01);
+    local[kNeck] = local[kCollar] + Vec3(0, 0.10, 0);
+    local[kHead] = local[kNeck] + Vec3(0, 0.15, 0.02);
+    const double arm = 1.2 + 0.3 * std::sin(2 * t);
+    const double leg = 0.4 * std::sin(2 * t);
+    for (int side = 0; side < 2; ++side) {
+      const double sx = side == 0 ? 1.0 : -1.0;
+      const int sh = side == 0 ? kLeftShoulder : kRightShoulder;
+      const Vec3 arm_dir(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t));
+      local[u(sh)] = local[kCollar] + Vec3(sx * 0.18, -0.02, 0);
+      local[u(sh + 1)] = local[u(sh)] + 0.28 * arm_dir.normalized();
+      local[u(sh + 2)] = local[u(sh + 1)] + 0.25 * arm_dir.normalized();
+      const int hip = side == 0 ? kLeftHip : kRightHip;
+      const double a = sx * leg;
+      local[u(hip)] = Vec3(sx * 0.10, -0.05, 0);
+      local[u(hip + 1)] = local[u(hip)] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
+      local[u(hip + 2)] = local[u(hip + 1)] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
+    }
+    for (int j = 0; j < kJointCount; ++j) {
+      s.position_m[PoseSequence::at(f, j)] = root + yaw * local[u(j)];
+      s.confidence[PoseSequence::at(f, j)] = 1.0f;
+    }
+  }
+  rotations_from_positions(s);
+  // Some occlusions, so the occlusion encoding is exercised too.
+  for (int f = 5; f < frames; f += 7) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  return s;
+}
+
+// A random (He-initialised, untrained) network, z-scores fitted on `fit` with noise.
+void write_random_model(const std::string& path, const PoseSequence& fit) {
+  nn::ModelSpec spec;
+  spec.kind = nn::ModelKind::resnet;
+  spec.width = 64;
+  spec.blocks = 1;
+  spec.layers_per_block = 1;
+  spec.seed = 7;
+  nn::Model model = nn::build_model(spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(3);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
+  nn::fit_zscore(model, x, x);
+  ModelFile m;
+  m.spec = spec;
+  m.model = std::move(model);
+  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
+  m.training = {{"note", "test model, not trained"}};
+  save_model(path, m);
+}
+
+// A frame of a sequence as C joints, float-rounded, in a convention.
+std::array<posemend_joint, kJointCount> c_frame(const PoseSequence& s, int f, Convention c = Convention::kNative) {
+  std::array<posemend_joint, kJointCount> out{};
+  for (int j = 0; j < kJointCount; ++j) {
+    Vec3 p = s.position_m[PoseSequence::at(f, j)];
+    Quat r = s.rotation[PoseSequence::at(f, j)];
+    if (c == Convention::kUnity) {
+      p = mirror_x(p);
+      r = mirror_x(r);
+    }
+    posemend_joint& o = out[u(j)];
+    for (int k = 0; k < 3; ++k) o.position[k] = static_cast<float>(p[k]);
+    o.rotation[0] = static_cast<float>(r.x());
+    o.rotation[1] = static_cast<float>(r.y());
+    o.rotation[2] = static_cast<float>(r.z());
+    o.rotation[3] = static_cast<float>(r.w());
+    o.confidence = s.confidence[PoseSequence::at(f, j)];
+  }
+  return out;
+}
+
+// The sequence as the C side sees it (float-rounded), back in native doubles: the reference's input.
+PoseSequence float_rounded(const PoseSequence& s) {
+  PoseSequence r = s;
+  for (int f = 0; f < s.frames; ++f) {
+    const auto c = c_frame(s, f);
+    for (int j = 0; j < kJointCount; ++j) {
+      const posemend_joint& p = c[u(j)];
+      r.position_m[PoseSequence::at(f, j)] = Vec3(p.position[0], p.position[1], p.position[2]);
+      r.rotation[PoseSequence::at(f, j)] = Quat(p.rotation[3], p.rotation[0], p.rotation[1], p.rotation[2]);
+    }
+  }
+  return r;
+}
+
+// StreamDenoiser over a (float-rounded) sequence: frames x 17 positions and rotations.
+struct Frames {
+  std::vector<Vec3> position_m;
+  std::vector<Quat> rotation;
+};
+Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const PoseSequence& s) {
+  StreamDenoiser stream(d, filter);
+  Frames out;
+  out.position_m.resize(u(s.frames * kJointCount));
+  out.rotation.resize(u(s.frames * kJointCount));
+  for (int f = 0; f < s.frames; ++f)
+    stream.push(&s.position_m[PoseSequence::at(f, 0)], &s.rotation[PoseSequence::at(f, 0)], &s.confidence[PoseSequence::at(f, 0)],
+                &out.position_m[PoseSequence::at(f, 0)], &out.rotation[PoseSequence::at(f, 0)]);
+  return out;
+}
+
+// Largest difference between C output joints and the reference (positions in metres, quaternion
+// components), after mirroring the reference into `c`.
+double max_difference(const std::vector<posemend_joint>& got, const Frames& want, Convention c = Convention::kNative) {
+  double worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    Vec3 p = want.position_m[i];
+    Quat r = want.rotation[i];
+    if (c == Convention::kUnity) {
+      p = mirror_x(p);
+      r = mirror_x(r);
+    }
+    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(double(got[i].position[k]) - p[k]));
+    const std::array<double, 4> rq = {r.x(), r.y(), r.z(), r.w()};
+    for (std::size_t k = 0; k < 4; ++k) worst = std::max(worst, std::abs(double(got[i].rotation[k]) - rq[k]));
+    if (got[i].confidence != 1.0f) return std::numeric_limits<double>::infinity();
+  }
+  return worst;
+}
+
+// Streams a sequence through a C stream: frames x 17 joints out.
+std::vector<posemend_joint> c_stream(posemend_stream* stream, const PoseSequence& s, Convention c = Convention::kNative) {
+  std::vector<posemend_joint> out(u(s.frames * kJointCount));
+  for (int f = 0; f < s.frames; ++f) {
+    const auto in = c_frame(s, f, c);
+    EXPECT_EQ(posemend_stream_push(stream, in.data(), &out[PoseSequence::at(f, 0)]), POSEMEND_OK) << posemend_last_error();
+  }
+  return out;
+}
+
+posemend_options options_with(int filter, int convention = POSEMEND_CONVENTION_NATIVE) {
+  posemend_options o;
+  EXPECT_EQ(posemend_options_default(&o), POSEMEND_OK);
+  o.filter = filter;
+  o.convention = convention;
+  return o;
+}
+
+FilterSettings filter_of(const posemend_options& o) {
+  FilterSettings f;
+  f.kind = o.filter == POSEMEND_FILTER_NONE        ? FilterSettings::Kind::kNone
+           : o.filter == POSEMEND_FILTER_SG_CAUSAL ? FilterSettings::Kind::kSgCausal
+           : o.filter == POSEMEND_FILTER_ONE_EURO  ? FilterSettings::Kind::kOneEuro
+                                                   : FilterSettings::Kind::kSg;
+  f.sg_window = o.sg_window;
+  f.sg_order = o.sg_order;
+  f.one_euro = {o.one_euro_min_cutoff_hz, o.one_euro_beta, o.one_euro_d_cutoff_hz};
+  return f;
+}
+
+class CApi : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = temp_dir("capi");
+    seq_ = synthetic_sequence(90);
+    model_path_ = dir_ + "/random.h5";
+    write_random_model(model_path_, seq_);
+    ASSERT_EQ(posemend_model_open(model_path_.c_str(), &model_), POSEMEND_OK) << posemend_last_error();
+    reference_ = std::make_unique<Denoiser>(Denoiser::load(model_path_));
+  }
+  void TearDown() override {
+    posemend_model_close(model_);
+    std::filesystem::remove_all(dir_);
+  }
+  std::string dir_, model_path_;
+  PoseSequence seq_;
+  posemend_model* model_ = nullptr;
+  std::unique_ptr<Denoiser> reference_;
+};
+
+TEST(CApiQueries, VersionsCountsAndNames) {
+  EXPECT_EQ(posemend_abi_version(), POSEMEND_ABI_VERSION);
+  EXPECT_EQ(posemend_feature_layout_version(), kFeatureLayoutVersion);
+  EXPECT_EQ(posemend_feature_count(), kFeatureCount);
+  EXPECT_EQ(posemend_joint_count(), kJointCount);
+  EXPECT_STRNE(posemend_version(), "");
+  for (int j = 0; j < kJointCount; ++j) EXPECT_EQ(std::string(posemend_joint_name(j)), kJointNames[u(j)]);
+  EXPECT_EQ(posemend_joint_name(-1), nullptr);
+  EXPECT_EQ(posemend_joint_name(17), nullptr);
+  EXPECT_STREQ(posemend_status_name(POSEMEND_ERROR_FILE), "POSEMEND_ERROR_FILE");
+  posemend_options o;
+  ASSERT_EQ(posemend_options_default(&o), POSEMEND_OK);
+  EXPECT_EQ(o.struct_size, sizeof(posemend_options));
+  EXPECT_EQ(o.filter, POSEMEND_FILTER_SG_CAUSAL);
+  EXPECT_EQ(o.sg_window, 7);
+  EXPECT_EQ(o.sg_order, 2);
+  EXPECT_EQ(sizeof(posemend_options), 48u);  // the C# binding's layout
+}
+
+TEST(CApiModel, BadPathGivesAFileStatusAndNamesTheFile) {
+  posemend_model* m = nullptr;
+  EXPECT_EQ(posemend_model_open("/nonexistent/dir/model.h5", &m), POSEMEND_ERROR_FILE);
+  EXPECT_EQ(m, nullptr);
+  EXPECT_NE(std::string(posemend_last_error()).find("/nonexistent/dir/model.h5"), std::string::npos) << posemend_last_error();
+  // A file that is not a model.
+  const std::string dir = temp_dir("capi-bad");
+  const std::string bogus = dir + "/not_a_model.h5";
+  std::ofstream(bogus) << "hello";
+  EXPECT_EQ(posemend_model_open(bogus.c_str(), &m), POSEMEND_ERROR_FILE);
+  EXPECT_NE(std::string(posemend_last_error()).find(bogus), std::string::npos) << posemend_last_error();
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(CApi, OpenCloseAndFps) {
+  double fps = 0;
+  ASSERT_EQ(posemend_model_fps(model_, &fps), POSEMEND_OK);
+  EXPECT_EQ(fps, 30.0);
+  EXPECT_STREQ(posemend_last_error(), "");
+  posemend_model_close(nullptr);     // allowed
+  posemend_stream_destroy(nullptr);  // allowed
+}
+
+TEST_F(CApi, StreamEqualsStreamDenoiserForEveryFilter) {
+  const PoseSequence rounded = float_rounded(seq_);
+  std::vector<std::vector<posemend_joint>> outputs;
+  for (int filter : {POSEMEND_FILTER_NONE, POSEMEND_FILTER_SG_CAUSAL, POSEMEND_FILTER_ONE_EURO, POSEMEND_FILTER_SG}) {
+    posemend_options o = options_with(filter);
+    if (filter == POSEMEND_FILTER_ONE_EURO) o.one_euro_beta = 0.5;
+    posemend_stream* s = nullptr;
+    ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK) << posemend_last_error();
+    const auto got = c_stream(s, seq_);
+    outputs.push_back(got);
+    const Frames want = reference_stream(*reference_, filter_of(o), rounded);
+    EXPECT_LE(max_difference(got, want), 1e-6) << "filter " << filter;
+    // reset: the same again.
+    ASSERT_EQ(posemend_stream_reset(s), POSEMEND_OK);
+    EXPECT_LE(max_difference(c_stream(s, seq_), want), 1e-6) << "filter " << filter << " after reset";
+    posemend_stream_destroy(s);
+  }
+  // The comparison can tell filters apart: none, sg-causal and one-euro differ (sg in a stream
+  // is sg-causal).
+  auto differ = [](const std::vector<posemend_joint>& a, const std::vector<posemend_joint>& b) {
+    double worst = 0;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      for (int k = 0; k < 3; ++k) worst = std::max(worst, double(std::abs(a[i].position[k] - b[i].position[k])));
+    return worst;
+  };
+  EXPECT_GT(differ(outputs[0], outputs[1]), 1e-3);
+  EXPECT_GT(differ(outputs[0], outputs[2]), 1e-3);
+  EXPECT_EQ(differ(outputs[1], outputs[3]), 0.0);
+}
+
+TEST_F(CApi, PushInPlaceEqualsSeparateBuffers) {
+  const posemend_options o = options_with(POSEMEND_FILTER_ONE_EURO, POSEMEND_CONVENTION_UNITY);
+  posemend_stream *a = nullptr, *b = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &a), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_create(model_, &o, &b), POSEMEND_OK);
+  for (int f = 0; f < seq_.frames; ++f) {
+    auto frame = c_frame(seq_, f, Convention::kUnity);
+    std::array<posemend_joint, kJointCount> out{};
+    ASSERT_EQ(posemend_stream_push(a, frame.data(), out.data()), POSEMEND_OK);
+    ASSERT_EQ(posemend_stream_push(b, frame.data(), frame.data()), POSEMEND_OK);
+    ASSERT_EQ(std::memcmp(out.data(), frame.data(), sizeof out), 0) << "frame " << f;
+  }
+  posemend_stream_destroy(a);
+  posemend_stream_destroy(b);
+}
+
+TEST_F(CApi, ModelsOpenConcurrently) {
+  std::array<posemend_model*, 4> models{};
+  std::array<posemend_status, 4> status{};
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < models.size(); ++i)
+    threads.emplace_back([&, i] { status[i] = posemend_model_open(model_path_.c_str(), &models[i]); });
+  for (auto& t : threads) t.join();
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    EXPECT_EQ(status[i], POSEMEND_OK);
+    posemend_model_close(models[i]);
+  }
+}
+
+TEST_F(CApi, UnityConventionMirrorsPositionsAndRotations) {
+  const posemend_options native = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  const posemend_options unity = options_with(POSEMEND_FILTER_SG_CAUSAL, POSEMEND_CONVENTION_UNITY);
+  posemend_stream *sn = nullptr, *su = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &native, &sn), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_create(model_, &unity, &su), POSEMEND_OK);
+  const auto got_native = c_stream(sn, seq_);
+  const auto got_unity = c_stream(su, seq_, Convention::kUnity);  // mirrored input
+  const Frames want = reference_stream(*reference_, filter_of(native), float_rounded(seq_));
+  EXPECT_LE(max_difference(got_native, want), 1e-6);
+  EXPECT_LE(max_difference(got_unity, want, Convention::kUnity), 1e-6);  // mirrored output
+  // And the mirror is visible: x flips, the quaternion's y and z flip.
+  const std::size_t i = PoseSequence::at(40, kLeftWrist);
+  EXPECT_NEAR(got_unity[i].position[0], -got_native[i].position[0], 1e-6);
+  EXPECT_NEAR(got_unity[i].position[1], got_native[i].position[1], 1e-6);
+  EXPECT_NEAR(got_unity[i].rotation[0], got_native[i].rotation[0], 1e-6);
+  EXPECT_NEAR(got_unity[i].rotation[1], -got_native[i].rotation[1], 1e-6);
+  EXPECT_NEAR(got_unity[i].rotation[2], -got_native[i].rotation[2], 1e-6);
+  EXPECT_GT(std::abs(got_native[i].position[0]), 0.05f);
+  posemend_stream_destroy(sn);
+  posemend_stream_destroy(su);
+}
+
+TEST_F(CApi, RotationsFromPositionsWhenAllRotationsAreZero) {
+  PoseSequence positions_only = float_rounded(seq_);
+  for (Quat& r : positions_only.rotation) r = Quat(0, 0, 0, 0);
+  PoseSequence derived = positions_only;
+  rotations_from_positions(derived);  // per frame
+  const posemend_options o = options_with(POSEMEND_FILTER_NONE);
+  posemend_stream* s = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);
+  std::vector<posemend_joint> got(u(seq_.frames * kJointCount));
+  for (int f = 0; f < seq_.frames; ++f) {
+    auto in = c_frame(positions_only, f);
+    for (auto& j : in) EXPECT_EQ(j.rotation[3], 0.0f);
+    ASSERT_EQ(posemend_stream_push(s, in.data(), &got[PoseSequence::at(f, 0)]), POSEMEND_OK) << posemend_last_error();
+  }
+  EXPECT_LE(max_difference(got, reference_stream(*reference_, filter_of(o), derived)), 1e-6);
+  posemend_stream_destroy(s);
+}
+
+TEST_F(CApi, BatchFeaturesEqualRunFeatures) {
+  const EncodedSequence enc = encode_sequence(seq_, reference_->pipeline());
+  const std::size_t rows = u(enc.frames);
+  std::vector<float> want(enc.features.size()), got(enc.features.size());
+  nn::Workspace ws;
+  reference_->run_features(enc.features, want, ws);
+  ASSERT_EQ(posemend_model_run_features(model_, enc.features.data(), got.data(), rows), POSEMEND_OK) << posemend_last_error();
+  double worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, double(std::abs(got[i] - want[i])));
+  EXPECT_LE(worst, 1e-6);
+  // In place.
+  std::vector<float> inplace = enc.features;
+  ASSERT_EQ(posemend_model_run_features(model_, inplace.data(), inplace.data(), rows), POSEMEND_OK);
+  EXPECT_EQ(inplace, got);
+  // Zero rows is fine, even with null buffers.
+  EXPECT_EQ(posemend_model_run_features(model_, nullptr, nullptr, 0), POSEMEND_OK);
+}
+
+TEST_F(CApi, BatchFramesEqualDenoiserDenoise) {
+  const PoseSequence rounded = float_rounded(seq_);
+  std::vector<posemend_joint> in(u(seq_.frames * kJointCount)), got(in.size());
+  for (int f = 0; f < seq_.frames; ++f) {
+    const auto c = c_frame(seq_, f, Convention::kUnity);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)));
+  }
+  for (int filter : {POSEMEND_FILTER_NONE, POSEMEND_FILTER_SG, POSEMEND_FILTER_SG_CAUSAL, POSEMEND_FILTER_ONE_EURO}) {
+    const posemend_options o = options_with(filter, POSEMEND_CONVENTION_UNITY);
+    ASSERT_EQ(posemend_model_denoise_frames(model_, in.data(), got.data(), u(seq_.frames), &o), POSEMEND_OK) << posemend_last_error();
+    PoseSequence native_in = rounded;
+    native_in.fps = reference_->fps();
+    const PoseSequence want = reference_->denoise(native_in, filter_of(o));
+    EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}, Convention::kUnity), 1e-6) << "filter " << filter;
+  }
+  EXPECT_EQ(posemend_model_denoise_frames(model_, in.data(), in.data(), u(seq_.frames), nullptr), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("overlap"), std::string::npos);
+  EXPECT_EQ(posemend_model_denoise_frames(model_, nullptr, nullptr, 0, nullptr), POSEMEND_OK);
+}
+
+TEST_F(CApi, NullAndBadArgumentsAreErrors) {
+  posemend_stream* s = nullptr;
+  posemend_joint in[17] = {}, out[17] = {};
+  float f[112] = {};
+  double fps = 0;
+  auto expect = [](posemend_status got, posemend_status want, const char* text) {
+    EXPECT_EQ(got, want) << posemend_status_name(got);
+    EXPECT_NE(std::string(posemend_last_error()).find(text), std::string::npos) << posemend_last_error();
+  };
+  posemend_model* m = nullptr;
+  expect(posemend_model_open(nullptr, &m), POSEMEND_ERROR_NULL_ARGUMENT, "path is NULL");
+  expect(posemend_model_open(model_path_.c_str(), nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "out_model is NULL");
+  expect(posemend_model_fps(nullptr, &fps), POSEMEND_ERROR_NULL_ARGUMENT, "model is NULL");
+  expect(posemend_model_fps(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "out_fps is NULL");
+  expect(posemend_model_run_features(nullptr, f, f, 1), POSEMEND_ERROR_NULL_ARGUMENT, "model is NULL");
+  expect(posemend_model_run_features(model_, nullptr, f, 1), POSEMEND_ERROR_NULL_ARGUMENT, "in is NULL");
+  expect(posemend_model_run_features(model_, f, nullptr, 1), POSEMEND_ERROR_NULL_ARGUMENT, "out is NULL");
+  expect(posemend_model_run_features(model_, f, f, std::numeric_limits<size_t>::max()), POSEMEND_ERROR_INVALID_ARGUMENT, "too large");
+  expect(posemend_model_denoise_frames(model_, nullptr, out, 1, nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "in is NULL");
+  expect(posemend_options_default(nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "options is NULL");
+  expect(posemend_stream_create(nullptr, nullptr, &s), POSEMEND_ERROR_NULL_ARGUMENT, "model is NULL");
+  expect(posemend_stream_create(model_, nullptr, nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "out_stream is NULL");
+  expect(posemend_stream_push(nullptr, in, out), POSEMEND_ERROR_NULL_ARGUMENT, "stream is NULL");
+  expect(posemend_stream_reset(nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "stream is NULL");
+
+  posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  posemend_options bad = o;
+  bad.struct_size = 12;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "struct_size is 12");
+  bad = o;
+  bad.filter = 9;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "filter is 9");
+  bad = o;
+  bad.convention = 2;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "convention is 2");
+  bad = o;
+  bad.sg_window = 4;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "sg_window is 4");
+  bad = o;
+  bad.sg_order = 7;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "sg_order is 7");
+  bad = o;
+  bad.one_euro_min_cutoff_hz = 0;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "one_euro_min_cutoff_hz");
+  bad = o;
+  bad.one_euro_beta = std::nan("");
+  expect(posemend_model_denoise_frames(model_, in, out, 1, &bad), POSEMEND_ERROR_INVALID_ARGUMENT, "one_euro_beta");
+  EXPECT_EQ(s, nullptr);
+
+  ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);
+  EXPECT_STREQ(posemend_last_error(), "");
+  expect(posemend_stream_push(s, nullptr, out), POSEMEND_ERROR_NULL_ARGUMENT, "in is NULL");
+  expect(posemend_stream_push(s, in, nullptr), POSEMEND_ERROR_NULL_ARGUMENT, "out is NULL");
+  auto frame = c_frame(seq_, 0);
+  frame[u(kHead)].position[1] = std::numeric_limits<float>::quiet_NaN();
+  expect(posemend_stream_push(s, frame.data(), out), POSEMEND_ERROR_INVALID_ARGUMENT, "joint 4 (head): position is not finite");
+  frame = c_frame(seq_, 0);
+  frame[u(kRightAnkle)].rotation[0] = std::numeric_limits<float>::infinity();
+  expect(posemend_stream_push(s, frame.data(), out), POSEMEND_ERROR_INVALID_ARGUMENT, "right_ankle): rotation is not finite");
+  frame = c_frame(seq_, 0);
+  frame[u(kTorso)].confidence = 1.5f;
+  expect(posemend_stream_push(s, frame.data(), out), POSEMEND_ERROR_INVALID_ARGUMENT, "outside [0, 1]");
+  // A rejected frame leaves the stream as it was: it still equals the reference.
+  const auto got = c_stream(s, seq_);
+  EXPECT_LE(max_difference(got, reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 1e-6);
+  posemend_stream_destroy(s);
+}
+
+TEST_F(CApi, LastErrorIsPerThread) {
+  posemend_model* m = nullptr;
+  ASSERT_EQ(posemend_model_open("/nonexistent/x.h5", &m), POSEMEND_ERROR_FILE);
+  std::string other;
+  std::thread([&] {
+    other = posemend_last_error();
+    double fps = 0;
+    EXPECT_EQ(posemend_model_fps(nullptr, &fps), POSEMEND_ERROR_NULL_ARGUMENT);
+  }).join();
+  EXPECT_EQ(other, "");
+  EXPECT_NE(std::string(posemend_last_error()).find("/nonexistent/x.h5"), std::string::npos);
+}
+
+TEST_F(CApi, TwoStreamsInTwoThreadsEqualSequential) {
+  const PoseSequence a = seq_, b = synthetic_sequence(90, 1.3);
+  const posemend_options o = options_with(POSEMEND_FILTER_ONE_EURO);
+  auto run = [&](const PoseSequence& s) {
+    posemend_stream* st = nullptr;
+    EXPECT_EQ(posemend_stream_create(model_, &o, &st), POSEMEND_OK);
+    auto r = c_stream(st, s);
+    posemend_stream_destroy(st);
+    return r;
+  };
+  const auto seq_a = run(a), seq_b = run(b);
+  for (int round = 0; round < 3; ++round) {
+    std::vector<posemend_joint> par_a, par_b;
+    std::thread ta([&] { par_a = run(a); });
+    std::thread tb([&] { par_b = run(b); });
+    ta.join();
+    tb.join();
+    ASSERT_EQ(par_a.size(), seq_a.size());
+    ASSERT_EQ(par_b.size(), seq_b.size());
+    EXPECT_EQ(std::memcmp(par_a.data(), seq_a.data(), seq_a.size() * sizeof(posemend_joint)), 0);
+    EXPECT_EQ(std::memcmp(par_b.data(), seq_b.data(), seq_b.size() * sizeof(posemend_joint)), 0);
+  }
+}
+
+TEST_F(CApi, StreamOutlivesItsClosedModel) {
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  posemend_stream* s = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);
+  posemend_model_close(model_);
+  model_ = nullptr;
+  EXPECT_LE(max_difference(c_stream(s, seq_), reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 1e-6);
+  posemend_stream_destroy(s);
+}
+
+// ------------------------------------------------------------------------------------------
+// The shared object: only the C API is exported, and nothing of train/ is in it.
+
+TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
+  std::string out;
+  if (run_command("command -v nm", &out) != 0) GTEST_SKIP() << "nm not found";
+  ASSERT_EQ(run_command(std::string("nm -D --defined-only ") + q(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  std::istringstream lines(out);
+  std::string line;
+  int exported = 0;
+  while (std::getline(lines, line)) {
+    const std::string name = line.substr(line.rfind(' ') + 1);
+    EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
+    ++exported;
+  }
+  EXPECT_EQ(exported, 18);
+  // The full symbol table (not stripped): no function of train/ was linked in.
+  ASSERT_EQ(run_command(std::string("nm -C ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
+  for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
+    EXPECT_EQ(out.find(train_symbol), std::string::npos) << train_symbol;
+  EXPECT_NE(out.find("posemend::StreamDenoiser::push("), std::string::npos);  // the check can see C++ names
+  // And the link line names no train library (Makefile and Ninja generators).
+  const std::string link_txt = std::string(POSEMEND_CAPI_BUILD_DIR) + "/infer/capi/CMakeFiles/posemend_shared.dir/link.txt";
+  if (std::filesystem::exists(link_txt)) {
+    const std::string link = read_text_file(link_txt);
+    EXPECT_EQ(link.find("posemend_train"), std::string::npos) << link;
+    EXPECT_NE(link.find("posemend_infer"), std::string::npos) << link;
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// Installed package + C99 consumer.
+
+TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
+  const std::string dir = temp_dir("capi-install");
+  const std::string prefix = dir + "/prefix", build = dir + "/consumer-build";
+  const std::string cmake = POSEMEND_CMAKE_COMMAND;
+  std::string out;
+  if (run_command(q(cmake) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  ASSERT_EQ(run_command(q(cmake) + " --install " + q(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + q(prefix), &out), 0) << out;
+  EXPECT_TRUE(std::filesystem::exists(prefix + "/include/posemend.h")) << out;
+  EXPECT_TRUE(std::filesystem::exists(prefix + "/share/posemend/Posemend.cs")) << out;
+  const std::string consumer = test::source_dir() + "/tests/capi/consumer";
+  ASSERT_EQ(run_command(q(cmake) + " -S " + q(consumer) + " -B " + q(build) + " -DCMAKE_PREFIX_PATH=" + q(prefix) +
+                            " -DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER) + " -DCMAKE_BUILD_TYPE=Release",
+                        &out),
+            0)
+      << out;
+  ASSERT_EQ(run_command(q(cmake) + " --build " + q(build), &out), 0) << out;
+  // The consumer finds the installed library, not the build tree's (its RUNPATH is the prefix).
+  const PoseSequence seq = synthetic_sequence(40);
+  const std::string model = dir + "/model.h5";
+  write_random_model(model, seq);
+  ASSERT_EQ(run_command(q(build + "/consumer") + " " + q(model), &out), 0) << out;
+  EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
+  ASSERT_EQ(run_command("ldd " + q(build + "/consumer"), &out), 0);
+  EXPECT_NE(out.find(prefix), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
+}
+
+// ------------------------------------------------------------------------------------------
+// C# binding under Mono on a real recording.
+
+std::vector<posemend_joint> read_frames_csv(const std::string& path) {
+  std::vector<posemend_joint> out;
+  std::istringstream lines(read_text_file(path));
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.empty() || line.rfind("frame", 0) == 0) continue;
+    std::istringstream cells(line);
+    std::string cell;
+    std::vector<float> v;
+    while (std::getline(cells, cell, ',')) v.push_back(std::stof(cell));
+    EXPECT_EQ(v.size(), 10u) << line;
+    if (v.size() != 10) break;
+    posemend_joint j{};
+    for (int k = 0; k < 3; ++k) j.position[k] = v[u(2 + k)];
+    for (int k = 0; k < 4; ++k) j.rotation[k] = v[u(5 + k)];
+    j.confidence = v[9];
+    out.push_back(j);
+  }
+  return out;
+}
+
+TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
+  POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
+  std::string out;
+  if (run_command("command -v mcs && command -v mono", &out) != 0)
+    GTEST_SKIP() << "mcs or mono not found (Debian: apt-get install mono-mcs mono-runtime)";
+  const std::string dir = temp_dir("capi-csharp");
+  const MsrRecording rec = read_msr(msr, read_msr_mapping(test::source_dir() + "/configs/skeletons/msr_action3d.tsv"));
+  const PoseSequence& seq = rec.sequence;
+  ASSERT_GT(seq.frames, 10);
+  const std::string model = dir + "/model.h5";
+  write_random_model(model, synthetic_sequence(60));
+  // Frames in the Unity convention, float-rounded, one line per joint.
+  {
+    std::ostringstream csv;
+    csv.precision(9);
+    csv << "frame,joint,x,y,z,qx,qy,qz,qw,confidence\n";
+    for (int f = 0; f < seq.frames; ++f) {
+      const auto c = c_frame(seq, f, Convention::kUnity);
+      for (int j = 0; j < kJointCount; ++j) {
+        const posemend_joint& p = c[u(j)];
+        csv << f << ',' << j << ',' << p.position[0] << ',' << p.position[1] << ',' << p.position[2] << ',' << p.rotation[0] << ','
+            << p.rotation[1] << ',' << p.rotation[2] << ',' << p.rotation[3] << ',' << p.confidence << '\n';
+      }
+    }
+    write_file_atomically(dir + "/in.csv", csv.str());
+  }
+  const std::string exe = dir + "/Test.exe";
+  ASSERT_EQ(run_command("mcs -nologo -warnaserror -out:" + q(exe) + " " + q(test::source_dir() + "/tests/capi/csharp/Test.cs") + " " +
+                            q(test::source_dir() + "/infer/Posemend.cs"),
+                        &out),
+            0)
+      << out;
+  ASSERT_EQ(run_command("LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) + " " + q(dir + "/in.csv") +
+                            " " + q(dir + "/out.csv"),
+                        &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
+  // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back.
+  const std::vector<posemend_joint> got = read_frames_csv(dir + "/out.csv");
+  ASSERT_EQ(got.size(), u(seq.frames * kJointCount));
+  const Denoiser d = Denoiser::load(model);
+  FilterSettings f;
+  f.kind = FilterSettings::Kind::kSgCausal;
+  EXPECT_LE(max_difference(got, reference_stream(d, f, float_rounded(seq)), Convention::kUnity), 1e-6);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace posemend
