@@ -6,7 +6,8 @@ set(POSEMEND_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared")
 file(GLOB POSEMEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${POSEMEND_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
+  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_prepared.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE posemend_train posemend_infer posemend_mocap GTest::gtest_main posemend_warnings)
   target_compile_definitions(${name} PRIVATE

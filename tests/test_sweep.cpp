@@ -13,6 +13,7 @@
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
+#include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/prepare.h"
 #include "train/sweep.h"
@@ -22,64 +23,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// A prepared file with the real layout (README, "The prepared training file") and learnable
-// synthetic content: smooth per-sequence curves, corrupted by the real noise model.
-std::string write_prepared(const std::string& dir, int sequences = 12, int frames = 30) {
-  const std::string path = dir + "/prepared.h5";
-  const std::size_t n = static_cast<std::size_t>(sequences * frames);
-  std::vector<float> clean(n * kFeatureCount);
-  std::vector<std::int32_t> seq(n), frame(n), subject(n);
-  std::vector<std::uint8_t> test(n), random_frames(n);
-  std::vector<std::string> names;
-  std::vector<std::int64_t> start, length;
-  for (int s = 0; s < sequences; ++s) {
-    std::string name = "seq";
-    name += std::to_string(s);
-    names.push_back(name);
-    start.push_back(s * frames);
-    length.push_back(frames);
-    for (int f = 0; f < frames; ++f) {
-      const std::size_t r = static_cast<std::size_t>(s * frames + f);
-      seq[r] = s;
-      frame[r] = f;
-      subject[r] = s % 4;
-      test[r] = s % 4 == 3 ? 1 : 0;
-      random_frames[r] = r % 10 == 0 ? 1 : 0;
-      for (int k = 0; k < kFeatureCount; ++k)
-        clean[r * kFeatureCount + static_cast<std::size_t>(k)] = static_cast<float>(std::cos(0.15 * f + 0.2 * k + 0.7 * s) * (k % 7 < 3 ? 1.5 : 0.4));
-    }
-  }
-  NoiseParams p;
-  p.occlusion_prob = 0.5;
-  std::vector<float> occ(clean.size()), disp(clean.size()), both(clean.size());
-  corrupt_rows(clean, occ, 0, p, NoiseVariant::kOcclusions, 5);
-  corrupt_rows(clean, disp, 0, p, NoiseVariant::kDisplacements, 5);
-  corrupt_rows(clean, both, 0, p, NoiseVariant::kBoth, 5);
-  h5::File f = h5::File::create(path);
-  f.create_group("/features");
-  f.write("/features/clean", clean, {n, kFeatureCount});
-  f.write("/features/occlusions", occ, {n, kFeatureCount});
-  f.write("/features/displacements", disp, {n, kFeatureCount});
-  f.write("/features/both", both, {n, kFeatureCount});
-  f.create_group("/rows");
-  f.write("/rows/sequence", seq, {n});
-  f.write("/rows/frame", frame, {n});
-  f.write("/rows/subject", subject, {n});
-  f.create_group("/splits");
-  f.write("/splits/subject", test, {n});
-  f.write("/splits/random_frames", random_frames, {n});
-  f.create_group("/sequences");
-  f.write_strings("/sequences/name", names);
-  f.write("/sequences/start", start, {start.size()});
-  f.write("/sequences/length", length, {length.size()});
-  f.set_attribute("/", "format", std::string("posemend-prepared"));
-  f.set_attribute("/", "format_version", static_cast<std::int64_t>(kPreparedFormatVersion));
-  f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
-  f.set_attribute("/", "fps", 30.0);
-  f.set_attribute("/", "alignment", std::string("full"));
-  f.set_attribute("/", "scale_mode", std::string("first-frame"));
-  f.set_attribute("/", "default_split", std::string("subject"));
-  return path;
+std::string write_prepared(const std::string& dir) {
+  test::write_synthetic_prepared(dir + "/prepared.h5", 12, 30);
+  return dir + "/prepared.h5";
 }
 
 // A tiny train config: 2 epochs, one thread (bit-identical runs), no early stopping.
