@@ -3,18 +3,24 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 set(POSEMEND_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared")
+
+# The helpers every test may use, compiled once.
+add_library(posemend_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_prepared.cpp)
+target_include_directories(posemend_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(posemend_test_support PUBLIC posemend_train posemend_infer posemend_mocap GTest::gtest
+  PRIVATE posemend_warnings)
+target_compile_definitions(posemend_test_support PRIVATE
+  POSEMEND_SHARED_DEFAULT="${POSEMEND_SHARED_DEFAULT}"
+  POSEMEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  POSEMEND_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+  POSEMEND_BINARY="$<TARGET_FILE:posemend>")
+
 file(GLOB POSEMEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${POSEMEND_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_prepared.cpp)
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE posemend_train posemend_infer posemend_mocap GTest::gtest_main posemend_warnings)
-  target_compile_definitions(${name} PRIVATE
-    POSEMEND_SHARED_DEFAULT="${POSEMEND_SHARED_DEFAULT}"
-    POSEMEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    POSEMEND_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
-    POSEMEND_BINARY="$<TARGET_FILE:posemend>")
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
   add_dependencies(${name} posemend)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
