@@ -37,6 +37,7 @@
 #include <omp.h>
 #endif
 
+#include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
 #include "infer/half_model.h"
 #include "mocap/motion_source.h"
@@ -47,123 +48,11 @@
 #include "train/prepare.h"
 
 using namespace posemend;
+using namespace posemend::bench;
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-struct Percentiles {
-  double p50 = 0, p99 = 0, max = 0;
-};
-
-Percentiles percentiles(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  auto at = [&](double p) {
-    const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                             std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1));
-    return v[i];
-  };
-  return {at(50), at(99), v.back()};
-}
-
-// A walking, turning figure (the tests' synthetic sequence), rotations from positions.
-PoseSequence walking(int frames) {
-  PoseSequence s;
-  s.fps = 30;
-  s.resize(frames);
-  for (int f = 0; f < frames; ++f) {
-    const double t = f / 30.0;
-    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
-    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
-    std::array<Vec3, kJointCount> l;
-    l[kWaist] = Vec3::Zero();
-    l[kTorso] = Vec3(0, 0.20, 0);
-    l[kCollar] = l[kTorso] + Vec3(0, 0.25, 0.01);
-    l[kNeck] = l[kCollar] + Vec3(0, 0.10, 0);
-    l[kHead] = l[kNeck] + Vec3(0, 0.15, 0.02);
-    const double arm = 1.2 + 0.3 * std::sin(2 * t), leg = 0.4 * std::sin(2 * t);
-    for (int side = 0; side < 2; ++side) {
-      const double sx = side == 0 ? 1.0 : -1.0;
-      const auto sh = static_cast<std::size_t>(side == 0 ? kLeftShoulder : kRightShoulder);
-      const auto hip = static_cast<std::size_t>(side == 0 ? kLeftHip : kRightHip);
-      const Vec3 arm_dir = Vec3(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t)).normalized();
-      l[sh] = l[kCollar] + Vec3(sx * 0.18, -0.02, 0);
-      l[sh + 1] = l[sh] + 0.28 * arm_dir;
-      l[sh + 2] = l[sh + 1] + 0.25 * arm_dir;
-      const double a = sx * leg;
-      l[hip] = Vec3(sx * 0.10, -0.05, 0);
-      l[hip + 1] = l[hip] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
-      l[hip + 2] = l[hip + 1] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
-    }
-    for (int j = 0; j < kJointCount; ++j) {
-      s.position_m[PoseSequence::at(f, j)] = root + yaw * l[static_cast<std::size_t>(j)];
-      s.confidence[PoseSequence::at(f, j)] = 1.0f;
-    }
-  }
-  rotations_from_positions(s);
-  // A few occlusions, as a sensor has them.
-  for (int f = 3; f < frames; f += 11) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
-  for (int f = 7; f < frames; f += 17) s.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
-  return s;
-}
-
-Denoiser paper_network(const PoseSequence& fit) {
-  ModelFile m;
-  m.spec = nn::ModelSpec{};  // resnet, width 1000, 1 block of 1 layer, relu, z-score: the paper's
-  m.spec.seed = 1;
-  m.model = nn::build_model(m.spec);
-  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
-  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
-  std::mt19937 rng(2);
-  std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
-  nn::fit_zscore(m.model, x, x);
-  m.pipeline = {{"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
-  return Denoiser(std::move(m));
-}
-
-// StreamDenoiser::push with the network call replaced by a HalfModel: the same encoder, filters
-// and decoder, in the same order.
-class HalfStream {
- public:
-  HalfStream(const Denoiser& d, const HalfModel& h, const FilterSettings& filter)
-      : half_(h),
-        filter_(filter),
-        encoder_(d.pipeline().alignment),
-        sg_(filter.sg_window, filter.sg_order),
-        one_euro_(kJointCount, d.fps(), filter.one_euro),
-        in_(kFeatureCount),
-        out_(kFeatureCount) {}
-
-  void push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m, Quat* out_rotation) {
-    FrameTransform t;
-    encoder_.push(position_m, rotation, confidence, in_.data(), &t);
-    half_.run(in_, out_, scratch_);
-    if (filter_.kind == FilterSettings::Kind::kSg || filter_.kind == FilterSettings::Kind::kSgCausal) sg_.push(out_, out_);
-    decode_frame(out_.data(), t, out_position_m, out_rotation);
-    if (filter_.kind == FilterSettings::Kind::kOneEuro) {
-      std::array<double, kJointCount * 3> xyz{}, filtered{};
-      std::array<std::uint8_t, kJointCount> valid{}, out_valid{};
-      for (int j = 0; j < kJointCount; ++j) {
-        for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(j * 3 + c)] = out_position_m[j][c];
-        valid[static_cast<std::size_t>(j)] = 1;
-      }
-      one_euro_.push(xyz, valid, filtered, out_valid);
-      for (int j = 0; j < kJointCount; ++j)
-        out_position_m[j] = Vec3(filtered[static_cast<std::size_t>(j * 3)], filtered[static_cast<std::size_t>(j * 3 + 1)],
-                                 filtered[static_cast<std::size_t>(j * 3 + 2)]);
-    }
-  }
-
- private:
-  const HalfModel& half_;
-  FilterSettings filter_;
-  StreamEncoder encoder_;
-  FeatureSavgolStream sg_;
-  OneEuroFilter one_euro_;
-  HalfModel::Scratch scratch_;
-  std::vector<float> in_, out_;
-};
 
 // Stands for the rest of an application between two frames (33 ms at 30 Hz): reads and writes
 // 8 MiB, so that the weights are no longer in L2 (and partly not in L3) when the next frame
@@ -199,13 +88,6 @@ Percentiles time_stream(Stream& stream, const PoseSequence& s, int warmup, int f
       warmup, frames, cold);
 }
 
-std::string load_average() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
 std::string shared_dir() {
   if (const char* env = std::getenv("POSEMEND_SHARED"); env != nullptr && *env != '\0') return env;
   return POSEMEND_SHARED_DEFAULT;
@@ -221,7 +103,7 @@ struct Accuracy {
   std::size_t n = 0;
 };
 
-void print_accuracy(const Denoiser& d, const std::vector<HalfModel>& halves, const RowSet& set) {
+void print_accuracy(const Denoiser& d, const std::vector<const Denoiser*>& reduced, const RowSet& set) {
   const std::size_t rows = set.noisy.size() / kFeatureCount;
   std::vector<float> y32(set.noisy.size());
   nn::Workspace ws;
@@ -233,7 +115,8 @@ void print_accuracy(const Denoiser& d, const std::vector<HalfModel>& halves, con
   }
   const auto n = static_cast<double>(y32.size());
   std::printf("  %-34s %6zu rows: corrupted input MAE %.5f, fp32 MAE %.6f\n", set.name.c_str(), rows, err_in / n, err32 / n);
-  for (const HalfModel& h : halves) {
+  for (const Denoiser* r : reduced) {
+    const HalfModel& h = *r->half();
     std::vector<float> y(set.noisy.size());
     HalfModel::Scratch scratch;
     h.run_rows(set.noisy, y, scratch);
@@ -300,12 +183,14 @@ int main(int argc, char** argv) {
 #endif
   const PoseSequence s = walking(1000);
   const Denoiser d = model_path.empty() ? paper_network(s) : Denoiser::load(model_path);
-  const std::vector<HalfModel> halves{HalfModel(d.model().model, HalfFormat::fp16), HalfModel(d.model().model, HalfFormat::bf16)};
+  // The same model with half-size weights: StreamDenoiser then runs them (Denoiser::half()).
+  const Denoiser d16(d.model(), WeightPrecision::kFp16), d_bf16(d.model(), WeightPrecision::kBf16);
+  const std::vector<const Denoiser*> reduced{&d16, &d_bf16};
   std::printf("bench_half_latency: %s (%ld weights: %.2f MB fp32, %.2f MB as 16-bit incl. padding), SIMD kernel %s,\n"
               "one thread, %d frames timed one by one after %d of warm-up, %d round(s); load average %s\n\n",
               model_path.empty() ? "the paper's network, random weights" : model_path.c_str(),
               static_cast<long>(nn::weight_count(d.model().model)), 4e-6 * static_cast<double>(nn::weight_count(d.model().model)),
-              1e-6 * static_cast<double>(halves[0].weight_bytes()), HalfModel::simd() ? "AVX-512" : "OFF (scalar)", frames,
+              1e-6 * static_cast<double>(d16.half()->weight_bytes()), HalfModel::simd() ? "AVX-512" : "OFF (scalar)", frames,
               warmup, rounds, load_average().c_str());
 
   const EncodedSequence enc = encode_sequence(s, PipelineSettings{});
@@ -324,9 +209,9 @@ int main(int argc, char** argv) {
   variants.push_back({"network alone, fp32 (Denoiser::run_features)", [&] {
                         return time_calls([&](int i) { d.run_features(row(i), out, ws); }, warmup, frames);
                       }});
-  for (const HalfModel& h : halves)
-    variants.push_back({std::string("network alone, ") + to_string(h.format()) + " (HalfModel::run)", [&] {
-                          return time_calls([&](int i) { h.run(row(i), out, scratch); }, warmup, frames);
+  for (const Denoiser* r : reduced)
+    variants.push_back({std::string("network alone, ") + to_string(r->half()->format()) + " (HalfModel::run)", [&, r] {
+                          return time_calls([&](int i) { r->half()->run(row(i), out, scratch); }, warmup, frames);
                         }});
   for (auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kNone}) {
     const char* fname = kind == FilterSettings::Kind::kSgCausal ? "sg-causal" : "none";
@@ -336,12 +221,12 @@ int main(int argc, char** argv) {
                           StreamDenoiser st(d, fs);
                           return time_stream(st, s, warmup, frames);
                         }});
-    for (const HalfModel& h : halves)
-      variants.push_back({std::string("stream ") + fname + ", " + to_string(h.format()) + " (HalfStream)",
-                          [&d, &h, &s, kind, warmup, frames] {
+    for (const Denoiser* r : reduced)
+      variants.push_back({std::string("stream ") + fname + ", " + to_string(r->half()->format()) + " (StreamDenoiser)",
+                          [r, &s, kind, warmup, frames] {
                             FilterSettings fs;
                             fs.kind = kind;
-                            HalfStream st(d, h, fs);
+                            StreamDenoiser st(*r, fs);
                             return time_stream(st, s, warmup, frames);
                           }});
   }
@@ -354,12 +239,12 @@ int main(int argc, char** argv) {
                         StreamDenoiser st(d, fs);
                         return time_stream(st, s, cold_warmup, cold_frames, true);
                       }});
-  for (const HalfModel& h : halves)
-    variants.push_back({std::string("COLD stream sg-causal, ") + to_string(h.format()) + " (HalfStream)",
-                        [&d, &h, &s, cold_warmup, cold_frames] {
+  for (const Denoiser* r : reduced)
+    variants.push_back({std::string("COLD stream sg-causal, ") + to_string(r->half()->format()) + " (StreamDenoiser)",
+                        [r, &s, cold_warmup, cold_frames] {
                           FilterSettings fs;
                           fs.kind = FilterSettings::Kind::kSgCausal;
-                          HalfStream st(d, h, fs);
+                          StreamDenoiser st(*r, fs);
                           return time_stream(st, s, cold_warmup, cold_frames, true);
                         }});
 
@@ -382,7 +267,7 @@ int main(int argc, char** argv) {
   }
 
   std::printf("\naccuracy cost of 16-bit weights (outputs on corrupted rows, raw feature units):\n");
-  print_accuracy(d, halves, corrupted("synthetic walk", enc, 0));
+  print_accuracy(d, reduced, corrupted("synthetic walk", enc, 0));
   const std::string cmu = shared_dir() + "/data/cmu";
   if (no_cmu) {
     std::printf("  CMU trials: skipped (--no-cmu)\n");
@@ -402,14 +287,14 @@ int main(int argc, char** argv) {
         const EncodedSequence e = encode_sequence(p, d.pipeline());
         RowSet r = corrupted("CMU " + t, e, first_row);
         first_row += static_cast<std::size_t>(e.frames);
-        print_accuracy(d, halves, r);
+        print_accuracy(d, reduced, r);
         all.clean.insert(all.clean.end(), r.clean.begin(), r.clean.end());
         all.noisy.insert(all.noisy.end(), r.noisy.begin(), r.noisy.end());
       } catch (const std::exception& e) {
         std::printf("  CMU %s: skipped (%s)\n", t.c_str(), e.what());
       }
     }
-    if (!all.clean.empty()) print_accuracy(d, halves, all);
+    if (!all.clean.empty()) print_accuracy(d, reduced, all);
   }
   std::printf("load average after: %s\n", load_average().c_str());
   return 0;

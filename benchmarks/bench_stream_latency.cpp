@@ -32,85 +32,17 @@
 #include <omp.h>
 #endif
 
+#include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
 #include "mocap/pipeline.h"
 #include "mocap/retarget.h"
 
 using namespace posemend;
+using namespace posemend::bench;
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-struct Percentiles {
-  double p50 = 0, p99 = 0, max = 0;
-};
-
-Percentiles percentiles(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  auto at = [&](double p) {
-    const auto i = static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                             std::ceil(p / 100.0 * static_cast<double>(v.size())) - 1));
-    return v[i];
-  };
-  return {at(50), at(99), v.back()};
-}
-
-// A walking, turning figure (the tests' synthetic sequence), rotations from positions.
-PoseSequence walking(int frames) {
-  PoseSequence s;
-  s.fps = 30;
-  s.resize(frames);
-  for (int f = 0; f < frames; ++f) {
-    const double t = f / 30.0;
-    const Quat yaw(Eigen::AngleAxisd(0.4 * std::sin(0.7 * t), Vec3::UnitY()));
-    const Vec3 root(0.1 * std::sin(t), 1.0 + 0.02 * std::sin(4 * t), 0.5 * t);
-    std::array<Vec3, kJointCount> l;
-    l[kWaist] = Vec3::Zero();
-    l[kTorso] = Vec3(0, 0.20, 0);
-    l[kCollar] = l[kTorso] + Vec3(0, 0.25, 0.01);
-    l[kNeck] = l[kCollar] + Vec3(0, 0.10, 0);
-    l[kHead] = l[kNeck] + Vec3(0, 0.15, 0.02);
-    const double arm = 1.2 + 0.3 * std::sin(2 * t), leg = 0.4 * std::sin(2 * t);
-    for (int side = 0; side < 2; ++side) {
-      const double sx = side == 0 ? 1.0 : -1.0;
-      const auto sh = static_cast<std::size_t>(side == 0 ? kLeftShoulder : kRightShoulder);
-      const auto hip = static_cast<std::size_t>(side == 0 ? kLeftHip : kRightHip);
-      const Vec3 arm_dir = Vec3(sx * std::sin(arm), -std::cos(arm), 0.2 * sx * std::sin(2 * t)).normalized();
-      l[sh] = l[kCollar] + Vec3(sx * 0.18, -0.02, 0);
-      l[sh + 1] = l[sh] + 0.28 * arm_dir;
-      l[sh + 2] = l[sh + 1] + 0.25 * arm_dir;
-      const double a = sx * leg;
-      l[hip] = Vec3(sx * 0.10, -0.05, 0);
-      l[hip + 1] = l[hip] + 0.42 * Vec3(0, -std::cos(a), std::sin(a));
-      l[hip + 2] = l[hip + 1] + 0.40 * Vec3(0, -std::cos(a * 0.5), std::sin(a * 0.5) - 0.1).normalized();
-    }
-    for (int j = 0; j < kJointCount; ++j) {
-      s.position_m[PoseSequence::at(f, j)] = root + yaw * l[static_cast<std::size_t>(j)];
-      s.confidence[PoseSequence::at(f, j)] = 1.0f;
-    }
-  }
-  rotations_from_positions(s);
-  // A few occlusions, as a sensor has them.
-  for (int f = 3; f < frames; f += 11) s.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
-  for (int f = 7; f < frames; f += 17) s.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
-  return s;
-}
-
-Denoiser paper_network(const PoseSequence& fit) {
-  ModelFile m;
-  m.spec = nn::ModelSpec{};  // resnet, width 1000, 1 block of 1 layer, relu, z-score: the paper's
-  m.spec.seed = 1;
-  m.model = nn::build_model(m.spec);
-  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
-  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
-  std::mt19937 rng(2);
-  std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
-  nn::fit_zscore(m.model, x, x);
-  m.pipeline = {{"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
-  return Denoiser(std::move(m));
-}
 
 Percentiles time_stream(const Denoiser& d, const PoseSequence& s, FilterSettings::Kind kind, int warmup, int frames) {
   FilterSettings fs;
@@ -199,13 +131,6 @@ TorchResult run_torch(const std::string& dir, const std::string& cfg, int reps) 
   r.min_us = *lo;
   r.max_us = *hi;
   return r;
-}
-
-std::string load_average() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
 }
 
 }  // namespace
