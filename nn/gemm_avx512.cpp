@@ -107,6 +107,9 @@ void micro_kernel(Index kc, const float* __restrict ap, const float* __restrict 
 #pragma GCC unroll 2
     for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_setzero_ps();
   }
+  // Unrolled by two: measured ~4% faster than a plain loop on this machine's 32 x 14 tile (less
+  // loop overhead between the FMA chains; GCC does not unroll it by itself).
+#pragma GCC unroll 2
   for (Index k = 0; k < kc; ++k) {
     __m512 av[MV];
 #pragma GCC unroll 2

@@ -12,10 +12,12 @@ namespace {
 using detail::parallel_for;
 using detail::worth_threads;
 
-// Elementwise passes run over blocks of rows (64 floats = 4 cache lines per column) so that a
-// reduction over the batch (the bias gradient) is done by one thread per row, always in column
-// order: the result does not depend on the thread count.
-constexpr Index kRowBlock = 64;
+// Elementwise passes run over blocks of rows so that a reduction over the batch (the bias
+// gradient) is done by one thread per row, always in column order: the result does not depend on
+// the thread count. 512 rows = 2 KiB contiguous per column: long enough for the hardware
+// prefetcher (64-row blocks, 4 cache lines per column, made these passes ~2x slower), and a
+// 1,000-wide layer still splits in two for two threads.
+constexpr Index kRowBlock = 512;
 
 Index row_blocks(Index rows) { return (rows + kRowBlock - 1) / kRowBlock; }
 
@@ -74,6 +76,7 @@ void activation_grad(const ActivationSpec& act, const ConstMatRef& y, const Cons
   const Index cols = y.cols();
   const float alpha = act.alpha;
   for_row_blocks(y.rows(), cols, [&](Index r0, Index nr) {
+    if (db != nullptr) VecMap(db + r0, nr).setZero();
     for (Index j = 0; j < cols; ++j) {
       const auto yc = y.col(j).segment(r0, nr).array();
       const auto sc = src.col(j).segment(r0, nr).array();
@@ -92,11 +95,8 @@ void activation_grad(const ActivationSpec& act, const ConstMatRef& y, const Cons
           dc = (yc > 0.0f).select(sc, (yc + alpha) * sc);
           break;
       }
-    }
-    if (db != nullptr) {
-      VecMap dbs(db + r0, nr);
-      dbs.setZero();
-      for (Index j = 0; j < cols; ++j) dbs += dst.col(j).segment(r0, nr);
+      // The bias gradient in the same pass, while the column is in L1 (same order: column j).
+      if (db != nullptr) VecMap(db + r0, nr) += dst.col(j).segment(r0, nr);
     }
   });
 }
