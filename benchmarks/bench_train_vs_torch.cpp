@@ -39,6 +39,10 @@
 
 #include <unistd.h>
 
+#ifdef __AVX512F__
+#include <immintrin.h>
+#endif
+
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -171,10 +175,12 @@ std::optional<double> json_number(const std::string& line, const std::string& ke
   return std::strtod(line.c_str() + pos + pattern.size(), nullptr);
 }
 
-TorchPoint run_torch(const std::string& bench_dir, const std::string& cfg, Index batch, int threads, int reps) {
+// `prefix` goes before the python command inside with_cfg (e.g. "env OPENBLAS_CORETYPE=Haswell").
+TorchPoint run_torch(const std::string& bench_dir, const std::string& cfg, Index batch, int threads, int reps,
+                     const std::string& prefix = "") {
   const std::string t = std::to_string(threads);
-  const std::string cmd = "cd '" + bench_dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg + " " + t +
-                          " /usr/bin/python3 torch_reference.py --mode train --threads " + t +
+  const std::string cmd = "cd '" + bench_dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg + " " + t + " " +
+                          prefix + " /usr/bin/python3 torch_reference.py --mode train --threads " + t +
                           " --arch base --batch " + std::to_string(batch) + " --reps " + std::to_string(reps) +
                           "' 2>&1";
   TorchPoint r;
@@ -237,6 +243,41 @@ std::string bench_dir() {
   const std::string shared = env != nullptr && *env != '\0' ? env : POSEMEND_SHARED_DEFAULT;
   return shared + "/bench";
 }
+
+// ---------------------------------------------------------------------------------------------
+// The core's fp32 FMA peak: 16 independent chains of 512-bit FMAs (enough to cover the FMA
+// latency on two ports), nothing else. The ceiling of any fp32 implementation of the step.
+
+#ifdef __AVX512F__
+__attribute__((noinline)) double fma_peak_once(long iterations) {
+  volatile float init[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};  // distinct: no CSE
+  __m512 a[16];
+  for (int i = 0; i < 16; ++i) a[i] = _mm512_set1_ps(init[i]);
+  const __m512 mul = _mm512_set1_ps(0.999f), add = _mm512_set1_ps(1e-3f);
+  const auto t0 = Clock::now();
+  for (long r = 0; r < iterations; ++r) {
+#pragma GCC unroll 16
+    for (int i = 0; i < 16; ++i) a[i] = _mm512_fmadd_ps(a[i], mul, add);
+  }
+  const double s = seconds_since(t0);
+  __m512 sum = a[0];
+  for (int i = 1; i < 16; ++i) sum = _mm512_add_ps(sum, a[i]);
+  alignas(64) float lanes[16];
+  _mm512_store_ps(lanes, sum);
+  volatile float sink = lanes[0] + lanes[15];  // keeps the chains live
+  (void)sink;
+  return 2.0 * 16.0 * 16.0 * static_cast<double>(iterations) / s / 1e9;
+}
+
+// Best of five runs of ~0.1 s, in GFLOP/s, on the calling thread.
+double fma_peak_gflops() {
+  double best = 0;
+  for (int i = 0; i < 5; ++i) best = std::max(best, fma_peak_once(20'000'000));
+  return best;
+}
+#else
+double fma_peak_gflops() { return 0; }
+#endif
 
 // ---------------------------------------------------------------------------------------------
 // One product, own kernel vs Eigen
@@ -330,15 +371,21 @@ int main(int argc, char** argv) {
     Index batch;
     int threads;
     PosemendPoint p;
-    TorchPoint tuned, asis;
+    TorchPoint tuned, asis, haswell;
   };
+  // shared/bench/README.md: "this machine's environment sets OPENBLAS_CORETYPE=Haswell", which
+  // makes 'asis' PyTorch use OpenBLAS's AVX2 kernels. When this environment does not set it,
+  // 'asis' is really AVX-512 OpenBLAS; the documented as-run setting is then measured too
+  // (column "asis Haswell": 'asis' plus OPENBLAS_CORETYPE=Haswell, nothing else).
+  const bool coretype_unset = std::getenv("OPENBLAS_CORETYPE") == nullptr;
   std::vector<Row> rows;
   for (const Index batch : {Index{256}, Index{1024}}) {
     for (const int threads : {1, 2}) {
-      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, noisy, clean), {}, {}};
+      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, noisy, clean), {}, {}, {}};
       if (torch) {
         r.tuned = run_torch(dir, "tuned", batch, threads, reps);
         r.asis = run_torch(dir, "asis", batch, threads, reps);
+        if (coretype_unset) r.haswell = run_torch(dir, "asis", batch, threads, reps, "env OPENBLAS_CORETYPE=Haswell");
       }
       std::printf("  measured batch %ld, %d thread(s): posemend %.0f samples/s; load average %s\n",
                   static_cast<long>(batch), threads, r.p.sps.median, load_average().c_str());
@@ -366,26 +413,48 @@ int main(int argc, char** argv) {
     }
     return std::string(s);
   };
-  std::printf("\n%5s %3s | %23s %7s %5s %7s | %23s %23s | %6s %6s | %23s %6s %6s\n", "batch", "thr", "posemend",
-              "GFLOP/s", "prod%", "prodGF", "torch tuned", "torch asis", "/tuned", "/asis", "posemend passive",
-              "/tuned", "/asis");
+  std::printf("\n%5s %3s | %23s %7s %5s %7s | %23s %23s %23s | %6s %6s %6s | %23s %6s %6s\n", "batch", "thr",
+              "posemend", "GFLOP/s", "prod%", "prodGF", "torch tuned", "torch asis", "torch asis Haswell", "/tuned",
+              "/asis", "/Hasw", "posemend passive", "/tuned", "/asis");
   for (std::size_t i = 0; i < rows.size(); ++i) {
     const Row& r = rows[i];
     const TorchPoint& pp = passive_points[i];
     const double gf = r.p.sps.median * 6.0 * r.p.weights / 1e9;
     const double prod_gf = r.p.product_sps.median * 6.0 * r.p.weights / 1e9;
-    std::printf("%5ld %3d | %7.0f [%6.0f-%6.0f] %7.1f %4.0f%% %7.1f | %s %s | %s %s | %s %s %s\n",
+    std::printf("%5ld %3d | %7.0f [%6.0f-%6.0f] %7.1f %4.0f%% %7.1f | %s %s %s | %s %s %s | %s %s %s\n",
                 static_cast<long>(r.batch), r.threads, r.p.sps.median, r.p.sps.min, r.p.sps.max, gf,
                 100.0 * r.p.sps.median / r.p.product_sps.median, prod_gf, cell(r.tuned).c_str(), cell(r.asis).c_str(),
-                ratio(r.p.sps.median, r.tuned).c_str(), ratio(r.p.sps.median, r.asis).c_str(), cell(pp).c_str(),
+                cell(r.haswell).c_str(), ratio(r.p.sps.median, r.tuned).c_str(), ratio(r.p.sps.median, r.asis).c_str(),
+                ratio(r.p.sps.median, r.haswell).c_str(), cell(pp).c_str(),
                 pp.ok ? ratio(pp.sps.median, r.tuned).c_str() : "     -", pp.ok ? ratio(pp.sps.median, r.asis).c_str() : "     -");
-    for (const TorchPoint* t : {&r.tuned, &r.asis}) {
-      if (torch && !t->ok) std::printf("      %s\n", t->error.c_str());
+    for (const TorchPoint* t : {&r.tuned, &r.asis, &r.haswell}) {
+      if (torch && !t->ok && !(t == &r.haswell && !coretype_unset)) std::printf("      %s\n", t->error.c_str());
     }
   }
+  if (!coretype_unset) std::printf("(OPENBLAS_CORETYPE is set here, so 'asis' already runs as the machine documents it)\n");
   std::printf("GFLOP/s = samples/s x 6 x %.0f weights; prod%% = step rate / rate of the step's products alone "
               "(prodGF/s, same convention)\n",
               static_cast<double>(weight_count(build_model(ModelSpec{}))));
+  // The arithmetic ceiling: no fp32 implementation of this step can exceed the FMA peak.
+  set_threads(1);
+  const double peak = fma_peak_gflops();
+  if (peak > 0) {
+    const double flop_per_sample = 6.0 * static_cast<double>(rows.front().p.weights);
+    const double ceiling = peak * 1e9 / flop_per_sample;
+    std::printf("\none core's fp32 FMA peak (16 chains of 512-bit FMAs): %.1f GFLOP/s = %.0f samples/s at 100%% of peak "
+                "(6 x weights flop per sample); per thread count, posemend reaches:\n",
+                peak, ceiling);
+    for (const Row& r : rows) {
+      const TorchPoint& as_run = coretype_unset ? r.haswell : r.asis;
+      std::printf("  batch %4ld, %d thread(s): %5.1f%% of %d x peak", static_cast<long>(r.batch), r.threads,
+                  100.0 * r.p.sps.median / (ceiling * r.threads), r.threads);
+      if (as_run.ok) {
+        std::printf("; 3 x torch as run (%s) = %.0f samples/s = %.1f%% of %d x peak", coretype_unset ? "Haswell" : "asis",
+                    3.0 * as_run.sps.median, 100.0 * 3.0 * as_run.sps.median / (ceiling * r.threads), r.threads);
+      }
+      std::printf("\n");
+    }
+  }
   products_only(reps, target_s);
   std::printf("load average at end: %s\n", load_average().c_str());
   return 0;
