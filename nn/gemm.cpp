@@ -3,8 +3,8 @@
 // go to the library's own kernel (nn/gemm_avx512.cpp); everything else, matrix-vector products
 // (one column: batch-1 inference) included, goes to Eigen's product.
 //
-// Threads. The own kernel splits C into disjoint ranges, one per OpenMP thread, and every
-// element is summed in the same order whatever the split, so its results are bit-identical for
+// Threads. The own kernel splits C into disjoint ranges claimed by nn's threads (nn/parallel.h:
+// OpenMP's thread count, nn's own pool), and every element is summed in the same order whatever the split, so its results are bit-identical for
 // any thread count. Eigen only handles products too small for it to thread. (Eigen's own
 // threaded GEMM, used by non-AVX-512 builds for large products, chooses its inner-dimension
 // blocking from the thread count, so there the same product can round differently with 1 and 2
@@ -14,10 +14,8 @@
 #include <string>
 
 #include "nn/gemm_avx512.h"
+#include "nn/parallel.h"
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
 
 namespace posemend::nn {
 
@@ -64,14 +62,6 @@ void eigen_gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatR
   }
 }
 
-int max_threads() {
-#ifdef _OPENMP
-  return omp_in_parallel() ? 1 : omp_get_max_threads();
-#else
-  return 1;
-#endif
-}
-
 }  // namespace
 
 void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
@@ -88,7 +78,7 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
   // Eigen runs it as GEMV, unthreaded, in a fixed order.
   if (n > 1 && detail::own_gemm_compiled() && macs >= detail::kOwnGemmMinMacs) {
     detail::gemm_own(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(),
-                     beta, c.data(), c.outerStride(), max_threads());
+                     beta, c.data(), c.outerStride(), detail::available_threads());
     return;
   }
   eigen_gemm(transpose_a, transpose_b, alpha, a, b, beta, c);

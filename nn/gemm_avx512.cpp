@@ -34,9 +34,7 @@
 #ifdef __AVX512F__
 #include <immintrin.h>
 #endif
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "nn/parallel.h"
 
 namespace posemend::nn::detail {
 
@@ -318,57 +316,49 @@ void gemm_serial(const Problem& p) {
 constexpr Index kRowUnit = 2 * kMr;
 constexpr Index kColUnit = 2 * kNr;
 
-// The product on `threads` OpenMP threads. Threads take strips from a shared counter; a thread
-// packs, for itself, the whole of the operand that every strip needs (all of op(B) for row
-// strips, all of op(A) for column strips) when it gets its first strip, and then only the
-// strip's part of the other operand. No barrier inside, and a thread that starts late (this
+// The product on `threads` threads (run_team, nn/parallel.h). Threads take strips from a shared
+// counter; a thread packs, for itself, the whole of the operand that every strip needs (all of
+// op(B) for row strips, all of op(A) for column strips) when it gets its first strip, and then
+// only the strip's part of the other operand. No barrier inside, and a thread that starts late (this
 // machine is shared) finds the strips taken and leaves at once. Which thread computes a strip
 // changes no bits.
-void gemm_threaded(const Problem& p, bool split_rows, Index units, [[maybe_unused]] int threads) {
+void gemm_threaded(const Problem& p, bool split_rows, Index units, int threads) {
   const Index kcb = k_block(p.k);
   // Block k0 of the whole operand starts at whole + k0 * width.
   const Index width = split_rows ? round_up(p.n, kNr) : round_up(p.m, kMr);
   std::atomic<Index> next{0};
-  std::exception_ptr error;
-#pragma omp parallel num_threads(threads)
-  {
-    try {
-      float* whole = nullptr;
-      float* strip = nullptr;
-      for (Index u = next.fetch_add(1, std::memory_order_relaxed); u < units;
-           u = next.fetch_add(1, std::memory_order_relaxed)) {
-        if (whole == nullptr) {
-          whole = (split_rows ? tl_pack_b : tl_pack_a).get(p.k * width);
-          strip = split_rows ? tl_pack_a.get(kRowUnit * kcb) : tl_pack_b.get(kColUnit * kcb);
-          for (Index k0 = 0; k0 < p.k; k0 += kcb) {
-            const Index kc = std::min(kcb, p.k - k0);
-            if (split_rows) {
-              pack_b_cols(p, 0, p.n, k0, kc, whole + k0 * width);
-            } else {
-              pack_a_rows(p, 0, p.m, k0, kc, whole + k0 * width);
-            }
-          }
-        }
+  run_team(threads, [&] {
+    float* whole = nullptr;
+    float* strip = nullptr;
+    for (Index u = next.fetch_add(1, std::memory_order_relaxed); u < units;
+         u = next.fetch_add(1, std::memory_order_relaxed)) {
+      if (whole == nullptr) {
+        whole = (split_rows ? tl_pack_b : tl_pack_a).get(p.k * width);
+        strip = split_rows ? tl_pack_a.get(kRowUnit * kcb) : tl_pack_b.get(kColUnit * kcb);
         for (Index k0 = 0; k0 < p.k; k0 += kcb) {
           const Index kc = std::min(kcb, p.k - k0);
-          const float beta = k0 == 0 ? p.beta : 1.0f;
           if (split_rows) {
-            const Index r0 = u * kRowUnit, r1 = std::min(p.m, r0 + kRowUnit);
-            pack_a_rows(p, r0, r1, k0, kc, strip);
-            compute_block(p, kc, beta, strip, r0, r1, whole + k0 * width, 0, p.n);
+            pack_b_cols(p, 0, p.n, k0, kc, whole + k0 * width);
           } else {
-            const Index c0 = u * kColUnit, c1 = std::min(p.n, c0 + kColUnit);
-            pack_b_cols(p, c0, c1, k0, kc, strip);
-            compute_block(p, kc, beta, whole + k0 * width, 0, p.m, strip, c0, c1);
+            pack_a_rows(p, 0, p.m, k0, kc, whole + k0 * width);
           }
         }
       }
-    } catch (...) {  // only std::bad_alloc from a pack buffer; its strip stays unwritten
-#pragma omp critical(posemend_nn_gemm_error)
-      error = std::current_exception();
+      for (Index k0 = 0; k0 < p.k; k0 += kcb) {
+        const Index kc = std::min(kcb, p.k - k0);
+        const float beta = k0 == 0 ? p.beta : 1.0f;
+        if (split_rows) {
+          const Index r0 = u * kRowUnit, r1 = std::min(p.m, r0 + kRowUnit);
+          pack_a_rows(p, r0, r1, k0, kc, strip);
+          compute_block(p, kc, beta, strip, r0, r1, whole + k0 * width, 0, p.n);
+        } else {
+          const Index c0 = u * kColUnit, c1 = std::min(p.n, c0 + kColUnit);
+          pack_b_cols(p, c0, c1, k0, kc, strip);
+          compute_block(p, kc, beta, whole + k0 * width, 0, p.m, strip, c0, c1);
+        }
+      }
     }
-  }
-  if (error) std::rethrow_exception(error);
+  });  // rethrows std::bad_alloc from a pack buffer (that thread's strip stays unwritten)
 }
 
 // C = beta * C (the k == 0 product); beta == 0 writes zeros without reading C.
@@ -397,11 +387,7 @@ void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, flo
   int nt = std::max(1, threads);
   nt = static_cast<int>(std::min<double>(nt, std::floor(macs / 1.0e6) + 1.0));  // >= ~1M MACs per thread
   nt = static_cast<int>(std::min<Index>(nt, units));
-#ifdef _OPENMP
-  if (omp_in_parallel()) nt = 1;
-#else
-  nt = 1;
-#endif
+  nt = std::min(nt, available_threads());
   if (nt <= 1) {
     gemm_serial(p);
   } else {

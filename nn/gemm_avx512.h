@@ -26,7 +26,7 @@ bool own_gemm_compiled();
 
 // C = alpha * op(A) * op(B) + beta * C, all column-major with leading dimensions lda/ldb/ldc,
 // op(A): m x k, op(B): k x n, C: m x n; m, n, k >= 0. beta == 0: C is not read. threads >= 1
-// (capped by the work; 1 inside an OpenMP parallel region). Requires own_gemm_compiled() and C
+// (capped by the work; 1 inside an OpenMP parallel region or an nn team, nn/parallel.h). Requires own_gemm_compiled() and C
 // not overlapping A or B. Throws std::bad_alloc if a pack buffer cannot be allocated.
 void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a, Index lda,
               const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
