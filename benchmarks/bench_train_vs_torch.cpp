@@ -17,10 +17,12 @@
 // it lives: $POSEMEND_SHARED/bench, else the shared/ folder beside the checkout.
 //
 // OpenMP waiting. 'tuned' PyTorch runs with OMP_WAIT_POLICY=PASSIVE; on this shared 2-core
-// machine that setting decides the 2-thread figures when another process keeps a core busy
-// (spinning workers lose their time slice to it). So posemend is measured twice: in this
-// process's environment as inherited (the headline column) and, in a child process of this
-// binary, with OMP_WAIT_POLICY=PASSIVE added as 'tuned' does for PyTorch (column "passive").
+// machine that setting decides PyTorch's 2-thread figures when another process keeps a core busy
+// (spinning workers lose their time slice to it). posemend's step runs on nn's own pool
+// (nn/parallel.h: short spin, then sleep), which does not read the variable; it is measured
+// twice all the same, as inherited (the headline column) and, in a child process of this
+// binary, with OMP_WAIT_POLICY=PASSIVE added as 'tuned' does for PyTorch (column "passive"), to
+// show that the setting makes no difference to it.
 //
 // Usage: bench_train_vs_torch [--products-only] [--no-torch] [--no-passive] [--reps N=5] [--seconds S=0.5]
 //        bench_train_vs_torch --posemend-only ...   (machine-readable posemend points, used for the child)
