@@ -3,3 +3,7 @@ file(GLOB POSEMEND_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c
 add_executable(posemend ${POSEMEND_CLI_SOURCES})
 target_link_libraries(posemend PRIVATE posemend_train posemend_infer posemend_mocap posemend_warnings)
 target_compile_definitions(posemend PRIVATE POSEMEND_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
+# posemend view serves the page the viewer target builds (infer/viewer/CMakeLists.txt).
+get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
+add_dependencies(posemend posemend_viewer)
+target_compile_definitions(posemend PRIVATE POSEMEND_VIEWER_DIR="${POSEMEND_VIEWER_OUT}")

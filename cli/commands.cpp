@@ -16,6 +16,7 @@ int run_report(int argc, char** argv);
 int run_inspect(int, char**);
 int run_denoise(int argc, char** argv);
 int run_stream(int argc, char** argv);
+int run_view(int argc, char** argv);
 
 namespace {
 const Command kCommands[] = {
@@ -30,6 +31,7 @@ const Command kCommands[] = {
     {"sweep", "train a grid or list of config variants (in parallel processes) -> leaderboard and MAE/parameters plot", run_sweep},
     {"train", "train a denoiser from a JSON config with k-fold cross-validation; checkpoints, --resume", run_train},
     {"version", "print the version and the feature layout version", run_version},
+    {"view", "the browser viewer on a viewer JSON (served on 127.0.0.1, or written as a page folder)", run_view},
 };
 }  // namespace
 

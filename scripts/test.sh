@@ -6,6 +6,9 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 # Node packages for the ONNX tests (an independent runtime); without them those tests skip.
 scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
+# The viewer's npm packages and Debian's chromium (infer/viewer, tests/viewer); without them the
+# page is not built and the viewer tests skip.
+scripts/setup_viewer.sh || echo "test: viewer packages unavailable; the viewer tests will skip"
 build=${POSEMEND_BUILD_DIR:-build}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release ${POSEMEND_CMAKE_ARGS:-}
 cmake --build "$build" -j"$(nproc)"

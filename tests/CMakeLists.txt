@@ -24,3 +24,14 @@ foreach(src ${POSEMEND_TEST_SOURCES})
   add_dependencies(${name} posemend)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
+
+# The browser viewer (infer/viewer, `posemend view`): test_viewer runs the node scripts beside it
+# (check_port.mjs: the JavaScript pipeline against the native one; browser_test.mjs: the page in
+# chromium) and leaves the browser's screenshot in this folder (viewer_screenshot.png).
+add_executable(test_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
+target_link_libraries(test_viewer PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
+add_dependencies(test_viewer posemend posemend_viewer)
+get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
+target_compile_definitions(test_viewer PRIVATE POSEMEND_VIEWER_BUILD_DIR="${POSEMEND_VIEWER_OUT}"
+  POSEMEND_ARTIFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+gtest_discover_tests(test_viewer DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)

@@ -1,0 +1,432 @@
+// posemend view: the browser viewer (infer/viewer) on a viewer JSON (infer/pose_json.h). Serves
+// the page and the recording on 127.0.0.1 with a small HTTP/1.0 server (GET and HEAD of files
+// under the page folder only; a thread per connection), or writes a self-contained page folder
+// to open from file://.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "cli/commands.h"
+#include "mocap/error.h"
+#include "mocap/text.h"
+
+namespace posemend::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kHelp =
+    "usage: posemend view FILE.json [--out DIR] [--port N] [--no-serve]\n"
+    "\n"
+    "Opens a viewer JSON (posemend denoise --format json [--compare]) in the browser viewer: the ground\n"
+    "truth (green), the input (red, occluded joints ringed) and the denoised skeleton (blue, joints coloured\n"
+    "by their error where there is a ground truth), with a timeline. The page can also run an exported ONNX\n"
+    "model (posemend export) on a recording dropped on it (onnxruntime-web, in the browser).\n"
+    "\n"
+    "By default the page and FILE.json are served on http://127.0.0.1:PORT/ (this machine only) until\n"
+    "Ctrl-C; the address to open is printed.\n"
+    "\n"
+    "options:\n"
+    "  --out DIR      also write the page folder to DIR (the page, its scripts, data/FILE.json and\n"
+    "                 recording.js) and serve that\n"
+    "  --port N       port on 127.0.0.1 (default 8765; 0 = any free port)\n"
+    "  --no-serve     only write the page folder (needs --out) and print its file:// address; the page plays\n"
+    "                 the recording from file://, in-browser denoising needs it served\n"
+    "\n"
+    "The page is built by the CMake build into BUILD/viewer (from infer/viewer, with the npm packages of\n"
+    "scripts/setup_viewer.sh); $POSEMEND_VIEWER_DIR overrides where it is looked for.\n";
+
+std::string viewer_dir() {
+  if (const char* env = std::getenv("POSEMEND_VIEWER_DIR"); env != nullptr && *env != '\0') return env;
+  return POSEMEND_VIEWER_DIR;
+}
+
+// The built page, or an InputError saying what is missing and how to build it.
+fs::path find_viewer() {
+  const fs::path dir = viewer_dir();
+  for (const char* f : {"index.html", "style.css", "viewer.bundle.js", "vendor/ort.wasm.min.js", "vendor/ort-wasm-simd-threaded.mjs",
+                        "vendor/ort-wasm-simd-threaded.wasm"}) {
+    if (fs::is_regular_file(dir / f)) continue;
+    std::string why = "the viewer page is not built (no " + std::string(f) + ")";
+    if (fs::is_regular_file(dir / "NOT_BUILT.txt")) {
+      std::string note = read_text_file((dir / "NOT_BUILT.txt").string());
+      while (!note.empty() && note.back() == '\n') note.pop_back();
+      why += ": " + note;
+    } else {
+      why += "; run scripts/setup_viewer.sh, then build (cmake --build BUILD), or set POSEMEND_VIEWER_DIR";
+    }
+    throw InputError({dir.string(), 0, 0}, why);
+  }
+  return dir;
+}
+
+// Checks that `doc` is a posemend-viewer document (infer/pose_json.h); errors name the JSON path.
+void validate_viewer_json(const nlohmann::json& doc, const std::string& file) {
+  auto fail = [&file](const std::string& path, const std::string& what) {
+    throw InputError({file, 0, 0}, path + ": " + what);
+  };
+  if (!doc.is_object()) fail("/", "expected a JSON object (a posemend-viewer document from posemend denoise --format json)");
+  if (!doc.contains("format") || doc["format"] != "posemend-viewer")
+    fail("/format", "expected \"posemend-viewer\" (write one with posemend denoise --format json), got " +
+                        (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
+  if (doc.contains("format_version") && doc["format_version"] != 1)
+    fail("/format_version", "version " + doc["format_version"].dump() + " is not supported (supported: 1)");
+  if (!doc.contains("fps") || !doc["fps"].is_number() || !(doc["fps"].get<double>() > 0)) fail("/fps", "expected a positive number");
+  if (!doc.contains("frames") || !doc["frames"].is_number_integer() || doc["frames"].get<long>() < 1)
+    fail("/frames", "expected a positive integer");
+  const auto frames = static_cast<std::size_t>(doc["frames"].get<long>());
+  if (doc.contains("convention") && doc["convention"] != "native" && doc["convention"] != "unity")
+    fail("/convention", "expected \"native\" or \"unity\"");
+  if (!doc.contains("sequences") || !doc["sequences"].is_object()) fail("/sequences", "expected an object");
+  const nlohmann::json& seqs = doc["sequences"];
+  if (!seqs.contains("output")) fail("/sequences/output", "missing");
+  for (const auto& [key, seq] : seqs.items()) {
+    const std::string at = "/sequences/" + key;
+    if (key != "output" && key != "input" && key != "ground_truth") fail(at, "unknown sequence (expected output, input, ground_truth)");
+    if (!seq.is_array() || seq.size() != frames) fail(at, "expected " + std::to_string(frames) + " frames");
+    for (std::size_t f = 0; f < frames; ++f) {
+      for (const auto& [field, width] : {std::pair<const char*, std::size_t>{"positions", 3}, {"rotations", 4}}) {
+        const std::string fat = at + "/" + std::to_string(f) + "/" + field;
+        if (!seq[f].is_object() || !seq[f].contains(field) || !seq[f][field].is_array() || seq[f][field].size() != 17)
+          fail(fat, "expected 17 joints");
+        for (std::size_t j = 0; j < 17; ++j) {
+          const nlohmann::json& v = seq[f][field][j];
+          bool ok = v.is_array() && v.size() == width;
+          for (std::size_t k = 0; ok && k < width; ++k) ok = v[k].is_number();
+          if (!ok) fail(fat + "/" + std::to_string(j), "expected " + std::to_string(width) + " numbers");
+        }
+      }
+    }
+  }
+  if (doc.contains("occluded")) {
+    const nlohmann::json& occ = doc["occluded"];
+    if (!occ.is_array() || occ.size() != frames) fail("/occluded", "expected " + std::to_string(frames) + " lists of joint indices");
+    for (std::size_t f = 0; f < frames; ++f) {
+      bool ok = occ[f].is_array();
+      for (std::size_t k = 0; ok && k < occ[f].size(); ++k)
+        ok = occ[f][k].is_number_integer() && occ[f][k].get<long>() >= 0 && occ[f][k].get<long>() < 17;
+      if (!ok) fail("/occluded/" + std::to_string(f), "expected a list of joint indices 0..16");
+    }
+  }
+}
+
+// Percent-encoding of a URL path segment or query value (unreserved characters kept).
+std::string url_encode(const std::string& s) {
+  std::string out;
+  for (const unsigned char c : s) {
+    if (std::isalnum(c) != 0 || c == '-' || c == '_' || c == '.' || c == '~') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      out += buf;
+    }
+  }
+  return out;
+}
+
+// Writes the page folder: the built page, data/NAME and recording.js (the recording as a script,
+// which a file:// page can load where it cannot fetch). Every file through a temporary + rename.
+void write_page(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
+  std::error_code ec;
+  fs::create_directories(out / "data", ec);
+  if (ec) throw InputError({out.string(), 0, 0}, "cannot create the page folder: " + ec.message());
+  for (const auto& entry : fs::recursive_directory_iterator(viewer)) {
+    const fs::path rel = fs::relative(entry.path(), viewer);
+    if (entry.is_directory()) {
+      fs::create_directories(out / rel, ec);
+      if (ec) throw InputError({(out / rel).string(), 0, 0}, "cannot create the folder: " + ec.message());
+    } else if (entry.is_regular_file() && rel != "NOT_BUILT.txt") {
+      write_file_atomically((out / rel).string(), read_text_file(entry.path().string()));
+    }
+  }
+  write_file_atomically((out / "data" / name).string(), json_text);
+  // The JSON text is a JavaScript expression; escape the two line separators JSON allows raw.
+  std::string script = "window.posemendRecording = {\"name\": " + nlohmann::json(name).dump() + ", \"data\": ";
+  for (std::size_t i = 0; i < json_text.size(); ++i) {
+    if (json_text.compare(i, 3, "\xE2\x80\xA8") == 0 || json_text.compare(i, 3, "\xE2\x80\xA9") == 0) {
+      script += json_text[i + 2] == '\xA8' ? "\\u2028" : "\\u2029";
+      i += 2;
+    } else {
+      script += json_text[i];
+    }
+  }
+  while (!script.empty() && (script.back() == '\n' || script.back() == ' ')) script.pop_back();
+  script += "};\n";
+  write_file_atomically((out / "recording.js").string(), script);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The server
+
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void on_stop_signal(int) { g_stop = 1; }
+
+struct Response {
+  int status = 200;
+  std::string reason = "OK";
+  std::string type = "text/plain; charset=utf-8";
+  std::string body;      // small bodies (errors)
+  fs::path file;         // or a file streamed from disk
+  bool head = false;
+};
+
+const char* content_type(const fs::path& p) {
+  const std::string e = p.extension().string();
+  if (e == ".html") return "text/html; charset=utf-8";
+  if (e == ".js" || e == ".mjs") return "text/javascript; charset=utf-8";
+  if (e == ".css") return "text/css; charset=utf-8";
+  if (e == ".json") return "application/json";
+  if (e == ".wasm") return "application/wasm";
+  if (e == ".png") return "image/png";
+  if (e == ".svg") return "image/svg+xml";
+  if (e == ".map") return "application/json";
+  return "application/octet-stream";
+}
+
+Response error_response(int status, const std::string& reason) {
+  Response r;
+  r.status = status;
+  r.reason = reason;
+  r.body = std::to_string(status) + " " + reason + "\n";
+  return r;
+}
+
+// Decodes %XX escapes; false on a malformed escape or an encoded NUL or slash.
+bool percent_decode(const std::string& in, std::string& out) {
+  out.clear();
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    if (in[i] != '%') {
+      out += in[i];
+      continue;
+    }
+    if (i + 2 >= in.size() || std::isxdigit(static_cast<unsigned char>(in[i + 1])) == 0 ||
+        std::isxdigit(static_cast<unsigned char>(in[i + 2])) == 0)
+      return false;
+    const char c = static_cast<char>(std::stoi(in.substr(i + 1, 2), nullptr, 16));
+    if (c == '\0' || c == '/') return false;
+    out += c;
+    i += 2;
+  }
+  return true;
+}
+
+// Maps a request to a file under `root` (or to the recording at /data/NAME when it is served
+// from its own place). Only GET and HEAD; no "..", no escaping the root through links.
+Response route(const std::string& request, const fs::path& root, const std::string& data_name, const fs::path& data_file) {
+  const std::size_t line_end = request.find("\r\n");
+  const std::string line = request.substr(0, line_end);
+  const std::size_t sp1 = line.find(' ');
+  const std::size_t sp2 = sp1 == std::string::npos ? std::string::npos : line.find(' ', sp1 + 1);
+  if (sp1 == std::string::npos || sp2 == std::string::npos || line.compare(sp2 + 1, 5, "HTTP/") != 0)
+    return error_response(400, "Bad Request");
+  const std::string method = line.substr(0, sp1);
+  std::string target = line.substr(sp1 + 1, sp2 - sp1 - 1);
+  if (method != "GET" && method != "HEAD") return error_response(405, "Method Not Allowed");
+  target = target.substr(0, target.find_first_of("?#"));
+  std::string path;
+  if (target.empty() || target[0] != '/' || !percent_decode(target, path)) return error_response(400, "Bad Request");
+  if (path == "/") path = "/index.html";
+  // Reject any ".." segment outright (also "\" is not a separator here, so it stays in the name).
+  for (std::size_t b = 1; b <= path.size();) {
+    const std::size_t e = std::min(path.find('/', b), path.size());
+    if (path.compare(b, e - b, "..") == 0 && e - b == 2) return error_response(403, "Forbidden");
+    b = e + 1;
+  }
+  fs::path file;
+  if (!data_file.empty() && path == "/data/" + data_name) {
+    file = data_file;
+  } else {
+    std::error_code ec;
+    const fs::path canonical_root = fs::canonical(root, ec);
+    if (ec) return error_response(500, "Internal Server Error");
+    file = fs::weakly_canonical(canonical_root / path.substr(1), ec);
+    if (ec) return error_response(404, "Not Found");
+    const auto [r_end, f_it] = std::mismatch(canonical_root.begin(), canonical_root.end(), file.begin(), file.end());
+    if (r_end != canonical_root.end()) return error_response(403, "Forbidden");
+  }
+  if (!fs::is_regular_file(file)) return error_response(404, "Not Found");
+  Response r;
+  r.file = file;
+  r.type = content_type(file);
+  r.head = method == "HEAD";
+  return r;
+}
+
+bool send_all(int fd, const char* data, std::size_t n) {
+  while (n > 0) {
+    const ssize_t k = ::send(fd, data, n, MSG_NOSIGNAL);
+    if (k < 0) {
+      if (errno == EINTR && g_stop == 0) continue;
+      return false;
+    }
+    data += k;
+    n -= static_cast<std::size_t>(k);
+  }
+  return true;
+}
+
+void serve_connection(int fd, const fs::path& root, const std::string& data_name, const fs::path& data_file) {
+  timeval tv{5, 0};  // a client that sends nothing does not hold the server
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+  std::string request;
+  char buf[4096];
+  while (request.find("\r\n\r\n") == std::string::npos && request.size() < 16384) {
+    const ssize_t k = ::recv(fd, buf, sizeof buf, 0);
+    if (k < 0 && errno == EINTR && g_stop == 0) continue;
+    if (k <= 0) return;
+    request.append(buf, static_cast<std::size_t>(k));
+  }
+  Response r = request.find("\r\n\r\n") == std::string::npos ? error_response(431, "Request Header Fields Too Large")
+                                                              : route(request, root, data_name, data_file);
+  std::uintmax_t length = r.body.size();
+  std::ifstream in;
+  if (!r.file.empty()) {
+    std::error_code ec;
+    length = fs::file_size(r.file, ec);
+    in.open(r.file, std::ios::binary);
+    if (ec || !in) {
+      r = error_response(500, "Internal Server Error");
+      length = r.body.size();
+    }
+  }
+  std::string header = "HTTP/1.0 " + std::to_string(r.status) + " " + r.reason + "\r\nContent-Type: " + r.type +
+                       "\r\nContent-Length: " + std::to_string(length) +
+                       "\r\nCache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\nConnection: close\r\n\r\n";
+  if (!send_all(fd, header.data(), header.size()) || r.head) return;
+  if (r.file.empty() || !in.is_open()) {
+    send_all(fd, r.body.data(), r.body.size());
+    return;
+  }
+  std::vector<char> chunk(1 << 16);
+  while (in && g_stop == 0) {
+    in.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto n = static_cast<std::size_t>(in.gcount());
+    if (n == 0 || !send_all(fd, chunk.data(), n)) return;
+  }
+}
+
+int serve(const fs::path& root, long port, const std::string& data_name, const fs::path& data_file) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (listener < 0) throw std::runtime_error(std::string("posemend view: socket: ") + std::strerror(errno));
+  const int one = 1;
+  ::setsockopt(listener, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);  // this machine only
+  if (::bind(listener, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0 || ::listen(listener, 32) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(listener);
+    throw std::runtime_error("posemend view: cannot listen on 127.0.0.1:" + std::to_string(port) + ": " + why +
+                             (errno == EADDRINUSE ? " (give another --port, or --port 0 for any free one)" : ""));
+  }
+  socklen_t len = sizeof addr;
+  ::getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &len);
+  const int bound = ntohs(addr.sin_port);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: poll and recv return on Ctrl-C
+  struct sigaction old_int {}, old_term {};
+  ::sigaction(SIGINT, &sa, &old_int);
+  ::sigaction(SIGTERM, &sa, &old_term);
+
+  const std::string base = "http://127.0.0.1:" + std::to_string(bound) + "/";
+  std::printf("serving %s on %s (this machine only; Ctrl-C stops)\n", root.string().c_str(), base.c_str());
+  std::printf("open %sindex.html?data=data/%s\n", base.c_str(), url_encode(data_name).c_str());
+  std::fflush(stdout);
+  while (g_stop == 0) {
+    pollfd p{listener, POLLIN, 0};
+    const int n = ::poll(&p, 1, 500);
+    if (n <= 0) continue;  // timeout, or EINTR from the signal
+    const int fd = ::accept(listener, nullptr, nullptr);
+    if (fd < 0) continue;
+    // One thread per connection: a browser opens several at once and may leave one idle (a
+    // preconnect), which must not hold up the others. The handlers share nothing but g_stop.
+    std::thread([fd, root, data_name, data_file] {
+      serve_connection(fd, root, data_name, data_file);
+      ::close(fd);
+    }).detach();
+  }
+  ::close(listener);
+  ::sigaction(SIGINT, &old_int, nullptr);
+  ::sigaction(SIGTERM, &old_term, nullptr);
+  std::printf("posemend view: stopped\n");
+  std::fflush(stdout);
+  return 0;
+}
+
+}  // namespace
+
+int run_view(int argc, char** argv) {
+  const Args a(argc, argv, {"--out", "--port"}, {"--no-serve"});
+  if (a.help()) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (a.positional().size() != 1)
+    throw UsageError(a.positional().empty() ? "no input, expected FILE.json (posemend denoise --format json)"
+                                            : "one FILE.json expected, got " + std::to_string(a.positional().size()) + " arguments");
+  const long port = a.get_int("--port", 8765);
+  if (port < 0 || port > 65535) throw UsageError("--port must be in [0, 65535] (0 = any free port)");
+  const bool serve_page = !a.has("--no-serve");
+  if (!serve_page && !a.has("--out")) throw UsageError("--no-serve writes the page folder only: give --out DIR");
+  if (!serve_page && a.has("--port")) throw UsageError("--port does not apply with --no-serve");
+
+  const std::string file = a.positional().front();
+  const std::string text = read_text_file(file);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError({file, 0, 0}, std::string("not JSON (") + e.what() + "); expected a posemend-viewer document (posemend denoise --format json)");
+  }
+  validate_viewer_json(doc, file);
+  const fs::path viewer = find_viewer();
+  std::string name = fs::path(file).filename().string();
+  if (fs::path(name).extension() != ".json") name += ".json";
+
+  if (a.has("--out")) {
+    const fs::path out = fs::absolute(a.get("--out"));
+    write_page(viewer, out, name, text);
+    std::printf("wrote the viewer page %s (%d frames, sequences %s)\n", out.string().c_str(), doc["frames"].get<int>(),
+                [&doc] {
+                  std::string s;
+                  for (const auto& [k, v] : doc["sequences"].items()) s += (s.empty() ? "" : ", ") + k;
+                  return s;
+                }().c_str());
+    if (!serve_page) {
+      std::string url = "file://";
+      for (const auto& part : out / "index.html")
+        if (part != "/") url += "/" + url_encode(part.string());
+      std::printf("open %s\n", url.c_str());
+      return 0;
+    }
+    return serve(out, port, name, {});
+  }
+  return serve(viewer, port, name, fs::absolute(file));
+}
+
+}  // namespace posemend::cli

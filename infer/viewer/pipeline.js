@@ -1,0 +1,694 @@
+// posemend's pose pipeline in JavaScript: a port of mocap/pipeline.cpp (encode/decode, feature
+// layout version 1), of the feature Savitzky-Golay filter of mocap/savgol.cpp and of
+// Denoiser::denoise (infer/denoiser.cpp), plus readers for the recordings the viewer takes
+// (posemend-viewer JSON, infer/pose_json.h; the paper's CSV, mocap/pose_csv.h) and for the
+// pipeline settings an exported ONNX model carries (infer/onnx_export.cpp).
+//
+// A plain ES module with no dependencies: the page (viewer.js) and the node tests
+// (tests/viewer/check_port.mjs) import the same file. The network itself is passed in as a
+// function, so the browser runs it with onnxruntime-web and the tests with either runtime.
+//
+// Layout (mocap/kinect17.h): 17 joints, waist first; a recording is
+//   { frames, fps, convention: 'native'|'unity',
+//     positions: Float64Array(frames * 17 * 3)  metres, [x, y, z] per joint,
+//     rotations: Float64Array(frames * 17 * 4)  unit quaternions [qx, qy, qz, qw] (aligned convention),
+//     confidence: Float32Array(frames * 17)     0 = occluded }
+// Quaternions in this file are [x, y, z, w] arrays; the arithmetic follows Eigen's.
+
+export const JOINT_COUNT = 17;
+export const FEATURE_JOINT_COUNT = 16;
+export const FEATURES_PER_JOINT = 7;
+export const FEATURE_COUNT = FEATURE_JOINT_COUNT * FEATURES_PER_JOINT; // 112
+export const FEATURE_LAYOUT_VERSION = 1;
+
+export const JOINT_NAMES = Object.freeze([
+  'waist', 'torso', 'collar', 'neck', 'head', 'left_shoulder', 'left_elbow', 'left_wrist',
+  'right_shoulder', 'right_elbow', 'right_wrist', 'left_hip', 'left_knee', 'left_ankle',
+  'right_hip', 'right_knee', 'right_ankle',
+]);
+export const JOINT_PARENTS = Object.freeze([-1, 0, 1, 2, 3, 2, 5, 6, 2, 8, 9, 0, 11, 12, 0, 14, 15]);
+
+// ---------------------------------------------------------------------------------------------
+// Quaternion and vector helpers (Eigen's formulas).
+
+const IDENTITY = Object.freeze([0, 0, 0, 1]);
+
+export function qmul(a, b) {
+  return [
+    a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+    a[3] * b[1] + a[1] * b[3] + a[2] * b[0] - a[0] * b[2],
+    a[3] * b[2] + a[2] * b[3] + a[0] * b[1] - a[1] * b[0],
+    a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
+  ];
+}
+
+export function qconj(q) {
+  return [-q[0], -q[1], -q[2], q[3]];
+}
+
+// Eigen's normalized(): a zero quaternion stays zero.
+export function qnormalize(q) {
+  const n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+  if (!(n2 > 0)) return [q[0], q[1], q[2], q[3]];
+  const n = Math.sqrt(n2);
+  return [q[0] / n, q[1] / n, q[2] / n, q[3] / n];
+}
+
+// The same rotation on the qw >= 0 hemisphere.
+export function positiveHemisphere(q) {
+  return q[3] < 0 ? [-q[0], -q[1], -q[2], -q[3]] : q;
+}
+
+// q * v for a unit quaternion (Eigen's _transformVector).
+export function qrotate(q, v) {
+  let ux = q[1] * v[2] - q[2] * v[1];
+  let uy = q[2] * v[0] - q[0] * v[2];
+  let uz = q[0] * v[1] - q[1] * v[0];
+  ux += ux; uy += uy; uz += uz;
+  return [
+    v[0] + q[3] * ux + (q[1] * uz - q[2] * uy),
+    v[1] + q[3] * uy + (q[2] * ux - q[0] * uz),
+    v[2] + q[3] * uz + (q[0] * uy - q[1] * ux),
+  ];
+}
+
+// The yaw part of a rotation: the rotation about +y turning +z onto the horizontal projection
+// of q * +z (identity when that projection vanishes). mocap/pipeline.cpp heading_of.
+export function headingOf(q) {
+  const f = qrotate(q, [0, 0, 1]);
+  const h = Math.hypot(f[0], f[2]);
+  if (h < 1e-9) return [0, 0, 0, 1];
+  const half = 0.5 * Math.atan2(f[0], f[2]);
+  return [0, Math.sin(half), 0, Math.cos(half)];
+}
+
+// The x mirror between the native frame and Unity's (mocap/geometry.h mirror_x): a mirrored copy.
+export function mirrorRecording(rec) {
+  const out = { ...rec, positions: Float64Array.from(rec.positions), rotations: Float64Array.from(rec.rotations) };
+  for (let i = 0; i < out.positions.length; i += 3) out.positions[i] = -out.positions[i];
+  for (let i = 0; i < out.rotations.length; i += 4) {
+    out.rotations[i + 1] = -out.rotations[i + 1];
+    out.rotations[i + 2] = -out.rotations[i + 2];
+  }
+  out.convention = rec.convention === 'unity' ? 'native' : 'unity';
+  return out;
+}
+
+function pos(rec, f, j) {
+  const i = (f * JOINT_COUNT + j) * 3;
+  return [rec.positions[i], rec.positions[i + 1], rec.positions[i + 2]];
+}
+
+function rot(rec, f, j) {
+  const i = (f * JOINT_COUNT + j) * 4;
+  return [rec.rotations[i], rec.rotations[i + 1], rec.rotations[i + 2], rec.rotations[i + 3]];
+}
+
+function conf(rec, f, j) {
+  return rec.confidence[f * JOINT_COUNT + j];
+}
+
+// ---------------------------------------------------------------------------------------------
+// Encode / decode (mocap/pipeline.h).
+
+// Mean of the 16 bone lengths of frame f over bones whose two joints are tracked; 0 if none is.
+export function meanBoneLength(rec, f) {
+  let sum = 0;
+  let n = 0;
+  for (let j = 1; j < JOINT_COUNT; ++j) {
+    const p = JOINT_PARENTS[j];
+    if (conf(rec, f, j) <= 0 || conf(rec, f, p) <= 0) continue;
+    const a = pos(rec, f, j);
+    const b = pos(rec, f, p);
+    sum += Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    ++n;
+  }
+  return n === 0 ? 0 : sum / n;
+}
+
+// One frame: positions (17 [x,y,z]), rotations (17 quaternions), confidence (17 numbers).
+// Writes 112 floats into out (a Float32Array view) and returns { occluded, transform }.
+export function encodeFrame(positions, rotations, confidence, scale, alignment, out) {
+  const waistPosition = positions[0];
+  const waist = qnormalize(rotations[0]);
+  const waistRotation = alignment === 'full' ? waist : headingOf(waist);
+  const transform = {
+    waistPosition,
+    waistRotation,
+    waistResidual: positiveHemisphere(qmul(qconj(waistRotation), waist)),
+    scale,
+  };
+  const inverse = qconj(waistRotation);
+  const invScale = scale > 0 ? 1 / scale : 0;
+  let occluded = 0;
+  for (let j = 1; j < JOINT_COUNT; ++j) {
+    const o = (j - 1) * FEATURES_PER_JOINT;
+    if (confidence[j] <= 0) {
+      occluded |= 1 << (j - 1);
+      continue;
+    }
+    const d = positions[j];
+    const local = qrotate(inverse, [d[0] - waistPosition[0], d[1] - waistPosition[1], d[2] - waistPosition[2]]);
+    const q = positiveHemisphere(qnormalize(qmul(inverse, rotations[j])));
+    out[o] = local[0] * invScale;
+    out[o + 1] = local[1] * invScale;
+    out[o + 2] = local[2] * invScale;
+    out[o + 3] = q[0];
+    out[o + 4] = q[1];
+    out[o + 5] = q[2];
+    out[o + 6] = q[3];
+  }
+  // The occlusion encoding, after the fact so that it also covers parents encoded earlier.
+  for (let j = 1; j < JOINT_COUNT; ++j) {
+    if ((occluded & (1 << (j - 1))) === 0) continue;
+    const o = (j - 1) * FEATURES_PER_JOINT;
+    out.fill(0, o, o + 6);
+    out[o + 6] = 1;
+    const p = JOINT_PARENTS[j];
+    if (p > 0) {
+      const po = (p - 1) * FEATURES_PER_JOINT;
+      out.fill(0, po + 3, po + 6);
+      out[po + 6] = 1;
+    }
+  }
+  return { occluded, transform };
+}
+
+// 112 features (array-like) and their frame's transform -> 17 positions and rotations.
+export function decodeFrame(features, t) {
+  const positions = [t.waistPosition.slice()];
+  const rotations = [positiveHemisphere(qnormalize(qmul(t.waistRotation, t.waistResidual)))];
+  for (let j = 1; j < JOINT_COUNT; ++j) {
+    const o = (j - 1) * FEATURES_PER_JOINT;
+    const p = qrotate(t.waistRotation, [features[o] * t.scale, features[o + 1] * t.scale, features[o + 2] * t.scale]);
+    positions.push([t.waistPosition[0] + p[0], t.waistPosition[1] + p[1], t.waistPosition[2] + p[2]]);
+    let q = [features[o + 3], features[o + 4], features[o + 5], features[o + 6]];
+    const n = Math.hypot(q[0], q[1], q[2], q[3]);
+    q = n > 1e-12 ? [q[0] / n, q[1] / n, q[2] / n, q[3] / n] : [0, 0, 0, 1];
+    rotations.push(positiveHemisphere(qnormalize(qmul(t.waistRotation, q))));
+  }
+  return { positions, rotations };
+}
+
+// The running median of the per-frame mean bone length (StreamEncoder), kept as a sorted list.
+class RunningMedian {
+  constructor() {
+    this.sorted = [];
+  }
+  push(v) {
+    let lo = 0;
+    let hi = this.sorted.length;
+    while (lo < hi) {
+      const mid = (lo + hi) >> 1;
+      if (this.sorted[mid] <= v) lo = mid + 1;
+      else hi = mid;
+    }
+    this.sorted.splice(lo, 0, v);
+  }
+  value() {
+    const n = this.sorted.length;
+    if (n === 0) return 0;
+    return n % 2 === 1 ? this.sorted[(n - 1) >> 1] : 0.5 * (this.sorted[n / 2 - 1] + this.sorted[n / 2]);
+  }
+}
+
+function frameArrays(rec, f) {
+  const positions = [];
+  const rotations = [];
+  const confidence = [];
+  for (let j = 0; j < JOINT_COUNT; ++j) {
+    positions.push(pos(rec, f, j));
+    rotations.push(rot(rec, f, j));
+    confidence.push(conf(rec, f, j));
+  }
+  return { positions, rotations, confidence };
+}
+
+// A whole recording (native convention) -> { frames, features: Float32Array(frames * 112),
+// transforms, occluded: Uint16Array }. settings: { alignment: 'full'|'heading',
+// scale: 'first-frame'|'running-median' } (mocap/pipeline.cpp encode_sequence).
+export function encodeSequence(rec, settings) {
+  const alignment = settings.alignment === 'heading' ? 'heading' : 'full';
+  const frames = rec.frames;
+  const features = new Float32Array(frames * FEATURE_COUNT);
+  const transforms = new Array(frames);
+  const occluded = new Uint16Array(frames);
+  const row = (f) => features.subarray(f * FEATURE_COUNT, (f + 1) * FEATURE_COUNT);
+  if (settings.scale === 'running-median') {
+    // StreamEncoder::push, frame by frame.
+    const median = new RunningMedian();
+    let last = null;
+    for (let f = 0; f < frames; ++f) {
+      const a = frameArrays(rec, f);
+      let sum = 0;
+      let n = 0;
+      for (let j = 1; j < JOINT_COUNT; ++j) {
+        const p = JOINT_PARENTS[j];
+        if (a.confidence[j] <= 0 || a.confidence[p] <= 0) continue;
+        const u = a.positions[j];
+        const v = a.positions[p];
+        sum += Math.hypot(u[0] - v[0], u[1] - v[1], u[2] - v[2]);
+        ++n;
+      }
+      if (n > 0) median.push(sum / n);
+      if (a.confidence[0] <= 0 && last !== null) {
+        // No waist this frame: encode against the last known waist.
+        a.positions[0] = last.waistPosition;
+        a.rotations[0] = qmul(last.waistRotation, last.waistResidual);
+      }
+      const r = encodeFrame(a.positions, a.rotations, a.confidence, median.value(), alignment, row(f));
+      occluded[f] = r.occluded;
+      transforms[f] = r.transform;
+      last = r.transform;
+    }
+    return { frames, features, transforms, occluded };
+  }
+  // The paper: the first frame's mean bone length (the first frame with a tracked bone).
+  let scale = 0;
+  for (let f = 0; f < frames && scale <= 0; ++f) scale = meanBoneLength(rec, f);
+  for (let f = 0; f < frames; ++f) {
+    const a = frameArrays(rec, f);
+    const r = encodeFrame(a.positions, a.rotations, a.confidence, scale, alignment, row(f));
+    occluded[f] = r.occluded;
+    transforms[f] = r.transform;
+  }
+  return { frames, features, transforms, occluded };
+}
+
+// Features (frames x 112) with the encoding's transforms -> a recording (native, confidence 1).
+export function decodeSequence(enc, features, fps) {
+  if (features.length !== enc.frames * FEATURE_COUNT) throw new Error('decodeSequence: features do not match the sequence');
+  const out = {
+    frames: enc.frames,
+    fps,
+    convention: 'native',
+    positions: new Float64Array(enc.frames * JOINT_COUNT * 3),
+    rotations: new Float64Array(enc.frames * JOINT_COUNT * 4),
+    confidence: new Float32Array(enc.frames * JOINT_COUNT).fill(1),
+  };
+  for (let f = 0; f < enc.frames; ++f) {
+    const d = decodeFrame(features.subarray(f * FEATURE_COUNT, (f + 1) * FEATURE_COUNT), enc.transforms[f]);
+    for (let j = 0; j < JOINT_COUNT; ++j) {
+      out.positions.set(d.positions[j], (f * JOINT_COUNT + j) * 3);
+      out.rotations.set(d.rotations[j], (f * JOINT_COUNT + j) * 4);
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Savitzky-Golay on features (mocap/savgol.h).
+
+export function validateSavgol(window, order) {
+  if (!Number.isInteger(window) || window < 3 || window % 2 === 0)
+    throw new Error(`Savitzky-Golay: window length must be odd and >= 3, got ${window}`);
+  if (!Number.isInteger(order) || order < 0 || order >= window)
+    throw new Error(`Savitzky-Golay: polynomial order must be in [0, window - 1] = [0, ${window - 1}], got ${order}`);
+}
+
+function chebyshevRow(x, p) {
+  const row = new Array(p);
+  row[0] = 1;
+  if (p > 1) row[1] = x;
+  for (let j = 2; j < p; ++j) row[j] = 2 * x * row[j - 1] - row[j - 2];
+  return row;
+}
+
+// Weights w such that sum_k w[k] y[k] is the value at `evalPosition` of the least-squares
+// polynomial of `order` through y[0 .. samples-1]. The same Chebyshev basis on [-1, 1] as the
+// native code; solved through the normal equations (well conditioned in that basis).
+export function savgolWeights(samples, order, evalPosition) {
+  if (samples < 1 || order < 0 || order >= samples)
+    throw new Error(`Savitzky-Golay weights: need 0 <= order < samples, got order ${order} for ${samples} samples`);
+  const p = order + 1;
+  const centre = 0.5 * (samples - 1);
+  const scale = Math.max(centre, 1);
+  const v = [];
+  for (let k = 0; k < samples; ++k) v.push(chebyshevRow((k - centre) / scale, p));
+  const at = chebyshevRow((evalPosition - centre) / scale, p);
+  // z = (V^T V)^-1 at, Gaussian elimination with partial pivoting; w = V z.
+  const a = [];
+  for (let i = 0; i < p; ++i) {
+    const r = new Array(p + 1).fill(0);
+    for (let j = 0; j < p; ++j) for (let k = 0; k < samples; ++k) r[j] += v[k][i] * v[k][j];
+    r[p] = at[i];
+    a.push(r);
+  }
+  for (let c = 0; c < p; ++c) {
+    let best = c;
+    for (let r = c + 1; r < p; ++r) if (Math.abs(a[r][c]) > Math.abs(a[best][c])) best = r;
+    [a[c], a[best]] = [a[best], a[c]];
+    for (let r = c + 1; r < p; ++r) {
+      const m = a[r][c] / a[c][c];
+      for (let k = c; k <= p; ++k) a[r][k] -= m * a[c][k];
+    }
+  }
+  const z = new Array(p).fill(0);
+  for (let r = p - 1; r >= 0; --r) {
+    let s = a[r][p];
+    for (let k = r + 1; k < p; ++k) s -= a[r][k] * z[k];
+    z[r] = s / a[r][r];
+  }
+  return v.map((row) => row.reduce((s, x, j) => s + x * z[j], 0));
+}
+
+function dot(w, src, first, stride, channel) {
+  let acc = 0;
+  for (let k = 0; k < w.length; ++k) acc += w[k] * src[(first + k) * stride + channel];
+  return acc;
+}
+
+// Filters `channels` interleaved channels of src (Float64Array, frames x channels) into dst.
+// mode: 'centered' (scipy's mode='interp') | 'causal'.
+export function savgolFilterChannels(src, dst, channels, window, order, mode) {
+  validateSavgol(window, order);
+  const n = src.length / channels;
+  const m = window;
+  const h = (m - 1) / 2;
+  const at = [];
+  for (let j = 0; j < m; ++j) at.push(savgolWeights(m, order, j));
+  for (let ch = 0; ch < channels; ++ch) {
+    if (n === 0) break;
+    if (mode === 'causal') {
+      for (let i = 0; i < n; ++i) {
+        if (i + 1 < m) dst[i * channels + ch] = dot(savgolWeights(i + 1, Math.min(order, i), i), src, 0, channels, ch);
+        else dst[i * channels + ch] = dot(at[m - 1], src, i + 1 - m, channels, ch);
+      }
+      continue;
+    }
+    if (n < m) {
+      const ord = Math.min(order, n - 1);
+      for (let i = 0; i < n; ++i) dst[i * channels + ch] = dot(savgolWeights(n, ord, i), src, 0, channels, ch);
+      continue;
+    }
+    for (let i = 0; i < h; ++i) dst[i * channels + ch] = dot(at[i], src, 0, channels, ch);
+    for (let i = h; i + h < n; ++i) dst[i * channels + ch] = dot(at[h], src, i - h, channels, ch);
+    for (let i = n - h; i < n; ++i) dst[i * channels + ch] = dot(at[i - (n - m)], src, n - m, channels, ch);
+  }
+}
+
+// savgol_filter_features: quaternion tracks made sign-continuous first, renormalised and put
+// back on qw >= 0 after. Returns a new Float32Array.
+export function savgolFilterFeatures(features, window, order, mode = 'centered') {
+  const frames = features.length / FEATURE_COUNT;
+  if (!Number.isInteger(frames)) throw new Error('Savitzky-Golay features: a multiple of 112 values expected');
+  const src = Float64Array.from(features);
+  const prev = new Float64Array(FEATURE_JOINT_COUNT * 4);
+  for (let f = 0; f < frames; ++f) {
+    for (let j = 0; j < FEATURE_JOINT_COUNT; ++j) {
+      const o = f * FEATURE_COUNT + j * FEATURES_PER_JOINT + 3;
+      if (f > 0) {
+        let d = 0;
+        for (let k = 0; k < 4; ++k) d += src[o + k] * prev[j * 4 + k];
+        if (d < 0) for (let k = 0; k < 4; ++k) src[o + k] = -src[o + k];
+      }
+      for (let k = 0; k < 4; ++k) prev[j * 4 + k] = src[o + k];
+    }
+  }
+  const dst = new Float64Array(src.length);
+  savgolFilterChannels(src, dst, FEATURE_COUNT, window, order, mode);
+  const out = new Float32Array(src.length);
+  for (let f = 0; f < frames; ++f) {
+    for (let j = 0; j < FEATURE_JOINT_COUNT; ++j) {
+      const o = f * FEATURE_COUNT + j * FEATURES_PER_JOINT;
+      for (let k = 0; k < 3; ++k) out[o + k] = dst[o + k];
+      let q = [dst[o + 3], dst[o + 4], dst[o + 5], dst[o + 6]];
+      const norm = Math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      if (norm < 1e-9) q = [0, 0, 0, 1];
+      else {
+        const s = (q[3] < 0 ? -1 : 1) / norm;
+        q = q.map((x) => x * s);
+      }
+      for (let k = 0; k < 4; ++k) out[o + 3 + k] = q[k];
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The whole denoiser (infer/denoiser.cpp Denoiser::denoise).
+
+// filter: { kind: 'none'|'sg'|'sg-causal', window = 7, order = 2 }.
+// runNetwork(rows: Float32Array(n * 112), n) -> Promise<Float32Array(n * 112)>.
+// The recording may be in either convention; the result is in the recording's convention.
+export async function denoiseRecording(rec, settings, runNetwork, filter = { kind: 'none' }) {
+  const native = rec.convention === 'unity' ? mirrorRecording(rec) : rec;
+  const enc = encodeSequence(native, settings);
+  let out = await runNetwork(enc.features, enc.frames);
+  if (!(out instanceof Float32Array) || out.length !== enc.features.length)
+    throw new Error(`the network returned ${out?.length} values for ${enc.frames} rows of 112`);
+  const kind = filter.kind ?? 'none';
+  if (kind === 'sg' || kind === 'sg-causal')
+    out = savgolFilterFeatures(out, filter.window ?? 7, filter.order ?? 2, kind === 'sg' ? 'centered' : 'causal');
+  else if (kind !== 'none') throw new Error(`filter '${kind}', expected none, sg or sg-causal`);
+  const result = decodeSequence(enc, out, rec.fps);
+  return rec.convention === 'unity' ? mirrorRecording(result) : result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inputs: the viewer JSON, the paper's CSV, the ONNX model's metadata.
+
+function fail(name, path, what) {
+  throw new Error(`${name}: ${path}: ${what}`);
+}
+
+function isFiniteNumber(x) {
+  return typeof x === 'number' && Number.isFinite(x);
+}
+
+// Checks a parsed posemend-viewer document (infer/pose_json.h); throws naming the JSON path.
+export function validateViewerJson(doc, name = 'recording') {
+  if (doc === null || typeof doc !== 'object' || Array.isArray(doc)) fail(name, '/', 'expected a JSON object');
+  if (doc.format !== 'posemend-viewer') fail(name, '/format', `expected "posemend-viewer", got ${JSON.stringify(doc.format)}`);
+  if (doc.format_version !== undefined && doc.format_version !== 1)
+    fail(name, '/format_version', `version ${JSON.stringify(doc.format_version)} is not supported (supported: 1)`);
+  if (!(isFiniteNumber(doc.fps) && doc.fps > 0)) fail(name, '/fps', 'expected a positive number');
+  if (!(Number.isInteger(doc.frames) && doc.frames >= 1)) fail(name, '/frames', 'expected a positive integer');
+  if (doc.convention !== undefined && doc.convention !== 'native' && doc.convention !== 'unity')
+    fail(name, '/convention', `expected "native" or "unity", got ${JSON.stringify(doc.convention)}`);
+  if (!doc.sequences || typeof doc.sequences !== 'object') fail(name, '/sequences', 'expected an object');
+  if (!doc.sequences.output) fail(name, '/sequences/output', 'missing');
+  for (const key of Object.keys(doc.sequences)) {
+    if (!['output', 'input', 'ground_truth'].includes(key)) fail(name, `/sequences/${key}`, 'unknown sequence (expected output, input, ground_truth)');
+    const seq = doc.sequences[key];
+    if (!Array.isArray(seq) || seq.length !== doc.frames) fail(name, `/sequences/${key}`, `expected ${doc.frames} frames`);
+    for (let f = 0; f < seq.length; ++f) {
+      const fr = seq[f];
+      for (const [field, width] of [['positions', 3], ['rotations', 4]]) {
+        const v = fr?.[field];
+        if (!Array.isArray(v) || v.length !== JOINT_COUNT) fail(name, `/sequences/${key}/${f}/${field}`, `expected ${JOINT_COUNT} joints`);
+        for (let j = 0; j < JOINT_COUNT; ++j)
+          if (!Array.isArray(v[j]) || v[j].length !== width || !v[j].every(isFiniteNumber))
+            fail(name, `/sequences/${key}/${f}/${field}/${j}`, `expected ${width} numbers`);
+      }
+    }
+  }
+  if (doc.occluded !== undefined) {
+    if (!Array.isArray(doc.occluded) || doc.occluded.length !== doc.frames) fail(name, '/occluded', `expected ${doc.frames} lists`);
+    doc.occluded.forEach((list, f) => {
+      if (!Array.isArray(list) || !list.every((j) => Number.isInteger(j) && j >= 0 && j < JOINT_COUNT))
+        fail(name, `/occluded/${f}`, 'expected a list of joint indices 0..16');
+    });
+  }
+  return doc;
+}
+
+// One sequence of a (validated) viewer document as a recording; `occluded` (the document's
+// list) sets confidence 0, else 1.
+export function recordingFromViewer(doc, key, withOcclusions = true) {
+  const seq = doc.sequences[key];
+  const frames = doc.frames;
+  const rec = {
+    frames,
+    fps: doc.fps,
+    convention: doc.convention === 'unity' ? 'unity' : 'native',
+    positions: new Float64Array(frames * JOINT_COUNT * 3),
+    rotations: new Float64Array(frames * JOINT_COUNT * 4),
+    confidence: new Float32Array(frames * JOINT_COUNT).fill(1),
+  };
+  for (let f = 0; f < frames; ++f) {
+    for (let j = 0; j < JOINT_COUNT; ++j) {
+      rec.positions.set(seq[f].positions[j], (f * JOINT_COUNT + j) * 3);
+      rec.rotations.set(seq[f].rotations[j], (f * JOINT_COUNT + j) * 4);
+    }
+    if (withOcclusions && doc.occluded) for (const j of doc.occluded[f]) rec.confidence[f * JOINT_COUNT + j] = 0;
+  }
+  return rec;
+}
+
+// The recording a viewer document holds for denoising: its input, or its output without one.
+export function recordingToDenoise(doc) {
+  return recordingFromViewer(doc, doc.sequences.input ? 'input' : 'output', true);
+}
+
+// A recording as a viewer sequence (frames of positions and rotations), rounded like the native
+// writer (1e-6).
+export function recordingToViewerFrames(rec) {
+  const r6 = (v) => Math.round(v * 1e6) / 1e6;
+  const frames = [];
+  for (let f = 0; f < rec.frames; ++f) {
+    const positions = [];
+    const rotations = [];
+    for (let j = 0; j < JOINT_COUNT; ++j) {
+      const i = f * JOINT_COUNT + j;
+      positions.push([0, 1, 2].map((k) => r6(rec.positions[i * 3 + k])));
+      rotations.push([0, 1, 2, 3].map((k) => r6(rec.rotations[i * 4 + k])));
+    }
+    frames.push({ positions, rotations });
+  }
+  return frames;
+}
+
+// The paper's CSV (mocap/pose_csv.h): optional `# posemend kinect17 csv v1 convention=C fps=F`,
+// the header, then frame,joint,x,y,z,qx,qy,qz,qw,confidence rows. Errors: `NAME:LINE: ...`.
+export function parsePaperCsv(text, name = 'recording.csv') {
+  const lines = text.split(/\r?\n/);
+  let li = 0;
+  let convention = 'native';
+  let fps = 30;
+  const at = (n, what) => {
+    throw new Error(`${name}:${n}: error: ${what}`);
+  };
+  if (lines[0]?.startsWith('#')) {
+    const c = lines[0];
+    const cm = c.match(/convention=(\S+)/);
+    if (cm) {
+      if (cm[1] !== 'native' && cm[1] !== 'unity') at(1, `convention '${cm[1]}', expected native or unity`);
+      convention = cm[1];
+    }
+    const fm = c.match(/fps=(\S+)/);
+    if (fm) {
+      fps = Number(fm[1]);
+      if (!(fps > 0)) at(1, 'fps in the comment line is not a positive number');
+    }
+    li = 1;
+  }
+  const header = 'frame,joint,x,y,z,qx,qy,qz,qw,confidence';
+  if ((lines[li] ?? '').trim() !== header) at(li + 1, `header '${lines[li] ?? ''}', expected '${header}'`);
+  const rows = [];
+  for (let i = li + 1; i < lines.length; ++i) {
+    const line = lines[i].trim();
+    if (line === '') continue;
+    const fields = line.split(',');
+    if (fields.length !== 10) at(i + 1, `row has ${fields.length} fields, expected 10 (${header})`);
+    const frame = Number(fields[0]);
+    const j = JOINT_NAMES.indexOf(fields[1]);
+    if (!Number.isInteger(frame) || frame < 0) at(i + 1, `frame '${fields[0]}' is not a frame number`);
+    if (j < 0) at(i + 1, `unknown joint '${fields[1]}'`);
+    const v = fields.slice(2).map(Number);
+    v.forEach((x, k) => {
+      if (!Number.isFinite(x) || fields[k + 2].trim() === '') at(i + 1, `${header.split(',')[k + 2]} '${fields[k + 2]}' is not a number`);
+    });
+    if (v[7] < 0 || v[7] > 1) at(i + 1, `confidence ${fields[9]}, expected a value in [0, 1]`);
+    rows.push({ line: i + 1, frame, j, v });
+  }
+  if (rows.length === 0) at(lines.length, 'no rows, expected at least one frame');
+  const frames = rows[rows.length - 1].frame + 1;
+  const rec = {
+    frames,
+    fps,
+    convention,
+    positions: new Float64Array(frames * JOINT_COUNT * 3),
+    rotations: new Float64Array(frames * JOINT_COUNT * 4),
+    confidence: new Float32Array(frames * JOINT_COUNT),
+  };
+  const seen = new Uint8Array(frames * JOINT_COUNT);
+  let expected = 0;
+  for (const r of rows) {
+    if (r.frame !== expected && r.frame !== expected - 1) at(r.line, `frame ${r.frame}, expected ${expected - 1} or ${expected} (consecutive from 0)`);
+    if (r.frame === expected) ++expected;
+    const i = r.frame * JOINT_COUNT + r.j;
+    if (seen[i]) at(r.line, `joint '${JOINT_NAMES[r.j]}' twice in frame ${r.frame}`);
+    seen[i] = 1;
+    const q = [r.v[3], r.v[4], r.v[5], r.v[6]];
+    const n = Math.hypot(...q);
+    if (r.v[7] > 0 && Math.abs(n - 1) > 1e-3) at(r.line, `rotation of '${JOINT_NAMES[r.j]}' has norm ${n}, expected a unit quaternion`);
+    rec.positions.set(r.v.slice(0, 3), i * 3);
+    rec.rotations.set(n > 0 ? q.map((x) => x / n) : [0, 0, 0, 1], i * 4);
+    rec.confidence[i] = r.v[7];
+  }
+  for (let f = 0; f < frames; ++f)
+    for (let j = 0; j < JOINT_COUNT; ++j)
+      if (!seen[f * JOINT_COUNT + j]) at(lines.length, `frame ${f} has no row for joint '${JOINT_NAMES[j]}'`);
+  return rec;
+}
+
+// A recording as a viewer document (its sequence shown as "input", occlusions listed), for a
+// CSV dropped on the page.
+export function viewerDocFromRecording(rec) {
+  const frames = recordingToViewerFrames(rec);
+  const occluded = [];
+  for (let f = 0; f < rec.frames; ++f) {
+    const list = [];
+    for (let j = 0; j < JOINT_COUNT; ++j) if (rec.confidence[f * JOINT_COUNT + j] <= 0) list.push(j);
+    occluded.push(list);
+  }
+  return {
+    format: 'posemend-viewer', format_version: 1, convention: rec.convention, units: 'metres', fps: rec.fps, frames: rec.frames,
+    joint_names: [...JOINT_NAMES], parents: [...JOINT_PARENTS], sequences: { output: frames, input: frames }, occluded,
+  };
+}
+
+// The metadata_props of an ONNX ModelProto (field 14: StringStringEntryProto key = 1,
+// value = 2), read with a minimal protobuf reader. bytes: Uint8Array. Returns { key: value }.
+export function readOnnxMetadata(bytes) {
+  const text = new TextDecoder();
+  function varint(state) {
+    let v = 0;
+    let mul = 1;
+    for (;;) {
+      if (state.at >= state.end) throw new Error('ONNX: truncated varint');
+      const c = bytes[state.at++];
+      v += (c & 0x7f) * mul;
+      if ((c & 0x80) === 0) return v;
+      mul *= 128;
+      if (mul > 2 ** 63) throw new Error('ONNX: varint too long');
+    }
+  }
+  function fields(begin, end, visit) {
+    const s = { at: begin, end };
+    while (s.at < end) {
+      const key = varint(s);
+      const number = Math.floor(key / 8);
+      const wire = key % 8;
+      if (wire === 0) varint(s);
+      else if (wire === 1) s.at += 8;
+      else if (wire === 5) s.at += 4;
+      else if (wire === 2) {
+        const n = varint(s);
+        if (s.at + n > end) throw new Error('ONNX: truncated field');
+        visit(number, s.at, s.at + n);
+        s.at += n;
+      } else throw new Error(`ONNX: unsupported wire type ${wire} (not an ONNX model?)`);
+      if (s.at > end) throw new Error('ONNX: truncated field');
+    }
+  }
+  const props = {};
+  fields(0, bytes.length, (number, b, e) => {
+    if (number !== 14) return;
+    let key = '';
+    let value = '';
+    fields(b, e, (n, bb, ee) => {
+      if (n === 1) key = text.decode(bytes.subarray(bb, ee));
+      if (n === 2) value = text.decode(bytes.subarray(bb, ee));
+    });
+    props[key] = value;
+  });
+  return props;
+}
+
+// The pipeline settings from the metadata of a posemend ONNX export; throws if the model was
+// not made for this feature layout.
+export function settingsFromMetadata(meta, name = 'model.onnx') {
+  if (meta.feature_layout_version !== undefined && meta.feature_layout_version !== String(FEATURE_LAYOUT_VERSION))
+    throw new Error(`${name}: feature layout version ${meta.feature_layout_version}; this viewer reads version ${FEATURE_LAYOUT_VERSION}`);
+  if (meta.joint_order !== undefined && meta.joint_order !== JOINT_NAMES.join(','))
+    throw new Error(`${name}: joint order '${meta.joint_order}' is not Kinect17's`);
+  if (meta.skeleton !== undefined && meta.skeleton !== 'kinect17') throw new Error(`${name}: skeleton '${meta.skeleton}', expected kinect17`);
+  const alignment = meta.alignment ?? 'full';
+  const scale = meta.scale ?? 'first-frame';
+  if (alignment !== 'full' && alignment !== 'heading') throw new Error(`${name}: alignment '${alignment}', expected full or heading`);
+  if (scale !== 'first-frame' && scale !== 'running-median')
+    throw new Error(`${name}: scale '${scale}', expected first-frame or running-median`);
+  return { alignment, scale, fps: meta.fps !== undefined ? Number(meta.fps) : 30 };
+}

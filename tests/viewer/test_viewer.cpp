@@ -1,0 +1,317 @@
+// The browser viewer (infer/viewer) and `posemend view`:
+//  - view: bad input is refused naming the file and the JSON path; --no-serve writes a page folder;
+//  - the JavaScript pipeline port (infer/viewer/pipeline.js) with onnxruntime-web against the
+//    native `posemend denoise` on real recordings (CMU with the noise model, MSR Action3D), within
+//    1e-4 on positions and rotations, and its encoding against mocap/pipeline.h (check_port.mjs);
+//  - the page in Debian's chromium through playwright-core on a page served by `posemend view`:
+//    three skeletons drawn, playing advances the frame counter, in-browser denoising equals the
+//    native output; a screenshot in the build folder (browser_test.mjs).
+// The model is built, not trained: an exact identity network (relu(x) - relu(-x)) with every
+// weight and bias perturbed, z-scores fitted on the recording's features, so that every
+// parameter shapes the output while the output stays a skeleton. Tests skip, naming what is
+// missing, without ../shared, node, the npm packages (scripts/setup_viewer.sh) or chromium.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include "infer/model_file.h"
+#include "mocap/kinect17.h"
+#include "mocap/motion_source.h"
+#include "mocap/noise.h"
+#include "mocap/pipeline.h"
+#include "mocap/pose_csv.h"
+#include "mocap/text.h"
+#include "support/test_support.h"
+#include "support/walking_figure.h"
+
+namespace posemend {
+namespace {
+
+namespace fs = std::filesystem;
+using test::posemend_binary;
+using test::run_command;
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+std::string viewer_src() { return test::source_dir() + "/infer/viewer"; }
+std::string viewer_build() { return POSEMEND_VIEWER_BUILD_DIR; }
+
+// The perturbed identity network described above, written to `path`.
+void write_model(const std::string& path, const PoseSequence& fit, const std::string& scale) {
+  nn::ModelSpec spec;
+  spec.kind = nn::ModelKind::resnet;
+  spec.width = 2 * kFeatureCount;
+  spec.blocks = 1;
+  spec.layers_per_block = 1;
+  spec.seed = 11;
+  nn::Model model = nn::build_model(spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(5);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);  // no constant feature
+  nn::fit_zscore(model, x, x);
+  const Eigen::VectorXf residual_weights = model.params;  // He-initialised; the residual block keeps a share
+  model.params.setZero();
+  auto& first = std::get<nn::Dense>(model.layers[1]);
+  auto& last = std::get<nn::Dense>(model.layers[3]);
+  auto w1 = nn::weight_map(first, model.params.data());
+  auto w3 = nn::weight_map(last, model.params.data());
+  for (Eigen::Index i = 0; i < kFeatureCount; ++i) {
+    w1(i, i) = 1.0f;
+    w1(i + kFeatureCount, i) = -1.0f;
+    w3(i, i) = 1.0f;
+    w3(i, i + kFeatureCount) = -1.0f;
+  }
+  std::normal_distribution<float> perturb(0.0f, 0.01f);
+  for (Eigen::Index i = 0; i < model.params.size(); ++i) model.params[i] += perturb(rng) + 0.05f * residual_weights[i];
+  ModelFile m;
+  m.spec = spec;
+  m.model = std::move(model);
+  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", scale}, {"fps", 30.0}};
+  m.training = {{"note", "viewer test model: perturbed identity, not trained"}};
+  save_model(path, m);
+}
+
+// The input of a viewer JSON as a native-convention sequence (occluded joints: confidence 0).
+PoseSequence viewer_input(const std::string& path) {
+  const nlohmann::json doc = nlohmann::json::parse(read_text_file(path));
+  PoseSequence s;
+  s.fps = doc["fps"].get<double>();
+  s.resize(doc["frames"].get<int>());
+  const nlohmann::json& seq = doc["sequences"].contains("input") ? doc["sequences"]["input"] : doc["sequences"]["output"];
+  for (int f = 0; f < s.frames; ++f)
+    for (int j = 0; j < kJointCount; ++j) {
+      const auto& p = seq[static_cast<std::size_t>(f)]["positions"][static_cast<std::size_t>(j)];
+      const auto& r = seq[static_cast<std::size_t>(f)]["rotations"][static_cast<std::size_t>(j)];
+      const std::size_t i = PoseSequence::at(f, j);
+      s.position_m[i] = Vec3(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+      s.rotation[i] = Quat(r[3].get<double>(), r[0].get<double>(), r[1].get<double>(), r[2].get<double>());
+      s.confidence[i] = 1.0f;
+    }
+  for (int f = 0; f < s.frames; ++f)
+    for (const auto& j : doc["occluded"][static_cast<std::size_t>(f)]) s.confidence[PoseSequence::at(f, j.get<int>())] = 0.0f;
+  if (doc.value("convention", "native") == "unity") s = with_convention(s, Convention::kUnity);  // the mirror is its own inverse
+  return s;
+}
+
+void write_f32(const std::string& path, const std::vector<float>& v) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
+}
+
+// Empty if node and the viewer's npm packages are there; else what is missing.
+std::string missing_node_packages(const std::vector<std::string>& packages) {
+  std::string out;
+  if (run_command("node --version", &out) != 0) return "node is not on PATH";
+  for (const auto& p : packages)
+    if (!fs::exists(viewer_src() + "/node_modules/" + p + "/package.json"))
+      return p + " is not installed in " + viewer_src() + " (run scripts/setup_viewer.sh)";
+  return "";
+}
+
+std::string missing_built_viewer() {
+  for (const char* f : {"index.html", "viewer.bundle.js", "vendor/ort-wasm-simd-threaded.wasm"})
+    if (!fs::exists(viewer_build() + "/" + f))
+      return std::string("the viewer is not built (no ") + viewer_build() + "/" + f + "; run scripts/setup_viewer.sh and build again)";
+  return "";
+}
+
+// A folder with a model (h5 + onnx) and denoised recordings, made with the posemend binary.
+class Recordings : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = test::temp_dir("viewer"); }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // The CMU trial 02_01 (walking) at 30 Hz, or "" when ../shared lacks it.
+  bool load_cmu() {
+    asf_ = test::shared_path("data/cmu/subjects/02/02.asf");
+    amc_ = test::shared_path("data/cmu/subjects/02/02_01.amc");
+    if (asf_.empty() || amc_.empty()) return false;
+    MotionSourceOptions o;
+    o.mapping_dir = test::source_dir() + "/configs/skeletons";
+    cmu_ = resample(load_motion({asf_, amc_}, o).sequence, 30.0);
+    return true;
+  }
+  void make_model(const std::string& scale = "first-frame") {
+    model_ = dir_ + "/model.h5";
+    onnx_ = dir_ + "/model.onnx";
+    write_model(model_, cmu_, scale);
+    std::string out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+  }
+  // posemend denoise on the CMU trial with the noise model, --compare, into dir_/NAME.
+  std::string denoise_cmu(const std::string& name, const std::string& extra) {
+    const std::string out_path = dir_ + "/" + name;
+    std::string out;
+    EXPECT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(asf_) + " " + q(amc_) +
+                              " --fps 30 --corrupt both --seed 3 --compare --format json --out " + q(out_path) + " " + extra,
+                          &out),
+              0)
+        << out;
+    return out_path;
+  }
+
+  std::string dir_, asf_, amc_, model_, onnx_;
+  PoseSequence cmu_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// posemend view
+
+TEST(ViewCommand, RefusesWhatIsNotAViewerJsonNamingTheFileAndThePath) {
+  const std::string dir = test::temp_dir("view-bad");
+  const std::string view = posemend_binary() + " view ";
+  std::string out;
+  EXPECT_EQ(run_command(view + q(dir + "/none.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_NE(out.find(dir + "/none.json: error: cannot open file"), std::string::npos) << out;
+
+  write_file_atomically(dir + "/text.json", "frame,joint\n");
+  EXPECT_EQ(run_command(view + q(dir + "/text.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_NE(out.find(dir + "/text.json: error: not JSON"), std::string::npos) << out;
+
+  write_file_atomically(dir + "/other.json", R"({"format": "something-else", "frames": 1})");
+  EXPECT_EQ(run_command(view + q(dir + "/other.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_NE(out.find(dir + "/other.json: error: /format: expected \"posemend-viewer\""), std::string::npos) << out;
+
+  // A real document with one joint missing in frame 1.
+  nlohmann::json frame = {{"positions", nlohmann::json::array()}, {"rotations", nlohmann::json::array()}};
+  for (int j = 0; j < kJointCount; ++j) {
+    frame["positions"].push_back({0.0, 1.0, 0.0});
+    frame["rotations"].push_back({0.0, 0.0, 0.0, 1.0});
+  }
+  nlohmann::json doc = {{"format", "posemend-viewer"}, {"format_version", 1}, {"fps", 30}, {"frames", 2},
+                        {"sequences", {{"output", {frame, frame}}}}, {"occluded", {nlohmann::json::array(), {3}}}};
+  doc["sequences"]["output"][1]["positions"].erase(16);
+  write_file_atomically(dir + "/short.json", doc.dump());
+  EXPECT_EQ(run_command(view + q(dir + "/short.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_NE(out.find(dir + "/short.json: error: /sequences/output/1/positions: expected 17 joints"), std::string::npos) << out;
+  doc["sequences"]["output"][1] = frame;
+  doc["occluded"][1] = {17};
+  write_file_atomically(dir + "/occ.json", doc.dump());
+  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_NE(out.find(dir + "/occ.json: error: /occluded/1: expected a list of joint indices 0..16"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/page")) << "nothing is written for bad input";
+
+  // Usage.
+  EXPECT_EQ(run_command(view, &out), 2);
+  EXPECT_NE(out.find("posemend view: no input, expected FILE.json"), std::string::npos) << out;
+  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --no-serve", &out), 2);
+  EXPECT_NE(out.find("--no-serve writes the page folder only: give --out DIR"), std::string::npos) << out;
+  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --port 70000", &out), 2);
+  EXPECT_NE(out.find("--port must be in [0, 65535]"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
+TEST_F(Recordings, ViewWritesAPageFolderThatOpensFromFile) {
+  if (const std::string m = missing_built_viewer(); !m.empty()) GTEST_SKIP() << m;
+  // Synthetic (no ../shared needed): the walking figure with two joints occluded.
+  cmu_ = test::walking_figure(40);
+  make_model();
+  PoseSequence occluded = cmu_;
+  occluded.confidence[PoseSequence::at(5, kLeftWrist)] = 0.0f;
+  occluded.confidence[PoseSequence::at(6, kLeftWrist)] = 0.0f;
+  write_pose_csv(occluded, dir_ + "/walk.csv", Convention::kNative);
+  std::string out;
+  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(dir_ + "/walk.csv") + " --compare --out " +
+                            q(dir_ + "/walk.json"),
+                        &out),
+            0)
+      << out;
+  ASSERT_EQ(run_command(posemend_binary() + " view " + q(dir_ + "/walk.json") + " --no-serve --out " + q(dir_ + "/page"), &out), 0) << out;
+  EXPECT_NE(out.find("open file://" + dir_ + "/page/index.html"), std::string::npos) << out;
+  for (const char* f : {"index.html", "style.css", "viewer.bundle.js", "vendor/ort.wasm.min.js", "vendor/ort-wasm-simd-threaded.wasm",
+                        "data/walk.json", "recording.js"})
+    EXPECT_TRUE(fs::is_regular_file(dir_ + "/page/" + f)) << f;
+  EXPECT_EQ(read_text_file(dir_ + "/page/data/walk.json"), read_text_file(dir_ + "/walk.json"));
+  EXPECT_EQ(fs::file_size(dir_ + "/page/vendor/ort-wasm-simd-threaded.wasm"), fs::file_size(viewer_build() + "/vendor/ort-wasm-simd-threaded.wasm"));
+  const std::string script = read_text_file(dir_ + "/page/recording.js");
+  EXPECT_EQ(script.rfind("window.posemendRecording = {\"name\": \"walk.json\", \"data\": {", 0), 0u) << script.substr(0, 80);
+  // The embedded document is the file itself.
+  const std::string body = script.substr(script.find("\"data\": ") + 8, script.size() - script.find("\"data\": ") - 8 - 3);
+  EXPECT_EQ(nlohmann::json::parse(body), nlohmann::json::parse(read_text_file(dir_ + "/walk.json")));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The JavaScript port against the native pipeline
+
+TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
+  if (!load_cmu()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
+  const std::string msr = test::shared_path("data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
+  if (msr.empty()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/kinect/msr-action3d";
+  if (const std::string m = missing_node_packages({"onnxruntime-web"}); !m.empty()) GTEST_SKIP() << m;
+  make_model();
+  const std::string none = denoise_cmu("cmu_none.json", "--filter none");
+  const std::string sg = denoise_cmu("cmu_sg.json", "--filter sg");
+  const std::string causal = denoise_cmu("cmu_causal.json", "--filter sg-causal --scale running-median");
+  const std::string unity = denoise_cmu("cmu_unity.json", "--filter none --convention unity");
+  std::string out;
+  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(msr) +
+                            " --compare --format json --filter none --scale running-median --out " + q(dir_ + "/msr.json"),
+                        &out),
+            0)
+      << out;
+  // The paper's CSV (full precision), with the noise model's occlusions and displacements.
+  PoseSequence corrupted;
+  corrupt_sequence_world(cmu_, corrupted, WorldNoiseParams{}, NoiseVariant::kBoth, 9);
+  write_pose_csv(corrupted, dir_ + "/cmu.csv", Convention::kNative);
+  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(dir_ + "/cmu.csv") +
+                            " --format json --filter sg --out " + q(dir_ + "/csv.json"),
+                        &out),
+            0)
+      << out;
+  // The native encoding of exactly what the JSON holds (its numbers are rounded to 1e-6).
+  const PipelineSettings first_frame{};
+  const PipelineSettings running{WaistAlignment::kFull, ScaleMode::kRunningMedian};
+  write_f32(dir_ + "/cmu_features.f32", encode_sequence(viewer_input(none), first_frame).features);
+  write_f32(dir_ + "/msr_features.f32", encode_sequence(viewer_input(dir_ + "/msr.json"), running).features);
+  const nlohmann::json cases = nlohmann::json::array({
+      {{"name", "cmu 02_01, both noises, filter none"}, {"json", none}, {"filter", "none"}, {"features", dir_ + "/cmu_features.f32"}},
+      {{"name", "cmu 02_01, filter sg"}, {"json", sg}, {"filter", "sg"}},
+      {{"name", "cmu 02_01, filter sg-causal, running median"}, {"json", causal}, {"filter", "sg-causal"}, {"scale", "running-median"}},
+      {{"name", "cmu 02_01, unity convention"}, {"json", unity}, {"filter", "none"}},
+      {{"name", "cmu 02_01 as the paper's CSV, filter sg"}, {"json", dir_ + "/csv.json"}, {"csv", dir_ + "/cmu.csv"}, {"filter", "sg"}},
+      {{"name", "msr a01_s01_e01, running median"}, {"json", dir_ + "/msr.json"}, {"filter", "none"}, {"scale", "running-median"},
+       {"features", dir_ + "/msr_features.f32"}},
+  });
+  write_file_atomically(dir_ + "/cases.json", cases.dump(1));
+  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + q(onnx_) + " " + q(dir_ + "/cases.json"), &out);
+  std::printf("%s", out.c_str());
+  EXPECT_EQ(rc, 0) << out;
+  // Every case reported, and the recordings had occluded joints to encode.
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 7) << out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
+  EXPECT_GT(std::stoi(m[1]), 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The page in a real browser
+
+TEST_F(Recordings, PageInChromiumDrawsThreeSkeletonsPlaysAndDenoisesLikeTheNativeCode) {
+  if (!load_cmu()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
+  if (const std::string m = missing_node_packages({"onnxruntime-web", "playwright-core", "three"}); !m.empty()) GTEST_SKIP() << m;
+  if (const std::string m = missing_built_viewer(); !m.empty()) GTEST_SKIP() << m;
+  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium is not installed (run scripts/setup_viewer.sh)";
+  make_model();
+  const std::string none = denoise_cmu("02_01_both.json", "--filter none");
+  const std::string sg = denoise_cmu("02_01_both_sg.json", "--filter sg");
+  const std::string shot = std::string(POSEMEND_ARTIFACT_DIR) + "/viewer_screenshot.png";
+  fs::remove(shot);
+  std::string out;
+  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/browser_test.mjs") + " --posemend " + q(posemend_binary()) +
+                                 " --json " + q(none) + " --json-sg " + q(sg) + " --onnx " + q(onnx_) + " --screenshot " + q(shot),
+                             &out);
+  std::printf("%s", out.c_str());
+  if (rc == 77) GTEST_SKIP() << out;
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("0 failed"), std::string::npos) << out;
+  EXPECT_TRUE(fs::is_regular_file(shot) && fs::file_size(shot) > 10000) << shot;
+  std::printf("screenshot: %s\n", shot.c_str());
+}
+
+}  // namespace
+}  // namespace posemend
