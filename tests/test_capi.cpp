@@ -24,6 +24,7 @@
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 #include "mocap/text.h"
+#include "support/test_models.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
@@ -50,25 +51,7 @@ PoseSequence synthetic_sequence(int frames, double phase = 0, double fps = 30) {
 
 // A random (He-initialised, untrained) network, z-scores fitted on `fit` with noise.
 void write_random_model(const std::string& path, const PoseSequence& fit) {
-  nn::ModelSpec spec;
-  spec.kind = nn::ModelKind::resnet;
-  spec.width = 64;
-  spec.blocks = 1;
-  spec.layers_per_block = 1;
-  spec.seed = 7;
-  nn::Model model = nn::build_model(spec);
-  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
-  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
-  std::mt19937 rng(3);
-  std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
-  nn::fit_zscore(model, x, x);
-  ModelFile m;
-  m.spec = spec;
-  m.model = std::move(model);
-  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
-  m.training = {{"note", "test model, not trained"}};
-  save_model(path, m);
+  save_model(path, test::fitted_resnet_file(fit, 64, 7, 3));
 }
 
 // A frame of a sequence as C joints, float-rounded, in a convention.

@@ -25,6 +25,7 @@
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 #include "support/walking_figure.h"
+#include "support/test_models.h"
 #include "support/test_support.h"
 
 namespace posemend {
@@ -46,37 +47,8 @@ enum class ModelKind { kIdentity, kRandom };
 // input (up to float rounding of the z-score round trip). kRandom: width 64, He-initialised.
 // Z-scores are fitted on features of `fit` with some noise (no feature is constant).
 void write_model(const std::string& path, ModelKind kind, const PoseSequence& fit, const std::string& scale = "first-frame") {
-  nn::ModelSpec spec;
-  spec.kind = nn::ModelKind::resnet;
-  spec.width = kind == ModelKind::kIdentity ? 224 : 64;
-  spec.blocks = 1;
-  spec.layers_per_block = 1;
-  spec.seed = 7;
-  nn::Model model = nn::build_model(spec);
-  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
-  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
-  std::mt19937 rng(3);
-  std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
-  nn::fit_zscore(model, x, x);
-  if (kind == ModelKind::kIdentity) {
-    model.params.setZero();
-    auto& first = std::get<nn::Dense>(model.layers[1]);
-    auto& last = std::get<nn::Dense>(model.layers[3]);
-    auto w1 = nn::weight_map(first, model.params.data());
-    auto w3 = nn::weight_map(last, model.params.data());
-    for (Eigen::Index i = 0; i < kFeatureCount; ++i) {
-      w1(i, i) = 1.0f;
-      w1(i + kFeatureCount, i) = -1.0f;
-      w3(i, i) = 1.0f;
-      w3(i, i + kFeatureCount) = -1.0f;
-    }
-  }
-  ModelFile m;
-  m.spec = spec;
-  m.model = std::move(model);
-  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", scale}, {"fps", 30.0}};
-  m.training = {{"note", "test model, not trained"}};
+  ModelFile m = test::fitted_resnet_file(fit, kind == ModelKind::kIdentity ? 2 * kFeatureCount : 64, 7, 3, scale);
+  if (kind == ModelKind::kIdentity) test::make_identity(m.model);
   save_model(path, m);
 }
 

@@ -18,6 +18,8 @@ import net from 'node:net';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
+import { maxDiff, maxQuatDiff } from './compare.mjs';
+
 const here = path.dirname(fileURLToPath(import.meta.url));
 const viewerDir = path.resolve(here, '../../infer/viewer');
 const CHROMIUM = '/usr/bin/chromium';
@@ -81,26 +83,6 @@ function rawGet(port, target) {
     s.on('error', reject);
     s.setTimeout(10000, () => s.destroy(new Error(`no answer to GET ${target}`)));
   });
-}
-
-function maxDiff(a, b) {
-  let m = 0;
-  for (let i = 0; i < a.length; ++i) m = Math.max(m, Math.abs(a[i] - b[i]));
-  return m;
-}
-
-function maxQuatDiff(a, b) {
-  let m = 0;
-  for (let i = 0; i < a.length; i += 4) {
-    let plus = 0;
-    let minus = 0;
-    for (let k = 0; k < 4; ++k) {
-      plus = Math.max(plus, Math.abs(a[i + k] - b[i + k]));
-      minus = Math.max(minus, Math.abs(a[i + k] + b[i + k]));
-    }
-    m = Math.max(m, Math.min(plus, minus));
-  }
-  return m;
 }
 
 // Pixels of the WebGL canvas whose colour is clearly green, red or blue (the skeletons' hues).

@@ -16,6 +16,8 @@ import { createRequire } from 'node:module';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
+import { maxDiff, maxQuatDiff } from './compare.mjs';
+
 const here = path.dirname(fileURLToPath(import.meta.url));
 const viewerDir = path.resolve(here, '../../infer/viewer');
 const P = await import(pathToFileURL(path.join(viewerDir, 'pipeline.js')).href);
@@ -23,27 +25,6 @@ const ort = createRequire(path.join(viewerDir, 'package.json'))('onnxruntime-web
 
 const OUTPUT_TOLERANCE = 1e-4;
 const FEATURE_TOLERANCE = 1e-5;
-
-function maxDiff(a, b) {
-  let m = 0;
-  for (let i = 0; i < a.length; ++i) m = Math.max(m, Math.abs(a[i] - b[i]));
-  return m;
-}
-
-// Quaternions compared up to sign (q and -q are one rotation).
-function maxQuatDiff(a, b) {
-  let m = 0;
-  for (let i = 0; i < a.length; i += 4) {
-    let plus = 0;
-    let minus = 0;
-    for (let k = 0; k < 4; ++k) {
-      plus = Math.max(plus, Math.abs(a[i + k] - b[i + k]));
-      minus = Math.max(minus, Math.abs(a[i + k] + b[i + k]));
-    }
-    m = Math.max(m, Math.min(plus, minus));
-  }
-  return m;
-}
 
 async function main() {
   const [modelPath, casesPath] = process.argv.slice(2);

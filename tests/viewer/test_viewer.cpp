@@ -26,6 +26,7 @@
 #include "mocap/pipeline.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
+#include "support/test_models.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
@@ -42,37 +43,12 @@ std::string viewer_build() { return POSEMEND_VIEWER_BUILD_DIR; }
 
 // The perturbed identity network described above, written to `path`.
 void write_model(const std::string& path, const PoseSequence& fit, const std::string& scale) {
-  nn::ModelSpec spec;
-  spec.kind = nn::ModelKind::resnet;
-  spec.width = 2 * kFeatureCount;
-  spec.blocks = 1;
-  spec.layers_per_block = 1;
-  spec.seed = 11;
-  nn::Model model = nn::build_model(spec);
-  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
-  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
-  std::mt19937 rng(5);
-  std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);  // no constant feature
-  nn::fit_zscore(model, x, x);
-  const Eigen::VectorXf residual_weights = model.params;  // He-initialised; the residual block keeps a share
-  model.params.setZero();
-  auto& first = std::get<nn::Dense>(model.layers[1]);
-  auto& last = std::get<nn::Dense>(model.layers[3]);
-  auto w1 = nn::weight_map(first, model.params.data());
-  auto w3 = nn::weight_map(last, model.params.data());
-  for (Eigen::Index i = 0; i < kFeatureCount; ++i) {
-    w1(i, i) = 1.0f;
-    w1(i + kFeatureCount, i) = -1.0f;
-    w3(i, i) = 1.0f;
-    w3(i, i + kFeatureCount) = -1.0f;
-  }
+  ModelFile m = test::fitted_resnet_file(fit, 2 * kFeatureCount, 11, 5, scale);
+  const Eigen::VectorXf he = m.model.params;  // He-initialised; the residual block keeps a share
+  test::make_identity(m.model);
+  std::mt19937 rng(6);
   std::normal_distribution<float> perturb(0.0f, 0.01f);
-  for (Eigen::Index i = 0; i < model.params.size(); ++i) model.params[i] += perturb(rng) + 0.05f * residual_weights[i];
-  ModelFile m;
-  m.spec = spec;
-  m.model = std::move(model);
-  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", scale}, {"fps", 30.0}};
+  for (Eigen::Index i = 0; i < m.model.params.size(); ++i) m.model.params[i] += perturb(rng) + 0.05f * he[i];
   m.training = {{"note", "viewer test model: perturbed identity, not trained"}};
   save_model(path, m);
 }

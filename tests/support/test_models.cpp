@@ -1,0 +1,47 @@
+#include "support/test_models.h"
+
+#include <random>
+#include <variant>
+
+#include "mocap/pipeline.h"
+
+namespace posemend::test {
+
+ModelFile fitted_resnet_file(const PoseSequence& fit, int width, unsigned seed, unsigned noise_seed,
+                             const std::string& scale) {
+  nn::ModelSpec spec;
+  spec.kind = nn::ModelKind::resnet;
+  spec.width = width;
+  spec.blocks = 1;
+  spec.layers_per_block = 1;
+  spec.seed = seed;
+  nn::Model model = nn::build_model(spec);
+  const EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  nn::Matrix x = Eigen::Map<const nn::Matrix>(enc.features.data(), kFeatureCount, enc.frames);
+  std::mt19937 rng(noise_seed);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] += noise(rng);
+  nn::fit_zscore(model, x, x);
+  ModelFile m;
+  m.spec = spec;
+  m.model = std::move(model);
+  m.pipeline = {{"skeleton", "kinect17"}, {"alignment", "full"}, {"scale", scale}, {"fps", 30.0}};
+  m.training = {{"note", "test model, not trained"}};
+  return m;
+}
+
+void make_identity(nn::Model& model) {
+  model.params.setZero();
+  auto& first = std::get<nn::Dense>(model.layers[1]);
+  auto& last = std::get<nn::Dense>(model.layers[3]);
+  auto w1 = nn::weight_map(first, model.params.data());
+  auto w3 = nn::weight_map(last, model.params.data());
+  for (Eigen::Index i = 0; i < kFeatureCount; ++i) {
+    w1(i, i) = 1.0f;
+    w1(i + kFeatureCount, i) = -1.0f;
+    w3(i, i) = 1.0f;
+    w3(i, i + kFeatureCount) = -1.0f;
+  }
+}
+
+}  // namespace posemend::test
