@@ -50,9 +50,10 @@ constexpr const char* kHelp =
     "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
     "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
     "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
-    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0; the model's frame rate is the rate)\n"
+    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0)\n"
     "  --beta B              One Euro speed coefficient (default 0.0)\n"
     "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
+    "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
     "  --convention C        native (default) | unity (x mirrored), of input and output alike\n"
     "  --precision P         fp32 (default) | fp16 | bf16: the network's weights for live use; fp16 reads\n"
     "                        half the bytes per frame (about 3x faster on the paper's network) for ~1e-3\n"
@@ -70,7 +71,7 @@ double percentile(const std::vector<double>& sorted, double p) {
 int run_stream(int argc, char** argv) {
   const Args a(argc, argv,
                {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
-                "--convention", "--precision"},
+                "--convention", "--precision", "--fps"},
                {});
   if (a.help()) {
     std::fputs(kHelp, stdout);
@@ -98,7 +99,9 @@ int run_stream(int argc, char** argv) {
     throw UsageError(std::string("--precision: ") + e.what());
   }
   const Denoiser denoiser = Denoiser::load(model_path, precision);
-  StreamDenoiser stream(denoiser, filter);
+  const double stream_fps = a.get_double("--fps", 0);
+  if (a.has("--fps") && !(stream_fps > 0)) throw UsageError("--fps must be positive (frames per second)");
+  StreamDenoiser stream(denoiser, filter, stream_fps);
 
   std::ios::sync_with_stdio(false);
   using Clock = std::chrono::steady_clock;

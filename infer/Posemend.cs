@@ -48,7 +48,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 1;
+  public const int AbiVersion = 2;
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -76,7 +76,7 @@ public static class Posemend {
     }
   }
 
-  // posemend_options (48 bytes). Start from Options.Default().
+  // posemend_options (56 bytes). Start from Options.Default().
   [StructLayout(LayoutKind.Sequential)]
   public struct Options {
     public uint struct_size;
@@ -88,6 +88,7 @@ public static class Posemend {
     public double one_euro_min_cutoff_hz;
     public double one_euro_beta;
     public double one_euro_d_cutoff_hz;
+    public double fps;  // of the frames given; 0 = the model's frame rate
     public static Options Default() {
       Options o;
       Check(Native.posemend_options_default(out o));

@@ -62,12 +62,12 @@ PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& fil
   return result;
 }
 
-StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter)
+StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps)
     : denoiser_(denoiser),
       filter_(filter),
       encoder_(denoiser.pipeline().alignment),
       sg_(filter.sg_window, filter.sg_order),
-      one_euro_(kJointCount, denoiser.fps(), filter.one_euro),
+      one_euro_(kJointCount, stream_fps > 0 ? stream_fps : denoiser.fps(), filter.one_euro),
       in_(kFeatureCount),
       out_(kFeatureCount) {}
 

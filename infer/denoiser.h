@@ -67,9 +67,11 @@ class Denoiser {
 
 // Frame-by-frame denoising for live use: the scale is the running median of the frames seen so
 // far (StreamEncoder), the filter is causal (sg is treated as sg-causal), nothing looks ahead.
+// `stream_fps` is the rate the frames arrive at, which the One Euro filter's cutoffs (in Hz)
+// depend on; 0 = the model's frame rate (what the offline denoise uses for a source at that rate).
 class StreamDenoiser {
  public:
-  StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter);
+  StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps = 0);
   // One frame of 17 joints in (positions in metres, rotations, confidences; native convention),
   // the denoised frame out.
   void push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m, Quat* out_rotation);

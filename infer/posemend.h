@@ -43,7 +43,7 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct or a signature below changes. */
-#define POSEMEND_ABI_VERSION 1
+#define POSEMEND_ABI_VERSION 2
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -93,6 +93,8 @@ typedef struct posemend_options {
   double one_euro_min_cutoff_hz; /* > 0; default 1 */
   double one_euro_beta;          /* >= 0; default 0 */
   double one_euro_d_cutoff_hz;   /* > 0; default 1 */
+  double fps;                    /* frames per second of the frames given (One Euro's cutoffs are in
+                                    Hz); 0 = the model's frame rate; default 0. (Added in ABI 2.) */
 } posemend_options;
 
 typedef struct posemend_model posemend_model;   /* opaque */

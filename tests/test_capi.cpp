@@ -94,8 +94,8 @@ struct Frames {
   std::vector<Vec3> position_m;
   std::vector<Quat> rotation;
 };
-Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const PoseSequence& s) {
-  StreamDenoiser stream(d, filter);
+Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const PoseSequence& s, double fps = 0) {
+  StreamDenoiser stream(d, filter, fps);
   Frames out;
   out.position_m.resize(u(s.frames * kJointCount));
   out.rotation.resize(u(s.frames * kJointCount));
@@ -190,7 +190,7 @@ TEST(CApiQueries, VersionsCountsAndNames) {
   EXPECT_EQ(o.filter, POSEMEND_FILTER_SG_CAUSAL);
   EXPECT_EQ(o.sg_window, 7);
   EXPECT_EQ(o.sg_order, 2);
-  EXPECT_EQ(sizeof(posemend_options), 48u);  // the C# binding's layout
+  EXPECT_EQ(sizeof(posemend_options), 56u);  // the C# binding's layout
 }
 
 TEST(CApiModel, BadPathGivesAFileStatusAndNamesTheFile) {
@@ -244,6 +244,16 @@ TEST_F(CApi, StreamEqualsStreamDenoiserForEveryFilter) {
   EXPECT_GT(differ(outputs[0], outputs[1]), 1e-3);
   EXPECT_GT(differ(outputs[0], outputs[2]), 1e-3);
   EXPECT_EQ(differ(outputs[1], outputs[3]), 0.0);
+  // options.fps: One Euro at the stream's own rate (15 Hz here, the model's is 30).
+  posemend_options o15 = options_with(POSEMEND_FILTER_ONE_EURO);
+  o15.one_euro_beta = 0.5;
+  o15.fps = 15;
+  posemend_stream* s15 = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o15, &s15), POSEMEND_OK) << posemend_last_error();
+  const auto got15 = c_stream(s15, seq_);
+  posemend_stream_destroy(s15);
+  EXPECT_LE(max_difference(got15, reference_stream(*reference_, filter_of(o15), rounded, 15.0)), 1e-6);
+  EXPECT_GT(differ(got15, outputs[2]), 1e-4);
 }
 
 TEST_F(CApi, PushInPlaceEqualsSeparateBuffers) {
@@ -401,6 +411,9 @@ TEST_F(CApi, NullAndBadArgumentsAreErrors) {
   bad = o;
   bad.one_euro_beta = std::nan("");
   expect(posemend_model_denoise_frames(model_, in, out, 1, &bad), POSEMEND_ERROR_INVALID_ARGUMENT, "one_euro_beta");
+  bad = o;
+  bad.fps = -30;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "fps must be a finite number >= 0");
   EXPECT_EQ(s, nullptr);
 
   ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);

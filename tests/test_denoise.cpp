@@ -5,6 +5,8 @@
 // identity network for checks against the input, a random one for plumbing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -18,6 +20,7 @@
 #include "infer/pose_json.h"
 #include "mocap/bvh.h"
 #include "mocap/error.h"
+#include "mocap/filters.h"
 #include "mocap/kinect17_bvh.h"
 #include "mocap/msr.h"
 #include "mocap/pipeline.h"
@@ -554,4 +557,55 @@ TEST_F(StreamCli, UsageErrorsArePinned) {
 }
 
 }  // namespace
+}  // namespace posemend
+
+namespace posemend {
+
+// The One Euro filter of the live path runs at the rate the frames arrive at: with stream_fps =
+// 15 it equals the filter at 15 Hz applied to the unfiltered stream, and the default (the
+// model's 30 Hz) is a different filter.
+TEST(StreamDenoiserOneEuro, CutoffsFollowTheStreamRate) {
+  const PoseSequence s = test::walking_figure(60, 15.0);
+  const std::string path = test::temp_dir("stream_one_euro") + "/model.h5";
+  save_model(path, test::fitted_resnet_file(s, 64, 7, 3));
+  const Denoiser d = Denoiser::load(path);
+  ASSERT_EQ(d.fps(), 30.0);
+  FilterSettings none, euro;
+  euro.kind = FilterSettings::Kind::kOneEuro;
+  euro.one_euro = {2.0, 0.5, 1.0};
+  auto run = [&](const FilterSettings& f, double fps) {
+    StreamDenoiser stream(d, f, fps);
+    std::vector<Vec3> pos(static_cast<std::size_t>(s.frames * kJointCount));
+    std::vector<Quat> rot(pos.size());
+    for (int f0 = 0; f0 < s.frames; ++f0) {
+      const std::size_t at = PoseSequence::at(f0, 0);
+      stream.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], &pos[at],
+                  &rot[at]);
+    }
+    return pos;
+  };
+  const std::vector<Vec3> raw = run(none, 0);
+  OneEuroFilter reference(kJointCount, 15.0, euro.one_euro);
+  std::vector<Vec3> expected(raw.size());
+  for (int f = 0; f < s.frames; ++f) {
+    std::array<double, kJointCount * 3> xyz{}, out{};
+    std::array<std::uint8_t, kJointCount> valid{}, out_valid{};
+    valid.fill(1);
+    for (int j = 0; j < kJointCount; ++j)
+      for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(j * 3 + c)] = raw[static_cast<std::size_t>(PoseSequence::at(f, j))][c];
+    reference.push(xyz, valid, out, out_valid);
+    for (int j = 0; j < kJointCount; ++j)
+      expected[static_cast<std::size_t>(PoseSequence::at(f, j))] =
+          Vec3(out[static_cast<std::size_t>(j * 3)], out[static_cast<std::size_t>(j * 3 + 1)], out[static_cast<std::size_t>(j * 3 + 2)]);
+  }
+  const std::vector<Vec3> at15 = run(euro, 15.0), at_model = run(euro, 0);
+  double worst15 = 0, worst_model = 0;
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    worst15 = std::max(worst15, (at15[i] - expected[i]).norm());
+    worst_model = std::max(worst_model, (at_model[i] - expected[i]).norm());
+  }
+  EXPECT_EQ(worst15, 0.0);
+  EXPECT_GT(worst_model, 1e-3);  // metres: the 30 Hz filter lags differently
+}
+
 }  // namespace posemend

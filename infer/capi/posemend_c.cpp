@@ -101,6 +101,7 @@ posemend_status guarded(const char* function, F&& body) noexcept {
 struct ResolvedOptions {
   FilterSettings filter;
   bool unity = false;
+  double fps = 0;  // 0: the model's
 };
 
 posemend_options default_options() {
@@ -114,6 +115,7 @@ posemend_options default_options() {
   o.one_euro_min_cutoff_hz = d.one_euro.min_cutoff_hz;
   o.one_euro_beta = d.one_euro.beta;
   o.one_euro_d_cutoff_hz = d.one_euro.d_cutoff_hz;
+  o.fps = 0;
   return o;
 }
 
@@ -148,6 +150,8 @@ ResolvedOptions resolve(const posemend_options* given, const char* function) {
   r.filter.one_euro.min_cutoff_hz = o.one_euro_min_cutoff_hz;
   r.filter.one_euro.beta = o.one_euro_beta;
   r.filter.one_euro.d_cutoff_hz = o.one_euro_d_cutoff_hz;
+  if (!(o.fps >= 0) || !std::isfinite(o.fps)) bad("fps must be a finite number >= 0 (0 = the model's frame rate)");
+  r.fps = o.fps;
   return r;
 }
 
@@ -281,7 +285,7 @@ posemend_status posemend_model_denoise_frames(const posemend_model* model, const
     if (in < out + joints && out < in + joints)
       fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": in and out overlap");
     PoseSequence seq;
-    seq.fps = model->denoiser->fps();
+    seq.fps = o.fps > 0 ? o.fps : model->denoiser->fps();
     seq.resize(static_cast<int>(frames));
     bool any_without_rotations = false;
     std::vector<std::uint8_t> from_positions(frames, 0);
@@ -321,7 +325,7 @@ posemend_status posemend_stream_create(const posemend_model* model, const poseme
     auto s = std::make_unique<posemend_stream>();
     s->denoiser = model->denoiser;
     s->unity = o.unity;
-    s->stream = std::make_unique<StreamDenoiser>(*s->denoiser, o.filter);
+    s->stream = std::make_unique<StreamDenoiser>(*s->denoiser, o.filter, o.fps);
     s->one.fps = s->denoiser->fps();
     s->one.resize(1);
     *out_stream = s.release();
