@@ -8,10 +8,10 @@
 //         pack op(A)[ic, pc] into 32-row micro-panels
 //         for each 14-column panel jr:       (its kc x 14 floats stay in L1 across ir)
 //           for each 32-row panel ir: 32 x 14 register tile over kc
-// Several threads (gemm_threaded): C is cut along its longer side into 64-row (or 28-column)
-// strips taken from a shared counter; each thread packs all of the other operand once, then per
-// strip and K block packs the strip's panels and runs the same tiles. No barrier inside the
-// parallel region.
+// Several threads (gemm_threaded): the threads first pack, together, the operand every strip
+// needs into one shared buffer; then C is cut along its longer side into 64-row (or 28-column)
+// strips taken from a shared counter, and per strip and K block a thread packs the strip's panels
+// of the other operand and runs the same tiles.
 // The tile's 28 accumulators live in zmm registers; per k it loads two A vectors, broadcasts
 // 14 B values and issues 28 FMAs. Cache sizes here (Sapphire Rapids): 48 KiB L1d, 2 MiB L2 per
 // core. kMaxKc = 384 puts one B micro-panel at <= 21 KiB (L1) and an A block of kMc x kc at
@@ -29,6 +29,7 @@
 #include <cstdlib>
 #include <exception>
 #include <new>
+#include <thread>
 #include <utility>
 
 #ifdef __AVX512F__
@@ -316,34 +317,55 @@ void gemm_serial(const Problem& p) {
 constexpr Index kRowUnit = 2 * kMr;
 constexpr Index kColUnit = 2 * kNr;
 
-// The product on `threads` threads (run_team, nn/parallel.h). Threads take strips from a shared
-// counter; a thread packs, for itself, the whole of the operand that every strip needs (all of
-// op(B) for row strips, all of op(A) for column strips) when it gets its first strip, and then
-// only the strip's part of the other operand. No barrier inside, and a thread that starts late (this
-// machine is shared) finds the strips taken and leaves at once. Which thread computes a strip
-// changes no bits.
+// The product on `threads` threads (run_team, nn/parallel.h), in two phases of claimed work.
+// 1. The operand every strip needs (all of op(B) for row strips, all of op(A) for column strips)
+//    is packed once into one shared buffer: its panels (per K block) are units taken from a
+//    counter; a thread that runs out of packing units waits until the units others took are
+//    done (each is a few microseconds).
+// 2. C is cut along its longer side into 64-row (or 28-column) strips, also taken from a counter;
+//    per strip and K block a thread packs the strip's panels of the other operand into its own
+//    buffer and runs the same tiles.
+// A thread that joins late finds the units taken and leaves; the caller alone does it all if need
+// be. Who packs a panel or computes a strip changes no bits.
 void gemm_threaded(const Problem& p, bool split_rows, Index units, int threads) {
   const Index kcb = k_block(p.k);
   // Block k0 of the whole operand starts at whole + k0 * width.
   const Index width = split_rows ? round_up(p.n, kNr) : round_up(p.m, kMr);
-  std::atomic<Index> next{0};
+  float* const whole = (split_rows ? tl_pack_b : tl_pack_a).get(p.k * width);  // the caller's
+  const Index panel = split_rows ? kNr : kMr;
+  const Index extent = split_rows ? p.n : p.m;
+  const Index panels_per_block = ceil_div(extent, panel);
+  constexpr Index kPanelsPerUnit = 4;
+  const Index units_per_block = ceil_div(panels_per_block, kPanelsPerUnit);
+  const Index k_blocks = ceil_div(p.k, kcb);
+  const Index pack_units = units_per_block * k_blocks;
+  std::atomic<Index> next_pack{0}, packed{0}, next{0};
   run_team(threads, [&] {
-    float* whole = nullptr;
+    for (Index u = next_pack.fetch_add(1, std::memory_order_relaxed); u < pack_units;
+         u = next_pack.fetch_add(1, std::memory_order_relaxed)) {
+      const Index k0 = (u / units_per_block) * kcb;
+      const Index kc = std::min(kcb, p.k - k0);
+      const Index e0 = (u % units_per_block) * kPanelsPerUnit * panel;
+      const Index e1 = std::min(extent, e0 + kPanelsPerUnit * panel);
+      float* dst = whole + k0 * width + e0 * kc;
+      if (split_rows) {
+        pack_b_cols(p, e0, e1, k0, kc, dst);
+      } else {
+        pack_a_rows(p, e0, e1, k0, kc, dst);
+      }
+      packed.fetch_add(1, std::memory_order_release);
+    }
+    for (unsigned spin = 0; packed.load(std::memory_order_acquire) < pack_units; ++spin) {
+      if (spin < 4096) {
+        _mm_pause();
+      } else {
+        std::this_thread::yield();
+      }
+    }
     float* strip = nullptr;
     for (Index u = next.fetch_add(1, std::memory_order_relaxed); u < units;
          u = next.fetch_add(1, std::memory_order_relaxed)) {
-      if (whole == nullptr) {
-        whole = (split_rows ? tl_pack_b : tl_pack_a).get(p.k * width);
-        strip = split_rows ? tl_pack_a.get(kRowUnit * kcb) : tl_pack_b.get(kColUnit * kcb);
-        for (Index k0 = 0; k0 < p.k; k0 += kcb) {
-          const Index kc = std::min(kcb, p.k - k0);
-          if (split_rows) {
-            pack_b_cols(p, 0, p.n, k0, kc, whole + k0 * width);
-          } else {
-            pack_a_rows(p, 0, p.m, k0, kc, whole + k0 * width);
-          }
-        }
-      }
+      if (strip == nullptr) strip = split_rows ? tl_pack_a.get(kRowUnit * kcb) : tl_pack_b.get(kColUnit * kcb);
       for (Index k0 = 0; k0 < p.k; k0 += kcb) {
         const Index kc = std::min(kcb, p.k - k0);
         const float beta = k0 == 0 ? p.beta : 1.0f;
@@ -358,7 +380,7 @@ void gemm_threaded(const Problem& p, bool split_rows, Index units, int threads) 
         }
       }
     }
-  });  // rethrows std::bad_alloc from a pack buffer (that thread's strip stays unwritten)
+  });  // rethrows std::bad_alloc from a strip buffer (that thread's strip stays unwritten)
 }
 
 // C = beta * C (the k == 0 product); beta == 0 writes zeros without reading C.
