@@ -1,6 +1,9 @@
 #include "nn/loss.h"
 
 #include <cmath>
+#include <vector>
+
+#include "nn/parallel.h"
 
 namespace posemend::nn {
 
@@ -28,49 +31,76 @@ void check(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRe
                     "loss: huber delta must be > 0, got " + std::to_string(spec.huber_delta));
 }
 
-// One pass: value (double) and, if grad is non-null, the gradient. Columns in order.
-template <bool WithGrad>
-double run(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad) {
+// One column: its loss sum (double, rows in order) and, WithGrad, its gradient. Templated on
+// the kind and the weighting so that the inner loop has no branches on them.
+template <LossKind Kind, bool Weighted, bool WithGrad>
+double column_loss(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad, Index j,
+                   float inv_n) {
   const Index rows = p.rows();
+  const float delta = spec.huber_delta;
+  const float* pj = p.col(j).data();
+  const float* tj = t.col(j).data();
+  float* gj = WithGrad ? grad->col(j).data() : nullptr;
+  double column = 0.0;
+  for (Index i = 0; i < rows; ++i) {
+    const float e = pj[i] - tj[i];
+    const float w = Weighted ? spec.feature_weights[i] : 1.0f;
+    const float ae = std::fabs(e);
+    float value = 0.0f;
+    float d = 0.0f;
+    if constexpr (Kind == LossKind::mae) {
+      value = ae;
+      d = e > 0.0f ? 1.0f : (e < 0.0f ? -1.0f : 0.0f);
+    } else if constexpr (Kind == LossKind::mse) {
+      value = e * e;
+      d = 2.0f * e;
+    } else {
+      if (ae <= delta) {
+        value = 0.5f * e * e;
+        d = e;
+      } else {
+        value = delta * (ae - 0.5f * delta);
+        d = e > 0.0f ? delta : -delta;
+      }
+    }
+    column += static_cast<double>(w * value);
+    if constexpr (WithGrad) gj[i] = w * d * inv_n;
+  }
+  return column;
+}
+
+template <LossKind Kind, bool Weighted, bool WithGrad>
+double run_kind(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad) {
   const Index cols = p.cols();
-  const bool weighted = spec.feature_weights.size() > 0;
   const auto n = static_cast<double>(p.size());
   const auto inv_n = static_cast<float>(1.0 / n);
-  const float delta = spec.huber_delta;
+  // Columns in parallel, each summed by one unit; the column sums are added in column order, so
+  // the value does not depend on the thread count.
+  std::vector<double> sums(static_cast<std::size_t>(cols));
+  detail::parallel_for(cols, detail::worth_threads(p.size()), [&](Index j) {
+    sums[static_cast<std::size_t>(j)] = column_loss<Kind, Weighted, WithGrad>(spec, p, t, grad, j, inv_n);
+  });
   double total = 0.0;
-  for (Index j = 0; j < cols; ++j) {
-    double column = 0.0;
-    for (Index i = 0; i < rows; ++i) {
-      const float e = p(i, j) - t(i, j);
-      const float w = weighted ? spec.feature_weights[i] : 1.0f;
-      const float ae = std::fabs(e);
-      float value = 0.0f;
-      float d = 0.0f;
-      switch (spec.kind) {
-        case LossKind::mae:
-          value = ae;
-          d = e > 0.0f ? 1.0f : (e < 0.0f ? -1.0f : 0.0f);
-          break;
-        case LossKind::mse:
-          value = e * e;
-          d = 2.0f * e;
-          break;
-        case LossKind::huber:
-          if (ae <= delta) {
-            value = 0.5f * e * e;
-            d = e;
-          } else {
-            value = delta * (ae - 0.5f * delta);
-            d = e > 0.0f ? delta : -delta;
-          }
-          break;
-      }
-      column += static_cast<double>(w * value);
-      if constexpr (WithGrad) (*grad)(i, j) = w * d * inv_n;
-    }
-    total += column;
-  }
+  for (const double c : sums) total += c;
   return total / n;
+}
+
+// Value (double) and, if grad is non-null, the gradient.
+template <bool WithGrad>
+double run(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad) {
+  const bool weighted = spec.feature_weights.size() > 0;
+  switch (spec.kind) {
+    case LossKind::mae:
+      return weighted ? run_kind<LossKind::mae, true, WithGrad>(spec, p, t, grad)
+                      : run_kind<LossKind::mae, false, WithGrad>(spec, p, t, grad);
+    case LossKind::mse:
+      return weighted ? run_kind<LossKind::mse, true, WithGrad>(spec, p, t, grad)
+                      : run_kind<LossKind::mse, false, WithGrad>(spec, p, t, grad);
+    case LossKind::huber:
+      break;
+  }
+  return weighted ? run_kind<LossKind::huber, true, WithGrad>(spec, p, t, grad)
+                  : run_kind<LossKind::huber, false, WithGrad>(spec, p, t, grad);
 }
 
 }  // namespace
