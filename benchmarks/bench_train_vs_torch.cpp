@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include <dlfcn.h>
 #include <unistd.h>
 
 #ifdef __AVX512F__
@@ -284,21 +285,55 @@ double fma_peak_gflops() { return 0; }
 // ---------------------------------------------------------------------------------------------
 // One product, own kernel vs Eigen
 
+// Debian's OpenBLAS (libopenblas.so.0, when installed: benchmarks/setup_bench.sh brings it for
+// PyTorch), opened at run time so that posemend never links a BLAS. Its kernels follow
+// OPENBLAS_CORETYPE as this process inherited it.
+struct OpenBlas {
+  using Sgemm = void (*)(const char*, const char*, const int*, const int*, const int*, const float*, const float*,
+                         const int*, const float*, const int*, const float*, float*, const int*);
+  using SetThreads = void (*)(int);
+  Sgemm sgemm = nullptr;
+  SetThreads set_threads = nullptr;
+  OpenBlas() {
+    void* lib = dlopen("libopenblas.so.0", RTLD_NOW | RTLD_LOCAL);
+    if (lib == nullptr) return;
+    sgemm = reinterpret_cast<Sgemm>(dlsym(lib, "sgemm_"));
+    set_threads = reinterpret_cast<SetThreads>(dlsym(lib, "openblas_set_num_threads"));
+    if (set_threads == nullptr) sgemm = nullptr;
+  }
+};
+
 void products_only(int reps, double target_s) {
   const Index m = 1000, n = 256, k = 1000;
   const double flop = 2.0 * static_cast<double>(m * n * k);
-  Matrix a = Matrix::Random(m, k), b = Matrix::Random(k, n), c(m, n), ce(m, n);
+  Matrix a = Matrix::Random(m, k), b = Matrix::Random(k, n), c(m, n), ce(m, n), cb(m, n);
+  const OpenBlas blas;
+  const char* coretype = std::getenv("OPENBLAS_CORETYPE");
   std::printf("\nGEMM alone, C(%ld x %ld) = A(%ld x %ld) * B(%ld x %ld), GFLOP/s median [min-max] of %d reps (%s)\n",
               static_cast<long>(m), static_cast<long>(n), static_cast<long>(m), static_cast<long>(k),
               static_cast<long>(k), static_cast<long>(n), reps,
               detail::own_gemm_compiled() ? "nn::gemm = own AVX-512 kernel" : "no AVX-512: nn::gemm = Eigen");
-  std::printf("%7s %22s %22s %8s\n", "threads", "nn::gemm", "Eigen", "ratio");
+  std::printf("OpenBLAS: %s\n", blas.sgemm == nullptr ? "libopenblas.so.0 not found (column empty)"
+                                  : coretype != nullptr ? (std::string("OPENBLAS_CORETYPE=") + coretype).c_str()
+                                                        : "OPENBLAS_CORETYPE unset (its AVX-512 kernels)");
+  std::printf("%7s %22s %22s %22s %8s %8s\n", "threads", "nn::gemm", "Eigen", "OpenBLAS", "/Eigen", "/OpenBLAS");
   for (const int threads : {1, 2}) {
     set_threads(threads);
     const Stats own = stats(rates(time_reps([&] { gemm(false, false, 1.0f, a, b, 0.0f, c); }, reps, target_s), flop / 1e9));
     const Stats eig = stats(rates(time_reps([&] { ce.noalias() = a * b; }, reps, target_s), flop / 1e9));
-    std::printf("%7d %8.1f [%5.1f-%5.1f] %8.1f [%5.1f-%5.1f] %8.2f\n", threads, own.median, own.min, own.max,
-                eig.median, eig.min, eig.max, own.median / eig.median);
+    Stats ob{0, 0, 0};
+    if (blas.sgemm != nullptr) {
+      blas.set_threads(threads);
+      const int mi = static_cast<int>(m), ni = static_cast<int>(n), ki = static_cast<int>(k);
+      const float one = 1.0f, zero = 0.0f;
+      ob = stats(rates(time_reps([&] { blas.sgemm("N", "N", &mi, &ni, &ki, &one, a.data(), &mi, b.data(), &ki, &zero,
+                                                  cb.data(), &mi); },
+                                 reps, target_s),
+                       flop / 1e9));
+    }
+    std::printf("%7d %8.1f [%5.1f-%5.1f] %8.1f [%5.1f-%5.1f] %8.1f [%5.1f-%5.1f] %8.2f %8.2f\n", threads, own.median,
+                own.min, own.max, eig.median, eig.min, eig.max, ob.median, ob.min, ob.max, own.median / eig.median,
+                ob.median > 0 ? own.median / ob.median : 0.0);
     std::fflush(stdout);
   }
   const double diff = (c - ce).cwiseAbs().maxCoeff() / ce.cwiseAbs().maxCoeff();
