@@ -8,13 +8,16 @@
 #      real Kinect frames; then the same model trained and tested on the paper's random-frame
 #      split, to measure that split's leakage;
 #   5. write the report (report.md with SVG figures);
-#   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present).
+#   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
+#   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
 # Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
 #   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
 #   OUT_DIR to out/demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
+# The viewer's npm packages and chromium (step 7); without them the rest still runs.
+scripts/setup_viewer.sh || echo "demo: viewer packages unavailable; step 7 will be skipped"
 shared=${POSEMEND_SHARED:-../shared}
 cmu=${1:-$shared/data/cmu}
 out=${2:-out/demo}
@@ -23,9 +26,6 @@ if [[ ! -d "$cmu" ]]; then
   exit 2
 fi
 start=$(date +%s)
-# Two OpenMP threads that spin-wait collapse when the other core is busy (README, "Measured");
-# sleeping waits cost little here.
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target posemend
 mkdir -p "$out"
@@ -67,6 +67,18 @@ if [[ -d "$msr" ]]; then
   echo
   echo "== 6b. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
   $pm inspect "$shared/data/kinect/msr-action3d" --json "$out/msr_occlusions.json"
+fi
+echo
+echo "== 7. the browser viewer: a corrupted CMU walk (02_01), ground truth / input / denoised =="
+walk="$cmu/subjects/02/02_01.amc"
+if [[ -f "$walk" && -f build/viewer/viewer.bundle.js ]]; then
+  $pm denoise --model "$out/runs/both/model.h5" "$cmu/subjects/02/02.asf" "$walk" --fps 30 --corrupt both \
+    --filter sg --compare --out "$out/walk_02_01.json"
+  rm -rf "$out/viewer"
+  $pm view "$out/walk_02_01.json" --no-serve --out "$out/viewer"
+  echo "to play it with in-browser denoising: $pm view $out/walk_02_01.json (serves on 127.0.0.1)"
+else
+  echo "demo: skipped (needs $walk and the built page; run scripts/setup_viewer.sh and build)"
 fi
 echo
 echo "demo: done in $(( $(date +%s) - start )) s on $(nproc) cores ($(lscpu | sed -n 's/^Model name: *//p')); outputs in $out/"
