@@ -33,10 +33,6 @@
 #include <string>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
 #include "infer/half_model.h"
@@ -51,8 +47,6 @@ using namespace posemend;
 using namespace posemend::bench;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 // Stands for the rest of an application between two frames (33 ms at 30 Hz): reads and writes
 // 8 MiB, so that the weights are no longer in L2 (and partly not in L3) when the next frame
@@ -86,11 +80,6 @@ Percentiles time_stream(Stream& stream, const PoseSequence& s, int warmup, int f
         stream.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], pos.data(), rot.data());
       },
       warmup, frames, cold);
-}
-
-std::string shared_dir() {
-  if (const char* env = std::getenv("POSEMEND_SHARED"); env != nullptr && *env != '\0') return env;
-  return POSEMEND_SHARED_DEFAULT;
 }
 
 struct RowSet {
@@ -178,9 +167,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_half_latency: --frames and --rounds must be >= 1 and --warmup >= 0\n");
     return 2;
   }
-#ifdef _OPENMP
-  omp_set_num_threads(1);
-#endif
+  set_threads(1);
   const PoseSequence s = walking(1000);
   const Denoiser d = model_path.empty() ? paper_network(s) : Denoiser::load(model_path);
   // The same model with half-size weights: StreamDenoiser then runs them (Denoiser::half()).

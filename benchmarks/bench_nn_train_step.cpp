@@ -13,35 +13,13 @@
 #include <random>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
+#include "benchmarks/bench_support.h"
 #include "nn/model.h"
 #include "nn/train_step.h"
 
 using namespace posemend::nn;
+using namespace posemend::bench;
 
-namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-void set_threads(int n) {
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-#else
-  (void)n;
-#endif
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   const int reps = argc > 1 ? std::atoi(argv[1]) : 5;
@@ -71,21 +49,7 @@ int main(int argc, char** argv) {
         const Index start = (next++ % batches) * batch;
         train_step(model, ws, opt, mae, noisy.middleCols(start, batch), clean.middleCols(start, batch), 1e-3f);
       };
-      for (int i = 0; i < 3; ++i) step();
-      // Calibrate the steps per rep.
-      auto t0 = Clock::now();
-      int calib = 0;
-      while (seconds_since(t0) < 0.1) {
-        step();
-        ++calib;
-      }
-      const int inner = std::max(1, static_cast<int>(target_s / (seconds_since(t0) / calib)));
-      std::vector<double> rates;
-      for (int r = 0; r < reps; ++r) {
-        t0 = Clock::now();
-        for (int i = 0; i < inner; ++i) step();
-        rates.push_back(static_cast<double>(batch) * inner / seconds_since(t0));
-      }
+      const std::vector<double> samples_per_s = rates(time_reps(step, reps, target_s), static_cast<double>(batch));
       // Per-phase breakdown (median over a few steps).
       std::vector<double> tf, tl, tb, ta;
       for (int i = 0; i < 7; ++i) {
@@ -106,10 +70,11 @@ int main(int argc, char** argv) {
         posemend::nn::step(opt, model.params, model.grads, 1e-3f);
         ta.push_back(seconds_since(t));
       }
-      const double sps = median(rates);
+      const double sps = stats(samples_per_s).median;
       const double gflops = sps * 6.0 * static_cast<double>(weight_count(model)) / 1e9;
       std::printf("%6ld %7d %12.0f %10.1f %10.3f %10.3f %10.3f %10.3f\n", static_cast<long>(batch), threads, sps, gflops,
-                  1e3 * median(tf), 1e3 * median(tl), 1e3 * median(tb), 1e3 * median(ta));
+                  1e3 * stats(tf).median, 1e3 * stats(tl).median, 1e3 * stats(tb).median,
+                  1e3 * stats(ta).median);
       std::fflush(stdout);
     }
   }

@@ -28,10 +28,6 @@
 #include <string>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
 #include "mocap/pipeline.h"
@@ -41,8 +37,6 @@ using namespace posemend;
 using namespace posemend::bench;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 Percentiles time_stream(const Denoiser& d, const PoseSequence& s, FilterSettings::Kind kind, int warmup, int frames) {
   FilterSettings fs;
@@ -78,52 +72,20 @@ Percentiles time_network(const Denoiser& d, const PoseSequence& s, int warmup, i
   return percentiles(std::move(us));
 }
 
-std::optional<double> json_number(const std::string& json, const std::string& key) {
-  const std::string k = "\"" + key + "\": ";
-  const auto p = json.find(k);
-  if (p == std::string::npos) return std::nullopt;
-  char* end = nullptr;
-  const double v = std::strtod(json.c_str() + p + k.size(), &end);
-  if (end == json.c_str() + p + k.size()) return std::nullopt;
-  return v;
-}
-
-std::string shared_bench_dir() {
-  if (const char* env = std::getenv("POSEMEND_SHARED"); env != nullptr && *env != '\0') return std::string(env) + "/bench";
-  return std::string(POSEMEND_SHARED_DEFAULT) + "/bench";
-}
-
 struct TorchResult {
   bool ok = false;
   double median_us = 0, min_us = 0, max_us = 0;
   std::string error;
 };
 
-TorchResult run_torch(const std::string& dir, const std::string& cfg, int reps) {
-  const std::string cmd = "cd '" + dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg +
-                          " 1 /usr/bin/python3 torch_reference.py --mode infer --threads 1 --arch base --reps " +
-                          std::to_string(reps) + "' 2>&1";
+TorchResult run_torch(const std::string& cfg, int reps) {
+  const TorchRun run =
+      run_torch_reference(cfg, 1, "--mode infer --arch base --reps " + std::to_string(reps), "b1_latency_us_median");
   TorchResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (pipe == nullptr) {
-    r.error = "cannot start: " + cmd;
-    return r;
-  }
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) out += buf.data();
-  const int status = pclose(pipe);
-  std::string json;
-  std::size_t start = 0;
-  while (start < out.size()) {
-    const std::size_t end = std::min(out.find('\n', start), out.size());
-    const std::string line = out.substr(start, end - start);
-    if (line.rfind("{", 0) == 0 && line.find("b1_latency_us_median") != std::string::npos) json = line;
-    start = end + 1;
-  }
-  const auto med = json_number(json, "b1_latency_us_median"), lo = json_number(json, "b1_min"), hi = json_number(json, "b1_max");
-  if (status != 0 || !med || !lo || !hi) {
-    r.error = "torch_reference.py failed (status " + std::to_string(status) + "): " + out.substr(0, 400);
+  const auto med = json_number(run.json, "b1_latency_us_median"), lo = json_number(run.json, "b1_min"),
+             hi = json_number(run.json, "b1_max");
+  if (!run.ok() || !med || !lo || !hi) {
+    r.error = run.ok() ? "torch_reference.py printed no figures: " + run.json : run.error;
     return r;
   }
   r.ok = true;
@@ -153,9 +115,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_stream_latency: --frames must be >= 1 and --warmup >= 0\n");
     return 2;
   }
-#ifdef _OPENMP
-  omp_set_num_threads(1);
-#endif
+  set_threads(1);
   const PoseSequence s = walking(1000);
   const Denoiser d = paper_network(s);
   std::printf("bench_stream_latency: the paper's network (112 -> 1000 -> 1 residual block of 1000 -> 112, %ld weights, random),\n"
@@ -190,14 +150,14 @@ int main(int argc, char** argv) {
     std::printf("PyTorch not found (/usr/bin/python3 cannot import torch; run benchmarks/setup_bench.sh): skipping the comparison\n");
     return 0;
   }
-  const std::string dir = shared_bench_dir();
+  const std::string dir = shared_dir() + "/bench";
   if (!std::filesystem::exists(dir + "/torch_reference.py")) {
     std::printf("PyTorch reference not found (%s/torch_reference.py; set POSEMEND_SHARED): skipping the comparison\n", dir.c_str());
     return 0;
   }
   std::printf("\nPyTorch batch-1 inference, network only, 1 thread (%s/torch_reference.py --mode infer):\n", dir.c_str());
   for (const char* cfg : {"tuned", "asis"}) {
-    const TorchResult t = run_torch(dir, cfg, torch_reps);
+    const TorchResult t = run_torch(cfg, torch_reps);
     if (!t.ok) {
       std::printf("  %-6s failed: %s\n", cfg, t.error.c_str());
       continue;

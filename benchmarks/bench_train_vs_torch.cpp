@@ -50,67 +50,16 @@
 #include <omp.h>
 #endif
 
+#include "benchmarks/bench_support.h"
 #include "nn/gemm_avx512.h"
 #include "nn/model.h"
 #include "nn/train_step.h"
 
 using namespace posemend::nn;
+using namespace posemend::bench;
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-struct Stats {
-  double median = 0.0, min = 0.0, max = 0.0;
-};
-
-Stats stats(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return {v[v.size() / 2], v.front(), v.back()};
-}
-
-void set_threads(int n) {
-#ifdef _OPENMP
-  omp_set_num_threads(n);
-#else
-  (void)n;
-#endif
-}
-
-std::string load_average() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
-}
-
-// Calls f repeatedly: warm-up, calibration to ~target_s per rep, then `reps` reps; returns
-// seconds per call of each rep.
-std::vector<double> time_reps(const std::function<void()>& f, int reps, double target_s) {
-  for (int i = 0; i < 3; ++i) f();
-  auto t0 = Clock::now();
-  int calib = 0;
-  while (seconds_since(t0) < 0.1) {
-    f();
-    ++calib;
-  }
-  const int inner = std::max(1, static_cast<int>(target_s / (seconds_since(t0) / calib)));
-  std::vector<double> per_call;
-  for (int r = 0; r < reps; ++r) {
-    t0 = Clock::now();
-    for (int i = 0; i < inner; ++i) f();
-    per_call.push_back(seconds_since(t0) / inner);
-  }
-  return per_call;
-}
-
-std::vector<double> rates(const std::vector<double>& seconds, double work) {
-  std::vector<double> r;
-  for (double s : seconds) r.push_back(work / s);
-  return r;
-}
 
 // ---------------------------------------------------------------------------------------------
 // posemend
@@ -171,44 +120,20 @@ struct TorchPoint {
   std::string error;
 };
 
-std::optional<double> json_number(const std::string& line, const std::string& key) {
-  const std::string pattern = "\"" + key + "\":";
-  const auto pos = line.find(pattern);
-  if (pos == std::string::npos) return std::nullopt;
-  return std::strtod(line.c_str() + pos + pattern.size(), nullptr);
-}
 
-// `prefix` goes before the python command inside with_cfg (e.g. "env OPENBLAS_CORETYPE=Haswell").
-TorchPoint run_torch(const std::string& bench_dir, const std::string& cfg, Index batch, int threads, int reps,
-                     const std::string& prefix = "") {
-  const std::string t = std::to_string(threads);
-  const std::string cmd = "cd '" + bench_dir + "' && bash -c '. ./torch_env.sh; with_cfg " + cfg + " " + t + " " +
-                          prefix + " /usr/bin/python3 torch_reference.py --mode train --threads " + t +
-                          " --arch base --batch " + std::to_string(batch) + " --reps " + std::to_string(reps) +
-                          "' 2>&1";
+// One PyTorch training point; `prefix` goes before the python command inside with_cfg (e.g.
+// "env OPENBLAS_CORETYPE=Haswell").
+TorchPoint run_torch(const std::string& cfg, Index batch, int threads, int reps, const std::string& prefix = "") {
+  const TorchRun run = run_torch_reference(cfg, threads,
+                                           "--mode train --arch base --batch " + std::to_string(batch) + " --reps " +
+                                               std::to_string(reps),
+                                           "samples_per_s_median", prefix);
   TorchPoint r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (pipe == nullptr) {
-    r.error = "cannot start: " + cmd;
-    return r;
-  }
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), static_cast<int>(buf.size()), pipe) != nullptr) out += buf.data();
-  const int status = pclose(pipe);
-  std::string json;
-  std::size_t start = 0;
-  while (start < out.size()) {
-    const std::size_t end = std::min(out.find('\n', start), out.size());
-    const std::string line = out.substr(start, end - start);
-    if (line.rfind("{", 0) == 0 && line.find("samples_per_s_median") != std::string::npos) json = line;
-    start = end + 1;
-  }
-  const auto med = json_number(json, "samples_per_s_median");
-  const auto lo = json_number(json, "min");
-  const auto hi = json_number(json, "max");
-  if (status != 0 || !med || !lo || !hi) {
-    r.error = "torch_reference.py failed (status " + std::to_string(status) + "): " + out.substr(0, 400);
+  const auto med = json_number(run.json, "samples_per_s_median");
+  const auto lo = json_number(run.json, "min");
+  const auto hi = json_number(run.json, "max");
+  if (!run.ok() || !med || !lo || !hi) {
+    r.error = run.ok() ? "torch_reference.py printed no figures: " + run.json : run.error;
     return r;
   }
   r.ok = true;
@@ -241,11 +166,6 @@ std::vector<TorchPoint> run_passive_child(int reps, double target_s) {
 
 bool torch_available() { return std::system("/usr/bin/python3 -c 'import torch' >/dev/null 2>&1") == 0; }
 
-std::string bench_dir() {
-  const char* env = std::getenv("POSEMEND_SHARED");
-  const std::string shared = env != nullptr && *env != '\0' ? env : POSEMEND_SHARED_DEFAULT;
-  return shared + "/bench";
-}
 
 // ---------------------------------------------------------------------------------------------
 // The core's fp32 FMA peak: 16 independent chains of 512-bit FMAs (enough to cover the FMA
@@ -371,7 +291,6 @@ int main(int argc, char** argv) {
     std::printf("load average at end: %s\n", load_average().c_str());
     return 0;
   }
-  const std::string dir = bench_dir();
   const bool torch = !no_torch && torch_available();
   if (!no_torch && !torch) {
     std::printf("PyTorch not found (/usr/bin/python3 cannot import torch; run benchmarks/setup_bench.sh): "
@@ -420,9 +339,9 @@ int main(int argc, char** argv) {
     for (const int threads : {1, 2}) {
       Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, noisy, clean), {}, {}, {}};
       if (torch) {
-        r.tuned = run_torch(dir, "tuned", batch, threads, reps);
-        r.asis = run_torch(dir, "asis", batch, threads, reps);
-        if (coretype_unset) r.haswell = run_torch(dir, "asis", batch, threads, reps, "env OPENBLAS_CORETYPE=Haswell");
+        r.tuned = run_torch("tuned", batch, threads, reps);
+        r.asis = run_torch("asis", batch, threads, reps);
+        if (coretype_unset) r.haswell = run_torch("asis", batch, threads, reps, "env OPENBLAS_CORETYPE=Haswell");
       }
       std::printf("  measured batch %ld, %d thread(s): posemend %.0f samples/s; load average %s\n",
                   static_cast<long>(batch), threads, r.p.sps.median, load_average().c_str());

@@ -1,5 +1,6 @@
 // What the latency benchmarks share: the synthetic walking sequence they stream, the paper's
-// network with random weights fitted to it, percentiles and the machine's load.
+// network with random weights fitted to it, percentiles (the machine's load and the timing
+// helpers come from bench_support.h).
 #pragma once
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "benchmarks/bench_support.h"
 #include "infer/denoiser.h"
 #include "mocap/pipeline.h"
 #include "mocap/retarget.h"
@@ -51,13 +53,6 @@ inline Denoiser paper_network(const PoseSequence& fit) {
   nn::fit_zscore(m.model, x, x);
   m.pipeline = {{"alignment", "full"}, {"scale", "first-frame"}, {"fps", 30.0}};
   return Denoiser(std::move(m));
-}
-
-inline std::string load_average() {
-  std::ifstream f("/proc/loadavg");
-  std::string a, b, c;
-  f >> a >> b >> c;
-  return a + " " + b + " " + c;
 }
 
 }  // namespace posemend::bench
