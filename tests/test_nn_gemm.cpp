@@ -12,14 +12,11 @@
 #include <string>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "nn/gemm_avx512.h"
 #include "nn/model.h"
 #include "nn/tensor.h"
 #include "nn/train_step.h"
+#include "support/nn_test_support.h"
 
 using namespace posemend::nn;
 
@@ -27,24 +24,10 @@ namespace {
 
 Matrix random_matrix(Index rows, Index cols, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  Matrix m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
-  return m;
+  return posemend::test::random_matrix(rows, cols, rng);
 }
 
-template <class F>
-void with_threads(int threads, const F& f) {
-#ifdef _OPENMP
-  const int before = omp_get_max_threads();
-  omp_set_num_threads(threads);
-  f();
-  omp_set_num_threads(before);
-#else
-  (void)threads;
-  f();
-#endif
-}
+using posemend::test::with_threads;
 
 struct Case {
   bool ta, tb;

@@ -22,17 +22,13 @@
 #include "nn/layers.h"
 #include "nn/loss.h"
 #include "nn/model.h"
+#include "support/nn_test_support.h"
 
 using namespace posemend::nn;
 
 namespace {
 
-Matrix random_matrix(Index rows, Index cols, std::mt19937_64& rng, float scale = 1.0f) {
-  std::uniform_real_distribution<float> u(-scale, scale);
-  Matrix m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
-  return m;
-}
+using posemend::test::random_matrix;
 
 struct Tolerance {
   double atol = 2e-3;

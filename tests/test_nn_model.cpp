@@ -12,31 +12,15 @@
 
 #include "nn/model.h"
 #include "nn/train_step.h"
+#include "support/nn_test_support.h"
 
 using namespace posemend::nn;
 
 namespace {
 
-Matrix random_matrix(Index rows, Index cols, std::mt19937_64& rng, float scale = 1.0f) {
-  std::uniform_real_distribution<float> u(-scale, scale);
-  Matrix m(rows, cols);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = u(rng);
-  return m;
-}
+using posemend::test::random_matrix;
 
-// Runs f with `threads` OpenMP threads, restoring the previous setting.
-template <class F>
-void with_threads(int threads, const F& f) {
-#ifdef _OPENMP
-  const int before = omp_get_max_threads();
-  omp_set_num_threads(threads);
-  f();
-  omp_set_num_threads(before);
-#else
-  (void)threads;
-  f();
-#endif
-}
+using posemend::test::with_threads;
 
 ModelSpec small_resnet() {
   ModelSpec spec;

@@ -9,38 +9,15 @@
 #include <thread>
 #include <vector>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "nn/parallel.h"
+#include "support/nn_test_support.h"
 
 using namespace posemend::nn;
 using namespace posemend::nn::detail;
 
 namespace {
 
-class WithThreads {
- public:
-  explicit WithThreads(int n) {
-#ifdef _OPENMP
-    before_ = omp_get_max_threads();
-    omp_set_num_threads(n);
-#else
-    (void)n;
-#endif
-  }
-  ~WithThreads() {
-#ifdef _OPENMP
-    omp_set_num_threads(before_);
-#endif
-  }
-  WithThreads(const WithThreads&) = delete;
-  WithThreads& operator=(const WithThreads&) = delete;
-
- private:
-  int before_ = 1;
-};
+using WithThreads = posemend::test::ScopedThreads;
 
 }  // namespace
 
