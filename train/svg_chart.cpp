@@ -38,6 +38,31 @@ std::vector<double> ticks(double lo, double hi, int want = 5) {
   return t;
 }
 
+// Ticks of a log10 axis covering [lo, hi] (in log10 units): 1, 2, 5 x 10^k, or every integer
+// multiple of 10^k when that gives fewer than three; returned as log10 values.
+std::vector<double> log_ticks(double lo, double hi) {
+  std::vector<double> t;
+  for (const std::vector<int>& mult : {std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
+    t.clear();
+    for (int k = static_cast<int>(std::floor(lo)); k <= static_cast<int>(std::ceil(hi)); ++k)
+      for (const int m : mult) {
+        const double v = std::log10(m * std::pow(10.0, k));
+        if (v >= lo && v <= hi) t.push_back(v);
+      }
+    if (t.size() >= 3) break;
+  }
+  return t;
+}
+
+// 200000 -> "200k", 1500000 -> "1.5M".
+std::string si_num(double v) {
+  char b[32];
+  if (v >= 1e6) std::snprintf(b, sizeof b, "%gM", v / 1e6);
+  else if (v >= 1e3) std::snprintf(b, sizeof b, "%gk", v / 1e3);
+  else std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 struct Frame {
   double w = 720, h = 420, left = 70, right = 170, top = 40, bottom = 50;
   double px(double x, double x0, double x1) const { return left + (x - x0) / (x1 - x0) * (w - left - right); }
@@ -62,16 +87,17 @@ std::string legend(const Frame& f, const std::vector<std::pair<std::string, std:
 }
 
 std::string axes(const Frame& f, double x0, double x1, double y0, double y1, const std::string& xl, const std::string& yl, bool log_y,
-                 bool x_ticks = true) {
+                 bool x_ticks = true, bool log_x = false) {
   std::string s;
   s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(f.h - f.bottom) + "\" x2=\"" + num(f.w - f.right) + "\" y2=\"" + num(f.h - f.bottom) +
        "\" stroke=\"black\"/>\n";
   s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(f.top) + "\" x2=\"" + num(f.left) + "\" y2=\"" + num(f.h - f.bottom) + "\" stroke=\"black\"/>\n";
   if (x_ticks)
-    for (double t : ticks(x0, x1)) {
+    for (double t : log_x ? log_ticks(x0, x1) : ticks(x0, x1)) {
       const double x = f.px(t, x0, x1);
       s += "<line x1=\"" + num(x) + "\" y1=\"" + num(f.h - f.bottom) + "\" x2=\"" + num(x) + "\" y2=\"" + num(f.h - f.bottom + 5) + "\" stroke=\"black\"/>";
-      s += "<text x=\"" + num(x) + "\" y=\"" + num(f.h - f.bottom + 18) + "\" text-anchor=\"middle\">" + label_num(t) + "</text>\n";
+      s += "<text x=\"" + num(x) + "\" y=\"" + num(f.h - f.bottom + 18) + "\" text-anchor=\"middle\">" +
+           (log_x ? si_num(std::pow(10.0, t)) : label_num(t)) + "</text>\n";
     }
   for (double t : ticks(y0, y1)) {
     const double y = f.py(t, y0, y1);
@@ -242,6 +268,44 @@ std::string skeleton_chart(const std::string& title, const std::vector<int>& par
     }
   items.emplace_back("occluded (ring)", "none");
   return out + legend(f, items) + "</svg>\n";
+}
+
+std::string scatter_chart(const std::string& title, const std::string& xl, const std::string& yl, const std::vector<Point>& points,
+                          bool log_x) {
+  Frame f;
+  f.right = 40;
+  auto tx = [&](double x) { return log_x ? std::log10(std::max(x, 1e-300)) : x; };
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  for (const Point& p : points) {
+    x0 = std::min(x0, tx(p.x));
+    x1 = std::max(x1, tx(p.x));
+    y0 = std::min(y0, p.y - p.err);
+    y1 = std::max(y1, p.y + p.err);
+  }
+  if (!std::isfinite(x0)) x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  const double xpad = std::max(log_x ? 0.1 : 1e-12, 0.08 * (x1 - x0));
+  x0 -= xpad;
+  x1 += xpad;
+  const double ypad = std::max(1e-9, 0.08 * (y1 - y0));
+  y0 -= ypad;
+  y1 += ypad;
+  std::string out = header(f, title) + axes(f, x0, x1, y0, y1, xl, yl, false, true, log_x);
+  if (points.empty())
+    out += "<text x=\"" + num(f.w / 2) + "\" y=\"" + num(f.h / 2) + "\" text-anchor=\"middle\">no points</text>\n";
+  const double mid = (f.left + f.w - f.right) / 2;
+  for (const Point& p : points) {
+    const double cx = f.px(tx(p.x), x0, x1), cy = f.py(p.y, y0, y1);
+    const double ya = f.py(p.y - p.err, y0, y1), yb = f.py(p.y + p.err, y0, y1);
+    out += "<g stroke=\"#1f4e9a\"><line x1=\"" + num(cx) + "\" y1=\"" + num(ya) + "\" x2=\"" + num(cx) + "\" y2=\"" + num(yb) +
+           "\"/><line x1=\"" + num(cx - 4) + "\" y1=\"" + num(ya) + "\" x2=\"" + num(cx + 4) + "\" y2=\"" + num(ya) +
+           "\"/><line x1=\"" + num(cx - 4) + "\" y1=\"" + num(yb) + "\" x2=\"" + num(cx + 4) + "\" y2=\"" + num(yb) + "\"/></g>\n";
+    out += "<circle cx=\"" + num(cx) + "\" cy=\"" + num(cy) + "\" r=\"4\" fill=\"#1f77b4\"><title>" + escape(p.tooltip) +
+           "</title></circle>\n";
+    const bool on_right = cx > mid;
+    out += "<text x=\"" + num(on_right ? cx - 7 : cx + 7) + "\" y=\"" + num(cy - 6) + "\" text-anchor=\"" +
+           (on_right ? "end" : "start") + "\" font-size=\"11\">" + escape(p.label) + "</text>\n";
+  }
+  return out + "</svg>\n";
 }
 
 }  // namespace posemend::svg

@@ -29,6 +29,16 @@ struct Skeleton {
 std::string skeleton_chart(const std::string& title, const std::vector<int>& parents, const std::vector<Skeleton>& skeletons,
                            const std::vector<int>& marked);
 
+// Labelled points with vertical error bars (y +- err), e.g. validation MAE against parameter
+// count; `log_x` puts x on a log10 scale (x > 0). Each point's label is drawn beside it and
+// repeated in its tooltip.
+struct Point {
+  double x = 0, y = 0, err = 0;
+  std::string label, tooltip;
+};
+std::string scatter_chart(const std::string& title, const std::string& x_label, const std::string& y_label,
+                          const std::vector<Point>& points, bool log_x);
+
 // Escapes text for SVG/XML.
 std::string escape(const std::string& s);
 

@@ -25,6 +25,7 @@
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
 #include "train/prepare.h"
+#include "train/svg_chart.h"
 
 namespace posemend {
 
@@ -197,29 +198,12 @@ std::string csv_field(const std::string& s) {
   return out + "\"";
 }
 
-std::string xml_escape(const std::string& s) {
-  std::string out;
-  for (const char ch : s) {
-    if (ch == '&') out += "&amp;";
-    else if (ch == '<') out += "&lt;";
-    else if (ch == '>') out += "&gt;";
-    else if (ch == '"') out += "&quot;";
-    else out += ch;
-  }
-  return out;
-}
-
 std::string thousands(long v) {
   std::string s = std::to_string(v < 0 ? -v : v);
   for (int i = static_cast<int>(s.size()) - 3; i > 0; i -= 3) s.insert(static_cast<std::size_t>(i), ",");
   return v < 0 ? "-" + s : s;
 }
 
-std::string si(double v) {
-  if (v >= 1e6) return strprintf("%gM", v / 1e6);
-  if (v >= 1e3) return strprintf("%gk", v / 1e3);
-  return strprintf("%g", v);
-}
 
 }  // namespace
 
@@ -435,97 +419,14 @@ std::string leaderboard_markdown(const std::vector<SweepResult>& results, const 
 }
 
 std::string mae_vs_params_svg(const std::vector<SweepResult>& all) {
-  std::vector<const SweepResult*> pts;
+  std::vector<svg::Point> points;
   for (const auto& r : all)
-    if (r.finished && r.params > 0) pts.push_back(&r);
-  const double W = 820, H = 520, left = 90, right = 40, top = 50, bottom = 70;
-  const double x0 = left, x1 = W - right, y0 = top, y1 = H - bottom;
-  std::string s = strprintf("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\" "
-                      "font-family=\"sans-serif\" font-size=\"12\">\n",
-                      W, H, W, H);
-  s += strprintf("<rect x=\"0\" y=\"0\" width=\"%.0f\" height=\"%.0f\" fill=\"white\"/>\n", W, H);
-  s += strprintf("<text x=\"%.1f\" y=\"28\" text-anchor=\"middle\" font-size=\"15\">validation MAE against parameters</text>\n", W / 2);
-  // Ranges: log10 of parameters; MAE +- std.
-  double plo = 1, phi = 10, mlo = 0, mhi = 1;
-  if (!pts.empty()) {
-    plo = phi = static_cast<double>(pts[0]->params);
-    mlo = pts[0]->val_mae_mean - pts[0]->val_mae_std;
-    mhi = pts[0]->val_mae_mean + pts[0]->val_mae_std;
-    for (const auto* r : pts) {
-      plo = std::min(plo, static_cast<double>(r->params));
-      phi = std::max(phi, static_cast<double>(r->params));
-      mlo = std::min(mlo, r->val_mae_mean - r->val_mae_std);
-      mhi = std::max(mhi, r->val_mae_mean + r->val_mae_std);
-    }
-  }
-  double a = std::log10(plo), b = std::log10(phi);
-  const double xpad = std::max(0.1, 0.08 * (b - a));
-  a -= xpad;
-  b += xpad;
-  if (mhi - mlo < 1e-12) {
-    const double d = std::max(1e-6, 0.05 * std::abs(mlo));
-    mlo -= d;
-    mhi += d;
-  }
-  const double ypad = 0.08 * (mhi - mlo);
-  mlo -= ypad;
-  mhi += ypad;
-  auto X = [&](double params) { return x0 + (std::log10(params) - a) / (b - a) * (x1 - x0); };
-  auto Y = [&](double mae) { return y1 - (mae - mlo) / (mhi - mlo) * (y1 - y0); };
-  // x ticks: 1, 2, 5 x 10^k, or every integer multiple when that gives fewer than three.
-  std::vector<double> xt;
-  for (const std::vector<int>& mult : {std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
-    xt.clear();
-    for (int k = static_cast<int>(std::floor(a)); k <= static_cast<int>(std::ceil(b)); ++k)
-      for (const int m : mult) {
-        const double v = m * std::pow(10.0, k);
-        if (std::log10(v) >= a && std::log10(v) <= b) xt.push_back(v);
-      }
-    if (xt.size() >= 3) break;
-  }
-  // y ticks: a 1-2-5 step giving about five.
-  const double raw = (mhi - mlo) / 5;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double f = raw / mag;
-  const double step = mag * (f < 1.5 ? 1 : f < 3.5 ? 2 : f < 7.5 ? 5 : 10);
-  const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(step))));
-  s += "<g stroke=\"#e3e3e3\" stroke-width=\"1\">\n";
-  for (const double v : xt) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", X(v), y0, X(v), y1);
-  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>\n", x0, Y(v), x1, Y(v));
-  s += "</g>\n";
-  s += strprintf("<rect x=\"%.1f\" y=\"%.1f\" width=\"%.1f\" height=\"%.1f\" fill=\"none\" stroke=\"black\"/>\n", x0, y0, x1 - x0, y1 - y0);
-  // Minor ticks at every integer multiple of a power of ten: the mark of a log axis.
-  for (int k = static_cast<int>(std::floor(a)); k <= static_cast<int>(std::ceil(b)); ++k)
-    for (int m = 1; m <= 9; ++m) {
-      const double v = m * std::pow(10.0, k);
-      if (std::log10(v) >= a && std::log10(v) <= b) s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 3);
-    }
-  for (const double v : xt) {
-    s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", X(v), y1, X(v), y1 + 5);
-    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%s</text>\n", X(v), y1 + 19, si(v).c_str());
-  }
-  for (double v = std::ceil(mlo / step) * step; v <= mhi; v += step) {
-    s += strprintf("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", x0 - 5, Y(v), x0, Y(v));
-    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.*f</text>\n", x0 - 8, Y(v) + 4, decimals, std::abs(v) < step / 1e6 ? 0.0 : v);
-  }
-  s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">parameters (log scale)</text>\n", (x0 + x1) / 2, H - 22);
-  s += strprintf("<text x=\"20\" y=\"%.1f\" text-anchor=\"middle\" transform=\"rotate(-90 20 %.1f)\">validation MAE (mean ± std over folds)</text>\n",
-           (y0 + y1) / 2, (y0 + y1) / 2);
-  if (pts.empty()) s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">no finished points</text>\n", (x0 + x1) / 2, (y0 + y1) / 2);
-  for (const auto* r : pts) {
-    const double cx = X(static_cast<double>(r->params)), cy = Y(r->val_mae_mean);
-    const double ya = Y(r->val_mae_mean - r->val_mae_std), yb = Y(r->val_mae_mean + r->val_mae_std);
-    s += strprintf("<g stroke=\"#1f4e9a\"><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/><line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/>"
-             "<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\"/></g>\n",
-             cx, ya, cx, yb, cx - 4, ya, cx + 4, ya, cx - 4, yb, cx + 4, yb);
-    s += strprintf("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"4\" fill=\"#1f77b4\"><title>%s: %.5f ± %.5f, %s parameters</title></circle>\n", cx, cy,
-             xml_escape(r->name).c_str(), r->val_mae_mean, r->val_mae_std, thousands(r->params).c_str());
-    const bool on_right = cx > (x0 + x1) / 2;
-    s += strprintf("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"%s\" font-size=\"11\">%s</text>\n", on_right ? cx - 7 : cx + 7, cy - 6,
-             on_right ? "end" : "start", xml_escape(r->name).c_str());
-  }
-  s += "</svg>\n";
-  return s;
+    if (r.finished && r.params > 0)
+      points.push_back({static_cast<double>(r.params), r.val_mae_mean, r.val_mae_std, r.name,
+                        strprintf("%s: %.5f ± %.5f, %s parameters", r.name.c_str(), r.val_mae_mean, r.val_mae_std,
+                                  thousands(r.params).c_str())});
+  return svg::scatter_chart("validation MAE against parameters", "parameters (log scale)",
+                            "validation MAE (mean ± std over folds)", points, true);
 }
 
 namespace {
