@@ -42,6 +42,7 @@ else
   echo "setup_viewer: installing Debian's chromium"
   SUDO=""; [[ $(id -u) -ne 0 ]] && SUDO=sudo
   $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends chromium
+  # fonts-liberation: chromium's recommended fonts, so that screenshots show text.
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends chromium fonts-liberation
 fi
 /usr/bin/chromium --version 2>/dev/null  # (its wrapper script prints a harmless shell warning)
