@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 
 #ifdef _OPENMP
@@ -132,9 +133,16 @@ class Pool {
     tl_in_team = false;
   }
 
+  // Starts workers up to n. If the system refuses a thread, the pool stays as large as it is
+  // (a job never needs its workers: the caller does what nobody else takes).
   void ensure_workers(int n) {
     std::lock_guard<std::mutex> lock(grow_);
-    for (; started_ < n; ++started_) std::thread([this] { worker(); }).detach();
+    if (cannot_grow_) return;
+    try {
+      for (; started_ < n; ++started_) std::thread([this] { worker(); }).detach();
+    } catch (const std::system_error&) {
+      cannot_grow_ = true;
+    }
   }
 
   void worker() {
@@ -170,8 +178,9 @@ class Pool {
   }
 
   std::mutex use_;   // held by the caller of the current job
-  std::mutex grow_;  // guards started_
+  std::mutex grow_;  // guards started_ and cannot_grow_
   int started_ = 0;
+  bool cannot_grow_ = false;
   std::uint32_t jobs_ = 0;  // generations handed out (under use_)
   std::atomic<std::uint32_t> generation_{0};
   std::atomic<std::uint64_t> state_{kClosed};
