@@ -102,7 +102,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
     e.finish();
   }
   c.seed = static_cast<std::uint64_t>(root.integer("seed", static_cast<long>(c.seed), "seed of initialisation and shuffling", 0));
-  c.threads = static_cast<int>(root.integer("threads", c.threads, "OpenMP threads (0: all cores); one thread gives bit-identical runs", 0, 1024));
+  c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, 1024));
   {
     ConfigNode d = root.child("data");
     c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix"},
