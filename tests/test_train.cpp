@@ -11,6 +11,7 @@
 #include <map>
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
+#include "mocap/text.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/folds.h"
@@ -63,6 +64,29 @@ TEST(TrainConfig, EveryErrorNamesItsJsonPath) {
   for (const auto& e : ref.entries) EXPECT_FALSE(e.description.empty()) << e.path;
   const nlohmann::json d = ref.defaults();
   EXPECT_EQ(TrainConfig::from_json(&d, "d.json").resolved, TrainConfig::from_json(nullptr, "-").resolved);
+}
+
+// The shipped configs read without errors and say what the README says they are.
+TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
+  auto load = [](const std::string& name) {
+    const std::string path = test::source_dir() + "/configs/" + name;
+    const nlohmann::json j = nlohmann::json::parse(read_text_file(path));
+    return TrainConfig::from_json(&j, path);
+  };
+  const TrainConfig paper = load("paper.json");
+  EXPECT_EQ(paper.model.width, 1000);
+  EXPECT_EQ(paper.model.blocks, 1);
+  EXPECT_EQ(paper.folds, 10);
+  EXPECT_EQ(paper.epochs, 800);
+  const TrainConfig short_paper = load("paper_30epochs.json");
+  EXPECT_EQ(short_paper.model.width, 1000);
+  EXPECT_EQ(short_paper.model.blocks, 1);
+  EXPECT_EQ(short_paper.folds, 2);
+  EXPECT_EQ(short_paper.epochs, 30);
+  const TrainConfig fast = load("fast.json");
+  EXPECT_EQ(fast.model.width, 256);
+  EXPECT_EQ(fast.folds, 3);
+  EXPECT_EQ(fast.epochs, 6);
 }
 
 TEST(Folds, AreDisjointCoverTheDataKeepGroupsAndBalance) {
