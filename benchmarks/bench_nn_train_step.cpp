@@ -24,14 +24,9 @@ using namespace posemend::bench;
 int main(int argc, char** argv) {
   const int reps = argc > 1 ? std::atoi(argv[1]) : 5;
   const double target_s = argc > 2 ? std::atof(argv[2]) : 0.3;
-  const Index n_samples = 8192;
-  std::mt19937_64 rng(1);
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  Matrix clean(112, n_samples), noisy(112, n_samples);
-  for (Index i = 0; i < clean.size(); ++i) {
-    clean.data()[i] = normal(rng);
-    noisy.data()[i] = clean.data()[i] + 0.1f * normal(rng);
-  }
+  const TrainingPairs data = random_training_pairs();
+  const Matrix& clean = data.clean;
+  const Matrix& noisy = data.noisy;
   std::printf("nn train step, paper network (112-1000-[1000]-112), MAE, Adam; reps=%d, ~%.2fs each\n", reps, target_s);
   std::printf("%6s %7s %12s %10s %10s %10s %10s %10s\n", "batch", "threads", "samples/s", "GFLOP/s", "fwd ms",
               "loss ms", "bwd ms", "adam ms");
@@ -43,7 +38,7 @@ int main(int argc, char** argv) {
       Workspace ws;
       Optimizer opt = Adam(model.parameter_count());
       const LossSpec mae;
-      const Index batches = n_samples / batch;
+      const Index batches = clean.cols() / batch;
       Index next = 0;
       auto step = [&] {
         const Index start = (next++ % batches) * batch;

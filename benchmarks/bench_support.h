@@ -11,12 +11,15 @@
 #include <fstream>
 #include <functional>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+
+#include "nn/tensor.h"
 
 namespace posemend::bench {
 
@@ -78,6 +81,22 @@ inline std::vector<double> rates(const std::vector<double>& seconds, double work
   std::vector<double> r;
   for (double s : seconds) r.push_back(work / s);
   return r;
+}
+
+// The training benchmarks' data: 8,192 random 112-feature targets and inputs = target + 10%
+// noise (the step's speed does not depend on the values).
+struct TrainingPairs {
+  nn::Matrix clean, noisy;
+};
+inline TrainingPairs random_training_pairs(nn::Index samples = 8192) {
+  std::mt19937_64 rng(1);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  TrainingPairs d{nn::Matrix(112, samples), nn::Matrix(112, samples)};
+  for (nn::Index i = 0; i < d.clean.size(); ++i) {
+    d.clean.data()[i] = normal(rng);
+    d.noisy.data()[i] = d.clean.data()[i] + 0.1f * normal(rng);
+  }
+  return d;
 }
 
 // The shared folder: $POSEMEND_SHARED, else the one beside the checkout (set by CMake).

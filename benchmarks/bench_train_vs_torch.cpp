@@ -297,14 +297,9 @@ int main(int argc, char** argv) {
                 "posemend's figures only\n");
   }
 
-  const Index n_samples = 8192;
-  std::mt19937_64 rng(1);
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  Matrix clean(112, n_samples), noisy(112, n_samples);
-  for (Index i = 0; i < clean.size(); ++i) {
-    clean.data()[i] = normal(rng);
-    noisy.data()[i] = clean.data()[i] + 0.1f * normal(rng);
-  }
+  const TrainingPairs data = random_training_pairs();
+  const Matrix& clean = data.clean;
+  const Matrix& noisy = data.noisy;
   if (posemend_only) {
     for (const Index batch : {Index{256}, Index{1024}}) {
       for (const int threads : {1, 2}) {
