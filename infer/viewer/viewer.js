@@ -404,7 +404,8 @@ function refreshInference() {
   else if (inf.status === 'done') {
     let s = `${inf.rows} frames denoised in ${inf.ms.toFixed(0)} ms (network ${inf.networkMs.toFixed(0)} ms), filter ${inf.filter}`;
     if (inf.comparison)
-      s += `; largest difference from the file's own output: ${inf.comparison.positions.toExponential(1)} m, rotations ${inf.comparison.rotations.toExponential(1)}`;
+      s += `; against the file's own output (same model and filter: ~1e-6; another model or filter differs): ` +
+        `${inf.comparison.positions.toExponential(1)} m, rotations ${inf.comparison.rotations.toExponential(1)}`;
     el.textContent = s;
   } else el.textContent = state.model ? 'drop or pick a recording' : 'drop or pick an exported model (.onnx) and a recording';
   $('filter').disabled = !state.model;

@@ -6,9 +6,11 @@
 //  - the page in Debian's chromium through playwright-core on a page served by `posemend view`:
 //    three skeletons drawn, playing advances the frame counter, in-browser denoising equals the
 //    native output; a screenshot in the build folder (browser_test.mjs).
-// The model is built, not trained: an exact identity network (relu(x) - relu(-x)) with every
-// weight and bias perturbed, z-scores fitted on the recording's features, so that every
-// parameter shapes the output while the output stays a skeleton. Tests skip, naming what is
+// The port test's model is built, not trained: an exact identity network (relu(x) - relu(-x))
+// with every weight and bias perturbed, z-scores fitted on the recording's features, so that
+// every parameter shapes the output while the output stays a skeleton. The browser test trains
+// a small model on the real CMU set first (about 10 s), so that its page and screenshot show
+// real denoising. Tests skip, naming what is
 // missing, without ../shared, node, the npm packages (scripts/setup_viewer.sh) or chromium.
 #include <gtest/gtest.h>
 
@@ -117,6 +119,22 @@ class Recordings : public ::testing::Test {
     onnx_ = dir_ + "/model.onnx";
     write_model(model_, cmu_, scale);
     std::string out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+  }
+  // A model trained on the real CMU set (prepare, then configs/fast.json cut to 2 folds of 3
+  // epochs: about 10 s), so that the browser shows real denoising; h5 + onnx as make_model.
+  void train_model() {
+    const std::string cmu = test::shared_dir() + "/data/cmu";
+    model_ = dir_ + "/run/model.h5";
+    onnx_ = dir_ + "/model.onnx";
+    std::string out;
+    ASSERT_EQ(run_command(posemend_binary() + " prepare --cmu " + q(cmu) + " --out " + q(dir_ + "/cmu.h5"), &out), 0) << out;
+    ASSERT_EQ(run_command(posemend_binary() + " train --config " + q(test::source_dir() + "/configs/fast.json") +
+                              " --set /epochs=3 --set /cross_validation/folds=2 --data " + q(dir_ + "/cmu.h5") + " --out " +
+                              q(dir_ + "/run") + " --quiet",
+                          &out),
+              0)
+        << out;
     ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
   }
   // posemend denoise on the CMU trial with the noise model, --compare, into dir_/NAME.
@@ -272,7 +290,7 @@ TEST_F(Recordings, PageInChromiumDrawsThreeSkeletonsPlaysAndDenoisesLikeTheNativ
   if (const std::string m = missing_node_packages({"onnxruntime-web", "playwright-core", "three"}); !m.empty()) GTEST_SKIP() << m;
   if (const std::string m = missing_built_viewer(); !m.empty()) GTEST_SKIP() << m;
   if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium is not installed (run scripts/setup_viewer.sh)";
-  make_model();
+  train_model();
   const std::string none = denoise_cmu("02_01_both.json", "--filter none");
   const std::string sg = denoise_cmu("02_01_both_sg.json", "--filter sg");
   const std::string shot = std::string(POSEMEND_ARTIFACT_DIR) + "/viewer_screenshot.png";
