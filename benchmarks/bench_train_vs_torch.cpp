@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -40,6 +41,7 @@
 #include <vector>
 
 #include <dlfcn.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #ifdef __AVX512F__
@@ -200,6 +202,57 @@ double fma_peak_gflops() {
 }
 #else
 double fma_peak_gflops() { return 0; }
+#endif
+
+// The core's AMX bf16 peak (TDPBF16PS on four 16 x 16 fp32 accumulator tiles, operands in
+// tiles), for reference only: posemend's step is float32 and does not use AMX. 0 when the build
+// or the kernel has no AMX (the tile data needs arch_prctl(ARCH_REQ_XCOMP_PERM) on Linux).
+#if defined(__AMX_TILE__) && defined(__AMX_BF16__) && defined(__linux__)
+double amx_bf16_peak_gflops() {
+  constexpr long kReqXcompPerm = 0x1023, kXfeatureXtiledata = 18;
+  if (syscall(SYS_arch_prctl, kReqXcompPerm, kXfeatureXtiledata) != 0) return 0;
+  struct alignas(64) TileConfig {
+    std::uint8_t palette = 1, start_row = 0;
+    std::uint8_t reserved[14] = {};
+    std::uint16_t colsb[16] = {};
+    std::uint8_t rows[16] = {};
+  } cfg;
+  for (int i = 0; i < 8; ++i) {
+    cfg.colsb[i] = 64;
+    cfg.rows[i] = 16;
+  }
+  _tile_loadconfig(&cfg);
+  alignas(64) static std::uint16_t a[16 * 32], b[16 * 32];
+  for (int i = 0; i < 16 * 32; ++i) a[i] = b[i] = 0x3c00;  // small bf16 values
+  _tile_zero(0);
+  _tile_zero(1);
+  _tile_zero(2);
+  _tile_zero(3);
+  _tile_loadd(4, a, 64);
+  _tile_loadd(5, a, 64);
+  _tile_loadd(6, b, 64);
+  _tile_loadd(7, b, 64);
+  double best = 0;
+  for (int rep = 0; rep < 3; ++rep) {
+    const long n = 2'000'000;
+    const auto t0 = Clock::now();
+    for (long i = 0; i < n; ++i) {
+      _tile_dpbf16ps(0, 4, 6);
+      _tile_dpbf16ps(1, 4, 7);
+      _tile_dpbf16ps(2, 5, 6);
+      _tile_dpbf16ps(3, 5, 7);
+    }
+    best = std::max(best, 4.0 * static_cast<double>(n) * 16 * 16 * 32 * 2 / seconds_since(t0) / 1e9);
+  }
+  alignas(64) static float c[16 * 16];
+  _tile_stored(0, c, 64);
+  _tile_release();
+  volatile float sink = c[0];
+  (void)sink;
+  return best;
+}
+#else
+double amx_bf16_peak_gflops() { return 0; }
 #endif
 
 // ---------------------------------------------------------------------------------------------
@@ -405,6 +458,11 @@ int main(int argc, char** argv) {
       }
       std::printf("\n");
     }
+  }
+  if (const double amx = amx_bf16_peak_gflops(); amx > 0) {
+    std::printf("for reference, one core's AMX bf16 peak (TDPBF16PS, operands in tiles): %.0f GFLOP/s = %.1fx the fp32 FMA "
+                "peak; posemend's step is float32 and does not use it\n",
+                amx, peak > 0 ? amx / peak : 0.0);
   }
   products_only(reps, target_s);
   std::printf("load average at end: %s\n", load_average().c_str());
