@@ -25,44 +25,32 @@ int main(int argc, char** argv) {
   const int reps = argc > 1 ? std::atoi(argv[1]) : 5;
   const double target_s = argc > 2 ? std::atof(argv[2]) : 0.3;
   const TrainingPairs data = random_training_pairs();
-  const Matrix& clean = data.clean;
-  const Matrix& noisy = data.noisy;
   std::printf("nn train step, paper network (112-1000-[1000]-112), MAE, Adam; reps=%d, ~%.2fs each\n", reps, target_s);
   std::printf("%6s %7s %12s %10s %10s %10s %10s %10s\n", "batch", "threads", "samples/s", "GFLOP/s", "fwd ms",
               "loss ms", "bwd ms", "adam ms");
   for (const Index batch : {Index{256}, Index{1024}}) {
     for (const int threads : {1, 2}) {
       set_threads(threads);
-      Model model = build_model(ModelSpec{});
-      fit_zscore(model, noisy, clean);
-      Workspace ws;
-      Optimizer opt = Adam(model.parameter_count());
-      const LossSpec mae;
-      const Index batches = clean.cols() / batch;
-      Index next = 0;
-      auto step = [&] {
-        const Index start = (next++ % batches) * batch;
-        train_step(model, ws, opt, mae, noisy.middleCols(start, batch), clean.middleCols(start, batch), 1e-3f);
-      };
-      const std::vector<double> samples_per_s = rates(time_reps(step, reps, target_s), static_cast<double>(batch));
+      PaperTrainStep run(data, batch);
+      Model& model = run.model;
+      const std::vector<double> samples_per_s =
+          rates(time_reps([&] { run.step(); }, reps, target_s), static_cast<double>(batch));
       // Per-phase breakdown (median over a few steps).
       std::vector<double> tf, tl, tb, ta;
       for (int i = 0; i < 7; ++i) {
-        const Index start = (next++ % batches) * batch;
-        const auto x = noisy.middleCols(start, batch);
-        const auto y = clean.middleCols(start, batch);
+        const auto [x, y] = run.next_batch();
         auto t = Clock::now();
-        const ConstMatMap pred = forward(model, x, ws);
+        const ConstMatMap pred = forward(model, x, run.ws);
         tf.push_back(seconds_since(t));
         t = Clock::now();
-        MatMap dl = ws.loss_gradient(model);
-        loss(mae, pred, y, dl);
+        MatMap dl = run.ws.loss_gradient(model);
+        loss(run.mae, pred, y, dl);
         tl.push_back(seconds_since(t));
         t = Clock::now();
-        backward(model, x, dl, ws);
+        backward(model, x, dl, run.ws);
         tb.push_back(seconds_since(t));
         t = Clock::now();
-        posemend::nn::step(opt, model.params, model.grads, 1e-3f);
+        posemend::nn::step(run.opt, model.params, model.grads, 1e-3f);
         ta.push_back(seconds_since(t));
       }
       const double sps = stats(samples_per_s).median;

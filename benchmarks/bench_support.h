@@ -19,7 +19,8 @@
 #include <omp.h>
 #endif
 
-#include "nn/tensor.h"
+#include "nn/model.h"
+#include "nn/train_step.h"
 
 namespace posemend::bench {
 
@@ -98,6 +99,40 @@ inline TrainingPairs random_training_pairs(nn::Index samples = 8192) {
   }
   return d;
 }
+
+// The paper's network (nn::ModelSpec{} defaults: 112 -> 1000 ReLU -> 1 residual block of 1000
+// -> 112, z-score fitted on the data) with Adam and MAE, stepping through `batch`-column slices
+// of the data in turn. step() is one full training step; next_batch() gives the next slice for
+// benchmarks that time the phases themselves.
+class PaperTrainStep {
+ public:
+  PaperTrainStep(const TrainingPairs& data, nn::Index batch)
+      : data_(data), batch_(batch), batches_(data.clean.cols() / batch),
+        model(nn::build_model(nn::ModelSpec{})), opt(nn::Adam(model.parameter_count())) {
+    nn::fit_zscore(model, data.noisy, data.clean);
+  }
+  struct Batch {
+    nn::ConstMatRef input, target;
+  };
+  Batch next_batch() {
+    const nn::Index start = (next_++ % batches_) * batch_;
+    return {data_.noisy.middleCols(start, batch_), data_.clean.middleCols(start, batch_)};
+  }
+  void step() {
+    const Batch b = next_batch();
+    nn::train_step(model, ws, opt, mae, b.input, b.target, 1e-3f);
+  }
+
+ private:
+  const TrainingPairs& data_;
+  nn::Index batch_, batches_, next_ = 0;
+
+ public:
+  nn::Model model;
+  nn::Workspace ws;
+  nn::Optimizer opt;
+  const nn::LossSpec mae{};
+};
 
 // The shared folder: $POSEMEND_SHARED, else the one beside the checkout (set by CMake).
 inline std::string shared_dir() {

@@ -72,23 +72,12 @@ struct PosemendPoint {
   double weights = 0.0;
 };
 
-PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const Matrix& noisy,
-                               const Matrix& clean) {
+PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const TrainingPairs& data) {
   set_threads(threads);
-  Model model = build_model(ModelSpec{});
-  fit_zscore(model, noisy, clean);
-  Workspace ws;
-  Optimizer opt = Adam(model.parameter_count());
-  const LossSpec mae;
-  const Index batches = noisy.cols() / batch;
-  Index next = 0;
-  auto step = [&] {
-    const Index start = (next++ % batches) * batch;
-    train_step(model, ws, opt, mae, noisy.middleCols(start, batch), clean.middleCols(start, batch), 1e-3f);
-  };
+  PaperTrainStep run(data, batch);
   PosemendPoint p;
-  p.weights = static_cast<double>(weight_count(model));
-  p.sps = stats(rates(time_reps(step, reps, target_s), static_cast<double>(batch)));
+  p.weights = static_cast<double>(weight_count(run.model));
+  p.sps = stats(rates(time_reps([&] { run.step(); }, reps, target_s), static_cast<double>(batch)));
 
   // The step's products alone, with the shapes, transposes and betas the layers use
   // (nn/layers.cpp): forward W * X for the three Dense layers; backward dW = dY * X^T for all
@@ -351,12 +340,10 @@ int main(int argc, char** argv) {
   }
 
   const TrainingPairs data = random_training_pairs();
-  const Matrix& clean = data.clean;
-  const Matrix& noisy = data.noisy;
   if (posemend_only) {
     for (const Index batch : {Index{256}, Index{1024}}) {
       for (const int threads : {1, 2}) {
-        const PosemendPoint p = measure_posemend(batch, threads, reps, target_s, noisy, clean);
+        const PosemendPoint p = measure_posemend(batch, threads, reps, target_s, data);
         std::printf("POINT %ld %d %.1f %.1f %.1f\n", static_cast<long>(batch), threads, p.sps.median, p.sps.min,
                     p.sps.max);
         std::fflush(stdout);
@@ -385,7 +372,7 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   for (const Index batch : {Index{256}, Index{1024}}) {
     for (const int threads : {1, 2}) {
-      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, noisy, clean), {}, {}, {}};
+      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, data), {}, {}, {}};
       if (torch) {
         r.tuned = run_torch("tuned", batch, threads, reps);
         r.asis = run_torch("asis", batch, threads, reps);

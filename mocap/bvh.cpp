@@ -437,6 +437,16 @@ std::string write_bvh(const BvhFile& bvh) {
   const int channels = bvh.channel_count();
   out.reserve(bvh.joints.size() * 96 + bvh.values.size() * 12 + 64);
   out += "HIERARCHY\n";
+  // "OFFSET x y z" at `depth`.
+  auto append_offset = [&](std::string& o, std::size_t depth, const auto& v) {
+    append_indent(o, depth);
+    o += "OFFSET";
+    for (int a = 0; a < 3; ++a) {
+      o += ' ';
+      append_number(o, v[a]);
+    }
+    o += '\n';
+  };
   std::vector<int> open;  // joints whose blocks are open, root first
   auto close_top = [&] {
     const BvhJoint& j = bvh.joints[static_cast<std::size_t>(open.back())];
@@ -446,13 +456,7 @@ std::string write_bvh(const BvhFile& bvh) {
       out += "End Site\n";
       append_indent(out, depth);
       out += "{\n";
-      append_indent(out, depth + 1);
-      out += "OFFSET";
-      for (int a = 0; a < 3; ++a) {
-        out += ' ';
-        append_number(out, j.end_site_offset[a]);
-      }
-      out += '\n';
+      append_offset(out, depth + 1, j.end_site_offset);
       append_indent(out, depth);
       out += "}\n";
     }
@@ -470,13 +474,7 @@ std::string write_bvh(const BvhFile& bvh) {
     out += '\n';
     append_indent(out, depth);
     out += "{\n";
-    append_indent(out, depth + 1);
-    out += "OFFSET";
-    for (int a = 0; a < 3; ++a) {
-      out += ' ';
-      append_number(out, j.offset[a]);
-    }
-    out += '\n';
+    append_offset(out, depth + 1, j.offset);
     // Always a CHANNELS line, "CHANNELS 0" included: line-based readers (Blender's) expect
     // one right after OFFSET.
     append_indent(out, depth + 1);
