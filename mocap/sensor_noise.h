@@ -1,0 +1,76 @@
+// A sensor-realistic noise model, beside the paper's (mocap/noise.h), fitted to real Kinect
+// recordings (`posemend fit-noise`, configs/noise/kinect_v1_msr.json). Where the paper's model
+// draws each frame independently, a sensor's errors persist and are correlated:
+//  - occlusion is a per-joint two-state process in time whose run lengths follow a fitted
+//    distribution (a real occluded joint stays lost for several frames), with per-joint rates;
+//  - a child is lost with its parent with a fitted probability, and whole limbs drop out;
+//  - positional jitter is temporally correlated (AR(1) per axis) with a per-joint amplitude and
+//    an amplitude that grows with depth where the data supports it;
+//  - bone lengths jitter per frame.
+//
+// It works in world space on a whole PoseSequence, in time order, so the corrupted sequence is
+// then encoded by the same pose pipeline as the clean one. Randomness is counter-based
+// (mocap/noise.h noise_rng): the draws of sequence `sequence_key` are a pure function of
+// (seed, sequence_key, frame, joint, what is drawn) and never of threads or call chunking, so a
+// prepared file has the same bytes at any thread count.
+//
+// This header is the contract that `prepare`, `evaluate` and `fit-noise` build on; see
+// sensor_noise.cpp for the process definitions.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "mocap/kinect17.h"
+#include "mocap/noise.h"
+
+namespace posemend {
+
+// Parameters of the sensor noise. Joint-indexed arrays are in Kinect17 order (kJointCount = 17);
+// the waist (joint 0) is the root and is never occluded. Units: frames are at `fps`, the rate the
+// parameters were fitted at; a sequence at another rate has its run lengths and AR(1)
+// correlation converted to its own rate.
+struct SensorNoiseParams {
+  double fps = 15.0;  // the rate the parameters describe
+  // Occlusion: the stationary probability that joint j is occluded in a frame.
+  std::array<double, kJointCount> occlusion_rate{};
+  // Run lengths of an occlusion, in frames at `fps`: P(run = k) for k = 1..run_length_pmf.size()
+  // (sums to 1; the last entry is the tail ">= size").
+  std::vector<double> run_length_pmf;
+  // P(child occluded | parent occluded in the same frame), per child joint (the parent is
+  // kinect17's parent of j); 0 for the waist.
+  std::array<double, kJointCount> chain_coupling{};
+  // Probability per frame that a whole limb (arm from the shoulder, leg from the hip) starts a
+  // dropout, and that dropout's run length is drawn from run_length_pmf.
+  double limb_dropout_rate = 0.0;
+  // Positional jitter: AR(1) per axis, x_t = rho * x_{t-1} + sqrt(1 - rho^2) * sigma * n_t, with
+  // sigma_j(depth) = jitter_sigma_m[j] * (1 + jitter_depth_slope * (depth_m - jitter_ref_depth_m)).
+  std::array<double, kJointCount> jitter_sigma_m{};
+  double jitter_rho = 0.0;              // lag-1 correlation at `fps`, [0, 1)
+  double jitter_depth_slope = 0.0;      // per metre
+  double jitter_ref_depth_m = 2.5;
+  // Bone-length jitter: each non-waist joint is moved along its bone so the bone's length is
+  // multiplied by (1 + e), e ~ N(0, bone_length_sigma^2) per frame.
+  double bone_length_sigma = 0.0;
+
+  // (Reading and writing it as JSON lives in train/noise_config.h: mocap depends on Eigen only.)
+  // Throws std::invalid_argument naming the first field out of range.
+  void validate() const;
+};
+
+// Corrupts one whole sequence in time order. `out` is resized to `clean` (may alias it).
+// Occluded joints get confidence 0, position (0, 0, 0) and the identity rotation, as a Kinect
+// reports them; jitter moves positions only (rotations are left as they are). `masks`, when not
+// empty, holds one entry per frame and receives the occlusion mask (bit i = feature joint i,
+// i.e. Kinect17 joint i + 1) and the jittered joints.
+void corrupt_sequence_sensor(const PoseSequence& clean, PoseSequence& out, const SensorNoiseParams& params,
+                             std::uint64_t seed, std::uint64_t sequence_key, std::span<RowCorruption> masks = {});
+
+// The occlusion process alone: one mask per frame (bit i = feature joint i), for `frames` frames
+// at `fps`. Used to hide joints that a real sensor did track (the honest Kinect analog).
+std::vector<std::uint16_t> sample_occlusion_masks(int frames, double fps, const SensorNoiseParams& params,
+                                                  std::uint64_t seed, std::uint64_t sequence_key);
+
+}  // namespace posemend
