@@ -4,6 +4,8 @@
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
+#include "infer/json_config.h"
+#include "mocap/error.h"
 #include "train/trainer.h"
 
 namespace posemend::cli {
@@ -50,10 +52,11 @@ int run_train(int argc, char** argv) {
   for (const std::string& kv : a.values("--set")) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || kv.empty() || kv[0] != '/') throw UsageError("--set " + kv + ": expected /json/pointer=value");
+    // A value that is not JSON is taken as a string (--set /split=subject).
     nlohmann::json value;
     try {
-      value = nlohmann::json::parse(kv.substr(eq + 1));
-    } catch (const nlohmann::json::parse_error&) {
+      value = parse_json_text(kv.substr(eq + 1), "--set " + kv.substr(0, eq));
+    } catch (const InputError&) {
       value = kv.substr(eq + 1);
     }
     if (!cfg.json) cfg.json = nlohmann::json::object();

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
 
@@ -399,9 +400,9 @@ int run_view(int argc, char** argv) {
   const std::string text = read_text_file(file);
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError({file, 0, 0}, std::string("not JSON (") + e.what() + "); expected a posemend-viewer document (posemend denoise --format json)");
+    doc = parse_json_text(text, file);
+  } catch (const InputError& e) {
+    throw InputError(e.where(), e.message() + "; expected a posemend-viewer document (posemend denoise --format json)");
   }
   validate_viewer_json(doc, file);
   const fs::path viewer = find_viewer();

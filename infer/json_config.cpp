@@ -1,5 +1,7 @@
 #include "infer/json_config.h"
 
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <sstream>
 
@@ -137,25 +139,140 @@ void ConfigNode::finish() const {
   }
 }
 
-nlohmann::json read_json_file(const std::string& path) {
-  const std::string text = read_text_file(path);
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    // Convert the byte offset to a line and column.
-    int line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
+namespace {
+
+// Where byte `offset` of `text` is, as a location (1-based line and column). A text that is one
+// line of a stream (`first_line` > 0) keeps that line number.
+SourceLocation locate(std::string_view text, std::size_t offset, const std::string& source, int first_line) {
+  int line = first_line > 0 ? first_line : 1, col = 1;
+  for (std::size_t i = 0; i < offset && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return {source, line, col};
+}
+
+// One pass over the text before nlohmann sees it, for what nlohmann cannot locate or would crash
+// on: nesting depth, duplicate keys and numbers out of a double's range. It only has to be right
+// for syntactically valid JSON (nlohmann parses, and reports syntax errors, afterwards) and must
+// never read out of bounds on anything else.
+class JsonPrescan {
+ public:
+  JsonPrescan(std::string_view text, const std::string& source, int line, const JsonLimits& limits)
+      : t_(text), source_(source), line_(line), limits_(limits) {}
+
+  void run() {
+    std::size_t i = 0;
+    while (i < t_.size()) {
+      const char c = t_[i];
+      if (c == '"') {
+        i = string_token(i);
+      } else if (c == '{' || c == '[') {
+        if (static_cast<int>(stack_.size()) >= limits_.max_depth)
+          fail(i, "JSON nested deeper than " + std::to_string(limits_.max_depth) + " levels");
+        stack_.push_back({c == '{', {}});
+        expect_key_ = c == '{';
+        ++i;
+      } else if (c == '}' || c == ']') {
+        if (!stack_.empty()) stack_.pop_back();
+        expect_key_ = false;
+        ++i;
+      } else if (c == ',') {
+        expect_key_ = !stack_.empty() && stack_.back().object;
+        ++i;
+      } else if (c == '-' || (c >= '0' && c <= '9')) {
+        i = number_token(i);
       } else {
-        ++col;
+        ++i;
       }
     }
+  }
+
+ private:
+  struct Level {
+    bool object;
+    std::set<std::string> keys;
+  };
+
+  [[noreturn]] void fail(std::size_t offset, const std::string& message) const {
+    throw InputError(locate(t_, offset, source_, line_), message);
+  }
+
+  std::size_t string_token(std::size_t start) {
+    std::size_t i = start + 1;
+    bool escaped = false;
+    while (i < t_.size() && (t_[i] != '"' || escaped)) {
+      escaped = !escaped && t_[i] == '\\';
+      ++i;
+    }
+    const std::size_t end = std::min(i + 1, t_.size());
+    if (expect_key_ && !stack_.empty()) {
+      std::string key(t_.substr(start + 1, i - start - 1));
+      if (escaped || key.find('\\') != std::string::npos) {
+        try {
+          key = nlohmann::json::parse(t_.substr(start, end - start)).get<std::string>();
+        } catch (const nlohmann::json::exception&) {
+          // A malformed string: nlohmann reports it with its position afterwards.
+        }
+      }
+      if (!stack_.back().keys.insert(key).second)
+        fail(start, "duplicate key \"" + clip(key) + "\" in one object (each key may appear once)");
+      expect_key_ = false;
+    }
+    return end;
+  }
+
+  std::size_t number_token(std::size_t start) {
+    std::size_t i = start;
+    while (i < t_.size() && (std::isdigit(static_cast<unsigned char>(t_[i])) || t_[i] == '-' || t_[i] == '+' ||
+                             t_[i] == '.' || t_[i] == 'e' || t_[i] == 'E'))
+      ++i;
+    const std::string_view token = t_.substr(start, i - start);
+    double x = 0;
+    const auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), x);
+    // Out of range is an overflow unless the exponent is negative (an underflow, which nlohmann
+    // reads as a tiny number or zero, as strtod does).
+    const std::size_t e = token.find_first_of("eE");
+    const bool underflow = e != std::string_view::npos && e + 1 < token.size() && token[e + 1] == '-';
+    if (ec == std::errc::result_out_of_range && !underflow)
+      fail(start, "number " + clip(token) + " is out of the range of a double (about 1.8e308)");
+    return i;
+  }
+
+  static std::string clip(std::string_view token) {
+    return token.size() <= 40 ? std::string(token) : std::string(token.substr(0, 40)) + "...";
+  }
+
+  std::string_view t_;
+  const std::string& source_;
+  int line_;
+  JsonLimits limits_;
+  std::vector<Level> stack_;
+  bool expect_key_ = false;
+};
+
+}  // namespace
+
+nlohmann::json parse_json_text(std::string_view text, const std::string& source, int line, const JsonLimits& limits) {
+  JsonPrescan(text, source, line, limits).run();
+  try {
+    return nlohmann::json::parse(text.begin(), text.end());
+  } catch (const nlohmann::json::parse_error& e) {
     std::string what = e.what();
     if (const auto p = what.find("syntax error"); p != std::string::npos) what = what.substr(p);
-    throw InputError({path, line, col}, "invalid JSON: " + what);
+    throw InputError(locate(text, e.byte > 0 ? e.byte - 1 : 0, source, line), "invalid JSON: " + what);
+  } catch (const nlohmann::json::exception& e) {
+    // Anything the prescan did not catch first (it should catch all number overflows).
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError({source, line, 0}, "invalid JSON: " + what);
   }
 }
+
+nlohmann::json read_json_file(const std::string& path) { return parse_json_text(read_text_file(path), path); }
 
 }  // namespace posemend

@@ -10,6 +10,7 @@
 #include <memory>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace posemend {
@@ -63,7 +64,22 @@ class ConfigNode {
   std::set<std::string> read_;
 };
 
-// Parses a JSON file; syntax errors name the file, line and column. Throws InputError.
+// Limits on every JSON document posemend reads (configs, model attributes, checkpoint states,
+// stream lines, viewer documents).
+struct JsonLimits {
+  int max_depth = 256;  // nesting of arrays and objects; deeper is refused before nlohmann's
+                        // recursive parser and destructor could overflow the stack
+};
+
+// Parses JSON text from `source` (a file name, or e.g. `stdin` with `line` > 0 for one line of a
+// stream). Refused with an InputError at the offending line and column: syntax errors, nesting
+// deeper than limits.max_depth, a duplicate key in an object (the JSON standard leaves its meaning
+// open, and a config with two values for one key is a mistake), and a number that does not fit a
+// double (1e400), which nlohmann would otherwise report without a location.
+nlohmann::json parse_json_text(std::string_view text, const std::string& source, int line = 0,
+                               const JsonLimits& limits = {});
+
+// Reads and parses a JSON file with parse_json_text. Throws InputError.
 nlohmann::json read_json_file(const std::string& path);
 
 }  // namespace posemend

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "infer/h5.h"
+#include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
 #include "mocap/kinect17.h"
@@ -114,14 +115,9 @@ ModelFile load_model(const std::string& path) {
     throw InputError({path, 0, 0}, "feature layout version " + std::to_string(layout) + " is not supported; this build uses version " +
                                        std::to_string(kFeatureLayoutVersion));
   ModelFile m;
-  nlohmann::json arch;
-  try {
-    arch = nlohmann::json::parse(f.string_attribute("/", "architecture"));
-    m.pipeline = nlohmann::json::parse(f.string_attribute("/", "pipeline"));
-    m.training = nlohmann::json::parse(f.string_attribute("/", "training"));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError({path, 0, 0}, std::string("attribute is not valid JSON: ") + e.what());
-  }
+  const nlohmann::json arch = parse_json_text(f.string_attribute("/", "architecture"), path + " (architecture)");
+  m.pipeline = parse_json_text(f.string_attribute("/", "pipeline"), path + " (pipeline)");
+  m.training = parse_json_text(f.string_attribute("/", "training"), path + " (training)");
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);
   m.spec = read_model_spec(node);
   node.finish();

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
 
@@ -158,14 +159,7 @@ StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& w
 }
 
 StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& where) {
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(line.begin(), line.end());
-  } catch (const nlohmann::json::parse_error& e) {
-    std::string what = e.what();
-    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
-    throw InputError({where.file, where.line, static_cast<int>(e.byte)}, "not valid JSON: " + what);
-  }
+  const nlohmann::json doc = parse_json_text(line, where.file, where.line);
   const SourceLocation at{where.file, where.line, 0};
   if (!doc.is_object()) throw InputError(at, "expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
   for (const auto& item : doc.items())

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <stdexcept>
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace posemend {
 
@@ -21,7 +23,7 @@ class InputError : public std::runtime_error {
  public:
   InputError(SourceLocation where, const std::string& message);
   const SourceLocation& where() const { return where_; }
-  // The message without the location prefix.
+  // The message without the location prefix (as given: not made printable).
   const std::string& message() const { return message_; }
 
  private:
@@ -29,8 +31,16 @@ class InputError : public std::runtime_error {
   std::string message_;
 };
 
-// Formats `FILE:LINE:COL: error: MESSAGE` (parts that are unknown are left out).
+// Formats `FILE:LINE:COL: error: MESSAGE` (parts that are unknown are left out). The file name
+// and the message pass through printable(): a message quoting hostile input can neither flood a
+// terminal nor drive it.
 std::string format_error(const SourceLocation& where, const std::string& message);
+
+// `text` made safe to print: control bytes (below 0x20, and 0x7f) become `\xNN`, and text past
+// `max_bytes` is cut and replaced by ` ... [N more bytes]` (never inside an escape). Bytes from
+// 0x80 up pass unchanged, so UTF-8 names stay readable.
+inline constexpr std::size_t kMaxMessageBytes = 1024;
+std::string printable(std::string_view text, std::size_t max_bytes = kMaxMessageBytes);
 
 // Always-on check for programmer errors (a broken invariant, misuse of an API): throws
 // std::logic_error with the source file and line. Never used for bad input.

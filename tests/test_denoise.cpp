@@ -415,7 +415,7 @@ TEST(StreamLines, ErrorsArePinned) {
   EXPECT_EQ(error_of(true, "{\"joints\": [[1,2,3,1]]}"), "stdin:9: error: /joints: expected an array of 17 joints, got 1 entries");
   EXPECT_EQ(error_of(true, "[1]"), "stdin:9: error: expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
   EXPECT_EQ(error_of(true, "{\"joints\": ").rfind("stdin:9:", 0), 0u);
-  EXPECT_NE(error_of(true, "{\"joints\": ").find("error: not valid JSON: "), std::string::npos);
+  EXPECT_NE(error_of(true, "{\"joints\": ").find("error: invalid JSON: "), std::string::npos);
 }
 
 // ------------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "infer/h5.h"
+#include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
@@ -220,7 +221,7 @@ RunState load_checkpoint(const std::string& path, const std::string& config_dump
   const h5::File f = h5::File::open_read(path);
   if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-checkpoint")
     throw InputError({path, 0, 0}, "not a posemend checkpoint");
-  const nlohmann::json st = nlohmann::json::parse(f.string_attribute("/", "state"));
+  const nlohmann::json st = parse_json_text(f.string_attribute("/", "state"), path + " (state)");
   if (st["config"].get<std::string>() != config_dump)
     throw InputError({path, 0, 0}, "the checkpoint was made with another config; resume with the same config and data (or start afresh)");
   RunState s;
