@@ -165,7 +165,7 @@ TEST(ViewCommand, RefusesWhatIsNotAViewerJsonNamingTheFileAndThePath) {
 
   write_file_atomically(dir + "/text.json", "frame,joint\n");
   EXPECT_EQ(run_command(view + q(dir + "/text.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
-  EXPECT_NE(out.find(dir + "/text.json:1:1: error: invalid JSON: syntax error"), std::string::npos) << out;
+  EXPECT_NE(out.find(dir + "/text.json:1:2: error: invalid JSON: syntax error"), std::string::npos) << out;
   EXPECT_NE(out.find("expected a posemend-viewer document"), std::string::npos) << out;
 
   write_file_atomically(dir + "/other.json", R"({"format": "something-else", "frames": 1})");
