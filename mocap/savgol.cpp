@@ -16,6 +16,12 @@ namespace {
 constexpr int kQuatOffset = 3;  // qx qy qz qw follow tx ty tz in each joint's 7 features
 
 // sum_k w[k] * in[(first + k) * stride], accumulated in order (deterministic).
+// Every output of every path (filter, filter_channels, SavgolStream::push) is this sum over the
+// same weights in the same order, each product and each sum rounded on its own: this file is
+// compiled with -ffp-contract=off (mocap/CMakeLists.txt), without which the compiler fuses the
+// strided paths' multiply-adds into FMAs but vectorises the contiguous path's products into
+// plain multiplies. So all paths give the same bits, on every x86-64 and with or without
+// -march=native (tests/test_savgol.cpp, Savgol.ChannelsAndStreamAgreeWithSingleChannel).
 double dot_strided(const double* w, std::size_t count, const double* in, std::size_t first,
                    std::size_t stride) {
   double acc = 0.0;

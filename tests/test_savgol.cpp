@@ -181,6 +181,8 @@ TEST(Savgol, ChannelsAndStreamAgreeWithSingleChannel) {
       for (int f = 0; f < frames; ++f) one[static_cast<std::size_t>(f)] = series[static_cast<std::size_t>(f * channels + c)];
       sg.filter(one, out, mode);
       for (int f = 0; f < frames; ++f) {
+        // Bit-identical by construction: every path is the same in-order sum over the same
+        // weights, and mocap/savgol.cpp is compiled without contraction (see dot_strided).
         EXPECT_EQ(out[static_cast<std::size_t>(f)], multi[static_cast<std::size_t>(f * channels + c)]);
       }
     }
@@ -191,7 +193,8 @@ TEST(Savgol, ChannelsAndStreamAgreeWithSingleChannel) {
         std::vector<double> frame(series.begin() + f * channels, series.begin() + (f + 1) * channels);
         stream.push(frame, frame);  // in place
         for (int c = 0; c < channels; ++c) {
-          EXPECT_NEAR(frame[static_cast<std::size_t>(c)], multi[static_cast<std::size_t>(f * channels + c)], 1e-12);
+          // The ring buffer sums the same products in the same order: bit-identical too.
+          EXPECT_EQ(frame[static_cast<std::size_t>(c)], multi[static_cast<std::size_t>(f * channels + c)]);
         }
       }
       stream.reset();
@@ -244,7 +247,8 @@ TEST(Savgol, FeaturesAreSignContinuousBeforeFilteringAndOnPositiveHemisphereAfte
         EXPECT_LT(rotation_angle_between(qa, qb), 1e-5) << f << " " << j;
         const Quat qc(clean[o + 6], clean[o + 3], clean[o + 4], clean[o + 5]);
         EXPECT_LT(rotation_angle_between(qa, qc), 2e-3) << f << " " << j;
-        for (std::size_t k = 0; k < 3; ++k) EXPECT_FLOAT_EQ(a[o + k], b[o + k]);
+        // The position channels of both tracks are the same numbers through the same kernel.
+        for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(a[o + k], b[o + k]);
       }
     }
   }
@@ -256,7 +260,9 @@ TEST(Savgol, FeaturesAreSignContinuousBeforeFilteringAndOnPositiveHemisphereAfte
     std::vector<float> frame(flipped.begin() + f * kFeatureCount, flipped.begin() + (f + 1) * kFeatureCount);
     stream.push(frame, frame);
     for (int i = 0; i < kFeatureCount; ++i) {
-      EXPECT_NEAR(frame[static_cast<std::size_t>(i)], offline[static_cast<std::size_t>(f * kFeatureCount + i)], 1e-6);
+      // The same sign correction, the same sums (see ChannelsAndStreamAgreeWithSingleChannel) and
+      // the same renormalisation: bit-identical.
+      EXPECT_EQ(frame[static_cast<std::size_t>(i)], offline[static_cast<std::size_t>(f * kFeatureCount + i)]);
     }
   }
 }
