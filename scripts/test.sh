@@ -1,15 +1,82 @@
 #!/usr/bin/env bash
-# Set-up, build and the full test suite: the README's test command and what CI runs.
+# Set-up, build and the full test suite: the README's test command and what CI runs (.ci/run).
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
+#
+# Three builds, each in its own folder, each built and tested in full:
+#   native    Release, -march=native, all tests            ($POSEMEND_BUILD_DIR, default build)
+#   portable  Release, POSEMEND_NATIVE=OFF, all tests      (build-portable)
+#   asan      Release, ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the browser viewer's
+#             (build-asan)
+# POSEMEND_CI_BUILDS selects a subset, in order (default "native portable asan");
+# POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
+# them fails the script; every selected build still runs, and one summary line per build is
+# printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+builds=${POSEMEND_CI_BUILDS:-native portable asan}
+for b in $builds; do
+  case "$b" in
+    native | portable | asan) ;;
+    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native portable asan)" >&2
+       exit 2 ;;
+  esac
+done
+[[ -n "${builds// /}" ]] || { echo "test: POSEMEND_CI_BUILDS selects no build" >&2; exit 2; }
+
 scripts/setup.sh
 # Node packages for the ONNX tests (an independent runtime); without them those tests skip.
 scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
 # The viewer's npm packages and Debian's chromium (infer/viewer, tests/viewer); without them the
 # page is not built and the viewer tests skip.
 scripts/setup_viewer.sh || echo "test: viewer packages unavailable; the viewer tests will skip"
-build=${POSEMEND_BUILD_DIR:-build}
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release ${POSEMEND_CMAKE_ARGS:-}
-cmake --build "$build" -j"$(nproc)"
-ctest --test-dir "$build" --output-on-failure -j"$(nproc)"
+
+jobs=$(nproc)
+summary=()
+failed=0
+
+# run_build NAME DIR CTEST_EXCLUDE CMAKE_ARGS...: configure, build, test; records one summary line.
+run_build() {
+  local name=$1 dir=$2 exclude=$3
+  shift 3
+  local t0 t1 t2 status=ok what=""
+  t0=$(date +%s)
+  echo "test: === $name build in $dir ==="
+  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" ${POSEMEND_CMAKE_ARGS:-} ||
+     ! cmake --build "$dir" -j"$jobs"; then
+    status=FAILED; what="the build failed"
+  fi
+  t1=$(date +%s)
+  if [[ $status == ok ]]; then
+    local args=(--test-dir "$dir" --output-on-failure -j"$jobs")
+    [[ -n "$exclude" ]] && args+=(-E "$exclude")
+    ctest "${args[@]}" || { status=FAILED; what="tests failed"; }
+  fi
+  t2=$(date +%s)
+  local line
+  line=$(printf 'test: %-8s %-6s build %4ds, tests %4ds  (%s)%s' "$name" "$status" $((t1 - t0)) \
+         $((t2 - t1)) "$dir" "${what:+: $what}")
+  summary+=("$line")
+  echo "$line"
+  [[ $status == ok ]] || failed=1
+}
+
+for b in $builds; do
+  case "$b" in
+    native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" ;;
+    # Benchmarks are timed in the native build only; these builds do not compile them.
+    portable) run_build portable build-portable "" -DPOSEMEND_NATIVE=OFF -DPOSEMEND_BENCHMARKS=OFF ;;
+    # The viewer test drives node and chromium against the page; the sanitizers see nothing of it,
+    # so the sanitizer build neither builds nor runs it (POSEMEND_VIEWER_TESTS=OFF).
+    asan) run_build asan build-asan "" -DPOSEMEND_SANITIZE=ON -DPOSEMEND_BENCHMARKS=OFF \
+            -DPOSEMEND_VIEWER_TESTS=OFF ;;
+  esac
+done
+
+echo "test: ===== summary ====="
+printf '%s\n' "${summary[@]}"
+if ((failed)); then
+  echo "test: FAILED"
+  exit 1
+fi
+echo "test: all builds passed"

@@ -25,13 +25,36 @@ foreach(src ${POSEMEND_TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
-# The browser viewer (infer/viewer, `posemend view`): test_viewer runs the node scripts beside it
-# (check_port.mjs: the JavaScript pipeline against the native one; browser_test.mjs: the page in
-# chromium) and leaves the browser's screenshot in this folder (viewer_screenshot.png).
-add_executable(test_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
-target_link_libraries(test_viewer PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
-add_dependencies(test_viewer posemend posemend_viewer)
-get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
-target_compile_definitions(test_viewer PRIVATE POSEMEND_VIEWER_BUILD_DIR="${POSEMEND_VIEWER_OUT}"
-  POSEMEND_ARTIFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
-gtest_discover_tests(test_viewer DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# test_capi runs programs that are not built with the sanitizers (a C consumer, mono) against
+# libposemend; in a sanitizer build they preload the runtimes the library needs (test_capi.cpp).
+set(POSEMEND_SANITIZER_PRELOAD "")
+if(POSEMEND_SANITIZE)
+  foreach(runtime libasan.so libubsan.so)
+    execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=${runtime}
+      OUTPUT_VARIABLE _path OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+    if(NOT IS_ABSOLUTE "${_path}" OR NOT EXISTS "${_path}")
+      message(FATAL_ERROR "POSEMEND_SANITIZE: ${CMAKE_CXX_COMPILER} does not know where ${runtime} is")
+    endif()
+    list(APPEND POSEMEND_SANITIZER_PRELOAD "${_path}")
+  endforeach()
+  list(JOIN POSEMEND_SANITIZER_PRELOAD ":" POSEMEND_SANITIZER_PRELOAD)
+endif()
+if(TARGET test_capi)
+  target_compile_definitions(test_capi PRIVATE POSEMEND_SANITIZER_PRELOAD="${POSEMEND_SANITIZER_PRELOAD}")
+endif()
+
+# The sanitizer build of scripts/test.sh turns this test off: it drives node and chromium, which
+# the sanitizers do not see.
+option(POSEMEND_VIEWER_TESTS "Build and run the browser viewer's test (node, chromium)" ON)
+if(POSEMEND_VIEWER_TESTS)
+  # The browser viewer (infer/viewer, `posemend view`): test_viewer runs the node scripts beside it
+  # (check_port.mjs: the JavaScript pipeline against the native one; browser_test.mjs: the page in
+  # chromium) and leaves the browser's screenshot in this folder (viewer_screenshot.png).
+  add_executable(test_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
+  target_link_libraries(test_viewer PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
+  add_dependencies(test_viewer posemend posemend_viewer)
+  get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
+  target_compile_definitions(test_viewer PRIVATE POSEMEND_VIEWER_BUILD_DIR="${POSEMEND_VIEWER_OUT}"
+    POSEMEND_ARTIFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+  gtest_discover_tests(test_viewer DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()

@@ -31,6 +31,9 @@
 #ifndef POSEMEND_CAPI_LIBRARY
 #error "infer/capi/CMakeLists.txt defines POSEMEND_CAPI_LIBRARY for test_capi"
 #endif
+#ifndef POSEMEND_SANITIZER_PRELOAD
+#error "tests/CMakeLists.txt defines POSEMEND_SANITIZER_PRELOAD for test_capi"
+#endif
 
 namespace posemend {
 namespace {
@@ -40,6 +43,20 @@ using test::temp_dir;
 
 std::size_t u(int i) { return static_cast<std::size_t>(i); }
 std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// The environment prefix for a program not built with the sanitizers (the C consumer, mono) that
+// loads this build's libposemend; empty unless POSEMEND_SANITIZE. The library then needs the ASan
+// runtime, which must be the first library loaded ("ASan runtime does not come first in initial
+// library list"), so it is preloaded with UBSan's (tests/CMakeLists.txt finds both with
+// -print-file-name). LeakSanitizer stays on; `lsan_suppressions` (a file, or "") names leaks of
+// the host program itself to ignore.
+std::string sanitizer_env(const std::string& lsan_suppressions = "") {
+  const std::string preload = POSEMEND_SANITIZER_PRELOAD;
+  if (preload.empty()) return "";
+  std::string env = "LD_PRELOAD=" + q(preload) + " ASAN_OPTIONS=detect_leaks=1 ";
+  if (!lsan_suppressions.empty()) env += "LSAN_OPTIONS=" + q("suppressions=" + lsan_suppressions) + " ";
+  return env;
+}
 
 // A rigid Kinect17 figure walking forward and turning (as in tests/test_denoise.cpp).
 PoseSequence synthetic_sequence(int frames, double phase = 0, double fps = 30) {
@@ -535,7 +552,7 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
   const PoseSequence seq = synthetic_sequence(40);
   const std::string model = dir + "/model.h5";
   write_random_model(model, seq);
-  ASSERT_EQ(run_command(q(build + "/consumer") + " " + q(model), &out), 0) << out;
+  ASSERT_EQ(run_command(sanitizer_env() + q(build + "/consumer") + " " + q(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
   ASSERT_EQ(run_command("ldd " + q(build + "/consumer"), &out), 0);
   EXPECT_NE(out.find(prefix), std::string::npos) << out;
@@ -598,7 +615,12 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
                         &out),
             0)
       << out;
-  ASSERT_EQ(run_command("LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) + " " + q(dir + "/in.csv") +
+  // Mono itself leaks at exit: a hello-world leaks about 4 KB, all allocated through its own
+  // allocator wrappers (monoeg_malloc, monoeg_g_calloc, monoeg_realloc). Only stacks through those
+  // are ignored, so a leak of libposemend called from C# is still reported.
+  const std::string lsan = dir + "/lsan_mono.supp";
+  write_file_atomically(lsan, "leak:monoeg_\n");
+  ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) + " " + q(dir + "/in.csv") +
                             " " + q(dir + "/out.csv"),
                         &out),
             0)
