@@ -122,8 +122,12 @@ Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const P
   return out;
 }
 
-// Largest difference between C output joints and the reference (positions in metres, quaternion
-// components), after mirroring the reference into `c`.
+// Largest difference between C output joints and the reference rounded to float (positions in
+// metres, quaternion components), after mirroring the reference into `c`. It is 0 by
+// construction when the C side works: libposemend.so is linked from the same objects as the
+// reference (the same StreamDenoiser and Denoiser code, so the same doubles from the same
+// float-rounded input), its only step of its own is rounding to float, and the mirror only
+// negates. So the tests below expect exactly 0, not a tolerance.
 double max_difference(const std::vector<posemend_joint>& got, const Frames& want, Convention c = Convention::kNative) {
   double worst = 0;
   for (std::size_t i = 0; i < got.size(); ++i) {
@@ -133,9 +137,9 @@ double max_difference(const std::vector<posemend_joint>& got, const Frames& want
       p = mirror_x(p);
       r = mirror_x(r);
     }
-    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(double(got[i].position[k]) - p[k]));
+    for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(double(got[i].position[k]) - double(static_cast<float>(p[k]))));
     const std::array<double, 4> rq = {r.x(), r.y(), r.z(), r.w()};
-    for (std::size_t k = 0; k < 4; ++k) worst = std::max(worst, std::abs(double(got[i].rotation[k]) - rq[k]));
+    for (std::size_t k = 0; k < 4; ++k) worst = std::max(worst, std::abs(double(got[i].rotation[k]) - double(static_cast<float>(rq[k]))));
     if (got[i].confidence != 1.0f) return std::numeric_limits<double>::infinity();
   }
   return worst;
@@ -244,10 +248,10 @@ TEST_F(CApi, StreamEqualsStreamDenoiserForEveryFilter) {
     const auto got = c_stream(s, seq_);
     outputs.push_back(got);
     const Frames want = reference_stream(*reference_, filter_of(o), rounded);
-    EXPECT_LE(max_difference(got, want), 1e-6) << "filter " << filter;
+    EXPECT_EQ(max_difference(got, want), 0.0) << "filter " << filter;
     // reset: the same again.
     ASSERT_EQ(posemend_stream_reset(s), POSEMEND_OK);
-    EXPECT_LE(max_difference(c_stream(s, seq_), want), 1e-6) << "filter " << filter << " after reset";
+    EXPECT_EQ(max_difference(c_stream(s, seq_), want), 0.0) << "filter " << filter << " after reset";
     posemend_stream_destroy(s);
   }
   // The comparison can tell filters apart: none, sg-causal and one-euro differ (sg in a stream
@@ -269,7 +273,7 @@ TEST_F(CApi, StreamEqualsStreamDenoiserForEveryFilter) {
   ASSERT_EQ(posemend_stream_create(model_, &o15, &s15), POSEMEND_OK) << posemend_last_error();
   const auto got15 = c_stream(s15, seq_);
   posemend_stream_destroy(s15);
-  EXPECT_LE(max_difference(got15, reference_stream(*reference_, filter_of(o15), rounded, 15.0)), 1e-6);
+  EXPECT_EQ(max_difference(got15, reference_stream(*reference_, filter_of(o15), rounded, 15.0)), 0.0);
   EXPECT_GT(differ(got15, outputs[2]), 1e-4);
 }
 
@@ -311,15 +315,16 @@ TEST_F(CApi, UnityConventionMirrorsPositionsAndRotations) {
   const auto got_native = c_stream(sn, seq_);
   const auto got_unity = c_stream(su, seq_, Convention::kUnity);  // mirrored input
   const Frames want = reference_stream(*reference_, filter_of(native), float_rounded(seq_));
-  EXPECT_LE(max_difference(got_native, want), 1e-6);
-  EXPECT_LE(max_difference(got_unity, want, Convention::kUnity), 1e-6);  // mirrored output
-  // And the mirror is visible: x flips, the quaternion's y and z flip.
+  EXPECT_EQ(max_difference(got_native, want), 0.0);
+  EXPECT_EQ(max_difference(got_unity, want, Convention::kUnity), 0.0);  // mirrored output
+  // And the mirror is visible: x flips, the quaternion's y and z flip (exactly: both are the
+  // same rounded reference, and negation commutes with rounding).
   const std::size_t i = PoseSequence::at(40, kLeftWrist);
-  EXPECT_NEAR(got_unity[i].position[0], -got_native[i].position[0], 1e-6);
-  EXPECT_NEAR(got_unity[i].position[1], got_native[i].position[1], 1e-6);
-  EXPECT_NEAR(got_unity[i].rotation[0], got_native[i].rotation[0], 1e-6);
-  EXPECT_NEAR(got_unity[i].rotation[1], -got_native[i].rotation[1], 1e-6);
-  EXPECT_NEAR(got_unity[i].rotation[2], -got_native[i].rotation[2], 1e-6);
+  EXPECT_EQ(got_unity[i].position[0], -got_native[i].position[0]);
+  EXPECT_EQ(got_unity[i].position[1], got_native[i].position[1]);
+  EXPECT_EQ(got_unity[i].rotation[0], got_native[i].rotation[0]);
+  EXPECT_EQ(got_unity[i].rotation[1], -got_native[i].rotation[1]);
+  EXPECT_EQ(got_unity[i].rotation[2], -got_native[i].rotation[2]);
   EXPECT_GT(std::abs(got_native[i].position[0]), 0.05f);
   posemend_stream_destroy(sn);
   posemend_stream_destroy(su);
@@ -339,7 +344,7 @@ TEST_F(CApi, RotationsFromPositionsWhenAllRotationsAreZero) {
     for (auto& j : in) EXPECT_EQ(j.rotation[3], 0.0f);
     ASSERT_EQ(posemend_stream_push(s, in.data(), &got[PoseSequence::at(f, 0)]), POSEMEND_OK) << posemend_last_error();
   }
-  EXPECT_LE(max_difference(got, reference_stream(*reference_, filter_of(o), derived)), 1e-6);
+  EXPECT_EQ(max_difference(got, reference_stream(*reference_, filter_of(o), derived)), 0.0);
   posemend_stream_destroy(s);
 }
 
@@ -350,9 +355,8 @@ TEST_F(CApi, BatchFeaturesEqualRunFeatures) {
   nn::Workspace ws;
   reference_->run_features(enc.features, want, ws);
   ASSERT_EQ(posemend_model_run_features(model_, enc.features.data(), got.data(), rows), POSEMEND_OK) << posemend_last_error();
-  double worst = 0;
-  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, double(std::abs(got[i] - want[i])));
-  EXPECT_LE(worst, 1e-6);
+  // The C call runs Denoiser::run_features itself (the same objects, the same batch): the same bits.
+  EXPECT_EQ(got, want);
   // In place.
   std::vector<float> inplace = enc.features;
   ASSERT_EQ(posemend_model_run_features(model_, inplace.data(), inplace.data(), rows), POSEMEND_OK);
@@ -374,7 +378,7 @@ TEST_F(CApi, BatchFramesEqualDenoiserDenoise) {
     PoseSequence native_in = rounded;
     native_in.fps = reference_->fps();
     const PoseSequence want = reference_->denoise(native_in, filter_of(o));
-    EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}, Convention::kUnity), 1e-6) << "filter " << filter;
+    EXPECT_EQ(max_difference(got, Frames{want.position_m, want.rotation}, Convention::kUnity), 0.0) << "filter " << filter;
   }
   EXPECT_EQ(posemend_model_denoise_frames(model_, in.data(), in.data(), u(seq_.frames), nullptr), POSEMEND_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(std::string(posemend_last_error()).find("overlap"), std::string::npos);
@@ -448,7 +452,7 @@ TEST_F(CApi, NullAndBadArgumentsAreErrors) {
   expect(posemend_stream_push(s, frame.data(), out), POSEMEND_ERROR_INVALID_ARGUMENT, "outside [0, 1]");
   // A rejected frame leaves the stream as it was: it still equals the reference.
   const auto got = c_stream(s, seq_);
-  EXPECT_LE(max_difference(got, reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 1e-6);
+  EXPECT_EQ(max_difference(got, reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 0.0);
   posemend_stream_destroy(s);
 }
 
@@ -495,7 +499,7 @@ TEST_F(CApi, StreamOutlivesItsClosedModel) {
   ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);
   posemend_model_close(model_);
   model_ = nullptr;
-  EXPECT_LE(max_difference(c_stream(s, seq_), reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 1e-6);
+  EXPECT_EQ(max_difference(c_stream(s, seq_), reference_stream(*reference_, filter_of(o), float_rounded(seq_))), 0.0);
   posemend_stream_destroy(s);
 }
 
@@ -632,7 +636,7 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
   const Denoiser d = Denoiser::load(model);
   FilterSettings f;
   f.kind = FilterSettings::Kind::kSgCausal;
-  EXPECT_LE(max_difference(got, reference_stream(d, f, float_rounded(seq)), Convention::kUnity), 1e-6);
+  EXPECT_EQ(max_difference(got, reference_stream(d, f, float_rounded(seq)), Convention::kUnity), 0.0);
   std::filesystem::remove_all(dir);
 }
 
