@@ -65,11 +65,20 @@ void reference(const Case& c, const Operands& o, Eigen::MatrixXd& value, Eigen::
   }
 }
 
-// fp32 accumulation over k terms: error <= ~k * eps * scale in the worst case, ~sqrt(k) * eps
-// typically; allow 4 * (sqrt(k) + 2) * eps * scale per entry.
+// Worst-case rounding bound (Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed.,
+// section 3.1 and eq. 3.5): each term of alpha * sum_p a_ip b_pj + beta * c_ij goes through at most
+// k + 2 roundings in fp32 (k - 1 additions and one product, or one FMA per term, then alpha, beta
+// and the last addition), whatever the summation order, blocking or FMA use. So every computed
+// entry lies within gamma_{k+2} * scale of the exact value, gamma_n = n u / (1 - n u) with
+// u = 2^-24 the unit roundoff, scale = |alpha| |op(A)| |op(B)| + |beta C0| (reference()). The
+// double reference's own error (relative 2^-53 k) is far below it.
+double gamma_fp32(Index n) {
+  const double u = std::ldexp(1.0, -24);
+  return static_cast<double>(n) * u / (1.0 - static_cast<double>(n) * u);
+}
+
 void expect_close(const Case& c, const Matrix& got, const Eigen::MatrixXd& value, const Eigen::MatrixXd& scale) {
-  const double eps = std::numeric_limits<float>::epsilon();
-  const double tol = 4.0 * (std::sqrt(static_cast<double>(c.k)) + 2.0) * eps;
+  const double tol = gamma_fp32(c.k + 2);
   Index bad = 0;
   double worst = 0.0;
   for (Index j = 0; j < c.n; ++j) {
@@ -216,14 +225,21 @@ TEST(NnGemm, OneAndTwoThreadsGiveBitIdenticalResults) {
     with_threads(1, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c1); });
     with_threads(2, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c2); });
     if (detail::own_gemm_compiled()) {
+      // Bit-identical by construction: the own kernel splits the output between threads and
+      // sums every element in one fixed order, whatever the thread count (nn/gemm_avx512.h).
       EXPECT_TRUE(c1 == c2) << name(c) << ": max difference " << (c1 - c2).cwiseAbs().maxCoeff();
       Matrix c3 = o.c0;  // an odd split too
       detail::gemm_own(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
                        c3.data(), c3.rows(), 3);
       EXPECT_TRUE(c1 == c3) << name(c) << " (3 threads)";
     } else {
-      // Eigen's threaded product may round differently with 2 threads (nn/gemm.cpp).
-      EXPECT_LT((c1 - c2).cwiseAbs().maxCoeff(), 1e-3f) << name(c);
+      // Eigen's threaded product may block and so round differently with 2 threads
+      // (nn/gemm.cpp): both results are within gamma_{k+2} * scale of the exact one
+      // (expect_close), so within twice that of each other.
+      Eigen::MatrixXd value, scale;
+      reference(c, o, value, scale);
+      const Eigen::MatrixXd diff = (c1.cast<double>() - c2.cast<double>()).cwiseAbs();
+      EXPECT_TRUE((diff.array() <= 2.0 * gamma_fp32(c.k + 2) * scale.array()).all()) << name(c);
     }
   }
 }
