@@ -133,7 +133,9 @@ TEST(Filters, StreamingInterpolationMatchesOfflineWhenTheLookAheadCoversTheGaps)
   const char* pattern = "xx..xxx.x..xxx.xxxxx.";
   const PointSequence in = ramp_with_gaps(pattern);
   const PointSequence offline = interpolate_gaps(in);
-  // Longest gap 5 and leading gap 2: any look-ahead >= 5 matches offline exactly.
+  // Longest gap 5 and leading gap 2: any look-ahead >= 5 matches offline exactly. Exact by
+  // construction: both fill a gap with the one formula lerp_frames (mocap/filters.cpp) on the
+  // same two frames, and the rest are copies.
   for (int g : {5, 8, 30}) {
     const PointSequence stream = run_gap_interpolator(in, g);
     EXPECT_EQ(stream.xyz, offline.xyz) << g;

@@ -245,6 +245,9 @@ TEST(Noise, ChunkedOutOfOrderAndThreadedCallsAreBitIdentical) {
                  NoiseVariant::kBoth, 77);
     if (start == 0) break;
   }
+  // Bit-identical by construction: every row, however the rows are grouped or scheduled, is the
+  // one kernel corrupt_row_unchecked keyed by its global row index (counter-based draws), and its
+  // arithmetic uses explicit std::fma, so no contraction choice differs (see OutputIsPinned).
   EXPECT_EQ(std::memcmp(chunked.data(), reference.data(), reference.size() * sizeof(float)), 0);
 
   // Four std::threads, interleaved rows.

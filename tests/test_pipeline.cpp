@@ -165,6 +165,8 @@ TEST(Pipeline, RunningMedianScaleIgnoresOutliersAndMatchesTheStream) {
     FrameTransform t;
     live.push(&s.position_m[PoseSequence::at(f, 0)], &s.rotation[PoseSequence::at(f, 0)], &s.confidence[PoseSequence::at(f, 0)],
               row.data(), &t);
+    // Bit-identical by construction: encode_sequence with the running median is this
+    // StreamEncoder pushed frame by frame (mocap/pipeline.cpp), the same code on the same input.
     EXPECT_EQ(t.scale_m, enc.transforms[static_cast<std::size_t>(f)].scale_m);
     for (int k = 0; k < kFeatureCount; ++k) ASSERT_EQ(row[static_cast<std::size_t>(k)], enc.features[static_cast<std::size_t>(f * kFeatureCount + k)]);
   }
@@ -191,5 +193,8 @@ TEST(Pipeline, SensorOcclusionsEncodeExactlyAsTheNoiseModelCorruptsFeatures) {
     encode_frame(&sensor.position_m[i], &sensor.rotation[i], &sensor.confidence[i], enc.transforms[0].scale_m, WaistAlignment::kFull,
                  from_sensor.data() + static_cast<std::size_t>(f) * kFeatureCount, nullptr);
   }
+  // Exact by construction: both sides are encode_frame on the same poses with the same scale,
+  // and an occluded joint's features are the same constants (0 position, identity rotation)
+  // written by encode_frame and by the noise model alike; no arithmetic differs.
   EXPECT_EQ(from_sensor, corrupted);
 }
