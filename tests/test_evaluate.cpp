@@ -45,9 +45,10 @@ TEST(Evaluate, TablesOnASmallRealSet) {
     EXPECT_TRUE(std::isfinite(model.cells.at(n).mae_sg)) << n;
     EXPECT_EQ(model.cells.at(n).per_joint_mm.size(), 16u);
   }
-  // Without occlusions the hybrid is the input itself; the input's rotations of displaced
-  // joints are exact.
-  EXPECT_DOUBLE_EQ(hybrid.cells.at("displacements").mae, input.cells.at("displacements").mae);
+  // Without occlusions the hybrid is the input itself (blend_occluded copies nothing over it), and
+  // both MAEs are feature_mae on the same floats: the same bits. The input's rotations of
+  // displaced joints are exact.
+  EXPECT_EQ(hybrid.cells.at("displacements").mae, input.cells.at("displacements").mae);
   EXPECT_NEAR(input.cells.at("displacements").rotation_deg, 0.0, 1e-3);
   // Occluded joints decode to the waist in the input: far worse than on visible joints.
   EXPECT_GT(input.cells.at("occlusions").mpjpe_occluded_mm, 5 * input.cells.at("occlusions").mpjpe_mm);

@@ -109,7 +109,7 @@ TEST(NnModel, SameSeedOneThreadGivesBitIdenticalWeights) {
     a = train_steps(small_resnet(), 20);
     b = train_steps(small_resnet(), 20);
   });
-  EXPECT_TRUE(a == b);
+  EXPECT_TRUE(a == b);  // the same code on the same data, one thread: the same bits
   ModelSpec other = small_resnet();
   other.seed = 6;
   with_threads(1, [&] { c = train_steps(other, 20); });

@@ -159,7 +159,8 @@ TEST(Train, WritesItsOutputsLearnsAndIsDeterministicOnOneThread) {
   ASSERT_FALSE(m.metrics.empty());
   EXPECT_LT(m.metrics.back().train_loss, m.metrics.front().train_loss) << "the loss falls";
   EXPECT_EQ(m.training["data_hash"], file_hash(data));
-  // Same config, same seed, one thread: bit-identical weights.
+  // Same config, same seed, one thread: bit-identical weights (the same code on the same data in
+  // the same order; nothing depends on timing or addresses).
   train_model(c, data, dir + "/b", false, false);
   EXPECT_EQ(load_model(dir + "/b/model.h5").model.params, m.model.params);
   fs::remove_all(dir);
