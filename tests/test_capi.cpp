@@ -54,7 +54,7 @@ std::string sanitizer_env(const std::string& lsan_suppressions = "") {
   const std::string preload = POSEMEND_SANITIZER_PRELOAD;
   if (preload.empty()) return "";
   std::string env = "LD_PRELOAD=" + q(preload) + " ASAN_OPTIONS=detect_leaks=1 ";
-  if (!lsan_suppressions.empty()) env += "LSAN_OPTIONS=" + q("suppressions=" + lsan_suppressions) + " ";
+  if (!lsan_suppressions.empty()) env += "LSAN_OPTIONS=" + q("suppressions=" + lsan_suppressions + ":print_suppressions=0") + " ";
   return env;
 }
 
@@ -621,7 +621,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
       << out;
   // Mono itself leaks at exit: a hello-world leaks about 4 KB, all allocated through its own
   // allocator wrappers (monoeg_malloc, monoeg_g_calloc, monoeg_realloc). Only stacks through those
-  // are ignored, so a leak of libposemend called from C# is still reported.
+  // are ignored, so a leak of libposemend called from C# is still reported (checked with a leaking
+  // ASan-built library called through P/Invoke: LeakSanitizer reports it and mono exits 1).
   const std::string lsan = dir + "/lsan_mono.supp";
   write_file_atomically(lsan, "leak:monoeg_\n");
   ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) + " " + q(dir + "/in.csv") +
