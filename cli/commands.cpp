@@ -12,6 +12,7 @@ int run_train(int argc, char** argv);
 int run_sweep(int argc, char** argv);
 int run_evaluate(int argc, char** argv);
 int run_export(int argc, char** argv);
+int run_fit_noise(int argc, char** argv);
 int run_report(int argc, char** argv);
 int run_inspect(int, char**);
 int run_denoise(int argc, char** argv);
@@ -24,6 +25,7 @@ const Command kCommands[] = {
     {"denoise", "denoise a recording (ASF/AMC, BVH, CSV, MSR Action3D) -> CSV, BVH or viewer JSON", run_denoise},
     {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
     {"export", "a model file -> ONNX (input 'features' [N, 112], output 'denoised'), pipeline in its metadata", run_export},
+    {"fit-noise", "fit the sensor noise model to real recordings (MSR Action3D, Kinect17 CSV) -> noise JSON", run_fit_noise},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
     {"report", "evaluation JSON + training folders -> report.md with SVG figures", run_report},

@@ -29,7 +29,14 @@
 namespace posemend {
 
 // Parameters of the sensor noise. Joint-indexed arrays are in Kinect17 order (kJointCount = 17);
-// the waist (joint 0) is the root and is never occluded. Units: frames are at `fps`, the rate the
+// the waist (joint 0) is the root and is never occluded.
+//
+// The sampler (sensor_noise.cpp) aims at occlusion_rate and chain_coupling as the marginal and
+// conditional probabilities it produces: it derives each joint's own start probability and its
+// probability of following a parent's run from them, assuming the sources are independent.
+// `fit-noise` then refines the stored values by simulation so that the simulated statistics
+// match the measured ones; the stored values can therefore differ slightly from the measured
+// figures (fit-noise prints both). Units: frames are at `fps`, the rate the
 // parameters were fitted at; a sequence at another rate has its run lengths and AR(1)
 // correlation converted to its own rate.
 struct SensorNoiseParams {
@@ -39,14 +46,26 @@ struct SensorNoiseParams {
   // Run lengths of an occlusion, in frames at `fps`: P(run = k) for k = 1..run_length_pmf.size()
   // (sums to 1; the last entry is the tail ">= size").
   std::vector<double> run_length_pmf;
+  // Mean length of the runs in the tail entry (>= run_length_pmf.size()), frames at `fps`; a tail
+  // run is size + a geometric excess with this mean. 0 = tail runs are exactly size frames long.
+  double run_length_tail_mean = 0.0;
   // P(child occluded | parent occluded in the same frame), per child joint (the parent is
   // kinect17's parent of j); 0 for the waist.
   std::array<double, kJointCount> chain_coupling{};
   // Probability per frame that a whole limb (arm from the shoulder, leg from the hip) starts a
   // dropout, and that dropout's run length is drawn from run_length_pmf.
   double limb_dropout_rate = 0.0;
+  // Bursts: the sensor losing several joints at once anywhere on the body (the subject turned
+  // sideways, a bad depth frame). Per frame, a burst starts with probability burst_rate and lasts
+  // a run drawn from run_length_pmf; at its start each joint joins it with probability
+  // burst_joint_prob[j] (0 for the waist).
+  double burst_rate = 0.0;
+  std::array<double, kJointCount> burst_joint_prob{};
   // Positional jitter: AR(1) per axis, x_t = rho * x_{t-1} + sqrt(1 - rho^2) * sigma * n_t, with
   // sigma_j(depth) = jitter_sigma_m[j] * (1 + jitter_depth_slope * (depth_m - jitter_ref_depth_m)).
+  // Depth is the camera distance; corrupt_sequence_sensor places a virtual sensor in front of the
+  // sequence (facing -z, the subject facing +z) with the sequence's mean waist at
+  // jitter_ref_depth_m, so depth_m = jitter_ref_depth_m - (z - mean waist z).
   std::array<double, kJointCount> jitter_sigma_m{};
   double jitter_rho = 0.0;              // lag-1 correlation at `fps`, [0, 1)
   double jitter_depth_slope = 0.0;      // per metre
@@ -59,6 +78,12 @@ struct SensorNoiseParams {
   // Throws std::invalid_argument naming the first field out of range.
   void validate() const;
 };
+
+// The limbs a whole-limb dropout takes: each arm from the shoulder, each leg from the hip.
+inline constexpr std::array<std::array<int, 3>, 4> kSensorLimbs = {{{kLeftShoulder, kLeftElbow, kLeftWrist},
+                                                                   {kRightShoulder, kRightElbow, kRightWrist},
+                                                                   {kLeftHip, kLeftKnee, kLeftAnkle},
+                                                                   {kRightHip, kRightKnee, kRightAnkle}}};
 
 // Corrupts one whole sequence in time order. `out` is resized to `clean` (may alias it).
 // Occluded joints get confidence 0, position (0, 0, 0) and the identity rotation, as a Kinect

@@ -1,0 +1,581 @@
+#include "train/fit_noise.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include "mocap/error.h"
+#include "mocap/msr.h"
+#include "mocap/pose_csv.h"
+#include "mocap/savgol.h"
+
+namespace posemend {
+
+namespace {
+
+std::size_t uj(int j) { return static_cast<std::size_t>(j); }
+
+constexpr int kSgWindow = 7, kSgOrder = 2, kSgHalf = kSgWindow / 2;
+constexpr int kSpectrumWindow = 16;
+constexpr double kMaxRho = 0.99;
+constexpr double kStillSpeed_m_s = 0.3;  // jitter is measured where the joint moves slower
+
+bool occluded(const PoseSequence& s, int f, int j) { return s.confidence[PoseSequence::at(f, j)] <= 0; }
+
+// Maximal runs [begin, end) of frames with a skeleton.
+std::vector<std::pair<int, int>> segments_of(const NoiseRecording& r) {
+  std::vector<std::pair<int, int>> out;
+  int f = 0;
+  const int n = r.sequence.frames;
+  while (f < n) {
+    while (f < n && r.no_skeleton[uj(f)] != 0) ++f;
+    const int b = f;
+    while (f < n && r.no_skeleton[uj(f)] == 0) ++f;
+    if (f > b) out.emplace_back(b, f);
+  }
+  return out;
+}
+
+// Running sums of the occlusion figures.
+struct OcclusionCounts {
+  std::array<long, kRunBins> hist{};
+  long runs = 0, over15 = 0;
+  double sum_len = 0, sum_len2 = 0, tail_excess = 0;
+  long tail_runs = 0;
+  std::array<long, kJointCount> occ{}, parent_occ{}, both_parent{};
+  std::array<long, 4> limb{};
+  std::array<long, 5> per_frame{};
+  std::array<long, kJointCount> in_burst{};
+  std::array<std::array<long, kFeatureJointCount>, kFeatureJointCount> co{};
+
+  void add_run(int len) {
+    ++runs;
+    ++hist[uj(std::min(len, kRunBins) - 1)];
+    sum_len += len;
+    sum_len2 += static_cast<double>(len) * len;
+    if (len > 15) ++over15;
+    if (len >= kRunBins) {
+      ++tail_runs;
+      tail_excess += len - kRunBins;
+    }
+  }
+
+  void add_segment(const PoseSequence& s, int b, int e) {
+    for (int j = 1; j < kJointCount; ++j) {
+      int run = 0;
+      for (int f = b; f < e; ++f) {
+        if (occluded(s, f, j)) ++run;
+        else if (run > 0) {
+          add_run(run);
+          run = 0;
+        }
+      }
+      if (run > 0) add_run(run);
+    }
+    for (int f = b; f < e; ++f) {
+      int count = 0;
+      for (int j = 1; j < kJointCount; ++j) count += occluded(s, f, j) ? 1 : 0;
+      ++per_frame[uj(std::min(count, 4))];
+      if (count >= 4)
+        for (int j = 1; j < kJointCount; ++j) in_burst[uj(j)] += occluded(s, f, j) ? 1 : 0;
+      for (int j = 1; j < kJointCount; ++j) {
+        const bool o = occluded(s, f, j);
+        occ[uj(j)] += o ? 1 : 0;
+        const int p = kJointParent[uj(j)];
+        if (p > 0 && occluded(s, f, p)) {
+          ++parent_occ[uj(j)];
+          both_parent[uj(j)] += o ? 1 : 0;
+        }
+        if (!o) continue;
+        for (int k = 1; k < kJointCount; ++k) co[uj(j - 1)][uj(k - 1)] += occluded(s, f, k) ? 1 : 0;
+      }
+      for (std::size_t l = 0; l < kSensorLimbs.size(); ++l) {
+        bool all = true;
+        for (int j : kSensorLimbs[l]) all = all && occluded(s, f, j);
+        limb[l] += all ? 1 : 0;
+      }
+    }
+  }
+};
+
+// Running sums of the jitter figures.
+struct JitterCounts {
+  std::vector<double> h;  // residual filter: delta - SG coefficients, taps -3..3
+  std::array<double, kJointCount> sum_e2{};
+  std::array<long, kJointCount> n{};
+  double lag_num = 0, lag_den = 0;
+  std::array<double, kSpectrumBands> band{};
+  // Depth regression of e^2 on depth, per joint: n, sum d, sum d^2, sum y, sum d y, sum y^2.
+  std::array<std::array<double, 6>, kJointCount> reg{};
+  std::vector<double> depths;  // a sample of depths for the median (every 16th)
+  double bone_sum = 0;
+  long bone_n = 0;
+
+  JitterCounts() {
+    h = savgol_coefficients(kSgWindow, kSgOrder);
+    for (double& c : h) c = -c;
+    h[uj(kSgHalf)] += 1;
+  }
+
+  void add_spectrum(const std::vector<Vec3>& e, std::size_t first) {
+    for (int a = 0; a < 3; ++a)
+      for (int k = 1; k <= kSpectrumWindow / 2; ++k) {
+        std::complex<double> acc = 0;
+        for (int t = 0; t < kSpectrumWindow; ++t)
+          acc += e[first + uj(t)][a] * std::polar(1.0, -2 * M_PI * k * t / kSpectrumWindow);
+        band[uj((k - 1) * kSpectrumBands / (kSpectrumWindow / 2))] += std::norm(acc);
+      }
+  }
+
+  // One joint over one segment: the residual where all 7 frames are tracked.
+  void add_joint(const PoseSequence& s, int j, int b, int e) {
+    std::vector<Vec3> res;
+    int prev = -2;
+    for (int t = b + kSgHalf; t < e - kSgHalf; ++t) {
+      bool ok = true;
+      for (int k = -kSgHalf; k <= kSgHalf && ok; ++k) ok = !occluded(s, t + k, j);
+      // Only where the joint is nearly still, so that the residual is the sensor's noise rather
+      // than motion the smoother does not follow.
+      ok = ok && (s.position_m[PoseSequence::at(t + kSgHalf, j)] - s.position_m[PoseSequence::at(t - kSgHalf, j)]).norm() * s.fps /
+                         (2 * kSgHalf) <
+                     kStillSpeed_m_s;
+      if (!ok) continue;
+      Vec3 r = Vec3::Zero();
+      for (int k = -kSgHalf; k <= kSgHalf; ++k) r += h[uj(k + kSgHalf)] * s.position_m[PoseSequence::at(t + k, j)];
+      if (prev != t - 1) {
+        flush(res);
+        res.clear();
+      }
+      res.push_back(r);
+      prev = t;
+      const double y = r.squaredNorm() / 3, d = -s.position_m[PoseSequence::at(t, j)].z();
+      sum_e2[uj(j)] += y;
+      ++n[uj(j)];
+      auto& g = reg[uj(j)];
+      g[0] += 1, g[1] += d, g[2] += d * d, g[3] += y, g[4] += d * y, g[5] += y * y;
+      if (n[uj(j)] % 16 == 1) depths.push_back(d);
+    }
+    flush(res);
+  }
+
+  // A run of consecutive residuals: lag-1 products and 16-frame spectra.
+  void flush(const std::vector<Vec3>& res) {
+    for (std::size_t t = 0; t + 1 < res.size(); ++t) {
+      lag_num += res[t].dot(res[t + 1]);
+      lag_den += 0.5 * (res[t].squaredNorm() + res[t + 1].squaredNorm());
+    }
+    for (std::size_t w = 0; w + kSpectrumWindow <= res.size(); w += kSpectrumWindow) add_spectrum(res, w);
+  }
+
+  void add_bones(const PoseSequence& s, int b, int e) {
+    for (int j = 1; j < kJointCount; ++j) {
+      const int p = kJointParent[uj(j)];
+      std::vector<double> len;
+      for (int f = b; f < e; ++f)
+        if (!occluded(s, f, j) && !occluded(s, f, p))
+          len.push_back((s.position_m[PoseSequence::at(f, j)] - s.position_m[PoseSequence::at(f, p)]).norm());
+      if (len.size() < 5) continue;
+      std::vector<double> sorted = len;
+      std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+      const double med = sorted[sorted.size() / 2];
+      if (med <= 0) continue;
+      for (double l : len) bone_sum += (l / med - 1) * (l / med - 1);
+      bone_n += static_cast<long>(len.size());
+    }
+  }
+};
+
+void finish_occlusion(const OcclusionCounts& c, NoiseStatistics& st) {
+  st.run_histogram = c.hist;
+  st.runs = c.runs;
+  st.runs_over_15 = c.over15;
+  st.mean_run = c.runs > 0 ? c.sum_len / static_cast<double>(c.runs) : 0;
+  st.frame_weighted_run = c.sum_len > 0 ? c.sum_len2 / c.sum_len : 0;
+  st.tail_mean_excess = c.tail_runs > 0 ? c.tail_excess / static_cast<double>(c.tail_runs) : 0;
+  const double frames = std::max<double>(1, static_cast<double>(st.frames));
+  st.occluded_frames = c.occ;
+  st.parent_occluded_frames = c.parent_occ;
+  for (int j = 1; j < kJointCount; ++j) {
+    st.rate[uj(j)] = static_cast<double>(c.occ[uj(j)]) / frames;
+    st.coupling[uj(j)] = c.parent_occ[uj(j)] > 0 ? static_cast<double>(c.both_parent[uj(j)]) / static_cast<double>(c.parent_occ[uj(j)]) : 0;
+  }
+  for (std::size_t l = 0; l < 4; ++l) st.limb_all[l] = static_cast<double>(c.limb[l]) / frames;
+  for (std::size_t k = 0; k < 5; ++k) st.per_frame[k] = static_cast<double>(c.per_frame[k]) / frames;
+  for (int j = 1; j < kJointCount; ++j)
+    st.burst_joint[uj(j)] = c.per_frame[4] > 0 ? static_cast<double>(c.in_burst[uj(j)]) / static_cast<double>(c.per_frame[4]) : 0;
+  double sum = 0;
+  long pairs = 0;
+  for (int i = 0; i < kFeatureJointCount; ++i) {
+    const long ni = c.co[uj(i)][uj(i)];
+    for (int k = 0; k < kFeatureJointCount; ++k) {
+      st.cooccurrence[uj(i)][uj(k)] = ni > 0 ? static_cast<double>(c.co[uj(i)][uj(k)]) / static_cast<double>(ni) : 0;
+      if (i != k && ni >= 100) {
+        sum += st.cooccurrence[uj(i)][uj(k)];
+        ++pairs;
+      }
+    }
+  }
+  st.cooccurrence_mean = pairs > 0 ? sum / static_cast<double>(pairs) : 0;
+}
+
+void finish_jitter(JitterCounts& c, NoiseStatistics& st) {
+  for (int j = 0; j < kJointCount; ++j) {
+    st.jitter_samples[uj(j)] = c.n[uj(j)];
+    st.jitter_rms_m[uj(j)] = c.n[uj(j)] > 0 ? std::sqrt(c.sum_e2[uj(j)] / static_cast<double>(c.n[uj(j)])) : 0;
+  }
+  st.jitter_lag1 = c.lag_den > 0 ? c.lag_num / c.lag_den : 0;
+  double total = 0;
+  for (double b : c.band) total += b;
+  for (int k = 0; k < kSpectrumBands; ++k) st.jitter_spectrum[uj(k)] = total > 0 ? c.band[uj(k)] / total : 0;
+  // e^2 = s^2 (1 + k (d - d0))^2 ~ s^2 (1 + 2 k (d - d0)): per joint OLS of e^2 on d, the slope
+  // relative to the mean, combined over joints by inverse variance.
+  double wsum = 0, ksum = 0;
+  for (int j = 0; j < kJointCount; ++j) {
+    const auto& g = c.reg[uj(j)];
+    const double n = g[0];
+    if (n < 100) continue;
+    const double md = g[1] / n, my = g[3] / n;
+    const double sdd = g[2] - n * md * md, sdy = g[4] - n * md * my, syy = g[5] - n * my * my;
+    if (sdd <= 1e-9 || my <= 0) continue;
+    const double slope = sdy / sdd;
+    const double resid = std::max(0.0, (syy - slope * sdy) / (n - 2));
+    const double k = slope / (2 * my), se = std::sqrt(resid / sdd) / (2 * my);
+    if (!(se > 0)) continue;
+    wsum += 1 / (se * se);
+    ksum += k / (se * se);
+  }
+  st.depth_slope = wsum > 0 ? ksum / wsum : 0;
+  st.depth_slope_se = wsum > 0 ? 1 / std::sqrt(wsum) : 0;
+  if (!c.depths.empty()) {
+    std::nth_element(c.depths.begin(), c.depths.begin() + static_cast<long>(c.depths.size() / 2), c.depths.end());
+    st.median_depth_m = c.depths[c.depths.size() / 2];
+  }
+  st.bone_length_rel_std = c.bone_n > 0 ? std::sqrt(c.bone_sum / static_cast<double>(c.bone_n)) : 0;
+}
+
+}  // namespace
+
+NoiseStatistics measure_noise_statistics(const std::vector<NoiseRecording>& recordings) {
+  NoiseStatistics st;
+  OcclusionCounts occ;
+  JitterCounts jit;
+  for (const NoiseRecording& r : recordings) {
+    POSEMEND_CHECK(r.no_skeleton.size() == static_cast<std::size_t>(r.sequence.frames), "one no_skeleton flag per frame");
+    st.fps = r.sequence.fps;
+    for (const auto& [b, e] : segments_of(r)) {
+      ++st.segments;
+      st.frames += e - b;
+      occ.add_segment(r.sequence, b, e);
+      for (int j = 0; j < kJointCount; ++j) jit.add_joint(r.sequence, j, b, e);
+      jit.add_bones(r.sequence, b, e);
+    }
+  }
+  finish_occlusion(occ, st);
+  finish_jitter(jit, st);
+  return st;
+}
+
+std::vector<NoiseRecording> read_noise_recordings(const std::string& dir, const std::string& msr_mapping, double msr_fps,
+                                                  double csv_fps) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(dir)) throw InputError({dir, 0, 0}, "not a folder of recordings");
+  std::set<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string p = e.path().string();
+    if (is_msr_file_name(p) || e.path().extension() == ".csv") files.insert(p);
+  }
+  if (files.empty()) throw InputError({dir, 0, 0}, "no MSR Action3D file (*_skeleton3D.txt) or Kinect17 CSV (*.csv) in the folder");
+  std::vector<NoiseRecording> out;
+  MsrMapping mapping;
+  bool have_mapping = false;
+  for (const std::string& p : files) {
+    NoiseRecording r;
+    r.name = fs::path(p).filename().string();
+    if (is_msr_file_name(p)) {
+      if (!have_mapping) {
+        mapping = read_msr_mapping(msr_mapping);
+        have_mapping = true;
+      }
+      MsrRecording m = read_msr(p, mapping, msr_fps);
+      r.sequence = std::move(m.sequence);
+      r.no_skeleton = std::move(m.no_skeleton);
+    } else {
+      r.sequence = read_pose_csv(p, Convention::kNative, csv_fps).sequence;
+      r.no_skeleton.assign(static_cast<std::size_t>(r.sequence.frames), 0);
+      for (int f = 0; f < r.sequence.frames; ++f) {
+        bool none = true;
+        for (int j = 0; j < kJointCount && none; ++j) none = occluded(r.sequence, f, j);
+        r.no_skeleton[uj(f)] = none ? 1 : 0;
+      }
+    }
+    if (!out.empty() && std::abs(r.sequence.fps - out.front().sequence.fps) > 1e-9)
+      throw InputError({p, 0, 0}, "frame rate " + std::to_string(r.sequence.fps) + " Hz differs from " + out.front().name + "'s " +
+                                      std::to_string(out.front().sequence.fps) + " Hz; fit one rate at a time");
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+NoiseStatistics simulate_noise_statistics(const std::vector<NoiseRecording>& recordings, const SensorNoiseParams& params,
+                                          std::uint64_t seed, int repeats) {
+  std::vector<NoiseRecording> sim;
+  for (std::size_t i = 0; i < recordings.size(); ++i) {
+    const PoseSequence& s = recordings[i].sequence;
+    // The recording's mean pose: each joint's mean over the frames that track it.
+    std::array<Vec3, kJointCount> pose{};
+    for (int j = 0; j < kJointCount; ++j) {
+      Vec3 sum = Vec3::Zero();
+      int n = 0;
+      for (int f = 0; f < s.frames; ++f)
+        if (recordings[i].no_skeleton[uj(f)] == 0 && !occluded(s, f, j)) {
+          sum += s.position_m[PoseSequence::at(f, j)];
+          ++n;
+        }
+      pose[uj(j)] = n > 0 ? Vec3(sum / n) : (j > 0 ? pose[0] : Vec3::Zero());
+    }
+    const auto segs = segments_of(recordings[i]);
+    for (std::size_t g = 0; g < segs.size(); ++g)
+      for (int k = 0; k < repeats; ++k) {
+        PoseSequence still;
+        still.fps = s.fps;
+        still.resize(segs[g].second - segs[g].first);
+        for (int f = 0; f < still.frames; ++f)
+          for (int j = 0; j < kJointCount; ++j) {
+            still.position_m[PoseSequence::at(f, j)] = pose[uj(j)];
+            still.rotation[PoseSequence::at(f, j)] = Quat::Identity();
+            still.confidence[PoseSequence::at(f, j)] = 1;
+          }
+        NoiseRecording r;
+        corrupt_sequence_sensor(still, r.sequence, params, seed, noise_rng::key(i, g, static_cast<std::uint64_t>(k)));
+        r.no_skeleton.assign(static_cast<std::size_t>(still.frames), 0);
+        sim.push_back(std::move(r));
+      }
+  }
+  return measure_noise_statistics(sim);
+}
+
+namespace {
+
+// The SG residual's variance and lag-1 autocorrelation for a unit AR(1) input of correlation rho.
+std::pair<double, double> residual_response(double rho) {
+  std::vector<double> h = savgol_coefficients(kSgWindow, kSgOrder);
+  for (double& c : h) c = -c;
+  h[uj(kSgHalf)] += 1;
+  double var = 0, cov = 0;
+  const int n = static_cast<int>(h.size());
+  for (int a = 0; a < n; ++a)
+    for (int b = 0; b < n; ++b) {
+      var += h[uj(a)] * h[uj(b)] * std::pow(rho, std::abs(a - b));
+      cov += h[uj(a)] * h[uj(b)] * std::pow(rho, std::abs(a - b + 1));
+    }
+  return {var, var > 0 ? cov / var : 0};
+}
+
+// Whether an AR(1) can give the residual this lag-1 autocorrelation (the response saturates as
+// rho -> 1: a residual correlated more than that holds motion or non-AR(1) noise).
+bool lag1_expressible(double lag1) { return lag1 < residual_response(kMaxRho).second - 1e-3; }
+
+// The rho whose residual lag-1 autocorrelation is `lag1` (bisection; the response increases with rho).
+double rho_for_lag1(double lag1) {
+  double lo = 0, hi = kMaxRho;
+  if (lag1 <= residual_response(lo).second) return lo;
+  if (lag1 >= residual_response(hi).second) return hi;
+  for (int i = 0; i < 60; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (residual_response(mid).second < lag1 ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+std::array<double, kRunBins> run_shares(const NoiseStatistics& s) {
+  std::array<double, kRunBins> out{};
+  for (int k = 0; k < kRunBins; ++k) out[uj(k)] = s.runs > 0 ? static_cast<double>(s.run_histogram[uj(k)]) / static_cast<double>(s.runs) : 0;
+  return out;
+}
+
+double limb_total(const NoiseStatistics& s) { return s.limb_all[0] + s.limb_all[1] + s.limb_all[2] + s.limb_all[3]; }
+
+double ratio_or_one(double measured, double simulated) { return measured > 0 && simulated > 0 ? measured / simulated : 1.0; }
+
+// The closed-form first guess (see the header).
+SensorNoiseParams initial_fit(const NoiseStatistics& m) {
+  SensorNoiseParams p;
+  p.fps = m.fps;
+  for (int j = 1; j < kJointCount; ++j) {
+    p.occlusion_rate[uj(j)] = m.rate[uj(j)];
+    p.chain_coupling[uj(j)] = m.coupling[uj(j)];
+  }
+  const auto shares = run_shares(m);
+  p.run_length_pmf.assign(shares.begin(), shares.end());
+  if (m.runs == 0) p.run_length_pmf = {1.0};
+  p.run_length_tail_mean = m.tail_mean_excess;
+  const double limb = limb_total(m) / 4;
+  p.limb_dropout_rate = m.mean_run > 0 && limb < 1 ? 0.5 * limb / (m.mean_run * (1 - limb)) : 0.0;
+  const double burst = m.per_frame[4];
+  p.burst_rate = m.mean_run > 0 && burst < 1 ? 0.5 * burst / (m.mean_run * (1 - burst)) : 0.0;
+  p.burst_joint_prob = m.burst_joint;
+  p.jitter_rho = rho_for_lag1(m.jitter_lag1);
+  const double gain = std::sqrt(residual_response(p.jitter_rho).first);
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = gain > 0 ? m.jitter_rms_m[uj(j)] / gain : 0;
+  // The depth dependence only where the data supports it (two standard errors).
+  p.jitter_ref_depth_m = m.median_depth_m > 0 ? m.median_depth_m : p.jitter_ref_depth_m;
+  p.jitter_depth_slope = std::abs(m.depth_slope) > 2 * m.depth_slope_se ? m.depth_slope : 0.0;
+  return p;
+}
+
+// One simulate-and-rescale round.
+void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistics& s) {
+  for (int j = 1; j < kJointCount; ++j) {
+    p.occlusion_rate[uj(j)] = std::min(0.95, p.occlusion_rate[uj(j)] * ratio_or_one(m.rate[uj(j)], s.rate[uj(j)]));
+    if (m.parent_occluded_frames[uj(j)] > 0)
+      p.chain_coupling[uj(j)] = std::clamp(p.chain_coupling[uj(j)] + m.coupling[uj(j)] - s.coupling[uj(j)], 0.0, 1.0);
+  }
+  p.limb_dropout_rate = std::min(1.0, p.limb_dropout_rate * ratio_or_one(limb_total(m), limb_total(s)));
+  p.burst_rate = std::min(1.0, p.burst_rate * ratio_or_one(m.per_frame[4], s.per_frame[4]));
+  for (int j = 1; j < kJointCount; ++j)
+    p.burst_joint_prob[uj(j)] = std::min(1.0, p.burst_joint_prob[uj(j)] * ratio_or_one(m.burst_joint[uj(j)], s.burst_joint[uj(j)]));
+  const auto ms = run_shares(m), ss = run_shares(s);
+  double sum = 0;
+  for (int k = 0; k < kRunBins && uj(k) < p.run_length_pmf.size(); ++k) {
+    p.run_length_pmf[uj(k)] *= ratio_or_one(ms[uj(k)], ss[uj(k)]);
+    sum += p.run_length_pmf[uj(k)];
+  }
+  for (double& v : p.run_length_pmf) v = sum > 0 ? v / sum : v;
+  p.run_length_tail_mean *= ratio_or_one(m.tail_mean_excess, s.tail_mean_excess);
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] *= ratio_or_one(m.jitter_rms_m[uj(j)], s.jitter_rms_m[uj(j)]);
+  if (lag1_expressible(m.jitter_lag1)) p.jitter_rho = rho_for_lag1(residual_response(p.jitter_rho).second + m.jitter_lag1 - s.jitter_lag1);
+  const double b2 = p.bone_length_sigma * p.bone_length_sigma + m.bone_length_rel_std * m.bone_length_rel_std -
+                    s.bone_length_rel_std * s.bone_length_rel_std;
+  p.bone_length_sigma = std::sqrt(std::max(0.0, b2));
+}
+
+}  // namespace
+
+NoiseFit fit_sensor_noise(const std::vector<NoiseRecording>& recordings, const FitNoiseOptions& options) {
+  NoiseFit fit;
+  fit.measured = measure_noise_statistics(recordings);
+  if (fit.measured.frames == 0) throw InputError({recordings.empty() ? std::string() : recordings.front().name, 0, 0}, "no frame with a skeleton");
+  fit.params = initial_fit(fit.measured);
+  if (!lag1_expressible(fit.measured.jitter_lag1)) {
+    // The residual's correlation is beyond what an AR(1) gives: take the most correlated jitter
+    // whose amplitude (sigma = residual RMS / the filter's gain) does not spread the bone
+    // lengths more than measured.
+    double lo = 0, hi = kMaxRho;
+    const double gain0 = std::sqrt(residual_response(fit.params.jitter_rho).first);
+    for (int i = 0; i < 8; ++i) {
+      SensorNoiseParams q = fit.params;
+      q.jitter_rho = 0.5 * (lo + hi);
+      const double gain = std::sqrt(residual_response(q.jitter_rho).first);
+      for (double& v : q.jitter_sigma_m) v *= gain0 / gain;
+      const NoiseStatistics s = simulate_noise_statistics(recordings, q, options.seed, 1);
+      (s.bone_length_rel_std <= fit.measured.bone_length_rel_std ? lo : hi) = q.jitter_rho;
+    }
+    const double gain = std::sqrt(residual_response(lo).first);
+    for (double& v : fit.params.jitter_sigma_m) v *= gain0 / gain;
+    fit.params.jitter_rho = lo;
+  }
+  // The bone-length jitter: what the positional jitter leaves unexplained.
+  const NoiseStatistics base = simulate_noise_statistics(recordings, fit.params, options.seed, 1);
+  const double excess = fit.measured.bone_length_rel_std * fit.measured.bone_length_rel_std - base.bone_length_rel_std * base.bone_length_rel_std;
+  fit.params.bone_length_sigma = std::sqrt(std::max(0.0, excess));
+  for (int round = 0; round < options.refine_iterations; ++round) {
+    const NoiseStatistics s =
+        simulate_noise_statistics(recordings, fit.params, options.seed + 1 + static_cast<std::uint64_t>(round), options.calibration_repeats);
+    refine(fit.params, fit.measured, s);
+  }
+  fit.params.validate();
+  fit.simulated = simulate_noise_statistics(recordings, fit.params, options.seed + 1000, 1);
+  return fit;
+}
+
+double NoiseComparison::relative_error() const {
+  if (measured == 0) return simulated == 0 ? 0.0 : std::numeric_limits<double>::infinity();
+  return std::abs(simulated - measured) / std::abs(measured);
+}
+
+std::vector<NoiseComparison> compare_noise_statistics(const NoiseStatistics& m, const NoiseStatistics& s) {
+  std::vector<NoiseComparison> out;
+  auto add = [&](const std::string& group, const std::string& name, double a, double b, bool checked) {
+    out.push_back({group, name, a, b, checked});
+  };
+  // Supports: enough runs or frames that a data-sized simulation's own sampling spread stays
+  // well inside 10% (a count n varies by about 1 / sqrt(n)).
+  const auto ms = run_shares(m), ss = run_shares(s);
+  for (int k = 0; k < kRunBins; ++k)
+    add("run length", k + 1 == kRunBins ? ">= 16" : std::to_string(k + 1), ms[uj(k)], ss[uj(k)], m.run_histogram[uj(k)] >= 400);
+  add("run length", "mean", m.mean_run, s.mean_run, m.runs >= 1000);
+  add("run length", "frame-weighted mean", m.frame_weighted_run, s.frame_weighted_run, m.runs >= 1000);
+  auto per_1000 = [](long count, long frames) { return 1000.0 * static_cast<double>(count) / static_cast<double>(std::max(1L, frames)); };
+  add("run length", "runs > 15 per 1000 frames", per_1000(m.runs_over_15, m.frames), per_1000(s.runs_over_15, s.frames),
+      m.runs_over_15 >= 400);
+  for (int j = 1; j < kJointCount; ++j)
+    add("rate", std::string(kJointNames[uj(j)]), m.rate[uj(j)], s.rate[uj(j)], m.occluded_frames[uj(j)] >= 400);
+  for (int j = 1; j < kJointCount; ++j)
+    if (kJointParent[uj(j)] > 0)
+      add("P(j | parent)", std::string(kJointNames[uj(j)]), m.coupling[uj(j)], s.coupling[uj(j)],
+          m.parent_occluded_frames[uj(j)] >= 400 && m.coupling[uj(j)] >= 0.1);
+  const char* limbs[] = {"left arm", "right arm", "left leg", "right leg"};
+  for (std::size_t l = 0; l < 4; ++l)
+    add("whole limb", limbs[l], m.limb_all[l], s.limb_all[l], m.limb_all[l] * static_cast<double>(m.frames) >= 400);
+  for (int k = 0; k < 5; ++k)
+    add("occluded per frame", k == 4 ? ">= 4 joints" : std::to_string(k) + " joints", m.per_frame[uj(k)], s.per_frame[uj(k)],
+        m.per_frame[uj(k)] * static_cast<double>(m.frames) >= 400);
+  add("co-occlusion", "mean P(j | i)", m.cooccurrence_mean, s.cooccurrence_mean, m.runs >= 1000);
+  for (int j = 0; j < kJointCount; ++j)
+    add("jitter RMS mm", std::string(kJointNames[uj(j)]), 1000 * m.jitter_rms_m[uj(j)], 1000 * s.jitter_rms_m[uj(j)],
+        m.jitter_samples[uj(j)] >= 1000);
+  add("jitter", "lag-1 autocorrelation", m.jitter_lag1, s.jitter_lag1, true);
+  const char* bands[] = {"0-1/8", "1/8-1/4", "1/4-3/8", "3/8-1/2"};
+  for (int k = 0; k < kSpectrumBands; ++k)
+    add("jitter power share", std::string(bands[k]) + " cycles/frame", m.jitter_spectrum[uj(k)], s.jitter_spectrum[uj(k)], true);
+  add("bone length", "relative RMS deviation", m.bone_length_rel_std, s.bone_length_rel_std, true);
+  return out;
+}
+
+std::string format_noise_comparison(const NoiseStatistics& m, const NoiseStatistics& s, const SensorNoiseParams& p) {
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line, "measured: %ld frames with a skeleton in %ld segments, %ld occlusion runs; simulated: %ld frames, %ld runs\n",
+                m.frames, m.segments, m.runs, s.frames, s.runs);
+  out += line;
+  std::snprintf(line, sizeof line, "%-20s %-28s %12s %12s %8s\n", "group", "figure", "measured", "simulated", "error");
+  out += line;
+  int checked = 0, within = 0;
+  for (const NoiseComparison& c : compare_noise_statistics(m, s)) {
+    const double e = c.relative_error();
+    if (c.checked) {
+      ++checked;
+      within += e <= 0.10 ? 1 : 0;
+    }
+    std::snprintf(line, sizeof line, "%-20s %-28s %12.4f %12.4f %7.1f%%%s\n", c.group.c_str(), c.name.c_str(), c.measured, c.simulated,
+                  std::isfinite(e) ? 100 * e : 999.9, c.checked ? (e <= 0.10 ? "" : "  > 10%") : "  (not checked: little support)");
+    out += line;
+  }
+  out += "co-occlusion P(column | row), %, measured / simulated (feature joints; rows occluded in >= 100 frames):\n";
+  for (int i = 0; i < kFeatureJointCount; ++i) {
+    if (m.occluded_frames[uj(i + 1)] < 100) continue;
+    std::snprintf(line, sizeof line, "  %-15s", std::string(kJointNames[uj(i + 1)]).c_str());
+    out += line;
+    for (int k = 0; k < kFeatureJointCount; ++k) {
+      std::snprintf(line, sizeof line, " %3.0f/%-3.0f", 100 * m.cooccurrence[uj(i)][uj(k)], 100 * s.cooccurrence[uj(i)][uj(k)]);
+      out += line;
+    }
+    out += "\n";
+  }
+  std::snprintf(line, sizeof line, "jitter depth dependence: %+.3f / m (std error %.3f) around %.2f m -> %s\n", m.depth_slope,
+                m.depth_slope_se, m.median_depth_m, p.jitter_depth_slope != 0 ? "used" : "not significant, not used");
+  out += line;
+  std::snprintf(line, sizeof line, "fitted: jitter rho %.3f, bone-length sigma %.4f, limb dropout rate %.5f per frame, %zu run-length bins\n",
+                p.jitter_rho, p.bone_length_sigma, p.limb_dropout_rate, p.run_length_pmf.size());
+  out += line;
+  std::snprintf(line, sizeof line, "within 10%%: %d of %d checked figures\n", within, checked);
+  out += line;
+  return out;
+}
+
+}  // namespace posemend

@@ -1,0 +1,103 @@
+#include "train/noise_config.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "mocap/error.h"
+
+namespace posemend {
+
+namespace {
+
+std::size_t uj(int j) { return static_cast<std::size_t>(j); }
+
+// One number per joint, keyed by joint name; the waist is left out when `with_waist` is false
+// (it is never occluded and has no parent).
+void read_per_joint(ConfigNode& parent, const std::string& key, std::array<double, kJointCount>& values, bool with_waist, double max,
+                    const std::string& what) {
+  ConfigNode n = parent.child(key);
+  for (int j = with_waist ? 0 : 1; j < kJointCount; ++j) {
+    const std::string name(kJointNames[uj(j)]);
+    values[uj(j)] = n.number(name, values[uj(j)], what + " of " + name, 0, max);
+  }
+  n.finish();
+}
+
+nlohmann::json per_joint_json(const std::array<double, kJointCount>& values, bool with_waist) {
+  nlohmann::json o = nlohmann::json::object();
+  for (int j = with_waist ? 0 : 1; j < kJointCount; ++j) o[std::string(kJointNames[uj(j)])] = values[uj(j)];
+  return o;
+}
+
+}  // namespace
+
+SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {1.0};
+  ConfigNode root(j, file, "", reference);
+  root.string("source", "", "where the parameters come from (free text, e.g. the fit-noise command that wrote them)");
+  p.fps = root.number("fps", p.fps, "frame rate the parameters describe, Hz (run lengths and jitter_rho are per frame at it)", 1e-3, 1e4);
+  {
+    ConfigNode o = root.child("occlusion");
+    read_per_joint(o, "rate", p.occlusion_rate, false, 1, "stationary share of frames in which the joint is occluded");
+    p.run_length_pmf = o.numbers("run_length_pmf", p.run_length_pmf,
+                                 "P(occlusion run = k frames), k = 1..size; the last entry is the tail >= size (sums to 1)");
+    if (p.run_length_pmf.empty()) o.fail("run_length_pmf", "expected at least one probability");
+    double sum = 0;
+    for (std::size_t k = 0; k < p.run_length_pmf.size(); ++k) {
+      if (!(p.run_length_pmf[k] >= 0 && p.run_length_pmf[k] <= 1))
+        o.fail("run_length_pmf/" + std::to_string(k), "expected a probability in [0, 1], got " + std::to_string(p.run_length_pmf[k]));
+      sum += p.run_length_pmf[k];
+    }
+    if (std::abs(sum - 1) > 1e-6) o.fail("run_length_pmf", "expected probabilities summing to 1, they sum to " + std::to_string(sum));
+    p.run_length_tail_mean = o.number("run_length_tail_mean", p.run_length_tail_mean,
+                                      "mean excess length of the tail entry's runs beyond its size, frames (geometric)", 0, 1e6);
+    read_per_joint(o, "chain_coupling", p.chain_coupling, false, 1, "P(occluded | parent occluded in the same frame)");
+    p.limb_dropout_rate = o.number("limb_dropout_rate", p.limb_dropout_rate,
+                                   "per-frame probability that a whole limb (arm from the shoulder, leg from the hip) starts a dropout", 0, 1);
+    p.burst_rate = o.number("burst_rate", p.burst_rate, "per-frame probability that a burst (several joints lost at once) starts", 0, 1);
+    read_per_joint(o, "burst_joint_prob", p.burst_joint_prob, false, 1, "probability that a burst takes the joint");
+    o.finish();
+  }
+  {
+    ConfigNode n = root.child("jitter");
+    read_per_joint(n, "sigma_m", p.jitter_sigma_m, true, 1, "std of the AR(1) positional jitter per axis, metres,");
+    p.jitter_rho = n.number("rho", p.jitter_rho, "lag-1 correlation of the jitter at fps", 0, 0.999999);
+    p.jitter_depth_slope = n.number("depth_slope", p.jitter_depth_slope, "relative growth of the jitter std per metre of depth", -10, 10);
+    p.jitter_ref_depth_m = n.number("ref_depth_m", p.jitter_ref_depth_m, "depth at which sigma_m holds, metres", 0, 100);
+    n.finish();
+  }
+  p.bone_length_sigma = root.number("bone_length_sigma", p.bone_length_sigma, "relative std of the per-frame bone-length jitter", 0, 1);
+  root.finish();
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw InputError({file, 0, 0}, std::string("/: ") + e.what());
+  }
+  return p;
+}
+
+nlohmann::json sensor_noise_to_json(const SensorNoiseParams& p) {
+  nlohmann::json j;
+  j["fps"] = p.fps;
+  j["occlusion"] = {{"rate", per_joint_json(p.occlusion_rate, false)},
+                    {"run_length_pmf", p.run_length_pmf},
+                    {"run_length_tail_mean", p.run_length_tail_mean},
+                    {"chain_coupling", per_joint_json(p.chain_coupling, false)},
+                    {"limb_dropout_rate", p.limb_dropout_rate},
+                    {"burst_rate", p.burst_rate},
+                    {"burst_joint_prob", per_joint_json(p.burst_joint_prob, false)}};
+  j["jitter"] = {{"sigma_m", per_joint_json(p.jitter_sigma_m, true)},
+                 {"rho", p.jitter_rho},
+                 {"depth_slope", p.jitter_depth_slope},
+                 {"ref_depth_m", p.jitter_ref_depth_m}};
+  j["bone_length_sigma"] = p.bone_length_sigma;
+  return j;
+}
+
+SensorNoiseParams read_sensor_noise_file(const std::string& path) {
+  const nlohmann::json j = read_json_file(path);
+  return sensor_noise_from_json(&j, path);
+}
+
+}  // namespace posemend
