@@ -1,5 +1,6 @@
 // Time of `posemend prepare` over the shared CMU set (221 trials) with 1 thread and with all
-// cores, and their ratio. The floor: under 20 s on this 2-core machine.
+// cores, and their ratio, for the default (paper) config and for configs/prepare_sensor.json (the
+// sensor noise and every augmentation on). The floor: under 20 s on this 2-core machine.
 // Usage: bench_prepare [CMU_DIR]
 #include <omp.h>
 
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <string>
 
+#include "infer/json_config.h"
 #include "train/prepare.h"
 
 int main(int argc, char** argv) {
@@ -21,17 +23,26 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string out = std::filesystem::temp_directory_path() / "posemend-bench-prepare.h5";
-  const PrepareConfig config = PrepareConfig::from_json(nullptr, "defaults");
+  const std::string source = POSEMEND_SOURCE_DIR;
+  const std::string sensor_file = source + "/configs/prepare_sensor.json";
+  const nlohmann::json sensor_json = read_json_file(sensor_file);
+  const struct {
+    const char* name;
+    PrepareConfig config;
+  } cases[] = {{"default", PrepareConfig::from_json(nullptr, "defaults")},
+               {"sensor + augmentation", PrepareConfig::from_json(&sensor_json, sensor_file)}};
   const int cores = omp_get_num_procs();
-  double t1 = 0, tn = 0;
-  for (int threads : {1, cores}) {
-    omp_set_num_threads(threads);
-    const PrepareSummary s = prepare_dataset(dir, out, config, std::string(POSEMEND_SOURCE_DIR) + "/configs/skeletons", false);
-    std::printf("prepare, %d thread%s: %.2f s for %d trials, %ld rows (%.0f source frames/s)\n", threads, threads == 1 ? "" : "s",
-                s.seconds, s.trials, s.rows, static_cast<double>(s.source_frames) / s.seconds);
-    (threads == 1 ? t1 : tn) = s.seconds;
+  for (const auto& c : cases) {
+    double t1 = 0, tn = 0;
+    for (int threads : {1, cores}) {
+      omp_set_num_threads(threads);
+      const PrepareSummary s = prepare_dataset(dir, out, c.config, source + "/configs/skeletons", false);
+      std::printf("prepare (%s), %d thread%s: %.2f s for %d trials, %ld rows (%ld augmented; %.0f source frames/s)\n", c.name, threads,
+                  threads == 1 ? "" : "s", s.seconds, s.trials, s.rows, s.augmented_rows, static_cast<double>(s.source_frames) / s.seconds);
+      (threads == 1 ? t1 : tn) = s.seconds;
+    }
+    std::printf("prepare (%s): speed-up with %d threads %.2fx; floor 20 s -> %s\n", c.name, cores, t1 / tn, tn < 20 ? "met" : "NOT met");
   }
-  std::printf("speed-up with %d threads: %.2fx; floor 20 s -> %s\n", cores, t1 / tn, tn < 20 ? "met" : "NOT met");
   std::filesystem::remove(out);
   return 0;
 }

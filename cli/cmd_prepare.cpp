@@ -16,6 +16,8 @@ constexpr const char* kHelp =
     "Reads every CMU trial (DIR/subjects/SS/SS.asf, SS_TT.amc), resamples it, encodes it with the pose\n"
     "pipeline and writes the clean features with three corrupted variants (occlusions, displacements,\n"
     "both), per-row transforms, sequences and splits to one HDF5 file (layout: README, 'Data formats').\n"
+    "With noise.model \"sensor\" it adds /features/sensor (the fitted sensor noise, configs/noise/), and\n"
+    "the augment keys add mirrored, re-proportioned and re-timed copies of the training trials.\n"
     "A trial that cannot be read is skipped with a warning and counted. Prints the mean absolute error\n"
     "between clean and corrupted features, the figure the paper's 'Corrupt' row reports.\n"
     "\n"
@@ -49,6 +51,9 @@ int run_prepare(int argc, char** argv) {
   std::printf(")\n");
   std::printf("corruption MAE  occlusions %.4f   displacements %.4f   both %.4f\n", s.mae_occlusions, s.mae_displacements, s.mae_both);
   std::printf("paper (Table 2) occlusions 0.0618   displacements 0.0127   both 0.0724\n");
+  if (config.noise_model == "sensor") std::printf("sensor noise    MAE %.4f (/features/sensor, %s)\n", s.mae_sensor, config.sensor_file.c_str());
+  if (config.augment.any())
+    std::printf("augmented       %ld copies of training trials, %ld rows (training only)\n", s.augmented_sequences, s.augmented_rows);
   std::printf("time            %.2f s\n", s.seconds);
   return 0;
 }

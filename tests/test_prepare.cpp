@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <omp.h>
 
 #include "infer/h5.h"
 #include "mocap/pipeline.h"
@@ -132,5 +133,100 @@ TEST(Prepare, CalibratedNoiseMatchesThePapersCorruptRow) {
   EXPECT_NEAR(s.mae_occlusions, 0.0618, 0.1 * 0.0618);
   EXPECT_NEAR(s.mae_displacements, 0.0127, 0.1 * 0.0127);
   EXPECT_NEAR(s.mae_both, 0.0724, 0.1 * 0.0724);
+  fs::remove_all(dir);
+}
+
+namespace {
+
+PrepareConfig sensor_config(const std::string& extra_split = "[\"16\"]") {
+  const nlohmann::json j = nlohmann::json::parse(
+      R"({"noise": {"model": "sensor", "sensor_file": ")" + test::source_dir() +
+      R"(/configs/noise/kinect_v1_msr.json"}, "augment": {"mirror": true, "bone_scale": 0.1, "speed": [0.8, 1.25]},
+          "split": {"test_subjects": )" + extra_split + "}}");
+  return PrepareConfig::from_json(&j, "s.json");
+}
+
+std::string file_bytes(const std::string& path) { return read_text_file(path); }
+
+}  // namespace
+
+TEST(PrepareSensor, AddsTheSensorVariantAndTrainingOnlyAugmentedCopies) {
+  POSEMEND_REQUIRE_SHARED(cmu, "data/cmu");
+  const std::string dir = small_cmu(cmu);
+  const PrepareConfig config = sensor_config();
+  const PrepareSummary s = prepare_dataset(dir, dir + "/s.h5", config, mapping_dir(), false);
+  EXPECT_EQ(s.augmented_sequences, 2);  // 02_01 and 02_02; 16_01 is a test trial
+  const h5::File f = h5::File::open_read(dir + "/s.h5");
+  std::vector<hsize_t> dims, sd;
+  const auto clean = f.read_float("/features/clean", &dims);
+  const auto sensor = f.read_float("/features/sensor", &sd);
+  EXPECT_EQ(sd, dims);
+  const auto occ = f.read_uint16("/rows/occluded_sensor");
+  ASSERT_EQ(occ.size(), dims[0]);
+  long occluded = 0;
+  for (std::size_t r = 0; r < occ.size(); ++r)
+    for (int j = 0; j < kFeatureJointCount; ++j) {
+      const float* x = sensor.data() + r * 112 + static_cast<std::size_t>(j) * 7;
+      if (((occ[r] >> j) & 1u) == 0) continue;
+      ++occluded;
+      ASSERT_EQ(x[0], 0.0f);
+      ASSERT_EQ(x[1], 0.0f);
+      ASSERT_EQ(x[2], 0.0f);
+      ASSERT_EQ(x[6], 1.0f);
+    }
+  EXPECT_GT(occluded, 0);
+  EXPECT_GT(s.mae_sensor, 0.0);
+  // Augmented copies: after the originals, from training trials, never test rows.
+  const auto names = f.read_strings("/sequences/name");
+  const auto what = f.read_strings("/sequences/augmentation");
+  const auto source = f.read_int64("/sequences/source");
+  ASSERT_EQ(names.size(), 5u);
+  EXPECT_EQ(what[0], "");
+  EXPECT_NE(what[3].find("mirror"), std::string::npos);
+  EXPECT_NE(what[3].find("of 02_01"), std::string::npos);
+  EXPECT_EQ(source[3], 0);
+  const auto seq = f.read_int32("/rows/sequence");
+  const auto test_rows = f.read_uint8("/splits/subject");
+  for (std::size_t r = 0; r < seq.size(); ++r)
+    if (seq[r] >= 3) {
+      ASSERT_EQ(test_rows[r], 0);
+    }
+  EXPECT_NE(f.string_attribute("/", "augment").find("\"mirror\":true"), std::string::npos);
+  EXPECT_TRUE(f.has_attribute("/", "sensor_noise"));
+  // The originals keep their rows: the paper's variants of those rows are the default file's.
+  const std::string plain = dir + "/plain.h5";
+  prepare_dataset(dir, plain, PrepareConfig::from_json(nullptr, "-"), mapping_dir(), false);
+  const h5::File g = h5::File::open_read(plain);
+  const auto both = f.read_float("/features/both"), plain_both = g.read_float("/features/both");
+  ASSERT_GT(both.size(), plain_both.size());
+  EXPECT_TRUE(std::equal(plain_both.begin(), plain_both.end(), both.begin()));
+  EXPECT_FALSE(g.exists("/features/sensor"));
+  EXPECT_EQ(g.string_attribute("/", "config").find("augment"), std::string::npos) << "the default file's metadata is unchanged";
+  fs::remove_all(dir);
+}
+
+TEST(PrepareSensor, SameBytesAtAnyThreadCount) {
+  POSEMEND_REQUIRE_SHARED(cmu, "data/cmu");
+  const std::string dir = small_cmu(cmu);
+  const PrepareConfig config = sensor_config();
+  omp_set_num_threads(1);
+  prepare_dataset(dir, dir + "/one.h5", config, mapping_dir(), false);
+  omp_set_num_threads(2);
+  prepare_dataset(dir, dir + "/two.h5", config, mapping_dir(), false);
+  omp_set_num_threads(omp_get_num_procs());
+  EXPECT_TRUE(file_bytes(dir + "/one.h5") == file_bytes(dir + "/two.h5"));
+  fs::remove_all(dir);
+}
+
+TEST(PrepareSensor, BadSensorFileGetsItsLocatedError) {
+  const std::string dir = test::temp_dir("prep-noise");
+  write_file_atomically(dir + "/n.json", "{\"fps\": 15, \"jitter\": {\"rho\": 2}}\n");
+  std::string e = config_error(R"({"noise": {"model": "sensor", "sensor_file": ")" + dir + R"(/n.json"}})");
+  EXPECT_NE(e.find(dir + "/n.json: error: /jitter/rho: expected a number in [0, "), std::string::npos) << e;
+  write_file_atomically(dir + "/n.json", "{\"fps\": 15,\n \"jitter\": }\n");
+  e = config_error(R"({"noise": {"model": "sensor", "sensor_file": ")" + dir + R"(/n.json"}})");
+  EXPECT_NE(e.find(dir + "/n.json:2:"), std::string::npos) << e;
+  e = config_error(R"({"augment": {"speed": [1.5, 1.2]}})");
+  EXPECT_NE(e.find("p.json: error: /augment/speed: expected [min, max]"), std::string::npos) << e;
   fs::remove_all(dir);
 }

@@ -30,10 +30,12 @@ TrainingData read_training_data(const std::string& path, const std::vector<std::
     throw InputError({path, 0, 0}, "object '/features/clean': expected N x 112 features");
   d.rows = static_cast<long>(dims[0]);
   for (const std::string& v : variants) {
+    if (v == "sensor" && !f.exists("/features/sensor"))
+      throw InputError({path, 0, 0}, "object '/features/sensor' is missing: prepare the file with noise.model \"sensor\" (configs/prepare_sensor.json)");
     std::vector<hsize_t> vd;
     std::vector<float> x = f.read_float("/features/" + v, &vd);
     if (vd != dims) throw InputError({path, 0, 0}, "object '/features/" + v + "': shape differs from /features/clean");
-    (v == "occlusions" ? d.occlusions : v == "displacements" ? d.displacements : d.both) = std::move(x);
+    (v == "occlusions" ? d.occlusions : v == "displacements" ? d.displacements : v == "sensor" ? d.sensor : d.both) = std::move(x);
   }
   d.sequence = f.read_int32("/rows/sequence");
   d.subject = f.read_int32("/rows/subject");

@@ -14,6 +14,7 @@ struct TrainingData {
   std::string alignment, scale_mode;    // pipeline settings the features were made with
   std::vector<float> clean;             // rows x 112
   std::vector<float> occlusions, displacements, both;  // rows x 112 each, loaded on request
+  std::vector<float> sensor;            // rows x 112: /features/sensor (prepare's sensor noise), on request
   std::vector<std::int32_t> sequence, subject;         // per row
   std::vector<std::uint8_t> test;       // per row: 1 = test row of the chosen split
   std::vector<std::string> sequence_names;
@@ -23,7 +24,7 @@ struct TrainingData {
 };
 
 // Reads the file. `variants` lists the corrupted variants to load ("occlusions",
-// "displacements", "both"); `split` is "subject", "random_frames" or "" (the file's default).
+// "displacements", "both", "sensor": the last only in files prepared with noise.model "sensor"); `split` is "subject", "random_frames" or "" (the file's default).
 // Throws InputError naming the file and the object for a missing or malformed part.
 TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split);
 

@@ -447,8 +447,12 @@ void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistic
   }
   for (double& v : p.run_length_pmf) v = sum > 0 ? v / sum : v;
   p.run_length_tail_mean *= ratio_or_one(m.tail_mean_excess, s.tail_mean_excess);
-  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] *= ratio_or_one(m.jitter_rms_m[uj(j)], s.jitter_rms_m[uj(j)]);
+  // A new rho changes the filter's gain: sigma follows so the residual RMS does not move with it.
+  const double gain_before = std::sqrt(residual_response(p.jitter_rho).first);
   if (lag1_expressible(m.jitter_lag1)) p.jitter_rho = rho_for_lag1(residual_response(p.jitter_rho).second + m.jitter_lag1 - s.jitter_lag1);
+  const double gain_after = std::sqrt(residual_response(p.jitter_rho).first);
+  for (int j = 0; j < kJointCount; ++j)
+    p.jitter_sigma_m[uj(j)] *= ratio_or_one(m.jitter_rms_m[uj(j)], s.jitter_rms_m[uj(j)]) * gain_before / gain_after;
   const double b2 = p.bone_length_sigma * p.bone_length_sigma + m.bone_length_rel_std * m.bone_length_rel_std -
                     s.bone_length_rel_std * s.bone_length_rel_std;
   p.bone_length_sigma = std::sqrt(std::max(0.0, b2));

@@ -88,7 +88,7 @@ NoiseStatistics simulate_noise_statistics(const std::vector<NoiseRecording>& rec
                                           std::uint64_t seed, int repeats = 1);
 
 struct FitNoiseOptions {
-  int refine_iterations = 6;     // simulate-and-rescale rounds
+  int refine_iterations = 8;     // simulate-and-rescale rounds
   int calibration_repeats = 4;   // simulated copies of the data per round
   std::uint64_t seed = 20240311;
 };

@@ -1,5 +1,7 @@
 #include "train/prepare.h"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -7,11 +9,39 @@
 #include <unistd.h>
 
 #include "infer/h5.h"
+#include "mocap/augment.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
+#include "train/noise_config.h"
 
 namespace posemend {
+
+namespace {
+
+// A relative sensor_file: as given if it exists, else beside the folder that holds the config
+// (configs/prepare_sensor.json names configs/noise/... from the checkout's root).
+std::string resolve_sensor_file(const std::string& path, const std::string& config_file) {
+  namespace fs = std::filesystem;
+  if (fs::path(path).is_absolute() || fs::exists(path)) return path;
+  const fs::path beside = fs::path(config_file).parent_path().parent_path() / path;
+  return fs::exists(beside) ? beside.string() : path;
+}
+
+void read_augment(ConfigNode a, AugmentConfig& g) {
+  g.mirror = a.boolean("mirror", g.mirror, "add left/right mirrored copies of the training trials");
+  g.bone_scale = a.number("bone_scale", g.bone_scale, "scale each bone by a factor uniform in [1 - x, 1 + x] per copy (0 = off)", 0, 0.5);
+  const std::vector<double> speed =
+      a.numbers("speed", {g.speed_min, g.speed_max}, "playback speed range [min, max] of the copies ([1, 1] = off; e.g. [0.8, 1.25])");
+  if (speed.size() != 2 || !(speed[0] > 0) || !(speed[1] >= speed[0]) || speed[1] > 10)
+    a.fail("speed", "expected [min, max] with 0 < min <= max <= 10");
+  g.speed_min = speed[0];
+  g.speed_max = speed[1];
+  g.copies = static_cast<int>(a.integer("copies", g.copies, "augmented copies per training trial when any augmentation is on", 1, 16));
+  a.finish();
+}
+
+}  // namespace
 
 PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
   PrepareConfig c;
@@ -45,8 +75,18 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
         d.number("sigma_rot_deg", c.noise.sigma_rot_rad * 180 / M_PI, "std of a random rotation per displaced joint, degrees", 0, 180) *
         M_PI / 180;
     d.finish();
+    c.noise_model = n.choice("model", c.noise_model, {"paper", "sensor"},
+                             "paper: the paper's variants only; sensor: also /features/sensor from the sensor noise model");
+    c.sensor_file = n.string("sensor_file", "configs/noise/kinect_v1_msr.json",
+                             "the sensor model's parameters (posemend fit-noise); relative: to the working folder, else to the "
+                             "folder above the config's");
+    if (c.noise_model == "sensor") {
+      c.sensor_file = resolve_sensor_file(c.sensor_file, file);
+      c.sensor = read_sensor_noise_file(c.sensor_file);
+    }
     n.finish();
   }
+  read_augment(root.child("augment"), c.augment);
   {
     ConfigNode s = root.child("split");
     c.split_mode = s.choice("mode", c.split_mode, {"subject", "random-frames"},
@@ -65,6 +105,15 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
                          {"occlusion", {{"prob", c.noise.occlusion_prob}, {"min_joints", c.noise.occluded_min}, {"max_joints", c.noise.occluded_max}}},
                          {"displacement",
                           {{"prob", c.noise.displacement_prob}, {"sigma", c.noise.sigma}, {"sigma_rot_deg", c.noise.sigma_rot_rad * 180 / M_PI}}}};
+  if (c.noise_model != "paper") {  // only when on, so the default file keeps its bytes
+    c.resolved["noise"]["model"] = c.noise_model;
+    c.resolved["noise"]["sensor_file"] = c.sensor_file;
+  }
+  if (c.augment.any())
+    c.resolved["augment"] = {{"mirror", c.augment.mirror},
+                             {"bone_scale", c.augment.bone_scale},
+                             {"speed", {c.augment.speed_min, c.augment.speed_max}},
+                             {"copies", c.augment.copies}};
   c.resolved["split"] = {{"mode", c.split_mode}, {"test_subjects", c.test_subjects}, {"random_test_fraction", c.random_test_fraction}};
   c.resolved["mapping"] = c.mapping;
   return c;
@@ -91,14 +140,247 @@ std::string file_hash(const std::string& path) {
 
 namespace {
 
+// One encoded sequence with what the file keeps of it.
+struct EncodedPart {
+  EncodedSequence encoded;
+  std::vector<float> sensor;            // frames x 112 when the sensor noise is on
+  std::vector<std::uint16_t> sensor_occluded;
+  std::string augmentation;             // "" for an original
+};
+
 struct TrialResult {
   bool ok = false;
+  bool test = false;
   std::string error;
   std::vector<std::string> warnings;
   int source_frames = 0;
-  EncodedSequence encoded;
+  EncodedPart original;
+  std::vector<EncodedPart> copies;      // augmented copies (training trials only)
   std::string amc_hash, asf_hash;
 };
+
+// The sensor variant of one world sequence: corrupted by the sensor model, encoded with the clean
+// sequence's waist and scale (only the joints relative to it carry the noise).
+void encode_sensor(const PoseSequence& clean, const PrepareConfig& c, std::uint64_t key, EncodedPart& part) {
+  PoseSequence noisy;
+  corrupt_sequence_sensor(clean, noisy, c.sensor, c.seed, key);
+  const EncodedSequence& enc = part.encoded;
+  part.sensor.assign(static_cast<std::size_t>(enc.frames) * kFeatureCount, 0.0f);
+  part.sensor_occluded.assign(static_cast<std::size_t>(enc.frames), 0);
+  std::array<Vec3, kJointCount> pos;
+  for (int f = 0; f < enc.frames; ++f) {
+    const std::size_t a = PoseSequence::at(f, 0);
+    std::copy_n(noisy.position_m.begin() + static_cast<long>(a), kJointCount, pos.begin());
+    pos[kWaist] = clean.position_m[a];  // the waist rotation is never touched by the noise
+    part.sensor_occluded[static_cast<std::size_t>(f)] =
+        encode_frame(pos.data(), noisy.rotation.data() + a, noisy.confidence.data() + a, enc.transforms[static_cast<std::size_t>(f)].scale_m,
+                     c.pipeline.alignment, part.sensor.data() + static_cast<std::size_t>(f) * kFeatureCount, nullptr);
+  }
+}
+
+// Augmented copy `k` of a trial: mirror (even copies), bone scaling, speed; keyed on the trial.
+PoseSequence augment_copy(const PoseSequence& seq, const AugmentConfig& g, std::uint64_t seed, std::uint64_t key, int k,
+                          std::string& what) {
+  PoseSequence out = seq;
+  char buf[64];
+  if (g.mirror && k % 2 == 0) {
+    out = mirror_left_right(out);
+    what += "mirror ";
+  }
+  if (g.speed_min != 1 || g.speed_max != 1) {
+    noise_rng::Generator gen(noise_rng::key(seed, key, 22));
+    // Uniform in log speed, so 0.8x and 1.25x are equally likely.
+    const double speed = std::exp(std::log(g.speed_min) + gen.uniform() * (std::log(g.speed_max) - std::log(g.speed_min)));
+    out = change_speed(out, speed);
+    std::snprintf(buf, sizeof buf, "speed=%.4f ", speed);
+    what += buf;
+  }
+  if (g.bone_scale > 0) {
+    out = scale_bones(out, draw_bone_factors(g.bone_scale, seed, key));
+    std::snprintf(buf, sizeof buf, "bones=%g ", g.bone_scale);
+    what += buf;
+  }
+  return out;
+}
+
+std::uint64_t sequence_key(std::size_t trial, int copy) { return static_cast<std::uint64_t>(trial) * 64 + static_cast<std::uint64_t>(copy); }
+
+void read_trial(const CmuTrial& trial, std::size_t index, const PrepareConfig& config, const MotionSourceOptions& opts, TrialResult& r) {
+  LoadedMotion m = load_motion({trial.asf, trial.amc}, opts);
+  r.warnings = m.warnings;
+  r.source_frames = m.sequence.frames;
+  const PoseSequence seq = resample(m.sequence, config.fps);
+  const bool sensor = config.noise_model == "sensor";
+  r.original.encoded = encode_sequence(seq, config.pipeline);
+  if (sensor) encode_sensor(seq, config, sequence_key(index, 0), r.original);
+  for (const auto& s : config.test_subjects) r.test = r.test || s == trial.subject;
+  if (config.augment.any() && !r.test)
+    for (int k = 0; k < config.augment.copies; ++k) {
+      EncodedPart part;
+      const PoseSequence aug = augment_copy(seq, config.augment, config.seed, sequence_key(index, k + 1), k, part.augmentation);
+      part.augmentation += "of " + trial.name;
+      part.encoded = encode_sequence(aug, config.pipeline);
+      if (sensor) encode_sensor(aug, config, sequence_key(index, k + 1), part);
+      r.copies.push_back(std::move(part));
+    }
+  r.amc_hash = file_hash(trial.amc);
+  r.asf_hash = file_hash(trial.asf);
+  r.ok = true;
+}
+
+// Everything the file holds per row and per sequence, appended sequence by sequence.
+struct Assembled {
+  std::vector<std::string> names, subjects, amc_hashes, asf_hashes, augmentation;
+  std::vector<std::int64_t> starts, lengths, source;
+  std::vector<std::int32_t> row_sequence, row_frame, row_subject;
+  std::vector<double> sequence_scale;
+  std::vector<float> clean, sensor;
+  std::vector<std::uint16_t> occluded_sensor;
+  std::vector<double> scale, waist_pos, waist_rot, waist_res;
+  std::vector<std::uint8_t> split_subject;
+
+  void append(const CmuTrial& trial, const TrialResult& r, EncodedPart& part, std::int64_t source_index) {
+    const auto seq_index = static_cast<std::int32_t>(names.size());
+    const EncodedSequence& enc = part.encoded;
+    names.push_back(part.augmentation.empty() ? trial.name : trial.name + "+aug" + std::to_string(seq_index));
+    subjects.push_back(trial.subject);
+    amc_hashes.push_back(r.amc_hash);
+    asf_hashes.push_back(r.asf_hash);
+    augmentation.push_back(part.augmentation);
+    source.push_back(source_index < 0 ? seq_index : source_index);
+    starts.push_back(static_cast<std::int64_t>(row_frame.size()));
+    lengths.push_back(enc.frames);
+    sequence_scale.push_back(enc.frames > 0 ? enc.transforms[0].scale_m : 0.0);
+    int subject_number = -1;
+    try {
+      subject_number = std::stoi(trial.subject);
+    } catch (const std::exception&) {
+      subject_number = -1;  // a non-numeric subject folder: see /sequences/subject
+    }
+    for (int f = 0; f < enc.frames; ++f) {
+      row_sequence.push_back(seq_index);
+      row_frame.push_back(f);
+      row_subject.push_back(subject_number);
+      const FrameTransform& t = enc.transforms[static_cast<std::size_t>(f)];
+      scale.push_back(t.scale_m);
+      waist_pos.insert(waist_pos.end(), {t.waist_position_m.x(), t.waist_position_m.y(), t.waist_position_m.z()});
+      waist_rot.insert(waist_rot.end(), {t.waist_rotation.x(), t.waist_rotation.y(), t.waist_rotation.z(), t.waist_rotation.w()});
+      waist_res.insert(waist_res.end(), {t.waist_residual.x(), t.waist_residual.y(), t.waist_residual.z(), t.waist_residual.w()});
+      split_subject.push_back(r.test && part.augmentation.empty() ? 1 : 0);
+    }
+    clean.insert(clean.end(), enc.features.begin(), enc.features.end());
+    sensor.insert(sensor.end(), part.sensor.begin(), part.sensor.end());
+    occluded_sensor.insert(occluded_sensor.end(), part.sensor_occluded.begin(), part.sensor_occluded.end());
+    part = {};  // free as we go
+  }
+};
+
+std::string joint_list() {
+  std::string joints;
+  for (int j = 1; j < kJointCount; ++j) {
+    if (j > 1) joints += ',';
+    joints += kJointNames[static_cast<std::size_t>(j)];
+  }
+  return joints;
+}
+
+struct Variants {
+  std::vector<float> occ, disp, both;
+  std::vector<std::uint16_t> occluded, occluded_both;
+  std::vector<std::uint8_t> split_random;
+};
+
+void write_prepared(const std::string& tmp, const Assembled& a, const Variants& v, const PrepareConfig& config, const PrepareSummary& sum) {
+  h5::File f = h5::File::create(tmp);
+  const hsize_t rows = a.row_frame.size();
+  const bool sensor = config.noise_model == "sensor", augmented = config.augment.any();
+  f.create_group("/features");
+  f.write("/features/clean", a.clean, {rows, kFeatureCount}, true);
+  f.write("/features/occlusions", v.occ, {rows, kFeatureCount}, true);
+  f.write("/features/displacements", v.disp, {rows, kFeatureCount}, true);
+  f.write("/features/both", v.both, {rows, kFeatureCount}, true);
+  if (sensor) f.write("/features/sensor", a.sensor, {rows, kFeatureCount}, true);
+  f.create_group("/rows");
+  f.write("/rows/sequence", a.row_sequence, {rows});
+  f.write("/rows/frame", a.row_frame, {rows});
+  f.write("/rows/subject", a.row_subject, {rows});
+  f.write("/rows/scale_m", a.scale, {rows});
+  f.write("/rows/waist_position_m", a.waist_pos, {rows, 3});
+  f.write("/rows/waist_rotation", a.waist_rot, {rows, 4});
+  f.write("/rows/waist_residual", a.waist_res, {rows, 4});
+  f.write("/rows/occluded", v.occluded, {rows});
+  f.write("/rows/occluded_both", v.occluded_both, {rows});
+  if (sensor) f.write("/rows/occluded_sensor", a.occluded_sensor, {rows});
+  f.create_group("/splits");
+  f.write("/splits/subject", a.split_subject, {rows});
+  f.write("/splits/random_frames", v.split_random, {rows});
+  f.create_group("/sequences");
+  f.write_strings("/sequences/name", a.names);
+  f.write_strings("/sequences/subject", a.subjects);
+  f.write_strings("/sequences/amc_hash", a.amc_hashes);
+  f.write_strings("/sequences/asf_hash", a.asf_hashes);
+  f.write("/sequences/start", a.starts, {a.starts.size()});
+  f.write("/sequences/length", a.lengths, {a.lengths.size()});
+  f.write("/sequences/scale_m", a.sequence_scale, {a.sequence_scale.size()});
+  if (augmented) {
+    f.write_strings("/sequences/augmentation", a.augmentation);
+    f.write("/sequences/source", a.source, {a.source.size()});
+  }
+  f.set_attribute("/", "format", std::string("posemend-prepared"));
+  f.set_attribute("/", "format_version", static_cast<std::int64_t>(kPreparedFormatVersion));
+  f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
+  f.set_attribute("/", "joint_names", joint_list());
+  f.set_attribute("/", "fps", config.fps);
+  f.set_attribute("/", "alignment", config.resolved["pipeline"]["alignment"].get<std::string>());
+  f.set_attribute("/", "scale_mode", config.resolved["pipeline"]["scale"].get<std::string>());
+  f.set_attribute("/", "noise", config.resolved["noise"].dump());
+  f.set_attribute("/", "seed", static_cast<std::int64_t>(config.seed));
+  f.set_attribute("/", "default_split", config.split_mode == "subject" ? std::string("subject") : std::string("random_frames"));
+  f.set_attribute("/", "config", config.resolved.dump());
+  f.set_attribute("/", "mae_occlusions", sum.mae_occlusions);
+  f.set_attribute("/", "mae_displacements", sum.mae_displacements);
+  f.set_attribute("/", "mae_both", sum.mae_both);
+  f.set_attribute("/", "trials_skipped", static_cast<std::int64_t>(sum.skipped));
+  if (sensor) {
+    f.set_attribute("/", "sensor_noise", sensor_noise_to_json(config.sensor).dump());
+    f.set_attribute("/", "mae_sensor", sum.mae_sensor);
+  }
+  if (augmented) f.set_attribute("/", "augment", config.resolved["augment"].dump());
+}
+
+// The paper's three variants (keyed on the global row index) and its random split.
+Variants paper_variants(const std::vector<float>& clean, const PrepareConfig& config) {
+  const std::size_t n = clean.size() / kFeatureCount;
+  Variants v;
+  v.split_random.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    noise_rng::Generator g(noise_rng::key(config.seed, i, 99));
+    v.split_random[i] = g.uniform() < config.random_test_fraction ? 1 : 0;
+  }
+  v.occ.resize(clean.size());
+  v.disp.resize(clean.size());
+  v.both.resize(clean.size());
+  std::vector<RowCorruption> occ_masks(n), both_masks(n);
+  const std::size_t chunk = 4096;
+#pragma omp parallel for schedule(static)
+  for (std::size_t first = 0; first < n; first += chunk) {
+    const std::size_t rows = std::min(chunk, n - first);
+    const std::size_t a = first * kFeatureCount, len = rows * kFeatureCount;
+    const std::span<const float> in(clean.data() + a, len);
+    corrupt_rows(in, std::span<float>(v.occ.data() + a, len), first, config.noise, NoiseVariant::kOcclusions, config.seed,
+                 std::span<RowCorruption>(occ_masks.data() + first, rows));
+    corrupt_rows(in, std::span<float>(v.disp.data() + a, len), first, config.noise, NoiseVariant::kDisplacements, config.seed);
+    corrupt_rows(in, std::span<float>(v.both.data() + a, len), first, config.noise, NoiseVariant::kBoth, config.seed,
+                 std::span<RowCorruption>(both_masks.data() + first, rows));
+  }
+  v.occluded.resize(n);
+  v.occluded_both.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    v.occluded[i] = occ_masks[i].occluded;
+    v.occluded_both[i] = both_masks[i].occluded;
+  }
+  return v;
+}
 
 }  // namespace
 
@@ -106,29 +388,24 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
                                const std::string& mapping_dir, bool progress) {
   const auto t0 = std::chrono::steady_clock::now();
   config.noise.validate();
+  if (config.noise_model == "sensor") config.sensor.validate();
   const std::vector<CmuTrial> trials = find_cmu_trials(cmu_dir);
   MotionSourceOptions opts;
   opts.mapping_dir = mapping_dir;
   opts.mapping_file = config.mapping;
   const bool tty = progress && ::isatty(2) != 0;
 
-  // Trials are independent: read and encode them in parallel, keep them in order.
+  // Trials are independent: read, encode, corrupt and augment them in parallel, keep them in
+  // order (every draw is keyed on the trial's index, not on the thread).
   std::vector<TrialResult> results(trials.size());
   int done = 0;
 #pragma omp parallel for schedule(dynamic, 1)
   for (std::size_t i = 0; i < trials.size(); ++i) {
-    TrialResult& r = results[i];
     try {
-      LoadedMotion m = load_motion({trials[i].asf, trials[i].amc}, opts);
-      r.warnings = m.warnings;
-      r.source_frames = m.sequence.frames;
-      const PoseSequence seq = resample(m.sequence, config.fps);
-      r.encoded = encode_sequence(seq, config.pipeline);
-      r.amc_hash = file_hash(trials[i].amc);
-      r.asf_hash = file_hash(trials[i].asf);
-      r.ok = true;
+      read_trial(trials[i], i, config, opts, results[i]);
     } catch (const std::exception& e) {
-      r.error = e.what();
+      results[i].ok = false;
+      results[i].error = e.what();
     }
 #pragma omp critical
     {
@@ -141,13 +418,8 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   if (tty) std::fprintf(stderr, "\n");
 
   PrepareSummary sum;
-  std::vector<std::string> names, subjects, amc_hashes, asf_hashes;
-  std::vector<std::int64_t> starts, lengths;
-  std::vector<std::int32_t> row_sequence, row_frame, row_subject;
-  std::vector<double> sequence_scale;
-  std::vector<float> clean;
-  std::vector<double> scale, waist_pos, waist_rot, waist_res;
-  std::vector<std::uint8_t> split_subject;
+  Assembled a;
+  std::vector<std::int64_t> original_index(trials.size(), -1);
   for (std::size_t i = 0; i < trials.size(); ++i) {
     TrialResult& r = results[i];
     for (auto& w : r.warnings) sum.warnings.push_back(w);
@@ -158,123 +430,33 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     }
     ++sum.trials;
     sum.source_frames += r.source_frames;
-    const auto seq_index = static_cast<std::int32_t>(names.size());
-    names.push_back(trials[i].name);
-    subjects.push_back(trials[i].subject);
-    amc_hashes.push_back(r.amc_hash);
-    asf_hashes.push_back(r.asf_hash);
-    starts.push_back(static_cast<std::int64_t>(row_frame.size()));
-    lengths.push_back(r.encoded.frames);
-    sequence_scale.push_back(r.encoded.frames > 0 ? r.encoded.transforms[0].scale_m : 0.0);
-    int subject_number = -1;
-    try {
-      subject_number = std::stoi(trials[i].subject);
-    } catch (const std::exception&) {
-      subject_number = -1;  // a non-numeric subject folder: see /sequences/subject
-    }
-    bool test = false;
-    for (const auto& s : config.test_subjects) test = test || s == trials[i].subject;
-    for (int f = 0; f < r.encoded.frames; ++f) {
-      row_sequence.push_back(seq_index);
-      row_frame.push_back(f);
-      row_subject.push_back(subject_number);
-      const FrameTransform& t = r.encoded.transforms[static_cast<std::size_t>(f)];
-      scale.push_back(t.scale_m);
-      waist_pos.insert(waist_pos.end(), {t.waist_position_m.x(), t.waist_position_m.y(), t.waist_position_m.z()});
-      waist_rot.insert(waist_rot.end(), {t.waist_rotation.x(), t.waist_rotation.y(), t.waist_rotation.z(), t.waist_rotation.w()});
-      waist_res.insert(waist_res.end(), {t.waist_residual.x(), t.waist_residual.y(), t.waist_residual.z(), t.waist_residual.w()});
-      split_subject.push_back(test ? 1 : 0);
-    }
-    clean.insert(clean.end(), r.encoded.features.begin(), r.encoded.features.end());
-    r.encoded = {};  // free as we go
+    original_index[i] = static_cast<std::int64_t>(a.names.size());
+    a.append(trials[i], r, r.original, -1);
   }
   if (sum.trials == 0) throw InputError({cmu_dir, 0, 0}, "no trial could be read (" + std::to_string(sum.skipped) + " skipped)");
-  const std::size_t n = row_frame.size();
+  const long original_rows = static_cast<long>(a.row_frame.size());
+  // Augmented copies after every original, so the originals keep their rows (and paper noise).
+  for (std::size_t i = 0; i < trials.size(); ++i)
+    for (EncodedPart& part : results[i].copies) {
+      a.append(trials[i], results[i], part, original_index[i]);
+      ++sum.augmented_sequences;
+    }
+  results.clear();
+  const std::size_t n = a.row_frame.size();
   sum.rows = static_cast<long>(n);
-  for (auto s : split_subject) sum.test_rows += s;
+  sum.augmented_rows = sum.rows - original_rows;
+  for (auto s : a.split_subject) sum.test_rows += s;
 
-  // The paper's split: individual frames at random (seeded, counter-based like the noise).
-  std::vector<std::uint8_t> split_random(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    noise_rng::Generator g(noise_rng::key(config.seed, i, 99));
-    split_random[i] = g.uniform() < config.random_test_fraction ? 1 : 0;
-  }
-
-  // The three corrupted variants, keyed on the global row index.
-  std::vector<float> occ(clean.size()), disp(clean.size()), both(clean.size());
-  std::vector<RowCorruption> occ_masks(n), both_masks(n);
-  const std::size_t chunk = 4096;
-#pragma omp parallel for schedule(static)
-  for (std::size_t first = 0; first < n; first += chunk) {
-    const std::size_t rows = std::min(chunk, n - first);
-    const std::size_t a = first * kFeatureCount, len = rows * kFeatureCount;
-    const std::span<const float> in(clean.data() + a, len);
-    corrupt_rows(in, std::span<float>(occ.data() + a, len), first, config.noise, NoiseVariant::kOcclusions, config.seed,
-                 std::span<RowCorruption>(occ_masks.data() + first, rows));
-    corrupt_rows(in, std::span<float>(disp.data() + a, len), first, config.noise, NoiseVariant::kDisplacements, config.seed);
-    corrupt_rows(in, std::span<float>(both.data() + a, len), first, config.noise, NoiseVariant::kBoth, config.seed,
-                 std::span<RowCorruption>(both_masks.data() + first, rows));
-  }
-  sum.mae_occlusions = mean_absolute_error(clean, occ);
-  sum.mae_displacements = mean_absolute_error(clean, disp);
-  sum.mae_both = mean_absolute_error(clean, both);
-  std::vector<std::uint16_t> occluded(n), occluded_both(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    occluded[i] = occ_masks[i].occluded;
-    occluded_both[i] = both_masks[i].occluded;
-  }
+  const Variants v = paper_variants(a.clean, config);
+  sum.mae_occlusions = mean_absolute_error(a.clean, v.occ);
+  sum.mae_displacements = mean_absolute_error(a.clean, v.disp);
+  sum.mae_both = mean_absolute_error(a.clean, v.both);
+  if (config.noise_model == "sensor") sum.mae_sensor = mean_absolute_error(a.clean, a.sensor);
 
   // Write to a temporary name, rename when complete.
   const std::string tmp = out_path + ".tmp." + std::to_string(::getpid());
   try {
-    h5::File f = h5::File::create(tmp);
-    const hsize_t rows = n;
-    f.create_group("/features");
-    f.write("/features/clean", clean, {rows, kFeatureCount}, true);
-    f.write("/features/occlusions", occ, {rows, kFeatureCount}, true);
-    f.write("/features/displacements", disp, {rows, kFeatureCount}, true);
-    f.write("/features/both", both, {rows, kFeatureCount}, true);
-    f.create_group("/rows");
-    f.write("/rows/sequence", row_sequence, {rows});
-    f.write("/rows/frame", row_frame, {rows});
-    f.write("/rows/subject", row_subject, {rows});
-    f.write("/rows/scale_m", scale, {rows});
-    f.write("/rows/waist_position_m", waist_pos, {rows, 3});
-    f.write("/rows/waist_rotation", waist_rot, {rows, 4});
-    f.write("/rows/waist_residual", waist_res, {rows, 4});
-    f.write("/rows/occluded", occluded, {rows});
-    f.write("/rows/occluded_both", occluded_both, {rows});
-    f.create_group("/splits");
-    f.write("/splits/subject", split_subject, {rows});
-    f.write("/splits/random_frames", split_random, {rows});
-    f.create_group("/sequences");
-    f.write_strings("/sequences/name", names);
-    f.write_strings("/sequences/subject", subjects);
-    f.write_strings("/sequences/amc_hash", amc_hashes);
-    f.write_strings("/sequences/asf_hash", asf_hashes);
-    f.write("/sequences/start", starts, {starts.size()});
-    f.write("/sequences/length", lengths, {lengths.size()});
-    f.write("/sequences/scale_m", sequence_scale, {sequence_scale.size()});
-    std::string joints;
-    for (int j = 1; j < kJointCount; ++j) {
-      if (j > 1) joints += ',';
-      joints += kJointNames[static_cast<std::size_t>(j)];
-    }
-    f.set_attribute("/", "format", std::string("posemend-prepared"));
-    f.set_attribute("/", "format_version", static_cast<std::int64_t>(kPreparedFormatVersion));
-    f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
-    f.set_attribute("/", "joint_names", joints);
-    f.set_attribute("/", "fps", config.fps);
-    f.set_attribute("/", "alignment", config.resolved["pipeline"]["alignment"].get<std::string>());
-    f.set_attribute("/", "scale_mode", config.resolved["pipeline"]["scale"].get<std::string>());
-    f.set_attribute("/", "noise", config.resolved["noise"].dump());
-    f.set_attribute("/", "seed", static_cast<std::int64_t>(config.seed));
-    f.set_attribute("/", "default_split", config.split_mode == "subject" ? std::string("subject") : std::string("random_frames"));
-    f.set_attribute("/", "config", config.resolved.dump());
-    f.set_attribute("/", "mae_occlusions", sum.mae_occlusions);
-    f.set_attribute("/", "mae_displacements", sum.mae_displacements);
-    f.set_attribute("/", "mae_both", sum.mae_both);
-    f.set_attribute("/", "trials_skipped", static_cast<std::int64_t>(sum.skipped));
+    write_prepared(tmp, a, v, config, sum);
   } catch (...) {
     std::remove(tmp.c_str());
     throw;

@@ -16,9 +16,21 @@
 //   /sequences/name, /sequences/subject, /sequences/amc_hash, /sequences/asf_hash  strings
 //   /sequences/start, /sequences/length                       int64
 //   /sequences/scale_m          float64: the scale of the sequence's first row
+//   With noise.model = "sensor" (off by default):
+//   /features/sensor            N x 112 float32: each whole sequence corrupted in world space by
+//                               the sensor model (mocap/sensor_noise.h), encoded with the clean
+//                               sequence's frame transforms (its waist and scale)
+//   /rows/occluded_sensor       N uint16: its occlusion mask
+//   With any augmentation on (off by default): augmented copies of the training-split trials are
+//   extra sequences after the originals (never test rows in either split; the originals keep
+//   their row indices, so their paper-noise rows are unchanged), and
+//   /sequences/augmentation     strings: "" for an original, else what was done
+//                               ("mirror speed=1.13 bones=0.1 of 02_01")
+//   /sequences/source           int64: the original sequence's index (itself for an original)
 //   attributes on /: format ("posemend-prepared"), format_version, feature_layout_version,
 //   joint_names, fps, alignment, scale_mode, noise (JSON), seed, default_split, config (JSON),
-//   mae_occlusions, mae_displacements, mae_both, trials_skipped
+//   mae_occlusions, mae_displacements, mae_both, trials_skipped; with the sensor noise also
+//   sensor_noise (the parameters, JSON) and mae_sensor; with augmentation, augment (JSON)
 #pragma once
 
 #include <string>
@@ -27,6 +39,7 @@
 #include "infer/json_config.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
+#include "mocap/sensor_noise.h"
 
 namespace posemend {
 
@@ -49,11 +62,24 @@ inline NoiseParams calibrated_noise() {
   return p;
 }
 
+// Augmentation of the training trials (each off by default).
+struct AugmentConfig {
+  bool mirror = false;          // left/right mirror (mocap/augment.h)
+  double bone_scale = 0;        // bone lengths scaled by factors uniform in [1 - x, 1 + x]; 0 = off
+  double speed_min = 1, speed_max = 1;  // playback speed uniform in [min, max]; 1, 1 = off
+  int copies = 1;               // augmented copies per training trial (when any is on)
+  bool any() const { return mirror || bone_scale > 0 || speed_min != 1 || speed_max != 1; }
+};
+
 struct PrepareConfig {
   double fps = 30;
   PipelineSettings pipeline;
   NoiseParams noise = calibrated_noise();
   std::uint64_t seed = 20240311;
+  std::string noise_model = "paper";  // "sensor": also the /features/sensor variant
+  std::string sensor_file;            // the sensor parameters' file, as resolved
+  SensorNoiseParams sensor;           // read from sensor_file when noise_model == "sensor"
+  AugmentConfig augment;
   std::string split_mode = "subject";
   std::vector<std::string> test_subjects{"16", "127"};
   double random_test_fraction = 0.1;
@@ -68,7 +94,8 @@ struct PrepareConfig {
 struct PrepareSummary {
   int trials = 0, skipped = 0;
   long source_frames = 0, rows = 0, test_rows = 0;
-  double mae_occlusions = 0, mae_displacements = 0, mae_both = 0;
+  double mae_occlusions = 0, mae_displacements = 0, mae_both = 0, mae_sensor = 0;
+  long augmented_sequences = 0, augmented_rows = 0;
   double seconds = 0;
   std::vector<std::string> warnings;
 };

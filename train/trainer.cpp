@@ -105,8 +105,9 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, 1024));
   {
     ConfigNode d = root.child("data");
-    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix"},
-                       "training input variant against the clean target (mix: a random variant per row and epoch)");
+    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix", "sensor"},
+                       "training input variant against the clean target (mix: a random variant per row and epoch; sensor: the "
+                       "sensor noise, a file prepared with noise.model sensor)");
     c.split = d.choice("split", "", {"", "subject", "random_frames"}, "train/test split (empty: the data file's default)");
     d.finish();
   }
@@ -257,6 +258,7 @@ const std::vector<float>& input_variant(const TrainingData& d, const std::string
   if (input == "occlusions") return d.occlusions;
   if (input == "displacements") return d.displacements;
   if (input == "both") return d.both;
+  if (input == "sensor") return d.sensor;
   noise_rng::Generator g(noise_rng::key(seed, static_cast<std::uint64_t>(row), 77, static_cast<std::uint64_t>(epoch)));
   const auto k = g.below(3);
   return k == 0 ? d.occlusions : k == 1 ? d.displacements : d.both;

@@ -1,0 +1,193 @@
+// The sensor noise model (mocap/sensor_noise.h): determinism, the rates and run lengths it is
+// asked for, the fps conversion, the occlusion encoding, the AR(1) jitter, and its JSON.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mocap/error.h"
+#include "mocap/sensor_noise.h"
+#include "support/walking_figure.h"
+#include "train/noise_config.h"
+
+using namespace posemend;
+
+namespace {
+
+std::size_t uj(int j) { return static_cast<std::size_t>(j); }
+
+SensorNoiseParams simple_params() {
+  SensorNoiseParams p;
+  p.fps = 15;
+  for (int j = 1; j < kJointCount; ++j) p.occlusion_rate[uj(j)] = 0.02 + 0.004 * j;
+  p.run_length_pmf = {0.4, 0.2, 0.15, 0.1, 0.05, 0.1};
+  p.run_length_tail_mean = 3;
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.005;
+  p.jitter_rho = 0.5;
+  p.bone_length_sigma = 0.01;
+  return p;
+}
+
+double pmf_mean(const SensorNoiseParams& p) {
+  double m = 0;
+  for (std::size_t k = 0; k < p.run_length_pmf.size(); ++k) m += p.run_length_pmf[k] * static_cast<double>(k + 1);
+  return m + p.run_length_pmf.back() * p.run_length_tail_mean;
+}
+
+// Per-joint occluded share and mean run length of masks.
+void measure(const std::vector<std::uint16_t>& masks, std::array<double, kJointCount>& rate, double& mean_run) {
+  long runs = 0, frames_occ = 0;
+  rate.fill(0);
+  for (int j = 0; j < kFeatureJointCount; ++j) {
+    int run = 0;
+    for (std::uint16_t m : masks) {
+      const bool o = ((m >> j) & 1u) != 0;
+      rate[uj(j + 1)] += o ? 1 : 0;
+      if (o) ++run;
+      else if (run > 0) {
+        ++runs;
+        frames_occ += run;
+        run = 0;
+      }
+    }
+  }
+  for (double& r : rate) r /= static_cast<double>(masks.size());
+  mean_run = static_cast<double>(frames_occ) / static_cast<double>(runs);
+}
+
+}  // namespace
+
+TEST(SensorNoise, SameSeedAndKeySameNoiseOtherKeyOther) {
+  const PoseSequence clean = test::walking_figure(300, 30);
+  const SensorNoiseParams p = simple_params();
+  PoseSequence a, b, c;
+  corrupt_sequence_sensor(clean, a, p, 7, 3);
+  corrupt_sequence_sensor(clean, b, p, 7, 3);
+  corrupt_sequence_sensor(clean, c, p, 7, 4);
+  EXPECT_EQ(a.position_m, b.position_m);
+  EXPECT_EQ(a.confidence, b.confidence);
+  EXPECT_NE(a.position_m, c.position_m);
+  // In place gives the same as out of place.
+  PoseSequence in_place = clean;
+  corrupt_sequence_sensor(in_place, in_place, p, 7, 3);
+  EXPECT_EQ(in_place.position_m, a.position_m);
+  // The masks of corrupt_sequence_sensor are sample_occlusion_masks' (the same process).
+  std::vector<RowCorruption> rc(static_cast<std::size_t>(clean.frames));
+  corrupt_sequence_sensor(clean, a, p, 7, 3, rc);
+  const auto masks = sample_occlusion_masks(clean.frames, 30, p, 7, 3);
+  for (int f = 0; f < clean.frames; ++f) ASSERT_EQ(rc[uj(f)].occluded, masks[uj(f)]) << f;
+}
+
+TEST(SensorNoise, ReproducesRatesAndRunLengthsOnLongSequences) {
+  const SensorNoiseParams p = simple_params();
+  const auto masks = sample_occlusion_masks(400000, 15, p, 1, 0);
+  std::array<double, kJointCount> rate{};
+  double mean_run = 0;
+  measure(masks, rate, mean_run);
+  for (int j = 1; j < kJointCount; ++j) EXPECT_NEAR(rate[uj(j)], p.occlusion_rate[uj(j)], 0.1 * p.occlusion_rate[uj(j)]) << kJointNames[uj(j)];
+  EXPECT_NEAR(mean_run, pmf_mean(p), 0.1 * pmf_mean(p));
+  // At 30 Hz the same seconds: runs twice as many frames, the same share of time.
+  const auto masks30 = sample_occlusion_masks(800000, 30, p, 1, 0);
+  std::array<double, kJointCount> rate30{};
+  double mean_run30 = 0;
+  measure(masks30, rate30, mean_run30);
+  EXPECT_NEAR(mean_run30, 2 * pmf_mean(p), 0.1 * 2 * pmf_mean(p));
+  for (int j = 1; j < kJointCount; ++j) EXPECT_NEAR(rate30[uj(j)], p.occlusion_rate[uj(j)], 0.1 * p.occlusion_rate[uj(j)]);
+}
+
+TEST(SensorNoise, ChildFollowsItsParentWithTheCouplingProbability) {
+  SensorNoiseParams p = simple_params();
+  p.occlusion_rate[kLeftElbow] = 0.05;
+  p.occlusion_rate[kLeftWrist] = 0.06;
+  p.chain_coupling[kLeftWrist] = 0.7;
+  const auto masks = sample_occlusion_masks(400000, 15, p, 2, 0);
+  long parent = 0, both = 0;
+  for (std::uint16_t m : masks) {
+    const bool e = ((m >> (kLeftElbow - 1)) & 1u) != 0, w = ((m >> (kLeftWrist - 1)) & 1u) != 0;
+    parent += e ? 1 : 0;
+    both += e && w ? 1 : 0;
+  }
+  EXPECT_NEAR(static_cast<double>(both) / static_cast<double>(parent), 0.7, 0.07);
+}
+
+TEST(SensorNoise, OccludedJointsAreZeroIdentityAndConfidenceZeroAndTheWaistNever) {
+  SensorNoiseParams p = simple_params();
+  for (int j = 1; j < kJointCount; ++j) p.occlusion_rate[uj(j)] = 0.3;
+  p.limb_dropout_rate = 0.05;
+  p.burst_rate = 0.05;
+  p.burst_joint_prob.fill(0.5);
+  p.burst_joint_prob[0] = 0;
+  const PoseSequence clean = test::walking_figure(2000, 30);
+  PoseSequence out;
+  std::vector<RowCorruption> rc(static_cast<std::size_t>(clean.frames));
+  corrupt_sequence_sensor(clean, out, p, 11, 5, rc);
+  long occluded = 0;
+  for (int f = 0; f < clean.frames; ++f) {
+    const std::size_t w = PoseSequence::at(f, kWaist);
+    EXPECT_GT(out.confidence[w], 0.0f);
+    for (int j = 1; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      const bool o = ((rc[uj(f)].occluded >> (j - 1)) & 1u) != 0;
+      if (!o) {
+        ASSERT_GT(out.confidence[i], 0.0f);
+        ASSERT_EQ(out.rotation[i].coeffs(), clean.rotation[i].coeffs()) << "jitter moves positions only";
+        continue;
+      }
+      ++occluded;
+      ASSERT_EQ(out.confidence[i], 0.0f);
+      ASSERT_EQ(out.position_m[i], Vec3::Zero());
+      ASSERT_EQ(out.rotation[i].coeffs(), Quat::Identity().coeffs());
+    }
+  }
+  EXPECT_GT(occluded, 2000);
+}
+
+TEST(SensorNoise, JitterIsAnAr1WithTheAskedSigmaAndRho) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {1.0};
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.01;
+  p.jitter_rho = 0.6;
+  PoseSequence still;
+  still.fps = 15;
+  still.resize(50000);
+  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
+  for (auto& c : still.confidence) c = 1;
+  PoseSequence out;
+  corrupt_sequence_sensor(still, out, p, 3, 1);
+  double s2 = 0, s1 = 0;
+  for (int f = 0; f < still.frames; ++f) {
+    const double e = out.position_m[PoseSequence::at(f, kHead)].x();
+    s2 += e * e;
+    if (f > 0) s1 += e * out.position_m[PoseSequence::at(f - 1, kHead)].x();
+  }
+  EXPECT_NEAR(std::sqrt(s2 / still.frames), 0.01, 0.001);
+  EXPECT_NEAR(s1 / s2, 0.6, 0.05);
+}
+
+TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
+  const SensorNoiseParams p = simple_params();
+  const nlohmann::json j = sensor_noise_to_json(p);
+  const SensorNoiseParams q = sensor_noise_from_json(&j, "n.json");
+  EXPECT_EQ(q.run_length_pmf, p.run_length_pmf);
+  EXPECT_EQ(q.occlusion_rate, p.occlusion_rate);
+  EXPECT_EQ(q.jitter_sigma_m, p.jitter_sigma_m);
+  auto error = [](nlohmann::json bad) {
+    try {
+      sensor_noise_from_json(&bad, "n.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  nlohmann::json bad = j;
+  bad["occlusion"]["rate"]["left_hip"] = 1.5;
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/rate/left_hip: expected a number in [0, 1]"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"]["run_length_pmf"] = {0.5, 0.2};
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/run_length_pmf: expected probabilities summing to 1"), std::string::npos) << error(bad);
+  bad = j;
+  bad["jitter"]["sigma"] = 1;
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/sigma: unknown key"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"]["rate"]["waist"] = 0;
+  EXPECT_NE(error(bad).find("/occlusion/rate/waist: unknown key"), std::string::npos) << error(bad);
+}
