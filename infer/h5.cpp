@@ -30,7 +30,9 @@ void File::fail(const std::string& object, const std::string& what) const {
 }
 
 File File::create(const std::string& path) {
-  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+  H5Pset_obj_track_times(fcpl.get(), false);  // the root group too: same content, same bytes
+  const hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
   if (id < 0) throw InputError({path, 0, 0}, "cannot create HDF5 file");
   return File(Handle(id, H5Fclose), path);
 }
@@ -43,7 +45,10 @@ File File::open_read(const std::string& path) {
 }
 
 void File::create_group(const std::string& name) {
-  Handle g(H5Gcreate2(id(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+  // No modification times in object headers, so the same content gives the same bytes.
+  Handle gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+  H5Pset_obj_track_times(gcpl.get(), false);
+  Handle g(H5Gcreate2(id(), name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
   if (!g.valid()) fail(name, "cannot create group");
 }
 
@@ -65,6 +70,7 @@ void File::write_impl(const std::string& name, const std::vector<T>& v, std::vec
   if (total != v.size()) fail(name, "internal: " + std::to_string(v.size()) + " values for the shape given");
   Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose);
   Handle plist(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_obj_track_times(plist.get(), false);  // same content, same bytes
   if (compress && total > 0) {
     std::vector<hsize_t> chunk = dims;
     chunk[0] = std::min<hsize_t>(dims[0], std::max<hsize_t>(1, (1u << 20) / (sizeof(T) * (dims.size() > 1 ? dims[1] : 1))));
@@ -99,7 +105,9 @@ void File::write_strings(const std::string& name, const std::vector<std::string>
   const hsize_t n = v.size();
   Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose);
   Handle type = string_type();
-  Handle ds(H5Dcreate2(id(), name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
+  Handle plist(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_obj_track_times(plist.get(), false);
+  Handle ds(H5Dcreate2(id(), name.c_str(), type.get(), space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT), H5Dclose);
   if (!ds.valid()) fail(name, "cannot create dataset");
   if (n > 0 && H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0) fail(name, "write failed");
 }
