@@ -39,7 +39,8 @@ struct Rates {
   std::array<double, kJointCount> start{};   // own-run start probability per visible frame
   std::array<double, kJointCount> follow{};  // probability of following a parent's run
   std::array<double, kJointCount> burst_join{};
-  double limb_start = 0, burst_start = 0;
+  std::array<double, 4> limb_start{};
+  double burst_start = 0;
   double rho = 0;
 };
 
@@ -68,13 +69,14 @@ Rates derive_rates(const SensorNoiseParams& p, double fps) {
   if (p.run_length_tail_mean > 0) r.tail_excess_p = 1.0 / (1.0 + p.run_length_tail_mean);
   const double mean_run = mean_run_length(p);
   // A limb dropout covers its joints for a share of frames like any run process.
-  const double limb_share = p.limb_dropout_rate > 0 ? p.limb_dropout_rate * mean_run / (1 + p.limb_dropout_rate * mean_run) : 0.0;
-  r.limb_start = p.limb_dropout_rate / r.ratio;
+  std::array<double, kJointCount> limb_share{};
+  for (std::size_t l = 0; l < kSensorLimbs.size(); ++l) {
+    const double rate = p.limb_dropout_rate * p.limb_dropout_factor[l];
+    r.limb_start[l] = rate / r.ratio;
+    for (int j : kSensorLimbs[l]) limb_share[uj(j)] = rate * mean_run / (1 + rate * mean_run);
+  }
   r.burst_start = p.burst_rate / r.ratio;
   const double burst_share = p.burst_rate > 0 ? p.burst_rate * mean_run / (1 + p.burst_rate * mean_run) : 0.0;
-  std::array<bool, kJointCount> in_limb{};
-  for (const auto& limb : kSensorLimbs)
-    for (int j : limb) in_limb[uj(j)] = true;
   for (int j = 1; j < kJointCount; ++j) {
     const int parent = kJointParent[uj(j)];
     const double rate = p.occlusion_rate[uj(j)];
@@ -83,7 +85,7 @@ Rates derive_rates(const SensorNoiseParams& p, double fps) {
     // parent's runs and the limb dropouts do not.
     const double q = parent_rate > 0 && rate < 1 ? std::clamp((p.chain_coupling[uj(j)] - rate) / (1 - rate), 0.0, 1.0) : 0.0;
     r.follow[uj(j)] = q;
-    const double other = 1 - (1 - q * parent_rate) * (1 - (in_limb[uj(j)] ? limb_share : 0.0)) * (1 - burst_share * p.burst_joint_prob[uj(j)]);
+    const double other = 1 - (1 - q * parent_rate) * (1 - limb_share[uj(j)]) * (1 - burst_share * p.burst_joint_prob[uj(j)]);
     const double own = other < 1 ? std::max(0.0, 1 - (1 - rate) / (1 - other)) : 0.0;
     r.start[uj(j)] = start_probability(own, mean_run) / r.ratio;
   }
@@ -145,7 +147,7 @@ std::vector<std::uint16_t> occlusion_masks(int frames, const Rates& r, std::uint
   for (int f = 0; f < frames; ++f) {
     std::array<bool, kJointCount> limb_now{};
     for (std::size_t l = 0; l < kSensorLimbs.size(); ++l)
-      if (limb_state[l].step(limb_gen[l], r.limb_start, r))
+      if (limb_state[l].step(limb_gen[l], r.limb_start[l], r))
         for (int j : kSensorLimbs[l]) limb_now[uj(j)] = true;
     const bool burst_was = burst_state.left > 0;
     const bool burst_now = burst_state.step(burst_gen, r.burst_start, r);
@@ -192,6 +194,8 @@ void SensorNoiseParams::validate() const {
     throw std::invalid_argument("sensor noise: run_length_pmf must sum to 1, sums to " + std::to_string(sum));
   check_nonneg(run_length_tail_mean, "run_length_tail_mean");
   check_unit(limb_dropout_rate, "limb_dropout_rate");
+  for (double f : limb_dropout_factor)
+    if (!(f >= 0 && f * limb_dropout_rate <= 1)) throw std::invalid_argument("sensor noise: limb_dropout_factor must be >= 0 and keep the rate <= 1");
   check_unit(burst_rate, "burst_rate");
   if (!(jitter_rho >= 0 && jitter_rho < 1)) throw std::invalid_argument("sensor noise: jitter_rho must be in [0, 1), got " + std::to_string(jitter_rho));
   if (!std::isfinite(jitter_depth_slope)) throw std::invalid_argument("sensor noise: jitter_depth_slope must be finite");

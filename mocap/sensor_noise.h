@@ -55,6 +55,9 @@ struct SensorNoiseParams {
   // Probability per frame that a whole limb (arm from the shoulder, leg from the hip) starts a
   // dropout, and that dropout's run length is drawn from run_length_pmf.
   double limb_dropout_rate = 0.0;
+  // Per limb (kSensorLimbs order: left arm, right arm, left leg, right leg), the factor its
+  // dropout probability is limb_dropout_rate times.
+  std::array<double, 4> limb_dropout_factor{1.0, 1.0, 1.0, 1.0};
   // Bursts: the sensor losing several joints at once anywhere on the body (the subject turned
   // sideways, a bad depth frame). Per frame, a burst starts with probability burst_rate and lasts
   // a run drawn from run_length_pmf; at its start each joint joins it with probability

@@ -9,6 +9,7 @@
 #include "mocap/pipeline.h"
 #include "mocap/text.h"
 #include "support/test_support.h"
+#include "train/dataset.h"
 #include "train/prepare.h"
 
 using namespace posemend;
@@ -43,7 +44,7 @@ std::string small_cmu(const std::string& cmu) {
 
 TEST(PrepareConfig, ErrorsNameTheJsonPath) {
   EXPECT_EQ(config_error("{}"), "no error");
-  EXPECT_EQ(config_error(R"({"fpss": 30})"), "p.json: error: /fpss: unknown key, expected one of fps, mapping, noise, pipeline, split");
+  EXPECT_EQ(config_error(R"({"fpss": 30})"), "p.json: error: /fpss: unknown key, expected one of augment, fps, mapping, noise, pipeline, split");
   EXPECT_EQ(config_error(R"({"noise": {"displacement": {"sigma": -3}}})"),
             "p.json: error: /noise/displacement/sigma: expected a number in [0, 10], got -3");
   EXPECT_EQ(config_error(R"({"pipeline": {"scale": "median"}})"),
@@ -201,6 +202,15 @@ TEST(PrepareSensor, AddsTheSensorVariantAndTrainingOnlyAugmentedCopies) {
   ASSERT_GT(both.size(), plain_both.size());
   EXPECT_TRUE(std::equal(plain_both.begin(), plain_both.end(), both.begin()));
   EXPECT_FALSE(g.exists("/features/sensor"));
+  // Training reads the variant (train's data.input "sensor"); a file without it says how to make one.
+  const TrainingData d = read_training_data(dir + "/s.h5", {"sensor"}, "");
+  EXPECT_EQ(d.sensor, sensor);
+  try {
+    read_training_data(plain, {"sensor"}, "");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plain.h5: error: object '/features/sensor' is missing"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(g.string_attribute("/", "config").find("augment"), std::string::npos) << "the default file's metadata is unchanged";
   fs::remove_all(dir);
 }

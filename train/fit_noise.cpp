@@ -22,6 +22,7 @@ std::size_t uj(int j) { return static_cast<std::size_t>(j); }
 constexpr int kSgWindow = 7, kSgOrder = 2, kSgHalf = kSgWindow / 2;
 constexpr int kSpectrumWindow = 16;
 constexpr double kMaxRho = 0.99;
+constexpr int kBurstJoints = 4;  // a frame with this many occluded joints counts towards a burst
 constexpr double kStillSpeed_m_s = 0.3;  // jitter is measured where the joint moves slower
 
 bool occluded(const PoseSequence& s, int f, int j) { return s.confidence[PoseSequence::at(f, j)] <= 0; }
@@ -80,7 +81,7 @@ struct OcclusionCounts {
       int count = 0;
       for (int j = 1; j < kJointCount; ++j) count += occluded(s, f, j) ? 1 : 0;
       ++per_frame[uj(std::min(count, 4))];
-      if (count >= 4)
+      if (count >= kBurstJoints)
         for (int j = 1; j < kJointCount; ++j) in_burst[uj(j)] += occluded(s, f, j) ? 1 : 0;
       for (int j = 1; j < kJointCount; ++j) {
         const bool o = occluded(s, f, j);
@@ -205,8 +206,11 @@ void finish_occlusion(const OcclusionCounts& c, NoiseStatistics& st) {
   }
   for (std::size_t l = 0; l < 4; ++l) st.limb_all[l] = static_cast<double>(c.limb[l]) / frames;
   for (std::size_t k = 0; k < 5; ++k) st.per_frame[k] = static_cast<double>(c.per_frame[k]) / frames;
+  long burst_frames = 0;
+  for (int k = kBurstJoints; k <= 4; ++k) burst_frames += c.per_frame[uj(k)];
+  st.burst_share = static_cast<double>(burst_frames) / frames;
   for (int j = 1; j < kJointCount; ++j)
-    st.burst_joint[uj(j)] = c.per_frame[4] > 0 ? static_cast<double>(c.in_burst[uj(j)]) / static_cast<double>(c.per_frame[4]) : 0;
+    st.burst_joint[uj(j)] = burst_frames > 0 ? static_cast<double>(c.in_burst[uj(j)]) / static_cast<double>(burst_frames) : 0;
   double sum = 0;
   long pairs = 0;
   for (int i = 0; i < kFeatureJointCount; ++i) {
@@ -416,7 +420,7 @@ SensorNoiseParams initial_fit(const NoiseStatistics& m) {
   p.run_length_tail_mean = m.tail_mean_excess;
   const double limb = limb_total(m) / 4;
   p.limb_dropout_rate = m.mean_run > 0 && limb < 1 ? 0.5 * limb / (m.mean_run * (1 - limb)) : 0.0;
-  const double burst = m.per_frame[4];
+  const double burst = m.burst_share;
   p.burst_rate = m.mean_run > 0 && burst < 1 ? 0.5 * burst / (m.mean_run * (1 - burst)) : 0.0;
   p.burst_joint_prob = m.burst_joint;
   p.jitter_rho = rho_for_lag1(m.jitter_lag1);
@@ -436,7 +440,12 @@ void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistic
       p.chain_coupling[uj(j)] = std::clamp(p.chain_coupling[uj(j)] + m.coupling[uj(j)] - s.coupling[uj(j)], 0.0, 1.0);
   }
   p.limb_dropout_rate = std::min(1.0, p.limb_dropout_rate * ratio_or_one(limb_total(m), limb_total(s)));
-  p.burst_rate = std::min(1.0, p.burst_rate * ratio_or_one(m.per_frame[4], s.per_frame[4]));
+  for (std::size_t l = 0; l < 4; ++l) {
+    // Each limb's own share of the dropouts, relative to the limbs' total.
+    const double own = ratio_or_one(m.limb_all[l] * limb_total(s), s.limb_all[l] * limb_total(m));
+    p.limb_dropout_factor[l] = std::clamp(p.limb_dropout_factor[l] * own, 0.0, p.limb_dropout_rate > 0 ? 1 / p.limb_dropout_rate : 1.0);
+  }
+  p.burst_rate = std::min(1.0, p.burst_rate * ratio_or_one(m.burst_share, s.burst_share));
   for (int j = 1; j < kJointCount; ++j)
     p.burst_joint_prob[uj(j)] = std::min(1.0, p.burst_joint_prob[uj(j)] * ratio_or_one(m.burst_joint[uj(j)], s.burst_joint[uj(j)]));
   const auto ms = run_shares(m), ss = run_shares(s);

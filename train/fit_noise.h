@@ -67,6 +67,7 @@ struct NoiseStatistics {
   std::array<long, kJointCount> parent_occluded_frames{};
   std::array<double, 4> limb_all{};               // share of frames with all of kSensorLimbs[l] occluded
   std::array<double, 5> per_frame{};              // share of frames with 0, 1, 2, 3, >= 4 occluded joints
+  double burst_share = 0;                         // share of frames with >= 4 occluded joints
   std::array<double, kJointCount> burst_joint{};  // P(j occluded | >= 4 joints occluded in the frame)
   std::array<std::array<double, kFeatureJointCount>, kFeatureJointCount> cooccurrence{};  // [i][j] = P(j | i), feature joints
   double cooccurrence_mean = 0;                   // mean of P(j | i), i != j, over i occluded >= 100 frames

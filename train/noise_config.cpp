@@ -29,6 +29,14 @@ nlohmann::json per_joint_json(const std::array<double, kJointCount>& values, boo
   return o;
 }
 
+const std::array<const char*, 4> kLimbNames = {"left_arm", "right_arm", "left_leg", "right_leg"};  // kSensorLimbs' order
+
+nlohmann::json limb_json(const std::array<double, 4>& v) {
+  nlohmann::json o = nlohmann::json::object();
+  for (std::size_t l = 0; l < kLimbNames.size(); ++l) o[kLimbNames[l]] = v[l];
+  return o;
+}
+
 }  // namespace
 
 SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
@@ -55,6 +63,12 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
     read_per_joint(o, "chain_coupling", p.chain_coupling, false, 1, "P(occluded | parent occluded in the same frame)");
     p.limb_dropout_rate = o.number("limb_dropout_rate", p.limb_dropout_rate,
                                    "per-frame probability that a whole limb (arm from the shoulder, leg from the hip) starts a dropout", 0, 1);
+    {
+      ConfigNode f = o.child("limb_dropout_factor");
+      for (std::size_t l = 0; l < kLimbNames.size(); ++l)
+        p.limb_dropout_factor[l] = f.number(kLimbNames[l], p.limb_dropout_factor[l], "factor on limb_dropout_rate for this limb", 0, 1e6);
+      f.finish();
+    }
     p.burst_rate = o.number("burst_rate", p.burst_rate, "per-frame probability that a burst (several joints lost at once) starts", 0, 1);
     read_per_joint(o, "burst_joint_prob", p.burst_joint_prob, false, 1, "probability that a burst takes the joint");
     o.finish();
@@ -85,6 +99,7 @@ nlohmann::json sensor_noise_to_json(const SensorNoiseParams& p) {
                     {"run_length_tail_mean", p.run_length_tail_mean},
                     {"chain_coupling", per_joint_json(p.chain_coupling, false)},
                     {"limb_dropout_rate", p.limb_dropout_rate},
+                    {"limb_dropout_factor", limb_json(p.limb_dropout_factor)},
                     {"burst_rate", p.burst_rate},
                     {"burst_joint_prob", per_joint_json(p.burst_joint_prob, false)}};
   j["jitter"] = {{"sigma_m", per_joint_json(p.jitter_sigma_m, true)},
