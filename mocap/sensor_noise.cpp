@@ -253,13 +253,14 @@ void corrupt_sequence_sensor(const PoseSequence& clean_in, PoseSequence& out, co
       const double depth = params.jitter_ref_depth_m - (moved[uj(j)].z() - waist_z);
       const double sigma = params.jitter_sigma_m[uj(j)] * std::max(0.0, 1 + params.jitter_depth_slope * (depth - params.jitter_ref_depth_m));
       const bool occluded = j > 0 && ((occ[static_cast<std::size_t>(f)] >> (j - 1)) & 1u) != 0;
-      if (occluded || clean.confidence[i] <= 0) {
-        out.position_m[i] = occluded ? Vec3::Zero() : clean.position_m[i];
-        if (occluded) out.rotation[i] = Quat::Identity();
+      if (j > 0 && (occluded || clean.confidence[i] <= 0)) {  // as a Kinect reports a lost joint
+        out.position_m[i] = Vec3::Zero();
+        out.rotation[i] = Quat::Identity();
         out.confidence[i] = 0;
-        if (j > 0) rc.occluded = static_cast<std::uint16_t>(rc.occluded | (1u << (j - 1)));
+        rc.occluded = static_cast<std::uint16_t>(rc.occluded | (1u << (j - 1)));
         continue;
       }
+      if (clean.confidence[i] <= 0) continue;  // an untracked waist stays as it was
       out.position_m[i] = moved[uj(j)] + sigma * ar[uj(j)];
       if (jittered && j > 0) rc.displaced = static_cast<std::uint16_t>(rc.displaced | (1u << (j - 1)));
     }

@@ -90,7 +90,8 @@ inline constexpr std::array<std::array<int, 3>, 4> kSensorLimbs = {{{kLeftShould
 
 // Corrupts one whole sequence in time order. `out` is resized to `clean` (may alias it).
 // Occluded joints get confidence 0, position (0, 0, 0) and the identity rotation, as a Kinect
-// reports them; jitter moves positions only (rotations are left as they are). `masks`, when not
+// reports them (and so do joints whose confidence is 0 in `clean`; an untracked waist is left
+// as it is); jitter moves positions only (rotations are left as they are). `masks`, when not
 // empty, holds one entry per frame and receives the occlusion mask (bit i = feature joint i,
 // i.e. Kinect17 joint i + 1) and the jittered joints.
 void corrupt_sequence_sensor(const PoseSequence& clean, PoseSequence& out, const SensorNoiseParams& params,

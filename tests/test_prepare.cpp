@@ -187,11 +187,16 @@ TEST(PrepareSensor, AddsTheSensorVariantAndTrainingOnlyAugmentedCopies) {
   EXPECT_NE(what[3].find("of 02_01"), std::string::npos);
   EXPECT_EQ(source[3], 0);
   const auto seq = f.read_int32("/rows/sequence");
-  const auto test_rows = f.read_uint8("/splits/subject");
+  const auto test_rows = f.read_uint8("/splits/subject"), random_test = f.read_uint8("/splits/random_frames");
+  long random_original = 0;
   for (std::size_t r = 0; r < seq.size(); ++r)
     if (seq[r] >= 3) {
       ASSERT_EQ(test_rows[r], 0);
+      ASSERT_EQ(random_test[r], 0) << "augmented rows are training rows in the random split too";
+    } else {
+      random_original += random_test[r];
     }
+  EXPECT_GT(random_original, 0);
   EXPECT_NE(f.string_attribute("/", "augment").find("\"mirror\":true"), std::string::npos);
   EXPECT_TRUE(f.has_attribute("/", "sensor_noise"));
   // The originals keep their rows: the paper's variants of those rows are the default file's.

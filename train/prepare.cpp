@@ -348,14 +348,15 @@ void write_prepared(const std::string& tmp, const Assembled& a, const Variants& 
   if (augmented) f.set_attribute("/", "augment", config.resolved["augment"].dump());
 }
 
-// The paper's three variants (keyed on the global row index) and its random split.
-Variants paper_variants(const std::vector<float>& clean, const PrepareConfig& config) {
+// The paper's three variants (keyed on the global row index) and its random split, in which the
+// augmented rows (from `original_rows` on) are training rows too.
+Variants paper_variants(const std::vector<float>& clean, std::size_t original_rows, const PrepareConfig& config) {
   const std::size_t n = clean.size() / kFeatureCount;
   Variants v;
   v.split_random.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     noise_rng::Generator g(noise_rng::key(config.seed, i, 99));
-    v.split_random[i] = g.uniform() < config.random_test_fraction ? 1 : 0;
+    v.split_random[i] = g.uniform() < config.random_test_fraction && i < original_rows ? 1 : 0;
   }
   v.occ.resize(clean.size());
   v.disp.resize(clean.size());
@@ -447,7 +448,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   sum.augmented_rows = sum.rows - original_rows;
   for (auto s : a.split_subject) sum.test_rows += s;
 
-  const Variants v = paper_variants(a.clean, config);
+  const Variants v = paper_variants(a.clean, static_cast<std::size_t>(original_rows), config);
   sum.mae_occlusions = mean_absolute_error(a.clean, v.occ);
   sum.mae_displacements = mean_absolute_error(a.clean, v.disp);
   sum.mae_both = mean_absolute_error(a.clean, v.both);
