@@ -214,3 +214,58 @@ TEST(TrainCommand, BadConfigOrDataExitNonZeroWithTheLocation) {
   EXPECT_NE(out.find("/cross_validation/folds = 10"), std::string::npos) << out;
   fs::remove_all(dir);
 }
+
+// 3 folds on 2 trials gave a fold with 0 validation rows, "validation MAE inf +- -nan" and exit 0.
+TEST(Train, MoreFoldsThanGroupsIsAConfigErrorBeforeAnythingIsWritten) {
+  const std::string dir = test::temp_dir("train-groups");
+  test::write_synthetic_prepared(dir + "/two.h5", 2, 40);  // 2 trials (subjects 0 and 1), both training
+  const nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 16}, "epochs": 2, "threads": 1, "cross_validation": {"folds": 3}})");
+  const TrainConfig c = TrainConfig::from_json(&j, "three.json");
+  try {
+    train_model(c, dir + "/two.h5", dir + "/run", false, false);
+    FAIL() << "trained 3 folds on 2 trials";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "three.json: error: /cross_validation/folds: 3 folds need at least 3 groups, but the training split of " + dir +
+                                         "/two.h5 has 2 trials (lower the folds, or group by a finer unit)");
+  }
+  EXPECT_FALSE(fs::exists(dir + "/run")) << "nothing is created before the checks";
+  // Grouped by frame the same data has enough groups.
+  const nlohmann::json by_frame = nlohmann::json::parse(R"({"model": {"width": 16}, "epochs": 2, "threads": 1,
+      "cross_validation": {"folds": 3, "group": "frame"}})");
+  const TrainSummary s = train_model(TrainConfig::from_json(&by_frame, "frames.json"), dir + "/two.h5", dir + "/frames", false, false);
+  ASSERT_EQ(s.folds.size(), 3u);
+  for (const auto& f : s.folds) {
+    EXPECT_GT(f.val_rows, 0);
+    EXPECT_TRUE(std::isfinite(f.best_val_mae));
+  }
+  fs::remove_all(dir);
+}
+
+// train created RUN/train.log and config.json before it read the data file.
+TEST(TrainCommand, ChecksTheDataBeforeCreatingTheRunFolder) {
+  const std::string dir = test::temp_dir("train-order");
+  std::string out;
+  const std::string bin = test::posemend_binary();
+  EXPECT_EQ(test::run_command(bin + " train --data " + dir + "/missing.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find("missing.h5: error: "), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/run")) << "no train.log or config.json for a run that cannot start";
+  test::write_synthetic_prepared(dir + "/two.h5", 2, 40);
+  std::ofstream(dir + "/three.json") << R"({"model": {"width": 16}, "cross_validation": {"folds": 3}})";
+  EXPECT_EQ(test::run_command(bin + " train --config " + dir + "/three.json --data " + dir + "/two.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find("three.json: error: /cross_validation/folds: 3 folds need at least 3 groups"), std::string::npos) << out;
+  EXPECT_EQ(out.find("validation MAE"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/run"));
+  fs::remove_all(dir);
+}
+
+// A config with a key given twice is refused where the second one is (it was accepted silently,
+// the last value winning).
+TEST(TrainCommand, ADuplicateKeyInTheConfigIsALocatedError) {
+  const std::string dir = test::temp_dir("train-dup");
+  std::ofstream(dir + "/dup.json") << "{\"model\": {\"width\": 16},\n \"epochs\": 3,\n \"epochs\": 300}";
+  std::string out;
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " train --config " + dir + "/dup.json --data x.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find(dir + "/dup.json:3:2: error: duplicate key \"epochs\" in one object"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/run"));
+  fs::remove_all(dir);
+}

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <set>
 #include <sstream>
 
 #include "infer/h5.h"
@@ -126,6 +127,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   nlohmann::json resolved = ref->defaults(first_entry);
   if (j != nullptr) resolved.merge_patch(*j);
   c.resolved = std::move(resolved);
+  c.file = file;
   return c;
 }
 
@@ -217,34 +219,160 @@ void save_checkpoint(const std::string& path, const RunState& s, const std::stri
   commit_temporary_file(tmp, path);
 }
 
-RunState load_checkpoint(const std::string& path, const std::string& config_dump) {
+// What a checkpoint of this config on this data may hold: everything load_checkpoint checks
+// the state against.
+struct CheckpointExpect {
+  std::string config_dump;
+  int folds = 0, epochs = 0, batch_size = 1, patience = 0;
+  bool retrain = true, adam = true;
+  nn::Index parameter_count = 0;
+  long train_rows = 0;                // the whole training split
+  std::vector<long> val_rows;         // per fold
+};
+
+// Reads the checkpoint's JSON state field by field, each checked for type, range and consistency
+// with the config and the data, so that a hand edit or a file cut short by a full disk is a
+// located error (`checkpoint.h5 (state): /fold: expected an integer in [0, 2], got 99`) before
+// anything uses it.
+class StateReader {
+ public:
+  StateReader(const nlohmann::json& st, std::string source) : st_(st), source_(std::move(source)) {
+    if (!st_.is_object()) throw InputError({source_, 0, 0}, "/: expected an object, got " + printable(st_.dump(), 80));
+  }
+  [[noreturn]] void fail(const std::string& path, const std::string& message) const {
+    throw InputError({source_, 0, 0}, path + ": " + message);
+  }
+  const nlohmann::json& at(const std::string& key) {
+    read_.insert(key);
+    if (!st_.contains(key)) fail("/" + key, "missing (the checkpoint is damaged: remove it to start afresh)");
+    return st_.at(key);
+  }
+  long integer(const std::string& path, const nlohmann::json& v, long min, long max) const {
+    if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() > static_cast<std::uint64_t>(max)) ||
+        v.get<long>() < min || v.get<long>() > max)
+      fail(path, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + printable(v.dump(), 80));
+    return v.get<long>();
+  }
+  long integer(const std::string& key, long min, long max) { return integer("/" + key, at(key), min, max); }
+  // A finite number >= 0, or -1 standing for "none" when `none_ok` (how non-finite values are saved).
+  double number(const std::string& path, const nlohmann::json& v, bool none_ok) const {
+    const bool ok = v.is_number() && std::isfinite(v.get<double>()) && (v.get<double>() >= 0 || (none_ok && v.get<double>() == -1.0));
+    if (!ok) fail(path, std::string("expected a finite number >= 0") + (none_ok ? " (or -1: none)" : "") + ", got " + printable(v.dump(), 80));
+    return v.get<double>();
+  }
+  double number(const std::string& key, bool none_ok) { return number("/" + key, at(key), none_ok); }
+  // An array of `n` rows, each an array of `width` values.
+  const nlohmann::json& table(const std::string& key, std::size_t n, std::size_t width, const std::string& what) {
+    const nlohmann::json& v = at(key);
+    if (!v.is_array() || v.size() != n)
+      fail("/" + key, "expected an array of " + std::to_string(n) + " " + what + ", got " +
+                          (v.is_array() ? std::to_string(v.size()) + " entries" : printable(v.dump(), 80)));
+    for (std::size_t i = 0; i < n; ++i)
+      if (!v[i].is_array() || v[i].size() != width)
+        fail("/" + key + "/" + std::to_string(i), "expected an array of " + std::to_string(width) + " values, got " + printable(v[i].dump(), 80));
+    return v;
+  }
+  void finish() const {
+    for (auto it = st_.begin(); it != st_.end(); ++it)
+      if (read_.count(it.key()) == 0) fail("/" + it.key(), "unknown key (the checkpoint is damaged or from another version)");
+  }
+
+ private:
+  const nlohmann::json& st_;
+  std::string source_;
+  std::set<std::string> read_;
+};
+
+// The final model's epochs: the folds' mean best epoch (at least 1).
+int final_epochs_of(const std::vector<FoldResult>& folds) {
+  double epochs = 0;
+  for (const auto& r : folds) epochs += r.best_epoch;
+  return std::max(1, static_cast<int>(std::lround(epochs / static_cast<double>(std::max<std::size_t>(1, folds.size())))));
+}
+
+RunState read_checkpoint_state(const nlohmann::json& st, const std::string& source, const CheckpointExpect& x) {
+  StateReader in(st, source);
+  const nlohmann::json& config = in.at("config");
+  if (!config.is_string()) in.fail("/config", "expected a string, got " + printable(config.dump(), 80));
+  if (config.get_ref<const std::string&>() != x.config_dump)
+    throw InputError({source, 0, 0}, "/config: the checkpoint was made with another config or data; resume with the same config and data (or start afresh)");
+  RunState s;
+  const nlohmann::json& stage = in.at("stage");
+  if (!stage.is_string() || (stage != "fold" && !(x.retrain && stage == "final")))
+    in.fail("/stage", std::string("expected ") + (x.retrain ? "\"fold\" or \"final\"" : "\"fold\" (the config's final model is best-fold)") +
+                          ", got " + printable(stage.dump(), 80));
+  s.stage = stage.get<std::string>();
+  const bool final = s.stage == "final";
+  s.fold = static_cast<int>(final ? in.integer("fold", x.folds, x.folds) : in.integer("fold", 0, x.folds - 1));
+  // The folds done: one per earlier fold, in order, of this data's fold sizes.
+  const nlohmann::json& done = in.table("folds_done", static_cast<std::size_t>(s.fold), 6, "fold results (one per finished fold)");
+  for (std::size_t i = 0; i < done.size(); ++i) {
+    const std::string p = "/folds_done/" + std::to_string(i) + "/";
+    const auto& r = done[i];
+    FoldResult f;
+    f.fold = static_cast<int>(in.integer(p + "0", r[0], static_cast<long>(i), static_cast<long>(i)));
+    const long val = x.val_rows[i];
+    f.train_rows = in.integer(p + "1", r[1], x.train_rows - val, x.train_rows - val);
+    f.val_rows = in.integer(p + "2", r[2], val, val);
+    f.best_epoch = static_cast<int>(in.integer(p + "3", r[3], 1, x.epochs));
+    f.best_val_mae = in.number(p + "4", r[4], false);
+    f.seconds = in.number(p + "5", r[5], false);
+    s.folds_done.push_back(f);
+  }
+  const int max_epochs = final ? final_epochs_of(s.folds_done) : x.epochs;
+  s.epoch = static_cast<int>(in.integer("epoch", 0, max_epochs));
+  s.best_epoch = static_cast<int>(s.epoch == 0 ? in.integer("best_epoch", 0, 0) : in.integer("best_epoch", final ? s.epoch : 1, s.epoch));
+  const double best_val = in.number("best_val", true);
+  s.best_val = best_val < 0 ? std::numeric_limits<double>::infinity() : best_val;
+  s.bad_epochs = static_cast<int>(in.integer("bad_epochs", 0, x.patience > 0 ? std::min(s.epoch, x.patience) : s.epoch));
+  const long run_rows = final ? x.train_rows : x.train_rows - x.val_rows[static_cast<std::size_t>(s.fold)];
+  const long batches = (run_rows + x.batch_size - 1) / x.batch_size;
+  s.steps = in.integer("steps", s.epoch * batches, s.epoch * batches);
+  s.first_train_loss = in.number("first_train_loss", false);
+  const nlohmann::json& metrics = in.table("metrics", static_cast<std::size_t>(s.epoch), 5, "epochs (one per epoch done)");
+  for (std::size_t i = 0; i < metrics.size(); ++i) {
+    const std::string p = "/metrics/" + std::to_string(i) + "/";
+    const auto& e = metrics[i];
+    EpochMetrics m;
+    m.epoch = static_cast<int>(in.integer(p + "0", e[0], static_cast<long>(i) + 1, static_cast<long>(i) + 1));
+    m.train_loss = in.number(p + "1", e[1], false);
+    const double val = in.number(p + "2", e[2], true);
+    m.val_loss = val < 0 ? std::nan("") : val;
+    m.lr = in.number(p + "3", e[3], false);
+    m.seconds = in.number(p + "4", e[4], false);
+    s.metrics.push_back(m);
+  }
+  in.finish();
+  return s;
+}
+
+// Reads one parameter-sized vector of the checkpoint: `n` finite values (`n` < 0: none or P).
+nn::Vector read_checkpoint_vector(const h5::File& f, const std::string& name, nn::Index n, bool non_negative) {
+  const std::vector<float> x = f.read_float(name);
+  if (static_cast<nn::Index>(x.size()) != n)
+    throw InputError({f.path(), 0, 0}, "object '" + name + "': " + std::to_string(x.size()) + " values, the model and its optimiser need " +
+                                           std::to_string(n) + " (the checkpoint is damaged: remove it to start afresh)");
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (!std::isfinite(x[i]) || (non_negative && x[i] < 0))
+      throw InputError({f.path(), 0, 0}, "object '" + name + "': value " + std::to_string(i) + " is " + strprintf("%g", static_cast<double>(x[i])) +
+                                             (non_negative ? ", expected a finite number >= 0" : ", expected a finite number"));
+  return nn::Vector(Eigen::Map<const nn::Vector>(x.data(), static_cast<nn::Index>(x.size())));
+}
+
+// Reads and validates the whole checkpoint (never writes it). Throws InputError naming the file
+// and the JSON path or object.
+RunState load_checkpoint(const std::string& path, const CheckpointExpect& x) {
   const h5::File f = h5::File::open_read(path);
   if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-checkpoint")
     throw InputError({path, 0, 0}, "not a posemend checkpoint");
-  const nlohmann::json st = parse_json_text(f.string_attribute("/", "state"), path + " (state)");
-  if (st["config"].get<std::string>() != config_dump)
-    throw InputError({path, 0, 0}, "the checkpoint was made with another config; resume with the same config and data (or start afresh)");
-  RunState s;
-  s.stage = st["stage"];
-  s.fold = st["fold"];
-  s.epoch = st["epoch"];
-  s.best_epoch = st["best_epoch"];
-  s.best_val = st["best_val"].get<double>() < 0 ? std::numeric_limits<double>::infinity() : st["best_val"].get<double>();
-  s.bad_epochs = st["bad_epochs"];
-  s.steps = st["steps"];
-  s.first_train_loss = st["first_train_loss"];
-  for (const auto& e : st["metrics"])
-    s.metrics.push_back({e[0].get<int>(), e[1].get<double>(), e[2].get<double>() < 0 ? std::nan("") : e[2].get<double>(), e[3].get<double>(), e[4].get<double>()});
-  for (const auto& r : st["folds_done"])
-    s.folds_done.push_back({r[0].get<int>(), r[1].get<long>(), r[2].get<long>(), r[3].get<int>(), r[4].get<double>(), r[5].get<double>()});
-  auto vec = [&](const char* name) {
-    const auto x = f.read_float(name);
-    return nn::Vector(Eigen::Map<const nn::Vector>(x.data(), static_cast<nn::Index>(x.size())));
-  };
-  s.params = vec("/params");
-  s.best_params = vec("/best_params");
-  s.m = vec("/m");
-  s.v = vec("/v");
+  if (!f.has_attribute("/", "state")) throw InputError({path, 0, 0}, "attribute 'state' is missing (the checkpoint is damaged)");
+  RunState s = read_checkpoint_state(parse_json_text(f.string_attribute("/", "state"), path + " (state)"), path + " (state)", x);
+  const nn::Index p = x.parameter_count;
+  s.params = read_checkpoint_vector(f, "/params", p, false);
+  s.best_params = read_checkpoint_vector(f, "/best_params", p, false);
+  // The optimiser's state exists once an epoch is done: Adam's two moments, SGD's momentum.
+  s.m = read_checkpoint_vector(f, "/m", s.epoch > 0 ? p : 0, false);
+  s.v = read_checkpoint_vector(f, "/v", s.epoch > 0 && x.adam ? p : 0, true);
   return s;
 }
 
@@ -355,7 +483,9 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
   const auto n_train = static_cast<std::int64_t>(rows.train.size());
   const std::int64_t batches = (n_train + c.batch_size - 1) / c.batch_size;
   const auto t_run = std::chrono::steady_clock::now();
-  for (int epoch = state.epoch; epoch < max_epochs; ++epoch) {
+  // A run that stopped early and was interrupted before its fold was recorded stays stopped.
+  const bool stopped_early = c.patience > 0 && state.bad_epochs >= c.patience;
+  for (int epoch = state.epoch; epoch < max_epochs && !stopped_early; ++epoch) {
     const float lr = nn::learning_rate(schedule, epoch, last_val);
     const auto t0 = std::chrono::steady_clock::now();
     const auto perm = seeded_permutation(n_train, c.seed, (static_cast<std::uint64_t>(state.fold + 1) << 32) ^
@@ -453,39 +583,76 @@ void write_metrics_csv(const std::string& path, const std::vector<std::pair<std:
   write_file_atomically(path, s);
 }
 
+// The training rows of the data's split and the group (trial, subject or row) of each.
+struct TrainingRows {
+  std::vector<std::int64_t> rows, groups;
+  std::size_t group_count = 0;
+};
+
+TrainingRows training_rows(const TrainConfig& c, const TrainingData& d) {
+  TrainingRows t;
+  for (long r = 0; r < d.rows; ++r) {
+    if (d.test[static_cast<std::size_t>(r)] != 0) continue;
+    t.rows.push_back(r);
+    t.groups.push_back(c.group == "trial" ? d.sequence[static_cast<std::size_t>(r)] : c.group == "subject" ? d.subject[static_cast<std::size_t>(r)] : r);
+  }
+  std::vector<std::int64_t> g = t.groups;
+  std::sort(g.begin(), g.end());
+  t.group_count = static_cast<std::size_t>(std::unique(g.begin(), g.end()) - g.begin());
+  return t;
+}
+
 }  // namespace
 
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
   const auto t_start = std::chrono::steady_clock::now();
-  std::filesystem::create_directories(out_dir);
   if (c.threads > 0) omp_set_num_threads(c.threads);
   const std::string checkpoint = out_dir + "/checkpoint.h5";
   if (!resume && std::filesystem::exists(checkpoint))
     throw InputError({checkpoint, 0, 0}, "a checkpoint of an unfinished run is here: continue it with --resume, or remove it");
   if (resume && !std::filesystem::exists(checkpoint)) throw InputError({checkpoint, 0, 0}, "--resume: no checkpoint to resume from");
-  Log log(out_dir + "/train.log");
+  // Everything that can be checked is checked before anything is written into the run folder.
   std::vector<std::string> variants;
   if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
   else variants = {c.input};
   const TrainingData d = read_training_data(data_path, variants, c.split);
   const std::string config_dump = c.resolved.dump() + "|" + d.hash;
-  write_file_atomically(out_dir + "/config.json", c.resolved.dump(2) + "\n");
 
-  // Training rows and their fold groups.
-  std::vector<std::int64_t> train_rows, groups;
-  for (long r = 0; r < d.rows; ++r) {
-    if (d.test[static_cast<std::size_t>(r)] != 0) continue;
-    train_rows.push_back(r);
-    groups.push_back(c.group == "trial" ? d.sequence[static_cast<std::size_t>(r)] : c.group == "subject" ? d.subject[static_cast<std::size_t>(r)] : r);
-  }
+  // Training rows and their fold groups: every fold must validate on at least one group.
+  const TrainingRows tr = training_rows(c, d);
+  const std::vector<std::int64_t>& train_rows = tr.rows;
+  if (tr.group_count < static_cast<std::size_t>(c.folds))
+    throw InputError({c.file, 0, 0}, strprintf("/cross_validation/folds: %d folds need at least %d groups, but the training split of %s has %zu %s%s "
+                                               "(lower the folds, or group by a finer unit)",
+                                               c.folds, c.folds, data_path.c_str(), tr.group_count,
+                                               c.group == "frame" ? "row" : c.group.c_str(), tr.group_count == 1 ? "" : "s"));
   if (train_rows.size() < static_cast<std::size_t>(c.folds) * 2)
     throw InputError({data_path, 0, 0}, strprintf("%zu training rows are too few for %d folds", train_rows.size(), c.folds));
-  const std::vector<int> fold_of = assign_folds(groups, c.folds, c.seed);
+  const std::vector<int> fold_of = assign_folds(tr.groups, c.folds, c.seed);
 
   RunState state;
   state.stage = "fold";
   if (resume) {
-    state = load_checkpoint(checkpoint, config_dump);
+    CheckpointExpect x;
+    x.config_dump = config_dump;
+    x.folds = c.folds;
+    x.epochs = c.epochs;
+    x.batch_size = c.batch_size;
+    x.patience = c.patience;
+    x.retrain = c.final_model == "retrain";
+    x.adam = c.optimizer != "sgd";
+    x.parameter_count = nn::build_model(c.model).parameter_count();
+    x.train_rows = static_cast<long>(train_rows.size());
+    x.val_rows.assign(static_cast<std::size_t>(c.folds), 0);
+    for (int k : fold_of) ++x.val_rows[static_cast<std::size_t>(k)];
+    state = load_checkpoint(checkpoint, x);
+    if (!x.retrain && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
+      throw InputError({out_dir + "/best_fold.h5", 0, 0}, "missing: the best fold's model so far, which --resume of a best-fold run needs");
+  }
+  std::filesystem::create_directories(out_dir);
+  write_file_atomically(out_dir + "/config.json", c.resolved.dump(2) + "\n");
+  Log log(out_dir + "/train.log");
+  if (resume) {
     log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
     log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %d folds grouped by %s", data_path.c_str(), d.rows,
@@ -496,7 +663,6 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   progress.tty = ::isatty(2) != 0;
   TrainSummary summary;
   std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
-  for (const auto& f : state.folds_done) (void)f;
 
   // Folds.
   for (int k = state.stage == "fold" ? state.fold : c.folds; k < c.folds; ++k) {
@@ -516,6 +682,10 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
       summary.interrupted = true;
       return summary;
     }
+    if (!std::isfinite(o.state.best_val))
+      throw std::runtime_error(strprintf("fold %d/%d: the validation MAE was not finite in any epoch (%zu validation rows): the run failed; the "
+                                         "last checkpoint is kept in %s",
+                                         k + 1, c.folds, rows.val.size(), checkpoint.c_str()));
     FoldResult r{k, static_cast<long>(rows.train.size()), static_cast<long>(rows.val.size()), o.state.best_epoch, o.state.best_val,
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
     log.line(strprintf("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
@@ -549,9 +719,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   ModelFile mf;
   mf.spec = c.model;
   if (c.final_model == "retrain") {
-    double epochs = 0;
-    for (const auto& r : summary.folds) epochs += r.best_epoch;
-    summary.final_epochs = std::max(1, static_cast<int>(std::lround(epochs / static_cast<double>(summary.folds.size()))));
+    summary.final_epochs = final_epochs_of(summary.folds);
     if (state.stage != "final") {
       RunState fresh;
       fresh.stage = "final";

@@ -41,6 +41,7 @@ struct TrainConfig {
   std::string final_model = "retrain";   // retrain | best-fold
   double explode_factor = 100.0;         // stop when a loss exceeds this x the first epoch's
   nlohmann::json resolved;
+  std::string file;                      // the config's name in errors (from_json's `file`)
 
   static TrainConfig from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference = nullptr);
 };
