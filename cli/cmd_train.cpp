@@ -45,6 +45,9 @@ int run_train(int argc, char** argv) {
   const std::string data = a.required("--data");
   const std::string out = a.required("--out");
   ConfigArg cfg = read_config_option(a);
+  // --threads and --set edit the config as an object: anything else is the config's error.
+  if (cfg.json && !cfg.json->is_object())
+    throw InputError({cfg.file, 0, 0}, "/: expected an object (a train config), got " + printable(cfg.json->dump(), 80));
   if (a.has("--threads")) {
     if (!cfg.json) cfg.json = nlohmann::json::object();
     (*cfg.json)["threads"] = a.get_int("--threads", 0);

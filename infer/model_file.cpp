@@ -47,6 +47,15 @@ nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
           {"zscore", s.zscore}};
 }
 
+std::string kinect17_joint_order() {
+  std::string joints;
+  for (std::size_t j = 0; j < kJointNames.size(); ++j) {
+    if (j > 0) joints += ',';
+    joints += kJointNames[j];
+  }
+  return joints;
+}
+
 namespace {
 
 std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
@@ -54,6 +63,29 @@ std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.dat
 nn::ZScore* zscore_layer(nn::Model& m, bool first) {
   if (m.layers.empty()) return nullptr;
   return std::get_if<nn::ZScore>(first ? &m.layers.front() : &m.layers.back());
+}
+
+// The pipeline attribute: every key known and valid (the denoiser, the exporters and the viewer
+// rely on them); a missing key takes the value older files implied.
+void validate_pipeline(const nlohmann::json& pipeline, const std::string& source) {
+  ConfigNode p(&pipeline, source, "", nullptr);
+  p.choice("skeleton", "kinect17", {"kinect17"}, "skeleton");
+  const std::string order = p.string("joint_order", kinect17_joint_order(), "joint order");
+  if (order != kinect17_joint_order())
+    p.fail("joint_order", "expected the Kinect17 order \"" + kinect17_joint_order() + "\", got \"" + order + "\"");
+  p.integer("feature_layout_version", kFeatureLayoutVersion, "feature layout version", kFeatureLayoutVersion, kFeatureLayoutVersion);
+  p.choice("alignment", "full", {"full", "heading"}, "waist alignment");
+  p.choice("scale", "first-frame", {"first-frame", "running-median"}, "scale mode");
+  p.number("fps", 30, "frame rate of the training data (Hz)", 1e-3, 10000);
+  p.finish();
+}
+
+// `values` of dataset `name` as the model needs them: finite, and > 0 when `positive`.
+void check_values(const std::string& path, const std::string& name, const std::vector<float>& values, bool positive) {
+  for (std::size_t i = 0; i < values.size(); ++i)
+    if (!std::isfinite(values[i]) || (positive && !(values[i] > 0)))
+      throw InputError({path, 0, 0}, "object '" + name + "': value " + std::to_string(i) + " is " + strprintf("%g", static_cast<double>(values[i])) +
+                                         (positive ? ", expected a finite number > 0" : ", expected a finite number"));
 }
 
 }  // namespace
@@ -117,7 +149,9 @@ ModelFile load_model(const std::string& path) {
   ModelFile m;
   const nlohmann::json arch = parse_json_text(f.string_attribute("/", "architecture"), path + " (architecture)");
   m.pipeline = parse_json_text(f.string_attribute("/", "pipeline"), path + " (pipeline)");
+  validate_pipeline(m.pipeline, path + " (pipeline)");
   m.training = parse_json_text(f.string_attribute("/", "training"), path + " (training)");
+  if (!m.training.is_object()) throw InputError({path + " (training)", 0, 0}, "/: expected an object, got " + printable(m.training.dump(), 80));
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);
   m.spec = read_model_spec(node);
   node.finish();
@@ -126,28 +160,34 @@ ModelFile load_model(const std::string& path) {
   if (static_cast<nn::Index>(params.size()) != m.model.parameter_count())
     throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
                                        std::to_string(m.model.parameter_count()));
+  check_values(path, "/params", params, false);
   m.model.params = Eigen::Map<const nn::Vector>(params.data(), static_cast<nn::Index>(params.size()));
   if (m.spec.zscore) {
     nn::ZScore* in = zscore_layer(m.model, true);
     nn::ZScore* out = zscore_layer(m.model, false);
     POSEMEND_CHECK(in != nullptr && out != nullptr, "a zscore model has zscore layers");
-    auto load = [&](const char* name, nn::Vector& v, nn::Index n) {
+    // Means finite; standard deviations finite and > 0 (the model divides by the input's).
+    auto load = [&](const char* name, nn::Vector& v, nn::Index n, bool positive) {
       const std::vector<float> x = f.read_float(name);
       if (static_cast<nn::Index>(x.size()) != n)
         throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(x.size()) + " values, expected " + std::to_string(n));
-      for (float s : x)
-        if (!std::isfinite(s)) throw InputError({path, 0, 0}, std::string("object '") + name + "': not finite");
+      check_values(path, name, x, positive);
       v = Eigen::Map<const nn::Vector>(x.data(), n);
     };
-    load("/zscore/input_mean", in->mean, m.spec.inputs);
-    load("/zscore/input_std", in->std, m.spec.inputs);
-    load("/zscore/target_mean", out->mean, m.spec.outputs);
-    load("/zscore/target_std", out->std, m.spec.outputs);
+    load("/zscore/input_mean", in->mean, m.spec.inputs, false);
+    load("/zscore/input_std", in->std, m.spec.inputs, true);
+    load("/zscore/target_mean", out->mean, m.spec.outputs, false);
+    load("/zscore/target_std", out->std, m.spec.outputs, true);
   }
   if (f.exists("/metrics/epoch")) {
     const auto e = f.read_int32("/metrics/epoch");
     const auto tl = f.read_double("/metrics/train_loss"), vl = f.read_double("/metrics/val_loss"), lr = f.read_double("/metrics/lr"),
                sec = f.read_double("/metrics/seconds");
+    for (const auto& [name, size] : {std::pair{"/metrics/train_loss", tl.size()}, {"/metrics/val_loss", vl.size()}, {"/metrics/lr", lr.size()},
+                                     {"/metrics/seconds", sec.size()}})
+      if (size != e.size())
+        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(size) + " values, /metrics/epoch has " +
+                                           std::to_string(e.size()));
     for (std::size_t i = 0; i < e.size(); ++i) m.metrics.push_back({e[i], tl[i], vl[i], lr[i], sec[i]});
   }
   return m;

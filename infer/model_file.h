@@ -40,10 +40,20 @@ struct ModelFile {
   std::vector<EpochMetrics> metrics;
 };
 
+// The pipeline's `joint_order`: the Kinect17 joint names in order, separated by commas.
+std::string kinect17_joint_order();
+
 // Writes atomically (temporary file, renamed).
 void save_model(const std::string& path, const ModelFile& m);
-// Checks the format and versions (naming what is supported) and that the parameters fit the
-// architecture. Throws InputError naming the file and object.
+// Checks everything before returning a model that could compute garbage: the format and
+// versions (naming what is supported); the architecture (JSON, each key as in a config); the
+// parameters' count and that every one is finite; the z-scores' sizes, finite means and finite
+// standard deviations > 0; the pipeline (a JSON object of skeleton "kinect17", joint_order the
+// Kinect17 order, feature_layout_version, alignment full|heading, scale
+// first-frame|running-median, fps in [0.001, 10000]; no other keys; a missing key takes its
+// default); training a JSON object; the metrics' datasets of one length. Throws InputError naming
+// the file and the attribute (`m.h5 (pipeline): error: /fps: ...`) or the dataset
+// (`m.h5: error: object '/params': value 7 is nan, ...`).
 ModelFile load_model(const std::string& path);
 
 }  // namespace posemend

@@ -1,11 +1,58 @@
 #include "train/dataset.h"
 
+#include <cmath>
+
 #include "infer/h5.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
+#include "mocap/text.h"
 #include "train/prepare.h"
 
 namespace posemend {
+
+namespace {
+
+// The per-row datasets evaluation decodes with, when the file has them (prepare writes them all):
+// one entry (or 3 or 4 values) per row, finite, and a scale > 0 (a scale of 0 made every decoded
+// error 0.0 mm). Throws InputError naming the file, the dataset and the row.
+void validate_row_transforms(const h5::File& f, const std::string& path, long rows) {
+  struct Part {
+    const char* name;
+    std::size_t per_row;
+    bool positive;
+  };
+  for (const Part& p : {Part{"/rows/scale_m", 1, true}, Part{"/rows/waist_position_m", 3, false}, Part{"/rows/waist_rotation", 4, false},
+                        Part{"/rows/waist_residual", 4, false}}) {
+    if (!f.exists(p.name)) continue;
+    const std::vector<double> x = f.read_double(p.name);
+    if (x.size() != static_cast<std::size_t>(rows) * p.per_row)
+      throw InputError({path, 0, 0}, std::string("object '") + p.name + "': " + std::to_string(x.size()) + " values, expected " +
+                                         std::to_string(p.per_row) + " per row for " + std::to_string(rows) + " rows");
+    for (std::size_t i = 0; i < x.size(); ++i)
+      if (!std::isfinite(x[i]) || (p.positive && !(x[i] > 0)))
+        throw InputError({path, 0, 0}, std::string("object '") + p.name + "': row " + std::to_string(i / p.per_row) + " is " +
+                                           strprintf("%g", x[i]) + (p.positive ? ", expected a finite number > 0" : ", expected a finite number"));
+  }
+  for (const char* name : {"/rows/occluded", "/rows/occluded_both"}) {
+    if (!f.exists(name)) continue;
+    const std::size_t n = f.read_uint16(name).size();
+    if (n != static_cast<std::size_t>(rows))
+      throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(n) + " values, expected one per row (" +
+                                         std::to_string(rows) + ")");
+  }
+}
+
+// The pipeline attributes the model file repeats (infer/model_file.h checks the same ranges).
+void validate_pipeline_attributes(const TrainingData& d) {
+  if (!std::isfinite(d.fps) || d.fps < 1e-3 || d.fps > 10000)
+    throw InputError({d.path, 0, 0}, "attribute 'fps': " + strprintf("%g", d.fps) + ", expected a frame rate in [0.001, 10000]");
+  if (d.alignment != "full" && d.alignment != "heading")
+    throw InputError({d.path, 0, 0}, "attribute 'alignment': \"" + d.alignment + "\", expected full or heading");
+  if (d.scale_mode != "first-frame" && d.scale_mode != "running-median")
+    throw InputError({d.path, 0, 0}, "attribute 'scale_mode': \"" + d.scale_mode + "\", expected first-frame or running-median");
+}
+
+}  // namespace
 
 TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split) {
   const h5::File f = h5::File::open_read(path);
@@ -48,6 +95,8 @@ TrainingData read_training_data(const std::string& path, const std::vector<std::
   for (auto s : d.sequence)
     if (s < 0 || s >= static_cast<std::int32_t>(d.sequence_names.size()))
       throw InputError({path, 0, 0}, "object '/rows/sequence': index out of range");
+  validate_pipeline_attributes(d);
+  validate_row_transforms(f, path, d.rows);
   return d;
 }
 

@@ -746,12 +746,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     std::filesystem::remove(out_dir + "/best_fold.h5");
   }
   // Metadata: the pipeline the features were made with, and how the model was trained.
-  std::string joints;
-  for (int j = 0; j < kJointCount; ++j) {
-    if (j > 0) joints += ',';
-    joints += kJointNames[static_cast<std::size_t>(j)];
-  }
-  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", joints}, {"feature_layout_version", kFeatureLayoutVersion},
+  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
                  {"alignment", d.alignment}, {"scale", d.scale_mode}, {"fps", d.fps}};
   std::time_t now = std::time(nullptr);
   char when[32];
