@@ -3,6 +3,7 @@
 // Runs on a small synthetic prepared file, so it needs no shared data.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -13,6 +14,7 @@
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
+#include "mocap/text.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/prepare.h"
@@ -296,7 +298,7 @@ TEST(SweepCommand, TwoJobsGiveTheSameLeaderboardAsOneAndFailuresAreReported) {
   std::string out3;
   EXPECT_EQ(test::run_command(bin + " sweep --quiet --config " + dir + "/bad.json --jobs 2", &out3), 1) << out3;
   EXPECT_NE(out3.find("[2/3] folds=500: failed (exit status 1)"), std::string::npos) << out3;
-  EXPECT_NE(out3.find("too few for 500 folds"), std::string::npos) << out3;
+  EXPECT_NE(out3.find("/cross_validation/folds: 500 folds need at least 500 groups"), std::string::npos) << out3;
   EXPECT_NE(out3.find("1 of 3 points failed"), std::string::npos) << out3;
   const auto rows = read_csv(dir + "/bad/leaderboard.csv");
   ASSERT_EQ(rows.size(), 3u);
@@ -310,5 +312,83 @@ TEST(SweepCommand, TwoJobsGiveTheSameLeaderboardAsOneAndFailuresAreReported) {
   EXPECT_EQ(test::run_command(bin + " sweep --config " + dir + "/sweep.json --jobs 0", &out3), 2) << out3;
   EXPECT_EQ(test::run_command(bin + " sweep --print-config", &out3), 0);
   EXPECT_NE(out3.find("/inference_calls = 2000"), std::string::npos) << out3;
+  fs::remove_all(dir);
+}
+
+// A grid whose product is astronomically large hung while it was expanded; it is refused before
+// anything is planned, with the product (computed without overflow).
+TEST(SweepConfig, AGridLargerThanTheLimitIsRefusedUpFront) {
+  nlohmann::json values = nlohmann::json::array();
+  for (int i = 0; i < 1000; ++i) values.push_back(1e-4 * (i + 1));
+  nlohmann::json j = {{"grid", {{"/optimizer/lr", values}, {"/seed", nlohmann::json::array({1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11})}}}};
+  try {
+    SweepConfig::from_json(&j, "s.json");
+    FAIL() << "accepted 11,000 points";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "s.json: error: /grid: the product of the value counts (1000 x 11) is 11,000 points, more than a sweep may have (10000); use "
+              "fewer values, or a list of points");
+  }
+  // Twenty keys of 1,000 values: 1e60 points, beyond any integer; refused at once.
+  nlohmann::json huge = nlohmann::json::object();
+  const char* keys[] = {"/optimizer/lr", "/optimizer/beta1", "/optimizer/beta2", "/optimizer/eps", "/optimizer/weight_decay", "/optimizer/momentum",
+                        "/schedule/gamma", "/schedule/min_lr", "/schedule/factor", "/loss/huber_delta", "/early_stopping/min_delta",
+                        "/explode_factor", "/seed", "/epochs", "/batch_size", "/model/width", "/model/blocks", "/schedule/step_epochs",
+                        "/schedule/patience", "/early_stopping/patience"};
+  for (const char* k : keys) {
+    nlohmann::json v = nlohmann::json::array();
+    for (int i = 0; i < 1000; ++i) v.push_back(i + 1);
+    huge[k] = v;
+  }
+  const nlohmann::json h = {{"grid", huge}};
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    SweepConfig::from_json(&h, "s.json");
+    FAIL() << "accepted 1e60 points";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("s.json: error: /grid: the product of the value counts (1000 x 1000 x"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(") is about 1e+60 points, more than a sweep may have (10000)"), std::string::npos) << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  // Exactly the limit is allowed.
+  nlohmann::json ok = {{"grid", {{"/optimizer/lr", values}, {"/seed", nlohmann::json::array({1, 2, 3, 4, 5, 6, 7, 8, 9, 10})}}}};
+  EXPECT_EQ(SweepConfig::from_json(&ok, "s.json").points.size(), 10000u);
+  // A list of points has the same limit.
+  nlohmann::json points = nlohmann::json::array();
+  for (int i = 0; i < 10001; ++i) points.push_back({{"/seed", i}});
+  const nlohmann::json p = {{"points", points}};
+  EXPECT_EQ(sweep_error(p.dump()), "s.json: error: /points: 10001 points, more than a sweep may have (10000); split it into several sweeps");
+}
+
+// Duplicate keys are refused by the sweep config's reader, in the sweep file and in its base file.
+TEST(SweepCommand, ADuplicateKeyIsALocatedErrorInTheSweepAndItsBaseFile) {
+  const std::string dir = test::temp_dir("sweep-dup");
+  std::ofstream(dir + "/dup.json") << "{\"grid\": {\"/seed\": [1, 2]},\n  \"folds\": 2,\n  \"folds\": 3}";
+  std::string out;
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " sweep --config " + dir + "/dup.json --dry-run", &out), 1);
+  EXPECT_NE(out.find(dir + "/dup.json:3:3: error: duplicate key \"folds\" in one object"), std::string::npos) << out;
+  std::ofstream(dir + "/base.json") << "{\"model\": {\"width\": 8,\n \"width\": 16}}";
+  std::ofstream(dir + "/uses_base.json") << R"({"base_file": "base.json", "grid": {"/seed": [1, 2]}})";
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " sweep --config " + dir + "/uses_base.json --dry-run", &out), 1);
+  EXPECT_NE(out.find(dir + "/base.json:2:2: error: duplicate key \"width\" in one object"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
+
+// A finished point's cv.json is user data: a hand edit is reported with the file and the key.
+TEST(Sweep, AHandEditedResultIsReportedWithItsLocation) {
+  const std::string dir = test::temp_dir("sweep-cv");
+  const std::string data = write_prepared(dir);
+  nlohmann::json j = tiny_sweep(data, dir + "/out");
+  j["grid"] = {{"/model/width", {8}}};
+  const SweepConfig c = SweepConfig::from_json(&j, "s.json");
+  ASSERT_EQ(run_sweep(c).failed, 0);
+  const std::string cv = dir + "/out/width=8/cv.json";
+  nlohmann::json edited = read_json_file(cv);
+  edited["mean_val_mae"] = "small";
+  write_file_atomically(cv, edited.dump());
+  const SweepSummary s = run_sweep(c);
+  ASSERT_EQ(s.results.size(), 1u);
+  EXPECT_EQ(s.results[0].status, "failed");
+  EXPECT_EQ(s.results[0].message, "cannot read its results: " + cv + ": error: /mean_val_mae: expected a number, got \"small\"");
   fs::remove_all(dir);
 }

@@ -205,6 +205,33 @@ std::string thousands(long v) {
 }
 
 
+// Checks the grid's shape (pointers into the train config, non-empty arrays) and that its
+// cartesian product has at most kMaxSweepPoints points, before anything is expanded: the product
+// is computed with overflow checks, so an astronomically large grid is refused at once instead of
+// hanging.
+void check_grid_size(const nlohmann::json& grid, const ConfigReference& train_ref, const std::string& file) {
+  std::uint64_t product = 1;
+  bool overflow = false;
+  double approx = 1;
+  std::vector<std::string> sizes;
+  for (auto it = grid.begin(); it != grid.end(); ++it) {
+    const std::string where = "/grid/" + escape_token(it.key());
+    check_pointer(it.key(), train_ref, file, where);
+    if (!it.value().is_array() || it.value().empty())
+      fail_at(file, where, "expected a non-empty array of values, got " + printable(it.value().dump(), 80));
+    const std::uint64_t n = it.value().size();
+    overflow = overflow || __builtin_mul_overflow(product, n, &product);
+    approx *= static_cast<double>(n);
+    sizes.push_back(std::to_string(n));
+  }
+  if (overflow || product > kMaxSweepPoints)
+    fail_at(file, "/grid",
+            (overflow ? strprintf("the product of the value counts (%s) is about %.3g points", join(sizes, " x ").c_str(), approx)
+                      : strprintf("the product of the value counts (%s) is %s points", join(sizes, " x ").c_str(),
+                                  thousands(static_cast<long>(product)).c_str())) +
+                strprintf(", more than a sweep may have (%zu); use fewer values, or a list of points", kMaxSweepPoints));
+}
+
 }  // namespace
 
 SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
@@ -242,7 +269,7 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
   const bool has_base = j->contains("base");
   if (has_base && !c.base_file.empty()) fail_at(file, "/base_file", "give base or base_file, not both");
   if (has_base) {
-    base = (*j)["base"];
+    base = j->at("base");
     if (!base.is_object()) fail_at(file, "/base", "expected an object (a train config), got " + base.dump());
     try {
       TrainConfig::from_json(&base, file);
@@ -276,14 +303,13 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
   std::vector<Raw> raws;
   std::set<std::string> pointers;
   if (has_grid) {
-    const nlohmann::json& grid = (*j)["grid"];
+    const nlohmann::json& grid = j->at("grid");
     if (!grid.is_object() || grid.empty())
       fail_at(file, "/grid", "expected an object of JSON pointer -> array of values, got " + grid.dump());
+    check_grid_size(grid, train_ref, file);
     raws.push_back({"/grid", nlohmann::json::object(), {}});
     for (auto it = grid.begin(); it != grid.end(); ++it) {  // keys in sorted order; the first varies slowest
       const std::string where = "/grid/" + escape_token(it.key());
-      check_pointer(it.key(), train_ref, file, where);
-      if (!it.value().is_array() || it.value().empty()) fail_at(file, where, "expected a non-empty array of values, got " + it.value().dump());
       for (std::size_t a = 0; a < it.value().size(); ++a)
         for (std::size_t b = 0; b < a; ++b)
           if (it.value()[a] == it.value()[b])
@@ -300,9 +326,11 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
       raws = std::move(next);
     }
   } else {
-    const nlohmann::json& points = (*j)["points"];
+    const nlohmann::json& points = j->at("points");
     if (!points.is_array() || points.empty())
       fail_at(file, "/points", "expected a non-empty array of objects of JSON pointer -> value, got " + points.dump());
+    if (points.size() > kMaxSweepPoints)
+      fail_at(file, "/points", strprintf("%zu points, more than a sweep may have (%zu); split it into several sweeps", points.size(), kMaxSweepPoints));
     for (std::size_t i = 0; i < points.size(); ++i) {
       Raw r;
       r.where = "/points/" + std::to_string(i);
@@ -445,16 +473,44 @@ struct Child {
   std::chrono::steady_clock::time_point start;
 };
 
+// A point's cv.json as the leaderboard reads it: mean and std finite and >= 0, k >= 2. Throws
+// InputError naming the file and the key (a hand-edited or foreign cv.json is user data).
+struct CvSummary {
+  double mean = 0, std = 0;
+  int folds = 0;
+};
+
+CvSummary read_cv(const std::string& path) {
+  const nlohmann::json cv = read_json_file(path);
+  ConfigNode node(&cv, path, "", nullptr);
+  auto require = [&](const char* key) {
+    if (!node.has(key)) node.fail(key, "missing (not the cv.json of posemend train)");
+  };
+  CvSummary s;
+  for (const char* key : {"mean_val_mae", "std_val_mae", "k"}) require(key);
+  s.mean = node.number("mean_val_mae", 0, "", 0, 1e300);
+  s.std = node.number("std_val_mae", 0, "", 0, 1e300);
+  s.folds = static_cast<int>(node.integer("k", 0, "", 2, 1000));
+  return s;
+}
+
+// The thread count a resolved train config names (0: every core, or not said).
+int threads_of(const nlohmann::json& config) {
+  if (!config.is_object() || !config.contains("threads")) return 0;
+  const nlohmann::json& t = config.at("threads");
+  return t.is_number_integer() && t.get<long>() >= 0 && t.get<long>() <= 1024 ? static_cast<int>(t.get<long>()) : 0;
+}
+
 // Reads the results of a finished point into r (r.finished stays false when they are not there).
 void read_results(SweepResult& r, const SweepConfig& c) {
   try {
-    const nlohmann::json cv = read_json_file(r.dir + "/cv.json");
+    const CvSummary cv = read_cv(r.dir + "/cv.json");
     const ModelFile m = load_model(r.dir + "/model.h5");
-    r.val_mae_mean = cv.at("mean_val_mae").get<double>();
-    r.val_mae_std = cv.at("std_val_mae").get<double>();
-    r.folds = cv.at("k").get<int>();
+    r.val_mae_mean = cv.mean;
+    r.val_mae_std = cv.std;
+    r.folds = cv.folds;
     r.params = static_cast<long>(m.model.parameter_count());
-    r.threads = m.training.contains("config") ? m.training["config"].value("threads", 0) : 0;
+    r.threads = m.training.contains("config") ? threads_of(m.training.at("config")) : 0;
     r.train_seconds = metrics_seconds(r.dir + "/metrics.csv");
     r.infer_us = 1e6 * median_single_pose_seconds(m.model, c.inference_calls);
     r.finished = true;
@@ -499,8 +555,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
       bool same = false;
       try {
         const ModelFile m = load_model(r.dir + "/model.h5");
-        same = m.training.contains("config") && without_threads(m.training["config"]) == want && m.training.contains("data_hash") &&
-               m.training["data_hash"].is_string() && m.training["data_hash"].get_ref<const std::string&>() == data_hash;
+        same = m.training.contains("config") && without_threads(m.training.at("config")) == want && m.training.contains("data_hash") &&
+               m.training.at("data_hash").is_string() && m.training.at("data_hash").get_ref<const std::string&>() == data_hash;
       } catch (const std::exception&) {
       }
       if (same) {
@@ -515,7 +571,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
         const nlohmann::json had = read_json_file(r.dir + "/config.json");
         if (without_threads(had) == want) {
           action[i] = 1;
-          resume_threads[i] = had.value("threads", 0);
+          resume_threads[i] = threads_of(had);
         }
       } catch (const std::exception&) {
       }
@@ -548,8 +604,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   auto finish_line = [&](std::size_t i, double seconds) {
     std::string mae;
     try {
-      const nlohmann::json cv = read_json_file(results[i].dir + "/cv.json");
-      mae = strprintf(", validation MAE %.5f +- %.5f", cv.at("mean_val_mae").get<double>(), cv.at("std_val_mae").get<double>());
+      const CvSummary cv = read_cv(results[i].dir + "/cv.json");
+      mae = strprintf(", validation MAE %.5f +- %.5f", cv.mean, cv.std);
     } catch (const std::exception&) {
     }
     say(tag(i) + strprintf(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));

@@ -14,7 +14,8 @@
 //   inference_calls  forward passes timed per point for the single-pose inference time
 //   grid             {"/json/pointer": [values...], ...}: the cartesian product of the arrays
 //   points           [{"/json/pointer": value, ...}, ...]: explicit points
-// Exactly one of grid and points. A pointer must name a key (or a section) of the train config;
+// Exactly one of grid and points, of at most kMaxSweepPoints points (a grid's product is checked
+// before anything is expanded). A pointer must name a key (or a section) of the train config;
 // every point's config is resolved with TrainConfig::from_json, so a bad value is reported at
 // the grid value or point that holds it: `sweep.json: error: /grid/~1model~1width/1:
 // /model/width: expected an integer in [1, 65536], got -3` (pointers as keys are escaped per
@@ -42,6 +43,10 @@
 #include "train/trainer.h"
 
 namespace posemend {
+
+// The most points a sweep may have: 10,000 trainings are weeks of this machine; a larger grid
+// is a mistake (a product that grew by one more key), refused before planning.
+inline constexpr std::size_t kMaxSweepPoints = 10000;
 
 struct SweepPoint {
   std::string name;                 // stable, filesystem-safe, unique in the sweep
