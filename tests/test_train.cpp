@@ -269,3 +269,20 @@ TEST(TrainCommand, ADuplicateKeyInTheConfigIsALocatedError) {
   EXPECT_FALSE(fs::exists(dir + "/run"));
   fs::remove_all(dir);
 }
+
+// The prepare config's reader refuses duplicate keys too (the train and sweep readers are tested
+// above and in test_sweep); and a train config that is not an object is the config's error even
+// with --threads, which used to edit it as an object (an unlocated nlohmann type_error).
+TEST(ConfigReaders, PrepareRefusesADuplicateKeyAndTrainANonObjectConfig) {
+  const std::string dir = test::temp_dir("config-readers");
+  std::ofstream(dir + "/prep.json") << "{\"fps\": 30,\n  \"noise\": {\"seed\": 1, \"seed\": 2}}";
+  std::string out;
+  const std::string bin = test::posemend_binary();
+  EXPECT_EQ(test::run_command(bin + " prepare --cmu " + dir + " --out " + dir + "/p.h5 --config " + dir + "/prep.json", &out), 1);
+  EXPECT_NE(out.find(dir + "/prep.json:2:24: error: duplicate key \"seed\" in one object"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/p.h5"));
+  std::ofstream(dir + "/array.json") << "[1, 2]";
+  EXPECT_EQ(test::run_command(bin + " train --config " + dir + "/array.json --threads 2 --data x.h5 --out " + dir + "/run", &out), 1);
+  EXPECT_NE(out.find(dir + "/array.json: error: /: expected an object (a train config), got [1,2]"), std::string::npos) << out;
+  fs::remove_all(dir);
+}
