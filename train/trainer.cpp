@@ -602,6 +602,45 @@ TrainingRows training_rows(const TrainConfig& c, const TrainingData& d) {
   return t;
 }
 
+CheckpointExpect checkpoint_expect(const TrainConfig& c, const std::string& config_dump, const std::vector<int>& fold_of) {
+  CheckpointExpect x;
+  x.config_dump = config_dump;
+  x.folds = c.folds;
+  x.epochs = c.epochs;
+  x.batch_size = c.batch_size;
+  x.patience = c.patience;
+  x.retrain = c.final_model == "retrain";
+  x.adam = c.optimizer != "sgd";
+  x.parameter_count = nn::build_model(c.model).parameter_count();
+  x.train_rows = static_cast<long>(fold_of.size());
+  x.val_rows.assign(static_cast<std::size_t>(c.folds), 0);
+  for (int k : fold_of) ++x.val_rows[static_cast<std::size_t>(k)];
+  return x;
+}
+
+// The finished run's files: model.h5 with its metadata (the pipeline the features were made with,
+// and how the model was trained), metrics.csv and cv.json.
+void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::string& data_path, const std::string& out_dir,
+                       const std::vector<std::pair<std::string, std::vector<EpochMetrics>>>& all_metrics, ModelFile& mf,
+                       TrainSummary& summary) {
+  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
+                 {"alignment", d.alignment}, {"scale", d.scale_mode}, {"fps", d.fps}};
+  std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash}, {"git_revision", POSEMEND_GIT_REVISION},
+                 {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std}, {"final", c.final_model}};
+  summary.model_path = out_dir + "/model.h5";
+  save_model(summary.model_path, mf);
+  write_metrics_csv(out_dir + "/metrics.csv", all_metrics);
+  nlohmann::json cv = {{"folds", nlohmann::json::array()}, {"mean_val_mae", summary.cv_mean}, {"std_val_mae", summary.cv_std},
+                       {"group", c.group}, {"k", c.folds}, {"final", c.final_model}, {"final_epochs", summary.final_epochs}};
+  for (const auto& r : summary.folds)
+    cv["folds"].push_back({{"fold", r.fold + 1}, {"train_rows", r.train_rows}, {"val_rows", r.val_rows}, {"best_epoch", r.best_epoch},
+                           {"best_val_mae", r.best_val_mae}, {"seconds", r.seconds}});
+  write_file_atomically(out_dir + "/cv.json", cv.dump(2) + "\n");
+}
+
 }  // namespace
 
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
@@ -633,20 +672,8 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   RunState state;
   state.stage = "fold";
   if (resume) {
-    CheckpointExpect x;
-    x.config_dump = config_dump;
-    x.folds = c.folds;
-    x.epochs = c.epochs;
-    x.batch_size = c.batch_size;
-    x.patience = c.patience;
-    x.retrain = c.final_model == "retrain";
-    x.adam = c.optimizer != "sgd";
-    x.parameter_count = nn::build_model(c.model).parameter_count();
-    x.train_rows = static_cast<long>(train_rows.size());
-    x.val_rows.assign(static_cast<std::size_t>(c.folds), 0);
-    for (int k : fold_of) ++x.val_rows[static_cast<std::size_t>(k)];
-    state = load_checkpoint(checkpoint, x);
-    if (!x.retrain && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
+    state = load_checkpoint(checkpoint, checkpoint_expect(c, config_dump, fold_of));
+    if (c.final_model != "retrain" && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
       throw InputError({out_dir + "/best_fold.h5", 0, 0}, "missing: the best fold's model so far, which --resume of a best-fold run needs");
   }
   std::filesystem::create_directories(out_dir);
@@ -745,23 +772,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     mf.metrics = best.metrics;
     std::filesystem::remove(out_dir + "/best_fold.h5");
   }
-  // Metadata: the pipeline the features were made with, and how the model was trained.
-  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
-                 {"alignment", d.alignment}, {"scale", d.scale_mode}, {"fps", d.fps}};
-  std::time_t now = std::time(nullptr);
-  char when[32];
-  std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash}, {"git_revision", POSEMEND_GIT_REVISION},
-                 {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std}, {"final", c.final_model}};
-  summary.model_path = out_dir + "/model.h5";
-  save_model(summary.model_path, mf);
-  write_metrics_csv(out_dir + "/metrics.csv", all_metrics);
-  nlohmann::json cv = {{"folds", nlohmann::json::array()}, {"mean_val_mae", summary.cv_mean}, {"std_val_mae", summary.cv_std},
-                       {"group", c.group}, {"k", c.folds}, {"final", c.final_model}, {"final_epochs", summary.final_epochs}};
-  for (const auto& r : summary.folds)
-    cv["folds"].push_back({{"fold", r.fold + 1}, {"train_rows", r.train_rows}, {"val_rows", r.val_rows}, {"best_epoch", r.best_epoch},
-                           {"best_val_mae", r.best_val_mae}, {"seconds", r.seconds}});
-  write_file_atomically(out_dir + "/cv.json", cv.dump(2) + "\n");
+  write_run_outputs(c, d, data_path, out_dir, all_metrics, mf, summary);
   std::filesystem::remove(checkpoint);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   log.line(strprintf("wrote %s (%ld parameters) in %s", summary.model_path.c_str(), static_cast<long>(mf.model.parameter_count()),
