@@ -2,9 +2,12 @@
 // per line on stdin to one frame per line on stdout, with per-frame latency percentiles at EOF.
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -40,7 +43,9 @@ constexpr const char* kHelp =
     "        or positions only {\"joints\": [[x,y,z,confidence], ... 17]}\n"
     "Output lines always carry rotations, and confidence 1 (every joint is the model's estimate).\n"
     "Blank lines and lines starting with '#' are skipped. A malformed line gets one error on stderr\n"
-    "(stdin:LINE:COL: error: ...) and no output line; the stream goes on. At end of input, stderr gets\n"
+    "(stdin:LINE:COL: error: ...) and no output line; the stream goes on. A frame is refused unless every\n"
+    "number is finite, every joint lies within 1000 m of the origin and every non-zero quaternion has a\n"
+    "norm within 0.1 of 1. At end of input, stderr gets\n"
     "the per-frame latency (encode + network + filter + decode) percentiles p50, p99 and max in\n"
     "microseconds. Exit status 0, or 1 when some line was rejected.\n"
     "\n"
@@ -115,6 +120,12 @@ int run_stream(int argc, char** argv) {
   one.resize(1);
   StreamFrame out;
   out.confidence.fill(1.0f);
+  // One error line per refused line, counted for the exit status.
+  auto report = [&rejected](const SourceLocation& where, const std::string& what) {
+    std::fprintf(stderr, "%s\n", format_error(where, what).c_str());
+    std::fflush(stderr);
+    ++rejected;
+  };
   while (std::getline(std::cin, line)) {
     ++line_number;
     const std::size_t first = line.find_first_not_of(" \t\r");
@@ -125,9 +136,7 @@ int run_stream(int argc, char** argv) {
       const SourceLocation where{"stdin", static_cast<int>(line_number), 0};
       in = json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
     } catch (const InputError& e) {
-      std::fprintf(stderr, "%s\n", e.what());
-      std::fflush(stderr);
-      ++rejected;
+      report(e.where(), e.message());
       continue;
     }
     if (unity)
@@ -142,8 +151,26 @@ int run_stream(int argc, char** argv) {
       std::copy(one.rotation.begin(), one.rotation.end(), in.rotation.begin());
     }
     const auto t0 = Clock::now();
-    stream.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out.position_m.data(), out.rotation.data());
+    StreamPushResult pushed = StreamPushResult::kOk;
+    try {
+      pushed = stream.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out.position_m.data(),
+                           out.rotation.data());
+    } catch (const std::invalid_argument& e) {  // the parsers refuse these first; kept as a safety net
+      report(SourceLocation{"stdin", static_cast<int>(line_number), 0}, e.what());
+      continue;
+    }
     const auto t1 = Clock::now();
+    if (pushed == StreamPushResult::kDropped) {
+      report(SourceLocation{"stdin", static_cast<int>(line_number), 0},
+             "the frame encodes to non-finite features (a skeleton too small for the running bone-length scale, "
+             "or a model that overflows); no output for it, the stream's state is kept");
+      continue;
+    }
+    if (pushed == StreamPushResult::kFilterReset) {
+      std::fprintf(stderr, "stdin:%ld: warning: the filter's state overflowed on this frame; the filter was restarted\n",
+                   line_number);
+      std::fflush(stderr);
+    }
     if (unity)
       for (int j = 0; j < kJointCount; ++j) {
         out.position_m[static_cast<std::size_t>(j)] = mirror_x(out.position_m[static_cast<std::size_t>(j)]);
@@ -151,8 +178,10 @@ int run_stream(int argc, char** argv) {
       }
     text = json ? format_stream_json_line(out) : format_stream_csv_line(out);
     text.push_back('\n');
-    std::fwrite(text.data(), 1, text.size(), stdout);
-    std::fflush(stdout);
+    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
+      std::fprintf(stderr, "posemend stream: cannot write to standard output: %s\n", std::strerror(errno));
+      return 1;
+    }
     const auto t2 = Clock::now();
     latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     io_us.push_back(std::chrono::duration<double, std::micro>((t0 - t_parse) + (t2 - t1)).count());

@@ -21,7 +21,7 @@ constexpr const char* kHelp =
     "with its std, parameters, training time and single-pose inference time) and\n"
     "OUT/mae_vs_params.svg are written. A rerun skips the finished points of the same config and\n"
     "data and resumes the unfinished ones. A failed point is reported and the sweep goes on (exit\n"
-    "status 1 at the end); Ctrl-C checkpoints the running points (exit status 130).\n"
+    "status 1 at the end); Ctrl-C or SIGTERM checkpoints the running points (exit status 130).\n"
     "\n"
     "options:\n"
     "  --config FILE     sweep config (unknown keys are errors; see --print-config)\n"
@@ -71,8 +71,10 @@ int run_sweep(int argc, char** argv) {
   SweepOptions options;
   options.progress = !a.has("--quiet");
   std::signal(SIGINT, on_sigint);
+  std::signal(SIGTERM, on_sigint);  // a service manager's stop: saved like Ctrl-C, same exit status
   const SweepSummary s = run_sweep(config, options);
   std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;
   if (s.failed > 0) {
     std::fprintf(stderr, "posemend sweep: %d of %zu points failed (see above and %s/leaderboard.md)\n", s.failed, s.results.size(), config.out.c_str());

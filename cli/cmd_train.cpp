@@ -18,7 +18,7 @@ constexpr const char* kHelp =
     "Trains the denoiser on the prepared file (posemend prepare) with k-fold cross-validation over\n"
     "the training split, then writes the final model. Output folder: model.h5, metrics.csv, cv.json,\n"
     "config.json (resolved), train.log; checkpoint.h5 while running (every epoch, atomically).\n"
-    "Ctrl-C saves a checkpoint and exits; --resume continues. A loss that turns NaN or explodes\n"
+    "Ctrl-C (or SIGTERM) saves a checkpoint and exits; --resume continues. A loss that turns NaN or explodes\n"
     "stops the run with a message and keeps the last good checkpoint.\n"
     "\n"
     "options:\n"
@@ -68,8 +68,10 @@ int run_train(int argc, char** argv) {
   }
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
   std::signal(SIGINT, on_sigint);
+  std::signal(SIGTERM, on_sigint);  // a service manager's stop: saved like Ctrl-C, same exit status
   const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"));
   std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;
   std::printf("validation MAE  %.5f +- %.5f (%zu folds)\nmodel           %s\n", s.cv_mean, s.cv_std, s.folds.size(), s.model_path.c_str());
   return 0;

@@ -1,6 +1,10 @@
 #include "infer/denoiser.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
+
+#include "infer/pose_json.h"
 
 #include "mocap/error.h"
 
@@ -62,6 +66,41 @@ PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& fil
   return result;
 }
 
+namespace {
+
+bool all_finite(std::span<const float> v) {
+  // Summing would overflow on large finite values; test each.
+  return std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); });
+}
+
+bool frame_finite(const Vec3* position_m, const Quat* rotation) {
+  for (int j = 0; j < kJointCount; ++j) {
+    // As float too: the stream's text output and the C API carry floats.
+    for (int c = 0; c < 3; ++c)
+      if (!std::isfinite(static_cast<float>(position_m[j][c]))) return false;
+    for (int c = 0; c < 4; ++c)
+      if (!std::isfinite(static_cast<float>(rotation[j].coeffs()[c]))) return false;
+  }
+  return true;
+}
+
+// The plausibility check of StreamDenoiser::push (its contract), for frames that do not come
+// through the stream's text parsers (the C API, callers of the class).
+void check_stream_frame(const Vec3* position_m, const Quat* rotation, const float* confidence) {
+  for (int j = 0; j < kJointCount; ++j) {
+    const std::string joint = "joint " + std::to_string(j) + " (" + std::string(kJointNames[static_cast<std::size_t>(j)]) + ")";
+    if (!(position_m[j].norm() <= kStreamMaxDistanceM))  // also catches NaN and inf
+      throw std::invalid_argument("frame refused: " + joint + " position is not finite or farther than " +
+                                  std::to_string(static_cast<int>(kStreamMaxDistanceM)) + " m from the origin");
+    if (!rotation[j].coeffs().allFinite() || rotation[j].norm() > 1e3)
+      throw std::invalid_argument("frame refused: " + joint + " rotation is not a finite quaternion of moderate norm");
+    if (!(confidence[j] >= 0.0f && confidence[j] <= 1.0f))
+      throw std::invalid_argument("frame refused: " + joint + " confidence is not in [0, 1]");
+  }
+}
+
+}  // namespace
+
 StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps)
     : denoiser_(denoiser),
       filter_(filter),
@@ -69,34 +108,77 @@ StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& f
       sg_(filter.sg_window, filter.sg_order),
       one_euro_(kJointCount, stream_fps > 0 ? stream_fps : denoiser.fps(), filter.one_euro),
       in_(kFeatureCount),
-      out_(kFeatureCount) {}
+      out_(kFeatureCount),
+      filtered_(kFeatureCount) {}
 
 void StreamDenoiser::reset() {
   encoder_.reset();
   sg_.reset();
   one_euro_.reset();
+  have_last_ = false;
 }
 
-void StreamDenoiser::push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m,
-                          Quat* out_rotation) {
+bool StreamDenoiser::filter_features() {
+  if (filter_.kind != FilterSettings::Kind::kSg && filter_.kind != FilterSettings::Kind::kSgCausal) return true;
+  sg_.push(out_, filtered_);
+  bool clean = all_finite(filtered_);
+  if (!clean) {
+    // The window's weighted sum overflowed float: start the filter afresh from this frame, whose
+    // first output is the frame itself.
+    sg_.reset();
+    sg_.push(out_, filtered_);
+  }
+  std::copy(filtered_.begin(), filtered_.end(), out_.begin());
+  return clean;
+}
+
+bool StreamDenoiser::filter_positions(Vec3* position_m) {
+  if (filter_.kind != FilterSettings::Kind::kOneEuro) return true;
+  std::array<double, kJointCount * 3> xyz{}, filtered{};
+  std::array<std::uint8_t, kJointCount> valid{}, out_valid{};
+  for (int j = 0; j < kJointCount; ++j) {
+    for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(j * 3 + c)] = position_m[j][c];
+    valid[static_cast<std::size_t>(j)] = 1;
+  }
+  const long resets_before = one_euro_.non_finite_resets();
+  one_euro_.push(xyz, valid, filtered, out_valid);
+  for (int j = 0; j < kJointCount; ++j)
+    position_m[j] = Vec3(filtered[static_cast<std::size_t>(j * 3)], filtered[static_cast<std::size_t>(j * 3 + 1)],
+                         filtered[static_cast<std::size_t>(j * 3 + 2)]);
+  return one_euro_.non_finite_resets() == resets_before;
+}
+
+StreamPushResult StreamDenoiser::push(const Vec3* position_m, const Quat* rotation, const float* confidence,
+                                      Vec3* out_position_m, Quat* out_rotation) {
+  check_stream_frame(position_m, rotation, confidence);
+  auto drop = [&] {
+    std::copy(have_last_ ? last_position_m_.data() : position_m, (have_last_ ? last_position_m_.data() : position_m) + kJointCount,
+              out_position_m);
+    std::copy(have_last_ ? last_rotation_.data() : rotation, (have_last_ ? last_rotation_.data() : rotation) + kJointCount,
+              out_rotation);
+    return StreamPushResult::kDropped;
+  };
   FrameTransform t;
   encoder_.push(position_m, rotation, confidence, in_.data(), &t);
+  if (!all_finite(in_)) return drop();
   if (const HalfModel* h = denoiser_.half()) h->run(in_, out_, half_scratch_);
   else denoiser_.run_features(in_, out_, ws_);
-  if (filter_.kind == FilterSettings::Kind::kSg || filter_.kind == FilterSettings::Kind::kSgCausal) sg_.push(out_, out_);
+  if (!all_finite(out_)) return drop();
+  // Only finite features reach the filter, so its window stays finite; what can still go wrong
+  // is an overflow of its weighted sum, which filter_features() catches.
+  bool clean = filter_features();
   decode_frame(out_.data(), t, out_position_m, out_rotation);
-  if (filter_.kind == FilterSettings::Kind::kOneEuro) {
-    std::array<double, kJointCount * 3> xyz{}, filtered{};
-    std::array<std::uint8_t, kJointCount> valid{}, out_valid{};
-    for (int j = 0; j < kJointCount; ++j) {
-      for (int c = 0; c < 3; ++c) xyz[static_cast<std::size_t>(j * 3 + c)] = out_position_m[j][c];
-      valid[static_cast<std::size_t>(j)] = 1;
-    }
-    one_euro_.push(xyz, valid, filtered, out_valid);
-    for (int j = 0; j < kJointCount; ++j)
-      out_position_m[j] = Vec3(filtered[static_cast<std::size_t>(j * 3)], filtered[static_cast<std::size_t>(j * 3 + 1)],
-                               filtered[static_cast<std::size_t>(j * 3 + 2)]);
+  if (!frame_finite(out_position_m, out_rotation)) {
+    // Finite features that decode to no float (only a broken model gets here): the frame is not
+    // answered, and the filter forgets it.
+    sg_.reset();
+    return drop();
   }
+  clean = filter_positions(out_position_m) && clean;
+  std::copy(out_position_m, out_position_m + kJointCount, last_position_m_.begin());
+  std::copy(out_rotation, out_rotation + kJointCount, last_rotation_.begin());
+  have_last_ = true;
+  return clean ? StreamPushResult::kOk : StreamPushResult::kFilterReset;
 }
 
 }  // namespace posemend

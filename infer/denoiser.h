@@ -3,6 +3,7 @@
 // mocap/filters.h). Offline for whole sequences, and a strictly causal streaming form.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <span>
 #include <string>
@@ -65,19 +66,36 @@ class Denoiser {
   std::optional<HalfModel> half_;
 };
 
+// What StreamDenoiser::push did with a frame.
+//  - kOk: denoised.
+//  - kFilterReset: denoised, but the filter step would have given a non-finite value (an
+//    overflow in its state), so the filter was reset and restarted from this frame.
+//  - kDropped: the frame encodes to, or the network returns, non-finite values (e.g. a skeleton
+//    so small that the running-median scale makes its features overflow float): nothing of it
+//    reached the filter, and the output is the last answered frame again (on a first frame, the
+//    input, with rotations as given). The caller should report the frame as not answered.
+enum class StreamPushResult { kOk, kFilterReset, kDropped };
+
 // Frame-by-frame denoising for live use: the scale is the running median of the frames seen so
 // far (StreamEncoder), the filter is causal (sg is treated as sg-causal), nothing looks ahead.
 // `stream_fps` is the rate the frames arrive at, which the One Euro filter's cutoffs (in Hz)
 // depend on; 0 = the model's frame rate (what the offline denoise uses for a source at that rate).
+// Invariant: no state (scale median, filter) ever holds a non-finite value, whatever is pushed.
 class StreamDenoiser {
  public:
   StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps = 0);
   // One frame of 17 joints in (positions in metres, rotations, confidences; native convention),
-  // the denoised frame out.
-  void push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m, Quat* out_rotation);
+  // the denoised frame out. Throws std::invalid_argument, with the state unchanged and nothing
+  // written, unless every value is finite, every position lies within kStreamMaxDistanceM
+  // (infer/pose_json.h) of the origin and every confidence is in [0, 1].
+  StreamPushResult push(const Vec3* position_m, const Quat* rotation, const float* confidence, Vec3* out_position_m,
+                        Quat* out_rotation);
   void reset();
 
  private:
+  bool filter_features();  // sg on out_; false if it had to be reset
+  bool filter_positions(Vec3* position_m);  // One Euro; false if it reset a joint
+
   const Denoiser& denoiser_;
   FilterSettings filter_;
   StreamEncoder encoder_;
@@ -85,7 +103,10 @@ class StreamDenoiser {
   OneEuroFilter one_euro_;
   nn::Workspace ws_;
   HalfModel::Scratch half_scratch_;
-  std::vector<float> in_, out_;
+  std::vector<float> in_, out_, filtered_;
+  std::array<Vec3, kJointCount> last_position_m_;  // the last answered frame, for kDropped
+  std::array<Quat, kJointCount> last_rotation_;
+  bool have_last_ = false;
 };
 
 }  // namespace posemend

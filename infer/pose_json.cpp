@@ -41,16 +41,29 @@ std::string value_name(int field) {
   return "joint '" + std::string(kJointNames[idx(field / kValuesPerJoint)]) + "' " + kComponent[idx(field % kValuesPerJoint)];
 }
 
+std::string number_text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
 // Checks the values of one joint and stores them. `values` is [x y z qx qy qz qw c] or, when
-// !with_rotation, [x y z c]. Returns false when the quaternion is exactly zero.
-bool store_joint(StreamFrame& out, int j, const double* values, bool with_rotation, const SourceLocation& where) {
-  const double c = values[with_rotation ? 7 : 3];
-  if (c < 0 || c > 1) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%g", c);
-    throw InputError(where, "joint '" + std::string(kJointNames[idx(j)]) + "' confidence " + buf + " is outside [0, 1]");
-  }
-  out.position_m[idx(j)] = Vec3(values[0], values[1], values[2]);
+// !with_rotation, [x y z c], all finite. `column` gives the column of value k (0 = unknown), so
+// that an error points at the joint's first offending value. Returns false when the quaternion
+// is exactly zero.
+bool store_joint(StreamFrame& out, int j, const double* values, bool with_rotation, const SourceLocation& where,
+                 const int* column = nullptr) {
+  const std::string joint = "joint '" + std::string(kJointNames[idx(j)]) + "'";
+  auto at = [&](int k) { return SourceLocation{where.file, where.line, column != nullptr ? column[k] : where.column}; };
+  const int c_index = with_rotation ? 7 : 3;
+  const double c = values[c_index];
+  if (c < 0 || c > 1) throw InputError(at(c_index), joint + " confidence " + number_text(c) + " is outside [0, 1]");
+  const Vec3 p(values[0], values[1], values[2]);
+  if (!(p.norm() <= kStreamMaxDistanceM))
+    throw InputError(at(0), joint + " position (" + number_text(p.x()) + ", " + number_text(p.y()) + ", " +
+                                number_text(p.z()) + ") is " + number_text(p.norm()) + " m from the origin; a frame's "
+                                "joints must lie within " + number_text(kStreamMaxDistanceM) + " m (metres expected)");
+  out.position_m[idx(j)] = p;
   out.confidence[idx(j)] = static_cast<float>(c);
   if (!with_rotation) {
     out.rotation[idx(j)] = Quat::Identity();
@@ -62,6 +75,9 @@ bool store_joint(StreamFrame& out, int j, const double* values, bool with_rotati
     out.rotation[idx(j)] = Quat::Identity();
     return false;
   }
+  if (!(std::abs(n - 1.0) <= kStreamQuatNormTolerance))
+    throw InputError(at(3), joint + " quaternion has the norm " + number_text(n) + "; expected a unit quaternion (norm 1 +- " +
+                                number_text(kStreamQuatNormTolerance) + "), or (0, 0, 0, 0) for none");
   out.rotation[idx(j)] = Quat(q.coeffs() / n);
   return true;
 }
@@ -128,6 +144,7 @@ nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input
 StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& where) {
   StreamFrame out;
   std::array<double, kCsvValues> v{};
+  std::array<int, kCsvValues> column{};
   std::size_t pos = 0;
   int field = 0;
   while (true) {
@@ -143,6 +160,7 @@ StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& w
     if (tok.empty()) throw InputError(at, value_name(field) + ": empty value, expected a number");
     if (!parse_finite_double(tok, v[idx(field)]))
       throw InputError(at, value_name(field) + ": '" + std::string(tok) + "' is not a finite number");
+    column[idx(field)] = at.column;
     ++field;
     if (comma >= line.size()) break;
     pos = comma + 1;
@@ -153,7 +171,8 @@ StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& w
                                                       "confidence]), got " + std::to_string(field));
   std::array<bool, kJointCount> has_q{};
   for (int j = 0; j < kJointCount; ++j)
-    has_q[idx(j)] = store_joint(out, j, &v[idx(j * kValuesPerJoint)], true, {where.file, where.line, 0});
+    has_q[idx(j)] = store_joint(out, j, &v[idx(j * kValuesPerJoint)], true, {where.file, where.line, 0},
+                                &column[idx(j * kValuesPerJoint)]);
   settle_rotations(out, has_q, {where.file, where.line, 0});
   return out;
 }

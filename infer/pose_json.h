@@ -22,6 +22,10 @@
 //         {"joints": [[x, y, z, confidence] x 17]} (every joint the same length). No other keys.
 // Confidence is in [0, 1], 0 = occluded. Non-zero quaternions are normalised; a zero quaternion
 // is accepted only on an occluded joint or on every joint (positions-only).
+// Plausibility (checked on every joint, occluded or not; a frame that fails is refused with a
+// located error and never reaches the denoiser): every number finite, every position within
+// kStreamMaxDistanceM of the origin, every non-zero quaternion's norm within
+// kStreamQuatNormTolerance of 1.
 #pragma once
 
 #include <array>
@@ -42,6 +46,15 @@ namespace posemend {
 // sequences are expected in `convention` already (the caller converts; it is only recorded).
 nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input, const PoseSequence* ground_truth,
                            const PoseSequence* occlusion_source, Convention convention);
+
+// The stream's plausibility limits. A depth sensor sees a few metres; 1 km from the sensor's
+// origin is no body, and keeps every value the pipeline derives from a frame (bone lengths,
+// features, filter states) far from overflow. (The file readers get their limits from
+// mocap/limits.h; the stream keeps its own here until the two are unified.)
+inline constexpr double kStreamMaxDistanceM = 1e3;
+// A rotation sent as a quaternion whose norm is off by more than this is not a rotation (1e-3
+// rounding of each component moves the norm by 2e-3 at most).
+inline constexpr double kStreamQuatNormTolerance = 0.1;
 
 // One stream frame.
 struct StreamFrame {

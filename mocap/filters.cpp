@@ -27,6 +27,11 @@ void check_frame(int joints, std::span<const double> xyz, std::span<const std::u
                  "filter push: frames hold joints x 3 points and joints validity flags");
 }
 
+// The joint's mask, and its point finite (see the header: non-finite points are invalid).
+bool usable(std::span<const double> xyz, std::span<const std::uint8_t> valid, std::size_t j) {
+  return valid[j] != 0 && std::isfinite(xyz[3 * j]) && std::isfinite(xyz[3 * j + 1]) && std::isfinite(xyz[3 * j + 2]);
+}
+
 Vec3 load(std::span<const double> xyz, std::size_t j) { return {xyz[3 * j], xyz[3 * j + 1], xyz[3 * j + 2]}; }
 
 void store(std::span<double> xyz, std::size_t j, const Vec3& p) {
@@ -121,7 +126,7 @@ void HoldLastFilter::push(std::span<const double> xyz, std::span<const std::uint
                           std::span<double> out_xyz, std::span<std::uint8_t> out_valid) {
   check_frame(joints_, xyz, valid, out_xyz, out_valid);
   for (std::size_t j = 0; j < uz(joints_); ++j) {
-    if (valid[j] != 0) {
+    if (usable(xyz, valid, j)) {
       for (std::size_t c = 0; c < 3; ++c) last_[3 * j + c] = out_xyz[3 * j + c] = xyz[3 * j + c];
       have_[j] = 1;
       out_valid[j] = 1;
@@ -150,7 +155,7 @@ PointSequence interpolate_gaps(const PointSequence& in) {
   for (int j = 0; j < in.joints; ++j) {
     int prev = -1;  // last valid frame seen
     for (int f = 0; f <= in.frames; ++f) {
-      const bool is_valid = f < in.frames && in.valid[in.at(f, j)] != 0;
+      const bool is_valid = f < in.frames && usable(in.frame_xyz(f), in.frame_valid(f), uz(j));
       if (f < in.frames && !is_valid) continue;
       // [prev + 1, f - 1] is a gap (maybe empty); f == frames marks the end of the sequence.
       const bool have_next = f < in.frames;
@@ -189,8 +194,9 @@ void GapInterpolator::reset() {
 bool GapInterpolator::push(std::span<const double> xyz, std::span<const std::uint8_t> valid,
                            std::span<double> out_xyz, std::span<std::uint8_t> out_valid) {
   check_frame(joints_, xyz, valid, out_xyz, out_valid);
-  pending_.push_back(Pending{std::vector<double>(xyz.begin(), xyz.end()),
-                             std::vector<std::uint8_t>(valid.begin(), valid.end())});
+  Pending frame{std::vector<double>(xyz.begin(), xyz.end()), std::vector<std::uint8_t>(valid.begin(), valid.end())};
+  for (std::size_t j = 0; j < uz(joints_); ++j) frame.valid[j] = usable(xyz, valid, j) ? 1 : 0;
+  pending_.push_back(std::move(frame));
   if (pending_.size() <= uz(max_gap_)) return false;
   emit(out_xyz, out_valid);
   return true;
@@ -294,27 +300,40 @@ void OneEuroFilter::push(std::span<const double> xyz, std::span<const std::uint8
                          std::span<double> out_xyz, std::span<std::uint8_t> out_valid) {
   check_frame(joints_, xyz, valid, out_xyz, out_valid);
   for (std::size_t j = 0; j < uz(joints_); ++j) {
-    if (valid[j] == 0) {
+    if (!usable(xyz, valid, j)) {
       have_[j] = 0;  // reset: the next valid sample starts afresh
       for (std::size_t c = 0; c < 3; ++c) out_xyz[3 * j + c] = xyz[3 * j + c];
       out_valid[j] = 0;
       continue;
     }
     out_valid[j] = 1;
-    for (std::size_t c = 0; c < 3; ++c) {
-      const std::size_t i = 3 * j + c;
-      const double x = xyz[i];
-      if (have_[j] == 0) {
-        x_hat_[i] = x;
-        dx_hat_[i] = 0.0;
-      } else {
+    if (have_[j] != 0) {
+      // The step into temporaries first: a joint's three coordinates are committed together, or
+      // the joint restarts from this sample.
+      double x_hat[3], dx_hat[3];
+      bool finite = true;
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t i = 3 * j + c;
+        const double x = xyz[i];
         const double dx = (x - x_hat_[i]) * rate_hz_;
-        dx_hat_[i] = alpha_d_ * dx + (1.0 - alpha_d_) * dx_hat_[i];
-        const double cutoff = params_.min_cutoff_hz + params_.beta * std::abs(dx_hat_[i]);
+        dx_hat[c] = alpha_d_ * dx + (1.0 - alpha_d_) * dx_hat_[i];
+        const double cutoff = params_.min_cutoff_hz + params_.beta * std::abs(dx_hat[c]);
         const double a = one_euro_alpha(cutoff, rate_hz_);
-        x_hat_[i] = a * x + (1.0 - a) * x_hat_[i];
+        x_hat[c] = a * x + (1.0 - a) * x_hat_[i];
+        finite = finite && std::isfinite(dx_hat[c]) && std::isfinite(x_hat[c]);
       }
-      out_xyz[i] = x_hat_[i];
+      if (finite) {
+        for (std::size_t c = 0; c < 3; ++c) {
+          x_hat_[3 * j + c] = out_xyz[3 * j + c] = x_hat[c];
+          dx_hat_[3 * j + c] = dx_hat[c];
+        }
+        continue;
+      }
+      ++non_finite_resets_;
+    }
+    for (std::size_t c = 0; c < 3; ++c) {
+      x_hat_[3 * j + c] = out_xyz[3 * j + c] = xyz[3 * j + c];
+      dx_hat_[3 * j + c] = 0.0;
     }
     have_[j] = 1;
   }
@@ -361,7 +380,7 @@ void KinectHoltFilter::push(std::span<const double> xyz, std::span<const std::ui
     History& h = history_[j];
     const Vec3 raw = load(xyz, j);
     // The SDK treats a joint at exactly (0, 0, 0) as not tracked, as well as the mask.
-    if (valid[j] == 0 || (raw.x() == 0.0 && raw.y() == 0.0 && raw.z() == 0.0)) {
+    if (!usable(xyz, valid, j) || (raw.x() == 0.0 && raw.y() == 0.0 && raw.z() == 0.0)) {
       h.frame_count = 0;
       store(out_xyz, j, raw);
       out_valid[j] = 0;
@@ -388,6 +407,13 @@ void KinectHoltFilter::push(std::span<const double> xyz, std::span<const std::ui
     Vec3 predicted = filtered + params_.prediction * trend;
     const double dev = (predicted - raw).norm();
     if (dev > max_dev) predicted = raw + (max_dev / dev) * (predicted - raw);
+    if (!filtered.allFinite() || !trend.allFinite() || !predicted.allFinite()) {
+      // Finite but huge inputs overflowed the recursion: restart the joint from this sample, as
+      // after a reset, rather than keep a state that never recovers.
+      filtered = predicted = raw;
+      trend = Vec3::Zero();
+      h.frame_count = 1;
+    }
     h.raw = raw;
     h.filtered = filtered;
     h.trend = trend;

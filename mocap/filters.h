@@ -13,6 +13,8 @@
 //  - smoothers (One Euro, Kinect Holt) reset a joint's state on an invalid frame and pass the
 //    invalid frame's input through unchanged with output valid = 0. Chain a gap filler first to
 //    smooth through occlusions.
+// A point with a non-finite coordinate counts as invalid whatever its mask says, so that no
+// filter state ever takes a non-finite value (one bad frame must not poison the frames after it).
 #pragma once
 
 #include <cstdint>
@@ -123,6 +125,8 @@ class GapInterpolator {
 // valid sample after a reset is passed through (xhat = x, dxhat = 0). With beta = 0 it is a
 // first-order low-pass with constant alpha(min_cutoff): its step response after k samples is
 // 1 - (1 - alpha)^k and its lag on a ramp is (1 - alpha) / alpha frames. Causal, latency 0.
+// A step whose state would not be finite (finite but huge inputs overflow the derivative) resets
+// that joint instead: the sample passes through as after a reset, and non_finite_resets() counts it.
 struct OneEuroParams {
   double min_cutoff_hz = 1.0;  // cutoff at zero speed, > 0
   double beta = 0.0;           // speed coefficient, >= 0 (units: 1 / (unit of x))
@@ -140,10 +144,13 @@ class OneEuroFilter {
             std::span<std::uint8_t> out_valid);
   void reset();
   int latency_frames() const { return 0; }
+  // Joint steps restarted because their state would have been non-finite, since construction.
+  long non_finite_resets() const { return non_finite_resets_; }
 
  private:
   int joints_;
   double rate_hz_;
+  long non_finite_resets_ = 0;
   OneEuroParams params_;
   double alpha_d_;
   std::vector<double> x_hat_;        // joints x 3

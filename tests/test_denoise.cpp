@@ -405,7 +405,7 @@ TEST(StreamLines, ErrorsArePinned) {
   EXPECT_EQ(error_of(false, "0.1,,1" + good.substr(good.find(',', 5))), "stdin:9:5: error: joint 'waist' y: empty value, expected a number");
   std::string bad_c = good;
   bad_c.replace(bad_c.size() - 1, 1, "2");
-  EXPECT_EQ(error_of(false, bad_c), "stdin:9: error: joint 'right_ankle' confidence 2 is outside [0, 1]");
+  EXPECT_EQ(error_of(false, bad_c), "stdin:9:" + std::to_string(bad_c.size()) + ": error: joint 'right_ankle' confidence 2 is outside [0, 1]");
   std::string one_zero = good;
   one_zero.replace(one_zero.find("0,0,0,1,1"), 9, "0,0,0,0,1");
   EXPECT_EQ(error_of(false, one_zero),

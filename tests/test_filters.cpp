@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
@@ -311,4 +312,46 @@ TEST(Filters, PointsFromPoseUsesConfidenceAsTheMask) {
   EXPECT_EQ(s.point(1, kHead), Vec3(0.1, 1.7, 2.0));
   EXPECT_EQ(s.valid[s.at(1, kHead)], 0);
   EXPECT_EQ(s.valid[s.at(0, kHead)], 1);
+}
+
+// Issue 15: one bad frame must not poison the frames after it. A NaN or infinite point counts as
+// invalid (the smoother resets, the gap filler does not hold it), and finite values huge enough
+// to overflow a step restart the joint instead of leaving a non-finite state behind. Before the
+// fix, One Euro's state stayed NaN for every later frame.
+TEST(Filters, NoFilterStateTakesANonFiniteValue) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  // Frames 0-3 normal, 4: NaN, 5: inf, 6-8: +-1e308 (the One Euro derivative overflows), 9-19 normal.
+  PointSequence s = constant_sequence(20, 1);
+  s.set_point(4, 0, Vec3(nan, 0, 0));
+  s.set_point(5, 0, Vec3(0, inf, 0));
+  s.set_point(6, 0, Vec3(1e308, 1e308, 1e308));
+  s.set_point(7, 0, Vec3(-1e308, -1e308, -1e308));
+  s.set_point(8, 0, Vec3(1e308, 1e308, 1e308));
+  const Vec3 p = constant_sequence(1, 1).point(0, 0);
+  auto finite_after = [&](const PointSequence& out, int from, double tol) {
+    for (int f = from; f < out.frames; ++f) {
+      if (!out.point(f, 0).allFinite()) return false;
+      if (f >= 12 && (out.point(f, 0) - p).norm() > tol) return false;  // back on the signal
+    }
+    return true;
+  };
+  OneEuroFilter euro(1, 30.0, OneEuroParams{1.0, 0.5, 1.0});
+  PointSequence e;
+  e.resize(s.frames, 1);
+  for (int f = 0; f < s.frames; ++f)
+    euro.push(s.frame_xyz(f), s.frame_valid(f), std::span<double>(e.xyz).subspan(static_cast<std::size_t>(f) * 3, 3),
+              std::span<std::uint8_t>(e.valid).subspan(static_cast<std::size_t>(f), 1));
+  EXPECT_EQ(e.valid[4], 0);
+  EXPECT_EQ(e.valid[5], 0);
+  EXPECT_GE(euro.non_finite_resets(), 1);  // frame 8's step overflowed and restarted the joint
+  // Frame 9's step from 1e308 back to the signal overflows too, so the joint restarts on the
+  // signal itself: finite, and on it, from there on.
+  EXPECT_TRUE(finite_after(e, 9, 1e-9)) << e.point(12, 0).transpose();
+  EXPECT_TRUE(finite_after(kinect_holt(s), 9, 1e-6));
+  const PointSequence held = hold_last(s);
+  EXPECT_EQ(held.point(4, 0), p);  // the NaN frame is filled with the last good value, not held
+  EXPECT_TRUE(held.point(5, 0).allFinite());
+  const PointSequence gaps = interpolate_gaps(s);
+  for (int f = 0; f < s.frames; ++f) EXPECT_TRUE(gaps.point(f, 0).allFinite()) << f;
 }
