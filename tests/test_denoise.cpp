@@ -418,6 +418,33 @@ TEST(StreamLines, ErrorsArePinned) {
   EXPECT_NE(error_of(true, "{\"joints\": ").find("error: invalid JSON: "), std::string::npos);
 }
 
+// Issue 15: a frame with a value of 1e38 or a joint 1e6 m away used to be accepted and turned
+// the output into NaN; it is now refused at parse time with the limit in the message.
+TEST(StreamLines, ImplausibleFramesAreRefusedWithTheLimit) {
+  std::string good;
+  for (int j = 0; j < kJointCount; ++j) good += std::string(j ? "," : "") + "0.1,1,2,0,0,0,1,1";
+  EXPECT_EQ(error_of(false, good), "(no error)");
+  auto with_waist = [&](const std::string& joint0) { return joint0 + good.substr(std::string("0.1,1,2,0,0,0,1,1").size()); };
+  EXPECT_EQ(error_of(false, with_waist("1e6,0,0,0,0,0,1,1")),
+            "stdin:9:1: error: joint 'waist' position (1e+06, 0, 0) is 1e+06 m from the origin; a frame's joints must lie "
+            "within 1000 m (metres expected)");
+  EXPECT_NE(error_of(false, with_waist("0,1e38,0,0,0,0,1,1")).find("stdin:9:1: error: joint 'waist' position (0, 1e+38, 0)"),
+            std::string::npos);
+  // Just inside the limit is accepted; an occluded joint is checked as well.
+  EXPECT_EQ(error_of(false, with_waist("999,0,0,0,0,0,1,1")), "(no error)");
+  EXPECT_NE(error_of(false, with_waist("0,0,-2000,0,0,0,1,0")).find("1000 m"), std::string::npos);
+  EXPECT_EQ(error_of(false, with_waist("0,0,0,0,0,0,2,1")),
+            "stdin:9:7: error: joint 'waist' quaternion has the norm 2; expected a unit quaternion (norm 1 +- 0.1), or (0, "
+            "0, 0, 0) for none");
+  EXPECT_NE(error_of(false, with_waist("0,0,0,1e38,0,0,0,1")).find("quaternion has the norm 1e+38"), std::string::npos);
+  EXPECT_NE(error_of(false, with_waist("0,0,0,1e-30,0,0,0,1")).find("quaternion has the norm 1e-30"), std::string::npos);
+  EXPECT_EQ(error_of(false, with_waist("0,0,0,0,0,0,1.05,1")), "(no error)");  // rounded input stays accepted
+  std::string json = "{\"joints\": [[1e38, 0, 0, 1]";
+  for (int j = 1; j < kJointCount; ++j) json += ", [0, 1, 2, 1]";
+  EXPECT_NE(error_of(true, json + "]}").find("stdin:9: error: joint 'waist' position (1e+38, 0, 0) is 1e+38 m from the origin"),
+            std::string::npos);
+}
+
 // ------------------------------------------------------------------------------------------
 // stream: a real MSR recording
 
@@ -544,6 +571,42 @@ TEST_F(StreamCli, JsonPositionsOnlyInputGetsRotationsAndJsonOutput) {
   EXPECT_EQ(f, 5);
 }
 
+// Issue 15: one frame with a value of 1e38 poisoned 7 frames with sg-causal and every later one
+// with One Euro. Now such frames get one located error each and the output is exactly that of the
+// valid frames alone (the refused frames never touched the state).
+TEST_F(StreamCli, ImplausibleFramesAreRefusedAndDoNotPoisonTheFrames) {
+  const PoseSequence s = synthetic_sequence(30);
+  const std::string valid = stream_lines(s);
+  std::string mixed;
+  std::istringstream lines(valid);
+  std::string line;
+  int n = 0;
+  std::vector<std::string> bad;
+  while (std::getline(lines, line)) {
+    mixed += line + "\n";
+    if (++n == 10) {
+      // The waist 1e6 m away, then a value of 1e38.
+      bad.push_back("1e6" + line.substr(line.find(',')));
+      bad.push_back(line.substr(0, line.find(',') + 1) + "1e38" + line.substr(line.find(',', line.find(',') + 1)));
+      for (const std::string& b : bad) mixed += b + "\n";
+    }
+  }
+  std::ofstream(dir_ + "/valid.txt") << valid;
+  std::ofstream(dir_ + "/mixed.txt") << mixed;
+  for (const char* filter : {"sg-causal", "one-euro"}) {
+    const std::string run = posemend_binary() + " stream --model " + q(random_) + " --filter " + filter;
+    ASSERT_EQ(sh(run + " < " + q(dir_ + "/valid.txt") + " > " + q(dir_ + "/a.txt") + " 2> /dev/null"), 0) << filter;
+    EXPECT_EQ(sh(run + " < " + q(dir_ + "/mixed.txt") + " > " + q(dir_ + "/b.txt") + " 2> " + q(dir_ + "/err.txt")), 1) << filter;
+    const std::string err = read_file(dir_ + "/err.txt");
+    EXPECT_NE(err.find("stdin:11:1: error: joint 'waist' position (1e+06, "), std::string::npos) << err;
+    EXPECT_NE(err.find("stdin:12:1: error: joint 'waist' position ("), std::string::npos) << err;
+    EXPECT_NE(err.find("stream: 30 frames, 2 line(s) rejected"), std::string::npos) << err;
+    const std::string out = read_file(dir_ + "/b.txt");
+    EXPECT_EQ(out.find("nan"), std::string::npos) << filter;
+    EXPECT_EQ(out, read_file(dir_ + "/a.txt")) << filter;
+  }
+}
+
 TEST_F(StreamCli, UsageErrorsArePinned) {
   std::string out;
   EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --input-format xml < /dev/null", &out), 2);
@@ -606,6 +669,80 @@ TEST(StreamDenoiserOneEuro, CutoffsFollowTheStreamRate) {
   }
   EXPECT_EQ(worst15, 0.0);
   EXPECT_GT(worst_model, 1e-3);  // metres: the 30 Hz filter lags differently
+}
+
+}  // namespace posemend
+
+namespace posemend {
+
+// The class's own contract (for the C API and other callers that skip the text parsers): a
+// frame beyond the limit or with a non-finite value is refused with std::invalid_argument and
+// the state unchanged, so the frames after it come out as if it had never been pushed.
+TEST(StreamDenoiserGuard, RefusesImplausibleFramesWithTheStateUnchanged) {
+  const PoseSequence s = test::walking_figure(20, 30.0);
+  const std::string path = test::temp_dir("stream_guard") + "/model.h5";
+  save_model(path, test::fitted_resnet_file(s, 64, 7, 3));
+  const Denoiser d = Denoiser::load(path);
+  for (const auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro}) {
+    FilterSettings f;
+    f.kind = kind;
+    StreamDenoiser clean(d, f), guarded(d, f);
+    std::array<Vec3, kJointCount> a{}, b{};
+    std::array<Quat, kJointCount> ra, rb;
+    for (int fr = 0; fr < s.frames; ++fr) {
+      const std::size_t at = PoseSequence::at(fr, 0);
+      if (fr == 8) {
+        std::array<Vec3, kJointCount> far;
+        std::copy(&s.position_m[at], &s.position_m[at] + kJointCount, far.begin());
+        far[kLeftWrist] = Vec3(1e6, 0, 0);
+        EXPECT_THROW(guarded.push(far.data(), &s.rotation[at], &s.confidence[at], b.data(), rb.data()), std::invalid_argument);
+        far[kLeftWrist] = Vec3(std::nan(""), 0, 0);
+        EXPECT_THROW(guarded.push(far.data(), &s.rotation[at], &s.confidence[at], b.data(), rb.data()), std::invalid_argument);
+      }
+      EXPECT_EQ(clean.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], a.data(), ra.data()), StreamPushResult::kOk);
+      EXPECT_EQ(guarded.push(&s.position_m[at], &s.rotation[at], &s.confidence[at], b.data(), rb.data()), StreamPushResult::kOk);
+      for (int j = 0; j < kJointCount; ++j) ASSERT_EQ(a[static_cast<std::size_t>(j)], b[static_cast<std::size_t>(j)]) << fr;
+    }
+  }
+}
+
+// A skeleton within the limits but a few 1e-40 m in size makes the running-median scale so small
+// that the next normal frame's features overflow float: before the guard, that gave NaN for the
+// filter's window (sg-causal) or for ever (One Euro). Now those frames are dropped (the last answer
+// is repeated) and every output stays finite, back to normal once the median recovers.
+TEST(StreamDenoiserGuard, NonFiniteFeaturesAreDroppedAndNeverReachTheFilter) {
+  const PoseSequence s = test::walking_figure(30, 30.0);
+  const std::string path = test::temp_dir("stream_tiny") + "/model.h5";
+  save_model(path, test::fitted_resnet_file(s, 64, 7, 3, "running-median"));
+  const Denoiser d = Denoiser::load(path);
+  for (const auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro}) {
+    FilterSettings f;
+    f.kind = kind;
+    StreamDenoiser stream(d, f);
+    int dropped = 0, answered_after = 0;
+    for (int fr = 0; fr < s.frames; ++fr) {
+      const std::size_t at = PoseSequence::at(fr, 0);
+      std::array<Vec3, kJointCount> in;
+      std::copy(&s.position_m[at], &s.position_m[at] + kJointCount, in.begin());
+      if (fr < 3)
+        for (Vec3& p : in) p *= 1e-40;
+      std::array<Vec3, kJointCount> out;
+      std::array<Quat, kJointCount> rot;
+      const StreamPushResult r = stream.push(in.data(), &s.rotation[at], &s.confidence[at], out.data(), rot.data());
+      dropped += r == StreamPushResult::kDropped ? 1 : 0;
+      for (int j = 0; j < kJointCount; ++j) {
+        ASSERT_TRUE(out[static_cast<std::size_t>(j)].allFinite()) << "frame " << fr;
+        ASSERT_TRUE(rot[static_cast<std::size_t>(j)].coeffs().allFinite()) << "frame " << fr;
+      }
+      if (fr >= 10) {
+        EXPECT_EQ(r, StreamPushResult::kOk) << fr;
+        // Back on the body (the random model moves joints, but not by kilometres).
+        answered_after += (out[kWaist] - s.position_m[at]).norm() < 10.0 ? 1 : 0;
+      }
+    }
+    EXPECT_GE(dropped, 1);  // the frames whose features overflowed
+    EXPECT_EQ(answered_after, s.frames - 10);
+  }
 }
 
 }  // namespace posemend
