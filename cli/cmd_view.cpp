@@ -1,7 +1,8 @@
 // posemend view: the browser viewer (infer/viewer) on a viewer JSON (infer/pose_json.h). Serves
 // the page and the recording on 127.0.0.1 with a small HTTP/1.0 server (GET and HEAD of files
-// under the page folder only; a thread per connection), or writes a self-contained page folder
-// to open from file://.
+// under the page folder only; a thread per connection, at most kMaxConnections at once; the
+// request head within kRequestDeadline; only Host localhost / 127.0.0.1 / [::1]), or writes a
+// self-contained page folder to open from file://.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -10,6 +11,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cctype>
 #include <cerrno>
 #include <csignal>
@@ -145,9 +148,9 @@ std::string url_encode(const std::string& s) {
   return out;
 }
 
-// Writes the page folder: the built page, data/NAME and recording.js (the recording as a script,
-// which a file:// page can load where it cannot fetch). Every file through a temporary + rename.
-void write_page(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
+// Writes the page folder's files into `out` (an empty folder): the built page, data/NAME and
+// recording.js (the recording as a script, which a file:// page can load where it cannot fetch).
+void write_page_files(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
   std::error_code ec;
   fs::create_directories(out / "data", ec);
   if (ec) throw InputError({out.string(), 0, 0}, "cannot create the page folder: " + ec.message());
@@ -176,11 +179,55 @@ void write_page(const fs::path& viewer, const fs::path& out, const std::string& 
   write_file_atomically((out / "recording.js").string(), script);
 }
 
+// Writes the page folder `out` whole or not at all: into a temporary folder beside it, renamed
+// into place when complete (removed on failure, e.g. a full disk). An existing `out` is replaced
+// only when it is empty or an earlier page folder (index.html and recording.js), never a folder
+// of other files.
+void write_page(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
+  std::error_code ec;
+  const bool exists = fs::exists(out, ec);
+  if (exists) {
+    const bool empty = fs::is_directory(out, ec) && fs::is_empty(out, ec);
+    const bool page = fs::is_regular_file(out / "index.html", ec) && fs::is_regular_file(out / "recording.js", ec);
+    if (!empty && !page)
+      throw InputError({out.string(), 0, 0}, "exists and is not a viewer page folder; give a new or empty folder for --out");
+  }
+  const std::string tag = ".tmp-" + std::to_string(::getpid());
+  const fs::path tmp = out.string() + tag, old = out.string() + ".old" + tag;
+  fs::remove_all(tmp, ec);
+  try {
+    fs::create_directories(tmp, ec);
+    if (ec) throw InputError({tmp.string(), 0, 0}, "cannot create the page folder: " + ec.message());
+    write_page_files(viewer, tmp, name, json_text);
+    if (exists) {
+      fs::rename(out, old, ec);
+      if (ec) throw InputError({out.string(), 0, 0}, "cannot replace the page folder: " + ec.message());
+    }
+    fs::rename(tmp, out, ec);
+    if (ec) {
+      if (exists) fs::rename(old, out, ec);
+      throw InputError({out.string(), 0, 0}, "cannot move the page folder into place: " + ec.message());
+    }
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove_all(tmp, ignored);
+    throw;
+  }
+  if (exists) fs::remove_all(old, ec);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The server
 
 volatile std::sig_atomic_t g_stop = 0;
 extern "C" void on_stop_signal(int) { g_stop = 1; }
+
+// Connections served at once (a browser opens about 6 per host); one more gets 503 at once.
+constexpr int kMaxConnections = 16;
+// The time a client has to send its whole request head, and the head's size limit.
+constexpr std::chrono::seconds kRequestDeadline{10};
+constexpr std::size_t kMaxHeadBytes = 16384;
+std::atomic<int> g_connections{0};
 
 struct Response {
   int status = 200;
@@ -233,15 +280,67 @@ bool percent_decode(const std::string& in, std::string& out) {
 
 // Maps a request to a file under `root` (or to the recording at /data/NAME when it is served
 // from its own place). Only GET and HEAD; no "..", no escaping the root through links.
+// The request head's lines, each without its line end (CRLF or a bare LF).
+std::vector<std::string> head_lines(const std::string& request) {
+  std::vector<std::string> lines;
+  for (std::size_t b = 0; b < request.size();) {
+    std::size_t e = request.find('\n', b);
+    if (e == std::string::npos) e = request.size();
+    std::string line = request.substr(b, e - b);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) break;  // the end of the head
+    lines.push_back(std::move(line));
+    b = e + 1;
+  }
+  return lines;
+}
+
+// Where the head ends (after its blank line, CRLF or LF), or npos.
+std::size_t head_end(const std::string& request) {
+  for (std::size_t i = request.find('\n'); i != std::string::npos; i = request.find('\n', i + 1)) {
+    if (i + 1 < request.size() && request[i + 1] == '\n') return i + 2;
+    if (i + 2 < request.size() && request[i + 1] == '\r' && request[i + 2] == '\n') return i + 3;
+  }
+  return std::string::npos;
+}
+
+// The Host header names this machine by a loopback name: localhost, 127.0.0.1 or [::1], with or
+// without a port. Anything else (a DNS-rebinding page's own name, or no Host at all) is refused,
+// so that a web page elsewhere cannot read the recording through the browser.
+bool host_allowed(const std::vector<std::string>& lines) {
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const std::string& l = lines[i];
+    const std::size_t colon = l.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = l.substr(0, colon);
+    for (char& c : key) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (key != "host") continue;
+    std::string v = l.substr(colon + 1);
+    v.erase(0, v.find_first_not_of(" \t"));
+    v.erase(v.find_last_not_of(" \t") + 1);
+    for (char& c : v) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    std::string host = v;
+    const std::size_t port_colon = v.rfind(':');
+    if (port_colon != std::string::npos && (v[0] != '[' || port_colon > v.find(']'))) {
+      const std::string port = v.substr(port_colon + 1);
+      if (port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos) return false;
+      host = v.substr(0, port_colon);
+    }
+    return host == "localhost" || host == "127.0.0.1" || host == "[::1]";
+  }
+  return false;
+}
+
 Response route(const std::string& request, const fs::path& root, const std::string& data_name, const fs::path& data_file) {
-  const std::size_t line_end = request.find("\r\n");
-  const std::string line = request.substr(0, line_end);
+  const std::vector<std::string> lines = head_lines(request);
+  const std::string line = lines.empty() ? std::string() : lines.front();
   const std::size_t sp1 = line.find(' ');
   const std::size_t sp2 = sp1 == std::string::npos ? std::string::npos : line.find(' ', sp1 + 1);
   if (sp1 == std::string::npos || sp2 == std::string::npos || line.compare(sp2 + 1, 5, "HTTP/") != 0)
     return error_response(400, "Bad Request");
   const std::string method = line.substr(0, sp1);
   std::string target = line.substr(sp1 + 1, sp2 - sp1 - 1);
+  if (!host_allowed(lines)) return error_response(403, "Forbidden");
   if (method != "GET" && method != "HEAD") return error_response(405, "Method Not Allowed");
   target = target.substr(0, target.find_first_of("?#"));
   std::string path;
@@ -286,20 +385,60 @@ bool send_all(int fd, const char* data, std::size_t n) {
   return true;
 }
 
-void serve_connection(int fd, const fs::path& root, const std::string& data_name, const fs::path& data_file) {
-  timeval tv{5, 0};  // a client that sends nothing does not hold the server
-  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
-  std::string request;
+// Writes the response head and body (a file streamed from disk, or the small body).
+void send_response(int fd, Response r);
+
+// Reads the request head within kRequestDeadline in all (a client that drips a byte at a time
+// cannot keep the connection: the deadline is for the whole head, not per read). Returns false
+// when the client closed, failed or the server stops; sets `timed_out` when the deadline passed.
+bool read_head(int fd, std::string& request, bool& timed_out) {
+  const auto deadline = std::chrono::steady_clock::now() + kRequestDeadline;
   char buf[4096];
-  while (request.find("\r\n\r\n") == std::string::npos && request.size() < 16384) {
+  timed_out = false;
+  while (head_end(request) == std::string::npos && request.size() < kMaxHeadBytes) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) {
+      timed_out = true;
+      return true;
+    }
+    pollfd p{fd, POLLIN, 0};
+    const int n = ::poll(&p, 1, static_cast<int>(std::min<long long>(left, 500)));
+    if (g_stop != 0) return false;
+    if (n <= 0) continue;  // this slice of the deadline, or EINTR
     const ssize_t k = ::recv(fd, buf, sizeof buf, 0);
-    if (k < 0 && errno == EINTR && g_stop == 0) continue;
-    if (k <= 0) return;
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return false;
     request.append(buf, static_cast<std::size_t>(k));
   }
-  Response r = request.find("\r\n\r\n") == std::string::npos ? error_response(431, "Request Header Fields Too Large")
-                                                              : route(request, root, data_name, data_file);
+  return true;
+}
+
+char* buf_discard() {
+  thread_local char buf[4096];
+  return buf;
+}
+
+void serve_connection(int fd, const fs::path& root, const std::string& data_name, const fs::path& data_file) {
+  timeval tv{5, 0};  // a client that reads nothing does not hold the server
+  ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+  std::string request;
+  bool timed_out = false;
+  if (!read_head(fd, request, timed_out)) return;
+  if (timed_out) {
+    send_response(fd, error_response(408, "Request Timeout"));
+    // The client may still be sending: half-close and drain a moment, so that closing with
+    // unread bytes does not reset the connection before the client has read the 408.
+    ::shutdown(fd, SHUT_WR);
+    pollfd p{fd, POLLIN, 0};
+    while (::poll(&p, 1, 300) > 0 && ::recv(fd, buf_discard(), 4096, 0) > 0) {
+    }
+    return;
+  }
+  send_response(fd, head_end(request) == std::string::npos ? error_response(431, "Request Header Fields Too Large")
+                                                          : route(request, root, data_name, data_file));
+}
+
+void send_response(int fd, Response r) {
   std::uintmax_t length = r.body.size();
   std::ifstream in;
   if (!r.file.empty()) {
@@ -364,11 +503,23 @@ int serve(const fs::path& root, long port, const std::string& data_name, const f
     if (n <= 0) continue;  // timeout, or EINTR from the signal
     const int fd = ::accept(listener, nullptr, nullptr);
     if (fd < 0) continue;
+    if (g_connections.load() >= kMaxConnections) {
+      // Full: say so at once rather than queue (a client that holds connections idle must not
+      // make the server start a thread for each). The send cannot block for long.
+      timeval tv{1, 0};
+      ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+      send_response(fd, error_response(503, "Service Unavailable"));
+      ::close(fd);
+      continue;
+    }
     // One thread per connection: a browser opens several at once and may leave one idle (a
-    // preconnect), which must not hold up the others. The handlers share nothing but g_stop.
+    // preconnect), which must not hold up the others. The handlers share nothing but g_stop and
+    // the count of open connections.
+    g_connections.fetch_add(1);
     std::thread([fd, root, data_name, data_file] {
       serve_connection(fd, root, data_name, data_file);
       ::close(fd);
+      g_connections.fetch_sub(1);
     }).detach();
   }
   ::close(listener);
