@@ -238,7 +238,7 @@ TEST_F(ViewServer, OutWritesThePageFolderWholeOrNotAtAll) {
   EXPECT_TRUE(fs::is_regular_file(page + "/recording.js"));
   EXPECT_TRUE(fs::is_regular_file(page + "/data/walk.json"));
   std::ofstream(page + "/stale.txt") << "from before";
-  ASSERT_EQ(test::run_command(view, &out), 0) << out;
+  ASSERT_EQ(test::run_command(view + "/", &out), 0) << out;  // DIR/ names DIR itself
   EXPECT_FALSE(fs::exists(page + "/stale.txt"));
   EXPECT_TRUE(fs::is_regular_file(page + "/recording.js"));
   // A folder of other files is never replaced.
