@@ -88,14 +88,15 @@ bool frame_finite(const Vec3* position_m, const Quat* rotation) {
 // through the stream's text parsers (the C API, callers of the class).
 void check_stream_frame(const Vec3* position_m, const Quat* rotation, const float* confidence) {
   for (int j = 0; j < kJointCount; ++j) {
-    const std::string joint = "joint " + std::to_string(j) + " (" + std::string(kJointNames[static_cast<std::size_t>(j)]) + ")";
+    // The joint's name is only put together when the frame is refused (this runs every frame).
+    auto joint = [j] { return "joint " + std::to_string(j) + " (" + std::string(kJointNames[static_cast<std::size_t>(j)]) + ")"; };
     if (!(position_m[j].norm() <= kStreamMaxDistanceM))  // also catches NaN and inf
-      throw std::invalid_argument("frame refused: " + joint + " position is not finite or farther than " +
+      throw std::invalid_argument("frame refused: " + joint() + " position is not finite or farther than " +
                                   std::to_string(static_cast<int>(kStreamMaxDistanceM)) + " m from the origin");
     if (!rotation[j].coeffs().allFinite() || rotation[j].norm() > 1e3)
-      throw std::invalid_argument("frame refused: " + joint + " rotation is not a finite quaternion of moderate norm");
+      throw std::invalid_argument("frame refused: " + joint() + " rotation is not a finite quaternion of moderate norm");
     if (!(confidence[j] >= 0.0f && confidence[j] <= 1.0f))
-      throw std::invalid_argument("frame refused: " + joint + " confidence is not in [0, 1]");
+      throw std::invalid_argument("frame refused: " + joint() + " confidence is not in [0, 1]");
   }
 }
 
