@@ -1,41 +1,37 @@
 #include "train/evaluate.h"
 
-#include <cmath>
-#include <functional>
-#include <limits>
+#include <algorithm>
 #include <cstdio>
-#include <sstream>
+#include <set>
 
-#include "infer/denoiser.h"
 #include "infer/h5.h"
 #include "mocap/error.h"
-#include "mocap/msr.h"
-#include <filesystem>
-#include <algorithm>
 #include "mocap/pipeline.h"
-#include "mocap/savgol.h"
 #include "train/dataset.h"
+#include "train/eval_kinect.h"
+#include "train/eval_methods.h"
 #include "train/prepare.h"
 
 namespace posemend {
 
 namespace {
 
-const char* const kNoises[] = {"both", "occlusions", "displacements"};
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const char* const kPaperNoises[] = {"both", "occlusions", "displacements"};
 
 // Rows of the file in whole runs of consecutive rows of one sequence, in time order.
 struct Selection {
-  std::vector<long> rows;                                 // in file order
-  std::vector<std::pair<std::size_t, std::size_t>> runs;  // [begin, end) into `rows`, one per sequence run
+  std::vector<long> rows;  // in file order
+  RowRuns runs;            // [begin, end) into `rows`, one per sequence run
 };
 
 struct TestSet {
   TrainingData d;
-  std::vector<FrameTransform> tf;          // per row of the file
-  std::vector<std::uint16_t> occ, occ_both;
-  Selection test;                          // the test split
-  Selection tune;                          // the first training sequences, for tuning baselines
+  std::vector<FrameTransform> tf;                          // per row of the file
+  std::vector<std::string> noises;                         // the test noises in the file
+  std::vector<float> sensor;                               // rows x 112, when the file has the sensor variant
+  std::map<std::string, std::vector<std::uint16_t>> mask;  // per noise, per row of the file (none: no occlusions)
+  Selection test;                                          // the test split
+  Selection tune;                                          // the first training sequences, for tuning baselines
 };
 
 // The rows whose split flag is `want`, at most `max_sequences` runs (0: all).
@@ -62,8 +58,21 @@ TestSet load_test_set(const std::string& path, const std::string& split, std::si
   const auto scale = f.read_double("/rows/scale_m");
   const auto wp = f.read_double("/rows/waist_position_m"), wr = f.read_double("/rows/waist_rotation"),
              res = f.read_double("/rows/waist_residual");
-  t.occ = f.read_uint16("/rows/occluded");
-  t.occ_both = f.read_uint16("/rows/occluded_both");
+  t.noises.assign(std::begin(kPaperNoises), std::end(kPaperNoises));
+  t.mask["occlusions"] = f.read_uint16("/rows/occluded");
+  t.mask["both"] = f.read_uint16("/rows/occluded_both");
+  // The sensor variant (prepare with the sensor noise): its features and occlusion mask.
+  if (f.exists("/features/sensor")) {
+    std::vector<hsize_t> dims;
+    t.sensor = f.read_float("/features/sensor", &dims);
+    if (dims.size() != 2 || dims[0] != static_cast<hsize_t>(t.d.rows) || dims[1] != static_cast<hsize_t>(kFeatureCount))
+      throw InputError({path, 0, 0}, "object '/features/sensor': shape differs from /features/clean");
+    if (!f.exists("/rows/occluded_sensor")) throw InputError({path, 0, 0}, "object '/rows/occluded_sensor' is missing beside /features/sensor");
+    t.mask["sensor"] = f.read_uint16("/rows/occluded_sensor");
+    t.noises.push_back("sensor");
+  }
+  for (const auto& [name, m] : t.mask)
+    if (static_cast<long>(m.size()) != t.d.rows) throw InputError({path, 0, 0}, "the occlusion mask of '" + name + "' does not have one entry per row");
   t.tf.resize(static_cast<std::size_t>(t.d.rows));
   for (std::size_t r = 0; r < t.tf.size(); ++r) {
     FrameTransform& x = t.tf[r];
@@ -79,10 +88,10 @@ TestSet load_test_set(const std::string& path, const std::string& split, std::si
 }
 
 const std::vector<float>& variant(const TestSet& t, const std::string& noise) {
-  return noise == "both" ? t.d.both : noise == "occlusions" ? t.d.occlusions : t.d.displacements;
+  return noise == "both" ? t.d.both : noise == "occlusions" ? t.d.occlusions : noise == "sensor" ? t.sensor : t.d.displacements;
 }
 
-// Feature rows of the test set (rows x 112) from one of the file's feature arrays.
+// Feature rows of the selection (rows x 112) from one of the file's feature arrays.
 std::vector<float> gather_rows(const TestSet& t, const Selection& sel, const std::vector<float>& source) {
   std::vector<float> out(sel.rows.size() * kFeatureCount);
   for (std::size_t i = 0; i < sel.rows.size(); ++i)
@@ -90,563 +99,228 @@ std::vector<float> gather_rows(const TestSet& t, const Selection& sel, const std
   return out;
 }
 
-struct World {
-  std::vector<Vec3> p;  // test rows x 17
-  std::vector<Quat> q;
-};
-
-World decode_rows(const TestSet& t, const Selection& sel, const std::vector<float>& features) {
-  World w;
-  w.p.resize(sel.rows.size() * kJointCount);
-  w.q.resize(sel.rows.size() * kJointCount);
-  for (std::size_t i = 0; i < sel.rows.size(); ++i)
-    decode_frame(features.data() + i * kFeatureCount, t.tf[static_cast<std::size_t>(sel.rows[i])], &w.p[i * kJointCount], &w.q[i * kJointCount]);
-  return w;
-}
-
-std::uint16_t mask_of(const TestSet& t, const Selection& sel, const std::string& noise, std::size_t i) {
-  const auto r = static_cast<std::size_t>(sel.rows[i]);
-  return noise == "both" ? t.occ_both[r] : noise == "occlusions" ? t.occ[r] : 0;
-}
-
-double feature_mae(const std::vector<float>& a, const std::vector<float>& b) { return mean_absolute_error(a, b); }
-
-// Per-pose MAE, binned.
-std::vector<long> mae_histogram(const std::vector<float>& a, const std::vector<float>& b) {
-  std::vector<long> h(kHistogramBins, 0);
-  for (std::size_t r = 0; r < a.size() / kFeatureCount; ++r) {
-    double s = 0;
-    for (int k = 0; k < kFeatureCount; ++k)
-      s += std::abs(static_cast<double>(a[r * kFeatureCount + static_cast<std::size_t>(k)]) - static_cast<double>(b[r * kFeatureCount + static_cast<std::size_t>(k)]));
-    const auto bin = static_cast<int>(s / kFeatureCount / kHistogramBin);
-    ++h[static_cast<std::size_t>(std::min(bin, kHistogramBins - 1))];
+// The selection's rows as a scene with every test noise of the file.
+Scene make_scene(const TestSet& t, const Selection& sel, const EvalConfig& config) {
+  Scene s;
+  s.runs = sel.runs;
+  s.fps = t.d.fps;
+  s.sg_window = config.sg_window;
+  s.sg_order = config.sg_order;
+  for (long r : sel.rows) s.tf.push_back(t.tf[static_cast<std::size_t>(r)]);
+  s.clean = gather_rows(t, sel, t.d.clean);
+  s.clean_w = decode_rows(s, s.clean);
+  for (const std::string& name : t.noises) {
+    SceneNoise n;
+    n.name = name;
+    n.x = gather_rows(t, sel, variant(t, name));
+    n.w = decode_rows(s, n.x);
+    const auto it = t.mask.find(name);
+    n.mask.assign(sel.rows.size(), 0);
+    if (it != t.mask.end())
+      for (std::size_t i = 0; i < sel.rows.size(); ++i) n.mask[i] = it->second[static_cast<std::size_t>(sel.rows[i])];
+    s.noises.push_back(std::move(n));
   }
-  return h;
+  return s;
 }
 
-std::vector<float> sg_per_run(const Selection& sel, const std::vector<float>& features, int window, int order) {
-  std::vector<float> out(features.size());
-  for (const auto& [b, e] : sel.runs) {
-    const std::span<const float> in(features.data() + b * kFeatureCount, (e - b) * kFeatureCount);
-    savgol_filter_features(in, std::span<float>(out.data() + b * kFeatureCount, (e - b) * kFeatureCount), window, order, SavgolMode::kCentered);
-  }
-  return out;
+MethodResult result_of(const Method& m) {
+  MethodResult r;
+  r.name = m.name;
+  r.kind = m.kind;
+  r.file = m.file;
+  r.hash = m.hash;
+  r.latency = m.latency;
+  return r;
 }
 
-// Physical metrics of estimated world poses against the clean ones.
-void physical(const TestSet& t, const Selection& sel, const std::string& noise, const World& est, const World& clean, bool rotations, Cell& c) {
-  double pos = 0, occ_pos = 0, rot = 0, bone = 0, jit = 0;
-  long n = 0, n_occ = 0, n_jit = 0;
-  c.per_joint_mm.assign(kFeatureJointCount, 0.0);
+// The paper's figures (Figures 14-15): the test pose with the most occluded joints (first such
+// row) of a model's estimate, for the paper's occluding noises.
+void add_example(const TestSet& t, const Selection& sel, const Scene& s, const std::string& model, const SceneNoise& n,
+                 const Estimate& e, EvalResult& res) {
+  if (n.name != "both" && n.name != "occlusions") return;
+  std::size_t best = 0;
+  int most = -1;
   for (std::size_t i = 0; i < sel.rows.size(); ++i) {
-    const std::uint16_t m = mask_of(t, sel, noise, i);
-    for (int j = 1; j < kJointCount; ++j) {
-      const std::size_t k = i * kJointCount + static_cast<std::size_t>(j);
-      const double e = (est.p[k] - clean.p[k]).norm() * 1000;
-      pos += e;
-      c.per_joint_mm[static_cast<std::size_t>(j - 1)] += e;
-      if (m & (1u << (j - 1))) {
-        occ_pos += e;
-        ++n_occ;
-      }
-      if (rotations) rot += rotation_angle_between(est.q[k], clean.q[k]) * 180 / M_PI;
-      const std::size_t kp = i * kJointCount + static_cast<std::size_t>(kJointParent[static_cast<std::size_t>(j)]);
-      bone += std::abs((est.p[k] - est.p[kp]).norm() - (clean.p[k] - clean.p[kp]).norm()) * 1000;
-      ++n;
+    const int k = __builtin_popcount(n.mask[i]);
+    if (k > most) {
+      most = k;
+      best = i;
     }
   }
-  for (const auto& [b, e] : sel.runs)
-    for (std::size_t i = b + 1; i + 1 < e; ++i)
-      for (int j = 1; j < kJointCount; ++j) {
-        auto at = [&](std::size_t row) { return row * kJointCount + static_cast<std::size_t>(j); };
-        const Vec3 ae = est.p[at(i + 1)] - 2 * est.p[at(i)] + est.p[at(i - 1)];
-        const Vec3 ac = clean.p[at(i + 1)] - 2 * clean.p[at(i)] + clean.p[at(i - 1)];
-        jit += (ae - ac).norm() * 1000;
-        ++n_jit;
-      }
-  c.mpjpe_mm = pos / static_cast<double>(n);
-  c.mpjpe_occluded_mm = n_occ > 0 ? occ_pos / static_cast<double>(n_occ) : kNaN;
-  c.rotation_deg = rotations ? rot / static_cast<double>(n) : kNaN;
-  c.bone_mm = bone / static_cast<double>(n);
-  c.jitter_mm = n_jit > 0 ? jit / static_cast<double>(n_jit) : kNaN;
-  for (double& x : c.per_joint_mm) x /= static_cast<double>(sel.rows.size());
-}
-
-// A position filter applied per run on the decoded corrupted input, occluded joints invalid.
-template <typename Filter>
-World filter_positions(const TestSet& t, const Selection& sel, const std::string& noise, const World& input, Filter&& filter) {
-  World out = input;
-  for (const auto& [b, e] : sel.runs) {
-    PointSequence ps;
-    ps.resize(static_cast<int>(e - b), kJointCount);
-    for (std::size_t i = b; i < e; ++i) {
-      const std::uint16_t m = mask_of(t, sel, noise, i);
-      for (int j = 0; j < kJointCount; ++j) {
-        ps.set_point(static_cast<int>(i - b), j, input.p[i * kJointCount + static_cast<std::size_t>(j)]);
-        ps.valid[(i - b) * kJointCount + static_cast<std::size_t>(j)] = (j > 0 && (m & (1u << (j - 1)))) ? 0 : 1;
-      }
+  ExamplePose ex;
+  ex.sequence = t.d.sequence_names[static_cast<std::size_t>(t.d.sequence[static_cast<std::size_t>(sel.rows[best])])];
+  ex.model = model;
+  ex.noise = n.name;
+  ex.occluded = n.mask[best];
+  ex.frame = static_cast<int>(sel.rows[best]);
+  for (int j = 0; j < kJointCount; ++j)
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t at = best * kJointCount + static_cast<std::size_t>(j);
+      ex.clean.push_back(s.clean_w.p[at][k]);
+      ex.corrupt.push_back(n.w.p[at][k]);
+      ex.predicted.push_back(e.world.p[at][k]);
     }
-    const PointSequence f = filter(ps);
-    for (std::size_t i = b; i < e; ++i)
-      for (int j = 0; j < kJointCount; ++j) out.p[i * kJointCount + static_cast<std::size_t>(j)] = f.point(static_cast<int>(i - b), j);
-  }
-  return out;
+  res.examples.push_back(std::move(ex));
 }
 
-// The model's estimate where the input was occluded (the joint, and the rotations the occlusion
-// encoding reset), the input elsewhere. `mask(i)` is row i's occlusion mask.
-template <typename Mask>
-void blend_occluded(std::vector<float>& input, const std::vector<float>& pred, Mask&& mask) {
-  for (std::size_t i = 0; i < input.size() / kFeatureCount; ++i) {
-    const std::uint16_t occ = mask(i);
-    const std::uint16_t reset = rotation_reset_mask(occ);
-    for (int j = 0; j < kFeatureJointCount; ++j) {
-      const std::size_t o = i * kFeatureCount + static_cast<std::size_t>(j * kFeaturesPerJoint);
-      const int first = (occ & (1u << j)) ? 0 : (reset & (1u << j)) ? 3 : kFeaturesPerJoint;
-      for (int k = first; k < kFeaturesPerJoint; ++k) input[o + static_cast<std::size_t>(k)] = pred[o + static_cast<std::size_t>(k)];
+// The paper's baselines (the README's table) and, after them, the honest protocol's tuned ones.
+std::vector<Method> baselines(const TunedFilters& tuned, const EvalConfig& config) {
+  using P = const PointSequence&;
+  using S = const Scene&;
+  using N = const SceneNoise&;
+  const OneEuroParams paper_tuned = tuned.one_euro.at("both");  // tuned on noise 'both' (as the paper's table always was)
+  char tuned_name[96];
+  std::snprintf(tuned_name, sizeof tuned_name, "One Euro tuned %.2g/%.2g/1.0 (+hold)", paper_tuned.min_cutoff_hz, paper_tuned.beta);
+  std::vector<Method> b = {
+      filter_method("hold last valid", "0", [](P p, S, N, std::string*) { return hold_last(p); }),
+      filter_method("linear interpolation (offline)", "offline", [](P p, S, N, std::string*) { return interpolate_gaps(p); }),
+      filter_method("One Euro 1.0/0.0/1.0 (+hold)", "0", [](P p, S s, N, std::string*) { return one_euro(hold_last(p), s.fps); }),
+      filter_method(tuned_name, "0", [paper_tuned](P p, S s, N, std::string*) { return one_euro(hold_last(p), s.fps, paper_tuned); }),
+      filter_method("Kinect Holt default", "0",
+                    [](P p, S, N, std::string*) { return kinect_holt(hold_last(p), KinectSmoothingParams::sdk_default()); }),
+      filter_method("Kinect Holt some latency", "0",
+                    [](P p, S, N, std::string*) { return kinect_holt(hold_last(p), KinectSmoothingParams::smoothed_with_some_latency()); }),
+  };
+  Method sg;
+  sg.kind = "baseline";
+  sg.name = "Savitzky-Golay alone";
+  sg.latency = std::to_string((config.sg_window - 1) / 2);
+  sg.sg = Method::Sg::kNone;
+  sg.run = [](S s, N n) {
+    Estimate e;
+    e.features = sg_per_run(s.runs, n.x, s.sg_window, s.sg_order);
+    return e;
+  };
+  b.push_back(sg);
+  for (Method& m : tuned_baselines(tuned, "")) b.push_back(std::move(m));
+  return b;
+}
+
+// The paper's tables and the honest protocol: every method on every test noise of the file.
+void paper_and_honest_protocol(const TestSet& t, const Scene& s, const std::vector<LoadedModel>& models, const TunedFilters& tuned,
+                               const EvalConfig& config, EvalResult& res, bool progress) {
+  const std::string latency = "0, sg: " + std::to_string((config.sg_window - 1) / 2);
+  for (const LoadedModel& lm : models) {
+    if (progress) std::fprintf(stderr, "evaluate: %s\n", lm.path.c_str());
+    const std::vector<Method> ms = model_methods(lm, latency);
+    MethodResult plain = result_of(ms[0]);
+    plain.cells = evaluate_method(ms[0], s, [&](const SceneNoise& n, const Estimate& e) { add_example(t, t.test, s, lm.label, n, e, res); });
+    MethodResult hybrid = result_of(ms[1]);
+    hybrid.cells = evaluate_method(ms[1], s);
+    res.methods.push_back(std::move(plain));
+    res.methods.push_back(std::move(hybrid));
+  }
+  const Method input = input_method(Method::Sg::kFilter, true);
+  res.methods.push_back(result_of(input));
+  res.methods.back().cells = evaluate_method(input, s);
+  for (const Method& b : baselines(tuned, config)) {
+    res.methods.push_back(result_of(b));
+    res.methods.back().cells = evaluate_method(b, s);
+  }
+}
+
+// The deployment protocol: world-space noise on the clean test sequences, the whole pipeline
+// estimating scale and waist from the noisy input (running-median scale).
+void deployment_protocol(const Scene& s, const std::vector<LoadedModel>& models, const EvalConfig& config, EvalResult& res) {
+  Scene d;
+  d.runs = s.runs;
+  d.tf = s.tf;
+  d.clean_w = s.clean_w;
+  d.fps = s.fps;
+  for (int k = 0; k < 3; ++k) {
+    SceneNoise n;
+    n.name = kPaperNoises[k];
+    n.w.p.resize(s.clean_w.p.size());
+    n.w.q.resize(s.clean_w.q.size());
+    n.mask.resize(s.rows());
+    const NoiseVariant v = k == 0 ? NoiseVariant::kBoth : k == 1 ? NoiseVariant::kOcclusions : NoiseVariant::kDisplacements;
+    for (const auto& [b, e] : s.runs) {
+      PoseSequence q;
+      q.fps = s.fps;
+      q.resize(static_cast<int>(e - b));
+      std::copy(s.clean_w.p.begin() + static_cast<std::ptrdiff_t>(b * kJointCount), s.clean_w.p.begin() + static_cast<std::ptrdiff_t>(e * kJointCount),
+                q.position_m.begin());
+      std::copy(s.clean_w.q.begin() + static_cast<std::ptrdiff_t>(b * kJointCount), s.clean_w.q.begin() + static_cast<std::ptrdiff_t>(e * kJointCount),
+                q.rotation.begin());
+      PoseSequence out;
+      std::vector<RowCorruption> masks(e - b);
+      corrupt_sequence_world(q, out, config.world_noise, v, config.seed, b, masks);
+      for (std::size_t i = b; i < e; ++i) n.mask[i] = masks[i - b].occluded;
+      std::copy(out.position_m.begin(), out.position_m.end(), n.w.p.begin() + static_cast<std::ptrdiff_t>(b * kJointCount));
+      std::copy(out.rotation.begin(), out.rotation.end(), n.w.q.begin() + static_cast<std::ptrdiff_t>(b * kJointCount));
+      n.sequences.push_back(std::move(out));
     }
+    d.noises.push_back(std::move(n));
   }
+  std::vector<Method> methods;
+  for (const LoadedModel& lm : models) {
+    Method m;
+    m.kind = "model";
+    m.file = lm.path;
+    m.run = [den = lm.den](const Scene& sc, const SceneNoise& n) {
+      PipelineSettings live = den->pipeline();
+      live.scale = ScaleMode::kRunningMedian;
+      Estimate e;
+      e.world.p.resize(sc.clean_w.p.size());
+      e.world.q.resize(sc.clean_w.q.size());
+      for (std::size_t r = 0; r < sc.runs.size(); ++r) {
+        const PoseSequence o = den->denoise(n.sequences[r], FilterSettings{}, &live);
+        std::copy(o.position_m.begin(), o.position_m.end(), e.world.p.begin() + static_cast<std::ptrdiff_t>(sc.runs[r].first * kJointCount));
+        std::copy(o.rotation.begin(), o.rotation.end(), e.world.q.begin() + static_cast<std::ptrdiff_t>(sc.runs[r].first * kJointCount));
+      }
+      return e;
+    };
+    methods.push_back(std::move(m));
+  }
+  methods.push_back(input_method(Method::Sg::kNone, false));
+  methods.push_back(filter_method("hold last valid", "0", [](const PointSequence& p, const Scene&, const SceneNoise&, std::string*) { return hold_last(p); }));
+  for (const Method& m : methods)
+    for (MethodResult& r : res.methods)
+      if (r.kind == m.kind && (m.kind == "model" ? r.file == m.file : r.name == m.name || m.kind == "input")) {
+        r.deployment_cells = evaluate_method(m, d);
+        break;
+      }
 }
 
-std::string label_of(const ModelFile& m, const std::string& path) {
-  try {
-    return "trained on " + m.training.at("config").at("data").at("input").get<std::string>();
-  } catch (const std::exception&) {
-    return path;
-  }
+std::vector<int> subjects_of(const TestSet& t, const Selection& sel) {
+  std::set<int> s;
+  for (long r : sel.rows) s.insert(t.d.subject[static_cast<std::size_t>(r)]);
+  return {s.begin(), s.end()};
 }
 
 }  // namespace
 
 EvalResult evaluate_models(const std::vector<std::string>& model_paths, const std::string& data_path, const EvalConfig& config, bool progress) {
   const TestSet t = load_test_set(data_path, config.split, static_cast<std::size_t>(config.tune_sequences));
-  const Selection& sel = t.test;
+  std::vector<LoadedModel> models;
+  for (const std::string& p : model_paths) models.push_back(load_evaluated_model(p));
   EvalResult res;
   res.data = data_path;
   res.data_hash = t.d.hash;
   res.split = t.d.split;
-  res.test_rows = static_cast<long>(sel.rows.size());
-  res.test_sequences = static_cast<int>(sel.runs.size());
-  const std::vector<float> clean = gather_rows(t, sel, t.d.clean);
-  const World clean_w = decode_rows(t, sel, clean);
-  std::map<std::string, std::vector<float>> inputs;
-  std::map<std::string, World> inputs_w;
-  for (const char* n : kNoises) {
-    inputs[n] = gather_rows(t, sel, variant(t, n));
-    inputs_w[n] = decode_rows(t, sel, inputs[n]);
-  }
-  const double fps = t.d.fps;
-  const std::string sg_latency = std::to_string((config.sg_window - 1) / 2);
-
-  // Models.
-  for (const std::string& path : model_paths) {
-    if (progress) std::fprintf(stderr, "evaluate: %s\n", path.c_str());
-    const Denoiser den = Denoiser::load(path);
-    MethodResult m;
-    m.kind = "model";
-    m.file = path;
-    m.hash = file_hash(path);
-    m.name = label_of(den.model(), path);
-    m.latency = "0, sg: " + sg_latency;
-    // The same model used only where the sensor reports an occlusion: its estimate for the
-    // occluded joints (and the rotations the occlusion encoding reset), the input elsewhere.
-    MethodResult hybrid = m;
-    hybrid.name = m.name + ", occluded only";
-    nn::Workspace ws;
-    for (const char* n : kNoises) {
-      std::vector<float> pred(clean.size());
-      den.run_features(inputs[n], pred, ws);
-      Cell c;
-      c.mae = feature_mae(pred, clean);
-      c.mae_histogram = mae_histogram(pred, clean);
-      const std::vector<float> smooth = sg_per_run(sel, pred, config.sg_window, config.sg_order);
-      c.mae_sg = feature_mae(smooth, clean);
-      const World pred_w = decode_rows(t, sel, pred);
-      physical(t, sel, n, pred_w, clean_w, true, c);
-      m.cells[n] = c;
-      if (std::string(n) != "displacements") {
-        // The example: the test pose with the most occluded joints (first such row).
-        std::size_t best = 0;
-        int most = -1;
-        for (std::size_t i = 0; i < sel.rows.size(); ++i) {
-          const int k = __builtin_popcount(mask_of(t, sel, n, i));
-          if (k > most) {
-            most = k;
-            best = i;
-          }
-        }
-        ExamplePose ex;
-        ex.sequence = t.d.sequence_names[static_cast<std::size_t>(t.d.sequence[static_cast<std::size_t>(sel.rows[best])])];
-        ex.model = m.name;
-        ex.noise = n;
-        ex.occluded = mask_of(t, sel, n, best);
-        ex.frame = static_cast<int>(sel.rows[best]);
-        for (int j = 0; j < kJointCount; ++j)
-          for (int k = 0; k < 3; ++k) {
-            ex.clean.push_back(clean_w.p[best * kJointCount + static_cast<std::size_t>(j)][k]);
-            ex.corrupt.push_back(inputs_w[n].p[best * kJointCount + static_cast<std::size_t>(j)][k]);
-            ex.predicted.push_back(pred_w.p[best * kJointCount + static_cast<std::size_t>(j)][k]);
-          }
-        res.examples.push_back(std::move(ex));
-      }
-      std::vector<float> mixed = inputs[n];
-      blend_occluded(mixed, pred, [&](std::size_t i) { return mask_of(t, sel, n, i); });
-      Cell h;
-      h.mae = feature_mae(mixed, clean);
-      h.mae_sg = feature_mae(sg_per_run(sel, mixed, config.sg_window, config.sg_order), clean);
-      physical(t, sel, n, decode_rows(t, sel, mixed), clean_w, true, h);
-      hybrid.cells[n] = h;
-    }
-    res.methods.push_back(std::move(m));
-    hybrid.kind = "model-occluded-only";
-    res.methods.push_back(std::move(hybrid));
-  }
-
-  // The input itself and the classic filters, on the same rows.
-  MethodResult input;
-  input.kind = "input";
-  input.name = "corrupt (the input)";
-  input.latency = "0";
-  for (const char* n : kNoises) {
-    Cell c;
-    c.mae = feature_mae(inputs[n], clean);
-    c.mae_histogram = mae_histogram(inputs[n], clean);
-    c.mae_sg = feature_mae(sg_per_run(sel, inputs[n], config.sg_window, config.sg_order), clean);
-    physical(t, sel, n, inputs_w[n], clean_w, true, c);
-    input.cells[n] = c;
-  }
-  res.methods.push_back(input);
-  struct Baseline {
-    std::string name, latency;
-    std::function<PointSequence(const PointSequence&)> run;
-  };
-  // The tuned One Euro setting: a grid search on the first training sequences (never the test
-  // rows), noise 'both', minimising the position error.
-  OneEuroParams tuned{1.0, 0.0, 1.0};
-  {
-    const Selection& tu = t.tune;
-    const std::vector<float> tin = gather_rows(t, tu, t.d.both);
-    const World tin_w = decode_rows(t, tu, tin), tclean_w = decode_rows(t, tu, gather_rows(t, tu, t.d.clean));
-    double best = std::numeric_limits<double>::infinity();
-    for (double mc : {0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0})
-      for (double beta : {0.0, 0.1, 0.5, 2.0, 8.0, 32.0}) {
-        const OneEuroParams p{mc, beta, 1.0};
-        Cell c;
-        physical(t, tu, "both", filter_positions(t, tu, "both", tin_w, [&](const PointSequence& x) { return one_euro(hold_last(x), fps, p); }),
-                 tclean_w, false, c);
-        if (c.mpjpe_mm < best) {
-          best = c.mpjpe_mm;
-          tuned = p;
-        }
-      }
-  }
-  char tuned_name[96];
-  std::snprintf(tuned_name, sizeof tuned_name, "One Euro tuned %.2g/%.2g/1.0 (+hold)", tuned.min_cutoff_hz, tuned.beta);
-  const std::vector<Baseline> baselines = {
-      {"hold last valid", "0", [](const PointSequence& p) { return hold_last(p); }},
-      {"linear interpolation (offline)", "offline", [](const PointSequence& p) { return interpolate_gaps(p); }},
-      {"One Euro 1.0/0.0/1.0 (+hold)", "0", [fps](const PointSequence& p) { return one_euro(hold_last(p), fps); }},
-      {tuned_name, "0", [fps, tuned](const PointSequence& p) { return one_euro(hold_last(p), fps, tuned); }},
-      {"Kinect Holt default", "0", [](const PointSequence& p) { return kinect_holt(hold_last(p), KinectSmoothingParams::sdk_default()); }},
-      {"Kinect Holt some latency", "0", [](const PointSequence& p) { return kinect_holt(hold_last(p), KinectSmoothingParams::smoothed_with_some_latency()); }},
-  };
-  for (const Baseline& b : baselines) {
-    MethodResult m;
-    m.kind = "baseline";
-    m.name = b.name;
-    m.latency = b.latency;
-    for (const char* n : kNoises) {
-      Cell c;
-      physical(t, sel, n, filter_positions(t, sel, n, inputs_w[n], b.run), clean_w, false, c);
-      m.cells[n] = c;
-    }
-    res.methods.push_back(std::move(m));
-  }
-  {
-    MethodResult m;
-    m.kind = "baseline";
-    m.name = "Savitzky-Golay alone";
-    m.latency = sg_latency;
-    for (const char* n : kNoises) {
-      Cell c;
-      const std::vector<float> s = sg_per_run(sel, inputs[n], config.sg_window, config.sg_order);
-      c.mae = feature_mae(s, clean);
-      physical(t, sel, n, decode_rows(t, sel, s), clean_w, true, c);
-      m.cells[n] = c;
-    }
-    res.methods.push_back(std::move(m));
-  }
-
-  // Deployment protocol: world-space noise on the clean test sequences, the whole pipeline.
+  res.test_rows = static_cast<long>(t.test.rows.size());
+  res.test_sequences = static_cast<int>(t.test.runs.size());
+  res.noises = t.noises;
+  res.test_subjects = subjects_of(t, t.test);
+  if (progress) std::fprintf(stderr, "evaluate: tuning the One Euro and Holt filters on %zu training sequences\n", t.tune.runs.size());
+  const TunedFilters tuned = tune_filters(make_scene(t, t.tune, config));
+  const Scene s = make_scene(t, t.test, config);
+  paper_and_honest_protocol(t, s, models, tuned, config, res, progress);
   if (config.deployment) {
     if (progress) std::fprintf(stderr, "evaluate: deployment protocol\n");
-    std::vector<PoseSequence> clean_seqs, noisy[3];
-    for (std::size_t s = 0; s < sel.runs.size(); ++s) {
-      const auto [b, e] = sel.runs[s];
-      PoseSequence q;
-      q.fps = fps;
-      q.resize(static_cast<int>(e - b));
-      for (std::size_t i = b; i < e; ++i)
-        for (int j = 0; j < kJointCount; ++j) {
-          q.position_m[(i - b) * kJointCount + static_cast<std::size_t>(j)] = clean_w.p[i * kJointCount + static_cast<std::size_t>(j)];
-          q.rotation[(i - b) * kJointCount + static_cast<std::size_t>(j)] = clean_w.q[i * kJointCount + static_cast<std::size_t>(j)];
-        }
-      for (int k = 0; k < 3; ++k) {
-        PoseSequence out;
-        const NoiseVariant v = k == 0 ? NoiseVariant::kBoth : k == 1 ? NoiseVariant::kOcclusions : NoiseVariant::kDisplacements;
-        corrupt_sequence_world(q, out, config.world_noise, v, config.seed, b);
-        noisy[k].push_back(std::move(out));
-      }
-      clean_seqs.push_back(std::move(q));
-    }
-    auto score = [&](const std::vector<PoseSequence>& est, int k, bool rotations) {
-      // World poses of every run, back into row order, with the occlusion masks from confidences.
-      World w;
-      w.p.resize(sel.rows.size() * kJointCount);
-      w.q.resize(sel.rows.size() * kJointCount);
-      for (std::size_t s = 0; s < sel.runs.size(); ++s)
-        for (std::size_t i = 0; i < static_cast<std::size_t>(est[s].frames) * kJointCount; ++i) {
-          w.p[sel.runs[s].first * kJointCount + i] = est[s].position_m[i];
-          w.q[sel.runs[s].first * kJointCount + i] = est[s].rotation[i];
-        }
-      Cell c;
-      physical(t, sel, kNoises[k], w, clean_w, rotations, c);
-      c.mpjpe_occluded_mm = NAN;  // the world masks differ from the feature ones
-      return c;
-    };
-    for (MethodResult& m : res.methods) {
-      if (m.kind == "model") {
-        const Denoiser den = Denoiser::load(m.file);
-        PipelineSettings live = den.pipeline();
-        live.scale = ScaleMode::kRunningMedian;
-        for (int k = 0; k < 3; ++k) {
-          std::vector<PoseSequence> est;
-          for (const auto& q : noisy[k]) est.push_back(den.denoise(q, FilterSettings{}, &live));
-          m.deployment_cells[kNoises[k]] = score(est, k, true);
-        }
-      } else if (m.kind == "input") {
-        for (int k = 0; k < 3; ++k) m.deployment_cells[kNoises[k]] = score(noisy[k], k, false);
-      } else if (m.name == "hold last valid") {
-        for (int k = 0; k < 3; ++k) {
-          std::vector<PoseSequence> est;
-          for (const auto& q : noisy[k]) {
-            PoseSequence o = q;
-            const PointSequence h = hold_last(points_from_pose(q));
-            for (int f = 0; f < o.frames; ++f)
-              for (int j = 0; j < kJointCount; ++j) o.position_m[PoseSequence::at(f, j)] = h.point(f, j);
-            est.push_back(std::move(o));
-          }
-          m.deployment_cells[kNoises[k]] = score(est, k, false);
-        }
-      }
-    }
+    deployment_protocol(s, models, config, res);
   }
-  // The Kinect analog of Tables 3 and 5: real Kinect v1 frames in which every joint is tracked,
-  // corrupted with the same noise model, denoised; MAE over the features (rotations derived
-  // from positions, as for any position-only sensor).
   if (!config.msr_dir.empty()) {
     if (progress) std::fprintf(stderr, "evaluate: Kinect (MSR Action3D) frames\n");
-    const MsrMapping mapping = read_msr_mapping(config.msr_mapping);
-    std::vector<std::string> files;
-    for (const auto& e : std::filesystem::directory_iterator(config.msr_dir))
-      if (is_msr_file_name(e.path().string())) files.push_back(e.path().string());
-    std::sort(files.begin(), files.end());
-    std::vector<float> kclean;
-    std::vector<std::pair<std::size_t, std::size_t>> kruns;  // rows [begin, end)
-    PipelineSettings settings;  // the paper's: full waist alignment, first-frame scale per run
-    for (const std::string& file : files) {
-      const MsrRecording rec = read_msr(file, mapping);
-      const PoseSequence& q = rec.sequence;
-      int f = 0;
-      while (f < q.frames) {
-        auto tracked = [&](int fr) {
-          for (int j = 0; j < kJointCount; ++j)
-            if (q.confidence[PoseSequence::at(fr, j)] <= 0) return false;
-          return true;
-        };
-        if (!tracked(f)) {
-          ++f;
-          continue;
-        }
-        int e = f;
-        while (e < q.frames && tracked(e)) ++e;
-        if (e - f >= config.sg_window) {
-          PoseSequence run;
-          run.fps = q.fps;
-          run.resize(e - f);
-          std::copy(q.position_m.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)),
-                    q.position_m.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(e, 0)), run.position_m.begin());
-          std::copy(q.rotation.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)),
-                    q.rotation.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(e, 0)), run.rotation.begin());
-          const EncodedSequence enc = encode_sequence(run, settings);
-          const std::size_t b = kclean.size() / kFeatureCount;
-          kclean.insert(kclean.end(), enc.features.begin(), enc.features.end());
-          kruns.emplace_back(b, kclean.size() / kFeatureCount);
-        }
-        f = e;
-      }
-    }
-    Selection ks;
-    ks.runs = kruns;
-    res.kinect_rows = static_cast<long>(kclean.size() / kFeatureCount);
-    res.kinect_runs = static_cast<int>(kruns.size());
-    const NoiseParams noise = calibrated_noise();
-    std::map<std::string, std::vector<float>> kin;
-    std::map<std::string, std::vector<RowCorruption>> kmask;
-    for (int k = 0; k < 3; ++k) {
-      std::vector<float> x(kclean.size());
-      std::vector<RowCorruption> masks(kclean.size() / kFeatureCount);
-      corrupt_rows(kclean, x, 0, noise, k == 0 ? NoiseVariant::kBoth : k == 1 ? NoiseVariant::kOcclusions : NoiseVariant::kDisplacements,
-                   config.seed, masks);
-      kin[kNoises[k]] = std::move(x);
-      kmask[kNoises[k]] = std::move(masks);
-    }
-    for (MethodResult& m : res.methods) {
-      if (m.kind == "model") {
-        const Denoiser den = Denoiser::load(m.file);
-        nn::Workspace ws;
-        for (const char* n : kNoises) {
-          std::vector<float> pred(kclean.size());
-          den.run_features(kin[n], pred, ws);
-          Cell c;
-          c.mae = feature_mae(pred, kclean);
-          c.mae_sg = feature_mae(sg_per_run(ks, pred, config.sg_window, config.sg_order), kclean);
-          m.kinect_cells[n] = c;
-        }
-      } else if (m.kind == "model-occluded-only") {
-        const Denoiser den = Denoiser::load(m.file);
-        nn::Workspace ws;
-        for (const char* n : kNoises) {
-          std::vector<float> pred(kclean.size());
-          den.run_features(kin[n], pred, ws);
-          std::vector<float> mixed = kin[n];
-          blend_occluded(mixed, pred, [&](std::size_t i) { return kmask[n][i].occluded; });
-          Cell c;
-          c.mae = feature_mae(mixed, kclean);
-          c.mae_sg = feature_mae(sg_per_run(ks, mixed, config.sg_window, config.sg_order), kclean);
-          m.kinect_cells[n] = c;
-        }
-      } else if (m.kind == "input") {
-        for (const char* n : kNoises) {
-          Cell c;
-          c.mae = feature_mae(kin[n], kclean);
-          c.mae_sg = c.mae;
-          m.kinect_cells[n] = c;
-        }
-      }
+    const std::vector<PoseSequence> runs = msr_tracked_runs(config.msr_dir, config.msr_mapping, config.sg_window);
+    kinect_paper_protocol(runs, models, config, res);
+    if (config.kinect_hide) {
+      PipelineSettings settings;  // the file's alignment; first-frame scale per run, as a recording gives
+      settings.alignment = t.d.alignment == "heading" ? WaistAlignment::kHeading : WaistAlignment::kFull;
+      kinect_honest_protocol(runs, models, tuned, t.mask.count("sensor") ? "sensor" : "both", settings, config, res);
     }
   }
   return res;
-}
-
-nlohmann::json EvalResult::to_json() const {
-  auto num = [](double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); };
-  auto cell = [&](const Cell& c) {
-    return nlohmann::json{{"mae", num(c.mae)},           {"mae_sg", num(c.mae_sg)},
-                          {"mpjpe_mm", num(c.mpjpe_mm)}, {"mpjpe_occluded_mm", num(c.mpjpe_occluded_mm)},
-                          {"rotation_deg", num(c.rotation_deg)}, {"bone_mm", num(c.bone_mm)},
-                          {"jitter_mm_per_frame2", num(c.jitter_mm)}, {"per_joint_mm", c.per_joint_mm},
-                          {"mae_histogram", c.mae_histogram}};
-  };
-  nlohmann::json j = {{"data", data}, {"data_hash", data_hash}, {"split", split}, {"test_rows", test_rows},
-                      {"test_sequences", test_sequences}, {"kinect_rows", kinect_rows}, {"kinect_runs", kinect_runs},
-                      {"methods", nlohmann::json::array()}};
-  for (const auto& m : methods) {
-    nlohmann::json mj = {{"name", m.name}, {"kind", m.kind}, {"latency_frames", m.latency}, {"cells", nlohmann::json::object()}};
-    if (!m.file.empty()) {
-      mj["file"] = m.file;
-      mj["hash"] = m.hash;
-    }
-    for (const auto& [n, c] : m.cells) mj["cells"][n] = cell(c);
-    if (!m.deployment_cells.empty()) {
-      mj["deployment"] = nlohmann::json::object();
-      for (const auto& [n, c] : m.deployment_cells) mj["deployment"][n] = cell(c);
-    }
-    if (!m.kinect_cells.empty()) {
-      mj["kinect"] = nlohmann::json::object();
-      for (const auto& [n, c] : m.kinect_cells) mj["kinect"][n] = cell(c);
-    }
-    j["methods"].push_back(mj);
-  }
-  j["histogram_bin"] = kHistogramBin;
-  j["examples"] = nlohmann::json::array();
-  for (const auto& e : examples)
-    j["examples"].push_back({{"sequence", e.sequence}, {"model", e.model}, {"noise", e.noise}, {"row", e.frame}, {"occluded", e.occluded},
-                             {"clean", e.clean}, {"corrupt", e.corrupt}, {"predicted", e.predicted}});
-  return j;
-}
-
-std::string EvalResult::tables() const {
-  std::ostringstream o;
-  auto f = [](double x, int decimals) {
-    if (!std::isfinite(x)) return std::string("-");
-    char b[32];
-    std::snprintf(b, sizeof b, "%.*f", decimals, x);
-    return std::string(b);
-  };
-  o << "test split '" << split << "': " << test_rows << " rows in " << test_sequences << " sequences (" << data << ")\n\n";
-  for (int table = 0; table < 2; ++table) {
-    o << (table == 0 ? "MAE over the 112 normalised features (the paper's Table 2)\n"
-                     : "MAE with the Savitzky-Golay filter (the paper's Table 4)\n");
-    o << "  method                                          both  occlusions  displacements\n";
-    for (const auto& m : methods) {
-      if (m.kind == "baseline" && table == 1) continue;
-      const auto get = [&](const char* n) {
-        const auto it = m.cells.find(n);
-        return it == m.cells.end() ? kNaN : (table == 0 ? it->second.mae : (m.kind == "input" ? it->second.mae : it->second.mae_sg));
-      };
-      if (!std::isfinite(get("both"))) continue;
-      char line[160];
-      std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s\n", m.name.c_str(), f(get("both"), 4).c_str(),
-                    f(get("occlusions"), 4).c_str(), f(get("displacements"), 4).c_str());
-      o << line;
-    }
-    o << '\n';
-  }
-  o << "Physical units after decoding (test noise: both | occlusions | displacements)\n";
-  o << "  method                                     latency         MPJPE mm (on occluded joints)        rotation deg    jitter mm/f^2\n";
-  for (const auto& m : methods) {
-    std::string mp, rot, jit;
-    for (const char* n : kNoises) {
-      const Cell& c = m.cells.at(n);
-      mp += f(c.mpjpe_mm, 1) + (std::isfinite(c.mpjpe_occluded_mm) ? " (" + f(c.mpjpe_occluded_mm, 0) + ")" : std::string()) + " ";
-      rot += f(c.rotation_deg, 1) + " ";
-      jit += f(c.jitter_mm, 2) + " ";
-    }
-    char line[320];
-    std::snprintf(line, sizeof line, "  %-42s %-15s %-36s %-15s %s\n", m.name.c_str(), m.latency.c_str(), mp.c_str(), rot.c_str(), jit.c_str());
-    o << line;
-  }
-  bool any_deploy = false;
-  for (const auto& m : methods) any_deploy = any_deploy || !m.deployment_cells.empty();
-  if (any_deploy) {
-    o << "\nDeployment protocol: noise on world joints, scale and waist estimated from the noisy input (MPJPE mm)\n";
-    o << "  method                                          both  occlusions  displacements\n";
-    for (const auto& m : methods) {
-      if (m.deployment_cells.empty()) continue;
-      char line[160];
-      std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s\n", m.name.c_str(), f(m.deployment_cells.at("both").mpjpe_mm, 1).c_str(),
-                    f(m.deployment_cells.at("occlusions").mpjpe_mm, 1).c_str(),
-                    f(m.deployment_cells.at("displacements").mpjpe_mm, 1).c_str());
-      o << line;
-    }
-  }
-  if (kinect_rows > 0) {
-    for (int table = 0; table < 2; ++table) {
-      o << "\nKinect test data: " << kinect_rows << " fully tracked MSR Action3D frames in " << kinect_runs
-        << " runs, with the noise model (" << (table == 0 ? "the paper's Table 3" : "with the Savitzky-Golay filter, the paper's Table 5") << ")\n";
-      o << "  method                                          both  occlusions  displacements\n";
-      for (const auto& m : methods) {
-        if (m.kinect_cells.empty()) continue;
-        auto v = [&](const char* n) { return table == 0 ? m.kinect_cells.at(n).mae : m.kinect_cells.at(n).mae_sg; };
-        char line[160];
-        std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s\n", m.name.c_str(), f(v("both"), 4).c_str(), f(v("occlusions"), 4).c_str(),
-                      f(v("displacements"), 4).c_str());
-        o << line;
-      }
-    }
-  }
-  return o.str();
 }
 
 }  // namespace posemend

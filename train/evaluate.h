@@ -1,8 +1,28 @@
 // `posemend evaluate`: the paper's tables on the held-out test split of the prepared file, with
-// physical-unit metrics, classic filters as baselines in the same harness, and the deployment
-// protocol (noise on world joints, the whole pipeline estimating everything from the input).
+// physical-unit metrics, classic filters as baselines in the same harness, the deployment
+// protocol (noise on world joints, the whole pipeline estimating everything from the input), the
+// honest protocol and the Kinect analogs. One function per protocol (evaluate.cpp,
+// eval_kinect.cpp), one method-evaluation routine (eval_methods.h), one scorer (eval_metrics.h).
+//
+// Protocols:
+//  - the paper's (Tables 2 and 4): the test split's rows, whole sequences in time order, under
+//    the file's paper noises (both, occlusions, displacements);
+//  - the honest one, reported beside it: every noise variant in the file, including `sensor`
+//    (the sensor noise, mocap/sensor_noise.h) when the file has /features/sensor and
+//    /rows/occluded_sensor; MPJPE on visible and on occluded joints separately and the gap
+//    length at which the error on occluded joints doubles (eval_metrics.h defines it), for every
+//    method and noise; the One Euro and Kinect Holt filters tuned per noise on training-split
+//    sequences (never test rows). It is honest only on a subject split whose test subjects are
+//    not all locomotion (configs/prepare_sensor.json: test subjects 16, 127, 49 and 17);
+//  - the deployment protocol: noise on world joints, the pipeline estimating scale and waist;
+//  - the Kinect analog of Tables 3 and 5: fully tracked MSR Action3D runs with the paper's noise;
+//  - the honest Kinect analog: the same runs with tracked joints hidden by the sensor noise's
+//    occlusion process (EvalConfig::kinect_hide), each method's recovery of the hidden joints
+//    scored against the sensor's own values, and the visible joints' drift (output vs input).
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <limits>
 #include <map>
 #include <string>
@@ -11,6 +31,7 @@
 #include "mocap/filters.h"
 #include "mocap/noise.h"
 #include "nlohmann/json.hpp"
+#include "train/eval_metrics.h"
 
 namespace posemend {
 
@@ -23,28 +44,17 @@ struct EvalConfig {
   int tune_sequences = 20;       // training sequences used to tune the One Euro filter
   std::string msr_dir;           // MSR Action3D folder for the Kinect analog of Tables 3 and 5 ("" = skip)
   std::string msr_mapping;       // configs/skeletons/msr_action3d.tsv
+  // The honest Kinect analog's hiding masks: one per frame of a run of `frames` frames at `fps`
+  // (bit i = feature joint i), keyed on the run's index. Empty: the honest Kinect analog is skipped.
+  // The command binds it to sample_occlusion_masks with the fitted sensor noise parameters.
+  std::function<std::vector<std::uint16_t>(int frames, double fps, std::uint64_t run_key)> kinect_hide;
+  std::string kinect_hide_source;  // what the masks come from (reported)
   EvalConfig() {
     world_noise.occlusion_prob = 0.535;
     world_noise.displacement_prob = 1.0;
     world_noise.sigma_m = 0.0093;  // the feature-space sigma (0.0371) at a 0.25 m bone scale
   }
 };
-
-// The figures of one method on one test noise.
-struct Cell {
-  double mae = std::numeric_limits<double>::quiet_NaN();          // mean absolute error over the 112 normalised features (the paper's metric)
-  double mae_sg = std::numeric_limits<double>::quiet_NaN();       // the same after the centred Savitzky-Golay filter
-  double mpjpe_mm = std::numeric_limits<double>::quiet_NaN();     // mean per-joint position error over the 16 non-waist joints, millimetres
-  double mpjpe_occluded_mm = std::numeric_limits<double>::quiet_NaN();  // over occluded joints only
-  double rotation_deg = std::numeric_limits<double>::quiet_NaN(); // mean rotation error, degrees
-  double bone_mm = std::numeric_limits<double>::quiet_NaN();      // mean absolute bone-length error
-  double jitter_mm = std::numeric_limits<double>::quiet_NaN();    // mean acceleration error, mm / frame^2
-  std::vector<double> per_joint_mm;  // 16
-  std::vector<long> mae_histogram;   // per-pose MAE counts in bins of kHistogramBin (last bin: the rest)
-};
-
-inline constexpr double kHistogramBin = 0.005;
-inline constexpr int kHistogramBins = 40;
 
 // One test pose drawn three times (the paper's Figures 14-15): world positions of 17 joints.
 struct ExamplePose {
@@ -62,14 +72,20 @@ struct MethodResult {
   std::map<std::string, Cell> cells;              // by test noise: both, occlusions, displacements
   std::map<std::string, Cell> deployment_cells;   // the deployment protocol
   std::map<std::string, Cell> kinect_cells;       // real Kinect frames (MSR Action3D) + the noise model
+  std::map<std::string, Cell> kinect_hidden_cells; // the honest Kinect analog ("hidden"): mpjpe_occluded_mm on the hidden
+                                                   // joints, mpjpe_visible_mm = the visible joints' drift from the input
 };
 
 struct EvalResult {
   std::string data, data_hash, split;
   long test_rows = 0;
   int test_sequences = 0;
+  std::vector<std::string> noises;  // test noises present: both, occlusions, displacements[, sensor]
+  std::vector<int> test_subjects;   // subjects of the test rows, ascending
   long kinect_rows = 0;          // fully tracked MSR frames used
   int kinect_runs = 0;
+  long kinect_hidden_joints = 0;   // (joint, frame) pairs hidden in the honest Kinect analog
+  std::string kinect_hide_source;
   std::vector<MethodResult> methods;
   std::vector<ExamplePose> examples;
   nlohmann::json to_json() const;
