@@ -7,7 +7,9 @@
 #include "cli/commands.h"
 #include "cli/config_dir.h"
 #include "mocap/pose_csv.h"
+#include "mocap/sensor_noise.h"
 #include "train/evaluate.h"
+#include "train/noise_config.h"
 
 namespace posemend::cli {
 
@@ -24,6 +26,12 @@ constexpr const char* kHelp =
     "with its two presets, Savitzky-Golay alone) with their latency; and the deployment protocol\n"
     "(noise on world joints, the pipeline estimating scale and waist from the noisy input).\n"
     "\n"
+    "Beside the paper's tables, the honest protocol: every noise variant in the file (with the sensor\n"
+    "noise when it was prepared with it), MPJPE on visible and on occluded joints, the gap length at\n"
+    "which each method's error on occluded joints doubles, and One Euro and Holt tuned per noise on\n"
+    "training sequences; and the honest Kinect analog: tracked MSR Action3D joints hidden with the\n"
+    "sensor's occlusion process, each method's recovery scored against the sensor's own values.\n"
+    "\n"
     "options:\n"
     "  --models FILE...     model files (labelled by the input they were trained on)\n"
     "  --data FILE          prepared HDF5 file (posemend prepare)\n"
@@ -33,12 +41,15 @@ constexpr const char* kHelp =
     "  --no-deployment      skip the deployment protocol\n"
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
-    "  --no-kinect          skip the Kinect analog\n"
+    "  --no-kinect          skip the Kinect analogs\n"
+    "  --noise FILE         sensor noise parameters whose occlusion process hides joints in the honest\n"
+    "                       Kinect analog (default: configs/noise/kinect_v1_msr.json when present, else\n"
+    "                       the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -61,6 +72,17 @@ int run_evaluate(int argc, char** argv) {
     }
     c.msr_dir = msr;
     c.msr_mapping = config_dir() + "/skeletons/msr_action3d.tsv";
+    std::string noise_file = a.get("--noise");
+    if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr.json"))
+      noise_file = config_dir() + "/noise/kinect_v1_msr.json";
+    SensorNoiseParams params;  // the defaults: zero occlusion rates
+    if (!noise_file.empty()) params = read_sensor_noise_file(noise_file);
+    c.kinect_hide_source = noise_file.empty() ? "SensorNoiseParams defaults" : "occlusion process of " + noise_file;
+    c.kinect_hide = [params, seed = c.seed](int frames, double fps, std::uint64_t key) {
+      return sample_occlusion_masks(frames, fps, params, seed, key);
+    };
+  } else if (a.has("--noise")) {
+    throw UsageError("--noise is for the Kinect analog, which --no-kinect skips");
   }
   const EvalResult r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
   std::fputs(r.tables().c_str(), stdout);
