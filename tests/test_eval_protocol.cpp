@@ -1,0 +1,123 @@
+// The honest protocol of posemend evaluate end to end on a small real set (the figures' presence
+// and their hand-checkable properties), and the command's errors for the --noise option.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include "mocap/sensor_noise.h"
+#include "support/test_support.h"
+#include "train/evaluate.h"
+#include "train/noise_config.h"
+#include "train/prepare.h"
+#include "train/trainer.h"
+
+using namespace posemend;
+namespace fs = std::filesystem;
+
+namespace {
+
+const MethodResult& find(const EvalResult& r, const std::string& name) {
+  for (const auto& m : r.methods)
+    if (m.name == name) return m;
+  ADD_FAILURE() << "no method " << name;
+  return r.methods.front();
+}
+
+// CMU subjects 02 (training) and 16 (held out), a few trials each, prepared with `prepare_json`,
+// and a small model trained on it.
+void prepare_and_train(const std::string& cmu, const std::string& dir, const nlohmann::json& prepare_json) {
+  for (const auto& [s, takes] : {std::pair<std::string, std::vector<std::string>>{"02", {"02_01", "02_02", "02_03"}}, {"16", {"16_01", "16_02"}}}) {
+    fs::create_directories(dir + "/cmu/subjects/" + s);
+    fs::create_symlink(cmu + "/subjects/" + s + "/" + s + ".asf", dir + "/cmu/subjects/" + s + "/" + s + ".asf");
+    for (const auto& t : takes) fs::create_symlink(cmu + "/subjects/" + s + "/" + t + ".amc", dir + "/cmu/subjects/" + s + "/" + t + ".amc");
+  }
+  prepare_dataset(dir + "/cmu", dir + "/p.h5", PrepareConfig::from_json(&prepare_json, "prepare.json"), test::source_dir() + "/configs/skeletons", false);
+  const nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 32}, "epochs": 3, "batch_size": 64, "threads": 1,
+      "cross_validation": {"folds": 2}, "early_stopping": {"patience": 0}})");
+  train_model(TrainConfig::from_json(&j, "t.json"), dir + "/p.h5", dir + "/run", false, false);
+}
+
+}  // namespace
+
+TEST(EvalProtocol, HonestFiguresOnASmallRealSet) {
+  POSEMEND_REQUIRE_SHARED(cmu, "data/cmu");
+  POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d");
+  const std::string dir = test::temp_dir("eval_protocol");
+  prepare_and_train(cmu, dir, nlohmann::json::object());
+  // A few MSR recordings for the Kinect analogs.
+  fs::create_directories(dir + "/msr");
+  int n = 0;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(msr)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  for (const auto& p : files)
+    if (p.filename().string().find("_skeleton3D.txt") != std::string::npos && n++ < 12) fs::create_symlink(p, dir + "/msr/" + p.filename().string());
+  EvalConfig c;
+  c.msr_dir = dir + "/msr";
+  c.msr_mapping = test::source_dir() + "/configs/skeletons/msr_action3d.tsv";
+  const SensorNoiseParams params = read_sensor_noise_file(test::source_dir() + "/configs/noise/kinect_v1_msr.json");
+  c.kinect_hide = [params](int frames, double fps, std::uint64_t key) { return sample_occlusion_masks(frames, fps, params, 7, key); };
+  c.kinect_hide_source = "kinect_v1_msr.json";
+  const EvalResult r = evaluate_models({dir + "/run/model.h5"}, dir + "/p.h5", c, false);
+  EXPECT_EQ(r.noises, (std::vector<std::string>{"both", "occlusions", "displacements"}));
+  EXPECT_EQ(r.test_subjects, std::vector<int>{16});
+  for (const auto& m : r.methods)
+    for (const auto& [noise, cell] : m.cells) {
+      EXPECT_TRUE(std::isfinite(cell.mpjpe_visible_mm)) << m.name << " " << noise;
+      // The overall MPJPE is the visible and occluded errors weighted by their counts: between them.
+      if (std::isfinite(cell.mpjpe_occluded_mm)) {
+        EXPECT_LE(cell.mpjpe_mm, std::max(cell.mpjpe_visible_mm, cell.mpjpe_occluded_mm) + 1e-9) << m.name;
+        EXPECT_GE(cell.mpjpe_mm, std::min(cell.mpjpe_visible_mm, cell.mpjpe_occluded_mm) - 1e-9) << m.name;
+        EXPECT_GT(cell.gap.count[0], 0) << m.name;
+      }
+    }
+  // The input's visible joints are exact under occlusions alone, and so are those of the model
+  // used on occluded joints only; with no occlusion there is no gap curve to double.
+  const MethodResult& input = find(r, "corrupt (the input)");
+  EXPECT_NEAR(input.cells.at("occlusions").mpjpe_visible_mm, 0.0, 1e-9);
+  EXPECT_NEAR(find(r, "trained on both, occluded only").cells.at("occlusions").mpjpe_visible_mm, 0.0, 1e-9);
+  EXPECT_EQ(input.cells.at("displacements").gap.doubling_frames, -1);
+  // The tuned baselines name their settings; on noise 'both' the per-noise One Euro tuning is the
+  // paper table's tuned setting.
+  const MethodResult& euro = find(r, "One Euro tuned on training (+hold)");
+  EXPECT_FALSE(euro.cells.at("occlusions").setting.empty());
+  bool paper_row = false;
+  for (const auto& m : r.methods) paper_row = paper_row || m.name == "One Euro tuned " + euro.cells.at("both").setting + ".0 (+hold)";
+  EXPECT_TRUE(paper_row) << euro.cells.at("both").setting;
+  EXPECT_FALSE(find(r, "Kinect Holt tuned on training (+hold)").cells.at("both").setting.empty());
+  // Deployment: occluded joints measured from the world noise's own masks.
+  EXPECT_GT(input.deployment_cells.at("both").mpjpe_occluded_mm, 5 * find(r, "hold last valid").deployment_cells.at("both").mpjpe_occluded_mm);
+  // The honest Kinect analog: hidden joints scored, visible joints untouched by the gap fillers
+  // and by the model used on occluded joints only.
+  EXPECT_GT(r.kinect_hidden_joints, 0);
+  for (const char* name : {"hold last valid", "linear interpolation (offline)", "trained on both, occluded only", "corrupt (the input)"}) {
+    const Cell& k = find(r, name).kinect_hidden_cells.at("hidden");
+    EXPECT_NEAR(k.mpjpe_visible_mm, 0.0, 1e-9) << name;
+    EXPECT_TRUE(std::isfinite(k.mpjpe_occluded_mm)) << name;
+  }
+  EXPECT_LT(find(r, "linear interpolation (offline)").kinect_hidden_cells.at("hidden").mpjpe_occluded_mm,
+            input.kinect_hidden_cells.at("hidden").mpjpe_occluded_mm);
+  const nlohmann::json js = r.to_json();
+  EXPECT_EQ(js["test_subjects"], nlohmann::json::array({16}));
+  EXPECT_TRUE(js["methods"][0]["cells"]["both"]["gap"]["error_mm_by_age"].is_array());
+  EXPECT_TRUE(js["methods"][0]["kinect_hidden"]["hidden"]["mpjpe_occluded_mm"].is_number());
+  EXPECT_NE(r.tables().find("Honest protocol: test subjects 16;"), std::string::npos);
+  EXPECT_NE(r.tables().find("Kinect, honest:"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+// A bad --noise file gets the located JSON error and status 1 before anything is evaluated;
+// --noise without the Kinect analog is a usage error.
+TEST(EvalProtocol, NoiseOptionErrors) {
+  const std::string dir = test::temp_dir("eval_noise_opt");
+  std::ofstream(dir + "/bad.json") << R"({"fps": 15, "occlusion": {"run_length_pmf": [0.5, 0.2]}})";
+  fs::create_directories(dir + "/msr");
+  std::string out;
+  const std::string base = test::posemend_binary() + " evaluate --models " + dir + "/none.h5 --data " + dir + "/none.h5 --msr " + dir + "/msr";
+  EXPECT_EQ(test::run_command(base + " --noise " + dir + "/bad.json", &out), 1) << out;
+  EXPECT_NE(out.find("bad.json: error: /occlusion/run_length_pmf"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(base + " --no-kinect --noise " + dir + "/bad.json", &out), 2) << out;
+  fs::remove_all(dir);
+}
