@@ -16,6 +16,7 @@ namespace posemend::cli {
 namespace {
 constexpr const char* kHelp =
     "usage: posemend evaluate --models A.h5 [B.h5 ...] --data cmu.h5 [--json OUT.json] [options]\n"
+    "       posemend evaluate --folds DATA1.h5 MODEL1.h5 DATA2.h5 MODEL2.h5 ... [--json OUT.json] [options]\n"
     "\n"
     "On the test split of the prepared file (whole sequences in time order): the MAE over the 112\n"
     "normalised features of each model and of the corrupted input itself, per test noise (both,\n"
@@ -35,6 +36,8 @@ constexpr const char* kHelp =
     "options:\n"
     "  --models FILE...     model files (labelled by the input they were trained on)\n"
     "  --data FILE          prepared HDF5 file (posemend prepare)\n"
+    "  --folds D M ...      leave-subjects-out: pairs of a prepared file (each with its own held-out\n"
+    "                       subjects) and the model trained on it; every figure pooled over the folds\n"
     "  --split S            subject or random_frames (default: the file's default split)\n"
     "  --sg-window M        Savitzky-Golay window (odd, default 7)\n"
     "  --sg-order N         Savitzky-Golay polynomial order (default 2)\n"
@@ -49,7 +52,7 @@ constexpr const char* kHelp =
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -84,7 +87,17 @@ int run_evaluate(int argc, char** argv) {
   } else if (a.has("--noise")) {
     throw UsageError("--noise is for the Kinect analog, which --no-kinect skips");
   }
-  const EvalResult r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
+  EvalResult r;
+  if (a.has("--folds")) {
+    const std::vector<std::string>& v = a.values("--folds");
+    if (a.has("--models") || a.has("--data")) throw UsageError("--folds replaces --models and --data");
+    if (v.size() < 2 || v.size() % 2 != 0) throw UsageError("--folds takes pairs: DATA.h5 MODEL.h5 [DATA.h5 MODEL.h5 ...]");
+    std::vector<std::pair<std::string, std::string>> folds;
+    for (std::size_t i = 0; i < v.size(); i += 2) folds.emplace_back(v[i], v[i + 1]);
+    r = evaluate_folds(folds, c, !a.has("--quiet"));
+  } else {
+    r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
+  }
   std::fputs(r.tables().c_str(), stdout);
   if (a.has("--json")) {
     write_file_atomically(a.get("--json"), r.to_json().dump(2) + "\n");

@@ -153,3 +153,42 @@ TEST(EvalMetrics, HonestKinectAnalogScoresHiddenJointsAgainstTheSensor) {
   EXPECT_GT(input->mpjpe_occluded_mm, 100.0);
   EXPECT_NE(res.tables().find("Kinect, honest: 20 fully tracked"), std::string::npos);
 }
+
+// Pooling two folds' cells: means weighted by their sample counts, gap curves summed and the
+// doubling length taken from the pooled curve (neither fold doubles alone: fold A's error at
+// ages 1, 2 is 2, 3 mm over 1 sample each, fold B's 6, 10 mm over 3 and 1 samples; pooled, age
+// 1 is (2 + 18) / 4 = 5 mm and age 2 (3 + 10) / 2 = 6.5 mm: no doubling; with B's age 2 at 30 mm
+// the pooled age 2 is 16.5 >= 10: doubling at 2).
+TEST(EvalMetrics, PoolingFoldsWeightsByCounts) {
+  Cell a, b;
+  a.mpjpe_mm = 10;
+  a.mpjpe_occluded_mm = 40;
+  a.mpjpe_visible_mm = 8;
+  a.mae = 0.1;
+  a.counts = {10, 160, 5, 100};
+  b.mpjpe_mm = 20;
+  b.mpjpe_occluded_mm = std::numeric_limits<double>::quiet_NaN();  // no occlusion in fold B
+  b.mpjpe_visible_mm = 20;
+  b.mae = 0.4;
+  b.counts = {30, 480, 0, 300};
+  a.setting = "x";
+  b.setting = "y";
+  a.gap.count = {1, 1};
+  a.gap.error_mm = {2, 3};
+  b.gap.count = {3, 1};
+  b.gap.error_mm = {6, 10};
+  Cell p = pool_cells({&a, &b});
+  EXPECT_NEAR(p.mpjpe_mm, (10 * 160 + 20 * 480) / 640.0, 1e-12);
+  EXPECT_NEAR(p.mae, (0.1 * 10 + 0.4 * 30) / 40.0, 1e-12);
+  EXPECT_NEAR(p.mpjpe_occluded_mm, 40, 1e-12);
+  EXPECT_NEAR(p.mpjpe_visible_mm, (8 * 155 + 20 * 480) / 635.0, 1e-12);
+  EXPECT_EQ(p.counts.joints, 640);
+  EXPECT_EQ(p.setting, "x; y");
+  EXPECT_NEAR(p.gap.error_mm[0], 5.0, 1e-12);
+  EXPECT_NEAR(p.gap.error_mm[1], 6.5, 1e-12);
+  EXPECT_EQ(p.gap.doubling_frames, 0);
+  b.gap.error_mm[1] = 30;
+  p = pool_cells({&a, &b});
+  EXPECT_NEAR(p.gap.error_mm[1], 16.5, 1e-12);
+  EXPECT_EQ(p.gap.doubling_frames, 2);
+}

@@ -105,6 +105,27 @@ TEST(EvalProtocol, HonestFiguresOnASmallRealSet) {
   EXPECT_TRUE(js["methods"][0]["kinect_hidden"]["hidden"]["mpjpe_occluded_mm"].is_number());
   EXPECT_NE(r.tables().find("Honest protocol: test subjects 16;"), std::string::npos);
   EXPECT_NE(r.tables().find("Kinect, honest:"), std::string::npos);
+  // Leave-subjects-out over two identical folds pools to the single fold's figures.
+  EvalConfig plain;
+  plain.deployment = false;
+  const std::pair<std::string, std::string> fold{dir + "/p.h5", dir + "/run/model.h5"};
+  const EvalResult pooled = evaluate_folds({fold, fold}, plain, false);
+  ASSERT_EQ(pooled.folds.size(), 2u);
+  EXPECT_EQ(pooled.test_rows, 2 * r.test_rows);
+  EXPECT_EQ(pooled.test_subjects, std::vector<int>{16});
+  ASSERT_EQ(pooled.methods.size(), r.methods.size());
+  for (std::size_t i = 0; i < r.methods.size(); ++i)
+    for (const auto& [noise, cell] : r.methods[i].cells) {
+      const Cell& p = pooled.methods[i].cells.at(noise);
+      EXPECT_NEAR(p.mpjpe_mm, cell.mpjpe_mm, 1e-9 * cell.mpjpe_mm) << r.methods[i].name << " " << noise;
+      EXPECT_EQ(std::isfinite(p.mpjpe_occluded_mm), std::isfinite(cell.mpjpe_occluded_mm));
+      if (std::isfinite(cell.mae)) {
+        EXPECT_NEAR(p.mae, cell.mae, 1e-9 * cell.mae);
+      }
+      EXPECT_EQ(p.gap.doubling_frames, cell.gap.doubling_frames) << r.methods[i].name << " " << noise;
+      EXPECT_EQ(p.counts.joints, 2 * cell.counts.joints);
+    }
+  EXPECT_EQ(pooled.to_json()["folds"].size(), 2u);
   fs::remove_all(dir);
 }
 
@@ -119,5 +140,7 @@ TEST(EvalProtocol, NoiseOptionErrors) {
   EXPECT_EQ(test::run_command(base + " --noise " + dir + "/bad.json", &out), 1) << out;
   EXPECT_NE(out.find("bad.json: error: /occlusion/run_length_pmf"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(base + " --no-kinect --noise " + dir + "/bad.json", &out), 2) << out;
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " evaluate --folds a.h5 --no-kinect", &out), 2) << out;
+  EXPECT_NE(out.find("--folds takes pairs"), std::string::npos) << out;
   fs::remove_all(dir);
 }

@@ -30,6 +30,7 @@ std::map<std::string, Cell> evaluate_method(const Method& m, const Scene& s,
   for (const SceneNoise& n : s.noises) {
     Estimate e = m.run(s, n);
     Cell c;
+    c.counts.rows = static_cast<long>(s.rows());
     if (!e.features.empty()) {
       c.mae = feature_mae(e.features, s.clean);
       if (m.histogram) c.mae_histogram = mae_histogram(e.features, s.clean);

@@ -91,6 +91,10 @@ void score_positions(const WorldPoses& est, const WorldPoses& clean, std::span<c
         jit += (ae - ac).norm() * 1000;
         ++n_jit;
       }
+  c.counts.rows = static_cast<long>(rows);
+  c.counts.joints = n;
+  c.counts.occluded = n_occ;
+  c.counts.jitter = n_jit;
   c.mpjpe_mm = pos / static_cast<double>(n);
   c.mpjpe_occluded_mm = n_occ > 0 ? occ_pos / static_cast<double>(n_occ) : kNaN;
   c.mpjpe_visible_mm = n > n_occ ? (pos - occ_pos) / static_cast<double>(n - n_occ) : kNaN;
@@ -99,6 +103,59 @@ void score_positions(const WorldPoses& est, const WorldPoses& clean, std::span<c
   c.jitter_mm = n_jit > 0 ? jit / static_cast<double>(n_jit) : kNaN;
   for (double& x : c.per_joint_mm) x /= static_cast<double>(rows);
   c.gap = gap_curve(masks, runs, joint_error);
+}
+
+Cell pool_cells(const std::vector<const Cell*>& cells) {
+  Cell p;
+  // Weighted mean of one field over the cells that measured it.
+  auto pool = [&](double Cell::*field, auto weight) {
+    double sum = 0, w = 0;
+    for (const Cell* c : cells)
+      if (std::isfinite(c->*field)) {
+        sum += c->*field * static_cast<double>(weight(*c));
+        w += static_cast<double>(weight(*c));
+      }
+    p.*field = w > 0 ? sum / w : kNaN;
+  };
+  const auto rows = [](const Cell& c) { return c.counts.rows; };
+  const auto joints = [](const Cell& c) { return c.counts.joints; };
+  pool(&Cell::mae, rows);
+  pool(&Cell::mae_sg, rows);
+  pool(&Cell::mpjpe_mm, joints);
+  pool(&Cell::mpjpe_occluded_mm, [](const Cell& c) { return c.counts.occluded; });
+  pool(&Cell::mpjpe_visible_mm, [](const Cell& c) { return c.counts.joints - c.counts.occluded; });
+  pool(&Cell::rotation_deg, joints);
+  pool(&Cell::bone_mm, joints);
+  pool(&Cell::jitter_mm, [](const Cell& c) { return c.counts.jitter; });
+  for (const Cell* c : cells) {
+    p.counts.rows += c->counts.rows;
+    p.counts.joints += c->counts.joints;
+    p.counts.occluded += c->counts.occluded;
+    p.counts.jitter += c->counts.jitter;
+    if (!c->setting.empty() && ("; " + p.setting + "; ").find("; " + c->setting + "; ") == std::string::npos)
+      p.setting += (p.setting.empty() ? "" : "; ") + c->setting;
+    if (!c->per_joint_mm.empty()) {
+      p.per_joint_mm.resize(c->per_joint_mm.size(), 0.0);
+      for (std::size_t j = 0; j < c->per_joint_mm.size(); ++j) p.per_joint_mm[j] += c->per_joint_mm[j] * static_cast<double>(c->counts.rows);
+    }
+    if (!c->mae_histogram.empty()) {
+      p.mae_histogram.resize(c->mae_histogram.size(), 0);
+      for (std::size_t b = 0; b < c->mae_histogram.size(); ++b) p.mae_histogram[b] += c->mae_histogram[b];
+    }
+    if (!c->gap.count.empty()) {
+      p.gap.count.resize(c->gap.count.size(), 0);
+      p.gap.error_mm.resize(c->gap.count.size(), 0.0);
+      for (std::size_t a = 0; a < c->gap.count.size(); ++a)
+        if (c->gap.count[a] > 0) {
+          p.gap.error_mm[a] += c->gap.error_mm[a] * static_cast<double>(c->gap.count[a]);
+          p.gap.count[a] += c->gap.count[a];
+        }
+    }
+  }
+  for (double& x : p.per_joint_mm) x /= static_cast<double>(p.counts.rows);
+  for (std::size_t a = 0; a < p.gap.count.size(); ++a) p.gap.error_mm[a] = p.gap.count[a] > 0 ? p.gap.error_mm[a] / static_cast<double>(p.gap.count[a]) : kNaN;
+  if (!p.gap.count.empty()) find_doubling(p.gap);
+  return p;
 }
 
 double feature_mae(const std::vector<float>& a, const std::vector<float>& b) { return mean_absolute_error(a, b); }

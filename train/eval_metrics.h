@@ -53,6 +53,14 @@ struct GapCurve {
   std::string doubling_text() const;  // "4", "> 12" or "-"
 };
 
+// How many samples each mean of a Cell is over (to pool cells of several folds).
+struct CellCounts {
+  long rows = 0;      // rows (poses): mae, mae_sg, per_joint_mm
+  long joints = 0;    // (row, non-waist joint) pairs: mpjpe_mm, rotation_deg, bone_mm
+  long occluded = 0;  // occluded pairs among them: mpjpe_occluded_mm (the rest: mpjpe_visible_mm)
+  long jitter = 0;    // (row, joint) pairs with both neighbours in the run: jitter_mm
+};
+
 // The figures of one method on one test noise. NaN = not measured for this method or protocol.
 struct Cell {
   double mae = std::numeric_limits<double>::quiet_NaN();          // mean absolute error over the 112 normalised features (the paper's metric)
@@ -67,7 +75,13 @@ struct Cell {
   std::vector<long> mae_histogram;   // per-pose MAE counts in bins of kHistogramBin (last bin: the rest)
   GapCurve gap;                      // occluded joints' error by gap age (empty when not measured)
   std::string setting;               // the parameters a tuned baseline used on this noise ("" otherwise)
+  CellCounts counts;
 };
+
+// The figures of several cells pooled as if measured on all their samples at once (means
+// weighted by their counts, histograms and gap curves summed, the doubling length recomputed,
+// distinct settings joined with "; ").
+Cell pool_cells(const std::vector<const Cell*>& cells);
 
 // Position figures of `est` against `clean` (rows x 17 each): MPJPE over all, occluded and
 // visible non-waist joints, per joint, bone-length error, jitter, the gap curve, and (when

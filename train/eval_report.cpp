@@ -15,6 +15,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 nlohmann::json num(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
 
 nlohmann::json cell_json(const Cell& c) {
+  const nlohmann::json counts = {{"rows", c.counts.rows}, {"joints", c.counts.joints}, {"occluded", c.counts.occluded}, {"jitter", c.counts.jitter}};
   nlohmann::json j = {{"mae", num(c.mae)},           {"mae_sg", num(c.mae_sg)},
                       {"mpjpe_mm", num(c.mpjpe_mm)}, {"mpjpe_occluded_mm", num(c.mpjpe_occluded_mm)},
                       {"rotation_deg", num(c.rotation_deg)}, {"bone_mm", num(c.bone_mm)},
@@ -31,6 +32,7 @@ nlohmann::json cell_json(const Cell& c) {
                 {"max_age", c.gap.max_age}};
   }
   if (!c.setting.empty()) j["setting"] = c.setting;
+  j["counts"] = counts;
   return j;
 }
 
@@ -182,6 +184,11 @@ nlohmann::json EvalResult::to_json() const {
       "position error of occluded joints of age a; doubling = first age >= 2 whose error is >= 2x the error at age 1 "
       "('> max_age' if none)";
   j["kinect_hidden_joints"] = kinect_hidden_joints;
+  if (!folds.empty()) {
+    j["folds"] = nlohmann::json::array();
+    for (const FoldInfo& f : folds)
+      j["folds"].push_back({{"data", f.data}, {"data_hash", f.data_hash}, {"model", f.model}, {"test_subjects", f.test_subjects}, {"test_rows", f.test_rows}});
+  }
   j["kinect_hide_source"] = kinect_hide_source;
   for (const auto& m : methods) {
     nlohmann::json mj = {{"name", m.name}, {"kind", m.kind}, {"latency_frames", m.latency}, {"cells", cells_json(m.cells)}};
@@ -204,6 +211,7 @@ nlohmann::json EvalResult::to_json() const {
 
 std::string EvalResult::tables() const {
   std::ostringstream o;
+  if (!folds.empty()) o << "leave-subjects-out: " << folds.size() << " folds, every figure pooled over their test rows\n";
   o << "test split '" << split << "': " << test_rows << " rows in " << test_sequences << " sequences (" << data << ")\n\n";
   paper_tables(*this, o);
   physical_table(*this, o);

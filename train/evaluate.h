@@ -76,6 +76,14 @@ struct MethodResult {
                                                    // joints, mpjpe_visible_mm = the visible joints' drift from the input
 };
 
+// One fold of a leave-subjects-out evaluation: a prepared file with its own held-out subjects and
+// the model trained on its training split.
+struct FoldInfo {
+  std::string data, data_hash, model;
+  std::vector<int> test_subjects;
+  long test_rows = 0;
+};
+
 struct EvalResult {
   std::string data, data_hash, split;
   long test_rows = 0;
@@ -88,11 +96,23 @@ struct EvalResult {
   std::string kinect_hide_source;
   std::vector<MethodResult> methods;
   std::vector<ExamplePose> examples;
+  std::vector<FoldInfo> folds;  // leave-subjects-out only: the pooled folds
   nlohmann::json to_json() const;
   std::string tables() const;  // the printed report
 };
 
 EvalResult evaluate_models(const std::vector<std::string>& model_paths, const std::string& data_path, const EvalConfig& config,
                            bool progress);
+
+// Leave-subjects-out: evaluate_models on each (data file, model) pair, each file prepared with its
+// own held-out subjects (e.g. every subject tested once over the folds), and every figure pooled
+// over the folds as if measured on all their test rows at once (pool_cells: means weighted by
+// their sample counts; the doubling length from the pooled gap curve). Methods are matched by
+// position and kind (the folds must evaluate the same methods on the same noises; a name that
+// differs between folds, such as a tuned setting, gets " (per fold)"); the Kinect analogs, which
+// do not depend on the data file, are pooled over the folds' models. Throws InputError naming the
+// fold that differs.
+EvalResult evaluate_folds(const std::vector<std::pair<std::string, std::string>>& data_and_model, const EvalConfig& config,
+                          bool progress);
 
 }  // namespace posemend
