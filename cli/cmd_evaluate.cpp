@@ -45,9 +45,10 @@ constexpr const char* kHelp =
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
     "  --no-kinect          skip the Kinect analogs\n"
-    "  --noise FILE         sensor noise parameters whose occlusion process hides joints in the honest\n"
-    "                       Kinect analog (default: configs/noise/kinect_v1_msr.json when present, else\n"
-    "                       the built-in SensorNoiseParams defaults, which hide nothing)\n"
+    "  --noise FILE         sensor noise parameters (posemend fit-noise): the deployment protocol's fourth\n"
+    "                       test noise, and the occlusion process that hides joints in the honest Kinect\n"
+    "                       analog (default: configs/noise/kinect_v1_msr.json when present; else no sensor\n"
+    "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
 }  // namespace
 
@@ -64,6 +65,17 @@ int run_evaluate(int argc, char** argv) {
   if (c.sg_window < 3 || c.sg_window % 2 == 0 || c.sg_order < 0 || c.sg_order >= c.sg_window)
     throw UsageError("--sg-window must be odd and >= 3, and --sg-order below it");
   c.deployment = !a.has("--no-deployment");
+  // The sensor noise: the deployment protocol's fourth noise and the honest Kinect analog's hiding.
+  if (a.has("--noise") && !c.deployment && a.has("--no-kinect"))
+    throw UsageError("--noise is for the deployment protocol and the Kinect analog, which --no-deployment and --no-kinect skip");
+  std::string noise_file = a.get("--noise");
+  if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr.json"))
+    noise_file = config_dir() + "/noise/kinect_v1_msr.json";
+  SensorNoiseParams params;  // the defaults: zero occlusion rates, no jitter
+  if (!noise_file.empty()) {
+    params = read_sensor_noise_file(noise_file);
+    c.deployment_sensor = params;
+  }
   if (!a.has("--no-kinect")) {
     std::string msr = a.get("--msr");
     if (msr.empty()) {
@@ -75,17 +87,10 @@ int run_evaluate(int argc, char** argv) {
     }
     c.msr_dir = msr;
     c.msr_mapping = config_dir() + "/skeletons/msr_action3d.tsv";
-    std::string noise_file = a.get("--noise");
-    if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr.json"))
-      noise_file = config_dir() + "/noise/kinect_v1_msr.json";
-    SensorNoiseParams params;  // the defaults: zero occlusion rates
-    if (!noise_file.empty()) params = read_sensor_noise_file(noise_file);
     c.kinect_hide_source = noise_file.empty() ? "SensorNoiseParams defaults" : "occlusion process of " + noise_file;
     c.kinect_hide = [params, seed = c.seed](int frames, double fps, std::uint64_t key) {
       return sample_occlusion_masks(frames, fps, params, seed, key);
     };
-  } else if (a.has("--noise")) {
-    throw UsageError("--noise is for the Kinect analog, which --no-kinect skips");
   }
   EvalResult r;
   if (a.has("--folds")) {

@@ -60,6 +60,7 @@ TEST(EvalProtocol, HonestFiguresOnASmallRealSet) {
   const SensorNoiseParams params = read_sensor_noise_file(test::source_dir() + "/configs/noise/kinect_v1_msr.json");
   c.kinect_hide = [params](int frames, double fps, std::uint64_t key) { return sample_occlusion_masks(frames, fps, params, 7, key); };
   c.kinect_hide_source = "kinect_v1_msr.json";
+  c.deployment_sensor = params;
   const EvalResult r = evaluate_models({dir + "/run/model.h5"}, dir + "/p.h5", c, false);
   EXPECT_EQ(r.noises, (std::vector<std::string>{"both", "occlusions", "displacements"}));
   EXPECT_EQ(r.test_subjects, std::vector<int>{16});
@@ -89,6 +90,15 @@ TEST(EvalProtocol, HonestFiguresOnASmallRealSet) {
   EXPECT_FALSE(find(r, "Kinect Holt tuned on training (+hold)").cells.at("both").setting.empty());
   // Deployment: occluded joints measured from the world noise's own masks.
   EXPECT_GT(input.deployment_cells.at("both").mpjpe_occluded_mm, 5 * find(r, "hold last valid").deployment_cells.at("both").mpjpe_occluded_mm);
+  // Deployment under the sensor noise: hold-last leaves the visible (jittered) joints as the input
+  // has them, and fills the occluded ones far better than the input's zeros.
+  const Cell& sensor_in = input.deployment_cells.at("sensor");
+  const Cell& sensor_hold = find(r, "hold last valid").deployment_cells.at("sensor");
+  EXPECT_GT(sensor_in.mpjpe_visible_mm, 0.5);
+  EXPECT_NEAR(sensor_hold.mpjpe_visible_mm, sensor_in.mpjpe_visible_mm, 1e-9);
+  EXPECT_GT(sensor_in.counts.occluded, 0);
+  EXPECT_GT(sensor_in.mpjpe_occluded_mm, 5 * sensor_hold.mpjpe_occluded_mm);
+  EXPECT_TRUE(find(r, "trained on both").deployment_cells.count("sensor"));
   // The honest Kinect analog: hidden joints scored, visible joints untouched by the gap fillers
   // and by the model used on occluded joints only.
   EXPECT_GT(r.kinect_hidden_joints, 0);
@@ -130,7 +140,7 @@ TEST(EvalProtocol, HonestFiguresOnASmallRealSet) {
 }
 
 // A bad --noise file gets the located JSON error and status 1 before anything is evaluated;
-// --noise without the Kinect analog is a usage error.
+// --noise without the deployment protocol and the Kinect analog is a usage error.
 TEST(EvalProtocol, NoiseOptionErrors) {
   const std::string dir = test::temp_dir("eval_noise_opt");
   std::ofstream(dir + "/bad.json") << R"({"fps": 15, "occlusion": {"run_length_pmf": [0.5, 0.2]}})";
@@ -139,7 +149,8 @@ TEST(EvalProtocol, NoiseOptionErrors) {
   const std::string base = test::posemend_binary() + " evaluate --models " + dir + "/none.h5 --data " + dir + "/none.h5 --msr " + dir + "/msr";
   EXPECT_EQ(test::run_command(base + " --noise " + dir + "/bad.json", &out), 1) << out;
   EXPECT_NE(out.find("bad.json: error: /occlusion/run_length_pmf"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(base + " --no-kinect --noise " + dir + "/bad.json", &out), 2) << out;
+  EXPECT_EQ(test::run_command(base + " --no-kinect --noise " + dir + "/bad.json", &out), 1) << out;
+  EXPECT_EQ(test::run_command(base + " --no-kinect --no-deployment --noise " + dir + "/bad.json", &out), 2) << out;
   EXPECT_EQ(test::run_command(test::posemend_binary() + " evaluate --folds a.h5 --no-kinect", &out), 2) << out;
   EXPECT_NE(out.find("--folds takes pairs"), std::string::npos) << out;
   fs::remove_all(dir);

@@ -50,10 +50,18 @@ std::string fmt(double x, int decimals) {
 }
 
 // One row of a three-column table (the paper's noises).
-void row3(std::ostringstream& o, const std::string& name, const std::string& a, const std::string& b, const std::string& c) {
+void row3(std::ostringstream& o, const std::string& name, const std::string& a, const std::string& b, const std::string& c,
+          const std::string& more = "") {
   char line[200];
-  std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s\n", name.c_str(), a.c_str(), b.c_str(), c.c_str());
-  o << line;
+  std::snprintf(line, sizeof line, "  %-42s %8s  %10s  %13s", name.c_str(), a.c_str(), b.c_str(), c.c_str());
+  o << line << more << '\n';
+}
+
+// One line of the honest tables: visible | occluded | doubling per cell.
+std::string honest_cell(const Cell& c) {
+  char b[80];
+  std::snprintf(b, sizeof b, "%6s %6s %5s", fmt(c.mpjpe_visible_mm, 1).c_str(), fmt(c.mpjpe_occluded_mm, 1).c_str(), c.gap.doubling_text().c_str());
+  return b;
 }
 
 void paper_tables(const EvalResult& r, std::ostringstream& o) {
@@ -93,15 +101,20 @@ void physical_table(const EvalResult& r, std::ostringstream& o) {
 }
 
 void deployment_table(const EvalResult& r, std::ostringstream& o) {
-  bool any = false;
-  for (const auto& m : r.methods) any = any || !m.deployment_cells.empty();
+  bool any = false, sensor = false;
+  for (const auto& m : r.methods) {
+    any = any || !m.deployment_cells.empty();
+    sensor = sensor || m.deployment_cells.count("sensor") > 0;
+  }
   if (!any) return;
-  o << "\nDeployment protocol: noise on world joints, scale and waist estimated from the noisy input (MPJPE mm)\n";
-  o << "  method                                          both  occlusions  displacements\n";
+  o << "\nDeployment protocol: noise on world joints, scale and waist estimated from the noisy input (MPJPE mm";
+  o << (sensor ? "; sensor: MPJPE on visible / occluded joints, doubling length)\n" : ")\n");
+  o << "  method                                          both  occlusions  displacements" << (sensor ? "  sensor\n" : "\n");
   for (const auto& m : r.methods) {
     if (m.deployment_cells.empty()) continue;
+    const std::string more = sensor ? "  " + fmt(m.deployment_cells.at("sensor").mpjpe_mm, 1) + " (" + honest_cell(m.deployment_cells.at("sensor")) + ")" : "";
     row3(o, m.name, fmt(m.deployment_cells.at("both").mpjpe_mm, 1), fmt(m.deployment_cells.at("occlusions").mpjpe_mm, 1),
-         fmt(m.deployment_cells.at("displacements").mpjpe_mm, 1));
+         fmt(m.deployment_cells.at("displacements").mpjpe_mm, 1), more);
   }
 }
 
@@ -117,13 +130,6 @@ void kinect_tables(const EvalResult& r, std::ostringstream& o) {
       row3(o, m.name, fmt(v("both"), 4), fmt(v("occlusions"), 4), fmt(v("displacements"), 4));
     }
   }
-}
-
-// One line of the honest tables: visible | occluded | doubling per cell.
-std::string honest_cell(const Cell& c) {
-  char b[80];
-  std::snprintf(b, sizeof b, "%6s %6s %5s", fmt(c.mpjpe_visible_mm, 1).c_str(), fmt(c.mpjpe_occluded_mm, 1).c_str(), c.gap.doubling_text().c_str());
-  return b;
 }
 
 void honest_table(const EvalResult& r, std::ostringstream& o) {

@@ -227,9 +227,10 @@ void deployment_protocol(const Scene& s, const std::vector<LoadedModel>& models,
   d.tf = s.tf;
   d.clean_w = s.clean_w;
   d.fps = s.fps;
-  for (int k = 0; k < 3; ++k) {
+  const int noises = config.deployment_sensor ? 4 : 3;
+  for (int k = 0; k < noises; ++k) {
     SceneNoise n;
-    n.name = kPaperNoises[k];
+    n.name = k < 3 ? kPaperNoises[k] : "sensor";
     n.w.p.resize(s.clean_w.p.size());
     n.w.q.resize(s.clean_w.q.size());
     n.mask.resize(s.rows());
@@ -244,7 +245,10 @@ void deployment_protocol(const Scene& s, const std::vector<LoadedModel>& models,
                 q.rotation.begin());
       PoseSequence out;
       std::vector<RowCorruption> masks(e - b);
-      corrupt_sequence_world(q, out, config.world_noise, v, config.seed, b, masks);
+      if (k < 3)
+        corrupt_sequence_world(q, out, config.world_noise, v, config.seed, b, masks);
+      else
+        corrupt_sequence_sensor(q, out, *config.deployment_sensor, config.seed, b, masks);
       for (std::size_t i = b; i < e; ++i) n.mask[i] = masks[i - b].occluded;
       std::copy(out.position_m.begin(), out.position_m.end(), n.w.p.begin() + static_cast<std::ptrdiff_t>(b * kJointCount));
       std::copy(out.rotation.begin(), out.rotation.end(), n.w.q.begin() + static_cast<std::ptrdiff_t>(b * kJointCount));

@@ -25,11 +25,13 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "mocap/filters.h"
 #include "mocap/noise.h"
+#include "mocap/sensor_noise.h"
 #include "nlohmann/json.hpp"
 #include "train/eval_metrics.h"
 
@@ -40,6 +42,10 @@ struct EvalConfig {
   int sg_window = 7, sg_order = 2;
   bool deployment = true;        // also run the deployment protocol
   WorldNoiseParams world_noise;  // for the deployment protocol (sigma in metres)
+  // When set, the deployment protocol also corrupts the clean test sequences with the sensor
+  // noise (corrupt_sequence_sensor: persistent, coupled occlusions, correlated jitter) as a fourth
+  // test noise, "sensor".
+  std::optional<SensorNoiseParams> deployment_sensor;
   std::uint64_t seed = 4242;
   int tune_sequences = 20;       // training sequences used to tune the One Euro filter
   std::string msr_dir;           // MSR Action3D folder for the Kinect analog of Tables 3 and 5 ("" = skip)
