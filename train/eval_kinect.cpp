@@ -11,7 +11,6 @@ namespace posemend {
 
 namespace {
 
-const char* const kPaperNoises[] = {"both", "occlusions", "displacements"};
 
 bool tracked(const PoseSequence& q, int f) {
   for (int j = 0; j < kJointCount; ++j)

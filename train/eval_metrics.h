@@ -34,6 +34,8 @@ namespace posemend {
 inline constexpr double kHistogramBin = 0.005;
 inline constexpr int kHistogramBins = 40;
 inline constexpr int kMaxGapAge = 30;  // frames
+// The paper's test noises (the prepared file's variants), in its tables' column order.
+inline constexpr const char* kPaperNoises[] = {"both", "occlusions", "displacements"};
 
 using RowRuns = std::vector<std::pair<std::size_t, std::size_t>>;  // [begin, end) rows, one per run
 

@@ -9,7 +9,6 @@ namespace posemend {
 
 namespace {
 
-const char* const kPaperNoises[] = {"both", "occlusions", "displacements"};
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 nlohmann::json num(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }

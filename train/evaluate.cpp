@@ -16,7 +16,6 @@ namespace posemend {
 
 namespace {
 
-const char* const kPaperNoises[] = {"both", "occlusions", "displacements"};
 
 // Rows of the file in whole runs of consecutive rows of one sequence, in time order.
 struct Selection {
@@ -280,7 +279,7 @@ void deployment_protocol(const Scene& s, const std::vector<LoadedModel>& models,
   methods.push_back(filter_method("hold last valid", "0", [](const PointSequence& p, const Scene&, const SceneNoise&, std::string*) { return hold_last(p); }));
   for (const Method& m : methods)
     for (MethodResult& r : res.methods)
-      if (r.kind == m.kind && (m.kind == "model" ? r.file == m.file : r.name == m.name || m.kind == "input")) {
+      if (r.kind == m.kind && (m.kind == "model" ? r.file == m.file : r.name == m.name)) {
         r.deployment_cells = evaluate_method(m, d);
         break;
       }
