@@ -35,13 +35,7 @@ PoseSequence frames_of(const PoseSequence& q, int begin, int end) {
 std::map<std::string, Cell>& entry_for(const Method& m, EvalResult& res, std::map<std::string, Cell> MethodResult::*cells) {
   for (MethodResult& r : res.methods)
     if (r.kind == m.kind && (m.kind == "model" || m.kind == "model-occluded-only" ? r.file == m.file : r.name == m.name)) return r.*cells;
-  MethodResult r;
-  r.name = m.name;
-  r.kind = m.kind;
-  r.file = m.file;
-  r.hash = m.hash;
-  r.latency = m.latency;
-  res.methods.push_back(std::move(r));
+  res.methods.push_back(result_of(m));
   return res.methods.back().*cells;
 }
 

@@ -15,6 +15,16 @@ const SceneNoise& Scene::noise(const std::string& name) const {
   throw std::out_of_range("no test noise '" + name + "' in this scene");
 }
 
+MethodResult result_of(const Method& m) {
+  MethodResult r;
+  r.name = m.name;
+  r.kind = m.kind;
+  r.file = m.file;
+  r.hash = m.hash;
+  r.latency = m.latency;
+  return r;
+}
+
 WorldPoses decode_rows(const Scene& s, const std::vector<float>& features) {
   WorldPoses w;
   w.p.resize(s.rows() * kJointCount);
@@ -114,20 +124,14 @@ std::vector<Method> model_methods(const LoadedModel& model, const std::string& l
 }
 
 Method input_method(Method::Sg sg, bool histogram) {
-  Method m;
-  m.kind = "input";
-  m.name = "corrupt (the input)";
-  m.latency = "0";
-  m.sg = sg;
-  m.histogram = histogram;
-  m.run = [](const Scene&, const SceneNoise& n) {
-    Estimate e;
-    e.features = n.x;
-    e.world = n.w;
-    e.rotations = !n.x.empty();  // the deployment protocol's input has no rotation estimate
-    return e;
-  };
-  return m;
+  // (Built whole: GCC 12 warns falsely (-Wrestrict) on assigning a one-character literal here.)
+  return Method{"corrupt (the input)", "input", std::string(1, '0'), "", "", sg, histogram, [](const Scene&, const SceneNoise& n) {
+                  Estimate e;
+                  e.features = n.x;
+                  e.world = n.w;
+                  e.rotations = !n.x.empty();  // the deployment protocol's input has no rotation estimate
+                  return e;
+                }};
 }
 
 Method filter_method(const std::string& name, const std::string& latency,

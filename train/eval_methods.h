@@ -16,6 +16,7 @@
 #include "mocap/filters.h"
 #include "mocap/pipeline.h"
 #include "train/eval_metrics.h"
+#include "train/evaluate.h"
 
 namespace posemend {
 
@@ -56,6 +57,9 @@ struct Method {
   bool histogram = false;                                     // per-pose MAE histogram
   std::function<Estimate(const Scene&, const SceneNoise&)> run;
 };
+
+// A result entry for the method (its name, kind, file, hash and latency; no cells yet).
+MethodResult result_of(const Method& m);
 
 // Decodes feature rows with the scene's transforms.
 WorldPoses decode_rows(const Scene& s, const std::vector<float>& features);

@@ -122,16 +122,6 @@ Scene make_scene(const TestSet& t, const Selection& sel, const EvalConfig& confi
   return s;
 }
 
-MethodResult result_of(const Method& m) {
-  MethodResult r;
-  r.name = m.name;
-  r.kind = m.kind;
-  r.file = m.file;
-  r.hash = m.hash;
-  r.latency = m.latency;
-  return r;
-}
-
 // The paper's figures (Figures 14-15): the test pose with the most occluded joints (first such
 // row) of a model's estimate, for the paper's occluding noises.
 void add_example(const TestSet& t, const Selection& sel, const Scene& s, const std::string& model, const SceneNoise& n,
