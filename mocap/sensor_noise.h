@@ -55,6 +55,9 @@ struct SensorNoiseParams {
   // Probability per frame that a whole limb (arm from the shoulder, leg from the hip) starts a
   // dropout, and that dropout's run length is drawn from run_length_pmf.
   double limb_dropout_rate = 0.0;
+  // Per limb (kSensorLimbs order: left arm, right arm, left leg, right leg), the factor its
+  // dropout probability is limb_dropout_rate times.
+  std::array<double, 4> limb_dropout_factor{1.0, 1.0, 1.0, 1.0};
   // Bursts: the sensor losing several joints at once anywhere on the body (the subject turned
   // sideways, a bad depth frame). Per frame, a burst starts with probability burst_rate and lasts
   // a run drawn from run_length_pmf; at its start each joint joins it with probability
@@ -87,7 +90,8 @@ inline constexpr std::array<std::array<int, 3>, 4> kSensorLimbs = {{{kLeftShould
 
 // Corrupts one whole sequence in time order. `out` is resized to `clean` (may alias it).
 // Occluded joints get confidence 0, position (0, 0, 0) and the identity rotation, as a Kinect
-// reports them; jitter moves positions only (rotations are left as they are). `masks`, when not
+// reports them (and so do joints whose confidence is 0 in `clean`; an untracked waist is left
+// as it is); jitter moves positions only (rotations are left as they are). `masks`, when not
 // empty, holds one entry per frame and receives the occlusion mask (bit i = feature joint i,
 // i.e. Kinect17 joint i + 1) and the jittered joints.
 void corrupt_sequence_sensor(const PoseSequence& clean, PoseSequence& out, const SensorNoiseParams& params,
