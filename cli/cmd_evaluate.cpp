@@ -7,13 +7,16 @@
 #include "cli/commands.h"
 #include "cli/config_dir.h"
 #include "mocap/pose_csv.h"
+#include "mocap/sensor_noise.h"
 #include "train/evaluate.h"
+#include "train/noise_config.h"
 
 namespace posemend::cli {
 
 namespace {
 constexpr const char* kHelp =
     "usage: posemend evaluate --models A.h5 [B.h5 ...] --data cmu.h5 [--json OUT.json] [options]\n"
+    "       posemend evaluate --folds DATA1.h5 MODEL1.h5 DATA2.h5 MODEL2.h5 ... [--json OUT.json] [options]\n"
     "\n"
     "On the test split of the prepared file (whole sequences in time order): the MAE over the 112\n"
     "normalised features of each model and of the corrupted input itself, per test noise (both,\n"
@@ -24,21 +27,33 @@ constexpr const char* kHelp =
     "with its two presets, Savitzky-Golay alone) with their latency; and the deployment protocol\n"
     "(noise on world joints, the pipeline estimating scale and waist from the noisy input).\n"
     "\n"
+    "Beside the paper's tables, the honest protocol: every noise variant in the file (with the sensor\n"
+    "noise when it was prepared with it), MPJPE on visible and on occluded joints, the gap length at\n"
+    "which each method's error on occluded joints doubles, and One Euro and Holt tuned per noise on\n"
+    "training sequences; and the honest Kinect analog: tracked MSR Action3D joints hidden with the\n"
+    "sensor's occlusion process, each method's recovery scored against the sensor's own values.\n"
+    "\n"
     "options:\n"
     "  --models FILE...     model files (labelled by the input they were trained on)\n"
     "  --data FILE          prepared HDF5 file (posemend prepare)\n"
+    "  --folds D M ...      leave-subjects-out: pairs of a prepared file (each with its own held-out\n"
+    "                       subjects) and the model trained on it; every figure pooled over the folds\n"
     "  --split S            subject or random_frames (default: the file's default split)\n"
     "  --sg-window M        Savitzky-Golay window (odd, default 7)\n"
     "  --sg-order N         Savitzky-Golay polynomial order (default 2)\n"
     "  --no-deployment      skip the deployment protocol\n"
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
-    "  --no-kinect          skip the Kinect analog\n"
+    "  --no-kinect          skip the Kinect analogs\n"
+    "  --noise FILE         sensor noise parameters (posemend fit-noise): the deployment protocol's fourth\n"
+    "                       test noise, and the occlusion process that hides joints in the honest Kinect\n"
+    "                       analog (default: configs/noise/kinect_v1_msr.json when present; else no sensor\n"
+    "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -50,6 +65,17 @@ int run_evaluate(int argc, char** argv) {
   if (c.sg_window < 3 || c.sg_window % 2 == 0 || c.sg_order < 0 || c.sg_order >= c.sg_window)
     throw UsageError("--sg-window must be odd and >= 3, and --sg-order below it");
   c.deployment = !a.has("--no-deployment");
+  // The sensor noise: the deployment protocol's fourth noise and the honest Kinect analog's hiding.
+  if (a.has("--noise") && !c.deployment && a.has("--no-kinect"))
+    throw UsageError("--noise is for the deployment protocol and the Kinect analog, which --no-deployment and --no-kinect skip");
+  std::string noise_file = a.get("--noise");
+  if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr.json"))
+    noise_file = config_dir() + "/noise/kinect_v1_msr.json";
+  SensorNoiseParams params;  // the defaults: zero occlusion rates, no jitter
+  if (!noise_file.empty()) {
+    params = read_sensor_noise_file(noise_file);
+    c.deployment_sensor = params;
+  }
   if (!a.has("--no-kinect")) {
     std::string msr = a.get("--msr");
     if (msr.empty()) {
@@ -61,8 +87,22 @@ int run_evaluate(int argc, char** argv) {
     }
     c.msr_dir = msr;
     c.msr_mapping = config_dir() + "/skeletons/msr_action3d.tsv";
+    c.kinect_hide_source = noise_file.empty() ? "SensorNoiseParams defaults" : "occlusion process of " + noise_file;
+    c.kinect_hide = [params, seed = c.seed](int frames, double fps, std::uint64_t key) {
+      return sample_occlusion_masks(frames, fps, params, seed, key);
+    };
   }
-  const EvalResult r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
+  EvalResult r;
+  if (a.has("--folds")) {
+    const std::vector<std::string>& v = a.values("--folds");
+    if (a.has("--models") || a.has("--data")) throw UsageError("--folds replaces --models and --data");
+    if (v.size() < 2 || v.size() % 2 != 0) throw UsageError("--folds takes pairs: DATA.h5 MODEL.h5 [DATA.h5 MODEL.h5 ...]");
+    std::vector<std::pair<std::string, std::string>> folds;
+    for (std::size_t i = 0; i < v.size(); i += 2) folds.emplace_back(v[i], v[i + 1]);
+    r = evaluate_folds(folds, c, !a.has("--quiet"));
+  } else {
+    r = evaluate_models(a.values("--models"), a.required("--data"), c, !a.has("--quiet"));
+  }
   std::fputs(r.tables().c_str(), stdout);
   if (a.has("--json")) {
     write_file_atomically(a.get("--json"), r.to_json().dump(2) + "\n");
