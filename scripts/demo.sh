@@ -7,6 +7,10 @@
 #   4. evaluate them on the held-out subjects against the input and classic filters, and on
 #      real Kinect frames; then the same model trained and tested on the paper's random-frame
 #      split, to measure that split's leakage;
+#   4c. the honest protocol: held-out subjects 49, 17, 16, 10, 124 (dance, acrobatics, martial
+#      arts, sport, walking), the sensor noise fitted to real Kinect recordings and training-only
+#      augmentation (configs/prepare_sensor.json); a fast model trained on the sensor variant and
+#      one on the paper's noise, against classic filters tuned on training subjects only;
 #   5. write the report (report.md with SVG figures);
 #   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
 #   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
@@ -53,6 +57,15 @@ $pm train --config configs/fast.json --set /data/input=both --set /data/split=ra
   grep -E "^(cross-validation|wrote)"
 $pm evaluate --models "$out/runs/both-random-frames/model.h5" --data "$out/cmu.h5" --split random_frames \
   --no-deployment --no-kinect --json "$out/evaluation_random_frames.json" --quiet | sed -n '1,12p'
+echo
+echo "== 4c. the honest protocol: unseen motion types, sensor noise, filters tuned on training subjects =="
+$pm prepare --cmu "$cmu" --out "$out/sensor.h5" --config configs/prepare_sensor.json | tail -n 3
+for run in sensor:configs/fast_sensor.json both:configs/fast.json; do
+  rm -rf "$out/honest/${run%%:*}"
+  $pm train --config "${run#*:}" --data "$out/sensor.h5" --out "$out/honest/${run%%:*}" --quiet |
+    grep -E "^(cross-validation|wrote)"
+done
+$pm evaluate --models "$out"/honest/{sensor,both}/model.h5 --data "$out/sensor.h5" --json "$out/evaluation_honest.json" --quiet
 echo
 echo "== 5. report =="
 $pm report --eval "$out/evaluation.json" --runs "$out"/runs/{both,occlusions,displacements} --out "$out/report"
