@@ -1,12 +1,24 @@
 #include "infer/h5.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include "mocap/error.h"
 
 namespace posemend::h5 {
 
 namespace {
 struct Silence {
-  Silence() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+  Silence() {
+    // No library shutdown at exit: HDF5 1.10 keeps a dangling id for a file whose close failed
+    // (a full disk; see File::close_file) and its shutdown crashes on it (H5F__close_cb). Every
+    // file is closed explicitly, so the shutdown has nothing else to do.
+    H5dont_atexit();
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  }
 };
 const Silence kSilence;
 }  // namespace
@@ -25,8 +37,75 @@ Handle::~Handle() {
   if (id_ >= 0 && close_ != nullptr) close_(id_);
 }
 
+herr_t Handle::release() {
+  herr_t status = 0;
+  if (id_ >= 0 && close_ != nullptr) status = close_(id_);
+  id_ = -1;
+  return status;
+}
+
 void File::fail(const std::string& object, const std::string& what) const {
   throw InputError({path_, 0, 0}, object.empty() ? what : "object '" + object + "': " + what);
+}
+
+void File::fail_io(const std::string& object, const std::string& what, int saved_errno) const {
+  fail(object, saved_errno != 0 ? what + ": " + std::strerror(saved_errno) : what);
+}
+
+File& File::operator=(File&& o) noexcept {
+  if (this != &o) {
+    close_quietly();
+    file_ = std::move(o.file_);
+    path_ = std::move(o.path_);
+  }
+  return *this;
+}
+
+File::~File() { close_quietly(); }
+
+void File::close() {
+  if (!file_.valid()) return;
+  int saved_errno = 0;
+  if (!close_file(&saved_errno)) fail_io("", "writing the file failed", saved_errno);
+}
+
+void File::close_quietly() noexcept {
+  if (!file_.valid()) return;
+  int ignored = 0;
+  close_file(&ignored);
+}
+
+bool File::close_file(int* saved_errno) noexcept {
+  // HDF5 cannot close a file whose writes fail: H5Fclose retries the writes, fails, and
+  // leaves a dangling id. So the file is flushed first, while it is whole; if that (or the
+  // close) fails, the file is garbage: its descriptor is pointed at /dev/null, where every
+  // write succeeds, so that HDF5's close releases the descriptor and the memory.
+  const hid_t file = file_.take();
+  int fd = -1;
+  void* handle = nullptr;
+  if (H5Fget_vfd_handle(file, H5P_DEFAULT, &handle) >= 0 && handle != nullptr) fd = *static_cast<int*>(handle);
+  unsigned intent = 0;
+  const bool writable = H5Fget_intent(file, &intent) >= 0 && (intent & H5F_ACC_RDWR) != 0;
+  errno = 0;
+  bool ok = !writable || H5Fflush(file, H5F_SCOPE_LOCAL) >= 0;
+  auto write_nowhere = [&] {
+    const int null_fd = fd < 0 ? -1 : ::open("/dev/null", O_RDWR | O_CLOEXEC);
+    if (null_fd >= 0) {
+      ::dup2(null_fd, fd);
+      ::close(null_fd);
+    }
+  };
+  if (!ok) {
+    *saved_errno = errno;
+    write_nowhere();
+    H5Fclose(file);
+    return false;
+  }
+  if (H5Fclose(file) >= 0) return true;
+  *saved_errno = errno;
+  write_nowhere();
+  H5Fclose(file);
+  return false;
 }
 
 File File::create(const std::string& path) {
@@ -74,7 +153,10 @@ void File::write_impl(const std::string& name, const std::vector<T>& v, std::vec
   }
   Handle ds(H5Dcreate2(id(), name.c_str(), type, space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT), H5Dclose);
   if (!ds.valid()) fail(name, "cannot create dataset");
-  if (total > 0 && H5Dwrite(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) fail(name, "write failed");
+  errno = 0;
+  if (total > 0 && H5Dwrite(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()) < 0) fail_io(name, "write failed", errno);
+  // Closing a chunked dataset writes its cached chunks: a full disk can show here first.
+  if (ds.release() < 0) fail_io(name, "write failed", errno);
 }
 
 void File::write(const std::string& n, const std::vector<float>& v, std::vector<hsize_t> d, bool c) { write_impl(n, v, std::move(d), H5T_NATIVE_FLOAT, c); }
@@ -101,7 +183,9 @@ void File::write_strings(const std::string& name, const std::vector<std::string>
   Handle type = string_type();
   Handle ds(H5Dcreate2(id(), name.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose);
   if (!ds.valid()) fail(name, "cannot create dataset");
-  if (n > 0 && H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0) fail(name, "write failed");
+  errno = 0;
+  if (n > 0 && H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()) < 0) fail_io(name, "write failed", errno);
+  if (ds.release() < 0) fail_io(name, "write failed", errno);
 }
 
 template <typename T>

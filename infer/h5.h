@@ -20,9 +20,19 @@ class Handle {
   Handle& operator=(Handle&& o) noexcept;
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
+  // Closes quietly (a failure is ignored): read-only objects and the error path.
   ~Handle();
   hid_t get() const { return id_; }
   bool valid() const { return id_ >= 0; }
+  // Closes now and returns the close function's status (negative on failure, e.g. a dataset
+  // whose cached chunks cannot be written); the handle is empty afterwards either way.
+  herr_t release();
+  // Gives up ownership without closing.
+  hid_t take() {
+    const hid_t id = id_;
+    id_ = -1;
+    return id;
+  }
 
  private:
   hid_t id_ = -1;
@@ -34,8 +44,19 @@ class File {
   // Creates (truncating) or opens read-only. Throws InputError on failure.
   static File create(const std::string& path);
   static File open_read(const std::string& path);
+  File(File&&) noexcept = default;
+  File& operator=(File&& o) noexcept;
+  // Closes quietly when close() was not called: a read-only file, or a written one being
+  // discarded on the error path. Never leaves the file open in the HDF5 library (see discard).
+  ~File();
   const std::string& path() const { return path_; }
   hid_t id() const { return file_.get(); }
+
+  // Flushes and closes a written file. Throws InputError naming the file (and the system's
+  // reason, e.g. "No space left on device") when HDF5 reports a failure: a full disk often
+  // shows only here, since HDF5 keeps data and metadata in its caches until the flush. Every
+  // writer calls it before renaming the file into place (a file that failed to close is garbage).
+  void close();
 
   void create_group(const std::string& name);
   bool exists(const std::string& name) const;
@@ -73,6 +94,12 @@ class File {
  private:
   File(Handle h, std::string path) : file_(std::move(h)), path_(std::move(path)) {}
   [[noreturn]] void fail(const std::string& object, const std::string& what) const;
+  // fail() with the system's reason for the last failed write appended, when there is one.
+  [[noreturn]] void fail_io(const std::string& object, const std::string& what, int saved_errno) const;
+  void close_quietly() noexcept;
+  // Closes the file, also when its writes fail, which HDF5 alone cannot (see h5.cpp); false
+  // (and errno's value at the failure in *saved_errno) when writing failed.
+  bool close_file(int* saved_errno) noexcept;
   template <typename T>
   void write_impl(const std::string& name, const std::vector<T>& v, std::vector<hsize_t> dims, hid_t type, bool compress);
   template <typename T>

@@ -95,6 +95,7 @@ void save_model(const std::string& path, const ModelFile& m) {
     f.write("/metrics/val_loss", vl, {n});
     f.write("/metrics/lr", lr, {n});
     f.write("/metrics/seconds", sec, {n});
+    f.close();  // checked: a file that failed to flush is never renamed into place
   } catch (...) {
     std::remove(tmp.c_str());
     throw;

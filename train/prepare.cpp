@@ -275,6 +275,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     f.set_attribute("/", "mae_displacements", sum.mae_displacements);
     f.set_attribute("/", "mae_both", sum.mae_both);
     f.set_attribute("/", "trials_skipped", static_cast<std::int64_t>(sum.skipped));
+    f.close();  // checked: a failed flush must not be renamed into place
   } catch (...) {
     std::remove(tmp.c_str());
     throw;

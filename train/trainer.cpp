@@ -210,6 +210,7 @@ void save_checkpoint(const std::string& path, const RunState& s, const std::stri
     f.write("/best_params", vec(s.best_params), {static_cast<hsize_t>(s.best_params.size())});
     f.write("/m", vec(s.m), {static_cast<hsize_t>(s.m.size())});
     f.write("/v", vec(s.v), {static_cast<hsize_t>(s.v.size())});
+    f.close();  // checked: a file that failed to flush is never renamed into place
   } catch (...) {
     std::remove(tmp.c_str());
     throw;
