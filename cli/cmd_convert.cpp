@@ -41,7 +41,7 @@ MotionSourceOptions source_options(const Args& a) {
   MotionSourceOptions o;
   o.mapping_dir = config_dir() + "/skeletons";
   o.mapping_file = a.get("--mapping");
-  o.bvh_metres_per_unit = a.get_double("--bvh-units", o.bvh_metres_per_unit);
+  o.bvh_metres_per_unit = a.bvh_units(o.bvh_metres_per_unit);
   o.strict = a.has("--strict");
   return o;
 }
@@ -67,7 +67,7 @@ int convert_folder(const Args& a, Convention convention) {
   const std::string dir = a.get("--cmu");
   const std::string out_dir = a.get("--out-dir");
   const MotionSourceOptions opts = source_options(a);
-  const double fps = a.get_double("--fps", 0);
+  const double fps = a.fps(0);
   const std::vector<CmuTrial> trials = find_cmu_trials(dir);
   if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
   const auto t0 = std::chrono::steady_clock::now();
@@ -135,7 +135,7 @@ int run_convert(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--convention: ") + e.what());
   }
-  if (a.has("--fps") && !(a.get_double("--fps", 0) > 0)) throw UsageError("--fps must be positive");
+  a.fps(0);  // checked before any work
   if (a.has("--cmu")) {
     if (!a.positional().empty()) throw UsageError("--cmu takes a folder; give no other input files");
     return convert_folder(a, convention);
@@ -144,7 +144,7 @@ int run_convert(int argc, char** argv) {
   const std::string out = a.required("--out");
   LoadedMotion m = load_motion(a.positional(), source_options(a));
   for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-  const double fps = a.get_double("--fps", 0);
+  const double fps = a.fps(0);
   const PoseSequence seq = fps > 0 ? resample(m.sequence, fps) : m.sequence;
   write_pose_csv(seq, out, convention);
   std::printf("%s: %d frames at %g Hz (%s, mapping %s) -> %s (%s convention)\n", seq.name.c_str(), seq.frames, seq.fps,

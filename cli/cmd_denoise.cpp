@@ -14,6 +14,7 @@
 #include "infer/pose_json.h"
 #include "mocap/error.h"
 #include "mocap/kinect17_bvh.h"
+#include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/msr.h"
 #include "mocap/noise.h"
@@ -37,16 +38,18 @@ FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::s
   if (!ok) throw UsageError("--filter: unknown filter '" + name + "', expected " + list);
   FilterSettings f;
   f.kind = FilterSettings::parse(name);
-  f.sg_window = static_cast<int>(a.get_int("--sg-window", f.sg_window));
-  f.sg_order = static_cast<int>(a.get_int("--sg-order", f.sg_order));
+  f.sg_window = static_cast<int>(a.get_int("--sg-window", f.sg_window, 3, limits::kMaxSavgolWindow));
+  f.sg_order = static_cast<int>(a.get_int("--sg-order", f.sg_order, 0, limits::kMaxSavgolWindow));
   try {
     validate_savgol(f.sg_window, f.sg_order);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--sg-window/--sg-order: ") + e.what());
   }
-  f.one_euro.min_cutoff_hz = a.get_double("--min-cutoff", f.one_euro.min_cutoff_hz);
-  f.one_euro.beta = a.get_double("--beta", f.one_euro.beta);
-  f.one_euro.d_cutoff_hz = a.get_double("--d-cutoff", f.one_euro.d_cutoff_hz);
+  // Cutoffs are frequencies (no higher than the highest plausible frame rate); beta scales a
+  // speed into Hz, and past 1e4 the cutoff leaves that range at any speed a body reaches.
+  f.one_euro.min_cutoff_hz = a.get_double("--min-cutoff", f.one_euro.min_cutoff_hz, 0, limits::kMaxRateHz, "Hz");
+  f.one_euro.beta = a.get_double("--beta", f.one_euro.beta, 0, 1e4, "(Hz per unit of speed)");
+  f.one_euro.d_cutoff_hz = a.get_double("--d-cutoff", f.one_euro.d_cutoff_hz, 0, limits::kMaxRateHz, "Hz");
   if (!(f.one_euro.min_cutoff_hz > 0)) throw UsageError("--min-cutoff must be positive (Hz)");
   if (!(f.one_euro.beta >= 0)) throw UsageError("--beta must be >= 0");
   if (!(f.one_euro.d_cutoff_hz > 0)) throw UsageError("--d-cutoff must be positive (Hz)");
@@ -163,7 +166,7 @@ int run_denoise(int argc, char** argv) {
   const std::string scale = a.get("--scale");
   if (!scale.empty() && scale != "first-frame" && scale != "running-median")
     throw UsageError("--scale: unknown mode '" + scale + "', expected first-frame or running-median");
-  if (a.has("--fps") && !(a.get_double("--fps", 0) > 0)) throw UsageError("--fps must be positive");
+  a.fps(0);  // checked before any work
   const std::string bvh_out_units = a.get("--bvh-out-units", "m");
   if (bvh_out_units != "m" && bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + bvh_out_units + "'");
 
@@ -187,7 +190,7 @@ int run_denoise(int argc, char** argv) {
     MotionSourceOptions o;
     o.mapping_dir = config_dir() + "/skeletons";
     o.mapping_file = a.get("--mapping");
-    o.bvh_metres_per_unit = a.get_double("--bvh-units", o.bvh_metres_per_unit);
+    o.bvh_metres_per_unit = a.bvh_units(o.bvh_metres_per_unit);
     o.strict = a.has("--strict");
     LoadedMotion m = load_motion(inputs, o);
     for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
@@ -195,7 +198,13 @@ int run_denoise(int argc, char** argv) {
     source_format = m.format;
   }
   if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
-  if (a.has("--fps")) source = resample(source, a.get_double("--fps", 0));
+  if (a.has("--fps")) source = resample(source, a.fps(0));
+  // A window longer than the recording smooths nothing it could not fit whole: refused rather
+  // than silently changed (the default window is used as it is, shortened by the filter).
+  if (a.has("--sg-window") && (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal) &&
+      filter.sg_window > source.frames)
+    throw UsageError("--sg-window " + std::to_string(filter.sg_window) + " is longer than the recording (" +
+                     std::to_string(source.frames) + " frames), expected at most " + std::to_string(source.frames));
 
   // The input the model sees, and the ground truth when there is one.
   PoseSequence input = source;

@@ -6,7 +6,9 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "mocap/limits.h"
 #include "mocap/pose_csv.h"
+#include "mocap/savgol.h"
 #include "train/evaluate.h"
 
 namespace posemend::cli {
@@ -45,10 +47,13 @@ int run_evaluate(int argc, char** argv) {
   }
   EvalConfig c;
   c.split = a.get("--split");
-  c.sg_window = static_cast<int>(a.get_int("--sg-window", c.sg_window));
-  c.sg_order = static_cast<int>(a.get_int("--sg-order", c.sg_order));
-  if (c.sg_window < 3 || c.sg_window % 2 == 0 || c.sg_order < 0 || c.sg_order >= c.sg_window)
-    throw UsageError("--sg-window must be odd and >= 3, and --sg-order below it");
+  c.sg_window = static_cast<int>(a.get_int("--sg-window", c.sg_window, 3, limits::kMaxSavgolWindow));
+  c.sg_order = static_cast<int>(a.get_int("--sg-order", c.sg_order, 0, limits::kMaxSavgolWindow));
+  try {
+    validate_savgol(c.sg_window, c.sg_order);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--sg-window/--sg-order: ") + e.what());
+  }
   c.deployment = !a.has("--no-deployment");
   if (!a.has("--no-kinect")) {
     std::string msr = a.get("--msr");

@@ -1,6 +1,11 @@
 #include "cli/commands.h"
 
+#include <charconv>
 #include <cstdlib>
+
+#include "mocap/error.h"
+#include "mocap/limits.h"
+#include "mocap/text.h"
 
 namespace posemend::cli {
 
@@ -105,19 +110,48 @@ std::string Args::required(const std::string& key) const {
 double Args::get_double(const std::string& key, double fallback) const {
   if (!has(key)) return fallback;
   const std::string s = get(key);
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || *end != '\0') throw UsageError(key + ": '" + s + "' is not a number");
+  double v = 0;
+  if (!parse_finite_double(s, v)) {
+    double probe = 0;
+    const auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), probe);
+    const bool non_finite = !s.empty() && ec == std::errc() && ptr == s.data() + s.size();
+    throw UsageError(key + ": '" + printable(s) + "' is " + (non_finite ? "not finite" : "not a number") + ", expected a finite number");
+  }
+  return v;
+}
+
+double Args::get_double(const std::string& key, double fallback, double lo, double hi, const char* unit) const {
+  const double v = get_double(key, fallback);
+  if (has(key) && !(v >= lo && v <= hi)) throw UsageError(key + ": " + limits::out_of_range("value", v, lo, hi, unit));
   return v;
 }
 
 long Args::get_int(const std::string& key, long fallback) const {
   if (!has(key)) return fallback;
   const std::string s = get(key);
-  char* end = nullptr;
-  const long v = std::strtol(s.c_str(), &end, 10);
-  if (end == s.c_str() || *end != '\0') throw UsageError(key + ": '" + s + "' is not an integer");
+  long v = 0;
+  const char* first = s.data();
+  const char* last = s.data() + s.size();
+  if (first != last && *first == '+') ++first;
+  const auto [ptr, ec] = std::from_chars(first, last, v);
+  if (ec == std::errc::result_out_of_range) throw UsageError(key + ": '" + printable(s) + "' is out of range for an integer");
+  if (first == last || ec != std::errc() || ptr != last) throw UsageError(key + ": '" + printable(s) + "' is not an integer");
   return v;
+}
+
+long Args::get_int(const std::string& key, long fallback, long lo, long hi) const {
+  const long v = get_int(key, fallback);
+  if (has(key) && (v < lo || v > hi))
+    throw UsageError(key + ": " + std::to_string(v) + " is out of range, expected " + std::to_string(lo) + " to " + std::to_string(hi));
+  return v;
+}
+
+double Args::fps(double fallback) const {
+  return get_double("--fps", fallback, limits::kMinRateHz, limits::kMaxRateHz, "Hz");
+}
+
+double Args::bvh_units(double fallback) const {
+  return get_double("--bvh-units", fallback, limits::kMinMetresPerUnit, limits::kMaxMetresPerUnit, "metres per BVH unit");
 }
 
 const std::vector<std::string>& Args::values(const std::string& key) const {

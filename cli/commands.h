@@ -34,8 +34,18 @@ class Args {
   bool has(const std::string& key) const;
   std::string get(const std::string& key, const std::string& fallback = "") const;
   std::string required(const std::string& key) const;
+  // A finite number (locale-free; nan, inf and trailing text are UsageErrors naming the option).
   double get_double(const std::string& key, double fallback) const;
+  // The same within [lo, hi]; `unit` names the unit in the message ("Hz").
+  double get_double(const std::string& key, double fallback, double lo, double hi, const char* unit) const;
+  // A decimal integer that fits a long (overflow is a UsageError).
   long get_int(const std::string& key, long fallback) const;
+  // The same within [lo, hi].
+  long get_int(const std::string& key, long fallback, long lo, long hi) const;
+  // The options every motion-reading command shares, with their plausible ranges
+  // (mocap/limits.h): --fps (Hz) and --bvh-units (metres per BVH unit).
+  double fps(double fallback) const;
+  double bvh_units(double fallback) const;
   const std::vector<std::string>& values(const std::string& key) const;
   const std::vector<std::string>& positional() const { return positional_; }
   bool help() const { return has("--help"); }

@@ -1,13 +1,41 @@
 // posemend: the command-line front end. Each command lives in its own file (cli/cmd_*.cpp)
 // and registers itself in commands.h's table.
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <iostream>
 #include <string>
 
 #include "cli/commands.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+// Every command's output to stdout is checked once, at the end: a full disk or a closed pipe
+// behind stdout (`posemend ... > /dev/full`) must not pass as success.
+int checked_stdout(int status) {
+  errno = 0;
+  std::cout.flush();  // through stdout's buffer (synced with stdio): a failure sets errno here
+  int err = errno;
+  const bool flush_failed = std::fflush(stdout) != 0;
+  if (err == 0) err = errno;
+  if (flush_failed || std::ferror(stdout) || !std::cout) {
+    std::fprintf(stderr, "posemend: error: writing to standard output failed: %s\n",
+                 err != 0 ? std::strerror(err) : "I/O error");
+    return status != 0 ? status : 1;
+  }
+  return status;
+}
+
+int run(int argc, char** argv);
+
+}  // namespace
+
+int main(int argc, char** argv) { return checked_stdout(run(argc, argv)); }
+
+namespace {
+
+int run(int argc, char** argv) {
   using namespace posemend::cli;
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
     print_usage(stdout);
@@ -30,3 +58,5 @@ int main(int argc, char** argv) {
     return 1;
   }
 }
+
+}  // namespace

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "mocap/fast_sincos.h"
+#include "mocap/limits.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -56,6 +57,16 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     s.skip_empty_lines('#');
   }
   const double to_rad = degrees ? M_PI / 180.0 : 1.0;
+  // Plausibility limits in the file's own units (mocap/limits.h).
+  const double angle_limit = degrees ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * M_PI / 180.0;
+  const double position_limit = limits::kMaxPositionM / skeleton.metres_per_unit;
+  auto implausible = [&](const std::string& bone, std::size_t k, double x, bool angle) {
+    const std::string what = "bone '" + bone + "' value " + std::to_string(k + 1) + ": " + (angle ? "angle" : "position");
+    throw InputError(s.last_number_location(),
+                     angle ? limits::implausible(what, x, angle_limit, degrees ? "degrees" : "radians")
+                           : limits::implausible(what, x, position_limit,
+                                                 "units (" + limits::number(limits::kMaxPositionM) + " m)"));
+  };
 
   // Segments that carry values; each must appear once in every frame.
   std::vector<int> needed;
@@ -124,7 +135,9 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
       const TextScanner::Scan r = s.next_double(x);
       if (r == TextScanner::Scan::kEnd) break;
       if (r == TextScanner::Scan::kBad) s.to_double(s.token(), "bone '" + std::string(first.text) + "' value " + std::to_string(k + 1));
-      out[k] = (dofs[k] >= Dof::kRx) ? x * to_rad : x;
+      const bool angle = dofs[k] >= Dof::kRx;
+      if (std::abs(x) > (angle ? angle_limit : position_limit)) implausible(std::string(first.text), k, x, angle);
+      out[k] = angle ? x * to_rad : x;
       ++k;
     }
     if (k != dofs.size())

@@ -4,6 +4,7 @@
 #include <functional>
 #include <limits>
 
+#include "mocap/limits.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -95,21 +96,53 @@ class AsfParser {
     }
     for (const auto& [have, name] : {std::pair{have_root_, ":root"}, {have_bonedata_, ":bonedata"}, {have_hierarchy_, ":hierarchy"}})
       if (!have) s_.fail_here(std::string("missing section '") + name + "', an ASF skeleton needs :root, :bonedata and :hierarchy");
+    check_plausible();
     return std::move(raw_);
   }
 
  private:
+  // A number whose plausibility depends on :units, which may come anywhere: checked at the end.
+  enum class Kind { kLength, kPosition, kAngle };
+  struct Pending {
+    SourceLocation at;
+    std::string what;
+    double value;
+    Kind kind;
+  };
+
+  void check_plausible() const {
+    const double mpu = raw_.units.metres_per_unit();
+    const bool deg = raw_.units.degrees;
+    for (const Pending& p : pending_) {
+      const double metres_limit = p.kind == Kind::kLength ? limits::kMaxBoneLengthM : limits::kMaxPositionM;
+      const double limit = p.kind == Kind::kAngle ? (deg ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * M_PI / 180.0)
+                                                  : metres_limit / mpu;
+      if (std::abs(p.value) <= limit) continue;
+      const std::string unit =
+          p.kind == Kind::kAngle ? std::string(deg ? "degrees" : "radians") : "units (" + limits::number(metres_limit) + " m)";
+      throw InputError(p.at, limits::implausible(p.what, p.value, limit, unit));
+    }
+  }
+
+  double checked_number(const std::string& what, Kind kind) {
+    const Token t = s_.token();
+    const double v = s_.to_double(t, what);
+    pending_.push_back({s_.location(t), what, v, kind});
+    return v;
+  }
+
+  Vec3 three_numbers(const std::string& what, Kind kind) {
+    Vec3 v;
+    for (int i = 0; i < 3; ++i) v[i] = checked_number(what + " component " + std::to_string(i + 1), kind);
+    return v;
+  }
+
   // True when the next line starts a new section (a ':' keyword); does not consume it.
   bool at_section() {
     s_.skip_empty_lines('#');
     return s_.at_end() || s_.peek() == ':';
   }
 
-  Vec3 three_numbers(const std::string& what) {
-    Vec3 v;
-    for (int i = 0; i < 3; ++i) v[i] = s_.to_double(s_.token(), what + " component " + std::to_string(i + 1));
-    return v;
-  }
 
   void expect_line_end(const std::string& what) {
     if (!s_.at_line_end()) {
@@ -128,6 +161,10 @@ class AsfParser {
         const Token v = s_.token();
         raw_.units.length = s_.to_double(v, "units length");
         if (raw_.units.length <= 0) s_.fail(v, "units length must be positive");
+        // length L means (1 / L) inches per file unit.
+        const double lo = 0.0254 / limits::kMaxMetresPerUnit, hi = 0.0254 / limits::kMinMetresPerUnit;
+        if (raw_.units.length < lo || raw_.units.length > hi)
+          s_.fail(v, limits::out_of_range("units length", raw_.units.length, lo, hi, "(1 / L inches per unit)"));
       } else if (key.text == "angle") {
         const Token v = s_.token();
         if (iequals(v.text, "deg")) raw_.units.degrees = true;
@@ -177,9 +214,9 @@ class AsfParser {
         if (!valid_axis_order(v.text)) s_.fail(v, "root axis '" + std::string(v.text) + "', expected an order such as XYZ");
         raw_.root_axis_order = std::string(v.text);
       } else if (key.text == "position") {
-        raw_.root_position = three_numbers("root position");
+        raw_.root_position = three_numbers("root position", Kind::kPosition);
       } else if (key.text == "orientation") {
-        raw_.root_orientation = three_numbers("root orientation");
+        raw_.root_orientation = three_numbers("root orientation", Kind::kAngle);
       } else {
         s_.fail(key, "unknown root field '" + std::string(key.text) + "', expected order, axis, position or orientation");
       }
@@ -254,15 +291,16 @@ class AsfParser {
               s_.fail(n, "duplicate bone '" + bone.name + "' (first defined at line " + std::to_string(other.where.line) + ")");
           if (bone.name == "root") s_.fail(n, "a bone may not be called 'root'");
         } else if (key.text == "direction") {
-          bone.direction = three_numbers("bone direction");
+          bone.direction = three_numbers("bone direction", Kind::kLength);
           have_direction = true;
         } else if (key.text == "length") {
           const Token v = s_.token();
           bone.length = s_.to_double(v, "bone length");
           if (bone.length < 0) s_.fail(v, "bone length is negative");
+          pending_.push_back({s_.location(v), "bone length", bone.length, Kind::kLength});
           have_length = true;
         } else if (key.text == "axis") {
-          bone.axis = three_numbers("bone axis");
+          bone.axis = three_numbers("bone axis", Kind::kAngle);
           const Token order = s_.token();
           if (!valid_axis_order(order.text)) s_.fail(order, "axis order '" + std::string(order.text) + "', expected an order such as XYZ");
           bone.axis_order = std::string(order.text);
@@ -286,7 +324,7 @@ class AsfParser {
       if (!bone.limits.empty() && bone.limits.size() != bone.dof.size())
         throw InputError(bone.where, "bone '" + bone.name + "' has " + std::to_string(bone.limits.size()) +
                                          " limits for " + std::to_string(bone.dof.size()) + " dof");
-      const double n = bone.direction.norm();
+      const double n = bone.direction.stableNorm();  // no overflow for large components
       if (n == 0 && bone.length > 0) throw InputError(bone.where, "bone '" + bone.name + "' has a zero direction");
       if (n > 0) bone.direction /= n;
       raw_.bones.push_back(std::move(bone));
@@ -322,6 +360,7 @@ class AsfParser {
 
   TextScanner s_;
   RawAsf raw_;
+  std::vector<Pending> pending_;
   bool have_root_ = false, have_bonedata_ = false, have_hierarchy_ = false;
 };
 

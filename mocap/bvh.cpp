@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "mocap/error.h"
+#include "mocap/limits.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -51,7 +52,8 @@ std::string quoted(const Token& t) {
 // so that a hostile nesting depth cannot overflow the call stack.
 class BvhParser {
  public:
-  BvhParser(std::string_view text, const std::string& file) : text_size_(text.size()), sc_(text, file) {}
+  BvhParser(std::string_view text, const std::string& file, double metres_per_unit)
+      : text_size_(text.size()), metres_per_unit_(metres_per_unit), sc_(text, file) {}
 
   BvhFile run() {
     sc_.skip_empty_lines();
@@ -143,7 +145,17 @@ class BvhParser {
     BvhJoint& j = bvh_.joints[static_cast<std::size_t>(b.joint)];
     Vec3 v;
     static const char* const axes[3] = {" x", " y", " z"};
-    for (int a = 0; a < 3; ++a) v[a] = sc_.to_double(sc_.token(), "OFFSET of " + joint_label(b) + axes[a]);
+    // The root's OFFSET places the body; every other one is a bone.
+    const bool root = !b.end_site && j.parent < 0;
+    const double limit_m = root ? limits::kMaxPositionM : limits::kMaxBoneLengthM;
+    for (int a = 0; a < 3; ++a) {
+      const Token t = sc_.token();
+      v[a] = sc_.to_double(t, "OFFSET of " + joint_label(b) + axes[a]);
+      if (std::abs(v[a]) > limit_m / metres_per_unit_)
+        sc_.fail(t, limits::implausible("OFFSET of " + joint_label(b) + axes[a], v[a], limit_m / metres_per_unit_,
+                                        "units (" + limits::number(limit_m) + " m at " + limits::number(metres_per_unit_) +
+                                            " m per unit)"));
+    }
     expect_line_end("the three numbers of OFFSET");
     (b.end_site ? j.end_site_offset : j.offset) = v;
     b.has_offset = true;
@@ -257,6 +269,14 @@ class BvhParser {
     return "frame " + std::to_string(frame) + " value " + std::to_string(c + 1);
   }
 
+  [[noreturn]] void fail_implausible(const Token& at, int frame, int c, double x, double limit) const {
+    const bool degrees = limit == limits::kMaxAngleDeg;
+    sc_.fail(at, limits::implausible(value_label(frame, c), x, limit,
+                                     degrees ? std::string("degrees")
+                                             : "units (" + limits::number(limits::kMaxPositionM) + " m at " +
+                                                   limits::number(metres_per_unit_) + " m per unit)"));
+  }
+
   [[noreturn]] void fail_count(const Token& at, int frame, long long found, int need) const {
     sc_.fail(at, "frame " + std::to_string(frame) + " has " + std::to_string(found) + " values, the hierarchy's CHANNELS need " +
                      std::to_string(need));
@@ -282,6 +302,8 @@ class BvhParser {
     const Token time_tok = sc_.token();
     const double dt = sc_.to_double(time_tok, "the frame time");
     if (!(dt > 0)) sc_.fail(time_tok, "Frame Time: " + std::string(time_tok.text) + " is not positive, expected seconds per frame > 0");
+    if (dt < limits::kMinFrameTimeS || dt > limits::kMaxFrameTimeS)
+      sc_.fail(time_tok, limits::out_of_range("Frame Time:", dt, limits::kMinFrameTimeS, limits::kMaxFrameTimeS, "s per frame"));
     expect_line_end("the frame time");
     sc_.next_line();
     bvh_.frames = static_cast<int>(frames);
@@ -298,6 +320,11 @@ class BvhParser {
   }
 
   void frames_lines(int frames, int channels, long long announced, int frames_line) {
+    // Each channel's plausibility limit in file units: degrees for rotations, positions scaled.
+    std::vector<double> limit;
+    for (const BvhJoint& j : bvh_.joints)
+      for (const BvhChannel c : j.channels)
+        limit.push_back(bvh_channel_is_rotation(c) ? limits::kMaxAngleDeg : limits::kMaxPositionM / metres_per_unit_);
     for (int f = 0; f < frames; ++f) {
       sc_.skip_empty_lines();
       if (sc_.at_end()) {
@@ -310,6 +337,7 @@ class BvhParser {
         if (v.empty()) fail_count(v, f + 1, c, channels);
         double x = 0;
         if (!parse_finite_double(v.text, x)) sc_.to_double(v, value_label(f + 1, c));  // throws the message
+        if (std::abs(x) > limit[static_cast<std::size_t>(c)]) fail_implausible(v, f + 1, c, x, limit[static_cast<std::size_t>(c)]);
         bvh_.values.push_back(x);
       }
       if (!sc_.at_line_end()) {
@@ -329,6 +357,7 @@ class BvhParser {
   }
 
   std::size_t text_size_;
+  double metres_per_unit_;
   TextScanner sc_;
   BvhFile bvh_;
   std::vector<Block> stack_;
@@ -424,11 +453,15 @@ int BvhFile::find(const std::string& name) const {
   return -1;
 }
 
-BvhFile parse_bvh(std::string_view text, const std::string& file_name) { return BvhParser(text, file_name).run(); }
+BvhFile parse_bvh(std::string_view text, const std::string& file_name, double metres_per_unit) {
+  POSEMEND_CHECK(metres_per_unit >= limits::kMinMetresPerUnit && metres_per_unit <= limits::kMaxMetresPerUnit,
+                 "metres_per_unit outside the plausible range (check user input first)");
+  return BvhParser(text, file_name, metres_per_unit).run();
+}
 
-BvhFile read_bvh(const std::string& path) {
+BvhFile read_bvh(const std::string& path, double metres_per_unit) {
   const std::string text = read_text_file(path);
-  return parse_bvh(text, path);
+  return parse_bvh(text, path, metres_per_unit);
 }
 
 std::string write_bvh(const BvhFile& bvh) {

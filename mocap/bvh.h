@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "mocap/geometry.h"
+#include "mocap/limits.h"
 #include "mocap/segments.h"
 
 namespace posemend {
@@ -74,10 +75,13 @@ struct BvhFile {
 // numbers and CHANNELS' count and names must each be on their statement's line, and that
 // OFFSET and CHANNELS come before a joint's children. Every frame is one line.
 // Throws InputError `FILE:LINE:COL: error: ...` for any malformed input (frames are numbered
-// from 1 in messages), never anything else for bad text.
-BvhFile parse_bvh(std::string_view text, const std::string& file_name);
+// from 1 in messages), never anything else for bad text. Implausible numbers are errors too
+// (mocap/limits.h): rotations beyond 1e5 degrees, a frame time outside [1e-4, 10] s, and, with
+// `metres_per_unit` the scale the caller will apply, root offsets and positions beyond 1 km and
+// joint offsets beyond 100 m (the default, the smallest plausible scale, is the most lenient).
+BvhFile parse_bvh(std::string_view text, const std::string& file_name, double metres_per_unit = limits::kMinMetresPerUnit);
 // read_text_file + parse_bvh (the path is the file name in messages).
-BvhFile read_bvh(const std::string& path);
+BvhFile read_bvh(const std::string& path, double metres_per_unit = limits::kMinMetresPerUnit);
 
 // Writes `bvh` as BVH text (LF line ends, tab indentation, a CHANNELS line for every joint
 // even when it has none, End Sites after a joint's children, numbers in the shortest form

@@ -35,7 +35,7 @@ LoadedMotion load_motion(const std::vector<std::string>& paths, const MotionSour
     return out;
   }
   if (paths.size() == 1 && extension(paths[0]) == ".bvh") {
-    const BvhFile bvh = read_bvh(paths[0]);
+    const BvhFile bvh = read_bvh(paths[0], options.bvh_metres_per_unit);  // plausibility limits in metres
     SegmentTrack track = bvh_to_segments(bvh, options.bvh_metres_per_unit);
     track.source = paths[0];
     if (!options.mapping_file.empty()) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "mocap/limits.h"
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 
@@ -174,6 +175,8 @@ MsrRecording parse_msr(std::string_view text, const std::string& file_name, cons
       if (r == TextScanner::Scan::kBad) s.to_double(s.token(), what(k));  // throws the located error
       if (r == TextScanner::Scan::kEnd)
         s.fail_here(what(k) + ": missing value, expected 4 numbers 'x y z c' on the line, found " + std::to_string(k));
+      if (k < 3 && std::abs(v[k]) > limits::kMaxPositionM)
+        throw InputError(s.last_number_location(), limits::implausible(what(k), v[k], limits::kMaxPositionM, "m"));
     }
     if (!s.at_line_end()) {
       const Token extra = s.token();

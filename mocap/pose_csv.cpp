@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <unistd.h>
 
+#include "mocap/limits.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -92,6 +93,8 @@ PoseCsv parse_pose_csv(std::string_view text, const std::string& file_name, Conv
       double v = 0;
       if (!parse_finite_double(c.substr(p + 4, end == std::string::npos ? std::string::npos : end - p - 4), v) || v <= 0)
         s.fail(comment, "fps in the comment line is not a positive number");
+      if (v < limits::kMinRateHz || v > limits::kMaxRateHz)
+        s.fail(comment, limits::out_of_range("fps in the comment line:", v, limits::kMinRateHz, limits::kMaxRateHz, "Hz"));
       seq.fps = v;
       result.had_fps = true;
     }
@@ -153,13 +156,21 @@ PoseCsv parse_pose_csv(std::string_view text, const std::string& file_name, Conv
     double v[8];
     static const char* kNames[8] = {"x", "y", "z", "qx", "qy", "qz", "qw", "confidence"};
     for (int k = 0; k < 8; ++k) v[k] = s.to_double(tok(k + 2), kNames[k]);
+    for (int k = 0; k < 3; ++k)
+      if (std::abs(v[k]) > limits::kMaxPositionM)
+        s.fail(tok(k + 2), limits::implausible(std::string("position ") + kNames[k], v[k], limits::kMaxPositionM, "m"));
     const std::size_t i = PoseSequence::at(seq.frames - 1, j);
     const float conf = static_cast<float>(v[7]);
     if (conf < 0 || conf > 1) s.fail(tok(9), "confidence " + std::string(fields[9]) + ", expected a value in [0, 1]");
     Quat q(v[6], v[3], v[4], v[5]);
-    const double qn = q.norm();
-    if (conf > 0 && std::abs(qn - 1) > 1e-3)
-      s.fail(tok(5), "rotation of '" + std::string(fields[1]) + "' has norm " + std::to_string(qn) + ", expected a unit quaternion");
+    const double qn = q.coeffs().stableNorm();  // no overflow for huge components
+    // A tracked joint's rotation is a unit quaternion; an occluded one's is ignored, but no
+    // rotation is longer than 1 (a zero one, which some writers emit, reads as the identity).
+    constexpr double kTol = limits::kQuaternionNormTolerance;
+    if ((conf > 0 && std::abs(qn - 1) > kTol) || qn > 1 + kTol)
+      s.fail(tok(5), "rotation of '" + std::string(fields[1]) + "' has norm " + limits::number(qn) +
+                         ", expected a unit quaternion (norm within " + limits::number(kTol) + " of 1" +
+                         (conf > 0 ? ")" : "; an occluded joint's may be shorter)"));
     seq.position_m[i] = Vec3(v[0], v[1], v[2]);
     seq.rotation[i] = qn > 0 ? Quat(q.coeffs() / qn) : Quat::Identity();
     seq.confidence[i] = conf;
@@ -186,7 +197,12 @@ PoseSequence resample(const PoseSequence& seq, double fps) {
     return same;
   }
   const double duration = (seq.frames - 1) / seq.fps;
-  const int out_frames = static_cast<int>(std::floor(duration * fps + 1e-9)) + 1;
+  const double frames = std::floor(duration * fps + 1e-9) + 1;
+  if (!(frames <= static_cast<double>(limits::kMaxFrames)))
+    throw InputError({seq.name, 0, 0}, "resampling " + std::to_string(seq.frames) + " frames at " + limits::number(seq.fps) +
+                                           " Hz to " + limits::number(fps) + " Hz would give " + limits::number(frames) +
+                                           " frames, more than the limit of " + std::to_string(limits::kMaxFrames));
+  const int out_frames = static_cast<int>(frames);
   PoseSequence out;
   out.name = seq.name;
   out.fps = fps;

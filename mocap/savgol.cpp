@@ -8,6 +8,7 @@
 
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
+#include "mocap/limits.h"
 
 namespace posemend {
 
@@ -29,6 +30,11 @@ void validate_savgol(int window, int order) {
   if (window < 3 || window % 2 == 0) {
     throw std::invalid_argument("Savitzky-Golay: window length must be odd and >= 3, got " +
                                 std::to_string(window));
+  }
+  if (window > limits::kMaxSavgolWindow) {
+    // The weights table holds window^2 doubles: a hostile window would allocate terabytes.
+    throw std::invalid_argument("Savitzky-Golay: window length " + std::to_string(window) + " is not plausible, expected at most " +
+                                std::to_string(limits::kMaxSavgolWindow) + " samples");
   }
   if (order < 0 || order >= window) {
     throw std::invalid_argument("Savitzky-Golay: polynomial order must be in [0, window - 1] = [0, " +

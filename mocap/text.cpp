@@ -4,7 +4,13 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <limits>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -12,15 +18,34 @@
 namespace posemend {
 
 std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError({path, 0, 0}, "cannot open file for reading");
-  std::string data;
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw InputError({path, 0, 0}, "cannot read file (not a regular file?)");
-  data.resize(static_cast<std::size_t>(size));
-  in.seekg(0, std::ios::beg);
-  if (size > 0 && !in.read(data.data(), size)) throw InputError({path, 0, 0}, "read failed");
+  // POSIX open + fstat: an ifstream opens a directory and reports a size of 2^63 (then a bare
+  // std::bad_alloc); anything that is not a regular file is refused by name.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError({path, 0, 0}, std::string("cannot open file for reading: ") + std::strerror(errno));
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) throw InputError({path, 0, 0}, std::string("cannot read file: ") + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw InputError({path, 0, 0}, "is a directory, expected a file");
+  if (!S_ISREG(st.st_mode)) throw InputError({path, 0, 0}, "is not a regular file (a device, pipe or socket), expected a file");
+  // Lines and columns are counted in int: a text input larger than that is no motion file.
+  constexpr auto kMaxBytes = static_cast<std::size_t>(std::numeric_limits<int>::max());
+  const auto size = static_cast<std::size_t>(st.st_size);
+  if (size > kMaxBytes)
+    throw InputError({path, 0, 0}, "file of " + std::to_string(size) + " bytes is too large (expected at most " +
+                                       std::to_string(kMaxBytes) + " bytes of text)");
+  std::string data(size, '\0');
+  std::size_t got = 0;
+  while (got < size) {
+    const ssize_t n = ::read(fd, data.data() + got, size - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw InputError({path, 0, 0}, std::string("read failed: ") + std::strerror(errno));
+    if (n == 0) break;  // the file shrank while being read
+    got += static_cast<std::size_t>(n);
+  }
+  data.resize(got);
   return data;
 }
 
@@ -33,12 +58,15 @@ bool is_binary_byte(unsigned char c) {
 }  // namespace
 
 TextScanner::TextScanner(std::string_view text, std::string file) : text_(text), file_(std::move(file)) {
+  // A UTF-8 byte-order mark, which some editors write, is not part of the text: columns count
+  // from the character after it, as editors show them.
+  if (text_.substr(0, 3) == "\xEF\xBB\xBF") pos_ = line_start_ = 3;
   const std::size_t probe = std::min<std::size_t>(text_.size(), 1 << 16);
   int line = 1;
-  std::size_t line_start = 0;
-  for (std::size_t i = 0; i < probe; ++i) {
+  std::size_t line_start = pos_;
+  for (std::size_t i = pos_; i < probe; ++i) {
     const auto c = static_cast<unsigned char>(text_[i]);
-    if (c == '\n') {
+    if (c == '\n' || (c == '\r' && (i + 1 >= text_.size() || text_[i + 1] != '\n'))) {
       ++line;
       line_start = i + 1;
     } else if (is_binary_byte(c)) {
@@ -54,7 +82,7 @@ TextScanner::TextScanner(std::string_view text, std::string file) : text_(text),
 void TextScanner::skip_blanks() {
   while (pos_ < text_.size()) {
     const char c = text_[pos_];
-    if (c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v') {
+    if (c == ' ' || c == '\t' || c == '\f' || c == '\v') {
       ++pos_;
     } else {
       break;
@@ -64,12 +92,14 @@ void TextScanner::skip_blanks() {
 
 bool TextScanner::at_line_end() {
   skip_blanks();
-  return pos_ >= text_.size() || text_[pos_] == '\n';
+  return pos_ >= text_.size() || text_[pos_] == '\n' || text_[pos_] == '\r';
 }
 
 void TextScanner::next_line() {
-  while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+  while (pos_ < text_.size() && text_[pos_] != '\n' && text_[pos_] != '\r') ++pos_;
   if (pos_ < text_.size()) {
+    // LF, CRLF and a bare CR (old Mac files) each end one line.
+    if (text_[pos_] == '\r' && pos_ + 1 < text_.size() && text_[pos_ + 1] == '\n') ++pos_;
     ++pos_;
     ++line_;
     line_start_ = pos_;
@@ -81,7 +111,7 @@ void TextScanner::skip_empty_lines(char comment) {
     skip_blanks();
     if (pos_ >= text_.size()) return;
     const char c = text_[pos_];
-    if (c == '\n' || (comment != '\0' && c == comment)) {
+    if (c == '\n' || c == '\r' || (comment != '\0' && c == comment)) {
       next_line();
     } else {
       return;
@@ -91,7 +121,7 @@ void TextScanner::skip_empty_lines(char comment) {
 
 char TextScanner::peek() {
   skip_blanks();
-  if (pos_ >= text_.size() || text_[pos_] == '\n') return '\0';
+  if (pos_ >= text_.size() || text_[pos_] == '\n' || text_[pos_] == '\r') return '\0';
   return text_[pos_];
 }
 
@@ -116,7 +146,7 @@ Token TextScanner::rest_of_line() {
   t.line = line_;
   t.column = column();
   const std::size_t start = pos_;
-  while (pos_ < text_.size() && text_[pos_] != '\n') ++pos_;
+  while (pos_ < text_.size() && text_[pos_] != '\n' && text_[pos_] != '\r') ++pos_;
   std::size_t end = pos_;
   while (end > start && (text_[end - 1] == ' ' || text_[end - 1] == '\t' || text_[end - 1] == '\r')) --end;
   t.text = text_.substr(start, end - start);

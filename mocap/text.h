@@ -100,7 +100,9 @@ struct Token {
 class TextScanner {
  public:
   // `text` must outlive the scanner. Throws InputError when the text looks binary (NUL or
-  // other control bytes), so that no format reader ever tries to parse one.
+  // other control bytes), so that no format reader ever tries to parse one. A UTF-8 byte-order
+  // mark at the start is skipped (columns count from the character after it); LF, CRLF and a
+  // bare CR each end a line.
   TextScanner(std::string_view text, std::string file);
 
   const std::string& file() const { return file_; }
@@ -108,7 +110,7 @@ class TextScanner {
   int line() const { return line_; }
   int column() const { return static_cast<int>(pos_ - line_start_) + 1; }
 
-  // Skips spaces, tabs and carriage returns (never a newline).
+  // Skips spaces, tabs, form feeds and vertical tabs (never a line end: LF or CR).
   void skip_blanks();
   // True when only blanks remain on the current line (or the input is exhausted).
   bool at_line_end();
@@ -131,9 +133,10 @@ class TextScanner {
   Scan next_double(double& out) {
     const char* p = text_.data() + pos_;
     const char* end = text_.data() + text_.size();
-    while (p != end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+    while (p != end && (*p == ' ' || *p == '\t')) ++p;
     pos_ = static_cast<std::size_t>(p - text_.data());
-    if (p == end || *p == '\n') return Scan::kEnd;
+    if (p == end || *p == '\n' || *p == '\r') return Scan::kEnd;
+    last_number_ = pos_;
     const char* q = p;
     while (q != end && *q != ' ' && *q != '\t' && *q != '\r' && *q != '\n' && *q != '\f' && *q != '\v') ++q;
     if (!parse_finite_double(std::string_view(p, static_cast<std::size_t>(q - p)), out)) return Scan::kBad;
@@ -146,6 +149,9 @@ class TextScanner {
   double to_double(const Token& t, const std::string& what) const;
   long long to_int(const Token& t, const std::string& what) const;
 
+  // Where the number last read by next_double starts (for a range check's message).
+  SourceLocation last_number_location() const { return {file_, line_, static_cast<int>(last_number_ - line_start_) + 1}; }
+
   SourceLocation location(const Token& t) const { return {file_, t.line, t.column}; }
   SourceLocation here() const { return {file_, line_, column()}; }
   [[noreturn]] void fail(const Token& at, const std::string& message) const;
@@ -156,6 +162,7 @@ class TextScanner {
   std::string file_;
   std::size_t pos_ = 0;
   std::size_t line_start_ = 0;
+  std::size_t last_number_ = 0;
   int line_ = 1;
 };
 
