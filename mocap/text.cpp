@@ -21,7 +21,7 @@ std::string read_text_file(const std::string& path) {
   // POSIX open + fstat: an ifstream opens a directory and reports a size of 2^63 (then a bare
   // std::bad_alloc); anything that is not a regular file is refused by name.
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError({path, 0, 0}, std::string("cannot open file for reading: ") + std::strerror(errno));
+  if (fd < 0) throw InputError({path, 0, 0}, "cannot open file for reading");
   struct FdCloser {
     int fd;
     ~FdCloser() { ::close(fd); }

@@ -88,7 +88,7 @@ TEST(PoseCsv, ErrorsAreLocated) {
             "p.csv:2:1: error: first frame is 2, expected 0 (frames are numbered from 0)");
   EXPECT_EQ(csv_error(h + "0,waist,0,0,0,0,0,0,1,1\n3,waist,0,0,0,0,0,0,1,1\n"),
             "p.csv:3:1: error: frame 3 after frame 0, expected frame 0 or 1 (frames must be consecutive from 0)");
-  EXPECT_EQ(csv_error(h + "0,waist,0,0,0,0,0,0,2,1\n"), "p.csv:2:15: error: rotation of 'waist' has norm 2.000000, expected a unit quaternion");
+  EXPECT_EQ(csv_error(h + "0,waist,0,0,0,0,0,0,2,1\n"), "p.csv:2:15: error: rotation of 'waist' has norm 2, expected a unit quaternion (norm within 0.001 of 1)");
 }
 
 TEST(Resample, KeepsTheFirstFrameAndTheDuration) {
