@@ -1,0 +1,124 @@
+// Writers that clean up after themselves: an HDF5 file that cannot be written is a located
+// error and is never renamed into place (a full disk, simulated with RLIMIT_FSIZE, which needs
+// no root); a full standard output is an error; absurd command-line numbers are usage errors.
+#include <gtest/gtest.h>
+
+#include <sys/resource.h>
+
+#include <csignal>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "infer/h5.h"
+#include "mocap/error.h"
+#include "support/test_support.h"
+
+using namespace posemend;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Limits the size of any file this process writes while in scope (writes past it fail with
+// EFBIG, as on a full disk with ENOSPC).
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    std::signal(SIGXFSZ, SIG_IGN);
+    getrlimit(RLIMIT_FSIZE, &saved_);
+    rlimit r = saved_;
+    r.rlim_cur = bytes;
+    setrlimit(RLIMIT_FSIZE, &r);
+  }
+  ~FileSizeLimit() { setrlimit(RLIMIT_FSIZE, &saved_); }
+
+ private:
+  rlimit saved_{};
+};
+
+std::string posemend_cmd(const std::string& args) { return test::posemend_binary() + " " + args + " 2>&1"; }
+
+}  // namespace
+
+TEST(H5Writer, CloseReportsAFullDiskAndTheFileIsNotLeftOpen) {
+  const std::string dir = test::temp_dir("writers_h5");
+  const std::string path = dir + "/big.h5";
+  const std::vector<float> data(1 << 18, 1.5f);  // 1 MB
+  std::string message = "no error";
+  {
+    FileSizeLimit limit(64 << 10);
+    try {
+      h5::File f = h5::File::create(path);
+      f.write("/x", data, {data.size()});
+      f.close();
+    } catch (const InputError& e) {
+      message = e.what();
+    }
+  }
+  EXPECT_EQ(message.rfind(path + ": error: ", 0), 0u) << message;
+  EXPECT_NE(message.find("File too large"), std::string::npos) << message;
+  // The library holds nothing of it: the same path can be written again, and reads back.
+  {
+    h5::File f = h5::File::create(path);
+    f.write("/x", data, {data.size()});
+    f.close();
+  }
+  EXPECT_EQ(h5::File::open_read(path).read_float("/x"), data);
+  fs::remove_all(dir);
+}
+
+TEST(H5Writer, PrepareOnAFullDiskFailsCleanlyWithoutRenaming) {
+  POSEMEND_REQUIRE_SHARED(subject, "data/cmu/subjects/02");
+  const std::string dir = test::temp_dir("writers_prepare");
+  fs::create_directories(dir + "/cmu/subjects/02");
+  for (const char* f : {"02.asf", "02_01.amc", "02_02.amc"}) fs::create_symlink(subject + "/" + f, dir + "/cmu/subjects/02/" + f);
+  std::string out;
+  // bash's ulimit -f counts 1024-byte blocks; SIGXFSZ ignored makes the writes fail with EFBIG.
+  const int status = test::run_command("bash -c 'ulimit -f 64; trap \"\" XFSZ; exec " + test::posemend_binary() + " prepare --cmu " + dir +
+                                           "/cmu --out " + dir + "/p.h5' 2>&1",
+                                       &out);
+  EXPECT_EQ(status, 1) << out;  // not 139 (a segfault at exit) nor 0
+  EXPECT_NE(out.find("error: "), std::string::npos) << out;
+  EXPECT_NE(out.find("File too large"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/p.h5")) << "a failed file was renamed into place";
+  for (const auto& e : fs::directory_iterator(dir)) EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
+  fs::remove_all(dir);
+}
+
+TEST(StdoutWriter, AFullStandardOutputIsAnError) {
+  std::string out;
+  EXPECT_EQ(test::run_command("(" + test::posemend_binary() + " version >/dev/full)", &out), 1) << out;
+  EXPECT_NE(out.find("error: writing to standard output failed: No space left on device"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command("(" + test::posemend_binary() + " convert --help >/dev/full)", &out), 1) << out;
+  EXPECT_EQ(test::run_command("(" + test::posemend_binary() + " version >/dev/null)", &out), 0) << out;
+}
+
+TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
+  const std::string asf = test::test_data("asf/tiny.asf"), amc = test::test_data("asf/tiny.amc");
+  const std::string dir = test::temp_dir("writers_cli");
+  struct Case {
+    std::string args, expected;
+  };
+  const std::vector<Case> cases = {
+      {"convert " + asf + " " + amc + " --out " + dir + "/o.csv --fps 1e9", "--fps: value 1e+09 is not plausible (expected 0.1 to 10000 Hz)"},
+      {"convert " + asf + " " + amc + " --out " + dir + "/o.csv --fps nan", "--fps: 'nan' is not finite, expected a finite number"},
+      {"convert x.bvh --out " + dir + "/o.csv --bvh-units nan", "--bvh-units: 'nan' is not finite, expected a finite number"},
+      {"convert x.bvh --out " + dir + "/o.csv --bvh-units 1e308", "--bvh-units: value 1e+308 is not plausible"},
+      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --sg-window 1000001", "--sg-window: 1000001 is out of range, expected 3 to 1001"},
+      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --min-cutoff inf", "--min-cutoff: 'inf' is not finite"},
+      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --corrupt both --seed 99999999999999999999999", "--seed: '99999999999999999999999' is out of range"},
+      {"evaluate --models m.h5 --data d.h5 --sg-window 1000001", "--sg-window: 1000001 is out of range, expected 3 to 1001"},
+  };
+  for (const Case& c : cases) {
+    std::string out;
+    EXPECT_EQ(test::run_command(posemend_cmd(c.args), &out), 2) << c.args << "\n" << out;
+    EXPECT_NE(out.find(c.expected), std::string::npos) << c.args << "\n" << out;
+  }
+  // A directory named like a motion file is a located input error (exit 1), not std::bad_alloc.
+  fs::create_directories(dir + "/x.amc");
+  std::string out;
+  EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + dir + "/x.amc --out " + dir + "/o.csv"), &out), 1) << out;
+  EXPECT_NE(out.find(dir + "/x.amc: error: is a directory, expected a file"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/o.csv"));
+  fs::remove_all(dir);
+}
