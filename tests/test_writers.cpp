@@ -10,7 +10,12 @@
 #include <string>
 #include <vector>
 
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "infer/h5.h"
+#include "train/report.h"
 #include "mocap/error.h"
 #include "support/test_support.h"
 
@@ -120,5 +125,25 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
   EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + dir + "/x.amc --out " + dir + "/o.csv"), &out), 1) << out;
   EXPECT_NE(out.find(dir + "/x.amc: error: is a directory, expected a file"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir + "/o.csv"));
+  fs::remove_all(dir);
+}
+
+TEST(ReportWriter, AFailedReportLeavesNoFiguresBehind) {
+  const std::string dir = test::temp_dir("writers_report");
+  nlohmann::json cells = {{"mae", 0.1}, {"mae_sg", 0.1}, {"mpjpe_mm", 10.0}, {"per_joint_mm", std::vector<double>(16, 1.0)},
+                          {"mae_histogram", std::vector<double>{1, 2}}};
+  nlohmann::json model = {{"name", "m"}, {"kind", "model"}, {"cells", {{"both", cells}, {"occlusions", cells}, {"displacements", cells}}}};
+  nlohmann::json input = {{"name", "input"}, {"kind", "input"}, {"cells", {{"both", cells}, {"occlusions", cells}, {"displacements", cells}}}};
+  std::ofstream(dir + "/eval.json") << nlohmann::json{{"methods", {model, input}}}.dump();
+  // The run folder has no metrics.csv: the report fails after its first figures.
+  fs::create_directories(dir + "/run");
+  EXPECT_THROW(write_report(dir + "/eval.json", {dir + "/run"}, dir + "/out"), InputError);
+  EXPECT_FALSE(fs::exists(dir + "/out")) << "the failed report left its folder";
+  fs::create_directories(dir + "/existing");
+  std::ofstream(dir + "/existing/keep.txt") << "mine";
+  EXPECT_THROW(write_report(dir + "/eval.json", {dir + "/run"}, dir + "/existing"), InputError);
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(dir + "/existing")) left.push_back(e.path().filename().string());
+  EXPECT_EQ(left, std::vector<std::string>{"keep.txt"});
   fs::remove_all(dir);
 }

@@ -75,13 +75,36 @@ Metrics read_metrics(const std::string& path) {
 
 }  // namespace
 
+namespace {
+ReportSummary write_report_files(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir,
+                                 std::vector<std::string>& written);
+}  // namespace
+
 ReportSummary write_report(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir) {
+  // A report that fails half way (a missing metrics.csv, a full disk) leaves nothing behind:
+  // the figures written so far are removed, and the folder too when this call created it.
+  const bool existed = std::filesystem::exists(out_dir);
+  std::vector<std::string> written;
+  try {
+    return write_report_files(evaluation_json, run_dirs, out_dir, written);
+  } catch (...) {
+    std::error_code ec;
+    for (const std::string& f : written) std::filesystem::remove(f, ec);
+    if (!existed) std::filesystem::remove(out_dir, ec);  // only if empty
+    throw;
+  }
+}
+
+namespace {
+ReportSummary write_report_files(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir,
+                                 std::vector<std::string>& written) {
   const nlohmann::json ev = read_json_file(evaluation_json);
   if (!ev.contains("methods") || !ev["methods"].is_array()) throw InputError({evaluation_json, 0, 0}, "/methods: expected the output of posemend evaluate --json");
   std::filesystem::create_directories(out_dir);
   ReportSummary sum;
   auto figure = [&](const std::string& name, const std::string& svg) {
     write_file_atomically(out_dir + "/" + name, svg);
+    written.push_back(out_dir + "/" + name);
     sum.figures.push_back(name);
     return name;
   };
@@ -249,5 +272,6 @@ ReportSummary write_report(const std::string& evaluation_json, const std::vector
   write_file_atomically(sum.report_path, md.str());
   return sum;
 }
+}  // namespace
 
 }  // namespace posemend
