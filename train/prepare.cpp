@@ -346,6 +346,7 @@ void write_prepared(const std::string& tmp, const Assembled& a, const Variants& 
     f.set_attribute("/", "mae_sensor", sum.mae_sensor);
   }
   if (augmented) f.set_attribute("/", "augment", config.resolved["augment"].dump());
+  f.close();  // checked: a failed flush must not be renamed into place
 }
 
 // The paper's three variants (keyed on the global row index) and its random split, in which the
