@@ -101,24 +101,45 @@ void save_model(const std::string& path, const ModelFile& m) {
   commit_temporary_file(tmp, path);
 }
 
-ModelFile load_model(const std::string& path) {
-  const h5::File f = h5::File::open_read(path);
-  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-model")
+namespace {
+
+// The HDF5 file behind load_model(path).
+class H5ModelObjects final : public ModelObjects {
+ public:
+  explicit H5ModelObjects(const std::string& path) : f_(h5::File::open_read(path)) {}
+  bool has_attribute(const std::string& name) const override { return f_.has_attribute("/", name); }
+  std::string string_attribute(const std::string& name) const override { return f_.string_attribute("/", name); }
+  std::int64_t int_attribute(const std::string& name) const override { return f_.int_attribute("/", name); }
+  bool exists(const std::string& dataset) const override { return f_.exists(dataset); }
+  std::vector<float> read_float(const std::string& dataset) const override { return f_.read_float(dataset); }
+  std::vector<double> read_double(const std::string& dataset) const override { return f_.read_double(dataset); }
+  std::vector<std::int32_t> read_int32(const std::string& dataset) const override { return f_.read_int32(dataset); }
+
+ private:
+  h5::File f_;
+};
+
+}  // namespace
+
+ModelFile load_model(const std::string& path) { return load_model(H5ModelObjects(path), path); }
+
+ModelFile load_model(const ModelObjects& f, const std::string& path) {
+  if (!f.has_attribute("format") || f.string_attribute("format") != "posemend-model")
     throw InputError({path, 0, 0}, "not a posemend model file (attribute 'format' is not \"posemend-model\")");
-  const auto version = f.int_attribute("/", "format_version");
+  const auto version = f.int_attribute("format_version");
   if (version != kModelFormatVersion)
     throw InputError({path, 0, 0}, "model format version " + std::to_string(version) + " is not supported; this build reads version " +
                                        std::to_string(kModelFormatVersion));
-  const auto layout = f.int_attribute("/", "feature_layout_version");
+  const auto layout = f.int_attribute("feature_layout_version");
   if (layout != kFeatureLayoutVersion)
     throw InputError({path, 0, 0}, "feature layout version " + std::to_string(layout) + " is not supported; this build uses version " +
                                        std::to_string(kFeatureLayoutVersion));
   ModelFile m;
   nlohmann::json arch;
   try {
-    arch = nlohmann::json::parse(f.string_attribute("/", "architecture"));
-    m.pipeline = nlohmann::json::parse(f.string_attribute("/", "pipeline"));
-    m.training = nlohmann::json::parse(f.string_attribute("/", "training"));
+    arch = nlohmann::json::parse(f.string_attribute("architecture"));
+    m.pipeline = nlohmann::json::parse(f.string_attribute("pipeline"));
+    m.training = nlohmann::json::parse(f.string_attribute("training"));
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError({path, 0, 0}, std::string("attribute is not valid JSON: ") + e.what());
   }

@@ -13,6 +13,7 @@
 // Readable with h5py: f["params"][:], json.loads(f.attrs["architecture"]).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -45,5 +46,23 @@ void save_model(const std::string& path, const ModelFile& m);
 // Checks the format and versions (naming what is supported) and that the parameters fit the
 // architecture. Throws InputError naming the file and object.
 ModelFile load_model(const std::string& path);
+
+// The objects of a model file as load_model reads them (attributes on "/", datasets by absolute
+// name): the HDF5 file, or for tests and the fuzz target (tests/fuzz/fuzz_model.cpp) decoded
+// bytes, so that both go through the same checks. Every accessor throws InputError naming the
+// object when it is missing or of another type.
+class ModelObjects {
+ public:
+  virtual ~ModelObjects() = default;
+  virtual bool has_attribute(const std::string& name) const = 0;
+  virtual std::string string_attribute(const std::string& name) const = 0;
+  virtual std::int64_t int_attribute(const std::string& name) const = 0;
+  virtual bool exists(const std::string& dataset) const = 0;
+  virtual std::vector<float> read_float(const std::string& dataset) const = 0;
+  virtual std::vector<double> read_double(const std::string& dataset) const = 0;
+  virtual std::vector<std::int32_t> read_int32(const std::string& dataset) const = 0;
+};
+// load_model's checks on `objects`; `path` names the file in errors.
+ModelFile load_model(const ModelObjects& objects, const std::string& path);
 
 }  // namespace posemend

@@ -216,11 +216,10 @@ void save_checkpoint(const std::string& path, const RunState& s, const std::stri
   commit_temporary_file(tmp, path);
 }
 
-RunState load_checkpoint(const std::string& path, const std::string& config_dump) {
-  const h5::File f = h5::File::open_read(path);
-  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-checkpoint")
-    throw InputError({path, 0, 0}, "not a posemend checkpoint");
-  const nlohmann::json st = nlohmann::json::parse(f.string_attribute("/", "state"));
+// The `state` attribute of a checkpoint, decoded (check_checkpoint_state exposes it to the fuzz
+// target).
+RunState parse_checkpoint_state(const std::string& state_json, const std::string& path, const std::string& config_dump) {
+  const nlohmann::json st = nlohmann::json::parse(state_json);
   if (st["config"].get<std::string>() != config_dump)
     throw InputError({path, 0, 0}, "the checkpoint was made with another config; resume with the same config and data (or start afresh)");
   RunState s;
@@ -236,6 +235,14 @@ RunState load_checkpoint(const std::string& path, const std::string& config_dump
     s.metrics.push_back({e[0].get<int>(), e[1].get<double>(), e[2].get<double>() < 0 ? std::nan("") : e[2].get<double>(), e[3].get<double>(), e[4].get<double>()});
   for (const auto& r : st["folds_done"])
     s.folds_done.push_back({r[0].get<int>(), r[1].get<long>(), r[2].get<long>(), r[3].get<int>(), r[4].get<double>(), r[5].get<double>()});
+  return s;
+}
+
+RunState load_checkpoint(const std::string& path, const std::string& config_dump) {
+  const h5::File f = h5::File::open_read(path);
+  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-checkpoint")
+    throw InputError({path, 0, 0}, "not a posemend checkpoint");
+  RunState s = parse_checkpoint_state(f.string_attribute("/", "state"), path, config_dump);
   auto vec = [&](const char* name) {
     const auto x = f.read_float(name);
     return nn::Vector(Eigen::Map<const nn::Vector>(x.data(), static_cast<nn::Index>(x.size())));
@@ -453,6 +460,10 @@ void write_metrics_csv(const std::string& path, const std::vector<std::pair<std:
 }
 
 }  // namespace
+
+void check_checkpoint_state(const std::string& state_json, const std::string& file, const std::string& config_dump) {
+  (void)parse_checkpoint_state(state_json, file, config_dump);
+}
 
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
   const auto t_start = std::chrono::steady_clock::now();

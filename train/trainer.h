@@ -75,4 +75,9 @@ extern std::atomic<long> g_stop_after_batches;
 TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
                          bool progress);
 
+// The `state` attribute of a checkpoint (JSON text) decoded and checked exactly as --resume does
+// (`config_dump` is the resolved config the run must have); throws InputError naming `file`
+// when --resume would refuse it. For tests and the fuzz target tests/fuzz/fuzz_checkpoint.cpp.
+void check_checkpoint_state(const std::string& state_json, const std::string& file, const std::string& config_dump);
+
 }  // namespace posemend
