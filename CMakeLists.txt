@@ -11,6 +11,7 @@ option(POSEMEND_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(POSEMEND_OPENMP "Use OpenMP for threaded kernels" ON)
 option(POSEMEND_TESTS "Build the GoogleTest suite" ON)
 option(POSEMEND_BENCHMARKS "Build the benchmarks" ON)
+option(POSEMEND_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -20,6 +21,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 include(cmake/Options.cmake)
 include(cmake/Dependencies.cmake)
+include(cmake/Fuzz.cmake)
 
 # One folder, one target. mocap and nn depend on Eigen (and OpenMP) only; train and infer
 # build on both; infer never links train.
@@ -35,4 +37,7 @@ if(POSEMEND_TESTS)
 endif()
 if(POSEMEND_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+if(POSEMEND_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # Installs what posemend needs from Debian's packages, only what is missing (idempotent).
-# Usage: scripts/setup.sh [--bench]   (--bench adds what the PyTorch comparison needs)
+# Usage: scripts/setup.sh [--bench] [--fuzz]   (--bench adds what the PyTorch comparison needs,
+# --fuzz clang with libFuzzer and llvm-symbolizer for scripts/fuzz.sh)
 set -euo pipefail
 pkgs=(build-essential cmake libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
       googletest python3-numpy python3-scipy python3-onnx
       mono-mcs mono-runtime)
-if [[ "${1:-}" == "--bench" ]]; then pkgs+=(python3-torch); fi
+for arg in "$@"; do
+  case $arg in
+    --bench) pkgs+=(python3-torch) ;;
+    --fuzz) pkgs+=(clang libclang-rt-14-dev libomp-14-dev llvm) ;;
+  esac
+done
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
