@@ -141,12 +141,13 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
   std::string missing;
   const std::size_t cc = static_cast<std::size_t>(m.channel_count);
   double* last = m.values.data() + static_cast<std::size_t>(m.frames - 1) * cc;
+  const double* previous = last - cc;  // (not last[i - cc] with an unsigned i < cc: that wraps)
   for (int seg : needed) {
     const auto si = static_cast<std::size_t>(seg);
     if (seen_in_frame[si] == m.frames - 1) continue;
     missing += (missing.empty() ? "'" : ", '") + skeleton.names[si] + "'";
     const auto off = static_cast<std::size_t>(skeleton.channel_offset[si]);
-    for (std::size_t k = 0; k < skeleton.dof[si].size(); ++k) last[off + k] = last[off + k - cc];
+    for (std::size_t k = 0; k < skeleton.dof[si].size(); ++k) last[off + k] = previous[off + k];
   }
   if (!missing.empty())
     m.warnings.push_back(file_name + ":" + std::to_string(at_end.line) + ": warning: the file ends inside frame " +
