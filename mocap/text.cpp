@@ -12,6 +12,9 @@
 namespace posemend {
 
 std::string read_text_file(const std::string& path) {
+  // A directory opens as a stream whose size reads as ~2^63 (the allocation then fails bare).
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError({path, 0, 0}, "is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "cannot open file for reading");
   std::string data;
