@@ -155,6 +155,19 @@ nlohmann::json read_json_file(const std::string& path) {
     std::string what = e.what();
     if (const auto p = what.find("syntax error"); p != std::string::npos) what = what.substr(p);
     throw InputError({path, line, col}, "invalid JSON: " + what);
+  } catch (const nlohmann::json::out_of_range& e) {
+    // A number beyond double's range (1e400): nlohmann names the token but not its place, so
+    // locate its first occurrence.
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    int line = 1, col = 1;
+    const auto q = what.find('\'');
+    const std::size_t at = q == std::string::npos ? std::string::npos : text.find(what.substr(q + 1, what.rfind('\'') - q - 1));
+    for (std::size_t i = 0; at != std::string::npos && i < at; ++i) {
+      col = text[i] == '\n' ? 1 : col + 1;
+      line += text[i] == '\n';
+    }
+    throw InputError({path, at == std::string::npos ? 0 : line, at == std::string::npos ? 0 : col}, "invalid JSON: " + what);
   }
 }
 

@@ -165,6 +165,10 @@ StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& 
     std::string what = e.what();
     if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
     throw InputError({where.file, where.line, static_cast<int>(e.byte)}, "not valid JSON: " + what);
+  } catch (const nlohmann::json::out_of_range& e) {  // a number beyond double's range (1e400)
+    std::string what = e.what();
+    if (const auto p = what.find("] "); p != std::string::npos) what = what.substr(p + 2);
+    throw InputError({where.file, where.line, 0}, "not valid JSON: " + what);
   }
   const SourceLocation at{where.file, where.line, 0};
   if (!doc.is_object()) throw InputError(at, "expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
