@@ -48,6 +48,15 @@ nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
 
 namespace {
 
+// The parameter count of nn::build_model(spec), computed without building it (in double: the
+// largest architecture the config allows has ~4e14).
+double parameter_count_of(const nn::ModelSpec& s) {
+  const double in = static_cast<double>(s.inputs), out = static_cast<double>(s.outputs), w = static_cast<double>(s.width);
+  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1)
+                                                        : static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
+  return (in * w + w) + hidden * (w * w + w) + (w * out + out);
+}
+
 std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
 
 nn::ZScore* zscore_layer(nn::Model& m, bool first) {
@@ -140,14 +149,19 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
     arch = nlohmann::json::parse(f.string_attribute("architecture"));
     m.pipeline = nlohmann::json::parse(f.string_attribute("pipeline"));
     m.training = nlohmann::json::parse(f.string_attribute("training"));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for 1e400
     throw InputError({path, 0, 0}, std::string("attribute is not valid JSON: ") + e.what());
   }
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);
   m.spec = read_model_spec(node);
   node.finish();
-  m.model = nn::build_model(m.spec);
+  // The count is checked before the model is built: a few bytes of architecture can ask for
+  // petabytes.
   const std::vector<float> params = f.read_float("/params");
+  if (const double needed = parameter_count_of(m.spec); static_cast<double>(params.size()) != needed)
+    throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
+                                       strprintf("%.0f", needed));
+  m.model = nn::build_model(m.spec);
   if (static_cast<nn::Index>(params.size()) != m.model.parameter_count())
     throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
                                        std::to_string(m.model.parameter_count()));
@@ -173,6 +187,11 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
     const auto e = f.read_int32("/metrics/epoch");
     const auto tl = f.read_double("/metrics/train_loss"), vl = f.read_double("/metrics/val_loss"), lr = f.read_double("/metrics/lr"),
                sec = f.read_double("/metrics/seconds");
+    for (const auto& [name, n] : {std::pair<const char*, std::size_t>{"/metrics/train_loss", tl.size()}, {"/metrics/val_loss", vl.size()},
+                                  {"/metrics/lr", lr.size()}, {"/metrics/seconds", sec.size()}})
+      if (n != e.size())
+        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(n) + " values, /metrics/epoch has " +
+                                           std::to_string(e.size()));
     for (std::size_t i = 0; i < e.size(); ++i) m.metrics.push_back({e[i], tl[i], vl[i], lr[i], sec[i]});
   }
   return m;
