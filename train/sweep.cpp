@@ -33,6 +33,9 @@ std::atomic<bool> g_sweep_stop{false};
 
 namespace fs = std::filesystem;
 
+// The most points one sweep may have (each is a cross-validated training).
+constexpr int kMaxSweepPoints = 10000;
+
 namespace {
 
 
@@ -279,6 +282,13 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
     const nlohmann::json& grid = (*j)["grid"];
     if (!grid.is_object() || grid.empty())
       fail_at(file, "/grid", "expected an object of JSON pointer -> array of values, got " + grid.dump());
+    // The product is checked before it is built: a few short arrays can multiply to more points
+    // than any machine could hold, let alone train.
+    double product = 1;
+    for (const auto& values : grid) product *= values.is_array() ? static_cast<double>(std::max<std::size_t>(values.size(), 1)) : 1.0;
+    if (product > kMaxSweepPoints)
+      fail_at(file, "/grid", strprintf(product < 1e15 ? "%.0f" : "%.3g", product) + " points, at most " + std::to_string(kMaxSweepPoints) +
+                                 " are allowed (split the sweep)");
     raws.push_back({"/grid", nlohmann::json::object(), {}});
     for (auto it = grid.begin(); it != grid.end(); ++it) {  // keys in sorted order; the first varies slowest
       const std::string where = "/grid/" + escape_token(it.key());
