@@ -1,0 +1,149 @@
+// Regression tests for what the fuzz targets (tests/fuzz, scripts/fuzz.sh) found in the
+// readers: each input here crashed, hung, allocated without bound or let an exception other
+// than InputError escape before its fix. Each test names the target that found it.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <map>
+
+#include "infer/json_config.h"
+#include "infer/model_file.h"
+#include "infer/pose_json.h"
+#include "mocap/error.h"
+#include "mocap/text.h"
+#include "support/test_support.h"
+#include "train/sweep.h"
+
+using namespace posemend;
+
+namespace {
+
+// A model file's objects in memory (what load_model reads from the HDF5 file).
+class MemoryModelObjects final : public ModelObjects {
+ public:
+  std::map<std::string, std::string> attributes;
+  std::map<std::string, std::vector<double>> datasets;
+
+  bool has_attribute(const std::string& name) const override { return attributes.count(name) != 0; }
+  std::string string_attribute(const std::string& name) const override { return at(attributes, name); }
+  std::int64_t int_attribute(const std::string& name) const override { return std::stoll(at(attributes, name)); }
+  bool exists(const std::string& d) const override { return datasets.count(d) != 0; }
+  std::vector<float> read_float(const std::string& d) const override { return as<float>(d); }
+  std::vector<double> read_double(const std::string& d) const override { return as<double>(d); }
+  std::vector<std::int32_t> read_int32(const std::string& d) const override { return as<std::int32_t>(d); }
+
+ private:
+  template <typename M>
+  static const typename M::mapped_type& at(const M& m, const std::string& name) {
+    const auto it = m.find(name);
+    if (it == m.end()) throw InputError({"memory.h5", 0, 0}, "object '" + name + "': missing");
+    return it->second;
+  }
+  template <typename T>
+  std::vector<T> as(const std::string& d) const {
+    const auto& v = at(datasets, d);
+    return std::vector<T>(v.begin(), v.end());
+  }
+};
+
+// A valid plain model 112 -> 2 -> 112 (no z-score) with a metrics table.
+MemoryModelObjects small_model() {
+  MemoryModelObjects o;
+  o.attributes = {{"format", "posemend-model"},
+                  {"format_version", "1"},
+                  {"feature_layout_version", std::to_string(kFeatureLayoutVersion)},
+                  {"architecture", R"({"kind":"simple","width":2,"blocks":1,"zscore":false})"},
+                  {"pipeline", "{}"},
+                  {"training", "{}"}};
+  o.datasets["/params"] = std::vector<double>(112 * 2 + 2 + 2 * 112 + 112, 0.01);
+  for (const char* m : {"/metrics/train_loss", "/metrics/val_loss", "/metrics/lr", "/metrics/seconds"}) o.datasets[m] = {0.5, 0.4};
+  o.datasets["/metrics/epoch"] = {1, 2};
+  return o;
+}
+
+}  // namespace
+
+TEST(FuzzFindings, SmallModelLoadsFromMemory) {
+  const ModelFile m = load_model(small_model(), "memory.h5");
+  EXPECT_EQ(m.model.parameter_count(), 112 * 2 + 2 + 2 * 112 + 112);
+  EXPECT_EQ(m.metrics.size(), 2u);
+}
+
+// fuzz_model: a /metrics/* dataset shorter than /metrics/epoch was read past its end.
+TEST(FuzzFindings, ModelMetricsOfUnequalLengthsAreAnError) {
+  MemoryModelObjects o = small_model();
+  o.datasets["/metrics/lr"] = {0.001};
+  try {
+    load_model(o, "memory.h5");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "memory.h5: error: object '/metrics/lr': 1 values, /metrics/epoch has 2");
+  }
+}
+
+// fuzz_model: an architecture attribute of a few bytes (the largest widths and depths the
+// config allows) made the loader allocate its ~1.7 PB of parameters before comparing their
+// count with /params: std::bad_alloc instead of a located error.
+TEST(FuzzFindings, HugeArchitectureIsRefusedBeforeAllocating) {
+  MemoryModelObjects o = small_model();
+  o.attributes["architecture"] = R"({"kind":"resnet","width":65536,"blocks":1000,"layers_per_block":100})";
+  try {
+    load_model(o, "memory.h5");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "memory.h5: error: object '/params': 562 values, the architecture needs 429503297945712");
+  }
+}
+
+// fuzz_config: a file name that is a directory (a sweep's base_file "."; `convert x.bvh` with a
+// folder named x.bvh) gave a bare std::bad_alloc: the directory's size reads as ~2^63.
+TEST(FuzzFindings, ReadingADirectoryIsALocatedError) {
+  const std::string dir = test::temp_dir("fuzz_dir") + "/x.bvh";
+  std::filesystem::create_directories(dir);
+  try {
+    (void)read_text_file(dir);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), dir + ": error: is a directory, expected a file");
+  }
+}
+
+// fuzz_config, fuzz_stream: a number beyond double's range (1e400) made nlohmann throw
+// out_of_range, which is not a parse_error, so it escaped every JSON reader bare.
+TEST(FuzzFindings, JsonNumberOutOfRangeIsALocatedError) {
+  const std::string dir = test::temp_dir("fuzz_json");
+  const std::string path = dir + "/c.json";
+  write_file_atomically(path, "{\n  \"seed\": 1e400\n}\n");
+  try {
+    (void)read_json_file(path);
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path + ":2:", 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+  }
+  try {
+    (void)parse_stream_json_line(R"({"joints": [[1e400, 0, 0, 1]]})", {"stdin", 7, 0});
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("stdin:7:", 0), 0u) << e.what();
+    EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+  }
+}
+
+// fuzz_config: a grid of a few short arrays whose product is astronomically large was expanded
+// point by point (memory and time without bound) instead of being refused up front.
+TEST(FuzzFindings, SweepGridTooLargeIsRefusedUpFront) {
+  nlohmann::json seeds = nlohmann::json::array(), widths = nlohmann::json::array(), batches = nlohmann::json::array();
+  for (int i = 1; i <= 30; ++i) {
+    seeds.push_back(i);
+    widths.push_back(i);
+    batches.push_back(i);
+  }
+  const nlohmann::json j = {{"grid", {{"/seed", seeds}, {"/model/width", widths}, {"/batch_size", batches}}}};
+  try {
+    (void)SweepConfig::from_json(&j, "sweep.json");
+    FAIL() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "sweep.json: error: /grid: 27000 points, at most 10000 are allowed (split the sweep)");
+  }
+}
