@@ -1,6 +1,6 @@
-// Regression tests for what the fuzz targets (tests/fuzz, scripts/fuzz.sh) found in the
-// readers: each input here crashed, hung, allocated without bound or let an exception other
-// than InputError escape before its fix. Each test names the target that found it.
+// Regression tests for the readers' defects that the fuzz targets (tests/fuzz, scripts/fuzz.sh)
+// found or reach: each input here crashed, hung, allocated without bound or let an exception
+// other than InputError escape before its fix. Each test names the target that reaches it.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -69,7 +69,8 @@ TEST(FuzzFindings, SmallModelLoadsFromMemory) {
   EXPECT_EQ(m.metrics.size(), 2u);
 }
 
-// fuzz_model: a /metrics/* dataset shorter than /metrics/epoch was read past its end.
+// fuzz_model (seen in the code, reproduced with a fuzz_model input): a /metrics/* dataset
+// shorter than /metrics/epoch was read past its end.
 TEST(FuzzFindings, ModelMetricsOfUnequalLengthsAreAnError) {
   MemoryModelObjects o = small_model();
   o.datasets["/metrics/lr"] = {0.001};
@@ -81,9 +82,10 @@ TEST(FuzzFindings, ModelMetricsOfUnequalLengthsAreAnError) {
   }
 }
 
-// fuzz_model: an architecture attribute of a few bytes (the largest widths and depths the
-// config allows) made the loader allocate its ~1.7 PB of parameters before comparing their
-// count with /params: std::bad_alloc instead of a located error.
+// fuzz_model (seen in the code, reproduced with a fuzz_model input): an architecture attribute
+// of a few bytes (the largest widths and depths the config allows) made the loader allocate its
+// ~1.7 PB of parameters before comparing their count with /params: std::bad_alloc instead of a
+// located error.
 TEST(FuzzFindings, HugeArchitectureIsRefusedBeforeAllocating) {
   MemoryModelObjects o = small_model();
   o.attributes["architecture"] = R"({"kind":"resnet","width":65536,"blocks":1000,"layers_per_block":100})";
@@ -95,8 +97,9 @@ TEST(FuzzFindings, HugeArchitectureIsRefusedBeforeAllocating) {
   }
 }
 
-// fuzz_config: a file name that is a directory (a sweep's base_file "."; `convert x.bvh` with a
-// folder named x.bvh) gave a bare std::bad_alloc: the directory's size reads as ~2^63.
+// fuzz_config (issue 15): a file name that is a directory (a sweep's base_file ".";
+// `convert x.bvh` with a folder named x.bvh) gave a bare std::bad_alloc: the directory's size
+// reads as ~2^63.
 TEST(FuzzFindings, ReadingADirectoryIsALocatedError) {
   const std::string dir = test::temp_dir("fuzz_dir") + "/x.bvh";
   std::filesystem::create_directories(dir);
@@ -108,7 +111,7 @@ TEST(FuzzFindings, ReadingADirectoryIsALocatedError) {
   }
 }
 
-// fuzz_config, fuzz_stream: a number beyond double's range (1e400) made nlohmann throw
+// fuzz_stream (found), fuzz_config: a number beyond double's range (1e400) made nlohmann throw
 // out_of_range, which is not a parse_error, so it escaped every JSON reader bare.
 TEST(FuzzFindings, JsonNumberOutOfRangeIsALocatedError) {
   const std::string dir = test::temp_dir("fuzz_json");
@@ -130,8 +133,9 @@ TEST(FuzzFindings, JsonNumberOutOfRangeIsALocatedError) {
   }
 }
 
-// fuzz_config: a grid of a few short arrays whose product is astronomically large was expanded
-// point by point (memory and time without bound) instead of being refused up front.
+// fuzz_config (seen in the code): a grid of a few short arrays whose product is astronomically
+// large was expanded point by point (memory and time without bound) instead of being refused up
+// front.
 TEST(FuzzFindings, SweepGridTooLargeIsRefusedUpFront) {
   nlohmann::json seeds = nlohmann::json::array(), widths = nlohmann::json::array(), batches = nlohmann::json::array();
   for (int i = 1; i <= 30; ++i) {
