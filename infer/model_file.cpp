@@ -58,6 +58,15 @@ std::string kinect17_joint_order() {
 
 namespace {
 
+// The parameter count of nn::build_model(spec), computed without building it (in double: the
+// largest architecture the config allows has ~4e14).
+double parameter_count_of(const nn::ModelSpec& s) {
+  const double in = static_cast<double>(s.inputs), out = static_cast<double>(s.outputs), w = static_cast<double>(s.width);
+  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1)
+                                                        : static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
+  return (in * w + w) + hidden * (w * w + w) + (w * out + out);
+}
+
 std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
 
 nn::ZScore* zscore_layer(nn::Model& m, bool first) {
@@ -135,32 +144,56 @@ void save_model(const std::string& path, const ModelFile& m) {
   commit_temporary_file(tmp, path);
 }
 
-ModelFile load_model(const std::string& path) {
-  const h5::File f = h5::File::open_read(path);
-  if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-model")
+namespace {
+
+// The HDF5 file behind load_model(path).
+class H5ModelObjects final : public ModelObjects {
+ public:
+  explicit H5ModelObjects(const std::string& path) : f_(h5::File::open_read(path)) {}
+  bool has_attribute(const std::string& name) const override { return f_.has_attribute("/", name); }
+  std::string string_attribute(const std::string& name) const override { return f_.string_attribute("/", name); }
+  std::int64_t int_attribute(const std::string& name) const override { return f_.int_attribute("/", name); }
+  bool exists(const std::string& dataset) const override { return f_.exists(dataset); }
+  std::vector<float> read_float(const std::string& dataset) const override { return f_.read_float(dataset); }
+  std::vector<double> read_double(const std::string& dataset) const override { return f_.read_double(dataset); }
+  std::vector<std::int32_t> read_int32(const std::string& dataset) const override { return f_.read_int32(dataset); }
+
+ private:
+  h5::File f_;
+};
+
+}  // namespace
+
+ModelFile load_model(const std::string& path) { return load_model(H5ModelObjects(path), path); }
+
+ModelFile load_model(const ModelObjects& f, const std::string& path) {
+  if (!f.has_attribute("format") || f.string_attribute("format") != "posemend-model")
     throw InputError({path, 0, 0}, "not a posemend model file (attribute 'format' is not \"posemend-model\")");
-  const auto version = f.int_attribute("/", "format_version");
+  const auto version = f.int_attribute("format_version");
   if (version != kModelFormatVersion)
     throw InputError({path, 0, 0}, "model format version " + std::to_string(version) + " is not supported; this build reads version " +
                                        std::to_string(kModelFormatVersion));
-  const auto layout = f.int_attribute("/", "feature_layout_version");
+  const auto layout = f.int_attribute("feature_layout_version");
   if (layout != kFeatureLayoutVersion)
     throw InputError({path, 0, 0}, "feature layout version " + std::to_string(layout) + " is not supported; this build uses version " +
                                        std::to_string(kFeatureLayoutVersion));
   ModelFile m;
-  const nlohmann::json arch = parse_json_text(f.string_attribute("/", "architecture"), path + " (architecture)");
-  m.pipeline = parse_json_text(f.string_attribute("/", "pipeline"), path + " (pipeline)");
+  const nlohmann::json arch = parse_json_text(f.string_attribute("architecture"), path + " (architecture)");
+  m.pipeline = parse_json_text(f.string_attribute("pipeline"), path + " (pipeline)");
   validate_pipeline(m.pipeline, path + " (pipeline)");
-  m.training = parse_json_text(f.string_attribute("/", "training"), path + " (training)");
+  m.training = parse_json_text(f.string_attribute("training"), path + " (training)");
   if (!m.training.is_object()) throw InputError({path + " (training)", 0, 0}, "/: expected an object, got " + printable(m.training.dump(), 80));
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);
   m.spec = read_model_spec(node);
   node.finish();
-  m.model = nn::build_model(m.spec);
+  // The count is checked before the model is built: a few bytes of architecture can ask for
+  // petabytes.
   const std::vector<float> params = f.read_float("/params");
-  if (static_cast<nn::Index>(params.size()) != m.model.parameter_count())
+  if (const double needed = parameter_count_of(m.spec); static_cast<double>(params.size()) != needed)
     throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
-                                       std::to_string(m.model.parameter_count()));
+                                       strprintf("%.0f", needed));
+  m.model = nn::build_model(m.spec);
+  POSEMEND_CHECK(static_cast<nn::Index>(params.size()) == m.model.parameter_count(), "parameter_count_of agrees with the built model");
   check_values(path, "/params", params, false);
   m.model.params = Eigen::Map<const nn::Vector>(params.data(), static_cast<nn::Index>(params.size()));
   if (m.spec.zscore) {
@@ -184,10 +217,10 @@ ModelFile load_model(const std::string& path) {
     const auto e = f.read_int32("/metrics/epoch");
     const auto tl = f.read_double("/metrics/train_loss"), vl = f.read_double("/metrics/val_loss"), lr = f.read_double("/metrics/lr"),
                sec = f.read_double("/metrics/seconds");
-    for (const auto& [name, size] : {std::pair{"/metrics/train_loss", tl.size()}, {"/metrics/val_loss", vl.size()}, {"/metrics/lr", lr.size()},
-                                     {"/metrics/seconds", sec.size()}})
-      if (size != e.size())
-        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(size) + " values, /metrics/epoch has " +
+    for (const auto& [name, n] : {std::pair<const char*, std::size_t>{"/metrics/train_loss", tl.size()}, {"/metrics/val_loss", vl.size()},
+                                  {"/metrics/lr", lr.size()}, {"/metrics/seconds", sec.size()}})
+      if (n != e.size())
+        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(n) + " values, /metrics/epoch has " +
                                            std::to_string(e.size()));
     for (std::size_t i = 0; i < e.size(); ++i) m.metrics.push_back({e[i], tl[i], vl[i], lr[i], sec[i]});
   }

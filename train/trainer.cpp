@@ -646,6 +646,22 @@ void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::s
 
 }  // namespace
 
+void check_checkpoint_state(const std::string& state_json, const std::string& file, const std::string& config_dump) {
+  // A fixed run for the fuzz target: 3 folds of a 1,000-row training split, 10 epochs, batches of
+  // 32, patience 3, Adam, a final model retrained; the state is checked against it as --resume
+  // checks a real one against its config and data.
+  CheckpointExpect x;
+  x.config_dump = config_dump;
+  x.folds = 3;
+  x.epochs = 10;
+  x.batch_size = 32;
+  x.patience = 3;
+  x.parameter_count = 100;
+  x.train_rows = 1000;
+  x.val_rows = {333, 333, 334};
+  (void)read_checkpoint_state(parse_json_text(state_json, file + " (state)"), file + " (state)", x);
+}
+
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
   const auto t_start = std::chrono::steady_clock::now();
   if (c.threads > 0) omp_set_num_threads(c.threads);

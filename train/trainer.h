@@ -76,4 +76,10 @@ extern std::atomic<long> g_stop_after_batches;
 TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
                          bool progress);
 
+// The `state` attribute of a checkpoint (JSON text) decoded and checked as --resume does, against
+// a fixed run (`config_dump`; 3 folds of 1,000 training rows, 10 epochs, batches of 32; see the
+// definition); throws InputError naming `file` when --resume would refuse it. For the fuzz target
+// tests/fuzz/fuzz_checkpoint.cpp.
+void check_checkpoint_state(const std::string& state_json, const std::string& file, const std::string& config_dump);
+
 }  // namespace posemend
