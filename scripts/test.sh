@@ -32,6 +32,14 @@ scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime
 scripts/setup_viewer.sh || echo "test: viewer packages unavailable; the viewer tests will skip"
 
 jobs=$(nproc)
+# ccache (installed by setup.sh) makes a rebuild of unchanged files free; paths are taken relative
+# to the checkout's parent so that clones side by side share the cache. A fresh machine starts
+# with an empty cache and builds everything.
+launcher=()
+if command -v ccache >/dev/null; then
+  export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(cd .. && pwd)}
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
 summary=()
 failed=0
 
@@ -42,7 +50,7 @@ run_build() {
   local t0 t1 t2 status=ok what=""
   t0=$(date +%s)
   echo "test: === $name build in $dir ==="
-  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" ${POSEMEND_CMAKE_ARGS:-} ||
+  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" "$@" ${POSEMEND_CMAKE_ARGS:-} ||
      ! cmake --build "$dir" -j"$jobs"; then
     status=FAILED; what="the build failed"
   fi
