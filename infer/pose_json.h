@@ -36,6 +36,7 @@
 
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
+#include "mocap/limits.h"
 #include "mocap/pose_csv.h"
 
 namespace posemend {
@@ -49,9 +50,8 @@ nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input
 
 // The stream's plausibility limits. A depth sensor sees a few metres; 1 km from the sensor's
 // origin is no body, and keeps every value the pipeline derives from a frame (bone lengths,
-// features, filter states) far from overflow. (The file readers get their limits from
-// mocap/limits.h; the stream keeps its own here until the two are unified.)
-inline constexpr double kStreamMaxDistanceM = 1e3;
+// features, filter states) far from overflow: the file readers' position limit (mocap/limits.h).
+inline constexpr double kStreamMaxDistanceM = limits::kMaxPositionM;
 // A rotation sent as a quaternion whose norm is off by more than this is not a rotation (1e-3
 // rounding of each component moves the norm by 2e-3 at most).
 inline constexpr double kStreamQuatNormTolerance = 0.1;

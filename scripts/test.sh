@@ -7,18 +7,20 @@
 #   portable  Release, POSEMEND_NATIVE=OFF, all tests      (build-portable)
 #   asan      Release, ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the browser viewer's
 #             (build-asan)
-# POSEMEND_CI_BUILDS selects a subset, in order (default "native portable asan");
+#   fuzz      the libFuzzer targets of tests/fuzz (clang, ASan+UBSan; build-fuzz), each run for
+#             $POSEMEND_CI_FUZZ_SECONDS (default 10) by scripts/fuzz.sh; any finding fails
+# POSEMEND_CI_BUILDS selects a subset, in order (default "native portable asan fuzz");
 # POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
 # them fails the script; every selected build still runs, and one summary line per build is
 # printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-builds=${POSEMEND_CI_BUILDS:-native portable asan}
+builds=${POSEMEND_CI_BUILDS:-native portable asan fuzz}
 for b in $builds; do
   case "$b" in
-    native | portable | asan) ;;
-    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native portable asan)" >&2
+    native | portable | asan | fuzz) ;;
+    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native portable asan fuzz)" >&2
        exit 2 ;;
   esac
 done
@@ -69,8 +71,21 @@ run_build() {
   [[ $status == ok ]] || failed=1
 }
 
+# run_fuzz: the fuzz targets, each for a short budget (scripts/fuzz.sh builds them first).
+run_fuzz() {
+  local t0 status=ok line
+  t0=$(date +%s)
+  echo "test: === fuzz: scripts/fuzz.sh ${POSEMEND_CI_FUZZ_SECONDS:-10} ==="
+  scripts/setup.sh --fuzz && scripts/fuzz.sh "${POSEMEND_CI_FUZZ_SECONDS:-10}" || status=FAILED
+  line=$(printf 'test: %-8s %-6s %4ds for build and runs  (build-fuzz)' fuzz "$status" $(($(date +%s) - t0)))
+  summary+=("$line")
+  echo "$line"
+  [[ $status == ok ]] || failed=1
+}
+
 for b in $builds; do
   case "$b" in
+    fuzz) run_fuzz ;;
     native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" ;;
     # Benchmarks are timed in the native build only; these builds do not compile them.
     portable) run_build portable build-portable "" -DPOSEMEND_NATIVE=OFF -DPOSEMEND_BENCHMARKS=OFF ;;
