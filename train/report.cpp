@@ -98,7 +98,9 @@ ReportSummary write_report(const std::string& evaluation_json, const std::vector
 namespace {
 ReportSummary write_report_files(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir,
                                  std::vector<std::string>& written) {
-  const nlohmann::json ev = read_json_file(evaluation_json);
+  // Not const: operator[] on a const json with a missing key is undefined behaviour (ASan: a
+  // read of freed memory); on a mutable one it reads as null, which the tables print as "-".
+  nlohmann::json ev = read_json_file(evaluation_json);
   if (!ev.contains("methods") || !ev["methods"].is_array()) throw InputError({evaluation_json, 0, 0}, "/methods: expected the output of posemend evaluate --json");
   std::filesystem::create_directories(out_dir);
   ReportSummary sum;
@@ -114,7 +116,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
      << "), test split `" << ev.value("split", std::string("?")) << "`: " << ev.value("test_rows", 0L) << " rows in "
      << ev.value("test_sequences", 0) << " sequences.\n\n";
   md << "Models:\n\n";
-  for (const auto& m : ev["methods"])
+  for (auto& m : ev["methods"])
     if (m.value("kind", std::string()) == "model") md << "- " << m["name"].get<std::string>() << ": `" << m.value("file", std::string()) << "` (hash " << m.value("hash", std::string()) << ")\n";
   md << "\n";
 
@@ -122,7 +124,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   for (int t = 0; t < 2; ++t) {
     md << (t == 0 ? "## MAE over the 112 normalised features (the paper's Table 2)\n\n" : "## With the Savitzky-Golay filter (the paper's Table 4)\n\n");
     md << "| method | both | occlusions | displacements |\n|---|---|---|---|\n";
-    for (const auto& m : ev["methods"]) {
+    for (auto& m : ev["methods"]) {
       const std::string kind = m.value("kind", std::string());
       if (kind == "baseline" && t == 1) continue;
       const char* key = t == 0 || kind == "input" ? "mae" : "mae_sg";
@@ -135,7 +137,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   }
   md << "## Physical units after decoding\n\nMPJPE over the 16 non-waist joints (mm; in brackets, on the occluded joints only), jitter as the mean acceleration error (mm/frame^2).\n\n";
   md << "| method | latency (frames) | MPJPE both | occlusions | displacements | rotation deg (both) | jitter (both) |\n|---|---|---|---|---|---|---|\n";
-  for (const auto& m : ev["methods"]) {
+  for (auto& m : ev["methods"]) {
     md << "| " << m["name"].get<std::string>() << " | " << m.value("latency_frames", std::string("-"));
     for (const char* n : kNoises) {
       const auto& c = m["cells"][n];
@@ -146,13 +148,13 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   }
   md << "\n";
   bool deploy = false, kinect = false;
-  for (const auto& m : ev["methods"]) {
+  for (auto& m : ev["methods"]) {
     deploy = deploy || m.contains("deployment");
     kinect = kinect || m.contains("kinect");
   }
   if (deploy) {
     md << "## Deployment protocol\n\nNoise on the world joints; scale and waist estimated from the noisy input. MPJPE mm.\n\n| method | both | occlusions | displacements |\n|---|---|---|---|\n";
-    for (const auto& m : ev["methods"]) {
+    for (auto& m : ev["methods"]) {
       if (!m.contains("deployment")) continue;
       md << "| " << m["name"].get<std::string>();
       for (const char* n : kNoises) md << " | " << cell(val(m["deployment"][n]["mpjpe_mm"]), 1);
@@ -164,7 +166,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     md << "## Real Kinect frames (the paper's Tables 3 and 5)\n\n" << ev.value("kinect_rows", 0L) << " fully tracked MSR Action3D frames in "
        << ev.value("kinect_runs", 0) << " runs, corrupted with the same noise model. MAE without / with the Savitzky-Golay filter.\n\n";
     md << "| method | both | occlusions | displacements |\n|---|---|---|---|\n";
-    for (const auto& m : ev["methods"]) {
+    for (auto& m : ev["methods"]) {
       if (!m.contains("kinect")) continue;
       md << "| " << m["name"].get<std::string>();
       for (const char* n : kNoises) md << " | " << cell(val(m["kinect"][n]["mae"]), 4) << " / " << cell(val(m["kinect"][n]["mae_sg"]), 4);
@@ -177,9 +179,9 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   md << "## Error distributions (the paper's Figures 11-13)\n\nPer-pose MAE over the features: red, the corrupted input; blue, the model's output.\n\n";
   const double bin = ev.value("histogram_bin", 0.005);
   const nlohmann::json* input = nullptr;
-  for (const auto& m : ev["methods"])
+  for (auto& m : ev["methods"])
     if (m.value("kind", std::string()) == "input") input = &m;
-  for (const auto& m : ev["methods"]) {
+  for (auto& m : ev["methods"]) {
     if (m.value("kind", std::string()) != "model" || input == nullptr) continue;
     for (const char* n : kNoises) {
       if (!m["cells"][n].contains("mae_histogram")) continue;
@@ -198,7 +200,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     for (int j = 1; j < kJointCount; ++j) labels.emplace_back(kJointNames[static_cast<std::size_t>(j)]);
     std::vector<svg::Series> groups;
     int k = 0;
-    for (const auto& m : ev["methods"]) {
+    for (auto& m : ev["methods"]) {
       const std::string kind = m.value("kind", std::string());
       if (kind == "baseline" && m["name"].get<std::string>().rfind("hold", 0) != 0 && m["name"].get<std::string>().rfind("linear", 0) != 0) continue;
       groups.push_back({m["name"].get<std::string>(), kPalette[k++ % 10], {}, m["cells"]["both"]["per_joint_mm"].get<std::vector<double>>()});
@@ -214,7 +216,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     std::vector<svg::Series> groups(3);
     const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c"};
     for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)] = {kNoises[i], colours[i], {}, {}};
-    for (const auto& m : ev["methods"]) {
+    for (auto& m : ev["methods"]) {
       labels.push_back(m["name"].get<std::string>() + " [" + m.value("latency_frames", std::string("?")) + "]");
       for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)].y.push_back(val(m["cells"][kNoises[i]]["mpjpe_mm"]));
     }
@@ -241,7 +243,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     figure(name, svg::line_chart("Training of " + base, "epoch", "MAE (raw features)", s, true));
     md << "- `" << dir << "`";
     if (std::filesystem::exists(dir + "/cv.json")) {
-      const nlohmann::json cv = read_json_file(dir + "/cv.json");
+      nlohmann::json cv = read_json_file(dir + "/cv.json");  // mutable: see ev
       md << ": cross-validation MAE " << cell(val(cv["mean_val_mae"]), 5) << " +- " << cell(val(cv["std_val_mae"]), 5) << " over " << cv.value("k", 0) << " folds grouped by "
          << cv.value("group", std::string("?"));
     }
@@ -252,7 +254,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   if (ev.contains("examples") && !ev["examples"].empty()) {
     md << "## Example poses (the paper's Figures 14-15)\n\nGreen: ground truth; red: corrupted input; blue: predicted. Dashed rings: occluded joints (the input puts them at the waist).\n\n";
     std::vector<int> parents(kJointParent.begin(), kJointParent.end());
-    for (const auto& e : ev["examples"]) {
+    for (auto& e : ev["examples"]) {
       std::vector<int> marked;
       const int occ = e.value("occluded", 0);
       for (int j = 0; j < kFeatureJointCount; ++j)
