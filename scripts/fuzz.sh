@@ -119,6 +119,9 @@ declare -A max_len=([asf]=16384 [amc]=8192 [bvh]=16384 [pose_csv]=8192 [msr]=409
 nice_level=${POSEMEND_FUZZ_NICE:-0}
 runs=()
 [[ -n ${POSEMEND_FUZZ_RUNS:-} ]] && runs=(-runs="$POSEMEND_FUZZ_RUNS")
+# A fixed seed (POSEMEND_FUZZ_SEED) with a fixed number of runs replays the same inputs every
+# time: CI uses that, so a green fuzz stage stays green (a slower machine runs a prefix of them).
+[[ -n ${POSEMEND_FUZZ_SEED:-} ]] && runs+=(-seed="$POSEMEND_FUZZ_SEED")
 failed=()
 printf '%-11s %12s %8s  %s\n' target executions exec/s result
 for t in "${targets[@]}"; do

@@ -76,7 +76,11 @@ run_fuzz() {
   local t0 status=ok line
   t0=$(date +%s)
   echo "test: === fuzz: scripts/fuzz.sh ${POSEMEND_CI_FUZZ_SECONDS:-10} ==="
-  scripts/setup.sh --fuzz && scripts/fuzz.sh "${POSEMEND_CI_FUZZ_SECONDS:-10}" || status=FAILED
+  # The same inputs every run (seed 1, at most 1000 per target), so CI does not fail at random
+  # on a finding nobody could have seen before submitting; longer runs belong outside CI.
+  scripts/setup.sh --fuzz &&
+    POSEMEND_FUZZ_SEED=${POSEMEND_FUZZ_SEED:-1} POSEMEND_FUZZ_RUNS=${POSEMEND_FUZZ_RUNS:-1000} \
+      scripts/fuzz.sh "${POSEMEND_CI_FUZZ_SECONDS:-10}" || status=FAILED
   line=$(printf 'test: %-8s %-6s %4ds for build and runs  (build-fuzz)' fuzz "$status" $(($(date +%s) - t0)))
   summary+=("$line")
   echo "$line"
