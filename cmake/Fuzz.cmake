@@ -18,7 +18,7 @@ endif()
 # defaults here only where clang enables them.
 set(POSEMEND_FUZZ_SANITIZERS address,undefined)
 target_compile_options(posemend_codegen INTERFACE -fsanitize=fuzzer-no-link,${POSEMEND_FUZZ_SANITIZERS}
-  -fno-sanitize-recover=all -fno-omit-frame-pointer -O1 -gline-tables-only)
+  -fno-sanitize-recover=all -fno-omit-frame-pointer -O2 -gline-tables-only)
 target_link_options(posemend_codegen INTERFACE -fsanitize=${POSEMEND_FUZZ_SANITIZERS})
 # GCC's -Wno-maybe-uninitialized (cmake/Options.cmake) is unknown to clang.
 target_compile_options(posemend_warnings INTERFACE -Wno-unknown-warning-option)

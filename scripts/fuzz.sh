@@ -11,7 +11,9 @@
 # Environment: POSEMEND_SHARED (default ../shared), POSEMEND_FUZZ_BUILD_DIR (build-fuzz),
 #   POSEMEND_FUZZ_WORK (a folder to keep corpora in between runs; default a fresh temporary one),
 #   POSEMEND_FUZZ_NICE (niceness of the fuzzing processes, default 0), POSEMEND_FUZZ_RUNS (also
-#   stop each target after this many executions), POSEMEND_FUZZ_RSS_MB (default 2048).
+#   stop each target after this many executions), POSEMEND_FUZZ_RSS_MB (default 2048),
+#   POSEMEND_FUZZ_TESTS=ON (also configure the test suite in the same build: scripts/test.sh's
+#   sanitize stage builds and runs it there before fuzzing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -39,7 +41,8 @@ if command -v ccache > /dev/null; then
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
 fi
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
-  -DPOSEMEND_FUZZ=ON -DPOSEMEND_TESTS=OFF -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF "${launcher[@]}" > /dev/null
+  -DPOSEMEND_FUZZ=ON -DPOSEMEND_TESTS="${POSEMEND_FUZZ_TESTS:-OFF}" -DPOSEMEND_VIEWER_TESTS=OFF \
+  -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF "${launcher[@]}" > /dev/null
 cmake --build "$build" -j"$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
 
 # ---- seeds ----

@@ -2,25 +2,27 @@
 # Set-up, build and the full test suite: the README's test command and what CI runs (.ci/run).
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
 #
-# Three builds, each in its own folder, each built and tested in full:
-#   native    Release, -march=native, all tests            ($POSEMEND_BUILD_DIR, default build)
-#   portable  Release, POSEMEND_NATIVE=OFF, all tests      (build-portable)
-#   asan      Release, ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the browser viewer's
-#             (build-asan)
-#   fuzz      the libFuzzer targets of tests/fuzz (clang, ASan+UBSan; build-fuzz), each run for
-#             $POSEMEND_CI_FUZZ_SECONDS (default 10) by scripts/fuzz.sh; any finding fails
-# POSEMEND_CI_BUILDS selects a subset, in order (default "native portable asan fuzz");
+# Two builds by default, each in its own folder:
+#   native    Release, the default options, all tests          ($POSEMEND_BUILD_DIR, default build)
+#   sanitize  clang, AddressSanitizer + UndefinedBehaviorSanitizer, no -march (build-fuzz): every
+#             test but the browser viewer's, then every libFuzzer target of tests/fuzz replayed on
+#             fixed inputs by scripts/fuzz.sh (any finding fails). One build serves both, so the
+#             libraries are compiled with sanitizers once.
+# Two more on request (not in CI: each costs a full build):
+#   portable  Release, POSEMEND_NATIVE=OFF, all tests          (build-portable)
+#   asan      GCC's ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the viewer's (build-asan)
+# POSEMEND_CI_BUILDS selects the builds, in order (default "native sanitize");
 # POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
 # them fails the script; every selected build still runs, and one summary line per build is
 # printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-builds=${POSEMEND_CI_BUILDS:-native portable asan fuzz}
+builds=${POSEMEND_CI_BUILDS:-native sanitize}
 for b in $builds; do
   case "$b" in
-    native | portable | asan | fuzz) ;;
-    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native portable asan fuzz)" >&2
+    native | sanitize | portable | asan) ;;
+    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native sanitize portable asan)" >&2
        exit 2 ;;
   esac
 done
@@ -41,6 +43,8 @@ launcher=()
 if command -v ccache >/dev/null; then
   export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$(cd .. && pwd)}
   launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+  # The tests' precompiled header (tests/CMakeLists.txt) is cacheable only with these.
+  export CCACHE_SLOPPINESS=${CCACHE_SLOPPINESS:-pch_defines,time_macros,include_file_mtime,include_file_ctime}
 fi
 summary=()
 failed=0
@@ -71,36 +75,41 @@ run_build() {
   [[ $status == ok ]] || failed=1
 }
 
-# run_fuzz: the fuzz targets, each for a short budget (scripts/fuzz.sh builds them first).
+# run_fuzz: every fuzz target replayed on fixed inputs in the sanitize build (scripts/fuzz.sh).
 run_fuzz() {
   local t0 status=ok line
   t0=$(date +%s)
   echo "test: === fuzz: scripts/fuzz.sh ${POSEMEND_CI_FUZZ_SECONDS:-10} ==="
   # The same inputs every run (seed 1, at most 1000 per target), so CI does not fail at random
   # on a finding nobody could have seen before submitting; longer runs belong outside CI.
-  scripts/setup.sh --fuzz &&
-    POSEMEND_FUZZ_SEED=${POSEMEND_FUZZ_SEED:-1} POSEMEND_FUZZ_RUNS=${POSEMEND_FUZZ_RUNS:-1000} \
-      scripts/fuzz.sh "${POSEMEND_CI_FUZZ_SECONDS:-10}" || status=FAILED
-  line=$(printf 'test: %-8s %-6s %4ds for build and runs  (build-fuzz)' fuzz "$status" $(($(date +%s) - t0)))
+  POSEMEND_FUZZ_TESTS=ON POSEMEND_FUZZ_SEED=${POSEMEND_FUZZ_SEED:-1} POSEMEND_FUZZ_RUNS=${POSEMEND_FUZZ_RUNS:-1000} \
+    scripts/fuzz.sh "${POSEMEND_CI_FUZZ_SECONDS:-10}" || status=FAILED
+  line=$(printf 'test: %-8s %-6s %4ds for the replays  (build-fuzz)' fuzz "$status" $(($(date +%s) - t0)))
   summary+=("$line")
   echo "$line"
   [[ $status == ok ]] || failed=1
 }
 
+sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent)$'
 for b in $builds; do
   case "$b" in
-    fuzz) run_fuzz ;;
     native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" ;;
+    # The configuration is scripts/fuzz.sh's (so that the replays reuse this build) plus the tests.
+    # The viewer test drives node and chromium against the page; the sanitizers see nothing of it.
+    # Left out here (they run in the native build): three statistics over whole data sets (every
+    # CMU trial; two noise fits of 10^5-10^6 frames), 2-6 minutes each under the sanitizers, whose
+    # code paths the smaller tests and the fuzzers already run instrumented.
+    sanitize)
+      if scripts/setup.sh --fuzz; then
+        run_build sanitize build-fuzz "$sanitize_skip" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DPOSEMEND_FUZZ=ON \
+          -DPOSEMEND_TESTS=ON -DPOSEMEND_VIEWER_TESTS=OFF -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF
+        run_fuzz
+      else
+        summary+=("test: sanitize FAILED: scripts/setup.sh --fuzz could not install clang"); failed=1
+      fi ;;
     # Benchmarks are timed in the native build only; these builds do not compile them.
     portable) run_build portable build-portable "" -DPOSEMEND_NATIVE=OFF -DPOSEMEND_BENCHMARKS=OFF ;;
-    # The viewer test drives node and chromium against the page; the sanitizers see nothing of it,
-    # so the sanitizer build neither builds nor runs it (POSEMEND_VIEWER_TESTS=OFF).
-    # ReportWriter.AFailedReportLeavesNoFiguresBehind is left out here, and only here: under ASan
-    # it reports a heap-use-after-free (a std::filesystem::path buffer read in
-    # write_report_files after a failed report) that is not found yet; an open finding (README,
-    # issue 15 note), not a pass.
-    asan) run_build asan build-asan "ReportWriter.AFailedReportLeavesNoFiguresBehind" -DPOSEMEND_SANITIZE=ON -DPOSEMEND_BENCHMARKS=OFF \
-            -DPOSEMEND_VIEWER_TESTS=OFF ;;
+    asan) run_build asan build-asan "" -DPOSEMEND_SANITIZE=ON -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_VIEWER_TESTS=OFF ;;
   esac
 done
 

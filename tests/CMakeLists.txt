@@ -16,10 +16,44 @@ target_compile_definitions(posemend_test_support PRIVATE
   POSEMEND_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
   POSEMEND_BINARY="$<TARGET_FILE:posemend>")
 
+# One precompiled header of the heavy third-party headers (GoogleTest, nlohmann-json, Eigen, the
+# standard library), built once with test_support and reused by every test: about half of a
+# test's compile time was spent parsing them. Project headers stay out of it (they change).
+# scripts/test.sh sets the ccache sloppiness a precompiled header needs.
+option(POSEMEND_PCH "Precompile the third-party headers of the tests" ON)
+if(POSEMEND_PCH)
+  target_precompile_headers(posemend_test_support PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <Eigen/Dense>
+    <algorithm> <cmath> <cstdint> <filesystem> <fstream> <map> <random> <sstream> <string> <vector>)
+endif()
+# The flags ccache needs to cache a compile that uses a precompiled header (its manual, section
+# "Precompiled headers"); -Winvalid-pch says so when GCC cannot use it.
+function(posemend_pch_flags target)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${target} PRIVATE -fpch-preprocess -Winvalid-pch)
+  elseif(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    target_compile_options(${target} PRIVATE "SHELL:-Xclang -fno-pch-timestamp")
+  endif()
+endfunction()
+# The header is compiled once for a static library and used by executables: both are built
+# with the compiler's default position-independence (no -fPIC / -fPIE of CMake's), which clang
+# requires to match.
+if(POSEMEND_PCH)
+  posemend_pch_flags(posemend_test_support)
+  set_target_properties(posemend_test_support PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+endif()
+function(posemend_test_pch target)
+  if(POSEMEND_PCH)
+    target_precompile_headers(${target} REUSE_FROM posemend_test_support)
+    posemend_pch_flags(${target})
+    set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+  endif()
+endfunction()
+
 file(GLOB POSEMEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(src ${POSEMEND_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
+  posemend_test_pch(${name})
   target_link_libraries(${name} PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
   add_dependencies(${name} posemend)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
@@ -39,8 +73,17 @@ if(POSEMEND_SANITIZE)
   endforeach()
   list(JOIN POSEMEND_SANITIZER_PRELOAD ":" POSEMEND_SANITIZER_PRELOAD)
 endif()
+# In the clang sanitizer build (POSEMEND_FUZZ=ON, scripts/test.sh's sanitize stage) the runtimes
+# are linked statically into each executable, so a program built without them (mono, the C
+# consumer) cannot load the instrumented libposemend at all: those two tests skip there, saying so.
+if(POSEMEND_FUZZ)
+  set(POSEMEND_EXTERNAL_PROGRAMS 0)
+else()
+  set(POSEMEND_EXTERNAL_PROGRAMS 1)
+endif()
 if(TARGET test_capi)
-  target_compile_definitions(test_capi PRIVATE POSEMEND_SANITIZER_PRELOAD="${POSEMEND_SANITIZER_PRELOAD}")
+  target_compile_definitions(test_capi PRIVATE POSEMEND_SANITIZER_PRELOAD="${POSEMEND_SANITIZER_PRELOAD}"
+    POSEMEND_EXTERNAL_PROGRAMS=${POSEMEND_EXTERNAL_PROGRAMS})
 endif()
 
 # The sanitizer build of scripts/test.sh turns this test off: it drives node and chromium, which
@@ -51,6 +94,7 @@ if(POSEMEND_VIEWER_TESTS)
   # (check_port.mjs: the JavaScript pipeline against the native one; browser_test.mjs: the page in
   # chromium) and leaves the browser's screenshot in this folder (viewer_screenshot.png).
   add_executable(test_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
+  posemend_test_pch(test_viewer)
   target_link_libraries(test_viewer PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
   add_dependencies(test_viewer posemend posemend_viewer)
   get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)

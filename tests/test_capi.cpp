@@ -536,7 +536,15 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
 // ------------------------------------------------------------------------------------------
 // Installed package + C99 consumer.
 
+// A program built without the sanitizers cannot load the clang sanitizer build's library (its
+// runtimes live in each executable): tests/CMakeLists.txt, POSEMEND_EXTERNAL_PROGRAMS.
+#define POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS()                                                                \
+  if (!POSEMEND_EXTERNAL_PROGRAMS)                                                                               \
+  GTEST_SKIP() << "clang sanitizer build: programs without the sanitizers cannot load this libposemend; this test " \
+                  "runs in the native build"
+
 TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
+  POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
   const std::string dir = temp_dir("capi-install");
   const std::string prefix = dir + "/prefix", build = dir + "/consumer-build";
   const std::string cmake = POSEMEND_CMAKE_COMMAND;
@@ -553,13 +561,21 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
       << out;
   ASSERT_EQ(run_command(q(cmake) + " --build " + q(build), &out), 0) << out;
   // The consumer finds the installed library, not the build tree's (its RUNPATH is the prefix).
+  ASSERT_EQ(run_command("ldd " + q(build + "/consumer"), &out), 0);
+  EXPECT_NE(out.find(prefix), std::string::npos) << out;
+  if (!std::string(POSEMEND_SANITIZER_PRELOAD).empty()) {
+    // Run with the sanitizer runtimes preloaded, the uninstrumented consumer hangs at exit now and
+    // then (seen in CI and here): libp11-kit's destructor (libhdf5 -> libcurl -> gnutls) waits in
+    // freelocale for glibc's setlocale lock. The library's code under the sanitizers is what the
+    // in-process tests above exercise; the native build runs this consumer.
+    std::filesystem::remove_all(dir);
+    GTEST_SKIP() << "sanitizer build: the installed package was built and linked; the C consumer runs in the native build only";
+  }
   const PoseSequence seq = synthetic_sequence(40);
   const std::string model = dir + "/model.h5";
   write_random_model(model, seq);
-  ASSERT_EQ(run_command(sanitizer_env() + q(build + "/consumer") + " " + q(model), &out), 0) << out;
+  ASSERT_EQ(run_command(q(build + "/consumer") + " " + q(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
-  ASSERT_EQ(run_command("ldd " + q(build + "/consumer"), &out), 0);
-  EXPECT_NE(out.find(prefix), std::string::npos) << out;
   std::filesystem::remove_all(dir);
 }
 
@@ -588,6 +604,7 @@ std::vector<posemend_joint> read_frames_csv(const std::string& path) {
 }
 
 TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
+  POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
   POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
   std::string out;
   if (run_command("command -v mcs && command -v mono", &out) != 0)

@@ -140,7 +140,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   for (auto& m : ev["methods"]) {
     md << "| " << m["name"].get<std::string>() << " | " << m.value("latency_frames", std::string("-"));
     for (const char* n : kNoises) {
-      const auto& c = m["cells"][n];
+      auto& c = m["cells"][n];  // mutable: see ev
       md << " | " << cell(val(c["mpjpe_mm"]), 1);
       if (c["mpjpe_occluded_mm"].is_number()) md << " (" << cell(val(c["mpjpe_occluded_mm"]), 0) << ")";
     }
@@ -178,7 +178,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   // Error distributions (Figures 11-13): per model, per test noise, the model against the input.
   md << "## Error distributions (the paper's Figures 11-13)\n\nPer-pose MAE over the features: red, the corrupted input; blue, the model's output.\n\n";
   const double bin = ev.value("histogram_bin", 0.005);
-  const nlohmann::json* input = nullptr;
+  nlohmann::json* input = nullptr;  // mutable: see ev
   for (auto& m : ev["methods"])
     if (m.value("kind", std::string()) == "input") input = &m;
   for (auto& m : ev["methods"]) {

@@ -28,7 +28,12 @@ set_target_properties(posemend_shared PROPERTIES
 if(NOT APPLE AND NOT WIN32)
   set(_posemend_map ${CMAKE_CURRENT_BINARY_DIR}/posemend.map)
   file(WRITE ${_posemend_map} "{\n  global: posemend_*;\n  local: *;\n};\n")
-  target_link_options(posemend_shared PRIVATE "LINKER:--version-script=${_posemend_map}" "LINKER:--no-undefined")
+  target_link_options(posemend_shared PRIVATE "LINKER:--version-script=${_posemend_map}")
+  # Every symbol resolved at link time, except in the clang sanitizer build (POSEMEND_FUZZ), where
+  # the sanitizer runtimes live in the executable that loads the library.
+  if(NOT POSEMEND_FUZZ)
+    target_link_options(posemend_shared PRIVATE "LINKER:--no-undefined")
+  endif()
   set_property(TARGET posemend_shared APPEND PROPERTY LINK_DEPENDS ${_posemend_map})
 endif()
 
