@@ -1,4 +1,4 @@
-// posemend convert: one motion (ASF+AMC, BVH or CSV) to the paper's Kinect17 CSV, or a whole
+// posemend convert: one motion (ASF+AMC, BVH, CSV or a sensor recording) to the paper's Kinect17 CSV, or a whole
 // CMU folder (--cmu) with a summary of what it holds.
 #include <algorithm>
 #include <chrono>
@@ -10,6 +10,8 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/motion_options.h"
+#include "infer/sensor_json.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
@@ -21,30 +23,23 @@ namespace {
 constexpr const char* kHelp =
     "usage: posemend convert SKELETON.asf MOTION.amc --out OUT.csv [options]\n"
     "       posemend convert MOTION.bvh --out OUT.csv [options]\n"
+    "       posemend convert RECORDING --out OUT.csv [--layout NAME] [options]\n"
     "       posemend convert --cmu DIR [--out-dir DIR] [options]\n"
     "\n"
     "Converts motion capture to the paper's Kinect17 CSV (frame,joint,x,y,z,qx,qy,qz,qw,confidence).\n"
     "With --cmu, converts every trial of a CMU folder (DIR/subjects/SS/SS.asf, SS_TT.amc) and prints\n"
     "trials, frames, seconds and the per-trial bone-length spread; a bad trial is skipped and counted.\n"
+    "A sensor recording (MSR Action3D, point rows, OpenPose or Azure Kinect JSON) is written in the\n"
+    "sensor's camera frame (frame=NAME in the comment line) unless --convention is given.\n"
     "\n"
     "options:\n"
     "  --out FILE            output CSV (one motion)\n"
     "  --out-dir DIR         output folder for --cmu (one CSV per trial); omit to only summarise\n"
     "  --convention C        native (default; right-handed, y up, facing +z) or unity (x mirrored)\n"
     "  --fps F               resample to F frames/s (linear positions, slerp rotations); default: keep\n"
-    "  --mapping FILE        skeleton mapping (default: configs/skeletons/, chosen from the source)\n"
-    "  --bvh-units M         metres per BVH unit (default 0.056444, CMU's)\n"
-    "  --strict              a truncated last AMC frame is an error instead of being completed\n"
     "  --verbose             print one line per trial\n";
 
-MotionSourceOptions source_options(const Args& a) {
-  MotionSourceOptions o;
-  o.mapping_dir = config_dir() + "/skeletons";
-  o.mapping_file = a.get("--mapping");
-  o.bvh_metres_per_unit = a.bvh_units(o.bvh_metres_per_unit);
-  o.strict = a.has("--strict");
-  return o;
-}
+MotionSourceOptions source_options(const Args& a) { return motion_options(a); }
 
 // Largest change of any Kinect17 bone's length over the sequence, metres.
 double bone_length_spread(const PoseSequence& seq) {
@@ -123,10 +118,12 @@ int convert_folder(const Args& a, Convention convention) {
 }  // namespace
 
 int run_convert(int argc, char** argv) {
-  const Args a(argc, argv, {"--out", "--out-dir", "--convention", "--fps", "--mapping", "--bvh-units", "--cmu"},
-               {"--strict", "--verbose"});
+  std::vector<std::string> options = {"--out", "--out-dir", "--convention", "--fps", "--cmu"};
+  for (const auto& o : motion_value_options()) options.push_back(o);
+  const Args a(argc, argv, options, {"--strict", "--verbose"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
+    std::fputs(kMotionInputHelp, stdout);
     return 0;
   }
   Convention convention = Convention::kNative;
@@ -140,15 +137,19 @@ int run_convert(int argc, char** argv) {
     if (!a.positional().empty()) throw UsageError("--cmu takes a folder; give no other input files");
     return convert_folder(a, convention);
   }
-  if (a.positional().empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc or MOTION.bvh");
+  if (a.positional().empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc, MOTION.bvh or a sensor recording");
   const std::string out = a.required("--out");
-  LoadedMotion m = load_motion(a.positional(), source_options(a));
+  LoadedMotion m = load_any_motion(a.positional(), source_options(a));
   for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   const double fps = a.fps(0);
   const PoseSequence seq = fps > 0 ? resample(m.sequence, fps) : m.sequence;
-  write_pose_csv(seq, out, convention);
-  std::printf("%s: %d frames at %g Hz (%s, mapping %s) -> %s (%s convention)\n", seq.name.c_str(), seq.frames, seq.fps,
-              m.format.c_str(), m.mapping.empty() ? "-" : m.mapping.c_str(), out.c_str(), convention_name(convention));
+  const bool sensor_frame = output_in_sensor_frame(a, m);
+  if (sensor_frame) write_pose_csv(to_camera_frame(seq, *m.points), out, convention, m.points->source);
+  else write_pose_csv(seq, out, convention);
+  std::printf("%s: %d frames at %g Hz (%s, mapping %s) -> %s (%s)\n", seq.name.c_str(), seq.frames, seq.fps, m.format.c_str(),
+              m.mapping.empty() ? "-" : m.mapping.c_str(), out.c_str(),
+              sensor_frame ? (m.points->source + " camera frame").c_str()
+                           : (std::string(convention_name(convention)) + " convention").c_str());
   return 0;
 }
 

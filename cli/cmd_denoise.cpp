@@ -1,4 +1,4 @@
-// posemend denoise: a recording (ASF/AMC, BVH, the paper's CSV, MSR Action3D) through a trained
+// posemend denoise: a recording (ASF/AMC, BVH, the paper's CSV, a sensor's skeletons) through a trained
 // denoiser (infer/denoiser.h) to the paper's CSV, a BVH with a Kinect17 hierarchy, or the viewer
 // JSON (infer/pose_json.h), optionally after corrupting a clean source with the noise model.
 #include <cctype>
@@ -10,13 +10,14 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/motion_options.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
+#include "infer/sensor_json.h"
 #include "mocap/error.h"
 #include "mocap/kinect17_bvh.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
-#include "mocap/msr.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
 #include "mocap/savgol.h"
@@ -63,8 +64,11 @@ constexpr const char* kHelp =
     "\n"
     "Denoises one recording with a trained model: encode (occluded joints get the occlusion encoding),\n"
     "network, temporal filter, decode. INPUT is SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv (the paper's\n"
-    "CSV, confidence 0 = occluded) or an MSR Action3D aAA_sSS_eEE_skeleton3D.txt (15 Hz, mapped with\n"
-    "configs/skeletons/msr_action3d.tsv). Every output joint is the model's estimate (confidence 1).\n"
+    "CSV, confidence 0 = occluded), an MSR Action3D aAA_sSS_eEE_skeleton3D.txt (15 Hz, mapped with\n"
+    "configs/skeletons/msr_action3d.tsv), sensor point rows (--layout), OpenPose JSON (a file or folder) or\n"
+    "Azure Kinect JSON; the format is told from the content. Every output joint is the model's estimate\n"
+    "(confidence 1). CSV output of a sensor recording is in the sensor's camera frame (frame=NAME in its\n"
+    "comment line; posemend reads it back into the internal frame) unless --convention is given.\n"
     "\n"
     "options:\n"
     "  --model FILE          the trained model (posemend train's model.h5)\n"
@@ -79,7 +83,8 @@ constexpr const char* kHelp =
     "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
     "  --scale S             first-frame | running-median: the bone-length scale (default: the model's)\n"
     "  --convention C        native (default) | unity: of the CSV/JSON output, and of a CSV input without\n"
-    "                        a comment line (BVH output is always native: right-handed, y up)\n"
+    "                        a comment line (BVH output is always native: right-handed, y up); given, a\n"
+    "                        sensor recording's CSV is written in that convention, not the sensor's frame\n"
     "  --compare             JSON only: also the input as read (occluded joints listed in \"occluded\") and,\n"
     "                        with --corrupt, the ground truth (the clean source)\n"
     "  --corrupt V           occlusions | displacements | both: corrupt the (clean) source first with the\n"
@@ -87,10 +92,7 @@ constexpr const char* kHelp =
     "                        occluded joints, 25% of joints displaced by 3 cm); not for MSR recordings\n"
     "  --seed N              seed of --corrupt (default 1)\n"
     "  --fps F               resample the input to F frames/s first (default: keep the source's rate)\n"
-    "  --mapping FILE        skeleton mapping for ASF/AMC or BVH input (default: chosen from the source)\n"
-    "  --bvh-units M         metres per unit of a BVH INPUT (default 0.056444, CMU's)\n"
-    "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n"
-    "  --strict              a truncated last AMC frame is an error instead of being completed\n";
+    "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n";
 
 std::string lower_extension(const std::string& p) {
   std::string e = std::filesystem::path(p).extension().string();
@@ -124,17 +126,19 @@ double mean_position_error(const PoseSequence& a, const PoseSequence& truth, lon
 }  // namespace
 
 int run_denoise(int argc, char** argv) {
-  const Args a(argc, argv,
-               {"--model", "--out", "--format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
-                "--scale", "--convention", "--corrupt", "--seed", "--fps", "--mapping", "--bvh-units", "--bvh-out-units"},
-               {"--compare", "--strict"});
+  std::vector<std::string> options = {"--model", "--out",   "--format", "--filter", "--sg-window",  "--sg-order",
+                                      "--min-cutoff", "--beta", "--d-cutoff", "--scale", "--convention", "--corrupt",
+                                      "--seed", "--fps", "--bvh-out-units"};
+  for (const auto& o : motion_value_options()) options.push_back(o);
+  const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
+    std::fputs(kMotionInputHelp, stdout);
     return 0;
   }
   // Usage first, so that a wrong command line never waits for a model or a file.
   const std::vector<std::string>& inputs = a.positional();
-  if (inputs.empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or *_skeleton3D.txt");
+  if (inputs.empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording");
   const std::string model_path = a.required("--model");
   const std::string out = a.required("--out");
   std::string format = a.get("--format");
@@ -155,14 +159,18 @@ int run_denoise(int argc, char** argv) {
     throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
   if (a.has("--compare") && format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
   const FilterSettings filter = filter_settings_from_args(a, {"none", "sg", "sg-causal", "one-euro"}, "sg");
-  const bool msr = inputs.size() == 1 && is_msr_file_name(inputs[0]);
+  MotionSourceOptions source_options = motion_options(a);
+  source_options.csv_convention = convention;
+  source_options.format = detect_motion_format(inputs, source_options);  // reads the first bytes only
   std::optional<NoiseVariant> variant;
   if (a.has("--corrupt")) variant = parse_variant(a.get("--corrupt"));
   if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
+  const bool clean_format = source_options.format == "asf" || source_options.format == "bvh" || source_options.format == "csv";
+  if (variant && !clean_format)
+    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + source_options.format +
+                     ") is a real, already noisy one");
   const long seed = a.get_int("--seed", 1);
   if (seed < 0) throw UsageError("--seed must be >= 0");
-  if (variant && msr)
-    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); an MSR Action3D file is a real, already noisy recording");
   const std::string scale = a.get("--scale");
   if (!scale.empty() && scale != "first-frame" && scale != "running-median")
     throw UsageError("--scale: unknown mode '" + scale + "', expected first-frame or running-median");
@@ -176,27 +184,12 @@ int run_denoise(int argc, char** argv) {
   if (scale == "running-median") settings.scale = ScaleMode::kRunningMedian;
 
   // The source, in the native convention.
-  PoseSequence source;
-  std::string source_format;
-  if (msr) {
-    const MsrMapping mapping = read_msr_mapping(config_dir() + "/skeletons/msr_action3d.tsv");
-    MsrRecording rec = read_msr(inputs[0], mapping);
-    source = std::move(rec.sequence);
-    source_format = "msr action3d";
-  } else if (inputs.size() == 1 && lower_extension(inputs[0]) == ".csv") {
-    source = read_pose_csv(inputs[0], convention).sequence;
-    source_format = "csv";
-  } else {
-    MotionSourceOptions o;
-    o.mapping_dir = config_dir() + "/skeletons";
-    o.mapping_file = a.get("--mapping");
-    o.bvh_metres_per_unit = a.bvh_units(o.bvh_metres_per_unit);
-    o.strict = a.has("--strict");
-    LoadedMotion m = load_motion(inputs, o);
-    for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    source = std::move(m.sequence);
-    source_format = m.format;
-  }
+  LoadedMotion loaded = load_any_motion(inputs, source_options);
+  for (const auto& w : loaded.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  PoseSequence source = std::move(loaded.sequence);
+  const std::string source_format = loaded.format;
+  // A sensor's CSV output goes back into its camera frame (the MSR frame: x and z turned back).
+  const bool sensor_frame = format == "csv" && output_in_sensor_frame(a, loaded);
   if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
   if (a.has("--fps")) source = resample(source, a.fps(0));
   // A window longer than the recording smooths nothing it could not fit whole: refused rather
@@ -217,7 +210,10 @@ int run_denoise(int argc, char** argv) {
 
   const std::string filter_name = a.get("--filter", "sg");
   std::string extra;
-  if (format == "csv") {
+  if (format == "csv" && sensor_frame) {
+    write_pose_csv(to_camera_frame(output, *loaded.points), out, convention, loaded.points->source);
+    extra = "; in the " + loaded.points->source + " camera frame";
+  } else if (format == "csv") {
     write_pose_csv(output, out, convention);
   } else if (format == "bvh") {
     Kinect17BvhOptions bo;

@@ -11,6 +11,9 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/motion_options.h"
+#include "infer/sensor_json.h"
+#include "mocap/limits.h"
 #include "mocap/error.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
@@ -29,18 +32,22 @@ constexpr const char* kHelp =
     "frames with at least one, and per-joint occlusion rates, all over frames with a skeleton;\n"
     "frames without one (MSR: c = 0 on all 20 lines; CSV: all 17 joints occluded) are counted apart.\n"
     "A file that cannot be read is reported and the others are still counted, but the exit status\n"
-    "is then 1 and no --json is written.\n"
+    "is then 1 and no --json is written. Any other recording (sensor point rows with --layout, OpenPose\n"
+    "JSON, Azure Kinect JSON; see posemend denoise --help) is one FILE, or a folder of OpenPose frames\n"
+    "with --input-format openpose-json; frames without a body are counted apart.\n"
     "\n"
     "options:\n"
     "  --json OUT        also write the figures as JSON (atomically)\n"
     "  --mapping FILE    MSR skeleton mapping (default: configs/skeletons/msr_action3d.tsv)\n"
     "  --fps F           MSR frame rate (default 15; the files do not say)\n"
+    "  --layout NAME     the layout of sensor point rows (configs/skeletons/NAME.tsv)\n"
+    "  --input-format F  the format of FILE (default: told from the content)\n"
     "  --verbose         one line per file\n";
 
 std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
 struct OcclusionStats {
-  long msr_files = 0, csv_files = 0;
+  long msr_files = 0, csv_files = 0, sensor_files = 0;
   long frames = 0, no_skeleton = 0;
   std::array<long, kJointCount + 1> histogram{};  // [k]: frames with a skeleton and k occluded joints
   std::array<long, kJointCount> per_joint{};      // frames with a skeleton where the joint is occluded
@@ -101,6 +108,7 @@ std::string format_json(const std::string& input, const OcclusionStats& st) {
   j += "  \"input\": " + json_string(input) + ",\n";
   num("msr_files", st.msr_files);
   num("csv_files", st.csv_files);
+  if (st.sensor_files > 0) num("sensor_files", st.sensor_files);
   num("frames", st.frames);
   num("frames_with_skeleton", st.skeleton_frames());
   num("frames_without_skeleton", st.no_skeleton);
@@ -122,8 +130,9 @@ std::string format_json(const std::string& input, const OcclusionStats& st) {
 }
 
 void print_report(const std::string& input, const OcclusionStats& st, long failed) {
-  std::printf("input            %s (%ld MSR file%s, %ld CSV file%s%s)\n", input.c_str(), st.msr_files,
+  std::printf("input            %s (%ld MSR file%s, %ld CSV file%s%s%s)\n", input.c_str(), st.msr_files,
               st.msr_files == 1 ? "" : "s", st.csv_files, st.csv_files == 1 ? "" : "s",
+              st.sensor_files > 0 ? (", " + std::to_string(st.sensor_files) + " other sensor recording(s)").c_str() : "",
               failed > 0 ? (", " + std::to_string(failed) + " unreadable").c_str() : "");
   std::printf("frames           %ld: %ld with a skeleton, %ld without (counted apart, %.2f%%)\n", st.frames,
               st.skeleton_frames(), st.no_skeleton, 100 * share(st.no_skeleton, st.frames));
@@ -147,10 +156,34 @@ void print_report(const std::string& input, const OcclusionStats& st, long faile
 
 bool is_csv(const std::filesystem::path& p) { return p.extension() == ".csv"; }
 
+// A recording in one of the other sensor formats (told from --layout, --input-format or the
+// content of a single file): read whole with load_any_motion. Returns -1 when `input` is for the
+// MSR/CSV path below.
+int inspect_sensor_recording(const Args& a, const std::string& input, const std::string& json_out) {
+  MotionSourceOptions o = motion_options(a);
+  if (o.format.empty() && o.layout.empty()) {
+    if (std::filesystem::is_directory(input) || !std::filesystem::exists(input)) return -1;
+    o.format = detect_motion_format({input}, o);
+    if (o.format == "msr" || o.format == "csv") return -1;
+  }
+  if (a.has("--fps")) o.sensor_fps = a.get_double("--fps", 15.0, limits::kMinRateHz, limits::kMaxRateHz, "Hz");
+  const LoadedMotion m = load_any_motion({input}, o);
+  for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+  OcclusionStats st;
+  st.add(m.sequence, nullptr);
+  st.sensor_files = 1;
+  print_report(input, st, 0);
+  if (!json_out.empty()) {
+    write_file_atomically(json_out, format_json(input, st));
+    std::printf("written          %s\n", json_out.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int run_inspect(int argc, char** argv) {
-  const Args a(argc, argv, {"--json", "--mapping", "--fps"}, {"--verbose"});
+  const Args a(argc, argv, {"--json", "--mapping", "--fps", "--layout", "--input-format"}, {"--verbose"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
     return 0;
@@ -162,6 +195,7 @@ int run_inspect(int argc, char** argv) {
   const std::string json_out = a.get("--json");
   const bool verbose = a.has("--verbose");
 
+  if (const int status = inspect_sensor_recording(a, input, json_out); status >= 0) return status;
   std::error_code ec;
   const bool is_dir = std::filesystem::is_directory(input, ec);
   std::vector<std::string> files;

@@ -1,11 +1,18 @@
-// Loading any supported motion source as a Kinect17 PoseSequence: an ASF/AMC pair, a BVH file
-// or the paper's CSV. One entry point for convert, prepare, denoise and the tests.
+// Loading any supported motion source as a Kinect17 PoseSequence: an ASF/AMC pair, a BVH file,
+// the paper's CSV, an MSR Action3D file or sensor point rows in any layout of configs/skeletons/.
+// One entry point for convert, prepare, denoise, inspect and the tests. The format is told from
+// the content (the extension only settles what the content leaves open) or given by name; the
+// JSON formats (OpenPose, Azure Kinect) are read by infer/sensor_json.h's load_any_motion, which
+// calls this for the rest.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "mocap/kinect17.h"
+#include "mocap/point_mapping.h"
+#include "mocap/pose_csv.h"
 
 namespace posemend {
 
@@ -16,18 +23,54 @@ struct MotionSourceOptions {
   double amc_fps = 120.0;           // CMU's nominal rate (AMC files do not state it)
   double csv_fps = 30.0;            // for CSV files without a comment line
   bool strict = false;              // AMC: a truncated last frame is an error
+  std::string format;               // one of kMotionFormats; empty: told from the content
+  std::string layout;               // point rows: a layout name (kinect-v2, ...), or mapping_file
+  double sensor_fps = 0;            // rows, MSR, JSON: the frame rate (0: MSR 15 Hz, others 30 Hz)
+  Convention csv_convention = Convention::kNative;  // a CSV without a comment line
 };
+
+// Every format load_motion / load_any_motion reads, with a one-line description (for --format and
+// for the error that lists them).
+struct MotionFormatInfo {
+  const char* name;
+  const char* description;
+};
+inline constexpr MotionFormatInfo kMotionFormats[] = {
+    {"asf", "SKELETON.asf MOTION.amc (Acclaim, CMU)"},
+    {"bvh", "a BVH file"},
+    {"csv", "the paper's Kinect17 CSV (frame,joint,x,y,z,qx,qy,qz,qw,confidence)"},
+    {"msr", "an MSR Action3D skeleton file (20 lines 'x y z c' per frame)"},
+    {"rows", "sensor point rows in a layout (--layout NAME or --mapping FILE): x y z [confidence]"},
+    {"openpose-json", "OpenPose --write_json output with --3d (a frame's file, or the folder of them)"},
+    {"azure-kinect-json", "the Azure Kinect body tracking offline processor's JSON"},
+};
+// The layouts of configs/skeletons/ that point rows can be in (NAME -> NAME with '_' for '-'.tsv).
+inline constexpr const char* kPointLayouts[] = {"kinect-v1",      "kinect-v2",       "azure-kinect", "nuitrack",
+                                                "mediapipe-pose", "openpose-body25", "msr-action3d"};
+
+// The format of `paths`: options.format if given (checked against kMotionFormats), else told from
+// the first bytes of the files. Throws InputError naming the file and listing every format.
+std::string detect_motion_format(const std::vector<std::string>& paths, const MotionSourceOptions& options);
+
+// The point mapping of a layout name (kPointLayouts) under `mapping_dir`, or `mapping_file` when
+// given. Throws InputError for an unknown name, listing the known ones.
+PointMapping read_layout_mapping(const std::string& layout, const MotionSourceOptions& options);
 
 struct LoadedMotion {
   PoseSequence sequence;            // native convention, the source's frame rate
-  std::string format;               // "asf/amc", "bvh" or "csv"
-  std::string mapping;              // the mapping file used (empty for CSV)
+  std::string format;               // a kMotionFormats name ("asf", "bvh", "csv", "msr", ...)
+  std::string mapping;              // the mapping file used (empty for CSV in the internal frame)
   std::vector<std::string> warnings;
+  // Sensor sources (MSR, rows, JSON, a CSV with frame=NAME): the point mapping, whose camera frame
+  // the source was in and output goes back to (to_camera_frame). Null for ASF/AMC, BVH, CSV.
+  std::shared_ptr<const PointMapping> points;
 };
 
-// `paths` is {ASF, AMC}, {BVH} or {CSV}; the format follows from the file extensions. BVH files
-// get the mapping whose segment names they contain (MotionBuilder-style or 3ds Max-style CMU
-// conversions). Throws InputError naming the file.
+// `paths` is {ASF, AMC}, {BVH}, {CSV}, {MSR file} or {rows file}; the format is
+// detect_motion_format's. BVH files get the mapping whose segment names they contain
+// (MotionBuilder-style or 3ds Max-style CMU conversions). A CSV whose comment line says
+// frame=NAME is turned from that layout's camera frame into the internal one. Throws InputError
+// naming the file (the JSON formats: load_any_motion in infer/sensor_json.h).
 LoadedMotion load_motion(const std::vector<std::string>& paths, const MotionSourceOptions& options);
 
 // A CMU trial on disk: DIR/subjects/SS/SS.asf and SS_TT.amc (DIR/SS/... is accepted too).

@@ -16,26 +16,6 @@ namespace {
 
 std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
-bool parse_axis(std::string_view s, Vec3& axis) {
-  if (s.size() != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z') return false;
-  axis = Vec3::Unit(s[1] - 'x') * (s[0] == '-' ? -1.0 : 1.0);
-  return true;
-}
-
-void expect_line_end(TextScanner& s, const char* expected) {
-  if (!s.at_line_end()) {
-    const Token extra = s.token();
-    s.fail(extra, "unexpected '" + std::string(extra.text) + "', expected " + expected);
-  }
-}
-
-int point_or_fail(TextScanner& s, const Token& t) {
-  if (t.empty()) s.fail(t, "missing point name, expected one of the 20 MSR point names (mocap/msr.h)");
-  const int p = msr_point_index(t.text);
-  if (p < 0) s.fail(t, "unknown MSR point '" + std::string(t.text) + "', expected a name from mocap/msr.h kMsrPointNames");
-  return p;
-}
-
 }  // namespace
 
 int msr_point_index(std::string_view name) {
@@ -50,80 +30,26 @@ bool is_msr_file_name(const std::string& path) {
   return name.size() > kSuffix.size() && name.compare(name.size() - kSuffix.size(), kSuffix.size(), kSuffix) == 0;
 }
 
+const PointVocabulary& msr_vocabulary() {
+  static const PointVocabulary v = [] {
+    PointVocabulary out;
+    for (int i = 0; i < kMsrPointCount; ++i) {
+      out.names.emplace_back(kMsrPointNames[idx(i)]);
+      out.structural.push_back(kMsrStructural[idx(i)] ? 1 : 0);
+    }
+    out.sensor_count = kMsrPointCount;
+    out.noun = "MSR point";
+    out.names_from = "mocap/msr.h kMsrPointNames";
+    return out;
+  }();
+  return v;
+}
+
 MsrMapping parse_msr_mapping(std::string_view text, const std::string& file_name) {
-  TextScanner s(text, file_name);
-  MsrMapping m;
-  m.file = file_name;
-  m.leaf_target.fill(-1);
-  std::array<bool, kJointCount> seen{}, seen_leaf{};
-  bool seen_axes = false;
-  s.skip_empty_lines('#');
-  if (s.at_end()) s.fail_here("empty mapping file, expected 'source NAME', 'axes AX AY AZ' and one line per Kinect17 joint");
-  while (true) {
-    s.skip_empty_lines('#');
-    if (s.at_end()) break;
-    const Token first = s.token();
-    if (first.text == "source") {
-      m.source = std::string(s.rest_of_line().text);
-      continue;
-    }
-    if (first.text == "axes") {
-      if (seen_axes) s.fail(first, "'axes' given twice, expected it once");
-      seen_axes = true;
-      std::array<bool, 3> used{};
-      for (int r = 0; r < 3; ++r) {
-        const Token a = s.token();
-        Vec3 axis;
-        if (!parse_axis(a.text, axis))
-          s.fail(a, "camera axis '" + std::string(a.text) + "', expected +x, -x, +y, -y, +z or -z");
-        const int k = a.text[1] - 'x';
-        if (used[idx(k)]) s.fail(a, "camera axis " + std::string(1, a.text[1]) + " used twice, expected a permutation of x, y, z");
-        used[idx(k)] = true;
-        m.camera_to_internal.row(r) = axis.transpose();
-      }
-      expect_line_end(s, "the end of the line after three axes");
-      s.next_line();
-      continue;
-    }
-    if (first.text == "leaf") {
-      const Token jt = s.token();
-      const int j = joint_index(jt.text);
-      if (j < 0) s.fail(jt, "unknown Kinect17 joint '" + std::string(jt.text) + "', expected a name from mocap/kinect17.h");
-      if (kJointChild[idx(j)] >= 0)
-        s.fail(jt, "joint '" + std::string(jt.text) + "' is not a leaf, expected head, left_wrist, right_wrist, left_ankle or right_ankle");
-      if (seen_leaf[idx(j)]) s.fail(jt, "leaf target of '" + std::string(jt.text) + "' given twice");
-      seen_leaf[idx(j)] = true;
-      m.leaf_target[idx(j)] = point_or_fail(s, s.token());
-      expect_line_end(s, "the end of the line after 'leaf JOINT POINT'");
-      s.next_line();
-      continue;
-    }
-    const int j = joint_index(first.text);
-    if (j < 0)
-      s.fail(first, "unknown Kinect17 joint '" + std::string(first.text) +
-                        "', expected 'source', 'axes', 'leaf' or a name from mocap/kinect17.h");
-    if (seen[idx(j)]) s.fail(first, "joint '" + std::string(first.text) + "' mapped twice");
-    seen[idx(j)] = true;
-    MsrJointSource& js = m.joints[idx(j)];
-    js.where = s.location(first);
-    const Token parent = s.token();
-    const int want_parent = kJointParent[idx(j)];
-    const std::string want_parent_name = want_parent < 0 ? "-" : std::string(kJointNames[idx(want_parent)]);
-    if (parent.text != want_parent_name)
-      s.fail(parent, "parent of '" + std::string(first.text) + "' is '" + std::string(parent.text) +
-                         "', the Kinect17 layout has '" + want_parent_name + "'");
-    js.point_a = point_or_fail(s, s.token());
-    const Token t = s.token();
-    js.t = s.to_double(t, "fraction t");
-    if (js.t < 0 || js.t > 1) s.fail(t, "fraction t = " + std::string(t.text) + ", expected a value in [0, 1]");
-    js.point_b = point_or_fail(s, s.token());
-    expect_line_end(s, "the end of the line after JOINT PARENT POINT_A T POINT_B");
-    s.next_line();
-  }
-  if (!seen_axes) s.fail_here("no 'axes AX AY AZ' line, expected how camera space maps to the internal frame");
-  for (int j = 0; j < kJointCount; ++j)
-    if (!seen[idx(j)])
-      s.fail_here("joint '" + std::string(kJointNames[idx(j)]) + "' is not mapped, expected all 17 Kinect17 joints");
+  MsrMapping m = parse_point_mapping(text, file_name, &msr_vocabulary());
+  if (m.point_count() != kMsrPointCount)
+    throw InputError({file_name, 0, 0}, "its 'points' lines list " + std::to_string(m.point_count()) +
+                                            " points, an MSR Action3D mapping needs the 20 of mocap/msr.h");
   return m;
 }
 
@@ -133,13 +59,7 @@ MsrMapping read_msr_mapping(const std::string& path) {
 }
 
 MsrRecording parse_msr(std::string_view text, const std::string& file_name, const MsrMapping& mapping, double fps) {
-  POSEMEND_CHECK(fps > 0, "the frame rate must be positive");
-  for (int j = 0; j < kJointCount; ++j) {
-    const MsrJointSource& js = mapping.joints[idx(j)];
-    POSEMEND_CHECK(js.point_a >= 0 && js.point_a < kMsrPointCount && js.point_b >= 0 && js.point_b < kMsrPointCount &&
-                       mapping.leaf_target[idx(j)] < kMsrPointCount,
-                   "the MSR mapping is not loaded (use parse_msr_mapping or read_msr_mapping)");
-  }
+  POSEMEND_CHECK(mapping.point_count() == kMsrPointCount, "the MSR mapping is not loaded (use parse_msr_mapping or read_msr_mapping)");
   TextScanner s(text, file_name);  // rejects binary data
   MsrRecording rec;
   static constexpr const char* kValueNames[4] = {"x", "y", "z", "c"};
@@ -206,36 +126,27 @@ MsrRecording parse_msr(std::string_view text, const std::string& file_name, cons
   rec.sequence.name = std::filesystem::path(file_name).filename().string();
   if (is_msr_file_name(file_name)) rec.sequence.name.resize(rec.sequence.name.size() - std::string_view("_skeleton3D.txt").size());
   else rec.sequence.name = std::filesystem::path(file_name).stem().string();
-  rec.sequence.fps = fps;
-  rec.sequence.resize(frames);
-  rec.no_skeleton.assign(idx(frames), 0);
-  rec.leaf_targets.assign(idx(frames) * kJointCount, Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
-  const Mat3& M = mapping.camera_to_internal;
-  for (int f = 0; f < frames; ++f) {
-    const MsrPoint* p = pts.data() + idx(f) * kMsrPointCount;
-    bool any = false;
-    for (int k = 0; k < kMsrPointCount; ++k) any = any || p[k].c != 0;
-    const bool none = !any;
-    rec.no_skeleton[idx(f)] = none ? 1 : 0;
-    rec.no_skeleton_frames += none ? 1 : 0;
-    // Confidence a point contributes: structural points none (1); detected points their c.
-    auto conf = [&](int k) { return kMsrStructural[idx(k)] ? 1.0f : p[k].c; };
-    for (int j = 0; j < kJointCount; ++j) {
-      const MsrJointSource& js = mapping.joints[idx(j)];
-      const Vec3& a = p[js.point_a].camera_m;
-      const Vec3& b = p[js.point_b].camera_m;
-      const std::size_t i = PoseSequence::at(f, j);
-      rec.sequence.position_m[i] = M * (a + js.t * (b - a));
-      float c = 1.0f;
-      if (js.t < 1) c = std::min(c, conf(js.point_a));
-      if (js.t > 0) c = std::min(c, conf(js.point_b));
-      rec.sequence.confidence[i] = none ? 0.0f : c;
-      const int leaf = mapping.leaf_target[idx(j)];
-      // An untracked hand says nothing about where the wrist points: leave NaN (parent's rotation).
-      if (leaf >= 0 && !none && conf(leaf) > 0) rec.leaf_targets[i] = M * p[leaf].camera_m;
-    }
+  SensorPoints sp;
+  sp.frames = frames;
+  sp.point_count = kMsrPointCount;
+  sp.camera.reserve(pts.size());
+  sp.raw_confidence.reserve(pts.size());
+  for (const MsrPoint& p : pts) {
+    sp.camera.push_back(p.camera_m);
+    sp.raw_confidence.push_back(p.c);
   }
-  rotations_from_positions(rec.sequence, &rec.leaf_targets);
+  // A frame with c = 0 on all 20 lines (structural ones included) has no skeleton.
+  rec.no_skeleton.assign(idx(frames), 0);
+  sp.present.assign(idx(frames), 1);
+  for (int f = 0; f < frames; ++f) {
+    bool any = false;
+    for (int k = 0; k < kMsrPointCount; ++k) any = any || pts[idx(f) * kMsrPointCount + idx(k)].c != 0;
+    rec.no_skeleton[idx(f)] = any ? 0 : 1;
+    sp.present[idx(f)] = any ? 1 : 0;
+    rec.no_skeleton_frames += any ? 0 : 1;
+  }
+  const std::string name = rec.sequence.name;
+  rec.sequence = map_sensor_points(sp, mapping, name, fps, &rec.leaf_targets);
   return rec;
 }
 

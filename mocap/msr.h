@@ -56,6 +56,7 @@
 
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
+#include "mocap/point_mapping.h"
 
 namespace posemend {
 
@@ -77,33 +78,12 @@ inline constexpr std::array<bool, kMsrPointCount> kMsrStructural = {
 // Index of a point name, -1 if unknown.
 int msr_point_index(std::string_view name);
 
-// One Kinect17 joint: position = point_a + t * (point_b - point_a), camera space, then turned
-// into the internal frame.
-struct MsrJointSource {
-  int point_a = -1;
-  double t = 0;              // in [0, 1]
-  int point_b = -1;
-  SourceLocation where;      // the mapping line
-};
+// The MSR mapping is a point mapping (mocap/point_mapping.h) whose vocabulary defaults to
+// kMsrPointNames with kMsrStructural (configs/skeletons/msr_action3d.tsv has no 'points' line).
+using MsrMapping = PointMapping;
+const PointVocabulary& msr_vocabulary();
 
-struct MsrMapping {
-  std::string file;
-  std::string source;                            // the `source` line
-  Mat3 camera_to_internal = Mat3::Identity();    // internal = M * camera; a signed permutation
-  std::array<MsrJointSource, kJointCount> joints;
-  // For leaves (head, wrists, ankles): the point their bone points to (hand, foot), -1 for none
-  // (the joint then takes its parent's rotation).
-  std::array<int, kJointCount> leaf_target{};
-};
-
-// Mapping file format (whitespace-separated, '#' comments, one statement per line):
-//   source NAME
-//   axes AX AY AZ            internal x, y, z = these camera axes (each of +x -x +y -y +z -z,
-//                            a permutation; det -1 would be a mirror and is allowed, but say why)
-//   JOINT PARENT POINT_A T POINT_B     one line per Kinect17 joint, all 17
-//   leaf JOINT POINT         the leaf target of a leaf joint (optional, at most once per joint)
-// PARENT must agree with mocap/kinect17.h; it is stated so that the file reads on its own. POINT
-// names are kMsrPointNames. Errors are InputErrors at the offending token.
+// Mapping file format: mocap/point_mapping.h. Errors are InputErrors at the offending token.
 MsrMapping parse_msr_mapping(std::string_view text, const std::string& file_name);
 MsrMapping read_msr_mapping(const std::string& path);
 

@@ -1,5 +1,6 @@
 #include "mocap/pose_csv.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -38,7 +39,7 @@ void append_number(std::string& out, double v) {
 }
 }  // namespace
 
-std::string format_pose_csv(const PoseSequence& seq_native, Convention convention) {
+std::string format_pose_csv(const PoseSequence& seq_native, Convention convention, const std::string& frame) {
   const PoseSequence seq = with_convention(seq_native, convention);
   std::string out;
   out.reserve(static_cast<std::size_t>(seq.frames) * kJointCount * 90 + 128);
@@ -46,6 +47,7 @@ std::string format_pose_csv(const PoseSequence& seq_native, Convention conventio
   out += convention_name(convention);
   out += " fps=";
   append_number(out, seq.fps);
+  if (!frame.empty()) out += " frame=" + frame;
   out += "\nframe,joint,x,y,z,qx,qy,qz,qw,confidence\n";
   for (int f = 0; f < seq.frames; ++f) {
     for (int j = 0; j < kJointCount; ++j) {
@@ -65,8 +67,8 @@ std::string format_pose_csv(const PoseSequence& seq_native, Convention conventio
   return out;
 }
 
-void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention) {
-  write_file_atomically(path, format_pose_csv(seq, convention));
+void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention, const std::string& frame) {
+  write_file_atomically(path, format_pose_csv(seq, convention, frame));
 }
 
 PoseCsv parse_pose_csv(std::string_view text, const std::string& file_name, Convention convention, double fps) {
@@ -97,6 +99,15 @@ PoseCsv parse_pose_csv(std::string_view text, const std::string& file_name, Conv
         s.fail(comment, limits::out_of_range("fps in the comment line:", v, limits::kMinRateHz, limits::kMaxRateHz, "Hz"));
       seq.fps = v;
       result.had_fps = true;
+    }
+    if (const auto p = c.find(" frame="); p != std::string::npos) {
+      const auto end = c.find(' ', p + 1);
+      result.frame = c.substr(p + 7, end == std::string::npos ? std::string::npos : end - p - 7);
+      result.frame_where = s.location(comment);
+      const bool ok = !result.frame.empty() && std::all_of(result.frame.begin(), result.frame.end(), [](char ch) {
+        return (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '-' || ch == '_';
+      });
+      if (!ok) s.fail(comment, "frame in the comment line is not a layout name, expected e.g. frame=msr-action3d");
     }
   }
   s.skip_empty_lines();

@@ -23,14 +23,19 @@ const char* convention_name(Convention c);
 // The sequence expressed in `to` from native (and back: the mirror is its own inverse).
 PoseSequence with_convention(const PoseSequence& seq, Convention to);
 
-std::string format_pose_csv(const PoseSequence& seq, Convention convention);
+// `frame`, when non-empty, names the sensor camera frame the poses are in (a point layout's
+// `source`, e.g. msr-action3d: mocap/point_mapping.h to_camera_frame) and is written to the
+// comment line as `frame=NAME`; empty: the internal frame.
+std::string format_pose_csv(const PoseSequence& seq, Convention convention, const std::string& frame = {});
 // Writes atomically (a temporary file renamed into place).
-void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention);
+void write_pose_csv(const PoseSequence& seq, const std::string& path, Convention convention, const std::string& frame = {});
 
 struct PoseCsv {
   PoseSequence sequence;   // in the native convention
   Convention file_convention = Convention::kNative;
   bool had_fps = false;    // the comment line gave the frame rate
+  std::string frame;       // `frame=NAME` of the comment line: poses in that sensor's camera frame
+  SourceLocation frame_where;  // where it was given
 };
 // Parses a CSV; `convention` is used when the file does not say (no comment line). Throws
 // InputError with the line and column of the defect.

@@ -284,7 +284,7 @@ TEST_F(DenoiseCli, MsrFixtureDenoises) {
   const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
   ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.json") + " --compare"), &out), 0)
       << out;
-  EXPECT_NE(out.find("3 frames at 15 Hz (msr action3d)"), std::string::npos) << out;
+  EXPECT_NE(out.find("3 frames at 15 Hz (msr)"), std::string::npos) << out;
   const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/m.json"));
   EXPECT_TRUE(doc["sequences"].contains("input"));
   EXPECT_FALSE(doc["sequences"].contains("ground_truth"));  // a real recording has none
@@ -323,10 +323,10 @@ TEST_F(DenoiseCli, UsageErrorsArePinned) {
        "--corrupt: unknown variant 'noise', expected occlusions, displacements or both"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --seed 4", "--seed is the seed of --corrupt; give --corrupt too"},
       {m + q(test::test_data("msr/a00_s00_e00_skeleton3D.txt")) + " --out " + q(dir_ + "/x.json") + " --corrupt both",
-       "--corrupt needs a clean source (ASF/AMC, BVH or CSV); an MSR Action3D file is a real, already noisy recording"},
+       "--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (msr) is a real, already noisy one"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.bvh") + " --convention unity",
        "--convention unity does not apply to BVH output (BVH is right-handed, y up: native)"},
-      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or *_skeleton3D.txt"},
+      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording"},
   };
   for (const Case& c : cases) {
     std::string out;
