@@ -26,7 +26,7 @@ std::string stem(const std::string& p) { return std::filesystem::path(p).stem().
 
 std::string format_list() {
   std::string out;
-  for (const auto& f : kMotionFormats) out += std::string("\n  ") + f.name + ": " + f.description;
+  for (const auto& f : kMotionFormats) out += std::string(out.empty() ? " " : "; ") + f.name + " (" + f.description + ")";
   return out;
 }
 
@@ -115,13 +115,15 @@ std::string detect_from_content(const std::string& path, const MotionSourceOptio
   const int numbers = number_count(data);
   if (numbers > 0) {
     if (!options.layout.empty() || !options.mapping_file.empty()) return "rows";
-    if (numbers == 4) return "msr";
+    // MSR Action3D files are exactly that: 4 numbers a line, no comments (a *_skeleton3D.txt name
+    // settles it). Rows with comments, or of other lengths, are another layout's.
+    if (numbers == 4 && (is_msr_file_name(path) || first_data_line(head, false) == data)) return "msr";
     throw InputError({path, 0, 0}, "rows of " + std::to_string(numbers) +
                                        " numbers, but in which layout? expected --layout NAME (" + layout_list() +
                                        ") or --mapping FILE");
   }
   if (head.empty()) throw InputError({path, 0, 0}, "empty file, expected one of:" + format_list());
-  throw InputError({path, 0, 0}, "cannot tell the format from the content, expected one of (or --format NAME):" + format_list());
+  throw InputError({path, 0, 0}, "cannot tell the format from the content, expected one of (or --input-format NAME):" + format_list());
 }
 
 PoseSequence read_asf_amc(const std::vector<std::string>& paths, const MotionSourceOptions& options, LoadedMotion& out) {
@@ -193,7 +195,7 @@ std::string detect_motion_format(const std::vector<std::string>& paths, const Mo
   if (!options.format.empty()) {
     for (const auto& f : kMotionFormats)
       if (options.format == f.name) return options.format;
-    throw InputError({"--format", 0, 0}, "unknown input format '" + options.format + "', expected one of:" + format_list());
+    throw InputError({"--input-format", 0, 0}, "unknown input format '" + options.format + "', expected one of:" + format_list());
   }
   const std::string format = detect_from_content(paths[0], options);
   if (format != "asf" && paths.size() != 1)

@@ -36,12 +36,12 @@ struct MotionFormatInfo {
   const char* description;
 };
 inline constexpr MotionFormatInfo kMotionFormats[] = {
-    {"asf", "SKELETON.asf MOTION.amc (Acclaim, CMU)"},
+    {"asf", "SKELETON.asf MOTION.amc, Acclaim as CMU's"},
     {"bvh", "a BVH file"},
-    {"csv", "the paper's Kinect17 CSV (frame,joint,x,y,z,qx,qy,qz,qw,confidence)"},
-    {"msr", "an MSR Action3D skeleton file (20 lines 'x y z c' per frame)"},
-    {"rows", "sensor point rows in a layout (--layout NAME or --mapping FILE): x y z [confidence]"},
-    {"openpose-json", "OpenPose --write_json output with --3d (a frame's file, or the folder of them)"},
+    {"csv", "the paper's Kinect17 CSV"},
+    {"msr", "an MSR Action3D skeleton file, 20 lines 'x y z c' per frame"},
+    {"rows", "sensor point rows 'x y z [confidence]' in a layout, with --layout NAME or --mapping FILE"},
+    {"openpose-json", "OpenPose --write_json output with --3d, one frame's file or their folder"},
     {"azure-kinect-json", "the Azure Kinect body tracking offline processor's JSON"},
 };
 // The layouts of configs/skeletons/ that point rows can be in (NAME -> NAME with '_' for '-'.tsv).

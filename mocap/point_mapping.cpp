@@ -58,8 +58,8 @@ class MappingParser {
       return;
     }
     if (first.text == "points") return points_line(first);
-    if (first.text == "structural") return structural_line();
-    if (first.text == "midpoint") return midpoint_line();
+    if (first.text == "structural") return structural_line(first);
+    if (first.text == "midpoint") return midpoint_line(first);
     if (first.text == "units") return units_line();
     if (first.text == "confidence") return confidence_line();
     if (first.text == "axes") return axes_line(first);
@@ -68,18 +68,18 @@ class MappingParser {
   }
 
   // The vocabulary is fixed once a statement uses point names.
-  const PointVocabulary& vocabulary() {
+  const PointVocabulary& vocabulary(const Token& at) {
     if (!m_.points.names.empty()) return m_.points;
     if (defaults_ != nullptr) {
       m_.points = *defaults_;
       return m_.points;
     }
-    s_.fail_here("no 'points' line before the first use of a point, expected 'points NAME...' listing the layout's points");
+    s_.fail(at, "no 'points' line before the first use of a point, expected 'points NAME...' listing the layout's points");
   }
   // (The `structural` flags of derived points stay 0: their confidence comes from A and B.)
 
   int point(const Token& t) {
-    const PointVocabulary& v = vocabulary();
+    const PointVocabulary& v = vocabulary(t);
     if (t.empty())
       s_.fail(t, "missing point name, expected one of the " + std::to_string(v.names.size()) + " " + v.noun + " names (" +
                      v.names_from + ")");
@@ -101,9 +101,9 @@ class MappingParser {
     s_.next_line();
   }
 
-  void midpoint_line() {
+  void midpoint_line(const Token& first) {
     used_points_ = true;
-    vocabulary();
+    vocabulary(first);
     const Token name = s_.token();
     if (name.empty()) s_.fail(name, "missing name, expected 'midpoint NAME POINT_A POINT_B'");
     if (m_.point_index(name.text) >= 0) s_.fail(name, "point '" + std::string(name.text) + "' already exists, expected a new name");
@@ -116,9 +116,9 @@ class MappingParser {
     s_.next_line();
   }
 
-  void structural_line() {
+  void structural_line(const Token& first) {
     used_points_ = true;
-    vocabulary();
+    vocabulary(first);
     while (!s_.at_line_end()) m_.points.structural[idx(point(s_.token()))] = 1;
     s_.next_line();
   }
@@ -182,7 +182,7 @@ class MappingParser {
     const int j = joint_index(first.text);
     if (j < 0)
       s_.fail(first, "unknown Kinect17 joint '" + std::string(first.text) +
-                         "', expected a statement (source, points, structural, units, confidence, axes, leaf) or a name "
+                         "', expected a statement (source, points, structural, midpoint, units, confidence, axes, leaf) or a name "
                          "from mocap/kinect17.h");
     if (seen_[idx(j)]) s_.fail(first, "joint '" + std::string(first.text) + "' mapped twice");
     seen_[idx(j)] = true;

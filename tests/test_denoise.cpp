@@ -292,6 +292,35 @@ TEST_F(DenoiseCli, MsrFixtureDenoises) {
   EXPECT_GT(doc["occluded"][1].size(), 0u);                 // frame 2: elbow, head, neck
 }
 
+// The MSR frame bug: denoised CSV output used to come back in the internal frame (x and z negated
+// against the input). The waist is the origin of the features, so decoding restores it exactly:
+// the output's waist must be the input's hip centre (line 7 of each frame) in camera space.
+TEST_F(DenoiseCli, MsrCsvOutputComesBackInTheInputsCameraFrame) {
+  const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.csv")), &out), 0) << out;
+  EXPECT_NE(out.find("in the msr-action3d camera frame"), std::string::npos) << out;
+  const PoseCsv csv = read_pose_csv(dir_ + "/m.csv");
+  EXPECT_EQ(csv.frame, "msr-action3d");
+  const MsrRecording rec = read_msr(msr, read_msr_mapping(msr_mapping_path()));
+  ASSERT_EQ(csv.sequence.frames, rec.sequence.frames);
+  for (int f = 0; f < rec.sequence.frames; ++f) {
+    const Vec3 hip_centre = rec.points[u(f) * kMsrPointCount + u(msr_point_index("hip_centre"))].camera_m;
+    EXPECT_LT((csv.sequence.position_m[PoseSequence::at(f, kWaist)] - hip_centre).norm(), 1e-6) << "frame " << f;
+  }
+  // Read back by posemend, the file is in the internal frame again: the waist where read_msr puts it.
+  ASSERT_EQ(run_command(posemend_binary() + " convert " + q(dir_ + "/m.csv") + " --out " + q(dir_ + "/i.csv") +
+                            " --convention native", &out), 0) << out;
+  const PoseSequence internal = read_pose_csv(dir_ + "/i.csv").sequence;
+  for (int f = 0; f < rec.sequence.frames; ++f)
+    EXPECT_LT((internal.position_m[PoseSequence::at(f, kWaist)] - rec.sequence.position_m[PoseSequence::at(f, kWaist)]).norm(), 1e-6);
+  // --convention asks for the internal frame instead.
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/n.csv") + " --convention native"), &out), 0);
+  const PoseCsv native = read_pose_csv(dir_ + "/n.csv");
+  EXPECT_EQ(native.frame, "");
+  EXPECT_LT((native.sequence.position_m[PoseSequence::at(0, kWaist)] - rec.sequence.position_m[PoseSequence::at(0, kWaist)]).norm(), 1e-6);
+}
+
 TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
   POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
   std::string out;

@@ -172,13 +172,14 @@ TEST(MsrMapping, ErrorsAreLocated) {
   EXPECT_EQ(mapping_error(mapping_with(6, "neck collar shoulder_centre half head")),
             "m.tsv:6:29: error: fraction t: 'half' is not a number, expected a finite number");
   EXPECT_EQ(mapping_error(mapping_with(6, "neck collar shoulder_centre 0.5")),
-            "m.tsv:6:32: error: missing point name, expected one of the 20 MSR point names (mocap/msr.h)");
+            "m.tsv:6:32: error: missing point name, expected one of the 20 MSR point names (mocap/msr.h kMsrPointNames)");
   EXPECT_EQ(mapping_error(mapping_with(6, "neck collar shoulder_centre 0.5 head extra")),
             "m.tsv:6:38: error: unexpected 'extra', expected the end of the line after JOINT PARENT POINT_A T POINT_B");
   EXPECT_EQ(mapping_error(mapping_with(6, "# no neck")),
             "m.tsv:24:1: error: joint 'neck' is not mapped, expected all 17 Kinect17 joints");
   EXPECT_EQ(mapping_error(mapping_with(6, "nek collar shoulder_centre 0.5 head")),
-            "m.tsv:6:1: error: unknown Kinect17 joint 'nek', expected 'source', 'axes', 'leaf' or a name from mocap/kinect17.h");
+            "m.tsv:6:1: error: unknown Kinect17 joint 'nek', expected a statement (source, points, structural, midpoint, units, "
+            "confidence, axes, leaf) or a name from mocap/kinect17.h");
   EXPECT_EQ(mapping_error(mapping_with(7, "neck collar shoulder_centre 0.5 head")), "m.tsv:7:1: error: joint 'neck' mapped twice");
   EXPECT_EQ(mapping_error(mapping_with(2, "axes -x +y -x")),
             "m.tsv:2:12: error: camera axis x used twice, expected a permutation of x, y, z");
