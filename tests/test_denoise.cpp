@@ -321,6 +321,30 @@ TEST_F(DenoiseCli, MsrCsvOutputComesBackInTheInputsCameraFrame) {
   EXPECT_LT((native.sequence.position_m[PoseSequence::at(0, kWaist)] - rec.sequence.position_m[PoseSequence::at(0, kWaist)]).norm(), 1e-6);
 }
 
+// Every sensor format denoises, and its CSV comes back in the sensor's own frame: the waist is the
+// sensor's pelvis point (Azure Kinect: millimetres, y down; the fixture's pelvis is 2.5 m ahead).
+TEST_F(DenoiseCli, SensorRecordingsDenoiseBackIntoTheirCameraFrames) {
+  struct Case {
+    std::string input, extra, frame;
+  };
+  const std::vector<Case> cases = {{test::test_data("sensors/azure_kinect.json"), "", "azure-kinect"},
+                                   {test::test_data("sensors/openpose"), "", "openpose-body25"},
+                                   {test::test_data("sensors/kinect_v2.txt"), " --layout kinect-v2", "kinect-v2"},
+                                   {test::test_data("sensors/mediapipe_pose.txt"), " --layout mediapipe-pose", "mediapipe-pose"}};
+  for (const Case& c : cases) {
+    std::string out;
+    ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(c.input) + c.extra + " --out " + q(dir_ + "/s.csv") +
+                                  " --filter none"), &out), 0) << out;
+    const PoseCsv csv = read_pose_csv(dir_ + "/s.csv");
+    EXPECT_EQ(csv.frame, c.frame);
+    // Frame 1 of every fixture: the pelvis 2.5 m from the sensor along its axis (MediaPipe's world
+    // landmarks: at their origin, the hips' midpoint).
+    const Vec3 waist = csv.sequence.position_m[PoseSequence::at(0, kWaist)];
+    const Vec3 want = c.frame == "mediapipe-pose" ? Vec3(0, 0, 0) : Vec3(0, 0, 2.5);
+    EXPECT_LT((waist - want).norm(), 1e-6) << c.frame << " " << waist.transpose();
+  }
+}
+
 TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
   POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
   std::string out;

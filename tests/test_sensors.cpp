@@ -311,3 +311,126 @@ TEST(SensorDetection, FormatsAreToldFromTheContent) {
                   "azure-kinect, nuitrack, mediapipe-pose, openpose-body25, msr-action3d) or --mapping FILE");
   std::filesystem::remove_all(dir);
 }
+
+// ---- Malformed input: one defect per case, the message pinned -------------------------------
+
+TEST(SensorRows, ErrorsAreLocated) {
+  const PointMapping m = layout("kinect-v2");  // 25 points, confidence max 2
+  auto err = [&](const std::string& text) { return error_of([&] { parse_point_rows(text, "k.txt", m); }); };
+  std::string frame;
+  for (int k = 0; k < 25; ++k) frame += "0.1 0.2 2.5 2\n";
+  EXPECT_EQ(err(frame + frame), "no error");
+  EXPECT_EQ(err(""), "k.txt:1:1: error: no data, expected rows of 'x y z [confidence]' for layout 'kinect-v2'");
+  EXPECT_EQ(err("# only a comment\n"), "k.txt:2:1: error: no data, expected rows of 'x y z [confidence]' for layout 'kinect-v2'");
+  EXPECT_EQ(err("1 2 3 4 5\n"),
+            "k.txt:1:1: error: 5 values on the line, expected 3 or 4 (one point per line: x y z [confidence]) or 75 or 100 "
+            "(one frame per line) for layout 'kinect-v2' (25 points)");
+  EXPECT_EQ(err("0.1 0.2 2.5 2\n0.1 0.2 2.5\n"), "k.txt:2:1: error: 3 values on the line, expected 4 like line 1 (one point per line)");
+  EXPECT_EQ(err("0.1 0.2 2.5 2\n0.1 abc 2.5 2\n"), "k.txt:2:5: error: value 2: 'abc' is not a number, expected a finite number");
+  EXPECT_EQ(err("0.1 0.2 nan 2\n"), "k.txt:1:9: error: value 3: 'nan' is not finite, expected a finite number");
+  EXPECT_EQ(err("0.1, 0.2,, 2.5, 2\n"), "k.txt:1:10: error: empty value before ',', expected a number");
+  EXPECT_EQ(err("0.1, 0.2, 2.5, 2,\n"), "k.txt:1:18: error: empty value after ',', expected a number");
+  EXPECT_EQ(err("0.1 0.2 2.5 3\n"),
+            "k.txt:1:13: error: point 'SpineBase' confidence = 3, expected a value in [0, 2] (the layout's 'confidence' line)");
+  EXPECT_EQ(err("0.1 0.2 2.5 2\n0.1 2e3 2.5 2\n"),
+            "k.txt:2:5: error: point 'SpineMid' y (m) 2000 is not plausible (expected at most 1000 m in magnitude)");
+  EXPECT_EQ(err(frame + "0.1 0.2 2.5 2\n"),
+            "k.txt:26:1: error: the file ends in the middle of a frame: 26 points, expected a multiple of 25 (layout 'kinect-v2')");
+  std::string binary = frame;
+  binary += std::string("0 0 1 \0 1\n", 10);
+  EXPECT_EQ(err(binary), "k.txt:26:7: error: binary data (byte 0x00), expected a text file");
+  // Comma-separated, CRLF and a byte-order mark are fine; millimetres are checked in metres.
+  std::string csv = "\xEF\xBB\xBF";
+  for (int k = 0; k < 25; ++k) csv += "0.1,0.2,2.5\r\n";
+  EXPECT_EQ(err(csv), "no error");
+  const PointMapping az = layout("azure-kinect");
+  std::string mm;
+  for (int k = 0; k < 32; ++k) mm += k == 3 ? "0 2000000 0 2\n" : "0 0 2500 2\n";
+  EXPECT_EQ(error_of([&] { parse_point_rows(mm, "a.txt", az); }),
+            "a.txt:4:3: error: point 'NECK' y (m) 2000 is not plausible (expected at most 1000 m in magnitude)");
+}
+
+TEST(SensorJson, OpenPoseErrorsNameTheJsonPath) {
+  const PointMapping m = layout("openpose-body25");
+  auto err = [&](const std::string& text) {
+    return error_of([&] {
+      SensorPoints out;
+      append_openpose_frame(parse_json_text(text, "f.json"), "f.json", m, out);
+    });
+  };
+  std::string k3;
+  for (int k = 0; k < 25; ++k) k3 += std::string(k ? "," : "") + "10,20,2500,1";
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_3d\": [" + k3 + "]}]}"), "no error");
+  EXPECT_EQ(err("{\"people\": []}"), "no error");  // nobody in this frame
+  EXPECT_EQ(err("[]"), "f.json: error: /: expected an object, got []");
+  EXPECT_EQ(err("{\"version\": 1.3}"), "f.json: error: /: missing \"people\"");
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_2d\": [1, 2, 0.5], \"pose_keypoints_3d\": []}]}"),
+            "f.json: error: /people/0/pose_keypoints_3d: empty: only 2-D image keypoints, expected 3-D ones (run OpenPose with --3d)");
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_3d\": [1, 2, 3, 1]}]}"),
+            "f.json: error: /people/0/pose_keypoints_3d: 4 numbers, expected 100 (x y z c for the 25 points of layout "
+            "'openpose-body25')");
+  std::string bad = k3;
+  bad.replace(bad.find("20"), 2, "\"y\"");
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_3d\": [" + bad + "]}]}"),
+            "f.json: error: /people/0/pose_keypoints_3d/1: expected a number, got \"y\"");
+  std::string far = k3;
+  far.replace(far.find("2500"), 4, "5e6");
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_3d\": [" + far + "]}]}"),
+            "f.json: error: /people/0/pose_keypoints_3d/2: point 'Nose' (m) 5000 is not plausible (expected at most 1000 m in "
+            "magnitude)");
+  std::string c = k3;
+  c.replace(c.find(",1"), 2, ",1.5");
+  EXPECT_EQ(err("{\"people\": [{\"pose_keypoints_3d\": [" + c + "]}]}"),
+            "f.json: error: /people/0/pose_keypoints_3d/3: confidence 1.5, expected a value in [0, 1]");
+  EXPECT_EQ(error_of([] { load_any_motion({"/nonexistent/x_keypoints.json"}, options()); }),
+            "/nonexistent/x_keypoints.json: error: cannot open file for reading");
+}
+
+TEST(SensorJson, AzureKinectErrorsNameTheJsonPath) {
+  const PointMapping m = layout("azure-kinect");
+  auto err = [&](const std::string& text) { return error_of([&] { parse_azure_kinect_json(parse_json_text(text, "a.json"), "a.json", m); }); };
+  std::string joints;
+  for (int k = 0; k < 32; ++k) joints += std::string(k ? "," : "") + "[1,2,2500]";
+  const std::string body = "{\"body_id\": 1, \"joint_positions\": [" + joints + "]}";
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [" + body + "], \"timestamp_usec\": 0}]}"), "no error");
+  EXPECT_EQ(err("{\"frames\": []}"), "no error");
+  EXPECT_EQ(err("[]"), "a.json: error: /: expected an object (the offline processor's output), got []");
+  EXPECT_EQ(err("{}"), "a.json: error: /: missing \"frames\"");
+  EXPECT_EQ(err("{\"frames\": [{}]}"), "a.json: error: /frames/0: missing \"bodies\"");
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [{\"joint_positions\": []}]}]}"), "a.json: error: /frames/0/bodies/0: missing \"body_id\"");
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [{\"body_id\": 1, \"joint_positions\": [[1,2,3]]}]}]}"),
+            "a.json: error: /frames/0/bodies/0/joint_positions: 1 joints, expected 32 (layout 'azure-kinect')");
+  std::string two = joints;
+  two.replace(two.find("[1,2,2500]"), 10, "[1,2]");
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [{\"body_id\": 1, \"joint_positions\": [" + two + "]}]}]}"),
+            "a.json: error: /frames/0/bodies/0/joint_positions/0: expected [x, y, z], got [1,2]");
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [" + body + "]}], \"joint_names\": [\"PELVIS\"]}"),
+            "a.json: error: /joint_names: expected the 32 joint names of layout 'azure-kinect'");
+  std::string names;
+  for (int k = 0; k < 32; ++k) names += std::string(k ? "," : "") + "\"" + (k == 2 ? std::string("CHEST") : m.points.names[u(k)]) + "\"";
+  EXPECT_EQ(err("{\"frames\": [], \"joint_names\": [" + names + "]}"),
+            "a.json: error: /joint_names/2: \"CHEST\", expected \"SPINE_CHEST\" (layout 'azure-kinect', " + m.file + ")");
+  EXPECT_EQ(err("{\"frames\": [{\"bodies\": [" + body + "], \"timestamp_usec\": 0}, {\"bodies\": [], \"timestamp_usec\": 0}]}"),
+            "a.json: error: /frames: median timestamp step 0 is not plausible (expected 0.0001 to 10 s)");
+}
+
+TEST(SensorCli, ConvertAndInspectReadTheNewFormats) {
+  const std::string dir = test::temp_dir("sensor_cli");
+  const std::string bin = test::posemend_binary();
+  std::string out;
+  // convert: a sensor recording to the CSV, in the sensor's frame, and inspect's occlusion count.
+  ASSERT_EQ(test::run_command(bin + " convert '" + fixture("kinect_v2.txt") + "' --layout kinect-v2 --out '" + dir + "/k.csv'", &out), 0)
+      << out;
+  EXPECT_NE(out.find("(rows, mapping "), std::string::npos) << out;
+  EXPECT_NE(out.find("(kinect-v2 camera frame)"), std::string::npos) << out;
+  ASSERT_EQ(test::run_command(bin + " inspect '" + fixture("azure_kinect.json") + "'", &out), 0) << out;
+  EXPECT_NE(out.find("1 other sensor recording(s)"), std::string::npos) << out;
+  EXPECT_NE(out.find("3: 2 with a skeleton, 1 without"), std::string::npos) << out;
+  ASSERT_EQ(test::run_command(bin + " inspect '" + fixture("openpose") + "' --input-format openpose-json", &out), 0) << out;
+  EXPECT_NE(out.find("3: 2 with a skeleton, 1 without"), std::string::npos) << out;
+  // A usage mistake is named with the option.
+  EXPECT_EQ(test::run_command(bin + " convert '" + fixture("nuitrack.csv") + "' --layout kinect-v9 --out '" + dir + "/x.csv'", &out), 1);
+  EXPECT_NE(out.find("--layout: error: unknown layout 'kinect-v9'"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.csv"));
+  std::filesystem::remove_all(dir);
+}
