@@ -7,15 +7,19 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "cli/commands.h"
+#include "cli/config_dir.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "mocap/error.h"
 #include "mocap/geometry.h"
+#include "mocap/motion_source.h"
+#include "mocap/point_rows.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 
@@ -52,6 +56,11 @@ constexpr const char* kHelp =
     "options:\n"
     "  --model FILE          the trained model (posemend train's model.h5)\n"
     "  --input-format F      csv (default) | json\n"
+    "  --layout NAME         input lines are one frame of a sensor layout's points instead (x y z [confidence]\n"
+    "                        per point, comma- or blank-separated, the layout's order and units:\n"
+    "                        configs/skeletons/NAME.tsv, e.g. kinect-v2, azure-kinect, mediapipe-pose); output\n"
+    "                        lines are Kinect17 CSV in the sensor's camera frame (--convention: the internal one)\n"
+    "  --mapping FILE        the same with a point mapping file\n"
     "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
     "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
     "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
@@ -59,10 +68,52 @@ constexpr const char* kHelp =
     "  --beta B              One Euro speed coefficient (default 0.0)\n"
     "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
     "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
-    "  --convention C        native (default) | unity (x mirrored), of input and output alike\n"
+    "  --convention C        native (default) | unity (x mirrored), of input and output alike (with --layout:\n"
+    "                        of the output only)\n"
     "  --precision P         fp32 (default) | fp16 | bf16: the network's weights for live use; fp16 reads\n"
     "                        half the bytes per frame (about 3x faster on the paper's network) for ~1e-3\n"
     "                        output difference (benchmarks/bench_half_latency)\n";
+
+// One line of sensor points (--layout): one frame, mapped onto Kinect17 (rotations from the
+// positions). Errors are located at the stream's line.
+StreamFrame parse_points_line(const std::string& line, long line_number, const PointMapping& m) {
+  int values = 0;  // one point's worth ("x y z [c]") would read as the start of a point-per-line file
+  for (std::size_t i = 0; i < line.size();) {
+    i = line.find_first_not_of(" \t\r,", i);
+    if (i == std::string::npos) break;
+    ++values;
+    i = line.find_first_of(" \t\r,", i);
+  }
+  if (values == 3 || values == 4)
+    throw InputError({"stdin", static_cast<int>(line_number), 1},
+                     "one point on the line, expected one frame per line (" + std::to_string(3 * m.point_count()) + " or " +
+                         std::to_string(4 * m.point_count()) + " values for layout '" + m.source + "')");
+  SensorPoints points;
+  try {
+    points = parse_point_rows(line, "stdin", m);
+  } catch (const InputError& e) {
+    throw InputError({"stdin", static_cast<int>(line_number), e.where().column}, e.message());
+  }
+  POSEMEND_CHECK(points.frames == 1, "a line of 3N or 4N values is one frame");
+  const PoseSequence s = map_sensor_points(points, m, "stdin", 30.0);
+  StreamFrame f;
+  std::copy(s.position_m.begin(), s.position_m.end(), f.position_m.begin());
+  std::copy(s.rotation.begin(), s.rotation.end(), f.rotation.begin());
+  std::copy(s.confidence.begin(), s.confidence.end(), f.confidence.begin());
+  f.has_rotations = true;
+  return f;
+}
+
+// The denoised frame in the sensor's camera frame.
+void to_camera(StreamFrame& f, const PointMapping& m) {
+  PoseSequence s;
+  s.resize(1);
+  std::copy(f.position_m.begin(), f.position_m.end(), s.position_m.begin());
+  std::copy(f.rotation.begin(), f.rotation.end(), s.rotation.begin());
+  const PoseSequence c = to_camera_frame(s, m);
+  std::copy(c.position_m.begin(), c.position_m.end(), f.position_m.begin());
+  std::copy(c.rotation.begin(), c.rotation.end(), f.rotation.begin());
+}
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;
@@ -76,7 +127,7 @@ double percentile(const std::vector<double>& sorted, double p) {
 int run_stream(int argc, char** argv) {
   const Args a(argc, argv,
                {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
-                "--convention", "--precision", "--fps"},
+                "--convention", "--precision", "--fps", "--layout", "--mapping"},
                {});
   if (a.help()) {
     std::fputs(kHelp, stdout);
@@ -88,6 +139,15 @@ int run_stream(int argc, char** argv) {
   if (input_format != "csv" && input_format != "json")
     throw UsageError("--input-format: unknown format '" + input_format + "', expected csv or json");
   const bool json = input_format == "json";
+  std::optional<PointMapping> points;  // --layout: sensor points in, Kinect17 out in the sensor's frame
+  if (a.has("--layout") || a.has("--mapping")) {
+    if (a.has("--input-format")) throw UsageError("--layout gives the input lines' format; give it without --input-format");
+    MotionSourceOptions o;
+    o.mapping_dir = config_dir() + "/skeletons";
+    o.mapping_file = a.get("--mapping");
+    points = read_layout_mapping(a.get("--layout"), o);
+  }
+  const bool sensor_frame = points && !a.has("--convention");
   Convention convention = Convention::kNative;
   try {
     convention = parse_convention(a.get("--convention", "native"));
@@ -134,12 +194,13 @@ int run_stream(int argc, char** argv) {
     StreamFrame in;
     try {
       const SourceLocation where{"stdin", static_cast<int>(line_number), 0};
-      in = json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
+      in = points ? parse_points_line(line, line_number, *points)
+                  : json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
     } catch (const InputError& e) {
       report(e.where(), e.message());
       continue;
     }
-    if (unity)
+    if (unity && !points)  // sensor points are in the sensor's frame, which the mapping turns
       for (int j = 0; j < kJointCount; ++j) {
         in.position_m[static_cast<std::size_t>(j)] = mirror_x(in.position_m[static_cast<std::size_t>(j)]);
         in.rotation[static_cast<std::size_t>(j)] = mirror_x(in.rotation[static_cast<std::size_t>(j)]);
@@ -176,7 +237,9 @@ int run_stream(int argc, char** argv) {
         out.position_m[static_cast<std::size_t>(j)] = mirror_x(out.position_m[static_cast<std::size_t>(j)]);
         out.rotation[static_cast<std::size_t>(j)] = mirror_x(out.rotation[static_cast<std::size_t>(j)]);
       }
-    text = json ? format_stream_json_line(out) : format_stream_csv_line(out);
+    StreamFrame written = out;
+    if (sensor_frame) to_camera(written, *points);
+    text = json ? format_stream_json_line(written) : format_stream_csv_line(written);
     text.push_back('\n');
     if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
       std::fprintf(stderr, "posemend stream: cannot write to standard output: %s\n", std::strerror(errno));

@@ -6,7 +6,7 @@
 # to a temporary folder outside the repository, kept only when something was found.
 #
 # Usage: scripts/fuzz.sh SECONDS [TARGET...]      (default: every target but model_h5)
-#   TARGET: asf amc bvh pose_csv msr mapping stream config model checkpoint, or model_h5 (the
+#   TARGET: asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model checkpoint, or model_h5 (the
 #   raw HDF5 bytes: mostly libhdf5's own parser, whose findings are not counted; see README).
 # Environment: POSEMEND_SHARED (default ../shared), POSEMEND_FUZZ_BUILD_DIR (build-fuzz),
 #   POSEMEND_FUZZ_WORK (a folder to keep corpora in between runs; default a fresh temporary one),
@@ -21,7 +21,7 @@ if (($# < 1)) || ! [[ $1 =~ ^[0-9]+$ ]]; then
 fi
 seconds=$1
 shift
-all=(asf amc bvh pose_csv msr mapping stream config model checkpoint)
+all=(asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model checkpoint)
 targets=("$@")
 ((${#targets[@]})) || targets=("${all[@]}")
 for t in "${targets[@]}"; do
@@ -74,6 +74,8 @@ add bvh tests/data/bvh/*.bvh
 add pose_csv $fd/pose_csv/*
 add msr tests/data/msr/*.txt
 add mapping configs/skeletons/*.tsv
+add point_rows tests/data/sensors/*.txt tests/data/sensors/*.csv tests/data/msr/*.txt
+add sensor_json tests/data/sensors/*.json tests/data/sensors/openpose/*.json
 add stream $fd/stream/*
 add config configs/*.json $fd/config/*
 add model $fd/model/*
@@ -114,7 +116,7 @@ else
 fi
 
 # ---- run ----
-declare -A max_len=([asf]=16384 [amc]=8192 [bvh]=16384 [pose_csv]=8192 [msr]=4096 [mapping]=4096 [stream]=4096
+declare -A max_len=([asf]=16384 [amc]=8192 [bvh]=16384 [pose_csv]=8192 [msr]=4096 [mapping]=4096 [point_rows]=8192 [sensor_json]=16384 [stream]=4096
                     [config]=4096 [model]=8192 [checkpoint]=4096 [model_h5]=16384)
 nice_level=${POSEMEND_FUZZ_NICE:-0}
 runs=()

@@ -345,6 +345,38 @@ TEST_F(DenoiseCli, SensorRecordingsDenoiseBackIntoTheirCameraFrames) {
   }
 }
 
+// stream --layout: each line one frame of a sensor's points (here Kinect v2's 25 joints, the
+// fixture's first two frames); output Kinect17 lines in the sensor's camera frame, the waist
+// where the sensor put SpineBase (2.5 m ahead), and a short line refused at its stdin line.
+TEST_F(DenoiseCli, StreamReadsSensorPointLines) {
+  std::vector<std::string> rows;
+  std::istringstream fixture(read_file(test::test_data("sensors/kinect_v2.txt")));
+  for (std::string l; std::getline(fixture, l);)
+    if (!l.empty() && l[0] != '#') rows.push_back(l);
+  std::string text;
+  for (int f = 0; f < 2; ++f) {
+    for (int k = 0; k < 25; ++k) text += rows[u(f * 25 + k)] + (k < 24 ? " " : "\n");
+  }
+  text += "0.1 0.2 2.5 2\n";
+  std::ofstream(dir_ + "/k.txt") << text;
+  std::string ignored;
+  const int rc = sh(posemend_binary() + " stream --model " + q(random_) + " --layout kinect-v2 --filter none < " + q(dir_ + "/k.txt") +
+                        " > " + q(dir_ + "/out.txt") + " 2> " + q(dir_ + "/err.txt"), &ignored);
+  EXPECT_EQ(rc, 1);
+  const std::string err = read_file(dir_ + "/err.txt");
+  EXPECT_NE(err.find("stdin:3:1: error: one point on the line, expected one frame per line (75 or 100 values for layout 'kinect-v2')"),
+            std::string::npos) << err;
+  std::istringstream lines(read_file(dir_ + "/out.txt"));
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const StreamFrame f = parse_stream_csv_line(line, {"out", ++n, 0});
+    const Vec3 spine_base = n == 1 ? Vec3(0, 0, 2.5) : Vec3(-0.1, 0, 2.5);  // frame 2: 0.1 m to the subject's left
+    EXPECT_LT((f.position_m[kWaist] - spine_base).norm(), 1e-5) << f.position_m[kWaist].transpose();
+  }
+  EXPECT_EQ(n, 2) << err;
+}
+
 TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
   POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
   std::string out;
