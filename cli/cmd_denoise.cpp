@@ -161,14 +161,9 @@ int run_denoise(int argc, char** argv) {
   const FilterSettings filter = filter_settings_from_args(a, {"none", "sg", "sg-causal", "one-euro"}, "sg");
   MotionSourceOptions source_options = motion_options(a);
   source_options.csv_convention = convention;
-  source_options.format = detect_motion_format(inputs, source_options);  // reads the first bytes only
   std::optional<NoiseVariant> variant;
   if (a.has("--corrupt")) variant = parse_variant(a.get("--corrupt"));
   if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
-  const bool clean_format = source_options.format == "asf" || source_options.format == "bvh" || source_options.format == "csv";
-  if (variant && !clean_format)
-    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + source_options.format +
-                     ") is a real, already noisy one");
   const long seed = a.get_int("--seed", 1);
   if (seed < 0) throw UsageError("--seed must be >= 0");
   const std::string scale = a.get("--scale");
@@ -178,6 +173,12 @@ int run_denoise(int argc, char** argv) {
   const std::string bvh_out_units = a.get("--bvh-out-units", "m");
   if (bvh_out_units != "m" && bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + bvh_out_units + "'");
 
+  // The input's format (its first bytes only), before the model: a sensor recording cannot be corrupted.
+  source_options.format = detect_motion_format(inputs, source_options);
+  const bool clean_format = source_options.format == "asf" || source_options.format == "bvh" || source_options.format == "csv";
+  if (variant && !clean_format)
+    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + source_options.format +
+                     ") is a real, already noisy one");
   const Denoiser denoiser = Denoiser::load(model_path);
   PipelineSettings settings = denoiser.pipeline();
   if (scale == "first-frame") settings.scale = ScaleMode::kFirstFrame;
