@@ -284,12 +284,97 @@ TEST_F(DenoiseCli, MsrFixtureDenoises) {
   const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
   ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.json") + " --compare"), &out), 0)
       << out;
-  EXPECT_NE(out.find("3 frames at 15 Hz (msr action3d)"), std::string::npos) << out;
+  EXPECT_NE(out.find("3 frames at 15 Hz (msr)"), std::string::npos) << out;
   const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/m.json"));
   EXPECT_TRUE(doc["sequences"].contains("input"));
   EXPECT_FALSE(doc["sequences"].contains("ground_truth"));  // a real recording has none
   EXPECT_EQ(doc["occluded"][2].size(), u(kJointCount));     // frame 3: no skeleton
   EXPECT_GT(doc["occluded"][1].size(), 0u);                 // frame 2: elbow, head, neck
+}
+
+// The MSR frame bug: denoised CSV output used to come back in the internal frame (x and z negated
+// against the input). The waist is the origin of the features, so decoding restores it exactly:
+// the output's waist must be the input's hip centre (line 7 of each frame) in camera space.
+TEST_F(DenoiseCli, MsrCsvOutputComesBackInTheInputsCameraFrame) {
+  const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.csv")), &out), 0) << out;
+  EXPECT_NE(out.find("in the msr-action3d camera frame"), std::string::npos) << out;
+  const PoseCsv csv = read_pose_csv(dir_ + "/m.csv");
+  EXPECT_EQ(csv.frame, "msr-action3d");
+  const MsrRecording rec = read_msr(msr, read_msr_mapping(msr_mapping_path()));
+  ASSERT_EQ(csv.sequence.frames, rec.sequence.frames);
+  for (int f = 0; f < rec.sequence.frames; ++f) {
+    const Vec3 hip_centre = rec.points[u(f) * kMsrPointCount + u(msr_point_index("hip_centre"))].camera_m;
+    EXPECT_LT((csv.sequence.position_m[PoseSequence::at(f, kWaist)] - hip_centre).norm(), 1e-6) << "frame " << f;
+  }
+  // Read back by posemend, the file is in the internal frame again: the waist where read_msr puts it.
+  ASSERT_EQ(run_command(posemend_binary() + " convert " + q(dir_ + "/m.csv") + " --out " + q(dir_ + "/i.csv") +
+                            " --convention native", &out), 0) << out;
+  const PoseSequence internal = read_pose_csv(dir_ + "/i.csv").sequence;
+  for (int f = 0; f < rec.sequence.frames; ++f)
+    EXPECT_LT((internal.position_m[PoseSequence::at(f, kWaist)] - rec.sequence.position_m[PoseSequence::at(f, kWaist)]).norm(), 1e-6);
+  // --convention asks for the internal frame instead.
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/n.csv") + " --convention native"), &out), 0);
+  const PoseCsv native = read_pose_csv(dir_ + "/n.csv");
+  EXPECT_EQ(native.frame, "");
+  EXPECT_LT((native.sequence.position_m[PoseSequence::at(0, kWaist)] - rec.sequence.position_m[PoseSequence::at(0, kWaist)]).norm(), 1e-6);
+}
+
+// Every sensor format denoises, and its CSV comes back in the sensor's own frame: the waist is the
+// sensor's pelvis point (Azure Kinect: millimetres, y down; the fixture's pelvis is 2.5 m ahead).
+TEST_F(DenoiseCli, SensorRecordingsDenoiseBackIntoTheirCameraFrames) {
+  struct Case {
+    std::string input, extra, frame;
+  };
+  const std::vector<Case> cases = {{test::test_data("sensors/azure_kinect.json"), "", "azure-kinect"},
+                                   {test::test_data("sensors/openpose"), "", "openpose-body25"},
+                                   {test::test_data("sensors/kinect_v2.txt"), " --layout kinect-v2", "kinect-v2"},
+                                   {test::test_data("sensors/mediapipe_pose.txt"), " --layout mediapipe-pose", "mediapipe-pose"}};
+  for (const Case& c : cases) {
+    std::string out;
+    ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(c.input) + c.extra + " --out " + q(dir_ + "/s.csv") +
+                                  " --filter none"), &out), 0) << out;
+    const PoseCsv csv = read_pose_csv(dir_ + "/s.csv");
+    EXPECT_EQ(csv.frame, c.frame);
+    // Frame 1 of every fixture: the pelvis 2.5 m from the sensor along its axis (MediaPipe's world
+    // landmarks: at their origin, the hips' midpoint).
+    const Vec3 waist = csv.sequence.position_m[PoseSequence::at(0, kWaist)];
+    const Vec3 want = c.frame == "mediapipe-pose" ? Vec3(0, 0, 0) : Vec3(0, 0, 2.5);
+    EXPECT_LT((waist - want).norm(), 1e-6) << c.frame << " " << waist.transpose();
+  }
+}
+
+// stream --layout: each line one frame of a sensor's points (here Kinect v2's 25 joints, the
+// fixture's first two frames); output Kinect17 lines in the sensor's camera frame, the waist
+// where the sensor put SpineBase (2.5 m ahead), and a short line refused at its stdin line.
+TEST_F(DenoiseCli, StreamReadsSensorPointLines) {
+  std::vector<std::string> rows;
+  std::istringstream fixture(read_file(test::test_data("sensors/kinect_v2.txt")));
+  for (std::string l; std::getline(fixture, l);)
+    if (!l.empty() && l[0] != '#') rows.push_back(l);
+  std::string text;
+  for (int f = 0; f < 2; ++f) {
+    for (int k = 0; k < 25; ++k) text += rows[u(f * 25 + k)] + (k < 24 ? " " : "\n");
+  }
+  text += "0.1 0.2 2.5 2\n";
+  std::ofstream(dir_ + "/k.txt") << text;
+  std::string ignored;
+  const int rc = sh(posemend_binary() + " stream --model " + q(random_) + " --layout kinect-v2 --filter none < " + q(dir_ + "/k.txt") +
+                        " > " + q(dir_ + "/out.txt") + " 2> " + q(dir_ + "/err.txt"), &ignored);
+  EXPECT_EQ(rc, 1);
+  const std::string err = read_file(dir_ + "/err.txt");
+  EXPECT_NE(err.find("stdin:3:1: error: one point on the line, expected one frame per line (75 or 100 values for layout 'kinect-v2')"),
+            std::string::npos) << err;
+  std::istringstream lines(read_file(dir_ + "/out.txt"));
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    const StreamFrame f = parse_stream_csv_line(line, {"out", ++n, 0});
+    const Vec3 spine_base = n == 1 ? Vec3(0, 0, 2.5) : Vec3(-0.1, 0, 2.5);  // frame 2: 0.1 m to the subject's left
+    EXPECT_LT((f.position_m[kWaist] - spine_base).norm(), 1e-5) << f.position_m[kWaist].transpose();
+  }
+  EXPECT_EQ(n, 2) << err;
 }
 
 TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
@@ -323,10 +408,10 @@ TEST_F(DenoiseCli, UsageErrorsArePinned) {
        "--corrupt: unknown variant 'noise', expected occlusions, displacements or both"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --seed 4", "--seed is the seed of --corrupt; give --corrupt too"},
       {m + q(test::test_data("msr/a00_s00_e00_skeleton3D.txt")) + " --out " + q(dir_ + "/x.json") + " --corrupt both",
-       "--corrupt needs a clean source (ASF/AMC, BVH or CSV); an MSR Action3D file is a real, already noisy recording"},
+       "--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (msr) is a real, already noisy one"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.bvh") + " --convention unity",
        "--convention unity does not apply to BVH output (BVH is right-handed, y up: native)"},
-      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or *_skeleton3D.txt"},
+      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording"},
   };
   for (const Case& c : cases) {
     std::string out;
