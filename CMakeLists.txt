@@ -6,7 +6,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(POSEMEND_NATIVE "Compile with -march=native" ON)
+option(POSEMEND_NATIVE "Compile everything with -march=native (the default build runs on any x86-64 and picks its kernels at run time)" OFF)
 option(POSEMEND_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(POSEMEND_OPENMP "Use OpenMP for threaded kernels" ON)
 option(POSEMEND_TESTS "Build the GoogleTest suite" ON)

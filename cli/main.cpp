@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "nn/cpu_features.h"
 
 namespace {
 
@@ -46,6 +47,13 @@ int run(int argc, char** argv) {
   if (cmd == nullptr) {
     std::fprintf(stderr, "posemend: unknown command '%s'\n", name.c_str());
     print_usage(stderr);
+    return 2;
+  }
+  // An invalid POSEMEND_ISA (nn/cpu_features.h) is a usage error before any work starts.
+  try {
+    posemend::nn::active_isa();
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "posemend: error: %s\n", e.what());
     return 2;
   }
   try {

@@ -7,12 +7,7 @@
 #include <type_traits>
 #include <variant>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#define POSEMEND_HALF_SIMD 1
-#else
-#define POSEMEND_HALF_SIMD 0
-#endif
+#include "nn/kernels.h"
 
 namespace posemend {
 
@@ -42,75 +37,6 @@ void activate(const nn::ActivationSpec& act, float* y, nn::Index n) {
   }
 }
 
-#if POSEMEND_HALF_SIMD
-// 16 weights at p (32-byte aligned) widened to fp32.
-struct WidenFp16 {
-  static __m512 load(const std::uint16_t* p) {
-    return _mm512_cvtph_ps(_mm256_load_si256(reinterpret_cast<const __m256i*>(p)));
-  }
-};
-struct WidenBf16 {
-  static __m512 load(const std::uint16_t* p) {
-    const __m512i w = _mm512_cvtepu16_epi32(_mm256_load_si256(reinterpret_cast<const __m256i*>(p)));
-    return _mm512_castsi512_ps(_mm512_slli_epi32(w, 16));
-  }
-};
-
-// y[r] = dot(row r of w, x) for r in [0, rows): rows of `stride` halves (a multiple of 32), x
-// padded with zeros to stride. Four rows at a time, two accumulators per row: eight independent
-// FMA chains hide the FMA latency; the loads stream through the buffer in order.
-template <class Widen>
-void gemv_simd(const std::uint16_t* w, nn::Index rows, nn::Index stride, bool reverse, const float* x, float* y) {
-  const nn::Index blocks = rows / 4;
-  for (nn::Index bi = 0; bi < blocks; ++bi) {
-    const nn::Index r = 4 * (reverse ? blocks - 1 - bi : bi);
-    const std::uint16_t* w0 = w + r * stride;
-    const std::uint16_t* w1 = w0 + stride;
-    const std::uint16_t* w2 = w1 + stride;
-    const std::uint16_t* w3 = w2 + stride;
-    // Software prefetch (T0) of the next block of four rows, one line per row per step, on top
-    // of the hardware prefetcher. Measured on the paper's network (Sapphire Rapids, 2.5 MB of
-    // weights, more than L2): 75 -> 56 us p50; prefetching 8 or 16 rows ahead, into L2 only
-    // (T1) or non-temporally (NTA: 150+ us) was slower.
-    const bool prefetch = bi + 1 < blocks;
-    const std::uint16_t* next = reverse ? w0 - 4 * stride : w0 + 4 * stride;
-    __m512 a0 = _mm512_setzero_ps(), a1 = _mm512_setzero_ps(), a2 = _mm512_setzero_ps(), a3 = _mm512_setzero_ps();
-    __m512 b0 = _mm512_setzero_ps(), b1 = _mm512_setzero_ps(), b2 = _mm512_setzero_ps(), b3 = _mm512_setzero_ps();
-    for (nn::Index k = 0; k < stride; k += 32) {
-      const __m512 x0 = _mm512_load_ps(x + k);
-      const __m512 x1 = _mm512_load_ps(x + k + 16);
-      if (prefetch) {
-        _mm_prefetch(reinterpret_cast<const char*>(next + k), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(next + stride + k), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(next + 2 * stride + k), _MM_HINT_T0);
-        _mm_prefetch(reinterpret_cast<const char*>(next + 3 * stride + k), _MM_HINT_T0);
-      }
-      a0 = _mm512_fmadd_ps(Widen::load(w0 + k), x0, a0);
-      a1 = _mm512_fmadd_ps(Widen::load(w1 + k), x0, a1);
-      a2 = _mm512_fmadd_ps(Widen::load(w2 + k), x0, a2);
-      a3 = _mm512_fmadd_ps(Widen::load(w3 + k), x0, a3);
-      b0 = _mm512_fmadd_ps(Widen::load(w0 + k + 16), x1, b0);
-      b1 = _mm512_fmadd_ps(Widen::load(w1 + k + 16), x1, b1);
-      b2 = _mm512_fmadd_ps(Widen::load(w2 + k + 16), x1, b2);
-      b3 = _mm512_fmadd_ps(Widen::load(w3 + k + 16), x1, b3);
-    }
-    y[r] = _mm512_reduce_add_ps(_mm512_add_ps(a0, b0));
-    y[r + 1] = _mm512_reduce_add_ps(_mm512_add_ps(a1, b1));
-    y[r + 2] = _mm512_reduce_add_ps(_mm512_add_ps(a2, b2));
-    y[r + 3] = _mm512_reduce_add_ps(_mm512_add_ps(a3, b3));
-  }
-  for (nn::Index r = 4 * blocks; r < rows; ++r) {
-    const std::uint16_t* w0 = w + r * stride;
-    __m512 a0 = _mm512_setzero_ps(), b0 = _mm512_setzero_ps();
-    for (nn::Index k = 0; k < stride; k += 32) {
-      a0 = _mm512_fmadd_ps(Widen::load(w0 + k), _mm512_load_ps(x + k), a0);
-      b0 = _mm512_fmadd_ps(Widen::load(w0 + k + 16), _mm512_load_ps(x + k + 16), b0);
-    }
-    y[r] = _mm512_reduce_add_ps(_mm512_add_ps(a0, b0));
-  }
-}
-
-#endif
 
 }  // namespace
 
@@ -157,7 +83,7 @@ std::uint16_t float_to_bf16(float f) {
 
 float bf16_to_float(std::uint16_t h) { return std::bit_cast<float>(static_cast<std::uint32_t>(h) << 16); }
 
-bool HalfModel::simd() { return POSEMEND_HALF_SIMD != 0; }
+bool HalfModel::simd() { return nn::detail::kernels().half_gemv != nullptr; }
 
 void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into) {
   POSEMEND_NN_CHECK(d.inputs > 0 && d.outputs > 0, "HalfModel: Dense of " + nn::shape_str(d.outputs, d.inputs));
@@ -247,15 +173,9 @@ template <bool kSimd>
 void HalfModel::dense_forward(const HDense& d, const float* x, float* y, bool reverse) const {
   const std::uint16_t* w = weights_.data() + d.offset;
   if constexpr (kSimd) {
-#if POSEMEND_HALF_SIMD
-    if (format_ == HalfFormat::fp16) {
-      gemv_simd<WidenFp16>(w, d.outputs, d.stride, reverse, x, y);
-    } else {
-      gemv_simd<WidenBf16>(w, d.outputs, d.stride, reverse, x, y);
-    }
-#else
-    (void)reverse;
-#endif
+    // The path's kernel (nn/kernels.h: AVX2 or AVX-512, chosen at run time); run() only takes
+    // this branch when there is one.
+    nn::detail::kernels().half_gemv(format_ == HalfFormat::fp16, w, d.outputs, d.stride, reverse, x, y);
   } else {
     (void)reverse;
     const bool fp16 = format_ == HalfFormat::fp16;
@@ -332,11 +252,11 @@ void HalfModel::run(std::span<const float> in, std::span<float> out, Scratch& sc
   POSEMEND_NN_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
                     "HalfModel::run: in has " + std::to_string(in.size()) + " floats, out " + std::to_string(out.size()) +
                         "; the model maps " + std::to_string(inputs_) + " to " + std::to_string(outputs_));
-#if POSEMEND_HALF_SIMD
-  run_impl<true>(in.data(), out.data(), scratch);
-#else
-  run_impl<false>(in.data(), out.data(), scratch);
-#endif
+  if (simd()) {
+    run_impl<true>(in.data(), out.data(), scratch);
+  } else {
+    run_impl<false>(in.data(), out.data(), scratch);
+  }
 }
 
 void HalfModel::run_scalar(std::span<const float> in, std::span<float> out, Scratch& scratch) const {

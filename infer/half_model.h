@@ -12,13 +12,14 @@
 // per output, inputs contiguous), each row padded with zeros to a multiple of 32 halves
 // (64 bytes), so each row starts on a cache line and the kernel needs no tail handling.
 //
-// Kernels. With AVX-512F compiled in (vcvtph2ps on zmm registers is AVX-512F), rows are
-// processed four at a time with two accumulators each (8 independent FMA chains) and a
-// software prefetch of the next four rows; weights are widened with vcvtph2ps (fp16) or a 16-bit shift (bf16). Successive calls with one
+// Kernels, chosen at run time (nn/kernels.h half_gemv: nn/half_gemv_avx512.cpp and
+// nn/half_gemv_avx2.cpp). On AVX-512 rows are processed four at a time with two accumulators
+// each (8 independent FMA chains; AVX2: four 8-wide accumulators each) and a software prefetch
+// of the next four rows; weights are widened with vcvtph2ps (fp16) or a 16-bit shift (bf16). Successive calls with one
 // Scratch visit the rows in alternating order (same results) so that the rows read last, still
 // in L2, are read first. A portable scalar path (run_scalar) computes the same thing with the same
-// rounded weights; it is what runs when the SIMD path is not compiled, and tests call it
-// explicitly. The two differ only in the order of the fp32 sums.
+// rounded weights; it is what runs on the portable path, and tests call it
+// explicitly. The paths differ only in the order of the fp32 sums.
 //
 // Thread safety: const after construction; run writes only into the caller-owned Scratch, so
 // one HalfModel serves many threads with one Scratch each.
@@ -83,7 +84,8 @@ class HalfModel {
   // Bytes of the 16-bit weight buffer (padding included).
   std::size_t weight_bytes() const { return weights_.size() * sizeof(std::uint16_t); }
 
-  // True when run() uses the AVX-512 kernel (compiled with __AVX512F__).
+  // True when run() uses a SIMD kernel: the AVX2 or AVX-512 path chosen at run time
+  // (nn/cpu_features.h); false on the portable path.
   static bool simd();
 
   // One sample: in has inputs() floats, out outputs() floats (checked: nn::ShapeError); in and

@@ -1,11 +1,15 @@
 # nn: layers, losses, optimisers, models. Eigen (and OpenMP) only.
 file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(POSEMEND_NN_SOURCES)
-  add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
-else()
-  add_library(posemend_nn INTERFACE)
+# The per-instruction-set kernels (nn/kernels.h): *_avx2.cpp and *_avx512.cpp get their set's
+# flags and exist on x86 only; every other file keeps the build's baseline flags.
+posemend_isa_sources(POSEMEND_NN_SOURCES)
+add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
+target_include_directories(posemend_nn PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
+if(POSEMEND_X86_KERNELS)
+  target_compile_definitions(posemend_nn PRIVATE POSEMEND_X86_KERNELS)
 endif()
-if(POSEMEND_NN_SOURCES)
-  target_include_directories(posemend_nn PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
-endif()
+# Same arithmetic on every path for the elementwise kernels (nn/elementwise.inc): no FMA
+# contraction, and sqrt without errno so that it vectorises.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels.cpp PROPERTIES
+  COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")

@@ -1,19 +1,21 @@
-// The single GEMM entry point. On AVX-512 builds (compiled with __AVX512F__, e.g. -march=native
-// on this project's Sapphire Rapids machines) products of at least kOwnGemmMinMacs multiply-adds
-// go to the library's own kernel (nn/gemm_avx512.cpp); everything else, matrix-vector products
-// (one column: batch-1 inference) included, goes to Eigen's product.
+// The single GEMM entry point. The path is chosen at run time (nn/kernels.h, nn/cpu_features.h):
+// on an AVX-512 CPU products of at least kOwnGemmMinMacs multiply-adds go to the library's own
+// kernel (nn/gemm_avx512.cpp); everything else, matrix-vector products (one column: batch-1
+// inference) included, goes to Eigen's product compiled for the path (AVX-512, AVX2 + FMA, or the
+// build's baseline). Different paths round differently (nn/kernels.h says which results change).
 //
 // Threads. The own kernel splits C into disjoint ranges claimed by nn's threads (nn/parallel.h:
 // OpenMP's thread count, nn's own pool), and every element is summed in the same order whatever the split, so its results are bit-identical for
 // any thread count. Eigen only handles products too small for it to thread. (Eigen's own
 // threaded GEMM, used by non-AVX-512 builds for large products, chooses its inner-dimension
 // blocking from the thread count, so there the same product can round differently with 1 and 2
-// threads; with a fixed thread count it is reproducible.)
+// threads; with a fixed thread count it is reproducible. That is the AVX2 and portable paths.)
 #include "nn/tensor.h"
 
 #include <string>
 
 #include "nn/gemm_avx512.h"
+#include "nn/kernels.h"
 #include "nn/parallel.h"
 
 
@@ -25,44 +27,7 @@ void nn_check_failed(const char* file, int line, const std::string& message) {
 
 std::string shape_str(Index rows, Index cols) { return std::to_string(rows) + " x " + std::to_string(cols); }
 
-namespace {
-
-template <class A, class B>
-void product_into(float alpha, const A& a, const B& b, float beta, MatRef& c) {
-  if (beta == 0.0f) {
-    if (alpha == 1.0f) {
-      c.noalias() = a * b;
-    } else {
-      c.noalias() = alpha * (a * b);
-    }
-    return;
-  }
-  if (beta != 1.0f) c *= beta;
-  if (alpha == 1.0f) {
-    c.noalias() += a * b;
-  } else {
-    c.noalias() += alpha * (a * b);
-  }
-}
-
-void eigen_gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
-                float beta, MatRef& c) {
-  if (transpose_a) {
-    if (transpose_b) {
-      product_into(alpha, a.transpose(), b.transpose(), beta, c);
-    } else {
-      product_into(alpha, a.transpose(), b, beta, c);
-    }
-  } else {
-    if (transpose_b) {
-      product_into(alpha, a, b.transpose(), beta, c);
-    } else {
-      product_into(alpha, a, b, beta, c);
-    }
-  }
-}
-
-}  // namespace
+bool detail::own_gemm_available() { return detail::kernels().gemm_large != nullptr; }
 
 void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
           float beta, MatRef c) {
@@ -76,12 +41,14 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
   const double macs = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(ka);
   // One column (batch 1, live inference): a matrix-vector product, bound by reading A once;
   // Eigen runs it as GEMV, unthreaded, in a fixed order.
-  if (n > 1 && detail::own_gemm_compiled() && macs >= detail::kOwnGemmMinMacs) {
-    detail::gemm_own(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(),
-                     beta, c.data(), c.outerStride(), detail::available_threads());
+  const detail::Kernels& k = detail::kernels();
+  if (n > 1 && k.gemm_large != nullptr && macs >= detail::kOwnGemmMinMacs) {
+    k.gemm_large(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(), beta,
+                 c.data(), c.outerStride(), detail::available_threads());
     return;
   }
-  eigen_gemm(transpose_a, transpose_b, alpha, a, b, beta, c);
+  k.gemm_eigen(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(), beta,
+               c.data(), c.outerStride());
 }
 
 }  // namespace posemend::nn

@@ -33,25 +33,11 @@
 #include <utility>
 #include <vector>
 
-#ifdef __AVX512F__
 #include <immintrin.h>
-#endif
+
 #include "nn/parallel.h"
 
 namespace posemend::nn::detail {
-
-#ifndef __AVX512F__
-
-bool own_gemm_compiled() { return false; }
-
-void gemm_own(bool, bool, Index, Index, Index, float, const float*, Index, const float*, Index, float, float*, Index,
-              int) {
-  nn_check_failed(__FILE__, __LINE__, "gemm_own: this build has no AVX-512 kernel");
-}
-
-#else
-
-bool own_gemm_compiled() { return true; }
 
 namespace {
 
@@ -417,8 +403,11 @@ void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, flo
   const bool split_rows = m >= n;
   const Index units = split_rows ? ceil_div(m, kRowUnit) : ceil_div(n, kColUnit);
   const double macs = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(k);
-  int nt = std::max(1, threads);
-  nt = static_cast<int>(std::min<double>(nt, std::floor(macs / 1.0e6) + 1.0));  // >= ~1M MACs per thread
+  // No std::min<double> here: an out-of-line copy of that inline template compiled with this
+  // file's AVX-512 flags could be the one the linker keeps for the portable code too.
+  int nt = threads > 1 ? threads : 1;
+  const double by_work = std::floor(macs / 1.0e6) + 1.0;  // >= ~1M MACs per thread
+  if (by_work < static_cast<double>(nt)) nt = static_cast<int>(by_work);
   nt = static_cast<int>(std::min<Index>(nt, units));
   nt = std::min(nt, available_threads());
   if (nt <= 1) {
@@ -427,7 +416,5 @@ void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, flo
     gemm_threaded(p, split_rows, units, nt);
   }
 }
-
-#endif  // __AVX512F__
 
 }  // namespace posemend::nn::detail

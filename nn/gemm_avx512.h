@@ -1,6 +1,8 @@
 // Internal: the library's own AVX-512 fp32 GEMM behind nn::gemm (nn/tensor.h), on raw
 // column-major arrays. Declared here so that tests and benchmarks can call the kernel directly
-// (bypassing the small-shape fallback to Eigen) and compare it with Eigen's product.
+// (bypassing the small-shape fallback to Eigen) and compare it with Eigen's product. Compiled
+// with AVX-512 flags on x86 only (nn/CMakeLists.txt), and called only through
+// kernels_for(Isa::avx512)->gemm_large, which exists only on a CPU that has AVX-512.
 //
 // Design (nn/gemm_avx512.cpp): GotoBLAS/BLIS-style. op(A) is packed into 32-row micro-panels,
 // op(B) into 14-column micro-panels (thread-local, 64-byte aligned buffers that grow to the
@@ -16,18 +18,19 @@
 // count (tested in tests/test_nn_gemm.cpp).
 #pragma once
 
-#include "nn/tensor.h"
+#include "nn/kernels.h"
 
 namespace posemend::nn::detail {
 
-// True when this build contains the AVX-512 kernel (compiled with __AVX512F__); otherwise
-// gemm_own is not available and nn::gemm always uses Eigen.
-bool own_gemm_compiled();
+// True when this process may run the kernel: the CPU has AVX-512 and the path in use
+// (nn/kernels.h: POSEMEND_ISA, a ScopedIsa) is the AVX-512 one. nn::gemm then sends large
+// products to it; reach it through kernels().gemm_large, never by name (it exists on x86 only).
+bool own_gemm_available();
 
 // C = alpha * op(A) * op(B) + beta * C, all column-major with leading dimensions lda/ldb/ldc,
 // op(A): m x k, op(B): k x n, C: m x n; m, n, k >= 0. beta == 0: C is not read. threads >= 1
-// (capped by the work; 1 inside an OpenMP parallel region or an nn team, nn/parallel.h). Requires own_gemm_compiled() and C
-// not overlapping A or B. Throws std::bad_alloc if a pack buffer cannot be allocated.
+// (capped by the work; 1 inside an OpenMP parallel region or an nn team, nn/parallel.h). Requires an AVX-512 CPU
+// and C not overlapping A or B. Throws std::bad_alloc if a pack buffer cannot be allocated.
 void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a, Index lda,
               const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
 

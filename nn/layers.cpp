@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "nn/kernels.h"
 #include "nn/parallel.h"
 
 namespace posemend::nn {
@@ -53,11 +54,38 @@ void apply_activation(const ActivationSpec& act, const In& z, Out& yc) {
   }
 }
 
-// y = act(y + b) in one pass (b == nullptr: y = act(y)).
+// The path's kernel for act (nn/kernels.h), or false for elu (Eigen's expm1 below).
+bool simple_act(const ActivationSpec& act, detail::SimpleAct& out) {
+  switch (act.kind) {
+    case ActivationKind::identity:
+      out = detail::SimpleAct::identity;
+      return true;
+    case ActivationKind::relu:
+      out = detail::SimpleAct::relu;
+      return true;
+    case ActivationKind::leaky_relu:
+      out = detail::SimpleAct::leaky_relu;
+      return true;
+    case ActivationKind::elu:
+      return false;
+  }
+  return false;
+}
+
+// y = act(y + b) in one pass (b == nullptr: y = act(y)). identity/relu/leaky_relu run the
+// dispatched kernel, which gives the same bits on every path (nn/elementwise.inc); elu keeps
+// Eigen's vectorised expm1.
 void bias_activation(MatRef y, const float* b, const ActivationSpec& act) {
   const Index cols = y.cols();
+  detail::SimpleAct simple{};
+  const bool dispatched = simple_act(act, simple);
+  const auto kernel = detail::kernels().bias_act;
   for_row_blocks(y.rows(), cols, [&](Index r0, Index nr) {
     for (Index j = 0; j < cols; ++j) {
+      if (dispatched) {
+        kernel(simple, act.alpha, y.col(j).data() + r0, b != nullptr ? b + r0 : nullptr, nr);
+        continue;
+      }
       auto yc = y.col(j).segment(r0, nr).array();
       if (b != nullptr) {
         const ConstVecMap bb(b + r0, nr);
@@ -70,31 +98,27 @@ void bias_activation(MatRef y, const float* b, const ActivationSpec& act) {
 }
 
 // dst = src * act'(.) where the derivative is read from the activation's output y; if db is
-// given, db = sum over the batch of dst (assigned). src and dst may be the same view.
+// given, db = sum over the batch of dst (assigned), summed in column order by the thread that owns
+// the row block. src and dst may be the same view. Dispatched like bias_activation.
 void activation_grad(const ActivationSpec& act, const ConstMatRef& y, const ConstMatRef& src, MatRef dst,
                      float* db) {
   const Index cols = y.cols();
   const float alpha = act.alpha;
+  detail::SimpleAct simple{};
+  const bool dispatched = simple_act(act, simple);
+  const auto kernel = detail::kernels().act_grad;
   for_row_blocks(y.rows(), cols, [&](Index r0, Index nr) {
     if (db != nullptr) VecMap(db + r0, nr).setZero();
     for (Index j = 0; j < cols; ++j) {
+      if (dispatched) {
+        kernel(simple, alpha, y.col(j).data() + r0, src.col(j).data() + r0, dst.col(j).data() + r0,
+               db != nullptr ? db + r0 : nullptr, nr);
+        continue;
+      }
       const auto yc = y.col(j).segment(r0, nr).array();
       const auto sc = src.col(j).segment(r0, nr).array();
       auto dc = dst.col(j).segment(r0, nr).array();
-      switch (act.kind) {
-        case ActivationKind::identity:
-          if (dst.data() != src.data()) dc = sc;
-          break;
-        case ActivationKind::relu:
-          dc = (yc > 0.0f).select(sc, 0.0f);
-          break;
-        case ActivationKind::leaky_relu:
-          dc = (yc > 0.0f).select(sc, alpha * sc);
-          break;
-        case ActivationKind::elu:
-          dc = (yc > 0.0f).select(sc, (yc + alpha) * sc);
-          break;
-      }
+      dc = (yc > 0.0f).select(sc, (yc + alpha) * sc);  // elu
       // The bias gradient in the same pass, while the column is in L1 (same order: column j).
       if (db != nullptr) VecMap(db + r0, nr) += dst.col(j).segment(r0, nr);
     }

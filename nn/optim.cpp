@@ -5,11 +5,8 @@
 #include <numbers>
 #include <string>
 
+#include "nn/kernels.h"
 #include "nn/parallel.h"
-
-#ifdef __AVX512F__
-#include <immintrin.h>
-#endif
 
 namespace posemend::nn {
 
@@ -35,39 +32,6 @@ void check_sizes(const char* what, Index n, const VecRef& params, const ConstVec
                         " gradients");
 }
 
-#ifdef __AVX512F__
-struct AdamCoefficients {
-  float b1, c1, b2, c2, eps, step_size, inv_sqrt_bc2, decay;
-};
-
-// One pass over n parameters: m, v, p are each read and written once (the Eigen form above makes
-// three passes and runs at about half the speed; the update is memory-bound). The arithmetic is
-// the same IEEE operations in the same order for every element (exact sqrt and division, no
-// approximate reciprocals), so results do not depend on the CPU model.
-void adam_update_avx512(Index n, float* p, const float* g, float* m, float* v, const AdamCoefficients& k) {
-  const __m512 b1 = _mm512_set1_ps(k.b1), c1 = _mm512_set1_ps(k.c1), b2 = _mm512_set1_ps(k.b2),
-               c2 = _mm512_set1_ps(k.c2), eps = _mm512_set1_ps(k.eps), step = _mm512_set1_ps(k.step_size),
-               bc2 = _mm512_set1_ps(k.inv_sqrt_bc2), decay = _mm512_set1_ps(k.decay);
-  const bool decoupled = k.decay != 1.0f;
-  for (Index i = 0; i < n; i += 16) {
-    const __mmask16 lanes =
-        n - i >= 16 ? static_cast<__mmask16>(0xFFFF) : static_cast<__mmask16>((1u << (n - i)) - 1u);
-    const __m512 gv = _mm512_maskz_loadu_ps(lanes, g + i);
-    __m512 pv = _mm512_maskz_loadu_ps(lanes, p + i);
-    __m512 mv = _mm512_maskz_loadu_ps(lanes, m + i);
-    __m512 vv = _mm512_maskz_loadu_ps(lanes, v + i);
-    if (decoupled) pv = _mm512_mul_ps(pv, decay);
-    mv = _mm512_fmadd_ps(b1, mv, _mm512_mul_ps(c1, gv));
-    vv = _mm512_fmadd_ps(b2, vv, _mm512_mul_ps(_mm512_mul_ps(c2, gv), gv));
-    const __m512 denom = _mm512_fmadd_ps(_mm512_sqrt_ps(vv), bc2, eps);
-    pv = _mm512_sub_ps(pv, _mm512_div_ps(_mm512_mul_ps(step, mv), denom));
-    _mm512_mask_storeu_ps(m + i, lanes, mv);
-    _mm512_mask_storeu_ps(v + i, lanes, vv);
-    _mm512_mask_storeu_ps(p + i, lanes, pv);
-  }
-}
-#endif
-
 }  // namespace
 
 Adam::Adam(Index parameter_count, const AdamConfig& config)
@@ -88,20 +52,12 @@ void Adam::step(VecRef params, const ConstVecRef& grads, float lr) {
   const float c1 = 1.0f - b1, c2 = 1.0f - b2;
   const float decay = 1.0f - lr * config_.weight_decay;
   const bool decoupled = config_.weight_decay > 0.0f;
+  // One pass over each chunk with the path's kernel (nn/kernels.h): every path does the same IEEE
+  // operations per element, so the weights do not depend on the CPU's vector width.
+  const detail::AdamCoefficients k{b1, c1, b2, c2, eps, step_size, inv_sqrt_bc2, decay, decoupled};
+  const auto adam = detail::kernels().adam;
   for_chunks(m_.size(), [&](Index s, Index n) {
-#ifdef __AVX512F__
-    adam_update_avx512(n, params.data() + s, grads.data() + s, m_.data() + s, v_.data() + s,
-                       {b1, c1, b2, c2, eps, step_size, inv_sqrt_bc2, decoupled ? decay : 1.0f});
-#else
-    auto p = params.segment(s, n).array();
-    const auto g = grads.segment(s, n).array();
-    auto m = m_.segment(s, n).array();
-    auto v = v_.segment(s, n).array();
-    if (decoupled) p *= decay;
-    m = b1 * m + c1 * g;
-    v = b2 * v + c2 * g.square();
-    p -= step_size * m / (v.sqrt() * inv_sqrt_bc2 + eps);
-#endif
+    adam(n, params.data() + s, grads.data() + s, m_.data() + s, v_.data() + s, k);
   });
 }
 

@@ -24,7 +24,7 @@
 
 #include <functional>
 
-#include "nn/tensor.h"
+#include "nn/index.h"
 
 namespace posemend::nn::detail {
 

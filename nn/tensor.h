@@ -13,10 +13,13 @@
 #include <cstddef>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+
+#include "nn/index.h"
 
 namespace posemend::nn {
 
-using Index = Eigen::Index;
+static_assert(std::is_same_v<Index, Eigen::Index>, "nn/index.h: Index must be Eigen's index type");
 using Matrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
 using Vector = Eigen::Matrix<float, Eigen::Dynamic, 1>;
 // Views. Ref accepts matrices, maps and column blocks without copying (any outer stride).

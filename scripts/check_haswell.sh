@@ -1,29 +1,31 @@
 #!/usr/bin/env bash
-# Runs the portable build's numerical test binaries (nn, Savitzky-Golay, filters, the pose
-# pipeline) under qemu-x86_64 emulating an Intel Haswell: AVX2 and FMA, no AVX-512. It shows that
-# the suite's exact comparisons and derived tolerances hold on such a CPU too, not only on the
-# AVX-512 machine that builds them. A manual check (the emulation takes minutes, too long for
-# every CI run); the README gives the last result.
-# Usage: scripts/check_haswell.sh [PORTABLE_BUILD_DIR]   (default build-portable, as scripts/test.sh
-#        makes it: -DPOSEMEND_NATIVE=OFF). Needs qemu-user (Debian: apt-get install qemu-user).
+# Runs the default build's numerical test binaries (nn, the dispatched kernels, half-precision
+# inference, Savitzky-Golay, filters, the pose pipeline) under qemu-x86_64 emulating an Intel
+# Haswell: AVX2 and FMA, no AVX-512, so the run-time dispatch (nn/kernels.h) takes its avx2 path.
+# It shows that the suite's exact comparisons and derived tolerances hold on such a CPU too, not
+# only on the AVX-512 machine that builds them. A manual check (the emulation takes minutes, too
+# long for every CI run; test_nn_dispatch's DispatchQemu tests run a short version in the suite);
+# the README gives the last result.
+# Usage: scripts/check_haswell.sh [BUILD_DIR]   (default build; any build with POSEMEND_NATIVE=OFF,
+#        the default, e.g. scripts/test.sh's build-portable). Needs qemu-user (scripts/setup.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-dir=${1:-build-portable}
+dir=${1:-build}
 if ! command -v qemu-x86_64 >/dev/null; then
   echo "check_haswell: qemu-x86_64 not found (Debian: apt-get install qemu-user)" >&2
   exit 1
 fi
 if ! grep -q '^POSEMEND_NATIVE:BOOL=OFF$' "$dir/CMakeCache.txt" 2>/dev/null; then
-  echo "check_haswell: $dir is not a portable build (cmake -S . -B $dir -DPOSEMEND_NATIVE=OFF)" >&2
+  echo "check_haswell: $dir is a -march=native build or none (cmake -S . -B $dir -DPOSEMEND_NATIVE=OFF)" >&2
   exit 1
 fi
-tests=(test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol test_filters
+tests=(test_nn_dispatch test_half_model test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol test_filters
        test_pipeline)
 cmake --build "$dir" -j"$(nproc)" --target "${tests[@]}"
 failed=0
 for t in "${tests[@]}"; do
   start=$(date +%s)
-  if qemu-x86_64 -cpu Haswell "$dir/tests/$t" --gtest_brief=1 > "$dir/tests/$t.haswell.log" 2>&1; then
+  if env -u POSEMEND_ISA POSEMEND_EXPECT_ISA=avx2 qemu-x86_64 -cpu Haswell "$dir/tests/$t" --gtest_brief=1 > "$dir/tests/$t.haswell.log" 2>&1; then
     result=passed
   else
     result=FAILED

@@ -5,7 +5,7 @@
 set -euo pipefail
 pkgs=(build-essential cmake ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
       googletest python3-numpy python3-scipy python3-onnx
-      mono-mcs mono-runtime)
+      mono-mcs mono-runtime qemu-user)
 for arg in "$@"; do
   case $arg in
     --bench) pkgs+=(python3-torch) ;;

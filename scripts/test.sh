@@ -3,8 +3,9 @@
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
 #
 # Three builds, each in its own folder, each built and tested in full:
-#   native    Release, -march=native, all tests            ($POSEMEND_BUILD_DIR, default build)
-#   portable  Release, POSEMEND_NATIVE=OFF, all tests      (build-portable)
+#   native    Release, POSEMEND_NATIVE=ON (-march=native), all tests   ($POSEMEND_BUILD_DIR, default build)
+#   portable  Release, POSEMEND_NATIVE=OFF (the default: x86-64 baseline, kernels chosen at run
+#             time, nn/kernels.h), all tests      (build-portable)
 #   asan      Release, ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the browser viewer's
 #             (build-asan)
 #   fuzz      the libFuzzer targets of tests/fuzz (clang, ASan+UBSan; build-fuzz), each run for
@@ -90,7 +91,7 @@ run_fuzz() {
 for b in $builds; do
   case "$b" in
     fuzz) run_fuzz ;;
-    native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" ;;
+    native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" -DPOSEMEND_NATIVE=ON ;;
     # Benchmarks are timed in the native build only; these builds do not compile them.
     portable) run_build portable build-portable "" -DPOSEMEND_NATIVE=OFF -DPOSEMEND_BENCHMARKS=OFF ;;
     # The viewer test drives node and chromium against the page; the sanitizers see nothing of it,

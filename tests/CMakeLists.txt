@@ -58,3 +58,21 @@ if(POSEMEND_VIEWER_TESTS)
     POSEMEND_ARTIFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   gtest_discover_tests(test_viewer DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
+
+# Run-time dispatch (nn/kernels.h): test_nn_dispatch reruns itself under qemu-user with emulated
+# CPUs, and test_capi runs the C consumer there; a -march=native build cannot run there.
+if(TARGET test_nn_dispatch)
+  target_compile_definitions(test_nn_dispatch PRIVATE POSEMEND_TEST_BINARY="$<TARGET_FILE:test_nn_dispatch>")
+endif()
+if(POSEMEND_NATIVE)
+  foreach(t test_nn_dispatch test_capi)
+    if(TARGET ${t})
+      target_compile_definitions(${t} PRIVATE POSEMEND_NATIVE_BUILD)
+    endif()
+  endforeach()
+endif()
+if(POSEMEND_X86_KERNELS)
+  add_test(NAME Dispatch.IsaObjectsShareNoInlineCode
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_isa_objects.sh "$<TARGET_OBJECTS:posemend_nn>")
+  set_tests_properties(Dispatch.IsaObjectsShareNoInlineCode PROPERTIES SKIP_RETURN_CODE 77)
+endif()

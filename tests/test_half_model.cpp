@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <iostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@
 #endif
 
 #include "infer/half_model.h"
+#include "nn/kernels.h"
 #include "nn/model.h"
 
 using namespace posemend;
@@ -226,22 +228,33 @@ TEST(HalfModel, MatchesTheFp32ModelForEveryActivationAndBlockCount) {
   }
 }
 
-TEST(HalfModel, ScalarFallbackEqualsTheSimdPath) {
+// Every SIMD path this CPU has (nn/kernels.h: AVX2, AVX-512, chosen at run time) against the
+// scalar loop: only the order of the fp32 sums differs (2e-5 * s). The portable path's run() is the
+// scalar loop itself.
+TEST(HalfModel, ScalarFallbackEqualsEverySimdPath) {
   std::mt19937_64 rng(12);
-  for (const Case& c : cases()) {
-    const nn::Model m = make_model(c.spec, rng);
-    for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16}) {
-      SCOPED_TRACE(c.name + " " + to_string(format));
-      const HalfModel h(m, format);
-      HalfModel::Scratch a, b;
-      for (const auto& row : inputs_for(c.spec.inputs, rng)) {
-        std::vector<float> y(static_cast<std::size_t>(h.outputs())), ys(y.size());
-        h.run(row, y, a);
-        h.run_scalar(row, ys, b);
-        if (!HalfModel::simd()) {
-          EXPECT_EQ(y, ys);
-        } else {
-          EXPECT_LE(max_diff(y, ys), 2e-5f * scale_of(ys));
+  for (const nn::Isa isa : {nn::Isa::portable, nn::Isa::avx2, nn::Isa::avx512}) {
+    if (nn::detail::kernels_for(isa) == nullptr) {
+      std::cout << "[  SKIPPED ] the " << to_string(isa) << " path: this CPU lacks its instruction set\n";
+      continue;
+    }
+    const nn::detail::ScopedIsa path(isa);
+    EXPECT_EQ(HalfModel::simd(), isa != nn::Isa::portable);
+    for (const Case& c : cases()) {
+      const nn::Model m = make_model(c.spec, rng);
+      for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16}) {
+        SCOPED_TRACE(c.name + " " + to_string(format) + " " + to_string(isa));
+        const HalfModel h(m, format);
+        HalfModel::Scratch a, b;
+        for (const auto& row : inputs_for(c.spec.inputs, rng)) {
+          std::vector<float> y(static_cast<std::size_t>(h.outputs())), ys(y.size());
+          h.run(row, y, a);
+          h.run_scalar(row, ys, b);
+          if (!HalfModel::simd()) {
+            EXPECT_EQ(y, ys);
+          } else {
+            EXPECT_LE(max_diff(y, ys), 2e-5f * scale_of(ys));
+          }
         }
       }
     }

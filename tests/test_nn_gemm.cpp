@@ -1,4 +1,4 @@
-// nn::gemm and the own AVX-512 kernel behind it (nn/gemm_avx512.h) against a double-precision
+// nn::gemm (on the path in use) and the own AVX-512 kernel behind it (nn/gemm_avx512.h, where the CPU has it) against a double-precision
 // reference: all four transpose combinations, ragged edges around the 32 x 14 register tile and
 // the inner-dimension blocks, degenerate shapes, the network's shapes, alpha/beta (beta = 0 must
 // not read C: it is prefilled with NaN), sub-matrix views with leading dimensions larger than the
@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "nn/gemm_avx512.h"
+#include "nn/kernels.h"
 #include "nn/model.h"
 #include "nn/tensor.h"
 #include "nn/train_step.h"
@@ -28,6 +29,12 @@ Matrix random_matrix(Index rows, Index cols, std::uint64_t seed) {
 }
 
 using posemend::test::with_threads;
+
+// The own AVX-512 kernel if this CPU has it (nn/kernels.h), else nullptr.
+detail::ThreadedGemmFn own_kernel() {
+  const detail::Kernels* k = detail::kernels_for(Isa::avx512);
+  return k != nullptr ? k->gemm_large : nullptr;
+}
 
 struct Case {
   bool ta, tb;
@@ -97,19 +104,25 @@ Matrix prefilled_c(const Case& c, const Operands& o) {
   return Matrix::Constant(c.m, c.n, std::numeric_limits<float>::quiet_NaN());
 }
 
-// Runs the case through nn::gemm (which may pick Eigen for small shapes) and, when compiled in,
-// through the own kernel directly, and checks both against the reference.
+// Runs the case through nn::gemm (which may pick Eigen for small shapes) on every path this CPU
+// has (nn/kernels.h) and, where the CPU has it, through the own kernel directly, and checks each
+// against the reference.
 void check_case(const Case& c, std::uint64_t seed) {
   const Operands o = operands(c, seed);
   Eigen::MatrixXd value, scale;
   reference(c, o, value, scale);
-  Matrix got = prefilled_c(c, o);
-  gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, got);
-  expect_close(c, got, value, scale);
-  if (detail::own_gemm_compiled()) {
+  for (const Isa isa : {Isa::portable, Isa::avx2, Isa::avx512}) {
+    if (detail::kernels_for(isa) == nullptr) continue;
+    const detail::ScopedIsa path(isa);
+    SCOPED_TRACE(to_string(isa));
+    Matrix got = prefilled_c(c, o);
+    gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, got);
+    expect_close(c, got, value, scale);
+  }
+  if (own_kernel() != nullptr) {
     Matrix own = prefilled_c(c, o);
-    detail::gemm_own(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
-                     own.data(), own.rows(), 1);
+    own_kernel()(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
+                 own.data(), own.rows(), 1);
     expect_close(c, own, value, scale);
   }
 }
@@ -163,9 +176,9 @@ TEST(NnGemm, DegenerateShapes) {
   Matrix c = Matrix::Constant(4, 3, std::numeric_limits<float>::quiet_NaN());
   gemm(false, false, 1.0f, a, b, 0.0f, c);
   EXPECT_TRUE((c.array() == 0.0f).all());
-  if (detail::own_gemm_compiled()) {
+  if (own_kernel() != nullptr) {
     Matrix d = Matrix::Constant(4, 3, 2.0f);
-    detail::gemm_own(false, false, 4, 3, 0, 1.0f, nullptr, 4, nullptr, 1, 0.5f, d.data(), 4, 2);
+    own_kernel()(false, false, 4, 3, 0, 1.0f, nullptr, 4, nullptr, 1, 0.5f, d.data(), 4, 2);
     EXPECT_TRUE((d.array() == 1.0f).all());
   }
 }
@@ -224,13 +237,13 @@ TEST(NnGemm, OneAndTwoThreadsGiveBitIdenticalResults) {
     Matrix c1 = o.c0, c2 = o.c0;
     with_threads(1, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c1); });
     with_threads(2, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c2); });
-    if (detail::own_gemm_compiled()) {
+    if (detail::own_gemm_available()) {
       // Bit-identical by construction: the own kernel splits the output between threads and
       // sums every element in one fixed order, whatever the thread count (nn/gemm_avx512.h).
       EXPECT_TRUE(c1 == c2) << name(c) << ": max difference " << (c1 - c2).cwiseAbs().maxCoeff();
       Matrix c3 = o.c0;  // an odd split too
-      detail::gemm_own(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
-                       c3.data(), c3.rows(), 3);
+      own_kernel()(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
+                   c3.data(), c3.rows(), 3);
       EXPECT_TRUE(c1 == c3) << name(c) << " (3 threads)";
     } else {
       // Eigen's threaded product may block and so round differently with 2 threads
@@ -248,7 +261,9 @@ TEST(NnGemm, OneAndTwoThreadsGiveBitIdenticalResults) {
 // thread count: three Adam steps of the paper's network (width 1000, batch 256, where every
 // product is large enough to be threaded) give bit-identical weights with 1 and 2 threads.
 TEST(NnGemm, PaperNetworkTrainsBitIdenticallyWithOneAndTwoThreads) {
-  if (!detail::own_gemm_compiled()) GTEST_SKIP() << "no AVX-512 kernel in this build (Eigen's GEMM)";
+  if (!detail::own_gemm_available()) {
+    GTEST_SKIP() << "the AVX-512 path is not in use (CPU without AVX-512, or POSEMEND_ISA caps it): Eigen's GEMM";
+  }
   const Matrix x = random_matrix(112, 256, 600);
   const Matrix y = random_matrix(112, 256, 601);
   auto train = [&] {

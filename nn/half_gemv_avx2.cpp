@@ -1,0 +1,79 @@
+// The AVX2 half-precision weight product of nn/kernels.h (half_gemv): the AVX-512 one
+// (nn/half_gemv_avx512.cpp) at half the width, F16C for fp16. Compiled with -mavx2 -mfma -mf16c
+// (nn/CMakeLists.txt), reached only through kernels_avx2().
+#include <immintrin.h>
+
+#include "nn/kernels.h"
+
+namespace posemend::nn::detail {
+
+namespace {
+
+// 8 weights at p (16-byte aligned) widened to fp32.
+struct WidenFp16 {
+  static __m256 load(const std::uint16_t* p) {
+    return _mm256_cvtph_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(p)));
+  }
+};
+struct WidenBf16 {
+  static __m256 load(const std::uint16_t* p) {
+    const __m256i w = _mm256_cvtepu16_epi32(_mm_load_si128(reinterpret_cast<const __m128i*>(p)));
+    return _mm256_castsi256_ps(_mm256_slli_epi32(w, 16));
+  }
+};
+
+float reduce(__m256 v) {
+  const __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+  const __m128 h = _mm_add_ps(s, _mm_movehl_ps(s, s));
+  return _mm_cvtss_f32(_mm_add_ss(h, _mm_shuffle_ps(h, h, 1)));
+}
+
+// Four rows at a time, four accumulators per row (one per 8 of the 32 halves of a step): 16
+// independent FMA chains; prefetch of the next four rows as in the AVX-512 kernel.
+template <class Widen>
+void gemv(const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x, float* y) {
+  const Index blocks = rows / 4;
+  for (Index bi = 0; bi < blocks; ++bi) {
+    const Index r = 4 * (reverse ? blocks - 1 - bi : bi);
+    const std::uint16_t* row[4] = {w + r * stride, w + (r + 1) * stride, w + (r + 2) * stride, w + (r + 3) * stride};
+    const bool prefetch = bi + 1 < blocks;
+    const std::uint16_t* next = reverse ? row[0] - 4 * stride : row[0] + 4 * stride;
+    __m256 acc[4][4];
+    for (auto& a : acc) {
+      for (auto& v : a) v = _mm256_setzero_ps();
+    }
+    for (Index k = 0; k < stride; k += 32) {
+      if (prefetch) {
+        for (int q = 0; q < 4; ++q) _mm_prefetch(reinterpret_cast<const char*>(next + q * stride + k), _MM_HINT_T0);
+      }
+      for (int h = 0; h < 4; ++h) {
+        const __m256 xv = _mm256_load_ps(x + k + 8 * h);
+        for (int q = 0; q < 4; ++q) acc[q][h] = _mm256_fmadd_ps(Widen::load(row[q] + k + 8 * h), xv, acc[q][h]);
+      }
+    }
+    for (int q = 0; q < 4; ++q) {
+      y[r + q] = reduce(_mm256_add_ps(_mm256_add_ps(acc[q][0], acc[q][1]), _mm256_add_ps(acc[q][2], acc[q][3])));
+    }
+  }
+  for (Index r = 4 * blocks; r < rows; ++r) {
+    const std::uint16_t* w0 = w + r * stride;
+    __m256 a[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
+    for (Index k = 0; k < stride; k += 32) {
+      for (int h = 0; h < 4; ++h) a[h] = _mm256_fmadd_ps(Widen::load(w0 + k + 8 * h), _mm256_load_ps(x + k + 8 * h), a[h]);
+    }
+    y[r] = reduce(_mm256_add_ps(_mm256_add_ps(a[0], a[1]), _mm256_add_ps(a[2], a[3])));
+  }
+}
+
+}  // namespace
+
+void half_gemv_avx2(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
+                    float* y) {
+  if (fp16) {
+    gemv<WidenFp16>(w, rows, stride, reverse, x, y);
+  } else {
+    gemv<WidenBf16>(w, rows, stride, reverse, x, y);
+  }
+}
+
+}  // namespace posemend::nn::detail

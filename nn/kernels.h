@@ -1,0 +1,90 @@
+// Internal: the per-instruction-set kernels behind nn::gemm, Adam and the dense layers'
+// elementwise passes (and infer/half_model's products), and the one choice between them.
+//
+// Each path's kernels live in their own translation units (nn/kernels.cpp: portable;
+// nn/kernels_avx2.cpp, nn/kernels_avx512.cpp, nn/gemm_avx512.cpp: compiled with that set's
+// -m flags by nn/CMakeLists.txt, on x86 only), reached only through the function pointers of
+// the table here, so no instruction of a set the CPU lacks ever runs. This header includes no
+// Eigen: the ISA files must not instantiate the project's Eigen with their flags (an inline
+// function compiled with -mavx512f could be the copy the linker keeps for everyone).
+//
+// Which results change bits between paths:
+//  - adam, bias_act, act_grad: none. Every path does the same IEEE operations in the same
+//    order for each element (nn/elementwise.inc; those files are compiled with
+//    -ffp-contract=off, sqrt and division are exact), so portable, AVX2 and AVX-512 agree bit for bit.
+//  - gemm_eigen / gemm_large: yes. Vector width, blocking and FMA change the summation order
+//    and rounding; each path is within the gamma_{k+2} bound of the exact product
+//    (tests/test_nn_dispatch.cpp), and for a fixed path the thread-count guarantees of
+//    nn/gemm.cpp hold.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "nn/cpu_features.h"
+#include "nn/index.h"
+
+namespace posemend::nn::detail {
+
+struct AdamCoefficients {
+  float b1, c1, b2, c2, eps, step_size, inv_sqrt_bc2, decay;
+  bool decoupled;  // multiply p by decay first (AdamW)
+};
+
+// The activations with a path per ISA (elu stays on Eigen's expm1 in nn/layers.cpp).
+enum class SimpleAct { identity, relu, leaky_relu };
+
+// C = alpha * op(A) * op(B) + beta * C, column-major, op(A) m x k, op(B) k x n, leading dimensions
+// lda/ldb/ldc; beta == 0: C is not read. C must not overlap A or B.
+using GemmFn = void (*)(bool ta, bool tb, Index m, Index n, Index k, float alpha, const float* a, Index lda,
+                        const float* b, Index ldb, float beta, float* c, Index ldc);
+// The same, on up to `threads` threads (nn/gemm_avx512.h).
+using ThreadedGemmFn = void (*)(bool ta, bool tb, Index m, Index n, Index k, float alpha, const float* a,
+                                Index lda, const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
+
+struct Kernels {
+  Isa isa;
+  // Eigen's product compiled for this ISA (any shape; Eigen threads large ones itself).
+  GemmFn gemm_eigen;
+  // The own blocked kernel for large products, or nullptr (then gemm_eigen does them).
+  ThreadedGemmFn gemm_large;
+  // One Adam update of n parameters (nn/optim.h's formula).
+  void (*adam)(Index n, float* p, const float* g, float* m, float* v, const AdamCoefficients& k);
+  // y[i] = act(y[i] + b[i]) for i < n; b == nullptr: y[i] = act(y[i]).
+  void (*bias_act)(SimpleAct act, float alpha, float* y, const float* b, Index n);
+  // d[i] = s[i] * act'(y[i]) (read from the output y; s and d may be the same array); db != nullptr:
+  // db[i] += d[i].
+  void (*act_grad)(SimpleAct act, float alpha, const float* y, const float* s, float* d, float* db, Index n);
+  // Half-precision weight rows times x (infer/half_model.cpp): y[r] = sum_k w[r][k] x[k] for r <
+  // rows, rows of `stride` halves (a multiple of 32, 32-byte aligned), x 64-byte aligned and zero
+  // padded to stride. fp16: IEEE half, else bf16. reverse: visit the rows last to first (same
+  // results). nullptr on the portable path (HalfModel's scalar loop).
+  void (*half_gemv)(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
+                    float* y);
+};
+
+// The table for `isa`, or nullptr when this CPU (or this build: non-x86) lacks it.
+const Kernels* kernels_for(Isa isa);
+
+// The table in use: a ScopedIsa's while one is alive, else active_isa()'s.
+const Kernels& kernels();
+
+// Forces a path for the scope (tests and benchmarks comparing paths in one process). Not
+// thread-safe against kernels running concurrently; the path must be one kernels_for() has
+// (checked: ShapeError naming the path).
+class ScopedIsa {
+ public:
+  explicit ScopedIsa(Isa isa);
+  ~ScopedIsa();
+  ScopedIsa(const ScopedIsa&) = delete;
+  ScopedIsa& operator=(const ScopedIsa&) = delete;
+
+ private:
+  const Kernels* previous_;
+};
+
+// Per-ISA tables (defined in the ISA files, which exist on x86 only).
+const Kernels& kernels_avx2();
+const Kernels& kernels_avx512();
+
+}  // namespace posemend::nn::detail

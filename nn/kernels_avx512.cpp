@@ -1,0 +1,29 @@
+// The AVX-512 path (nn/kernels.h), compiled with -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma
+// -mf16c (nn/CMakeLists.txt), reached only through kernels_avx512(). Large products go to the own
+// kernel (nn/gemm_avx512.cpp), the rest to a private AVX-512 Eigen (nn/eigen_product.inc).
+#include "nn/kernels.h"
+
+#define Eigen posemend_eigen_avx512
+#include <Eigen/Core>
+
+#include <cmath>
+
+#include "nn/gemm_avx512.h"
+
+namespace posemend::nn::detail {
+
+void half_gemv_avx512(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
+                      float* y);
+
+namespace avx512 {
+#include "nn/eigen_product.inc"
+#include "nn/elementwise.inc"
+}  // namespace avx512
+
+const Kernels& kernels_avx512() {
+  static const Kernels k{Isa::avx512,      &avx512::gemm_eigen, &gemm_own, &avx512::adam, &avx512::bias_act,
+                         &avx512::act_grad, &half_gemv_avx512};
+  return k;
+}
+
+}  // namespace posemend::nn::detail
