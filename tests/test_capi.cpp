@@ -536,30 +536,78 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
 // ------------------------------------------------------------------------------------------
 // Installed package + C99 consumer.
 
-TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
-  const std::string dir = temp_dir("capi-install");
+// Installs the package into dir/prefix and builds the C99 consumer against it; returns the
+// consumer's path ("" after a failed assertion).
+std::string install_and_build_consumer(const std::string& dir) {
   const std::string prefix = dir + "/prefix", build = dir + "/consumer-build";
   const std::string cmake = POSEMEND_CMAKE_COMMAND;
   std::string out;
-  if (run_command(q(cmake) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
-  ASSERT_EQ(run_command(q(cmake) + " --install " + q(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + q(prefix), &out), 0) << out;
+  EXPECT_EQ(run_command(q(cmake) + " --install " + q(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + q(prefix), &out), 0) << out;
   EXPECT_TRUE(std::filesystem::exists(prefix + "/include/posemend.h")) << out;
   EXPECT_TRUE(std::filesystem::exists(prefix + "/share/posemend/Posemend.cs")) << out;
   const std::string consumer = test::source_dir() + "/tests/capi/consumer";
-  ASSERT_EQ(run_command(q(cmake) + " -S " + q(consumer) + " -B " + q(build) + " -DCMAKE_PREFIX_PATH=" + q(prefix) +
+  EXPECT_EQ(run_command(q(cmake) + " -S " + q(consumer) + " -B " + q(build) + " -DCMAKE_PREFIX_PATH=" + q(prefix) +
                             " -DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER) + " -DCMAKE_BUILD_TYPE=Release",
                         &out),
             0)
       << out;
-  ASSERT_EQ(run_command(q(cmake) + " --build " + q(build), &out), 0) << out;
+  EXPECT_EQ(run_command(q(cmake) + " --build " + q(build), &out), 0) << out;
+  if (::testing::Test::HasFailure()) return "";
+  return build + "/consumer";
+}
+
+TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
+  const std::string dir = temp_dir("capi-install");
+  std::string out;
+  if (run_command(q(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  const std::string consumer = install_and_build_consumer(dir);
+  ASSERT_FALSE(consumer.empty());
   // The consumer finds the installed library, not the build tree's (its RUNPATH is the prefix).
   const PoseSequence seq = synthetic_sequence(40);
   const std::string model = dir + "/model.h5";
   write_random_model(model, seq);
-  ASSERT_EQ(run_command(sanitizer_env() + q(build + "/consumer") + " " + q(model), &out), 0) << out;
+  ASSERT_EQ(run_command(sanitizer_env() + q(consumer) + " " + q(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
-  ASSERT_EQ(run_command("ldd " + q(build + "/consumer"), &out), 0);
-  EXPECT_NE(out.find(prefix), std::string::npos) << out;
+  ASSERT_EQ(run_command("ldd " + q(consumer), &out), 0);
+  EXPECT_NE(out.find(dir + "/prefix"), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
+}
+
+// The default build's library on CPUs other than this one (issue 14): under Debian's qemu-user
+// emulating a Haswell (AVX2, no AVX-512: the avx2 path) and a Nehalem (no AVX: the portable
+// path), the installed C consumer streams the same 30 frames; qemu stops with SIGILL on any
+// instruction the emulated CPU lacks. The sum of the streamed positions (510 values near 1 m)
+// agrees with this CPU's within 1e-5 relative: the paths differ only in the rounding of the
+// products (the network's outputs differ by ~1e-6 relative; tests/test_nn_dispatch.cpp).
+TEST(CApiInstall, TheConsumerRunsOnHaswellAndOnACpuWithoutAvxUnderQemu) {
+#ifdef POSEMEND_NATIVE_BUILD
+  GTEST_SKIP() << "a -march=native build (POSEMEND_NATIVE=ON) runs on this CPU kind only";
+#endif
+  if (!std::string(POSEMEND_SANITIZER_PRELOAD).empty()) GTEST_SKIP() << "ASan's shadow memory does not run under qemu-user";
+  std::string out;
+  if (run_command("command -v qemu-x86_64", &out) != 0) {
+    GTEST_SKIP() << "qemu-x86_64 not found (Debian: apt-get install qemu-user; scripts/setup.sh installs it)";
+  }
+  if (run_command(q(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  const std::string dir = temp_dir("capi-qemu");
+  const std::string consumer = install_and_build_consumer(dir);
+  ASSERT_FALSE(consumer.empty());
+  const std::string model = dir + "/model.h5";
+  write_random_model(model, synthetic_sequence(40));
+  auto checksum = [](const std::string& text) {
+    const auto at = text.find("consumer positions sum ");
+    return at == std::string::npos ? std::nan("") : std::stod(text.substr(at + 23));
+  };
+  ASSERT_EQ(run_command(q(consumer) + " " + q(model), &out), 0) << out;
+  const double here = checksum(out);
+  ASSERT_TRUE(std::isfinite(here)) << out;
+  for (const char* cpu : {"Haswell", "Nehalem"}) {
+    const std::string cmd = "env -u POSEMEND_ISA qemu-x86_64 -cpu " + std::string(cpu) + " " + q(consumer) + " " +
+                            q(model) + " 2>&1";
+    EXPECT_EQ(run_command(cmd, &out), 0) << cmd << "\n" << out;
+    EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << cpu << ": " << out;
+    EXPECT_NEAR(checksum(out), here, 1e-5 * std::abs(here)) << cpu << ": " << out;
+  }
   std::filesystem::remove_all(dir);
 }
 

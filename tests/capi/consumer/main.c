@@ -45,6 +45,7 @@ int main(int argc, char** argv) {
   float features[2 * POSEMEND_FEATURE_COUNT];
   int f, j, k;
   double fps = 0;
+  double checksum = 0; /* sum of every streamed position: compared across CPUs by test_capi */
 
   if (argc != 2) {
     fprintf(stderr, "usage: consumer MODEL.h5\n");
@@ -70,7 +71,10 @@ int main(int argc, char** argv) {
     figure(f, in);
     CHECK(posemend_stream_push(stream, in, out) == POSEMEND_OK);
     for (j = 0; j < POSEMEND_JOINT_COUNT; ++j)
-      for (k = 0; k < 3; ++k) CHECK(isfinite(out[j].position[k]));
+      for (k = 0; k < 3; ++k) {
+        CHECK(isfinite(out[j].position[k]));
+        checksum += out[j].position[k];
+      }
   }
   CHECK(posemend_stream_reset(stream) == POSEMEND_OK);
   posemend_stream_destroy(stream);
@@ -85,6 +89,7 @@ int main(int argc, char** argv) {
     fprintf(stderr, "%d checks failed\n", failures);
     return 1;
   }
+  printf("consumer positions sum %.9g\n", checksum);
   printf("consumer ok: 30 frames streamed\n");
   return 0;
 }
