@@ -29,7 +29,7 @@ namespace {
 std::vector<Isa> available_paths() {
   std::vector<Isa> paths;
   for (const Isa isa : {Isa::portable, Isa::avx2, Isa::avx512}) {
-    if (detail::kernels_for(isa) != nullptr) paths.push_back(isa);
+    if (nn::detail::kernels_for(isa) != nullptr) paths.push_back(isa);
   }
   return paths;
 }
@@ -41,7 +41,7 @@ void compare(const char* name, const char* unit, double work, int reps, double t
   std::vector<std::vector<double>> rate(paths.size());
   for (int r = 0; r < reps; ++r) {
     for (std::size_t p = 0; p < paths.size(); ++p) {
-      const detail::ScopedIsa scope(paths[p]);
+      const nn::detail::ScopedIsa scope(paths[p]);
       for (double s : time_reps(f, 1, target_s)) rate[p].push_back(work / s);
     }
   }

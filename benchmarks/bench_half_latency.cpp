@@ -36,6 +36,7 @@
 #include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
 #include "infer/half_model.h"
+#include "nn/cpu_features.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
@@ -177,7 +178,7 @@ int main(int argc, char** argv) {
               "one thread, %d frames timed one by one after %d of warm-up, %d round(s); load average %s\n\n",
               model_path.empty() ? "the paper's network, random weights" : model_path.c_str(),
               static_cast<long>(nn::weight_count(d.model().model)), 4e-6 * static_cast<double>(nn::weight_count(d.model().model)),
-              1e-6 * static_cast<double>(d16.half()->weight_bytes()), HalfModel::simd() ? "AVX-512" : "OFF (scalar)", frames,
+              1e-6 * static_cast<double>(d16.half()->weight_bytes()), HalfModel::simd() ? nn::to_string(nn::active_isa()) : "OFF (scalar)", frames,
               warmup, rounds, load_average().c_str());
 
   const EncodedSequence enc = encode_sequence(s, PipelineSettings{});

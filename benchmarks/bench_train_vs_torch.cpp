@@ -53,6 +53,7 @@
 #endif
 
 #include "benchmarks/bench_support.h"
+#include "nn/cpu_features.h"
 #include "nn/gemm_avx512.h"
 #include "nn/model.h"
 #include "nn/train_step.h"
@@ -274,7 +275,7 @@ void products_only(int reps, double target_s) {
   std::printf("\nGEMM alone, C(%ld x %ld) = A(%ld x %ld) * B(%ld x %ld), GFLOP/s median [min-max] of %d reps (%s)\n",
               static_cast<long>(m), static_cast<long>(n), static_cast<long>(m), static_cast<long>(k),
               static_cast<long>(k), static_cast<long>(n), reps,
-              detail::own_gemm_compiled() ? "nn::gemm = own AVX-512 kernel" : "no AVX-512: nn::gemm = Eigen");
+              detail::own_gemm_available() ? "nn::gemm = own AVX-512 kernel" : "no AVX-512 path: nn::gemm = Eigen");
   std::printf("OpenBLAS: %s\n", blas.sgemm == nullptr ? "libopenblas.so.0 not found (column empty)"
                                   : coretype != nullptr ? (std::string("OPENBLAS_CORETYPE=") + coretype).c_str()
                                                         : "OPENBLAS_CORETYPE unset (its AVX-512 kernels)");
@@ -327,6 +328,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  std::printf("CPU and kernel path: %s\n", posemend::nn::describe_cpu().c_str());
   if (!posemend_only) std::printf("load average at start: %s\n", load_average().c_str());
   if (only_products) {
     products_only(reps, target_s);
