@@ -5,12 +5,18 @@
 # linker kept that copy for the portable code, a CPU without those sets would fault in it. Symbols
 # of the ISA's own namespaces (avx2::, avx512::, the renamed Eigen posemend_eigen_avx*) are
 # theirs alone. Usage: check_isa_objects.sh OBJECT... (others than *_avx2/*_avx512 are ignored).
-# Exit 77 (skipped) without nm.
+# (one argument with ;-separated paths also works). Exit 77 (skipped) without nm.
 set -euo pipefail
 command -v nm >/dev/null || { echo "check_isa_objects: nm not found: skipped"; exit 77; }
 checked=0
 bad=0
-for obj in "$@"; do
+# CMake passes $<TARGET_OBJECTS:...> as one ;-separated argument: split it.
+objects=()
+for arg in "$@"; do
+  IFS=';' read -r -a parts <<< "$arg"
+  objects+=("${parts[@]}")
+done
+for obj in "${objects[@]}"; do
   case "$obj" in
     *_avx2.cpp.o | *_avx2.cpp.obj | *_avx512.cpp.o | *_avx512.cpp.obj) ;;
     *) continue ;;
