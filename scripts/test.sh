@@ -3,26 +3,27 @@
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
 #
 # Two builds by default, each in its own folder:
-#   native    Release, the default options, all tests          ($POSEMEND_BUILD_DIR, default build)
+#   release   Release, the default options (x86-64 baseline, kernels chosen at run time:
+#             nn/kernels.h), all tests                          ($POSEMEND_BUILD_DIR, default build)
 #   sanitize  clang, AddressSanitizer + UndefinedBehaviorSanitizer, no -march (build-fuzz): every
 #             test but the browser viewer's, then every libFuzzer target of tests/fuzz replayed on
 #             fixed inputs by scripts/fuzz.sh (any finding fails). One build serves both, so the
 #             libraries are compiled with sanitizers once.
 # Two more on request (not in CI: each costs a full build):
-#   portable  Release, POSEMEND_NATIVE=OFF, all tests          (build-portable)
+#   native    Release, POSEMEND_NATIVE=ON (-march=native), all tests   (build-native)
 #   asan      GCC's ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the viewer's (build-asan)
-# POSEMEND_CI_BUILDS selects the builds, in order (default "native sanitize");
+# POSEMEND_CI_BUILDS selects the builds, in order (default "release sanitize");
 # POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
 # them fails the script; every selected build still runs, and one summary line per build is
 # printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-builds=${POSEMEND_CI_BUILDS:-native sanitize}
+builds=${POSEMEND_CI_BUILDS:-release sanitize}
 for b in $builds; do
   case "$b" in
-    native | sanitize | portable | asan) ;;
-    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: native sanitize portable asan)" >&2
+    release | sanitize | native | asan) ;;
+    *) echo "test: POSEMEND_CI_BUILDS: unknown build '$b' (expected some of: release sanitize native asan)" >&2
        exit 2 ;;
   esac
 done
@@ -93,10 +94,10 @@ run_fuzz() {
 sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent)$'
 for b in $builds; do
   case "$b" in
-    native) run_build native "${POSEMEND_BUILD_DIR:-build}" "" ;;
+    release) run_build release "${POSEMEND_BUILD_DIR:-build}" "" ;;
     # The configuration is scripts/fuzz.sh's (so that the replays reuse this build) plus the tests.
     # The viewer test drives node and chromium against the page; the sanitizers see nothing of it.
-    # Left out here (they run in the native build): three statistics over whole data sets (every
+    # Left out here (they run in the release build): three statistics over whole data sets (every
     # CMU trial; two noise fits of 10^5-10^6 frames), 2-6 minutes each under the sanitizers, whose
     # code paths the smaller tests and the fuzzers already run instrumented.
     sanitize)
@@ -107,8 +108,8 @@ for b in $builds; do
       else
         summary+=("test: sanitize FAILED: scripts/setup.sh --fuzz could not install clang"); failed=1
       fi ;;
-    # Benchmarks are timed in the native build only; these builds do not compile them.
-    portable) run_build portable build-portable "" -DPOSEMEND_NATIVE=OFF -DPOSEMEND_BENCHMARKS=OFF ;;
+    # Benchmarks are timed in the release build only; these builds do not compile them.
+    native) run_build native build-native "" -DPOSEMEND_NATIVE=ON -DPOSEMEND_BENCHMARKS=OFF ;;
     asan) run_build asan build-asan "" -DPOSEMEND_SANITIZE=ON -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_VIEWER_TESTS=OFF ;;
   esac
 done

@@ -22,6 +22,10 @@ std::string q(const std::string& s) { return "'" + s + "'"; }
 class UnityPackage : public ::testing::Test {
  protected:
   void SetUp() override {
+    POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
+#ifdef __SANITIZE_ADDRESS__
+    GTEST_SKIP() << "GCC sanitizer build: mono would need the sanitizer runtimes preloaded (test_capi does that); this test runs in the release build";
+#endif
     std::string out;
     if (test::run_command("command -v mcs && command -v mono", &out) != 0)
       GTEST_SKIP() << "mcs or mono not found (Debian: apt-get install mono-mcs mono-runtime)";

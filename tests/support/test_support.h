@@ -30,3 +30,11 @@ int run_command(const std::string& cmd, std::string* output);
     GTEST_SKIP() << "shared data not found: " << ::posemend::test::shared_dir() << "/" << (rel)      \
                  << " (set POSEMEND_SHARED to the shared/ folder)";                                   \
   }
+
+// Skips a test that runs a program built without the sanitizers (mono, the C consumer) against
+// libposemend in the clang sanitizer build, where such a program cannot load the library (the
+// sanitizer runtimes live in each instrumented executable): tests/CMakeLists.txt.
+#define POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS()                                                               \
+  if (!POSEMEND_EXTERNAL_PROGRAMS)                                                                              \
+  GTEST_SKIP() << "clang sanitizer build: programs without the sanitizers cannot load this libposemend; this test " \
+                  "runs in the release build"
