@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "infer/pose_json.h"
+#include "nn/train_step.h"
 
 #include "mocap/error.h"
 
@@ -32,11 +33,14 @@ Denoiser::Denoiser(ModelFile model, WeightPrecision streaming) : model_(std::mov
   if (p.contains("alignment") && p["alignment"] == "heading") pipeline_.alignment = WaistAlignment::kHeading;
   if (p.contains("scale") && p["scale"] == "running-median") pipeline_.scale = ScaleMode::kRunningMedian;
   if (p.contains("fps") && p["fps"].is_number()) fps_ = p["fps"].get<double>();
-  POSEMEND_CHECK(model_.model.inputs() == kFeatureCount && model_.model.outputs() == kFeatureCount,
-                 "a denoiser maps 112 features to 112");
+  POSEMEND_CHECK(model_.model.inputs() == model_.formulation.inputs() && model_.model.outputs() == model_.formulation.outputs(),
+                 "the network's sizes are its formulation's");
 }
 
 void Denoiser::run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const {
+  if (!formulation().is_paper())
+    throw std::invalid_argument("run_features: the model's formulation is " + formulation().describe() +
+                                ", which needs the sequence and its occlusion masks (run_sequence)");
   POSEMEND_CHECK(in.size() == out.size() && in.size() % kFeatureCount == 0, "rows of 112 features");
   const auto rows = static_cast<nn::Index>(in.size() / kFeatureCount);
   const nn::Index chunk = 4096;
@@ -48,11 +52,64 @@ void Denoiser::run_features(std::span<const float> in, std::span<float> out, nn:
   }
 }
 
+void Denoiser::run_sequence(std::span<const float> features, std::span<const std::uint16_t> occluded, std::span<float> out,
+                            nn::Workspace& ws) const {
+  POSEMEND_CHECK(features.size() == out.size() && features.size() == occluded.size() * kFeatureCount, "rows of 112 features, one mask each");
+  if (formulation().is_paper()) return run_features(features, out, ws);
+  const Formulation& f = formulation();
+  const auto rows = static_cast<long>(occluded.size());
+  std::vector<float> held;
+  if (f.residual()) {  // the residual input: occluded features held at their last observed value
+    held.resize(features.size());
+    hold_occluded(features.data(), occluded.data(), rows, held.data());
+    features = held;
+  }
+  const long chunk = 2048;
+  nn::Matrix input, observed, y;
+  for (long first = 0; first < rows; first += chunk) {
+    const long n = std::min(chunk, rows - first);
+    input.resize(f.inputs(), n);
+    observed.resize(kFeatureCount, n);
+    for (long t = 0; t < n; ++t) {
+      window_input(f, features.data(), occluded.data(), rows, first + t, input.col(t).data());
+      observed_features(occluded[static_cast<std::size_t>(first + t)], observed.col(t).data());
+    }
+    const Eigen::Map<const nn::Matrix> x(features.data() + first * kFeatureCount, kFeatureCount, n);
+    Eigen::Map<nn::Matrix> o(out.data() + first * kFeatureCount, kFeatureCount, n);
+    if (f.residual()) {
+      nn::predict(model_.model, ws, f.head(), input, x, observed, o);
+    } else {
+      o = nn::forward(model_.model, input, ws);
+    }
+  }
+}
+
+void Denoiser::run_frame(const float* input, const float* x, std::uint16_t occluded, float* out, std::vector<float>& raw,
+                         nn::Workspace& ws, const HalfModel* half, HalfModel::Scratch* half_scratch) const {
+  const Formulation& f = formulation();
+  raw.resize(static_cast<std::size_t>(f.outputs()));
+  if (half != nullptr) {
+    half->run(std::span<const float>(input, static_cast<std::size_t>(f.inputs())), raw, *half_scratch);
+  } else {
+    const Eigen::Map<const nn::Matrix> in(input, f.inputs(), 1);
+    const auto y = nn::forward(model_.model, in, ws);
+    std::copy(y.data(), y.data() + y.size(), raw.data());
+  }
+  if (!f.residual()) {
+    std::copy(raw.begin(), raw.end(), out);
+    return;
+  }
+  float observed[kFeatureCount];
+  observed_features(occluded, observed);
+  nn::forward(f.head(), Eigen::Map<const nn::Matrix>(raw.data(), 2 * kFeatureCount, 1), Eigen::Map<const nn::Matrix>(x, kFeatureCount, 1),
+              Eigen::Map<const nn::Matrix>(observed, kFeatureCount, 1), Eigen::Map<nn::Matrix>(out, kFeatureCount, 1));
+}
+
 PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings) const {
   const EncodedSequence enc = encode_sequence(in, settings != nullptr ? *settings : pipeline_);
   std::vector<float> out(enc.features.size());
   nn::Workspace ws;
-  run_features(enc.features, out, ws);
+  run_sequence(enc.features, enc.occluded, out, ws);
   if (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal)
     savgol_filter_features(out, out, filter.sg_window, filter.sg_order,
                            filter.kind == FilterSettings::Kind::kSg ? SavgolMode::kCentered : SavgolMode::kCausal);
@@ -110,13 +167,31 @@ StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& f
       one_euro_(kJointCount, stream_fps > 0 ? stream_fps : denoiser.fps(), filter.one_euro),
       in_(kFeatureCount),
       out_(kFeatureCount),
-      filtered_(kFeatureCount) {}
+      filtered_(kFeatureCount),
+      window_(static_cast<std::size_t>(denoiser.formulation().inputs())) {
+  if (denoiser.formulation().lookahead > 0)
+    throw std::invalid_argument("the model looks " + std::to_string(denoiser.formulation().lookahead) +
+                                " frames ahead: it runs offline only (posemend denoise), not in a live stream");
+}
 
 void StreamDenoiser::reset() {
+  window_empty_ = true;
   encoder_.reset();
   sg_.reset();
   one_euro_.reset();
   have_last_ = false;
+}
+
+void StreamDenoiser::push_window(std::uint16_t occluded) {
+  const Formulation& f = denoiser_.formulation();
+  const auto block = static_cast<std::size_t>(f.frame_inputs());
+  if (window_empty_) {
+    for (int k = 0; k < f.window; ++k) frame_input(f, in_.data(), occluded, window_.data() + k * block);
+    window_empty_ = false;
+    return;
+  }
+  std::copy(window_.begin() + static_cast<std::ptrdiff_t>(block), window_.end(), window_.begin());
+  frame_input(f, in_.data(), occluded, window_.data() + (window_.size() - block));
 }
 
 bool StreamDenoiser::filter_features() {
@@ -160,11 +235,20 @@ StreamPushResult StreamDenoiser::push(const Vec3* position_m, const Quat* rotati
     return StreamPushResult::kDropped;
   };
   FrameTransform t;
-  encoder_.push(position_m, rotation, confidence, in_.data(), &t);
-  if (!all_finite(in_)) return drop();
-  if (const HalfModel* h = denoiser_.half()) h->run(in_, out_, half_scratch_);
-  else denoiser_.run_features(in_, out_, ws_);
-  if (!all_finite(out_)) return drop();
+  const std::uint16_t occluded = encoder_.push(position_m, rotation, confidence, in_.data(), &t);
+  // A dropped frame or a lost body (no joint tracked) is a gap: the window starts afresh.
+  const bool lost = std::all_of(confidence, confidence + kJointCount, [](float c) { return c == 0.0f; });
+  auto gap = [&] {
+    window_empty_ = true;
+    return drop();
+  };
+  if (!all_finite(in_)) return gap();
+  if (lost) window_empty_ = true;
+  if (window_empty_) hold_.reset();
+  if (denoiser_.formulation().residual()) hold_.push(in_.data(), occluded, in_.data());
+  push_window(occluded);
+  denoiser_.run_frame(window_.data(), in_.data(), occluded, out_.data(), raw_, ws_, denoiser_.half(), &half_scratch_);
+  if (!all_finite(out_)) return gap();
   // Only finite features reach the filter, so its window stays finite; what can still go wrong
   // is an overflow of its weighted sum, which filter_features() catches.
   bool clean = filter_features();

@@ -8,6 +8,7 @@
 #include <span>
 #include <string>
 
+#include "infer/formulation.h"
 #include "infer/half_model.h"
 #include "infer/model_file.h"
 #include "mocap/filters.h"
@@ -46,13 +47,27 @@ class Denoiser {
   const HalfModel* half() const { return half_ ? &*half_ : nullptr; }
 
   const ModelFile& model() const { return model_; }
+  const Formulation& formulation() const { return model_.formulation; }
   // The pipeline the model was trained with (alignment, scale), from the model file.
   const PipelineSettings& pipeline() const { return pipeline_; }
   double fps() const { return fps_; }
 
   // The network on raw feature rows (rows x 112 each, row-major); in and out may alias.
-  // Thread-safe with one workspace per thread.
+  // Thread-safe with one workspace per thread. Requires the paper's formulation
+  // (formulation().is_paper(), checked: std::invalid_argument); other models need run_sequence.
   void run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const;
+
+  // Any formulation on ONE sequence in time order: features rows x 112 (row-major), occluded one
+  // mask per row (bit i: feature joint i), out rows x 112 (may not alias features). Each frame's
+  // window stays inside the sequence (infer/formulation.h). Thread-safe with one workspace per thread.
+  void run_sequence(std::span<const float> features, std::span<const std::uint16_t> occluded, std::span<float> out,
+                    nn::Workspace& ws) const;
+
+  // One frame from its assembled network input (formulation().inputs() floats), its features x
+  // (112) and occlusion mask: the network (fp32, or the half copy when given) and the head.
+  // out: 112 floats. raw: caller-owned scratch (grown to formulation().outputs()).
+  void run_frame(const float* input, const float* x, std::uint16_t occluded, float* out, std::vector<float>& raw,
+                 nn::Workspace& ws, const HalfModel* half, HalfModel::Scratch* half_scratch) const;
 
   // A whole sequence: encode (joints with confidence 0 get the occlusion encoding), network,
   // filter, decode. `scale` overrides the model's scale mode (e.g. running median for a sensor
@@ -78,6 +93,10 @@ enum class StreamPushResult { kOk, kFilterReset, kDropped };
 
 // Frame-by-frame denoising for live use: the scale is the running median of the frames seen so
 // far (StreamEncoder), the filter is causal (sg is treated as sg-causal), nothing looks ahead.
+// A windowed model keeps the last K frames' network inputs in a ring; after reset(), a dropped
+// frame or a frame without any tracked joint (the body was lost), the window starts afresh with
+// the next frame repeated K times, as training pads a sequence's first frames. A model with
+// look-ahead (L > 0) is refused (std::invalid_argument): it runs offline only.
 // `stream_fps` is the rate the frames arrive at, which the One Euro filter's cutoffs (in Hz)
 // depend on; 0 = the model's frame rate (what the offline denoise uses for a source at that rate).
 // Invariant: no state (scale median, filter) ever holds a non-finite value, whatever is pushed.
@@ -94,6 +113,7 @@ class StreamDenoiser {
 
  private:
   bool filter_features();  // sg on out_; false if it had to be reset
+  void push_window(std::uint16_t occluded);  // in_ (this frame) into the ring window_
   bool filter_positions(Vec3* position_m);  // One Euro; false if it reset a joint
 
   const Denoiser& denoiser_;
@@ -104,6 +124,9 @@ class StreamDenoiser {
   nn::Workspace ws_;
   HalfModel::Scratch half_scratch_;
   std::vector<float> in_, out_, filtered_;
+  std::vector<float> window_, raw_;  // the network input (K frames, oldest first); the network's raw output
+  bool window_empty_ = true;
+  HoldState hold_;  // residual models: occluded features held since the window started
   std::array<Vec3, kJointCount> last_position_m_;  // the last answered frame, for kDropped
   std::array<Quat, kJointCount> last_rotation_;
   bool have_last_ = false;

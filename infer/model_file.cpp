@@ -107,6 +107,7 @@ void save_model(const std::string& path, const ModelFile& m) {
     f.set_attribute("/", "format_version", static_cast<std::int64_t>(kModelFormatVersion));
     f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
     f.set_attribute("/", "architecture", model_spec_to_json(m.spec).dump());
+    if (!m.formulation.is_paper()) f.set_attribute("/", "formulation", formulation_to_json(m.formulation).dump());
     f.set_attribute("/", "pipeline", m.pipeline.dump());
     f.set_attribute("/", "training", m.training.dump());
     f.write("/params", to_std(m.model.params), {static_cast<hsize_t>(m.model.params.size())});
@@ -186,6 +187,14 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);
   m.spec = read_model_spec(node);
   node.finish();
+  if (f.has_attribute("formulation")) {
+    const nlohmann::json form = parse_json_text(f.string_attribute("formulation"), path + " (formulation)");
+    ConfigNode fn(&form, path + " (formulation)", "", nullptr);
+    m.formulation = read_formulation(fn);
+    fn.finish();
+  }
+  m.spec.inputs = m.formulation.inputs();
+  m.spec.outputs = m.formulation.outputs();
   // The count is checked before the model is built: a few bytes of architecture can ask for
   // petabytes.
   const std::vector<float> params = f.read_float("/params");

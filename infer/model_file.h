@@ -1,13 +1,17 @@
 // The model file: one versioned HDF5 file holding everything needed to run a trained denoiser.
 //
 //   attributes on /: format = "posemend-model", format_version (1), feature_layout_version,
-//     architecture (JSON, the model section of the training config), pipeline (JSON: skeleton,
+//     architecture (JSON, the model section of the training config), formulation (JSON, the
+//     config's formulation section, infer/formulation.h; absent in older files: plain, one
+//     frame; written only when not plain with one frame, so paper models keep their old bytes),
+//     pipeline (JSON: skeleton,
 //     joint order, alignment, scale mode, fps), training (JSON: resolved config, seed, data
 //     file hash, git revision, created)
 //   /params                   P float32: every Dense's W (column-major, out x in) then b, in
 //                             layer order (nn/model.h)
 //   /zscore/input_mean, /zscore/input_std, /zscore/target_mean, /zscore/target_std
-//                             112 float32 each: the model maps raw features to raw features
+//                             float32 each: the network's inputs and outputs (112 each for the
+//                             paper's formulation; formulation.inputs() and outputs() in general)
 //   /metrics/epoch, /metrics/train_loss, /metrics/val_loss, /metrics/lr, /metrics/seconds
 //                             per-epoch curves of the final training run
 // Readable with h5py: f["params"][:], json.loads(f.attrs["architecture"]).
@@ -17,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "infer/formulation.h"
 #include "infer/json_config.h"
 #include "nn/model.h"
 
@@ -34,7 +39,8 @@ struct EpochMetrics {
 };
 
 struct ModelFile {
-  nn::ModelSpec spec;
+  nn::ModelSpec spec;                // inputs and outputs are the formulation's
+  Formulation formulation;
   nn::Model model;
   nlohmann::json pipeline = nlohmann::json::object();
   nlohmann::json training = nlohmann::json::object();

@@ -11,6 +11,7 @@
 #include <variant>
 #include <vector>
 
+#include "infer/formulation.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 
@@ -209,6 +210,8 @@ std::string json_text(const nlohmann::json& v) { return v.is_string() ? v.get<st
 }  // namespace
 
 std::string onnx_model_bytes(const ModelFile& mf) {
+  // The graph's input is one frame's 112 features: a window or the residual head would be run wrong.
+  require_paper_formulation(mf.formulation, "the model", "ONNX export");
   const nn::Model& model = mf.model;
   const float* params = model.params.data();
   if (model.layers.empty()) throw std::invalid_argument("ONNX export: the model has no layers");
@@ -312,6 +315,7 @@ void write_onnx(const ModelFile& model, const std::string& path) {
 void export_onnx(const std::string& model_path, const std::string& onnx_path) {
   if (!std::filesystem::exists(model_path)) throw InputError({model_path, 0, 0}, "model file not found");
   const ModelFile m = load_model(model_path);
+  require_paper_formulation(m.formulation, model_path, "ONNX export (and so the viewer's JavaScript port, which runs exported models)");
   write_onnx(m, onnx_path);
 }
 

@@ -27,4 +27,32 @@ double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, co
   return total / static_cast<double>(inputs.cols());
 }
 
+double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,
+                  HeadScratch& scratch, const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed,
+                  const ConstMatRef& targets, float lr) {
+  const Index batch = inputs.cols();
+  const ConstMatMap raw = forward(model, inputs, ws);
+  scratch.y.resize(head.features, batch);
+  scratch.dy.resize(head.features, batch);
+  scratch.draw.resize(2 * head.features, batch);
+  forward(head, raw, x, observed, scratch.y);
+  const double value = loss(loss_spec, scratch.y, targets, scratch.dy);
+  MatMap none(nullptr, 0, 0);
+  backward(head, raw, observed, scratch.dy, scratch.draw, none);
+  backward(model, inputs, scratch.draw, ws);
+  step(optimizer, model.params, model.grads, lr);
+  return value;
+}
+
+void predict(const Model& model, Workspace& ws, const ResidualHead& head, const ConstMatRef& inputs, const ConstMatRef& x,
+             const ConstMatRef& observed, MatRef y, Index max_batch) {
+  POSEMEND_NN_CHECK(inputs.cols() == x.cols() && y.cols() == x.cols() && max_batch >= 1,
+                    "predict: inputs are " + shape_of(inputs) + ", x " + shape_of(x) + " and y " + shape_of(y));
+  for (Index start = 0; start < inputs.cols(); start += max_batch) {
+    const Index n = std::min(max_batch, inputs.cols() - start);
+    const ConstMatMap raw = forward(model, inputs.middleCols(start, n), ws);
+    forward(head, raw, x.middleCols(start, n), observed.middleCols(start, n), y.middleCols(start, n));
+  }
+}
+
 }  // namespace posemend::nn

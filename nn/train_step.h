@@ -5,6 +5,7 @@
 #include "nn/loss.h"
 #include "nn/model.h"
 #include "nn/optim.h"
+#include "nn/residual_head.h"
 
 namespace posemend::nn {
 
@@ -17,5 +18,20 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
 // columns; the mean over all entries, like loss().
 double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs,
                 const ConstMatRef& targets, Index max_batch = 4096);
+
+// The chain followed by the residual head (nn/residual_head.h): inputs (model.inputs() x batch)
+// through the model to raw (model.outputs() = 2F rows), the head with x and observed (F x batch)
+// to the estimate, the loss against targets (F x batch, raw features). Buffers for the head live
+// in HeadScratch (grown, then reused). Returns the loss BEFORE the update.
+struct HeadScratch {
+  Matrix y, dy, draw;
+};
+double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,
+                  HeadScratch& scratch, const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed,
+                  const ConstMatRef& targets, float lr);
+
+// The model and head's estimate for inputs (chunks of at most max_batch columns) into y (F x N).
+void predict(const Model& model, Workspace& ws, const ResidualHead& head, const ConstMatRef& inputs, const ConstMatRef& x,
+             const ConstMatRef& observed, MatRef y, Index max_batch = 4096);
 
 }  // namespace posemend::nn

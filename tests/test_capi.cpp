@@ -228,6 +228,28 @@ TEST(CApiModel, BadPathGivesAFileStatusAndNamesTheFile) {
   std::filesystem::remove_all(dir);
 }
 
+// The C ABI runs one frame of the paper's network: a residual or windowed model is refused when
+// opened, with the reason, rather than run wrong.
+TEST(CApiModel, RefusesAResidualOrWindowedModel) {
+  const std::string dir = temp_dir("capi-formulation");
+  Formulation f;
+  f.kind = Formulation::Kind::kResidual;
+  f.window = 2;
+  ModelFile mf = test::fitted_resnet_file(synthetic_sequence(30), 8, 1, 2);
+  mf.formulation = f;
+  mf.spec.inputs = f.inputs();
+  mf.spec.outputs = f.outputs();
+  mf.model = nn::build_model(mf.spec);
+  save_model(dir + "/residual.h5", mf);
+  posemend_model* m = nullptr;
+  EXPECT_EQ(posemend_model_open((dir + "/residual.h5").c_str(), &m), POSEMEND_ERROR_FILE);
+  EXPECT_EQ(m, nullptr);
+  EXPECT_NE(std::string(posemend_last_error()).find("the C ABI (libposemend, and the C# binding over it) runs the paper's formulation only"),
+            std::string::npos)
+      << posemend_last_error();
+  std::filesystem::remove_all(dir);
+}
+
 TEST_F(CApi, OpenCloseAndFps) {
   double fps = 0;
   ASSERT_EQ(posemend_model_fps(model_, &fps), POSEMEND_OK);

@@ -22,6 +22,7 @@
 #include "nn/layers.h"
 #include "nn/loss.h"
 #include "nn/model.h"
+#include "nn/residual_head.h"
 #include "support/nn_test_support.h"
 
 using namespace posemend::nn;
@@ -371,6 +372,82 @@ TEST(NnGradients, EveryLossWithAndWithoutFeatureWeights) {
       EXPECT_TRUE(check_loss(spec, seed++));
     }
   }
+}
+
+namespace {
+
+// The residual head's gradients against central differences of L = sum(P .* y) on every entry
+// of raw and x (the head is smooth: no kinks). draw is prefilled with NaN (an entry never
+// written fails) and dx with random values subtracted afterwards (dx must be accumulated).
+::testing::AssertionResult check_residual_head(const ResidualHead& head, Index batch, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  const Index f = head.features;
+  Matrix raw = random_matrix(2 * f, batch, rng, 2.0f * head.bound);
+  Matrix x = random_matrix(f, batch, rng);
+  Matrix observed(f, batch);
+  for (Index i = 0; i < observed.size(); ++i) observed.data()[i] = i % 3 == 0 ? 0.0f : i % 3 == 1 ? 1.0f : 0.3f;
+  const Matrix projection = random_matrix(f, batch, rng);
+  Matrix y(f, batch);
+  auto objective = [&]() {
+    forward(head, raw, x, observed, y);
+    return (y.cast<double>().array() * projection.cast<double>().array()).sum();
+  };
+  const double l0 = objective();
+  Matrix draw = Matrix::Constant(2 * f, batch, std::numeric_limits<float>::quiet_NaN());
+  const Matrix prefill = random_matrix(f, batch, rng);
+  Matrix dx = prefill;
+  backward(head, raw, observed, projection, draw, dx);
+  dx -= prefill;
+  if (!draw.allFinite()) return ::testing::AssertionFailure() << "an entry of draw was never written";
+  Tolerance tol;
+  tol.h = 1e-3;
+  Verdict v;
+  auto no_kinks = [] { return 0; };
+  for (Index i = 0; i < raw.size(); ++i) {
+    const double analytic = static_cast<double>(draw.data()[i]);
+    const auto numeric = central_difference(raw.data() + i, l0, analytic, tol, objective, no_kinks);
+    if (!numeric) return ::testing::AssertionFailure() << "raw " << i << ": the one-sided differences disagree";
+    record(v, "raw " + std::to_string(i), *numeric, analytic, tol);
+  }
+  for (Index i = 0; i < x.size(); ++i) {
+    const double analytic = static_cast<double>(dx.data()[i]);
+    const auto numeric = central_difference(x.data() + i, l0, analytic, tol, objective, no_kinks);
+    if (!numeric) return ::testing::AssertionFailure() << "x " << i << ": the one-sided differences disagree";
+    record(v, "x " + std::to_string(i), *numeric, analytic, tol);
+  }
+  if (v.failed > 0) return ::testing::AssertionFailure() << v.failed << " of " << v.checked << " entries off, first: " << v.first_failure;
+  if (v.mean_err() > tol.mean_atol) return ::testing::AssertionFailure() << "mean error " << v.mean_err();
+  return ::testing::AssertionSuccess() << v.checked << " checked";
+}
+
+}  // namespace
+
+TEST(NnGradients, ResidualHeadOnObservedOccludedAndBlendedFeatures) {
+  EXPECT_TRUE(check_residual_head(ResidualHead{5, 0.2f}, 3, 81));
+  EXPECT_TRUE(check_residual_head(ResidualHead{7, 1.5f}, 4, 82));
+}
+
+TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheValueOffset) {
+  std::mt19937_64 rng(83);
+  const ResidualHead head{6, 0.05f};
+  Matrix raw = random_matrix(12, 4, rng, 10.0f);
+  raw.col(0).setZero();  // no correction and no offset: the input comes back exactly
+  const Matrix x = random_matrix(6, 4, rng);
+  Matrix observed = Matrix::Ones(6, 4);
+  observed.row(2).setZero();
+  Matrix y(6, 4);
+  forward(head, raw, x, observed, y);
+  for (Index j = 0; j < 4; ++j)
+    for (Index i = 0; i < 6; ++i) {
+      if (j == 0) {
+        EXPECT_EQ(y(i, j), x(i, j)) << "no correction, no offset";
+      } else if (i == 2) {
+        EXPECT_NEAR(y(i, j), x(i, j) + raw(i, j), 1e-5f) << "occluded: the held input plus the unbounded offset";
+      } else {
+        EXPECT_LE(std::fabs(y(i, j) - x(i, j)), head.bound * (1.0f + 1e-6f)) << "observed: within the bound";
+      }
+    }
+  EXPECT_THROW(forward(ResidualHead{6, 0.0f}, raw, x, observed, y), ShapeError);
 }
 
 TEST(NnLoss, ValuesMatchHandComputedMeans) {

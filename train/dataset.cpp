@@ -52,6 +52,32 @@ void validate_pipeline_attributes(const TrainingData& d) {
     throw InputError({d.path, 0, 0}, "attribute 'scale_mode': \"" + d.scale_mode + "\", expected first-frame or running-median");
 }
 
+
+// The masks of the loaded variants and where each sequence's rows are.
+void read_masks_and_sequences(const h5::File& f, const std::vector<std::string>& variants, TrainingData& d) {
+  const auto rows = static_cast<std::size_t>(d.rows);
+  d.no_occlusion.assign(rows, 0);
+  for (const std::string& v : variants) {
+    const char* name = v == "occlusions" ? "/rows/occluded" : v == "both" ? "/rows/occluded_both" : v == "sensor" ? "/rows/occluded_sensor" : nullptr;
+    if (name == nullptr || !f.exists(name)) continue;  // older files: only residual models need them (masks_of checks)
+    std::vector<std::uint16_t> m = f.read_uint16(name);
+    if (m.size() != rows)
+      throw InputError({d.path, 0, 0}, std::string("object '") + name + "': " + std::to_string(m.size()) +
+                                           " values, expected one occlusion mask per row (" + std::to_string(rows) + ")");
+    (v == "occlusions" ? d.occluded_occlusions : v == "both" ? d.occluded_both : d.occluded_sensor) = std::move(m);
+  }
+  d.sequence_first.assign(d.sequence_names.size(), -1);
+  d.sequence_rows.assign(d.sequence_names.size(), 0);
+  for (std::size_t r = 0; r < rows; ++r) {
+    const auto s = static_cast<std::size_t>(d.sequence[r]);
+    if (d.sequence_first[s] < 0) d.sequence_first[s] = static_cast<long>(r);
+    if (d.sequence_first[s] + d.sequence_rows[s] != static_cast<long>(r))
+      throw InputError({d.path, 0, 0}, "object '/rows/sequence': the rows of sequence " + std::to_string(s) + " are not contiguous (row " +
+                                           std::to_string(r) + ")");
+    ++d.sequence_rows[s];
+  }
+}
+
 }  // namespace
 
 TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split) {
@@ -99,7 +125,19 @@ TrainingData read_training_data(const std::string& path, const std::vector<std::
       throw InputError({path, 0, 0}, "object '/rows/sequence': index out of range");
   validate_pipeline_attributes(d);
   validate_row_transforms(f, path, d.rows);
+  read_masks_and_sequences(f, variants, d);
   return d;
+}
+
+const std::vector<std::uint16_t>& TrainingData::masks_of(const std::vector<float>& variant) const {
+  const std::vector<std::uint16_t>& m = &variant == &occlusions ? occluded_occlusions
+                                        : &variant == &both     ? occluded_both
+                                        : &variant == &sensor   ? occluded_sensor
+                                                                : no_occlusion;
+  if (m.size() != static_cast<std::size_t>(rows))
+    throw InputError({path, 0, 0}, "the occlusion masks of a training variant (/rows/occluded*) are missing: the residual formulation needs "
+                                   "them (prepare the file again with this version)");
+  return m;
 }
 
 }  // namespace posemend

@@ -16,11 +16,19 @@ struct TrainingData {
   std::vector<float> occlusions, displacements, both;  // rows x 112 each, loaded on request
   std::vector<float> sensor;            // rows x 112: /features/sensor (prepare's sensor noise), on request
   std::vector<std::int32_t> sequence, subject;         // per row
+  // Occlusion masks (bit i: feature joint i) per row of each loaded variant; displacements have
+  // none (zeros). Loaded with their variant, when the file has them.
+  std::vector<std::uint16_t> occluded_occlusions, occluded_both, occluded_sensor, no_occlusion;
+  // Per sequence: its first row and its rows (a sequence's rows are contiguous, in time order; checked).
+  std::vector<long> sequence_first, sequence_rows;
   std::vector<std::uint8_t> test;       // per row: 1 = test row of the chosen split
   std::vector<std::string> sequence_names;
   std::string split;                    // "subject" or "random_frames"
 
   const float* row(const std::vector<float>& v, long r) const { return v.data() + static_cast<std::size_t>(r) * 112; }
+  // The occlusion masks of a loaded variant's features (no_occlusion for displacements); throws
+  // InputError when the file has none for it.
+  const std::vector<std::uint16_t>& masks_of(const std::vector<float>& variant) const;
 };
 
 // Reads the file. `variants` lists the corrupted variants to load ("occlusions",

@@ -4,6 +4,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "mocap/error.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"
 
@@ -83,6 +84,25 @@ void blend_occluded(std::vector<float>& input, const std::vector<float>& pred, c
   }
 }
 
+void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n, std::vector<float>& out) {
+  nn::Workspace ws;
+  if (den.formulation().is_paper()) return den.run_features(n.x, out, ws);
+  // A windowed or residual model: each run is one sequence in time order, with its masks.
+  std::vector<std::uint16_t> none;
+  const std::vector<std::uint16_t>* masks = &n.mask;
+  if (n.mask.size() != s.rows()) {
+    none.assign(s.rows(), 0);
+    masks = &none;
+  }
+  std::size_t covered = 0;
+  for (const auto& [b, e] : s.runs) {
+    den.run_sequence(std::span<const float>(n.x.data() + b * kFeatureCount, (e - b) * kFeatureCount),
+                     std::span<const std::uint16_t>(masks->data() + b, e - b), std::span<float>(out.data() + b * kFeatureCount, (e - b) * kFeatureCount), ws);
+    covered += e - b;
+  }
+  POSEMEND_CHECK(covered == s.rows(), "a scene's runs cover its rows");
+}
+
 std::vector<Method> model_methods(const LoadedModel& model, const std::string& latency) {
   // One network pass per scene and noise, shared by the two methods (the method list lives no
   // longer than the protocol's scenes).
@@ -93,8 +113,7 @@ std::vector<Method> model_methods(const LoadedModel& model, const std::string& l
     auto [it, fresh] = cache->try_emplace(Key{&s, n.name});
     if (fresh) {
       it->second.resize(n.x.size());
-      nn::Workspace ws;
-      den->run_features(n.x, it->second, ws);
+      run_model_per_run(*den, s, n, it->second);
     }
     return it->second;
   };

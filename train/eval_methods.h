@@ -77,6 +77,10 @@ struct LoadedModel {
 };
 LoadedModel load_evaluated_model(const std::string& path);
 
+// The model on every noise row of the scene: per run (a sequence in time order, with its
+// occlusion masks) for windowed and residual models, all rows at once for the paper's. out: rows x 112.
+void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n, std::vector<float>& out);
+
 // The model, and the same model used only on the occluded joints (its estimate for those joints
 // and the rotations the occlusion encoding reset, the input elsewhere). The two share one network
 // pass per scene and noise.

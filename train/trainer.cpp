@@ -56,6 +56,13 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
     m.finish();
   }
   {
+    ConfigNode f = root.child("formulation");
+    c.formulation = read_formulation(f);
+    f.finish();
+    c.model.inputs = c.formulation.inputs();
+    c.model.outputs = c.formulation.outputs();
+  }
+  {
     ConfigNode o = root.child("optimizer");
     c.optimizer = o.choice("kind", c.optimizer, {"adam", "sgd"}, "optimiser");
     c.lr = static_cast<float>(o.number("lr", dflt(c.lr), "base learning rate", 1e-9, 10));
@@ -107,9 +114,9 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, 1024));
   {
     ConfigNode d = root.child("data");
-    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix", "sensor"},
+    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix", "sensor", "mix-sensor"},
                        "training input variant against the clean target (mix: a random variant per row and epoch; sensor: the "
-                       "sensor noise, a file prepared with noise.model sensor)");
+                       "sensor noise, a file prepared with noise.model sensor; mix-sensor: mix and the sensor noise)");
     c.split = d.choice("split", "", {"", "subject", "random_frames"}, "train/test split (empty: the data file's default)");
     d.finish();
   }
@@ -390,8 +397,8 @@ const std::vector<float>& input_variant(const TrainingData& d, const std::string
   if (input == "both") return d.both;
   if (input == "sensor") return d.sensor;
   noise_rng::Generator g(noise_rng::key(seed, static_cast<std::uint64_t>(row), 77, static_cast<std::uint64_t>(epoch)));
-  const auto k = g.below(3);
-  return k == 0 ? d.occlusions : k == 1 ? d.displacements : d.both;
+  const auto k = g.below(input == "mix-sensor" ? 4 : 3);
+  return k == 0 ? d.occlusions : k == 1 ? d.displacements : k == 2 ? d.both : d.sensor;
 }
 
 void gather(const TrainingData& d, const std::vector<float>& source, const std::int64_t* rows, nn::Index n, nn::Matrix& out) {
@@ -399,25 +406,146 @@ void gather(const TrainingData& d, const std::vector<float>& source, const std::
   for (nn::Index c = 0; c < n; ++c) std::memcpy(out.col(c).data(), d.row(source, rows[c]), sizeof(float) * kFeatureCount);
 }
 
-double validation_mae(const nn::Model& model, nn::Workspace& ws, const TrainingData& d, const std::string& input,
-                      const std::vector<std::int64_t>& rows, std::uint64_t seed) {
-  if (rows.empty()) return std::nan("");
+}  // namespace
+
+void training_input(const TrainConfig& c, const TrainingData& d, std::int64_t r, int epoch, float* out) {
+  const Formulation& f = c.formulation;
+  const std::vector<float>& src = input_variant(d, c.input, r, epoch, c.seed);
+  if (f.is_paper()) {
+    std::memcpy(out, d.row(src, r), sizeof(float) * kFeatureCount);
+    return;
+  }
+  const auto s = static_cast<std::size_t>(d.sequence[static_cast<std::size_t>(r)]);
+  const long first = d.sequence_first[s];
+  const std::vector<std::uint16_t>& masks = f.residual() ? d.masks_of(src) : d.no_occlusion;
+  window_input(f, d.row(src, first), masks.data() + first, d.sequence_rows[s], r - first, out);
+}
+
+namespace {
+
+// A batch as the formulation's network and head take it: in (formulation inputs x n; row r's
+// window over its own sequence, in the variant row r draws), and for the residual head x (the
+// row's own features) and observed (its observed-feature mask), and the clean target.
+struct Batch {
+  nn::Matrix in, x, observed, target;
+};
+
+void fill_batch(const TrainConfig& c, const TrainingData& d, const std::int64_t* rows, nn::Index n, int epoch, Batch& b) {
+  const Formulation& f = c.formulation;
+  b.in.resize(f.inputs(), n);
+  if (f.residual()) {
+    b.x.resize(kFeatureCount, n);
+    b.observed.resize(kFeatureCount, n);
+  }
+  for (nn::Index k = 0; k < n; ++k) {
+    const std::int64_t r = rows[k];
+    training_input(c, d, r, epoch, b.in.col(k).data());
+    if (!f.residual()) continue;
+    const std::vector<float>& src = input_variant(d, c.input, r, epoch, c.seed);
+    std::memcpy(b.x.col(k).data(), d.row(src, r), sizeof(float) * kFeatureCount);
+    observed_features(d.masks_of(src)[static_cast<std::size_t>(r)], b.observed.col(k).data());
+  }
+  gather(d, d.clean, rows, n, b.target);
+}
+
+double batch_step(nn::Model& model, nn::Workspace& ws, nn::Optimizer& opt, nn::HeadScratch& hs, const TrainConfig& c, const Batch& b,
+                  float lr) {
+  if (!c.formulation.residual()) return nn::train_step(model, ws, opt, c.loss, b.in, b.target, lr);
+  return nn::train_step(model, ws, opt, c.loss, c.formulation.head(), hs, b.in, b.x, b.observed, b.target, lr);
+}
+
+double batch_mae(const nn::Model& model, nn::Workspace& ws, const TrainConfig& c, const Batch& b) {
   nn::LossSpec mae;
+  if (!c.formulation.residual()) return nn::evaluate(model, ws, mae, b.in, b.target);
+  nn::Matrix y(kFeatureCount, b.in.cols());
+  nn::predict(model, ws, c.formulation.head(), b.in, b.x, b.observed, y);
+  return nn::loss_value(mae, y, b.target);
+}
+
+double validation_mae(const nn::Model& model, nn::Workspace& ws, const TrainingData& d, const TrainConfig& c,
+                      const std::vector<std::int64_t>& rows) {
+  if (rows.empty()) return std::nan("");
   double sum = 0;
   const nn::Index chunk = 4096;
-  nn::Matrix in, target;
+  Batch b;
   for (std::size_t first = 0; first < rows.size(); first += chunk) {
     const auto n = static_cast<nn::Index>(std::min<std::size_t>(chunk, rows.size() - first));
     // Validation uses a fixed variant choice (epoch 0) so that epochs are comparable.
-    in.resize(kFeatureCount, n);
-    for (nn::Index c = 0; c < n; ++c) {
-      const std::int64_t r = rows[first + static_cast<std::size_t>(c)];
-      std::memcpy(in.col(c).data(), d.row(input_variant(d, input, r, 0, seed), r), sizeof(float) * kFeatureCount);
-    }
-    gather(d, d.clean, rows.data() + first, n, target);
-    sum += nn::evaluate(model, ws, mae, in, target) * static_cast<double>(n);
+    fill_batch(c, d, rows.data() + first, n, 0, b);
+    sum += batch_mae(model, ws, c, b) * static_cast<double>(n);
   }
   return sum / static_cast<double>(rows.size());
+}
+
+// The residual formulation's input (infer/formulation.h): every loaded variant with its occluded
+// features held at their last observed value, sequence by sequence. Throws InputError when a
+// variant's occlusion masks are missing.
+void hold_training_variants(TrainingData& d) {
+  for (std::vector<float>* v : {&d.occlusions, &d.displacements, &d.both, &d.sensor}) {
+    if (v->empty()) continue;
+    const std::vector<std::uint16_t>& masks = d.masks_of(*v);
+    for (std::size_t s = 0; s < d.sequence_first.size(); ++s) {
+      const long first = d.sequence_first[s];
+      if (first < 0) continue;
+      float* rows = v->data() + static_cast<std::size_t>(first) * kFeatureCount;
+      hold_occluded(rows, masks.data() + first, d.sequence_rows[s], rows);
+    }
+  }
+}
+
+// The model's z-scores from a run's training rows (inputs: the training variant, epoch 0). The
+// paper's formulation fits both on the features (as it always has); a window repeats the
+// per-frame statistics for each of its frames; the residual head's corrections are scaled by
+// their root mean square over observed features (mean 0: no correction is the neutral output).
+void fit_model_zscore(const TrainConfig& c, const TrainingData& d, const std::vector<std::int64_t>& rows, nn::Model& model) {
+  const Formulation& f = c.formulation;
+  const auto n = static_cast<nn::Index>(rows.size());
+  nn::Matrix frame(f.frame_inputs(), n), target;
+  for (nn::Index i = 0; i < n; ++i) {
+    const std::int64_t r = rows[static_cast<std::size_t>(i)];
+    const std::vector<float>& src = input_variant(d, c.input, r, 0, c.seed);
+    const std::uint16_t mask = f.residual() ? d.masks_of(src)[static_cast<std::size_t>(r)] : 0;
+    frame_input(f, d.row(src, r), mask, frame.col(i).data());
+  }
+  gather(d, d.clean, rows.data(), n, target);
+  if (f.is_paper()) return nn::fit_zscore(model, frame, target);
+  auto& in = std::get<nn::ZScore>(model.layers.front());
+  auto& out = std::get<nn::ZScore>(model.layers.back());
+  const nn::ZScoreOptions options;
+  nn::ZScore zf, zt;
+  nn::fit(zf, frame, options.min_std);
+  nn::fit(zt, target, options.min_std);
+  // The visibility flags stay 0/1: z-scored, a joint the training noise rarely hides would turn
+  // its flag into tens of standard deviations where another noise hides it often.
+  zf.mean.tail(f.frame_inputs() - kFeatureCount).setZero();
+  zf.std.tail(f.frame_inputs() - kFeatureCount).setOnes();
+  in.mean = zf.mean.replicate(f.window, 1);
+  in.std = zf.std.replicate(f.window, 1);
+  if (!f.residual()) {
+    out.mean = zt.mean;
+    out.std = zt.std;
+    return;
+  }
+  // Both head outputs are offsets from the (held) input: mean 0, scaled by the root mean square
+  // of what they must add, the value offset over occluded features, the correction over observed ones.
+  std::vector<double> sq(2 * kFeatureCount, 0.0), count(2 * kFeatureCount, 0.0);
+  float observed[kFeatureCount];
+  for (nn::Index i = 0; i < n; ++i) {
+    const std::int64_t r = rows[static_cast<std::size_t>(i)];
+    observed_features(d.masks_of(input_variant(d, c.input, r, 0, c.seed))[static_cast<std::size_t>(r)], observed);
+    for (int k = 0; k < kFeatureCount; ++k) {
+      const double e = static_cast<double>(target(k, i)) - static_cast<double>(frame(k, i));
+      const auto slot = static_cast<std::size_t>(observed[k] > 0.0f ? kFeatureCount + k : k);
+      sq[slot] += e * e;
+      count[slot] += 1.0;
+    }
+  }
+  out.mean = nn::Vector::Zero(2 * kFeatureCount);
+  out.std.resize(2 * kFeatureCount);
+  for (std::size_t k = 0; k < sq.size(); ++k) {
+    const double rms = count[k] > 0 ? std::sqrt(sq[k] / count[k]) : 0.0;
+    out.std[static_cast<nn::Index>(k)] = std::max(options.min_std, static_cast<float>(rms));
+  }
 }
 
 struct Progress {
@@ -452,16 +580,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
   nn::ModelSpec spec = c.model;
   spec.seed = c.seed + static_cast<std::uint64_t>(state.stage == "final" ? 1000 : state.fold);
   nn::Model model = nn::build_model(spec);
-  {
-    // z-score statistics from this run's training rows (inputs: the training variant).
-    nn::Matrix in, target;
-    in.resize(kFeatureCount, static_cast<nn::Index>(rows.train.size()));
-    for (std::size_t i = 0; i < rows.train.size(); ++i)
-      std::memcpy(in.col(static_cast<nn::Index>(i)).data(), d.row(input_variant(d, c.input, rows.train[i], 0, c.seed), rows.train[i]),
-                  sizeof(float) * kFeatureCount);
-    gather(d, d.clean, rows.train.data(), static_cast<nn::Index>(rows.train.size()), target);
-    if (spec.zscore) nn::fit_zscore(model, in, target);
-  }
+  if (spec.zscore) fit_model_zscore(c, d, rows.train, model);
   nn::Optimizer opt = make_optimizer(c, model.parameter_count());
   if (state.epoch > 0) {
     model.params = state.params;
@@ -482,7 +601,8 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
     last_val = e.val_loss;
   }
   nn::Workspace ws;
-  nn::Matrix in, target;
+  nn::HeadScratch head_scratch;
+  Batch batch;
   const auto n_train = static_cast<std::int64_t>(rows.train.size());
   const std::int64_t batches = (n_train + c.batch_size - 1) / c.batch_size;
   const auto t_run = std::chrono::steady_clock::now();
@@ -498,14 +618,10 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
     for (std::int64_t b = 0; b < batches; ++b) {
       const std::int64_t first = b * c.batch_size;
       const auto n = static_cast<nn::Index>(std::min<std::int64_t>(c.batch_size, n_train - first));
-      in.resize(kFeatureCount, n);
-      for (nn::Index k = 0; k < n; ++k) {
-        const std::int64_t r = rows.train[static_cast<std::size_t>(perm[static_cast<std::size_t>(first + k)])];
-        batch_rows[static_cast<std::size_t>(k)] = r;
-        std::memcpy(in.col(k).data(), d.row(input_variant(d, c.input, r, epoch, c.seed), r), sizeof(float) * kFeatureCount);
-      }
-      gather(d, d.clean, batch_rows.data(), n, target);
-      loss_sum += nn::train_step(model, ws, opt, c.loss, in, target, lr) * static_cast<double>(n);
+      for (nn::Index k = 0; k < n; ++k)
+        batch_rows[static_cast<std::size_t>(k)] = rows.train[static_cast<std::size_t>(perm[static_cast<std::size_t>(first + k)])];
+      fill_batch(c, d, batch_rows.data(), n, epoch, batch);
+      loss_sum += batch_step(model, ws, opt, head_scratch, c, batch, lr) * static_cast<double>(n);
       if ((b & 15) == 0) {
         const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         progress.update(first + n, n_train, el, el > 0 ? static_cast<double>(first + n) / el : 0);
@@ -524,7 +640,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
       }
     }
     const double train_loss = loss_sum / static_cast<double>(n_train);
-    const double val = validation_mae(model, ws, d, c.input, rows.val, c.seed);
+    const double val = validation_mae(model, ws, d, c, rows.val);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     progress.clear();
     if (!std::isfinite(train_loss) || (state.first_train_loss > 0 && train_loss > c.explode_factor * state.first_train_loss)) {
@@ -672,8 +788,10 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   // Everything that can be checked is checked before anything is written into the run folder.
   std::vector<std::string> variants;
   if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
+  else if (c.input == "mix-sensor") variants = {"occlusions", "displacements", "both", "sensor"};
   else variants = {c.input};
-  const TrainingData d = read_training_data(data_path, variants, c.split);
+  TrainingData d = read_training_data(data_path, variants, c.split);
+  if (c.formulation.residual()) hold_training_variants(d);
   const std::string config_dump = c.resolved.dump() + "|" + d.hash;
 
   // Training rows and their fold groups: every fold must validate on at least one group.
@@ -701,8 +819,8 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   if (resume) {
     log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
-    log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %d folds grouped by %s", data_path.c_str(), d.rows,
-                 train_rows.size(), d.split.c_str(), c.input.c_str(), c.folds, c.group.c_str()));
+    log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %s, %d folds grouped by %s", data_path.c_str(), d.rows,
+                 train_rows.size(), d.split.c_str(), c.input.c_str(), c.formulation.describe().c_str(), c.folds, c.group.c_str()));
   }
   Progress progress;
   progress.enabled = progress_on;
@@ -746,6 +864,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
       if (best) {
         ModelFile mf;
         mf.spec = c.model;
+        mf.formulation = c.formulation;
         mf.model = o.model;
         mf.metrics = o.state.metrics;
         save_model(out_dir + "/best_fold.h5", mf);
@@ -764,6 +883,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   // Final model.
   ModelFile mf;
   mf.spec = c.model;
+  mf.formulation = c.formulation;
   if (c.final_model == "retrain") {
     summary.final_epochs = final_epochs_of(summary.folds);
     if (state.stage != "final") {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "infer/formulation.h"
 #include "infer/json_config.h"
 #include "infer/model_file.h"
 #include "nn/loss.h"
@@ -17,7 +18,8 @@
 namespace posemend {
 
 struct TrainConfig {
-  nn::ModelSpec model;
+  nn::ModelSpec model;                   // inputs and outputs: the formulation's
+  Formulation formulation;               // plain (the paper's) or residual, and the window
   std::string optimizer = "adam";        // adam | sgd
   float lr = 1e-3f;
   nn::AdamConfig adam;
@@ -75,6 +77,10 @@ extern std::atomic<long> g_stop_after_batches;
 // (the last good checkpoint is kept).
 TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
                          bool progress);
+
+// The network input training gives row `row` of `d` in `epoch` (c.formulation.inputs() floats):
+// the formulation's window over the row's own sequence, in the variant the row draws that epoch.
+void training_input(const TrainConfig& c, const TrainingData& d, std::int64_t row, int epoch, float* out);
 
 // The `state` attribute of a checkpoint (JSON text) decoded and checked as --resume does, against
 // a fixed run (`config_dump`; 3 folds of 1,000 training rows, 10 epochs, batches of 32; see the

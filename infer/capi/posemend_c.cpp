@@ -240,6 +240,8 @@ posemend_status posemend_model_open(const char* path, posemend_model** out_model
       const std::lock_guard<std::mutex> lock(g_hdf5_mutex);
       file = load_model(path);
     }
+    // The C ABI's frames and feature rows are one frame of the paper's network (ABI version unchanged).
+    require_paper_formulation(file.formulation, path, "the C ABI (libposemend, and the C# binding over it)");
     m->denoiser = std::make_shared<const Denoiser>(std::move(file));
     *out_model = m.release();
   });

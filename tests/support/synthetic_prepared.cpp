@@ -37,9 +37,15 @@ void write_synthetic_prepared(const std::string& path, int sequences, int frames
   NoiseParams p;
   p.occlusion_prob = 0.5;
   std::vector<float> occ(clean.size()), disp(clean.size()), both(clean.size());
-  corrupt_rows(clean, occ, 0, p, NoiseVariant::kOcclusions, 3);
+  std::vector<RowCorruption> occ_masks(n), both_masks(n);
+  corrupt_rows(clean, occ, 0, p, NoiseVariant::kOcclusions, 3, occ_masks);
   corrupt_rows(clean, disp, 0, p, NoiseVariant::kDisplacements, 3);
-  corrupt_rows(clean, both, 0, p, NoiseVariant::kBoth, 3);
+  corrupt_rows(clean, both, 0, p, NoiseVariant::kBoth, 3, both_masks);
+  std::vector<std::uint16_t> occluded(n), occluded_both(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    occluded[i] = occ_masks[i].occluded;
+    occluded_both[i] = both_masks[i].occluded;
+  }
   h5::File f = h5::File::create(path);
   f.create_group("/features");
   for (const auto& [name, v] : {std::pair{"clean", &clean}, {"occlusions", &occ}, {"displacements", &disp}, {"both", &both}})
@@ -48,6 +54,8 @@ void write_synthetic_prepared(const std::string& path, int sequences, int frames
   f.write("/rows/sequence", seq, {n});
   f.write("/rows/frame", frame, {n});
   f.write("/rows/subject", subject, {n});
+  f.write("/rows/occluded", occluded, {n});
+  f.write("/rows/occluded_both", occluded_both, {n});
   f.create_group("/splits");
   f.write("/splits/subject", test, {n});
   f.write("/splits/random_frames", random_split, {n});

@@ -1,0 +1,97 @@
+#include "infer/formulation.h"
+
+#include <algorithm>
+#include <cstring>
+
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+#include "mocap/noise.h"
+#include "mocap/text.h"
+
+namespace posemend {
+
+int Formulation::frame_inputs() const { return kFeatureCount + (residual() ? kFeatureJointCount : 0); }
+int Formulation::outputs() const { return residual() ? 2 * kFeatureCount : kFeatureCount; }
+
+nn::ResidualHead Formulation::head() const { return nn::ResidualHead{kFeatureCount, static_cast<float>(bound)}; }
+
+std::string Formulation::describe() const {
+  std::string s = residual() ? strprintf("residual (bound %g)", bound) : "plain";
+  if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
+  if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
+  return s;
+}
+
+Formulation read_formulation(ConfigNode& n) {
+  Formulation f;
+  f.kind = n.choice("kind", "plain", {"plain", "residual"},
+                    "plain: the paper's (features in, features out); residual: visibility flags in, a bounded correction for "
+                    "tracked joints and the value for occluded ones") == "residual"
+               ? Formulation::Kind::kResidual
+               : Formulation::Kind::kPlain;
+  f.bound = n.number("bound", f.bound, "residual: the most a correction moves a tracked feature (bone-scale units)", 1e-4, 10);
+  f.window = static_cast<int>(n.integer("window", f.window, "frames the network sees (K: the frame and the K - 1 before it)", 1, 64));
+  f.lookahead = static_cast<int>(n.integer("lookahead", f.lookahead, "frames of look-ahead (L, offline only; 0: causal)", 0, 63));
+  if (f.lookahead >= f.window) n.fail("lookahead", strprintf("expected less than the window (%d), got %d", f.window, f.lookahead));
+  return f;
+}
+
+nlohmann::json formulation_to_json(const Formulation& f) {
+  return {{"kind", f.residual() ? "residual" : "plain"}, {"bound", f.bound}, {"window", f.window}, {"lookahead", f.lookahead}};
+}
+
+void observed_features(std::uint16_t occluded, float* out) {
+  const std::uint16_t reset = rotation_reset_mask(occluded);
+  for (int j = 0; j < kFeatureJointCount; ++j) {
+    const float pos = (occluded & (1u << j)) ? 0.0f : 1.0f;
+    const float rot = (reset & (1u << j)) ? 0.0f : 1.0f;
+    float* o = out + j * kFeaturesPerJoint;
+    o[0] = o[1] = o[2] = pos;
+    o[3] = o[4] = o[5] = o[6] = rot;
+  }
+}
+
+void HoldState::push(const float* features, std::uint16_t occluded, float* out) {
+  float observed[kFeatureCount];
+  observed_features(occluded, observed);
+  for (int k = 0; k < kFeatureCount; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    if (observed[k] > 0.0f) {
+      last_[i] = features[k];
+      have_[i] = true;
+      out[k] = features[k];
+    } else {
+      out[k] = have_[i] ? last_[i] : features[k];
+    }
+  }
+}
+
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out) {
+  HoldState hold;
+  hold.reset();
+  for (long t = 0; t < n; ++t)
+    hold.push(features + static_cast<std::size_t>(t) * kFeatureCount, occluded[t], out + static_cast<std::size_t>(t) * kFeatureCount);
+}
+
+void frame_input(const Formulation& f, const float* features, std::uint16_t occluded, float* out) {
+  std::memcpy(out, features, sizeof(float) * kFeatureCount);
+  if (!f.residual()) return;
+  for (int j = 0; j < kFeatureJointCount; ++j) out[kFeatureCount + j] = (occluded & (1u << j)) ? 0.0f : 1.0f;
+}
+
+void window_input(const Formulation& f, const float* features, const std::uint16_t* occluded, long n, long t, float* out) {
+  POSEMEND_CHECK(n >= 1 && t >= 0 && t < n, "window_input: frame within its sequence");
+  const long first = t - (f.window - 1) + f.lookahead;
+  for (int k = 0; k < f.window; ++k) {
+    const long i = std::clamp(first + k, 0L, n - 1);
+    frame_input(f, features + static_cast<std::size_t>(i) * kFeatureCount, occluded[i], out + static_cast<std::size_t>(k) * f.frame_inputs());
+  }
+}
+
+void require_paper_formulation(const Formulation& f, const std::string& file, const std::string& what) {
+  if (!f.is_paper())
+    throw InputError({file, 0, 0}, "the model's formulation is " + f.describe() + ": " + what +
+                                       " runs the paper's formulation only (plain, one frame); use posemend denoise or stream");
+}
+
+}  // namespace posemend

@@ -1,0 +1,82 @@
+// What a denoiser's network sees and how its output becomes the estimate (issue 12):
+//  - plain (the paper's): one frame's 112 features in, 112 features out;
+//  - residual: each frame's 112 features, occluded ones HELD (their last observed value in the
+//    sequence, causal; the occlusion encoding until first observed), and its 16 joint visibility
+//    flags (1 = tracked, 0 = occluded) in; out 224 = a value offset and a correction per feature,
+//    which the residual head (nn/residual_head.h) turns into input + bounded correction for the
+//    features the sensor observed and held value + offset for the occluded ones;
+//  - either over a window of the last `window` frames (K, oldest first), shifted `lookahead`
+//    frames (L) into the future for offline use: frames t - K + 1 + L .. t + L. The window never
+//    leaves its sequence: frames before the first are the first frame repeated, frames after the
+//    last the last frame repeated.
+// The train config's "formulation" section and the model file's "formulation" attribute hold it;
+// a model file without it is plain with a window of 1.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "infer/json_config.h"
+#include "nn/residual_head.h"
+
+namespace posemend {
+
+struct Formulation {
+  enum class Kind { kPlain, kResidual };
+  Kind kind = Kind::kPlain;
+  double bound = 0.25;  // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
+  int window = 1;       // K frames, 1..64
+  int lookahead = 0;    // L frames, 0..K-1 (0: causal)
+
+  bool residual() const { return kind == Kind::kResidual; }
+  // The paper's network: what ONNX export, the C ABI and the viewer's JavaScript port run.
+  bool is_paper() const { return kind == Kind::kPlain && window == 1 && lookahead == 0; }
+  int frame_inputs() const;  // 112, or 128 (residual)
+  int inputs() const { return window * frame_inputs(); }
+  int outputs() const;       // 112, or 224 (residual)
+  nn::ResidualHead head() const;
+  std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
+};
+
+// Reads (and documents) the section; errors name the JSON path.
+Formulation read_formulation(ConfigNode& node);
+nlohmann::json formulation_to_json(const Formulation& f);
+
+// Which of a frame's 112 features are the sensor's (1) or the occlusion encoding (0): an
+// occluded joint's position and rotation, and the rotation of its parent (mocap/noise.h
+// rotation_reset_mask).
+void observed_features(std::uint16_t occluded, float* out112);
+
+// The causal hold of one sequence (n frames, rows x 112, row-major; out may alias features):
+// every feature that observed_features marks occluded takes its last observed value at an
+// earlier frame of the sequence, or keeps the occlusion encoding when it was never observed.
+// The residual formulation's input; training, denoise and evaluate apply it per sequence.
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out);
+
+// The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence.
+class HoldState {
+ public:
+  void reset() { have_.fill(false); }
+  void push(const float* features, std::uint16_t occluded, float* out);  // out: 112, may alias
+
+ private:
+  std::array<float, 112> last_{};
+  std::array<bool, 112> have_{};
+};
+
+// One frame's block of the network input: its 112 features, then (residual) the 16 visibility
+// flags. out: frame_inputs() floats.
+void frame_input(const Formulation& f, const float* features, std::uint16_t occluded, float* out);
+
+// The network input of frame t of a sequence of n >= 1 frames (features: n x 112 row-major,
+// occluded: n masks), padded at both ends by repeating the end frame. out: inputs() floats.
+void window_input(const Formulation& f, const float* features, const std::uint16_t* occluded, long n, long t, float* out);
+
+// A refusal for the deployment paths that run the paper's network only (ONNX export, the C ABI,
+// the viewer's JavaScript port): throws InputError naming `file` and `what` unless f.is_paper().
+void require_paper_formulation(const Formulation& f, const std::string& file, const std::string& what);
+
+}  // namespace posemend

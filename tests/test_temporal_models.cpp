@@ -1,0 +1,287 @@
+// The residual and windowed formulations (issue 12): the window over a sequence and its padding,
+// the causal hold, training from whole sequences, the model file, the stream's ring buffer and
+// its reset on a lost body, and the deployment paths that refuse what they cannot run.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "infer/denoiser.h"
+#include "infer/formulation.h"
+#include "infer/model_file.h"
+#include "infer/onnx_export.h"
+#include "mocap/error.h"
+#include "mocap/kinect17.h"
+#include "support/synthetic_prepared.h"
+#include "support/test_support.h"
+#include "support/walking_figure.h"
+#include "train/dataset.h"
+#include "train/trainer.h"
+
+using namespace posemend;
+
+namespace {
+
+Formulation formulation(const std::string& kind, int window, int lookahead = 0) {
+  Formulation f;
+  f.kind = kind == "residual" ? Formulation::Kind::kResidual : Formulation::Kind::kPlain;
+  f.window = window;
+  f.lookahead = lookahead;
+  return f;
+}
+
+// An untrained model of the formulation (identity z-scores, He weights from `seed`).
+ModelFile formulated_model(const Formulation& f, int width, unsigned seed) {
+  ModelFile mf;
+  mf.formulation = f;
+  mf.spec.width = width;
+  mf.spec.inputs = f.inputs();
+  mf.spec.outputs = f.outputs();
+  mf.spec.seed = seed;
+  mf.model = nn::build_model(mf.spec);
+  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
+                 {"alignment", "full"},    {"scale", "first-frame"},               {"fps", 30.0}};
+  mf.training = {{"note", "untrained, for tests"}};
+  return mf;
+}
+
+// Frames whose 112 features are all frame index + 1 (so a window shows which frames it holds).
+std::vector<float> numbered_frames(int n) {
+  std::vector<float> v(static_cast<std::size_t>(n) * kFeatureCount);
+  for (int t = 0; t < n; ++t)
+    for (int k = 0; k < kFeatureCount; ++k) v[static_cast<std::size_t>(t * kFeatureCount + k)] = static_cast<float>(t + 1);
+  return v;
+}
+
+// The frame numbers a window holds (feature 0 of each block).
+std::vector<int> window_frames(const Formulation& f, const std::vector<float>& frames, const std::vector<std::uint16_t>& masks, long t) {
+  std::vector<float> in(static_cast<std::size_t>(f.inputs()));
+  window_input(f, frames.data(), masks.data(), static_cast<long>(masks.size()), t, in.data());
+  std::vector<int> out;
+  for (int k = 0; k < f.window; ++k) out.push_back(static_cast<int>(in[static_cast<std::size_t>(k * f.frame_inputs())]) - 1);
+  return out;
+}
+
+}  // namespace
+
+TEST(Window, PadsTheFirstFramesWithTheFirstAndLooksAheadWithinTheSequence) {
+  const std::vector<float> frames = numbered_frames(4);
+  const std::vector<std::uint16_t> masks(4, 0);
+  const Formulation causal = formulation("plain", 3);
+  EXPECT_EQ(window_frames(causal, frames, masks, 0), (std::vector<int>{0, 0, 0}));
+  EXPECT_EQ(window_frames(causal, frames, masks, 1), (std::vector<int>{0, 0, 1}));
+  EXPECT_EQ(window_frames(causal, frames, masks, 3), (std::vector<int>{1, 2, 3}));
+  const Formulation ahead = formulation("plain", 3, 1);
+  EXPECT_EQ(window_frames(ahead, frames, masks, 0), (std::vector<int>{0, 0, 1}));
+  EXPECT_EQ(window_frames(ahead, frames, masks, 3), (std::vector<int>{2, 3, 3}));
+}
+
+TEST(Window, ResidualBlocksCarryTheVisibilityFlags) {
+  const std::vector<float> frames = numbered_frames(2);
+  const std::vector<std::uint16_t> masks{0, 1u << 4};
+  const Formulation f = formulation("residual", 2);
+  ASSERT_EQ(f.frame_inputs(), kFeatureCount + kFeatureJointCount);
+  std::vector<float> in(static_cast<std::size_t>(f.inputs()));
+  window_input(f, frames.data(), masks.data(), 2, 1, in.data());
+  for (int j = 0; j < kFeatureJointCount; ++j) {
+    EXPECT_EQ(in[static_cast<std::size_t>(kFeatureCount + j)], 1.0f) << "frame 0: all tracked";
+    EXPECT_EQ(in[static_cast<std::size_t>(f.frame_inputs() + kFeatureCount + j)], j == 4 ? 0.0f : 1.0f) << "frame 1, joint " << j;
+  }
+}
+
+TEST(Hold, OccludedFeaturesKeepTheirLastObservedValueWithinTheSequence) {
+  std::vector<float> frames = numbered_frames(4);
+  // Joint 3 occluded in frames 0 and 2: never observed before frame 0 (keeps the encoding), held
+  // from frame 1 in frame 2. Its parent's rotation is reset with it (observed_features).
+  const std::vector<std::uint16_t> masks{1u << 3, 0, 1u << 3, 0};
+  for (int t : {0, 2})
+    for (int k = 0; k < kFeaturesPerJoint; ++k) frames[static_cast<std::size_t>(t * kFeatureCount + 3 * kFeaturesPerJoint + k)] = 0.0f;
+  std::vector<float> held(frames.size());
+  hold_occluded(frames.data(), masks.data(), 4, held.data());
+  const std::size_t j3 = 3 * kFeaturesPerJoint;
+  EXPECT_EQ(held[j3], 0.0f) << "never observed: the occlusion encoding";
+  EXPECT_EQ(held[2 * kFeatureCount + j3], 2.0f) << "held from frame 1";
+  EXPECT_EQ(held[3 * kFeatureCount + j3], 4.0f) << "observed again";
+  EXPECT_EQ(held[2 * kFeatureCount + 0], 3.0f) << "another joint is untouched";
+}
+
+TEST(TrainingWindows, NeverCrossASequenceBoundaryAndPadTheFirstFrames) {
+  const std::string dir = test::temp_dir("windows");
+  test::write_synthetic_prepared(dir + "/s.h5", 4, 10);
+  const TrainingData d = read_training_data(dir + "/s.h5", {"both"}, "");
+  ASSERT_EQ(d.sequence_first, (std::vector<long>{0, 10, 20, 30}));
+  ASSERT_EQ(d.sequence_rows, (std::vector<long>{10, 10, 10, 10}));
+  nlohmann::json j = nlohmann::json::parse(R"({"formulation": {"kind": "plain", "window": 3}, "data": {"input": "both"}})");
+  const TrainConfig c = TrainConfig::from_json(&j, "w.json");
+  EXPECT_EQ(c.model.inputs, 3 * kFeatureCount);
+  std::vector<float> in(static_cast<std::size_t>(c.formulation.inputs()));
+  auto block_is_row = [&](int k, long row) {
+    for (int i = 0; i < kFeatureCount; ++i)
+      if (in[static_cast<std::size_t>(k * kFeatureCount + i)] != d.row(d.both, row)[i]) return false;
+    return true;
+  };
+  // Row 10 is the first frame of sequence 1: its window is row 10 three times, never rows 8, 9.
+  training_input(c, d, 10, 0, in.data());
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(block_is_row(k, 10)) << "block " << k;
+  training_input(c, d, 11, 0, in.data());
+  EXPECT_TRUE(block_is_row(0, 10) && block_is_row(1, 10) && block_is_row(2, 11));
+  training_input(c, d, 29, 0, in.data());
+  EXPECT_TRUE(block_is_row(0, 27) && block_is_row(1, 28) && block_is_row(2, 29));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainConfigFormulation, DefaultsToPlainAndNamesTheJsonPathOfAnError) {
+  const TrainConfig plain = TrainConfig::from_json(nullptr, "-");
+  EXPECT_TRUE(plain.formulation.is_paper());
+  EXPECT_EQ(plain.model.inputs, kFeatureCount);
+  const nlohmann::json bad = nlohmann::json::parse(R"({"formulation": {"window": 2, "lookahead": 2}})");
+  try {
+    TrainConfig::from_json(&bad, "t.json");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()), "t.json: error: /formulation/lookahead: expected less than the window (2), got 2");
+  }
+  const nlohmann::json unknown = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "K": 2}})");
+  EXPECT_THROW(TrainConfig::from_json(&unknown, "t.json"), InputError);
+}
+
+// A residual windowed model trains from whole sequences, deterministically, and its file records
+// the formulation; the denoiser reads it back and evaluates it per sequence.
+TEST(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
+  const std::string dir = test::temp_dir("train-residual");
+  test::write_synthetic_prepared(dir + "/s.h5");
+  nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 16}, "epochs": 4, "batch_size": 32, "threads": 1,
+      "formulation": {"kind": "residual", "bound": 0.3, "window": 3},
+      "cross_validation": {"folds": 2}, "early_stopping": {"patience": 0}})");
+  const TrainConfig c = TrainConfig::from_json(&j, "r.json");
+  train_model(c, dir + "/s.h5", dir + "/a", false, false);
+  const ModelFile m = load_model(dir + "/a/model.h5");
+  EXPECT_TRUE(m.formulation.residual());
+  EXPECT_EQ(m.formulation.window, 3);
+  EXPECT_FLOAT_EQ(static_cast<float>(m.formulation.bound), 0.3f);
+  EXPECT_EQ(m.model.inputs(), 3 * (kFeatureCount + kFeatureJointCount));
+  EXPECT_EQ(m.model.outputs(), 2 * kFeatureCount);
+  ASSERT_FALSE(m.metrics.empty());
+  EXPECT_LT(m.metrics.back().train_loss, m.metrics.front().train_loss) << "the loss falls";
+  train_model(c, dir + "/s.h5", dir + "/b", false, false);
+  EXPECT_EQ(load_model(dir + "/b/model.h5").model.params, m.model.params) << "same config, seed and thread: same weights";
+  // The denoiser runs it on a sequence (each frame's window within it) to finite estimates.
+  const Denoiser den(m);
+  PoseSequence seq = test::walking_figure(30);
+  for (int f = 3; f < 30; f += 4) seq.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  const PoseSequence out = den.denoise(seq, FilterSettings{});
+  for (const Vec3& p : out.position_m) EXPECT_TRUE(p.allFinite());
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ModelFileFormulation, RoundTripsAndAPaperModelKeepsNoAttribute) {
+  const std::string dir = test::temp_dir("formulation-file");
+  Formulation f = formulation("residual", 4, 1);
+  f.bound = 0.125;
+  save_model(dir + "/r.h5", formulated_model(f, 8, 3));
+  const ModelFile back = load_model(dir + "/r.h5");
+  EXPECT_TRUE(back.formulation.residual());
+  EXPECT_EQ(back.formulation.window, 4);
+  EXPECT_EQ(back.formulation.lookahead, 1);
+  EXPECT_EQ(back.formulation.bound, 0.125);
+  save_model(dir + "/p.h5", formulated_model(Formulation{}, 8, 3));
+  EXPECT_TRUE(load_model(dir + "/p.h5").formulation.is_paper()) << "a model file without the attribute is the paper's";
+  std::filesystem::remove_all(dir);
+}
+
+// The stream holds the last K frames; offline denoise pads the same way. With the running-median
+// scale the offline encoding equals the live one, so the two agree frame by frame.
+TEST(StreamWindow, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
+  const Denoiser den(formulated_model(formulation("residual", 4), 32, 5));
+  PoseSequence seq = test::walking_figure(40);
+  for (int f = 2; f < 40; f += 3) seq.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
+  for (int f = 10; f < 18; ++f) seq.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
+  PipelineSettings live = den.pipeline();
+  live.scale = ScaleMode::kRunningMedian;
+  const PoseSequence offline = den.denoise(seq, FilterSettings{}, &live);
+  StreamDenoiser stream(den, FilterSettings{});
+  std::array<Vec3, kJointCount> p{};
+  std::array<Quat, kJointCount> q{};
+  for (int f = 0; f < seq.frames; ++f) {
+    ASSERT_EQ(stream.push(&seq.position_m[PoseSequence::at(f, 0)], &seq.rotation[PoseSequence::at(f, 0)], &seq.confidence[PoseSequence::at(f, 0)],
+                          p.data(), q.data()),
+              StreamPushResult::kOk);
+    // Batch 1 against batches of 40: the products may round differently (tolerance ~1e-6 m).
+    for (int j = 0; j < kJointCount; ++j) EXPECT_NEAR((p[static_cast<std::size_t>(j)] - offline.position_m[PoseSequence::at(f, j)]).norm(), 0.0, 1e-5) << f << " " << j;
+  }
+}
+
+// A model that reads only the OLDEST frame of its window of 4 (the first Dense's other columns
+// zero) against the same network on one frame, both streamed over a sequence in which the body is
+// lost (no joint tracked) for one frame.
+TEST(StreamWindow, StartsAfreshAfterALostBody) {
+  const int k = 4, width = 16;
+  ModelFile one = formulated_model(formulation("plain", 1), width, 9);
+  ModelFile four = formulated_model(formulation("plain", k), width, 9);
+  const auto& d1 = std::get<nn::Dense>(one.model.layers[1]);
+  const auto& d4 = std::get<nn::Dense>(four.model.layers[1]);
+  four.model.params.setZero();
+  four.model.params.segment(d4.weight_offset, width * kFeatureCount) = one.model.params.segment(d1.weight_offset, width * kFeatureCount);
+  const nn::Index rest = one.model.params.size() - d1.bias_offset;
+  four.model.params.segment(d4.bias_offset, rest) = one.model.params.segment(d1.bias_offset, rest);
+  const Denoiser den1(one), den4(four);
+  PoseSequence seq = test::walking_figure(30);
+  const int lost = 14;
+  for (int j = 0; j < kJointCount; ++j) seq.confidence[PoseSequence::at(lost, j)] = 0.0f;
+  StreamDenoiser s1(den1, FilterSettings{}), s4(den4, FilterSettings{});
+  std::vector<std::array<Vec3, kJointCount>> out1(30), out4(30);
+  std::array<Quat, kJointCount> q{};
+  for (int f = 0; f < 30; ++f) {
+    const auto at = PoseSequence::at(f, 0);
+    s1.push(&seq.position_m[at], &seq.rotation[at], &seq.confidence[at], out1[static_cast<std::size_t>(f)].data(), q.data());
+    s4.push(&seq.position_m[at], &seq.rotation[at], &seq.confidence[at], out4[static_cast<std::size_t>(f)].data(), q.data());
+  }
+  // Both streams encode and decode every frame alike; the windowed one feeds its network the
+  // window's oldest frame. That is the frame itself right after the start (the window padded with
+  // it) and right after the lost body (the window started afresh), and an older frame otherwise.
+  auto gap = [&](int f) {
+    double most = 0;
+    for (int j = 0; j < kJointCount; ++j)
+      most = std::max(most, (out4[static_cast<std::size_t>(f)][static_cast<std::size_t>(j)] - out1[static_cast<std::size_t>(f)][static_cast<std::size_t>(j)]).norm());
+    return most;
+  };
+  EXPECT_LT(gap(0), 1e-5) << "the first frame: the window padded with it";
+  EXPECT_LT(gap(lost), 1e-5) << "the lost body: the window started afresh";
+  EXPECT_GT(gap(1), 1e-4) << "frame 1: the window's oldest frame is frame 0";
+  EXPECT_GT(gap(lost + 1), 1e-4) << "after the loss: the window's oldest frame is the lost one";
+  EXPECT_GT(gap(lost - 1), 1e-4);
+}
+
+TEST(Refusals, LookAheadInAStreamAndRunFeaturesOfAWindowedModel) {
+  const Denoiser ahead(formulated_model(formulation("plain", 3, 1), 8, 1));
+  EXPECT_THROW(StreamDenoiser(ahead, FilterSettings{}), std::invalid_argument);
+  const Denoiser windowed(formulated_model(formulation("plain", 3), 8, 1));
+  std::vector<float> rows(kFeatureCount, 0.1f), out(kFeatureCount);
+  nn::Workspace ws;
+  EXPECT_THROW(windowed.run_features(rows, out, ws), std::invalid_argument);
+}
+
+TEST(Refusals, OnnxExportRefusesResidualAndWindowedModels) {
+  const std::string dir = test::temp_dir("onnx-refusal");
+  for (const Formulation& f : {formulation("residual", 1), formulation("plain", 5)}) {
+    const ModelFile m = formulated_model(f, 8, 2);
+    try {
+      (void)onnx_model_bytes(m);
+      FAIL() << "no error for " << f.describe();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("ONNX export runs the paper's formulation only"), std::string::npos) << e.what();
+    }
+    save_model(dir + "/m.h5", m);
+    try {
+      export_onnx(dir + "/m.h5", dir + "/m.onnx");
+      FAIL() << "no error for " << f.describe();
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(dir + "/m.h5"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("JavaScript port"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir + "/m.onnx"));
+  }
+  std::filesystem::remove_all(dir);
+}
