@@ -13,10 +13,12 @@ namespace posemend {
 int Formulation::frame_inputs() const { return kFeatureCount + (residual() ? kFeatureJointCount : 0); }
 int Formulation::outputs() const { return residual() ? 2 * kFeatureCount : kFeatureCount; }
 
-nn::ResidualHead Formulation::head() const { return nn::ResidualHead{kFeatureCount, static_cast<float>(bound)}; }
+nn::ResidualHead Formulation::head() const {
+  return nn::ResidualHead{kFeatureCount, static_cast<float>(bound), static_cast<float>(occluded_bound)};
+}
 
 std::string Formulation::describe() const {
-  std::string s = residual() ? strprintf("residual (bound %g)", bound) : "plain";
+  std::string s = residual() ? strprintf("residual (bounds %g, %g)", bound, occluded_bound) : "plain";
   if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
   if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
   return s;
@@ -30,6 +32,8 @@ Formulation read_formulation(ConfigNode& n) {
                ? Formulation::Kind::kResidual
                : Formulation::Kind::kPlain;
   f.bound = n.number("bound", f.bound, "residual: the most a correction moves a tracked feature (bone-scale units)", 1e-4, 10);
+  f.occluded_bound = n.number("occluded_bound", f.occluded_bound,
+                              "residual: the most an occluded feature moves from its last observed value (bone-scale units)", 1e-4, 100);
   f.window = static_cast<int>(n.integer("window", f.window, "frames the network sees (K: the frame and the K - 1 before it)", 1, 64));
   f.lookahead = static_cast<int>(n.integer("lookahead", f.lookahead, "frames of look-ahead (L, offline only; 0: causal)", 0, 63));
   if (f.lookahead >= f.window) n.fail("lookahead", strprintf("expected less than the window (%d), got %d", f.window, f.lookahead));
@@ -37,7 +41,8 @@ Formulation read_formulation(ConfigNode& n) {
 }
 
 nlohmann::json formulation_to_json(const Formulation& f) {
-  return {{"kind", f.residual() ? "residual" : "plain"}, {"bound", f.bound}, {"window", f.window}, {"lookahead", f.lookahead}};
+  return {{"kind", f.residual() ? "residual" : "plain"}, {"bound", f.bound},          {"occluded_bound", f.occluded_bound},
+          {"window", f.window},                              {"lookahead", f.lookahead}};
 }
 
 void observed_features(std::uint16_t occluded, float* out) {

@@ -27,7 +27,8 @@ namespace posemend {
 struct Formulation {
   enum class Kind { kPlain, kResidual };
   Kind kind = Kind::kPlain;
-  double bound = 0.25;  // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
+  double bound = 0.05;           // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
+  double occluded_bound = 1.0;   // residual: the most an occluded feature moves from its held value
   int window = 1;       // K frames, 1..64
   int lookahead = 0;    // L frames, 0..K-1 (0: causal)
 

@@ -8,6 +8,8 @@ void validate(const ResidualHead& head) {
   POSEMEND_NN_CHECK(head.features >= 1, "ResidualHead.features: expected a positive size, got " + std::to_string(head.features));
   POSEMEND_NN_CHECK(head.bound > 0.0f && std::isfinite(head.bound),
                     "ResidualHead.bound: expected a finite bound > 0, got " + std::to_string(head.bound));
+  POSEMEND_NN_CHECK(head.occluded_bound > 0.0f && std::isfinite(head.occluded_bound),
+                    "ResidualHead.occluded_bound: expected a finite bound > 0, got " + std::to_string(head.occluded_bound));
 }
 
 namespace {
@@ -29,12 +31,12 @@ void forward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& x
   check_shapes(h, raw, observed, x, "forward");
   POSEMEND_NN_CHECK(y.rows() == h.features && y.cols() == x.cols(), "ResidualHead forward: y is " + shape_of(y));
   const Index f = h.features;
-  const float b = h.bound;
+  const float b = h.bound, big = h.occluded_bound;
   for (Index j = 0; j < x.cols(); ++j) {
     const auto v = raw.col(j).head(f).array();
     const auto c = raw.col(j).tail(f).array();
     const auto m = observed.col(j).array();
-    y.col(j).array() = x.col(j).array() + m * (b * (c / b).tanh()) + (1.0f - m) * v;
+    y.col(j).array() = x.col(j).array() + m * (b * (c / b).tanh()) + (1.0f - m) * (big * (v / big).tanh());
   }
 }
 
@@ -45,12 +47,13 @@ void backward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& 
   const bool want_dx = dx.rows() > 0;
   if (want_dx) POSEMEND_NN_CHECK(dx.rows() == h.features && dx.cols() == dy.cols(), "ResidualHead backward: dx is " + shape_of(dx));
   const Index f = h.features;
-  const float b = h.bound;
+  const float b = h.bound, big = h.occluded_bound;
   for (Index j = 0; j < dy.cols(); ++j) {
     const auto m = observed.col(j).array();
     const auto g = dy.col(j).array();
     const auto t = (raw.col(j).tail(f).array() / b).tanh();
-    draw.col(j).head(f).array() = (1.0f - m) * g;
+    const auto u = (raw.col(j).head(f).array() / big).tanh();
+    draw.col(j).head(f).array() = (1.0f - m) * (1.0f - u * u) * g;
     draw.col(j).tail(f).array() = m * (1.0f - t * t) * g;
     if (want_dx) dx.col(j) += dy.col(j);
   }

@@ -9,10 +9,12 @@
 //                      caller holds for them, e.g. their last observed value)
 //   observed  F x B    1 where the input's value is the sensor's, 0 where it is occluded; values
 //                      in between blend the two
-//   y         F x B    y = x + observed * b * tanh(c / b) + (1 - observed) * v
+//   y         F x B    y = x + observed * b * tanh(c / b) + (1 - observed) * B * tanh(v / B)
 // So for observed features the network predicts a correction to the input, bounded by b in
 // magnitude (about c itself while |c| << b), and for occluded features it predicts the value,
-// as an unbounded offset from what x holds. A chain output of 0 returns x exactly.
+// as an offset from what x holds bounded by B (B >> b: a joint moves while it is hidden; bounded
+// so that a pose unlike any in training cannot send a hidden joint arbitrarily far). A chain
+// output of 0 returns x exactly.
 #pragma once
 
 #include "nn/tensor.h"
@@ -21,10 +23,11 @@ namespace posemend::nn {
 
 struct ResidualHead {
   Index features = 0;  // F
-  float bound = 0.2f;  // b > 0, in the features' units
+  float bound = 0.2f;           // b > 0, in the features' units
+  float occluded_bound = 1.0f;  // B > 0, in the features' units
 };
 
-// Throws ShapeError unless features >= 1 and bound > 0 (finite).
+// Throws ShapeError unless features >= 1 and both bounds are finite and > 0.
 void validate(const ResidualHead& head);
 
 // requires raw: 2F x B, x and observed: F x B, y: F x B (not aliasing the others).

@@ -9,8 +9,10 @@
 #      split, to measure that split's leakage;
 #   4c. the honest protocol: held-out subjects 49, 17, 16, 10, 124 (dance, acrobatics, martial
 #      arts, sport, walking), the sensor noise fitted to real Kinect recordings and training-only
-#      augmentation (configs/prepare_sensor.json); a fast model trained on the sensor variant and
-#      one on the paper's noise, against classic filters tuned on training subjects only;
+#      augmentation (configs/prepare_sensor.json); a fast model trained on the sensor variant,
+#      one on the paper's noise, and the fast variant of the live model (configs/sensor_fast.json:
+#      residual, occlusion-aware, on both noises), against classic filters tuned on training
+#      subjects only (configs/sensor.json is the full live model: ~12 minutes more);
 #   5. write the report (report.md with SVG figures);
 #   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
 #   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
@@ -60,12 +62,12 @@ $pm evaluate --models "$out/runs/both-random-frames/model.h5" --data "$out/cmu.h
 echo
 echo "== 4c. the honest protocol: unseen motion types, sensor noise, filters tuned on training subjects =="
 $pm prepare --cmu "$cmu" --out "$out/sensor.h5" --config configs/prepare_sensor.json | tail -n 3
-for run in sensor:configs/fast_sensor.json both:configs/fast.json; do
+for run in sensor:configs/fast_sensor.json both:configs/fast.json live:configs/sensor_fast.json; do
   rm -rf "$out/honest/${run%%:*}"
   $pm train --config "${run#*:}" --data "$out/sensor.h5" --out "$out/honest/${run%%:*}" --quiet |
     grep -E "^(cross-validation|wrote)"
 done
-$pm evaluate --models "$out"/honest/{sensor,both}/model.h5 --data "$out/sensor.h5" --json "$out/evaluation_honest.json" --quiet
+$pm evaluate --models "$out"/honest/{live,sensor,both}/model.h5 --data "$out/sensor.h5" --json "$out/evaluation_honest.json" --quiet
 echo
 echo "== 5. report =="
 $pm report --eval "$out/evaluation.json" --runs "$out"/runs/{both,occlusions,displacements} --out "$out/report"

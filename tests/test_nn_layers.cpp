@@ -423,13 +423,13 @@ namespace {
 }  // namespace
 
 TEST(NnGradients, ResidualHeadOnObservedOccludedAndBlendedFeatures) {
-  EXPECT_TRUE(check_residual_head(ResidualHead{5, 0.2f}, 3, 81));
-  EXPECT_TRUE(check_residual_head(ResidualHead{7, 1.5f}, 4, 82));
+  EXPECT_TRUE(check_residual_head(ResidualHead{5, 0.2f, 0.5f}, 3, 81));
+  EXPECT_TRUE(check_residual_head(ResidualHead{7, 1.5f, 3.0f}, 4, 82));
 }
 
 TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheValueOffset) {
   std::mt19937_64 rng(83);
-  const ResidualHead head{6, 0.05f};
+  const ResidualHead head{6, 0.05f, 100.0f};
   Matrix raw = random_matrix(12, 4, rng, 10.0f);
   raw.col(0).setZero();  // no correction and no offset: the input comes back exactly
   const Matrix x = random_matrix(6, 4, rng);
@@ -442,12 +442,15 @@ TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheVal
       if (j == 0) {
         EXPECT_EQ(y(i, j), x(i, j)) << "no correction, no offset";
       } else if (i == 2) {
-        EXPECT_NEAR(y(i, j), x(i, j) + raw(i, j), 1e-5f) << "occluded: the held input plus the unbounded offset";
+        EXPECT_NEAR(y(i, j), x(i, j) + head.occluded_bound * std::tanh(raw(i, j) / head.occluded_bound), 1e-5f)
+            << "occluded: the held input plus the offset";
+        EXPECT_NEAR(y(i, j), x(i, j) + raw(i, j), 0.05f) << "an offset well inside its bound passes nearly unchanged";
       } else {
         EXPECT_LE(std::fabs(y(i, j) - x(i, j)), head.bound * (1.0f + 1e-6f)) << "observed: within the bound";
       }
     }
   EXPECT_THROW(forward(ResidualHead{6, 0.0f}, raw, x, observed, y), ShapeError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f}, raw, x, observed, y), ShapeError);
 }
 
 TEST(NnLoss, ValuesMatchHandComputedMeans) {

@@ -101,10 +101,12 @@ TEST(Hold, OccludedFeaturesKeepTheirLastObservedValueWithinTheSequence) {
   std::vector<float> held(frames.size());
   hold_occluded(frames.data(), masks.data(), 4, held.data());
   const std::size_t j3 = 3 * kFeaturesPerJoint;
-  EXPECT_EQ(held[j3], 0.0f) << "never observed: the occlusion encoding";
-  EXPECT_EQ(held[2 * kFeatureCount + j3], 2.0f) << "held from frame 1";
-  EXPECT_EQ(held[3 * kFeatureCount + j3], 4.0f) << "observed again";
-  EXPECT_EQ(held[2 * kFeatureCount + 0], 3.0f) << "another joint is untouched";
+  const float never = held.at(j3), kept = held.at(2 * kFeatureCount + j3), again = held.at(3 * kFeatureCount + j3),
+              other = held.at(2 * kFeatureCount);
+  EXPECT_EQ(never, 0.0f) << "never observed: the occlusion encoding";
+  EXPECT_EQ(kept, 2.0f) << "held from frame 1";
+  EXPECT_EQ(again, 4.0f) << "observed again";
+  EXPECT_EQ(other, 3.0f) << "another joint is untouched";
 }
 
 TEST(TrainingWindows, NeverCrossASequenceBoundaryAndPadTheFirstFrames) {
@@ -180,12 +182,14 @@ TEST(ModelFileFormulation, RoundTripsAndAPaperModelKeepsNoAttribute) {
   const std::string dir = test::temp_dir("formulation-file");
   Formulation f = formulation("residual", 4, 1);
   f.bound = 0.125;
+  f.occluded_bound = 0.75;
   save_model(dir + "/r.h5", formulated_model(f, 8, 3));
   const ModelFile back = load_model(dir + "/r.h5");
   EXPECT_TRUE(back.formulation.residual());
   EXPECT_EQ(back.formulation.window, 4);
   EXPECT_EQ(back.formulation.lookahead, 1);
   EXPECT_EQ(back.formulation.bound, 0.125);
+  EXPECT_EQ(back.formulation.occluded_bound, 0.75);
   save_model(dir + "/p.h5", formulated_model(Formulation{}, 8, 3));
   EXPECT_TRUE(load_model(dir + "/p.h5").formulation.is_paper()) << "a model file without the attribute is the paper's";
   std::filesystem::remove_all(dir);
