@@ -10,11 +10,10 @@ add_library(posemend_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/tes
 target_include_directories(posemend_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(posemend_test_support PUBLIC posemend_train posemend_infer posemend_mocap GTest::gtest
   PRIVATE posemend_warnings)
-target_compile_definitions(posemend_test_support PRIVATE
-  POSEMEND_SHARED_DEFAULT="${POSEMEND_SHARED_DEFAULT}"
-  POSEMEND_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  POSEMEND_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  POSEMEND_BINARY="$<TARGET_FILE:posemend>")
+# On the one source that uses them, not the target: the target's flags also compile the
+# precompiled header below, and GCC uses a header only where the same macros are defined.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp PROPERTIES COMPILE_DEFINITIONS
+  "POSEMEND_SHARED_DEFAULT=\"${POSEMEND_SHARED_DEFAULT}\";POSEMEND_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";POSEMEND_TEST_DATA=\"${CMAKE_CURRENT_SOURCE_DIR}/data\";POSEMEND_BINARY=\"$<TARGET_FILE:posemend>\"")
 
 # One precompiled header of the heavy third-party headers (GoogleTest, nlohmann-json, Eigen, the
 # standard library), built once with test_support and reused by every test: about half of a
