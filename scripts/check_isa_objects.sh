@@ -4,7 +4,7 @@
 # an inline function or template instantiated there is compiled with AVX2/AVX-512 flags, and if the
 # linker kept that copy for the portable code, a CPU without those sets would fault in it. Symbols
 # of the ISA's own namespaces (avx2::, avx512::, the renamed Eigen posemend_eigen_avx*) are
-# theirs alone. Usage: check_isa_objects.sh OBJECT... (others than *_avx2/*_avx512 are ignored).
+# theirs alone; type information objects are data, not code. Usage: check_isa_objects.sh OBJECT... (others than *_avx2/*_avx512 are ignored).
 # (one argument with ;-separated paths also works). Exit 77 (skipped) without nm.
 set -euo pipefail
 command -v nm >/dev/null || { echo "check_isa_objects: nm not found: skipped"; exit 77; }
@@ -23,7 +23,8 @@ for obj in "${objects[@]}"; do
   esac
   checked=$((checked + 1))
   shared=$(nm -C --defined-only "$obj" | awk '$2 ~ /^[WVu]$/' |
-           grep -v -e 'posemend_eigen_avx' -e '::avx2::' -e '::avx512::' -e 'DW\.ref\.__gxx_personality' || true)
+           grep -v -e 'posemend_eigen_avx' -e '::avx2::' -e '::avx512::' -e 'DW\.ref\.__gxx_personality' \
+                   -e ' V typeinfo for ' -e ' V typeinfo name for ' || true)
   if [[ -n "$shared" ]]; then
     echo "check_isa_objects: $obj defines symbols the portable code could share:"
     echo "$shared"

@@ -114,7 +114,10 @@ if(POSEMEND_NATIVE)
     endif()
   endforeach()
 endif()
-if(POSEMEND_X86_KERNELS)
+# The check guards the builds that ship. The clang sanitizer build adds weak helpers of its own
+# (std::function's destructor, __clang_call_terminate) to every object; it never runs on another
+# CPU (its tests skip under qemu), so the check is not registered there.
+if(POSEMEND_X86_KERNELS AND NOT POSEMEND_FUZZ)
   add_test(NAME Dispatch.IsaObjectsShareNoInlineCode
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_isa_objects.sh "$<TARGET_OBJECTS:posemend_nn>")
   set_tests_properties(Dispatch.IsaObjectsShareNoInlineCode PROPERTIES SKIP_RETURN_CODE 77)

@@ -25,6 +25,7 @@
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 #include "support/test_models.h"
+#include "support/sanitizers.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
@@ -615,7 +616,7 @@ TEST(CApiInstall, TheConsumerRunsOnHaswellAndOnACpuWithoutAvxUnderQemu) {
   GTEST_SKIP() << "a -march=native build (POSEMEND_NATIVE=ON) runs on this CPU kind only";
 #endif
   POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
-  if (!std::string(POSEMEND_SANITIZER_PRELOAD).empty()) GTEST_SKIP() << "ASan's shadow memory does not run under qemu-user";
+  if (POSEMEND_TEST_ASAN) GTEST_SKIP() << "ASan's shadow memory does not run under qemu-user";
   std::string out;
   if (run_command("command -v qemu-x86_64", &out) != 0) {
     GTEST_SKIP() << "qemu-x86_64 not found (Debian: apt-get install qemu-user; scripts/setup.sh installs it)";

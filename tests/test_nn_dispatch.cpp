@@ -27,6 +27,7 @@
 #include "nn/cpu_features.h"
 #include "nn/kernels.h"
 #include "nn/tensor.h"
+#include "support/sanitizers.h"
 #include "support/test_support.h"
 
 using namespace posemend::nn;
@@ -271,7 +272,7 @@ void run_under_qemu(const char* cpu, const char* expected) {
 #ifdef POSEMEND_NATIVE_BUILD
   GTEST_SKIP() << "a -march=native build (POSEMEND_NATIVE=ON) runs on this CPU kind only";
 #endif
-#if defined(__SANITIZE_ADDRESS__)
+#if POSEMEND_TEST_ASAN
   GTEST_SKIP() << "ASan's shadow memory does not run under qemu-user";
 #endif
   if (std::getenv("POSEMEND_EXPECT_ISA") != nullptr) GTEST_SKIP() << "already under qemu";

@@ -10,6 +10,7 @@
 #include "mocap/motion_source.h"
 #include "mocap/text.h"
 #include "support/test_models.h"
+#include "support/sanitizers.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
@@ -23,7 +24,7 @@ class UnityPackage : public ::testing::Test {
  protected:
   void SetUp() override {
     POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
-#ifdef __SANITIZE_ADDRESS__
+#if POSEMEND_TEST_ASAN
     GTEST_SKIP() << "GCC sanitizer build: mono would need the sanitizer runtimes preloaded (test_capi does that); this test runs in the release build";
 #endif
     std::string out;
