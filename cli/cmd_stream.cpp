@@ -18,6 +18,7 @@
 #include "infer/pose_json.h"
 #include "mocap/error.h"
 #include "mocap/geometry.h"
+#include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/point_rows.h"
 #include "mocap/pose_csv.h"
@@ -29,6 +30,22 @@ namespace posemend::cli {
 FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback);
 
 namespace {
+
+// std::getline with a bound: reads one line of at most limits::kMaxStreamLineBytes into `line`;
+// a longer one is consumed to its end without being kept, and `too_long` says so. False at the
+// end of the input.
+bool read_bounded_line(std::istream& in, std::string& line, bool& too_long) {
+  line.clear();
+  too_long = false;
+  bool any = false;
+  for (int c = in.get(); c != EOF; c = in.get()) {
+    any = true;
+    if (c == '\n') return true;
+    if (line.size() < limits::kMaxStreamLineBytes) line.push_back(static_cast<char>(c));
+    else too_long = true;
+  }
+  return any;
+}
 
 constexpr const char* kHelp =
     "usage: posemend stream --model MODEL.h5 [options] < FRAMES > DENOISED\n"
@@ -190,8 +207,14 @@ int run_stream(int argc, char** argv) {
     std::fflush(stderr);
     ++rejected;
   };
-  while (std::getline(std::cin, line)) {
+  bool too_long = false;
+  while (read_bounded_line(std::cin, line, too_long)) {
     ++line_number;
+    if (too_long) {
+      report(SourceLocation{"stdin", static_cast<int>(line_number), 0},
+             "the line is longer than " + std::to_string(limits::kMaxStreamLineBytes) + " bytes; refused unread");
+      continue;
+    }
     const std::size_t first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
     const auto t_parse = Clock::now();

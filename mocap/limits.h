@@ -4,6 +4,8 @@
 // features) stays finite: a value past one is a corrupt or hostile file, never a recording.
 #pragma once
 
+#include <cstddef>
+
 #include <cstdio>
 #include <string>
 #include <string_view>
@@ -25,6 +27,9 @@ inline constexpr double kMinRateHz = 1 / kMaxFrameTimeS, kMaxRateHz = 1 / kMinFr
 inline constexpr double kMinMetresPerUnit = 1e-5, kMaxMetresPerUnit = 100;
 // Frames one resampling may produce: 9 hours at 30 Hz, about 1 GB of poses.
 inline constexpr long kMaxFrames = 1'000'000;
+// The longest line `stream` reads from its input (a frame of 33 landmarks is under 4 KB): a
+// longer one is refused unread, so no input can make it hold more than this in memory.
+inline constexpr std::size_t kMaxStreamLineBytes = 1 << 20;
 // Savitzky-Golay window (samples): 8 s at 120 Hz, past any motion's time scale; its weights
 // table holds window^2 doubles (8 MB).
 inline constexpr int kMaxSavgolWindow = 1001;

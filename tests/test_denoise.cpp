@@ -692,6 +692,30 @@ TEST_F(StreamCli, ImplausibleFramesAreRefusedAndDoNotPoisonTheFrames) {
   }
 }
 
+TEST_F(StreamCli, AnOverlongLineIsRefusedAndTheStreamGoesOn) {
+  const PoseSequence s = synthetic_sequence(12);
+  const std::string valid = stream_lines(s);
+  // Line 6 is 2 MiB of digits and commas, beyond the 1 MiB bound.
+  std::string huge(std::size_t{2} << 20, '1');
+  for (std::size_t i = 1; i < huge.size(); i += 2) huge[i] = ',';
+  std::string mixed;
+  std::istringstream lines(valid);
+  std::string line;
+  for (int n = 1; std::getline(lines, line); ++n) {
+    mixed += line + "\n";
+    if (n == 5) mixed += huge + "\n";
+  }
+  std::ofstream(dir_ + "/valid.txt") << valid;
+  std::ofstream(dir_ + "/mixed.txt") << mixed;
+  const std::string run = posemend_binary() + " stream --model " + q(random_) + " --filter none";
+  ASSERT_EQ(sh(run + " < " + q(dir_ + "/valid.txt") + " > " + q(dir_ + "/a.txt") + " 2> /dev/null"), 0);
+  EXPECT_EQ(sh(run + " < " + q(dir_ + "/mixed.txt") + " > " + q(dir_ + "/b.txt") + " 2> " + q(dir_ + "/err.txt")), 1);
+  const std::string err = read_file(dir_ + "/err.txt");
+  EXPECT_NE(err.find("stdin:6: error: the line is longer than 1048576 bytes; refused unread"), std::string::npos) << err;
+  EXPECT_NE(err.find("stream: 12 frames, 1 line(s) rejected"), std::string::npos) << err;
+  EXPECT_EQ(read_file(dir_ + "/b.txt"), read_file(dir_ + "/a.txt"));
+}
+
 TEST_F(StreamCli, UsageErrorsArePinned) {
   std::string out;
   EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --input-format xml < /dev/null", &out), 2);
