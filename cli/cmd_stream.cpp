@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -31,20 +32,26 @@ FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::s
 
 namespace {
 
-// std::getline with a bound: reads one line of at most limits::kMaxStreamLineBytes into `line`;
-// a longer one is consumed to its end without being kept, and `too_long` says so. False at the
-// end of the input.
-bool read_bounded_line(std::istream& in, std::string& line, bool& too_long) {
-  line.clear();
+// std::getline with a bound: reads one line of at most limits::kMaxStreamLineBytes into `line`
+// through `buffer` (allocated once by the caller); a longer one is consumed to its end without
+// being kept, and `too_long` says so. False at the end of the input. istream::getline scans the
+// stream's buffer in bulk: this is on every frame's path.
+bool read_bounded_line(std::istream& in, std::vector<char>& buffer, std::string& line, bool& too_long) {
+  buffer.resize(limits::kMaxStreamLineBytes + 1);
   too_long = false;
-  bool any = false;
-  for (int c = in.get(); c != EOF; c = in.get()) {
-    any = true;
-    if (c == '\n') return true;
-    if (line.size() < limits::kMaxStreamLineBytes) line.push_back(static_cast<char>(c));
-    else too_long = true;
+  in.getline(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  const auto extracted = static_cast<std::size_t>(in.gcount());
+  if (in.fail() && !in.eof()) {  // the buffer filled before the line ended
+    in.clear();
+    in.ignore(std::numeric_limits<std::streamsize>::max(), '\n');
+    too_long = true;
+    line.clear();
+    return true;
   }
-  return any;
+  if (extracted == 0 && in.eof()) return false;
+  // The newline, when there was one, was extracted but not stored.
+  line.assign(buffer.data(), in.eof() ? extracted : extracted - 1);
+  return true;
 }
 
 constexpr const char* kHelp =
@@ -208,7 +215,8 @@ int run_stream(int argc, char** argv) {
     ++rejected;
   };
   bool too_long = false;
-  while (read_bounded_line(std::cin, line, too_long)) {
+  std::vector<char> line_buffer;
+  while (read_bounded_line(std::cin, line_buffer, line, too_long)) {
     ++line_number;
     if (too_long) {
       report(SourceLocation{"stdin", static_cast<int>(line_number), 0},
