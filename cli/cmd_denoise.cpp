@@ -10,52 +10,18 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/filter_options.h"
 #include "cli/motion_options.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "infer/sensor_json.h"
 #include "mocap/error.h"
 #include "mocap/kinect17_bvh.h"
-#include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
-#include "mocap/savgol.h"
 
 namespace posemend::cli {
-
-// The filter options shared with `posemend stream` (cmd_stream.cpp declares it). `allowed` lists
-// the filter names the command accepts.
-FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback);
-
-FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback) {
-  const std::string name = a.get("--filter", fallback);
-  bool ok = false;
-  std::string list;
-  for (const auto& s : allowed) {
-    ok = ok || s == name;
-    list += (list.empty() ? "" : ", ") + s;
-  }
-  if (!ok) throw UsageError("--filter: unknown filter '" + name + "', expected " + list);
-  FilterSettings f;
-  f.kind = FilterSettings::parse(name);
-  f.sg_window = static_cast<int>(a.get_int("--sg-window", f.sg_window, 3, limits::kMaxSavgolWindow));
-  f.sg_order = static_cast<int>(a.get_int("--sg-order", f.sg_order, 0, limits::kMaxSavgolWindow));
-  try {
-    validate_savgol(f.sg_window, f.sg_order);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--sg-window/--sg-order: ") + e.what());
-  }
-  // Cutoffs are frequencies (no higher than the highest plausible frame rate); beta scales a
-  // speed into Hz, and past 1e4 the cutoff leaves that range at any speed a body reaches.
-  f.one_euro.min_cutoff_hz = a.get_double("--min-cutoff", f.one_euro.min_cutoff_hz, 0, limits::kMaxRateHz, "Hz");
-  f.one_euro.beta = a.get_double("--beta", f.one_euro.beta, 0, 1e4, "(Hz per unit of speed)");
-  f.one_euro.d_cutoff_hz = a.get_double("--d-cutoff", f.one_euro.d_cutoff_hz, 0, limits::kMaxRateHz, "Hz");
-  if (!(f.one_euro.min_cutoff_hz > 0)) throw UsageError("--min-cutoff must be positive (Hz)");
-  if (!(f.one_euro.beta >= 0)) throw UsageError("--beta must be >= 0");
-  if (!(f.one_euro.d_cutoff_hz > 0)) throw UsageError("--d-cutoff must be positive (Hz)");
-  return f;
-}
 
 namespace {
 
@@ -76,11 +42,9 @@ constexpr const char* kHelp =
     "  --format F            csv: the paper's CSV; bvh: Kinect17 hierarchy, ZYX Euler channels, metres\n"
     "                        (Blender: import at scale 1); json: the viewer format (infer/pose_json.h)\n"
     "  --filter F            none | sg (centred Savitzky-Golay, the paper) | sg-causal | one-euro (default sg)\n"
-    "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
-    "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
-    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0)\n"
-    "  --beta B              One Euro speed coefficient (default 0.0)\n"
-    "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
+    ;
+// After the filter options (filter_options.h prints them with their defaults).
+constexpr const char* kHelpTail =
     "  --scale S             first-frame | running-median: the bone-length scale (default: the model's)\n"
     "  --convention C        native (default) | unity: of the CSV/JSON output, and of a CSV input without\n"
     "                        a comment line (BVH output is always native: right-handed, y up); given, a\n"
@@ -101,10 +65,11 @@ std::string lower_extension(const std::string& p) {
 }
 
 NoiseVariant parse_variant(const std::string& s) {
-  if (s == "occlusions") return NoiseVariant::kOcclusions;
-  if (s == "displacements") return NoiseVariant::kDisplacements;
-  if (s == "both") return NoiseVariant::kBoth;
-  throw UsageError("--corrupt: unknown variant '" + s + "', expected occlusions, displacements or both");
+  try {
+    return kNoiseVariantNames.parse(s);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--corrupt: ") + e.what());
+  }
 }
 
 // Mean joint position error (metres) of `a` against `truth`, over joints tracked in `a` (all
@@ -133,6 +98,8 @@ int run_denoise(int argc, char** argv) {
   const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
+    std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
+    std::fputs(kHelpTail, stdout);
     std::fputs(kMotionInputHelp, stdout);
     return 0;
   }
@@ -158,7 +125,9 @@ int run_denoise(int argc, char** argv) {
   if (format == "bvh" && convention != Convention::kNative)
     throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
   if (a.has("--compare") && format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
-  const FilterSettings filter = filter_settings_from_args(a, {"none", "sg", "sg-causal", "one-euro"}, "sg");
+  const FilterSettings filter = filter_settings_from_args(
+      a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
+      FilterSettings::Kind::kSg);
   MotionSourceOptions source_options = motion_options(a);
   source_options.csv_convention = convention;
   std::optional<NoiseVariant> variant;
@@ -166,9 +135,12 @@ int run_denoise(int argc, char** argv) {
   if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
   const long seed = a.get_int("--seed", 1);
   if (seed < 0) throw UsageError("--seed must be >= 0");
-  const std::string scale = a.get("--scale");
-  if (!scale.empty() && scale != "first-frame" && scale != "running-median")
-    throw UsageError("--scale: unknown mode '" + scale + "', expected first-frame or running-median");
+  std::optional<ScaleMode> scale;
+  try {
+    if (a.has("--scale")) scale = kScaleModeNames.parse(a.get("--scale"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--scale: ") + e.what());
+  }
   a.fps(0);  // checked before any work
   const std::string bvh_out_units = a.get("--bvh-out-units", "m");
   if (bvh_out_units != "m" && bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + bvh_out_units + "'");
@@ -181,8 +153,7 @@ int run_denoise(int argc, char** argv) {
                      ") is a real, already noisy one");
   const Denoiser denoiser = Denoiser::load(model_path);
   PipelineSettings settings = denoiser.pipeline();
-  if (scale == "first-frame") settings.scale = ScaleMode::kFirstFrame;
-  if (scale == "running-median") settings.scale = ScaleMode::kRunningMedian;
+  if (scale) settings.scale = *scale;
 
   // The source, in the native convention.
   LoadedMotion loaded = load_any_motion(inputs, source_options);
@@ -209,7 +180,7 @@ int run_denoise(int argc, char** argv) {
   }
   const PoseSequence output = denoiser.denoise(input, filter, &settings);
 
-  const std::string filter_name = a.get("--filter", "sg");
+  const std::string filter_name(kFilterNames.name(filter.kind));
   std::string extra;
   if (format == "csv" && sensor_frame) {
     write_pose_csv(to_camera_frame(output, *loaded.points), out, convention, loaded.points->source);
@@ -237,7 +208,7 @@ int run_denoise(int argc, char** argv) {
   }
   std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s -> %s (%s%s)%s\n", source.name.c_str(), output.frames,
               output.fps, source_format.c_str(), filter_name.c_str(),
-              settings.scale == ScaleMode::kRunningMedian ? "running-median" : "first-frame", out.c_str(), format.c_str(),
+              std::string(kScaleModeNames.name(settings.scale)).c_str(), out.c_str(), format.c_str(),
               format == "bvh" ? "" : (std::string(", ") + convention_name(convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {
     long n_in = 0;

@@ -6,9 +6,8 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
-#include "mocap/limits.h"
+#include "cli/filter_options.h"
 #include "mocap/pose_csv.h"
-#include "mocap/savgol.h"
 #include "mocap/sensor_noise.h"
 #include "train/evaluate.h"
 #include "train/noise_config.h"
@@ -41,8 +40,9 @@ constexpr const char* kHelp =
     "  --folds D M ...      leave-subjects-out: pairs of a prepared file (each with its own held-out\n"
     "                       subjects) and the model trained on it; every figure pooled over the folds\n"
     "  --split S            subject or random_frames (default: the file's default split)\n"
-    "  --sg-window M        Savitzky-Golay window (odd, default 7)\n"
-    "  --sg-order N         Savitzky-Golay polynomial order (default 2)\n"
+    ;
+// After the Savitzky-Golay options (filter_options.h prints them with their defaults).
+constexpr const char* kHelpTail =
     "  --no-deployment      skip the deployment protocol\n"
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
@@ -58,17 +58,13 @@ int run_evaluate(int argc, char** argv) {
   const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
     std::fputs(kHelp, stdout);
+    std::fputs(savgol_options_help(23).c_str(), stdout);
+    std::fputs(kHelpTail, stdout);
     return 0;
   }
   EvalConfig c;
   c.split = a.get("--split");
-  c.sg_window = static_cast<int>(a.get_int("--sg-window", c.sg_window, 3, limits::kMaxSavgolWindow));
-  c.sg_order = static_cast<int>(a.get_int("--sg-order", c.sg_order, 0, limits::kMaxSavgolWindow));
-  try {
-    validate_savgol(c.sg_window, c.sg_order);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--sg-window/--sg-order: ") + e.what());
-  }
+  savgol_from_args(a, c.sg_window, c.sg_order);
   c.deployment = !a.has("--no-deployment");
   // The sensor noise: the deployment protocol's fourth noise and the honest Kinect analog's hiding.
   if (a.has("--noise") && !c.deployment && a.has("--no-kinect"))

@@ -15,6 +15,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "cli/filter_options.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "mocap/error.h"
@@ -26,9 +27,6 @@
 #include "mocap/retarget.h"
 
 namespace posemend::cli {
-
-// Defined in cmd_denoise.cpp: the filter options both commands share.
-FilterSettings filter_settings_from_args(const Args& a, const std::vector<std::string>& allowed, const std::string& fallback);
 
 namespace {
 
@@ -86,11 +84,9 @@ constexpr const char* kHelp =
     "                        lines are Kinect17 CSV in the sensor's camera frame (--convention: the internal one)\n"
     "  --mapping FILE        the same with a point mapping file\n"
     "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
-    "  --sg-window M         Savitzky-Golay window, odd >= 3 (default 7)\n"
-    "  --sg-order N          Savitzky-Golay order, < M (default 2)\n"
-    "  --min-cutoff HZ       One Euro cutoff at rest (default 1.0)\n"
-    "  --beta B              One Euro speed coefficient (default 0.0)\n"
-    "  --d-cutoff HZ         One Euro derivative cutoff (default 1.0)\n"
+    ;
+// After the filter options (filter_options.h prints them with their defaults).
+constexpr const char* kHelpTail =
     "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
     "  --convention C        native (default) | unity (x mirrored), of input and output alike (with --layout:\n"
     "                        of the output only)\n"
@@ -155,6 +151,8 @@ int run_stream(int argc, char** argv) {
                {});
   if (a.help()) {
     std::fputs(kHelp, stdout);
+    std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
+    std::fputs(kHelpTail, stdout);
     return 0;
   }
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");
@@ -179,7 +177,8 @@ int run_stream(int argc, char** argv) {
     throw UsageError(std::string("--convention: ") + e.what());
   }
   const bool unity = convention == Convention::kUnity;
-  const FilterSettings filter = filter_settings_from_args(a, {"none", "sg-causal", "one-euro"}, "sg-causal");
+  const FilterSettings filter = filter_settings_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
+                                                          FilterSettings::Kind::kSgCausal);
 
   WeightPrecision precision = WeightPrecision::kFp32;
   try {

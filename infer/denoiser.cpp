@@ -11,14 +11,6 @@
 
 namespace posemend {
 
-FilterSettings::Kind FilterSettings::parse(const std::string& name) {
-  if (name == "none") return Kind::kNone;
-  if (name == "sg") return Kind::kSg;
-  if (name == "sg-causal") return Kind::kSgCausal;
-  if (name == "one-euro") return Kind::kOneEuro;
-  throw std::invalid_argument("filter '" + name + "', expected none, sg, sg-causal or one-euro");
-}
-
 WeightPrecision parse_weight_precision(const std::string& s) {
   if (s == "fp32") return WeightPrecision::kFp32;
   if (s == "fp16") return WeightPrecision::kFp16;
@@ -29,10 +21,11 @@ WeightPrecision parse_weight_precision(const std::string& s) {
 Denoiser::Denoiser(ModelFile model, WeightPrecision streaming) : model_(std::move(model)) {
   if (streaming != WeightPrecision::kFp32)
     half_.emplace(model_.model, streaming == WeightPrecision::kFp16 ? HalfFormat::fp16 : HalfFormat::bf16);
-  const nlohmann::json& p = model_.pipeline;
-  if (p.contains("alignment") && p["alignment"] == "heading") pipeline_.alignment = WaistAlignment::kHeading;
-  if (p.contains("scale") && p["scale"] == "running-median") pipeline_.scale = ScaleMode::kRunningMedian;
-  if (p.contains("fps") && p["fps"].is_number()) fps_ = p["fps"].get<double>();
+  // The one reader of the pipeline attribute (load_model checked it; a ModelFile built in memory
+  // is checked here): an unknown value is an error, never a silent default.
+  const ModelPipeline p = read_model_pipeline(model_.pipeline, "model (pipeline)");
+  pipeline_ = p.settings;
+  fps_ = p.fps;
   POSEMEND_CHECK(model_.model.inputs() == model_.formulation.inputs() && model_.model.outputs() == model_.formulation.outputs(),
                  "the network's sizes are its formulation's");
 }

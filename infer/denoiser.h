@@ -11,24 +11,12 @@
 #include "infer/formulation.h"
 #include "infer/half_model.h"
 #include "infer/model_file.h"
-#include "mocap/filters.h"
+#include "mocap/filter_settings.h"
 #include "mocap/kinect17.h"
 #include "mocap/pipeline.h"
 #include "mocap/savgol.h"
 
 namespace posemend {
-
-// The temporal filter after the network. sg: centred Savitzky-Golay on the network's output
-// features (the paper, section 3.2.5; offline); sg-causal: its causal form (live, no delay);
-// one-euro: the One Euro filter on the decoded world positions (causal).
-struct FilterSettings {
-  enum class Kind { kNone, kSg, kSgCausal, kOneEuro };
-  Kind kind = Kind::kNone;
-  int sg_window = 7;
-  int sg_order = 2;
-  OneEuroParams one_euro;
-  static Kind parse(const std::string& name);  // none | sg | sg-causal | one-euro; throws std::invalid_argument
-};
 
 // The weights live streaming uses at batch 1: fp32 as trained, or a half-size copy (fp16 or
 // bf16, fp32 arithmetic) that halves the bytes read per frame (infer/half_model.h). On the

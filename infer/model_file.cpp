@@ -13,40 +13,6 @@
 
 namespace posemend {
 
-nn::ModelSpec read_model_spec(ConfigNode& n) {
-  nn::ModelSpec s;
-  s.kind = n.choice("kind", "resnet", {"resnet", "simple"}, "architecture: input dense + residual blocks, or a dense stack") == "resnet"
-               ? nn::ModelKind::resnet
-               : nn::ModelKind::simple;
-  s.width = n.integer("width", 1000, "hidden width", 1, 1 << 16);
-  s.blocks = n.integer("blocks", 1, "resnet: residual blocks; simple: hidden dense layers", 0, 1000);
-  s.layers_per_block = n.integer("layers_per_block", 1, "resnet: dense layers inside each residual block", 1, 100);
-  const std::string act = n.choice("activation", "relu", {"relu", "leaky_relu", "elu"}, "hidden activation");
-  s.activation.kind = act == "relu" ? nn::ActivationKind::relu : act == "elu" ? nn::ActivationKind::elu : nn::ActivationKind::leaky_relu;
-  s.activation.alpha = static_cast<float>(n.number("activation_alpha", 0.01, "leaky ReLU slope or ELU scale", 0, 10));
-  s.init = n.choice("init", "he", {"he", "glorot"}, "weight initialisation") == "he" ? nn::Init::he : nn::Init::glorot;
-  s.zscore = n.boolean("zscore", true, "z-score inputs and de-normalise outputs inside the model");
-  if (s.kind == nn::ModelKind::simple && s.blocks < 1) n.fail("blocks", "a simple model needs at least 1 hidden layer");
-  try {
-    nn::validate(s);
-  } catch (const std::invalid_argument& e) {
-    n.fail("activation_alpha", e.what());
-  }
-  return s;
-}
-
-nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
-  std::string act = s.activation.kind == nn::ActivationKind::relu ? "relu" : s.activation.kind == nn::ActivationKind::elu ? "elu" : "leaky_relu";
-  return {{"kind", s.kind == nn::ModelKind::resnet ? "resnet" : "simple"},
-          {"width", s.width},
-          {"blocks", s.blocks},
-          {"layers_per_block", s.layers_per_block},
-          {"activation", act},
-          {"activation_alpha", s.activation.alpha},
-          {"init", s.init == nn::Init::he ? "he" : "glorot"},
-          {"zscore", s.zscore}};
-}
-
 std::string kinect17_joint_order() {
   std::string joints;
   for (std::size_t j = 0; j < kJointNames.size(); ++j) {
@@ -74,21 +40,6 @@ nn::ZScore* zscore_layer(nn::Model& m, bool first) {
   return std::get_if<nn::ZScore>(first ? &m.layers.front() : &m.layers.back());
 }
 
-// The pipeline attribute: every key known and valid (the denoiser, the exporters and the viewer
-// rely on them); a missing key takes the value older files implied.
-void validate_pipeline(const nlohmann::json& pipeline, const std::string& source) {
-  ConfigNode p(&pipeline, source, "", nullptr);
-  p.choice("skeleton", "kinect17", {"kinect17"}, "skeleton");
-  const std::string order = p.string("joint_order", kinect17_joint_order(), "joint order");
-  if (order != kinect17_joint_order())
-    p.fail("joint_order", "expected the Kinect17 order \"" + kinect17_joint_order() + "\", got \"" + order + "\"");
-  p.integer("feature_layout_version", kFeatureLayoutVersion, "feature layout version", kFeatureLayoutVersion, kFeatureLayoutVersion);
-  p.choice("alignment", "full", {"full", "heading"}, "waist alignment");
-  p.choice("scale", "first-frame", {"first-frame", "running-median"}, "scale mode");
-  p.number("fps", 30, "frame rate of the training data (Hz)", 1e-3, 10000);
-  p.finish();
-}
-
 // `values` of dataset `name` as the model needs them: finite, and > 0 when `positive`.
 void check_values(const std::string& path, const std::string& name, const std::vector<float>& values, bool positive) {
   for (std::size_t i = 0; i < values.size(); ++i)
@@ -98,6 +49,29 @@ void check_values(const std::string& path, const std::string& name, const std::v
 }
 
 }  // namespace
+
+ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source) {
+  ConfigNode p(&pipeline, source, "", nullptr);
+  p.choice("skeleton", "kinect17", {"kinect17"}, "skeleton");
+  const std::string order = p.string("joint_order", kinect17_joint_order(), "joint order");
+  if (order != kinect17_joint_order())
+    p.fail("joint_order", "expected the Kinect17 order \"" + kinect17_joint_order() + "\", got \"" + order + "\"");
+  p.integer("feature_layout_version", kFeatureLayoutVersion, "feature layout version", kFeatureLayoutVersion, kFeatureLayoutVersion);
+  ModelPipeline m;
+  m.settings = read_pipeline_settings(p);
+  m.fps = p.number("fps", m.fps, "frame rate of the training data (Hz)", 1e-3, 10000);
+  p.finish();
+  return m;
+}
+
+nlohmann::json model_pipeline_to_json(const ModelPipeline& m) {
+  nlohmann::json j = pipeline_settings_to_json(m.settings);
+  j["skeleton"] = "kinect17";
+  j["joint_order"] = kinect17_joint_order();
+  j["feature_layout_version"] = kFeatureLayoutVersion;
+  j["fps"] = m.fps;
+  return j;
+}
 
 void save_model(const std::string& path, const ModelFile& m) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
@@ -181,7 +155,7 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
   ModelFile m;
   const nlohmann::json arch = parse_json_text(f.string_attribute("architecture"), path + " (architecture)");
   m.pipeline = parse_json_text(f.string_attribute("pipeline"), path + " (pipeline)");
-  validate_pipeline(m.pipeline, path + " (pipeline)");
+  read_model_pipeline(m.pipeline, path + " (pipeline)");
   m.training = parse_json_text(f.string_attribute("training"), path + " (training)");
   if (!m.training.is_object()) throw InputError({path + " (training)", 0, 0}, "/: expected an object, got " + printable(m.training.dump(), 80));
   ConfigNode node(&arch, path + " (architecture)", "", nullptr);

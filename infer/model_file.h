@@ -23,15 +23,12 @@
 
 #include "infer/formulation.h"
 #include "infer/json_config.h"
+#include "infer/settings_json.h"
 #include "nn/model.h"
 
 namespace posemend {
 
 inline constexpr int kModelFormatVersion = 1;
-
-// The model section of a config: reads (and documents) every key of nn::ModelSpec.
-nn::ModelSpec read_model_spec(ConfigNode& node);
-nlohmann::json model_spec_to_json(const nn::ModelSpec& spec);
 
 struct EpochMetrics {
   int epoch = 0;
@@ -49,6 +46,20 @@ struct ModelFile {
 
 // The pipeline's `joint_order`: the Kinect17 joint names in order, separated by commas.
 std::string kinect17_joint_order();
+
+// The pipeline attribute, typed: the settings the features were made with and the training
+// data's frame rate.
+struct ModelPipeline {
+  PipelineSettings settings;
+  double fps = 30;  // Hz, [0.001, 10000]
+};
+// The one reader of the pipeline attribute: a JSON object of skeleton "kinect17", joint_order
+// the Kinect17 order, feature_layout_version, alignment, scale (infer/settings_json.h), fps; no
+// other keys; a missing key takes the value older files implied. Throws InputError naming
+// `source` and the JSON path; an unknown value is an error.
+ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source);
+// Every key, as read_model_pipeline reads them.
+nlohmann::json model_pipeline_to_json(const ModelPipeline& pipeline);
 
 // Writes atomically (temporary file, renamed).
 void save_model(const std::string& path, const ModelFile& m);

@@ -262,23 +262,14 @@ std::string onnx_model_bytes(const ModelFile& mf) {
   m.message_field(model_f::graph, graph);
 
   // Metadata: what a runtime needs to build the input rows and read the output ones.
-  const nlohmann::json& p = mf.pipeline;
-  std::string joints;
-  for (std::size_t j = 0; j < kJointNames.size(); ++j) {
-    if (j > 0) joints += ',';
-    joints += kJointNames[j];
-  }
-  const std::vector<std::pair<std::string, nlohmann::json>> defaults = {
-      {"feature_layout_version", kFeatureLayoutVersion}, {"joint_order", joints}, {"skeleton", "kinect17"}};
+  // The pipeline through its one reader and writer, spelled as pipeline.js reads it. The layout
+  // keys always (the build's when the model states none); the settings when the model states
+  // them (absent, a runtime's defaults are the model's too).
+  const nlohmann::json p = model_pipeline_to_json(read_model_pipeline(mf.pipeline, "model (pipeline)"));
   std::vector<std::pair<std::string, std::string>> props;
-  for (const char* key : {"feature_layout_version", "joint_order", "skeleton", "fps", "alignment", "scale"}) {
-    if (p.is_object() && p.contains(key)) {
+  for (const std::string key : {"feature_layout_version", "joint_order", "skeleton", "fps", "alignment", "scale"})
+    if (key == "feature_layout_version" || key == "joint_order" || key == "skeleton" || mf.pipeline.contains(key))
       props.emplace_back(key, json_text(p.at(key)));
-      continue;
-    }
-    for (const auto& [k, v] : defaults)
-      if (k == key) props.emplace_back(key, json_text(v));
-  }
   props.emplace_back("architecture", model_spec_to_json(mf.spec).dump());
   for (const auto& [k, v] : props) {
     Message e;

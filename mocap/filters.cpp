@@ -271,21 +271,23 @@ double one_euro_alpha(double cutoff_hz, double rate_hz) {
   return 1.0 / (1.0 + tau / te);
 }
 
+void OneEuroParams::validate() const {
+  auto positive = [](double v, const char* name) {
+    if (!(v > 0.0) || !std::isfinite(v))
+      throw std::invalid_argument(std::string("One Euro: ") + name + " must be finite and > 0, got " + std::to_string(v));
+  };
+  positive(min_cutoff_hz, "min_cutoff_hz");
+  positive(d_cutoff_hz, "d_cutoff_hz");
+  if (!(beta >= 0.0) || !std::isfinite(beta))
+    throw std::invalid_argument("One Euro: beta must be finite and >= 0, got " + std::to_string(beta));
+}
+
 OneEuroFilter::OneEuroFilter(int joints, double rate_hz, OneEuroParams params)
     : joints_(joints), rate_hz_(rate_hz), params_(params), alpha_d_(0.0) {
   check_joints(joints, "OneEuroFilter");
-  auto positive = [](double v, const char* name) {
-    if (!(v > 0.0) || !std::isfinite(v)) {
-      throw std::invalid_argument(std::string("OneEuroFilter: ") + name + " must be finite and > 0, got " +
-                                  std::to_string(v));
-    }
-  };
-  positive(rate_hz, "rate_hz");
-  positive(params.min_cutoff_hz, "min_cutoff_hz");
-  positive(params.d_cutoff_hz, "d_cutoff_hz");
-  if (!(params.beta >= 0.0) || !std::isfinite(params.beta)) {
-    throw std::invalid_argument("OneEuroFilter: beta must be finite and >= 0, got " + std::to_string(params.beta));
-  }
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz))
+    throw std::invalid_argument("OneEuroFilter: rate_hz must be finite and > 0, got " + std::to_string(rate_hz));
+  params.validate();
   alpha_d_ = one_euro_alpha(params.d_cutoff_hz, rate_hz);
   reset();
 }

@@ -131,6 +131,9 @@ struct OneEuroParams {
   double min_cutoff_hz = 1.0;  // cutoff at zero speed, > 0
   double beta = 0.0;           // speed coefficient, >= 0 (units: 1 / (unit of x))
   double d_cutoff_hz = 1.0;    // cutoff of the derivative's low-pass, > 0
+  // Throws std::invalid_argument naming the first field out of range ("One Euro: beta must be
+  // finite and >= 0, got -1").
+  void validate() const;
 };
 
 // alpha(cutoff) for a frame rate, as above.

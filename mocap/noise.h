@@ -39,6 +39,7 @@
 #include <cstdint>
 #include <span>
 
+#include "mocap/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {
@@ -60,6 +61,7 @@ struct NoiseParams {
 };
 
 enum class NoiseVariant { kOcclusions, kDisplacements, kBoth };
+inline constexpr EnumNames<NoiseVariant, 3> kNoiseVariantNames{"variant", {"occlusions", "displacements", "both"}};
 
 // Which joints a row's noise touched.
 struct RowCorruption {

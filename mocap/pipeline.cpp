@@ -8,6 +8,15 @@
 
 namespace posemend {
 
+void PipelineSettings::validate() const {
+  try {
+    kWaistAlignmentNames.name(alignment);
+    kScaleModeNames.name(scale);
+  } catch (const std::logic_error& e) {
+    throw std::invalid_argument(std::string("pipeline settings: ") + e.what());
+  }
+}
+
 double mean_bone_length(const PoseSequence& seq, int frame) {
   double sum = 0;
   int n = 0;

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "mocap/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {
@@ -27,9 +28,17 @@ namespace posemend {
 enum class WaistAlignment { kFull, kHeading };   // remove the whole waist rotation, or its yaw only
 enum class ScaleMode { kFirstFrame, kRunningMedian };
 
+// The one spelling of each value, as configs, model files, the ONNX metadata and the viewer's
+// pipeline.js write them.
+inline constexpr EnumNames<WaistAlignment, 2> kWaistAlignmentNames{"alignment", {"full", "heading"}};
+inline constexpr EnumNames<ScaleMode, 2> kScaleModeNames{"scale mode", {"first-frame", "running-median"}};
+
+// How poses become features. The defaults are the paper's. JSON: infer/settings_json.h.
 struct PipelineSettings {
   WaistAlignment alignment = WaistAlignment::kFull;
   ScaleMode scale = ScaleMode::kFirstFrame;
+  // Throws std::invalid_argument when a field holds no value of its enum (a bad cast).
+  void validate() const;
 };
 
 // What encoding removed from one frame, needed to decode it.

@@ -32,9 +32,9 @@ double dot_strided(const double* w, std::size_t count, const double* in, std::si
 
 }  // namespace
 
-void validate_savgol(int window, int order) {
-  if (window < 3 || window % 2 == 0) {
-    throw std::invalid_argument("Savitzky-Golay: window length must be odd and >= 3, got " +
+void validate_savgol(long window, long order) {
+  if (window < kMinSavgolWindow || window % 2 == 0) {
+    throw std::invalid_argument("Savitzky-Golay: window length must be odd and >= " + std::to_string(kMinSavgolWindow) + ", got " +
                                 std::to_string(window));
   }
   if (window > limits::kMaxSavgolWindow) {

@@ -26,8 +26,15 @@ namespace posemend {
 
 enum class SavgolMode { kCentered, kCausal };
 
-// Throws std::invalid_argument unless window is odd, window >= 3 and 0 <= order < window.
-void validate_savgol(int window, int order);
+// The paper's filter (section 3.2.5): the default wherever a Savitzky-Golay filter is configured.
+inline constexpr int kDefaultSavgolWindow = 7;
+inline constexpr int kDefaultSavgolOrder = 2;
+inline constexpr int kMinSavgolWindow = 3;  // the smallest window validate_savgol accepts
+
+// Throws std::invalid_argument unless window is odd, window >= 3 and 0 <= order < window: the
+// one rule and the one message, wherever a window comes from (long, so that a command line's
+// number is checked before it is narrowed to int).
+void validate_savgol(long window, long order);
 
 // Least-squares weights w (size = window_samples) such that sum_k w[k] * y[k] is the value at
 // sample position `eval_position` (0 = first sample of the window, fractional allowed) of the

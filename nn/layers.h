@@ -44,9 +44,10 @@ enum class ActivationKind { identity, relu, leaky_relu, elu };
 // (requires alpha > 0); ignored by identity and ReLU. Backward derives the derivative from the
 // activation's OUTPUT (relu/leaky: y > 0; elu: y + alpha for y <= 0), which is why the leaky
 // slope must be non-negative: then the sign of the output is the sign of the input.
+inline constexpr double kDefaultActivationAlpha = 0.01;  // the configs' default (a double: configs print it)
 struct ActivationSpec {
   ActivationKind kind = ActivationKind::relu;
-  float alpha = 0.01f;
+  float alpha = static_cast<float>(kDefaultActivationAlpha);
 };
 
 std::string to_string(ActivationKind kind);

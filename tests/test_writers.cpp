@@ -109,10 +109,12 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
       {"convert " + asf + " " + amc + " --out " + dir + "/o.csv --fps nan", "--fps: 'nan' is not finite, expected a finite number"},
       {"convert x.bvh --out " + dir + "/o.csv --bvh-units nan", "--bvh-units: 'nan' is not finite, expected a finite number"},
       {"convert x.bvh --out " + dir + "/o.csv --bvh-units 1e308", "--bvh-units: value 1e+308 is not plausible"},
-      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --sg-window 1000001", "--sg-window: 1000001 is out of range, expected 3 to 1001"},
+      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --sg-window 1000001",
+       "--sg-window/--sg-order: Savitzky-Golay: window length 1000001 is not plausible, expected at most 1001 samples"},
       {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --min-cutoff inf", "--min-cutoff: 'inf' is not finite"},
       {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --corrupt both --seed 99999999999999999999999", "--seed: '99999999999999999999999' is out of range"},
-      {"evaluate --models m.h5 --data d.h5 --sg-window 1000001", "--sg-window: 1000001 is out of range, expected 3 to 1001"},
+      {"evaluate --models m.h5 --data d.h5 --sg-window 1000001",
+       "--sg-window/--sg-order: Savitzky-Golay: window length 1000001 is not plausible, expected at most 1001 samples"},
   };
   for (const Case& c : cases) {
     std::string out;

@@ -46,10 +46,14 @@ void validate_row_transforms(const h5::File& f, const std::string& path, long ro
 void validate_pipeline_attributes(const TrainingData& d) {
   if (!std::isfinite(d.fps) || d.fps < 1e-3 || d.fps > 10000)
     throw InputError({d.path, 0, 0}, "attribute 'fps': " + strprintf("%g", d.fps) + ", expected a frame rate in [0.001, 10000]");
-  if (d.alignment != "full" && d.alignment != "heading")
-    throw InputError({d.path, 0, 0}, "attribute 'alignment': \"" + d.alignment + "\", expected full or heading");
-  if (d.scale_mode != "first-frame" && d.scale_mode != "running-median")
-    throw InputError({d.path, 0, 0}, "attribute 'scale_mode': \"" + d.scale_mode + "\", expected first-frame or running-median");
+}
+
+// One enum-valued attribute of `f` in the spelling of `names`.
+template <class E, std::size_t N>
+E read_enum_attribute(const h5::File& f, const std::string& path, const char* attribute, const EnumNames<E, N>& names) {
+  const std::string value = f.string_attribute("/", attribute);
+  if (const auto e = names.find(value)) return *e;
+  throw InputError({path, 0, 0}, std::string("attribute '") + attribute + "': \"" + value + "\", expected " + names.alternatives());
 }
 
 
@@ -95,8 +99,8 @@ TrainingData read_training_data(const std::string& path, const std::vector<std::
   d.path = path;
   d.hash = file_hash(path);
   d.fps = f.double_attribute("/", "fps");
-  d.alignment = f.string_attribute("/", "alignment");
-  d.scale_mode = f.string_attribute("/", "scale_mode");
+  d.pipeline.alignment = read_enum_attribute(f, path, "alignment", kWaistAlignmentNames);
+  d.pipeline.scale = read_enum_attribute(f, path, "scale_mode", kScaleModeNames);
   std::vector<hsize_t> dims;
   d.clean = f.read_float("/features/clean", &dims);
   if (dims.size() != 2 || dims[1] != static_cast<hsize_t>(kFeatureCount))

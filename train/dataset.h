@@ -5,13 +5,15 @@
 #include <string>
 #include <vector>
 
+#include "mocap/pipeline.h"
+
 namespace posemend {
 
 struct TrainingData {
   std::string path, hash;               // hash: FNV-1a 64 of the file
   long rows = 0;
   double fps = 0;
-  std::string alignment, scale_mode;    // pipeline settings the features were made with
+  PipelineSettings pipeline;            // the settings the features were made with
   std::vector<float> clean;             // rows x 112
   std::vector<float> occlusions, displacements, both;  // rows x 112 each, loaded on request
   std::vector<float> sensor;            // rows x 112: /features/sensor (prepare's sensor noise), on request

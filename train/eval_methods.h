@@ -37,7 +37,7 @@ struct Scene {
   WorldPoses clean_w;              // empty: features are scored only
   std::vector<SceneNoise> noises;
   double fps = 30;
-  int sg_window = 7, sg_order = 2;
+  int sg_window = kDefaultSavgolWindow, sg_order = kDefaultSavgolOrder;
   std::size_t rows() const { return tf.size(); }
   const SceneNoise& noise(const std::string& name) const;  // throws std::out_of_range
 };

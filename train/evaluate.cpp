@@ -309,7 +309,7 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
     kinect_paper_protocol(runs, models, config, res);
     if (config.kinect_hide) {
       PipelineSettings settings;  // the file's alignment; first-frame scale per run, as a recording gives
-      settings.alignment = t.d.alignment == "heading" ? WaistAlignment::kHeading : WaistAlignment::kFull;
+      settings.alignment = t.d.pipeline.alignment;
       kinect_honest_protocol(runs, models, tuned, t.mask.count("sensor") ? "sensor" : "both", settings, config, res);
     }
   }

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "mocap/filters.h"
+#include "mocap/savgol.h"
 #include "mocap/noise.h"
 #include "mocap/sensor_noise.h"
 #include "nlohmann/json.hpp"
@@ -39,7 +40,7 @@ namespace posemend {
 
 struct EvalConfig {
   std::string split;             // "" = the data file's default
-  int sg_window = 7, sg_order = 2;
+  int sg_window = kDefaultSavgolWindow, sg_order = kDefaultSavgolOrder;
   bool deployment = true;        // also run the deployment protocol
   WorldNoiseParams world_noise;  // for the deployment protocol (sigma in metres)
   // When set, the deployment protocol also corrupts the clean test sequences with the sensor

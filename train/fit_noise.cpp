@@ -19,7 +19,7 @@ namespace {
 
 std::size_t uj(int j) { return static_cast<std::size_t>(j); }
 
-constexpr int kSgWindow = 7, kSgOrder = 2, kSgHalf = kSgWindow / 2;
+constexpr int kSgWindow = kDefaultSavgolWindow, kSgOrder = kDefaultSavgolOrder, kSgHalf = kSgWindow / 2;  // the paper's filter
 constexpr int kSpectrumWindow = 16;
 constexpr double kMaxRho = 0.99;
 constexpr int kBurstJoints = 4;  // a frame with this many occluded joints counts towards a burst

@@ -110,6 +110,31 @@ nlohmann::json sensor_noise_to_json(const SensorNoiseParams& p) {
   return j;
 }
 
+void read_noise_params(ConfigNode& n, NoiseParams& p) {
+  ConfigNode o = n.child("occlusion");
+  p.occlusion_prob = o.number("prob", p.occlusion_prob, "probability that a pose has occluded joints", 0, 1);
+  p.occluded_min = static_cast<int>(o.integer("min_joints", p.occluded_min, "fewest occluded joints in such a pose", 0, 16));
+  p.occluded_max = static_cast<int>(o.integer("max_joints", p.occluded_max, "most occluded joints in such a pose", 0, 16));
+  if (p.occluded_max < p.occluded_min) o.fail("max_joints", "expected max_joints >= min_joints");
+  o.finish();
+  ConfigNode d = n.child("displacement");
+  p.displacement_prob = d.number("prob", p.displacement_prob, "per-joint probability of a displacement", 0, 1);
+  p.sigma = d.number("sigma", p.sigma, "std of the position displacement, normalised feature units", 0, 10);
+  p.sigma_rot_rad =
+      d.number("sigma_rot_deg", p.sigma_rot_rad * 180 / M_PI, "std of a random rotation per displaced joint, degrees", 0, 180) * M_PI / 180;
+  d.finish();
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    n.fail("", e.what());
+  }
+}
+
+nlohmann::json noise_params_to_json(const NoiseParams& p) {
+  return {{"occlusion", {{"prob", p.occlusion_prob}, {"min_joints", p.occluded_min}, {"max_joints", p.occluded_max}}},
+          {"displacement", {{"prob", p.displacement_prob}, {"sigma", p.sigma}, {"sigma_rot_deg", p.sigma_rot_rad * 180 / M_PI}}}};
+}
+
 SensorNoiseParams read_sensor_noise_file(const std::string& path) {
   const nlohmann::json j = read_json_file(path);
   return sensor_noise_from_json(&j, path);

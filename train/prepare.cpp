@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "infer/h5.h"
+#include "infer/settings_json.h"
 #include "mocap/augment.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
@@ -49,32 +50,13 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
   c.fps = root.number("fps", c.fps, "frame rate the trials are resampled to (CMU is 120 Hz, Kinect sensors 30)", 1, 1000);
   {
     ConfigNode p = root.child("pipeline");
-    c.pipeline.alignment = p.choice("alignment", "full", {"full", "heading"}, "remove the whole waist rotation or only its heading") ==
-                                   "full"
-                               ? WaistAlignment::kFull
-                               : WaistAlignment::kHeading;
-    c.pipeline.scale = p.choice("scale", "first-frame", {"first-frame", "running-median"},
-                                "bone-length scale: the first frame's mean (the paper) or the running median") == "first-frame"
-                           ? ScaleMode::kFirstFrame
-                           : ScaleMode::kRunningMedian;
+    c.pipeline = read_pipeline_settings(p);
     p.finish();
   }
   {
     ConfigNode n = root.child("noise");
     c.seed = static_cast<std::uint64_t>(n.integer("seed", static_cast<long>(c.seed), "seed of the counter-based noise", 0));
-    ConfigNode o = n.child("occlusion");
-    c.noise.occlusion_prob = o.number("prob", c.noise.occlusion_prob, "probability that a pose has occluded joints", 0, 1);
-    c.noise.occluded_min = static_cast<int>(o.integer("min_joints", c.noise.occluded_min, "fewest occluded joints in such a pose", 0, 16));
-    c.noise.occluded_max = static_cast<int>(o.integer("max_joints", c.noise.occluded_max, "most occluded joints in such a pose", 0, 16));
-    if (c.noise.occluded_max < c.noise.occluded_min) o.fail("max_joints", "expected max_joints >= min_joints");
-    o.finish();
-    ConfigNode d = n.child("displacement");
-    c.noise.displacement_prob = d.number("prob", c.noise.displacement_prob, "per-joint probability of a displacement", 0, 1);
-    c.noise.sigma = d.number("sigma", c.noise.sigma, "std of the position displacement, normalised feature units", 0, 10);
-    c.noise.sigma_rot_rad =
-        d.number("sigma_rot_deg", c.noise.sigma_rot_rad * 180 / M_PI, "std of a random rotation per displaced joint, degrees", 0, 180) *
-        M_PI / 180;
-    d.finish();
+    read_noise_params(n, c.noise);
     c.noise_model = n.choice("model", c.noise_model, {"paper", "sensor"},
                              "paper: the paper's variants only; sensor: also /features/sensor from the sensor noise model");
     c.sensor_file = n.string("sensor_file", "configs/noise/kinect_v1_msr.json",
@@ -99,12 +81,9 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
   root.finish();
   c.resolved = nlohmann::json::object();
   c.resolved["fps"] = c.fps;
-  c.resolved["pipeline"] = {{"alignment", c.pipeline.alignment == WaistAlignment::kFull ? "full" : "heading"},
-                            {"scale", c.pipeline.scale == ScaleMode::kFirstFrame ? "first-frame" : "running-median"}};
-  c.resolved["noise"] = {{"seed", c.seed},
-                         {"occlusion", {{"prob", c.noise.occlusion_prob}, {"min_joints", c.noise.occluded_min}, {"max_joints", c.noise.occluded_max}}},
-                         {"displacement",
-                          {{"prob", c.noise.displacement_prob}, {"sigma", c.noise.sigma}, {"sigma_rot_deg", c.noise.sigma_rot_rad * 180 / M_PI}}}};
+  c.resolved["pipeline"] = pipeline_settings_to_json(c.pipeline);
+  c.resolved["noise"] = noise_params_to_json(c.noise);
+  c.resolved["noise"]["seed"] = c.seed;
   if (c.noise_model != "paper") {  // only when on, so the default file keeps its bytes
     c.resolved["noise"]["model"] = c.noise_model;
     c.resolved["noise"]["sensor_file"] = c.sensor_file;
@@ -331,8 +310,8 @@ void write_prepared(const std::string& tmp, const Assembled& a, const Variants& 
   f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
   f.set_attribute("/", "joint_names", joint_list());
   f.set_attribute("/", "fps", config.fps);
-  f.set_attribute("/", "alignment", config.resolved["pipeline"]["alignment"].get<std::string>());
-  f.set_attribute("/", "scale_mode", config.resolved["pipeline"]["scale"].get<std::string>());
+  f.set_attribute("/", "alignment", std::string(kWaistAlignmentNames.name(config.pipeline.alignment)));
+  f.set_attribute("/", "scale_mode", std::string(kScaleModeNames.name(config.pipeline.scale)));
   f.set_attribute("/", "noise", config.resolved["noise"].dump());
   f.set_attribute("/", "seed", static_cast<std::int64_t>(config.seed));
   f.set_attribute("/", "default_split", config.split_mode == "subject" ? std::string("subject") : std::string("random_frames"));

@@ -742,8 +742,7 @@ CheckpointExpect checkpoint_expect(const TrainConfig& c, const std::string& conf
 void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::string& data_path, const std::string& out_dir,
                        const std::vector<std::pair<std::string, std::vector<EpochMetrics>>>& all_metrics, ModelFile& mf,
                        TrainSummary& summary) {
-  mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
-                 {"alignment", d.alignment}, {"scale", d.scale_mode}, {"fps", d.fps}};
+  mf.pipeline = model_pipeline_to_json({d.pipeline, d.fps});
   std::time_t now = std::time(nullptr);
   char when[32];
   std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));

@@ -137,19 +137,21 @@ ResolvedOptions resolve(const posemend_options* given, const char* function) {
   if (o.convention != POSEMEND_CONVENTION_NATIVE && o.convention != POSEMEND_CONVENTION_UNITY)
     bad("convention is " + std::to_string(o.convention) + ", expected 0 (native) or 1 (unity)");
   r.unity = o.convention == POSEMEND_CONVENTION_UNITY;
-  if (o.sg_window < 3 || o.sg_window % 2 == 0) bad("sg_window is " + std::to_string(o.sg_window) + ", expected an odd number >= 3");
-  if (o.sg_order < 0 || o.sg_order >= o.sg_window)
-    bad("sg_order is " + std::to_string(o.sg_order) + ", expected 0 to " + std::to_string(o.sg_window - 1));
   r.filter.sg_window = o.sg_window;
   r.filter.sg_order = o.sg_order;
-  if (!(o.one_euro_min_cutoff_hz > 0) || !std::isfinite(o.one_euro_min_cutoff_hz))
-    bad("one_euro_min_cutoff_hz must be a finite number > 0");
-  if (!(o.one_euro_beta >= 0) || !std::isfinite(o.one_euro_beta)) bad("one_euro_beta must be a finite number >= 0");
-  if (!(o.one_euro_d_cutoff_hz > 0) || !std::isfinite(o.one_euro_d_cutoff_hz))
-    bad("one_euro_d_cutoff_hz must be a finite number > 0");
-  r.filter.one_euro.min_cutoff_hz = o.one_euro_min_cutoff_hz;
-  r.filter.one_euro.beta = o.one_euro_beta;
-  r.filter.one_euro.d_cutoff_hz = o.one_euro_d_cutoff_hz;
+  r.filter.one_euro = {o.one_euro_min_cutoff_hz, o.one_euro_beta, o.one_euro_d_cutoff_hz};
+  // The filter settings' own checks (the two parts of FilterSettings::validate), each message
+  // prefixed with the options it is about.
+  try {
+    validate_savgol(r.filter.sg_window, r.filter.sg_order);
+  } catch (const std::invalid_argument& e) {
+    bad(std::string("sg_window/sg_order: ") + e.what());
+  }
+  try {
+    r.filter.one_euro.validate();
+  } catch (const std::invalid_argument& e) {
+    bad(std::string("one_euro_*: ") + e.what());
+  }
   if (!(o.fps >= 0) || !std::isfinite(o.fps)) bad("fps must be a finite number >= 0 (0 = the model's frame rate)");
   r.fps = o.fps;
   return r;

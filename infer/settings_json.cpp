@@ -1,0 +1,78 @@
+#include "infer/settings_json.h"
+
+#include <stdexcept>
+
+namespace posemend {
+
+namespace {
+
+// The spellings of nn's enums (nn/ sees neither JSON nor mocap/enum_names.h). Hidden
+// activations only: identity is the output layer's.
+constexpr EnumNames<nn::ModelKind, 2> kModelKindNames{"model kind", {"simple", "resnet"}};
+constexpr EnumNames<nn::Init, 2> kInitNames{"initialisation", {"he", "glorot"}};
+enum class HiddenActivation { relu, leaky_relu, elu };
+constexpr EnumNames<HiddenActivation, 3> kHiddenActivationNames{"activation", {"relu", "leaky_relu", "elu"}};
+
+nn::ActivationKind to_kind(HiddenActivation a) {
+  switch (a) {
+    case HiddenActivation::relu: return nn::ActivationKind::relu;
+    case HiddenActivation::leaky_relu: return nn::ActivationKind::leaky_relu;
+    case HiddenActivation::elu: return nn::ActivationKind::elu;
+  }
+  throw std::logic_error("activation: no such hidden activation");
+}
+
+HiddenActivation to_hidden(nn::ActivationKind k) {
+  switch (k) {
+    case nn::ActivationKind::relu: return HiddenActivation::relu;
+    case nn::ActivationKind::leaky_relu: return HiddenActivation::leaky_relu;
+    case nn::ActivationKind::elu: return HiddenActivation::elu;
+    case nn::ActivationKind::identity: break;
+  }
+  throw std::logic_error("activation: identity is not a hidden activation");
+}
+
+}  // namespace
+
+PipelineSettings read_pipeline_settings(ConfigNode& p) {
+  PipelineSettings s;
+  s.alignment = read_enum(p, "alignment", s.alignment, kWaistAlignmentNames, "remove the whole waist rotation or only its heading");
+  s.scale = read_enum(p, "scale", s.scale, kScaleModeNames, "bone-length scale: the first frame's mean (the paper) or the running median");
+  return s;
+}
+
+nlohmann::json pipeline_settings_to_json(const PipelineSettings& s) {
+  return {{"alignment", kWaistAlignmentNames.name(s.alignment)}, {"scale", kScaleModeNames.name(s.scale)}};
+}
+
+nn::ModelSpec read_model_spec(ConfigNode& n) {
+  nn::ModelSpec s;
+  s.kind = read_enum(n, "kind", s.kind, kModelKindNames, "architecture: input dense + residual blocks, or a dense stack");
+  s.width = n.integer("width", s.width, "hidden width", 1, 1 << 16);
+  s.blocks = n.integer("blocks", s.blocks, "resnet: residual blocks; simple: hidden dense layers", 0, 1000);
+  s.layers_per_block = n.integer("layers_per_block", s.layers_per_block, "resnet: dense layers inside each residual block", 1, 100);
+  s.activation.kind = to_kind(read_enum(n, "activation", to_hidden(s.activation.kind), kHiddenActivationNames, "hidden activation"));
+  s.activation.alpha = static_cast<float>(n.number("activation_alpha", nn::kDefaultActivationAlpha, "leaky ReLU slope or ELU scale", 0, 10));
+  s.init = read_enum(n, "init", s.init, kInitNames, "weight initialisation");
+  s.zscore = n.boolean("zscore", s.zscore, "z-score inputs and de-normalise outputs inside the model");
+  if (s.kind == nn::ModelKind::simple && s.blocks < 1) n.fail("blocks", "a simple model needs at least 1 hidden layer");
+  try {
+    nn::validate(s);
+  } catch (const std::invalid_argument& e) {
+    n.fail("activation_alpha", e.what());
+  }
+  return s;
+}
+
+nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
+  return {{"kind", kModelKindNames.name(s.kind)},
+          {"width", s.width},
+          {"blocks", s.blocks},
+          {"layers_per_block", s.layers_per_block},
+          {"activation", kHiddenActivationNames.name(to_hidden(s.activation.kind))},
+          {"activation_alpha", s.activation.alpha},
+          {"init", kInitNames.name(s.init)},
+          {"zscore", s.zscore}};
+}
+
+}  // namespace posemend

@@ -1,0 +1,36 @@
+// The typed settings (mocap/pipeline.h, mocap/filter_settings.h, nn::ModelSpec) as JSON. mocap/
+// and nn/ see no JSON, so their enums' one spelling lives beside the enum (EnumNames,
+// mocap/enum_names.h) and the JSON glue lives here, on ConfigNode (infer/json_config.h): every
+// key is type- and range-checked, named by its JSON path in errors, and documented for the
+// reference config.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "infer/json_config.h"
+#include "mocap/enum_names.h"
+#include "mocap/pipeline.h"
+#include "nn/model.h"
+
+namespace posemend {
+
+// One enum-valued key: one of names' spellings (ConfigNode::choice's error otherwise); a missing
+// key takes `fallback`.
+template <class E, std::size_t N>
+E read_enum(ConfigNode& node, const std::string& key, E fallback, const EnumNames<E, N>& names, const std::string& description) {
+  const std::vector<std::string> options(names.names.begin(), names.names.end());
+  return *names.find(node.choice(key, std::string(names.name(fallback)), options, description));
+}
+
+// The keys `alignment` and `scale` of `node` (other keys are the caller's; it calls finish()).
+PipelineSettings read_pipeline_settings(ConfigNode& node);
+// {"alignment": ..., "scale": ...}, as read_pipeline_settings reads them.
+nlohmann::json pipeline_settings_to_json(const PipelineSettings& settings);
+
+// The model section of a config: reads (and documents) every key of nn::ModelSpec, defaults
+// from nn::ModelSpec{}; the spec is checked with nn::validate.
+nn::ModelSpec read_model_spec(ConfigNode& node);
+nlohmann::json model_spec_to_json(const nn::ModelSpec& spec);
+
+}  // namespace posemend
