@@ -22,6 +22,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 include(cmake/Options.cmake)
 include(cmake/Dependencies.cmake)
 include(cmake/Fuzz.cmake)
+include(cmake/Revision.cmake)
 
 # One folder, one target. mocap and nn depend on Eigen (and OpenMP) only; train and infer
 # build on both; infer never links train.

@@ -5,11 +5,13 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "infer/build_info.h"
 #include "infer/h5.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
 #include "mocap/kinect17.h"
+#include "posemend_git_revision.h"  // generated (cmake/GitRevision.cmake)
 
 namespace posemend {
 
@@ -73,6 +75,8 @@ nlohmann::json model_pipeline_to_json(const ModelPipeline& m) {
   return j;
 }
 
+std::string_view build_git_revision() { return POSEMEND_GIT_REVISION; }
+
 void save_model(const std::string& path, const ModelFile& m) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   try {
@@ -83,7 +87,9 @@ void save_model(const std::string& path, const ModelFile& m) {
     f.set_attribute("/", "architecture", model_spec_to_json(m.spec).dump());
     if (!m.formulation.is_paper()) f.set_attribute("/", "formulation", formulation_to_json(m.formulation).dump());
     f.set_attribute("/", "pipeline", m.pipeline.dump());
-    f.set_attribute("/", "training", m.training.dump());
+    nlohmann::json training = m.training;
+    if (training.is_object() && !training.contains("git_revision")) training["git_revision"] = std::string(build_git_revision());
+    f.set_attribute("/", "training", training.dump());
     f.write("/params", to_std(m.model.params), {static_cast<hsize_t>(m.model.params.size())});
     nn::Model copy = m.model;  // zscore_layer needs a mutable model
     f.create_group("/zscore");

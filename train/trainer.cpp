@@ -26,10 +26,6 @@
 #include "nn/train_step.h"
 #include "train/folds.h"
 
-#ifndef POSEMEND_GIT_REVISION
-#define POSEMEND_GIT_REVISION "unknown"
-#endif
-
 namespace posemend {
 
 std::atomic<bool> g_stop_requested{false};
@@ -746,7 +742,8 @@ void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::s
   std::time_t now = std::time(nullptr);
   char when[32];
   std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash}, {"git_revision", POSEMEND_GIT_REVISION},
+  // save_model adds the build's git revision (infer/build_info.h).
+  mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash},
                  {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std}, {"final", c.final_model}};
   summary.model_path = out_dir + "/model.h5";
   save_model(summary.model_path, mf);
