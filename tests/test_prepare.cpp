@@ -1,6 +1,8 @@
 // posemend prepare: the HDF5 training file, its splits, the calibrated noise, bad trials.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <omp.h>
@@ -139,11 +141,12 @@ TEST(Prepare, CalibratedNoiseMatchesThePapersCorruptRow) {
 
 namespace {
 
-PrepareConfig sensor_config(const std::string& extra_split = "[\"16\"]") {
-  const nlohmann::json j = nlohmann::json::parse(
+PrepareConfig sensor_config(const std::string& extra_split = "[\"16\"]", bool position_rotations = false) {
+  nlohmann::json j = nlohmann::json::parse(
       R"({"noise": {"model": "sensor", "sensor_file": ")" + test::source_dir() +
       R"(/configs/noise/kinect_v1_msr.json"}, "augment": {"mirror": true, "bone_scale": 0.1, "speed": [0.8, 1.25]},
           "split": {"test_subjects": )" + extra_split + "}}");
+  if (position_rotations) j["augment"]["position_rotations"] = true;
   return PrepareConfig::from_json(&j, "s.json");
 }
 
@@ -217,6 +220,70 @@ TEST(PrepareSensor, AddsTheSensorVariantAndTrainingOnlyAugmentedCopies) {
     EXPECT_NE(std::string(e.what()).find("plain.h5: error: object '/features/sensor' is missing"), std::string::npos) << e.what();
   }
   EXPECT_EQ(g.string_attribute("/", "config").find("augment"), std::string::npos) << "the default file's metadata is unchanged";
+  fs::remove_all(dir);
+}
+
+namespace {
+
+// Over rows [rows] of a features array: the mean and the largest angle (radians) between a joint's
+// rotated canonical axis and the direction to its child, over joints that have a child and are
+// tracked with all their children (a lost child resets its parent's rotation; `occluded`: the
+// rows' masks, bit j - 1 for joint j).
+std::pair<double, double> axis_to_child_angles(const std::vector<float>& x, const std::vector<std::uint16_t>& occluded,
+                                               const std::vector<std::size_t>& rows) {
+  double sum = 0, most = 0;
+  long n = 0;
+  for (std::size_t r : rows)
+    for (int j = 1; j < kJointCount; ++j) {
+      const int c = kJointChild[static_cast<std::size_t>(j)];
+      bool lost = c < 0 || ((occluded[r] >> (j - 1)) & 1u);
+      for (int k = 1; k < kJointCount; ++k) lost = lost || (kJointParent[static_cast<std::size_t>(k)] == j && ((occluded[r] >> (k - 1)) & 1u));
+      if (lost) continue;
+      const float* o = x.data() + r * 112 + static_cast<std::size_t>(j - 1) * 7;
+      const float* oc = x.data() + r * 112 + static_cast<std::size_t>(c - 1) * 7;
+      const Quat q(o[6], o[3], o[4], o[5]);
+      const Vec3 d = Vec3(oc[0], oc[1], oc[2]) - Vec3(o[0], o[1], o[2]);
+      const double a = std::acos(std::clamp((q.normalized() * canonical_axis(j)).dot(d.normalized()), -1.0, 1.0));
+      sum += a;
+      most = std::max(most, a);
+      ++n;
+    }
+  return {n > 0 ? sum / static_cast<double>(n) : 0.0, most};
+}
+
+}  // namespace
+
+// augment.position_rotations: the copies carry the rotations a position-only sensor reports (each
+// joint's canonical axis on the direction to its child), in the clean rows and, from the jittered
+// positions, in the sensor rows; the originals keep the mocap's rotations and their sensor rows the
+// clean rotations under jittered positions.
+TEST(PrepareSensor, PositionRotationsDeriveTheCopiesRotationsFromTheirPositions) {
+  POSEMEND_REQUIRE_SHARED(cmu, "data/cmu");
+  const std::string dir = small_cmu(cmu);
+  const PrepareConfig config = sensor_config("[\"16\"]", true);
+  prepare_dataset(dir, dir + "/s.h5", config, mapping_dir(), false);
+  const h5::File f = h5::File::open_read(dir + "/s.h5");
+  const auto clean = f.read_float("/features/clean"), sensor = f.read_float("/features/sensor");
+  const auto occ = f.read_uint16("/rows/occluded_sensor");
+  const auto seq = f.read_int32("/rows/sequence");
+  const std::vector<std::uint16_t> none(occ.size(), 0);
+  std::vector<std::size_t> originals, copies;
+  for (std::size_t r = 0; r < seq.size(); ++r) (seq[r] >= 3 ? copies : originals).push_back(r);
+  ASSERT_FALSE(copies.empty());
+  const auto copy_clean = axis_to_child_angles(clean, none, copies), copy_sensor = axis_to_child_angles(sensor, occ, copies);
+  const auto orig_clean = axis_to_child_angles(clean, none, originals), orig_sensor = axis_to_child_angles(sensor, occ, originals);
+  std::cout << "axis-to-child angle, mean / max degrees: copies clean " << copy_clean.first * 180 / M_PI << " / "
+            << copy_clean.second * 180 / M_PI << ", sensor " << copy_sensor.first * 180 / M_PI << " / " << copy_sensor.second * 180 / M_PI
+            << "; originals clean " << orig_clean.first * 180 / M_PI << ", sensor " << orig_sensor.first * 180 / M_PI << "\n";
+  EXPECT_LT(copy_clean.second, 1e-3);
+  EXPECT_LT(copy_sensor.second, 1e-3);
+  EXPECT_GT(orig_sensor.first, 3 * orig_clean.first + 1e-3) << "the originals' sensor rows keep the clean rotations";
+  const auto what = f.read_strings("/sequences/augmentation");
+  EXPECT_NE(what[3].find("position-rotations"), std::string::npos) << what[3];
+  EXPECT_EQ(what[0], "");
+  EXPECT_NE(f.string_attribute("/", "augment").find("\"position_rotations\":true"), std::string::npos);
+  // Without the key the file's metadata does not name it (older files keep their bytes).
+  EXPECT_EQ(sensor_config().resolved["augment"].count("position_rotations"), 0u);
   fs::remove_all(dir);
 }
 

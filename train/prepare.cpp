@@ -12,6 +12,7 @@
 #include "mocap/augment.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
+#include "mocap/retarget.h"
 #include "mocap/text.h"
 #include "train/noise_config.h"
 
@@ -38,6 +39,9 @@ void read_augment(ConfigNode a, AugmentConfig& g) {
   g.speed_min = speed[0];
   g.speed_max = speed[1];
   g.copies = static_cast<int>(a.integer("copies", g.copies, "augmented copies per training trial when any augmentation is on", 1, 16));
+  g.position_rotations = a.boolean("position_rotations", g.position_rotations,
+                                   "the copies' rotations derived from their positions, as a position-only sensor (Kinect, MSR) reports "
+                                   "them (the sensor variant's from its noisy positions)");
   a.finish();
 }
 
@@ -114,6 +118,7 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
                              {"bone_scale", c.augment.bone_scale},
                              {"speed", {c.augment.speed_min, c.augment.speed_max}},
                              {"copies", c.augment.copies}};
+  if (c.augment.position_rotations) c.resolved["augment"]["position_rotations"] = true;  // older files keep their bytes
   c.resolved["split"] = {{"mode", c.split_mode}, {"test_subjects", c.test_subjects}, {"random_test_fraction", c.random_test_fraction}};
   c.resolved["mapping"] = c.mapping;
   return c;
@@ -159,11 +164,25 @@ struct TrialResult {
   std::string amc_hash, asf_hash;
 };
 
+// What a position-only sensor reports for a corrupted sequence: every rotation derived from the
+// noisy positions, a lost joint's the Kinect's identity, the waist's the clean one (the sensor
+// variant is encoded in the clean sequence's frame).
+void derive_sensor_rotations(const PoseSequence& clean, PoseSequence& noisy) {
+  rotations_from_positions(noisy);
+  for (int f = 0; f < noisy.frames; ++f) {
+    for (int j = 1; j < kJointCount; ++j)
+      if (noisy.confidence[PoseSequence::at(f, j)] <= 0) noisy.rotation[PoseSequence::at(f, j)] = Quat::Identity();
+    noisy.rotation[PoseSequence::at(f, kWaist)] = clean.rotation[PoseSequence::at(f, kWaist)];
+  }
+}
+
 // The sensor variant of one world sequence: corrupted by the sensor model, encoded with the clean
-// sequence's waist and scale (only the joints relative to it carry the noise).
-void encode_sensor(const PoseSequence& clean, const PrepareConfig& c, std::uint64_t key, EncodedPart& part) {
+// sequence's waist and scale (only the joints relative to it carry the noise). With
+// `position_rotations` the rotations are the noisy positions' (derive_sensor_rotations).
+void encode_sensor(const PoseSequence& clean, const PrepareConfig& c, std::uint64_t key, bool position_rotations, EncodedPart& part) {
   PoseSequence noisy;
   corrupt_sequence_sensor(clean, noisy, c.sensor, c.seed, key);
+  if (position_rotations) derive_sensor_rotations(clean, noisy);
   const EncodedSequence& enc = part.encoded;
   part.sensor.assign(static_cast<std::size_t>(enc.frames) * kFeatureCount, 0.0f);
   part.sensor_occluded.assign(static_cast<std::size_t>(enc.frames), 0);
@@ -178,7 +197,8 @@ void encode_sensor(const PoseSequence& clean, const PrepareConfig& c, std::uint6
   }
 }
 
-// Augmented copy `k` of a trial: mirror (even copies), bone scaling, speed; keyed on the trial.
+// Augmented copy `k` of a trial: mirror (even copies), bone scaling, speed, position-derived
+// rotations; keyed on the trial.
 PoseSequence augment_copy(const PoseSequence& seq, const AugmentConfig& g, std::uint64_t seed, std::uint64_t key, int k,
                           std::string& what) {
   PoseSequence out = seq;
@@ -200,6 +220,10 @@ PoseSequence augment_copy(const PoseSequence& seq, const AugmentConfig& g, std::
     std::snprintf(buf, sizeof buf, "bones=%g ", g.bone_scale);
     what += buf;
   }
+  if (g.position_rotations) {
+    rotations_from_positions(out);
+    what += "position-rotations ";
+  }
   return out;
 }
 
@@ -212,7 +236,7 @@ void read_trial(const CmuTrial& trial, std::size_t index, const PrepareConfig& c
   const PoseSequence seq = resample(m.sequence, config.fps);
   const bool sensor = config.noise_model == "sensor";
   r.original.encoded = encode_sequence(seq, config.pipeline);
-  if (sensor) encode_sensor(seq, config, sequence_key(index, 0), r.original);
+  if (sensor) encode_sensor(seq, config, sequence_key(index, 0), false, r.original);
   for (const auto& s : config.test_subjects) r.test = r.test || s == trial.subject;
   if (config.augment.any() && !r.test)
     for (int k = 0; k < config.augment.copies; ++k) {
@@ -220,7 +244,7 @@ void read_trial(const CmuTrial& trial, std::size_t index, const PrepareConfig& c
       const PoseSequence aug = augment_copy(seq, config.augment, config.seed, sequence_key(index, k + 1), k, part.augmentation);
       part.augmentation += "of " + trial.name;
       part.encoded = encode_sequence(aug, config.pipeline);
-      if (sensor) encode_sensor(aug, config, sequence_key(index, k + 1), part);
+      if (sensor) encode_sensor(aug, config, sequence_key(index, k + 1), config.augment.position_rotations, part);
       r.copies.push_back(std::move(part));
     }
   r.amc_hash = file_hash(trial.amc);

@@ -68,7 +68,11 @@ struct AugmentConfig {
   double bone_scale = 0;        // bone lengths scaled by factors uniform in [1 - x, 1 + x]; 0 = off
   double speed_min = 1, speed_max = 1;  // playback speed uniform in [min, max]; 1, 1 = off
   int copies = 1;               // augmented copies per training trial (when any is on)
-  bool any() const { return mirror || bone_scale > 0 || speed_min != 1 || speed_max != 1; }
+  // The copies' rotations derived from their positions (mocap/retarget.h rotations_from_positions),
+  // as a position-only sensor (Kinect, MSR, a joints CSV) reports them: the clean copy's from its
+  // clean positions, its sensor variant's from its noisy ones (the waist keeps the clean frame).
+  bool position_rotations = false;
+  bool any() const { return mirror || bone_scale > 0 || speed_min != 1 || speed_max != 1 || position_rotations; }
 };
 
 struct PrepareConfig {
