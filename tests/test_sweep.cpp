@@ -3,6 +3,7 @@
 // Runs on a small synthetic prepared file, so it needs no shared data.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -170,6 +171,27 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
   EXPECT_EQ(s.points[3].name, "blocks=2_width=512");
   EXPECT_EQ(s.points[3].config.folds, 3);
   EXPECT_EQ(s.points[3].config.epochs, 6) << "from fast.json";
+  // The live model's selection (README, Results: the live model): every point validates on whole
+  // held-out training subjects, and configs/sensor.json is the grid point the leaderboard ranked
+  // first, but for its final model (retrained rather than the best fold's).
+  const std::string selection = test::source_dir() + "/configs/sweep_sensor.json";
+  const nlohmann::json lj = read_json_file(selection);
+  const SweepConfig l = SweepConfig::from_json(&lj, selection);
+  ASSERT_EQ(l.points.size(), 8u);
+  for (const SweepPoint& p : l.points) {
+    EXPECT_EQ(p.config.group, "subject") << p.name;
+    EXPECT_EQ(p.config.final_model, "best-fold") << p.name;
+  }
+  const std::string live_file = test::source_dir() + "/configs/sensor.json";
+  const nlohmann::json live_json = read_json_file(live_file);
+  nlohmann::json live = TrainConfig::from_json(&live_json, live_file).resolved;
+  const auto chosen = std::find_if(l.points.begin(), l.points.end(),
+                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_occluded_bound=0.25_window=9"; });
+  ASSERT_NE(chosen, l.points.end());
+  nlohmann::json point = chosen->config.resolved;
+  EXPECT_EQ(point["cross_validation"]["final"], "best-fold");
+  point["cross_validation"]["final"] = live["cross_validation"]["final"];
+  EXPECT_EQ(point, live) << "configs/sensor.json is the selected point";
 }
 
 TEST(Sweep, TinySweepWritesASortedLeaderboardAndPlotAndARerunSkips) {

@@ -87,13 +87,15 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(fast.model.width, 256);
   EXPECT_EQ(fast.folds, 3);
   EXPECT_EQ(fast.epochs, 6);
-  // The live model (issue 12): residual, a causal window of 5 frames, the paper's and the sensor noise.
+  // The live model (issue 12): residual, a causal window of 9 frames, the paper's and the sensor
+  // noise, its settings selected by configs/sweep_sensor.json (folds grouped by subject).
   const TrainConfig sensor = load("sensor.json");
   EXPECT_TRUE(sensor.formulation.residual());
-  EXPECT_EQ(sensor.formulation.window, 5);
+  EXPECT_EQ(sensor.formulation.window, 9);
   EXPECT_EQ(sensor.formulation.lookahead, 0);
   EXPECT_EQ(sensor.input, "mix-sensor");
-  EXPECT_EQ(sensor.model.inputs, 5 * (kFeatureCount + kFeatureJointCount));
+  EXPECT_EQ(sensor.group, "subject");
+  EXPECT_EQ(sensor.model.inputs, 9 * (kFeatureCount + kFeatureJointCount));
   const TrainConfig sensor_fast = load("sensor_fast.json");
   EXPECT_TRUE(sensor_fast.formulation.residual());
   EXPECT_EQ(sensor_fast.formulation.window, 1);
