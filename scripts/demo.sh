@@ -12,7 +12,8 @@
 #      augmentation (configs/prepare_sensor.json); a fast model trained on the sensor variant,
 #      one on the paper's noise, and the fast variant of the live model (configs/sensor_fast.json:
 #      residual, occlusion-aware, on both noises), against classic filters tuned on training
-#      subjects only (configs/sensor.json is the full live model: ~12 minutes more);
+#      subjects only (configs/sensor.json is the full live model: ~5 minutes more; its
+#      settings come from `posemend sweep --config configs/sweep_sensor.json`, ~15 minutes);
 #   5. write the report (report.md with SVG figures);
 #   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
 #   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
