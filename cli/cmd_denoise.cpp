@@ -164,8 +164,7 @@ int run_denoise(int argc, char** argv) {
   std::optional<NoiseVariant> variant;
   if (a.has("--corrupt")) variant = parse_variant(a.get("--corrupt"));
   if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
-  const long seed = a.get_int("--seed", 1);
-  if (seed < 0) throw UsageError("--seed must be >= 0");
+  const long seed = a.get_int("--seed", 1, 0, limits::kMaxSeed);
   const std::string scale = a.get("--scale");
   if (!scale.empty() && scale != "first-frame" && scale != "running-median")
     throw UsageError("--scale: unknown mode '" + scale + "', expected first-frame or running-median");

@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "mocap/limits.h"
 #include "mocap/text.h"
 #include "train/fit_noise.h"
 #include "train/noise_config.h"
@@ -38,10 +39,9 @@ int run_fit_noise(int argc, char** argv) {
   const std::string dir = a.positional().front();
   const std::string out = a.required("--out");
   const std::string mapping = a.get("--mapping", config_dir() + "/skeletons/msr_action3d.tsv");
-  const double fps = a.get_double("--fps", 15.0);
-  if (!(fps > 0)) throw UsageError("--fps must be positive");
+  const double fps = a.fps(15.0);
   FitNoiseOptions options;
-  options.seed = static_cast<std::uint64_t>(a.get_int("--seed", static_cast<long>(options.seed)));
+  options.seed = static_cast<std::uint64_t>(a.get_int("--seed", static_cast<long>(options.seed), 0, limits::kMaxSeed));
   const std::vector<NoiseRecording> recordings = read_noise_recordings(dir, mapping, fps);
   const NoiseFit fit = fit_sensor_noise(recordings, options);
   std::fputs(format_noise_comparison(fit.measured, fit.simulated, fit.params).c_str(), stdout);

@@ -166,7 +166,7 @@ int inspect_sensor_recording(const Args& a, const std::string& input, const std:
     o.format = detect_motion_format({input}, o);
     if (o.format == "msr" || o.format == "csv") return -1;
   }
-  if (a.has("--fps")) o.sensor_fps = a.get_double("--fps", 15.0, limits::kMinRateHz, limits::kMaxRateHz, "Hz");
+  if (a.has("--fps")) o.sensor_fps = a.fps(15.0);
   const LoadedMotion m = load_any_motion({input}, o);
   for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
   OcclusionStats st;
@@ -189,8 +189,7 @@ int run_inspect(int argc, char** argv) {
     return 0;
   }
   if (a.positional().size() != 1) throw UsageError("expected one FILE or DIR to inspect");
-  const double fps = a.get_double("--fps", 15.0);
-  if (!(fps > 0)) throw UsageError("--fps must be positive");
+  const double fps = a.fps(15.0);
   const std::string input = a.positional().front();
   const std::string json_out = a.get("--json");
   const bool verbose = a.has("--verbose");

@@ -187,13 +187,12 @@ int run_stream(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--precision: ") + e.what());
   }
+  const double stream_fps = a.fps(0);  // 0: the model's own rate
   const Denoiser denoiser = Denoiser::load(model_path, precision);
   if (denoiser.formulation().lookahead > 0)
     throw InputError({model_path, 0, 0}, "the model looks " + std::to_string(denoiser.formulation().lookahead) +
                                              " frames ahead (formulation " + denoiser.formulation().describe() +
                                              "): it runs offline only (posemend denoise), not in a live stream");
-  const double stream_fps = a.get_double("--fps", 0);
-  if (a.has("--fps") && !(stream_fps > 0)) throw UsageError("--fps must be positive (frames per second)");
   StreamDenoiser stream(denoiser, filter, stream_fps);
 
   std::ios::sync_with_stdio(false);

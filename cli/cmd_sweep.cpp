@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
+#include "mocap/limits.h"
 #include "train/sweep.h"
 
 namespace posemend::cli {
@@ -49,20 +50,15 @@ int run_sweep(int argc, char** argv) {
   if (a.has("--print-config")) return print_reference_config<SweepConfig>();
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'");
   const std::string file = a.required("--config");
+  // The options' ranges are checked before the config is read.
+  const long jobs = a.get_int("--jobs", 1, 1, limits::kMaxJobs);
+  const long threads = a.get_int("--threads", 0, 0, limits::kMaxThreads);
   const nlohmann::json j = read_json_file(file);
   SweepConfig config = SweepConfig::from_json(&j, file);
   if (a.has("--data")) config.data = a.get("--data");
   if (a.has("--out")) config.out = a.get("--out");
-  if (a.has("--jobs")) {
-    const long jobs = a.get_int("--jobs", 1);
-    if (jobs < 1 || jobs > 256) throw UsageError("--jobs: expected 1 to 256, got " + a.get("--jobs"));
-    config.jobs = static_cast<int>(jobs);
-  }
-  if (a.has("--threads")) {
-    const long threads = a.get_int("--threads", 0);
-    if (threads < 0 || threads > 1024) throw UsageError("--threads: expected 0 to 1024, got " + a.get("--threads"));
-    config.threads = static_cast<int>(threads);
-  }
+  if (a.has("--jobs")) config.jobs = static_cast<int>(jobs);
+  if (a.has("--threads")) config.threads = static_cast<int>(threads);
   if (a.has("--dry-run")) {
     std::printf("%zu points:\n", config.points.size());
     for (const auto& p : config.points) std::printf("  %s/%s  %s\n", config.out.c_str(), p.name.c_str(), p.overrides.dump().c_str());

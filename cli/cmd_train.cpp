@@ -6,6 +6,7 @@
 #include "cli/config_option.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
+#include "mocap/limits.h"
 #include "train/trainer.h"
 
 namespace posemend::cli {
@@ -44,13 +45,14 @@ int run_train(int argc, char** argv) {
   if (a.has("--print-config")) return print_reference_config<TrainConfig>();
   const std::string data = a.required("--data");
   const std::string out = a.required("--out");
+  const long threads = a.get_int("--threads", 0, 0, limits::kMaxThreads);  // checked before the config is read
   ConfigArg cfg = read_config_option(a);
   // --threads and --set edit the config as an object: anything else is the config's error.
   if (cfg.json && !cfg.json->is_object())
     throw InputError({cfg.file, 0, 0}, "/: expected an object (a train config), got " + printable(cfg.json->dump(), 80));
   if (a.has("--threads")) {
     if (!cfg.json) cfg.json = nlohmann::json::object();
-    (*cfg.json)["threads"] = a.get_int("--threads", 0);
+    (*cfg.json)["threads"] = threads;
   }
   for (const std::string& kv : a.values("--set")) {
     const auto eq = kv.find('=');

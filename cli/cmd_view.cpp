@@ -199,8 +199,7 @@ int run_view(int argc, char** argv) {
   if (a.positional().size() != 1)
     throw UsageError(a.positional().empty() ? "no input, expected FILE.json (posemend denoise --format json)"
                                             : "one FILE.json expected, got " + std::to_string(a.positional().size()) + " arguments");
-  const long port = a.get_int("--port", 8765);
-  if (port < 0 || port > 65535) throw UsageError("--port must be in [0, 65535] (0 = any free port)");
+  const long port = a.get_int("--port", 8765, 0, 65535);  // 0: any free port
   const bool serve_page = !a.has("--no-serve");
   if (!serve_page && !a.has("--out")) throw UsageError("--no-serve writes the page folder only: give --out DIR");
   if (!serve_page && a.has("--port")) throw UsageError("--port does not apply with --no-serve");

@@ -1,5 +1,6 @@
 #include "cli/commands.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdlib>
 
@@ -48,6 +49,57 @@ const Command* find_command(const std::string& name) {
   return nullptr;
 }
 
+namespace {
+
+// Edit distance with adjacent transpositions (optimal string alignment), capped: the rows only
+// need to tell "close" from "not close".
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev2(b.size() + 1), prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) cur[j] = std::min(cur[j], prev2[j - 2] + 1);
+    }
+    std::swap(prev2, prev);
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+}  // namespace
+
+std::string did_you_mean(const std::string& name, const std::vector<std::string>& known) {
+  if (name.size() > 64) return "";  // a hostile token gets no search
+  const std::string* best = nullptr;
+  std::size_t best_d = 0;
+  int prefixed = 0;
+  const std::string* prefix_match = nullptr;
+  for (const std::string& k : known) {
+    if (k.rfind(name, 0) == 0 && name.size() > 2) {
+      ++prefixed;
+      prefix_match = &k;
+    }
+    const std::size_t d = edit_distance(name, k);
+    if (best == nullptr || d < best_d) {
+      best = &k;
+      best_d = d;
+    }
+  }
+  // Close: at most 2 edits, and fewer than a third of the name (so "--x" does not suggest "--in").
+  if (best != nullptr && best_d <= 2 && 3 * best_d < name.size()) return " (did you mean " + *best + "?)";
+  if (prefixed == 1) return " (did you mean " + *prefix_match + "?)";
+  return "";
+}
+
+std::string unknown_command_message(const std::string& name) {
+  std::vector<std::string> names;
+  for (const Command& c : kCommands) names.emplace_back(c.name);
+  return "unknown command '" + printable(name, 80) + "'" + did_you_mean(name, names);
+}
+
 void print_usage(std::FILE* out) {
   std::fprintf(out, "usage: posemend COMMAND [options]   (posemend COMMAND --help for its options)\n\ncommands:\n");
   for (const Command& c : kCommands) std::fprintf(out, "  %-10s %s\n", c.name, c.summary);
@@ -89,7 +141,9 @@ Args::Args(int argc, char** argv, std::vector<std::string> value_options, std::v
         while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0) v.emplace_back(argv[++i]);
         if (v.empty()) throw UsageError(a + " needs at least one value");
       } else {
-        throw UsageError("unknown option '" + a + "'");
+        std::vector<std::string> known = {"--help"};
+        for (const auto* list : {&value_options, &flag_options, &multi_options}) known.insert(known.end(), list->begin(), list->end());
+        throw UsageError("unknown option '" + printable(a, 80) + "'" + did_you_mean(a, known));
       }
     } else {
       positional_.push_back(a);

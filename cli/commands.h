@@ -22,6 +22,11 @@ struct Command {
 
 const Command* find_command(const std::string& name);
 void print_usage(std::FILE* out);
+// " (did you mean X?)" for the entry of `known` closest to a mistyped `name` (at most two edits,
+// or the only entry `name` is a prefix of), else "".
+std::string did_you_mean(const std::string& name, const std::vector<std::string>& known);
+// "unknown command 'NAME'" with a suggestion among the commands.
+std::string unknown_command_message(const std::string& name);
 
 // Parses `--key value`, `--flag` and positional arguments against a declared option set.
 // Unknown options are a UsageError.

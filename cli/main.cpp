@@ -38,14 +38,30 @@ namespace {
 
 int run(int argc, char** argv) {
   using namespace posemend::cli;
-  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0 ||
+      (argc == 2 && std::strcmp(argv[1], "help") == 0)) {
     print_usage(stdout);
     return argc < 2 ? 2 : 0;
   }
-  const std::string name = argv[1];
+  // `posemend --version` is `posemend version`; `posemend help CMD` is `posemend CMD --help`.
+  std::string name = argv[1];
+  int cmd_argc = argc - 1;
+  char** cmd_argv = argv + 1;
+  char help_flag[] = "--help";
+  char* help_argv[] = {argv[argc > 2 ? 2 : 1], help_flag, nullptr};
+  if (name == "--version" || name == "-V") name = "version";
+  if (name == "help") {
+    if (argc > 3) {
+      std::fprintf(stderr, "posemend help: expected one command, got %d arguments\n", argc - 2);
+      return 2;
+    }
+    name = argv[2];
+    cmd_argc = 2;
+    cmd_argv = help_argv;
+  }
   const Command* cmd = find_command(name);
   if (cmd == nullptr) {
-    std::fprintf(stderr, "posemend: unknown command '%s'\n", name.c_str());
+    std::fprintf(stderr, "posemend: %s\n", unknown_command_message(name).c_str());
     print_usage(stderr);
     return 2;
   }
@@ -57,7 +73,7 @@ int run(int argc, char** argv) {
     return 2;
   }
   try {
-    return cmd->run(argc - 1, argv + 1);
+    return cmd->run(cmd_argc, cmd_argv);
   } catch (const UsageError& e) {
     std::fprintf(stderr, "posemend %s: %s\n(see: posemend %s --help)\n", name.c_str(), e.what(), name.c_str());
     return 2;

@@ -33,6 +33,13 @@ inline constexpr std::size_t kMaxStreamLineBytes = 1 << 20;
 // Savitzky-Golay window (samples): 8 s at 120 Hz, past any motion's time scale; its weights
 // table holds window^2 doubles (8 MB).
 inline constexpr int kMaxSavgolWindow = 1001;
+// Worker threads of one process (0 in a config or option means every core), and the training
+// processes a sweep runs at once: far past any machine this runs on, far below what exhausts
+// the process table.
+inline constexpr long kMaxThreads = 1024;
+inline constexpr long kMaxJobs = 256;
+// Seeds given on the command line: non-negative, and exact in a JSON number (2^53).
+inline constexpr long kMaxSeed = 1L << 53;
 // A quaternion read from a file: a unit one to 9 digits; the slack covers rounding.
 inline constexpr double kQuaternionNormTolerance = 1e-3;
 

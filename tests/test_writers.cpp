@@ -113,6 +113,16 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
       {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --min-cutoff inf", "--min-cutoff: 'inf' is not finite"},
       {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --corrupt both --seed 99999999999999999999999", "--seed: '99999999999999999999999' is out of range"},
       {"evaluate --models m.h5 --data d.h5 --sg-window 1000001", "--sg-window: 1000001 is out of range, expected 3 to 1001"},
+      // Every numeric option has its range (mocap/limits.h), checked before any file is read.
+      {"stream --model m.h5 --fps -1", "--fps: value -1 is not plausible (expected 0.1 to 10000 Hz)"},
+      {"fit-noise x --out " + dir + "/n.json --fps 1e9", "--fps: value 1e+09 is not plausible"},
+      {"inspect x --fps 0", "--fps: value 0 is not plausible"},
+      {"fit-noise x --out " + dir + "/n.json --seed -3", "--seed: -3 is out of range, expected 0 to 9007199254740992"},
+      {"denoise --model m.h5 x.csv --out " + dir + "/o.csv --corrupt both --seed -1", "--seed: -1 is out of range"},
+      {"sweep --config s.json --jobs 0", "--jobs: 0 is out of range, expected 1 to 256"},
+      {"sweep --config s.json --threads 5000", "--threads: 5000 is out of range, expected 0 to 1024"},
+      {"train --config c.json --data d.h5 --out " + dir + "/run --threads -2", "--threads: -2 is out of range, expected 0 to 1024"},
+      {"view x.json --port 65536", "--port: 65536 is out of range, expected 0 to 65535"},
   };
   for (const Case& c : cases) {
     std::string out;
@@ -126,6 +136,43 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
   EXPECT_NE(out.find(dir + "/x.amc: error: is a directory, expected a file"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir + "/o.csv"));
   fs::remove_all(dir);
+}
+
+TEST(CliOptions, TyposGetASuggestion) {
+  struct Case {
+    std::string args, expected;
+  };
+  const std::vector<Case> cases = {
+      {"denoise --model m.h5 x.csv --sg-windw 9", "unknown option '--sg-windw' (did you mean --sg-window?)"},
+      {"stream --modle m.h5", "unknown option '--modle' (did you mean --model?)"},
+      {"train --conf c.json", "unknown option '--conf' (did you mean --config?)"},
+      {"trian --config c.json", "unknown command 'trian' (did you mean train?)"},
+      {"evalute", "unknown command 'evalute' (did you mean evaluate?)"},
+      // Nothing close: no suggestion.
+      {"denoise --zz 1", "unknown option '--zz'\n"},
+      {"frobnicate", "unknown command 'frobnicate'\n"},
+  };
+  for (const Case& c : cases) {
+    std::string out;
+    EXPECT_EQ(test::run_command(posemend_cmd(c.args), &out), 2) << c.args << "\n" << out;
+    EXPECT_NE(out.find(c.expected), std::string::npos) << c.args << "\n" << out;
+  }
+}
+
+TEST(CliOptions, VersionAndHelpSpellings) {
+  std::string version, dashed, help, dashed_help, out;
+  ASSERT_EQ(test::run_command(posemend_cmd("version"), &version), 0) << version;
+  EXPECT_EQ(test::run_command(posemend_cmd("--version"), &dashed), 0) << dashed;
+  EXPECT_EQ(dashed, version);
+  ASSERT_EQ(test::run_command(posemend_cmd("denoise --help"), &dashed_help), 0) << dashed_help;
+  EXPECT_EQ(test::run_command(posemend_cmd("help denoise"), &help), 0) << help;
+  EXPECT_EQ(help, dashed_help);
+  EXPECT_NE(help.find("usage: posemend denoise"), std::string::npos) << help;
+  EXPECT_EQ(test::run_command(posemend_cmd("help"), &out), 0) << out;
+  EXPECT_NE(out.find("commands:"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(posemend_cmd("help trian"), &out), 2) << out;
+  EXPECT_NE(out.find("unknown command 'trian' (did you mean train?)"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(posemend_cmd("help train denoise"), &out), 2) << out;
 }
 
 TEST(ReportWriter, AFailedReportLeavesNoFiguresBehind) {

@@ -22,6 +22,7 @@
 #include "infer/h5.h"
 #include "infer/model_file.h"
 #include "mocap/error.h"
+#include "mocap/limits.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
 #include "train/prepare.h"
@@ -256,8 +257,8 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
   c.out = root.string("out", "runs/sweep", "output folder, relative to the working directory (--out overrides)");
   c.folds = static_cast<int>(root.integer("folds", 0, "cross_validation.folds of every point (0: the base's)", 0, 1000));
   if (c.folds == 1) root.fail("folds", "expected 0 (the base's) or an integer in [2, 1000], got 1");
-  c.jobs = static_cast<int>(root.integer("jobs", 1, "points trained at once (--jobs overrides); 1: in this process, more: child processes", 1, 256));
-  c.threads = static_cast<int>(root.integer("threads", 0, "threads of the whole sweep (0: every core), divided among the jobs unless a point sets threads", 0, 1024));
+  c.jobs = static_cast<int>(root.integer("jobs", 1, "points trained at once (--jobs overrides); 1: in this process, more: child processes", 1, limits::kMaxJobs));
+  c.threads = static_cast<int>(root.integer("threads", 0, "threads of the whole sweep (0: every core), divided among the jobs unless a point sets threads", 0, limits::kMaxThreads));
   c.inference_calls = root.integer("inference_calls", 2000, "forward passes (batch 1, one thread) timed per point; the median is reported", 1, 100000000);
   ref->entries.push_back({"/grid", nlohmann::json::object(), "JSON pointer into the train config -> array of values: every combination is a point"});
   ref->entries.push_back({"/points", nlohmann::json::array(), "or: a list of objects of JSON pointer -> value, one per point"});
@@ -498,7 +499,7 @@ CvSummary read_cv(const std::string& path) {
 int threads_of(const nlohmann::json& config) {
   if (!config.is_object() || !config.contains("threads")) return 0;
   const nlohmann::json& t = config.at("threads");
-  return t.is_number_integer() && t.get<long>() >= 0 && t.get<long>() <= 1024 ? static_cast<int>(t.get<long>()) : 0;
+  return t.is_number_integer() && t.get<long>() >= 0 && t.get<long>() <= limits::kMaxThreads ? static_cast<int>(t.get<long>()) : 0;
 }
 
 // Reads the results of a finished point into r (r.finished stays false when they are not there).

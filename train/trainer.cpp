@@ -19,6 +19,7 @@
 #include "infer/h5.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
+#include "mocap/limits.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
@@ -111,7 +112,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
     e.finish();
   }
   c.seed = static_cast<std::uint64_t>(root.integer("seed", static_cast<long>(c.seed), "seed of initialisation and shuffling", 0));
-  c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, 1024));
+  c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, limits::kMaxThreads));
   {
     ConfigNode d = root.child("data");
     c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix", "sensor", "mix-sensor"},
