@@ -17,6 +17,7 @@
 #include "mocap/error.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
+#include "mocap/text.h"
 
 namespace posemend::cli {
 
@@ -44,7 +45,6 @@ constexpr const char* kHelp =
     "  --input-format F  the format of FILE (default: told from the content)\n"
     "  --verbose         one line per file\n";
 
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
 struct OcclusionStats {
   long msr_files = 0, csv_files = 0, sensor_files = 0;

@@ -52,3 +52,15 @@ function(posemend_isa_sources list_var)
   endforeach()
   set(${list_var} ${kept} PARENT_SCOPE)
 endfunction()
+
+# Unity builds (CMake's UNITY_BUILD) of the libraries: each library's sources compiled in
+# batches of 8 per translation unit, so the heavy headers (Eigen, nlohmann-json, the standard
+# library) are parsed and their templates instantiated once per batch. Measured on the four
+# libraries (g++ Release, 2 cores): 251 CPU-s against 477. A change to one file recompiles its
+# batch, so it is off by default for day-to-day work; scripts/test.sh (CI, cold caches) turns it
+# on. Files with their own compile options (the per-ISA kernels, nn/kernels.cpp) are compiled
+# alone by CMake either way, so the instruction-set isolation of nn/kernels.h is unchanged.
+option(POSEMEND_UNITY "Compile the libraries as unity builds (faster cold builds)" OFF)
+function(posemend_unity target)
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ${POSEMEND_UNITY} UNITY_BUILD_BATCH_SIZE 8)
+endfunction()

@@ -2,6 +2,7 @@
 file(GLOB POSEMEND_INFER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(POSEMEND_INFER_SOURCES)
   add_library(posemend_infer STATIC ${POSEMEND_INFER_SOURCES})
+  posemend_unity(posemend_infer)
   target_include_directories(posemend_infer PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(posemend_infer PUBLIC posemend_mocap posemend_nn posemend_hdf5 nlohmann_json::nlohmann_json PRIVATE posemend_warnings)
 else()

@@ -16,7 +16,6 @@ constexpr int kValuesPerJoint = 8;
 constexpr int kCsvValues = kJointCount * kValuesPerJoint;  // 136
 constexpr std::array<const char*, kValuesPerJoint> kComponent = {"x", "y", "z", "qx", "qy", "qz", "qw", "confidence"};
 
-std::size_t idx(int j) { return static_cast<std::size_t>(j); }
 
 double round6(double v) { return std::round(v * 1e6) / 1e6; }
 

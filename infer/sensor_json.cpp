@@ -8,6 +8,7 @@
 #include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/limits.h"
+#include "mocap/text.h"
 
 namespace posemend {
 
@@ -15,7 +16,6 @@ namespace {
 
 using nlohmann::json;
 
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
 [[noreturn]] void fail(const std::string& file, const std::string& path, const std::string& message) {
   throw InputError({file, 0, 0}, (path.empty() ? "/" : path) + ": " + message);

@@ -23,16 +23,6 @@ std::string_view dof_name(Dof d) {
 
 namespace {
 
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const char x = (a[i] >= 'A' && a[i] <= 'Z') ? static_cast<char>(a[i] - 'A' + 'a') : a[i];
-    const char y = (b[i] >= 'A' && b[i] <= 'Z') ? static_cast<char>(b[i] - 'A' + 'a') : b[i];
-    if (x != y) return false;
-  }
-  return true;
-}
-
 bool parse_dof(std::string_view s, Dof& d) {
   static constexpr std::pair<std::string_view, Dof> kNames[] = {{"tx", Dof::kTx}, {"ty", Dof::kTy}, {"tz", Dof::kTz},
                                                                 {"rx", Dof::kRx}, {"ry", Dof::kRy}, {"rz", Dof::kRz}};
@@ -142,7 +132,6 @@ class AsfParser {
     s_.skip_empty_lines('#');
     return s_.at_end() || s_.peek() == ':';
   }
-
 
   void expect_line_end(const std::string& what) {
     if (!s_.at_line_end()) {

@@ -22,18 +22,6 @@ constexpr std::array<BvhChannel, 6> kAllChannels = {BvhChannel::Xposition, BvhCh
                                                     BvhChannel::Zposition, BvhChannel::Xrotation,
                                                     BvhChannel::Yrotation, BvhChannel::Zrotation};
 
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const auto ca = static_cast<unsigned char>(a[i]);
-    const auto cb = static_cast<unsigned char>(b[i]);
-    const auto la = (ca >= 'A' && ca <= 'Z') ? ca + 32 : ca;
-    const auto lb = (cb >= 'A' && cb <= 'Z') ? cb + 32 : cb;
-    if (la != lb) return false;
-  }
-  return true;
-}
-
 bool channel_from_name(std::string_view s, BvhChannel& out) {
   for (const BvhChannel c : kAllChannels) {
     if (iequals(s, bvh_channel_name(c))) {

@@ -7,14 +7,13 @@
 #include <Eigen/SVD>
 
 #include "mocap/error.h"
+#include "mocap/text.h"
 
 namespace posemend {
 
 namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
-
-std::size_t idx(int j) { return static_cast<std::size_t>(j); }
 
 // Children of each joint, in joint order.
 std::array<std::vector<int>, kJointCount> children_of() {

@@ -12,12 +12,6 @@
 
 namespace posemend {
 
-namespace {
-
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
-
-}  // namespace
-
 int msr_point_index(std::string_view name) {
   for (int i = 0; i < kMsrPointCount; ++i)
     if (kMsrPointNames[idx(i)] == name) return i;

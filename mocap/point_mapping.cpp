@@ -12,8 +12,6 @@ namespace posemend {
 
 namespace {
 
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
-
 bool parse_axis(std::string_view s, Vec3& axis) {
   if (s.size() != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z') return false;
   axis = Vec3::Unit(s[1] - 'x') * (s[0] == '-' ? -1.0 : 1.0);

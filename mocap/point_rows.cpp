@@ -10,8 +10,6 @@ namespace posemend {
 
 namespace {
 
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
-
 struct Field {
   double value = 0;
   int column = 0;

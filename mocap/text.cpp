@@ -17,6 +17,15 @@
 
 namespace posemend {
 
+bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const auto lower = [](char c) { return c >= 'A' && c <= 'Z' ? static_cast<char>(c - 'A' + 'a') : c; };
+    if (lower(a[i]) != lower(b[i])) return false;
+  }
+  return true;
+}
+
 std::string read_text_file(const std::string& path) {
   // POSIX open + fstat: an ifstream opens a directory and reports a size of 2^63 (then a bare
   // std::bad_alloc); anything that is not a regular file is refused by name.

@@ -3,6 +3,7 @@
 // `FILE:LINE:COL: error: ...`, and parses numbers with std::from_chars.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -10,6 +11,12 @@
 #include "mocap/error.h"
 
 namespace posemend {
+
+// ASCII case-insensitive equality (the formats' keywords: "HIERARCHY", "deg", "inf").
+bool iequals(std::string_view a, std::string_view b);
+
+// A non-negative int index (the readers count joints, points and frames in int) as a size_t.
+constexpr std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
 // Reads a whole file into memory. Throws InputError naming the path when it cannot be read.
 std::string read_text_file(const std::string& path);

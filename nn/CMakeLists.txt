@@ -4,6 +4,7 @@ file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cp
 # flags and exist on x86 only; every other file keeps the build's baseline flags.
 posemend_isa_sources(POSEMEND_NN_SOURCES)
 add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
+posemend_unity(posemend_nn)
 target_include_directories(posemend_nn PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
 if(POSEMEND_X86_KERNELS)

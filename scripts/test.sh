@@ -57,7 +57,9 @@ run_build() {
   local t0 t1 t2 status=ok what=""
   t0=$(date +%s)
   echo "test: === $name build in $dir ==="
-  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" "$@" ${POSEMEND_CMAKE_ARGS:-} ||
+  # Unity builds of the libraries (cmake/Options.cmake): CI starts cold, where they halve the
+  # libraries' compile time.
+  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_UNITY=ON "${launcher[@]}" "$@" ${POSEMEND_CMAKE_ARGS:-} ||
      ! cmake --build "$dir" -j"$jobs"; then
     status=FAILED; what="the build failed"
   fi

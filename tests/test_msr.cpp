@@ -19,7 +19,6 @@ using namespace posemend;
 
 namespace {
 
-std::size_t idx(int i) { return static_cast<std::size_t>(i); }
 
 std::string mapping_path() { return test::source_dir() + "/configs/skeletons/msr_action3d.tsv"; }
 

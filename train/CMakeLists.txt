@@ -2,6 +2,7 @@
 file(GLOB POSEMEND_TRAIN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 if(POSEMEND_TRAIN_SOURCES)
   add_library(posemend_train STATIC ${POSEMEND_TRAIN_SOURCES})
+  posemend_unity(posemend_train)
   target_include_directories(posemend_train PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(posemend_train PUBLIC posemend_mocap posemend_nn posemend_infer posemend_hdf5 nlohmann_json::nlohmann_json posemend_openmp PRIVATE posemend_warnings)
 else()

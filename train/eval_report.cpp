@@ -9,8 +9,6 @@ namespace posemend {
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 nlohmann::json num(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
 
 nlohmann::json cell_json(const Cell& c) {
@@ -72,7 +70,7 @@ void paper_tables(const EvalResult& r, std::ostringstream& o) {
       if (m.kind == "baseline" && table == 1) continue;
       const auto get = [&](const char* n) {
         const auto it = m.cells.find(n);
-        return it == m.cells.end() ? kNaN : (table == 0 ? it->second.mae : (m.kind == "input" ? it->second.mae : it->second.mae_sg));
+        return it == m.cells.end() ? std::numeric_limits<double>::quiet_NaN() : (table == 0 ? it->second.mae : (m.kind == "input" ? it->second.mae : it->second.mae_sg));
       };
       if (!std::isfinite(get("both"))) continue;
       row3(o, m.name, fmt(get("both"), 4), fmt(get("occlusions"), 4), fmt(get("displacements"), 4));
