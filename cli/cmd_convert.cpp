@@ -20,7 +20,7 @@ namespace posemend::cli {
 
 namespace {
 
-constexpr const char* kHelp =
+constexpr const char* kConvertHelp =
     "usage: posemend convert SKELETON.asf MOTION.amc --out OUT.csv [options]\n"
     "       posemend convert MOTION.bvh --out OUT.csv [options]\n"
     "       posemend convert RECORDING --out OUT.csv [--layout NAME] [options]\n"
@@ -122,7 +122,7 @@ int run_convert(int argc, char** argv) {
   for (const auto& o : motion_value_options()) options.push_back(o);
   const Args a(argc, argv, options, {"--strict", "--verbose"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kConvertHelp, stdout);
     std::fputs(kMotionInputHelp, stdout);
     return 0;
   }

@@ -17,6 +17,7 @@
 #include "infer/sensor_json.h"
 #include "mocap/error.h"
 #include "mocap/kinect17_bvh.h"
+#include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
@@ -25,7 +26,7 @@ namespace posemend::cli {
 
 namespace {
 
-constexpr const char* kHelp =
+constexpr const char* kDenoiseHelp =
     "usage: posemend denoise --model MODEL.h5 INPUT... --out OUT [options]\n"
     "\n"
     "Denoises one recording with a trained model: encode (occluded joints get the occlusion encoding),\n"
@@ -44,7 +45,7 @@ constexpr const char* kHelp =
     "  --filter F            none | sg (centred Savitzky-Golay, the paper) | sg-causal | one-euro (default sg)\n"
     ;
 // After the filter options (filter_options.h prints them with their defaults).
-constexpr const char* kHelpTail =
+constexpr const char* kDenoiseHelpTail =
     "  --scale S             first-frame | running-median: the bone-length scale (default: the model's)\n"
     "  --convention C        native (default) | unity: of the CSV/JSON output, and of a CSV input without\n"
     "                        a comment line (BVH output is always native: right-handed, y up); given, a\n"
@@ -97,9 +98,9 @@ int run_denoise(int argc, char** argv) {
   for (const auto& o : motion_value_options()) options.push_back(o);
   const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kDenoiseHelp, stdout);
     std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
-    std::fputs(kHelpTail, stdout);
+    std::fputs(kDenoiseHelpTail, stdout);
     std::fputs(kMotionInputHelp, stdout);
     return 0;
   }

@@ -15,7 +15,7 @@
 namespace posemend::cli {
 
 namespace {
-constexpr const char* kHelp =
+constexpr const char* kEvaluateHelp =
     "usage: posemend evaluate --models A.h5 [B.h5 ...] --data cmu.h5 [--json OUT.json] [options]\n"
     "       posemend evaluate --folds DATA1.h5 MODEL1.h5 DATA2.h5 MODEL2.h5 ... [--json OUT.json] [options]\n"
     "\n"
@@ -42,7 +42,7 @@ constexpr const char* kHelp =
     "  --split S            subject or random_frames (default: the file's default split)\n"
     ;
 // After the Savitzky-Golay options (filter_options.h prints them with their defaults).
-constexpr const char* kHelpTail =
+constexpr const char* kEvaluateHelpTail =
     "  --no-deployment      skip the deployment protocol\n"
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
@@ -57,9 +57,9 @@ constexpr const char* kHelpTail =
 int run_evaluate(int argc, char** argv) {
   const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kEvaluateHelp, stdout);
     std::fputs(savgol_options_help(23).c_str(), stdout);
-    std::fputs(kHelpTail, stdout);
+    std::fputs(kEvaluateHelpTail, stdout);
     return 0;
   }
   EvalConfig c;

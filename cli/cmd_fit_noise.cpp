@@ -12,7 +12,7 @@
 namespace posemend::cli {
 
 namespace {
-constexpr const char* kHelp =
+constexpr const char* kFitNoiseHelp =
     "usage: posemend fit-noise DIR --out noise.json [options]\n"
     "\n"
     "Fits the sensor noise model (occlusion runs per joint, chain coupling, whole-limb dropouts, AR(1)\n"
@@ -32,7 +32,7 @@ constexpr const char* kHelp =
 int run_fit_noise(int argc, char** argv) {
   const Args a(argc, argv, {"--out", "--mapping", "--fps", "--seed"}, {});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kFitNoiseHelp, stdout);
     return 0;
   }
   if (a.positional().size() != 1) throw UsageError("expected one folder of recordings");

@@ -23,7 +23,7 @@ namespace posemend::cli {
 
 namespace {
 
-constexpr const char* kHelp =
+constexpr const char* kInspectHelp =
     "usage: posemend inspect FILE|DIR [--json OUT] [options]\n"
     "\n"
     "Counts occluded Kinect17 joints per frame in real sensor skeletons: MSR Action3D files\n"
@@ -185,7 +185,7 @@ int inspect_sensor_recording(const Args& a, const std::string& input, const std:
 int run_inspect(int argc, char** argv) {
   const Args a(argc, argv, {"--json", "--mapping", "--fps", "--layout", "--input-format"}, {"--verbose"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kInspectHelp, stdout);
     return 0;
   }
   if (a.positional().size() != 1) throw UsageError("expected one FILE or DIR to inspect");

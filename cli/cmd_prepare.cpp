@@ -10,7 +10,7 @@
 namespace posemend::cli {
 
 namespace {
-constexpr const char* kHelp =
+constexpr const char* kPrepareHelp =
     "usage: posemend prepare --cmu DIR --out cmu.h5 [--config configs/prepare.json] [--print-config]\n"
     "\n"
     "Reads every CMU trial (DIR/subjects/SS/SS.asf, SS_TT.amc), resamples it, encodes it with the pose\n"
@@ -32,7 +32,7 @@ constexpr const char* kHelp =
 int run_prepare(int argc, char** argv) {
   const Args a(argc, argv, {"--cmu", "--out", "--config"}, {"--print-config", "--quiet"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kPrepareHelp, stdout);
     return 0;
   }
   if (a.has("--print-config")) return print_reference_config<PrepareConfig>();

@@ -52,7 +52,7 @@ bool read_bounded_line(std::istream& in, std::vector<char>& buffer, std::string&
   return true;
 }
 
-constexpr const char* kHelp =
+constexpr const char* kStreamHelp =
     "usage: posemend stream --model MODEL.h5 [options] < FRAMES > DENOISED\n"
     "\n"
     "Denoises a live stream, frame by frame and strictly causally: the bone-length scale is the running\n"
@@ -86,7 +86,7 @@ constexpr const char* kHelp =
     "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
     ;
 // After the filter options (filter_options.h prints them with their defaults).
-constexpr const char* kHelpTail =
+constexpr const char* kStreamHelpTail =
     "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
     "  --convention C        native (default) | unity (x mirrored), of input and output alike (with --layout:\n"
     "                        of the output only)\n"
@@ -150,9 +150,9 @@ int run_stream(int argc, char** argv) {
                 "--convention", "--precision", "--fps", "--layout", "--mapping"},
                {});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kStreamHelp, stdout);
     std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
-    std::fputs(kHelpTail, stdout);
+    std::fputs(kStreamHelpTail, stdout);
     return 0;
   }
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");

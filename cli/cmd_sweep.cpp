@@ -10,7 +10,7 @@
 namespace posemend::cli {
 
 namespace {
-constexpr const char* kHelp =
+constexpr const char* kSweepHelp =
     "usage: posemend sweep --config configs/sweep.json [--data cmu.h5] [--out runs/sweep] [--jobs N]\n"
     "       posemend sweep --print-config\n"
     "\n"
@@ -35,7 +35,7 @@ constexpr const char* kHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bars\n";
 
-void on_sigint(int) {
+void on_sweep_stop(int) {
   g_stop_requested.store(true);
   g_sweep_stop.store(true);
 }
@@ -44,7 +44,7 @@ void on_sigint(int) {
 int run_sweep(int argc, char** argv) {
   const Args a(argc, argv, {"--config", "--data", "--out", "--jobs", "--threads"}, {"--dry-run", "--print-config", "--quiet"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kSweepHelp, stdout);
     return 0;
   }
   if (a.has("--print-config")) return print_reference_config<SweepConfig>();
@@ -66,8 +66,8 @@ int run_sweep(int argc, char** argv) {
   }
   SweepOptions options;
   options.progress = !a.has("--quiet");
-  std::signal(SIGINT, on_sigint);
-  std::signal(SIGTERM, on_sigint);  // a service manager's stop: saved like Ctrl-C, same exit status
+  std::signal(SIGINT, on_sweep_stop);
+  std::signal(SIGTERM, on_sweep_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
   const SweepSummary s = run_sweep(config, options);
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);

@@ -12,7 +12,7 @@
 namespace posemend::cli {
 
 namespace {
-constexpr const char* kHelp =
+constexpr const char* kTrainHelp =
     "usage: posemend train --config configs/X.json --data cmu.h5 --out runs/NAME [--resume]\n"
     "       posemend train --print-config\n"
     "\n"
@@ -33,13 +33,13 @@ constexpr const char* kHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bar\n";
 
-void on_sigint(int) { g_stop_requested.store(true); }
+void on_train_stop(int) { g_stop_requested.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
   const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--print-config", "--quiet"}, {"--set"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kTrainHelp, stdout);
     return 0;
   }
   if (a.has("--print-config")) return print_reference_config<TrainConfig>();
@@ -72,8 +72,8 @@ int run_train(int argc, char** argv) {
     }
   }
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
-  std::signal(SIGINT, on_sigint);
-  std::signal(SIGTERM, on_sigint);  // a service manager's stop: saved like Ctrl-C, same exit status
+  std::signal(SIGINT, on_train_stop);
+  std::signal(SIGTERM, on_train_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
   const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"));
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);

@@ -22,7 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr const char* kHelp =
+constexpr const char* kViewHelp =
     "usage: posemend view FILE.json [--out DIR] [--port N] [--no-serve]\n"
     "\n"
     "Opens a viewer JSON (posemend denoise --format json [--compare]) in the browser viewer: the ground\n"
@@ -193,7 +193,7 @@ void write_page(const fs::path& viewer, const fs::path& out, const std::string& 
 int run_view(int argc, char** argv) {
   const Args a(argc, argv, {"--out", "--port"}, {"--no-serve"});
   if (a.help()) {
-    std::fputs(kHelp, stdout);
+    std::fputs(kViewHelp, stdout);
     return 0;
   }
   if (a.positional().size() != 1)

@@ -53,7 +53,7 @@ function(posemend_isa_sources list_var)
   set(${list_var} ${kept} PARENT_SCOPE)
 endfunction()
 
-# Unity builds (CMake's UNITY_BUILD) of the libraries: each library's sources compiled in
+# Unity builds (CMake's UNITY_BUILD) of the libraries and the CLI: each target's sources compiled in
 # batches of 8 per translation unit, so the heavy headers (Eigen, nlohmann-json, the standard
 # library) are parsed and their templates instantiated once per batch. Measured on the four
 # libraries (g++ Release, 2 cores): 251 CPU-s against 477. A change to one file recompiles its
