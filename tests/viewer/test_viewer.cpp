@@ -197,7 +197,7 @@ TEST(ViewCommand, RefusesWhatIsNotAViewerJsonNamingTheFileAndThePath) {
   EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --no-serve", &out), 2);
   EXPECT_NE(out.find("--no-serve writes the page folder only: give --out DIR"), std::string::npos) << out;
   EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --port 70000", &out), 2);
-  EXPECT_NE(out.find("--port must be in [0, 65535]"), std::string::npos) << out;
+  EXPECT_NE(out.find("--port: 70000 is out of range, expected 0 to 65535"), std::string::npos) << out;
   fs::remove_all(dir);
 }
 
