@@ -94,12 +94,12 @@ double mean_position_error(const PoseSequence& a, const PoseSequence& truth, lon
 int run_denoise(int argc, char** argv) {
   std::vector<std::string> options = {"--model", "--out",   "--format", "--filter", "--sg-window",  "--sg-order",
                                       "--min-cutoff", "--beta", "--d-cutoff", "--scale", "--convention", "--corrupt",
-                                      "--seed", "--fps", "--bvh-out-units"};
+                                      "--seed", "--fps", "--bvh-out-units", "--apply", "--apply-threshold"};
   for (const auto& o : motion_value_options()) options.push_back(o);
   const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
     std::fputs(kDenoiseHelp, stdout);
-    std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
+    std::fputs((savgol_options_help(24) + one_euro_options_help(24) + joint_policy_options_help(24)).c_str(), stdout);
     std::fputs(kDenoiseHelpTail, stdout);
     std::fputs(kMotionInputHelp, stdout);
     return 0;
@@ -129,6 +129,7 @@ int run_denoise(int argc, char** argv) {
   const FilterSettings filter = filter_settings_from_args(
       a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
       FilterSettings::Kind::kSg);
+  const JointPolicy policy = joint_policy_from_args(a);
   MotionSourceOptions source_options = motion_options(a);
   source_options.csv_convention = convention;
   std::optional<NoiseVariant> variant;
@@ -178,7 +179,7 @@ int run_denoise(int argc, char** argv) {
     corrupt_sequence_world(source, input, WorldNoiseParams{}, *variant, static_cast<std::uint64_t>(seed));
     ground_truth = &source;
   }
-  const PoseSequence output = denoiser.denoise(input, filter, &settings);
+  const PoseSequence output = denoiser.denoise(input, filter, &settings, policy);
 
   const std::string filter_name(kFilterNames.name(filter.kind));
   std::string extra;
@@ -206,9 +207,9 @@ int run_denoise(int argc, char** argv) {
                                            &in_c, convention);
     write_file_atomically(out, doc.dump() + "\n");
   }
-  std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s -> %s (%s%s)%s\n", source.name.c_str(), output.frames,
-              output.fps, source_format.c_str(), filter_name.c_str(),
-              std::string(kScaleModeNames.name(settings.scale)).c_str(), out.c_str(), format.c_str(),
+  std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s, network applied to %s joints -> %s (%s%s)%s\n",
+              source.name.c_str(), output.frames, output.fps, source_format.c_str(), filter_name.c_str(),
+              std::string(kScaleModeNames.name(settings.scale)).c_str(), policy.describe().c_str(), out.c_str(), format.c_str(),
               format == "bvh" ? "" : (std::string(", ") + convention_name(convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {
     long n_in = 0;

@@ -146,12 +146,12 @@ double percentile(const std::vector<double>& sorted, double p) {
 
 int run_stream(int argc, char** argv) {
   const Args a(argc, argv,
-               {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff",
+               {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff", "--apply", "--apply-threshold",
                 "--convention", "--precision", "--fps", "--layout", "--mapping"},
                {});
   if (a.help()) {
     std::fputs(kStreamHelp, stdout);
-    std::fputs((savgol_options_help(24) + one_euro_options_help(24)).c_str(), stdout);
+    std::fputs((savgol_options_help(24) + one_euro_options_help(24) + joint_policy_options_help(24)).c_str(), stdout);
     std::fputs(kStreamHelpTail, stdout);
     return 0;
   }
@@ -179,6 +179,7 @@ int run_stream(int argc, char** argv) {
   const bool unity = convention == Convention::kUnity;
   const FilterSettings filter = filter_settings_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
                                                           FilterSettings::Kind::kSgCausal);
+  const JointPolicy policy = joint_policy_from_args(a);
 
   WeightPrecision precision = WeightPrecision::kFp32;
   try {
@@ -192,7 +193,7 @@ int run_stream(int argc, char** argv) {
     throw InputError({model_path, 0, 0}, "the model looks " + std::to_string(denoiser.formulation().lookahead) +
                                              " frames ahead (formulation " + denoiser.formulation().describe() +
                                              "): it runs offline only (posemend denoise), not in a live stream");
-  StreamDenoiser stream(denoiser, filter, stream_fps);
+  StreamDenoiser stream(denoiser, filter, stream_fps, policy);
 
   std::ios::sync_with_stdio(false);
   using Clock = std::chrono::steady_clock;

@@ -46,6 +46,24 @@ FilterSettings filter_settings_from_args(const Args& a, const std::vector<Filter
   return f;
 }
 
+JointPolicy joint_policy_from_args(const Args& a) {
+  JointPolicy p;
+  try {
+    p.kind = kJointPolicyNames.parse(a.get("--apply", std::string(kJointPolicyNames.name(p.kind))));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--apply: ") + e.what());
+  }
+  if (a.has("--apply-threshold") && p.kind != JointPolicy::Kind::kLowConfidence)
+    throw UsageError("--apply-threshold applies to --apply low-confidence only");
+  p.threshold = a.get_double("--apply-threshold", p.threshold, 0, 1, "(a confidence)");
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--apply-threshold: ") + e.what());
+  }
+  return p;
+}
+
 namespace {
 
 std::string option_line(const std::string& option, int column, const std::string& text) {
@@ -59,6 +77,15 @@ std::string option_line(const std::string& option, int column, const std::string
 std::string savgol_options_help(int column) {
   return option_line("--sg-window M", column, strprintf("Savitzky-Golay window, odd >= %d (default %d)", kMinSavgolWindow, kDefaultSavgolWindow)) +
          option_line("--sg-order N", column, strprintf("Savitzky-Golay order, < M (default %d)", kDefaultSavgolOrder));
+}
+
+std::string joint_policy_options_help(int column) {
+  const JointPolicy d;
+  return option_line("--apply WHICH", column,
+                     "joints the network replaces: all (default), occluded (tracked joints keep the sensor's\n" +
+                         std::string(static_cast<std::size_t>(column), ' ') +
+                         "values) or low-confidence (confidence below --apply-threshold)") +
+         option_line("--apply-threshold C", column, strprintf("with --apply low-confidence, in (0, 1] (default %.1f)", d.threshold));
 }
 
 std::string one_euro_options_help(int column) {

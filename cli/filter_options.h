@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "infer/joint_policy.h"
 #include "mocap/filter_settings.h"
 
 namespace posemend::cli {
@@ -16,6 +17,11 @@ namespace posemend::cli {
 FilterSettings filter_settings_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, FilterSettings::Kind fallback);
 // --sg-window and --sg-order alone into `window` and `order` (whose values are the defaults).
 void savgol_from_args(const Args& a, int& window, int& order);
+
+// --apply (all, occluded or low-confidence) and --apply-threshold (low-confidence only): which
+// joints the network's estimate replaces (infer/joint_policy.h). UsageError on a bad value.
+JointPolicy joint_policy_from_args(const Args& a);
+std::string joint_policy_options_help(int column);
 
 // The help lines of --sg-window and --sg-order, and of the One Euro options, descriptions at
 // `column` (0-based).

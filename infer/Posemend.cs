@@ -48,7 +48,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 2;
+  public const int AbiVersion = 3;
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -62,6 +62,7 @@ public static class Posemend {
   }
   public enum Filter { None = 0, SgCausal = 1, OneEuro = 2, Sg = 3 }
   public enum Convention { Native = 0, Unity = 1 }
+  public enum Apply { All = 0, Occluded = 1, LowConfidence = 2 }  // options.apply (ABI 3)
 
   // posemend_joint: position (metres), rotation quaternion (x, y, z, w), confidence (0 = occluded).
   [StructLayout(LayoutKind.Sequential)]
@@ -76,7 +77,7 @@ public static class Posemend {
     }
   }
 
-  // posemend_options (56 bytes). Start from Options.Default().
+  // posemend_options (64 bytes). Start from Options.Default().
   [StructLayout(LayoutKind.Sequential)]
   public struct Options {
     public uint struct_size;
@@ -84,11 +85,12 @@ public static class Posemend {
     public int convention;
     public int sg_window;
     public int sg_order;
-    public int reserved;
+    public int apply;  // Apply
     public double one_euro_min_cutoff_hz;
     public double one_euro_beta;
     public double one_euro_d_cutoff_hz;
     public double fps;  // of the frames given; 0 = the model's frame rate
+    public double apply_threshold;  // Apply.LowConfidence: in (0, 1]
     public static Options Default() {
       Options o;
       Check(Native.posemend_options_default(out o));

@@ -98,11 +98,20 @@ void Denoiser::run_frame(const float* input, const float* x, std::uint16_t occlu
               Eigen::Map<const nn::Matrix>(observed, kFeatureCount, 1), Eigen::Map<nn::Matrix>(out, kFeatureCount, 1));
 }
 
-PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings) const {
+PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings,
+                               const JointPolicy& policy) const {
+  policy.validate();
   const EncodedSequence enc = encode_sequence(in, settings != nullptr ? *settings : pipeline_);
   std::vector<float> out(enc.features.size());
   nn::Workspace ws;
   run_sequence(enc.features, enc.occluded, out, ws);
+  if (policy.kind != JointPolicy::Kind::kAll)
+    for (int f = 0; f < enc.frames; ++f) {
+      const auto r = static_cast<std::size_t>(f);
+      float* row = out.data() + r * kFeatureCount;
+      apply_to_joints(enc.features.data() + r * kFeatureCount, row,
+                      policy.replaced(in.confidence.data() + PoseSequence::at(f, 0), enc.occluded[r]), enc.occluded[r], row);
+    }
   if (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal)
     savgol_filter_features(out, out, filter.sg_window, filter.sg_order,
                            filter.kind == FilterSettings::Kind::kSg ? SavgolMode::kCentered : SavgolMode::kCausal);
@@ -152,9 +161,10 @@ void check_stream_frame(const Vec3* position_m, const Quat* rotation, const floa
 
 }  // namespace
 
-StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps)
+StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps, const JointPolicy& policy)
     : denoiser_(denoiser),
       filter_(filter),
+      policy_(policy),
       encoder_(denoiser.pipeline().alignment),
       sg_(filter.sg_window, filter.sg_order),
       one_euro_(kJointCount, stream_fps > 0 ? stream_fps : denoiser.fps(), filter.one_euro),
@@ -165,6 +175,7 @@ StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& f
   if (denoiser.formulation().lookahead > 0)
     throw std::invalid_argument("the model looks " + std::to_string(denoiser.formulation().lookahead) +
                                 " frames ahead: it runs offline only (posemend denoise), not in a live stream");
+  policy_.validate();
 }
 
 void StreamDenoiser::reset() {
@@ -242,6 +253,10 @@ StreamPushResult StreamDenoiser::push(const Vec3* position_m, const Quat* rotati
   push_window(occluded);
   denoiser_.run_frame(window_.data(), in_.data(), occluded, out_.data(), raw_, ws_, denoiser_.half(), &half_scratch_);
   if (!all_finite(out_)) return gap();
+  // The joints the policy keeps take the frame's own features (a residual model's in_ holds the
+  // held values of occluded joints only, which every policy replaces).
+  if (policy_.kind != JointPolicy::Kind::kAll)
+    apply_to_joints(in_.data(), out_.data(), policy_.replaced(confidence, occluded), occluded, out_.data());
   // Only finite features reach the filter, so its window stays finite; what can still go wrong
   // is an overflow of its weighted sum, which filter_features() catches.
   bool clean = filter_features();

@@ -10,6 +10,7 @@
 
 #include "infer/formulation.h"
 #include "infer/half_model.h"
+#include "infer/joint_policy.h"
 #include "infer/model_file.h"
 #include "mocap/filter_settings.h"
 #include "mocap/kinect17.h"
@@ -58,9 +59,12 @@ class Denoiser {
                  nn::Workspace& ws, const HalfModel* half, HalfModel::Scratch* half_scratch) const;
 
   // A whole sequence: encode (joints with confidence 0 get the occlusion encoding), network,
-  // filter, decode. `scale` overrides the model's scale mode (e.g. running median for a sensor
-  // recording). The result has confidence 1 everywhere: every joint is the model's estimate.
-  PoseSequence denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings = nullptr) const;
+  // the joint policy (which joints take the network's estimate; the others keep the input's
+  // features), filter, decode. `settings` overrides the model's pipeline (e.g. running median for
+  // a sensor recording). The result has confidence 1 everywhere: every joint is an estimate (the
+  // network's, or the sensor's own where the policy keeps it).
+  PoseSequence denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings = nullptr,
+                       const JointPolicy& policy = {}) const;
 
  private:
   ModelFile model_;
@@ -90,7 +94,9 @@ enum class StreamPushResult { kOk, kFilterReset, kDropped };
 // Invariant: no state (scale median, filter) ever holds a non-finite value, whatever is pushed.
 class StreamDenoiser {
  public:
-  StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps = 0);
+  // `policy`: which joints take the network's estimate (the others keep the frame's own, before
+  // the filter).
+  StreamDenoiser(const Denoiser& denoiser, const FilterSettings& filter, double stream_fps = 0, const JointPolicy& policy = {});
   // One frame of 17 joints in (positions in metres, rotations, confidences; native convention),
   // the denoised frame out. Throws std::invalid_argument, with the state unchanged and nothing
   // written, unless every value is finite, every position lies within kStreamMaxDistanceM
@@ -106,6 +112,7 @@ class StreamDenoiser {
 
   const Denoiser& denoiser_;
   FilterSettings filter_;
+  JointPolicy policy_;
   StreamEncoder encoder_;
   FeatureSavgolStream sg_;
   OneEuroFilter one_euro_;

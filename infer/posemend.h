@@ -43,7 +43,7 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct or a signature below changes. */
-#define POSEMEND_ABI_VERSION 2
+#define POSEMEND_ABI_VERSION 3
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -63,6 +63,14 @@ typedef enum posemend_filter {
   POSEMEND_FILTER_ONE_EURO = 2,  /* One Euro filter on the decoded positions (causal) */
   POSEMEND_FILTER_SG = 3         /* centred Savitzky-Golay: batch calls only (a stream uses sg-causal) */
 } posemend_filter;
+
+/* Which joints the network's estimate replaces (the others keep the input's values, before the
+ * filter). (Added in ABI 3.) */
+typedef enum posemend_apply {
+  POSEMEND_APPLY_ALL = 0,            /* every joint (the default) */
+  POSEMEND_APPLY_OCCLUDED = 1,       /* joints with confidence 0 only: tracked joints keep the sensor's values */
+  POSEMEND_APPLY_LOW_CONFIDENCE = 2  /* joints with confidence below options.apply_threshold */
+} posemend_apply;
 
 typedef enum posemend_convention {
   POSEMEND_CONVENTION_NATIVE = 0,
@@ -89,12 +97,13 @@ typedef struct posemend_options {
   int32_t convention;          /* posemend_convention; default POSEMEND_CONVENTION_NATIVE */
   int32_t sg_window;           /* odd, >= 3; default 7 */
   int32_t sg_order;            /* in [0, sg_window - 1]; default 2 */
-  int32_t reserved;            /* 0 */
+  int32_t apply;               /* posemend_apply; default POSEMEND_APPLY_ALL (ABI 3; was a reserved 0) */
   double one_euro_min_cutoff_hz; /* > 0; default 1 */
   double one_euro_beta;          /* >= 0; default 0 */
   double one_euro_d_cutoff_hz;   /* > 0; default 1 */
   double fps;                    /* frames per second of the frames given (One Euro's cutoffs are in
                                     Hz); 0 = the model's frame rate; default 0. (Added in ABI 2.) */
+  double apply_threshold;        /* POSEMEND_APPLY_LOW_CONFIDENCE: in (0, 1]; default 0.5. (Added in ABI 3.) */
 } posemend_options;
 
 typedef struct posemend_model posemend_model;   /* opaque */

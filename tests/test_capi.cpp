@@ -112,8 +112,9 @@ struct Frames {
   std::vector<Vec3> position_m;
   std::vector<Quat> rotation;
 };
-Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const PoseSequence& s, double fps = 0) {
-  StreamDenoiser stream(d, filter, fps);
+Frames reference_stream(const Denoiser& d, const FilterSettings& filter, const PoseSequence& s, double fps = 0,
+                        const JointPolicy& policy = {}) {
+  StreamDenoiser stream(d, filter, fps, policy);
   Frames out;
   out.position_m.resize(u(s.frames * kJointCount));
   out.rotation.resize(u(s.frames * kJointCount));
@@ -212,7 +213,7 @@ TEST(CApiQueries, VersionsCountsAndNames) {
   EXPECT_EQ(o.filter, POSEMEND_FILTER_SG_CAUSAL);
   EXPECT_EQ(o.sg_window, 7);
   EXPECT_EQ(o.sg_order, 2);
-  EXPECT_EQ(sizeof(posemend_options), 56u);  // the C# binding's layout
+  EXPECT_EQ(sizeof(posemend_options), 64u);  // the C# binding's layout
 }
 
 TEST(CApiModel, BadPathGivesAFileStatusAndNamesTheFile) {
@@ -408,6 +409,49 @@ TEST_F(CApi, BatchFramesEqualDenoiserDenoise) {
   EXPECT_EQ(posemend_model_denoise_frames(model_, nullptr, nullptr, 0, nullptr), POSEMEND_OK);
 }
 
+// options.apply: the joint policy, in a stream and in a batch, is StreamDenoiser's and
+// Denoiser::denoise's (exactly, as above), and with it every tracked joint comes back as the
+// sensor gave it (up to the feature round trip's rounding), the occluded ones as the network's.
+TEST_F(CApi, ApplyOccludedKeepsTrackedJoints) {
+  const PoseSequence rounded = float_rounded(seq_);
+  posemend_options o = options_with(POSEMEND_FILTER_NONE);
+  o.apply = POSEMEND_APPLY_OCCLUDED;
+  JointPolicy occluded;
+  occluded.kind = JointPolicy::Kind::kOccluded;
+  posemend_stream* s = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK) << posemend_last_error();
+  const auto streamed = c_stream(s, seq_);
+  posemend_stream_destroy(s);
+  EXPECT_EQ(max_difference(streamed, reference_stream(*reference_, filter_of(o), rounded, 0, occluded)), 0.0);
+  std::vector<posemend_joint> in(u(seq_.frames * kJointCount)), batch(in.size());
+  for (int f = 0; f < seq_.frames; ++f) {
+    const auto c = c_frame(seq_, f);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)));
+  }
+  ASSERT_EQ(posemend_model_denoise_frames(model_, in.data(), batch.data(), u(seq_.frames), &o), POSEMEND_OK) << posemend_last_error();
+  PoseSequence native_in = rounded;
+  native_in.fps = reference_->fps();
+  const PoseSequence want = reference_->denoise(native_in, filter_of(o), nullptr, occluded);
+  EXPECT_EQ(max_difference(batch, Frames{want.position_m, want.rotation}), 0.0);
+  const PoseSequence all = reference_->denoise(native_in, filter_of(o));
+  const std::vector<posemend_joint>* outputs[] = {&streamed, &batch};
+  for (const auto* got : outputs) {
+    double tracked = 0, occluded_moved = 0;
+    for (std::size_t i = 0; i < got->size(); ++i) {
+      const Vec3 p((*got)[i].position[0], (*got)[i].position[1], (*got)[i].position[2]);
+      if (rounded.confidence[i] > 0) tracked = std::max(tracked, (p - rounded.position_m[i]).norm());
+      else occluded_moved = std::max(occluded_moved, (p - rounded.position_m[i]).norm());
+    }
+    EXPECT_LT(tracked, 1e-5);        // float rounding of features and output
+    EXPECT_GT(occluded_moved, 1e-3);  // the occluded wrist is the network's, not the input's
+  }
+  // Without the policy the random network moves the tracked joints too: the test can tell.
+  double moved = 0;
+  for (std::size_t i = 0; i < all.position_m.size(); ++i)
+    if (rounded.confidence[i] > 0) moved = std::max(moved, (all.position_m[i] - rounded.position_m[i]).norm());
+  EXPECT_GT(moved, 1e-3);
+}
+
 TEST_F(CApi, NullAndBadArgumentsAreErrors) {
   posemend_stream* s = nullptr;
   posemend_joint in[17] = {}, out[17] = {};
@@ -458,6 +502,14 @@ TEST_F(CApi, NullAndBadArgumentsAreErrors) {
   bad = o;
   bad.fps = -30;
   expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "fps must be a finite number >= 0");
+  bad = o;
+  bad.apply = 3;
+  expect(posemend_stream_create(model_, &bad, &s), POSEMEND_ERROR_INVALID_ARGUMENT, "apply is 3, expected 0 (all), 1 (occluded) or 2 (low-confidence)");
+  bad = o;
+  bad.apply = POSEMEND_APPLY_LOW_CONFIDENCE;
+  bad.apply_threshold = 0;
+  expect(posemend_model_denoise_frames(model_, in, out, 1, &bad), POSEMEND_ERROR_INVALID_ARGUMENT,
+         "options.apply_threshold: joint policy: the confidence threshold must be in (0, 1]");
   EXPECT_EQ(s, nullptr);
 
   ASSERT_EQ(posemend_stream_create(model_, &o, &s), POSEMEND_OK);

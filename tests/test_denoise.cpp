@@ -110,6 +110,42 @@ TEST_F(DenoiseCli, CsvOutputParsesBackAndTheIdentityModelReturnsTheInput) {
   EXPECT_LT(worst_rot, 1e-4);  // radians
 }
 
+// --apply: which joints the network replaces. A random model moves every joint it replaces; the
+// joints a policy keeps come back as the input gave them (up to the float features' rounding).
+TEST_F(DenoiseCli, ApplyKeepsTheJointsThePolicyDoesNotReplace) {
+  PoseSequence input = clean_;
+  for (int f = 10; f < 20; ++f) input.confidence[PoseSequence::at(f, kLeftWrist)] = 0.3f;
+  for (int f = 30; f < 36; ++f) input.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
+  const std::string in_csv = dir_ + "/low.csv";
+  write_pose_csv(input, in_csv, Convention::kNative);
+  // The largest move of the joints whose input confidence is in [lo, hi].
+  auto moved = [&](const std::string& apply, float lo, float hi) {
+    std::string out;
+    const std::string out_csv = dir_ + "/apply.csv";
+    EXPECT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in_csv) + " --out " + q(out_csv) + " --filter none " + apply), &out), 0)
+        << out;
+    const PoseCsv back = read_pose_csv(out_csv);
+    double worst = 0;
+    for (std::size_t i = 0; i < input.position_m.size(); ++i)
+      if (input.confidence[i] >= lo && input.confidence[i] <= hi)
+        worst = std::max(worst, (back.sequence.position_m[i] - clean_.position_m[i]).norm());
+    return worst;
+  };
+  EXPECT_GT(moved("", 1, 1), 1e-3);  // all (the default): the tracked joints move too
+  EXPECT_LT(moved("--apply occluded", 0.3f, 1), 1e-5);
+  EXPECT_GT(moved("--apply occluded", 0, 0), 1e-3);
+  EXPECT_LT(moved("--apply low-confidence", 0.5f, 1), 1e-5);  // threshold 0.5 by default
+  EXPECT_GT(moved("--apply low-confidence", 0.3f, 0.3f), 1e-3);
+  EXPECT_LT(moved("--apply low-confidence --apply-threshold 0.2", 0.3f, 1), 1e-5);
+  std::string out;
+  EXPECT_EQ(run_command(denoise("--model m.h5 x.csv --out o.csv --apply sometimes"), &out), 2) << out;
+  EXPECT_NE(out.find("--apply: unknown joint policy 'sometimes', expected all, occluded or low-confidence"), std::string::npos) << out;
+  EXPECT_EQ(run_command(denoise("--model m.h5 x.csv --out o.csv --apply occluded --apply-threshold 0.3"), &out), 2) << out;
+  EXPECT_NE(out.find("--apply-threshold applies to --apply low-confidence only"), std::string::npos) << out;
+  EXPECT_EQ(run_command(denoise("--model m.h5 x.csv --out o.csv --apply low-confidence --apply-threshold 0"), &out), 2) << out;
+  EXPECT_NE(out.find("--apply-threshold: joint policy: the confidence threshold must be in (0, 1]"), std::string::npos) << out;
+}
+
 TEST_F(DenoiseCli, UnityConventionMirrorsTheCsvOutput) {
   ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/u.csv") +
                                 " --filter none --convention unity"),

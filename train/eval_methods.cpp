@@ -4,6 +4,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "infer/joint_policy.h"
 #include "mocap/error.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"
@@ -74,13 +75,8 @@ LoadedModel load_evaluated_model(const std::string& path) {
 
 void blend_occluded(std::vector<float>& input, const std::vector<float>& pred, const std::vector<std::uint16_t>& mask) {
   for (std::size_t i = 0; i < input.size() / kFeatureCount; ++i) {
-    const std::uint16_t occ = mask[i];
-    const std::uint16_t reset = rotation_reset_mask(occ);
-    for (int j = 0; j < kFeatureJointCount; ++j) {
-      const std::size_t o = i * kFeatureCount + static_cast<std::size_t>(j * kFeaturesPerJoint);
-      const int first = (occ & (1u << j)) ? 0 : (reset & (1u << j)) ? 3 : kFeaturesPerJoint;
-      for (int k = first; k < kFeaturesPerJoint; ++k) input[o + static_cast<std::size_t>(k)] = pred[o + static_cast<std::size_t>(k)];
-    }
+    float* row = input.data() + i * kFeatureCount;
+    apply_to_joints(row, pred.data() + i * kFeatureCount, mask[i], mask[i], row);
   }
 }
 

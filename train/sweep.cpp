@@ -200,9 +200,16 @@ std::string csv_field(const std::string& s) {
 }
 
 std::string thousands(long v) {
-  std::string s = std::to_string(v < 0 ? -v : v);
-  for (int i = static_cast<int>(s.size()) - 3; i > 0; i -= 3) s.insert(static_cast<std::size_t>(i), ",");
-  return v < 0 ? "-" + s : s;
+  // Appended digit by digit (GCC 12 warns falsely, -Wrestrict, on std::string::insert here), from
+  // the magnitude as unsigned so that the most negative long has one too.
+  const unsigned long magnitude = v < 0 ? 0UL - static_cast<unsigned long>(v) : static_cast<unsigned long>(v);
+  const std::string digits = std::to_string(magnitude);
+  std::string s = v < 0 ? "-" : "";
+  for (std::size_t i = 0; i < digits.size(); ++i) {
+    if (i > 0 && (digits.size() - i) % 3 == 0) s += ',';
+    s += digits[i];
+  }
+  return s;
 }
 
 

@@ -100,6 +100,7 @@ posemend_status guarded(const char* function, F&& body) noexcept {
 // Checked options into FilterSettings (null: defaults).
 struct ResolvedOptions {
   FilterSettings filter;
+  JointPolicy policy;
   bool unity = false;
   double fps = 0;  // 0: the model's
 };
@@ -116,6 +117,8 @@ posemend_options default_options() {
   o.one_euro_beta = d.one_euro.beta;
   o.one_euro_d_cutoff_hz = d.one_euro.d_cutoff_hz;
   o.fps = 0;
+  o.apply = POSEMEND_APPLY_ALL;
+  o.apply_threshold = JointPolicy{}.threshold;
   return o;
 }
 
@@ -154,6 +157,18 @@ ResolvedOptions resolve(const posemend_options* given, const char* function) {
   }
   if (!(o.fps >= 0) || !std::isfinite(o.fps)) bad("fps must be a finite number >= 0 (0 = the model's frame rate)");
   r.fps = o.fps;
+  switch (o.apply) {
+    case POSEMEND_APPLY_ALL: r.policy.kind = JointPolicy::Kind::kAll; break;
+    case POSEMEND_APPLY_OCCLUDED: r.policy.kind = JointPolicy::Kind::kOccluded; break;
+    case POSEMEND_APPLY_LOW_CONFIDENCE: r.policy.kind = JointPolicy::Kind::kLowConfidence; break;
+    default: bad("apply is " + std::to_string(o.apply) + ", expected 0 (all), 1 (occluded) or 2 (low-confidence)");
+  }
+  r.policy.threshold = o.apply_threshold;
+  try {
+    r.policy.validate();
+  } catch (const std::invalid_argument& e) {
+    bad(std::string("apply_threshold: ") + e.what());
+  }
   return r;
 }
 
@@ -314,7 +329,7 @@ posemend_status posemend_model_denoise_frames(const posemend_model* model, const
                     derived.rotation.begin() + static_cast<std::ptrdiff_t>((f + 1) * kJointCount),
                     seq.rotation.begin() + static_cast<std::ptrdiff_t>(f * kJointCount));
     }
-    const PoseSequence result = model->denoiser->denoise(seq, o.filter);
+    const PoseSequence result = model->denoiser->denoise(seq, o.filter, nullptr, o.policy);
     for (std::size_t i = 0; i < joints; ++i) write_joint(result.position_m[i], result.rotation[i], o.unity, out[i]);
   });
 }
@@ -329,7 +344,7 @@ posemend_status posemend_stream_create(const posemend_model* model, const poseme
     auto s = std::make_unique<posemend_stream>();
     s->denoiser = model->denoiser;
     s->unity = o.unity;
-    s->stream = std::make_unique<StreamDenoiser>(*s->denoiser, o.filter, o.fps);
+    s->stream = std::make_unique<StreamDenoiser>(*s->denoiser, o.filter, o.fps, o.policy);
     s->one.fps = s->denoiser->fps();
     s->one.resize(1);
     *out_stream = s.release();

@@ -30,7 +30,7 @@ static class Test {
     Check(Posemend.Native.posemend_abi_version() == Posemend.AbiVersion, "ABI version");
     Check(Posemend.Native.posemend_joint_count() == Posemend.JointCount, "joint count");
     Check(Marshal.SizeOf(typeof(Posemend.Joint)) == 32, "sizeof Joint");
-    Check(Marshal.SizeOf(typeof(Posemend.Options)) == 56, "sizeof Options");
+    Check(Marshal.SizeOf(typeof(Posemend.Options)) == 64, "sizeof Options");
     for (int j = 0; j < Posemend.JointCount; ++j)
       Check(Marshal.PtrToStringAnsi(Posemend.Native.posemend_joint_name(j)) == Posemend.JointNames[j], "joint name " + j);
     Console.WriteLine("libposemend " + Posemend.Version);
