@@ -21,6 +21,7 @@
 #include "mocap/kinect17.h"
 #include "mocap/text.h"
 #include "support/test_models.h"
+#include "support/sanitizers.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
@@ -29,8 +30,12 @@ namespace {
 
 // The CSV soak is the issue's: 100,000 valid frames. The JSON parser gets the same kinds of
 // garbage over 20,000 frames, which keeps both under half a minute on a loaded 2-core machine.
-constexpr int kCsvFrames = 100000;
-constexpr int kJsonFrames = 20000;
+// Under AddressSanitizer (10x slower here: 90 s for the CSV soak) a fifth of each: every kind
+// of garbage still comes over 30 times in each (JSON: 4,000 frames), and the release build runs
+// the full soak.
+constexpr int kSoakDivisor = POSEMEND_TEST_ASAN ? 5 : 1;
+constexpr int kCsvFrames = 100000 / kSoakDivisor;
+constexpr int kJsonFrames = 20000 / kSoakDivisor;
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
