@@ -165,6 +165,11 @@ int run_denoise(int argc, char** argv) {
   const bool sensor_frame = format == "csv" && output_in_sensor_frame(a, loaded);
   if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
   if (a.has("--fps")) source = resample(source, a.fps(0));
+  // The network's window and the filters assume the model's rate: a recording at another one
+  // still runs, with a warning that says how to match it.
+  if (std::abs(source.fps - denoiser.fps()) > 1e-6 * denoiser.fps())
+    std::fprintf(stderr, "posemend denoise: warning: the input runs at %g Hz, the model was trained at %g Hz; resample with --fps %g\n",
+                 source.fps, denoiser.fps(), denoiser.fps());
   // A window longer than the recording smooths nothing it could not fit whole: refused rather
   // than silently changed (the default window is used as it is, shortened by the filter).
   if (a.has("--sg-window") && (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal) &&

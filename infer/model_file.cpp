@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <unistd.h>
 
 #include "infer/build_info.h"
 #include "infer/h5.h"
@@ -78,7 +77,7 @@ nlohmann::json model_pipeline_to_json(const ModelPipeline& m) {
 std::string_view build_git_revision() { return POSEMEND_GIT_REVISION; }
 
 void save_model(const std::string& path, const ModelFile& m) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = temporary_path_for(path);
   try {
     h5::File f = h5::File::create(tmp);
     f.set_attribute("/", "format", std::string("posemend-model"));

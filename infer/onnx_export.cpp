@@ -7,13 +7,13 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
-#include <unistd.h>
 #include <variant>
 #include <vector>
 
 #include "infer/formulation.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
+#include "mocap/text.h"
 
 namespace posemend {
 
@@ -281,26 +281,7 @@ std::string onnx_model_bytes(const ModelFile& mf) {
 }
 
 void write_onnx(const ModelFile& model, const std::string& path) {
-  const std::string bytes = onnx_model_bytes(model);
-  std::string tmp = path;
-  tmp += ".tmp.";
-  tmp += std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError({path, 0, 0}, "cannot create the ONNX file (temporary " + tmp + ")");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw InputError({path, 0, 0}, "cannot write the ONNX file (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw InputError({path, 0, 0}, "cannot rename the finished ONNX file into place: " + ec.message());
-  }
+  write_file_atomically(path, onnx_model_bytes(model));
 }
 
 void export_onnx(const std::string& model_path, const std::string& onnx_path) {

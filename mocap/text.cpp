@@ -204,11 +204,22 @@ void TextScanner::fail(const Token& at, const std::string& message) const {
 
 void TextScanner::fail_here(const std::string& message) const { throw InputError(here(), message); }
 
+std::string temporary_path_for(const std::string& path) {
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) {
+    std::error_code ec;
+    const auto st = std::filesystem::status(parent, ec);
+    if (!std::filesystem::exists(st)) throw InputError({path, 0, 0}, "the folder '" + printable(parent.string()) + "' does not exist");
+    if (!std::filesystem::is_directory(st)) throw InputError({path, 0, 0}, "'" + printable(parent.string()) + "' is not a folder");
+  }
+  return path + ".tmp." + std::to_string(::getpid());
+}
+
 void write_file_atomically(const std::string& path, std::string_view data) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = temporary_path_for(path);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError({path, 0, 0}, "cannot open '" + tmp + "' for writing");
+    if (!out) throw InputError({path, 0, 0}, std::string("cannot create the file: ") + std::strerror(errno));
     out.write(data.data(), static_cast<std::streamsize>(data.size()));
     out.flush();
     if (!out) {

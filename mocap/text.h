@@ -24,6 +24,10 @@ std::string read_text_file(const std::string& path);
 // Writes `data` to `path` through a temporary file in the same directory, renamed into place,
 // so that no half-written file is ever left under `path`. Throws InputError on failure.
 void write_file_atomically(const std::string& path, std::string_view data);
+// The temporary name a file is written under before commit_temporary_file renames it into place
+// (PATH.tmp.PID, in PATH's folder). Throws InputError naming PATH and its folder when that folder
+// does not exist or is not a folder, so the error names what the user gave, not the temporary.
+std::string temporary_path_for(const std::string& path);
 
 // Renames the finished temporary file `tmp` onto `path` (removing `tmp` if that fails, and
 // throwing InputError naming `path`). The last step of every atomic write.

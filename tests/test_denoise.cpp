@@ -146,6 +146,22 @@ TEST_F(DenoiseCli, ApplyKeepsTheJointsThePolicyDoesNotReplace) {
   EXPECT_NE(out.find("--apply-threshold: joint policy: the confidence threshold must be in (0, 1]"), std::string::npos) << out;
 }
 
+// A recording at another rate than the model's runs, with a warning naming both rates and the fix.
+TEST_F(DenoiseCli, AnotherFrameRateThanTheModelsIsWarnedAbout) {
+  PoseSequence fast = clean_;
+  fast.fps = 60;
+  const std::string in60 = dir_ + "/walk60.csv";
+  write_pose_csv(fast, in60, Convention::kNative);
+  const std::string warning = "warning: the input runs at 60 Hz, the model was trained at 30 Hz; resample with --fps 30";
+  std::string out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in60) + " --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  EXPECT_NE(out.find(warning), std::string::npos) << out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in60) + " --fps 30 --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  EXPECT_EQ(out.find("warning"), std::string::npos) << out;
+  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  EXPECT_EQ(out.find("warning"), std::string::npos) << out;
+}
+
 TEST_F(DenoiseCli, UnityConventionMirrorsTheCsvOutput) {
   ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/u.csv") +
                                 " --filter none --convention unity"),

@@ -392,7 +392,7 @@ TEST(OnnxExportCli, HelpAndErrors) {
   // An unwritable destination: an error naming it, and no temporary left behind.
   save_model(dir + "/m.h5", make_model(spec_of(nn::ModelKind::resnet, 8, 1, 1, nn::ActivationKind::relu), random_rows(10, 4)));
   EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --onnx " + q(dir + "/no/such/dir/m.onnx"), &out), 1);
-  EXPECT_NE(out.find(dir + "/no/such/dir/m.onnx: error: cannot create the ONNX file"), std::string::npos) << out;
+  EXPECT_NE(out.find(dir + "/no/such/dir/m.onnx: error: the folder '" + dir + "/no/such/dir' does not exist"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --onnx " + q(dir + "/m.onnx"), &out), 0) << out;
   EXPECT_TRUE(fs::exists(dir + "/m.onnx"));
   std::size_t files = 0;

@@ -140,6 +140,21 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
   fs::remove_all(dir);
 }
 
+// Every writer's temporary file goes beside its output (mocap/text.h temporary_path_for): a
+// missing folder is named as such, not as a temporary file that cannot be opened.
+TEST(FileWriters, AMissingOutputFolderIsNamed) {
+  const std::string asf = test::test_data("asf/tiny.asf"), amc = test::test_data("asf/tiny.amc");
+  const std::string dir = test::temp_dir("writers_folder");
+  std::ofstream(dir + "/plain") << "a file";
+  std::string out;
+  EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + amc + " --out " + dir + "/missing/o.csv"), &out), 1) << out;
+  EXPECT_NE(out.find(dir + "/missing/o.csv: error: the folder '" + dir + "/missing' does not exist"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + amc + " --out " + dir + "/plain/o.csv"), &out), 1) << out;
+  EXPECT_NE(out.find(dir + "/plain/o.csv: error: '" + dir + "/plain' is not a folder"), std::string::npos) << out;
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1) << "nothing written beside the file";
+  fs::remove_all(dir);
+}
+
 TEST(CliOptions, TyposGetASuggestion) {
   struct Case {
     std::string args, expected;

@@ -459,7 +459,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   if (config.noise_model == "sensor") sum.mae_sensor = mean_absolute_error(a.clean, a.sensor);
 
   // Write to a temporary name, rename when complete.
-  const std::string tmp = out_path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = temporary_path_for(out_path);
   try {
     write_prepared(tmp, a, v, config, sum);
   } catch (...) {

@@ -198,7 +198,7 @@ struct RunState {
 };
 
 void save_checkpoint(const std::string& path, const RunState& s, const std::string& config_dump) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const std::string tmp = temporary_path_for(path);
   try {
     h5::File f = h5::File::create(tmp);
     nlohmann::json st = {{"stage", s.stage},       {"fold", s.fold},           {"epoch", s.epoch},   {"best_epoch", s.best_epoch},
