@@ -17,6 +17,7 @@
 #include "infer/h5.h"
 #include "train/report.h"
 #include "mocap/error.h"
+#include "mocap/text.h"
 #include "support/test_support.h"
 
 using namespace posemend;
@@ -143,15 +144,22 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
 // Every writer's temporary file goes beside its output (mocap/text.h temporary_path_for): a
 // missing folder is named as such, not as a temporary file that cannot be opened.
 TEST(FileWriters, AMissingOutputFolderIsNamed) {
-  const std::string asf = test::test_data("asf/tiny.asf"), amc = test::test_data("asf/tiny.amc");
   const std::string dir = test::temp_dir("writers_folder");
   std::ofstream(dir + "/plain") << "a file";
-  std::string out;
-  EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + amc + " --out " + dir + "/missing/o.csv"), &out), 1) << out;
-  EXPECT_NE(out.find(dir + "/missing/o.csv: error: the folder '" + dir + "/missing' does not exist"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(posemend_cmd("convert " + asf + " " + amc + " --out " + dir + "/plain/o.csv"), &out), 1) << out;
-  EXPECT_NE(out.find(dir + "/plain/o.csv: error: '" + dir + "/plain' is not a folder"), std::string::npos) << out;
+  auto message = [](const std::string& path) {
+    try {
+      write_file_atomically(path, "text");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message(dir + "/missing/o.csv"), dir + "/missing/o.csv: error: the folder '" + dir + "/missing' does not exist");
+  EXPECT_EQ(message(dir + "/plain/o.csv"), dir + "/plain/o.csv: error: '" + dir + "/plain' is not a folder");
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1) << "nothing written beside the file";
+  // (Through a command: test_onnx's export to a missing folder.)
+  EXPECT_EQ(message(dir + "/ok.txt"), "no error");
+  EXPECT_TRUE(fs::exists(dir + "/ok.txt"));
   fs::remove_all(dir);
 }
 
