@@ -1,6 +1,7 @@
 // posemend train: a model from a JSON config on the prepared file (train/trainer.h).
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
@@ -13,7 +14,7 @@ namespace posemend::cli {
 
 namespace {
 constexpr const char* kTrainHelp =
-    "usage: posemend train --config configs/X.json --data cmu.h5 --out runs/NAME [--resume]\n"
+    "usage: posemend train --config configs/X.json --data cmu.h5 --out runs/NAME [--resume | --force]\n"
     "       posemend train --print-config\n"
     "\n"
     "Trains the denoiser on the prepared file (posemend prepare) with k-fold cross-validation over\n"
@@ -27,6 +28,7 @@ constexpr const char* kTrainHelp =
     "  --data FILE       prepared HDF5 file\n"
     "  --out DIR         output folder\n"
     "  --resume          continue from DIR/checkpoint.h5\n"
+    "  --force           train again over a finished run in DIR (its files are replaced)\n"
     "  --threads N       override the config's thread count\n"
     "  --set PTR=VALUE   override one key by its JSON pointer, e.g. --set /data/input=occlusions\n"
     "                    --set /model/width=512 (VALUE is read as JSON, else as a string); repeatable\n"
@@ -37,7 +39,7 @@ void on_train_stop(int) { g_stop_requested.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
-  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--print-config", "--quiet"}, {"--set"});
+  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--force", "--print-config", "--quiet"}, {"--set"});
   if (a.help()) {
     std::fputs(kTrainHelp, stdout);
     return 0;
@@ -45,6 +47,10 @@ int run_train(int argc, char** argv) {
   if (a.has("--print-config")) return print_reference_config<TrainConfig>();
   const std::string data = a.required("--data");
   const std::string out = a.required("--out");
+  if (a.has("--resume") && a.has("--force")) throw UsageError("--resume continues a run and --force replaces one: give one of them");
+  // A finished run is the user's result: training again over it takes --force.
+  if (!a.has("--resume") && !a.has("--force") && std::filesystem::exists(out + "/model.h5"))
+    throw InputError({out + "/model.h5", 0, 0}, "a finished run is here: give --force to train again over it, or another --out");
   const long threads = a.get_int("--threads", 0, 0, limits::kMaxThreads);  // checked before the config is read
   ConfigArg cfg = read_config_option(a);
   // --threads and --set edit the config as an object: anything else is the config's error.

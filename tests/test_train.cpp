@@ -272,6 +272,27 @@ TEST(TrainCommand, ChecksTheDataBeforeCreatingTheRunFolder) {
   fs::remove_all(dir);
 }
 
+// A finished run is the user's result: training again into its folder is refused (the model
+// untouched) unless --force says to replace it.
+TEST(TrainCommand, AFinishedRunIsReplacedOnlyWithForce) {
+  const std::string dir = test::temp_dir("train-force");
+  const std::string bin = test::posemend_binary();
+  test::write_synthetic_prepared(dir + "/four.h5", 4, 40);
+  std::ofstream(dir + "/tiny.json") << R"({"model": {"width": 16}, "cross_validation": {"folds": 2}, "epochs": 1, "threads": 1})";
+  const std::string train = bin + " train --config " + dir + "/tiny.json --data " + dir + "/four.h5 --out " + dir + "/run --quiet";
+  std::string out;
+  ASSERT_EQ(test::run_command(train, &out), 0) << out;
+  const std::string model = read_text_file(dir + "/run/model.h5");
+  EXPECT_EQ(test::run_command(train, &out), 1) << out;
+  EXPECT_NE(out.find(dir + "/run/model.h5: error: a finished run is here: give --force to train again over it"), std::string::npos) << out;
+  EXPECT_EQ(read_text_file(dir + "/run/model.h5"), model) << "the finished model is untouched";
+  EXPECT_EQ(test::run_command(train + " --force --resume", &out), 2) << out;
+  EXPECT_NE(out.find("give one of them"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(train + " --force", &out), 0) << out;
+  EXPECT_TRUE(fs::exists(dir + "/run/model.h5"));
+  fs::remove_all(dir);
+}
+
 // A config with a key given twice is refused where the second one is (it was accepted silently,
 // the last value winning).
 TEST(TrainCommand, ADuplicateKeyInTheConfigIsALocatedError) {
