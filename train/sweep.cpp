@@ -666,7 +666,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
         }
         // Everything the child needs is built before fork: after it only async-signal-safe calls.
         std::vector<std::string> args = {exe, "train", "--config", plan.dir + "/config.json", "--data", c.data, "--out", plan.dir, "--quiet"};
-        if (plan.resume) args.emplace_back("--resume");
+        // Not resumed: the plan trains the point afresh, over a finished run of another config too.
+        args.emplace_back(plan.resume ? "--resume" : "--force");
         std::vector<char*> argv;
         for (auto& s : args) argv.push_back(s.data());
         argv.push_back(nullptr);
