@@ -1,11 +1,10 @@
 #include "infer/joint_policy.h"
 
-#include <cstdio>
 #include <stdexcept>
 
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
-
+#include "mocap/text.h"
 
 namespace posemend {
 
@@ -32,9 +31,7 @@ std::uint16_t JointPolicy::replaced(const float* confidence17, std::uint16_t occ
 
 std::string JointPolicy::describe() const {
   if (kind != Kind::kLowConfidence) return std::string(kJointPolicyNames.name(kind));
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "low-confidence < %g", threshold);
-  return buf;
+  return strprintf("low-confidence < %g", threshold);
 }
 
 void apply_to_joints(const float* input, const float* predicted, std::uint16_t replaced, std::uint16_t occluded, float* out) {
