@@ -4,7 +4,7 @@
 # Haswell: AVX2 and FMA, no AVX-512, so the run-time dispatch (nn/kernels.h) takes its avx2 path.
 # It shows that the suite's exact comparisons and derived tolerances hold on such a CPU too, not
 # only on the AVX-512 machine that builds them. A manual check (the emulation takes minutes, too
-# long for every CI run; test_nn_dispatch's DispatchQemu tests run a short version in the suite);
+# long for every CI run; tests/test_nn_dispatch.cpp's DispatchQemu tests run a short version in the suite);
 # the README gives the last result.
 # Usage: scripts/check_haswell.sh [BUILD_DIR]   (default build; any build with POSEMEND_NATIVE=OFF,
 #        the default, e.g. scripts/test.sh's build-portable). Needs qemu-user (scripts/setup.sh).
@@ -19,18 +19,23 @@ if ! grep -q '^POSEMEND_NATIVE:BOOL=OFF$' "$dir/CMakeCache.txt" 2>/dev/null; the
   echo "check_haswell: $dir is a -march=native build or none (cmake -S . -B $dir -DPOSEMEND_NATIVE=OFF)" >&2
   exit 1
 fi
-tests=(test_nn_dispatch test_half_model test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol test_filters
-       test_pipeline)
-cmake --build "$dir" -j"$(nproc)" --target "${tests[@]}"
+files=(test_nn_dispatch test_half_model test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol
+       test_filters test_pipeline)
+cmake --build "$dir" -j"$(nproc)" --target posemend_tests
+# Every test is in one executable (tests/CMakeLists.txt): each file's suites, named in its
+# TEST/TEST_F/TEST_P lines, select its tests (a TEST_P suite runs under its instantiation's prefix).
 failed=0
-for t in "${tests[@]}"; do
+for f in "${files[@]}"; do
+  filter=$(grep -ohE '^ *TEST(_F|_P)?\(\w+' "tests/$f.cpp" | sed -E 's/.*\(//' | sort -u | sed -E 's|.*|&.*:*/&.*|' | paste -sd:)
+  log="$dir/tests/$f.haswell.log"
   start=$(date +%s)
-  if env -u POSEMEND_ISA POSEMEND_EXPECT_ISA=avx2 qemu-x86_64 -cpu Haswell "$dir/tests/$t" --gtest_brief=1 > "$dir/tests/$t.haswell.log" 2>&1; then
+  if env -u POSEMEND_ISA POSEMEND_EXPECT_ISA=avx2 qemu-x86_64 -cpu Haswell "$dir/tests/posemend_tests" --gtest_brief=1 \
+       --gtest_filter="$filter" > "$log" 2>&1; then
     result=passed
   else
     result=FAILED
     failed=1
   fi
-  echo "check_haswell: $t $result under qemu -cpu Haswell ($(tail -n 1 "$dir/tests/$t.haswell.log"); $(($(date +%s) - start)) s; log $dir/tests/$t.haswell.log)"
+  echo "check_haswell: $f $result under qemu -cpu Haswell ($(tail -n 1 "$log"); $(($(date +%s) - start)) s; log $log)"
 done
 exit "$failed"

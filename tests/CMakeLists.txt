@@ -1,4 +1,4 @@
-# One GoogleTest executable per test_*.cpp; data-dependent tests find ../shared through
+# One GoogleTest executable, posemend_tests; data-dependent tests find ../shared through
 # POSEMEND_SHARED (default: the shared/ folder beside the checkout) and skip when it is absent.
 find_package(GTest REQUIRED)
 include(GoogleTest)
@@ -48,15 +48,33 @@ function(posemend_test_pch target)
   endif()
 endfunction()
 
+# One executable, posemend_tests, holds every test_*.cpp (and the viewer's test when it is on): one
+# link and one test discovery instead of one per file, and with POSEMEND_UNITY (scripts/test.sh)
+# its sources compile in batches, so the templates they share (GoogleTest's, nlohmann-json's,
+# Eigen's) are instantiated once per batch. Each file keeps its names in a namespace of its own
+# (test_FILE, or posemend::test_FILE), so the files of a batch never see each other's helpers.
+# Run one file's tests with --gtest_filter or ctest -R on their suite names.
 file(GLOB POSEMEND_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-foreach(src ${POSEMEND_TEST_SOURCES})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
-  posemend_test_pch(${name})
-  target_link_libraries(${name} PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
-  add_dependencies(${name} posemend)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
-endforeach()
+# The sanitizer build of scripts/test.sh turns the viewer's test off: it drives node and chromium,
+# which the sanitizers do not see.
+option(POSEMEND_VIEWER_TESTS "Build and run the browser viewer's test (node, chromium)" ON)
+if(POSEMEND_VIEWER_TESTS)
+  list(APPEND POSEMEND_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
+endif()
+add_executable(posemend_tests ${POSEMEND_TEST_SOURCES})
+posemend_test_pch(posemend_tests)
+set_target_properties(posemend_tests PROPERTIES UNITY_BUILD ${POSEMEND_UNITY} UNITY_BUILD_BATCH_SIZE 8)
+target_link_libraries(posemend_tests PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
+add_dependencies(posemend_tests posemend)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC warns about a class whose base is in an anonymous namespace (a test of a fixture there)
+  # unless it is defined in the main file, which a file of a unity batch is not; and GCC 12 at -O3,
+  # inlining a std::function of tests/test_model_file.cpp in a batch, reports a std::string
+  # assignment of a 2-byte literal as a 9.2e18-byte memcpy (a false positive of its
+  # -Wstringop-overflow and -Warray-bounds, absent when the file is compiled alone).
+  target_compile_options(posemend_tests PRIVATE -Wno-subobject-linkage -Wno-stringop-overflow -Wno-array-bounds)
+endif()
+gtest_discover_tests(posemend_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 
 # test_capi runs programs that are not built with the sanitizers (a C consumer, mono) against
 # libposemend; in a sanitizer build they preload the runtimes the library needs (test_capi.cpp).
@@ -81,38 +99,23 @@ else()
   set(POSEMEND_EXTERNAL_PROGRAMS 1)
 endif()
 target_compile_definitions(posemend_test_support PUBLIC POSEMEND_EXTERNAL_PROGRAMS=${POSEMEND_EXTERNAL_PROGRAMS})
-if(TARGET test_capi)
-  target_compile_definitions(test_capi PRIVATE POSEMEND_SANITIZER_PRELOAD="${POSEMEND_SANITIZER_PRELOAD}")
-endif()
+target_compile_definitions(posemend_tests PRIVATE POSEMEND_SANITIZER_PRELOAD="${POSEMEND_SANITIZER_PRELOAD}")
 
-# The sanitizer build of scripts/test.sh turns this test off: it drives node and chromium, which
-# the sanitizers do not see.
-option(POSEMEND_VIEWER_TESTS "Build and run the browser viewer's test (node, chromium)" ON)
 if(POSEMEND_VIEWER_TESTS)
-  # The browser viewer (infer/viewer, `posemend view`): test_viewer runs the node scripts beside it
+  # The browser viewer (infer/viewer, `posemend view`): its test runs the node scripts beside it
   # (check_port.mjs: the JavaScript pipeline against the native one; browser_test.mjs: the page in
   # chromium) and leaves the browser's screenshot in this folder (viewer_screenshot.png).
-  add_executable(test_viewer ${CMAKE_CURRENT_SOURCE_DIR}/viewer/test_viewer.cpp)
-  posemend_test_pch(test_viewer)
-  target_link_libraries(test_viewer PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
-  add_dependencies(test_viewer posemend posemend_viewer)
+  add_dependencies(posemend_tests posemend_viewer)
   get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
-  target_compile_definitions(test_viewer PRIVATE POSEMEND_VIEWER_BUILD_DIR="${POSEMEND_VIEWER_OUT}"
+  target_compile_definitions(posemend_tests PRIVATE POSEMEND_VIEWER_BUILD_DIR="${POSEMEND_VIEWER_OUT}"
     POSEMEND_ARTIFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
-  gtest_discover_tests(test_viewer DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endif()
 
-# Run-time dispatch (nn/kernels.h): test_nn_dispatch reruns itself under qemu-user with emulated
-# CPUs, and test_capi runs the C consumer there; a -march=native build cannot run there.
-if(TARGET test_nn_dispatch)
-  target_compile_definitions(test_nn_dispatch PRIVATE POSEMEND_TEST_BINARY="$<TARGET_FILE:test_nn_dispatch>")
-endif()
+# Run-time dispatch (nn/kernels.h): test_nn_dispatch.cpp reruns the executable under qemu-user with
+# emulated CPUs, and test_capi.cpp runs the C consumer there; a -march=native build cannot run there.
+target_compile_definitions(posemend_tests PRIVATE POSEMEND_TEST_BINARY="$<TARGET_FILE:posemend_tests>")
 if(POSEMEND_NATIVE)
-  foreach(t test_nn_dispatch test_capi)
-    if(TARGET ${t})
-      target_compile_definitions(${t} PRIVATE POSEMEND_NATIVE_BUILD)
-    endif()
-  endforeach()
+  target_compile_definitions(posemend_tests PRIVATE POSEMEND_NATIVE_BUILD)
 endif()
 # The check guards the builds that ship. The clang sanitizer build adds weak helpers of its own
 # (std::function's destructor, __clang_call_terminate) to every object; it never runs on another

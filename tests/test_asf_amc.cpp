@@ -11,6 +11,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_asf_amc {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -272,3 +274,5 @@ TEST(Mapping, ErrorsNameTheLine) {
   EXPECT_EQ(err(good.substr(0, good.find("right_ankle"))),
             "m.tsv:22:1: error: joint 'right_ankle' is not mapped, expected all 17 Kinect17 joints");
 }
+
+}  // namespace test_asf_amc

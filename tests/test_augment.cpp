@@ -5,6 +5,8 @@
 #include "mocap/augment.h"
 #include "support/walking_figure.h"
 
+namespace test_augment {
+
 using namespace posemend;
 
 namespace {
@@ -60,3 +62,5 @@ TEST(Augment, SpeedChangesTheDuration) {
   // Frame 4 of the faster motion is the original's time 5 / 30 s: frame 5.
   EXPECT_LT((f.position_m[PoseSequence::at(4, kHead)] - s.position_m[PoseSequence::at(5, kHead)]).norm(), 1e-9);
 }
+
+}  // namespace test_augment

@@ -10,7 +10,7 @@
 #include "mocap/error.h"
 #include "support/test_support.h"
 
-namespace posemend {
+namespace posemend::test_bvh {
 namespace {
 
 constexpr double kCmuMetresPerUnit = (1.0 / 0.45) * 2.54 / 100.0;
@@ -506,4 +506,4 @@ TEST(BvhCmu, WriteReadRoundTrip02_01) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_bvh

@@ -36,7 +36,7 @@
 #error "tests/CMakeLists.txt defines POSEMEND_SANITIZER_PRELOAD for test_capi"
 #endif
 
-namespace posemend {
+namespace posemend::test_capi {
 namespace {
 
 using test::run_command;
@@ -776,4 +776,4 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_capi

@@ -17,6 +17,8 @@
 #include "train/prepare.h"
 #include "train/trainer.h"
 
+namespace test_checkpoint_validation {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -196,3 +198,5 @@ TEST_F(DamagedCheckpoint, ATruncatedFileIsALocatedErrorAndIsKept) {
   EXPECT_EQ(read_text_file(run + "/checkpoint.h5").size(), text.size() / 2);
   EXPECT_FALSE(fs::exists(run + "/model.h5"));
 }
+
+}  // namespace test_checkpoint_validation

@@ -11,6 +11,8 @@
 #include "mocap/retarget.h"
 #include "support/test_support.h"
 
+namespace test_crosscheck {
+
 using namespace posemend;
 
 namespace {
@@ -124,3 +126,5 @@ TEST(CrossCheck, RawChannelsOfTheTwoFilesCorrespond) {
   EXPECT_LT(worst_ratio, 1e-3 * ratio);
   EXPECT_LT(worst_head_deg, 1e-4);
 }
+
+}  // namespace test_crosscheck

@@ -31,7 +31,7 @@
 #include "support/test_models.h"
 #include "support/test_support.h"
 
-namespace posemend {
+namespace posemend::test_denoise {
 namespace {
 
 using test::posemend_binary;
@@ -781,9 +781,9 @@ TEST_F(StreamCli, UsageErrorsArePinned) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_denoise
 
-namespace posemend {
+namespace posemend::test_denoise {
 
 // The One Euro filter of the live path runs at the rate the frames arrive at: with stream_fps =
 // 15 it equals the filter at 15 Hz applied to the unfiltered stream, and the default (the
@@ -832,9 +832,9 @@ TEST(StreamDenoiserOneEuro, CutoffsFollowTheStreamRate) {
   EXPECT_GT(worst_model, 1e-3);  // metres: the 30 Hz filter lags differently
 }
 
-}  // namespace posemend
+}  // namespace posemend::test_denoise
 
-namespace posemend {
+namespace posemend::test_denoise {
 
 // The class's own contract (for the C API and other callers that skip the text parsers): a
 // frame beyond the limit or with a non-finite value is refused with std::invalid_argument and
@@ -906,4 +906,4 @@ TEST(StreamDenoiserGuard, NonFiniteFeaturesAreDroppedAndNeverReachTheFilter) {
   }
 }
 
-}  // namespace posemend
+}  // namespace posemend::test_denoise

@@ -8,6 +8,8 @@
 #include "train/eval_kinect.h"
 #include "train/eval_metrics.h"
 
+namespace test_eval_metrics {
+
 using namespace posemend;
 
 namespace {
@@ -192,3 +194,5 @@ TEST(EvalMetrics, PoolingFoldsWeightsByCounts) {
   EXPECT_NEAR(p.gap.error_mm[1], 16.5, 1e-12);
   EXPECT_EQ(p.gap.doubling_frames, 2);
 }
+
+}  // namespace test_eval_metrics

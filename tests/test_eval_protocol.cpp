@@ -13,6 +13,8 @@
 #include "train/prepare.h"
 #include "train/trainer.h"
 
+namespace test_eval_protocol {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -155,3 +157,5 @@ TEST(EvalProtocol, NoiseOptionErrors) {
   EXPECT_NE(out.find("--folds takes pairs"), std::string::npos) << out;
   fs::remove_all(dir);
 }
+
+}  // namespace test_eval_protocol

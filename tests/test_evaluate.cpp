@@ -9,6 +9,8 @@
 #include "train/prepare.h"
 #include "train/trainer.h"
 
+namespace test_evaluate {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -62,3 +64,5 @@ TEST(Evaluate, TablesOnASmallRealSet) {
   EXPECT_NE(r.tables().find("the paper's Table 2"), std::string::npos);
   fs::remove_all(dir);
 }
+
+}  // namespace test_evaluate

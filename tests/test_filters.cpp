@@ -11,6 +11,8 @@
 #include "mocap/filters.h"
 #include "mocap/kinect17.h"
 
+namespace test_filters {
+
 using namespace posemend;
 
 namespace {
@@ -357,3 +359,5 @@ TEST(Filters, NoFilterStateTakesANonFiniteValue) {
   const PointSequence gaps = interpolate_gaps(s);
   for (int f = 0; f < s.frames; ++f) EXPECT_TRUE(gaps.point(f, 0).allFinite()) << f;
 }
+
+}  // namespace test_filters

@@ -12,6 +12,8 @@
 #include "train/fit_noise.h"
 #include "train/noise_config.h"
 
+namespace test_fit_noise {
+
 using namespace posemend;
 
 namespace {
@@ -118,3 +120,5 @@ TEST(FitNoise, CommandWritesJsonThatReadsBack) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/m.json"));
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_fit_noise

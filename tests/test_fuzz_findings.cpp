@@ -14,6 +14,8 @@
 #include "support/test_support.h"
 #include "train/sweep.h"
 
+namespace test_fuzz_findings {
+
 using namespace posemend;
 
 namespace {
@@ -113,3 +115,5 @@ TEST(FuzzFindings, ReadingADirectoryIsALocatedError) {
 
 // A JSON number beyond a double (1e400, found by fuzz_stream and fuzz_config) and a sweep grid
 // too large to expand are pinned in test_json_limits.cpp and test_sweep.cpp.
+
+}  // namespace test_fuzz_findings

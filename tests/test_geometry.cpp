@@ -1,9 +1,12 @@
 #include <gtest/gtest.h>
 
 #include "mocap/error.h"
+#include "mocap/fast_sincos.h"
 #include "mocap/geometry.h"
 #include "mocap/kinect17.h"
 #include "mocap/text.h"
+
+namespace test_geometry {
 
 using namespace posemend;
 
@@ -78,8 +81,6 @@ TEST(Kinect17, LayoutIsConsistent) {
   EXPECT_EQ(joint_index("nose"), -1);
 }
 
-#include "mocap/fast_sincos.h"
-
 TEST(FastSinCos, AgreesWithLibm) {
   std::vector<double> x;
   for (int i = -200000; i <= 200000; ++i) x.push_back(i * 1e-4);        // [-20, 20] rad, every 1e-4
@@ -94,3 +95,5 @@ TEST(FastSinCos, AgreesWithLibm) {
   }
   EXPECT_LT(worst, 5e-16);
 }
+
+}  // namespace test_geometry

@@ -9,7 +9,7 @@
 #include "infer/model_file.h"
 #include "support/test_support.h"
 
-namespace posemend {
+namespace posemend::test_git_revision {
 namespace {
 
 namespace fs = std::filesystem;
@@ -51,4 +51,4 @@ TEST(GitRevision, IsARevisionOfThisCheckoutWhenTheSourceIsOne) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_git_revision

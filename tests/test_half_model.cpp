@@ -23,9 +23,12 @@
 #include <immintrin.h>
 #endif
 
+#include "infer/denoiser.h"
 #include "infer/half_model.h"
 #include "nn/kernels.h"
 #include "nn/model.h"
+
+namespace test_half_model {
 
 using namespace posemend;
 using nn::Index;
@@ -371,8 +374,6 @@ TEST(HalfModel, AlternatingRowOrderGivesIdenticalResults) {
   }
 }
 
-#include "infer/denoiser.h"
-
 TEST(HalfModelStreaming, Fp16StreamStaysCloseToFp32) {
   posemend::ModelFile mf;
   mf.spec.width = 64;
@@ -402,3 +403,5 @@ TEST(HalfModelStreaming, Fp16StreamStaysCloseToFp32) {
   EXPECT_LT(worst, 5e-3) << "metres";
   EXPECT_THROW(posemend::parse_weight_precision("fp8"), std::invalid_argument);
 }
+
+}  // namespace test_half_model

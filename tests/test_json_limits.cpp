@@ -10,6 +10,8 @@
 #include "mocap/error.h"
 #include "support/test_support.h"
 
+namespace test_json_limits {
+
 using namespace posemend;
 
 namespace {
@@ -106,3 +108,5 @@ TEST(Printable, InputErrorMessagesAreBounded) {
   EXPECT_EQ(what.rfind("big\\x1b.csv:3:4: error: bad number 'zzz", 0), 0u) << what.substr(0, 80);
   EXPECT_NE(what.find("more bytes]"), std::string::npos);
 }
+
+}  // namespace test_json_limits

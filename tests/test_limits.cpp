@@ -18,6 +18,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_limits {
+
 using namespace posemend;
 
 namespace {
@@ -151,7 +153,7 @@ TEST(TextEncodings, ByteOrderMarkAndLineEndsReadAlike) {
   const std::string mapping_text = read_text_file(test::source_dir() + "/configs/skeletons/cmu_asf.tsv");
   const SkeletonMapping mapping = parse_mapping(mapping_text, "m.tsv");
   for (const std::string end : {"\n", "\r\n", "\r"}) {
-    for (const std::string prefix : {std::string(), kBom}) {
+    for (const std::string& prefix : {std::string(), kBom}) {
       SCOPED_TRACE("line end " + std::to_string(end.size()) + (prefix.empty() ? "" : ", BOM"));
       const RawAsf a = parse_asf(prefix + with_line_ends(tiny_asf(), end), "t.asf");
       EXPECT_EQ(a.bones.size(), asf.bones.size());
@@ -185,3 +187,5 @@ TEST(TextFiles, DirectoriesAndDevicesAreRefusedByName) {
   EXPECT_NE(error_of([&] { read_text_file("/dev/null"); }).find("is not a regular file"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_limits

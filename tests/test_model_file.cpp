@@ -17,6 +17,8 @@
 #include "support/test_support.h"
 #include "train/dataset.h"
 
+namespace test_model_file {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -199,3 +201,5 @@ TEST(PreparedFile, RowTransformsAreValidated) {
   EXPECT_EQ(error_of("short", scale, rows - 1), ": error: object '/rows/waist_position_m': 57 values, expected 3 per row for 20 rows");
   fs::remove_all(dir);
 }
+
+}  // namespace test_model_file

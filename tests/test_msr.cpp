@@ -15,6 +15,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_msr {
+
 using namespace posemend;
 
 namespace {
@@ -514,3 +516,5 @@ TEST(MsrInspect, RealFilePrintsTheHistogram) {
   EXPECT_NE(out.find("  occluded    frames    share"), std::string::npos) << out;
   EXPECT_NE(out.find("with occlusion "), std::string::npos) << out;
 }
+
+}  // namespace test_msr

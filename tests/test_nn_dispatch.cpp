@@ -30,6 +30,8 @@
 #include "support/sanitizers.h"
 #include "support/test_support.h"
 
+namespace test_nn_dispatch {
+
 using namespace posemend::nn;
 using detail::Kernels;
 using detail::kernels_for;
@@ -294,3 +296,7 @@ void run_under_qemu(const char* cpu, const char* expected) {
 TEST(DispatchQemu, HaswellGetsTheAvx2PathAndPasses) { run_under_qemu("Haswell", "avx2"); }
 
 TEST(DispatchQemu, ACpuWithoutAvxGetsThePortablePathAndPasses) { run_under_qemu("Nehalem", "portable"); }
+
+}  // namespace test_nn_dispatch
+
+#undef POSEMEND_REQUIRE_PATH

@@ -19,6 +19,8 @@
 #include "nn/train_step.h"
 #include "support/nn_test_support.h"
 
+namespace test_nn_gemm {
+
 using namespace posemend::nn;
 
 namespace {
@@ -286,3 +288,5 @@ TEST(NnGemm, RejectsNonConformingShapes) {
   Matrix b2(4, 2), c2(2, 2);
   EXPECT_THROW(gemm(false, false, 1.0f, a, b2, 0.0f, c2), std::invalid_argument);
 }
+
+}  // namespace test_nn_gemm

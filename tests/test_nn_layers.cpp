@@ -25,6 +25,8 @@
 #include "nn/residual_head.h"
 #include "support/nn_test_support.h"
 
+namespace test_nn_layers {
+
 using namespace posemend::nn;
 
 namespace {
@@ -504,3 +506,5 @@ TEST(NnForward, DenseAndResidualBlockMatchTheirDefinitions) {
   const Model roundtrip = assemble({zn, zd}, Init::he, 0);
   EXPECT_TRUE(Matrix(forward(roundtrip, z, ws)).isApprox(z, 1e-6f));
 }
+
+}  // namespace test_nn_layers

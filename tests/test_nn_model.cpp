@@ -14,6 +14,8 @@
 #include "nn/train_step.h"
 #include "support/nn_test_support.h"
 
+namespace test_nn_model {
+
 using namespace posemend::nn;
 
 namespace {
@@ -213,3 +215,5 @@ TEST(NnShapes, WrongShapesAreRejectedWithTheShapesInTheMessage) {
   EXPECT_THROW(assemble({a, b}, Init::he, 0), std::invalid_argument);
   EXPECT_THROW(validate(ActivationSpec{ActivationKind::leaky_relu, -0.5f}), std::invalid_argument);
 }
+
+}  // namespace test_nn_model

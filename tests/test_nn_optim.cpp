@@ -7,6 +7,8 @@
 #include "nn/model.h"
 #include "nn/optim.h"
 
+namespace test_nn_optim {
+
 using namespace posemend::nn;
 
 namespace {
@@ -107,3 +109,5 @@ TEST(NnSchedules, PlateauReducesAfterPatienceAndStopsAtMin) {
     EXPECT_FLOAT_EQ(learning_rate(schedule, e, losses[e]), expected[e]) << "epoch " << e;
   }
 }
+
+}  // namespace test_nn_optim

@@ -12,6 +12,8 @@
 #include "nn/parallel.h"
 #include "support/nn_test_support.h"
 
+namespace test_nn_parallel {
+
 using namespace posemend::nn;
 using namespace posemend::nn::detail;
 
@@ -107,3 +109,5 @@ TEST(NnParallel, SerialWhenNotParallelOrOneThread) {
   parallel_for(5, true, [&](Index i) { order.push_back(i); });  // no lock needed: one thread
   EXPECT_EQ(order, (std::vector<Index>{0, 1, 2, 3, 4}));
 }
+
+}  // namespace test_nn_parallel

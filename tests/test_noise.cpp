@@ -15,6 +15,8 @@
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 
+namespace test_noise {
+
 using namespace posemend;
 
 namespace {
@@ -430,3 +432,5 @@ TEST(Noise, OutputIsPinned) {
   }
   EXPECT_EQ(h, 0x552cc7f061fbcbdfULL);
 }
+
+}  // namespace test_noise

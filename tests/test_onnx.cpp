@@ -22,6 +22,8 @@
 #include "mocap/pipeline.h"
 #include "support/test_support.h"
 
+namespace test_onnx {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -400,3 +402,7 @@ TEST(OnnxExportCli, HelpAndErrors) {
   EXPECT_EQ(files, 3u) << "text.h5, m.h5, m.onnx: no temporaries";
   fs::remove_all(dir);
 }
+
+}  // namespace test_onnx
+
+#undef REQUIRE_ONNX_RUNTIME

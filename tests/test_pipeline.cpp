@@ -8,6 +8,8 @@
 #include "mocap/retarget.h"
 #include "support/test_support.h"
 
+namespace test_pipeline {
+
 using namespace posemend;
 
 namespace {
@@ -198,3 +200,5 @@ TEST(Pipeline, SensorOcclusionsEncodeExactlyAsTheNoiseModelCorruptsFeatures) {
   // written by encode_frame and by the noise model alike; no arithmetic differs.
   EXPECT_EQ(from_sensor, corrupted);
 }
+
+}  // namespace test_pipeline

@@ -11,6 +11,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_pose_csv {
+
 using namespace posemend;
 
 namespace {
@@ -150,3 +152,5 @@ TEST(ConvertCommand, WritesCsvAndRejectsBadInputWithoutOutput) {
   EXPECT_DOUBLE_EQ(csv.sequence.fps, 30);
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_pose_csv

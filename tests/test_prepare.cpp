@@ -14,6 +14,8 @@
 #include "train/dataset.h"
 #include "train/prepare.h"
 
+namespace test_prepare {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -312,3 +314,5 @@ TEST(PrepareSensor, BadSensorFileGetsItsLocatedError) {
   EXPECT_NE(e.find("p.json: error: /augment/speed: expected [min, max]"), std::string::npos) << e;
   fs::remove_all(dir);
 }
+
+}  // namespace test_prepare

@@ -11,6 +11,8 @@
 #include "support/test_support.h"
 #include "train/report.h"
 
+namespace test_report {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -57,3 +59,5 @@ TEST(Report, WritesEverySectionAndWellFormedFigures) {
   EXPECT_THROW(write_report(dir + "/bad.json", {}, dir + "/out2"), InputError);
   fs::remove_all(dir);
 }
+
+}  // namespace test_report

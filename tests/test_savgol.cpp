@@ -13,6 +13,8 @@
 #include "mocap/savgol.h"
 #include "support/test_support.h"
 
+namespace test_savgol {
+
 using namespace posemend;
 
 namespace {
@@ -266,3 +268,5 @@ TEST(Savgol, FeaturesAreSignContinuousBeforeFilteringAndOnPositiveHemisphereAfte
     }
   }
 }
+
+}  // namespace test_savgol

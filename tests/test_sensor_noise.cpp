@@ -9,6 +9,8 @@
 #include "support/walking_figure.h"
 #include "train/noise_config.h"
 
+namespace test_sensor_noise {
+
 using namespace posemend;
 
 namespace {
@@ -191,3 +193,5 @@ TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
   bad["occlusion"]["rate"]["waist"] = 0;
   EXPECT_NE(error(bad).find("/occlusion/rate/waist: unknown key"), std::string::npos) << error(bad);
 }
+
+}  // namespace test_sensor_noise

@@ -21,6 +21,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_sensors {
+
 using namespace posemend;
 
 namespace {
@@ -434,3 +436,5 @@ TEST(SensorCli, ConvertAndInspectReadTheNewFormats) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.csv"));
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_sensors

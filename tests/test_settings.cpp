@@ -19,7 +19,7 @@
 #include "support/walking_figure.h"
 #include "train/noise_config.h"
 
-namespace posemend {
+namespace posemend::test_settings {
 namespace {
 
 template <class E, std::size_t N>
@@ -172,4 +172,4 @@ TEST(Settings, TheViewersPipelineReadsTheSameSpellings) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_settings

@@ -23,7 +23,7 @@
 
 extern char** environ;
 
-namespace posemend {
+namespace posemend::test_signals {
 namespace {
 
 namespace fs = std::filesystem;
@@ -79,4 +79,4 @@ TEST(Signals, SigtermStopsTrainLikeCtrlC) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_signals

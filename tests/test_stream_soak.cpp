@@ -25,7 +25,7 @@
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
-namespace posemend {
+namespace posemend::test_stream_soak {
 namespace {
 
 // The CSV soak is the issue's: 100,000 valid frames. The JSON parser gets the same kinds of
@@ -178,4 +178,4 @@ TEST(StreamSoak, CsvHundredThousandFramesWithGarbage) { soak(false); }
 TEST(StreamSoak, JsonTwentyThousandFramesWithGarbage) { soak(true); }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_stream_soak

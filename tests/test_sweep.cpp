@@ -21,6 +21,8 @@
 #include "train/prepare.h"
 #include "train/sweep.h"
 
+namespace test_sweep {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -414,3 +416,5 @@ TEST(Sweep, AHandEditedResultIsReportedWithItsLocation) {
   EXPECT_EQ(s.results[0].message, "cannot read its results: " + cv + ": error: /mean_val_mae: expected a number, got \"small\"");
   fs::remove_all(dir);
 }
+
+}  // namespace test_sweep

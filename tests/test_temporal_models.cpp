@@ -20,6 +20,8 @@
 #include "train/dataset.h"
 #include "train/trainer.h"
 
+namespace test_temporal_models {
+
 using namespace posemend;
 
 namespace {
@@ -289,3 +291,5 @@ TEST(Refusals, OnnxExportRefusesResidualAndWindowedModels) {
   }
   std::filesystem::remove_all(dir);
 }
+
+}  // namespace test_temporal_models

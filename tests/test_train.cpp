@@ -18,6 +18,8 @@
 #include "train/prepare.h"
 #include "train/trainer.h"
 
+namespace test_train {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -321,3 +323,5 @@ TEST(ConfigReaders, PrepareRefusesADuplicateKeyAndTrainANonObjectConfig) {
   EXPECT_NE(out.find(dir + "/array.json: error: /: expected an object (a train config), got [1,2]"), std::string::npos) << out;
   fs::remove_all(dir);
 }
+
+}  // namespace test_train

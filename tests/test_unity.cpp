@@ -14,6 +14,8 @@
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
+namespace test_unity {
+
 using namespace posemend;
 
 namespace {
@@ -82,3 +84,5 @@ TEST_F(UnityPackage, SampleCompilesAndTheReaderRunsWithTheLibrary) {
   EXPECT_NE(out.find("pushed 3 waist "), std::string::npos) << out;
   EXPECT_NE(out.find("error bad.csv:2: unknown joint 'hips'"), std::string::npos) << out;
 }
+
+}  // namespace test_unity

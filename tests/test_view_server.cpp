@@ -31,7 +31,7 @@
 
 extern char** environ;
 
-namespace posemend {
+namespace posemend::test_view_server {
 namespace {
 
 namespace fs = std::filesystem;
@@ -250,4 +250,4 @@ TEST_F(ViewServer, OutWritesThePageFolderWholeOrNotAtAll) {
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_view_server

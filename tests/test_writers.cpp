@@ -20,6 +20,8 @@
 #include "mocap/text.h"
 #include "support/test_support.h"
 
+namespace test_writers {
+
 using namespace posemend;
 namespace fs = std::filesystem;
 
@@ -219,3 +221,5 @@ TEST(ReportWriter, AFailedReportLeavesNoFiguresBehind) {
   EXPECT_EQ(left, std::vector<std::string>{"keep.txt"});
   fs::remove_all(dir);
 }
+
+}  // namespace test_writers

@@ -55,12 +55,12 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/posemendConfig.cmake ${CMAKE_CURRENT_B
 add_library(posemend::posemend ALIAS posemend_shared)
 
 # tests/test_capi.cpp links the shared library. tests/CMakeLists.txt (added after this folder)
-# makes the test_capi target; a deferred call at the end of the top-level directory adds the
+# makes its executable, posemend_tests; a deferred call at the end of the top-level directory adds the
 # link and what the test needs to know.
 function(posemend_capi_wire_test)
-  if(TARGET test_capi)
-    target_link_libraries(test_capi PRIVATE posemend_shared)
-    target_compile_definitions(test_capi PRIVATE
+  if(TARGET posemend_tests)
+    target_link_libraries(posemend_tests PRIVATE posemend_shared)
+    target_compile_definitions(posemend_tests PRIVATE
       POSEMEND_CAPI_LIBRARY="$<TARGET_FILE:posemend_shared>"
       POSEMEND_CAPI_LIBRARY_DIR="$<TARGET_FILE_DIR:posemend_shared>"
       POSEMEND_CAPI_BUILD_DIR="${PROJECT_BINARY_DIR}"

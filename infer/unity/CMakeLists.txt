@@ -15,13 +15,14 @@ if(CMAKE_SYSTEM_NAME STREQUAL "Linux" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64
   install(FILES $<TARGET_FILE:posemend_shared> DESTINATION ${POSEMEND_UNITY_PACKAGE}/Plugins/Linux/x86_64 RENAME libposemend.so)
 endif()
 
-# tests/test_unity.cpp installs the package and compiles its C# with mcs (test_unity is made by
-# tests/CMakeLists.txt, after this folder: wired by a deferred call, as test_capi is).
+# tests/test_unity.cpp installs the package and compiles its C# with mcs (its executable,
+# posemend_tests, is made by tests/CMakeLists.txt, after this folder: wired by a deferred call, as
+# infer/capi's is).
 function(posemend_unity_wire_test)
-  if(TARGET test_unity)
+  if(TARGET posemend_tests)
     get_property(_package GLOBAL PROPERTY POSEMEND_UNITY_PACKAGE)
-    add_dependencies(test_unity posemend_shared)
-    target_compile_definitions(test_unity PRIVATE
+    add_dependencies(posemend_tests posemend_shared)
+    target_compile_definitions(posemend_tests PRIVATE
       POSEMEND_UNITY_BUILD_DIR="${PROJECT_BINARY_DIR}"
       POSEMEND_UNITY_PACKAGE="${_package}"
       POSEMEND_CMAKE_COMMAND="${CMAKE_COMMAND}")

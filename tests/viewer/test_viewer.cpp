@@ -32,7 +32,7 @@
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 
-namespace posemend {
+namespace posemend::test_viewer {
 namespace {
 
 namespace fs = std::filesystem;
@@ -309,4 +309,4 @@ TEST_F(Recordings, PageInChromiumDrawsThreeSkeletonsPlaysAndDenoisesLikeTheNativ
 }
 
 }  // namespace
-}  // namespace posemend
+}  // namespace posemend::test_viewer
