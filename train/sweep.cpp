@@ -240,6 +240,122 @@ void check_grid_size(const nlohmann::json& grid, const ConfigReference& train_re
                 strprintf(", more than a sweep may have (%zu); use fewer values, or a list of points", kMaxSweepPoints));
 }
 
+// A point before it is resolved: the overrides, where the point is in the sweep config, and per
+// override where its value is (errors name that place).
+struct RawPoint {
+  std::string where;
+  nlohmann::json overrides = nlohmann::json::object();
+  std::map<std::string, std::string> value_path;
+};
+
+// The base train config: `base` inline, `base_file` (relative to the sweep file's folder, its
+// path written back into c.base_file), or the defaults; each checked as a train config, and the
+// sweep's folds set in it.
+nlohmann::json read_base(const nlohmann::json& j, const std::string& file, SweepConfig& c) {
+  nlohmann::json base = nlohmann::json::object();
+  const bool has_base = j.contains("base");
+  if (has_base && !c.base_file.empty()) fail_at(file, "/base_file", "give base or base_file, not both");
+  if (has_base) {
+    base = j.at("base");
+    if (!base.is_object()) fail_at(file, "/base", "expected an object (a train config), got " + base.dump());
+    try {
+      TrainConfig::from_json(&base, file);
+    } catch (const InputError& e) {
+      throw InputError({file, 0, 0}, "/base" + e.message());
+    }
+  } else if (!c.base_file.empty()) {
+    fs::path p(c.base_file);
+    if (p.is_relative()) p = fs::path(file).parent_path() / p;
+    c.base_file = p.string();
+    base = read_json_file(c.base_file);
+    TrainConfig::from_json(&base, c.base_file);  // its errors name the base file
+  }
+  if (c.folds > 0) {
+    if (!base.contains("cross_validation") || base["cross_validation"].is_null()) base["cross_validation"] = nlohmann::json::object();
+    base["cross_validation"]["folds"] = c.folds;
+  }
+  return base;
+}
+
+// Every combination of the grid's values (keys in sorted order; the first varies slowest).
+std::vector<RawPoint> expand_grid(const nlohmann::json& grid, const ConfigReference& train_ref, const std::string& file,
+                                  std::set<std::string>& pointers) {
+  if (!grid.is_object() || grid.empty()) fail_at(file, "/grid", "expected an object of JSON pointer -> array of values, got " + grid.dump());
+  check_grid_size(grid, train_ref, file);
+  std::vector<RawPoint> raws = {{"/grid", nlohmann::json::object(), {}}};
+  for (auto it = grid.begin(); it != grid.end(); ++it) {
+    const std::string where = "/grid/" + escape_token(it.key());
+    for (std::size_t a = 0; a < it.value().size(); ++a)
+      for (std::size_t b = 0; b < a; ++b)
+        if (it.value()[a] == it.value()[b]) fail_at(file, where + "/" + std::to_string(a), "the same value as " + where + "/" + std::to_string(b));
+    pointers.insert(it.key());
+    std::vector<RawPoint> next;
+    for (const RawPoint& r : raws)
+      for (std::size_t i = 0; i < it.value().size(); ++i) {
+        RawPoint x = r;
+        x.overrides[it.key()] = it.value()[i];
+        x.value_path[it.key()] = where + "/" + std::to_string(i);
+        next.push_back(std::move(x));
+      }
+    raws = std::move(next);
+  }
+  return raws;
+}
+
+// The points of a `points` list, each an object of JSON pointer -> value.
+std::vector<RawPoint> read_point_list(const nlohmann::json& points, const ConfigReference& train_ref, const std::string& file,
+                                      std::set<std::string>& pointers) {
+  if (!points.is_array() || points.empty())
+    fail_at(file, "/points", "expected a non-empty array of objects of JSON pointer -> value, got " + points.dump());
+  if (points.size() > kMaxSweepPoints)
+    fail_at(file, "/points", strprintf("%zu points, more than a sweep may have (%zu); split it into several sweeps", points.size(), kMaxSweepPoints));
+  std::vector<RawPoint> raws;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    RawPoint r;
+    r.where = "/points/" + std::to_string(i);
+    if (!points[i].is_object()) fail_at(file, r.where, "expected an object of JSON pointer -> value, got " + points[i].dump());
+    for (auto it = points[i].begin(); it != points[i].end(); ++it) {
+      const std::string where = r.where + "/" + escape_token(it.key());
+      check_pointer(it.key(), train_ref, file, where);
+      pointers.insert(it.key());
+      r.overrides[it.key()] = it.value();
+      r.value_path[it.key()] = where;
+    }
+    raws.push_back(std::move(r));
+  }
+  return raws;
+}
+
+// The point: its overrides applied to the base and the result read as a train config, whose
+// errors are reported at the override that holds the bad value, when one does.
+SweepPoint resolve_point(const RawPoint& r, const nlohmann::json& base, const std::map<std::string, std::string>& labels,
+                         const std::string& file) {
+  SweepPoint p;
+  p.name = point_name(r.overrides, labels);
+  p.where = r.where;
+  p.overrides = r.overrides;
+  const std::string here = r.where == "/grid" ? "/grid (point " + p.name + ")" : r.where;
+  p.train_json = base;
+  for (auto it = r.overrides.begin(); it != r.overrides.end(); ++it) {
+    try {
+      p.train_json[nlohmann::json::json_pointer(it.key())] = it.value();
+    } catch (const nlohmann::json::exception& e) {
+      fail_at(file, r.value_path.at(it.key()), std::string("cannot set ") + it.key() + " on the base: " + e.what());
+    }
+  }
+  try {
+    p.config = TrainConfig::from_json(&p.train_json, file);
+  } catch (const InputError& e) {
+    const std::string& m = e.message();
+    const std::string train_path = m.substr(0, m.find(": "));
+    std::string at = here;
+    for (const auto& [ptr, path] : r.value_path)
+      if (train_path == ptr || train_path.rfind(ptr + "/", 0) == 0) at = path;
+    throw InputError({file, 0, 0}, at + ": " + m);
+  }
+  return p;
+}
+
 }  // namespace
 
 SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& file, ConfigReference* reference) {
@@ -272,115 +388,22 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
   root.finish();
   if (j == nullptr) return c;
 
-  // The base.
-  nlohmann::json base = nlohmann::json::object();
-  const bool has_base = j->contains("base");
-  if (has_base && !c.base_file.empty()) fail_at(file, "/base_file", "give base or base_file, not both");
-  if (has_base) {
-    base = j->at("base");
-    if (!base.is_object()) fail_at(file, "/base", "expected an object (a train config), got " + base.dump());
-    try {
-      TrainConfig::from_json(&base, file);
-    } catch (const InputError& e) {
-      throw InputError({file, 0, 0}, "/base" + e.message());
-    }
-  } else if (!c.base_file.empty()) {
-    fs::path p(c.base_file);
-    if (p.is_relative()) p = fs::path(file).parent_path() / p;
-    c.base_file = p.string();
-    base = read_json_file(c.base_file);
-    TrainConfig::from_json(&base, c.base_file);  // its errors name the base file
-  }
-  if (c.folds > 0) {
-    if (!base.contains("cross_validation") || base["cross_validation"].is_null()) base["cross_validation"] = nlohmann::json::object();
-    base["cross_validation"]["folds"] = c.folds;
-  }
-
-  // The points: overrides and, per override, where its value is in the sweep config.
+  const nlohmann::json base = read_base(*j, file, c);
   const bool has_grid = j->contains("grid"), has_points = j->contains("points");
   if (has_grid && has_points) fail_at(file, "/points", "give grid or points, not both");
   if (!has_grid && !has_points)
     fail_at(file, "/grid", "missing: give grid (JSON pointer -> array of values) or points (an array of objects of JSON pointer -> value)");
   ConfigReference train_ref;
   TrainConfig::from_json(nullptr, "defaults", &train_ref);
-  struct Raw {
-    std::string where;
-    nlohmann::json overrides = nlohmann::json::object();
-    std::map<std::string, std::string> value_path;
-  };
-  std::vector<Raw> raws;
   std::set<std::string> pointers;
-  if (has_grid) {
-    const nlohmann::json& grid = j->at("grid");
-    if (!grid.is_object() || grid.empty())
-      fail_at(file, "/grid", "expected an object of JSON pointer -> array of values, got " + grid.dump());
-    check_grid_size(grid, train_ref, file);
-    raws.push_back({"/grid", nlohmann::json::object(), {}});
-    for (auto it = grid.begin(); it != grid.end(); ++it) {  // keys in sorted order; the first varies slowest
-      const std::string where = "/grid/" + escape_token(it.key());
-      for (std::size_t a = 0; a < it.value().size(); ++a)
-        for (std::size_t b = 0; b < a; ++b)
-          if (it.value()[a] == it.value()[b])
-            fail_at(file, where + "/" + std::to_string(a), "the same value as " + where + "/" + std::to_string(b));
-      pointers.insert(it.key());
-      std::vector<Raw> next;
-      for (const Raw& r : raws)
-        for (std::size_t i = 0; i < it.value().size(); ++i) {
-          Raw x = r;
-          x.overrides[it.key()] = it.value()[i];
-          x.value_path[it.key()] = where + "/" + std::to_string(i);
-          next.push_back(std::move(x));
-        }
-      raws = std::move(next);
-    }
-  } else {
-    const nlohmann::json& points = j->at("points");
-    if (!points.is_array() || points.empty())
-      fail_at(file, "/points", "expected a non-empty array of objects of JSON pointer -> value, got " + points.dump());
-    if (points.size() > kMaxSweepPoints)
-      fail_at(file, "/points", strprintf("%zu points, more than a sweep may have (%zu); split it into several sweeps", points.size(), kMaxSweepPoints));
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      Raw r;
-      r.where = "/points/" + std::to_string(i);
-      if (!points[i].is_object()) fail_at(file, r.where, "expected an object of JSON pointer -> value, got " + points[i].dump());
-      for (auto it = points[i].begin(); it != points[i].end(); ++it) {
-        const std::string where = r.where + "/" + escape_token(it.key());
-        check_pointer(it.key(), train_ref, file, where);
-        pointers.insert(it.key());
-        r.overrides[it.key()] = it.value();
-        r.value_path[it.key()] = where;
-      }
-      raws.push_back(std::move(r));
-    }
-  }
+  const std::vector<RawPoint> raws =
+      has_grid ? expand_grid(j->at("grid"), train_ref, file, pointers) : read_point_list(j->at("points"), train_ref, file, pointers);
   c.pointers.assign(pointers.begin(), pointers.end());
   const auto labels = pointer_labels(c.pointers);
   std::map<std::string, std::string> where_of_name;
-  for (const Raw& r : raws) {
-    SweepPoint p;
-    p.name = point_name(r.overrides, labels);
-    p.where = r.where;
-    p.overrides = r.overrides;
+  for (const RawPoint& r : raws) {
+    SweepPoint p = resolve_point(r, base, labels, file);
     const std::string here = r.where == "/grid" ? "/grid (point " + p.name + ")" : r.where;
-    p.train_json = base;
-    for (auto it = r.overrides.begin(); it != r.overrides.end(); ++it) {
-      try {
-        p.train_json[nlohmann::json::json_pointer(it.key())] = it.value();
-      } catch (const nlohmann::json::exception& e) {
-        fail_at(file, r.value_path.at(it.key()), std::string("cannot set ") + it.key() + " on the base: " + e.what());
-      }
-    }
-    try {
-      p.config = TrainConfig::from_json(&p.train_json, file);
-    } catch (const InputError& e) {
-      // Report the error at the override that holds the bad value, when one does.
-      const std::string& m = e.message();
-      const std::string train_path = m.substr(0, m.find(": "));
-      std::string at = here;
-      for (const auto& [ptr, path] : r.value_path)
-        if (train_path == ptr || train_path.rfind(ptr + "/", 0) == 0) at = path;
-      throw InputError({file, 0, 0}, at + ": " + m);
-    }
     const auto [it, inserted] = where_of_name.emplace(p.name, here);
     if (!inserted) fail_at(file, here, "gives the point name " + p.name + " of " + it->second + " again: points must differ");
     c.points.push_back(std::move(p));
@@ -528,216 +551,241 @@ void read_results(SweepResult& r, const SweepConfig& c) {
   }
 }
 
-}  // namespace
+// What the sweep does with a point it found on disk.
+enum class PointAction { fresh, resume, skip, failed };
 
-SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
-  SweepSummary summary;
-  g_sweep_stop.store(false);
-  if (c.points.empty()) throw InputError({c.file, 0, 0}, "/grid: the sweep has no points");
-  if (c.data.empty()) throw InputError({c.file, 0, 0}, "/data: no prepared data file: give data in the config or --data");
-  {
-    const h5::File f = h5::File::open_read(c.data);
-    if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-prepared")
-      throw InputError({c.data, 0, 0}, "not a prepared posemend dataset; make one with posemend prepare");
-  }
-  const std::string data_hash = file_hash(c.data);
-  fs::create_directories(c.out);
-  const std::size_t n = c.points.size();
-  std::vector<SweepResult> results(n);
-  std::vector<Plan> plans;
-  const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
-  auto tag = [&](std::size_t i) { return strprintf("[%zu/%zu] %s", i + 1, n, c.points[i].name.c_str()); };
-  say(strprintf("sweep: %zu points; data %s, out %s", n, c.data.c_str(), c.out.c_str()));
-  // Count the points to train first, to divide the threads.
-  std::vector<int> action(n, 0);  // 0 fresh, 1 resume, 2 skip, 3 failed
-  std::vector<int> resume_threads(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const SweepPoint& p = c.points[i];
-    SweepResult& r = results[i];
-    r.name = p.name;
-    r.dir = (fs::path(c.out) / p.name).string();
-    r.overrides = p.overrides;
-    const bool has_checkpoint = fs::exists(r.dir + "/checkpoint.h5");
-    const nlohmann::json want = without_threads(p.config.resolved);
-    if (!has_checkpoint && fs::exists(r.dir + "/cv.json") && fs::exists(r.dir + "/model.h5")) {
-      bool same = false;
-      try {
-        const ModelFile m = load_model(r.dir + "/model.h5");
-        same = m.training.contains("config") && without_threads(m.training.at("config")) == want && m.training.contains("data_hash") &&
-               m.training.at("data_hash").is_string() && m.training.at("data_hash").get_ref<const std::string&>() == data_hash;
-      } catch (const std::exception&) {
-      }
-      if (same) {
-        action[i] = 2;
-        r.status = "skipped";
-        say(tag(i) + ": skipped: " + r.dir + " holds a finished run of the same config and data");
-        continue;
-      }
-      say(tag(i) + ": the finished run in " + r.dir + " has another config or data: training it again");
-    } else if (has_checkpoint) {
-      try {
-        const nlohmann::json had = read_json_file(r.dir + "/config.json");
-        if (without_threads(had) == want) {
-          action[i] = 1;
-          resume_threads[i] = threads_of(had);
-        }
-      } catch (const std::exception&) {
-      }
-      if (action[i] != 1) {
-        action[i] = 3;
-        r.status = "failed";
-        r.message = r.dir + " holds an unfinished run of another config; remove the folder (or choose another --out) to train this point";
-        say(tag(i) + ": failed: " + r.message);
-      }
+std::string point_tag(const SweepConfig& c, std::size_t i) {
+  return strprintf("[%zu/%zu] %s", i + 1, c.points.size(), c.points[i].name.c_str());
+}
+
+// The action for point i from what its folder holds: a finished run of the same config and data is
+// skipped, an unfinished one of the same config resumed (with its own thread count, in
+// *resume_threads), an unfinished one of another config is a failure (user data is never replaced
+// silently), and anything else is trained afresh. Fills r's name, dir and, when skipped or
+// failed, its status and message.
+PointAction classify_point(const SweepConfig& c, std::size_t i, const std::string& data_hash, SweepResult& r,
+                           int* resume_threads) {
+  const SweepPoint& p = c.points[i];
+  r.name = p.name;
+  r.dir = (fs::path(c.out) / p.name).string();
+  r.overrides = p.overrides;
+  const bool has_checkpoint = fs::exists(r.dir + "/checkpoint.h5");
+  const nlohmann::json want = without_threads(p.config.resolved);
+  if (!has_checkpoint && fs::exists(r.dir + "/cv.json") && fs::exists(r.dir + "/model.h5")) {
+    bool same = false;
+    try {
+      const ModelFile m = load_model(r.dir + "/model.h5");
+      same = m.training.contains("config") && without_threads(m.training.at("config")) == want && m.training.contains("data_hash") &&
+             m.training.at("data_hash").is_string() && m.training.at("data_hash").get_ref<const std::string&>() == data_hash;
+    } catch (const std::exception&) {
     }
+    if (same) {
+      r.status = "skipped";
+      say(point_tag(c, i) + ": skipped: " + r.dir + " holds a finished run of the same config and data");
+      return PointAction::skip;
+    }
+    say(point_tag(c, i) + ": the finished run in " + r.dir + " has another config or data: training it again");
+    return PointAction::fresh;
   }
-  const long to_train = std::count_if(action.begin(), action.end(), [](int a) { return a == 0 || a == 1; });
-  const int jobs = static_cast<int>(std::max(1L, std::min<long>(c.jobs, to_train)));
-  const int per_job = std::max(1, cores / jobs);
+  if (!has_checkpoint) return PointAction::fresh;
+  try {
+    const nlohmann::json had = read_json_file(r.dir + "/config.json");
+    if (without_threads(had) == want) {
+      *resume_threads = threads_of(had);
+      return PointAction::resume;
+    }
+  } catch (const std::exception&) {
+  }
+  r.status = "failed";
+  r.message = r.dir + " holds an unfinished run of another config; remove the folder (or choose another --out) to train this point";
+  say(point_tag(c, i) + ": failed: " + r.message);
+  return PointAction::failed;
+}
+
+// The points to train, each with its thread count: its own, the resumed run's, or the cores
+// divided among the jobs that run at once. *jobs: how many run at once.
+std::vector<Plan> plan_sweep(const SweepConfig& c, const std::string& data_hash, std::vector<SweepResult>& results, int* jobs) {
+  const std::size_t n = c.points.size();
+  std::vector<PointAction> action(n);
+  std::vector<int> resume_threads(n, 0);
+  for (std::size_t i = 0; i < n; ++i) action[i] = classify_point(c, i, data_hash, results[i], &resume_threads[i]);
+  auto count = [&](PointAction a) { return static_cast<std::size_t>(std::count(action.begin(), action.end(), a)); };
+  const std::size_t to_train = count(PointAction::fresh) + count(PointAction::resume);
+  *jobs = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(c.jobs), to_train)));
+  const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
+  const int per_job = std::max(1, cores / *jobs);
+  std::vector<Plan> plans;
   for (std::size_t i = 0; i < n; ++i) {
-    if (action[i] != 0 && action[i] != 1) continue;
+    if (action[i] != PointAction::fresh && action[i] != PointAction::resume) continue;
     Plan plan;
     plan.index = i;
     plan.dir = results[i].dir;
-    plan.resume = action[i] == 1;
+    plan.resume = action[i] == PointAction::resume;
     const int own = c.points[i].config.threads;
     const int threads = plan.resume ? resume_threads[i] : own > 0 ? own : per_job;
     plan.config = resolve_with_threads(c.points[i], threads, c.file);
     plans.push_back(std::move(plan));
   }
-  say(strprintf("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(),
-          static_cast<std::size_t>(std::count(action.begin(), action.end(), 1)), static_cast<std::size_t>(std::count(action.begin(), action.end(), 2)),
-          static_cast<std::size_t>(std::count(action.begin(), action.end(), 3)), jobs));
+  say(strprintf("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(), count(PointAction::resume),
+                count(PointAction::skip), count(PointAction::failed), *jobs));
+  return plans;
+}
 
-  auto finish_line = [&](std::size_t i, double seconds) {
+// The state the two ways of running share: the results, the summary and the progress lines.
+struct SweepRun {
+  const SweepConfig& c;
+  const SweepOptions& o;
+  std::vector<SweepResult>& results;
+  SweepSummary& summary;
+
+  void finished(std::size_t i, double seconds) const {
     std::string mae;
     try {
       const CvSummary cv = read_cv(results[i].dir + "/cv.json");
       mae = strprintf(", validation MAE %.5f +- %.5f", cv.mean, cv.std);
     } catch (const std::exception&) {
     }
-    say(tag(i) + strprintf(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));
-  };
+    say(point_tag(c, i) + strprintf(": %s in %.1fs%s", results[i].status.c_str(), seconds, mae.c_str()));
+  }
+  void failed(std::size_t i, const std::string& message) const {
+    results[i].status = "failed";
+    results[i].message = message;
+    say(point_tag(c, i) + ": failed: " + message);
+  }
+  void interrupted(std::size_t i) const {
+    results[i].status = "interrupted";
+    results[i].message = "continue with the same sweep command (it resumes)";
+    summary.interrupted = true;
+  }
+};
 
-  if (jobs == 1) {
-    for (const Plan& plan : plans) {
-      SweepResult& r = results[plan.index];
-      if (g_sweep_stop.load()) {
-        r.status = "pending";
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// One point after another in this process (--jobs 1).
+void run_in_process(const std::vector<Plan>& plans, const SweepRun& run) {
+  for (const Plan& plan : plans) {
+    SweepResult& r = run.results[plan.index];
+    if (g_sweep_stop.load()) {
+      r.status = "pending";
+      continue;
+    }
+    say(point_tag(run.c, plan.index) +
+        strprintf(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      const TrainSummary s = train_model(plan.config, run.c.data, plan.dir, plan.resume, run.o.progress);
+      if (s.interrupted) {
+        run.interrupted(plan.index);
+        g_sweep_stop.store(true);
         continue;
       }
-      say(tag(plan.index) + strprintf(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
-      const auto t0 = std::chrono::steady_clock::now();
-      try {
-        const TrainSummary s = train_model(plan.config, c.data, plan.dir, plan.resume, o.progress);
-        if (s.interrupted) {
-          r.status = "interrupted";
-          r.message = "continue with the same sweep command (it resumes)";
-          summary.interrupted = true;
-          g_sweep_stop.store(true);
-          continue;
-        }
-        r.status = plan.resume ? "resumed" : "trained";
-        finish_line(plan.index, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      } catch (const std::exception& e) {
-        r.status = "failed";
-        r.message = e.what();
-        say(tag(plan.index) + ": failed: " + r.message);
-      }
-    }
-  } else {
-    // /proc/self/exe resolved here: the binary this process runs (the posemend tool itself).
-    const std::string exe = o.executable.empty() || o.executable == "/proc/self/exe" ? fs::read_symlink("/proc/self/exe").string() : o.executable;
-    std::vector<Child> running;
-    std::size_t next = 0;
-    bool forwarded = false;
-    while (next < plans.size() || !running.empty()) {
-      while (!g_sweep_stop.load() && running.size() < static_cast<std::size_t>(jobs) && next < plans.size()) {
-        const Plan& plan = plans[next++];
-        SweepResult& r = results[plan.index];
-        try {
-          fs::create_directories(plan.dir);
-          write_file_atomically(plan.dir + "/config.json", plan.config.resolved.dump(2) + "\n");
-        } catch (const std::exception& e) {
-          r.status = "failed";
-          r.message = e.what();
-          say(tag(plan.index) + ": failed: " + r.message);
-          continue;
-        }
-        // Everything the child needs is built before fork: after it only async-signal-safe calls.
-        std::vector<std::string> args = {exe, "train", "--config", plan.dir + "/config.json", "--data", c.data, "--out", plan.dir, "--quiet"};
-        // Not resumed: the plan trains the point afresh, over a finished run of another config too.
-        args.emplace_back(plan.resume ? "--resume" : "--force");
-        std::vector<char*> argv;
-        for (auto& s : args) argv.push_back(s.data());
-        argv.push_back(nullptr);
-        const std::string log = plan.dir + "/sweep.out";
-        const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-        if (fd < 0) {
-          r.status = "failed";
-          r.message = "cannot create " + log;
-          say(tag(plan.index) + ": failed: " + r.message);
-          continue;
-        }
-        say(tag(plan.index) + strprintf(": %s in a child process (%d thread%s; output in %s)", plan.resume ? "resuming" : "training", plan.config.threads,
-                                  plan.config.threads == 1 ? "" : "s", log.c_str()));
-        const pid_t pid = ::fork();
-        if (pid == 0) {
-          ::dup2(fd, 1);
-          ::dup2(fd, 2);
-          ::execv(argv[0], argv.data());
-          ::_exit(127);
-        }
-        ::close(fd);
-        if (pid < 0) {
-          r.status = "failed";
-          r.message = "fork failed";
-          say(tag(plan.index) + ": failed: " + r.message);
-          continue;
-        }
-        running.push_back({pid, plan, std::chrono::steady_clock::now()});
-      }
-      if (g_sweep_stop.load()) {
-        if (!forwarded)
-          for (const Child& ch : running) ::kill(ch.pid, SIGINT);  // they checkpoint and exit 130
-        forwarded = true;
-        for (; next < plans.size(); ++next) results[plans[next].index].status = "pending";
-      }
-      for (std::size_t k = 0; k < running.size();) {
-        int status = 0;
-        const pid_t got = ::waitpid(running[k].pid, &status, WNOHANG);
-        if (got == 0 || (got < 0 && errno == EINTR)) {
-          ++k;
-          continue;
-        }
-        const Child ch = running[k];
-        running.erase(running.begin() + static_cast<std::ptrdiff_t>(k));
-        SweepResult& r = results[ch.plan.index];
-        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ch.start).count();
-        if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-          r.status = ch.plan.resume ? "resumed" : "trained";
-          finish_line(ch.plan.index, secs);
-        } else if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 130) {
-          r.status = "interrupted";
-          r.message = "continue with the same sweep command (it resumes)";
-          summary.interrupted = true;
-          say(tag(ch.plan.index) + ": interrupted (checkpoint saved)");
-        } else {
-          r.status = "failed";
-          const std::string why = got < 0 ? std::string("lost the child process")
-                                  : WIFSIGNALED(status) ? strprintf("killed by signal %d", WTERMSIG(status))
-                                                        : strprintf("exit status %d", WEXITSTATUS(status));
-          const std::string tail = last_lines(ch.plan.dir + "/sweep.out", 3);
-          r.message = why + (tail.empty() ? "" : ": " + tail);
-          say(tag(ch.plan.index) + ": failed (" + why + "); the end of " + ch.plan.dir + "/sweep.out:\n" + tail);
-        }
-      }
-      if (!running.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      r.status = plan.resume ? "resumed" : "trained";
+      run.finished(plan.index, seconds_since(t0));
+    } catch (const std::exception& e) {
+      run.failed(plan.index, e.what());
     }
   }
-  if (g_sweep_stop.load()) summary.interrupted = true;
+}
 
-  // Results of every finished point (those skipped too), timed now that no training runs.
+// Starts `posemend train` for the plan in a child process, its output in PLAN/sweep.out, and adds
+// it to `running`; a point that cannot be started is marked failed.
+void start_child(const Plan& plan, const std::string& exe, const SweepRun& run, std::vector<Child>& running) {
+  try {
+    fs::create_directories(plan.dir);
+    write_file_atomically(plan.dir + "/config.json", plan.config.resolved.dump(2) + "\n");
+  } catch (const std::exception& e) {
+    run.failed(plan.index, e.what());
+    return;
+  }
+  // Everything the child needs is built before fork: after it only async-signal-safe calls.
+  std::vector<std::string> args = {exe, "train", "--config", plan.dir + "/config.json", "--data", run.c.data, "--out", plan.dir, "--quiet"};
+  // Not resumed: the plan trains the point afresh, over a finished run of another config too.
+  args.emplace_back(plan.resume ? "--resume" : "--force");
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const std::string log = plan.dir + "/sweep.out";
+  const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    run.failed(plan.index, "cannot create " + log);
+    return;
+  }
+  say(point_tag(run.c, plan.index) + strprintf(": %s in a child process (%d thread%s; output in %s)", plan.resume ? "resuming" : "training",
+                                               plan.config.threads, plan.config.threads == 1 ? "" : "s", log.c_str()));
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(fd, 1);
+    ::dup2(fd, 2);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(fd);
+  if (pid < 0) {
+    run.failed(plan.index, "fork failed");
+    return;
+  }
+  running.push_back({pid, plan, std::chrono::steady_clock::now()});
+}
+
+// Records how a child that ended did: exit 0 trained, 130 interrupted (checkpoint saved), else
+// failed with the end of its output.
+void child_ended(const Child& ch, pid_t got, int status, const SweepRun& run) {
+  SweepResult& r = run.results[ch.plan.index];
+  if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+    r.status = ch.plan.resume ? "resumed" : "trained";
+    run.finished(ch.plan.index, seconds_since(ch.start));
+  } else if (got > 0 && WIFEXITED(status) && WEXITSTATUS(status) == 130) {
+    run.interrupted(ch.plan.index);
+    say(point_tag(run.c, ch.plan.index) + ": interrupted (checkpoint saved)");
+  } else {
+    const std::string why = got < 0 ? std::string("lost the child process")
+                            : WIFSIGNALED(status) ? strprintf("killed by signal %d", WTERMSIG(status))
+                                                  : strprintf("exit status %d", WEXITSTATUS(status));
+    const std::string tail = last_lines(ch.plan.dir + "/sweep.out", 3);
+    r.status = "failed";
+    r.message = why + (tail.empty() ? "" : ": " + tail);
+    say(point_tag(run.c, ch.plan.index) + ": failed (" + why + "); the end of " + ch.plan.dir + "/sweep.out:\n" + tail);
+  }
+}
+
+// Up to `jobs` points at once, each `posemend train` in a child process (--jobs > 1). A stop
+// request starts no new point and forwards SIGINT to the running ones, which checkpoint.
+void run_in_children(const std::vector<Plan>& plans, int jobs, const SweepRun& run) {
+  // /proc/self/exe resolved here: the binary this process runs (the posemend tool itself).
+  const std::string exe =
+      run.o.executable.empty() || run.o.executable == "/proc/self/exe" ? fs::read_symlink("/proc/self/exe").string() : run.o.executable;
+  std::vector<Child> running;
+  std::size_t next = 0;
+  bool forwarded = false;
+  while (next < plans.size() || !running.empty()) {
+    while (!g_sweep_stop.load() && running.size() < static_cast<std::size_t>(jobs) && next < plans.size())
+      start_child(plans[next++], exe, run, running);
+    if (g_sweep_stop.load()) {
+      if (!forwarded)
+        for (const Child& ch : running) ::kill(ch.pid, SIGINT);  // they checkpoint and exit 130
+      forwarded = true;
+      for (; next < plans.size(); ++next) run.results[plans[next].index].status = "pending";
+    }
+    for (std::size_t k = 0; k < running.size();) {
+      int status = 0;
+      const pid_t got = ::waitpid(running[k].pid, &status, WNOHANG);
+      if (got == 0 || (got < 0 && errno == EINTR)) {
+        ++k;
+        continue;
+      }
+      const Child ch = running[k];
+      running.erase(running.begin() + static_cast<std::ptrdiff_t>(k));
+      child_ended(ch, got, status, run);
+    }
+    if (!running.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+// Reads every finished point's results (those skipped too, timed now that no training runs) and
+// writes the leaderboard (CSV, Markdown, the MAE-against-parameters chart) into the sweep folder.
+void write_leaderboard(const SweepConfig& c, std::vector<SweepResult>& results, SweepSummary& summary) {
   for (SweepResult& r : results) {
     if (r.status == "trained" || r.status == "resumed" || r.status == "skipped") read_results(r, c);
     if (r.status == "failed") ++summary.failed;
@@ -754,6 +802,33 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   std::printf("\n%s\nwrote %s/leaderboard.csv, leaderboard.md, mae_vs_params.svg\n", md.c_str(), c.out.c_str());
   std::fflush(stdout);
   summary.results = std::move(board);
+}
+
+}  // namespace
+
+SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
+  SweepSummary summary;
+  g_sweep_stop.store(false);
+  if (c.points.empty()) throw InputError({c.file, 0, 0}, "/grid: the sweep has no points");
+  if (c.data.empty()) throw InputError({c.file, 0, 0}, "/data: no prepared data file: give data in the config or --data");
+  {
+    const h5::File f = h5::File::open_read(c.data);
+    if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-prepared")
+      throw InputError({c.data, 0, 0}, "not a prepared posemend dataset; make one with posemend prepare");
+  }
+  const std::string data_hash = file_hash(c.data);
+  fs::create_directories(c.out);
+  std::vector<SweepResult> results(c.points.size());
+  say(strprintf("sweep: %zu points; data %s, out %s", c.points.size(), c.data.c_str(), c.out.c_str()));
+  int jobs = 1;
+  const std::vector<Plan> plans = plan_sweep(c, data_hash, results, &jobs);
+  const SweepRun run{c, o, results, summary};
+  if (jobs == 1)
+    run_in_process(plans, run);
+  else
+    run_in_children(plans, jobs, run);
+  if (g_sweep_stop.load()) summary.interrupted = true;
+  write_leaderboard(c, results, summary);
   return summary;
 }
 
