@@ -81,19 +81,14 @@ std::array<double, kJointCount> median_bone_lengths(const PoseSequence& seq) {
   return out;
 }
 
-Kinect17Bvh kinect17_to_bvh(const PoseSequence& seq, const Kinect17BvhOptions& options) {
-  POSEMEND_CHECK(seq.frames >= 1 && seq.fps > 0, "kinect17_to_bvh needs at least one frame and a frame rate");
-  POSEMEND_CHECK(options.units_per_metre > 0, "units_per_metre must be positive");
-  POSEMEND_CHECK(seq.position_m.size() == static_cast<std::size_t>(seq.frames) * kJointCount &&
-                     seq.rotation.size() == seq.position_m.size() && seq.confidence.size() == seq.position_m.size(),
-                 "PoseSequence arrays do not match its frame count");
-  const double k = options.units_per_metre;
-  const auto children = children_of();
-  Kinect17Bvh out;
-  out.bone_length_m = median_bone_lengths(seq);
+namespace {
 
-  // Rest directions d_j in the parent's frame.
-  std::array<Vec3, kJointCount> rest_dir;
+using RestDirections = std::array<Vec3, kJointCount>;
+
+// Rest directions d_j in the parent's frame: the primary child along the parent's canonical axis,
+// the others their mean direction over the frames in the parent's input rotation frame.
+RestDirections mean_rest_directions(const PoseSequence& seq) {
+  RestDirections rest_dir;
   rest_dir.fill(Vec3::Zero());
   for (int j = 1; j < kJointCount; ++j) {
     const int p = kJointParent[idx(j)];
@@ -110,12 +105,16 @@ Kinect17Bvh kinect17_to_bvh(const PoseSequence& seq, const Kinect17BvhOptions& o
     // Never seen: the joint's own canonical axis (the hips then lie along the legs).
     rest_dir[idx(j)] = sum.norm() > 1e-9 ? Vec3(sum.normalized()) : canonical_axis(j);
   }
-  // Branching joints: the mean directions above are taken in the input rotation's frame, which
-  // need not turn with the children (a position-derived collar rotation ignores the shoulders),
-  // and averaging directions that turn shrinks the angles between them. Refine the children's
-  // rest shape as a generalised Procrustes mean: fit each frame's rotation to the current shape
-  // (Kabsch), re-average the children's directions in the fitted frames, and fix the gauge: the
-  // spine child (torso, neck) on +y and the left-right axis in the x-y plane (a T-pose).
+  return rest_dir;
+}
+
+// Branching joints: the mean directions above are taken in the input rotation's frame, which
+// need not turn with the children (a position-derived collar rotation ignores the shoulders),
+// and averaging directions that turn shrinks the angles between them. Refine the children's
+// rest shape as a generalised Procrustes mean: fit each frame's rotation to the current shape
+// (Kabsch), re-average the children's directions in the fitted frames, and fix the gauge: the
+// spine child (torso, neck) on +y and the left-right axis in the x-y plane (a T-pose).
+void refine_branching_rest_directions(const PoseSequence& seq, RestDirections& rest_dir) {
   for (const int p : {static_cast<int>(kWaist), static_cast<int>(kCollar)}) {
     const int up = p == kWaist ? kTorso : kNeck;
     const int left = p == kWaist ? kLeftHip : kLeftShoulder;
@@ -144,71 +143,117 @@ Kinect17Bvh kinect17_to_bvh(const PoseSequence& seq, const Kinect17BvhOptions& o
       for (std::size_t i = 0; i < 3; ++i) rest_dir[idx(ch[i])] = (twist * s * sum[i]).normalized();
     }
   }
+}
 
-  // The hierarchy.
-  BvhFile& bvh = out.bvh;
-  bvh.frames = seq.frames;
-  bvh.frame_time_s = 1.0 / seq.fps;
+// The hierarchy: offsets from the rest directions and bone lengths, ZYX rotation channels (and
+// the root's position), end sites on the leaves. Returns the channel count per frame.
+int write_hierarchy(const RestDirections& rest_dir, const std::array<double, kJointCount>& bone_length_m, double k,
+                    const std::array<std::vector<int>, kJointCount>& children, BvhFile& bvh) {
   int channel = 0;
   for (int j = 0; j < kJointCount; ++j) {
     BvhJoint bj;
     bj.name = std::string(kJointNames[idx(j)]);
     bj.parent = kJointParent[idx(j)];
-    bj.offset = j == 0 ? Vec3::Zero() : Vec3(rest_dir[idx(j)] * out.bone_length_m[idx(j)] * k);
+    bj.offset = j == 0 ? Vec3::Zero() : Vec3(rest_dir[idx(j)] * bone_length_m[idx(j)] * k);
     for (int c = 0; c < 3; ++c)  // rounding residue of the gauge rotations (1e-30) reads badly
       if (std::abs(bj.offset[c]) < 1e-12 * k) bj.offset[c] = 0;
     if (j == 0) bj.channels = {BvhChannel::Xposition, BvhChannel::Yposition, BvhChannel::Zposition};
     bj.channels.insert(bj.channels.end(), {BvhChannel::Zrotation, BvhChannel::Yrotation, BvhChannel::Xrotation});
     if (children[idx(j)].empty()) {
       bj.has_end_site = true;
-      bj.end_site_offset = canonical_axis(j) * 0.5 * out.bone_length_m[idx(j)] * k;
+      bj.end_site_offset = canonical_axis(j) * 0.5 * bone_length_m[idx(j)] * k;
     }
     bj.channel_offset = channel;
     channel += static_cast<int>(bj.channels.size());
     bvh.joints.push_back(std::move(bj));
   }
-  bvh.values.assign(static_cast<std::size_t>(seq.frames) * static_cast<std::size_t>(channel), 0.0);
+  return channel;
+}
 
-  // The motion.
+// One frame's global rotations: each joint aims its rest bones at its children's positions (one
+// child: the shortest rotation from the input's aim; several: Kabsch, tied to the input rotation
+// with a small weight so that collinear targets stay defined), walking down the hierarchy with
+// the bones' rest lengths.
+std::array<Quat, kJointCount> fit_frame(const Vec3* x, const Quat* r, const RestDirections& rest_dir,
+                                        const std::array<double, kJointCount>& bone_length_m,
+                                        const std::array<std::vector<int>, kJointCount>& children) {
   std::array<Vec3, kJointCount> fk;
   std::array<Quat, kJointCount> global;
   std::vector<Vec3> a, b;
   std::vector<double> w;
+  fk[0] = x[0];
+  for (int p = 0; p < kJointCount; ++p) {
+    const Quat rp = unit(r[p]);
+    const auto& ch = children[idx(p)];
+    a.clear();
+    b.clear();
+    w.clear();
+    for (int c : ch) {
+      const Vec3 target = x[c] - fk[idx(p)];
+      if (bone_length_m[idx(c)] <= 0 || target.norm() < 1e-9) continue;
+      a.push_back(rest_dir[idx(c)]);
+      b.push_back(target.normalized());
+      w.push_back(1.0);
+    }
+    if (a.empty()) {
+      global[idx(p)] = rp;
+    } else if (ch.size() == 1) {
+      global[idx(p)] = unit(shortest_rotation(rp * a[0], b[0]) * rp);
+    } else {
+      for (int e = 0; e < 3; ++e) {
+        a.push_back(Vec3::Unit(e));
+        b.push_back(rp * Vec3::Unit(e));
+        w.push_back(1e-6);
+      }
+      global[idx(p)] = unit(Quat(kabsch(a, b, w)));
+    }
+    for (int c : ch) fk[idx(c)] = fk[idx(p)] + global[idx(p)] * (rest_dir[idx(c)] * bone_length_m[idx(c)]);
+  }
+  return global;
+}
+
+// What a reader of the file gets: its forward kinematics, and their distance from the input.
+void measure_round_trip(const PoseSequence& seq, double k, Kinect17Bvh& out) {
+  const SegmentTrack track = bvh_to_segments(out.bvh, 1.0 / k);
+  out.fk_position_m.resize(static_cast<std::size_t>(seq.frames) * kJointCount);
+  double sum = 0;
+  for (int f = 0; f < seq.frames; ++f)
+    for (int j = 0; j < kJointCount; ++j) {
+      const Vec3 p = track.start_m[track.at(f, j)];
+      out.fk_position_m[PoseSequence::at(f, j)] = p;
+      const double e = (p - seq.position_m[PoseSequence::at(f, j)]).norm();
+      sum += e;
+      out.max_error_m = std::max(out.max_error_m, e);
+    }
+  out.mean_error_m = sum / (static_cast<double>(seq.frames) * kJointCount);
+}
+
+}  // namespace
+
+Kinect17Bvh kinect17_to_bvh(const PoseSequence& seq, const Kinect17BvhOptions& options) {
+  POSEMEND_CHECK(seq.frames >= 1 && seq.fps > 0, "kinect17_to_bvh needs at least one frame and a frame rate");
+  POSEMEND_CHECK(options.units_per_metre > 0, "units_per_metre must be positive");
+  POSEMEND_CHECK(seq.position_m.size() == static_cast<std::size_t>(seq.frames) * kJointCount &&
+                     seq.rotation.size() == seq.position_m.size() && seq.confidence.size() == seq.position_m.size(),
+                 "PoseSequence arrays do not match its frame count");
+  const double k = options.units_per_metre;
+  const auto children = children_of();
+  Kinect17Bvh out;
+  out.bone_length_m = median_bone_lengths(seq);
+  RestDirections rest_dir = mean_rest_directions(seq);
+  refine_branching_rest_directions(seq, rest_dir);
+
+  BvhFile& bvh = out.bvh;
+  bvh.frames = seq.frames;
+  bvh.frame_time_s = 1.0 / seq.fps;
+  const int channel = write_hierarchy(rest_dir, out.bone_length_m, k, children, bvh);
+  bvh.values.assign(static_cast<std::size_t>(seq.frames) * static_cast<std::size_t>(channel), 0.0);
+
+  // The motion: local rotations as ZYX Euler angles, unwrapped against the previous frame's.
   std::vector<Vec3> previous_euler(kJointCount, Vec3::Zero());
   for (int f = 0; f < seq.frames; ++f) {
     const Vec3* x = &seq.position_m[PoseSequence::at(f, 0)];
-    const Quat* r = &seq.rotation[PoseSequence::at(f, 0)];
-    fk[0] = x[0];
-    for (int p = 0; p < kJointCount; ++p) {
-      const Quat rp = unit(r[p]);
-      const auto& ch = children[idx(p)];
-      // Children with a bone to aim at.
-      a.clear();
-      b.clear();
-      w.clear();
-      for (int c : ch) {
-        const Vec3 target = x[c] - fk[idx(p)];
-        const Vec3 rest = rest_dir[idx(c)];
-        if (out.bone_length_m[idx(c)] <= 0 || target.norm() < 1e-9) continue;
-        a.push_back(rest);
-        b.push_back(target.normalized());
-        w.push_back(1.0);
-      }
-      if (a.empty()) {
-        global[idx(p)] = rp;
-      } else if (ch.size() == 1) {
-        global[idx(p)] = unit(shortest_rotation(rp * a[0], b[0]) * rp);
-      } else {
-        // Tie to the input rotation with a small weight so that collinear targets stay defined.
-        for (int e = 0; e < 3; ++e) {
-          a.push_back(Vec3::Unit(e));
-          b.push_back(rp * Vec3::Unit(e));
-          w.push_back(1e-6);
-        }
-        global[idx(p)] = unit(Quat(kabsch(a, b, w)));
-      }
-      for (int c : ch) fk[idx(c)] = fk[idx(p)] + global[idx(p)] * (rest_dir[idx(c)] * out.bone_length_m[idx(c)]);
-    }
+    const std::array<Quat, kJointCount> global = fit_frame(x, &seq.rotation[PoseSequence::at(f, 0)], rest_dir, out.bone_length_m, children);
     double* v = bvh.values.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(channel);
     v[0] = x[0].x() * k;
     v[1] = x[0].y() * k;
@@ -228,20 +273,7 @@ Kinect17Bvh kinect17_to_bvh(const PoseSequence& seq, const Kinect17BvhOptions& o
       jv[2] = e.x();
     }
   }
-
-  // What a reader of the file gets.
-  const SegmentTrack track = bvh_to_segments(bvh, 1.0 / k);
-  out.fk_position_m.resize(static_cast<std::size_t>(seq.frames) * kJointCount);
-  double sum = 0;
-  for (int f = 0; f < seq.frames; ++f)
-    for (int j = 0; j < kJointCount; ++j) {
-      const Vec3 p = track.start_m[track.at(f, j)];
-      out.fk_position_m[PoseSequence::at(f, j)] = p;
-      const double e = (p - seq.position_m[PoseSequence::at(f, j)]).norm();
-      sum += e;
-      out.max_error_m = std::max(out.max_error_m, e);
-    }
-  out.mean_error_m = sum / (static_cast<double>(seq.frames) * kJointCount);
+  measure_round_trip(seq, k, out);
   return out;
 }
 
