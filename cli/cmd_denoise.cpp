@@ -21,6 +21,7 @@
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
+#include "mocap/text.h"
 
 namespace posemend::cli {
 
@@ -89,6 +90,117 @@ double mean_position_error(const PoseSequence& a, const PoseSequence& truth, lon
   return n > 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
+// What the command line asks for, checked before any file is read: a wrong command line never
+// waits for a model or a file.
+struct DenoiseRequest {
+  std::string model_path, out, format;  // format: csv, bvh or json
+  Convention convention = Convention::kNative;
+  FilterSettings filter;
+  JointPolicy policy;
+  MotionSourceOptions source_options;
+  std::optional<NoiseVariant> variant;  // --corrupt
+  long seed = 1;
+  std::optional<ScaleMode> scale;
+  std::string bvh_out_units;
+};
+
+std::string output_format(const Args& a, const std::string& out) {
+  std::string format = a.get("--format");
+  if (format.empty()) {
+    const std::string ext = lower_extension(out);
+    if (ext == ".csv" || ext == ".bvh" || ext == ".json") format = ext.substr(1);
+    else throw UsageError("cannot tell the output format from '" + out + "'; give --format csv|bvh|json or a .csv, .bvh or .json name");
+  }
+  if (format != "csv" && format != "bvh" && format != "json")
+    throw UsageError("--format: unknown format '" + format + "', expected csv, bvh or json");
+  return format;
+}
+
+DenoiseRequest denoise_request_from_args(const Args& a) {
+  DenoiseRequest r;
+  r.model_path = a.required("--model");
+  r.out = a.required("--out");
+  r.format = output_format(a, r.out);
+  try {
+    r.convention = parse_convention(a.get("--convention", "native"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--convention: ") + e.what());
+  }
+  if (r.format == "bvh" && r.convention != Convention::kNative)
+    throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
+  if (a.has("--compare") && r.format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
+  r.filter = filter_settings_from_args(
+      a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
+      FilterSettings::Kind::kSg);
+  r.policy = joint_policy_from_args(a);
+  r.source_options = motion_options(a);
+  r.source_options.csv_convention = r.convention;
+  if (a.has("--corrupt")) r.variant = parse_variant(a.get("--corrupt"));
+  if (a.has("--seed") && !r.variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
+  r.seed = a.get_int("--seed", 1, 0, limits::kMaxSeed);
+  try {
+    if (a.has("--scale")) r.scale = kScaleModeNames.parse(a.get("--scale"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--scale: ") + e.what());
+  }
+  a.fps(0);  // checked before any work
+  r.bvh_out_units = a.get("--bvh-out-units", "m");
+  if (r.bvh_out_units != "m" && r.bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + r.bvh_out_units + "'");
+  return r;
+}
+
+// The source, in the native convention, at --fps if given; warns when its rate is not the
+// model's, and refuses a --sg-window longer than the recording (rather than silently changing
+// it; the default window is used as it is, shortened by the filter).
+PoseSequence checked_source(const Args& a, const DenoiseRequest& r, const Denoiser& denoiser, const LoadedMotion& loaded) {
+  const std::vector<std::string>& inputs = a.positional();
+  PoseSequence source = loaded.sequence;
+  if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
+  if (a.has("--fps")) source = resample(source, a.fps(0));
+  // The network's window and the filters assume the model's rate: a recording at another one
+  // still runs, with a warning that says how to match it.
+  if (std::abs(source.fps - denoiser.fps()) > 1e-6 * denoiser.fps())
+    std::fprintf(stderr, "posemend denoise: warning: the input runs at %g Hz, the model was trained at %g Hz; resample with --fps %g\n",
+                 source.fps, denoiser.fps(), denoiser.fps());
+  const FilterSettings& filter = r.filter;
+  if (a.has("--sg-window") && (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal) &&
+      filter.sg_window > source.frames)
+    throw UsageError("--sg-window " + std::to_string(filter.sg_window) + " is longer than the recording (" +
+                     std::to_string(source.frames) + " frames), expected at most " + std::to_string(source.frames));
+  return source;
+}
+
+// Writes the output in its format; returns what the summary line adds about it.
+std::string write_denoised(const Args& a, const DenoiseRequest& r, const LoadedMotion& loaded, const PoseSequence& input,
+                           const PoseSequence& output, const PoseSequence* ground_truth) {
+  // A sensor's CSV output goes back into its camera frame (the MSR frame: x and z turned back).
+  if (r.format == "csv" && output_in_sensor_frame(a, loaded)) {
+    write_pose_csv(to_camera_frame(output, *loaded.points), r.out, r.convention, loaded.points->source);
+    return "; in the " + loaded.points->source + " camera frame";
+  }
+  if (r.format == "csv") {
+    write_pose_csv(output, r.out, r.convention);
+    return "";
+  }
+  if (r.format == "bvh") {
+    Kinect17BvhOptions bo;
+    bo.units_per_metre = r.bvh_out_units == "cm" ? 100.0 : 1.0;
+    const Kinect17Bvh fit = kinect17_to_bvh(output, bo);
+    write_bvh_file(fit.bvh, r.out);
+    return strprintf("; BVH (%s, ZYX) reproduces the denoised joints to mean %.2f mm, max %.2f mm",
+                     r.bvh_out_units == "cm" ? "centimetres" : "metres", fit.mean_error_m * 1e3, fit.max_error_m * 1e3);
+  }
+  const PoseSequence out_c = with_convention(output, r.convention);
+  const PoseSequence in_c = with_convention(input, r.convention);
+  PoseSequence truth_c;
+  if (ground_truth != nullptr) truth_c = with_convention(*ground_truth, r.convention);
+  const bool compare = a.has("--compare");
+  const nlohmann::json doc =
+      viewer_json(out_c, compare ? &in_c : nullptr, compare && ground_truth != nullptr ? &truth_c : nullptr, &in_c, r.convention);
+  write_file_atomically(r.out, doc.dump() + "\n");
+  return "";
+}
+
 }  // namespace
 
 int run_denoise(int argc, char** argv) {
@@ -104,118 +216,36 @@ int run_denoise(int argc, char** argv) {
     std::fputs(kMotionInputHelp, stdout);
     return 0;
   }
-  // Usage first, so that a wrong command line never waits for a model or a file.
   const std::vector<std::string>& inputs = a.positional();
   if (inputs.empty()) throw UsageError("no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording");
-  const std::string model_path = a.required("--model");
-  const std::string out = a.required("--out");
-  std::string format = a.get("--format");
-  if (format.empty()) {
-    const std::string ext = lower_extension(out);
-    if (ext == ".csv" || ext == ".bvh" || ext == ".json") format = ext.substr(1);
-    else throw UsageError("cannot tell the output format from '" + out + "'; give --format csv|bvh|json or a .csv, .bvh or .json name");
-  }
-  if (format != "csv" && format != "bvh" && format != "json")
-    throw UsageError("--format: unknown format '" + format + "', expected csv, bvh or json");
-  Convention convention = Convention::kNative;
-  try {
-    convention = parse_convention(a.get("--convention", "native"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--convention: ") + e.what());
-  }
-  if (format == "bvh" && convention != Convention::kNative)
-    throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
-  if (a.has("--compare") && format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
-  const FilterSettings filter = filter_settings_from_args(
-      a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
-      FilterSettings::Kind::kSg);
-  const JointPolicy policy = joint_policy_from_args(a);
-  MotionSourceOptions source_options = motion_options(a);
-  source_options.csv_convention = convention;
-  std::optional<NoiseVariant> variant;
-  if (a.has("--corrupt")) variant = parse_variant(a.get("--corrupt"));
-  if (a.has("--seed") && !variant) throw UsageError("--seed is the seed of --corrupt; give --corrupt too");
-  const long seed = a.get_int("--seed", 1, 0, limits::kMaxSeed);
-  std::optional<ScaleMode> scale;
-  try {
-    if (a.has("--scale")) scale = kScaleModeNames.parse(a.get("--scale"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--scale: ") + e.what());
-  }
-  a.fps(0);  // checked before any work
-  const std::string bvh_out_units = a.get("--bvh-out-units", "m");
-  if (bvh_out_units != "m" && bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + bvh_out_units + "'");
+  DenoiseRequest r = denoise_request_from_args(a);
 
   // The input's format (its first bytes only), before the model: a sensor recording cannot be corrupted.
-  source_options.format = detect_motion_format(inputs, source_options);
-  const bool clean_format = source_options.format == "asf" || source_options.format == "bvh" || source_options.format == "csv";
-  if (variant && !clean_format)
-    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + source_options.format +
+  r.source_options.format = detect_motion_format(inputs, r.source_options);
+  const bool clean_format = r.source_options.format == "asf" || r.source_options.format == "bvh" || r.source_options.format == "csv";
+  if (r.variant && !clean_format)
+    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + r.source_options.format +
                      ") is a real, already noisy one");
-  const Denoiser denoiser = Denoiser::load(model_path);
+  const Denoiser denoiser = Denoiser::load(r.model_path);
   PipelineSettings settings = denoiser.pipeline();
-  if (scale) settings.scale = *scale;
-
-  // The source, in the native convention.
-  LoadedMotion loaded = load_any_motion(inputs, source_options);
+  if (r.scale) settings.scale = *r.scale;
+  const LoadedMotion loaded = load_any_motion(inputs, r.source_options);
   for (const auto& w : loaded.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-  PoseSequence source = std::move(loaded.sequence);
-  const std::string source_format = loaded.format;
-  // A sensor's CSV output goes back into its camera frame (the MSR frame: x and z turned back).
-  const bool sensor_frame = format == "csv" && output_in_sensor_frame(a, loaded);
-  if (source.frames < 1) throw InputError({inputs.back(), 0, 0}, "no frames to denoise");
-  if (a.has("--fps")) source = resample(source, a.fps(0));
-  // The network's window and the filters assume the model's rate: a recording at another one
-  // still runs, with a warning that says how to match it.
-  if (std::abs(source.fps - denoiser.fps()) > 1e-6 * denoiser.fps())
-    std::fprintf(stderr, "posemend denoise: warning: the input runs at %g Hz, the model was trained at %g Hz; resample with --fps %g\n",
-                 source.fps, denoiser.fps(), denoiser.fps());
-  // A window longer than the recording smooths nothing it could not fit whole: refused rather
-  // than silently changed (the default window is used as it is, shortened by the filter).
-  if (a.has("--sg-window") && (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal) &&
-      filter.sg_window > source.frames)
-    throw UsageError("--sg-window " + std::to_string(filter.sg_window) + " is longer than the recording (" +
-                     std::to_string(source.frames) + " frames), expected at most " + std::to_string(source.frames));
+  const PoseSequence source = checked_source(a, r, denoiser, loaded);
 
   // The input the model sees, and the ground truth when there is one.
   PoseSequence input = source;
   const PoseSequence* ground_truth = nullptr;
-  if (variant) {
-    corrupt_sequence_world(source, input, WorldNoiseParams{}, *variant, static_cast<std::uint64_t>(seed));
+  if (r.variant) {
+    corrupt_sequence_world(source, input, WorldNoiseParams{}, *r.variant, static_cast<std::uint64_t>(r.seed));
     ground_truth = &source;
   }
-  const PoseSequence output = denoiser.denoise(input, filter, &settings, policy);
-
-  const std::string filter_name(kFilterNames.name(filter.kind));
-  std::string extra;
-  if (format == "csv" && sensor_frame) {
-    write_pose_csv(to_camera_frame(output, *loaded.points), out, convention, loaded.points->source);
-    extra = "; in the " + loaded.points->source + " camera frame";
-  } else if (format == "csv") {
-    write_pose_csv(output, out, convention);
-  } else if (format == "bvh") {
-    Kinect17BvhOptions bo;
-    bo.units_per_metre = bvh_out_units == "cm" ? 100.0 : 1.0;
-    const Kinect17Bvh fit = kinect17_to_bvh(output, bo);
-    write_bvh_file(fit.bvh, out);
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "; BVH (%s, ZYX) reproduces the denoised joints to mean %.2f mm, max %.2f mm",
-                  bvh_out_units == "cm" ? "centimetres" : "metres", fit.mean_error_m * 1e3, fit.max_error_m * 1e3);
-    extra = buf;
-  } else {
-    const PoseSequence out_c = with_convention(output, convention);
-    const PoseSequence in_c = with_convention(input, convention);
-    PoseSequence truth_c;
-    if (ground_truth != nullptr) truth_c = with_convention(*ground_truth, convention);
-    const bool compare = a.has("--compare");
-    const nlohmann::json doc = viewer_json(out_c, compare ? &in_c : nullptr, compare && ground_truth != nullptr ? &truth_c : nullptr,
-                                           &in_c, convention);
-    write_file_atomically(out, doc.dump() + "\n");
-  }
+  const PoseSequence output = denoiser.denoise(input, r.filter, &settings, r.policy);
+  const std::string extra = write_denoised(a, r, loaded, input, output, ground_truth);
   std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s, network applied to %s joints -> %s (%s%s)%s\n",
-              source.name.c_str(), output.frames, output.fps, source_format.c_str(), filter_name.c_str(),
-              std::string(kScaleModeNames.name(settings.scale)).c_str(), policy.describe().c_str(), out.c_str(), format.c_str(),
-              format == "bvh" ? "" : (std::string(", ") + convention_name(convention) + " convention").c_str(), extra.c_str());
+              source.name.c_str(), output.frames, output.fps, loaded.format.c_str(), std::string(kFilterNames.name(r.filter.kind)).c_str(),
+              std::string(kScaleModeNames.name(settings.scale)).c_str(), r.policy.describe().c_str(), r.out.c_str(), r.format.c_str(),
+              r.format == "bvh" ? "" : (std::string(", ") + convention_name(r.convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {
     long n_in = 0;
     const double e_in = mean_position_error(input, *ground_truth, &n_in);

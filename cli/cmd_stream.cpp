@@ -142,6 +142,169 @@ double percentile(const std::vector<double>& sorted, double p) {
   return sorted[i];
 }
 
+// How lines come in and frames go out: the line format (CSV, JSON, or a sensor layout's points)
+// and the frame of the output.
+struct StreamFormat {
+  bool json = false;
+  std::optional<PointMapping> points;  // --layout: sensor points in, Kinect17 out in the sensor's frame
+  bool sensor_frame = false;           // output back in the sensor's camera frame
+  bool unity = false;                  // --convention unity: mirrored in and out
+};
+
+StreamFormat stream_format_from_args(const Args& a) {
+  StreamFormat f;
+  const std::string input_format = a.get("--input-format", "csv");
+  if (input_format != "csv" && input_format != "json")
+    throw UsageError("--input-format: unknown format '" + input_format + "', expected csv or json");
+  f.json = input_format == "json";
+  if (a.has("--layout") || a.has("--mapping")) {
+    if (a.has("--input-format")) throw UsageError("--layout gives the input lines' format; give it without --input-format");
+    MotionSourceOptions o;
+    o.mapping_dir = config_dir() + "/skeletons";
+    o.mapping_file = a.get("--mapping");
+    f.points = read_layout_mapping(a.get("--layout"), o);
+  }
+  f.sensor_frame = f.points && !a.has("--convention");
+  try {
+    f.unity = parse_convention(a.get("--convention", "native")) == Convention::kUnity;
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--convention: ") + e.what());
+  }
+  return f;
+}
+
+// The model for a live stream: one that looks ahead runs offline only.
+Denoiser load_stream_model(const Args& a) {
+  const std::string model_path = a.required("--model");
+  WeightPrecision precision = WeightPrecision::kFp32;
+  try {
+    precision = parse_weight_precision(a.get("--precision", "fp32"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--precision: ") + e.what());
+  }
+  Denoiser denoiser = Denoiser::load(model_path, precision);
+  if (denoiser.formulation().lookahead > 0)
+    throw InputError({model_path, 0, 0}, "the model looks " + std::to_string(denoiser.formulation().lookahead) +
+                                             " frames ahead (formulation " + denoiser.formulation().describe() +
+                                             "): it runs offline only (posemend denoise), not in a live stream");
+  return denoiser;
+}
+
+void mirror_frame(StreamFrame& f) {
+  for (int j = 0; j < kJointCount; ++j) {
+    f.position_m[idx(j)] = mirror_x(f.position_m[idx(j)]);
+    f.rotation[idx(j)] = mirror_x(f.rotation[idx(j)]);
+  }
+}
+
+// The loop's state: one line in, at most one frame out, timings and refusals counted.
+class StreamLoop {
+ public:
+  StreamLoop(const Denoiser& denoiser, const StreamFormat& format, StreamDenoiser& stream)
+      : format_(format), stream_(stream) {
+    one_.fps = denoiser.fps();
+    one_.resize(1);
+    out_.confidence.fill(1.0f);
+    latency_us_.reserve(1 << 16);
+    io_us_.reserve(1 << 16);
+  }
+
+  // One error line per refused line, counted for the exit status.
+  void refuse(const SourceLocation& where, const std::string& what) {
+    std::fprintf(stderr, "%s\n", format_error(where, what).c_str());
+    std::fflush(stderr);
+    ++rejected_;
+  }
+
+  // One input line; false when standard output cannot be written (the stream ends).
+  bool line(const std::string& line, long line_number) {
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') return true;
+    const SourceLocation where{"stdin", static_cast<int>(line_number), 0};
+    const auto t_parse = Clock::now();
+    StreamFrame in;
+    try {
+      in = format_.points ? parse_points_line(line, line_number, *format_.points)
+                          : format_.json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
+    } catch (const InputError& e) {
+      refuse(e.where(), e.message());
+      return true;
+    }
+    if (format_.unity && !format_.points) mirror_frame(in);  // sensor points are in the sensor's frame, which the mapping turns
+    if (!in.has_rotations) {  // rotations_from_positions works on sequences
+      std::copy(in.position_m.begin(), in.position_m.end(), one_.position_m.begin());
+      std::copy(in.confidence.begin(), in.confidence.end(), one_.confidence.begin());
+      rotations_from_positions(one_);
+      std::copy(one_.rotation.begin(), one_.rotation.end(), in.rotation.begin());
+    }
+    const auto t0 = Clock::now();
+    StreamPushResult pushed = StreamPushResult::kOk;
+    try {
+      pushed = stream_.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out_.position_m.data(), out_.rotation.data());
+    } catch (const std::invalid_argument& e) {  // the parsers refuse these first; kept as a safety net
+      refuse(where, e.what());
+      return true;
+    }
+    const auto t1 = Clock::now();
+    if (pushed == StreamPushResult::kDropped) {
+      refuse(where, "the frame encodes to non-finite features (a skeleton too small for the running bone-length scale, "
+                    "or a model that overflows); no output for it, the stream's state is kept");
+      return true;
+    }
+    if (pushed == StreamPushResult::kFilterReset) {
+      std::fprintf(stderr, "stdin:%ld: warning: the filter's state overflowed on this frame; the filter was restarted\n", line_number);
+      std::fflush(stderr);
+    }
+    if (!write_frame()) return false;
+    const auto t2 = Clock::now();
+    latency_us_.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    io_us_.push_back(std::chrono::duration<double, std::micro>((t0 - t_parse) + (t2 - t1)).count());
+    return true;
+  }
+
+  // The summary on stderr; the exit status (1 when a line was refused).
+  int finish() {
+    const std::size_t frames = latency_us_.size();
+    std::sort(latency_us_.begin(), latency_us_.end());
+    std::sort(io_us_.begin(), io_us_.end());
+    if (frames == 0) {
+      std::fprintf(stderr, "stream: 0 frames, %ld line(s) rejected; no latency to report\n", rejected_);
+    } else {
+      std::fprintf(stderr,
+                   "stream: %zu frames, %ld line(s) rejected\n"
+                   "latency per frame (encode + network + filter + decode): p50 %.1f us, p99 %.1f us, max %.1f us\n"
+                   "line parse (+ rotations from positions) + format + write: p50 %.1f us, p99 %.1f us, max %.1f us\n",
+                   frames, rejected_, percentile(latency_us_, 50), percentile(latency_us_, 99), latency_us_.back(),
+                   percentile(io_us_, 50), percentile(io_us_, 99), io_us_.back());
+    }
+    return rejected_ > 0 ? 1 : 0;
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  bool write_frame() {
+    if (format_.unity) mirror_frame(out_);
+    StreamFrame written = out_;
+    if (format_.sensor_frame) to_camera(written, *format_.points);
+    text_ = format_.json ? format_stream_json_line(written) : format_stream_csv_line(written);
+    text_.push_back('\n');
+    if (std::fwrite(text_.data(), 1, text_.size(), stdout) != text_.size() || std::fflush(stdout) != 0) {
+      std::fprintf(stderr, "posemend stream: cannot write to standard output: %s\n", std::strerror(errno));
+      return false;
+    }
+    return true;
+  }
+
+  const StreamFormat& format_;
+  StreamDenoiser& stream_;
+  PoseSequence one_;  // positions-only input: rotations_from_positions works on sequences
+  StreamFrame out_;
+  std::string text_;
+  std::vector<double> latency_us_, io_us_;
+  long rejected_ = 0;
+};
+
 }  // namespace
 
 int run_stream(int argc, char** argv) {
@@ -156,147 +319,31 @@ int run_stream(int argc, char** argv) {
     return 0;
   }
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");
-  const std::string model_path = a.required("--model");
-  const std::string input_format = a.get("--input-format", "csv");
-  if (input_format != "csv" && input_format != "json")
-    throw UsageError("--input-format: unknown format '" + input_format + "', expected csv or json");
-  const bool json = input_format == "json";
-  std::optional<PointMapping> points;  // --layout: sensor points in, Kinect17 out in the sensor's frame
-  if (a.has("--layout") || a.has("--mapping")) {
-    if (a.has("--input-format")) throw UsageError("--layout gives the input lines' format; give it without --input-format");
-    MotionSourceOptions o;
-    o.mapping_dir = config_dir() + "/skeletons";
-    o.mapping_file = a.get("--mapping");
-    points = read_layout_mapping(a.get("--layout"), o);
-  }
-  const bool sensor_frame = points && !a.has("--convention");
-  Convention convention = Convention::kNative;
-  try {
-    convention = parse_convention(a.get("--convention", "native"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--convention: ") + e.what());
-  }
-  const bool unity = convention == Convention::kUnity;
+  a.required("--model");
+  const StreamFormat format = stream_format_from_args(a);
   const FilterSettings filter = filter_settings_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
                                                           FilterSettings::Kind::kSgCausal);
   const JointPolicy policy = joint_policy_from_args(a);
-
-  WeightPrecision precision = WeightPrecision::kFp32;
-  try {
-    precision = parse_weight_precision(a.get("--precision", "fp32"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--precision: ") + e.what());
-  }
   const double stream_fps = a.fps(0);  // 0: the model's own rate
-  const Denoiser denoiser = Denoiser::load(model_path, precision);
-  if (denoiser.formulation().lookahead > 0)
-    throw InputError({model_path, 0, 0}, "the model looks " + std::to_string(denoiser.formulation().lookahead) +
-                                             " frames ahead (formulation " + denoiser.formulation().describe() +
-                                             "): it runs offline only (posemend denoise), not in a live stream");
+  const Denoiser denoiser = load_stream_model(a);
   StreamDenoiser stream(denoiser, filter, stream_fps, policy);
 
   std::ios::sync_with_stdio(false);
-  using Clock = std::chrono::steady_clock;
-  std::vector<double> latency_us, io_us;
-  latency_us.reserve(1 << 16);
-  io_us.reserve(1 << 16);
-  std::string line, text;
-  long line_number = 0, rejected = 0;
-  PoseSequence one;  // positions-only input: rotations_from_positions works on sequences
-  one.fps = denoiser.fps();
-  one.resize(1);
-  StreamFrame out;
-  out.confidence.fill(1.0f);
-  // One error line per refused line, counted for the exit status.
-  auto report = [&rejected](const SourceLocation& where, const std::string& what) {
-    std::fprintf(stderr, "%s\n", format_error(where, what).c_str());
-    std::fflush(stderr);
-    ++rejected;
-  };
+  StreamLoop loop(denoiser, format, stream);
+  std::string line;
+  long line_number = 0;
   bool too_long = false;
   std::vector<char> line_buffer;
   while (read_bounded_line(std::cin, line_buffer, line, too_long)) {
     ++line_number;
     if (too_long) {
-      report(SourceLocation{"stdin", static_cast<int>(line_number), 0},
-             "the line is longer than " + std::to_string(limits::kMaxStreamLineBytes) + " bytes; refused unread");
+      loop.refuse(SourceLocation{"stdin", static_cast<int>(line_number), 0},
+                  "the line is longer than " + std::to_string(limits::kMaxStreamLineBytes) + " bytes; refused unread");
       continue;
     }
-    const std::size_t first = line.find_first_not_of(" \t\r");
-    if (first == std::string::npos || line[first] == '#') continue;
-    const auto t_parse = Clock::now();
-    StreamFrame in;
-    try {
-      const SourceLocation where{"stdin", static_cast<int>(line_number), 0};
-      in = points ? parse_points_line(line, line_number, *points)
-                  : json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
-    } catch (const InputError& e) {
-      report(e.where(), e.message());
-      continue;
-    }
-    if (unity && !points)  // sensor points are in the sensor's frame, which the mapping turns
-      for (int j = 0; j < kJointCount; ++j) {
-        in.position_m[static_cast<std::size_t>(j)] = mirror_x(in.position_m[static_cast<std::size_t>(j)]);
-        in.rotation[static_cast<std::size_t>(j)] = mirror_x(in.rotation[static_cast<std::size_t>(j)]);
-      }
-    if (!in.has_rotations) {
-      std::copy(in.position_m.begin(), in.position_m.end(), one.position_m.begin());
-      std::copy(in.confidence.begin(), in.confidence.end(), one.confidence.begin());
-      rotations_from_positions(one);
-      std::copy(one.rotation.begin(), one.rotation.end(), in.rotation.begin());
-    }
-    const auto t0 = Clock::now();
-    StreamPushResult pushed = StreamPushResult::kOk;
-    try {
-      pushed = stream.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out.position_m.data(),
-                           out.rotation.data());
-    } catch (const std::invalid_argument& e) {  // the parsers refuse these first; kept as a safety net
-      report(SourceLocation{"stdin", static_cast<int>(line_number), 0}, e.what());
-      continue;
-    }
-    const auto t1 = Clock::now();
-    if (pushed == StreamPushResult::kDropped) {
-      report(SourceLocation{"stdin", static_cast<int>(line_number), 0},
-             "the frame encodes to non-finite features (a skeleton too small for the running bone-length scale, "
-             "or a model that overflows); no output for it, the stream's state is kept");
-      continue;
-    }
-    if (pushed == StreamPushResult::kFilterReset) {
-      std::fprintf(stderr, "stdin:%ld: warning: the filter's state overflowed on this frame; the filter was restarted\n",
-                   line_number);
-      std::fflush(stderr);
-    }
-    if (unity)
-      for (int j = 0; j < kJointCount; ++j) {
-        out.position_m[static_cast<std::size_t>(j)] = mirror_x(out.position_m[static_cast<std::size_t>(j)]);
-        out.rotation[static_cast<std::size_t>(j)] = mirror_x(out.rotation[static_cast<std::size_t>(j)]);
-      }
-    StreamFrame written = out;
-    if (sensor_frame) to_camera(written, *points);
-    text = json ? format_stream_json_line(written) : format_stream_csv_line(written);
-    text.push_back('\n');
-    if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
-      std::fprintf(stderr, "posemend stream: cannot write to standard output: %s\n", std::strerror(errno));
-      return 1;
-    }
-    const auto t2 = Clock::now();
-    latency_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
-    io_us.push_back(std::chrono::duration<double, std::micro>((t0 - t_parse) + (t2 - t1)).count());
+    if (!loop.line(line, line_number)) return 1;
   }
-  const std::size_t frames = latency_us.size();
-  std::sort(latency_us.begin(), latency_us.end());
-  std::sort(io_us.begin(), io_us.end());
-  if (frames == 0) {
-    std::fprintf(stderr, "stream: 0 frames, %ld line(s) rejected; no latency to report\n", rejected);
-  } else {
-    std::fprintf(stderr,
-                 "stream: %zu frames, %ld line(s) rejected\n"
-                 "latency per frame (encode + network + filter + decode): p50 %.1f us, p99 %.1f us, max %.1f us\n"
-                 "line parse (+ rotations from positions) + format + write: p50 %.1f us, p99 %.1f us, max %.1f us\n",
-                 frames, rejected, percentile(latency_us, 50), percentile(latency_us, 99), latency_us.back(),
-                 percentile(io_us, 50), percentile(io_us, 99), io_us.back());
-  }
-  return rejected > 0 ? 1 : 0;
+  return loop.finish();
 }
 
 }  // namespace posemend::cli
