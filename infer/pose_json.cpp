@@ -217,7 +217,7 @@ std::string format_stream_csv_line(const StreamFrame& frame) {
   for (int j = 0; j < kJointCount; ++j) {
     const Vec3& p = frame.position_m[idx(j)];
     const Quat& q = frame.rotation[idx(j)];
-    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.confidence[idx(j)]};
+    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), static_cast<double>(frame.confidence[idx(j)])};
     for (int k = 0; k < 8; ++k) {
       if (j > 0 || k > 0) s.push_back(',');
       append_float(s, vals[k]);
@@ -232,7 +232,7 @@ std::string format_stream_json_line(const StreamFrame& frame) {
   for (int j = 0; j < kJointCount; ++j) {
     const Vec3& p = frame.position_m[idx(j)];
     const Quat& q = frame.rotation[idx(j)];
-    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.confidence[idx(j)]};
+    const double vals[8] = {p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), static_cast<double>(frame.confidence[idx(j)])};
     if (j > 0) s.push_back(',');
     s.push_back('[');
     for (int k = 0; k < 8; ++k) {

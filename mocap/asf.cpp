@@ -412,7 +412,7 @@ AsfSkeleton AsfSkeleton::build(const RawAsf& raw) {
       if (std::find(path.begin(), path.end(), child) != path.end())
         throw InputError(parent_of_where[child], "cycle in :hierarchy through bone '" + child + "'");
       const RawBone& b = raw.bones[static_cast<std::size_t>(bone_of[child])];
-      const int index = sk.segment_count();
+      const int segment = sk.segment_count();
       sk.names.push_back(b.name);
       sk.parent.push_back(parent_index);
       sk.offset_m.push_back(b.direction * b.length * sk.metres_per_unit);
@@ -421,7 +421,7 @@ AsfSkeleton AsfSkeleton::build(const RawAsf& raw) {
       sk.axis_inverse.push_back(c.transpose());
       sk.dof.push_back(b.dof);
       path.push_back(child);
-      visit(child, index);
+      visit(child, segment);
       path.pop_back();
     }
   };

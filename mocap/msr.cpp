@@ -127,7 +127,7 @@ MsrRecording parse_msr(std::string_view text, const std::string& file_name, cons
   sp.raw_confidence.reserve(pts.size());
   for (const MsrPoint& p : pts) {
     sp.camera.push_back(p.camera_m);
-    sp.raw_confidence.push_back(p.c);
+    sp.raw_confidence.push_back(static_cast<double>(p.c));
   }
   // A frame with c = 0 on all 20 lines (structural ones included) has no skeleton.
   rec.no_skeleton.assign(idx(frames), 0);

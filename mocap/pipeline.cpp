@@ -86,7 +86,7 @@ void decode_frame(const float* features, const FrameTransform& t, Vec3* position
   rotation[kWaist] = positive_hemisphere((t.waist_rotation * t.waist_residual).normalized());
   for (int j = 1; j < kJointCount; ++j) {
     const float* o = features + (j - 1) * kFeaturesPerJoint;
-    const Vec3 p(o[0], o[1], o[2]);
+    const Vec3 p(static_cast<double>(o[0]), static_cast<double>(o[1]), static_cast<double>(o[2]));
     position_m[j] = t.waist_position_m + t.waist_rotation * (p * t.scale_m);
     Quat q(static_cast<double>(o[6]), static_cast<double>(o[3]), static_cast<double>(o[4]), static_cast<double>(o[5]));
     const double n = q.norm();

@@ -195,11 +195,11 @@ bool check_frame(const posemend_joint* in, const char* function, std::size_t fra
 }
 
 Vec3 to_vec(const float* p, bool unity) {
-  const Vec3 v(p[0], p[1], p[2]);
+  const Vec3 v(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2]));
   return unity ? mirror_x(v) : v;
 }
 Quat to_quat(const float* q, bool unity) {
-  const Quat r(q[3], q[0], q[1], q[2]);
+  const Quat r(static_cast<double>(q[3]), static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]));
   return unity ? mirror_x(r) : r;
 }
 void write_joint(const Vec3& pos, const Quat& rot, bool unity, posemend_joint& out) {

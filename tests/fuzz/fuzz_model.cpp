@@ -79,7 +79,7 @@ class TextModelObjects final : public posemend::ModelObjects {
       r = std::from_chars(p, end, v);
       if (r.ec != std::errc()) fail(name, "read failed (wrong type?)");
       // As HDF5 converts a double beyond float's range: to an infinity.
-      if (std::is_same_v<T, float> && std::isfinite(v) && std::fabs(v) > std::numeric_limits<float>::max())
+      if (std::is_same_v<T, float> && std::isfinite(v) && std::fabs(v) > static_cast<double>(std::numeric_limits<float>::max()))
         v = std::copysign(std::numeric_limits<double>::infinity(), v);
       cycle.push_back(v);
       p = r.ptr;
