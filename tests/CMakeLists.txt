@@ -68,11 +68,8 @@ target_link_libraries(posemend_tests PRIVATE posemend_test_support GTest::gtest_
 add_dependencies(posemend_tests posemend)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # GCC warns about a class whose base is in an anonymous namespace (a test of a fixture there)
-  # unless it is defined in the main file, which a file of a unity batch is not; and GCC 12 at -O3,
-  # inlining a std::function of tests/test_model_file.cpp in a batch, reports a std::string
-  # assignment of a 2-byte literal as a 9.2e18-byte memcpy (a false positive of its
-  # -Wstringop-overflow and -Warray-bounds, absent when the file is compiled alone).
-  target_compile_options(posemend_tests PRIVATE -Wno-subobject-linkage -Wno-stringop-overflow -Wno-array-bounds)
+  # unless the class is defined in the main file, which a file of a unity batch is not.
+  target_compile_options(posemend_tests PRIVATE -Wno-subobject-linkage)
 endif()
 gtest_discover_tests(posemend_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
 

@@ -144,8 +144,8 @@ TEST_F(ModelFileLoad, ThePipelineIsValidated) {
   EXPECT_EQ(load_error([&](Parts& p) { set_pipeline(p, "feature_layout_version", 2); }),
             "M (pipeline): error: /feature_layout_version: expected an integer in [1, 1], got 2");
   EXPECT_EQ(load_error([&](Parts& p) { set_pipeline(p, "mirror", true); }).substr(0, 48), "M (pipeline): error: /mirror: unknown key, expec");
-  EXPECT_EQ(load_error([](Parts& p) { p.text["pipeline"] = "[]"; }), "M (pipeline): error: /: expected an object, got []");
-  EXPECT_EQ(load_error([](Parts& p) { p.text["training"] = "3"; }), "M (training): error: /: expected an object, got 3");
+  EXPECT_EQ(load_error([](Parts& p) { p.text["pipeline"] = std::string("[]"); }), "M (pipeline): error: /: expected an object, got []");
+  EXPECT_EQ(load_error([](Parts& p) { p.text["training"] = std::string("3"); }), "M (training): error: /: expected an object, got 3");
 }
 
 TEST_F(ModelFileLoad, MetricsOfDifferentLengthsAreRefused) {
@@ -156,7 +156,11 @@ TEST_F(ModelFileLoad, MetricsOfDifferentLengthsAreRefused) {
 TEST_F(ModelFileLoad, ADeeplyNestedArchitectureIsALocatedError) {
   EXPECT_EQ(load_error([](Parts& p) { p.text["architecture"] = std::string(100000, '[') + std::string(100000, ']'); }),
             "M (architecture):1:257: error: JSON nested deeper than 256 levels");
-  EXPECT_EQ(load_error([](Parts& p) { p.text["pipeline"] = "{\"fps\": " + std::string(100000, '[') + std::string(100000, ']') + "}"; }),
+  // Appended, not concatenated: GCC 12 at -O3 reports `"..." + std::string` here, inlined into a
+  // std::function, as an out-of-bounds memcpy (a false -Warray-bounds).
+  std::string deep_pipeline = "{\"fps\": ";
+  deep_pipeline.append(100000, '[').append(100000, ']').append("}");
+  EXPECT_EQ(load_error([&](Parts& p) { p.text["pipeline"] = deep_pipeline; }),
             "M (pipeline):1:264: error: JSON nested deeper than 256 levels");
   EXPECT_EQ(load_error([](Parts& p) { p.text["architecture"] = R"({"width": 8, "width": 9})"; }),
             "M (architecture):1:14: error: duplicate key \"width\" in one object (each key may appear once)");
