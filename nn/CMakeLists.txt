@@ -1,7 +1,7 @@
 # nn: layers, losses, optimisers, models. Eigen (and OpenMP) only.
 file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-# The per-instruction-set kernels (nn/kernels.h): *_avx2.cpp and *_avx512.cpp get their set's
-# flags and exist on x86 only; every other file keeps the build's baseline flags.
+# The per-instruction-set kernels (nn/kernels.h): *_avx2.cpp, *_avx512.cpp and *_avx512bf16.cpp
+# get their set's flags and exist on x86 only; every other file keeps the build's baseline flags.
 posemend_isa_sources(POSEMEND_NN_SOURCES)
 add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
 posemend_unity(posemend_nn)

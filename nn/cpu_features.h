@@ -11,8 +11,9 @@
 // best); any other non-empty value is an error (std::invalid_argument naming the variable and
 // the values it takes). Non-x86 builds have the portable path only.
 //
-// AVX512-BF16 and AMX-BF16 are detected and reported (benchmarks print them) but no kernel uses
-// them yet. AMX tiles need the kernel's permission (Linux: arch_prctl(ARCH_REQ_XCOMP_PERM)),
+// AVX512-BF16 is used by the bf16 mixed-precision product (nn/precision.h), which the AVX-512
+// table carries only when avx512_bf16 is set; the fp32 path never uses it. AMX-BF16 is detected
+// and reported (benchmarks print it) but no kernel uses it yet. AMX tiles need the kernel's permission (Linux: arch_prctl(ARCH_REQ_XCOMP_PERM)),
 // which detection requests; amx_bf16 is true only if it was granted.
 #pragma once
 

@@ -10,13 +10,18 @@
 // threaded GEMM, used by non-AVX-512 builds for large products, chooses its inner-dimension
 // blocking from the thread count, so there the same product can round differently with 1 and 2
 // threads; with a fixed thread count it is reproducible. That is the AVX2 and portable paths.)
+//
+// Precision (nn/precision.h). Under a bf16 ScopedPrecision every product, of any shape, goes to
+// the bf16 kernel (kernels().gemm_bf16), which has the own kernel's threading and determinism.
 #include "nn/tensor.h"
 
+#include <stdexcept>
 #include <string>
 
 #include "nn/gemm_avx512.h"
 #include "nn/kernels.h"
 #include "nn/parallel.h"
+#include "nn/precision.h"
 
 
 namespace posemend::nn {
@@ -28,6 +33,34 @@ void nn_check_failed(const char* file, int line, const std::string& message) {
 std::string shape_str(Index rows, Index cols) { return std::to_string(rows) + " x " + std::to_string(cols); }
 
 bool detail::own_gemm_available() { return detail::kernels().gemm_large != nullptr; }
+
+namespace {
+thread_local Precision tl_precision = Precision::fp32;
+}  // namespace
+
+std::string precision_unavailable(Precision precision, const CpuFeatures& features, Isa isa) {
+  if (precision == Precision::fp32) return "";
+  const std::string cpu = features.model.empty() ? "this CPU" : "this CPU (" + features.model + ")";
+  if (!features.avx512_bf16) return "bf16 products need AVX512-BF16 (vdpbf16ps), which " + cpu + " lacks";
+  if (isa != Isa::avx512) {
+    return std::string("bf16 products need the avx512 path; this process runs the ") + to_string(isa) +
+           " path (is POSEMEND_ISA capping it?)";
+  }
+  return "";
+}
+
+Precision product_precision() { return tl_precision; }
+
+ScopedPrecision::ScopedPrecision(Precision precision) : previous_(tl_precision) {
+  const detail::Kernels& k = detail::kernels();
+  if (precision == Precision::bf16 && k.gemm_bf16 == nullptr) {
+    const std::string why = precision_unavailable(precision, cpu_features(), k.isa);
+    throw std::invalid_argument(why.empty() ? "bf16 products are not available on this path" : why);
+  }
+  tl_precision = precision;
+}
+
+ScopedPrecision::~ScopedPrecision() { tl_precision = previous_; }
 
 void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a, const ConstMatRef& b,
           float beta, MatRef c) {
@@ -42,6 +75,12 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
   // One column (batch 1, live inference): a matrix-vector product, bound by reading A once;
   // Eigen runs it as GEMV, unthreaded, in a fixed order.
   const detail::Kernels& k = detail::kernels();
+  if (tl_precision == Precision::bf16) {
+    POSEMEND_NN_CHECK(k.gemm_bf16 != nullptr, "gemm: bf16 products requested on a path without them");
+    k.gemm_bf16(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(), beta,
+                c.data(), c.outerStride(), detail::available_threads());
+    return;
+  }
   if (n > 1 && k.gemm_large != nullptr && macs >= detail::kOwnGemmMinMacs) {
     k.gemm_large(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(), beta,
                  c.data(), c.outerStride(), detail::available_threads());

@@ -34,6 +34,14 @@ bool own_gemm_available();
 void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a, Index lda,
               const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
 
+// The same contract, with op(A) and op(B) rounded to bf16 (nearest, ties to even) as they are
+// packed and the products accumulated in fp32 by vdpbf16ps (nn/gemm_avx512bf16.cpp): the bf16
+// mixed-precision product of nn::ScopedPrecision (nn/tensor.h). Same blocking and threading as
+// gemm_own, so also bit-identical for any thread count. Requires AVX512-BF16; reach it through
+// kernels().gemm_bf16, never by name.
+void gemm_own_bf16(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a,
+                   Index lda, const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
+
 // Below this many multiply-adds (m * n * k) nn::gemm uses Eigen's product instead: packing
 // does not pay for itself, and Eigen never threads such a small product (its threshold is far
 // above this), so the result does not depend on the thread count either.

@@ -19,8 +19,8 @@ namespace portable {
 
 namespace {
 
-const Kernels kPortable{Isa::portable, &portable::gemm_eigen, nullptr, &portable::adam,
-                        &portable::bias_act,  &portable::act_grad, nullptr};
+const Kernels kPortable{Isa::portable,       &portable::gemm_eigen, nullptr, nullptr, &portable::adam,
+                        &portable::bias_act, &portable::act_grad,   nullptr};
 
 std::atomic<const Kernels*> g_forced{nullptr};
 

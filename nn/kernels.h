@@ -2,7 +2,7 @@
 // elementwise passes (and infer/half_model's products), and the one choice between them.
 //
 // Each path's kernels live in their own translation units (nn/kernels.cpp: portable;
-// nn/kernels_avx2.cpp, nn/kernels_avx512.cpp, nn/gemm_avx512.cpp: compiled with that set's
+// nn/kernels_avx2.cpp, nn/kernels_avx512.cpp, nn/gemm_avx512.cpp, nn/gemm_avx512bf16.cpp: compiled with that set's
 // -m flags by nn/CMakeLists.txt, on x86 only), reached only through the function pointers of
 // the table here, so no instruction of a set the CPU lacks ever runs. This header includes no
 // Eigen: the ISA files must not instantiate the project's Eigen with their flags (an inline
@@ -16,6 +16,8 @@
 //    and rounding; each path is within the gamma_{k+2} bound of the exact product
 //    (tests/test_nn_dispatch.cpp), and for a fixed path the thread-count guarantees of
 //    nn/gemm.cpp hold.
+//  - gemm_bf16: a different product (inputs rounded to bf16), used only when asked for
+//    (nn::ScopedPrecision); never by the fp32 path.
 #pragma once
 
 #include <cstddef>
@@ -48,6 +50,9 @@ struct Kernels {
   GemmFn gemm_eigen;
   // The own blocked kernel for large products, or nullptr (then gemm_eigen does them).
   ThreadedGemmFn gemm_large;
+  // The bf16 mixed-precision product (nn/gemm_avx512.h: gemm_own_bf16), or nullptr when the CPU
+  // lacks AVX512-BF16 (and on every table but the AVX-512 one).
+  ThreadedGemmFn gemm_bf16;
   // One Adam update of n parameters (nn/optim.h's formula).
   void (*adam)(Index n, float* p, const float* g, float* m, float* v, const AdamCoefficients& k);
   // y[i] = act(y[i] + b[i]) for i < n; b == nullptr: y[i] = act(y[i]).

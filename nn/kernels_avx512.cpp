@@ -1,6 +1,8 @@
 // The AVX-512 path (nn/kernels.h), compiled with -mavx512f -mavx512bw -mavx512vl -mavx512dq -mfma
 // -mf16c (nn/CMakeLists.txt), reached only through kernels_avx512(). Large products go to the own
-// kernel (nn/gemm_avx512.cpp), the rest to a private AVX-512 Eigen (nn/eigen_product.inc).
+// kernel (nn/gemm_avx512.cpp), the rest to a private AVX-512 Eigen (nn/eigen_product.inc). The
+// bf16 product (nn/gemm_avx512bf16.cpp, its own flags) is in the table only on a CPU with
+// AVX512-BF16.
 #include "nn/kernels.h"
 
 #define Eigen posemend_eigen_avx512
@@ -21,8 +23,14 @@ namespace avx512 {
 }  // namespace avx512
 
 const Kernels& kernels_avx512() {
-  static const Kernels k{Isa::avx512,      &avx512::gemm_eigen, &gemm_own, &avx512::adam, &avx512::bias_act,
-                         &avx512::act_grad, &half_gemv_avx512};
+  static const Kernels k{Isa::avx512,
+                         &avx512::gemm_eigen,
+                         &gemm_own,
+                         cpu_features().avx512_bf16 ? &gemm_own_bf16 : nullptr,
+                         &avx512::adam,
+                         &avx512::bias_act,
+                         &avx512::act_grad,
+                         &half_gemv_avx512};
   return k;
 }
 

@@ -127,6 +127,9 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
     v.finish();
   }
   c.explode_factor = root.number("explode_factor", c.explode_factor, "stop when an epoch's training loss exceeds this multiple of the first's", 1, 1e12);
+  c.precision = read_enum(root, "precision", c.precision, kPrecisionNames,
+                          "products of the training steps: fp32, or bf16 (bf16 inputs, fp32 accumulation, AVX512-BF16 CPUs only; "
+                          "weights, Adam state, validation and the model file stay fp32)");
   root.finish();
   // The resolved config: every default, overlaid with what the file says.
   nlohmann::json resolved = ref->defaults(first_entry);
@@ -447,6 +450,7 @@ void fill_batch(const TrainConfig& c, const TrainingData& d, const std::int64_t*
 
 double batch_step(nn::Model& model, nn::Workspace& ws, nn::Optimizer& opt, nn::HeadScratch& hs, const TrainConfig& c, const Batch& b,
                   float lr) {
+  const nn::ScopedPrecision products(c.precision);  // validation (batch_mae) stays fp32
   if (!c.formulation.residual()) return nn::train_step(model, ws, opt, c.loss, b.in, b.target, lr);
   return nn::train_step(model, ws, opt, c.loss, c.formulation.head(), hs, b.in, b.x, b.observed, b.target, lr);
 }
@@ -775,8 +779,17 @@ void check_checkpoint_state(const std::string& state_json, const std::string& fi
   (void)read_checkpoint_state(parse_json_text(state_json, file + " (state)"), file + " (state)", x);
 }
 
+void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::Isa isa) {
+  const std::string why = nn::precision_unavailable(c.precision, features, isa);
+  if (!why.empty()) {
+    throw InputError({c.file, 0, 0}, "/precision: \"" + std::string(kPrecisionNames.name(c.precision)) + "\": " + why +
+                                         " (use \"fp32\" on this machine)");
+  }
+}
+
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
   const auto t_start = std::chrono::steady_clock::now();
+  check_precision(c, nn::cpu_features(), nn::active_isa());
   if (c.threads > 0) omp_set_num_threads(c.threads);
   const std::string checkpoint = out_dir + "/checkpoint.h5";
   if (!resume && std::filesystem::exists(checkpoint))
@@ -819,6 +832,9 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %s, %d folds grouped by %s", data_path.c_str(), d.rows,
                  train_rows.size(), d.split.c_str(), c.input.c_str(), c.formulation.describe().c_str(), c.folds, c.group.c_str()));
   }
+  log.line(strprintf("precision %s: %s", std::string(kPrecisionNames.name(c.precision)).c_str(),
+                     c.precision == nn::Precision::bf16 ? "bf16 products with fp32 accumulation (AVX512-BF16), fp32 weights and Adam state"
+                                                        : "fp32 products"));
   Progress progress;
   progress.enabled = progress_on;
   progress.tty = ::isatty(2) != 0;

@@ -10,12 +10,20 @@
 #include "infer/formulation.h"
 #include "infer/json_config.h"
 #include "infer/model_file.h"
+#include "mocap/enum_names.h"
+#include "nn/cpu_features.h"
 #include "nn/loss.h"
 #include "nn/model.h"
 #include "nn/optim.h"
+#include "nn/precision.h"
 #include "train/dataset.h"
 
 namespace posemend {
+
+// "precision": the products of the training steps (nn/precision.h). bf16: the dense layers'
+// forward and backward products take bf16 inputs with fp32 accumulation (AVX512-BF16 CPUs);
+// master weights, Adam state, elementwise work, validation and the saved model stay fp32.
+inline constexpr EnumNames<nn::Precision, 2> kPrecisionNames{"precision", {"fp32", "bf16"}};
 
 struct TrainConfig {
   nn::ModelSpec model;                   // inputs and outputs: the formulation's
@@ -42,6 +50,7 @@ struct TrainConfig {
   std::string group = "trial";           // trial | subject | frame
   std::string final_model = "retrain";   // retrain | best-fold
   double explode_factor = 100.0;         // stop when a loss exceeds this x the first epoch's
+  nn::Precision precision = nn::Precision::fp32;  // of the training steps' products
   nlohmann::json resolved;
   std::string file;                      // the config's name in errors (from_json's `file`)
 
@@ -64,6 +73,11 @@ struct TrainSummary {
   bool interrupted = false;
   double seconds = 0;
 };
+
+// Throws InputError naming c.file and /precision when a CPU with `features` on path `isa` cannot
+// run c.precision (bf16 without AVX512-BF16, or with POSEMEND_ISA below avx512): a bf16 request
+// is never run in fp32 behind the user's back. train_model checks this machine before writing.
+void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::Isa isa);
 
 // Set by a SIGINT handler: the trainer saves a checkpoint at the next batch and returns with
 // `interrupted`.
