@@ -2,7 +2,7 @@
 //
 // The blocking (kc x 14 B micro-panels, kMc x kc A blocks, 32 x 14 register tiles) and the
 // threading are nn/gemm_driver.inc's, shared with the bf16 kernel; this file gives the fp32
-// panels and tile (struct Fp32).
+// panels and the multiply-add of one step (struct Fp32).
 // The tile's 28 accumulators live in zmm registers; per k it loads two A vectors, broadcasts
 // 14 B values and issues 28 FMAs. Cache sizes here (Sapphire Rapids): 48 KiB L1d, 2 MiB L2 per
 // core. kMaxKc = 384 puts one B micro-panel at <= 21 KiB (L1) and an A block of kMc x kc at
@@ -41,36 +41,12 @@ struct Fp32 {
   static constexpr Index kKGrain = 1;
   static Index depth(Index kc) { return kc; }
 
-  // Micro-kernel: C[0:rows, 0:NC] (column stride ldc) = alpha * Ap * Bp + beta * C (beta == 0: C
-  // not read). Ap: kc steps of MV*16 floats (aligned), Bp: kc steps of kNr floats. The last row
-  // vector is masked with `last` (rows beyond it are neither read nor written).
-  template <int MV, int NC>
-  static void tile(Index kc, const float* __restrict ap, const float* __restrict bp, float* __restrict c, Index ldc,
-                   __mmask16 last, float alpha, float beta) {
-    __m512 acc[MV][NC];
-#pragma GCC unroll 16
-    for (int j = 0; j < NC; ++j) {
-#pragma GCC unroll 2
-      for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_setzero_ps();
-    }
-    // Unrolled by two: measured ~4% faster than a plain loop on this machine's 32 x 14 tile (less
-    // loop overhead between the FMA chains; GCC does not unroll it by itself).
-#pragma GCC unroll 2
-    for (Index k = 0; k < kc; ++k) {
-      __m512 av[MV];
-#pragma GCC unroll 2
-      for (int i = 0; i < MV; ++i) av[i] = _mm512_load_ps(ap + 16 * i);
-#pragma GCC unroll 16
-      for (int j = 0; j < NC; ++j) {
-        const __m512 bv = _mm512_set1_ps(bp[j]);
-#pragma GCC unroll 2
-        for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_fmadd_ps(av[i], bv, acc[i][j]);
-      }
-      ap += 16 * MV;
-      bp += kNr;
-    }
-    store_tile<MV, NC>(acc, c, ldc, last, alpha, beta);
-  }
+  // One inner step: 16 floats of A, one B float broadcast, a fused multiply-add.
+  using AVec = __m512;
+  using BVec = __m512;
+  static AVec load_a(const float* p) { return _mm512_load_ps(p); }
+  static BVec broadcast_b(float e) { return _mm512_set1_ps(e); }
+  static __m512 madd(__m512 acc, AVec a, BVec b) { return _mm512_fmadd_ps(a, b, acc); }
 
   // out[k * out_stride + c] = src[k + c * ld] for k < kc, c < cols (<= 16); lanes c >= cols are
   // written as zeros when store_mask covers them.

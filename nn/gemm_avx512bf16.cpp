@@ -5,7 +5,7 @@
 //
 // The blocking and threading are nn/gemm_driver.inc's (the same as the fp32 kernel's, so the
 // same determinism: bit-identical results for any thread count); this file gives the panels and
-// the tile (struct Bf16Pairs).
+// the multiply-add of one step (struct Bf16Pairs).
 //
 // Packed layout. vdpbf16ps multiplies 32-bit lanes holding two bf16 each and adds both products
 // to the fp32 lane: acc[i] += a.lo[i] * b.lo[i] + a.hi[i] * b.hi[i]. A panel step is therefore a
@@ -78,32 +78,13 @@ struct Bf16Pairs {
   static constexpr Index kKGrain = 2;  // blocks of whole pairs (but the last)
   static Index depth(Index kc) { return (kc + 1) / 2; }
 
-  // C[0:rows, 0:NC] = alpha * Ap * Bp + beta * C over `steps` pairs (store_tile).
-  template <int MV, int NC>
-  static void tile(Index steps, const Elem* __restrict ap, const Elem* __restrict bp, float* __restrict c, Index ldc,
-                   __mmask16 last, float alpha, float beta) {
-    __m512 acc[MV][NC];
-#pragma GCC unroll 16
-    for (int j = 0; j < NC; ++j) {
-#pragma GCC unroll 2
-      for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_setzero_ps();
-    }
-#pragma GCC unroll 2
-    for (Index s = 0; s < steps; ++s) {
-      __m512bh av[MV];
-#pragma GCC unroll 2
-      for (int i = 0; i < MV; ++i) av[i] = as_bh(_mm512_load_si512(ap + 16 * i));
-#pragma GCC unroll 16
-      for (int j = 0; j < NC; ++j) {
-        const __m512bh bv = as_bh(_mm512_set1_epi32(static_cast<int>(bp[j])));
-#pragma GCC unroll 2
-        for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_dpbf16_ps(acc[i][j], av[i], bv);
-      }
-      ap += 16 * MV;
-      bp += kNr;
-    }
-    store_tile<MV, NC>(acc, c, ldc, last, alpha, beta);
-  }
+  // One step, a pair of inner indices: 16 rows' pairs of A, one column's pair of B in every
+  // lane, and vdpbf16ps adding both products to each fp32 lane.
+  using AVec = __m512bh;
+  using BVec = __m512bh;
+  static AVec load_a(const Elem* p) { return as_bh(_mm512_load_si512(p)); }
+  static BVec broadcast_b(Elem e) { return as_bh(_mm512_set1_epi32(static_cast<int>(e))); }
+  static __m512 madd(__m512 acc, AVec a, BVec b) { return _mm512_dpbf16_ps(acc, a, b); }
 
   // out[p * out_stride + c] = the pair (2p, 2p + 1) of src[. + c * ld] for p < depth(kc), c < cols
   // (<= 16): runs of kc contiguous inner indices, 16 pairs of 16 runs transposed at a time; lanes

@@ -32,9 +32,10 @@
 //                            Index kc, Elem* out);
 //       columns [j0, j0 + cols) (<= 14) of op(B): depth(kc) steps of kNr Elems (entries beyond
 //       cols unspecified);
-//   template <int MV, int NC> static void tile(Index steps, const Elem* ap, const Elem* bp,
-//                            float* c, Index ldc, __mmask16 last, float alpha, float beta);
-//       C[0:rows, 0:NC] = alpha * Ap * Bp + beta * C over `steps` packed steps (store_tile).
+//   using AVec; static AVec load_a(const Elem* p);   16 lanes of a packed A step (aligned)
+//   using BVec; static BVec broadcast_b(Elem e);     one B entry in every lane
+//   static __m512 madd(__m512 acc, AVec a, BVec b);  acc + a * b for the step (fp32 lanes)
+// and tile<K, MV, NC> (below) multiplies the panels with them.
 
 constexpr int kMr = 32;      // rows of a register tile (2 zmm)
 constexpr int kNr = 14;      // columns of a register tile
@@ -102,13 +103,46 @@ void store_tile(const __m512 (&acc)[MV][NC], float* __restrict c, Index ldc, __m
   }
 }
 
+// Micro-kernel: C[0:rows, 0:NC] (column stride ldc) = alpha * Ap * Bp + beta * C (beta == 0: C
+// not read) over `steps` packed steps. Ap: steps of MV * 16 Elems (aligned), Bp: steps of kNr
+// Elems. The last row vector is masked with `last` (rows beyond it are neither read nor written).
+// The 28 accumulators of the 32 x 14 tile live in zmm registers; per step it loads two A vectors,
+// broadcasts 14 B entries and issues 28 multiply-adds.
+template <class K, int MV, int NC>
+void tile(Index steps, const typename K::Elem* __restrict ap, const typename K::Elem* __restrict bp,
+          float* __restrict c, Index ldc, __mmask16 last, float alpha, float beta) {
+  __m512 acc[MV][NC];
+#pragma GCC unroll 16
+  for (int j = 0; j < NC; ++j) {
+#pragma GCC unroll 2
+    for (int i = 0; i < MV; ++i) acc[i][j] = _mm512_setzero_ps();
+  }
+  // Unrolled by two: measured ~4% faster than a plain loop on the fp32 32 x 14 tile (less loop
+  // overhead between the FMA chains; GCC does not unroll it by itself).
+#pragma GCC unroll 2
+  for (Index s = 0; s < steps; ++s) {
+    typename K::AVec av[MV];
+#pragma GCC unroll 2
+    for (int i = 0; i < MV; ++i) av[i] = K::load_a(ap + 16 * i);
+#pragma GCC unroll 16
+    for (int j = 0; j < NC; ++j) {
+      const typename K::BVec bv = K::broadcast_b(bp[j]);
+#pragma GCC unroll 2
+      for (int i = 0; i < MV; ++i) acc[i][j] = K::madd(acc[i][j], av[i], bv);
+    }
+    ap += 16 * MV;
+    bp += kNr;
+  }
+  store_tile<MV, NC>(acc, c, ldc, last, alpha, beta);
+}
+
 template <class K>
 using TileFn = void (*)(Index, const typename K::Elem*, const typename K::Elem*, float*, Index, __mmask16, float,
                         float);
 
 template <class K, int MV, std::size_t... J>
 constexpr std::array<TileFn<K>, sizeof...(J)> tile_row(std::index_sequence<J...>) {
-  return {&K::template tile<MV, static_cast<int>(J) + 1>...};
+  return {&tile<K, MV, static_cast<int>(J) + 1>...};
 }
 
 // kTiles<K>[MV - 1][NC - 1]: the tile for MV row vectors (1 or 2) and NC (1..kNr) columns.
