@@ -20,6 +20,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -137,6 +138,28 @@ std::string describe(const Shape& s) {
   return out.str();
 }
 
+// x rounded to bf16, to nearest with ties to even (finite x), as a float.
+float bf16_nearest_even(float x) {
+  std::uint32_t u = 0;
+  std::memcpy(&u, &x, sizeof u);
+  u += 0x7FFFu + ((u >> 16) & 1u);
+  u &= 0xFFFF0000u;
+  float r = 0;
+  std::memcpy(&r, &u, sizeof r);
+  return r;
+}
+
+// op(X) (rows x cols) stored as X: X itself, or X^T's storage when transposed.
+Matrix stored(const Matrix& op, bool transposed) { return transposed ? Matrix(op.transpose()) : op; }
+
+// Random values with exact bf16 ties among them (1 + 2^-8: down to 1; 1 + 3 * 2^-8: up to 1 + 2^-6).
+Matrix values_with_ties(Index rows, Index cols, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Matrix v = posemend::test::random_matrix(rows, cols, rng);
+  for (Index i = 0; i < v.size(); i += 5) v.data()[i] = (i / 5) % 2 == 0 ? 1.0f + std::ldexp(1.0f, -8) : -(1.0f + 3 * std::ldexp(1.0f, -8));
+  return v;
+}
+
 TrainConfig small_config(const std::string& precision) {
   nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 64}, "epochs": 6, "batch_size": 32, "threads": 1,
       "cross_validation": {"folds": 2}, "early_stopping": {"patience": 0}})");
@@ -181,6 +204,34 @@ TEST(Bf16Gemm, MatchesTheExactProductWithinTheBoundOfBf16Rounding) {
       const Matrix fp = product(s, o, Precision::fp32);
       EXPECT_GT((bf - fp).cwiseAbs().maxCoeff(), 0.0f) << describe(s);
       EXPECT_GT(worst, 10.0 * worst_against_bound(s, o, fp)) << describe(s) << ": bf16 rounds no more than fp32";
+    }
+  }
+}
+
+// Every packing path rounds to nearest even and puts each value where it belongs: with the other
+// operand a selection matrix (one 1 per column of op(B), or per row of op(A)), each C entry is one
+// rounded input times 1 plus exact zeros, so it must equal the scalar reference bit for bit. k is
+// odd (the last pair half empty) and spans more than one 16-pair transpose block.
+TEST(Bf16Gemm, RoundsEveryInputToNearestEvenInItsPlace) {
+  TEST_NN_BF16_REQUIRE_KERNEL();
+  const Index m = 37, n = 29, k = 45;
+  for (const bool ta : {false, true}) {
+    for (const bool tb : {false, true}) {
+      const Matrix va = values_with_ties(m, k, 11), vb = values_with_ties(k, n, 12);
+      Matrix pick_b = Matrix::Zero(k, n), pick_a = Matrix::Zero(m, k);
+      for (Index j = 0; j < n; ++j) pick_b((j * 7) % k, j) = 1.0f;
+      for (Index i = 0; i < m; ++i) pick_a(i, (i * 5) % k) = 1.0f;
+      Matrix c1(m, n), c2(m, n);
+      bf16->gemm_bf16(ta, tb, m, n, k, 1.0f, stored(va, ta).data(), ta ? k : m, stored(pick_b, tb).data(), tb ? n : k,
+                      0.0f, c1.data(), m, 1);
+      bf16->gemm_bf16(ta, tb, m, n, k, 1.0f, stored(pick_a, ta).data(), ta ? k : m, stored(vb, tb).data(), tb ? n : k,
+                      0.0f, c2.data(), m, 1);
+      for (Index j = 0; j < n; ++j) {
+        for (Index i = 0; i < m; ++i) {
+          ASSERT_EQ(c1(i, j), bf16_nearest_even(va(i, (j * 7) % k))) << "A, ta " << ta << " tb " << tb << " at " << i << ", " << j;
+          ASSERT_EQ(c2(i, j), bf16_nearest_even(vb((i * 5) % k, j))) << "B, ta " << ta << " tb " << tb << " at " << i << ", " << j;
+        }
+      }
     }
   }
 }
