@@ -4,12 +4,13 @@
 // with AVX-512 flags on x86 only (nn/CMakeLists.txt), and called only through
 // kernels_for(Isa::avx512)->gemm_large, which exists only on a CPU that has AVX-512.
 //
-// Design (nn/gemm_avx512.cpp): GotoBLAS/BLIS-style. op(A) is packed into 32-row micro-panels,
-// op(B) into 14-column micro-panels (thread-local, 64-byte aligned buffers that grow to the
-// largest block seen and are then reused, so no allocation after warm-up), and a 32 x 14
-// register tile (28 zmm accumulators, broadcast-FMA) runs over each inner-dimension block of at
-// most kMaxKc. Edge tiles use the same kernel with fewer columns / a 16-row half and masked
-// stores, so no C element outside the matrix is read or written.
+// Design (nn/gemm_driver.inc, shared with the bf16 kernel): GotoBLAS/BLIS-style. op(A) is
+// packed into 32-row micro-panels, op(B) into 14-column micro-panels (thread-local, 64-byte
+// aligned buffers that grow to the largest block seen and are then reused, so no allocation
+// after warm-up), and a 32 x 14 register tile (28 zmm accumulators, broadcast-FMA) runs over
+// each inner-dimension block of at most kMaxKc. Edge tiles use the same kernel with fewer
+// columns / a 16-row half and masked stores, so no C element outside the matrix is read or
+// written.
 //
 // Determinism. Every element of C is computed by exactly one thread, as one FMA chain per
 // inner-dimension block in increasing k, and the blocks (a function of K alone) are added to C
