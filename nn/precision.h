@@ -9,6 +9,8 @@
 // elementwise pass, loss and optimiser step stay fp32. bf16 mixed-precision training sets it
 // around its training steps (train/trainer.h: "precision"). The bf16 product has the same
 // determinism as the fp32 kernel (bit-identical for any thread count) but other bits than fp32.
+// No loss scaling: bf16 keeps fp32's 8-bit exponent, so small gradients do not underflow as they
+// would in fp16; only the significand is shortened (to 8 bits).
 #pragma once
 
 #include <string>
