@@ -2,11 +2,12 @@
 // elementwise passes (and infer/half_model's products), and the one choice between them.
 //
 // Each path's kernels live in their own translation units (nn/kernels.cpp: portable;
-// nn/kernels_avx2.cpp, nn/kernels_avx512.cpp, nn/gemm_avx512.cpp, nn/gemm_avx512bf16.cpp: compiled with that set's
-// -m flags by nn/CMakeLists.txt, on x86 only), reached only through the function pointers of
-// the table here, so no instruction of a set the CPU lacks ever runs. This header includes no
-// Eigen: the ISA files must not instantiate the project's Eigen with their flags (an inline
-// function compiled with -mavx512f could be the copy the linker keeps for everyone).
+// nn/kernels_avx2.cpp, nn/kernels_avx512.cpp, nn/gemm_avx512.cpp, nn/gemm_avx512bf16.cpp:
+// compiled with that set's -m flags by nn/CMakeLists.txt, on x86 only), reached only through
+// the function pointers of the table here, so no instruction of a set the CPU lacks ever runs.
+// This header includes no Eigen: the ISA files must not instantiate the project's Eigen with
+// their flags (an inline function compiled with -mavx512f could be the copy the linker keeps
+// for everyone).
 //
 // Which results change bits between paths:
 //  - adam, bias_act, act_grad: none. Every path does the same IEEE operations in the same
