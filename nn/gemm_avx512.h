@@ -4,12 +4,13 @@
 // with AVX-512 flags on x86 only (nn/CMakeLists.txt), and called only through
 // kernels_for(Isa::avx512)->gemm_large, which exists only on a CPU that has AVX-512.
 //
-// Design (nn/gemm_avx512.cpp): GotoBLAS/BLIS-style. op(A) is packed into 32-row micro-panels,
-// op(B) into 14-column micro-panels (thread-local, 64-byte aligned buffers that grow to the
-// largest block seen and are then reused, so no allocation after warm-up), and a 32 x 14
-// register tile (28 zmm accumulators, broadcast-FMA) runs over each inner-dimension block of at
-// most kMaxKc. Edge tiles use the same kernel with fewer columns / a 16-row half and masked
-// stores, so no C element outside the matrix is read or written.
+// Design (nn/gemm_driver.inc, shared with the bf16 kernel): GotoBLAS/BLIS-style. op(A) is
+// packed into 32-row micro-panels, op(B) into 14-column micro-panels (thread-local, 64-byte
+// aligned buffers that grow to the largest block seen and are then reused, so no allocation
+// after warm-up), and a 32 x 14 register tile (28 zmm accumulators, broadcast-FMA) runs over
+// each inner-dimension block of at most kMaxKc. Edge tiles use the same kernel with fewer
+// columns / a 16-row half and masked stores, so no C element outside the matrix is read or
+// written.
 //
 // Determinism. Every element of C is computed by exactly one thread, as one FMA chain per
 // inner-dimension block in increasing k, and the blocks (a function of K alone) are added to C
@@ -33,6 +34,14 @@ bool own_gemm_available();
 // and C not overlapping A or B. Throws std::bad_alloc if a pack buffer cannot be allocated.
 void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a, Index lda,
               const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
+
+// The same contract, with op(A) and op(B) rounded to bf16 (nearest, ties to even) as they are
+// packed and the products accumulated in fp32 by vdpbf16ps (nn/gemm_avx512bf16.cpp): the bf16
+// mixed-precision product of nn::ScopedPrecision (nn/tensor.h). Same blocking and threading as
+// gemm_own, so also bit-identical for any thread count. Requires AVX512-BF16; reach it through
+// kernels().gemm_bf16, never by name.
+void gemm_own_bf16(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a,
+                   Index lda, const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
 
 // Below this many multiply-adds (m * n * k) nn::gemm uses Eigen's product instead: packing
 // does not pay for itself, and Eigen never threads such a small product (its threshold is far
