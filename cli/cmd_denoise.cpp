@@ -27,7 +27,7 @@ namespace posemend::cli {
 namespace {
 
 constexpr const char* kDenoiseHelp =
-    "usage: posemend denoise --model MODEL.h5 INPUT... --out OUT [options]\n"
+    "usage: posemend denoise --model MODEL.h5|MODEL.pmd INPUT... --out OUT [options]\n"
     "\n"
     "Denoises one recording with a trained model: encode (occluded joints get the occlusion encoding),\n"
     "network, temporal filter, decode. INPUT is SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv (the paper's\n"
@@ -58,12 +58,6 @@ constexpr const char* kDenoiseHelpTail =
     "  --seed N              seed of --corrupt (default 1)\n"
     "  --fps F               resample the input to F frames/s first (default: keep the source's rate)\n"
     "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n";
-
-std::string lower_extension(const std::string& p) {
-  std::string e = std::filesystem::path(p).extension().string();
-  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return e;
-}
 
 NoiseVariant parse_variant(const std::string& s) {
   try {

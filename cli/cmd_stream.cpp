@@ -53,7 +53,7 @@ bool read_bounded_line(std::istream& in, std::vector<char>& buffer, std::string&
 }
 
 constexpr const char* kStreamHelp =
-    "usage: posemend stream --model MODEL.h5 [options] < FRAMES > DENOISED\n"
+    "usage: posemend stream --model MODEL.h5|MODEL.pmd [options] < FRAMES > DENOISED\n"
     "\n"
     "Denoises a live stream, frame by frame and strictly causally: the bone-length scale is the running\n"
     "median of the frames seen so far and the filter looks at past frames only. One frame per input line,\n"

@@ -1,8 +1,10 @@
 #include "cli/commands.h"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cstdlib>
+#include <filesystem>
 
 #include "mocap/error.h"
 #include "mocap/limits.h"
@@ -30,7 +32,7 @@ const Command kCommands[] = {
     {"convert", "ASF/AMC, BVH or a CMU folder -> Kinect17 CSV (the paper's format), with a summary", run_convert},
     {"denoise", "denoise a recording (ASF/AMC, BVH, CSV, MSR Action3D) -> CSV, BVH or viewer JSON", run_denoise},
     {"evaluate", "the paper's tables, physical errors and classic-filter baselines on the test split", run_evaluate},
-    {"export", "a model file -> ONNX (input 'features' [N, 112], output 'denoised'), pipeline in its metadata", run_export},
+    {"export", "a model file -> the deployment artifact libposemend opens (.pmd), or ONNX (.onnx)", run_export},
     {"fit-noise", "fit the sensor noise model to real recordings (MSR Action3D, Kinect17 CSV) -> noise JSON", run_fit_noise},
     {"inspect", "occluded joints per frame in MSR Action3D files or Kinect17 CSVs (the paper's Figure 3)", run_inspect},
     {"prepare", "CMU folder -> HDF5 of clean and corrupted features with splits (training data)", run_prepare},
@@ -42,6 +44,12 @@ const Command kCommands[] = {
     {"view", "the browser viewer on a viewer JSON (served on 127.0.0.1, or written as a page folder)", run_view},
 };
 }  // namespace
+
+std::string lower_extension(const std::string& p) {
+  std::string e = std::filesystem::path(p).extension().string();
+  for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
 
 const Command* find_command(const std::string& name) {
   for (const Command& c : kCommands)

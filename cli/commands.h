@@ -28,6 +28,10 @@ std::string did_you_mean(const std::string& name, const std::vector<std::string>
 // "unknown command 'NAME'" with a suggestion among the commands.
 std::string unknown_command_message(const std::string& name);
 
+// The extension of `path` in lower case, with its dot (".csv"), or "" (how an output's format is
+// told from its name).
+std::string lower_extension(const std::string& path);
+
 // Parses `--key value`, `--flag` and positional arguments against a declared option set.
 // Unknown options are a UsageError.
 class Args {

@@ -11,11 +11,12 @@
 //      and come out as they are.
 //   3. One Denoiser per tracked skeleton, created in Start/OnEnable, pushed from Update (or
 //      from the sensor's callback thread: one thread at a time per Denoiser), disposed in
-//      OnDestroy/OnDisable. The model file can be shared: open it once with Posemend.Model and
-//      pass it to several Denoisers.
+//      OnDestroy/OnDisable. The model is a deployment artifact (.pmd, written by
+//      `posemend export MODEL.h5 --out MODEL.pmd`; an .h5 is refused). The model file can be
+//      shared: open it once with Posemend.Model and pass it to several Denoisers.
 //
 //   public class DenoisedSkeleton : MonoBehaviour {
-//     public string modelPath = "Assets/StreamingAssets/denoiser.h5";
+//     public string modelPath = "Assets/StreamingAssets/denoiser.pmd";  // posemend export M.h5 --out denoiser.pmd
 //     public Transform[] joints = new Transform[17];   // Kinect17 order, Posemend.JointNames
 //     Posemend.Model model;
 //     Posemend.Denoiser denoiser;

@@ -29,6 +29,8 @@ WeightPrecision parse_weight_precision(const std::string& s);  // fp32 | fp16 | 
 class Denoiser {
  public:
   explicit Denoiser(ModelFile model, WeightPrecision streaming = WeightPrecision::kFp32);
+  // An HDF5 model file or a deployment artifact (load_model tells them apart; posemend_infer).
+  // The HDF5-free runtime builds one from read_artifact (infer/artifact.h) instead.
   static Denoiser load(const std::string& path, WeightPrecision streaming = WeightPrecision::kFp32) {
     return Denoiser(load_model(path), streaming);
   }

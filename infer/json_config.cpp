@@ -122,6 +122,13 @@ std::vector<double> ConfigNode::numbers(const std::string& key, const std::vecto
   return out;
 }
 
+const nlohmann::json& ConfigNode::array(const std::string& key, const std::string& description) {
+  const nlohmann::json* v = get(key, nlohmann::json::array(), description);
+  if (v == nullptr) fail(key, "missing, expected an array");
+  if (!v->is_array()) fail(key, "expected an array, got " + printable(v->dump(), 80));
+  return *v;
+}
+
 ConfigNode ConfigNode::child(const std::string& key) {
   read_.insert(key);
   const nlohmann::json* v = has(key) ? &(*value_)[key] : nullptr;

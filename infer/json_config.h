@@ -45,6 +45,9 @@ class ConfigNode {
   std::vector<std::string> strings(const std::string& key, const std::vector<std::string>& fallback,
                                    const std::string& description);
   std::vector<double> numbers(const std::string& key, const std::vector<double>& fallback, const std::string& description);
+  // A key whose value must be an array (present, of any elements; the caller reads them, e.g.
+  // with ConfigNode(&element, file, path_of(key) + "/" + index, nullptr)).
+  const nlohmann::json& array(const std::string& key, const std::string& description);
   // A nested object; call finish() on it too.
   ConfigNode child(const std::string& key);
   // True when the key is present in the JSON.

@@ -5,7 +5,6 @@
 #include <filesystem>
 
 #include "infer/build_info.h"
-#include "infer/h5.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
@@ -25,17 +24,6 @@ std::string kinect17_joint_order() {
 
 namespace {
 
-// The parameter count of nn::build_model(spec), computed without building it (in double: the
-// largest architecture the config allows has ~4e14).
-double parameter_count_of(const nn::ModelSpec& s) {
-  const double in = static_cast<double>(s.inputs), out = static_cast<double>(s.outputs), w = static_cast<double>(s.width);
-  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1)
-                                                        : static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
-  return (in * w + w) + hidden * (w * w + w) + (w * out + out);
-}
-
-std::vector<float> to_std(const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); }
-
 nn::ZScore* zscore_layer(nn::Model& m, bool first) {
   if (m.layers.empty()) return nullptr;
   return std::get_if<nn::ZScore>(first ? &m.layers.front() : &m.layers.back());
@@ -51,8 +39,57 @@ void check_values(const std::string& path, const std::string& name, const std::v
 
 }  // namespace
 
-ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source) {
-  ConfigNode p(&pipeline, source, "", nullptr);
+double model_parameter_count(const nn::ModelSpec& s) {
+  const double in = static_cast<double>(s.inputs), out = static_cast<double>(s.outputs), w = static_cast<double>(s.width);
+  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1)
+                                                        : static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
+  return (in * w + w) + hidden * (w * w + w) + (w * out + out);
+}
+
+std::vector<ModelArraySlot> model_array_slots(const nn::ModelSpec& spec) {
+  std::vector<ModelArraySlot> slots{{"params", model_parameter_count(spec), false, "the architecture needs"}};
+  if (spec.zscore) {
+    const auto in = static_cast<double>(spec.inputs), out = static_cast<double>(spec.outputs);
+    slots.push_back({"zscore/input_mean", in, false, "expected"});
+    slots.push_back({"zscore/input_std", in, true, "expected"});
+    slots.push_back({"zscore/target_mean", out, false, "expected"});
+    slots.push_back({"zscore/target_std", out, true, "expected"});
+  }
+  return slots;
+}
+
+std::vector<std::vector<float>> model_arrays(const ModelFile& m) {
+  auto to_std = [](const nn::Vector& v) { return std::vector<float>(v.data(), v.data() + v.size()); };
+  std::vector<std::vector<float>> arrays{to_std(m.model.params)};
+  nn::Model copy = m.model;  // zscore_layer needs a mutable model
+  const nn::ZScore* in = zscore_layer(copy, true);
+  const nn::ZScore* out = zscore_layer(copy, false);
+  if (in != nullptr && out != nullptr)
+    for (const nn::Vector* v : {&in->mean, &in->std, &out->mean, &out->std}) arrays.push_back(to_std(*v));
+  return arrays;
+}
+
+void install_model_arrays(ModelFile& m, const std::vector<std::vector<float>>& arrays) {
+  const std::vector<ModelArraySlot> slots = model_array_slots(m.spec);
+  POSEMEND_CHECK(arrays.size() == slots.size(), "one array per slot");
+  for (std::size_t i = 0; i < slots.size(); ++i)
+    POSEMEND_CHECK(static_cast<double>(arrays[i].size()) == slots[i].count, "the caller checked the array sizes");
+  m.model = nn::build_model(m.spec);
+  POSEMEND_CHECK(static_cast<nn::Index>(arrays[0].size()) == m.model.parameter_count(), "model_parameter_count agrees with the built model");
+  auto map = [](const std::vector<float>& x) { return Eigen::Map<const nn::Vector>(x.data(), static_cast<nn::Index>(x.size())); };
+  m.model.params = map(arrays[0]);
+  if (!m.spec.zscore) return;
+  nn::ZScore* in = zscore_layer(m.model, true);
+  nn::ZScore* out = zscore_layer(m.model, false);
+  POSEMEND_CHECK(in != nullptr && out != nullptr, "a zscore model has zscore layers");
+  in->mean = map(arrays[1]);
+  in->std = map(arrays[2]);
+  out->mean = map(arrays[3]);
+  out->std = map(arrays[4]);
+}
+
+ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source, const std::string& json_path) {
+  ConfigNode p(&pipeline, source, json_path, nullptr);
   p.choice("skeleton", "kinect17", {"kinect17"}, "skeleton");
   const std::string order = p.string("joint_order", kinect17_joint_order(), "joint order");
   if (order != kinect17_joint_order())
@@ -75,76 +112,6 @@ nlohmann::json model_pipeline_to_json(const ModelPipeline& m) {
 }
 
 std::string_view build_git_revision() { return POSEMEND_GIT_REVISION; }
-
-void save_model(const std::string& path, const ModelFile& m) {
-  const std::string tmp = temporary_path_for(path);
-  try {
-    h5::File f = h5::File::create(tmp);
-    f.set_attribute("/", "format", std::string("posemend-model"));
-    f.set_attribute("/", "format_version", static_cast<std::int64_t>(kModelFormatVersion));
-    f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
-    f.set_attribute("/", "architecture", model_spec_to_json(m.spec).dump());
-    if (!m.formulation.is_paper()) f.set_attribute("/", "formulation", formulation_to_json(m.formulation).dump());
-    f.set_attribute("/", "pipeline", m.pipeline.dump());
-    nlohmann::json training = m.training;
-    if (training.is_object() && !training.contains("git_revision")) training["git_revision"] = std::string(build_git_revision());
-    f.set_attribute("/", "training", training.dump());
-    f.write("/params", to_std(m.model.params), {static_cast<hsize_t>(m.model.params.size())});
-    nn::Model copy = m.model;  // zscore_layer needs a mutable model
-    f.create_group("/zscore");
-    const nn::ZScore* in = zscore_layer(copy, true);
-    const nn::ZScore* out = zscore_layer(copy, false);
-    if (in != nullptr && out != nullptr) {
-      f.write("/zscore/input_mean", to_std(in->mean), {static_cast<hsize_t>(in->mean.size())});
-      f.write("/zscore/input_std", to_std(in->std), {static_cast<hsize_t>(in->std.size())});
-      f.write("/zscore/target_mean", to_std(out->mean), {static_cast<hsize_t>(out->mean.size())});
-      f.write("/zscore/target_std", to_std(out->std), {static_cast<hsize_t>(out->std.size())});
-    }
-    f.create_group("/metrics");
-    std::vector<std::int32_t> epoch;
-    std::vector<double> tl, vl, lr, sec;
-    for (const auto& e : m.metrics) {
-      epoch.push_back(e.epoch);
-      tl.push_back(e.train_loss);
-      vl.push_back(e.val_loss);
-      lr.push_back(e.lr);
-      sec.push_back(e.seconds);
-    }
-    const hsize_t n = m.metrics.size();
-    f.write("/metrics/epoch", epoch, {n});
-    f.write("/metrics/train_loss", tl, {n});
-    f.write("/metrics/val_loss", vl, {n});
-    f.write("/metrics/lr", lr, {n});
-    f.write("/metrics/seconds", sec, {n});
-    f.close();  // checked: a file that failed to flush is never renamed into place
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  commit_temporary_file(tmp, path);
-}
-
-namespace {
-
-// The HDF5 file behind load_model(path).
-class H5ModelObjects final : public ModelObjects {
- public:
-  explicit H5ModelObjects(const std::string& path) : f_(h5::File::open_read(path)) {}
-  bool has_attribute(const std::string& name) const override { return f_.has_attribute("/", name); }
-  std::string string_attribute(const std::string& name) const override { return f_.string_attribute("/", name); }
-  std::int64_t int_attribute(const std::string& name) const override { return f_.int_attribute("/", name); }
-  bool exists(const std::string& dataset) const override { return f_.exists(dataset); }
-  std::vector<float> read_float(const std::string& dataset) const override { return f_.read_float(dataset); }
-  std::vector<double> read_double(const std::string& dataset) const override { return f_.read_double(dataset); }
-  std::vector<std::int32_t> read_int32(const std::string& dataset) const override { return f_.read_int32(dataset); }
-
- private:
-  h5::File f_;
-};
-
-}  // namespace
-
-ModelFile load_model(const std::string& path) { return load_model(H5ModelObjects(path), path); }
 
 ModelFile load_model(const ModelObjects& f, const std::string& path) {
   if (!f.has_attribute("format") || f.string_attribute("format") != "posemend-model")
@@ -174,33 +141,19 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
   }
   m.spec.inputs = m.formulation.inputs();
   m.spec.outputs = m.formulation.outputs();
-  // The count is checked before the model is built: a few bytes of architecture can ask for
-  // petabytes.
-  const std::vector<float> params = f.read_float("/params");
-  if (const double needed = parameter_count_of(m.spec); static_cast<double>(params.size()) != needed)
-    throw InputError({path, 0, 0}, "object '/params': " + std::to_string(params.size()) + " values, the architecture needs " +
-                                       strprintf("%.0f", needed));
-  m.model = nn::build_model(m.spec);
-  POSEMEND_CHECK(static_cast<nn::Index>(params.size()) == m.model.parameter_count(), "parameter_count_of agrees with the built model");
-  check_values(path, "/params", params, false);
-  m.model.params = Eigen::Map<const nn::Vector>(params.data(), static_cast<nn::Index>(params.size()));
-  if (m.spec.zscore) {
-    nn::ZScore* in = zscore_layer(m.model, true);
-    nn::ZScore* out = zscore_layer(m.model, false);
-    POSEMEND_CHECK(in != nullptr && out != nullptr, "a zscore model has zscore layers");
-    // Means finite; standard deviations finite and > 0 (the model divides by the input's).
-    auto load = [&](const char* name, nn::Vector& v, nn::Index n, bool positive) {
-      const std::vector<float> x = f.read_float(name);
-      if (static_cast<nn::Index>(x.size()) != n)
-        throw InputError({path, 0, 0}, std::string("object '") + name + "': " + std::to_string(x.size()) + " values, expected " + std::to_string(n));
-      check_values(path, name, x, positive);
-      v = Eigen::Map<const nn::Vector>(x.data(), n);
-    };
-    load("/zscore/input_mean", in->mean, m.spec.inputs, false);
-    load("/zscore/input_std", in->std, m.spec.inputs, true);
-    load("/zscore/target_mean", out->mean, m.spec.outputs, false);
-    load("/zscore/target_std", out->std, m.spec.outputs, true);
+  // Each array's count is checked before the model is built: a few bytes of architecture can ask
+  // for petabytes. Means finite; standard deviations finite and > 0 (the model divides by the
+  // input's).
+  std::vector<std::vector<float>> arrays;
+  for (const ModelArraySlot& slot : model_array_slots(m.spec)) {
+    const std::string name = "/" + slot.name;
+    arrays.push_back(f.read_float(name));
+    if (static_cast<double>(arrays.back().size()) != slot.count)
+      throw InputError({path, 0, 0}, "object '" + name + "': " + std::to_string(arrays.back().size()) + " values, " + slot.expected + " " +
+                                         strprintf("%.0f", slot.count));
+    check_values(path, name, arrays.back(), slot.positive);
   }
+  install_model_arrays(m, arrays);
   if (f.exists("/metrics/epoch")) {
     const auto e = f.read_int32("/metrics/epoch");
     const auto tl = f.read_double("/metrics/train_loss"), vl = f.read_double("/metrics/val_loss"), lr = f.read_double("/metrics/lr"),

@@ -15,6 +15,10 @@
 //   /metrics/epoch, /metrics/train_loss, /metrics/val_loss, /metrics/lr, /metrics/seconds
 //                             per-epoch curves of the final training run
 // Readable with h5py: f["params"][:], json.loads(f.attrs["architecture"]).
+//
+// Libraries: everything here but save_model and load_model(path) is in posemend_runtime, which
+// links no HDF5 (the deployment artifact, infer/artifact.h, is its model format); those two are
+// in posemend_infer (infer/model_h5.cpp).
 #pragma once
 
 #include <cstdint>
@@ -57,11 +61,34 @@ struct ModelPipeline {
 // the Kinect17 order, feature_layout_version, alignment, scale (infer/settings_json.h), fps; no
 // other keys; a missing key takes the value older files implied. Throws InputError naming
 // `source` and the JSON path; an unknown value is an error.
-ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source);
+// `json_path` is where the object sits in its document ("" for an attribute of its own).
+ModelPipeline read_model_pipeline(const nlohmann::json& pipeline, const std::string& source, const std::string& json_path = "");
 // Every key, as read_model_pipeline reads them.
 nlohmann::json model_pipeline_to_json(const ModelPipeline& pipeline);
 
-// Writes atomically (temporary file, renamed).
+// The parameter count of nn::build_model(spec), computed without building it (in double: the
+// largest architecture the config allows has ~4e14).
+double model_parameter_count(const nn::ModelSpec& spec);
+
+// The arrays a model file holds besides its JSON, in the order both formats store them:
+// "params" (every Dense's W, column-major, then b, in layer order), then for a zscore model
+// "zscore/input_mean", "zscore/input_std", "zscore/target_mean", "zscore/target_std". `count`
+// is what `spec` needs; `positive`: every value must be > 0 (the standard deviations), else only
+// finite; `expected` words the count in errors.
+struct ModelArraySlot {
+  std::string name;
+  double count = 0;
+  bool positive = false;
+  const char* expected = "expected";
+};
+std::vector<ModelArraySlot> model_array_slots(const nn::ModelSpec& spec);
+// m.model's arrays in slot order (the z-scores only when the model has its z-score layers).
+std::vector<std::vector<float>> model_arrays(const ModelFile& m);
+// Builds m.model from m.spec and installs `arrays` (slot order, sizes already checked by the
+// reader against the slots: POSEMEND_CHECK).
+void install_model_arrays(ModelFile& m, const std::vector<std::vector<float>>& arrays);
+
+// Writes atomically (temporary file, renamed). posemend_infer only (HDF5).
 void save_model(const std::string& path, const ModelFile& m);
 // Checks everything before returning a model that could compute garbage: the format and
 // versions (naming what is supported); the architecture (JSON, each key as in a config); the
@@ -71,7 +98,8 @@ void save_model(const std::string& path, const ModelFile& m);
 // first-frame|running-median, fps in [0.001, 10000]; no other keys; a missing key takes its
 // default); training a JSON object; the metrics' datasets of one length. Throws InputError naming
 // the file and the attribute (`m.h5 (pipeline): error: /fps: ...`) or the dataset
-// (`m.h5: error: object '/params': value 7 is nan, ...`).
+// (`m.h5: error: object '/params': value 7 is nan, ...`). A deployment artifact (infer/artifact.h,
+// told by its magic bytes) is read with read_artifact instead. posemend_infer only (HDF5).
 ModelFile load_model(const std::string& path);
 
 // The objects of a model file as load_model reads them (attributes on "/", datasets by absolute

@@ -126,8 +126,11 @@ POSEMEND_API const char* posemend_status_name(posemend_status status); /* "POSEM
 POSEMEND_API posemend_status posemend_options_default(posemend_options* options);
 
 /* ---- models ---- */
-/* Opens a posemend model file (HDF5, infer/model_file.h). POSEMEND_ERROR_FILE names the file.
- * May be called from any thread (opens are serialised inside: HDF5 is not thread-safe). */
+/* Opens a posemend deployment artifact (.pmd, infer/artifact.h; README "Deployment artifact"),
+ * which `posemend export MODEL.h5 --out MODEL.pmd` writes from a trained model. An HDF5 model
+ * file (.h5) is refused with POSEMEND_ERROR_FILE and that command: the library links no HDF5.
+ * POSEMEND_ERROR_FILE names the file (and the byte offset or JSON path of what is wrong).
+ * May be called from any thread. */
 POSEMEND_API posemend_status posemend_model_open(const char* path, posemend_model** out_model);
 POSEMEND_API void posemend_model_close(posemend_model* model);
 /* The frame rate the model was trained at (Hz); the One Euro filter runs at this rate. */

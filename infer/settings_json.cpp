@@ -45,6 +45,31 @@ nlohmann::json pipeline_settings_to_json(const PipelineSettings& s) {
   return {{"alignment", kWaistAlignmentNames.name(s.alignment)}, {"scale", kScaleModeNames.name(s.scale)}};
 }
 
+FilterSettings read_filter_settings(ConfigNode& node) {
+  FilterSettings f;
+  f.kind = read_enum(node, "kind", f.kind, kFilterNames, "the temporal filter after the network");
+  f.sg_window = static_cast<int>(node.integer("sg_window", f.sg_window, "Savitzky-Golay window (frames, odd)", 1, 1001));
+  f.sg_order = static_cast<int>(node.integer("sg_order", f.sg_order, "Savitzky-Golay polynomial order", 0, 1000));
+  ConfigNode e = node.child("one_euro");
+  f.one_euro.min_cutoff_hz = e.number("min_cutoff_hz", f.one_euro.min_cutoff_hz, "One Euro cutoff at zero speed (Hz)");
+  f.one_euro.beta = e.number("beta", f.one_euro.beta, "One Euro speed coefficient");
+  f.one_euro.d_cutoff_hz = e.number("d_cutoff_hz", f.one_euro.d_cutoff_hz, "One Euro derivative cutoff (Hz)");
+  e.finish();
+  try {
+    f.validate();
+  } catch (const std::invalid_argument& x) {
+    node.fail("", x.what());
+  }
+  return f;
+}
+
+nlohmann::json filter_settings_to_json(const FilterSettings& f) {
+  return {{"kind", std::string(kFilterNames.name(f.kind))},
+          {"sg_window", f.sg_window},
+          {"sg_order", f.sg_order},
+          {"one_euro", {{"min_cutoff_hz", f.one_euro.min_cutoff_hz}, {"beta", f.one_euro.beta}, {"d_cutoff_hz", f.one_euro.d_cutoff_hz}}}};
+}
+
 nn::ModelSpec read_model_spec(ConfigNode& n) {
   nn::ModelSpec s;
   s.kind = read_enum(n, "kind", s.kind, kModelKindNames, "architecture: input dense + residual blocks, or a dense stack");
@@ -73,6 +98,21 @@ nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
           {"activation_alpha", s.activation.alpha},
           {"init", kInitNames.name(s.init)},
           {"zscore", s.zscore}};
+}
+
+}  // namespace posemend
+
+namespace posemend {
+
+void read_network_sections(ConfigNode& root, const std::string& model_key, nn::ModelSpec& spec, Formulation& formulation) {
+  ConfigNode m = root.child(model_key);
+  spec = read_model_spec(m);
+  m.finish();
+  ConfigNode f = root.child("formulation");
+  formulation = read_formulation(f);
+  f.finish();
+  spec.inputs = formulation.inputs();
+  spec.outputs = formulation.outputs();
 }
 
 }  // namespace posemend

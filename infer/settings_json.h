@@ -8,8 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "infer/formulation.h"
 #include "infer/json_config.h"
 #include "mocap/enum_names.h"
+#include "mocap/filter_settings.h"
 #include "mocap/pipeline.h"
 #include "nn/model.h"
 
@@ -28,9 +30,19 @@ PipelineSettings read_pipeline_settings(ConfigNode& node);
 // {"alignment": ..., "scale": ...}, as read_pipeline_settings reads them.
 nlohmann::json pipeline_settings_to_json(const PipelineSettings& settings);
 
+// The keys `kind`, `sg_window`, `sg_order` and `one_euro` {min_cutoff_hz, beta, d_cutoff_hz} of
+// `node` (other keys are the caller's); the result passes FilterSettings::validate (its message,
+// at the node's path, otherwise).
+FilterSettings read_filter_settings(ConfigNode& node);
+nlohmann::json filter_settings_to_json(const FilterSettings& settings);
+
 // The model section of a config: reads (and documents) every key of nn::ModelSpec, defaults
 // from nn::ModelSpec{}; the spec is checked with nn::validate.
 nn::ModelSpec read_model_spec(ConfigNode& node);
 nlohmann::json model_spec_to_json(const nn::ModelSpec& spec);
+
+// The network's two sections of `root`: `model_key` (read_model_spec) and "formulation"
+// (read_formulation), each finished; the spec's inputs and outputs are the formulation's.
+void read_network_sections(ConfigNode& root, const std::string& model_key, nn::ModelSpec& spec, Formulation& formulation);
 
 }  // namespace posemend

@@ -6,7 +6,7 @@
 # to a temporary folder outside the repository, kept only when something was found.
 #
 # Usage: scripts/fuzz.sh SECONDS [TARGET...]      (default: every target but model_h5)
-#   TARGET: asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model checkpoint, or model_h5 (the
+#   TARGET: asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model artifact checkpoint, or model_h5 (the
 #   raw HDF5 bytes: mostly libhdf5's own parser, whose findings are not counted; see README).
 # Environment: POSEMEND_SHARED (default ../shared), POSEMEND_FUZZ_BUILD_DIR (build-fuzz),
 #   POSEMEND_FUZZ_WORK (a folder to keep corpora in between runs; default a fresh temporary one),
@@ -23,7 +23,7 @@ if (($# < 1)) || ! [[ $1 =~ ^[0-9]+$ ]]; then
 fi
 seconds=$1
 shift
-all=(asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model checkpoint)
+all=(asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model artifact checkpoint)
 targets=("$@")
 ((${#targets[@]})) || targets=("${all[@]}")
 for t in "${targets[@]}"; do
@@ -83,6 +83,11 @@ add stream $fd/stream/*
 add config configs/*.json $fd/config/*
 add model $fd/model/*
 add checkpoint $fd/checkpoint/*
+# The artifact's seeds are written by its target (small models; no binary files in git).
+if [[ " ${targets[*]} " == *" artifact "* ]]; then
+  mkdir -p "$seeds/artifact"
+  POSEMEND_FUZZ_WRITE_SEEDS=$seeds/artifact "$build/tests/fuzz/fuzz_artifact"
+fi
 mkdir -p "$seeds/model_h5"
 amc_skeleton=$root/tests/data/asf/tiny.asf
 if [[ -d $shared/data ]]; then
@@ -120,7 +125,7 @@ fi
 
 # ---- run ----
 declare -A max_len=([asf]=16384 [amc]=8192 [bvh]=16384 [pose_csv]=8192 [msr]=4096 [mapping]=4096 [point_rows]=8192 [sensor_json]=16384 [stream]=4096
-                    [config]=4096 [model]=8192 [checkpoint]=4096 [model_h5]=16384)
+                    [config]=4096 [model]=8192 [artifact]=16384 [checkpoint]=4096 [model_h5]=16384)
 nice_level=${POSEMEND_FUZZ_NICE:-0}
 runs=()
 [[ -n ${POSEMEND_FUZZ_RUNS:-} ]] && runs=(-runs="$POSEMEND_FUZZ_RUNS")

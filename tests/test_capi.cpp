@@ -16,6 +16,7 @@
 #include <sstream>
 #include <thread>
 
+#include "infer/artifact.h"
 #include "infer/denoiser.h"
 #include "infer/model_file.h"
 #include "infer/posemend.h"
@@ -67,9 +68,10 @@ PoseSequence synthetic_sequence(int frames, double phase = 0, double fps = 30) {
   return s;
 }
 
-// A random (He-initialised, untrained) network, z-scores fitted on `fit` with noise.
+// A random (He-initialised, untrained) network, z-scores fitted on `fit` with noise, as the
+// deployment artifact the C ABI opens (fp32: the same weights as the HDF5 file would hold).
 void write_random_model(const std::string& path, const PoseSequence& fit) {
-  save_model(path, test::fitted_resnet_file(fit, 64, 7, 3));
+  write_artifact(path, test::fitted_resnet_file(fit, 64, 7, 3), ArtifactPrecision::kFp32);
 }
 
 // A frame of a sequence as C joints, float-rounded, in a convention.
@@ -182,7 +184,7 @@ class CApi : public ::testing::Test {
   void SetUp() override {
     dir_ = temp_dir("capi");
     seq_ = synthetic_sequence(90);
-    model_path_ = dir_ + "/random.h5";
+    model_path_ = dir_ + "/random.pmd";
     write_random_model(model_path_, seq_);
     ASSERT_EQ(posemend_model_open(model_path_.c_str(), &model_), POSEMEND_OK) << posemend_last_error();
     reference_ = std::make_unique<Denoiser>(Denoiser::load(model_path_));
@@ -218,15 +220,38 @@ TEST(CApiQueries, VersionsCountsAndNames) {
 
 TEST(CApiModel, BadPathGivesAFileStatusAndNamesTheFile) {
   posemend_model* m = nullptr;
-  EXPECT_EQ(posemend_model_open("/nonexistent/dir/model.h5", &m), POSEMEND_ERROR_FILE);
+  EXPECT_EQ(posemend_model_open("/nonexistent/dir/model.pmd", &m), POSEMEND_ERROR_FILE);
   EXPECT_EQ(m, nullptr);
-  EXPECT_NE(std::string(posemend_last_error()).find("/nonexistent/dir/model.h5"), std::string::npos) << posemend_last_error();
+  EXPECT_NE(std::string(posemend_last_error()).find("/nonexistent/dir/model.pmd"), std::string::npos) << posemend_last_error();
   // A file that is not a model.
   const std::string dir = temp_dir("capi-bad");
-  const std::string bogus = dir + "/not_a_model.h5";
+  const std::string bogus = dir + "/not_a_model.pmd";
   std::ofstream(bogus) << "hello";
   EXPECT_EQ(posemend_model_open(bogus.c_str(), &m), POSEMEND_ERROR_FILE);
-  EXPECT_NE(std::string(posemend_last_error()).find(bogus), std::string::npos) << posemend_last_error();
+  EXPECT_EQ(std::string(posemend_last_error()),
+            "posemend_model_open: " + bogus + ": error: byte 0: not a posemend model artifact: the file starts with [68 65 6C 6C 6F], "
+            "expected the magic bytes 89 50 4D 44 0D 0A 1A 0A");
+  std::filesystem::remove_all(dir);
+}
+
+// libposemend reads no HDF5: a model file from train is refused with the command that converts
+// it, and that command's output opens.
+TEST(CApiModel, AnHdf5ModelIsRefusedWithTheExportCommand) {
+  POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
+  const std::string dir = temp_dir("capi-h5");
+  const std::string h5 = dir + "/trained.h5";
+  save_model(h5, test::fitted_resnet_file(synthetic_sequence(30), 8, 1, 2));
+  posemend_model* m = nullptr;
+  EXPECT_EQ(posemend_model_open(h5.c_str(), &m), POSEMEND_ERROR_FILE);
+  EXPECT_EQ(m, nullptr);
+  EXPECT_EQ(std::string(posemend_last_error()), "posemend_model_open: " + h5 +
+                                                    ": error: byte 0: an HDF5 model file, not a deployment artifact; the runtime "
+                                                    "(libposemend) reads no HDF5: export it first: posemend export " +
+                                                    h5 + " --out " + dir + "/trained.pmd");
+  std::string out;
+  ASSERT_EQ(run_command(q(test::posemend_binary()) + " export " + q(h5) + " --out " + q(dir + "/trained.pmd"), &out), 0) << out;
+  ASSERT_EQ(posemend_model_open((dir + "/trained.pmd").c_str(), &m), POSEMEND_OK) << posemend_last_error();
+  posemend_model_close(m);
   std::filesystem::remove_all(dir);
 }
 
@@ -242,9 +267,9 @@ TEST(CApiModel, RefusesAResidualOrWindowedModel) {
   mf.spec.inputs = f.inputs();
   mf.spec.outputs = f.outputs();
   mf.model = nn::build_model(mf.spec);
-  save_model(dir + "/residual.h5", mf);
+  write_artifact(dir + "/residual.pmd", mf, ArtifactPrecision::kFp32);
   posemend_model* m = nullptr;
-  EXPECT_EQ(posemend_model_open((dir + "/residual.h5").c_str(), &m), POSEMEND_ERROR_FILE);
+  EXPECT_EQ(posemend_model_open((dir + "/residual.pmd").c_str(), &m), POSEMEND_ERROR_FILE);
   EXPECT_EQ(m, nullptr);
   EXPECT_NE(std::string(posemend_last_error()).find("the C ABI (libposemend, and the C# binding over it) runs the paper's formulation only"),
             std::string::npos)
@@ -604,8 +629,27 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
   if (std::filesystem::exists(link_txt)) {
     const std::string link = read_text_file(link_txt);
     EXPECT_EQ(link.find("posemend_train"), std::string::npos) << link;
-    EXPECT_NE(link.find("posemend_infer"), std::string::npos) << link;
+    EXPECT_EQ(link.find("posemend_infer"), std::string::npos) << link;
+    EXPECT_EQ(link.find("hdf5"), std::string::npos) << link;
+    EXPECT_NE(link.find("posemend_runtime"), std::string::npos) << link;
   }
+}
+
+// Issue 14: the engines' library needs no HDF5 beside it. readelf -d lists what the dynamic
+// loader must find (ldd would also list what those need in turn, which HDF5 never is here).
+TEST(CApiLibrary, NeedsNoHdf5) {
+  std::string out;
+  if (run_command("command -v readelf", &out) != 0) GTEST_SKIP() << "readelf not found (Debian: apt-get install binutils)";
+  ASSERT_EQ(run_command(std::string("readelf -d ") + q(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  EXPECT_NE(out.find("(NEEDED)"), std::string::npos) << out;  // the check can see the list
+  EXPECT_NE(out.find("libc.so"), std::string::npos) << out;
+  EXPECT_EQ(out.find("hdf5"), std::string::npos) << out;
+  EXPECT_EQ(out.find("libsz"), std::string::npos) << out;  // HDF5's szip, which it would bring
+  // Nothing of HDF5 was linked statically either: no H5 function in the symbol table.
+  if (run_command("command -v nm", &out) != 0) return;
+  ASSERT_EQ(run_command(std::string("nm ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
+  EXPECT_NE(out.find(" posemend_model_open"), std::string::npos);  // the check can see C names
+  EXPECT_EQ(out.find(" H5"), std::string::npos) << "an HDF5 function (H5Fopen, H5open, ...) in libposemend";
 }
 
 // ------------------------------------------------------------------------------------------
@@ -649,9 +693,10 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
     std::filesystem::remove_all(dir);
     GTEST_SKIP() << "sanitizer build: the installed package was built and linked; the C consumer runs in the release build only";
   }
-  const PoseSequence seq = synthetic_sequence(40);
-  const std::string model = dir + "/model.h5";
-  write_random_model(model, seq);
+  // As a user would: the trained model file exported with the command line first.
+  const std::string h5 = dir + "/model.h5", model = dir + "/model.pmd";
+  save_model(h5, test::fitted_resnet_file(synthetic_sequence(40), 64, 7, 3));
+  ASSERT_EQ(run_command(q(test::posemend_binary()) + " export " + q(h5) + " --out " + q(model), &out), 0) << out;
   ASSERT_EQ(run_command(q(consumer) + " " + q(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
   std::filesystem::remove_all(dir);
@@ -677,7 +722,7 @@ TEST(CApiInstall, TheConsumerRunsOnHaswellAndOnACpuWithoutAvxUnderQemu) {
   const std::string dir = temp_dir("capi-qemu");
   const std::string consumer = install_and_build_consumer(dir);
   ASSERT_FALSE(consumer.empty());
-  const std::string model = dir + "/model.h5";
+  const std::string model = dir + "/model.pmd";
   write_random_model(model, synthetic_sequence(40));
   auto checksum = [](const std::string& text) {
     const auto at = text.find("consumer positions sum ");
@@ -730,7 +775,7 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
   const MsrRecording rec = read_msr(msr, read_msr_mapping(test::source_dir() + "/configs/skeletons/msr_action3d.tsv"));
   const PoseSequence& seq = rec.sequence;
   ASSERT_GT(seq.frames, 10);
-  const std::string model = dir + "/model.h5";
+  const std::string model = dir + "/model.pmd";
   write_random_model(model, synthetic_sequence(60));
   // Frames in the Unity convention, float-rounded, one line per joint.
   {

@@ -382,9 +382,9 @@ TEST(OnnxExportCli, HelpAndErrors) {
   const std::string bin = q(test::posemend_binary());
   std::string out;
   EXPECT_EQ(test::run_command(bin + " export --help", &out), 0);
-  EXPECT_NE(out.find("usage: posemend export --model MODEL.h5 --onnx MODEL.onnx"), std::string::npos) << out;
+  EXPECT_NE(out.find("usage: posemend export MODEL.h5 --out FILE [--format artifact|onnx]"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5"), &out), 2);
-  EXPECT_NE(out.find("missing required option --onnx"), std::string::npos) << out;
+  EXPECT_NE(out.find("missing required option --out"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/nope.h5") + " --onnx " + q(dir + "/m.onnx"), &out), 1);
   EXPECT_EQ(out, dir + "/nope.h5: error: model file not found\n");
   std::ofstream(dir + "/text.h5") << "not hdf5";

@@ -69,8 +69,11 @@ TEST_F(UnityPackage, SampleCompilesAndTheReaderRunsWithTheLibrary) {
   ASSERT_EQ(test::run_command(test::posemend_binary() + " convert " + q(test::test_data("sensors/kinect_v2.txt")) +
                                   " --layout kinect-v2 --convention native --out " + q(csv), &out), 0)
       << out;
-  const std::string model = dir_ + "/model.h5";
-  save_model(model, test::fitted_resnet_file(test::walking_figure(60, 30, 0), 64, 7, 3));
+  // The model as a Unity user gets it: a trained model file exported to the deployment artifact
+  // the plug-in opens (it reads no HDF5).
+  const std::string h5 = dir_ + "/model.h5", model = dir_ + "/model.pmd";
+  save_model(h5, test::fitted_resnet_file(test::walking_figure(60, 30, 0), 64, 7, 3));
+  ASSERT_EQ(test::run_command(test::posemend_binary() + " export " + q(h5) + " --out " + q(model), &out), 0) << out;
   const std::string exe = dir_ + "/Test.exe";
   ASSERT_EQ(test::run_command("mcs -nologo -warnaserror -out:" + q(exe) + " " + runtime + " " +
                                   q(test::source_dir() + "/tests/unity/RecordedSkeletonTest.cs"), &out), 0)

@@ -47,18 +47,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   ConfigReference* ref = reference != nullptr ? reference : &local;
   const std::size_t first_entry = ref->entries.size();
   ConfigNode root(j, file, "", ref);
-  {
-    ConfigNode m = root.child("model");
-    c.model = read_model_spec(m);
-    m.finish();
-  }
-  {
-    ConfigNode f = root.child("formulation");
-    c.formulation = read_formulation(f);
-    f.finish();
-    c.model.inputs = c.formulation.inputs();
-    c.model.outputs = c.formulation.outputs();
-  }
+  read_network_sections(root, "model", c.model, c.formulation);
   {
     ConfigNode o = root.child("optimizer");
     c.optimizer = o.choice("kind", c.optimizer, {"adam", "sgd"}, "optimiser");

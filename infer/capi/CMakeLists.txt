@@ -1,8 +1,9 @@
 # libposemend: the C ABI (infer/posemend.h) as a shared library for engines. Built from this
-# folder only (infer/CMakeLists.txt globs infer/*.cpp, not infer/capi/). Links posemend_infer
-# (which brings mocap and nn), never posemend_train. Only the posemend_* C functions are
-# exported: hidden visibility for our code, and a version script that also hides everything
-# the static libraries bring in.
+# folder only (infer/CMakeLists.txt globs infer/*.cpp, not infer/capi/). Links posemend_runtime
+# (which brings mocap and nn) and so no HDF5: it opens deployment artifacts (infer/artifact.h);
+# never posemend_train (tests/test_capi.cpp checks with readelf that no libhdf5 is needed).
+# Only the posemend_* C functions are exported: hidden visibility for our code, and a version
+# script that also hides everything the static libraries bring in.
 #
 # The target is posemend_shared (the name `posemend` is the command-line tool's); its file is
 # libposemend.so and its installed, imported name is posemend::posemend.
@@ -10,7 +11,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 add_library(posemend_shared SHARED ${CMAKE_CURRENT_SOURCE_DIR}/posemend_c.cpp)
-target_link_libraries(posemend_shared PRIVATE posemend_infer posemend_warnings)
+target_link_libraries(posemend_shared PRIVATE posemend_runtime posemend_warnings)
 target_include_directories(posemend_shared PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/infer>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

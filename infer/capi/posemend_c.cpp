@@ -7,12 +7,12 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
-#include <mutex>
 #include <new>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "infer/artifact.h"
 #include "infer/denoiser.h"
 #include "mocap/error.h"
 #include "mocap/pose_csv.h"
@@ -48,9 +48,6 @@ static_assert(POSEMEND_JOINT_COUNT == kJointCount && POSEMEND_FEATURE_COUNT == k
               "posemend.h agrees with mocap/kinect17.h");
 
 thread_local std::string t_last_error;
-
-// The HDF5 library (serial build) is not thread-safe: model files are opened one at a time.
-std::mutex g_hdf5_mutex;
 
 // An error the library reports itself: a status and its text.
 struct ApiError {
@@ -252,11 +249,9 @@ posemend_status posemend_model_open(const char* path, posemend_model** out_model
     require(path, "posemend_model_open", "path");
     require(out_model, "posemend_model_open", "out_model");
     auto m = std::make_unique<posemend_model>();
-    ModelFile file;
-    {
-      const std::lock_guard<std::mutex> lock(g_hdf5_mutex);
-      file = load_model(path);
-    }
+    // A deployment artifact (infer/artifact.h); an HDF5 model file is refused with the export
+    // command that converts it (this library links no HDF5).
+    ModelFile file = read_artifact(path);
     // The C ABI's frames and feature rows are one frame of the paper's network (ABI version unchanged).
     require_paper_formulation(file.formulation, path, "the C ABI (libposemend, and the C# binding over it)");
     m->denoiser = std::make_shared<const Denoiser>(std::move(file));

@@ -1,6 +1,6 @@
 # libFuzzer targets, one per reader (POSEMEND_FUZZ=ON, clang; scripts/fuzz.sh builds and runs
 # them). `posemend_fuzz` builds them all and only the libraries they link.
-set(POSEMEND_FUZZ_TARGETS asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model checkpoint model_h5)
+set(POSEMEND_FUZZ_TARGETS asf amc bvh pose_csv msr mapping point_rows sensor_json stream config model artifact checkpoint model_h5)
 add_custom_target(posemend_fuzz)
 foreach(name ${POSEMEND_FUZZ_TARGETS})
   add_executable(fuzz_${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${name}.cpp)
@@ -20,6 +20,7 @@ target_link_libraries(fuzz_point_rows PRIVATE posemend_mocap)
 target_link_libraries(fuzz_sensor_json PRIVATE posemend_infer)
 target_link_libraries(fuzz_stream PRIVATE posemend_infer)
 target_link_libraries(fuzz_model PRIVATE posemend_infer)
+target_link_libraries(fuzz_artifact PRIVATE posemend_runtime)
 target_link_libraries(fuzz_model_h5 PRIVATE posemend_infer)
 target_link_libraries(fuzz_config PRIVATE posemend_train)
 target_link_libraries(fuzz_checkpoint PRIVATE posemend_train)

@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   double checksum = 0; /* sum of every streamed position: compared across CPUs by test_capi */
 
   if (argc != 2) {
-    fprintf(stderr, "usage: consumer MODEL.h5\n");
+    fprintf(stderr, "usage: consumer MODEL.pmd\n");
     return 2;
   }
   CHECK(posemend_abi_version() == POSEMEND_ABI_VERSION);
@@ -56,9 +56,9 @@ int main(int argc, char** argv) {
   CHECK(strcmp(posemend_joint_name(0), "waist") == 0);
   printf("libposemend %s\n", posemend_version());
 
-  CHECK(posemend_model_open("/nonexistent/model.h5", &model) == POSEMEND_ERROR_FILE);
+  CHECK(posemend_model_open("/nonexistent/model.pmd", &model) == POSEMEND_ERROR_FILE);
   CHECK(model == NULL);
-  CHECK(strstr(posemend_last_error(), "/nonexistent/model.h5") != NULL);
+  CHECK(strstr(posemend_last_error(), "/nonexistent/model.pmd") != NULL);
 
   CHECK(posemend_model_open(argv[1], &model) == POSEMEND_OK);
   if (model == NULL) return 1;

@@ -1,6 +1,6 @@
 // The C# binding's test (tests/test_capi.cpp, CApiCSharp, compiles this with infer/Posemend.cs
 // and runs it under Mono with LD_LIBRARY_PATH at libposemend.so):
-//   mono Test.exe MODEL.h5 IN.csv OUT.csv
+//   mono Test.exe MODEL.pmd IN.csv OUT.csv
 // IN.csv: frame,joint,x,y,z,qx,qy,qz,qw,confidence, one line per joint (17 per frame, in joint
 // order), the Unity convention. Streams every frame through a Posemend.Denoiser (sg-causal,
 // Unity convention) and writes the denoised frames to OUT.csv in the same format, so that the
@@ -23,7 +23,7 @@ static class Test {
 
   static int Main(string[] args) {
     if (args.Length != 3) {
-      Console.Error.WriteLine("usage: Test.exe MODEL.h5 IN.csv OUT.csv");
+      Console.Error.WriteLine("usage: Test.exe MODEL.pmd IN.csv OUT.csv");
       return 2;
     }
     CultureInfo inv = CultureInfo.InvariantCulture;
@@ -36,11 +36,11 @@ static class Test {
     Console.WriteLine("libposemend " + Posemend.Version);
 
     try {
-      Posemend.Model.Open("/nonexistent/model.h5");
+      Posemend.Model.Open("/nonexistent/model.pmd");
       Check(false, "opening a missing model throws");
     } catch (Posemend.PosemendException e) {
       Check(e.Status == Posemend.Status.File, "missing model: Status.File, got " + e.Status);
-      Check(e.Message.Contains("/nonexistent/model.h5"), "missing model: the message names the file: " + e.Message);
+      Check(e.Message.Contains("/nonexistent/model.pmd"), "missing model: the message names the file: " + e.Message);
     }
 
     // Frames in.

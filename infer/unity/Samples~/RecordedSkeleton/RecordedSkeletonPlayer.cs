@@ -1,13 +1,15 @@
 // Plays a recorded skeleton (a posemend CSV, RecordedSkeleton) at its frame rate and draws it:
 // bones as lines (Scene and Game view with Gizmos on), joints as spheres, occluded input joints
 // in red. With a model, each frame first goes through a live Posemend.Denoiser, exactly as a
-// sensor's frames would. Put the CSV and the model under Assets/StreamingAssets.
+// sensor's frames would. Put the CSV and the model under Assets/StreamingAssets; the model is the
+// deployment artifact `posemend export model.h5 --out denoiser.pmd` writes (the plug-in reads no
+// HDF5).
 using UnityEngine;
 
 public class RecordedSkeletonPlayer : MonoBehaviour {
   [Tooltip("A posemend CSV under StreamingAssets (posemend convert ... --out walk.csv)")]
   public string recording = "walk.csv";
-  [Tooltip("A posemend model under StreamingAssets; empty: draw the recording as it is")]
+  [Tooltip("A posemend model artifact (.pmd: posemend export model.h5 --out denoiser.pmd) under StreamingAssets; empty: draw the recording as it is")]
   public string model = "";
   public Posemend.Filter filter = Posemend.Filter.OneEuro;
   public Color boneColor = Color.green;
