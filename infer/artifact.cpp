@@ -60,6 +60,9 @@ std::string export_hint(const std::string& path) {
 // The magic, version and header length; returns H.
 std::uint32_t check_preamble(std::string_view b, const std::string& source) {
   const std::string_view magic(kArtifactMagic, 8);
+  if (b.empty()) fail_at(source, 0, "the file is empty, expected a posemend model artifact (magic bytes 89 50 4D 44 0D 0A 1A 0A)");
+  if (b.size() < 8 && magic.substr(0, b.size()) == b)
+    fail_at(source, b.size(), "the file ends inside the 16-byte preamble (magic, version, header length)");
   if (b.substr(0, 8) != magic) {
     if (b.substr(0, 8) == kHdf5Signature)
       fail_at(source, 0, "an HDF5 model file, not a deployment artifact; the runtime (libposemend) reads no HDF5: export it first: " +

@@ -197,7 +197,10 @@ TEST(Artifact, Fp16IsHalfTheSizeAndWithinTheHalfModelsBound) {
 TEST(Artifact, MalformedPreamblesAreRefusedAtTheirByte) {
   const std::string good = artifact_bytes(test_model(), ArtifactPrecision::kFp32);
   ASSERT_EQ(error_of(good), "");
-  EXPECT_EQ(error_of(""), "m.pmd: error: byte 0: not a posemend model artifact: the file starts with [], expected the magic bytes 89 50 4D 44 0D 0A 1A 0A");
+  EXPECT_EQ(error_of(""), "m.pmd: error: byte 0: the file is empty, expected a posemend model artifact (magic bytes 89 50 4D 44 0D 0A 1A 0A)");
+  EXPECT_EQ(error_of(good.substr(0, 5)), "m.pmd: error: byte 5: the file ends inside the 16-byte preamble (magic, version, header length)");
+  EXPECT_EQ(error_of("PK\x03\x04"), "m.pmd: error: byte 0: not a posemend model artifact: the file starts with [50 4B 03 04], expected the magic "
+                                      "bytes 89 50 4D 44 0D 0A 1A 0A");
   EXPECT_EQ(error_of(good.substr(0, 11)), "m.pmd: error: byte 11: the file ends inside the 16-byte preamble (magic, version, header length)");
   std::string bad = good;
   bad[1] = 'X';
