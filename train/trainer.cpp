@@ -641,7 +641,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
                                    state.first_train_loss, checkpoint.c_str()));
     }
     if (epoch == 0) state.first_train_loss = train_loss;
-    state.metrics.push_back({epoch + 1, train_loss, val, lr, secs});
+    state.metrics.push_back({epoch + 1, train_loss, val, static_cast<double>(lr), secs});
     last_val = val;
     bool stop = false;
     if (std::isfinite(val)) {
