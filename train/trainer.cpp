@@ -750,6 +750,138 @@ void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::s
   write_file_atomically(out_dir + "/cv.json", cv.dump(2) + "\n");
 }
 
+// What a run reads and checks before it writes anything into the run folder: the data, the
+// training rows and their folds (every fold must validate on at least one group).
+struct RunInputs {
+  TrainingData d;
+  std::string config_dump;  // the resolved config and the data's hash, as the checkpoint records them
+  TrainingRows rows;
+  std::vector<int> fold_of;
+};
+
+RunInputs read_run_inputs(const TrainConfig& c, const std::string& data_path) {
+  std::vector<std::string> variants;
+  if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
+  else if (c.input == "mix-sensor") variants = {"occlusions", "displacements", "both", "sensor"};
+  else variants = {c.input};
+  RunInputs in{read_training_data(data_path, variants, c.split), "", {}, {}};
+  if (c.formulation.residual()) hold_training_variants(in.d);
+  in.config_dump = c.resolved.dump() + "|" + in.d.hash;
+  in.rows = training_rows(c, in.d);
+  const TrainingRows& tr = in.rows;
+  if (tr.group_count < static_cast<std::size_t>(c.folds))
+    throw InputError({c.file, 0, 0}, strprintf("/cross_validation/folds: %d folds need at least %d groups, but the training split of %s has %zu %s%s "
+                                               "(lower the folds, or group by a finer unit)",
+                                               c.folds, c.folds, data_path.c_str(), tr.group_count,
+                                               c.group == "frame" ? "row" : c.group.c_str(), tr.group_count == 1 ? "" : "s"));
+  if (tr.rows.size() < static_cast<std::size_t>(c.folds) * 2)
+    throw InputError({data_path, 0, 0}, strprintf("%zu training rows are too few for %d folds", tr.rows.size(), c.folds));
+  in.fold_of = assign_folds(tr.groups, c.folds, c.seed);
+  return in;
+}
+
+// What the folds and the final model share while they train.
+struct TrainRun {
+  const TrainConfig& c;
+  const RunInputs& in;
+  const std::string& out_dir;
+  const std::string& checkpoint;
+  Log& log;
+  Progress& progress;
+  std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
+};
+
+// A fresh state for `stage` (fold k, or "final" with k = folds) unless `state` is already that
+// stage's (a resumed run's).
+void enter_stage(RunState& state, const char* stage, int k) {
+  if (state.stage == stage && state.fold == k) return;
+  RunState fresh;
+  fresh.stage = stage;
+  fresh.fold = k;
+  fresh.folds_done = state.folds_done;
+  state = fresh;
+}
+
+// Keeps fold r's model in OUT/best_fold.h5 when it is the best fold so far (final_model best-fold).
+void keep_if_best_fold(const TrainRun& t, const RunState& state, const FoldResult& r, const RunOutcome& o) {
+  const bool best = std::all_of(state.folds_done.begin(), state.folds_done.end() - 1,
+                                [&](const FoldResult& x) { return r.best_val_mae <= x.best_val_mae; });
+  if (!best) return;
+  ModelFile mf;
+  mf.spec = t.c.model;
+  mf.formulation = t.c.formulation;
+  mf.model = o.model;
+  mf.metrics = o.state.metrics;
+  save_model(t.out_dir + "/best_fold.h5", mf);
+}
+
+// The cross-validation folds from state's on; false when interrupted (the checkpoint is saved).
+bool run_folds(TrainRun& t, RunState& state) {
+  const TrainConfig& c = t.c;
+  const std::vector<std::int64_t>& train_rows = t.in.rows.rows;
+  for (int k = state.stage == "fold" ? state.fold : c.folds; k < c.folds; ++k) {
+    Rows rows;
+    for (std::size_t i = 0; i < train_rows.size(); ++i) (t.in.fold_of[i] == k ? rows.val : rows.train).push_back(train_rows[i]);
+    enter_stage(state, "fold", k);
+    t.progress.label = strprintf("fold %d/%d", k + 1, c.folds);
+    const auto t0 = std::chrono::steady_clock::now();
+    RunOutcome o = run(c, t.in.d, rows, c.epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress);
+    if (o.interrupted) return false;
+    if (!std::isfinite(o.state.best_val))
+      throw std::runtime_error(strprintf("fold %d/%d: the validation MAE was not finite in any epoch (%zu validation rows): the run failed; the "
+                                         "last checkpoint is kept in %s",
+                                         k + 1, c.folds, rows.val.size(), t.checkpoint.c_str()));
+    FoldResult r{k, static_cast<long>(rows.train.size()), static_cast<long>(rows.val.size()), o.state.best_epoch, o.state.best_val,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+    t.log.line(strprintf("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
+                         r.best_epoch, r.train_rows, r.val_rows));
+    state = o.state;
+    state.folds_done.push_back(r);
+    t.all_metrics.emplace_back(strprintf("fold%d", k + 1), o.state.metrics);
+    if (c.final_model == "best-fold") keep_if_best_fold(t, state, r, o);
+  }
+  return true;
+}
+
+// The folds' mean and sample standard deviation of the best validation MAE, logged.
+void summarise_folds(const RunState& state, Log& log, TrainSummary& summary) {
+  summary.folds = state.folds_done;
+  double mean = 0, var = 0;
+  for (const auto& r : summary.folds) mean += r.best_val_mae;
+  mean /= static_cast<double>(summary.folds.size());
+  for (const auto& r : summary.folds) var += (r.best_val_mae - mean) * (r.best_val_mae - mean);
+  summary.cv_mean = mean;
+  summary.cv_std = summary.folds.size() > 1 ? std::sqrt(var / static_cast<double>(summary.folds.size() - 1)) : 0.0;
+  log.line(strprintf("cross-validation: validation MAE %.5f +- %.5f over %zu folds", summary.cv_mean, summary.cv_std, summary.folds.size()));
+}
+
+// The final model into mf: retrained on every training row for the folds' mean best epoch, or
+// the best fold's; false when interrupted.
+bool final_model(TrainRun& t, RunState& state, TrainSummary& summary, ModelFile& mf) {
+  mf.spec = t.c.model;
+  mf.formulation = t.c.formulation;
+  if (t.c.final_model != "retrain") {
+    ModelFile best = load_model(t.out_dir + "/best_fold.h5");
+    mf.model = std::move(best.model);
+    mf.metrics = best.metrics;
+    std::filesystem::remove(t.out_dir + "/best_fold.h5");
+    return true;
+  }
+  summary.final_epochs = final_epochs_of(summary.folds);
+  if (state.stage != "final") enter_stage(state, "final", t.c.folds);
+  Rows rows;
+  rows.train = t.in.rows.rows;
+  t.progress.label = "final";
+  t.log.line(strprintf("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", rows.train.size(),
+                       summary.final_epochs));
+  RunOutcome o = run(t.c, t.in.d, rows, summary.final_epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress);
+  if (o.interrupted) return false;
+  mf.model = std::move(o.model);
+  mf.metrics = o.state.metrics;
+  t.all_metrics.emplace_back("final", o.state.metrics);
+  return true;
+}
+
 }  // namespace
 
 void check_checkpoint_state(const std::string& state_json, const std::string& file, const std::string& config_dump) {
@@ -785,30 +917,11 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     throw InputError({checkpoint, 0, 0}, "a checkpoint of an unfinished run is here: continue it with --resume, or remove it");
   if (resume && !std::filesystem::exists(checkpoint)) throw InputError({checkpoint, 0, 0}, "--resume: no checkpoint to resume from");
   // Everything that can be checked is checked before anything is written into the run folder.
-  std::vector<std::string> variants;
-  if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
-  else if (c.input == "mix-sensor") variants = {"occlusions", "displacements", "both", "sensor"};
-  else variants = {c.input};
-  TrainingData d = read_training_data(data_path, variants, c.split);
-  if (c.formulation.residual()) hold_training_variants(d);
-  const std::string config_dump = c.resolved.dump() + "|" + d.hash;
-
-  // Training rows and their fold groups: every fold must validate on at least one group.
-  const TrainingRows tr = training_rows(c, d);
-  const std::vector<std::int64_t>& train_rows = tr.rows;
-  if (tr.group_count < static_cast<std::size_t>(c.folds))
-    throw InputError({c.file, 0, 0}, strprintf("/cross_validation/folds: %d folds need at least %d groups, but the training split of %s has %zu %s%s "
-                                               "(lower the folds, or group by a finer unit)",
-                                               c.folds, c.folds, data_path.c_str(), tr.group_count,
-                                               c.group == "frame" ? "row" : c.group.c_str(), tr.group_count == 1 ? "" : "s"));
-  if (train_rows.size() < static_cast<std::size_t>(c.folds) * 2)
-    throw InputError({data_path, 0, 0}, strprintf("%zu training rows are too few for %d folds", train_rows.size(), c.folds));
-  const std::vector<int> fold_of = assign_folds(tr.groups, c.folds, c.seed);
-
+  const RunInputs in = read_run_inputs(c, data_path);
   RunState state;
   state.stage = "fold";
   if (resume) {
-    state = load_checkpoint(checkpoint, checkpoint_expect(c, config_dump, fold_of));
+    state = load_checkpoint(checkpoint, checkpoint_expect(c, in.config_dump, in.fold_of));
     if (c.final_model != "retrain" && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
       throw InputError({out_dir + "/best_fold.h5", 0, 0}, "missing: the best fold's model so far, which --resume of a best-fold run needs");
   }
@@ -818,8 +931,8 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   if (resume) {
     log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
-    log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %s, %d folds grouped by %s", data_path.c_str(), d.rows,
-                 train_rows.size(), d.split.c_str(), c.input.c_str(), c.formulation.describe().c_str(), c.folds, c.group.c_str()));
+    log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %s, %d folds grouped by %s", data_path.c_str(), in.d.rows,
+                       in.rows.rows.size(), in.d.split.c_str(), c.input.c_str(), c.formulation.describe().c_str(), c.folds, c.group.c_str()));
   }
   log.line(strprintf("precision %s: %s", std::string(kPrecisionNames.name(c.precision)).c_str(),
                      c.precision == nn::Precision::bf16 ? "bf16 products with fp32 accumulation (AVX512-BF16), fp32 weights and Adam state"
@@ -828,96 +941,22 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   progress.enabled = progress_on;
   progress.tty = ::isatty(2) != 0;
   TrainSummary summary;
-  std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
-
-  // Folds.
-  for (int k = state.stage == "fold" ? state.fold : c.folds; k < c.folds; ++k) {
-    Rows rows;
-    for (std::size_t i = 0; i < train_rows.size(); ++i) (fold_of[i] == k ? rows.val : rows.train).push_back(train_rows[i]);
-    if (state.stage != "fold" || state.fold != k) {
-      RunState fresh;
-      fresh.stage = "fold";
-      fresh.fold = k;
-      fresh.folds_done = state.folds_done;
-      state = fresh;
-    }
-    progress.label = strprintf("fold %d/%d", k + 1, c.folds);
-    const auto t0 = std::chrono::steady_clock::now();
-    RunOutcome o = run(c, d, rows, c.epochs, state, checkpoint, config_dump, log, progress);
-    if (o.interrupted) {
-      summary.interrupted = true;
-      return summary;
-    }
-    if (!std::isfinite(o.state.best_val))
-      throw std::runtime_error(strprintf("fold %d/%d: the validation MAE was not finite in any epoch (%zu validation rows): the run failed; the "
-                                         "last checkpoint is kept in %s",
-                                         k + 1, c.folds, rows.val.size(), checkpoint.c_str()));
-    FoldResult r{k, static_cast<long>(rows.train.size()), static_cast<long>(rows.val.size()), o.state.best_epoch, o.state.best_val,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
-    log.line(strprintf("fold %d/%d: best validation MAE %.5f at epoch %d (%ld train / %ld validation rows)", k + 1, c.folds, r.best_val_mae,
-                 r.best_epoch, r.train_rows, r.val_rows));
-    state = o.state;
-    state.folds_done.push_back(r);
-    all_metrics.emplace_back(strprintf("fold%d", k + 1), o.state.metrics);
-    if (c.final_model == "best-fold") {
-      // Keep the best fold's model so far in the out folder (written at the end).
-      const bool best = std::all_of(state.folds_done.begin(), state.folds_done.end() - 1,
-                                    [&](const FoldResult& x) { return r.best_val_mae <= x.best_val_mae; });
-      if (best) {
-        ModelFile mf;
-        mf.spec = c.model;
-        mf.formulation = c.formulation;
-        mf.model = o.model;
-        mf.metrics = o.state.metrics;
-        save_model(out_dir + "/best_fold.h5", mf);
-      }
-    }
-  }
-  summary.folds = state.folds_done;
-  double mean = 0, var = 0;
-  for (const auto& r : summary.folds) mean += r.best_val_mae;
-  mean /= static_cast<double>(summary.folds.size());
-  for (const auto& r : summary.folds) var += (r.best_val_mae - mean) * (r.best_val_mae - mean);
-  summary.cv_mean = mean;
-  summary.cv_std = summary.folds.size() > 1 ? std::sqrt(var / static_cast<double>(summary.folds.size() - 1)) : 0.0;
-  log.line(strprintf("cross-validation: validation MAE %.5f +- %.5f over %zu folds", summary.cv_mean, summary.cv_std, summary.folds.size()));
-
-  // Final model.
+  TrainRun t{c, in, out_dir, checkpoint, log, progress, {}};
   ModelFile mf;
-  mf.spec = c.model;
-  mf.formulation = c.formulation;
-  if (c.final_model == "retrain") {
-    summary.final_epochs = final_epochs_of(summary.folds);
-    if (state.stage != "final") {
-      RunState fresh;
-      fresh.stage = "final";
-      fresh.fold = c.folds;
-      fresh.folds_done = state.folds_done;
-      state = fresh;
-    }
-    Rows rows;
-    rows.train = train_rows;
-    progress.label = "final";
-    log.line(strprintf("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", train_rows.size(), summary.final_epochs));
-    RunOutcome o = run(c, d, rows, summary.final_epochs, state, checkpoint, config_dump, log, progress);
-    if (o.interrupted) {
-      summary.interrupted = true;
-      return summary;
-    }
-    mf.model = std::move(o.model);
-    mf.metrics = o.state.metrics;
-    all_metrics.emplace_back("final", o.state.metrics);
-  } else {
-    ModelFile best = load_model(out_dir + "/best_fold.h5");
-    mf.model = std::move(best.model);
-    mf.metrics = best.metrics;
-    std::filesystem::remove(out_dir + "/best_fold.h5");
+  if (!run_folds(t, state)) {
+    summary.interrupted = true;
+    return summary;
   }
-  write_run_outputs(c, d, data_path, out_dir, all_metrics, mf, summary);
+  summarise_folds(state, log, summary);
+  if (!final_model(t, state, summary, mf)) {
+    summary.interrupted = true;
+    return summary;
+  }
+  write_run_outputs(c, in.d, data_path, out_dir, t.all_metrics, mf, summary);
   std::filesystem::remove(checkpoint);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   log.line(strprintf("wrote %s (%ld parameters) in %s", summary.model_path.c_str(), static_cast<long>(mf.model.parameter_count()),
-               duration_text(summary.seconds).c_str()));
+                     duration_text(summary.seconds).c_str()));
   return summary;
 }
 
