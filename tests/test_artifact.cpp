@@ -353,7 +353,9 @@ TEST(Artifact, SizesOfTheTestLiveAndPaperNetworks) {
     std::printf("artifact %-5s %9ld params: fp32 %9zu bytes, fp16 %9zu bytes\n", name, static_cast<long>(model.model.params.size()), b32, b16);
     RecordProperty(std::string(name) + "_fp32_bytes", std::to_string(b32));
     RecordProperty(std::string(name) + "_fp16_bytes", std::to_string(b16));
-    if (m == &live) EXPECT_LE(b16, 1500000u) << "issue 14 item 3: the shipped model is 1.5 MB at most";
+    if (m == &live) {
+      EXPECT_LE(b16, 1500000u) << "issue 14 item 3: the shipped model is 1.5 MB at most";
+    }
   }
 }
 

@@ -102,8 +102,8 @@ PoseSequence float_rounded(const PoseSequence& s) {
     const auto c = c_frame(s, f);
     for (int j = 0; j < kJointCount; ++j) {
       const posemend_joint& p = c[u(j)];
-      r.position_m[PoseSequence::at(f, j)] = Vec3(p.position[0], p.position[1], p.position[2]);
-      r.rotation[PoseSequence::at(f, j)] = Quat(p.rotation[3], p.rotation[0], p.rotation[1], p.rotation[2]);
+      r.position_m[PoseSequence::at(f, j)] = test::vec3_of(p.position);
+      r.rotation[PoseSequence::at(f, j)] = test::quat_of_xyzw(p.rotation);
     }
   }
   return r;
@@ -463,7 +463,7 @@ TEST_F(CApi, ApplyOccludedKeepsTrackedJoints) {
   for (const auto* got : outputs) {
     double tracked = 0, occluded_moved = 0;
     for (std::size_t i = 0; i < got->size(); ++i) {
-      const Vec3 p((*got)[i].position[0], (*got)[i].position[1], (*got)[i].position[2]);
+      const Vec3 p = test::vec3_of((*got)[i].position);
       if (rounded.confidence[i] > 0) tracked = std::max(tracked, (p - rounded.position_m[i]).norm());
       else occluded_moved = std::max(occluded_moved, (p - rounded.position_m[i]).norm());
     }

@@ -92,7 +92,7 @@ Operands random_operands(const Shape& s, std::uint64_t seed) {
   return o;
 }
 
-double op_at(const Matrix& x, bool t, Index i, Index j) { return t ? x(j, i) : x(i, j); }
+double op_at(const Matrix& x, bool t, Index i, Index j) { return static_cast<double>(t ? x(j, i) : x(i, j)); }
 
 // The largest |got - exact| / (bound factor * scale) over C: <= 1 means within the bound.
 double worst_against_bound(const Shape& s, const Operands& o, const Matrix& got) {
@@ -106,7 +106,7 @@ double worst_against_bound(const Shape& s, const Operands& o, const Matrix& got)
         exact += prod;
         scale += std::fabs(prod);
       }
-      const double alpha = s.alpha, beta = s.beta, c0 = o.c0(i, j);
+      const double alpha = static_cast<double>(s.alpha), beta = static_cast<double>(s.beta), c0 = static_cast<double>(o.c0(i, j));
       exact = alpha * exact + beta * c0;
       scale = std::fabs(alpha) * scale + std::fabs(beta * c0);
       worst = std::max(worst, std::fabs(static_cast<double>(got(i, j)) - exact) / (factor * scale));

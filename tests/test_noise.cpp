@@ -14,6 +14,7 @@
 #include "mocap/geometry.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
+#include "support/test_support.h"
 
 namespace test_noise {
 
@@ -190,8 +191,8 @@ TEST(Noise, RotationDisplacementIsSmallAndOnThePositiveHemisphere) {
     corrupt_row(clean, out, static_cast<std::uint64_t>(r), params, NoiseVariant::kDisplacements, 11);
     for (int j = 0; j < kFeatureJointCount; ++j) {
       const std::size_t o = static_cast<std::size_t>(j * kFeaturesPerJoint);
-      const Quat a(clean[o + 6], clean[o + 3], clean[o + 4], clean[o + 5]);
-      const Quat b(out[o + 6], out[o + 3], out[o + 4], out[o + 5]);
+      const Quat a = test::quat_of_xyzw(&clean[o + 3]);
+      const Quat b = test::quat_of_xyzw(&out[o + 3]);
       EXPECT_GE(b.w(), 0.0);
       EXPECT_NEAR(b.norm(), 1.0, 1e-6);
       const double angle = rotation_angle_between(a, b);

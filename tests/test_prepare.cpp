@@ -243,8 +243,8 @@ std::pair<double, double> axis_to_child_angles(const std::vector<float>& x, cons
       if (lost) continue;
       const float* o = x.data() + r * 112 + static_cast<std::size_t>(j - 1) * 7;
       const float* oc = x.data() + r * 112 + static_cast<std::size_t>(c - 1) * 7;
-      const Quat q(o[6], o[3], o[4], o[5]);
-      const Vec3 d = Vec3(oc[0], oc[1], oc[2]) - Vec3(o[0], o[1], o[2]);
+      const Quat q = test::quat_of_xyzw(o + 3);
+      const Vec3 d = test::vec3_of(oc) - test::vec3_of(o);
       const double a = std::acos(std::clamp((q.normalized() * canonical_axis(j)).dot(d.normalized()), -1.0, 1.0));
       sum += a;
       most = std::max(most, a);

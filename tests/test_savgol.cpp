@@ -228,12 +228,6 @@ std::vector<float> feature_track(int frames, bool flip_signs) {
   return x;
 }
 
-// The rotation of the joint whose features start at o (x, y, z, qx, qy, qz, qw).
-Quat feature_quat(const std::vector<float>& f, std::size_t o) {
-  return Quat(static_cast<double>(f[o + 6]), static_cast<double>(f[o + 3]), static_cast<double>(f[o + 4]),
-              static_cast<double>(f[o + 5]));
-}
-
 }  // namespace
 
 TEST(Savgol, FeaturesAreSignContinuousBeforeFilteringAndOnPositiveHemisphereAfter) {
@@ -247,13 +241,13 @@ TEST(Savgol, FeaturesAreSignContinuousBeforeFilteringAndOnPositiveHemisphereAfte
     for (int f = 0; f < frames; ++f) {
       for (int j = 0; j < kFeatureJointCount; ++j) {
         const std::size_t o = static_cast<std::size_t>(f * kFeatureCount + j * kFeaturesPerJoint);
-        const Quat qa = feature_quat(a, o);
-        const Quat qb = feature_quat(b, o);
+        const Quat qa = test::quat_of_xyzw(&a[o + 3]);
+        const Quat qb = test::quat_of_xyzw(&b[o + 3]);
         EXPECT_GE(qa.w(), 0.0);
         EXPECT_NEAR(qa.norm(), 1.0, 1e-6);
         // Stored signs do not matter, and the smooth rotation track is left (almost) unchanged.
         EXPECT_LT(rotation_angle_between(qa, qb), 1e-5) << f << " " << j;
-        const Quat qc = feature_quat(clean, o);
+        const Quat qc = test::quat_of_xyzw(&clean[o + 3]);
         EXPECT_LT(rotation_angle_between(qa, qc), 2e-3) << f << " " << j;
         // The position channels of both tracks are the same numbers through the same kernel.
         for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(a[o + k], b[o + k]);

@@ -5,7 +5,16 @@
 
 #include <string>
 
+#include "mocap/geometry.h"
+
 namespace posemend::test {
+
+// Three floats as a Vec3, and four stored x, y, z, w (the feature layout's and the C ABI's order)
+// as a Quat: widened explicitly, as -Wdouble-promotion asks.
+inline Vec3 vec3_of(const float* p) { return Vec3(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2])); }
+inline Quat quat_of_xyzw(const float* q) {
+  return Quat(static_cast<double>(q[3]), static_cast<double>(q[0]), static_cast<double>(q[1]), static_cast<double>(q[2]));
+}
 
 // The shared data folder: $POSEMEND_SHARED if set, else ../shared beside the checkout.
 std::string shared_dir();
