@@ -252,7 +252,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
 
   // Example poses (Figures 14-15).
   if (ev.contains("examples") && !ev["examples"].empty()) {
-    md << "## Example poses (the paper's Figures 14-15)\n\nGreen: ground truth; red: corrupted input; blue: predicted. Dashed rings: occluded joints (the input puts them at the waist).\n\n";
+    md << "## Example poses (the paper's Figures 14-15)\n\nGreen: ground truth; red: corrupted input; blue: predicted. Dashed rings: occluded joints, at their true position (the corrupted input has no position for them: its encoding puts them at the waist, so they are not drawn).\n\n";
     std::vector<int> parents(kJointParent.begin(), kJointParent.end());
     for (auto& e : ev["examples"]) {
       std::vector<int> marked;
@@ -263,7 +263,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
       const std::string name = "example_" + slug(e["model"].get<std::string>()) + "_" + e["noise"].get<std::string>() + ".svg";
       figure(name, svg::skeleton_chart(title, parents,
                                        {{"ground truth", "#2ca02c", e["clean"].get<std::vector<double>>()},
-                                        {"corrupted", "#d62728", e["corrupt"].get<std::vector<double>>()},
+                                        {"corrupted", "#d62728", e["corrupt"].get<std::vector<double>>(), true},
                                         {"predicted", "#1f77b4", e["predicted"].get<std::vector<double>>()}},
                                        marked));
       md << "![" << name << "](" << name << ")\n";

@@ -38,19 +38,24 @@ std::vector<double> ticks(double lo, double hi, int want = 5) {
   return t;
 }
 
-// Ticks of a log10 axis covering [lo, hi] (in log10 units): 1, 2, 5 x 10^k, or every integer
-// multiple of 10^k when that gives fewer than three; returned as log10 values.
+// Ticks of a log10 axis covering [lo, hi] (in log10 units), returned as log10 values: the powers
+// of ten when that gives three or more, else 1, 2, 5 x 10^k, else every integer multiple of 10^k;
+// an axis narrower than those gets the nice linear ticks of its values. Each label is then a
+// round number (a linear tick placed on a log axis reads 0.0631, 0.03981).
 std::vector<double> log_ticks(double lo, double hi) {
   std::vector<double> t;
-  for (const std::vector<int>& mult : {std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
+  for (const std::vector<int>& mult : {std::vector<int>{1}, std::vector<int>{1, 2, 5}, std::vector<int>{1, 2, 3, 4, 5, 6, 7, 8, 9}}) {
     t.clear();
     for (int k = static_cast<int>(std::floor(lo)); k <= static_cast<int>(std::ceil(hi)); ++k)
       for (const int m : mult) {
         const double v = std::log10(m * std::pow(10.0, k));
         if (v >= lo && v <= hi) t.push_back(v);
       }
-    if (t.size() >= 3) break;
+    if (t.size() >= 3) return t;
   }
+  t.clear();
+  for (const double v : ticks(std::pow(10.0, lo), std::pow(10.0, hi)))
+    if (v > 0) t.push_back(std::log10(v));
   return t;
 }
 
@@ -65,6 +70,7 @@ std::string si_num(double v) {
 
 struct Frame {
   double w = 720, h = 420, left = 70, right = 170, top = 40, bottom = 50;
+  double legend_gap = 15;  // from the plot's right edge to the legend
   double px(double x, double x0, double x1) const { return left + (x - x0) / (x1 - x0) * (w - left - right); }
   double py(double y, double y0, double y1) const { return h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom); }
 };
@@ -79,8 +85,8 @@ std::string legend(const Frame& f, const std::vector<std::pair<std::string, std:
   std::string s;
   double y = f.top + 10;
   for (const auto& [name, colour] : items) {
-    s += "<rect x=\"" + num(f.w - f.right + 15) + "\" y=\"" + num(y - 9) + "\" width=\"12\" height=\"12\" fill=\"" + colour + "\"/>";
-    s += "<text x=\"" + num(f.w - f.right + 32) + "\" y=\"" + num(y + 1) + "\">" + escape(name) + "</text>\n";
+    s += "<rect x=\"" + num(f.w - f.right + f.legend_gap) + "\" y=\"" + num(y - 9) + "\" width=\"12\" height=\"12\" fill=\"" + colour + "\"/>";
+    s += "<text x=\"" + num(f.w - f.right + f.legend_gap + 17) + "\" y=\"" + num(y + 1) + "\">" + escape(name) + "</text>\n";
     y += 18;
   }
   return s;
@@ -99,7 +105,7 @@ std::string axes(const Frame& f, double x0, double x1, double y0, double y1, con
       s += "<text x=\"" + num(x) + "\" y=\"" + num(f.h - f.bottom + 18) + "\" text-anchor=\"middle\">" +
            (log_x ? si_num(std::pow(10.0, t)) : label_num(t)) + "</text>\n";
     }
-  for (double t : ticks(y0, y1)) {
+  for (double t : log_y ? log_ticks(y0, y1) : ticks(y0, y1)) {
     const double y = f.py(t, y0, y1);
     s += "<line x1=\"" + num(f.left - 5) + "\" y1=\"" + num(y) + "\" x2=\"" + num(f.left) + "\" y2=\"" + num(y) + "\" stroke=\"black\"/>";
     s += "<line x1=\"" + num(f.left) + "\" y1=\"" + num(y) + "\" x2=\"" + num(f.w - f.right) + "\" y2=\"" + num(y) + "\" stroke=\"#eee\"/>";
@@ -153,19 +159,49 @@ std::string line_chart(const std::string& title, const std::string& xl, const st
   return out + legend(f, items) + "</svg>\n";
 }
 
+namespace {
+
+// About the width of `text` at font-size 12 in a sans-serif face (0.6 em per character, a
+// generous average), for margins that fit their labels.
+double text_width(const std::string& text) { return 7.2 * static_cast<double>(text.size()); }
+
+// The value axis' end: the largest value, or 3x the median when the largest is beyond that (one
+// bar would squash the rest; those beyond are drawn to the end, broken, with their value).
+double bar_axis_end(const std::vector<Series>& groups) {
+  std::vector<double> v;
+  for (const auto& g : groups)
+    for (double y : g.y)
+      if (std::isfinite(y) && y > 0) v.push_back(y);
+  if (v.empty()) return 1;
+  std::sort(v.begin(), v.end());
+  const double median = v[v.size() / 2];
+  return std::min(v.back(), 3 * median);
+}
+
+}  // namespace
+
 std::string bar_chart(const std::string& title, const std::string& value_label, const std::vector<std::string>& labels,
                       const std::vector<Series>& groups) {
+  const std::size_t n_groups = std::max<std::size_t>(1, groups.size());
   Frame f;
-  f.left = 250;
-  f.h = std::max(260.0, 100.0 + 17.6 * static_cast<double>(labels.size() * std::max<std::size_t>(1, groups.size())));
-  double vmax = 0;
+  double longest_label = 0, longest_legend = 0;
+  for (const auto& l : labels) longest_label = std::max(longest_label, text_width(l));
+  for (const auto& g : groups) longest_legend = std::max(longest_legend, text_width(g.name));
+  const double vmax = bar_axis_end(groups);
+  bool clipped = false;  // a bar beyond the axis: its value is written in a gutter after the axis
   for (const auto& g : groups)
-    for (double v : g.y)
-      if (std::isfinite(v)) vmax = std::max(vmax, v);
-  if (vmax <= 0) vmax = 1;
+    for (double v : g.y) clipped = clipped || (std::isfinite(v) && v > vmax);
+  f.left = std::max(70.0, longest_label + 16);
+  if (clipped) f.legend_gap += 50;
+  f.right = std::max(60.0, longest_legend + 30 + f.legend_gap);
+  f.w = f.left + 480 + f.right;
+  // Bars 14 px thick, thinner (down to 4) as the groups grow, so 17 joints x 11 methods stay
+  // about 1,000 px tall.
+  const double bar = std::clamp(48.0 / static_cast<double>(n_groups), 4.0, 14.0);
+  const double band = bar * static_cast<double>(n_groups) / 0.8;
+  f.h = std::max(260.0, f.top + f.bottom + 20 + band * static_cast<double>(labels.size()));
+  f.h = std::max(f.h, f.top + 10 + 18 * static_cast<double>(groups.size()) + f.bottom);  // the legend fits
   std::string out = header(f, title);
-  const double band = (f.h - f.top - f.bottom) / static_cast<double>(std::max<std::size_t>(1, labels.size()));
-  const double bar = band * 0.8 / static_cast<double>(std::max<std::size_t>(1, groups.size()));
   for (double t : ticks(0, vmax)) {
     const double x = f.px(t, 0, vmax);
     out += "<line x1=\"" + num(x) + "\" y1=\"" + num(f.top) + "\" x2=\"" + num(x) + "\" y2=\"" + num(f.h - f.bottom) + "\" stroke=\"#eee\"/>";
@@ -178,8 +214,13 @@ std::string bar_chart(const std::string& title, const std::string& value_label, 
       const double v = i < groups[g].y.size() ? groups[g].y[i] : std::nan("");
       if (!std::isfinite(v)) continue;
       const double yy = y + band * 0.1 + bar * static_cast<double>(g);
-      out += "<rect x=\"" + num(f.left) + "\" y=\"" + num(yy) + "\" width=\"" + num(f.px(v, 0, vmax) - f.left) + "\" height=\"" + num(bar * 0.9) +
+      const double x_end = f.px(std::min(v, vmax), 0, vmax);
+      out += "<rect x=\"" + num(f.left) + "\" y=\"" + num(yy) + "\" width=\"" + num(x_end - f.left) + "\" height=\"" + num(bar * 0.9) +
              "\" fill=\"" + groups[g].colour + "\"><title>" + escape(labels[i] + ": " + label_num(v)) + "</title></rect>\n";
+      if (v > vmax)  // broken at the axis end: a white gap, and the value beside it
+        out += "<rect x=\"" + num(x_end - 14) + "\" y=\"" + num(yy - 1) + "\" width=\"4\" height=\"" + num(bar * 0.9 + 2) +
+               "\" fill=\"white\"/><text x=\"" + num(x_end + 4) + "\" y=\"" + num(yy + bar * 0.9) + "\" font-size=\"" +
+               num(std::min(12.0, bar + 2)) + "\">" + label_num(v) + "</text>\n";
     }
   }
   out += "<text x=\"" + num((f.left + f.w - f.right) / 2) + "\" y=\"" + num(f.h - 12) + "\" text-anchor=\"middle\">" + escape(value_label) + "</text>\n";
@@ -246,15 +287,24 @@ std::string skeleton_chart(const std::string& title, const std::vector<int>& par
   y1 = cy + span / 2;
   std::string out = header(f, title);
   std::vector<std::pair<std::string, std::string>> items;
+  std::vector<char> is_marked;
+  for (int j : marked)
+    if (j >= 0) {
+      if (is_marked.size() <= static_cast<std::size_t>(j)) is_marked.resize(static_cast<std::size_t>(j) + 1, 0);
+      is_marked[static_cast<std::size_t>(j)] = 1;
+    }
   for (const auto& s : skeletons) {
+    auto hidden = [&](std::size_t j) { return s.hide_marked && j < is_marked.size() && is_marked[j] != 0; };
     for (std::size_t j = 1; j < parents.size() && j * 3 + 2 < s.xyz.size(); ++j) {
       const auto p = static_cast<std::size_t>(parents[j]);
+      if (hidden(j) || hidden(p)) continue;
       out += "<line x1=\"" + num(f.px(s.xyz[p * 3], x0, x1)) + "\" y1=\"" + num(f.py(s.xyz[p * 3 + 1], y0, y1)) + "\" x2=\"" +
              num(f.px(s.xyz[j * 3], x0, x1)) + "\" y2=\"" + num(f.py(s.xyz[j * 3 + 1], y0, y1)) + "\" stroke=\"" + s.colour +
              "\" stroke-width=\"3\" stroke-opacity=\"0.8\"/>\n";
     }
     for (std::size_t j = 0; j * 3 + 2 < s.xyz.size(); ++j)
-      out += "<circle cx=\"" + num(f.px(s.xyz[j * 3], x0, x1)) + "\" cy=\"" + num(f.py(s.xyz[j * 3 + 1], y0, y1)) + "\" r=\"3.5\" fill=\"" +
+      if (!hidden(j))
+        out += "<circle cx=\"" + num(f.px(s.xyz[j * 3], x0, x1)) + "\" cy=\"" + num(f.py(s.xyz[j * 3 + 1], y0, y1)) + "\" r=\"3.5\" fill=\"" +
              s.colour + "\"/>\n";
     items.emplace_back(s.name, s.colour);
   }

@@ -21,10 +21,14 @@ std::string bar_chart(const std::string& title, const std::string& value_label, 
 // Overlaid step histograms with bins of width `bin` starting at 0 (series.y = counts).
 std::string histogram_chart(const std::string& title, const std::string& x_label, double bin, const std::vector<Series>& series);
 // Skeletons seen from the front (x right, y up): each is 17 x 3 positions with a colour;
-// `parents` gives the bones; `marked` joints get a ring (e.g. occluded).
+// `parents` gives the bones; `marked` joints get a ring (e.g. occluded) at the first skeleton's
+// position of the joint.
 struct Skeleton {
   std::string name, colour;
   std::vector<double> xyz;
+  // The marked joints are not where this skeleton has them (a corrupted input carries its
+  // occluded joints at the waist): they and their bones are left out of its drawing.
+  bool hide_marked = false;
 };
 std::string skeleton_chart(const std::string& title, const std::vector<int>& parents, const std::vector<Skeleton>& skeletons,
                            const std::vector<int>& marked);
