@@ -1,4 +1,5 @@
 // posemend sweep: many trainings of one base config and their leaderboard (train/sweep.h).
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 
@@ -35,10 +36,9 @@ constexpr const char* kSweepHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bars\n";
 
-void on_sweep_stop(int) {
-  g_stop_requested.store(true);
-  g_sweep_stop.store(true);
-}
+// Set by SIGINT and SIGTERM, read by the sweep (and its in-process training) through its StopToken.
+std::atomic<bool> g_sweep_stop{false};
+void on_sweep_stop(int) { g_sweep_stop.store(true); }
 }  // namespace
 
 int run_sweep(int argc, char** argv) {
@@ -65,6 +65,7 @@ int run_sweep(int argc, char** argv) {
     return 0;
   }
   SweepOptions options;
+  options.stop.flag = &g_sweep_stop;
   options.progress = !a.has("--quiet");
   std::signal(SIGINT, on_sweep_stop);
   std::signal(SIGTERM, on_sweep_stop);  // a service manager's stop: saved like Ctrl-C, same exit status

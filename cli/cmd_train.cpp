@@ -1,4 +1,5 @@
 // posemend train: a model from a JSON config on the prepared file (train/trainer.h).
+#include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -35,7 +36,9 @@ constexpr const char* kTrainHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bar\n";
 
-void on_train_stop(int) { g_stop_requested.store(true); }
+// Set by SIGINT and SIGTERM, read by the trainer through its StopToken.
+std::atomic<bool> g_train_stop{false};
+void on_train_stop(int) { g_train_stop.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
@@ -80,7 +83,7 @@ int run_train(int argc, char** argv) {
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
   std::signal(SIGINT, on_train_stop);
   std::signal(SIGTERM, on_train_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
-  const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"));
+  const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}});
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;

@@ -63,8 +63,7 @@ class DamagedCheckpoint : public ::testing::Test {
     // 360 training rows in 9 trials, folds of 200 and 160 validation rows in batches of 32: fold 1
     // takes 15 batches, fold 2 7 an epoch, so the stop lands in fold 2's second epoch (one fold
     // done, one epoch of fold 2 done).
-    g_stop_after_batches.store(25);
-    ASSERT_TRUE(train_model(tiny_config(), data_, dir_ + "/cut", false, false).interrupted);
+    ASSERT_TRUE(train_model(tiny_config(), data_, dir_ + "/cut", false, false, posemend::test::stop_after_batches(25)).interrupted);
     good_ = Checkpoint::read(dir_ + "/cut/checkpoint.h5");
     ASSERT_EQ(good_.state.at("fold"), 1);
     ASSERT_EQ(good_.state.at("epoch"), 1);

@@ -271,8 +271,9 @@ TEST(Sweep, AnInterruptedSweepResumesToTheSameResults) {
   const SweepSummary straight = run_sweep(SweepConfig::from_json(&j, "r.json"), o);
   j["out"] = dir + "/cut";
   const SweepConfig c = SweepConfig::from_json(&j, "r.json");
-  g_stop_after_batches.store(12);  // in the first point's second fold
+  o.stop = posemend::test::stop_after_batches(12);  // in the first point's second fold
   const SweepSummary cut = run_sweep(c, o);
+  o.stop = {};
   EXPECT_TRUE(cut.interrupted);
   ASSERT_EQ(cut.results.size(), 2u);
   EXPECT_EQ(cut.results[0].status, "interrupted");

@@ -186,8 +186,8 @@ TEST(Train, ResumesAfterAnInterruptionToTheSameWeights) {
   const std::string data = synthetic_prepared(dir);
   const TrainConfig c = tiny_config();
   train_model(c, data, dir + "/straight", false, false);
-  g_stop_after_batches.store(25);  // in the middle of fold 1's third epoch
-  const TrainSummary cut = train_model(c, data, dir + "/cut", false, false);
+  // In the middle of fold 1's third epoch.
+  const TrainSummary cut = train_model(c, data, dir + "/cut", false, false, posemend::test::stop_after_batches(25));
   EXPECT_TRUE(cut.interrupted);
   EXPECT_TRUE(fs::exists(dir + "/cut/checkpoint.h5"));
   EXPECT_FALSE(fs::exists(dir + "/cut/model.h5"));

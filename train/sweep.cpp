@@ -30,7 +30,6 @@
 
 namespace posemend {
 
-std::atomic<bool> g_sweep_stop{false};
 
 namespace fs = std::filesystem;
 
@@ -665,9 +664,10 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 // One point after another in this process (--jobs 1).
 void run_in_process(const std::vector<Plan>& plans, const SweepRun& run) {
+  bool stopped = false;  // a point was interrupted: the rest wait for the next run
   for (const Plan& plan : plans) {
     SweepResult& r = run.results[plan.index];
-    if (g_sweep_stop.load()) {
+    if (stopped || run.o.stop.requested()) {
       r.status = "pending";
       continue;
     }
@@ -675,10 +675,10 @@ void run_in_process(const std::vector<Plan>& plans, const SweepRun& run) {
         strprintf(": %s (%d thread%s)", plan.resume ? "resuming" : "training", plan.config.threads, plan.config.threads == 1 ? "" : "s"));
     const auto t0 = std::chrono::steady_clock::now();
     try {
-      const TrainSummary s = train_model(plan.config, run.c.data, plan.dir, plan.resume, run.o.progress);
+      const TrainSummary s = train_model(plan.config, run.c.data, plan.dir, plan.resume, run.o.progress, run.o.stop);
       if (s.interrupted) {
         run.interrupted(plan.index);
-        g_sweep_stop.store(true);
+        stopped = true;
         continue;
       }
       r.status = plan.resume ? "resumed" : "trained";
@@ -760,9 +760,10 @@ void run_in_children(const std::vector<Plan>& plans, int jobs, const SweepRun& r
   std::size_t next = 0;
   bool forwarded = false;
   while (next < plans.size() || !running.empty()) {
-    while (!g_sweep_stop.load() && running.size() < static_cast<std::size_t>(jobs) && next < plans.size())
+    const bool stop = run.o.stop.requested();
+    while (!stop && running.size() < static_cast<std::size_t>(jobs) && next < plans.size())
       start_child(plans[next++], exe, run, running);
-    if (g_sweep_stop.load()) {
+    if (stop) {
       if (!forwarded)
         for (const Child& ch : running) ::kill(ch.pid, SIGINT);  // they checkpoint and exit 130
       forwarded = true;
@@ -808,7 +809,6 @@ void write_leaderboard(const SweepConfig& c, std::vector<SweepResult>& results, 
 
 SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   SweepSummary summary;
-  g_sweep_stop.store(false);
   if (c.points.empty()) throw InputError({c.file, 0, 0}, "/grid: the sweep has no points");
   if (c.data.empty()) throw InputError({c.file, 0, 0}, "/data: no prepared data file: give data in the config or --data");
   {
@@ -827,7 +827,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     run_in_process(plans, run);
   else
     run_in_children(plans, jobs, run);
-  if (g_sweep_stop.load()) summary.interrupted = true;
+  if (o.stop.requested()) summary.interrupted = true;
   write_leaderboard(c, results, summary);
   return summary;
 }

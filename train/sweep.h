@@ -90,6 +90,10 @@ struct SweepResult {
 struct SweepOptions {
   std::string executable = "/proc/self/exe";  // the posemend binary started for jobs > 1
   bool progress = true;                       // progress bars of in-process training (a tty only)
+  // When requested, no new point starts, the running ones checkpoint and stop (in-process
+  // training through the token, children by SIGINT), and the leaderboard of the finished
+  // points is still written.
+  StopToken stop;
 };
 
 struct SweepSummary {
@@ -97,10 +101,6 @@ struct SweepSummary {
   bool interrupted = false;
   int failed = 0;
 };
-
-// Set by the CLI's SIGINT handler (with g_stop_requested): no new point starts, running children
-// are asked to checkpoint and stop, the leaderboard of the finished points is still written.
-extern std::atomic<bool> g_sweep_stop;
 
 // Runs (or resumes) the sweep into config.out and writes the leaderboard and the plot. A failed
 // point is reported and the sweep continues. Throws InputError when the data cannot be read.

@@ -29,8 +29,6 @@
 
 namespace posemend {
 
-std::atomic<bool> g_stop_requested{false};
-std::atomic<long> g_stop_after_batches{-1};
 
 namespace {
 // A float default as the short decimal it was written as (0.001, not 0.0010000000474974513).
@@ -565,7 +563,7 @@ struct RunOutcome {
 // Trains one run; resumes from `state` when it is not fresh. Saves a checkpoint after every
 // epoch (and on interruption). Returns with the best model.
 RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, int max_epochs, RunState state,
-               const std::string& checkpoint, const std::string& config_dump, Log& log, Progress& progress) {
+               const std::string& checkpoint, const std::string& config_dump, Log& log, Progress& progress, const StopToken& stop_token) {
   RunOutcome out;
   nn::ModelSpec spec = c.model;
   spec.seed = c.seed + static_cast<std::uint64_t>(state.stage == "final" ? 1000 : state.fold);
@@ -616,10 +614,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
         const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         progress.update(first + n, n_train, el, el > 0 ? static_cast<double>(first + n) / el : 0);
       }
-      if (g_stop_after_batches.load() >= 0 && g_stop_after_batches.fetch_sub(1) == 0) g_stop_requested.store(true);
-      if (g_stop_requested.load()) {
-        g_stop_requested.store(false);
-        g_stop_after_batches.store(-1);
+      if (stop_token.requested()) {
         // Interrupted: keep the state at the start of this epoch (the epoch is redone on resume).
         progress.clear();
         save_checkpoint(checkpoint, state, config_dump);
@@ -788,6 +783,7 @@ struct TrainRun {
   const std::string& checkpoint;
   Log& log;
   Progress& progress;
+  const StopToken& stop;
   std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
 };
 
@@ -825,7 +821,7 @@ bool run_folds(TrainRun& t, RunState& state) {
     enter_stage(state, "fold", k);
     t.progress.label = strprintf("fold %d/%d", k + 1, c.folds);
     const auto t0 = std::chrono::steady_clock::now();
-    RunOutcome o = run(c, t.in.d, rows, c.epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress);
+    RunOutcome o = run(c, t.in.d, rows, c.epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop);
     if (o.interrupted) return false;
     if (!std::isfinite(o.state.best_val))
       throw std::runtime_error(strprintf("fold %d/%d: the validation MAE was not finite in any epoch (%zu validation rows): the run failed; the "
@@ -874,7 +870,7 @@ bool final_model(TrainRun& t, RunState& state, TrainSummary& summary, ModelFile&
   t.progress.label = "final";
   t.log.line(strprintf("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", rows.train.size(),
                        summary.final_epochs));
-  RunOutcome o = run(t.c, t.in.d, rows, summary.final_epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress);
+  RunOutcome o = run(t.c, t.in.d, rows, summary.final_epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop);
   if (o.interrupted) return false;
   mf.model = std::move(o.model);
   mf.metrics = o.state.metrics;
@@ -908,7 +904,8 @@ void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::
   }
 }
 
-TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on) {
+TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on,
+                         const StopToken& stop) {
   const auto t_start = std::chrono::steady_clock::now();
   check_precision(c, nn::cpu_features(), nn::active_isa());
   if (c.threads > 0) omp_set_num_threads(c.threads);
@@ -941,7 +938,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   progress.enabled = progress_on;
   progress.tty = ::isatty(2) != 0;
   TrainSummary summary;
-  TrainRun t{c, in, out_dir, checkpoint, log, progress, {}};
+  TrainRun t{c, in, out_dir, checkpoint, log, progress, stop, {}};
   ModelFile mf;
   if (!run_folds(t, state)) {
     summary.interrupted = true;

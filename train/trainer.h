@@ -3,7 +3,6 @@
 // resume, and a final model (retrained on the whole training split, or the best fold's).
 #pragma once
 
-#include <atomic>
 #include <string>
 #include <vector>
 
@@ -17,6 +16,7 @@
 #include "nn/optim.h"
 #include "nn/precision.h"
 #include "train/dataset.h"
+#include "train/stop.h"
 
 namespace posemend {
 
@@ -79,18 +79,14 @@ struct TrainSummary {
 // is never run in fp32 behind the user's back. train_model checks this machine before writing.
 void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::Isa isa);
 
-// Set by a SIGINT handler: the trainer saves a checkpoint at the next batch and returns with
-// `interrupted`.
-extern std::atomic<bool> g_stop_requested;
-// For tests of interruption: when >= 0, requests a stop after this many more batches.
-extern std::atomic<long> g_stop_after_batches;
-
 // Trains into `out_dir` (created if needed): model.h5, metrics.csv, cv.json, config.json,
 // train.log, checkpoint.h5 (removed when done). With `resume`, continues from checkpoint.h5.
 // Throws InputError for bad data and std::runtime_error when the loss turns NaN or explodes
 // (the last good checkpoint is kept).
+// When `stop` is requested the trainer saves a checkpoint after the batch it is in and returns
+// with `interrupted`.
 TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
-                         bool progress);
+                         bool progress, const StopToken& stop = {});
 
 // The network input training gives row `row` of `d` in `epoch` (c.formulation.inputs() floats):
 // the formulation's window over the row's own sequence, in the variant the row draws that epoch.

@@ -6,8 +6,15 @@
 #include <string>
 
 #include "mocap/geometry.h"
+#include "train/stop.h"
 
 namespace posemend::test {
+
+// A stop requested at the trainer's check after `batches` more batches (the first `batches`
+// checks say no), and at every check after.
+inline StopToken stop_after_batches(long batches) {
+  return StopToken{nullptr, [left = batches]() mutable { return left-- <= 0; }};
+}
 
 // Three floats as a Vec3, and four stored x, y, z, w (the feature layout's and the C ABI's order)
 // as a Quat: widened explicitly, as -Wdouble-promotion asks.
