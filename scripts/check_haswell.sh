@@ -3,7 +3,7 @@
 # inference, Savitzky-Golay, filters, the pose pipeline) under qemu-x86_64 emulating an Intel
 # Haswell: AVX2 and FMA, no AVX-512, so the run-time dispatch (nn/kernels.h) takes its avx2 path.
 # It shows that the suite's exact comparisons and derived tolerances hold on such a CPU too, not
-# only on the AVX-512 machine that builds them. A manual check (the emulation takes minutes, too
+# only on the AVX-512 machine that builds them. A manual check (78 s of emulation on 2026-12-20, too
 # long for every CI run; tests/test_nn_dispatch.cpp's DispatchQemu tests run a short version in the suite);
 # the README gives the last result.
 # Usage: scripts/check_haswell.sh [BUILD_DIR]   (default build; any build with POSEMEND_NATIVE=OFF,
