@@ -289,7 +289,8 @@ TEST(BvhWrite, WritesNumbersThatReadBackExactly) {
 }
 
 TEST(BvhWrite, FileIsRenamedIntoPlace) {
-  const std::string dir = test::temp_dir("bvh_write");
+  const test::TempDir tmp("bvh_write");
+  const std::string& dir = tmp.path();
   const std::string path = dir + "/out.bvh";
   const BvhFile a = read_bvh(test::test_data("bvh/unusual.bvh"));
   write_bvh_file(a, path);

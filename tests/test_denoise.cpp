@@ -790,7 +790,8 @@ namespace posemend::test_denoise {
 // model's 30 Hz) is a different filter.
 TEST(StreamDenoiserOneEuro, CutoffsFollowTheStreamRate) {
   const PoseSequence s = test::walking_figure(60, 15.0);
-  const std::string path = test::temp_dir("stream_one_euro") + "/model.h5";
+  const test::TempDir tmp("stream_one_euro");
+  const std::string path = tmp / "model.h5";
   save_model(path, test::fitted_resnet_file(s, 64, 7, 3));
   const Denoiser d = Denoiser::load(path);
   ASSERT_EQ(d.fps(), 30.0);
@@ -841,7 +842,8 @@ namespace posemend::test_denoise {
 // the state unchanged, so the frames after it come out as if it had never been pushed.
 TEST(StreamDenoiserGuard, RefusesImplausibleFramesWithTheStateUnchanged) {
   const PoseSequence s = test::walking_figure(20, 30.0);
-  const std::string path = test::temp_dir("stream_guard") + "/model.h5";
+  const test::TempDir tmp("stream_guard");
+  const std::string path = tmp / "model.h5";
   save_model(path, test::fitted_resnet_file(s, 64, 7, 3));
   const Denoiser d = Denoiser::load(path);
   for (const auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro}) {
@@ -873,7 +875,8 @@ TEST(StreamDenoiserGuard, RefusesImplausibleFramesWithTheStateUnchanged) {
 // is repeated) and every output stays finite, back to normal once the median recovers.
 TEST(StreamDenoiserGuard, NonFiniteFeaturesAreDroppedAndNeverReachTheFilter) {
   const PoseSequence s = test::walking_figure(30, 30.0);
-  const std::string path = test::temp_dir("stream_tiny") + "/model.h5";
+  const test::TempDir tmp("stream_tiny");
+  const std::string path = tmp / "model.h5";
   save_model(path, test::fitted_resnet_file(s, 64, 7, 3, "running-median"));
   const Denoiser d = Denoiser::load(path);
   for (const auto kind : {FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro}) {

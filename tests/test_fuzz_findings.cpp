@@ -103,7 +103,8 @@ TEST(FuzzFindings, HugeArchitectureIsRefusedBeforeAllocating) {
 // `convert x.bvh` with a folder named x.bvh) gave a bare std::bad_alloc: the directory's size
 // reads as ~2^63.
 TEST(FuzzFindings, ReadingADirectoryIsALocatedError) {
-  const std::string dir = test::temp_dir("fuzz_dir") + "/x.bvh";
+  const test::TempDir tmp("fuzz_dir");
+  const std::string dir = tmp / "x.bvh";
   std::filesystem::create_directories(dir);
   try {
     (void)read_text_file(dir);

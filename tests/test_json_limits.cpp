@@ -69,7 +69,8 @@ TEST(JsonLimits, SyntaxErrorsKeepTheirLocation) {
 }
 
 TEST(JsonLimits, FilesGoThroughTheSameLimits) {
-  const std::string dir = test::temp_dir("json_limits");
+  const test::TempDir tmp("json_limits");
+  const std::string& dir = tmp.path();
   const std::string path = dir + "/deep.json";
   std::ofstream(path) << std::string(5000, '[') << std::string(5000, ']');
   try {

@@ -31,6 +31,11 @@ std::string temp_dir(const std::string& tag) {
   return base.string();
 }
 
+TempDir::~TempDir() {
+  std::error_code ignored;  // a destructor must not throw; a leftover folder is only untidy
+  std::filesystem::remove_all(path_, ignored);
+}
+
 int run_command(const std::string& cmd, std::string* output) {
   std::string full = cmd + " 2>&1";
   FILE* pipe = popen(full.c_str(), "r");

@@ -32,8 +32,22 @@ std::string source_dir();
 std::string test_data(const std::string& rel);
 // The posemend binary built beside the tests.
 std::string posemend_binary();
-// A fresh empty temporary directory for one test.
+// A fresh empty temporary directory for one test; the caller removes it (or use TempDir).
 std::string temp_dir(const std::string& tag);
+// A fresh empty temporary directory, removed with everything in it when this goes out of scope
+// (also when an ASSERT returns early).
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) : path_(temp_dir(tag)) {}
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::string& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
 // Runs a shell command, returns its exit status and captures stdout+stderr.
 int run_command(const std::string& cmd, std::string* output);
 
