@@ -3,7 +3,7 @@
 # Usage: scripts/setup.sh [--bench] [--fuzz]   (--bench adds what the PyTorch comparison needs,
 # --fuzz clang with libFuzzer and llvm-symbolizer for scripts/fuzz.sh)
 set -euo pipefail
-pkgs=(build-essential cmake ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
+pkgs=(build-essential cmake ninja-build ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
       googletest python3-numpy python3-scipy python3-onnx
       mono-mcs mono-runtime qemu-user)
 for arg in "$@"; do

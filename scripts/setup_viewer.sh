@@ -4,10 +4,16 @@
 #   infer/viewer/node_modules: three, onnxruntime-web, esbuild, playwright-core (exact versions
 #     in infer/viewer/package.json, locked by package-lock.json; `npm ci`)
 #   Debian's chromium (/usr/bin/chromium), for the real-browser test and screenshots
-# Usage: scripts/setup_viewer.sh
+# Usage: scripts/setup_viewer.sh [--npm | --browser]   (one part only; default both: scripts/test.sh
+# installs the browser in the background while it builds)
 # The CMake build bundles the page from infer/viewer/node_modules; without them it says so and
 # `posemend view` cannot run, and the viewer tests skip, naming what is missing.
 set -euo pipefail
+part=${1:-both}
+case $part in
+  --npm | --browser | both) ;;
+  *) echo "setup_viewer: unknown argument '$part' (expected --npm or --browser)" >&2; exit 2 ;;
+esac
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dir="$here/infer/viewer"
 
@@ -28,7 +34,9 @@ up_to_date() {
       if (!fs.existsSync(f) || JSON.parse(fs.readFileSync(f, "utf8")).version !== info.version) process.exit(1);
     }' "$dir"
 }
-if up_to_date; then
+if [[ $part == --browser ]]; then
+  :
+elif up_to_date; then
   echo "setup_viewer: npm packages present"
 else
   echo "setup_viewer: installing the viewer's npm packages (npm ci) into infer/viewer"
@@ -36,7 +44,9 @@ else
   (cd "$dir" && PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --no-audit --no-fund)
 fi
 
-if [[ -x /usr/bin/chromium ]]; then
+if [[ $part == --npm ]]; then
+  exit 0
+elif [[ -x /usr/bin/chromium ]]; then
   echo "setup_viewer: chromium present"
 else
   echo "setup_viewer: installing Debian's chromium"

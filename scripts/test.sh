@@ -30,11 +30,37 @@ done
 [[ -n "${builds// /}" ]] || { echo "test: POSEMEND_CI_BUILDS selects no build" >&2; exit 2; }
 
 scripts/setup.sh
-# Node packages for the ONNX tests (an independent runtime); without them those tests skip.
-scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
-# The viewer's npm packages and Debian's chromium (infer/viewer, tests/viewer); without them the
-# page is not built and the viewer tests skip.
-scripts/setup_viewer.sh || echo "test: viewer packages unavailable; the viewer tests will skip"
+# The viewer's npm packages (infer/viewer), which the build bundles into the page; without them
+# the page is not built and the viewer tests skip.
+scripts/setup_viewer.sh --npm || echo "test: viewer packages unavailable; the viewer tests will skip"
+
+# What only the tests or the sanitize build use installs in the background while the first build
+# compiles (on a fresh machine, about a minute of unpacking): the ONNX tests' node packages,
+# Debian's chromium for the viewer's test, and clang for the sanitize build. One job, in order,
+# so that two apt-get never run at once. wait_installs waits for it (and prints its log) before
+# the first test run or the sanitize build.
+install_log=$(mktemp "${TMPDIR:-/tmp}/posemend-test-installs.XXXXXX")
+(
+  scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
+  scripts/setup_viewer.sh --browser || echo "test: chromium unavailable; the viewer tests will skip"
+  if [[ " $builds " == *" sanitize "* ]]; then
+    scripts/setup.sh --fuzz || echo "test: scripts/setup.sh --fuzz failed"
+  fi
+) >"$install_log" 2>&1 &
+install_pid=$!
+wait_installs() {
+  [[ -n $install_pid ]] || return 0
+  local t0 line
+  t0=$(date +%s)
+  wait "$install_pid" || true
+  install_pid=""
+  echo "test: === background installs ==="
+  cat "$install_log"
+  rm -f "$install_log"
+  line=$(printf 'test: %-8s %-6s %4ds waited for them after the first build' installs done $(($(date +%s) - t0)))
+  summary+=("$line")
+  echo "$line"
+}
 
 jobs=$(nproc)
 # ccache (installed by setup.sh) makes a rebuild of unchanged files free; paths are taken relative
@@ -57,13 +83,19 @@ run_build() {
   local t0 t1 t2 status=ok what=""
   t0=$(date +%s)
   echo "test: === $name build in $dir ==="
+  # Ninja (setup.sh installs it): its scheduler starts a target's compiles before the libraries it
+  # links are built, where CMake's Makefiles wait for them, which leaves one of two cores idle at
+  # each library's last translation unit. A folder configured before keeps its own generator.
+  local generator=()
+  [[ ! -f "$dir/CMakeCache.txt" ]] && command -v ninja >/dev/null && generator=(-G Ninja)
   # Unity builds of the libraries (cmake/Options.cmake): CI starts cold, where they halve the
   # libraries' compile time.
-  if ! cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_UNITY=ON "${launcher[@]}" "$@" ${POSEMEND_CMAKE_ARGS:-} ||
+  if ! cmake -S . -B "$dir" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_UNITY=ON "${launcher[@]}" "$@" ${POSEMEND_CMAKE_ARGS:-} ||
      ! cmake --build "$dir" -j"$jobs"; then
     status=FAILED; what="the build failed"
   fi
   t1=$(date +%s)
+  wait_installs
   if [[ $status == ok ]]; then
     local args=(--test-dir "$dir" --output-on-failure -j"$jobs")
     [[ -n "$exclude" ]] && args+=(-E "$exclude")
@@ -93,16 +125,17 @@ run_fuzz() {
   [[ $status == ok ]] || failed=1
 }
 
-sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent)$'
+sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|Prepare\.CalibratedNoiseMatchesThePapersCorruptRow|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent)$'
 for b in $builds; do
   case "$b" in
     release) run_build release "${POSEMEND_BUILD_DIR:-build}" "" ;;
     # The configuration is scripts/fuzz.sh's (so that the replays reuse this build) plus the tests.
     # The viewer test drives node and chromium against the page; the sanitizers see nothing of it.
-    # Left out here (they run in the release build): three statistics over whole data sets (every
-    # CMU trial; two noise fits of 10^5-10^6 frames), 2-6 minutes each under the sanitizers, whose
-    # code paths the smaller tests and the fuzzers already run instrumented.
+    # Left out here (they run in the release build): four statistics over whole data sets (every
+    # CMU trial, read and prepared; two noise fits of 10^5-10^6 frames), 0.5-6 minutes each under
+    # the sanitizers, whose code paths the smaller tests and the fuzzers already run instrumented.
     sanitize)
+      wait_installs
       if scripts/setup.sh --fuzz; then
         run_build sanitize build-fuzz "$sanitize_skip" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DPOSEMEND_FUZZ=ON \
           -DPOSEMEND_TESTS=ON -DPOSEMEND_VIEWER_TESTS=OFF -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF
