@@ -624,15 +624,22 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
     EXPECT_EQ(out.find(train_symbol), std::string::npos) << train_symbol;
   EXPECT_NE(out.find("posemend::StreamDenoiser::push("), std::string::npos);  // the check can see C++ names
-  // And the link line names no train library (Makefile and Ninja generators).
-  const std::string link_txt = std::string(POSEMEND_CAPI_BUILD_DIR) + "/infer/capi/CMakeFiles/posemend_shared.dir/link.txt";
+  // And the link line names no train library: the Makefile generator's link.txt, or Ninja's
+  // command for the target (scripts/test.sh uses Ninja).
+  const std::string build = POSEMEND_CAPI_BUILD_DIR;
+  const std::string link_txt = build + "/infer/capi/CMakeFiles/posemend_shared.dir/link.txt";
+  std::string link;
   if (std::filesystem::exists(link_txt)) {
-    const std::string link = read_text_file(link_txt);
-    EXPECT_EQ(link.find("posemend_train"), std::string::npos) << link;
-    EXPECT_EQ(link.find("posemend_infer"), std::string::npos) << link;
-    EXPECT_EQ(link.find("hdf5"), std::string::npos) << link;
-    EXPECT_NE(link.find("posemend_runtime"), std::string::npos) << link;
+    link = read_text_file(link_txt);
+  } else if (std::filesystem::exists(build + "/build.ninja")) {
+    ASSERT_EQ(run_command("ninja -C " + q(build) + " -t commands posemend_shared", &out), 0) << out;
+    link = out.substr(out.find_last_of('\n', out.size() - 2) + 1);  // the last command: the link
   }
+  ASSERT_NE(link.find("libposemend"), std::string::npos) << "no link command found for posemend_shared in " << build << ":\n" << link;
+  EXPECT_EQ(link.find("posemend_train"), std::string::npos) << link;
+  EXPECT_EQ(link.find("posemend_infer"), std::string::npos) << link;
+  EXPECT_EQ(link.find("hdf5"), std::string::npos) << link;
+  EXPECT_NE(link.find("posemend_runtime"), std::string::npos) << link;
 }
 
 // Issue 14: the engines' library needs no HDF5 beside it. readelf -d lists what the dynamic
