@@ -23,13 +23,19 @@ constexpr const char* kExportHelp =
     "            --precision fp16 stores the weights as IEEE half floats (half the size; the\n"
     "            runtime computes in fp32 on the widened values); default fp32 (bit for bit)\n"
     "  onnx      the network as an ONNX model (IR version 8, opset 13):\n"
-    "            input  \"features\": float [N, 112], raw feature rows (posemend's feature layout;\n"
-    "                               the z-score normalisation is inside the graph)\n"
-    "            output \"denoised\": float [N, 112], raw denoised feature rows\n"
+    "            input  \"features\": float [N, I], one network input row per sample (the z-score\n"
+    "                               normalisation is inside the graph): for the paper's network\n"
+    "                               I = 112 raw features; for a windowed or residual model (the live\n"
+    "                               model of configs/sensor.json) I = K x (112 features, + 16\n"
+    "                               visibility flags if residual), the window's frames oldest first\n"
+    "            output \"denoised\": float [N, 112], the denoised features of each row's frame (a\n"
+    "                               residual model's head is inside the graph: the estimate, not\n"
+    "                               corrections)\n"
     "            The pipeline the rows must be made with is in the model's metadata_props:\n"
-    "            feature_layout_version, joint_order, skeleton, fps, alignment, scale (and\n"
-    "            architecture). Encoding poses into rows and decoding the output (and any temporal\n"
-    "            filter) stay outside the ONNX model.\n";
+    "            feature_layout_version, joint_order, skeleton, fps, alignment, scale, formulation\n"
+    "            (and architecture). Encoding poses into rows (for a residual model, occluded\n"
+    "            features held at their last observed value) and decoding the output (and any\n"
+    "            temporal filter) stay outside the ONNX model.\n";
 
 std::string export_format(const Args& a, const std::string& out) {
   if (a.has("--format")) {

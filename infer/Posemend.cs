@@ -12,7 +12,9 @@
 //   3. One Denoiser per tracked skeleton, created in Start/OnEnable, pushed from Update (or
 //      from the sensor's callback thread: one thread at a time per Denoiser), disposed in
 //      OnDestroy/OnDisable. The model is a deployment artifact (.pmd, written by
-//      `posemend export MODEL.h5 --out MODEL.pmd`; an .h5 is refused). The model file can be
+//      `posemend export MODEL.h5 --out MODEL.pmd [--precision fp16]`; an .h5 is refused), of any
+//      formulation: the paper's one-frame network or the live residual windowed model (a
+//      Denoiser keeps the window and holds occluded joints itself). The model file can be
 //      shared: open it once with Posemend.Model and pass it to several Denoisers.
 //
 //   public class DenoisedSkeleton : MonoBehaviour {
@@ -49,7 +51,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 3;
+  public const int AbiVersion = 4;  // 4: any formulation (the live residual windowed model too), the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -117,6 +119,12 @@ public static class Posemend {
     [DllImport(Library)] public static extern void posemend_model_close(IntPtr model);
     [DllImport(Library)] public static extern Status posemend_model_fps(IntPtr model, out double fps);
     [DllImport(Library)] public static extern Status posemend_model_run_features(IntPtr model, [In] float[] input, [Out] float[] output, UIntPtr rows);
+    [DllImport(Library)] public static extern Status posemend_model_run_inputs(IntPtr model, [In] float[] input, UIntPtr inputCount, [Out] float[] output, UIntPtr outputCount, UIntPtr rows);
+    [DllImport(Library)] public static extern Status posemend_model_input_count(IntPtr model, out int count);
+    [DllImport(Library)] public static extern Status posemend_model_output_count(IntPtr model, out int count);
+    [DllImport(Library)] public static extern Status posemend_model_window(IntPtr model, out int frames);
+    [DllImport(Library)] public static extern Status posemend_model_lookahead(IntPtr model, out int frames);
+    [DllImport(Library)] public static extern Status posemend_model_is_residual(IntPtr model, out int residual);
     [DllImport(Library)] public static extern Status posemend_model_denoise_frames(IntPtr model, [In] Joint[] input, [Out] Joint[] output, UIntPtr frames, ref Options options);
     [DllImport(Library)] public static extern Status posemend_stream_create(IntPtr model, ref Options options, out IntPtr stream);
     [DllImport(Library)] public static extern void posemend_stream_destroy(IntPtr stream);
@@ -149,11 +157,21 @@ public static class Posemend {
       }
     }
     public double Fps { get { double f; Check(Native.posemend_model_fps(Handle, out f)); return f; } }
-    // rows x 112 raw features in, rows x 112 out.
+    // The formulation (posemend.h documents the input row): InputCount = Window x (112, or 128
+    // for a residual model: the frame's features, then 16 visibility flags); OutputCount = 112.
+    public int InputCount { get { int n; Check(Native.posemend_model_input_count(Handle, out n)); return n; } }
+    public int OutputCount { get { int n; Check(Native.posemend_model_output_count(Handle, out n)); return n; } }
+    public int Window { get { int n; Check(Native.posemend_model_window(Handle, out n)); return n; } }
+    public int Lookahead { get { int n; Check(Native.posemend_model_lookahead(Handle, out n)); return n; } }
+    public bool IsResidual { get { int n; Check(Native.posemend_model_is_residual(Handle, out n)); return n != 0; } }
+    // rows x InputCount network inputs in, rows x OutputCount estimated features out (for the
+    // paper's network: 112 raw features in and out).
     public void RunFeatures(float[] input, float[] output) {
-      if (input == null || output == null || input.Length != output.Length || input.Length % FeatureCount != 0)
-        throw new ArgumentException("input and output: the same length, a multiple of 112");
-      Check(Native.posemend_model_run_features(Handle, input, output, (UIntPtr)(input.Length / FeatureCount)));
+      int inputs = InputCount, outputs = OutputCount;
+      if (input == null || output == null || input.Length % inputs != 0 || output.Length != input.Length / inputs * outputs)
+        throw new ArgumentException("input: a multiple of InputCount (" + inputs + ") floats; output: OutputCount (" + outputs + ") per input row");
+      int rows = input.Length / inputs;
+      Check(Native.posemend_model_run_inputs(Handle, input, (UIntPtr)inputs, output, (UIntPtr)outputs, (UIntPtr)rows));
     }
     // A whole recording offline: frames x 17 joints in and out (frame-major).
     public void DenoiseFrames(Joint[] input, Joint[] output, Options options) {

@@ -8,6 +8,7 @@
 #include "nn/train_step.h"
 
 #include "mocap/error.h"
+#include "mocap/text.h"
 
 namespace posemend {
 
@@ -31,17 +32,31 @@ Denoiser::Denoiser(ModelFile model, WeightPrecision streaming) : model_(std::mov
 }
 
 void Denoiser::run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const {
-  if (!formulation().is_paper())
-    throw std::invalid_argument("run_features: the model's formulation is " + formulation().describe() +
-                                ", which needs the sequence and its occlusion masks (run_sequence)");
-  POSEMEND_CHECK(in.size() == out.size() && in.size() % kFeatureCount == 0, "rows of 112 features");
-  const auto rows = static_cast<nn::Index>(in.size() / kFeatureCount);
-  const nn::Index chunk = 4096;
-  for (nn::Index first = 0; first < rows; first += chunk) {
-    const nn::Index n = std::min(chunk, rows - first);
-    const Eigen::Map<const nn::Matrix> x(in.data() + first * kFeatureCount, kFeatureCount, n);
-    const auto y = nn::forward(model_.model, x, ws);
-    std::copy(y.data(), y.data() + y.size(), out.data() + first * kFeatureCount);
+  const Formulation& f = formulation();
+  const auto width = static_cast<std::size_t>(f.inputs());
+  const std::size_t rows = in.size() / width;
+  if (in.size() % width != 0 || out.size() != rows * kFeatureCount)
+    throw std::invalid_argument(strprintf("run_features: %zu input and %zu output floats are not rows of the network's %zu inputs "
+                                          "(%s) and %d outputs",
+                                          in.size(), out.size(), width, f.describe().c_str(), kFeatureCount));
+  // Chunk by chunk, so that in and out may share a buffer: a chunk's output rows (112 floats
+  // each, never wider than an input row) end before the next chunk's input rows begin, and the
+  // head's x and observed are copied out of the chunk's input before its output is written.
+  const std::size_t chunk = 4096;
+  nn::Matrix x, observed;
+  for (std::size_t first = 0; first < rows; first += chunk) {
+    const auto n = static_cast<nn::Index>(std::min(chunk, rows - first));
+    const Eigen::Map<const nn::Matrix> input(in.data() + first * width, static_cast<nn::Index>(width), n);
+    Eigen::Map<nn::Matrix> o(out.data() + first * kFeatureCount, kFeatureCount, n);
+    if (!f.residual()) {
+      const auto y = nn::forward(model_.model, input, ws);
+      o = y;
+      continue;
+    }
+    x.resize(kFeatureCount, n);
+    observed.resize(kFeatureCount, n);
+    for (nn::Index t = 0; t < n; ++t) head_inputs_of_row(f, input.col(t).data(), x.col(t).data(), observed.col(t).data());
+    nn::predict(model_.model, ws, f.head(), input, x, observed, o);
   }
 }
 
@@ -57,23 +72,16 @@ void Denoiser::run_sequence(std::span<const float> features, std::span<const std
     hold_occluded(features.data(), occluded.data(), rows, held.data());
     features = held;
   }
+  // The network's input rows, a chunk at a time, then run_features (the network and the head).
   const long chunk = 2048;
-  nn::Matrix input, observed, y;
+  const auto width = static_cast<std::size_t>(f.inputs());
+  std::vector<float> input;
   for (long first = 0; first < rows; first += chunk) {
     const long n = std::min(chunk, rows - first);
-    input.resize(f.inputs(), n);
-    observed.resize(kFeatureCount, n);
-    for (long t = 0; t < n; ++t) {
-      window_input(f, features.data(), occluded.data(), rows, first + t, input.col(t).data());
-      observed_features(occluded[static_cast<std::size_t>(first + t)], observed.col(t).data());
-    }
-    const Eigen::Map<const nn::Matrix> x(features.data() + first * kFeatureCount, kFeatureCount, n);
-    Eigen::Map<nn::Matrix> o(out.data() + first * kFeatureCount, kFeatureCount, n);
-    if (f.residual()) {
-      nn::predict(model_.model, ws, f.head(), input, x, observed, o);
-    } else {
-      o = nn::forward(model_.model, input, ws);
-    }
+    input.resize(static_cast<std::size_t>(n) * width);
+    for (long t = 0; t < n; ++t)
+      window_input(f, features.data(), occluded.data(), rows, first + t, input.data() + static_cast<std::size_t>(t) * width);
+    run_features(input, out.subspan(static_cast<std::size_t>(first) * kFeatureCount, static_cast<std::size_t>(n) * kFeatureCount), ws);
   }
 }
 

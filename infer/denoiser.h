@@ -43,9 +43,13 @@ class Denoiser {
   const PipelineSettings& pipeline() const { return pipeline_; }
   double fps() const { return fps_; }
 
-  // The network on raw feature rows (rows x 112 each, row-major); in and out may alias.
-  // Thread-safe with one workspace per thread. Requires the paper's formulation
-  // (formulation().is_paper(), checked: std::invalid_argument); other models need run_sequence.
+  // The network, and for a residual model its head, on assembled input rows: rows x
+  // formulation().inputs() floats in (each row the window of K frame blocks that window_input
+  // builds, oldest first; infer/formulation.h), rows x 112 estimated features out (row-major).
+  // A residual row's head takes x and the visibility from the row's current-frame block
+  // (head_inputs_of_row). For the paper's network both widths are 112: raw features in and out.
+  // in and out may be the same buffer. Throws std::invalid_argument, naming both sizes, when
+  // they are not whole rows of those widths. Thread-safe with one workspace per thread.
   void run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const;
 
   // Any formulation on ONE sequence in time order: features rows x 112 (row-major), occluded one

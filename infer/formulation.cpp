@@ -93,10 +93,14 @@ void window_input(const Formulation& f, const float* features, const std::uint16
   }
 }
 
-void require_paper_formulation(const Formulation& f, const std::string& file, const std::string& what) {
-  if (!f.is_paper())
-    throw InputError({file, 0, 0}, "the model's formulation is " + f.describe() + ": " + what +
-                                       " runs the paper's formulation only (plain, one frame); use posemend denoise or stream");
+void head_inputs_of_row(const Formulation& f, const float* row, float* x, float* observed) {
+  const float* block = row + static_cast<std::size_t>(f.current_block()) * static_cast<std::size_t>(f.frame_inputs());
+  std::memcpy(x, block, sizeof(float) * kFeatureCount);
+  std::uint16_t occluded = 0;
+  if (f.residual())
+    for (int j = 0; j < kFeatureJointCount; ++j)
+      if (!(block[kFeatureCount + j] >= 0.5f)) occluded = static_cast<std::uint16_t>(occluded | (1u << j));
+  observed_features(occluded, observed);
 }
 
 }  // namespace posemend

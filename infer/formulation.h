@@ -33,11 +33,14 @@ struct Formulation {
   int lookahead = 0;    // L frames, 0..K-1 (0: causal)
 
   bool residual() const { return kind == Kind::kResidual; }
-  // The paper's network: what ONNX export, the C ABI and the viewer's JavaScript port run.
+  // The paper's network (one frame's 112 features in, 112 out): the rows every path took before
+  // the live formulations, and what the C ABI's ABI 3 call posemend_model_run_features takes.
   bool is_paper() const { return kind == Kind::kPlain && window == 1 && lookahead == 0; }
   int frame_inputs() const;  // 112, or 128 (residual)
   int inputs() const { return window * frame_inputs(); }
   int outputs() const;       // 112, or 224 (residual)
+  // Which of a window's K blocks is the frame being estimated: K - 1 - L (the newest when causal).
+  int current_block() const { return window - 1 - lookahead; }
   nn::ResidualHead head() const;
   std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
 };
@@ -76,8 +79,10 @@ void frame_input(const Formulation& f, const float* features, std::uint16_t occl
 // occluded: n masks), padded at both ends by repeating the end frame. out: inputs() floats.
 void window_input(const Formulation& f, const float* features, const std::uint16_t* occluded, long n, long t, float* out);
 
-// A refusal for the deployment paths that run the paper's network only (ONNX export, the C ABI,
-// the viewer's JavaScript port): throws InputError naming `file` and `what` unless f.is_paper().
-void require_paper_formulation(const Formulation& f, const std::string& file, const std::string& what);
+// What the residual head needs for one assembled network input row (inputs() floats, as
+// window_input builds it): x, the current block's 112 features (for a residual model, occluded
+// ones already held), and observed (observed_features of the occlusion its 16 flags give: a flag
+// below 0.5 is an occluded joint). For a plain model observed is all ones.
+void head_inputs_of_row(const Formulation& f, const float* row, float* x112, float* observed112);
 
 }  // namespace posemend

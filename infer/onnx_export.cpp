@@ -76,6 +76,7 @@ namespace tensor_type_f { constexpr int elem_type = 1, shape = 2; }
 namespace shape_f { constexpr int dim = 1; }
 namespace dim_f { constexpr int dim_value = 1, dim_param = 2; }
 constexpr int kFloatType = 1;  // TensorProto.DataType.FLOAT
+constexpr int kInt64Type = 7;  // TensorProto.DataType.INT64
 
 struct Attribute {
   std::string name;
@@ -112,6 +113,20 @@ class GraphBuilder {
     initializers_.message_field(graph_f::initializer, t);
     return name;
   }
+  // A 1-D int64 initializer (Slice's starts, ends and axes).
+  std::string int64_initializer(const std::string& name, const std::vector<std::int64_t>& v) {
+    Message t;
+    t.int_field(tensor_f::dims, static_cast<std::int64_t>(v.size()));
+    t.int_field(tensor_f::data_type, kInt64Type);
+    t.bytes_field(tensor_f::name, name);
+    std::string raw;
+    for (const std::int64_t x : v)
+      for (int i = 0; i < 8; ++i) raw.push_back(static_cast<char>((static_cast<std::uint64_t>(x) >> (8 * i)) & 0xffu));
+    t.bytes_field(tensor_f::raw_data, raw);
+    initializers_.message_field(graph_f::initializer, t);
+    return name;
+  }
+  std::string scalar_initializer(const std::string& name, float v) { return initializer(name, {}, &v, 1); }
   std::string vector_initializer(const std::string& name, const nn::Vector& v) {
     return initializer(name, {static_cast<std::int64_t>(v.size())}, v.data(), static_cast<std::size_t>(v.size()));
   }
@@ -205,13 +220,53 @@ std::string dense(GraphBuilder& g, const nn::Dense& d, const float* params, cons
   return activation(g, d.act, y);
 }
 
+// Columns [first, first + count) of a [N, C] value.
+std::string slice_columns(GraphBuilder& g, const std::string& x, std::int64_t first, std::int64_t count, const std::string& name) {
+  const std::string starts = g.int64_initializer(name + "_starts", {first});
+  const std::string ends = g.int64_initializer(name + "_ends", {first + count});
+  const std::string axes = g.int64_initializer(name + "_axes", {1});
+  return g.node("Slice", {x, starts, ends, axes});
+}
+
+// The residual head (nn/residual_head.h) on the chain's raw output [N, 224], with x and the
+// visibility from the current frame's block of the input row, as Denoiser::run_features takes
+// them (head_inputs_of_row): x = the block's 112 features; a joint is tracked where its flag is
+// >= 0.5; a feature is observed (1) unless an occluded joint hides it (observed_features: its
+// position and rotation, and its parent's rotation), i.e. observed = Relu(1 - occ M) for the
+// 16 x 112 matrix M of what each occluded joint hides (occ M counts the hiding joints).
+std::string residual_head(GraphBuilder& g, const Formulation& f, const std::string& input, const std::string& raw) {
+  const std::int64_t block = static_cast<std::int64_t>(f.current_block()) * f.frame_inputs();
+  const std::string x = slice_columns(g, input, block, kFeatureCount, "head_x");
+  const std::string flags = slice_columns(g, input, block + kFeatureCount, kFeatureJointCount, "head_flags");
+  const std::string half = g.scalar_initializer("head_half", 0.5f), one = g.scalar_initializer("head_one", 1.0f);
+  const std::string tracked = g.node("Cast", {g.node("GreaterOrEqual", {flags, half})}, {{"to", false, 0, kFloatType}});
+  std::vector<float> hides(static_cast<std::size_t>(kFeatureJointCount * kFeatureCount));  // row-major [16, 112]
+  for (int j = 0; j < kFeatureJointCount; ++j) {
+    observed_features(static_cast<std::uint16_t>(1u << j), hides.data() + static_cast<std::size_t>(j) * kFeatureCount);
+    for (int k = 0; k < kFeatureCount; ++k) hides[static_cast<std::size_t>(j * kFeatureCount + k)] = 1.0f - hides[static_cast<std::size_t>(j * kFeatureCount + k)];
+  }
+  const std::string m = g.initializer("head_hides", {kFeatureJointCount, kFeatureCount}, hides.data(), hides.size());
+  const std::string hidden = g.node("MatMul", {g.node("Sub", {one, tracked}), m});
+  const std::string observed = g.node("Relu", {g.node("Sub", {one, hidden})});
+  // bound * tanh(value / bound) for each half of raw.
+  auto bounded = [&](std::int64_t first, double bound, const std::string& name) {
+    const std::string b = g.scalar_initializer(name, static_cast<float>(bound));
+    return g.node("Mul", {g.node("Tanh", {g.node("Div", {slice_columns(g, raw, first, kFeatureCount, name + "_raw"), b})}), b});
+  };
+  const std::string offset = bounded(0, f.occluded_bound, "head_occluded_bound");
+  const std::string correction = bounded(kFeatureCount, f.bound, "head_bound");
+  const std::string mixed = g.node("Add", {g.node("Mul", {observed, correction}), g.node("Mul", {g.node("Sub", {one, observed}), offset})});
+  return g.node("Add", {x, mixed});
+}
+
 std::string json_text(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
 
 }  // namespace
 
 std::string onnx_model_bytes(const ModelFile& mf) {
-  // The graph's input is one frame's 112 features: a window or the residual head would be run wrong.
-  require_paper_formulation(mf.formulation, "the model", "ONNX export");
+  // Any formulation: the input is the network's row (the window's frame blocks), the output the
+  // estimate (a residual model's head is in the graph).
+  const Formulation& formulation = mf.formulation;
   const nn::Model& model = mf.model;
   const float* params = model.params.data();
   if (model.layers.empty()) throw std::invalid_argument("ONNX export: the model has no layers");
@@ -242,13 +297,20 @@ std::string onnx_model_bytes(const ModelFile& mf) {
       x = g.node("Add", {x, h});
     }
   }
+  if (formulation.residual()) x = residual_head(g, formulation, "features", x);
   Message graph = g.finish(x, "denoised");
   graph.bytes_field(graph_f::name, "posemend_denoiser");
   graph.bytes_field(graph_f::doc_string,
-                    "posemend denoiser: raw feature rows [N, 112] in (feature layout of posemend's mocap/kinect17.h), raw "
-                    "denoised feature rows out; z-scoring is inside the graph");
+                    formulation.is_paper()
+                        ? "posemend denoiser: raw feature rows [N, 112] in (feature layout of posemend's mocap/kinect17.h), raw "
+                          "denoised feature rows out; z-scoring is inside the graph"
+                        : "posemend denoiser (" + formulation.describe() + "): network input rows [N, " +
+                              std::to_string(formulation.inputs()) + "] in (window frame blocks, oldest first: 112 features" +
+                              (formulation.residual() ? ", occluded ones held, then 16 visibility flags" : "") +
+                              "; metadata 'formulation'), the estimated features [N, 112] of the current frame out" +
+                              (formulation.residual() ? " (the residual head is inside the graph)" : ""));
   graph.message_field(graph_f::input, float_rows_value_info("features", nn::input_size(model.layers.front())));
-  graph.message_field(graph_f::output, float_rows_value_info("denoised", nn::output_size(model.layers.back())));
+  graph.message_field(graph_f::output, float_rows_value_info("denoised", kFeatureCount));
 
   Message m;
   m.int_field(model_f::ir_version, kOnnxIrVersion);
@@ -271,6 +333,8 @@ std::string onnx_model_bytes(const ModelFile& mf) {
     if (key == "feature_layout_version" || key == "joint_order" || key == "skeleton" || mf.pipeline.contains(key))
       props.emplace_back(key, json_text(p.at(key)));
   props.emplace_back("architecture", model_spec_to_json(mf.spec).dump());
+  // What builds the input rows (infer/formulation.h): kind, window, lookahead, bounds.
+  props.emplace_back("formulation", formulation_to_json(formulation).dump());
   for (const auto& [k, v] : props) {
     Message e;
     e.bytes_field(entry_f::key, k);
@@ -286,9 +350,7 @@ void write_onnx(const ModelFile& model, const std::string& path) {
 
 void export_onnx(const std::string& model_path, const std::string& onnx_path) {
   if (!std::filesystem::exists(model_path)) throw InputError({model_path, 0, 0}, "model file not found");
-  const ModelFile m = load_model(model_path);
-  require_paper_formulation(m.formulation, model_path, "ONNX export (and so the viewer's JavaScript port, which runs exported models)");
-  write_onnx(m, onnx_path);
+  write_onnx(load_model(model_path), onnx_path);
 }
 
 }  // namespace posemend

@@ -3,21 +3,31 @@
 // export needs no protobuf or ONNX library.
 //
 // The ONNX model (IR version 8, default-domain opset 13):
-//   input  "features": float [N, 112]  (N symbolic): raw feature rows, one sample per row,
-//                                       the layout of mocap/kinect17.h (feature layout version)
-//   output "denoised": float [N, 112]  raw denoised feature rows
+//   input  "features": float [N, I]    (N symbolic): one network input row per sample. For the
+//                                       paper's network I = 112, raw feature rows (the layout of
+//                                       mocap/kinect17.h, feature layout version); for other
+//                                       formulations I = K x B, the window's K frame blocks,
+//                                       oldest first, B = 112 features (+ 16 visibility flags
+//                                       for a residual model), as window_input builds them
+//                                       (infer/formulation.h; the C ABI's posemend.h documents it)
+//   output "denoised": float [N, 112]  the estimated features of each row's current frame
 //   graph: the model's layer chain, in order:
 //     ZScore normalise    -> Sub(mean), Div(std)
 //     Dense (+ act)       -> Gemm(X, W, b) (+ Relu | LeakyRelu(alpha) | Elu(alpha))
 //     ResidualBlock       -> its Dense layers as above, then Add(block input, last output)
 //     Activation          -> Relu | LeakyRelu | Elu (nothing for identity)
 //     ZScore denormalise  -> Mul(std), Add(mean)
+//   then, for a residual model, the head (nn/residual_head.h) on the chain's 224 outputs, with
+//   x and the visibility sliced from the input row's current block (Slice, GreaterOrEqual, Cast,
+//   MatMul by the constant 16 x 112 "what an occluded joint hides" matrix, Relu, Tanh), so the
+//   output is the estimate, as Denoiser::run_features gives it.
 //   Weights are initializers (float raw_data, little-endian). Our W is outputs x inputs
 //   column-major, which is byte for byte the row-major [inputs, outputs] matrix Gemm wants as
 //   B for rows-as-samples input, so Gemm runs with transB = 0 and W is written unchanged.
 //   metadata_props: feature_layout_version, joint_order, skeleton, fps, alignment, scale (from
 //   the model's pipeline JSON; the first three fall back to this build's constants, which the
-//   loader has checked match the file's feature layout), and architecture (the model JSON).
+//   loader has checked match the file's feature layout), architecture (the model JSON) and
+//   formulation (kind, bound, occluded_bound, window, lookahead: what builds the input rows).
 //   JSON strings are written without quotes, other values as compact JSON.
 #pragma once
 

@@ -42,8 +42,14 @@
 extern "C" {
 #endif
 
-/* The ABI version: bumped whenever a struct or a signature below changes. */
-#define POSEMEND_ABI_VERSION 3
+/* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 4: every formulation a .pmd holds opens (the paper's plain network, and the residual and
+ *    windowed "live" models of configs/sensor.json); the model queries input_count, output_count,
+ *    window, lookahead and is_residual, and posemend_model_run_inputs (rows of the network's own
+ *    input width, widths checked) were added. Structs and the other signatures are unchanged:
+ *    a caller of ABI 3 runs the paper's model exactly as before.
+ * 3: options.apply and options.apply_threshold. 2: options.fps. */
+#define POSEMEND_ABI_VERSION 4
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -127,8 +133,10 @@ POSEMEND_API posemend_status posemend_options_default(posemend_options* options)
 
 /* ---- models ---- */
 /* Opens a posemend deployment artifact (.pmd, infer/artifact.h; README "Deployment artifact"),
- * which `posemend export MODEL.h5 --out MODEL.pmd` writes from a trained model. An HDF5 model
- * file (.h5) is refused with POSEMEND_ERROR_FILE and that command: the library links no HDF5.
+ * which `posemend export MODEL.h5 --out MODEL.pmd [--precision fp16]` writes from a trained model:
+ * any formulation (the paper's plain one-frame network, or a residual and/or windowed model; ABI
+ * 4), fp32 or fp16 weights (widened to fp32 on load). An HDF5 model file (.h5) is refused with
+ * POSEMEND_ERROR_FILE and that command: the library links no HDF5.
  * POSEMEND_ERROR_FILE names the file (and the byte offset or JSON path of what is wrong).
  * May be called from any thread. */
 POSEMEND_API posemend_status posemend_model_open(const char* path, posemend_model** out_model);
@@ -136,8 +144,35 @@ POSEMEND_API void posemend_model_close(posemend_model* model);
 /* The frame rate the model was trained at (Hz); the One Euro filter runs at this rate. */
 POSEMEND_API posemend_status posemend_model_fps(const posemend_model* model, double* out_fps);
 
-/* The network on raw feature rows: rows x 112 floats each, row-major, in and out may be the
- * same buffer. No filter. rows may be 0. Thread-safe. */
+/* The model's formulation (ABI 4). The network input ROW of one frame t is K = window blocks,
+ * oldest first, the frames t - K + 1 + L .. t + L (L = lookahead; 0 for every model a stream can
+ * run); block k starts at float k * B, where B is 112 for a plain model and 128 for a residual
+ * one: the frame's 112 features (feature layout version 1, see posemend_feature_count; for a
+ * residual model an occluded joint's features HELD at their last observed value in the sequence,
+ * the occlusion encoding until first observed), then, residual only, 16 visibility flags, one per
+ * joint but the waist in joint order (joint 1 .. 16): 1 tracked, 0 occluded. Frames before the
+ * first of a sequence repeat the first. input_count = K * B: 112 for the paper's network, 1152
+ * for configs/sensor.json's (residual, K = 9). output_count is 112: the estimated features of
+ * frame t (block K - 1 - L); for a residual model the residual head is applied inside the call
+ * (observed features: that block's features plus a bounded correction; occluded ones: held value
+ * plus a bounded offset), so the output is the estimate, never raw corrections. */
+POSEMEND_API posemend_status posemend_model_input_count(const posemend_model* model, int32_t* out_count);
+POSEMEND_API posemend_status posemend_model_output_count(const posemend_model* model, int32_t* out_count);
+POSEMEND_API posemend_status posemend_model_window(const posemend_model* model, int32_t* out_frames);    /* K, 1 .. 64 */
+POSEMEND_API posemend_status posemend_model_lookahead(const posemend_model* model, int32_t* out_frames); /* L, 0 = causal */
+POSEMEND_API posemend_status posemend_model_is_residual(const posemend_model* model, int32_t* out_residual); /* 1 or 0 */
+
+/* The network on assembled input rows (the layout above): rows x input_count floats in, rows x
+ * output_count out, row-major; in and out may be the same buffer (output rows are never wider).
+ * No filter. rows may be 0. input_count and output_count are the caller's widths and must equal
+ * the model's, else POSEMEND_ERROR_INVALID_ARGUMENT naming both. Thread-safe. (Added in ABI 4.) */
+POSEMEND_API posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count,
+                                                       float* out, size_t output_count, size_t rows);
+/* The ABI 3 call, kept for the paper's network: posemend_model_run_inputs with both widths 112
+ * (raw feature rows in and out). A model whose input rows are not 112 floats wide (residual or
+ * windowed) is refused with POSEMEND_ERROR_INVALID_ARGUMENT naming its width and
+ * posemend_model_run_inputs: the call cannot see the caller's buffers, so it never assumes them
+ * wider than 112 floats a row. */
 POSEMEND_API posemend_status posemend_model_run_features(const posemend_model* model, const float* in, float* out,
                                                          size_t rows);
 /* A whole recording offline: frames x 17 joints in (frame-major, in options->convention), the
@@ -150,7 +185,13 @@ POSEMEND_API posemend_status posemend_model_denoise_frames(const posemend_model*
 
 /* ---- streams: one per skeleton, frame by frame, strictly causal ---- */
 /* The scale is the running median of the frames seen so far; POSEMEND_FILTER_SG is treated as
- * sg-causal. options may be NULL (defaults). */
+ * sg-causal. options may be NULL (defaults). A windowed model keeps the last K frames in a ring
+ * (a residual one also holds each occluded joint's last observed features); the ring starts
+ * afresh, the first frame repeated K times, after posemend_stream_reset, after a frame in which
+ * no joint is tracked (every confidence 0: the body was lost) and after a frame that could not be
+ * answered. A joint with confidence 0 is occluded (its flag 0, its features held); any other
+ * confidence is tracked, as in `posemend stream`. A model with look-ahead (L > 0) runs offline
+ * only: POSEMEND_ERROR_INVALID_ARGUMENT. */
 POSEMEND_API posemend_status posemend_stream_create(const posemend_model* model, const posemend_options* options,
                                                     posemend_stream** out_stream);
 POSEMEND_API void posemend_stream_destroy(posemend_stream* stream);

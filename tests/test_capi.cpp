@@ -255,25 +255,217 @@ TEST(CApiModel, AnHdf5ModelIsRefusedWithTheExportCommand) {
   std::filesystem::remove_all(dir);
 }
 
-// The C ABI runs one frame of the paper's network: a residual or windowed model is refused when
-// opened, with the reason, rather than run wrong.
-TEST(CApiModel, RefusesAResidualOrWindowedModel) {
-  const std::string dir = temp_dir("capi-formulation");
+// ------------------------------------------------------------------------------------------
+// The live formulation (ABI 4): a residual windowed model through the C ABI against the C++
+// classes it wraps, as configs/sensor.json trains it (residual, window K) but small.
+
+// A residual model with a window of 4 (z-scores fitted, untrained), and the frames it is run
+// on: the walking figure with a wrist occluded for 12 frames, an elbow every third frame, and
+// one frame (30) in which the body is lost (no joint tracked), so the hold, the ring and its
+// restart are all exercised.
+Formulation live_formulation(int window = 4) {
   Formulation f;
   f.kind = Formulation::Kind::kResidual;
-  f.window = 2;
-  ModelFile mf = test::fitted_resnet_file(synthetic_sequence(30), 8, 1, 2);
-  mf.formulation = f;
-  mf.spec.inputs = f.inputs();
-  mf.spec.outputs = f.outputs();
-  mf.model = nn::build_model(mf.spec);
-  write_artifact(dir + "/residual.pmd", mf, ArtifactPrecision::kFp32);
-  posemend_model* m = nullptr;
-  EXPECT_EQ(posemend_model_open((dir + "/residual.pmd").c_str(), &m), POSEMEND_ERROR_FILE);
-  EXPECT_EQ(m, nullptr);
-  EXPECT_NE(std::string(posemend_last_error()).find("the C ABI (libposemend, and the C# binding over it) runs the paper's formulation only"),
+  f.bound = 0.2;
+  f.occluded_bound = 0.5;
+  f.window = window;
+  return f;
+}
+PoseSequence live_sequence(int frames = 60) {
+  PoseSequence s = synthetic_sequence(frames, 0.4);
+  for (int f = 8; f < 20; ++f) s.confidence[PoseSequence::at(f, kRightWrist)] = 0.0f;
+  for (int f = 2; f < frames; f += 3) s.confidence[PoseSequence::at(f, kLeftElbow)] = 0.0f;
+  for (int j = 0; j < kJointCount; ++j) s.confidence[PoseSequence::at(30, j)] = 0.0f;
+  return s;
+}
+
+// Every weight of `m` rounded through fp16 as the fp16 artifact stores it (z-scores stay fp32):
+// the network an fp16 .pmd opens as.
+ModelFile fp16_rounded(ModelFile m) {
+  for (Eigen::Index i = 0; i < m.model.params.size(); ++i) m.model.params[i] = fp16_to_float(float_to_fp16(m.model.params[i]));
+  return m;
+}
+
+// The tolerance of a C call against the C++ class on the same frames (positions in metres,
+// quaternion components). The C side opens the artifact (fp32: the same bits as the in-memory
+// model; fp16: the same rounded bits as fp16_rounded), rounds the input to float exactly as the
+// reference input was, and runs the same StreamDenoiser / Denoiser code at the same batch, so what
+// may differ is the rounding of the outputs to float (half an ulp: 1.2e-7 at 2 m) and, where a
+// compiler contracts or vectorises the two call sites differently, the order of the network's
+// float sums (relative 1e-7 per product over at most 512 inputs, on features of about 1,
+// times the body scale of about 1 m: a few 1e-6 at worst). 1e-5 covers both with room.
+constexpr double kLiveTolerance = 1e-5;
+
+class CApiLive : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = temp_dir("capi-live");
+    seq_ = live_sequence();
+    file_ = test::fitted_formulation_file(synthetic_sequence(90), live_formulation(), 48, 11, 5);
+    write_artifact(dir_ + "/live.pmd", file_, ArtifactPrecision::kFp32);
+    write_artifact(dir_ + "/live16.pmd", file_, ArtifactPrecision::kFp16);
+    ASSERT_EQ(posemend_model_open((dir_ + "/live.pmd").c_str(), &model_), POSEMEND_OK) << posemend_last_error();
+    ASSERT_EQ(posemend_model_open((dir_ + "/live16.pmd").c_str(), &model16_), POSEMEND_OK) << posemend_last_error();
+    reference_ = std::make_unique<Denoiser>(file_);
+    reference16_ = std::make_unique<Denoiser>(fp16_rounded(file_));
+  }
+  void TearDown() override {
+    posemend_model_close(model_);
+    posemend_model_close(model16_);
+    std::filesystem::remove_all(dir_);
+  }
+  std::vector<posemend_joint> streamed(posemend_model* m, const posemend_options& o, const PoseSequence& s) {
+    posemend_stream* st = nullptr;
+    EXPECT_EQ(posemend_stream_create(m, &o, &st), POSEMEND_OK) << posemend_last_error();
+    auto out = c_stream(st, s, o.convention == POSEMEND_CONVENTION_UNITY ? Convention::kUnity : Convention::kNative);
+    posemend_stream_destroy(st);
+    return out;
+  }
+  std::string dir_;
+  PoseSequence seq_;
+  ModelFile file_;
+  posemend_model *model_ = nullptr, *model16_ = nullptr;
+  std::unique_ptr<Denoiser> reference_, reference16_;
+};
+
+TEST_F(CApiLive, OpensAndReportsItsFormulation) {
+  int32_t inputs = 0, outputs = 0, window = 0, lookahead = -1, residual = 0;
+  ASSERT_EQ(posemend_model_input_count(model_, &inputs), POSEMEND_OK);
+  ASSERT_EQ(posemend_model_output_count(model_, &outputs), POSEMEND_OK);
+  ASSERT_EQ(posemend_model_window(model_, &window), POSEMEND_OK);
+  ASSERT_EQ(posemend_model_lookahead(model_, &lookahead), POSEMEND_OK);
+  ASSERT_EQ(posemend_model_is_residual(model_, &residual), POSEMEND_OK);
+  EXPECT_EQ(inputs, 4 * (112 + 16));
+  EXPECT_EQ(outputs, 112);
+  EXPECT_EQ(window, 4);
+  EXPECT_EQ(lookahead, 0);
+  EXPECT_EQ(residual, 1);
+  EXPECT_EQ(posemend_model_window(nullptr, &window), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_model_input_count(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
+}
+
+// The stream: the hold, the ring of K frames and its restart after the lost body, for every
+// filter, in both conventions, and after a reset, against StreamDenoiser on the same frames.
+TEST_F(CApiLive, StreamEqualsStreamDenoiser) {
+  const PoseSequence rounded = float_rounded(seq_);
+  for (int filter : {POSEMEND_FILTER_NONE, POSEMEND_FILTER_SG_CAUSAL, POSEMEND_FILTER_ONE_EURO})
+    for (int convention : {POSEMEND_CONVENTION_NATIVE, POSEMEND_CONVENTION_UNITY}) {
+      const posemend_options o = options_with(filter, convention);
+      const Convention c = convention == POSEMEND_CONVENTION_UNITY ? Convention::kUnity : Convention::kNative;
+      const double d = max_difference(streamed(model_, o, seq_), reference_stream(*reference_, filter_of(o), rounded), c);
+      EXPECT_LE(d, kLiveTolerance) << "filter " << filter << " convention " << convention;
+    }
+  // A reset starts the ring afresh: the second run equals a fresh stream.
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  posemend_stream* st = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &st), POSEMEND_OK);
+  (void)c_stream(st, seq_);
+  ASSERT_EQ(posemend_stream_reset(st), POSEMEND_OK);
+  EXPECT_LE(max_difference(c_stream(st, seq_), reference_stream(*reference_, filter_of(o), rounded)), kLiveTolerance);
+  posemend_stream_destroy(st);
+}
+
+// The fp16 artifact: the same as the stream over the fp16-rounded weights (kLiveTolerance), and
+// within a stated bound of the fp32 model. The bound: each weight moves by at most 2^-11 of
+// itself (4.9e-4), so the network's raw output moves by about that fraction of its size per
+// layer (3 Dense layers: ~1.5e-3 relative, first order); the head's tanh has slope at most 1, so
+// a feature moves by at most that fraction of the raw output (|raw| <~ 3 here, z-score std 0.05
+// on outputs of about 60 sigma at most), i.e. < 5e-3 feature units, and decoded at the body's
+// scale (< 1 m per unit) < 5e-3 m; the SG filter's weights sum to 1, so it does not amplify it.
+TEST_F(CApiLive, Fp16ArtifactMatchesItsRoundedWeightsAndStaysNearFp32) {
+  const PoseSequence rounded = float_rounded(seq_);
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  const auto got16 = streamed(model16_, o, seq_);
+  EXPECT_LE(max_difference(got16, reference_stream(*reference16_, filter_of(o), rounded)), kLiveTolerance);
+  const double vs32 = max_difference(got16, reference_stream(*reference_, filter_of(o), rounded));
+  std::printf("fp16 artifact against the fp32 model, live stream: %.3g m / quaternion component at most\n", vs32);
+  EXPECT_LT(vs32, 5e-3);
+  EXPECT_GT(vs32, 0.0) << "the fp16 weights were rounded";
+}
+
+// Offline: posemend_model_denoise_frames against Denoiser::denoise (the hold over the whole
+// sequence, each frame's window padded at the sequence's start), every filter, fp32 and fp16.
+TEST_F(CApiLive, BatchFramesEqualDenoiserDenoise) {
+  const PoseSequence rounded = float_rounded(seq_);
+  std::vector<posemend_joint> in(u(seq_.frames * kJointCount)), got(in.size());
+  for (int f = 0; f < seq_.frames; ++f) {
+    const auto c = c_frame(seq_, f);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)));
+  }
+  for (int filter : {POSEMEND_FILTER_NONE, POSEMEND_FILTER_SG, POSEMEND_FILTER_SG_CAUSAL, POSEMEND_FILTER_ONE_EURO})
+    for (const bool half : {false, true}) {
+      const posemend_options o = options_with(filter);
+      ASSERT_EQ(posemend_model_denoise_frames(half ? model16_ : model_, in.data(), got.data(), u(seq_.frames), &o), POSEMEND_OK)
+          << posemend_last_error();
+      PoseSequence native_in = rounded;
+      native_in.fps = reference_->fps();
+      const PoseSequence want = (half ? reference16_ : reference_)->denoise(native_in, filter_of(o));
+      EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}), kLiveTolerance) << "filter " << filter << " fp16 " << half;
+    }
+}
+
+// Feature rows of the network's own width: the rows window_input builds from the held features
+// give Denoiser::run_sequence's estimates (the head applied inside the call); in place too; a
+// wrong width is an error naming both widths, and the ABI 3 call refuses rows it cannot size.
+TEST_F(CApiLive, RunInputsTakesTheNetworksRowsAndChecksTheirWidth) {
+  const Formulation& f = reference_->formulation();
+  const EncodedSequence enc = encode_sequence(seq_, reference_->pipeline());
+  std::vector<float> held(enc.features.size()), want(enc.features.size());
+  nn::Workspace ws;
+  reference_->run_sequence(enc.features, enc.occluded, want, ws);
+  hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data());
+  const auto width = u(f.inputs());
+  std::vector<float> rows(u(enc.frames) * width), got(enc.features.size());
+  for (int t = 0; t < enc.frames; ++t) window_input(f, held.data(), enc.occluded.data(), enc.frames, t, rows.data() + u(t) * width);
+  ASSERT_EQ(posemend_model_run_inputs(model_, rows.data(), width, got.data(), kFeatureCount, u(enc.frames)), POSEMEND_OK)
+      << posemend_last_error();
+  // Features of about 1 in bone-scale units: float rounding of sums over 512 inputs, ~1e-6.
+  double worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(double(got[i]) - double(want[i])));
+  EXPECT_LE(worst, kLiveTolerance);
+  // The head is inside: a row's output is its current block's features plus a correction of
+  // at most the bound (tracked) or the occluded bound (occluded).
+  for (int t = 0; t < enc.frames; ++t)
+    for (int k = 0; k < kFeatureCount; ++k)
+      EXPECT_LE(std::abs(got[u(t * kFeatureCount + k)] - rows[u(t) * width + (width - u(f.frame_inputs())) + u(k)]),
+                f.occluded_bound + 1e-6);
+  std::vector<float> inplace = rows;
+  ASSERT_EQ(posemend_model_run_inputs(model_, inplace.data(), width, inplace.data(), kFeatureCount, u(enc.frames)), POSEMEND_OK);
+  EXPECT_TRUE(std::equal(got.begin(), got.end(), inplace.begin()));
+  EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), kFeatureCount, got.data(), kFeatureCount, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("rows of 112 inputs and 112 outputs given; the model (residual (bounds 0.2, 0.5), "
+                                                    "window 4) takes rows of 512 inputs and gives 112 outputs"),
             std::string::npos)
       << posemend_last_error();
+  EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), width, got.data(), 224, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(posemend_model_run_features(model_, rows.data(), got.data(), 1), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("takes rows of 512 inputs, not 112 features: use posemend_model_run_inputs"),
+            std::string::npos)
+      << posemend_last_error();
+  EXPECT_EQ(posemend_model_run_inputs(model_, nullptr, width, nullptr, kFeatureCount, 0), POSEMEND_OK);
+  EXPECT_EQ(posemend_model_run_inputs(model_, nullptr, width, got.data(), kFeatureCount, 1), POSEMEND_ERROR_NULL_ARGUMENT);
+}
+
+// A model with look-ahead opens (denoise_frames runs it offline) but makes no stream.
+TEST(CApiModel, ALookAheadModelRunsOfflineOnly) {
+  const std::string dir = temp_dir("capi-lookahead");
+  Formulation f = live_formulation(3);
+  f.lookahead = 1;
+  write_artifact(dir + "/ahead.pmd", test::fitted_formulation_file(synthetic_sequence(30), f, 8, 1, 2), ArtifactPrecision::kFp32);
+  posemend_model* m = nullptr;
+  ASSERT_EQ(posemend_model_open((dir + "/ahead.pmd").c_str(), &m), POSEMEND_OK) << posemend_last_error();
+  const PoseSequence s = synthetic_sequence(20);
+  std::vector<posemend_joint> in(u(20 * kJointCount)), out(in.size());
+  for (int t = 0; t < 20; ++t) {
+    const auto c = c_frame(s, t);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(t, 0)));
+  }
+  EXPECT_EQ(posemend_model_denoise_frames(m, in.data(), out.data(), 20, nullptr), POSEMEND_OK) << posemend_last_error();
+  posemend_stream* st = nullptr;
+  EXPECT_EQ(posemend_stream_create(m, nullptr, &st), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(st, nullptr);
+  EXPECT_NE(std::string(posemend_last_error()).find("runs offline only"), std::string::npos) << posemend_last_error();
+  posemend_model_close(m);
   std::filesystem::remove_all(dir);
 }
 
@@ -618,7 +810,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 18);
+  EXPECT_EQ(exported, 24);  // ABI 4 added 6
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
@@ -775,8 +967,6 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
   const MsrRecording rec = read_msr(msr, read_msr_mapping(test::source_dir() + "/configs/skeletons/msr_action3d.tsv"));
   const PoseSequence& seq = rec.sequence;
   ASSERT_GT(seq.frames, 10);
-  const std::string model = dir + "/model.pmd";
-  write_random_model(model, synthetic_sequence(60));
   // Frames in the Unity convention, float-rounded, one line per joint.
   {
     std::ostringstream csv;
@@ -804,19 +994,34 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
   // ASan-built library called through P/Invoke: LeakSanitizer reports it and mono exits 1).
   const std::string lsan = dir + "/lsan_mono.supp";
   write_file_atomically(lsan, "leak:monoeg_\n");
-  ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) + " " + q(dir + "/in.csv") +
-                            " " + q(dir + "/out.csv"),
-                        &out),
-            0)
-      << out;
-  EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
-  // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back.
-  const std::vector<posemend_joint> got = read_frames_csv(dir + "/out.csv");
-  ASSERT_EQ(got.size(), u(seq.frames * kJointCount));
-  const Denoiser d = Denoiser::load(model);
-  FilterSettings f;
-  f.kind = FilterSettings::Kind::kSgCausal;
-  EXPECT_EQ(max_difference(got, reference_stream(d, f, float_rounded(seq)), Convention::kUnity), 0.0);
+  // The paper's network and the live formulation (residual, window 4; ABI 4).
+  for (const bool live : {false, true}) {
+    SCOPED_TRACE(live ? "live model" : "paper model");
+    const std::string model = dir + (live ? "/live.pmd" : "/model.pmd");
+    if (live) {
+      write_artifact(model, test::fitted_formulation_file(synthetic_sequence(90), live_formulation(), 48, 11, 5), ArtifactPrecision::kFp32);
+    } else {
+      write_random_model(model, synthetic_sequence(60));
+    }
+    ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) +
+                              " " + q(dir + "/in.csv") + " " + q(dir + "/out.csv"),
+                          &out),
+              0)
+        << out;
+    EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
+    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1"
+                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0"),
+              std::string::npos)
+        << out;
+    // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back:
+    // exactly for the paper's model (as every CApi test), within kLiveTolerance for the live one.
+    const std::vector<posemend_joint> got = read_frames_csv(dir + "/out.csv");
+    ASSERT_EQ(got.size(), u(seq.frames * kJointCount));
+    const Denoiser d = Denoiser::load(model);
+    FilterSettings f;
+    f.kind = FilterSettings::Kind::kSgCausal;
+    EXPECT_LE(max_difference(got, reference_stream(d, f, float_rounded(seq)), Convention::kUnity), live ? kLiveTolerance : 0.0);
+  }
   std::filesystem::remove_all(dir);
 }
 

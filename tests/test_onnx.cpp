@@ -20,7 +20,10 @@
 #include "mocap/kinect17.h"
 #include "mocap/motion_source.h"
 #include "mocap/pipeline.h"
+#include "infer/denoiser.h"
+#include "support/test_models.h"
 #include "support/test_support.h"
+#include "support/walking_figure.h"
 
 namespace test_onnx {
 
@@ -376,6 +379,114 @@ TEST(OnnxRuntimeCmu, PaperModelMatchesOnRealPoses) {
   EXPECT_LE(diff, 1e-4f) << rows.size() / kFeatureCount << " CMU rows";
   fs::remove_all(dir);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The live formulations (issue 12): residual and windowed models export with the network's input
+// row as the graph's input and the estimate (the residual head inside the graph) as its output.
+
+namespace {
+
+Formulation formulation_of(bool residual, int window, int lookahead = 0) {
+  Formulation f;
+  f.kind = residual ? Formulation::Kind::kResidual : Formulation::Kind::kPlain;
+  f.bound = 0.2;
+  f.occluded_bound = 0.5;
+  f.window = window;
+  f.lookahead = lookahead;
+  return f;
+}
+
+// The walking figure with a wrist occluded for 12 frames, an elbow every third frame and one
+// frame with no joint tracked: the network input rows Denoiser::run_sequence builds (held
+// features, flags, padded windows) and its estimates for them.
+struct LiveRows {
+  std::vector<float> rows, estimate;
+};
+LiveRows live_rows(const Denoiser& d) {
+  PoseSequence s = test::walking_figure(80, 30, 0.7);
+  for (int f = 8; f < 20; ++f) s.confidence[PoseSequence::at(f, kRightWrist)] = 0.0f;
+  for (int f = 2; f < s.frames; f += 3) s.confidence[PoseSequence::at(f, kLeftElbow)] = 0.0f;
+  for (int j = 0; j < kJointCount; ++j) s.confidence[PoseSequence::at(40, j)] = 0.0f;
+  const Formulation& f = d.formulation();
+  const EncodedSequence enc = encode_sequence(s, d.pipeline());
+  std::vector<float> held = enc.features;
+  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data());
+  LiveRows r;
+  const auto width = static_cast<std::size_t>(f.inputs());
+  r.rows.resize(static_cast<std::size_t>(enc.frames) * width);
+  for (int t = 0; t < enc.frames; ++t)
+    window_input(f, held.data(), enc.occluded.data(), enc.frames, t, r.rows.data() + static_cast<std::size_t>(t) * width);
+  r.estimate.resize(enc.features.size());
+  nn::Workspace ws;
+  d.run_sequence(enc.features, enc.occluded, r.estimate, ws);
+  return r;
+}
+
+struct LiveCase {
+  const char* name;
+  bool residual;
+  int window, lookahead;
+};
+void PrintTo(const LiveCase& c, std::ostream* os) { *os << c.name; }
+
+}  // namespace
+
+class OnnxRuntimeLive : public ::testing::TestWithParam<LiveCase> {};
+
+// The tolerance: onnxruntime and Eigen sum the products of each Dense in other orders (float,
+// relative 6e-8 per operation, over at most 1152 inputs: about 1e-6 on features of about 1 after
+// the output de-normalisation), and tanh is evaluated by two implementations (a few ulp); the
+// head's bounded tanh terms (slope <= 1) pass these on without growth. 1e-4, as for the paper's
+// network above, is a wide margin over the few 1e-6 expected; the measured value is recorded.
+TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
+  REQUIRE_ONNX_RUNTIME();
+  const LiveCase& c = GetParam();
+  const std::string dir = test::temp_dir("onnx-live");
+  const Formulation f = formulation_of(c.residual, c.window, c.lookahead);
+  const ModelFile m = test::fitted_formulation_file(test::walking_figure(90), f, 48, 3, 4);
+  const std::string h5 = dir + "/m.h5", onnx = dir + "/m.onnx", in = dir + "/in.f32", out = dir + "/out.f32";
+  save_model(h5, m);
+  std::string log;
+  ASSERT_EQ(test::run_command(q(test::posemend_binary()) + " export --model " + q(h5) + " --onnx " + q(onnx), &log), 0) << log;
+  const Denoiser d(load_model(h5));
+  const LiveRows r = live_rows(d);
+  write_raw(in, r.rows);
+  ASSERT_EQ(test::run_command("node " + q(onnx_dir() + "/run_onnx.mjs") + " " + q(onnx) + " " + q(in) + " " + q(out) + " " +
+                                  std::to_string(f.inputs()),
+                              &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("\"output\":[80,112]"), std::string::npos) << log;
+  const std::vector<float> theirs = read_raw(out);
+  ASSERT_EQ(theirs.size(), r.estimate.size());
+  float diff = 0, moved = 0;
+  for (std::size_t i = 0; i < theirs.size(); ++i) {
+    diff = std::max(diff, std::abs(theirs[i] - r.estimate[i]));
+    ASSERT_TRUE(std::isfinite(theirs[i]));
+  }
+  // Not a trivial identity: the estimate differs from the current frame's input features.
+  const std::size_t width = static_cast<std::size_t>(f.inputs()), block = static_cast<std::size_t>(f.current_block() * f.frame_inputs());
+  for (std::size_t t = 0; t < 80; ++t)
+    for (std::size_t k = 0; k < kFeatureCount; ++k)
+      moved = std::max(moved, std::abs(r.estimate[t * kFeatureCount + k] - r.rows[t * width + block + k]));
+  EXPECT_GT(moved, 0.01f);
+  RecordProperty("max_abs_diff", std::to_string(diff * 1e6f) + "e-6");
+  std::printf("%s: ONNX (onnxruntime-node) against Denoiser::run_sequence: %.3g at most (features)\n", c.name, static_cast<double>(diff));
+  EXPECT_LE(diff, 1e-4f) << c.name;
+  // The metadata names the formulation that builds the rows.
+  std::ifstream file(onnx, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  const auto meta = metadata(parse(bytes));
+  ASSERT_TRUE(meta.count("formulation"));
+  EXPECT_EQ(nlohmann::json::parse(meta.at("formulation")).at("window"), c.window);
+  fs::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Formulations, OnnxRuntimeLive,
+                         ::testing::Values(LiveCase{"residual_window4", true, 4, 0}, LiveCase{"residual_window1", true, 1, 0},
+                                           LiveCase{"plain_window3", false, 3, 0}, LiveCase{"residual_window3_lookahead1", true, 3, 1},
+                                           LiveCase{"sensor_json_shape", true, 9, 0}),
+                         [](const ::testing::TestParamInfo<LiveCase>& info) { return std::string(info.param.name); });
 
 TEST(OnnxExportCli, HelpAndErrors) {
   const std::string dir = test::temp_dir("onnx-cli");

@@ -1,6 +1,6 @@
 // The residual and windowed formulations (issue 12): the window over a sequence and its padding,
 // the causal hold, training from whole sequences, the model file, the stream's ring buffer and
-// its reset on a lost body, and the deployment paths that refuse what they cannot run.
+// its reset on a lost body, and what a stream refuses (look-ahead) and run_features checks (the row width).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,7 +11,6 @@
 #include "infer/denoiser.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
-#include "infer/onnx_export.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "support/synthetic_prepared.h"
@@ -267,29 +266,6 @@ TEST(Refusals, LookAheadInAStreamAndRunFeaturesOfAWindowedModel) {
   std::vector<float> rows(kFeatureCount, 0.1f), out(kFeatureCount);
   nn::Workspace ws;
   EXPECT_THROW(windowed.run_features(rows, out, ws), std::invalid_argument);
-}
-
-TEST(Refusals, OnnxExportRefusesResidualAndWindowedModels) {
-  const std::string dir = test::temp_dir("onnx-refusal");
-  for (const Formulation& f : {formulation("residual", 1), formulation("plain", 5)}) {
-    const ModelFile m = formulated_model(f, 8, 2);
-    try {
-      (void)onnx_model_bytes(m);
-      FAIL() << "no error for " << f.describe();
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("ONNX export runs the paper's formulation only"), std::string::npos) << e.what();
-    }
-    save_model(dir + "/m.h5", m);
-    try {
-      export_onnx(dir + "/m.h5", dir + "/m.onnx");
-      FAIL() << "no error for " << f.describe();
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(dir + "/m.h5"), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("JavaScript port"), std::string::npos) << e.what();
-    }
-    EXPECT_FALSE(std::filesystem::exists(dir + "/m.onnx"));
-  }
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace test_temporal_models

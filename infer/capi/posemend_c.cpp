@@ -210,6 +210,37 @@ void write_joint(const Vec3& pos, const Quat& rot, bool unity, posemend_joint& o
   out.confidence = 1.0f;
 }
 
+// One formulation number of a model into *out (the queries below).
+template <class Get>
+posemend_status model_query(const char* fn, const posemend_model* model, int32_t* out, Get get) {
+  return guarded(fn, [&] {
+    require(model, fn, "model");
+    require(out, fn, "out");
+    *out = static_cast<int32_t>(get(model->denoiser->formulation()));
+  });
+}
+
+// posemend_model_run_inputs's body, `fn` naming the entry point in messages.
+void run_inputs(const char* fn, const posemend_model* model, const float* in, std::size_t input_count, float* out,
+                std::size_t output_count, std::size_t rows) {
+  require(model, fn, "model");
+  const Formulation& f = model->denoiser->formulation();
+  const auto want_in = static_cast<std::size_t>(f.inputs());
+  if (input_count != want_in || output_count != static_cast<std::size_t>(kFeatureCount))
+    fail(POSEMEND_ERROR_INVALID_ARGUMENT,
+         std::string(fn) + ": rows of " + std::to_string(input_count) + " inputs and " + std::to_string(output_count) +
+             " outputs given; the model (" + f.describe() + ") takes rows of " + std::to_string(want_in) + " inputs and gives " +
+             std::to_string(kFeatureCount) + " outputs (posemend_model_input_count, posemend_model_output_count; " +
+             "posemend_model_run_inputs takes any width)");
+  if (rows == 0) return;
+  require(in, fn, "in");
+  require(out, fn, "out");
+  const std::size_t limit = static_cast<std::size_t>(-1) / sizeof(float) / want_in;
+  if (rows > limit) fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": rows " + std::to_string(rows) + " is too large");
+  nn::Workspace ws;
+  model->denoiser->run_features(std::span<const float>(in, rows * want_in), std::span<float>(out, rows * output_count), ws);
+}
+
 }  // namespace
 
 extern "C" {
@@ -251,10 +282,8 @@ posemend_status posemend_model_open(const char* path, posemend_model** out_model
     auto m = std::make_unique<posemend_model>();
     // A deployment artifact (infer/artifact.h); an HDF5 model file is refused with the export
     // command that converts it (this library links no HDF5).
-    ModelFile file = read_artifact(path);
-    // The C ABI's frames and feature rows are one frame of the paper's network (ABI version unchanged).
-    require_paper_formulation(file.formulation, path, "the C ABI (libposemend, and the C# binding over it)");
-    m->denoiser = std::make_shared<const Denoiser>(std::move(file));
+    // Every formulation (ABI 4): Denoiser and StreamDenoiser run the window, the hold and the head.
+    m->denoiser = std::make_shared<const Denoiser>(read_artifact(path));
     *out_model = m.release();
   });
 }
@@ -269,18 +298,37 @@ posemend_status posemend_model_fps(const posemend_model* model, double* out_fps)
   });
 }
 
+posemend_status posemend_model_input_count(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_input_count", model, out, [](const Formulation& f) { return f.inputs(); });
+}
+posemend_status posemend_model_output_count(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_output_count", model, out, [](const Formulation&) { return kFeatureCount; });
+}
+posemend_status posemend_model_window(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_window", model, out, [](const Formulation& f) { return f.window; });
+}
+posemend_status posemend_model_lookahead(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_lookahead", model, out, [](const Formulation& f) { return f.lookahead; });
+}
+posemend_status posemend_model_is_residual(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_is_residual", model, out, [](const Formulation& f) { return f.residual() ? 1 : 0; });
+}
+
+posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count, float* out,
+                                          size_t output_count, size_t rows) {
+  return guarded("posemend_model_run_inputs",
+                 [&] { run_inputs("posemend_model_run_inputs", model, in, input_count, out, output_count, rows); });
+}
+
 posemend_status posemend_model_run_features(const posemend_model* model, const float* in, float* out, size_t rows) {
   return guarded("posemend_model_run_features", [&] {
     const char* fn = "posemend_model_run_features";
     require(model, fn, "model");
-    if (rows == 0) return;
-    require(in, fn, "in");
-    require(out, fn, "out");
-    const std::size_t limit = static_cast<std::size_t>(-1) / sizeof(float) / kFeatureCount;
-    if (rows > limit) fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": rows " + std::to_string(rows) + " is too large");
-    const std::size_t n = rows * kFeatureCount;
-    nn::Workspace ws;
-    model->denoiser->run_features(std::span<const float>(in, n), std::span<float>(out, n), ws);
+    if (model->denoiser->formulation().inputs() != kFeatureCount)
+      fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": the model (" + model->denoiser->formulation().describe() +
+                                                ") takes rows of " + std::to_string(model->denoiser->formulation().inputs()) +
+                                                " inputs, not 112 features: use posemend_model_run_inputs with that width");
+    run_inputs(fn, model, in, kFeatureCount, out, kFeatureCount, rows);
   });
 }
 

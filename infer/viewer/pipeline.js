@@ -1,6 +1,8 @@
 // posemend's pose pipeline in JavaScript: a port of mocap/pipeline.cpp (encode/decode, feature
-// layout version 1), of the feature Savitzky-Golay filter of mocap/savgol.cpp and of
-// Denoiser::denoise (infer/denoiser.cpp), plus readers for the recordings the viewer takes
+// layout version 1), of the feature Savitzky-Golay filter of mocap/savgol.cpp, of the network
+// input rows of every formulation (infer/formulation.cpp: the causal hold of occluded features,
+// the visibility flags and the window of K frames; the residual head is inside the exported
+// graph) and of Denoiser::denoise (infer/denoiser.cpp), plus readers for the recordings the viewer takes
 // (posemend-viewer JSON, infer/pose_json.h; the paper's CSV, mocap/pose_csv.h) and for the
 // pipeline settings an exported ONNX model carries (infer/onnx_export.cpp).
 //
@@ -426,15 +428,92 @@ export function savgolFilterFeatures(features, window, order, mode = 'centered')
 }
 
 // ---------------------------------------------------------------------------------------------
+// The network's input rows (infer/formulation.h, formulation.cpp).
+
+// The paper's formulation: one frame's 112 features in.
+export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0 });
+
+// Floats per frame block (112, or 128 with the residual formulation's 16 visibility flags) and
+// per row (window blocks).
+export function frameInputs(form) {
+  return FEATURE_COUNT + (form.kind === 'residual' ? FEATURE_JOINT_COUNT : 0);
+}
+export function inputWidth(form) {
+  return form.window * frameInputs(form);
+}
+
+// observed_features: 1 for the features the sensor gave, 0 for an occluded joint's position and
+// rotation and its parent's rotation (mocap/noise.h rotation_reset_mask).
+export function observedFeatures(occluded, out = new Float32Array(FEATURE_COUNT)) {
+  out.fill(1);
+  for (let j = 1; j < JOINT_COUNT; ++j) {
+    if ((occluded & (1 << (j - 1))) === 0) continue;
+    const o = (j - 1) * FEATURES_PER_JOINT;
+    out.fill(0, o, o + FEATURES_PER_JOINT);
+    const p = JOINT_PARENTS[j];
+    if (p > 0) out.fill(0, (p - 1) * FEATURES_PER_JOINT + 3, p * FEATURES_PER_JOINT);
+  }
+  return out;
+}
+
+// hold_occluded: each occluded feature takes its last observed value at an earlier frame of the
+// sequence (the occlusion encoding until first observed). Returns a new Float32Array.
+export function holdOccluded(features, occluded, frames) {
+  const out = new Float32Array(features);
+  const last = new Float32Array(FEATURE_COUNT);
+  const have = new Uint8Array(FEATURE_COUNT);
+  const observed = new Float32Array(FEATURE_COUNT);
+  for (let t = 0; t < frames; ++t) {
+    observedFeatures(occluded[t], observed);
+    const o = t * FEATURE_COUNT;
+    for (let k = 0; k < FEATURE_COUNT; ++k) {
+      if (observed[k] > 0) {
+        last[k] = features[o + k];
+        have[k] = 1;
+      } else if (have[k]) {
+        out[o + k] = last[k];
+      }
+    }
+  }
+  return out;
+}
+
+// window_input for every frame: rows (frames x inputWidth(form)), each the frames
+// t - K + 1 + L .. t + L (clamped to the sequence), oldest first, each block the frame's 112
+// features (held, for a residual model) then, residual, its 16 flags (1 tracked, 0 occluded).
+export function networkInputs(enc, form) {
+  if (form.kind !== 'residual' && form.window === 1) return enc.features;
+  const features = form.kind === 'residual' ? holdOccluded(enc.features, enc.occluded, enc.frames) : enc.features;
+  const block = frameInputs(form);
+  const width = form.window * block;
+  const rows = new Float32Array(enc.frames * width);
+  for (let t = 0; t < enc.frames; ++t) {
+    const first = t - (form.window - 1) + form.lookahead;
+    for (let k = 0; k < form.window; ++k) {
+      const i = Math.min(Math.max(first + k, 0), enc.frames - 1);
+      const at = t * width + k * block;
+      rows.set(features.subarray(i * FEATURE_COUNT, (i + 1) * FEATURE_COUNT), at);
+      if (form.kind === 'residual')
+        for (let j = 0; j < FEATURE_JOINT_COUNT; ++j) rows[at + FEATURE_COUNT + j] = enc.occluded[i] & (1 << j) ? 0 : 1;
+    }
+  }
+  return rows;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The whole denoiser (infer/denoiser.cpp Denoiser::denoise).
 
 // filter: { kind: 'none'|'sg'|'sg-causal', window = 7, order = 2 }.
-// runNetwork(rows: Float32Array(n * 112), n) -> Promise<Float32Array(n * 112)>.
+// settings.formulation (settingsFromMetadata; the paper's when absent) says how the rows are built.
+// runNetwork(rows: Float32Array(n * width), n, width) -> Promise<Float32Array(n * 112)>, the
+// estimated features of each row's frame (an exported residual model applies its head inside).
 // The recording may be in either convention; the result is in the recording's convention.
 export async function denoiseRecording(rec, settings, runNetwork, filter = { kind: 'none' }) {
   const native = rec.convention === 'unity' ? mirrorRecording(rec) : rec;
   const enc = encodeSequence(native, settings);
-  let out = await runNetwork(enc.features, enc.frames);
+  const form = settings.formulation ?? PAPER_FORMULATION;
+  const width = inputWidth(form);
+  let out = await runNetwork(networkInputs(enc, form), enc.frames, width);
   if (!(out instanceof Float32Array) || out.length !== enc.features.length)
     throw new Error(`the network returned ${out?.length} values for ${enc.frames} rows of 112`);
   const kind = filter.kind ?? 'none';
@@ -690,5 +769,23 @@ export function settingsFromMetadata(meta, name = 'model.onnx') {
   if (alignment !== 'full' && alignment !== 'heading') throw new Error(`${name}: alignment '${alignment}', expected full or heading`);
   if (scale !== 'first-frame' && scale !== 'running-median')
     throw new Error(`${name}: scale '${scale}', expected first-frame or running-median`);
-  return { alignment, scale, fps: meta.fps !== undefined ? Number(meta.fps) : 30 };
+  return { alignment, scale, fps: meta.fps !== undefined ? Number(meta.fps) : 30, formulation: formulationFromMetadata(meta, name) };
+}
+
+// The formulation an export records (infer/onnx_export.cpp, metadata 'formulation': kind, window,
+// lookahead, bounds); a model without it is the paper's.
+export function formulationFromMetadata(meta, name = 'model.onnx') {
+  if (meta.formulation === undefined) return PAPER_FORMULATION;
+  let f;
+  try {
+    f = JSON.parse(meta.formulation);
+  } catch (e) {
+    throw new Error(`${name}: metadata formulation is not JSON: ${e.message}`);
+  }
+  if (f.kind !== 'plain' && f.kind !== 'residual') throw new Error(`${name}: /formulation/kind: '${f.kind}', expected plain or residual`);
+  if (!Number.isInteger(f.window) || f.window < 1 || f.window > 64)
+    throw new Error(`${name}: /formulation/window: expected an integer in [1, 64], got ${f.window}`);
+  if (!Number.isInteger(f.lookahead) || f.lookahead < 0 || f.lookahead >= f.window)
+    throw new Error(`${name}: /formulation/lookahead: expected an integer in [0, ${f.window - 1}], got ${f.lookahead}`);
+  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead });
 }

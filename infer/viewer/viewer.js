@@ -308,7 +308,9 @@ async function loadModelFile(file) {
   if (!session.inputNames.includes('features') || !session.outputNames.includes('denoised'))
     throw new Error(`${file.name}: expected input 'features' and output 'denoised', got ${session.inputNames} -> ${session.outputNames}`);
   state.model = { name: file.name, session, settings, meta };
-  $('model-status').textContent = `${file.name}: alignment ${settings.alignment}, scale ${settings.scale}, ${settings.fps} Hz`;
+  const f = settings.formulation;
+  const form = f.kind === 'plain' && f.window === 1 ? 'paper' : `${f.kind}, window ${f.window}${f.lookahead ? `, look-ahead ${f.lookahead}` : ''}`;
+  $('model-status').textContent = `${file.name}: ${form}, alignment ${settings.alignment}, scale ${settings.scale}, ${settings.fps} Hz`;
   await maybeDenoise();
 }
 
@@ -341,9 +343,9 @@ async function maybeDenoise() {
     const ort = await loadOrt();
     let networkMs = 0;
     const t0 = performance.now();
-    const result = await P.denoiseRecording(state.toDenoise, settings, async (rows, n) => {
+    const result = await P.denoiseRecording(state.toDenoise, settings, async (rows, n, width) => {
       const t = performance.now();
-      const out = await session.run({ features: new ort.Tensor('float32', rows, [n, P.FEATURE_COUNT]) });
+      const out = await session.run({ features: new ort.Tensor('float32', rows, [n, width]) });
       networkMs += performance.now() - t;
       return out.denoised.data;
     }, filter);

@@ -30,6 +30,25 @@ ModelFile fitted_resnet_file(const PoseSequence& fit, int width, unsigned seed, 
   return m;
 }
 
+ModelFile fitted_formulation_file(const PoseSequence& fit, const Formulation& f, int width, unsigned seed, unsigned noise_seed,
+                                  float output_std, const std::string& scale) {
+  ModelFile m = fitted_resnet_file(fit, width, seed, noise_seed, scale);
+  m.formulation = f;
+  m.spec.inputs = f.inputs();
+  m.spec.outputs = f.outputs();
+  m.model = nn::build_model(m.spec);
+  EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
+  std::mt19937 rng(noise_seed);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (float& v : enc.features) v += noise(rng);
+  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, enc.features.data());
+  nn::Matrix in(f.inputs(), enc.frames), out(f.outputs(), enc.frames);
+  for (int t = 0; t < enc.frames; ++t) window_input(f, enc.features.data(), enc.occluded.data(), enc.frames, t, in.col(t).data());
+  for (Eigen::Index i = 0; i < out.size(); ++i) out.data()[i] = output_std * noise(rng) / 0.05f;
+  nn::fit_zscore(m.model, in, out, nn::ZScoreOptions{0.05f});
+  return m;
+}
+
 void make_identity(nn::Model& model) {
   model.params.setZero();
   auto& first = std::get<nn::Dense>(model.layers[1]);

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "infer/formulation.h"
 #include "infer/model_file.h"
 #include "mocap/kinect17.h"
 #include "nn/model.h"
@@ -16,6 +17,14 @@ namespace posemend::test {
 // and a training note saying it is not trained.
 ModelFile fitted_resnet_file(const PoseSequence& fit, int width, unsigned seed, unsigned noise_seed,
                              const std::string& scale = "first-frame");
+
+// The same for any formulation (infer/formulation.h; e.g. the live model's residual window): a
+// one-block ResNet of `width` whose input z-scores are fitted on the network's input rows of
+// `fit` (with noise; occlusions held and flagged as the formulation says) and whose output
+// de-normalisation has standard deviation `output_std` (so that a residual head's tanh is not
+// saturated by an untrained network), formulation f, pipeline as above.
+ModelFile fitted_formulation_file(const PoseSequence& fit, const Formulation& f, int width, unsigned seed, unsigned noise_seed,
+                                  float output_std = 0.05f, const std::string& scale = "first-frame");
 
 // Makes a model of width 2 x kFeatureCount (as fitted_resnet_file builds it) the identity on raw
 // features: the first Dense [I; -I], the last Dense [I, -I], every other weight and bias zero, so

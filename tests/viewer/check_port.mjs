@@ -34,7 +34,7 @@ async function main() {
   const modelSettings = P.settingsFromMetadata(meta, modelPath);
   ort.env.wasm.numThreads = 1;
   const session = await ort.InferenceSession.create(bytes, { executionProviders: ['wasm'] });
-  const run = async (rows, n) => (await session.run({ features: new ort.Tensor('float32', rows, [n, P.FEATURE_COUNT]) })).denoised.data;
+  const run = async (rows, n, width) => (await session.run({ features: new ort.Tensor('float32', rows, [n, width]) })).denoised.data;
 
   let failed = false;
   let worst = 0;

@@ -14,6 +14,7 @@
 // missing, without ../shared, node, the npm packages (scripts/setup_viewer.sh) or chromium.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -21,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "infer/formulation.h"
 #include "infer/model_file.h"
 #include "mocap/kinect17.h"
 #include "mocap/motion_source.h"
@@ -121,6 +123,22 @@ class Recordings : public ::testing::Test {
     std::string out;
     ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
   }
+  // The live formulation (configs/sensor.json's: residual, a causal window; here K = 4 and a
+  // small width), z-scores fitted on the recording's network input rows, untrained; h5 + onnx.
+  void make_live_model() {
+    model_ = dir_ + "/live.h5";
+    onnx_ = dir_ + "/live.onnx";
+    Formulation f;
+    f.kind = Formulation::Kind::kResidual;
+    f.bound = 0.2;
+    f.occluded_bound = 0.5;
+    f.window = 4;
+    ModelFile m = test::fitted_formulation_file(cmu_, f, 64, 13, 7);
+    m.training = {{"note", "viewer test model: residual window 4, not trained"}};
+    save_model(model_, m);
+    std::string out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+  }
   // A model trained on the real CMU set (prepare, then configs/fast.json cut to 2 folds of 3
   // epochs: about 10 s), so that the browser shows real denoising; h5 + onnx as make_model.
   void train_model() {
@@ -149,7 +167,34 @@ class Recordings : public ::testing::Test {
     return out_path;
   }
 
-  std::string dir_, asf_, amc_, model_, onnx_;
+  // What the port tests need: CMU 02_01 (loaded), the MSR recording, onnxruntime-web; "" or
+  // what is missing.
+  std::string missing_port_inputs() {
+    if (!load_cmu()) return "shared data not found: " + test::shared_dir() + "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
+    msr_ = test::shared_path("data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
+    if (msr_.empty()) return "shared data not found: " + test::shared_dir() + "/data/kinect/msr-action3d";
+    return missing_node_packages({"onnxruntime-web"});
+  }
+  // The port tests' recordings: CMU 02_01 denoised with filters none, sg, sg-causal (running
+  // median) and none in the Unity convention (dir_/PREFIX_*.json), and the MSR recording.
+  std::array<std::string, 4> denoise_port_recordings(const std::string& prefix) {
+    std::array<std::string, 4> r = {denoise_cmu(prefix + "_none.json", "--filter none"), denoise_cmu(prefix + "_sg.json", "--filter sg"),
+                                    denoise_cmu(prefix + "_causal.json", "--filter sg-causal --scale running-median"),
+                                    denoise_cmu(prefix + "_unity.json", "--filter none --convention unity")};
+    denoise_msr();
+    return r;
+  }
+  // posemend denoise on the MSR recording (running median, no filter) into dir_/msr.json.
+  void denoise_msr() {
+    std::string out;
+    ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(msr_) +
+                              " --compare --format json --filter none --scale running-median --out " + q(dir_ + "/msr.json"),
+                          &out),
+              0)
+        << out;
+  }
+
+  std::string dir_, asf_, amc_, model_, onnx_, msr_;
   PoseSequence cmu_;
 };
 
@@ -234,21 +279,10 @@ TEST_F(Recordings, ViewWritesAPageFolderThatOpensFromFile) {
 // The JavaScript port against the native pipeline
 
 TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
-  if (!load_cmu()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
-  const std::string msr = test::shared_path("data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
-  if (msr.empty()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/kinect/msr-action3d";
-  if (const std::string m = missing_node_packages({"onnxruntime-web"}); !m.empty()) GTEST_SKIP() << m;
+  if (const std::string m = missing_port_inputs(); !m.empty()) GTEST_SKIP() << m;
   make_model();
-  const std::string none = denoise_cmu("cmu_none.json", "--filter none");
-  const std::string sg = denoise_cmu("cmu_sg.json", "--filter sg");
-  const std::string causal = denoise_cmu("cmu_causal.json", "--filter sg-causal --scale running-median");
-  const std::string unity = denoise_cmu("cmu_unity.json", "--filter none --convention unity");
+  const auto [none, sg, causal, unity] = denoise_port_recordings("cmu");
   std::string out;
-  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(msr) +
-                            " --compare --format json --filter none --scale running-median --out " + q(dir_ + "/msr.json"),
-                        &out),
-            0)
-      << out;
   // The paper's CSV (full precision), with the noise model's occlusions and displacements.
   PoseSequence corrupted;
   corrupt_sequence_world(cmu_, corrupted, WorldNoiseParams{}, NoiseVariant::kBoth, 9);
@@ -278,6 +312,34 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
   EXPECT_EQ(rc, 0) << out;
   // Every case reported, and the recordings had occluded joints to encode.
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 7) << out;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
+  EXPECT_GT(std::stoi(m[1]), 0);
+}
+
+// The live model (issue 12): the port builds the residual windowed rows itself (the causal hold of
+// occluded features, the visibility flags, the window padded at the start), the exported graph
+// applies the residual head, and the result is native `posemend denoise`'s within check_port's
+// 1e-4: the same float network in another runtime (sums in another order, about 1e-6) and the
+// JSON's rounding to 1e-6, as for the paper's model above.
+TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
+  if (const std::string m = missing_port_inputs(); !m.empty()) GTEST_SKIP() << m;
+  make_live_model();
+  const auto [none, sg, causal, unity] = denoise_port_recordings("live");
+  std::string out;
+  const nlohmann::json cases = nlohmann::json::array({
+      {{"name", "live: cmu 02_01, both noises, filter none"}, {"json", none}, {"filter", "none"}},
+      {{"name", "live: cmu 02_01, filter sg"}, {"json", sg}, {"filter", "sg"}},
+      {{"name", "live: cmu 02_01, filter sg-causal, running median"}, {"json", causal}, {"filter", "sg-causal"}, {"scale", "running-median"}},
+      {{"name", "live: cmu 02_01, unity convention"}, {"json", unity}, {"filter", "none"}},
+      {{"name", "live: msr a01_s01_e01, running median"}, {"json", dir_ + "/msr.json"}, {"filter", "none"}, {"scale", "running-median"}},
+  });
+  write_file_atomically(dir_ + "/cases.json", cases.dump(1));
+  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + q(onnx_) + " " + q(dir_ + "/cases.json"), &out);
+  std::printf("%s", out.c_str());
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 6) << out;
+  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0}"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
   EXPECT_GT(std::stoi(m[1]), 0);

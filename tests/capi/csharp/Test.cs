@@ -63,6 +63,25 @@ static class Test {
     bad.sg_window = 4;
     using (Posemend.Model model = Posemend.Model.Open(args[0])) {
       Check(model.Fps > 0, "model fps");
+      // The formulation queries (ABI 4); the C++ test checks the printed line against the model.
+      int inputs = model.InputCount;
+      Console.WriteLine(string.Format(inv, "model inputs {0} outputs {1} window {2} lookahead {3} residual {4}", inputs,
+                                      model.OutputCount, model.Window, model.Lookahead, model.IsResidual ? 1 : 0));
+      float[] row = new float[2 * inputs], estimate = new float[2 * model.OutputCount];
+      for (int k = 0; k < row.Length; ++k) row[k] = 1f;  // residual flags 1: every joint tracked
+      model.RunFeatures(row, estimate);
+      bool finite = true;
+      foreach (float v in estimate) finite = finite && !float.IsNaN(v) && !float.IsInfinity(v);
+      Check(finite, "RunFeatures: finite estimates");
+      try {
+        model.RunFeatures(new float[inputs + 1], estimate);
+        Check(false, "RunFeatures with a partial row throws");
+      } catch (ArgumentException) {
+      }
+      Posemend.Status wrong = Posemend.Native.posemend_model_run_inputs(model.Handle, row, (UIntPtr)(inputs + 16), estimate,
+                                                                        (UIntPtr)model.OutputCount, (UIntPtr)1);
+      Check(wrong == Posemend.Status.InvalidArgument && Posemend.LastError.Contains("takes rows of " + inputs + " inputs"),
+            "run_inputs with a wrong width: " + wrong + " " + Posemend.LastError);
       try {
         new Posemend.Denoiser(model, bad);
         Check(false, "an even sg_window throws");
