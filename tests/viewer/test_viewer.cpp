@@ -94,9 +94,10 @@ std::string missing_node_packages(const std::vector<std::string>& packages) {
 }
 
 std::string missing_built_viewer() {
-  for (const char* f : {"index.html", "viewer.bundle.js", "vendor/ort-wasm-simd-threaded.wasm"})
-    if (!fs::exists(viewer_build() + "/" + f))
-      return std::string("the viewer is not built (no ") + viewer_build() + "/" + f + "; run scripts/setup_viewer.sh and build again)";
+  for (const char* f : {"index.html", "viewer.bundle.js", "vendor/ort-wasm-simd-threaded.wasm"}) {
+    const std::string path = (fs::path(viewer_build()) / f).string();
+    if (!fs::exists(path)) return "the viewer is not built (no " + path + "; run scripts/setup_viewer.sh and build again)";
+  }
   return "";
 }
 
@@ -192,6 +193,33 @@ class Recordings : public ::testing::Test {
                           &out),
               0)
         << out;
+  }
+
+  // What the browser tests need, "" or what is missing (CMU 02_01 is loaded).
+  std::string missing_browser_inputs() {
+    if (!load_cmu()) return "shared data not found: " + test::shared_dir() + "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
+    if (std::string m = missing_node_packages({"onnxruntime-web", "playwright-core", "three"}); !m.empty()) return m;
+    if (std::string m = missing_built_viewer(); !m.empty()) return m;
+    if (!fs::exists("/usr/bin/chromium")) return "/usr/bin/chromium is not installed (run scripts/setup_viewer.sh)";
+    return "";
+  }
+  // browser_test.mjs on CMU 02_01 denoised with model_ (filters none and sg, dir_/PREFIX*.json),
+  // its screenshot in the build's test folder as `shot_name`.
+  void run_browser_test(const std::string& prefix, const std::string& shot_name) {
+    const std::string none = denoise_cmu(prefix + ".json", "--filter none");
+    const std::string sg = denoise_cmu(prefix + "_sg.json", "--filter sg");
+    const std::string shot = std::string(POSEMEND_ARTIFACT_DIR) + "/" + shot_name;
+    fs::remove(shot);
+    std::string out;
+    const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/browser_test.mjs") + " --posemend " + q(posemend_binary()) +
+                                   " --json " + q(none) + " --json-sg " + q(sg) + " --onnx " + q(onnx_) + " --screenshot " + q(shot),
+                               &out);
+    std::printf("%s", out.c_str());
+    if (rc == 77) GTEST_SKIP() << out;
+    EXPECT_EQ(rc, 0) << out;
+    EXPECT_NE(out.find("0 failed"), std::string::npos) << out;
+    EXPECT_TRUE(fs::is_regular_file(shot) && fs::file_size(shot) > 10000) << shot;
+    std::printf("screenshot: %s\n", shot.c_str());
   }
 
   std::string dir_, asf_, amc_, model_, onnx_, msr_;
@@ -349,25 +377,18 @@ TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
 // The page in a real browser
 
 TEST_F(Recordings, PageInChromiumDrawsThreeSkeletonsPlaysAndDenoisesLikeTheNativeCode) {
-  if (!load_cmu()) GTEST_SKIP() << "shared data not found: " << test::shared_dir() << "/data/cmu/subjects/02 (set POSEMEND_SHARED)";
-  if (const std::string m = missing_node_packages({"onnxruntime-web", "playwright-core", "three"}); !m.empty()) GTEST_SKIP() << m;
-  if (const std::string m = missing_built_viewer(); !m.empty()) GTEST_SKIP() << m;
-  if (!fs::exists("/usr/bin/chromium")) GTEST_SKIP() << "/usr/bin/chromium is not installed (run scripts/setup_viewer.sh)";
+  if (const std::string m = missing_browser_inputs(); !m.empty()) GTEST_SKIP() << m;
   train_model();
-  const std::string none = denoise_cmu("02_01_both.json", "--filter none");
-  const std::string sg = denoise_cmu("02_01_both_sg.json", "--filter sg");
-  const std::string shot = std::string(POSEMEND_ARTIFACT_DIR) + "/viewer_screenshot.png";
-  fs::remove(shot);
-  std::string out;
-  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/browser_test.mjs") + " --posemend " + q(posemend_binary()) +
-                                 " --json " + q(none) + " --json-sg " + q(sg) + " --onnx " + q(onnx_) + " --screenshot " + q(shot),
-                             &out);
-  std::printf("%s", out.c_str());
-  if (rc == 77) GTEST_SKIP() << out;
-  EXPECT_EQ(rc, 0) << out;
-  EXPECT_NE(out.find("0 failed"), std::string::npos) << out;
-  EXPECT_TRUE(fs::is_regular_file(shot) && fs::file_size(shot) > 10000) << shot;
-  std::printf("screenshot: %s\n", shot.c_str());
+  run_browser_test("02_01_both", "viewer_screenshot.png");
+}
+
+// The same page with an exported live model (residual, window 4, untrained): the page reads the
+// formulation from the model's metadata and its in-browser denoising equals the native output
+// within 1e-4, with filters none and sg.
+TEST_F(Recordings, PageInChromiumDenoisesWithAnExportedLiveModelLikeTheNativeCode) {
+  if (const std::string m = missing_browser_inputs(); !m.empty()) GTEST_SKIP() << m;
+  make_live_model();
+  run_browser_test("02_01_live", "viewer_screenshot_live.png");
 }
 
 }  // namespace
