@@ -297,10 +297,17 @@ TEST(OnnxExport, MetadataFallsBackToTheBuildsLayoutWithoutPipelineKeys) {
 TEST(OnnxExport, PassesOnnxChecker) {
   if (!python_onnx()) GTEST_SKIP() << "onnx.checker skipped: /usr/bin/python3 has no onnx module (run scripts/setup_node.sh)";
   const std::string dir = test::temp_dir("onnx-checker");
+  std::vector<ModelFile> models;
   for (const auto& spec : {spec_of(nn::ModelKind::resnet, 32, 2, 2, nn::ActivationKind::leaky_relu, 0.1f),
                            spec_of(nn::ModelKind::resnet, 32, 0, 1, nn::ActivationKind::elu, 1.0f),
-                           spec_of(nn::ModelKind::simple, 32, 3, 1, nn::ActivationKind::relu)}) {
-    write_onnx(make_model(spec, random_rows(50, 3)), dir + "/m.onnx");
+                           spec_of(nn::ModelKind::simple, 32, 3, 1, nn::ActivationKind::relu)})
+    models.push_back(make_model(spec, random_rows(50, 3)));
+  Formulation live;  // configs/sensor.json's formulation: the residual head and its Slice/Cast/MatMul nodes
+  live.kind = Formulation::Kind::kResidual;
+  live.window = 9;
+  models.push_back(test::fitted_formulation_file(test::walking_figure(30), live, 32, 3, 4));
+  for (const ModelFile& model : models) {
+    write_onnx(model, dir + "/m.onnx");
     std::string out;
     const std::string py =
         "import onnx\n"
@@ -411,12 +418,10 @@ LiveRows live_rows(const Denoiser& d) {
   const EncodedSequence enc = encode_sequence(s, d.pipeline());
   std::vector<float> held = enc.features;
   if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data());
-  LiveRows r;
   const auto width = static_cast<std::size_t>(f.inputs());
-  r.rows.resize(static_cast<std::size_t>(enc.frames) * width);
+  LiveRows r{std::vector<float>(static_cast<std::size_t>(enc.frames) * width), std::vector<float>(enc.features.size())};
   for (int t = 0; t < enc.frames; ++t)
     window_input(f, held.data(), enc.occluded.data(), enc.frames, t, r.rows.data() + static_cast<std::size_t>(t) * width);
-  r.estimate.resize(enc.features.size());
   nn::Workspace ws;
   d.run_sequence(enc.features, enc.occluded, r.estimate, ws);
   return r;
@@ -474,9 +479,7 @@ TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
   std::printf("%s: ONNX (onnxruntime-node) against Denoiser::run_sequence: %.3g at most (features)\n", c.name, static_cast<double>(diff));
   EXPECT_LE(diff, 1e-4f) << c.name;
   // The metadata names the formulation that builds the rows.
-  std::ifstream file(onnx, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
-  const auto meta = metadata(parse(bytes));
+  const auto meta = metadata(parse(onnx_model_bytes(load_model(h5))));
   ASSERT_TRUE(meta.count("formulation"));
   EXPECT_EQ(nlohmann::json::parse(meta.at("formulation")).at("window"), c.window);
   fs::remove_all(dir);
@@ -486,7 +489,7 @@ INSTANTIATE_TEST_SUITE_P(Formulations, OnnxRuntimeLive,
                          ::testing::Values(LiveCase{"residual_window4", true, 4, 0}, LiveCase{"residual_window1", true, 1, 0},
                                            LiveCase{"plain_window3", false, 3, 0}, LiveCase{"residual_window3_lookahead1", true, 3, 1},
                                            LiveCase{"sensor_json_shape", true, 9, 0}),
-                         [](const ::testing::TestParamInfo<LiveCase>& info) { return std::string(info.param.name); });
+                         [](const ::testing::TestParamInfo<LiveCase>& case_info) { return std::string(case_info.param.name); });
 
 TEST(OnnxExportCli, HelpAndErrors) {
   const std::string dir = test::temp_dir("onnx-cli");
