@@ -348,13 +348,16 @@ TEST_F(CApiLive, OpensAndReportsItsFormulation) {
 // filter, in both conventions, and after a reset, against StreamDenoiser on the same frames.
 TEST_F(CApiLive, StreamEqualsStreamDenoiser) {
   const PoseSequence rounded = float_rounded(seq_);
+  double worst = 0;
   for (int filter : {POSEMEND_FILTER_NONE, POSEMEND_FILTER_SG_CAUSAL, POSEMEND_FILTER_ONE_EURO})
     for (int convention : {POSEMEND_CONVENTION_NATIVE, POSEMEND_CONVENTION_UNITY}) {
       const posemend_options o = options_with(filter, convention);
       const Convention c = convention == POSEMEND_CONVENTION_UNITY ? Convention::kUnity : Convention::kNative;
       const double d = max_difference(streamed(model_, o, seq_), reference_stream(*reference_, filter_of(o), rounded), c);
       EXPECT_LE(d, kLiveTolerance) << "filter " << filter << " convention " << convention;
+      worst = std::max(worst, d);
     }
+  std::printf("live stream through the C ABI against StreamDenoiser: %.3g at most (6 filter/convention runs)\n", worst);
   // A reset starts the ring afresh: the second run equals a fresh stream.
   const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
   posemend_stream* st = nullptr;
