@@ -148,10 +148,12 @@ POSEMEND_API posemend_status posemend_model_fps(const posemend_model* model, dou
  * oldest first, the frames t - K + 1 + L .. t + L (L = lookahead; 0 for every model a stream can
  * run); block k starts at float k * B, where B is 112 for a plain model and 128 for a residual
  * one: the frame's 112 features (feature layout version 1, see posemend_feature_count; for a
- * residual model an occluded joint's features HELD at their last observed value in the sequence,
- * the occlusion encoding until first observed), then, residual only, 16 visibility flags, one per
- * joint but the waist in joint order (joint 1 .. 16): 1 tracked, 0 occluded. Frames before the
- * first of a sequence repeat the first. input_count = K * B: 112 for the paper's network, 1152
+ * residual model the features an occlusion hides, i.e. an occluded joint's position and rotation
+ * and its parent's rotation, HELD at their last observed value in the sequence, the occlusion
+ * encoding until first observed), then, residual only, 16 visibility flags, one per joint but the
+ * waist in joint order (joint 1 .. 16): 1 tracked, 0 occluded (a flag >= 0.5 counts as tracked).
+ * Frames before the first of a sequence repeat the first, frames after the last the last.
+ * input_count = K * B: 112 for the paper's network, 1152
  * for configs/sensor.json's (residual, K = 9). output_count is 112: the estimated features of
  * frame t (block K - 1 - L); for a residual model the residual head is applied inside the call
  * (observed features: that block's features plus a bounded correction; occluded ones: held value
@@ -186,10 +188,10 @@ POSEMEND_API posemend_status posemend_model_denoise_frames(const posemend_model*
 /* ---- streams: one per skeleton, frame by frame, strictly causal ---- */
 /* The scale is the running median of the frames seen so far; POSEMEND_FILTER_SG is treated as
  * sg-causal. options may be NULL (defaults). A windowed model keeps the last K frames in a ring
- * (a residual one also holds each occluded joint's last observed features); the ring starts
- * afresh, the first frame repeated K times, after posemend_stream_reset, after a frame in which
- * no joint is tracked (every confidence 0: the body was lost) and after a frame that could not be
- * answered. A joint with confidence 0 is occluded (its flag 0, its features held); any other
+ * (a residual one also holds each occluded joint's last observed features); the ring and the
+ * hold start afresh, with the frame repeated K times, at the first frame after
+ * posemend_stream_reset or after a frame that could not be answered, and at a frame in which no
+ * joint is tracked (every confidence 0: the body was lost). A joint with confidence 0 is occluded (its flag 0, its features held); any other
  * confidence is tracked, as in `posemend stream`. A model with look-ahead (L > 0) runs offline
  * only: POSEMEND_ERROR_INVALID_ARGUMENT. */
 POSEMEND_API posemend_status posemend_stream_create(const posemend_model* model, const posemend_options* options,
