@@ -8,3 +8,7 @@ target_compile_definitions(posemend PRIVATE POSEMEND_CONFIG_DIR="${PROJECT_SOURC
 get_target_property(POSEMEND_VIEWER_OUT posemend_viewer POSEMEND_VIEWER_OUT)
 add_dependencies(posemend posemend_viewer)
 target_compile_definitions(posemend PRIVATE POSEMEND_VIEWER_DIR="${POSEMEND_VIEWER_OUT}")
+# Installed beside the default model (infer/CMakeLists.txt puts it in DATADIR/posemend), which
+# `denoise` and `stream` find from the executable's place when --model is omitted.
+include(GNUInstallDirs)
+install(TARGETS posemend RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -11,6 +11,7 @@
 #include "cli/commands.h"
 #include "cli/config_dir.h"
 #include "cli/filter_options.h"
+#include "cli/model_option.h"
 #include "cli/motion_options.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
@@ -28,7 +29,7 @@ namespace posemend::cli {
 namespace {
 
 constexpr const char* kDenoiseHelp =
-    "usage: posemend denoise --model MODEL.h5|MODEL.pmd INPUT... --out OUT [options]\n"
+    "usage: posemend denoise [--model MODEL.h5|MODEL.pmd] INPUT... --out OUT [options]\n"
     "\n"
     "Denoises one recording with a trained model: encode (occluded joints get the occlusion encoding),\n"
     "network, temporal filter, decode. INPUT is SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv (the paper's\n"
@@ -38,8 +39,9 @@ constexpr const char* kDenoiseHelp =
     "(confidence 1). CSV output of a sensor recording is in the sensor's camera frame (frame=NAME in its\n"
     "comment line; posemend reads it back into the internal frame) unless --convention is given.\n"
     "\n"
-    "options:\n"
-    "  --model FILE          the trained model (posemend train's model.h5)\n"
+    "options:\n";
+// After --model (cli/model_option.h).
+constexpr const char* kDenoiseHelpOptions =
     "  --out FILE            output; its format is --format or the extension (.csv, .bvh, .json)\n"
     "  --format F            csv: the paper's CSV; bvh: Kinect17 hierarchy, ZYX Euler channels, metres\n"
     "                        (Blender: import at scale 1); json: the viewer format (infer/pose_json.h)\n"
@@ -87,7 +89,7 @@ double mean_position_error(const PoseSequence& a, const PoseSequence& truth, lon
 // What the command line asks for, checked before any file is read: a wrong command line never
 // waits for a model or a file.
 struct DenoiseRequest {
-  std::string model_path, out, format;  // format: csv, bvh or json
+  std::string out, format;  // format: csv, bvh or json
   Convention convention = Convention::kNative;
   FilterSettings filter;
   JointPolicy policy;
@@ -112,7 +114,6 @@ std::string output_format(const Args& a, const std::string& out) {
 
 DenoiseRequest denoise_request_from_args(const Args& a) {
   DenoiseRequest r;
-  r.model_path = a.required("--model");
   r.out = a.required("--out");
   r.format = output_format(a, r.out);
   try {
@@ -205,6 +206,8 @@ int run_denoise(int argc, char** argv) {
   const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
     std::fputs(kDenoiseHelp, stdout);
+    std::fputs(kModelOptionHelp, stdout);
+    std::fputs(kDenoiseHelpOptions, stdout);
     std::fputs((savgol_options_help(24) + one_euro_options_help(24) + joint_policy_options_help(24)).c_str(), stdout);
     std::fputs(kDenoiseHelpTail, stdout);
     std::fputs(kMotionInputHelp, stdout);
@@ -220,7 +223,7 @@ int run_denoise(int argc, char** argv) {
   if (r.variant && !clean_format)
     throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + r.source_options.format +
                      ") is a real, already noisy one");
-  const Denoiser denoiser = Denoiser::load(r.model_path);
+  const Denoiser denoiser = Denoiser::load(model_path_from_args(a, "denoise"));
   PipelineSettings settings = denoiser.pipeline();
   if (r.scale) settings.scale = *r.scale;
   const LoadedMotion loaded = load_any_motion(inputs, r.source_options);

@@ -16,6 +16,7 @@
 #include "cli/commands.h"
 #include "cli/config_dir.h"
 #include "cli/filter_options.h"
+#include "cli/model_option.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "mocap/error.h"
@@ -53,7 +54,7 @@ bool read_bounded_line(std::istream& in, std::vector<char>& buffer, std::string&
 }
 
 constexpr const char* kStreamHelp =
-    "usage: posemend stream --model MODEL.h5|MODEL.pmd [options] < FRAMES > DENOISED\n"
+    "usage: posemend stream [--model MODEL.h5|MODEL.pmd] [options] < FRAMES > DENOISED\n"
     "\n"
     "Denoises a live stream, frame by frame and strictly causally: the bone-length scale is the running\n"
     "median of the frames seen so far and the filter looks at past frames only. One frame per input line,\n"
@@ -75,8 +76,9 @@ constexpr const char* kStreamHelp =
     "the per-frame latency (encode + network + filter + decode) percentiles p50, p99 and max in\n"
     "microseconds. Exit status 0, or 1 when some line was rejected.\n"
     "\n"
-    "options:\n"
-    "  --model FILE          the trained model (posemend train's model.h5)\n"
+    "options:\n";
+// After --model (cli/model_option.h).
+constexpr const char* kStreamHelpOptions =
     "  --input-format F      csv (default) | json\n"
     "  --layout NAME         input lines are one frame of a sensor layout's points instead (x y z [confidence]\n"
     "                        per point, comma- or blank-separated, the layout's order and units:\n"
@@ -175,7 +177,7 @@ StreamFormat stream_format_from_args(const Args& a) {
 
 // The model for a live stream: one that looks ahead runs offline only.
 Denoiser load_stream_model(const Args& a) {
-  const std::string model_path = a.required("--model");
+  const std::string model_path = model_path_from_args(a, "stream");
   WeightPrecision precision = WeightPrecision::kFp32;
   try {
     precision = parse_weight_precision(a.get("--precision", "fp32"));
@@ -314,12 +316,13 @@ int run_stream(int argc, char** argv) {
                {});
   if (a.help()) {
     std::fputs(kStreamHelp, stdout);
+    std::fputs(kModelOptionHelp, stdout);
+    std::fputs(kStreamHelpOptions, stdout);
     std::fputs((savgol_options_help(24) + one_euro_options_help(24) + joint_policy_options_help(24)).c_str(), stdout);
     std::fputs(kStreamHelpTail, stdout);
     return 0;
   }
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");
-  a.required("--model");
   const StreamFormat format = stream_format_from_args(a);
   const FilterSettings filter = filter_settings_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
                                                           FilterSettings::Kind::kSgCausal);

@@ -5,13 +5,16 @@
 #    StreamDenoiser, the JSON glue, and the deployment artifact (infer/artifact.h) as its model
 #    format. libposemend (infer/capi) links this one only.
 #  - posemend_infer: the runtime plus the tools' side: the HDF5 model file (h5.cpp,
-#    model_h5.cpp: save_model, load_model of either format), the ONNX export and the viewer's
-#    server. The command-line tool, train/ and the tests link it.
+#    model_h5.cpp: save_model, load_model of either format), the ONNX export, the viewer's
+#    server and where the default model is (default_model.cpp: this build's paths, which an
+#    engine's library has no use for). The command-line tool, train/ and the tests link it.
+include(GNUInstallDirs)
 set(POSEMEND_INFER_HDF5_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/h5.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/model_h5.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/onnx_export.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/viewer_server.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/viewer_server.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/default_model.cpp)
 file(GLOB POSEMEND_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM POSEMEND_RUNTIME_SOURCES ${POSEMEND_INFER_HDF5_SOURCES})
 
@@ -26,6 +29,17 @@ set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model_file.cpp PROPERTIE
 add_library(posemend_infer STATIC ${POSEMEND_INFER_HDF5_SOURCES})
 posemend_unity(posemend_infer)
 target_link_libraries(posemend_infer PUBLIC posemend_runtime posemend_hdf5 PRIVATE posemend_warnings)
+
+# The default model (infer/default_model.h): the shipped artifact in the source tree, and where
+# `cmake --install` puts it, beside the CLI (cli/CMakeLists.txt installs the tool in BINDIR).
+set(POSEMEND_DEFAULT_MODEL ${CMAKE_CURRENT_SOURCE_DIR}/models/live.pmd)
+set(POSEMEND_MODEL_INSTALL_DIR ${CMAKE_INSTALL_DATADIR}/posemend)
+file(RELATIVE_PATH _posemend_bin_to_models ${CMAKE_INSTALL_FULL_BINDIR} ${CMAKE_INSTALL_FULL_DATADIR}/posemend)
+target_compile_definitions(posemend_infer PRIVATE
+  POSEMEND_SOURCE_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models"
+  POSEMEND_INSTALL_MODEL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/posemend"
+  POSEMEND_BIN_TO_MODEL_DIR="${_posemend_bin_to_models}")
+install(FILES ${POSEMEND_DEFAULT_MODEL} ${CMAKE_CURRENT_SOURCE_DIR}/models/MODEL_CARD.md DESTINATION ${POSEMEND_MODEL_INSTALL_DIR})
 
 add_subdirectory(capi)
 add_subdirectory(unity)

@@ -449,7 +449,6 @@ TEST_F(DenoiseCli, UsageErrorsArePinned) {
   };
   const std::string m = " --model " + q(random_) + " ";
   const std::vector<Case> cases = {
-      {q(csv_) + " --out x.csv", "missing required option --model"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.txt"),
        "cannot tell the output format from '" + dir_ + "/x.txt'; give --format csv|bvh|json or a .csv, .bvh or .json name"},
       {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --compare", "--compare needs JSON output (--format json or OUT.json)"},
@@ -774,8 +773,10 @@ TEST_F(StreamCli, UsageErrorsArePinned) {
   EXPECT_NE(out.find("posemend stream: --input-format: unknown format 'xml', expected csv or json"), std::string::npos) << out;
   EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --filter sg < /dev/null", &out), 2);
   EXPECT_NE(out.find("posemend stream: --filter: unknown filter 'sg', expected none, sg-causal, one-euro"), std::string::npos) << out;
-  EXPECT_EQ(run_command(posemend_binary() + " stream < /dev/null", &out), 2);
-  EXPECT_NE(out.find("posemend stream: missing required option --model"), std::string::npos) << out;
+  // Without --model the default model is used (tests/test_default_model.cpp); $POSEMEND_MODEL
+  // naming no file is an input error.
+  EXPECT_EQ(run_command("POSEMEND_MODEL=" + q(dir_ + "/none.pmd") + " " + posemend_binary() + " stream < /dev/null", &out), 1);
+  EXPECT_NE(out.find("none.pmd: error: no such file (named by $POSEMEND_MODEL)"), std::string::npos) << out;
   EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " < /dev/null", &out), 0);
   EXPECT_NE(out.find("stream: 0 frames, 0 line(s) rejected; no latency to report"), std::string::npos) << out;
 }
