@@ -17,6 +17,10 @@
 #   5. write the report (report.md with SVG figures);
 #   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
 #   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
+# Without the CMU data (no CMU_DIR) it trains nothing: it denoises a recording it has with the
+# default model that ships in the repository (infer/models/live.pmd, no --model): a real Kinect
+# recording of MSR Action3D when ../shared has them, else the synthetic Kinect v2 walk of
+# tests/data/walk; writes the viewer page for it and says which steps it skipped.
 # Usage: scripts/demo.sh [CMU_DIR] [OUT_DIR]
 #   CMU_DIR defaults to $POSEMEND_SHARED/data/cmu (POSEMEND_SHARED defaults to ../shared);
 #   OUT_DIR to out/demo.
@@ -28,15 +32,53 @@ scripts/setup_viewer.sh || echo "demo: viewer packages unavailable; step 7 will 
 shared=${POSEMEND_SHARED:-../shared}
 cmu=${1:-$shared/data/cmu}
 out=${2:-out/demo}
-if [[ ! -d "$cmu" ]]; then
-  echo "demo: no CMU folder at '$cmu'; pass one: scripts/demo.sh /path/to/cmu (DIR/subjects/SS/SS.asf)" >&2
-  exit 2
-fi
 start=$(date +%s)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target posemend
 mkdir -p "$out"
 pm=build/cli/posemend
+msr="$shared/data/kinect/msr-action3d"
+
+# The viewer's page for a viewer JSON, when the page is built (step 7 and the no-data path).
+write_viewer_page() {  # JSON
+  if [[ -f build/viewer/viewer.bundle.js ]]; then
+    rm -rf "$out/viewer"
+    $pm view "$1" --no-serve --out "$out/viewer"
+    echo "to play it with in-browser denoising: $pm view $1 (serves on 127.0.0.1)"
+  else
+    echo "demo: viewer page skipped (the page is not built: run scripts/setup_viewer.sh and build)"
+  fi
+}
+
+# No CMU data: the default model on a recording the demo has, nothing trained.
+if [[ ! -d "$cmu" ]]; then
+  echo "demo: no CMU folder at '$cmu' (pass one: scripts/demo.sh /path/to/cmu, DIR/subjects/SS/SS.asf)"
+  echo "demo: SKIPPED steps 1-5 and 7 (convert, prepare, train, evaluate, report, the CMU walk's viewer page): they need the CMU data"
+  echo
+  if [[ -f "$msr/a05_s01_e01_skeleton3D.txt" ]]; then
+    echo "== 6. denoise a real Kinect recording (MSR Action3D a05_s01_e01) with the default model =="
+    rec=("$msr/a05_s01_e01_skeleton3D.txt")
+    name=kinect_a05_s01_e01
+  else
+    echo "demo: no MSR Action3D recordings at '$msr': the synthetic Kinect v2 walk of tests/data/walk instead (not a recording of a person)"
+    echo "== 6. denoise a synthetic Kinect v2 walk (tests/data/walk/walk_kinect_v2.txt) with the default model =="
+    rec=(tests/data/walk/walk_kinect_v2.txt --layout kinect-v2)
+    name=walk_kinect_v2
+  fi
+  $pm denoise "${rec[@]}" --filter sg-causal --compare --out "$out/$name.json"
+  $pm denoise "${rec[@]}" --filter sg-causal --out "$out/$name.bvh"
+  if [[ -d "$msr" ]]; then
+    echo
+    echo "== 6b. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="
+    $pm inspect "$msr" --json "$out/msr_occlusions.json"
+  fi
+  echo
+  echo "== 7. the browser viewer: the denoised recording (input and denoised) =="
+  write_viewer_page "$out/$name.json"
+  echo
+  echo "demo: done without training data in $(( $(date +%s) - start )) s; outputs in $out/ (the default model: infer/models/MODEL_CARD.md)"
+  exit 0
+fi
 echo "== 1. convert: CMU -> Kinect17 CSV (30 Hz) =="
 $pm convert --cmu "$cmu" --out-dir "$out/csv" --fps 30
 echo
@@ -72,7 +114,6 @@ $pm evaluate --models "$out"/honest/{live,sensor,both}/model.h5 --data "$out/sen
 echo
 echo "== 5. report =="
 $pm report --eval "$out/evaluation.json" --runs "$out"/runs/{both,occlusions,displacements} --out "$out/report"
-msr="$shared/data/kinect/msr-action3d"
 if [[ -d "$msr" ]]; then
   echo
   echo "== 6. denoise a real Kinect recording (MSR Action3D a05_s01_e01) =="
@@ -90,9 +131,7 @@ walk="$cmu/subjects/02/02_01.amc"
 if [[ -f "$walk" && -f build/viewer/viewer.bundle.js ]]; then
   $pm denoise --model "$out/runs/both/model.h5" "$cmu/subjects/02/02.asf" "$walk" --fps 30 --corrupt both \
     --filter sg --compare --out "$out/walk_02_01.json"
-  rm -rf "$out/viewer"
-  $pm view "$out/walk_02_01.json" --no-serve --out "$out/viewer"
-  echo "to play it with in-browser denoising: $pm view $out/walk_02_01.json (serves on 127.0.0.1)"
+  write_viewer_page "$out/walk_02_01.json"
 else
   echo "demo: skipped (needs $walk and the built page; run scripts/setup_viewer.sh and build)"
 fi

@@ -10,8 +10,10 @@
 #      fp16 costs);
 #   4. evaluate the trained model and both artifacts on the held-out subjects, against the classic
 #      filters tuned on the training subjects, and on the real Kinect frames when present.
+#   4b. denoise the synthetic walk of tests/data/walk with both artifacts and print their largest
+#      difference.
 # With --repeat it trains a second time into OUT_DIR/runs/live-repeat and compares the two fp32
-# artifacts byte for byte (determinism at the same thread count).
+# artifacts byte for byte (determinism at the same thread count; POSEMEND_THREADS=1 for another).
 # With --install it copies OUT_DIR/live.pmd over infer/models/live.pmd (then update the card's
 # figures from OUT_DIR/evaluation.txt).
 #
@@ -28,7 +30,7 @@ for a in "$@"; do
   case "$a" in
     --repeat) repeat=1 ;;
     --install) install=1 ;;
-    -h|--help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | grep '^#' | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "train_default: unknown option '$a' (expected --repeat, --install)" >&2; exit 2 ;;
     *) args+=("$a") ;;
   esac
@@ -72,6 +74,19 @@ echo
 echo "== 4. evaluate on the held-out subjects (the trained model, its fp32 and fp16 artifacts) =="
 $pm evaluate --models "$out/runs/live/model.h5" "$out/runs/live/live_fp32.pmd" "$out/live.pmd" --data "$out/sensor.h5" \
   --json "$out/evaluation.json" | tee "$out/evaluation.txt"
+
+echo
+echo "== 4b. fp16 against fp32 on one recording (the synthetic Kinect v2 walk of tests/data/walk) =="
+walk=tests/data/walk/walk_kinect_v2.txt
+for a in "$out/runs/live/live_fp32.pmd" "$out/live.pmd"; do
+  $pm denoise --model "$a" "$walk" --layout kinect-v2 --filter sg-causal --convention native --out "$a.walk.csv" >/dev/null
+done
+# The largest difference of positions (m, columns 3-5) and quaternion components (6-9) of the two
+# CSVs (same rows, same order; comment and header lines skipped).
+paste -d, "$out/runs/live/live_fp32.pmd.walk.csv" "$out/live.pmd.walk.csv" | awk -F, '
+  /^#|^frame/ { next }
+  { for (c = 3; c <= 9; ++c) { d = $c - $(c + 10); if (d < 0) d = -d; if (c <= 5 && d > p) p = d; if (c > 5 && d > q) q = d } }
+  END { printf "fp16 - fp32 on %s: positions at most %.3g mm, quaternion components at most %.3g\n", "'"$walk"'", p * 1000, q }'
 
 if (( repeat )); then
   echo
