@@ -141,9 +141,11 @@ TEST(DefaultModelCli, StreamWithoutModelUsesTheShippedFile) {
   const std::string dir = test::temp_dir("default-model-stream");
   const std::string in = " --layout kinect-v2 --filter sg-causal < " + q(walk_fixture());
   std::string out;
-  ASSERT_EQ(run_command(without_env(q(posemend_binary()) + " stream" + in + " > " + q(dir + "/default.txt")), &out), 0) << out;
+  // Frames to a file; the notes and the latency report (stderr) to the captured output.
+  auto frames_to = [](const std::string& cmd, const std::string& file) { return "{ " + cmd + " > " + q(file) + "; }"; };
+  ASSERT_EQ(run_command(frames_to(without_env(q(posemend_binary()) + " stream" + in), dir + "/default.txt"), &out), 0) << out;
   EXPECT_NE(out.find("posemend stream: no --model: the default model "), std::string::npos) << out;
-  ASSERT_EQ(run_command(q(posemend_binary()) + " stream --model " + q(shipped_model()) + in + " > " + q(dir + "/given.txt"), &out), 0)
+  ASSERT_EQ(run_command(frames_to(q(posemend_binary()) + " stream --model " + q(shipped_model()) + in, dir + "/given.txt"), &out), 0)
       << out;
   const std::string got = read_text_file(dir + "/default.txt");
   EXPECT_EQ(got, read_text_file(dir + "/given.txt"));
