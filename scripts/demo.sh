@@ -44,7 +44,7 @@ write_viewer_page() {  # JSON
   if [[ -f build/viewer/viewer.bundle.js ]]; then
     rm -rf "$out/viewer"
     $pm view "$1" --no-serve --out "$out/viewer"
-    echo "to play it with in-browser denoising: $pm view $1 (serves on 127.0.0.1)"
+    echo "to serve it (in-browser denoising takes an ONNX model of the paper's formulation): $pm view $1 (127.0.0.1)"
   else
     echo "demo: viewer page skipped (the page is not built: run scripts/setup_viewer.sh and build)"
   fi
@@ -53,7 +53,7 @@ write_viewer_page() {  # JSON
 # No CMU data: the default model on a recording the demo has, nothing trained.
 if [[ ! -d "$cmu" ]]; then
   echo "demo: no CMU folder at '$cmu' (pass one: scripts/demo.sh /path/to/cmu, DIR/subjects/SS/SS.asf)"
-  echo "demo: SKIPPED steps 1-5 and 7 (convert, prepare, train, evaluate, report, the CMU walk's viewer page): they need the CMU data"
+  echo "demo: SKIPPED steps 1-5 (convert, prepare, train, evaluate, report) and step 7's CMU walk: they need the CMU data"
   echo
   if [[ -f "$msr/a05_s01_e01_skeleton3D.txt" ]]; then
     echo "== 6. denoise a real Kinect recording (MSR Action3D a05_s01_e01) with the default model =="
