@@ -11,6 +11,7 @@ option(POSEMEND_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(POSEMEND_OPENMP "Use OpenMP for threaded kernels" ON)
 option(POSEMEND_TESTS "Build the GoogleTest suite" ON)
 option(POSEMEND_BENCHMARKS "Build the benchmarks" ON)
+option(POSEMEND_RUNTIME_ONLY "Build only the runtime and the C library, libposemend (no HDF5, tools, tests or benchmarks): the cross builds of cmake/toolchains" OFF)
 option(POSEMEND_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; scripts/fuzz.sh)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -29,6 +30,11 @@ include(cmake/Revision.cmake)
 add_subdirectory(mocap)
 add_subdirectory(nn)
 add_subdirectory(infer)
+if(POSEMEND_RUNTIME_ONLY)
+  # libposemend alone, for another platform (cmake/toolchains, scripts/cross.sh): its consumer
+  # test is tests/capi/consumer, built against the installed library by tests/test_cross.cpp.
+  return()
+endif()
 add_subdirectory(train)
 add_subdirectory(cli)
 

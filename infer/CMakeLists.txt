@@ -18,10 +18,16 @@ list(REMOVE_ITEM POSEMEND_RUNTIME_SOURCES ${POSEMEND_INFER_HDF5_SOURCES})
 add_library(posemend_runtime STATIC ${POSEMEND_RUNTIME_SOURCES})
 posemend_unity(posemend_runtime)
 target_include_directories(posemend_runtime PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(posemend_runtime PUBLIC posemend_mocap posemend_nn nlohmann_json::nlohmann_json PRIVATE posemend_warnings)
+target_link_libraries(posemend_runtime PUBLIC posemend_mocap posemend_nn posemend_json PRIVATE posemend_warnings)
 # The git revision header (cmake/Revision.cmake), for model_file.cpp alone.
 add_dependencies(posemend_runtime posemend_git_revision)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model_file.cpp PROPERTIES INCLUDE_DIRECTORIES ${POSEMEND_GENERATED_DIR})
+
+if(POSEMEND_RUNTIME_ONLY)
+  add_subdirectory(capi)
+  add_subdirectory(unity)
+  return()
+endif()
 
 add_library(posemend_infer STATIC ${POSEMEND_INFER_HDF5_SOURCES})
 posemend_unity(posemend_infer)

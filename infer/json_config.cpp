@@ -64,11 +64,12 @@ double ConfigNode::number(const std::string& key, double fallback, const std::st
   return x;
 }
 
-long ConfigNode::integer(const std::string& key, long fallback, const std::string& description, long min, long max) {
+std::int64_t ConfigNode::integer(const std::string& key, std::int64_t fallback, const std::string& description, std::int64_t min,
+                                 std::int64_t max) {
   const nlohmann::json* v = get(key, fallback, description);
   if (v == nullptr) return fallback;
   if (!v->is_number_integer()) fail(key, "expected an integer, got " + v->dump());
-  const long x = v->get<long>();
+  const std::int64_t x = v->get<std::int64_t>();
   if (x < min || x > max) fail(key, "expected an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + v->dump());
   return x;
 }

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cstdint>
 #include <memory>
 #include <set>
 #include <string>
@@ -36,8 +37,9 @@ class ConfigNode {
 
   double number(const std::string& key, double fallback, const std::string& description, double min = -1e300,
                 double max = 1e300);
-  long integer(const std::string& key, long fallback, const std::string& description, long min = -(1L << 62),
-               long max = 1L << 62);
+  // std::int64_t, not long: 32 bits on Windows.
+  std::int64_t integer(const std::string& key, std::int64_t fallback, const std::string& description,
+                       std::int64_t min = -(std::int64_t{1} << 62), std::int64_t max = std::int64_t{1} << 62);
   bool boolean(const std::string& key, bool fallback, const std::string& description);
   std::string string(const std::string& key, const std::string& fallback, const std::string& description);
   std::string choice(const std::string& key, const std::string& fallback, const std::vector<std::string>& options,

@@ -1,5 +1,6 @@
 #include "mocap/amc.h"
 
+#include <numbers>
 #include <cmath>
 
 #include "mocap/fast_sincos.h"
@@ -56,9 +57,9 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     s.next_line();
     s.skip_empty_lines('#');
   }
-  const double to_rad = degrees ? M_PI / 180.0 : 1.0;
+  const double to_rad = degrees ? std::numbers::pi / 180.0 : 1.0;
   // Plausibility limits in the file's own units (mocap/limits.h).
-  const double angle_limit = degrees ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * M_PI / 180.0;
+  const double angle_limit = degrees ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * std::numbers::pi / 180.0;
   const double position_limit = limits::kMaxPositionM / skeleton.metres_per_unit;
   auto implausible = [&](const std::string& bone, std::size_t k, double x, bool angle) {
     const std::string what = "bone '" + bone + "' value " + std::to_string(k + 1) + ": " + (angle ? "angle" : "position");

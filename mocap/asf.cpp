@@ -1,5 +1,6 @@
 #include "mocap/asf.h"
 
+#include <numbers>
 #include <algorithm>
 #include <functional>
 #include <limits>
@@ -105,7 +106,7 @@ class AsfParser {
     const bool deg = raw_.units.degrees;
     for (const Pending& p : pending_) {
       const double metres_limit = p.kind == Kind::kLength ? limits::kMaxBoneLengthM : limits::kMaxPositionM;
-      const double limit = p.kind == Kind::kAngle ? (deg ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * M_PI / 180.0)
+      const double limit = p.kind == Kind::kAngle ? (deg ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * std::numbers::pi / 180.0)
                                                   : metres_limit / mpu;
       if (std::abs(p.value) <= limit) continue;
       const std::string unit =
@@ -367,7 +368,7 @@ AsfSkeleton AsfSkeleton::build(const RawAsf& raw) {
   sk.file = raw.file;
   sk.metres_per_unit = raw.units.metres_per_unit();
   sk.degrees = raw.units.degrees;
-  const double to_rad = raw.units.degrees ? M_PI / 180.0 : 1.0;
+  const double to_rad = raw.units.degrees ? std::numbers::pi / 180.0 : 1.0;
 
   std::unordered_map<std::string, int> bone_of;  // name -> index into raw.bones
   for (std::size_t i = 0; i < raw.bones.size(); ++i) bone_of[raw.bones[i].name] = static_cast<int>(i);

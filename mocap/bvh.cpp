@@ -1,5 +1,6 @@
 #include "mocap/bvh.h"
 
+#include <numbers>
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -536,7 +537,7 @@ SegmentTrack bvh_to_segments(const BvhFile& bvh, double metres_per_unit) {
   POSEMEND_CHECK(std::isfinite(metres_per_unit) && metres_per_unit > 0, "metres_per_unit must be positive");
   const std::size_t n = bvh.joints.size();
   const int channels = bvh.channel_count();
-  const double deg = M_PI / 180.0;
+  const double deg = std::numbers::pi / 180.0;
 
   SegmentTrack track;
   track.fps = 1.0 / bvh.frame_time_s;

@@ -1,5 +1,6 @@
 #include "mocap/geometry.h"
 
+#include <numbers>
 #include <cmath>
 
 namespace posemend {
@@ -26,7 +27,7 @@ Quat shortest_rotation(const Vec3& from, const Vec3& to) {
     // determinism.
     Vec3 axis = a.cross(Vec3::UnitX());
     if (axis.squaredNorm() < 1e-12) axis = a.cross(Vec3::UnitY());
-    return Quat(Eigen::AngleAxisd(M_PI, axis.normalized()));
+    return Quat(Eigen::AngleAxisd(std::numbers::pi, axis.normalized()));
   }
   Quat q = Quat::FromTwoVectors(a, b);
   return positive_hemisphere(q.normalized());

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
 #include <cstdio>
 #include <string>
@@ -39,7 +40,7 @@ inline constexpr int kMaxSavgolWindow = 1001;
 inline constexpr long kMaxThreads = 1024;
 inline constexpr long kMaxJobs = 256;
 // Seeds given on the command line: non-negative, and exact in a JSON number (2^53).
-inline constexpr long kMaxSeed = 1L << 53;
+inline constexpr std::int64_t kMaxSeed = std::int64_t{1} << 53;
 // A quaternion read from a file: a unit one to 9 digits; the slack covers rounding.
 inline constexpr double kQuaternionNormTolerance = 1e-3;
 

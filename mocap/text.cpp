@@ -4,9 +4,13 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#if defined(_WIN32)
+#include <process.h>  // _getpid
+#else
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#endif
 
 #include <cerrno>
 #include <cstring>
@@ -26,6 +30,38 @@ bool iequals(std::string_view a, std::string_view b) {
   return true;
 }
 
+namespace {
+
+// Lines and columns are counted in int: a text input larger than that is no motion file.
+void check_text_size(const std::string& path, std::size_t size) {
+  constexpr auto kMaxBytes = static_cast<std::size_t>(std::numeric_limits<int>::max());
+  if (size > kMaxBytes)
+    throw InputError({path, 0, 0}, "file of " + std::to_string(size) + " bytes is too large (expected at most " +
+                                       std::to_string(kMaxBytes) + " bytes of text)");
+}
+
+}  // namespace
+
+#if defined(_WIN32)
+// Windows (the runtime's cross build): the same refusals through std::filesystem, then a binary
+// read; an ifstream alone would open a directory.
+std::string read_text_file(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(st)) throw InputError({path, 0, 0}, "cannot open file for reading");
+  if (std::filesystem::is_directory(st)) throw InputError({path, 0, 0}, "is a directory, expected a file");
+  if (!std::filesystem::is_regular_file(st))
+    throw InputError({path, 0, 0}, "is not a regular file (a device, pipe or socket), expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError({path, 0, 0}, "cannot open file for reading");
+  std::ostringstream data;
+  data << in.rdbuf();
+  if (in.bad()) throw InputError({path, 0, 0}, "read failed");
+  std::string text = std::move(data).str();
+  check_text_size(path, text.size());
+  return text;
+}
+#else
 std::string read_text_file(const std::string& path) {
   // POSIX open + fstat: an ifstream opens a directory and reports a size of 2^63 (then a bare
   // std::bad_alloc); anything that is not a regular file is refused by name.
@@ -39,12 +75,8 @@ std::string read_text_file(const std::string& path) {
   if (::fstat(fd, &st) != 0) throw InputError({path, 0, 0}, std::string("cannot read file: ") + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw InputError({path, 0, 0}, "is a directory, expected a file");
   if (!S_ISREG(st.st_mode)) throw InputError({path, 0, 0}, "is not a regular file (a device, pipe or socket), expected a file");
-  // Lines and columns are counted in int: a text input larger than that is no motion file.
-  constexpr auto kMaxBytes = static_cast<std::size_t>(std::numeric_limits<int>::max());
   const auto size = static_cast<std::size_t>(st.st_size);
-  if (size > kMaxBytes)
-    throw InputError({path, 0, 0}, "file of " + std::to_string(size) + " bytes is too large (expected at most " +
-                                       std::to_string(kMaxBytes) + " bytes of text)");
+  check_text_size(path, size);
   std::string data(size, '\0');
   std::size_t got = 0;
   while (got < size) {
@@ -57,6 +89,7 @@ std::string read_text_file(const std::string& path) {
   data.resize(got);
   return data;
 }
+#endif
 
 namespace {
 bool is_binary_byte(unsigned char c) {
@@ -212,7 +245,11 @@ std::string temporary_path_for(const std::string& path) {
     if (!std::filesystem::exists(st)) throw InputError({path, 0, 0}, "the folder '" + printable(parent.string()) + "' does not exist");
     if (!std::filesystem::is_directory(st)) throw InputError({path, 0, 0}, "'" + printable(parent.string()) + "' is not a folder");
   }
+#if defined(_WIN32)
+  return path + ".tmp." + std::to_string(::_getpid());
+#else
   return path + ".tmp." + std::to_string(::getpid());
+#endif
 }
 
 void write_file_atomically(const std::string& path, std::string_view data) {

@@ -50,21 +50,25 @@ class PackBuffer {
   PackBuffer() = default;
   PackBuffer(const PackBuffer&) = delete;
   PackBuffer& operator=(const PackBuffer&) = delete;
-  ~PackBuffer() { std::free(data_); }
+  ~PackBuffer() { release(); }
   E* get(Index elems) {
     if (elems > capacity_) {
-      std::free(data_);
-      data_ = nullptr;
-      capacity_ = 0;
+      release();
+      // Aligned operator new (C++17), not std::aligned_alloc, which Windows' C runtime lacks.
       const auto bytes = static_cast<std::size_t>((elems * static_cast<Index>(sizeof(E)) + 63) / 64 * 64);
-      data_ = static_cast<E*>(std::aligned_alloc(64, bytes));
-      if (data_ == nullptr) throw std::bad_alloc();
+      data_ = static_cast<E*>(::operator new(bytes, kAlignment));
       capacity_ = elems;
     }
     return data_;
   }
 
  private:
+  static constexpr std::align_val_t kAlignment{64};
+  void release() {
+    if (data_ != nullptr) ::operator delete(data_, kAlignment);
+    data_ = nullptr;
+    capacity_ = 0;
+  }
   E* data_ = nullptr;
   Index capacity_ = 0;
 };

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what posemend needs from Debian's packages, only what is missing (idempotent).
-# Usage: scripts/setup.sh [--bench] [--fuzz]   (--bench adds what the PyTorch comparison needs,
-# --fuzz clang with libFuzzer and llvm-symbolizer for scripts/fuzz.sh)
+# Usage: scripts/setup.sh [--bench] [--fuzz] [--cross]   (--bench adds what the PyTorch comparison
+# needs, --fuzz clang with libFuzzer and llvm-symbolizer for scripts/fuzz.sh, --cross the
+# cross compilers and wine for tests/test_cross.cpp: libposemend for Windows and aarch64)
 set -euo pipefail
 pkgs=(build-essential cmake ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
       googletest python3-numpy python3-scipy python3-onnx
@@ -10,6 +11,8 @@ for arg in "$@"; do
   case $arg in
     --bench) pkgs+=(python3-torch) ;;
     --fuzz) pkgs+=(clang libclang-rt-14-dev libomp-14-dev llvm) ;;
+    --cross) pkgs+=(g++-mingw-w64-x86-64-posix wine wine64 g++-aarch64-linux-gnu) ;;
+    *) echo "setup: unknown argument '$arg' (expected --bench, --fuzz or --cross)" >&2; exit 2 ;;
   esac
 done
 missing=()

@@ -6,7 +6,8 @@ set(POSEMEND_SHARED_DEFAULT "${PROJECT_SOURCE_DIR}/../shared")
 
 # The helpers every test may use, compiled once.
 add_library(posemend_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_prepared.cpp ${CMAKE_CURRENT_SOURCE_DIR}/support/test_models.cpp)
+  ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_prepared.cpp ${CMAKE_CURRENT_SOURCE_DIR}/support/test_models.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/support/c_consumer.cpp)
 target_include_directories(posemend_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(posemend_test_support PUBLIC posemend_train posemend_infer posemend_mocap GTest::gtest
   PRIVATE posemend_warnings)

@@ -25,6 +25,7 @@
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 #include "mocap/text.h"
+#include "support/c_consumer.h"
 #include "support/test_models.h"
 #include "support/sanitizers.h"
 #include "support/test_support.h"
@@ -658,21 +659,10 @@ TEST(CApiLibrary, NeedsNoHdf5) {
 // Installs the package into dir/prefix and builds the C99 consumer against it; returns the
 // consumer's path ("" after a failed assertion).
 std::string install_and_build_consumer(const std::string& dir) {
-  const std::string prefix = dir + "/prefix", build = dir + "/consumer-build";
-  const std::string cmake = POSEMEND_CMAKE_COMMAND;
-  std::string out;
-  EXPECT_EQ(run_command(q(cmake) + " --install " + q(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + q(prefix), &out), 0) << out;
-  EXPECT_TRUE(std::filesystem::exists(prefix + "/include/posemend.h")) << out;
-  EXPECT_TRUE(std::filesystem::exists(prefix + "/share/posemend/Posemend.cs")) << out;
-  const std::string consumer = test::source_dir() + "/tests/capi/consumer";
-  EXPECT_EQ(run_command(q(cmake) + " -S " + q(consumer) + " -B " + q(build) + " -DCMAKE_PREFIX_PATH=" + q(prefix) +
-                            " -DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER) + " -DCMAKE_BUILD_TYPE=Release",
-                        &out),
-            0)
-      << out;
-  EXPECT_EQ(run_command(q(cmake) + " --build " + q(build), &out), 0) << out;
-  if (::testing::Test::HasFailure()) return "";
-  return build + "/consumer";
+  const std::string consumer = test::build_c_consumer(
+      {POSEMEND_CMAKE_COMMAND, POSEMEND_CAPI_BUILD_DIR, dir, "-DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER), ""});
+  EXPECT_TRUE(std::filesystem::exists(dir + "/prefix/share/posemend/Posemend.cs"));
+  return consumer;
 }
 
 TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
@@ -724,10 +714,7 @@ TEST(CApiInstall, TheConsumerRunsOnHaswellAndOnACpuWithoutAvxUnderQemu) {
   ASSERT_FALSE(consumer.empty());
   const std::string model = dir + "/model.pmd";
   write_random_model(model, synthetic_sequence(40));
-  auto checksum = [](const std::string& text) {
-    const auto at = text.find("consumer positions sum ");
-    return at == std::string::npos ? std::nan("") : std::stod(text.substr(at + 23));
-  };
+  const auto checksum = test::consumer_checksum;
   ASSERT_EQ(run_command(q(consumer) + " " + q(model), &out), 0) << out;
   const double here = checksum(out);
   ASSERT_TRUE(std::isfinite(here)) << out;

@@ -26,7 +26,12 @@ set_target_properties(posemend_shared PROPERTIES
   VISIBILITY_INLINES_HIDDEN ON
   PUBLIC_HEADER ${PROJECT_SOURCE_DIR}/infer/posemend.h
   INSTALL_RPATH "$ORIGIN")
-if(NOT APPLE AND NOT WIN32)
+if(WIN32)
+  # posemend.dll, the name DllImport("posemend") looks for, and self-contained: the C++ runtime,
+  # libgcc and winpthread linked in, so that only Windows' own DLLs are needed beside it.
+  set_target_properties(posemend_shared PROPERTIES PREFIX "")
+  target_link_options(posemend_shared PRIVATE -static)
+elseif(NOT APPLE)
   set(_posemend_map ${CMAKE_CURRENT_BINARY_DIR}/posemend.map)
   file(WRITE ${_posemend_map} "{\n  global: posemend_*;\n  local: *;\n};\n")
   target_link_options(posemend_shared PRIVATE "LINKER:--version-script=${_posemend_map}")

@@ -1,6 +1,8 @@
 /* A C99 program against the installed posemend.h: opens the model given as argv[1], streams a
  * small synthetic figure (positions only: rotations are computed from them), checks the results
- * and the error paths, and prints "consumer ok" on success (exit status 0). */
+ * and the error paths, and prints "consumer ok" on success (exit status 0). With argv[2] it also
+ * writes every streamed value there (a frame per line: 17 x position xyz, rotation xyzw), which
+ * tests/test_cross.cpp compares across platforms. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -46,9 +48,14 @@ int main(int argc, char** argv) {
   int f, j, k;
   double fps = 0;
   double checksum = 0; /* sum of every streamed position: compared across CPUs by test_capi */
+  FILE* values = NULL;  /* argv[2]: every streamed value */
 
-  if (argc != 2) {
-    fprintf(stderr, "usage: consumer MODEL.pmd\n");
+  if (argc != 2 && argc != 3) {
+    fprintf(stderr, "usage: consumer MODEL.pmd [VALUES.txt]\n");
+    return 2;
+  }
+  if (argc == 3 && (values = fopen(argv[2], "w")) == NULL) {
+    fprintf(stderr, "consumer: cannot write %s\n", argv[2]);
     return 2;
   }
   CHECK(posemend_abi_version() == POSEMEND_ABI_VERSION);
@@ -70,11 +77,19 @@ int main(int argc, char** argv) {
   for (f = 0; f < 30 && stream != NULL; ++f) {
     figure(f, in);
     CHECK(posemend_stream_push(stream, in, out) == POSEMEND_OK);
-    for (j = 0; j < POSEMEND_JOINT_COUNT; ++j)
+    for (j = 0; j < POSEMEND_JOINT_COUNT; ++j) {
       for (k = 0; k < 3; ++k) {
         CHECK(isfinite(out[j].position[k]));
         checksum += out[j].position[k];
+        if (values != NULL) fprintf(values, "%.9g ", out[j].position[k]);
       }
+      for (k = 0; k < 4 && values != NULL; ++k) fprintf(values, "%.9g ", out[j].rotation[k]);
+    }
+    if (values != NULL) fputc('\n', values);
+  }
+  if (values != NULL && fclose(values) != 0) {
+    fprintf(stderr, "consumer: write to %s failed\n", argv[2]);
+    ++failures;
   }
   CHECK(posemend_stream_reset(stream) == POSEMEND_OK);
   posemend_stream_destroy(stream);
