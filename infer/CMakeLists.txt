@@ -28,5 +28,6 @@ posemend_unity(posemend_infer)
 target_link_libraries(posemend_infer PUBLIC posemend_runtime posemend_hdf5 PRIVATE posemend_warnings)
 
 add_subdirectory(capi)
+add_subdirectory(python)
 add_subdirectory(unity)
 add_subdirectory(viewer)

@@ -4,7 +4,7 @@
 # --fuzz clang with libFuzzer and llvm-symbolizer for scripts/fuzz.sh)
 set -euo pipefail
 pkgs=(build-essential cmake ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
-      googletest python3-numpy python3-scipy python3-onnx
+      googletest python3-numpy python3-h5py python3-scipy python3-onnx
       mono-mcs mono-runtime qemu-user)
 for arg in "$@"; do
   case $arg in

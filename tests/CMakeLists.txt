@@ -122,3 +122,29 @@ if(POSEMEND_X86_KERNELS AND NOT POSEMEND_FUZZ)
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_isa_objects.sh "$<TARGET_OBJECTS:posemend_nn>")
   set_tests_properties(Dispatch.IsaObjectsShareNoInlineCode PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+
+# The Python binding (infer/python/posemend): unittest files in tests/python, run by Debian's
+# python3 (/usr/bin/python3: python3-numpy and python3-h5py come from Debian's packages, and a
+# python3 earlier on PATH, e.g. pyenv's, may lack them), against this build's libposemend and
+# posemend tool. Without numpy or h5py the tests skip, saying which is missing. In a sanitizer
+# build they skip: python3 is not built with the sanitizers, so it cannot load the instrumented
+# library (the clang build links the runtimes into each executable; GCC's would need them
+# preloaded into the interpreter); the release build runs them.
+find_program(POSEMEND_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(POSEMEND_PYTHON3 NAMES python3)
+foreach(_suite binding prepared)
+  set(_name Python.${_suite})
+  if(POSEMEND_FUZZ OR POSEMEND_SANITIZE OR NOT POSEMEND_PYTHON3)
+    set(_why "python3 not found")
+    if(POSEMEND_FUZZ OR POSEMEND_SANITIZE)
+      set(_why "a sanitizer build: python3 cannot load the instrumented libposemend (the release build runs this test)")
+    endif()
+    add_test(NAME ${_name} COMMAND sh -c "echo 'skipped: ${_why}'; exit 77")
+  else()
+    add_test(NAME ${_name} COMMAND ${POSEMEND_PYTHON3} -m unittest -v test_posemend_${_suite}
+      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(${_name} PROPERTIES ENVIRONMENT
+      "POSEMEND_LIBRARY=$<TARGET_FILE:posemend_shared>;POSEMEND_BINARY=$<TARGET_FILE:posemend>;POSEMEND_SOURCE_DIR=${PROJECT_SOURCE_DIR};POSEMEND_BUILD_DIR=${PROJECT_BINARY_DIR};POSEMEND_CMAKE_COMMAND=${CMAKE_COMMAND};PYTHONDONTWRITEBYTECODE=1")
+  endif()
+  set_tests_properties(${_name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()

@@ -1,0 +1,165 @@
+"""Model and Stream: numpy arrays through posemend_model_* and posemend_stream_* calls.
+
+A frame is 17 joints x 8 float32 values (x, y, z, qx, qy, qz, qw, confidence), the memory
+layout of posemend_joint; arrays of JOINT_DTYPE (a structured form, fields position (3),
+rotation (4), confidence) are accepted and returned as well."""
+import ctypes
+import os
+
+import numpy as np
+
+from . import _library, _options
+from ._library import JOINT_COUNT
+
+JOINT_DTYPE = np.dtype([("position", "<f4", (3,)), ("rotation", "<f4", (4,)), ("confidence", "<f4")])
+_FRAME = (JOINT_COUNT, 8)
+
+
+def _floats(array):
+    return array.ctypes.data_as(ctypes.POINTER(ctypes.c_float))
+
+
+def _as_float32(value, argument, shape_text):
+    """A C-contiguous float32 copy-or-view of `value` and whether it was JOINT_DTYPE."""
+    array = np.asarray(value)
+    if array.dtype == JOINT_DTYPE:
+        return np.ascontiguousarray(array).view(np.float32).reshape(array.shape + (8,)), True
+    if array.dtype.fields is not None or not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise ValueError(f"{argument}: expected real numbers {shape_text} or posemend.JOINT_DTYPE, got dtype {array.dtype}")
+    return np.ascontiguousarray(array, dtype=np.float32), False
+
+
+def _frames_array(value, argument, leading):
+    """`value` as float32 of shape leading + (17, 8); `leading` is () or (None,) (any N)."""
+    shape_text = "of shape " + ("(N, 17, 8)" if leading else "(17, 8)")
+    array, structured = _as_float32(value, argument, shape_text)
+    if array.ndim != len(leading) + 2 or array.shape[-2:] != _FRAME:
+        raise ValueError(f"{argument}: expected {shape_text} (x y z qx qy qz qw confidence per joint), got {array.shape}")
+    return array, structured
+
+
+def _returned(out, structured):
+    return out.reshape(-1).view(JOINT_DTYPE).reshape(out.shape[:-1]) if structured else out
+
+
+class Model:
+    """A posemend deployment artifact (.pmd; `posemend export MODEL.h5 --out MODEL.pmd`), open
+    until close() or the end of a `with` block. Read-only: any number of threads and streams."""
+
+    def __init__(self, path):
+        self._lib = _library.load_library()
+        handle = ctypes.c_void_p()
+        _library.check(self._lib.posemend_model_open(os.fsencode(path), ctypes.byref(handle)))
+        self._handle = handle
+        self.path = os.fspath(path)
+        self.fps = self._query("fps", ctypes.c_double)
+        self.input_count = self._query("input_count")
+        self.output_count = self._query("output_count")
+        self.window = self._query("window")
+        self.lookahead = self._query("lookahead")
+        self.is_residual = bool(self._query("is_residual"))
+
+    def _query(self, name, kind=ctypes.c_int32):
+        value = kind()
+        _library.check(getattr(self._lib, "posemend_model_" + name)(self.handle, ctypes.byref(value)))
+        return value.value
+
+    @property
+    def handle(self):
+        if self._handle is None:
+            raise ValueError(f"the model {self.path} is closed")
+        return self._handle
+
+    def close(self):
+        """Closes the model (streams made from it stay usable)."""
+        if getattr(self, "_handle", None) is not None:
+            self._lib.posemend_model_close(self._handle)
+            self._handle = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        self.close()
+
+    def __repr__(self):
+        return (f"posemend.Model({self.path!r}: fps {self.fps:g}, window {self.window}, inputs {self.input_count}, "
+                f"outputs {self.output_count}, residual {int(self.is_residual)})")
+
+    def run_inputs(self, rows):
+        """The network on assembled input rows (N x input_count, the layout of
+        posemend_model_input_count in posemend.h): N x output_count float32, no filter."""
+        array, _ = _as_float32(rows, "rows", f"of shape (N, {self.input_count})")
+        if array.ndim != 2 or array.shape[1] != self.input_count:
+            raise ValueError(f"rows: expected shape (N, {self.input_count}) (this model's input_count), got {array.shape}")
+        out = np.empty((array.shape[0], self.output_count), dtype=np.float32)
+        _library.check(self._lib.posemend_model_run_inputs(self.handle, _floats(array), self.input_count, _floats(out),
+                                                           self.output_count, array.shape[0]))
+        return out
+
+    def denoise(self, frames, **options):
+        """A whole recording offline: (N, 17, 8) frames (or N x 17 JOINT_DTYPE) in, the denoised
+        frames out in the same form. Options: see posemend.OPTION_NAMES (default filter
+        sg-causal; filter="sg" looks ahead)."""
+        array, structured = _frames_array(frames, "frames", (None,))
+        o = _options.make(options)
+        out = np.empty_like(array)
+        _library.check(self._lib.posemend_model_denoise_frames(self.handle, _floats(array), _floats(out), array.shape[0],
+                                                               ctypes.byref(o)))
+        return _returned(out, structured)
+
+
+class Stream:
+    """One skeleton, frame by frame, strictly causal (posemend_stream_*). Keyword options as
+    Model.denoise (filter "sg" runs as sg-causal). One thread at a time per stream."""
+
+    def __init__(self, model, **options):
+        if not isinstance(model, Model):
+            raise TypeError(f"model: expected a posemend.Model, got {type(model).__name__}")
+        self._lib = model._lib
+        o = _options.make(options)
+        handle = ctypes.c_void_p()
+        _library.check(self._lib.posemend_stream_create(model.handle, ctypes.byref(o), ctypes.byref(handle)))
+        self._handle = handle
+
+    @property
+    def handle(self):
+        if self._handle is None:
+            raise ValueError("the stream is closed")
+        return self._handle
+
+    def push(self, frame):
+        """One (17, 8) frame (or 17 JOINT_DTYPE joints) in, the denoised frame out. A frame
+        with a non-finite value or a confidence outside [0, 1] raises posemend.Error and leaves
+        the stream unchanged."""
+        array, structured = _frames_array(frame, "frame", ())
+        out = np.empty_like(array)
+        _library.check(self._lib.posemend_stream_push(self.handle, _floats(array), _floats(out)))
+        return _returned(out, structured)
+
+    def reset(self):
+        """Forgets every frame pushed (a new recording, a lost subject)."""
+        _library.check(self._lib.posemend_stream_reset(self.handle))
+
+    def close(self):
+        if getattr(self, "_handle", None) is not None:
+            self._lib.posemend_stream_destroy(self._handle)
+            self._handle = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        self.close()
+
+
+def joint_names():
+    """The 17 joint names in the ABI's order ("waist", ...)."""
+    lib = _library.load_library()
+    return tuple(lib.posemend_joint_name(j).decode() for j in range(JOINT_COUNT))
