@@ -42,9 +42,37 @@ def _returned(out, structured):
     return out.reshape(-1).view(JOINT_DTYPE).reshape(out.shape[:-1]) if structured else out
 
 
-class Model:
+class _Handle:
+    """A library handle released by close(), the end of a `with` block or garbage collection;
+    `_destroy` names the library call that releases it, `_what` what it is (for errors)."""
+    _handle = None
+
+    @property
+    def handle(self):
+        if self._handle is None:
+            raise ValueError(f"{self._what} is closed")
+        return self._handle
+
+    def close(self):
+        if self._handle is not None:
+            getattr(self._lib, self._destroy)(self._handle)
+            self._handle = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        self.close()
+
+
+class Model(_Handle):
     """A posemend deployment artifact (.pmd; `posemend export MODEL.h5 --out MODEL.pmd`), open
-    until close() or the end of a `with` block. Read-only: any number of threads and streams."""
+    until close() or the end of a `with` block (streams made from it stay usable). Read-only:
+    any number of threads and streams."""
+    _destroy = "posemend_model_close"
 
     def __init__(self, path):
         self._lib = _library.load_library()
@@ -52,6 +80,7 @@ class Model:
         _library.check(self._lib.posemend_model_open(os.fsencode(path), ctypes.byref(handle)))
         self._handle = handle
         self.path = os.fspath(path)
+        self._what = f"the model {self.path}"
         self.fps = self._query("fps", ctypes.c_double)
         self.input_count = self._query("input_count")
         self.output_count = self._query("output_count")
@@ -63,27 +92,6 @@ class Model:
         value = kind()
         _library.check(getattr(self._lib, "posemend_model_" + name)(self.handle, ctypes.byref(value)))
         return value.value
-
-    @property
-    def handle(self):
-        if self._handle is None:
-            raise ValueError(f"the model {self.path} is closed")
-        return self._handle
-
-    def close(self):
-        """Closes the model (streams made from it stay usable)."""
-        if getattr(self, "_handle", None) is not None:
-            self._lib.posemend_model_close(self._handle)
-            self._handle = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        self.close()
 
     def __repr__(self):
         return (f"posemend.Model({self.path!r}: fps {self.fps:g}, window {self.window}, inputs {self.input_count}, "
@@ -112,9 +120,10 @@ class Model:
         return _returned(out, structured)
 
 
-class Stream:
+class Stream(_Handle):
     """One skeleton, frame by frame, strictly causal (posemend_stream_*). Keyword options as
     Model.denoise (filter "sg" runs as sg-causal). One thread at a time per stream."""
+    _destroy, _what = "posemend_stream_destroy", "the stream"
 
     def __init__(self, model, **options):
         if not isinstance(model, Model):
@@ -124,12 +133,6 @@ class Stream:
         handle = ctypes.c_void_p()
         _library.check(self._lib.posemend_stream_create(model.handle, ctypes.byref(o), ctypes.byref(handle)))
         self._handle = handle
-
-    @property
-    def handle(self):
-        if self._handle is None:
-            raise ValueError("the stream is closed")
-        return self._handle
 
     def push(self, frame):
         """One (17, 8) frame (or 17 JOINT_DTYPE joints) in, the denoised frame out. A frame
@@ -143,20 +146,6 @@ class Stream:
     def reset(self):
         """Forgets every frame pushed (a new recording, a lost subject)."""
         _library.check(self._lib.posemend_stream_reset(self.handle))
-
-    def close(self):
-        if getattr(self, "_handle", None) is not None:
-            self._lib.posemend_stream_destroy(self._handle)
-            self._handle = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def __del__(self):
-        self.close()
 
 
 def joint_names():
