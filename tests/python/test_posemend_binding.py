@@ -224,6 +224,19 @@ class Location(unittest.TestCase):
         r = _python("import posemend\ntry:\n  posemend.Model('m.pmd')\nexcept OSError as e:\n  print(e)", env)
         self.assertIn("libposemend not found; looked at " + TMP.join("nowhere.so"), r.stdout, r.stderr)
 
+    @unittest.skipUnless(os.environ.get("POSEMEND_LIBRARY") and os.environ.get("POSEMEND_BUILD_DIR"),
+                         "POSEMEND_LIBRARY and POSEMEND_BUILD_DIR not given (ctest gives them)")
+    def test_an_explicit_path_comes_first_then_the_environment_then_the_build_tree(self):
+        source = dict(os.environ, PYTHONPATH=os.path.join(support.SOURCE_DIR, "infer", "python"))
+        library = os.path.realpath(os.environ["POSEMEND_LIBRARY"])
+        explicit = _python(f"import posemend, os\nposemend.load_library({library!r})\nprint(posemend.library_path())",
+                           dict(source, POSEMEND_LIBRARY=TMP.join("nowhere.so")))
+        self.assertEqual(explicit.stdout.strip(), library, explicit.stderr)
+        build = {k: v for k, v in source.items() if k != "POSEMEND_LIBRARY"}
+        found = _python("import posemend\nprint(posemend.library_path())", build)
+        self.assertEqual(found.stdout.strip(), os.path.join(os.environ["POSEMEND_BUILD_DIR"], "infer", "capi", "libposemend.so.0"),
+                         found.stderr)
+
     @unittest.skipUnless(os.environ.get("POSEMEND_CMAKE_COMMAND") and os.environ.get("POSEMEND_BUILD_DIR"),
                          "POSEMEND_CMAKE_COMMAND and POSEMEND_BUILD_DIR not given (ctest gives them)")
     def test_the_installed_package_finds_the_installed_library(self):
