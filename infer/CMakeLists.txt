@@ -48,5 +48,6 @@ target_compile_definitions(posemend_infer PRIVATE
 install(FILES ${POSEMEND_DEFAULT_MODEL} ${PROJECT_SOURCE_DIR}/models/MODEL_CARD.md DESTINATION ${POSEMEND_MODEL_INSTALL_DIR})
 
 add_subdirectory(capi)
+add_subdirectory(python)
 add_subdirectory(unity)
 add_subdirectory(viewer)

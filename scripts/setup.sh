@@ -5,7 +5,7 @@
 # cross compilers and wine for tests/test_cross.cpp: libposemend for Windows and aarch64)
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
-      googletest python3-numpy python3-scipy python3-onnx
+      googletest python3-numpy python3-h5py python3-scipy python3-onnx
       mono-mcs mono-runtime qemu-user)
 for arg in "$@"; do
   case $arg in
