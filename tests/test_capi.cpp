@@ -829,9 +829,14 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     link = read_text_file(link_txt);
   } else if (std::filesystem::exists(build + "/build.ninja")) {
     ASSERT_EQ(run_command("ninja -C " + q(build) + " -t commands posemend_shared", &out), 0) << out;
-    link = out.substr(out.find_last_of('\n', out.size() - 2) + 1);  // the last command: the link
+    // Every command that builds the target; the link is the one making the shared library, not
+    // the symbolic links made after it.
+    std::istringstream commands(out);
+    for (std::string line; std::getline(commands, line);)
+      if (line.find("-shared") != std::string::npos && line.find("libposemend.so") != std::string::npos) link = line;
   }
-  ASSERT_NE(link.find("libposemend"), std::string::npos) << "no link command found for posemend_shared in " << build << ":\n" << link;
+  ASSERT_TRUE(link.find("-shared") != std::string::npos && link.find("libposemend.so") != std::string::npos)
+      << "no link command found for posemend_shared in " << build << ":\n" << link;
   EXPECT_EQ(link.find("posemend_train"), std::string::npos) << link;
   EXPECT_EQ(link.find("posemend_infer"), std::string::npos) << link;
   EXPECT_EQ(link.find("hdf5"), std::string::npos) << link;
