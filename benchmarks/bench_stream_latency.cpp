@@ -11,9 +11,13 @@
 // median of per-call medians (its network call only: no encode, filter or decode).
 // The issue's floor: p50 <= 60 us end to end (tuned torch ~98 us, ONNX Runtime ~86 us).
 //
+// --model FILE also times a trained model (a model.h5 or .pmd artifact: the live model ships as
+// models/live.pmd, residual with a window of 9 frames) on the same frames, as a ratio to the
+// paper's network of the same run.
+//
 // Needs Debian's python3-torch for the PyTorch lines (bash benchmarks/setup_bench.sh installs
 // it); without it they are skipped with a message.
-// Usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--no-torch] [--torch-reps N=7]
+// Usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--model FILE] [--no-torch] [--torch-reps N=7]
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -72,6 +76,19 @@ Percentiles time_network(const Denoiser& d, const PoseSequence& s, int warmup, i
   return percentiles(std::move(us));
 }
 
+// The stream of a trained model file against the paper network's sg-causal p50 of this run.
+void time_model_file(const std::string& path, const PoseSequence& s, int warmup, int frames, double paper_sg_p50) {
+  const Denoiser d = Denoiser::load(path);
+  std::printf("\n%s: %s, %ld weights\n", path.c_str(), d.model().formulation.describe().c_str(),
+              static_cast<long>(nn::weight_count(d.model().model)));
+  for (const auto kind : {FilterSettings::Kind::kNone, FilterSettings::Kind::kOneEuro, FilterSettings::Kind::kSgCausal}) {
+    const Percentiles p = time_stream(d, s, kind, warmup, frames);
+    std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx the paper network's sg-causal p50)\n",
+                ("stream, " + std::string(kFilterNames.name(kind))).c_str(), p.p50, p.p99, p.max, p.p50 / paper_sg_p50);
+  }
+  std::fflush(stdout);
+}
+
 struct TorchResult {
   bool ok = false;
   double median_us = 0, min_us = 0, max_us = 0;
@@ -100,14 +117,16 @@ TorchResult run_torch(const std::string& cfg, int reps) {
 int main(int argc, char** argv) {
   int frames = 20000, warmup = 2000, torch_reps = 7;
   bool no_torch = false;
+  std::string model_file;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--frames" && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (a == "--warmup" && i + 1 < argc) warmup = std::atoi(argv[++i]);
     else if (a == "--torch-reps" && i + 1 < argc) torch_reps = std::atoi(argv[++i]);
     else if (a == "--no-torch") no_torch = true;
+    else if (a == "--model" && i + 1 < argc) model_file = argv[++i];
     else {
-      std::fprintf(stderr, "usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--no-torch] [--torch-reps N=7]\n");
+      std::fprintf(stderr, "usage: bench_stream_latency [--frames N=20000] [--warmup N=2000] [--model FILE] [--no-torch] [--torch-reps N=7]\n");
       return 2;
     }
   }
@@ -141,6 +160,7 @@ int main(int argc, char** argv) {
 
   std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us)\n",
               sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50, sg16.p50 <= 60.0 ? "met" : "NOT met", sg16.p50);
+  if (!model_file.empty()) time_model_file(model_file, s, warmup, frames, sg.p50);
 
   if (no_torch) {
     std::printf("PyTorch: skipped (--no-torch)\n");
