@@ -17,16 +17,13 @@ endif()
 # division by zero and casts of out-of-range floats are part of -fsanitize=undefined's
 # defaults here only where clang enables them.
 set(POSEMEND_FUZZ_SANITIZERS address,undefined)
-# -O1 for the libraries the tests spend little time in and that cost the most to compile
-# instrumented; -O2 for nn (the tests' training and GEMM loops) and the tests. Measured on
-# the unity batches (clang 14, user+sys CPU seconds of one compile, O2 -> O1): mocap 80 -> 44,
-# train 59 -> 39, infer's runtime 37 -> 33, the command line 24 -> 20. (The list is joined with
-# $<SEMICOLON> so that target_compile_options keeps the expression whole.)
-set(_posemend_fuzz_o1_targets posemend_mocap posemend_runtime posemend_infer posemend_train posemend)
-list(JOIN _posemend_fuzz_o1_targets "$<SEMICOLON>" _posemend_fuzz_o1)
+# -O2 for nn, where the tests spend their time (training and GEMM loops), -O1 for everything
+# else, which costs far more to compile instrumented than it runs. Measured on the unity batches
+# (clang 14, user+sys CPU seconds of one compile, O2 -> O1): a batch of 8 test files 105 -> 59,
+# mocap 80 -> 44, train 59 -> 39, infer's runtime 37 -> 33, the command line 24 -> 20.
 target_compile_options(posemend_codegen INTERFACE -fsanitize=fuzzer-no-link,${POSEMEND_FUZZ_SANITIZERS}
   -fno-sanitize-recover=all -fno-omit-frame-pointer -gline-tables-only
-  "$<IF:$<IN_LIST:$<TARGET_PROPERTY:NAME>,${_posemend_fuzz_o1}>,-O1,-O2>")
+  "$<IF:$<STREQUAL:$<TARGET_PROPERTY:NAME>,posemend_nn>,-O2,-O1>")
 target_link_options(posemend_codegen INTERFACE -fsanitize=${POSEMEND_FUZZ_SANITIZERS})
 # GCC's -Wno-maybe-uninitialized (cmake/Options.cmake) is unknown to clang.
 target_compile_options(posemend_warnings INTERFACE -Wno-unknown-warning-option)
