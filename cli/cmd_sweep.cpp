@@ -5,6 +5,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
+#include "cli/runner_option.h"
 #include "mocap/limits.h"
 #include "train/sweep.h"
 
@@ -31,7 +32,11 @@ constexpr const char* kSweepHelp =
     "  --out DIR         output folder (overrides the config's out)\n"
     "  --jobs N          points trained at once, each in its own posemend train process\n"
     "                    (1: one after another in this process); the threads are divided\n"
-    "  --threads N       threads of the whole sweep (overrides the config's threads; 0: every core)\n"
+    "  --threads N       threads of the whole sweep (overrides the config's threads; 0: every core;\n"
+    "                    per MPI rank with --runner mpi)\n"
+    "  --runner R        local (the default: this process, or --jobs child processes) or mpi:\n"
+    "                    mpirun -np N posemend sweep --config S --runner mpi spreads the points over\n"
+    "                    the ranks (each trains its own in-process; rank 0 writes the leaderboard)\n"
     "  --dry-run         list the points and their folders, train nothing\n"
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bars\n";
@@ -42,13 +47,16 @@ void on_sweep_stop(int) { g_sweep_stop.store(true); }
 }  // namespace
 
 int run_sweep(int argc, char** argv) {
-  const Args a(argc, argv, {"--config", "--data", "--out", "--jobs", "--threads"}, {"--dry-run", "--print-config", "--quiet"});
+  const Args a(argc, argv, {"--config", "--data", "--out", "--jobs", "--threads", "--runner"}, {"--dry-run", "--print-config", "--quiet"});
   if (a.help()) {
     std::fputs(kSweepHelp, stdout);
     return 0;
   }
   if (a.has("--print-config")) return print_reference_config<SweepConfig>();
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'");
+  const Runner runner = runner_option(a);
+  if (runner == Runner::mpi && a.has("--jobs"))
+    throw UsageError("--jobs is the local runner's; with --runner mpi the ranks are the jobs (mpirun -np N)");
   const std::string file = a.required("--config");
   // The options' ranges are checked before the config is read.
   const long jobs = a.get_int("--jobs", 1, 1, limits::kMaxJobs);
@@ -69,7 +77,15 @@ int run_sweep(int argc, char** argv) {
   options.progress = !a.has("--quiet");
   std::signal(SIGINT, on_sweep_stop);
   std::signal(SIGTERM, on_sweep_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
-  const SweepSummary s = run_sweep(config, options);
+  SweepSummary s;
+  if (runner == Runner::mpi) {
+    const MpiComm comm;
+    options.comm = &comm;
+    s = run_on_every_rank(comm, "sweep", [&] { return run_sweep(config, options); });
+    if (comm.rank() != 0) return s.interrupted ? 130 : s.failed > 0 ? 1 : 0;  // rank 0 reports
+  } else {
+    s = run_sweep(config, options);
+  }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;

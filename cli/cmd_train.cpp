@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
+#include "cli/runner_option.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/limits.h"
@@ -30,7 +31,10 @@ constexpr const char* kTrainHelp =
     "  --out DIR         output folder\n"
     "  --resume          continue from DIR/checkpoint.h5\n"
     "  --force           train again over a finished run in DIR (its files are replaced)\n"
-    "  --threads N       override the config's thread count\n"
+    "  --threads N       override the config's thread count (per MPI rank with --runner mpi)\n"
+    "  --runner R        local (this process; the default) or mpi: data-parallel over MPI ranks,\n"
+    "                    mpirun -np N posemend train ... --runner mpi: each rank takes a slice of every\n"
+    "                    batch, the gradients are summed in rank order, rank 0 writes the folder\n"
     "  --set PTR=VALUE   override one key by its JSON pointer, e.g. --set /data/input=occlusions\n"
     "                    --set /model/width=512 (VALUE is read as JSON, else as a string); repeatable\n"
     "  --print-config    print every key with its default and description, and exit\n"
@@ -42,12 +46,13 @@ void on_train_stop(int) { g_train_stop.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
-  const Args a(argc, argv, {"--config", "--data", "--out", "--threads"}, {"--resume", "--force", "--print-config", "--quiet"}, {"--set"});
+  const Args a(argc, argv, {"--config", "--data", "--out", "--threads", "--runner"}, {"--resume", "--force", "--print-config", "--quiet"}, {"--set"});
   if (a.help()) {
     std::fputs(kTrainHelp, stdout);
     return 0;
   }
   if (a.has("--print-config")) return print_reference_config<TrainConfig>();
+  const Runner runner = runner_option(a);
   const std::string data = a.required("--data");
   const std::string out = a.required("--out");
   if (a.has("--resume") && a.has("--force")) throw UsageError("--resume continues a run and --force replaces one: give one of them");
@@ -83,7 +88,16 @@ int run_train(int argc, char** argv) {
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
   std::signal(SIGINT, on_train_stop);
   std::signal(SIGTERM, on_train_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
-  const TrainSummary s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}});
+  TrainSummary s;
+  if (runner == Runner::mpi) {
+    const MpiComm comm;
+    s = run_on_every_rank(comm, "train", [&] {
+      return train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}}, &comm);
+    });
+    if (comm.rank() != 0) return s.interrupted ? 130 : 0;  // rank 0 reports
+  } else {
+    s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}});
+  }
   std::signal(SIGINT, SIG_DFL);
   std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;

@@ -4,12 +4,17 @@
 
 namespace posemend::nn {
 
-double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec,
-                  const ConstMatRef& inputs, const ConstMatRef& targets, float lr) {
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs, const ConstMatRef& targets) {
   const ConstMatMap prediction = forward(model, inputs, ws);
   MatMap dloss = ws.loss_gradient(model);
   const double value = loss(loss_spec, prediction, targets, dloss);
   backward(model, inputs, dloss, ws);
+  return value;
+}
+
+double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec,
+                  const ConstMatRef& inputs, const ConstMatRef& targets, float lr) {
+  const double value = batch_gradient(model, ws, loss_spec, inputs, targets);
   step(optimizer, model.params, model.grads, lr);
   return value;
 }
@@ -27,9 +32,8 @@ double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, co
   return total / static_cast<double>(inputs.cols());
 }
 
-double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,
-                  HeadScratch& scratch, const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed,
-                  const ConstMatRef& targets, float lr) {
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ResidualHead& head, HeadScratch& scratch,
+                      const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed, const ConstMatRef& targets) {
   const Index batch = inputs.cols();
   const ConstMatMap raw = forward(model, inputs, ws);
   scratch.y.resize(head.features, batch);
@@ -40,6 +44,13 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
   MatMap none(nullptr, 0, 0);
   backward(head, raw, observed, scratch.dy, scratch.draw, none);
   backward(model, inputs, scratch.draw, ws);
+  return value;
+}
+
+double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,
+                  HeadScratch& scratch, const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed,
+                  const ConstMatRef& targets, float lr) {
+  const double value = batch_gradient(model, ws, loss_spec, head, scratch, inputs, x, observed, targets);
   step(optimizer, model.params, model.grads, lr);
   return value;
 }

@@ -14,6 +14,10 @@ namespace posemend::nn {
 double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec,
                   const ConstMatRef& inputs, const ConstMatRef& targets, float lr);
 
+// train_step without the update: the loss, with its gradient in model.grads (a data-parallel
+// caller sums the gradients of several batch slices, then steps once).
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs, const ConstMatRef& targets);
+
 // The loss of the model on (inputs, targets), processed in chunks of at most max_batch
 // columns; the mean over all entries, like loss().
 double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs,
@@ -29,6 +33,8 @@ struct HeadScratch {
 double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,
                   HeadScratch& scratch, const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed,
                   const ConstMatRef& targets, float lr);
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ResidualHead& head, HeadScratch& scratch,
+                      const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed, const ConstMatRef& targets);
 
 // The model and head's estimate for inputs (chunks of at most max_batch columns) into y (F x N).
 void predict(const Model& model, Workspace& ws, const ResidualHead& head, const ConstMatRef& inputs, const ConstMatRef& x,

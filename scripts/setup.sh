@@ -6,7 +6,8 @@
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build ccache libeigen3-dev libhdf5-dev hdf5-tools nlohmann-json3-dev libgtest-dev
       googletest python3-numpy python3-h5py python3-scipy python3-onnx
-      mono-mcs mono-runtime qemu-user)
+      mono-mcs mono-runtime qemu-user
+      openmpi-bin libopenmpi-dev)  # MPI: sweep --runner mpi and data-parallel train --runner mpi
 for arg in "$@"; do
   case $arg in
     --bench) pkgs+=(python3-torch) ;;

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -563,7 +564,10 @@ std::string point_tag(const SweepConfig& c, std::size_t i) {
 // silently), and anything else is trained afresh. Fills r's name, dir and, when skipped or
 // failed, its status and message.
 PointAction classify_point(const SweepConfig& c, std::size_t i, const std::string& data_hash, SweepResult& r,
-                           int* resume_threads) {
+                           int* resume_threads, bool speak) {
+  auto tell = [&](const std::string& s) {
+    if (speak) say(s);
+  };
   const SweepPoint& p = c.points[i];
   r.name = p.name;
   r.dir = (fs::path(c.out) / p.name).string();
@@ -580,10 +584,10 @@ PointAction classify_point(const SweepConfig& c, std::size_t i, const std::strin
     }
     if (same) {
       r.status = "skipped";
-      say(point_tag(c, i) + ": skipped: " + r.dir + " holds a finished run of the same config and data");
+      tell(point_tag(c, i) + ": skipped: " + r.dir + " holds a finished run of the same config and data");
       return PointAction::skip;
     }
-    say(point_tag(c, i) + ": the finished run in " + r.dir + " has another config or data: training it again");
+    tell(point_tag(c, i) + ": the finished run in " + r.dir + " has another config or data: training it again");
     return PointAction::fresh;
   }
   if (!has_checkpoint) return PointAction::fresh;
@@ -597,20 +601,22 @@ PointAction classify_point(const SweepConfig& c, std::size_t i, const std::strin
   }
   r.status = "failed";
   r.message = r.dir + " holds an unfinished run of another config; remove the folder (or choose another --out) to train this point";
-  say(point_tag(c, i) + ": failed: " + r.message);
+  tell(point_tag(c, i) + ": failed: " + r.message);
   return PointAction::failed;
 }
 
 // The points to train, each with its thread count: its own, the resumed run's, or the cores
-// divided among the jobs that run at once. *jobs: how many run at once.
-std::vector<Plan> plan_sweep(const SweepConfig& c, const std::string& data_hash, std::vector<SweepResult>& results, int* jobs) {
+// divided among the jobs that run at once (at most max_jobs; *jobs: how many). `speak`: say what
+// is found (one MPI rank does).
+std::vector<Plan> plan_sweep(const SweepConfig& c, const std::string& data_hash, std::vector<SweepResult>& results, int max_jobs, int* jobs,
+                             bool speak) {
   const std::size_t n = c.points.size();
   std::vector<PointAction> action(n);
   std::vector<int> resume_threads(n, 0);
-  for (std::size_t i = 0; i < n; ++i) action[i] = classify_point(c, i, data_hash, results[i], &resume_threads[i]);
+  for (std::size_t i = 0; i < n; ++i) action[i] = classify_point(c, i, data_hash, results[i], &resume_threads[i], speak);
   auto count = [&](PointAction a) { return static_cast<std::size_t>(std::count(action.begin(), action.end(), a)); };
   const std::size_t to_train = count(PointAction::fresh) + count(PointAction::resume);
-  *jobs = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(c.jobs), to_train)));
+  *jobs = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(max_jobs), to_train)));
   const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
   const int per_job = std::max(1, cores / *jobs);
   std::vector<Plan> plans;
@@ -625,8 +631,9 @@ std::vector<Plan> plan_sweep(const SweepConfig& c, const std::string& data_hash,
     plan.config = resolve_with_threads(c.points[i], threads, c.file);
     plans.push_back(std::move(plan));
   }
-  say(strprintf("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(), count(PointAction::resume),
-                count(PointAction::skip), count(PointAction::failed), *jobs));
+  if (speak)
+    say(strprintf("sweep: %zu to train (%zu to resume), %zu skipped, %zu failed; %d at a time", plans.size(), count(PointAction::resume),
+                  count(PointAction::skip), count(PointAction::failed), *jobs));
   return plans;
 }
 
@@ -784,6 +791,59 @@ void run_in_children(const std::vector<Plan>& plans, int jobs, const SweepRun& r
   }
 }
 
+// The run step of a sweep: trains the planned points and records how each went in the results.
+class PointRunner {
+ public:
+  virtual ~PointRunner() = default;
+  virtual void run(const std::vector<Plan>& plans, const SweepRun& run) const = 0;
+};
+
+// --jobs 1: one point after another in this process.
+class InProcessRunner final : public PointRunner {
+ public:
+  void run(const std::vector<Plan>& plans, const SweepRun& r) const override { run_in_process(plans, r); }
+};
+
+// --jobs N: up to N `posemend train` child processes at once.
+class ChildProcessRunner final : public PointRunner {
+ public:
+  explicit ChildProcessRunner(int jobs) : jobs_(jobs) {}
+  void run(const std::vector<Plan>& plans, const SweepRun& r) const override { run_in_children(plans, jobs_, r); }
+
+ private:
+  int jobs_;
+};
+
+// --runner mpi: plan k (in plan order, the same on every rank) is trained in-process on rank
+// k % N; then rank 0 gathers how every point went (the point folders, on a file system every rank
+// sees, hold the results the leaderboard reads).
+class MpiRunner final : public PointRunner {
+ public:
+  explicit MpiRunner(const MpiComm& comm) : comm_(comm) {}
+  void run(const std::vector<Plan>& plans, const SweepRun& r) const override {
+    comm_.barrier();  // every rank has classified the folders before any trains into one
+    if (comm_.rank() == 0)
+      say(strprintf("sweep: the points spread over %d MPI ranks (the k-th to train on rank k %% %d)", comm_.size(), comm_.size()));
+    std::vector<Plan> mine;
+    for (std::size_t k = 0; k < plans.size(); ++k)
+      if (static_cast<int>(k % static_cast<std::size_t>(comm_.size())) == comm_.rank()) mine.push_back(plans[k]);
+    run_in_process(mine, r);
+    nlohmann::json done = nlohmann::json::array();
+    for (const Plan& p : mine) done.push_back({p.index, r.results[p.index].status, r.results[p.index].message});
+    const std::vector<std::string> all = comm_.gather_to_root(done.dump());
+    for (std::size_t rank = 1; rank < all.size(); ++rank)
+      for (const nlohmann::json& e : nlohmann::json::parse(all[rank])) {
+        SweepResult& x = r.results.at(e.at(0).get<std::size_t>());
+        x.status = e.at(1).get<std::string>();
+        x.message = e.at(2).get<std::string>();
+        if (x.status == "interrupted") r.summary.interrupted = true;
+      }
+  }
+
+ private:
+  const MpiComm& comm_;
+};
+
 // Reads every finished point's results (those skipped too, timed now that no training runs) and
 // writes the leaderboard (CSV, Markdown, the MAE-against-parameters chart) into the sweep folder.
 void write_leaderboard(const SweepConfig& c, std::vector<SweepResult>& results, SweepSummary& summary) {
@@ -817,18 +877,25 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
       throw InputError({c.data, 0, 0}, "not a prepared posemend dataset; make one with posemend prepare");
   }
   const std::string data_hash = file_hash(c.data);
+  const bool root = o.comm == nullptr || o.comm->rank() == 0;
   fs::create_directories(c.out);
   std::vector<SweepResult> results(c.points.size());
-  say(strprintf("sweep: %zu points; data %s, out %s", c.points.size(), c.data.c_str(), c.out.c_str()));
+  if (root) say(strprintf("sweep: %zu points; data %s, out %s", c.points.size(), c.data.c_str(), c.out.c_str()));
   int jobs = 1;
-  const std::vector<Plan> plans = plan_sweep(c, data_hash, results, &jobs);
+  const std::vector<Plan> plans = plan_sweep(c, data_hash, results, o.comm != nullptr ? 1 : c.jobs, &jobs, root);
   const SweepRun run{c, o, results, summary};
-  if (jobs == 1)
-    run_in_process(plans, run);
-  else
-    run_in_children(plans, jobs, run);
+  std::unique_ptr<PointRunner> runner;
+  if (o.comm != nullptr) runner = std::make_unique<MpiRunner>(*o.comm);
+  else if (jobs == 1) runner = std::make_unique<InProcessRunner>();
+  else runner = std::make_unique<ChildProcessRunner>(jobs);
+  runner->run(plans, run);
   if (o.stop.requested()) summary.interrupted = true;
-  write_leaderboard(c, results, summary);
+  if (root) {
+    write_leaderboard(c, results, summary);
+  } else {  // rank 0 writes the leaderboard; this rank reports its own points
+    summary.failed = static_cast<int>(std::count_if(results.begin(), results.end(), [](const SweepResult& r) { return r.status == "failed"; }));
+    summary.results = std::move(results);
+  }
   return summary;
 }
 

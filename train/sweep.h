@@ -40,6 +40,7 @@
 
 #include "infer/json_config.h"
 #include "nn/model.h"
+#include "train/mpi_comm.h"
 #include "train/trainer.h"
 
 namespace posemend {
@@ -94,6 +95,10 @@ struct SweepOptions {
   // training through the token, children by SIGINT), and the leaderboard of the finished
   // points is still written.
   StopToken stop;
+  // sweep --runner mpi (every rank calls run_sweep with the same config): the points to train
+  // spread over the ranks (the k-th on rank k % N, each trained in that rank's process; jobs is
+  // not used), rank 0 gathers how each went and writes the leaderboard. Null: this process alone.
+  const MpiComm* comm = nullptr;
 };
 
 struct SweepSummary {
@@ -102,8 +107,9 @@ struct SweepSummary {
   int failed = 0;
 };
 
-// Runs (or resumes) the sweep into config.out and writes the leaderboard and the plot. A failed
-// point is reported and the sweep continues. Throws InputError when the data cannot be read.
+// Runs (or resumes) the sweep into config.out and writes the leaderboard and the plot: plans the
+// points (skip, resume or train), runs them (in this process, in child processes or over MPI
+// ranks) and writes the leaderboard. A failed point is reported and the sweep continues. Throws InputError when the data cannot be read.
 SweepSummary run_sweep(const SweepConfig& config, const SweepOptions& options = {});
 
 // The median wall time of `calls` calls of nn::forward at batch 1 on one thread, in seconds.

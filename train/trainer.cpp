@@ -131,8 +131,12 @@ namespace {
 // ---- output: a log that goes to stdout and train.log ----
 class Log {
  public:
-  explicit Log(const std::string& path) : file_(path, std::ios::app) {}
+  // Disabled (an MPI rank other than 0): writes nothing, opens no file.
+  explicit Log(const std::string& path, bool enabled = true) : enabled_(enabled) {
+    if (enabled_) file_.open(path, std::ios::app);
+  }
   void line(const std::string& s) {
+    if (!enabled_) return;
     std::printf("%s\n", s.c_str());
     std::fflush(stdout);
     file_ << s << '\n';
@@ -140,6 +144,7 @@ class Log {
   }
 
  private:
+  bool enabled_ = true;
   std::ofstream file_;
 };
 
@@ -435,11 +440,53 @@ void fill_batch(const TrainConfig& c, const TrainingData& d, const std::int64_t*
   gather(d, d.clean, rows, n, b.target);
 }
 
-double batch_step(nn::Model& model, nn::Workspace& ws, nn::Optimizer& opt, nn::HeadScratch& hs, const TrainConfig& c, const Batch& b,
-                  float lr) {
+// The batch's loss, its gradient in model.grads.
+double batch_gradient(nn::Model& model, nn::Workspace& ws, nn::HeadScratch& hs, const TrainConfig& c, const Batch& b) {
   const nn::ScopedPrecision products(c.precision);  // validation (batch_mae) stays fp32
-  if (!c.formulation.residual()) return nn::train_step(model, ws, opt, c.loss, b.in, b.target, lr);
-  return nn::train_step(model, ws, opt, c.loss, c.formulation.head(), hs, b.in, b.x, b.observed, b.target, lr);
+  if (!c.formulation.residual()) return nn::batch_gradient(model, ws, c.loss, b.in, b.target);
+  return nn::batch_gradient(model, ws, c.loss, c.formulation.head(), hs, b.in, b.x, b.observed, b.target);
+}
+
+// What one optimiser step works on: the model, its optimiser and the buffers, and with `comm`
+// (train --runner mpi, more than one rank) the ranks that share every batch.
+struct StepContext {
+  nn::Model& model;
+  nn::Optimizer& opt;
+  nn::Workspace ws;
+  nn::HeadScratch head;
+  Batch batch;
+  const MpiComm* comm = nullptr;
+};
+
+// One optimiser step on the global batch `rows` (n rows); returns its loss times n. Alone: the
+// batch's gradient. With more than one rank: this rank's contiguous slice [n r / N, n (r+1) / N)
+// (the slices tile the batch, none overlaps), its gradient weighted by its share of the batch,
+// summed over the ranks in rank order (MpiComm::sum_in_rank_order: the same bits on every rank),
+// then the same step on every rank. *stop enters as this rank's stop request and leaves as
+// whether any rank asked (agreed by all, in the same collective as the loss).
+double global_batch_step(StepContext& s, const TrainConfig& c, const TrainingData& d, const std::int64_t* rows, nn::Index n, int epoch,
+                         float lr, bool* stop) {
+  if (s.comm == nullptr || s.comm->size() == 1) {
+    fill_batch(c, d, rows, n, epoch, s.batch);
+    const double value = batch_gradient(s.model, s.ws, s.head, c, s.batch);
+    nn::step(s.opt, s.model.params, s.model.grads, lr);
+    return value * static_cast<double>(n);
+  }
+  const nn::Index ranks = s.comm->size(), r = s.comm->rank();
+  const nn::Index lo = n * r / ranks, hi = n * (r + 1) / ranks;
+  double shared[2] = {0.0, *stop ? 1.0 : 0.0};  // the slice's loss times its rows; stop requests
+  if (hi > lo) {
+    fill_batch(c, d, rows + lo, hi - lo, epoch, s.batch);
+    shared[0] = batch_gradient(s.model, s.ws, s.head, c, s.batch) * static_cast<double>(hi - lo);
+    s.model.grads *= static_cast<float>(static_cast<double>(hi - lo) / static_cast<double>(n));
+  } else {
+    s.model.grads.setZero();  // a last batch smaller than the ranks
+  }
+  s.comm->sum_in_rank_order(s.model.grads.data(), static_cast<std::size_t>(s.model.grads.size()));
+  s.comm->sum_in_rank_order(shared, 2);
+  nn::step(s.opt, s.model.params, s.model.grads, lr);
+  *stop = shared[1] > 0;
+  return shared[0];
 }
 
 double batch_mae(const nn::Model& model, nn::Workspace& ws, const TrainConfig& c, const Batch& b) {
@@ -560,10 +607,47 @@ struct RunOutcome {
   bool interrupted = false;
 };
 
+// The batches of one epoch in its seeded order; returns the sum of the batches' loss times their
+// rows, and sets *interrupted (after the batch it is in) when a stop was requested.
+double train_epoch(StepContext& s, const TrainConfig& c, const TrainingData& d, const Rows& rows, const RunState& state, int epoch,
+                   float lr, Progress& progress, const StopToken& stop_token, bool* interrupted) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto n_train = static_cast<std::int64_t>(rows.train.size());
+  const std::int64_t batches = (n_train + c.batch_size - 1) / c.batch_size;
+  const auto perm = seeded_permutation(n_train, c.seed, (static_cast<std::uint64_t>(state.fold + 1) << 32) ^
+                                                            static_cast<std::uint64_t>(epoch) ^ (state.stage == "final" ? 0xf1ULL << 48 : 0));
+  std::vector<std::int64_t> batch_rows(static_cast<std::size_t>(c.batch_size));
+  double loss_sum = 0;
+  for (std::int64_t b = 0; b < batches; ++b) {
+    const std::int64_t first = b * c.batch_size;
+    const auto n = static_cast<nn::Index>(std::min<std::int64_t>(c.batch_size, n_train - first));
+    for (nn::Index k = 0; k < n; ++k)
+      batch_rows[static_cast<std::size_t>(k)] = rows.train[static_cast<std::size_t>(perm[static_cast<std::size_t>(first + k)])];
+    bool stop = stop_token.requested();
+    loss_sum += global_batch_step(s, c, d, batch_rows.data(), n, epoch, lr, &stop);
+    if ((b & 15) == 0) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      progress.update(first + n, n_train, el, el > 0 ? static_cast<double>(first + n) / el : 0);
+    }
+    if (stop) {
+      *interrupted = true;
+      break;
+    }
+  }
+  return loss_sum;
+}
+
+// Writes the checkpoint on the rank that writes (rank 0, or the only process).
+void save_checkpoint_if(bool writer, const std::string& path, const RunState& s, const std::string& config_dump) {
+  if (writer) save_checkpoint(path, s, config_dump);
+}
+
 // Trains one run; resumes from `state` when it is not fresh. Saves a checkpoint after every
-// epoch (and on interruption). Returns with the best model.
+// epoch (and on interruption) when `comm` is null or this is rank 0. Returns with the best model.
 RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, int max_epochs, RunState state,
-               const std::string& checkpoint, const std::string& config_dump, Log& log, Progress& progress, const StopToken& stop_token) {
+               const std::string& checkpoint, const std::string& config_dump, Log& log, Progress& progress, const StopToken& stop_token,
+               const MpiComm* comm) {
+  const bool writer = comm == nullptr || comm->rank() == 0;
   RunOutcome out;
   nn::ModelSpec spec = c.model;
   spec.seed = c.seed + static_cast<std::uint64_t>(state.stage == "final" ? 1000 : state.fold);
@@ -580,7 +664,7 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
   } else {
     state.best_params = model.params;
     state.params = model.params;
-    save_checkpoint(checkpoint, state, config_dump);  // a good state to fall back on from the start
+    save_checkpoint_if(writer, checkpoint, state, config_dump);  // a good state to fall back on from the start
   }
   nn::LrSchedule schedule = make_schedule(c, max_epochs);
   double last_val = std::nan("");
@@ -588,44 +672,28 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
     nn::learning_rate(schedule, e.epoch - 1, last_val);
     last_val = e.val_loss;
   }
-  nn::Workspace ws;
-  nn::HeadScratch head_scratch;
-  Batch batch;
+  StepContext step{model, opt, {}, {}, {}, comm};
   const auto n_train = static_cast<std::int64_t>(rows.train.size());
-  const std::int64_t batches = (n_train + c.batch_size - 1) / c.batch_size;
-  const auto t_run = std::chrono::steady_clock::now();
   // A run that stopped early and was interrupted before its fold was recorded stays stopped.
   const bool stopped_early = c.patience > 0 && state.bad_epochs >= c.patience;
   for (int epoch = state.epoch; epoch < max_epochs && !stopped_early; ++epoch) {
     const float lr = nn::learning_rate(schedule, epoch, last_val);
     const auto t0 = std::chrono::steady_clock::now();
-    const auto perm = seeded_permutation(n_train, c.seed, (static_cast<std::uint64_t>(state.fold + 1) << 32) ^
-                                                              static_cast<std::uint64_t>(epoch) ^ (state.stage == "final" ? 0xf1ULL << 48 : 0));
-    std::vector<std::int64_t> batch_rows(static_cast<std::size_t>(c.batch_size));
-    double loss_sum = 0;
-    for (std::int64_t b = 0; b < batches; ++b) {
-      const std::int64_t first = b * c.batch_size;
-      const auto n = static_cast<nn::Index>(std::min<std::int64_t>(c.batch_size, n_train - first));
-      for (nn::Index k = 0; k < n; ++k)
-        batch_rows[static_cast<std::size_t>(k)] = rows.train[static_cast<std::size_t>(perm[static_cast<std::size_t>(first + k)])];
-      fill_batch(c, d, batch_rows.data(), n, epoch, batch);
-      loss_sum += batch_step(model, ws, opt, head_scratch, c, batch, lr) * static_cast<double>(n);
-      if ((b & 15) == 0) {
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        progress.update(first + n, n_train, el, el > 0 ? static_cast<double>(first + n) / el : 0);
-      }
-      if (stop_token.requested()) {
-        // Interrupted: keep the state at the start of this epoch (the epoch is redone on resume).
-        progress.clear();
-        save_checkpoint(checkpoint, state, config_dump);
-        log.line(strprintf("interrupted in epoch %d: checkpoint saved (%s); continue with --resume", epoch + 1, checkpoint.c_str()));
-        out.interrupted = true;
-        out.state = state;
-        return out;
-      }
+    bool interrupted = false;
+    const double loss_sum = train_epoch(step, c, d, rows, state, epoch, lr, progress, stop_token, &interrupted);
+    if (interrupted) {
+      // Interrupted: keep the state at the start of this epoch (the epoch is redone on resume).
+      progress.clear();
+      save_checkpoint_if(writer, checkpoint, state, config_dump);
+      log.line(strprintf("interrupted in epoch %d: checkpoint saved (%s); continue with --resume", epoch + 1, checkpoint.c_str()));
+      out.interrupted = true;
+      out.state = state;
+      return out;
     }
     const double train_loss = loss_sum / static_cast<double>(n_train);
-    const double val = validation_mae(model, ws, d, c, rows.val);
+    // Every rank validates on the whole set: the weights are the same bits on every rank, so
+    // are the MAE and the early-stopping decisions.
+    const double val = validation_mae(model, step.ws, d, c, rows.val);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     progress.clear();
     if (!std::isfinite(train_loss) || (state.first_train_loss > 0 && train_loss > c.explode_factor * state.first_train_loss)) {
@@ -668,10 +736,9 @@ RunOutcome run(const TrainConfig& c, const TrainingData& d, const Rows& rows, in
       }
       state.steps = o.steps();
     }, opt);
-    save_checkpoint(checkpoint, state, config_dump);
+    save_checkpoint_if(writer, checkpoint, state, config_dump);
     if (stop) break;
   }
-  (void)t_run;
   model.params = state.best_params;
   out.model = std::move(model);
   out.state = std::move(state);
@@ -784,7 +851,9 @@ struct TrainRun {
   Log& log;
   Progress& progress;
   const StopToken& stop;
+  const MpiComm* comm;  // train --runner mpi: the ranks sharing every batch; null: alone
   std::vector<std::pair<std::string, std::vector<EpochMetrics>>> all_metrics;
+  bool writer() const { return comm == nullptr || comm->rank() == 0; }
 };
 
 // A fresh state for `stage` (fold k, or "final" with k = folds) unless `state` is already that
@@ -821,7 +890,7 @@ bool run_folds(TrainRun& t, RunState& state) {
     enter_stage(state, "fold", k);
     t.progress.label = strprintf("fold %d/%d", k + 1, c.folds);
     const auto t0 = std::chrono::steady_clock::now();
-    RunOutcome o = run(c, t.in.d, rows, c.epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop);
+    RunOutcome o = run(c, t.in.d, rows, c.epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop, t.comm);
     if (o.interrupted) return false;
     if (!std::isfinite(o.state.best_val))
       throw std::runtime_error(strprintf("fold %d/%d: the validation MAE was not finite in any epoch (%zu validation rows): the run failed; the "
@@ -834,7 +903,7 @@ bool run_folds(TrainRun& t, RunState& state) {
     state = o.state;
     state.folds_done.push_back(r);
     t.all_metrics.emplace_back(strprintf("fold%d", k + 1), o.state.metrics);
-    if (c.final_model == "best-fold") keep_if_best_fold(t, state, r, o);
+    if (c.final_model == "best-fold" && t.writer()) keep_if_best_fold(t, state, r, o);
   }
   return true;
 }
@@ -857,6 +926,7 @@ bool final_model(TrainRun& t, RunState& state, TrainSummary& summary, ModelFile&
   mf.spec = t.c.model;
   mf.formulation = t.c.formulation;
   if (t.c.final_model != "retrain") {
+    if (!t.writer()) return true;  // only rank 0 keeps (and writes) the model
     ModelFile best = load_model(t.out_dir + "/best_fold.h5");
     mf.model = std::move(best.model);
     mf.metrics = best.metrics;
@@ -870,7 +940,7 @@ bool final_model(TrainRun& t, RunState& state, TrainSummary& summary, ModelFile&
   t.progress.label = "final";
   t.log.line(strprintf("final model: retraining on all %zu training rows for %d epochs (the folds' mean best epoch)", rows.train.size(),
                        summary.final_epochs));
-  RunOutcome o = run(t.c, t.in.d, rows, summary.final_epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop);
+  RunOutcome o = run(t.c, t.in.d, rows, summary.final_epochs, state, t.checkpoint, t.in.config_dump, t.log, t.progress, t.stop, t.comm);
   if (o.interrupted) return false;
   mf.model = std::move(o.model);
   mf.metrics = o.state.metrics;
@@ -905,7 +975,8 @@ void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::
 }
 
 TrainSummary train_model(const TrainConfig& c, const std::string& data_path, const std::string& out_dir, bool resume, bool progress_on,
-                         const StopToken& stop) {
+                         const StopToken& stop, const MpiComm* comm) {
+  const bool writer = comm == nullptr || comm->rank() == 0;
   const auto t_start = std::chrono::steady_clock::now();
   check_precision(c, nn::cpu_features(), nn::active_isa());
   if (c.threads > 0) omp_set_num_threads(c.threads);
@@ -922,9 +993,16 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     if (c.final_model != "retrain" && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
       throw InputError({out_dir + "/best_fold.h5", 0, 0}, "missing: the best fold's model so far, which --resume of a best-fold run needs");
   }
-  std::filesystem::create_directories(out_dir);
-  write_file_atomically(out_dir + "/config.json", c.resolved.dump(2) + "\n");
-  Log log(out_dir + "/train.log");
+  // Every rank has read and checked its inputs (and the checkpoint) before rank 0 writes any.
+  if (comm != nullptr) comm->barrier();
+  if (writer) {
+    std::filesystem::create_directories(out_dir);
+    write_file_atomically(out_dir + "/config.json", c.resolved.dump(2) + "\n");
+  }
+  Log log(out_dir + "/train.log", writer);
+  if (comm != nullptr && comm->size() > 1)
+    log.line(strprintf("data-parallel on %d MPI ranks: each takes a slice of every batch of %d rows; gradients summed in rank order",
+                       comm->size(), c.batch_size));
   if (resume) {
     log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
@@ -935,10 +1013,10 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
                      c.precision == nn::Precision::bf16 ? "bf16 products with fp32 accumulation (AVX512-BF16), fp32 weights and Adam state"
                                                         : "fp32 products"));
   Progress progress;
-  progress.enabled = progress_on;
+  progress.enabled = progress_on && writer;
   progress.tty = ::isatty(2) != 0;
   TrainSummary summary;
-  TrainRun t{c, in, out_dir, checkpoint, log, progress, stop, {}};
+  TrainRun t{c, in, out_dir, checkpoint, log, progress, stop, comm, {}};
   ModelFile mf;
   if (!run_folds(t, state)) {
     summary.interrupted = true;
@@ -949,6 +1027,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     summary.interrupted = true;
     return summary;
   }
+  if (!writer) return summary;  // rank 0 writes the model and the run's files
   write_run_outputs(c, in.d, data_path, out_dir, t.all_metrics, mf, summary);
   std::filesystem::remove(checkpoint);
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

@@ -16,6 +16,7 @@
 #include "nn/optim.h"
 #include "nn/precision.h"
 #include "train/dataset.h"
+#include "train/mpi_comm.h"
 #include "train/stop.h"
 
 namespace posemend {
@@ -85,8 +86,16 @@ void check_precision(const TrainConfig& c, const nn::CpuFeatures& features, nn::
 // (the last good checkpoint is kept).
 // When `stop` is requested the trainer saves a checkpoint after the batch it is in and returns
 // with `interrupted`.
+// With `comm` (train --runner mpi; every rank calls this with the same arguments; out_dir and the
+// data on a file system every rank sees): data-parallel training. Every global batch of
+// batch_size rows is split into one contiguous slice per rank; the slices' gradients, each
+// weighted by its share of the batch, are summed in rank order (not by MPI_Allreduce, whose order
+// is unspecified) and every rank takes the same optimiser step, so the weights are the same bits
+// on every rank and equal to one process's up to float summation order. Every rank validates on
+// the whole validation set. Only rank 0 writes (the folder, checkpoints, log, model); the other
+// ranks' summaries hold the folds and the MAE but no model path.
 TrainSummary train_model(const TrainConfig& config, const std::string& data_path, const std::string& out_dir, bool resume,
-                         bool progress, const StopToken& stop = {});
+                         bool progress, const StopToken& stop = {}, const MpiComm* comm = nullptr);
 
 // The network input training gives row `row` of `d` in `epoch` (c.formulation.inputs() floats):
 // the formulation's window over the row's own sequence, in the variant the row draws that epoch.

@@ -1,0 +1,40 @@
+// --runner local|mpi of `train` and `sweep` (train/mpi_comm.h), and how a command runs its work
+// on every MPI rank.
+#pragma once
+
+#include <cstdio>
+#include <exception>
+#include <stdexcept>
+#include <string>
+
+#include "cli/commands.h"
+#include "train/mpi_comm.h"
+
+namespace posemend::cli {
+
+// The --runner option (default local); an unknown value is a usage error listing the valid ones.
+inline Runner runner_option(const Args& a) {
+  if (!a.has("--runner")) return Runner::local;
+  try {
+    return kRunnerNames.parse(a.get("--runner"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--runner: ") + e.what());
+  }
+}
+
+// f() on this rank. An error on one rank of several would leave the others waiting in a
+// collective: it is printed with the rank and the whole job aborted (exit status 1); alone, it
+// propagates as usual.
+template <class F>
+auto run_on_every_rank(const MpiComm& comm, const char* command, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::exception& e) {
+    if (comm.size() == 1) throw;
+    std::fprintf(stderr, "posemend %s (MPI rank %d of %d): %s\n", command, comm.rank(), comm.size(), e.what());
+    std::fflush(stderr);
+    comm.abort(1);
+  }
+}
+
+}  // namespace posemend::cli

@@ -1,0 +1,204 @@
+// --runner mpi: `mpirun -np 2 posemend sweep --runner mpi` gives the local runner's leaderboard,
+// and `mpirun -np 2 posemend train --runner mpi` (data-parallel) the weights of one process with
+// the same global batch, within the float summation-order tolerance derived below, while a run
+// that sees other rows per step (what a wrong split would do) is far outside it. Tiny synthetic
+// data and models (seconds per test); skipped with a message where mpirun is absent or posemend
+// was built without MPI.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "infer/model_file.h"
+#include "support/synthetic_prepared.h"
+#include "support/test_support.h"
+#include "train/mpi_comm.h"
+
+namespace test_mpi {
+
+using namespace posemend;
+namespace fs = std::filesystem;
+
+namespace {
+
+// mpirun as this machine needs it: CI runs as root (which OpenMPI refuses unless told), two
+// ranks on a 2-core machine that others share (--oversubscribe), and the shared-memory and
+// self transports only (a container has no usable network transport to probe).
+std::string mpirun(int ranks) {
+  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none "
+         "mpirun --oversubscribe --bind-to none --mca btl self,vader -np " +
+         std::to_string(ranks) + " ";
+}
+
+// Why the MPI tests cannot run here, or "".
+std::string mpi_missing() {
+  if (!mpi_built_in()) return "this posemend was built without MPI (POSEMEND_MPI; scripts/setup.sh installs OpenMPI)";
+  if (test::run_command("command -v mpirun", nullptr) != 0) return "mpirun is not installed (openmpi-bin; scripts/setup.sh)";
+  return "";
+}
+
+#define POSEMEND_SKIP_WITHOUT_MPI()                       \
+  do {                                                    \
+    const std::string why = mpi_missing();                \
+    if (!why.empty()) GTEST_SKIP() << why;                \
+  } while (false)
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The leaderboard's rows, each as header name -> field.
+std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
+  std::istringstream in(slurp(path));
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) header.push_back(h);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    std::map<std::string, std::string> row;
+    std::stringstream ls(line);
+    std::size_t i = 0;
+    for (std::string v; std::getline(ls, v, ',') && i < header.size(); ++i) row[header[i]] = v;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// 12 sequences of 30 rows: 270 training rows, 135 per fold of 2; batches of 32 leave a last batch
+// of 7 (2 folds) or 14 (the final model), so the ranks' slices are uneven too.
+const char* kTinyTrain =
+    R"({"model": {"width": 16}, "epochs": 3, "batch_size": 32, "threads": 1, "early_stopping": {"patience": 0},
+        "cross_validation": {"folds": 2}})";
+
+// The largest |a - b| over the parameters, and the largest |a|.
+struct Difference {
+  double max_abs = 0, max_weight = 0;
+};
+Difference difference(const std::string& a_path, const std::string& b_path) {
+  const nn::Vector a = load_model(a_path).model.params, b = load_model(b_path).model.params;
+  EXPECT_EQ(a.size(), b.size());
+  Difference d;
+  for (nn::Index i = 0; i < std::min(a.size(), b.size()); ++i) {
+    d.max_abs = std::max(d.max_abs, static_cast<double>(std::fabs(a[i] - b[i])));
+    d.max_weight = std::max(d.max_weight, static_cast<double>(std::fabs(a[i])));
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
+  POSEMEND_SKIP_WITHOUT_MPI();
+  const test::TempDir dir("mpi-sweep");
+  test::write_synthetic_prepared(dir.path() + "/prepared.h5", 12, 30);
+  nlohmann::json j = nlohmann::json::parse(R"({"folds": 2, "inference_calls": 50, "grid": {"/model/width": [8, 16], "/model/blocks": [1, 2]}})");
+  j["base"] = nlohmann::json::parse(R"({"epochs": 2, "batch_size": 32, "threads": 1, "early_stopping": {"patience": 0}})");
+  j["data"] = dir.path() + "/prepared.h5";
+  std::ofstream(dir.path() + "/sweep.json") << j.dump(2);
+  const std::string bin = test::posemend_binary(), cfg = " sweep --quiet --config " + dir.path() + "/sweep.json --out " + dir.path();
+  std::string local, mpi;
+  ASSERT_EQ(test::run_command(bin + cfg + "/local", &local), 0) << local;
+  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
+  EXPECT_NE(mpi.find("spread over 2 MPI ranks"), std::string::npos) << mpi;
+  const auto a = read_csv(dir.path() + "/local/leaderboard.csv"), b = read_csv(dir.path() + "/mpi/leaderboard.csv");
+  ASSERT_EQ(a.size(), 4u);
+  ASSERT_EQ(b.size(), 4u);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].at("name"), b[i].at("name"));
+    EXPECT_EQ(b[i].at("status"), "trained");
+    EXPECT_EQ(a[i].at("params"), b[i].at("params"));
+    // Each point trains in one process on one thread either way: the same computation, whose
+    // printed MAE (8 digits) is expected to agree to rounding.
+    EXPECT_NEAR(std::stod(a[i].at("val_mae_mean")), std::stod(b[i].at("val_mae_mean")), 1e-6) << a[i].at("name");
+    EXPECT_NEAR(std::stod(a[i].at("val_mae_std")), std::stod(b[i].at("val_mae_std")), 1e-6) << a[i].at("name");
+  }
+  // Resume and skip work as locally: a rerun skips every point.
+  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
+  EXPECT_EQ(count(mpi, ": skipped: "), 4u) << mpi;
+  EXPECT_EQ(read_csv(dir.path() + "/mpi/leaderboard.csv").at(0).at("status"), "skipped");
+}
+
+TEST(MpiSweep, RunnerIsATypedOption) {
+  std::string out;
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " sweep --config x.json --runner slurm", &out), 2);
+  EXPECT_NE(out.find("unknown runner 'slurm', expected local or mpi"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " train --data d.h5 --out o --runner mpi2", &out), 2);
+  EXPECT_NE(out.find("unknown runner 'mpi2', expected local or mpi"), std::string::npos) << out;
+  if (!mpi_built_in()) {
+    EXPECT_EQ(test::run_command(test::posemend_binary() + " train --data d.h5 --out o --runner mpi", &out), 1);
+    EXPECT_NE(out.find("this posemend was built without MPI"), std::string::npos) << out;
+  }
+}
+
+// The tolerance. The 2 ranks compute the batch gradient as g0 + g1 (each slice's mean gradient
+// weighted by its share: one rounding more, and the batch sum added in another grouping), one
+// process as one sum: per gradient entry they differ by a few float ulps of the sum of the
+// magnitudes, relative ~1e-7. Adam divides by sqrt(v) + eps, so a relative gradient error becomes
+// about the same relative error of the step (<= lr = 1e-3 per step) and the differences add up
+// over the steps: 3 epochs x 5 batches x 2 folds + the final model, < 40 steps, bound
+// 40 x 1e-3 x 1e-6 (a margin of 10 for a gradient entry near zero, whose relative error is
+// larger) ~ 4e-8 per weight. The test allows 1e-5 absolute (weights are O(0.1..1)): 250 times
+// that bound, and still 100 times below what the runs with a different batch (a split that
+// drops or repeats rows sees different rows per step) differ by, checked in the same test.
+constexpr double kWeightTolerance = 1e-5;
+
+TEST(MpiTrain, TwoRanksGiveTheWeightsOfOneProcessWithTheSameGlobalBatch) {
+  POSEMEND_SKIP_WITHOUT_MPI();
+  const test::TempDir dir("mpi-train");
+  const std::string data = dir.path() + "/prepared.h5";
+  test::write_synthetic_prepared(data, 12, 30);
+  std::ofstream(dir.path() + "/tiny.json") << kTinyTrain;
+  const std::string bin = test::posemend_binary(), cfg = " train --quiet --config " + dir.path() + "/tiny.json --data " + data + " --out " + dir.path();
+  std::string one, two, other;
+  ASSERT_EQ(test::run_command(bin + cfg + "/one", &one), 0) << one;
+  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/two --runner mpi", &two), 0) << two;
+  EXPECT_NE(slurp(dir.path() + "/two/train.log").find("data-parallel on 2 MPI ranks"), std::string::npos);
+  // Rank 0 alone writes: one log (its lines once), one model, no checkpoint left.
+  EXPECT_EQ(count(slurp(dir.path() + "/two/train.log"), "final model: retraining"), 1u);
+  EXPECT_FALSE(fs::exists(dir.path() + "/two/checkpoint.h5"));
+  const Difference same = difference(dir.path() + "/one/model.h5", dir.path() + "/two/model.h5");
+  EXPECT_LE(same.max_abs, kWeightTolerance) << "largest weight " << same.max_weight;
+  std::printf("2 ranks vs 1 process: largest weight difference %.3g (largest weight %.3g)\n", same.max_abs, same.max_weight);
+  // A wrong split (slices that overlap or miss rows) trains on other rows per step. A global
+  // batch of 16 (what one rank would take alone) and the same batch of 32 seen as 2 slices of the
+  // first half are both such a change: the weights move far outside the tolerance.
+  ASSERT_EQ(test::run_command(bin + cfg + "/other --set /batch_size=16", &other), 0) << other;
+  const Difference wrong = difference(dir.path() + "/one/model.h5", dir.path() + "/other/model.h5");
+  EXPECT_GT(wrong.max_abs, 100 * kWeightTolerance);
+  std::printf("batch 16 vs 32: largest weight difference %.3g\n", wrong.max_abs);
+  // The cross-validation summary agrees too (printed by rank 0 only).
+  EXPECT_EQ(count(two, "validation MAE"), 1u) << two;
+}
+
+TEST(MpiTrain, AnErrorOnEveryRankEndsTheJobWithItsMessage) {
+  POSEMEND_SKIP_WITHOUT_MPI();
+  const test::TempDir dir("mpi-train-error");
+  std::ofstream(dir.path() + "/tiny.json") << kTinyTrain;
+  std::string out;
+  const int status = test::run_command(mpirun(2) + test::posemend_binary() + " train --quiet --config " + dir.path() + "/tiny.json --data " +
+                                           dir.path() + "/missing.h5 --out " + dir.path() + "/o --runner mpi",
+                                       &out);
+  EXPECT_NE(status, 0) << out;
+  EXPECT_NE(out.find("missing.h5"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir.path() + "/o/config.json"));
+}
+
+#undef POSEMEND_SKIP_WITHOUT_MPI
+
+}  // namespace test_mpi
