@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <stdexcept>
 #include <string>
@@ -12,14 +13,20 @@
 
 namespace posemend::cli {
 
-// The --runner option (default local); an unknown value is a usage error listing the valid ones.
+// The --runner option (default local); an unknown value is a usage error listing the valid ones,
+// and so is the local runner in a process that mpirun started as one of several ranks (each
+// would train the whole thing into the same folder).
 inline Runner runner_option(const Args& a) {
-  if (!a.has("--runner")) return Runner::local;
+  Runner r = Runner::local;
   try {
-    return kRunnerNames.parse(a.get("--runner"));
+    if (a.has("--runner")) r = kRunnerNames.parse(a.get("--runner"));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--runner: ") + e.what());
   }
+  const char* ranks = std::getenv("OMPI_COMM_WORLD_SIZE");
+  if (r == Runner::local && ranks != nullptr && std::atoi(ranks) > 1)
+    throw UsageError(std::string("started by mpirun as one of ") + ranks + " ranks: give --runner mpi (the local runner would run on every rank)");
+  return r;
 }
 
 // f() on this rank. An error on one rank of several would leave the others waiting in a

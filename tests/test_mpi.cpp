@@ -123,10 +123,10 @@ TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
     EXPECT_EQ(a[i].at("name"), b[i].at("name"));
     EXPECT_EQ(b[i].at("status"), "trained");
     EXPECT_EQ(a[i].at("params"), b[i].at("params"));
-    // Each point trains in one process on one thread either way: the same computation, whose
-    // printed MAE (8 digits) is expected to agree to rounding.
-    EXPECT_NEAR(std::stod(a[i].at("val_mae_mean")), std::stod(b[i].at("val_mae_mean")), 1e-6) << a[i].at("name");
-    EXPECT_NEAR(std::stod(a[i].at("val_mae_std")), std::stod(b[i].at("val_mae_std")), 1e-6) << a[i].at("name");
+    // Each point trains in one process on one thread either way: the same computation on the
+    // same binary and path (as --jobs 2 against --jobs 1 in test_sweep.cpp), the same bits.
+    EXPECT_EQ(a[i].at("val_mae_mean"), b[i].at("val_mae_mean")) << a[i].at("name");
+    EXPECT_EQ(a[i].at("val_mae_std"), b[i].at("val_mae_std")) << a[i].at("name");
   }
   // Resume and skip work as locally: a rerun skips every point.
   ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
@@ -146,17 +146,18 @@ TEST(MpiSweep, RunnerIsATypedOption) {
   }
 }
 
-// The tolerance. The 2 ranks compute the batch gradient as g0 + g1 (each slice's mean gradient
-// weighted by its share: one rounding more, and the batch sum added in another grouping), one
-// process as one sum: per gradient entry they differ by a few float ulps of the sum of the
-// magnitudes, relative ~1e-7. Adam divides by sqrt(v) + eps, so a relative gradient error becomes
-// about the same relative error of the step (<= lr = 1e-3 per step) and the differences add up
-// over the steps: 3 epochs x 5 batches x 2 folds + the final model, < 40 steps, bound
-// 40 x 1e-3 x 1e-6 (a margin of 10 for a gradient entry near zero, whose relative error is
-// larger) ~ 4e-8 per weight. The test allows 1e-5 absolute (weights are O(0.1..1)): 250 times
-// that bound, and still 100 times below what the runs with a different batch (a split that
-// drops or repeats rows sees different rows per step) differ by, checked in the same test.
-constexpr double kWeightTolerance = 1e-5;
+// The tolerance. The 2 ranks compute each batch gradient as g0 + g1 (each slice's mean gradient
+// weighted by its share, one rounding more, and the batch's sum in another grouping); one process
+// as one sum. Per entry the two differ by at most ~n u sum_k |g_k| (n <= 32 rows, u = 6e-8): a
+// relative 2e-6 of the entry's absolute sum, so tiny where the rows agree, but unbounded relative
+// to the entry itself where they cancel. Adam then divides by sqrt(v) + eps, which turns a
+// relative gradient error into the same relative error of the step (<= lr = 1e-3), and for the
+// cancelling entries near zero into a larger one: no useful a-priori bound on the weights holds,
+// so the tolerance is measured and guarded. Measured on this run (x86-64 AVX-512, 34 steps): the
+// largest weight difference 5.8e-6 of weights up to 0.63, 82% of the weights bit-identical. The
+// test allows 5e-5 (~10x that) and requires runs that see other rows per step (a split that drops
+// or repeats rows) to differ by over 100x the tolerance (a batch of 16: 2.7e-2).
+constexpr double kWeightTolerance = 5e-5;
 
 TEST(MpiTrain, TwoRanksGiveTheWeightsOfOneProcessWithTheSameGlobalBatch) {
   POSEMEND_SKIP_WITHOUT_MPI();
