@@ -11,10 +11,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <sstream>
 
 #include "infer/model_file.h"
+#include "mocap/text.h"
+#include "support/csv_rows.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/mpi_comm.h"
@@ -30,9 +30,13 @@ namespace {
 // ranks on a 2-core machine that others share (--oversubscribe), and the shared-memory and
 // self transports only (a container has no usable network transport to probe).
 std::string mpirun(int ranks) {
-  return "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none "
-         "mpirun --oversubscribe --bind-to none --mca btl self,vader -np " +
-         std::to_string(ranks) + " ";
+  // Appended piece by piece: GCC 12 warns falsely (-Warray-bounds) on literal + std::to_string.
+  std::string cmd =
+      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none "
+      "mpirun --oversubscribe --bind-to none --mca btl self,vader -np ";
+  cmd += std::to_string(ranks);
+  cmd += ' ';
+  return cmd;
 }
 
 // Why the MPI tests cannot run here, or "".
@@ -47,32 +51,6 @@ std::string mpi_missing() {
     const std::string why = mpi_missing();                \
     if (!why.empty()) GTEST_SKIP() << why;                \
   } while (false)
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// The leaderboard's rows, each as header name -> field.
-std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
-  std::istringstream in(slurp(path));
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  std::stringstream hs(line);
-  for (std::string h; std::getline(hs, h, ',');) header.push_back(h);
-  std::vector<std::map<std::string, std::string>> rows;
-  while (std::getline(in, line)) {
-    std::map<std::string, std::string> row;
-    std::stringstream ls(line);
-    std::size_t i = 0;
-    for (std::string v; std::getline(ls, v, ',') && i < header.size(); ++i) row[header[i]] = v;
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 std::size_t count(const std::string& text, const std::string& what) {
   std::size_t n = 0;
@@ -116,7 +94,7 @@ TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
   ASSERT_EQ(test::run_command(bin + cfg + "/local", &local), 0) << local;
   ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
   EXPECT_NE(mpi.find("spread over 2 MPI ranks"), std::string::npos) << mpi;
-  const auto a = read_csv(dir.path() + "/local/leaderboard.csv"), b = read_csv(dir.path() + "/mpi/leaderboard.csv");
+  const auto a = test::read_csv_rows(dir.path() + "/local/leaderboard.csv"), b = test::read_csv_rows(dir.path() + "/mpi/leaderboard.csv");
   ASSERT_EQ(a.size(), 4u);
   ASSERT_EQ(b.size(), 4u);
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -131,7 +109,7 @@ TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
   // Resume and skip work as locally: a rerun skips every point.
   ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
   EXPECT_EQ(count(mpi, ": skipped: "), 4u) << mpi;
-  EXPECT_EQ(read_csv(dir.path() + "/mpi/leaderboard.csv").at(0).at("status"), "skipped");
+  EXPECT_EQ(test::read_csv_rows(dir.path() + "/mpi/leaderboard.csv").at(0).at("status"), "skipped");
 }
 
 TEST(MpiSweep, RunnerIsATypedOption) {
@@ -169,9 +147,9 @@ TEST(MpiTrain, TwoRanksGiveTheWeightsOfOneProcessWithTheSameGlobalBatch) {
   std::string one, two, other;
   ASSERT_EQ(test::run_command(bin + cfg + "/one", &one), 0) << one;
   ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/two --runner mpi", &two), 0) << two;
-  EXPECT_NE(slurp(dir.path() + "/two/train.log").find("data-parallel on 2 MPI ranks"), std::string::npos);
+  EXPECT_NE(read_text_file(dir.path() + "/two/train.log").find("data-parallel on 2 MPI ranks"), std::string::npos);
   // Rank 0 alone writes: one log (its lines once), one model, no checkpoint left.
-  EXPECT_EQ(count(slurp(dir.path() + "/two/train.log"), "final model: retraining"), 1u);
+  EXPECT_EQ(count(read_text_file(dir.path() + "/two/train.log"), "final model: retraining"), 1u);
   EXPECT_FALSE(fs::exists(dir.path() + "/two/checkpoint.h5"));
   const Difference same = difference(dir.path() + "/one/model.h5", dir.path() + "/two/model.h5");
   EXPECT_LE(same.max_abs, kWeightTolerance) << "largest weight " << same.max_weight;

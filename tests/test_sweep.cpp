@@ -16,6 +16,7 @@
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 #include "mocap/text.h"
+#include "support/csv_rows.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/prepare.h"
@@ -60,25 +61,6 @@ std::string slurp(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
-}
-
-// The leaderboard's rows as name -> fields (by header name).
-std::vector<std::map<std::string, std::string>> read_csv(const std::string& path) {
-  std::istringstream in(slurp(path));
-  std::string line;
-  std::getline(in, line);
-  std::vector<std::string> header;
-  std::stringstream hs(line);
-  for (std::string h; std::getline(hs, h, ',');) header.push_back(h);
-  std::vector<std::map<std::string, std::string>> rows;
-  while (std::getline(in, line)) {
-    std::map<std::string, std::string> row;
-    std::stringstream ls(line);
-    std::size_t i = 0;
-    for (std::string v; std::getline(ls, v, ',') && i < header.size(); ++i) row[header[i]] = v;
-    rows.push_back(row);
-  }
-  return rows;
 }
 
 std::size_t count(const std::string& text, const std::string& what) {
@@ -222,7 +204,7 @@ TEST(Sweep, TinySweepWritesASortedLeaderboardAndPlotAndARerunSkips) {
     if (r.name == "blocks=1_width=8") {
       EXPECT_EQ(r.params, 112 * 8 + 8 + 8 * 8 + 8 + 8 * 112 + 112);
     }
-  const auto rows = read_csv(dir + "/out/leaderboard.csv");
+  const auto rows = test::read_csv_rows(dir + "/out/leaderboard.csv");
   ASSERT_EQ(rows.size(), 4u);
   for (std::size_t i = 0; i < rows.size(); ++i) {
     EXPECT_EQ(rows[i].at("rank"), std::to_string(i + 1));
@@ -301,7 +283,7 @@ TEST(SweepCommand, TwoJobsGiveTheSameLeaderboardAsOneAndFailuresAreReported) {
   ASSERT_EQ(test::run_command(bin + " sweep --quiet --config " + dir + "/sweep.json --jobs 1", &out1), 0) << out1;
   ASSERT_EQ(test::run_command(bin + " sweep --quiet --config " + dir + "/sweep.json --jobs 2 --out " + dir + "/two", &out2), 0) << out2;
   EXPECT_NE(out2.find("in a child process (1 thread"), std::string::npos) << out2;
-  const auto one = read_csv(dir + "/one/leaderboard.csv"), two = read_csv(dir + "/two/leaderboard.csv");
+  const auto one = test::read_csv_rows(dir + "/one/leaderboard.csv"), two = test::read_csv_rows(dir + "/two/leaderboard.csv");
   ASSERT_EQ(one.size(), 4u);
   ASSERT_EQ(two.size(), 4u);
   for (std::size_t i = 0; i < 4; ++i) {
@@ -325,7 +307,7 @@ TEST(SweepCommand, TwoJobsGiveTheSameLeaderboardAsOneAndFailuresAreReported) {
   EXPECT_NE(out3.find("[2/3] folds=500: failed (exit status 1)"), std::string::npos) << out3;
   EXPECT_NE(out3.find("/cross_validation/folds: 500 folds need at least 500 groups"), std::string::npos) << out3;
   EXPECT_NE(out3.find("1 of 3 points failed"), std::string::npos) << out3;
-  const auto rows = read_csv(dir + "/bad/leaderboard.csv");
+  const auto rows = test::read_csv_rows(dir + "/bad/leaderboard.csv");
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[2].at("name"), "folds=500");
   EXPECT_EQ(rows[2].at("status"), "failed");

@@ -1,10 +1,14 @@
 #include "support/test_support.h"
 
+#include "support/csv_rows.h"
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <sys/wait.h>
 
 namespace posemend::test {
@@ -47,6 +51,24 @@ int run_command(const std::string& cmd, std::string* output) {
   const int status = pclose(pipe);
   if (output != nullptr) *output = out;
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::vector<std::map<std::string, std::string>> read_csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  std::stringstream hs(line);
+  for (std::string h; std::getline(hs, h, ',');) header.push_back(h);
+  std::vector<std::map<std::string, std::string>> rows;
+  while (std::getline(in, line)) {
+    std::map<std::string, std::string> row;
+    std::stringstream ls(line);
+    std::size_t i = 0;
+    for (std::string v; std::getline(ls, v, ',') && i < header.size(); ++i) row[header[i]] = v;
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 }  // namespace posemend::test
