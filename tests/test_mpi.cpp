@@ -161,8 +161,9 @@ TEST(MpiTrain, TwoRanksGiveTheWeightsOfOneProcessWithTheSameGlobalBatch) {
   const Difference wrong = difference(dir.path() + "/one/model.h5", dir.path() + "/other/model.h5");
   EXPECT_GT(wrong.max_abs, 100 * kWeightTolerance);
   std::printf("batch 16 vs 32: largest weight difference %.3g\n", wrong.max_abs);
-  // The cross-validation summary agrees too (printed by rank 0 only).
-  EXPECT_EQ(count(two, "validation MAE"), 1u) << two;
+  // The summary is printed once (by rank 0), and every log line once.
+  EXPECT_EQ(count(two, "validation MAE  "), 1u) << two;
+  EXPECT_EQ(count(two, "cross-validation: validation MAE"), 1u) << two;
 }
 
 TEST(MpiTrain, AnErrorOnEveryRankEndsTheJobWithItsMessage) {
