@@ -15,6 +15,7 @@
 #include "infer/model_file.h"
 #include "mocap/text.h"
 #include "support/csv_rows.h"
+#include "support/sanitizers.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/mpi_comm.h"
@@ -28,10 +29,17 @@ namespace {
 
 // mpirun as this machine needs it: CI runs as root (which OpenMPI refuses unless told), two
 // ranks on a 2-core machine that others share (--oversubscribe), and the shared-memory and
-// self transports only (a container has no usable network transport to probe).
-std::string mpirun(int ranks) {
+// self transports only (a container has no usable network transport to probe). In an ASan
+// build, LeakSanitizer is told to ignore what OpenMPI's own libraries keep at exit (a file in
+// `dir`); posemend's leaks are still reported.
+std::string mpirun(const std::string& dir, int ranks) {
   // Appended piece by piece: GCC 12 warns falsely (-Warray-bounds) on literal + std::to_string.
-  std::string cmd =
+  std::string cmd;
+  if (POSEMEND_TEST_ASAN) {
+    std::ofstream(dir + "/lsan.supp") << "leak:libmpi.so\nleak:libopen-pal.so\nleak:libopen-rte.so\nleak:libhwloc.so\nleak:libpmix.so\nleak:libevent\n";
+    cmd += "LSAN_OPTIONS=suppressions=" + dir + "/lsan.supp:print_suppressions=0 ";
+  }
+  cmd +=
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none "
       "mpirun --oversubscribe --bind-to none --mca btl self,vader -np ";
   cmd += std::to_string(ranks);
@@ -92,7 +100,7 @@ TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
   const std::string bin = test::posemend_binary(), cfg = " sweep --quiet --config " + dir.path() + "/sweep.json --out " + dir.path();
   std::string local, mpi;
   ASSERT_EQ(test::run_command(bin + cfg + "/local", &local), 0) << local;
-  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
+  ASSERT_EQ(test::run_command(mpirun(dir.path(), 2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
   EXPECT_NE(mpi.find("spread over 2 MPI ranks"), std::string::npos) << mpi;
   const auto a = test::read_csv_rows(dir.path() + "/local/leaderboard.csv"), b = test::read_csv_rows(dir.path() + "/mpi/leaderboard.csv");
   ASSERT_EQ(a.size(), 4u);
@@ -107,7 +115,7 @@ TEST(MpiSweep, TwoRanksGiveTheLocalRunnersLeaderboard) {
     EXPECT_EQ(a[i].at("val_mae_std"), b[i].at("val_mae_std")) << a[i].at("name");
   }
   // Resume and skip work as locally: a rerun skips every point.
-  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
+  ASSERT_EQ(test::run_command(mpirun(dir.path(), 2) + bin + cfg + "/mpi --runner mpi", &mpi), 0) << mpi;
   EXPECT_EQ(count(mpi, ": skipped: "), 4u) << mpi;
   EXPECT_EQ(test::read_csv_rows(dir.path() + "/mpi/leaderboard.csv").at(0).at("status"), "skipped");
 }
@@ -146,7 +154,7 @@ TEST(MpiTrain, TwoRanksGiveTheWeightsOfOneProcessWithTheSameGlobalBatch) {
   const std::string bin = test::posemend_binary(), cfg = " train --quiet --config " + dir.path() + "/tiny.json --data " + data + " --out " + dir.path();
   std::string one, two, other;
   ASSERT_EQ(test::run_command(bin + cfg + "/one", &one), 0) << one;
-  ASSERT_EQ(test::run_command(mpirun(2) + bin + cfg + "/two --runner mpi", &two), 0) << two;
+  ASSERT_EQ(test::run_command(mpirun(dir.path(), 2) + bin + cfg + "/two --runner mpi", &two), 0) << two;
   EXPECT_NE(read_text_file(dir.path() + "/two/train.log").find("data-parallel on 2 MPI ranks"), std::string::npos);
   // Rank 0 alone writes: one log (its lines once), one model, no checkpoint left.
   EXPECT_EQ(count(read_text_file(dir.path() + "/two/train.log"), "final model: retraining"), 1u);
@@ -171,7 +179,7 @@ TEST(MpiTrain, AnErrorOnEveryRankEndsTheJobWithItsMessage) {
   const test::TempDir dir("mpi-train-error");
   std::ofstream(dir.path() + "/tiny.json") << kTinyTrain;
   std::string out;
-  const int status = test::run_command(mpirun(2) + test::posemend_binary() + " train --quiet --config " + dir.path() + "/tiny.json --data " +
+  const int status = test::run_command(mpirun(dir.path(), 2) + test::posemend_binary() + " train --quiet --config " + dir.path() + "/tiny.json --data " +
                                            dir.path() + "/missing.h5 --out " + dir.path() + "/o --runner mpi",
                                        &out);
   EXPECT_NE(status, 0) << out;
