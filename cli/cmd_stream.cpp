@@ -19,6 +19,7 @@
 #include "cli/model_option.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
+#include "infer/stream_bodies.h"
 #include "mocap/error.h"
 #include "mocap/geometry.h"
 #include "mocap/limits.h"
@@ -69,6 +70,13 @@ constexpr const char* kStreamHelp =
     "  json: {\"joints\": [[x,y,z,qx,qy,qz,qw,confidence], ... 17]}\n"
     "        or positions only {\"joints\": [[x,y,z,confidence], ... 17]}\n"
     "Output lines always carry rotations, and confidence 1 (every joint is the model's estimate).\n"
+    "\n"
+    "More than one body: a line may carry the sensor's body id, an integer in [0, 4294967295] (Nuitrack's\n"
+    "user id, Azure Kinect's body id): csv and --layout lines a leading field body=N, json a key \"body\": N.\n"
+    "A line without one is body 0. Each body has its own state (scale, window, filter), and its output\n"
+    "line carries its id back. A frame with no joint tracked restarts that body's window only. A body\n"
+    "with no frame among the last --body-timeout frames (of all bodies) is dropped and its state freed\n"
+    "(a note on stderr); a new body while --max-bodies are live is refused (an error, no output line).\n"
     "Blank lines and lines starting with '#' are skipped. A malformed line gets one error on stderr\n"
     "(stdin:LINE:COL: error: ...) and no output line; the stream goes on. A frame is refused unless every\n"
     "number is finite, every joint lies within 1000 m of the origin and every non-zero quaternion has a\n"
@@ -85,6 +93,9 @@ constexpr const char* kStreamHelpOptions =
     "                        configs/skeletons/NAME.tsv, e.g. kinect-v2, azure-kinect, mediapipe-pose); output\n"
     "                        lines are Kinect17 CSV in the sensor's camera frame (--convention: the internal one)\n"
     "  --mapping FILE        the same with a point mapping file\n"
+    "  --max-bodies N        bodies live at once, 1 .. 1024 (default 16)\n"
+    "  --body-timeout N      frames of the stream (every body's) after which a body without one is\n"
+    "                        dropped; 0 = never (default 300)\n"
     "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
     ;
 // After the filter options (filter_options.h prints them with their defaults).
@@ -98,7 +109,12 @@ constexpr const char* kStreamHelpTail =
 
 // One line of sensor points (--layout): one frame, mapped onto Kinect17 (rotations from the
 // positions). Errors are located at the stream's line.
-StreamFrame parse_points_line(const std::string& line, long line_number, const PointMapping& m) {
+StreamFrame parse_points_line(const std::string& given, long line_number, const PointMapping& m) {
+  // A leading body=N field is blanked out, so that the columns of errors stay the line's own.
+  std::size_t rest = 0;
+  const std::optional<std::uint32_t> body = take_stream_body_field(given, {"stdin", static_cast<int>(line_number), 0}, rest);
+  std::string line = given;
+  std::fill(line.begin(), line.begin() + static_cast<std::ptrdiff_t>(rest), ' ');
   int values = 0;  // one point's worth ("x y z [c]") would read as the start of a point-per-line file
   for (std::size_t i = 0; i < line.size();) {
     i = line.find_first_not_of(" \t\r,", i);
@@ -123,6 +139,7 @@ StreamFrame parse_points_line(const std::string& line, long line_number, const P
   std::copy(s.rotation.begin(), s.rotation.end(), f.rotation.begin());
   std::copy(s.confidence.begin(), s.confidence.end(), f.confidence.begin());
   f.has_rotations = true;
+  f.body = body;
   return f;
 }
 
@@ -202,8 +219,8 @@ void mirror_frame(StreamFrame& f) {
 // The loop's state: one line in, at most one frame out, timings and refusals counted.
 class StreamLoop {
  public:
-  StreamLoop(const Denoiser& denoiser, const StreamFormat& format, StreamDenoiser& stream)
-      : format_(format), stream_(stream) {
+  StreamLoop(const Denoiser& denoiser, const StreamFormat& format, StreamBodies& bodies)
+      : format_(format), bodies_(bodies) {
     one_.fps = denoiser.fps();
     one_.resize(1);
     out_.confidence.fill(1.0f);
@@ -242,12 +259,19 @@ class StreamLoop {
     const auto t0 = Clock::now();
     StreamPushResult pushed = StreamPushResult::kOk;
     try {
-      pushed = stream_.push(in.position_m.data(), in.rotation.data(), in.confidence.data(), out_.position_m.data(), out_.rotation.data());
+      pushed = bodies_.push(in.body.value_or(0), in.position_m.data(), in.rotation.data(), in.confidence.data(),
+                            out_.position_m.data(), out_.rotation.data());
+    } catch (const StreamBodyLimitError& e) {
+      refuse(where, std::string(e.what()) + " (--max-bodies, --body-timeout)");
+      return true;
     } catch (const std::invalid_argument& e) {  // the parsers refuse these first; kept as a safety net
       refuse(where, e.what());
       return true;
     }
     const auto t1 = Clock::now();
+    note_expired(line_number);
+    if (in.body) bodies_seen_ = true;
+    out_.body = in.body;
     if (pushed == StreamPushResult::kDropped) {
       refuse(where, "the frame encodes to non-finite features (a skeleton too small for the running bone-length scale, "
                     "or a model that overflows); no output for it, the stream's state is kept");
@@ -269,6 +293,8 @@ class StreamLoop {
     const std::size_t frames = latency_us_.size();
     std::sort(latency_us_.begin(), latency_us_.end());
     std::sort(io_us_.begin(), io_us_.end());
+    if (bodies_seen_)
+      std::fprintf(stderr, "stream: %ld body(ies) dropped after --body-timeout, %d live at the end\n", dropped_bodies_, bodies_.live());
     if (frames == 0) {
       std::fprintf(stderr, "stream: 0 frames, %ld line(s) rejected; no latency to report\n", rejected_);
     } else {
@@ -285,6 +311,15 @@ class StreamLoop {
  private:
   using Clock = std::chrono::steady_clock;
 
+  // A note on stderr per body the timeout dropped at this line's frame.
+  void note_expired(long line_number) {
+    for (const std::uint32_t body : bodies_.take_expired()) {
+      std::fprintf(stderr, "stdin:%ld: note: body %u had no frame among the last %lld; dropped, its state freed\n", line_number,
+                   static_cast<unsigned>(body), static_cast<long long>(bodies_.limits().timeout_frames));
+      ++dropped_bodies_;
+    }
+  }
+
   bool write_frame() {
     if (format_.unity) mirror_frame(out_);
     StreamFrame written = out_;
@@ -299,12 +334,14 @@ class StreamLoop {
   }
 
   const StreamFormat& format_;
-  StreamDenoiser& stream_;
+  StreamBodies& bodies_;
   PoseSequence one_;  // positions-only input: rotations_from_positions works on sequences
   StreamFrame out_;
   std::string text_;
   std::vector<double> latency_us_, io_us_;
   long rejected_ = 0;
+  long dropped_bodies_ = 0;
+  bool bodies_seen_ = false;  // some line carried a body id
 };
 
 }  // namespace
@@ -312,7 +349,7 @@ class StreamLoop {
 int run_stream(int argc, char** argv) {
   const Args a(argc, argv,
                {"--model", "--input-format", "--filter", "--sg-window", "--sg-order", "--min-cutoff", "--beta", "--d-cutoff", "--apply", "--apply-threshold",
-                "--convention", "--precision", "--fps", "--layout", "--mapping"},
+                "--convention", "--precision", "--fps", "--layout", "--mapping", "--max-bodies", "--body-timeout"},
                {});
   if (a.help()) {
     std::fputs(kStreamHelp, stdout);
@@ -328,11 +365,14 @@ int run_stream(int argc, char** argv) {
                                                           FilterSettings::Kind::kSgCausal);
   const JointPolicy policy = joint_policy_from_args(a);
   const double stream_fps = a.fps(0);  // 0: the model's own rate
+  StreamBodyLimits limits;
+  limits.max_bodies = static_cast<int>(a.get_int("--max-bodies", limits.max_bodies, 1, kMaxStreamBodies));
+  limits.timeout_frames = a.get_int("--body-timeout", static_cast<long>(limits.timeout_frames), 0, std::numeric_limits<long>::max());
   const Denoiser denoiser = load_stream_model(a);
-  StreamDenoiser stream(denoiser, filter, stream_fps, policy);
+  StreamBodies bodies(denoiser, filter, stream_fps, policy, limits);
 
   std::ios::sync_with_stdio(false);
-  StreamLoop loop(denoiser, format, stream);
+  StreamLoop loop(denoiser, format, bodies);
   std::string line;
   long line_number = 0;
   bool too_long = false;

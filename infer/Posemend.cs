@@ -9,9 +9,13 @@
 //   2. Use the Unity convention: Unity is left-handed, and Convention.Unity makes the library
 //      mirror x on the way in and on the way out, so Transform positions and rotations go in
 //      and come out as they are.
-//   3. One Denoiser per tracked skeleton, created in Start/OnEnable, pushed from Update (or
-//      from the sensor's callback thread: one thread at a time per Denoiser), disposed in
-//      OnDestroy/OnDisable. The model is a deployment artifact (.pmd, written by
+//   3. One Denoiser per sensor, created in Start/OnEnable, pushed from Update (or from the
+//      sensor's callback thread: one thread at a time per Denoiser), disposed in
+//      OnDestroy/OnDisable. Several skeletons go through one Denoiser as bodies:
+//      Push(bodyId, input, output) with the SDK's id (Nuitrack's user id, Azure Kinect's body
+//      id) keeps one state per body; RemoveBody(id) when the SDK reports a body lost (a body
+//      silent for BodyTimeoutFrames frames of the Denoiser is dropped anyway; at most MaxBodies
+//      live, default 16: SetBodyLimits). Push(input, output) is body 0. The model is a deployment artifact (.pmd, written by
 //      `posemend export MODEL.h5 --out MODEL.pmd [--precision fp16]`; an .h5 is refused), of any
 //      formulation: the paper's one-frame network or the live residual windowed model (a
 //      Denoiser keeps the window and holds occluded joints itself). The model file can be
@@ -51,7 +55,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 4;  // 4: any formulation (the live residual windowed model too), the model queries, run_inputs
+  public const int AbiVersion = 5;  // 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -61,7 +65,8 @@ public static class Posemend {
       "right_hip", "right_knee", "right_ankle"};
 
   public enum Status {
-    Ok = 0, NullArgument = 1, InvalidArgument = 2, File = 3, OutOfMemory = 4, Internal = 5
+    Ok = 0, NullArgument = 1, InvalidArgument = 2, File = 3, OutOfMemory = 4, Internal = 5,
+    Limit = 6  // a new body beyond the Denoiser's max bodies (ABI 5)
   }
   public enum Filter { None = 0, SgCausal = 1, OneEuro = 2, Sg = 3 }
   public enum Convention { Native = 0, Unity = 1 }
@@ -130,6 +135,10 @@ public static class Posemend {
     [DllImport(Library)] public static extern void posemend_stream_destroy(IntPtr stream);
     [DllImport(Library)] public static extern Status posemend_stream_push(IntPtr stream, [In] Joint[] input, [Out] Joint[] output);
     [DllImport(Library)] public static extern Status posemend_stream_reset(IntPtr stream);
+    [DllImport(Library)] public static extern Status posemend_stream_push_body(IntPtr stream, uint bodyId, [In] Joint[] input, [Out] Joint[] output);
+    [DllImport(Library)] public static extern Status posemend_stream_remove_body(IntPtr stream, uint bodyId, out int removed);
+    [DllImport(Library)] public static extern Status posemend_stream_set_body_limits(IntPtr stream, int maxBodies, long timeoutFrames);
+    [DllImport(Library)] public static extern Status posemend_stream_body_count(IntPtr stream, out int count);
   }
 
   public static string Version { get { return Marshal.PtrToStringAnsi(Native.posemend_version()); } }
@@ -212,16 +221,42 @@ public static class Posemend {
       }
     }
 
-    // input and output: 17 joints each (Kinect17 order); they may be the same array.
-    public void Push(Joint[] input, Joint[] output) {
-      if (handle == IntPtr.Zero) throw new ObjectDisposedException("Posemend.Denoiser");
+    IntPtr Live {
+      get {
+        if (handle == IntPtr.Zero) throw new ObjectDisposedException("Posemend.Denoiser");
+        return handle;
+      }
+    }
+    static void CheckFrames(Joint[] input, Joint[] output) {
       if (input == null || output == null || input.Length != JointCount || output.Length != JointCount)
         throw new ArgumentException("input and output must hold 17 joints");
-      Check(Native.posemend_stream_push(handle, input, output));
     }
+    // input and output: 17 joints each (Kinect17 order); they may be the same array. Body 0.
+    public void Push(Joint[] input, Joint[] output) {
+      CheckFrames(input, output);
+      Check(Native.posemend_stream_push(Live, input, output));
+    }
+    // One body's frame (ABI 5): each body id keeps its own state. Status.Limit for a new body
+    // while MaxBodies are live.
+    public void Push(uint bodyId, Joint[] input, Joint[] output) {
+      CheckFrames(input, output);
+      Check(Native.posemend_stream_push_body(Live, bodyId, input, output));
+    }
+    // Frees a body's state (the sensor lost it); false if it was not live.
+    public bool RemoveBody(uint bodyId) {
+      int removed;
+      Check(Native.posemend_stream_remove_body(Live, bodyId, out removed));
+      return removed != 0;
+    }
+    // At most maxBodies (1 .. 1024) live; a body silent for timeoutFrames frames of this Denoiser
+    // (all bodies counted; 0 = never) is dropped. Defaults 16 and 300.
+    public void SetBodyLimits(int maxBodies, long timeoutFrames) {
+      Check(Native.posemend_stream_set_body_limits(Live, maxBodies, timeoutFrames));
+    }
+    public int BodyCount { get { int n; Check(Native.posemend_stream_body_count(Live, out n)); return n; } }
+    // Forgets every body.
     public void Reset() {
-      if (handle == IntPtr.Zero) throw new ObjectDisposedException("Posemend.Denoiser");
-      Check(Native.posemend_stream_reset(handle));
+      Check(Native.posemend_stream_reset(Live));
     }
     public void Dispose() {
       if (handle != IntPtr.Zero) Native.posemend_stream_destroy(handle);

@@ -1,5 +1,6 @@
 #include "infer/pose_json.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -101,7 +102,37 @@ void append_float(std::string& s, double v) {
   s.append(buf, r.ptr);
 }
 
+constexpr std::string_view kBodyHelp = "expected body=N with N an integer in [0, 4294967295] (the sensor's body id)";
+
+// A body id's digits (no sign, no blanks) into `out`; false unless it fits 32 bits unsigned.
+bool parse_body_id(std::string_view text, std::uint32_t& out) {
+  if (text.empty() || text.front() < '0' || text.front() > '9') return false;
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), out);
+  return r.ec == std::errc() && r.ptr == text.data() + text.size();
+}
+
 }  // namespace
+
+std::optional<std::uint32_t> take_stream_body_field(std::string_view line, const SourceLocation& where, std::size_t& rest) {
+  rest = 0;
+  const std::size_t b = line.find_first_not_of(" \t");
+  if (b == std::string_view::npos || line.compare(b, 4, "body") != 0) return std::nullopt;
+  std::size_t e = line.find_first_of(", \t\r", b);
+  if (e == std::string_view::npos) e = line.size();
+  const std::string_view field = line.substr(b, e - b);
+  const SourceLocation at{where.file, where.line, static_cast<int>(b) + 1};
+  if (field.size() < 5 || field[4] != '=')
+    throw InputError(at, "'" + std::string(field) + "': " + std::string(kBodyHelp));
+  std::uint32_t id = 0;
+  if (!parse_body_id(field.substr(5), id))
+    throw InputError({where.file, where.line, static_cast<int>(b) + 6},
+                     "body id '" + std::string(field.substr(5)) + "': " + std::string(kBodyHelp));
+  // The separator after the field (blanks, then at most one comma).
+  e = std::min(line.find_first_not_of(" \t\r", e), line.size());
+  if (e < line.size() && line[e] == ',') ++e;
+  rest = e;
+  return id;
+}
 
 nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input, const PoseSequence* ground_truth,
                            const PoseSequence* occlusion_source, Convention convention) {
@@ -145,6 +176,7 @@ StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& w
   std::array<double, kCsvValues> v{};
   std::array<int, kCsvValues> column{};
   std::size_t pos = 0;
+  out.body = take_stream_body_field(line, where, pos);
   int field = 0;
   while (true) {
     const std::size_t comma = std::min(line.find(',', pos), line.size());
@@ -152,10 +184,12 @@ StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& w
     while (b < e && (line[b] == ' ' || line[b] == '\t')) ++b;
     while (e > b && (line[e - 1] == ' ' || line[e - 1] == '\t' || line[e - 1] == '\r')) --e;
     const SourceLocation at{where.file, where.line, static_cast<int>(b) + 1};
+    const std::string_view tok = line.substr(b, e - b);
+    if (tok.starts_with("body"))
+      throw InputError(at, "'" + std::string(tok) + "': the body id body=N goes first on the line, before the 136 numbers");
     if (field >= kCsvValues)
       throw InputError(at, "more than " + std::to_string(kCsvValues) +
                                " values; expected 17 joints x [x, y, z, qx, qy, qz, qw, confidence]");
-    const std::string_view tok = line.substr(b, e - b);
     if (tok.empty()) throw InputError(at, value_name(field) + ": empty value, expected a number");
     if (!parse_finite_double(tok, v[idx(field)]))
       throw InputError(at, value_name(field) + ": '" + std::string(tok) + "' is not a finite number");
@@ -181,13 +215,20 @@ StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& 
   const SourceLocation at{where.file, where.line, 0};
   if (!doc.is_object()) throw InputError(at, "expected an object {\"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}");
   for (const auto& item : doc.items())
-    if (item.key() != "joints") throw InputError(at, "unknown key '" + item.key() + "', expected only \"joints\"");
+    if (item.key() != "joints" && item.key() != "body")
+      throw InputError(at, "unknown key '" + item.key() + "', expected only \"joints\" and an optional \"body\"");
+  StreamFrame out;
+  if (const auto body = doc.find("body"); body != doc.end()) {
+    if (!body->is_number_unsigned() || body->get<std::uint64_t>() > 0xFFFFFFFFull)
+      throw InputError(at, "/body: expected an integer in [0, 4294967295] (the sensor's body id), got " +
+                               (body->is_number() ? body->dump() : std::string(body->type_name())));
+    out.body = static_cast<std::uint32_t>(body->get<std::uint64_t>());
+  }
   if (!doc.contains("joints")) throw InputError(at, "missing \"joints\": [[x, y, z, qx, qy, qz, qw, confidence] x 17]");
   const nlohmann::json& joints = doc["joints"];
   if (!joints.is_array() || joints.size() != kJointCount)
     throw InputError(at, "/joints: expected an array of 17 joints, got " +
                              (joints.is_array() ? std::to_string(joints.size()) + " entries" : std::string(joints.type_name())));
-  StreamFrame out;
   std::array<bool, kJointCount> has_q{};
   std::size_t width = 0;
   for (int j = 0; j < kJointCount; ++j) {
@@ -214,6 +255,7 @@ StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& 
 std::string format_stream_csv_line(const StreamFrame& frame) {
   std::string s;
   s.reserve(1600);
+  if (frame.body) s += "body=" + std::to_string(*frame.body) + ",";
   for (int j = 0; j < kJointCount; ++j) {
     const Vec3& p = frame.position_m[idx(j)];
     const Quat& q = frame.rotation[idx(j)];
@@ -227,8 +269,10 @@ std::string format_stream_csv_line(const StreamFrame& frame) {
 }
 
 std::string format_stream_json_line(const StreamFrame& frame) {
-  std::string s = "{\"joints\":[";
+  std::string s = "{";
   s.reserve(1700);
+  if (frame.body) s += "\"body\":" + std::to_string(*frame.body) + ",";
+  s += "\"joints\":[";
   for (int j = 0; j < kJointCount; ++j) {
     const Vec3& p = frame.position_m[idx(j)];
     const Quat& q = frame.rotation[idx(j)];

@@ -19,7 +19,10 @@
 //   CSV:  136 comma-separated numbers, 17 joints x [x, y, z, qx, qy, qz, qw, confidence]. A row
 //         whose 17 quaternions are all (0, 0, 0, 0) is positions-only.
 //   JSON: {"joints": [[x, y, z, qx, qy, qz, qw, confidence] x 17]}, or positions-only
-//         {"joints": [[x, y, z, confidence] x 17]} (every joint the same length). No other keys.
+//         {"joints": [[x, y, z, confidence] x 17]} (every joint the same length). No other keys
+//         but an optional "body".
+//   Body id (optional): CSV a leading field body=N (then the 136 numbers), JSON "body": N; N an
+//         integer in [0, 4294967295]. A line without one is body 0.
 // Confidence is in [0, 1], 0 = occluded. Non-zero quaternions are normalised; a zero quaternion
 // is accepted only on an occluded joint or on every joint (positions-only).
 // Plausibility (checked on every joint, occluded or not; a frame that fails is refused with a
@@ -29,6 +32,8 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -62,14 +67,24 @@ struct StreamFrame {
   std::array<Quat, kJointCount> rotation;
   std::array<float, kJointCount> confidence{};
   bool has_rotations = true;  // false: positions-only input (rotations are identity)
+  // The body id the line gave (CSV: a leading field body=N; JSON: "body": N), an unsigned 32-bit
+  // integer as sensor SDKs give (Nuitrack's user id, Azure Kinect's body id); none = body 0.
+  // Formatting writes it back only when set, so lines without one are unchanged.
+  std::optional<std::uint32_t> body;
 };
 
-// Parse one line. `where` names the line (file "stdin", its line number); errors are InputErrors
+// A leading body=N field of a stream line (CSV, or a sensor layout's point row): N a decimal
+// integer in [0, 4294967295], followed by a comma or a blank. Returns the id (none when the line
+// does not start with "body") and sets `rest` to the offset of what follows the field (0 when
+// none). A malformed field is an InputError at its column.
+std::optional<std::uint32_t> take_stream_body_field(std::string_view line, const SourceLocation& where, std::size_t& rest);
+
+// Parse one line (with its body id, if any). `where` names the line (file "stdin", its line number); errors are InputErrors
 // at the offending column (CSV) or at the line (JSON), saying what was wrong and what was expected.
 StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& where);
 StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& where);
 
-// Format one frame (always with rotations; no line end). Numbers in the shortest form that reads
+// Format one frame (always with rotations, the body id first when set; no line end). Numbers in the shortest form that reads
 // back to the same float (9 significant digits at most).
 std::string format_stream_csv_line(const StreamFrame& frame);
 std::string format_stream_json_line(const StreamFrame& frame);

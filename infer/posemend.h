@@ -17,7 +17,7 @@
  *
  * Threads: a model is read-only once open and may be shared by any number of threads and
  * streams. A stream owns its state and scratch memory: one thread at a time per stream (one
- * stream per skeleton per thread is the intended use). Closing a model while streams made from
+ * stream per sensor per thread, its skeletons as bodies of the stream, is the intended use). Closing a model while streams made from
  * it are alive is allowed: the streams keep the model's weights until they are destroyed.
  *
  * Lifetime: handles come from posemend_model_open / posemend_stream_create and go back through
@@ -43,13 +43,18 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 5: more than one body per stream: posemend_stream_push_body, posemend_stream_remove_body,
+ *    posemend_stream_set_body_limits, posemend_stream_body_count and the status
+ *    POSEMEND_ERROR_LIMIT were added; posemend_stream_push is body 0's push and
+ *    posemend_stream_reset forgets every body. Structs and the other signatures are unchanged:
+ *    a caller of ABI 4 that pushes one body gets exactly the output it got before.
  * 4: every formulation a .pmd holds opens (the paper's plain network, and the residual and
  *    windowed "live" models of configs/sensor.json); the model queries input_count, output_count,
  *    window, lookahead and is_residual, and posemend_model_run_inputs (rows of the network's own
  *    input width, widths checked) were added. Structs and the other signatures are unchanged:
  *    a caller of ABI 3 runs the paper's model exactly as before.
  * 3: options.apply and options.apply_threshold. 2: options.fps. */
-#define POSEMEND_ABI_VERSION 4
+#define POSEMEND_ABI_VERSION 5
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -60,7 +65,8 @@ typedef enum posemend_status {
   POSEMEND_ERROR_INVALID_ARGUMENT = 2, /* a bad size, option, enum value or non-finite input */
   POSEMEND_ERROR_FILE = 3,             /* the model file is missing, unreadable or invalid */
   POSEMEND_ERROR_OUT_OF_MEMORY = 4,
-  POSEMEND_ERROR_INTERNAL = 5          /* a bug in the library: please report the message */
+  POSEMEND_ERROR_INTERNAL = 5,         /* a bug in the library: please report the message */
+  POSEMEND_ERROR_LIMIT = 6             /* a stream's bound was reached: a new body beyond its max_bodies (ABI 5) */
 } posemend_status;
 
 typedef enum posemend_filter {
@@ -185,7 +191,7 @@ POSEMEND_API posemend_status posemend_model_denoise_frames(const posemend_model*
                                                            posemend_joint* out, size_t frames,
                                                            const posemend_options* options);
 
-/* ---- streams: one per skeleton, frame by frame, strictly causal ---- */
+/* ---- streams: frame by frame, strictly causal, one state per body ---- */
 /* The scale is the running median of the frames seen so far; POSEMEND_FILTER_SG is treated as
  * sg-causal. options may be NULL (defaults). A windowed model keeps the last K frames in a ring
  * (a residual one also holds each occluded joint's last observed features); the ring and the
@@ -198,11 +204,37 @@ POSEMEND_API posemend_status posemend_stream_create(const posemend_model* model,
                                                     posemend_stream** out_stream);
 POSEMEND_API void posemend_stream_destroy(posemend_stream* stream);
 /* One frame of 17 joints in, the denoised frame out (in and out may be the same array). A frame
- * with a non-finite value or a confidence outside [0, 1] is rejected (the stream is unchanged). */
+ * with a non-finite value or a confidence outside [0, 1] is rejected (the stream is unchanged).
+ * The frame is body 0's: posemend_stream_push_body(stream, 0, in, out). */
 POSEMEND_API posemend_status posemend_stream_push(posemend_stream* stream, const posemend_joint in[17],
                                                   posemend_joint out[17]);
-/* Forgets all frames pushed (a new recording or a lost subject). */
+/* Forgets all frames pushed, of every body (a new recording): every body's state is freed and
+ * the frame clock of the body timeout restarts; the body limits are kept. */
 POSEMEND_API posemend_status posemend_stream_reset(posemend_stream* stream);
+
+/* More than one body (ABI 5). A stream keeps one state (scale median, window, hold, filter) per
+ * body id, e.g. the sensor SDK's (Nuitrack's user id, Azure Kinect's k4abt body id), made at the
+ * body's first frame; a body's output is exactly what a stream of its own would give on its
+ * frames. A frame in which no joint is tracked restarts that body's window only.
+ * Bounds, so that a stream fed ids from outside cannot grow without bound:
+ *  - max_bodies (default 16, 1 .. 1024) bodies live at once: a frame of a new body beyond them
+ *    is refused with POSEMEND_ERROR_LIMIT (naming the body and the bound), nothing changed;
+ *  - a body with no frame among the last timeout_frames frames pushed to the stream (any body's;
+ *    default 300, 0 = never) is dropped and its state freed, checked at each push, before the
+ *    frame is placed. Frames, not seconds: with B bodies at F frames per second a body goes
+ *    after about timeout_frames / (B F) s. A body that comes back later starts afresh.
+ * A stream that is only ever given body 0 (posemend_stream_push) never drops it. */
+POSEMEND_API posemend_status posemend_stream_push_body(posemend_stream* stream, uint32_t body_id, const posemend_joint in[17],
+                                                       posemend_joint out[17]);
+/* Frees one body's state now (it left the view); its next frame starts afresh. *out_removed (may
+ * be NULL) is 1 when the body was live, 0 when it was not (not an error). */
+POSEMEND_API posemend_status posemend_stream_remove_body(posemend_stream* stream, uint32_t body_id, int32_t* out_removed);
+/* The bounds above. max_bodies in [1, 1024] and not below the bodies live now, timeout_frames
+ * >= 0; else POSEMEND_ERROR_INVALID_ARGUMENT and the bounds are unchanged. */
+POSEMEND_API posemend_status posemend_stream_set_body_limits(posemend_stream* stream, int32_t max_bodies,
+                                                             int64_t timeout_frames);
+/* The number of live bodies (after the last push's timeout check). */
+POSEMEND_API posemend_status posemend_stream_body_count(const posemend_stream* stream, int32_t* out_count);
 
 #ifdef __cplusplus
 }

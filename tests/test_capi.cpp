@@ -800,6 +800,98 @@ TEST_F(CApi, StreamOutlivesItsClosedModel) {
 }
 
 // ------------------------------------------------------------------------------------------
+// More than one body per stream (ABI 5): posemend_stream_push_body on the live model. Every
+// comparison is between two calls into the same libposemend (the same StreamDenoiser code on the
+// same float frames), so the outputs are equal byte for byte.
+
+// Pushes frame f of s as `body` (posemend_stream_push for body < 0), the output out.
+std::array<posemend_joint, kJointCount> push_as(posemend_stream* st, long body, const PoseSequence& s, int f) {
+  const auto in = c_frame(s, f);
+  std::array<posemend_joint, kJointCount> out{};
+  const posemend_status got = body < 0 ? posemend_stream_push(st, in.data(), out.data())
+                                       : posemend_stream_push_body(st, static_cast<uint32_t>(body), in.data(), out.data());
+  EXPECT_EQ(got, POSEMEND_OK) << posemend_last_error();
+  return out;
+}
+bool same(const std::array<posemend_joint, kJointCount>& a, const std::array<posemend_joint, kJointCount>& b) {
+  return std::memcmp(a.data(), b.data(), sizeof a) == 0;
+}
+
+TEST_F(CApiLive, InterleavedBodiesEachGiveWhatAStreamOfTheirOwnGives) {
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  const PoseSequence other = synthetic_sequence(seq_.frames, 1.1);  // seq_ has a lost frame (30): body 5's only
+  posemend_stream *mixed = nullptr, *alone_a = nullptr, *alone_b = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, &o, &mixed), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_create(model_, &o, &alone_a), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_create(model_, &o, &alone_b), POSEMEND_OK);
+  int32_t count = -1;
+  for (int f = 0; f < seq_.frames; ++f) {
+    // Body 0 through the ABI 4 call, body 5 through the new one; alone: ABI 4 calls only.
+    EXPECT_TRUE(same(push_as(mixed, -1, other, f), push_as(alone_b, -1, other, f))) << "body 0 frame " << f;
+    EXPECT_TRUE(same(push_as(mixed, 5, seq_, f), push_as(alone_a, -1, seq_, f))) << "body 5 frame " << f;
+    ASSERT_EQ(posemend_stream_body_count(mixed, &count), POSEMEND_OK);
+    EXPECT_EQ(count, 2);
+    if (f == 40) {  // body 5 leaves and comes back: afresh, like a reset stream; body 0 unaffected
+      int32_t removed = -1;
+      ASSERT_EQ(posemend_stream_remove_body(mixed, 5, &removed), POSEMEND_OK);
+      EXPECT_EQ(removed, 1);
+      ASSERT_EQ(posemend_stream_remove_body(mixed, 5, &removed), POSEMEND_OK);
+      EXPECT_EQ(removed, 0);
+      ASSERT_EQ(posemend_stream_remove_body(mixed, 99, nullptr), POSEMEND_OK);
+      ASSERT_EQ(posemend_stream_reset(alone_a), POSEMEND_OK);
+    }
+  }
+  // reset forgets every body.
+  ASSERT_EQ(posemend_stream_reset(mixed), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_body_count(mixed, &count), POSEMEND_OK);
+  EXPECT_EQ(count, 0);
+  posemend_stream_destroy(mixed);
+  posemend_stream_destroy(alone_a);
+  posemend_stream_destroy(alone_b);
+}
+
+TEST_F(CApiLive, TheBodyCapGivesALimitStatusAndTheTimeoutFreesASilentBody) {
+  posemend_stream* st = nullptr;
+  ASSERT_EQ(posemend_stream_create(model_, nullptr, &st), POSEMEND_OK);
+  ASSERT_EQ(posemend_stream_set_body_limits(st, 2, 3), POSEMEND_OK);
+  push_as(st, 10, seq_, 0);
+  push_as(st, 11, seq_, 0);
+  const auto in = c_frame(seq_, 1);
+  std::array<posemend_joint, kJointCount> out{};
+  out[0].confidence = 0.25f;  // a marker: a refused call writes nothing
+  EXPECT_EQ(posemend_stream_push_body(st, 12, in.data(), out.data()), POSEMEND_ERROR_LIMIT);
+  EXPECT_NE(std::string(posemend_last_error()).find("posemend_stream_push_body: body 12 refused: 2 bodies are live"), std::string::npos)
+      << posemend_last_error();
+  EXPECT_STREQ(posemend_status_name(POSEMEND_ERROR_LIMIT), "POSEMEND_ERROR_LIMIT");
+  EXPECT_EQ(out[0].confidence, 0.25f);
+  // Bad limits: refused, the limits kept.
+  EXPECT_EQ(posemend_stream_set_body_limits(st, 1, 3), POSEMEND_ERROR_INVALID_ARGUMENT);  // 2 are live
+  EXPECT_NE(std::string(posemend_last_error()).find("below the 2 bodies live"), std::string::npos) << posemend_last_error();
+  EXPECT_EQ(posemend_stream_set_body_limits(st, 1025, 3), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_EQ(posemend_stream_set_body_limits(st, 2, -1), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("expected >= 0"), std::string::npos) << posemend_last_error();
+  // Body 10's frame was the stream's first (the refused one did not count): two more frames of
+  // body 11 keep it among the last 3; at the next push it is not, and it is dropped first.
+  for (int f = 1; f <= 2; ++f) push_as(st, 11, seq_, f);
+  int32_t count = 0;
+  ASSERT_EQ(posemend_stream_body_count(st, &count), POSEMEND_OK);
+  EXPECT_EQ(count, 2);
+  push_as(st, 11, seq_, 3);
+  ASSERT_EQ(posemend_stream_body_count(st, &count), POSEMEND_OK);
+  EXPECT_EQ(count, 1);
+  EXPECT_EQ(posemend_stream_push_body(st, 12, in.data(), out.data()), POSEMEND_OK) << posemend_last_error();
+  // Null arguments.
+  EXPECT_EQ(posemend_stream_push_body(nullptr, 1, in.data(), out.data()), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("posemend_stream_push_body: stream is NULL"), std::string::npos);
+  EXPECT_EQ(posemend_stream_push_body(st, 1, nullptr, out.data()), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_stream_remove_body(nullptr, 1, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_stream_set_body_limits(nullptr, 2, 3), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_stream_body_count(st, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_stream_body_count(nullptr, &count), POSEMEND_ERROR_NULL_ARGUMENT);
+  posemend_stream_destroy(st);
+}
+
+// ------------------------------------------------------------------------------------------
 // The shared object: only the C API is exported, and nothing of train/ is in it.
 
 TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
@@ -814,7 +906,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 24);  // ABI 4 added 6
+  EXPECT_EQ(exported, 28);  // ABI 4 added 6, ABI 5 the 4 body calls
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
@@ -1011,6 +1103,7 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
               0)
         << out;
     EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
+    EXPECT_NE(out.find("csharp bodies ok"), std::string::npos) << out;
     EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1"
                             : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0"),
               std::string::npos)

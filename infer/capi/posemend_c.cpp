@@ -1,4 +1,5 @@
-// The C ABI of infer/posemend.h over Denoiser and StreamDenoiser (infer/denoiser.h). Every entry
+// The C ABI of infer/posemend.h over Denoiser and StreamBodies (infer/denoiser.h,
+// infer/stream_bodies.h: one StreamDenoiser per body). Every entry
 // point runs its body inside guarded(), which turns any C++ exception into a status and the
 // thread's last-error text: nothing throws across the boundary.
 #include "infer/posemend.h"
@@ -14,6 +15,7 @@
 
 #include "infer/artifact.h"
 #include "infer/denoiser.h"
+#include "infer/stream_bodies.h"
 #include "mocap/error.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
@@ -31,7 +33,7 @@ struct posemend_model {
 struct posemend_stream {
   std::shared_ptr<const posemend::Denoiser> denoiser;
   bool unity = false;
-  std::unique_ptr<posemend::StreamDenoiser> stream;
+  std::unique_ptr<posemend::StreamBodies> bodies;
   posemend::PoseSequence one;  // scratch: one frame, for rotations from positions
   std::array<posemend::Vec3, posemend::kJointCount> pos_in{}, pos_out{};
   std::array<posemend::Quat, posemend::kJointCount> rot_in{}, rot_out{};
@@ -70,6 +72,9 @@ posemend_status guarded(const char* function, F&& body) noexcept {
   } catch (const ApiError& e) {
     t_last_error = e.message;
     return e.status;
+  } catch (const StreamBodyLimitError& e) {
+    t_last_error = std::string(function) + ": " + e.what();
+    return POSEMEND_ERROR_LIMIT;
   } catch (const InputError& e) {  // bad model file: the text names the file and object
     t_last_error = std::string(function) + ": " + e.what();
     return POSEMEND_ERROR_FILE;
@@ -264,6 +269,7 @@ const char* posemend_status_name(posemend_status status) {
     case POSEMEND_ERROR_FILE: return "POSEMEND_ERROR_FILE";
     case POSEMEND_ERROR_OUT_OF_MEMORY: return "POSEMEND_ERROR_OUT_OF_MEMORY";
     case POSEMEND_ERROR_INTERNAL: return "POSEMEND_ERROR_INTERNAL";
+    case POSEMEND_ERROR_LIMIT: return "POSEMEND_ERROR_LIMIT";
   }
   return "unknown posemend_status";
 }
@@ -387,7 +393,7 @@ posemend_status posemend_stream_create(const posemend_model* model, const poseme
     auto s = std::make_unique<posemend_stream>();
     s->denoiser = model->denoiser;
     s->unity = o.unity;
-    s->stream = std::make_unique<StreamDenoiser>(*s->denoiser, o.filter, o.fps, o.policy);
+    s->bodies = std::make_unique<StreamBodies>(*s->denoiser, o.filter, o.fps, o.policy);
     s->one.fps = s->denoiser->fps();
     s->one.resize(1);
     *out_stream = s.release();
@@ -396,34 +402,81 @@ posemend_status posemend_stream_create(const posemend_model* model, const poseme
 
 void posemend_stream_destroy(posemend_stream* stream) { delete stream; }
 
+}  // extern "C"
+
+namespace {
+
+// posemend_stream_push and posemend_stream_push_body, `fn` naming the entry point in messages.
+void stream_push(const char* fn, posemend_stream* stream, std::uint32_t body, const posemend_joint* in, posemend_joint* out) {
+  require(stream, fn, "stream");
+  require(in, fn, "in");
+  require(out, fn, "out");
+  posemend_stream& s = *stream;
+  const bool from_positions = check_frame(in, fn, 0);
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kJointCount); ++j) {
+    s.pos_in[j] = to_vec(in[j].position, s.unity);
+    s.rot_in[j] = to_quat(in[j].rotation, s.unity);
+    s.conf_in[j] = in[j].confidence;
+  }
+  if (from_positions) {
+    std::copy(s.pos_in.begin(), s.pos_in.end(), s.one.position_m.begin());
+    std::copy(s.conf_in.begin(), s.conf_in.end(), s.one.confidence.begin());
+    rotations_from_positions(s.one);
+    std::copy(s.one.rotation.begin(), s.one.rotation.end(), s.rot_in.begin());
+  }
+  s.bodies->push(body, s.pos_in.data(), s.rot_in.data(), s.conf_in.data(), s.pos_out.data(), s.rot_out.data());
+  s.bodies->take_expired();  // the C ABI does not report them (posemend_stream_body_count counts)
+  for (std::size_t j = 0; j < static_cast<std::size_t>(kJointCount); ++j) write_joint(s.pos_out[j], s.rot_out[j], s.unity, out[j]);
+}
+
+}  // namespace
+
+extern "C" {
+
 posemend_status posemend_stream_push(posemend_stream* stream, const posemend_joint in[17], posemend_joint out[17]) {
-  return guarded("posemend_stream_push", [&] {
-    const char* fn = "posemend_stream_push";
-    require(stream, fn, "stream");
-    require(in, fn, "in");
-    require(out, fn, "out");
-    posemend_stream& s = *stream;
-    const bool from_positions = check_frame(in, fn, 0);
-    for (std::size_t j = 0; j < static_cast<std::size_t>(kJointCount); ++j) {
-      s.pos_in[j] = to_vec(in[j].position, s.unity);
-      s.rot_in[j] = to_quat(in[j].rotation, s.unity);
-      s.conf_in[j] = in[j].confidence;
-    }
-    if (from_positions) {
-      std::copy(s.pos_in.begin(), s.pos_in.end(), s.one.position_m.begin());
-      std::copy(s.conf_in.begin(), s.conf_in.end(), s.one.confidence.begin());
-      rotations_from_positions(s.one);
-      std::copy(s.one.rotation.begin(), s.one.rotation.end(), s.rot_in.begin());
-    }
-    s.stream->push(s.pos_in.data(), s.rot_in.data(), s.conf_in.data(), s.pos_out.data(), s.rot_out.data());
-    for (std::size_t j = 0; j < static_cast<std::size_t>(kJointCount); ++j) write_joint(s.pos_out[j], s.rot_out[j], s.unity, out[j]);
-  });
+  return guarded("posemend_stream_push", [&] { stream_push("posemend_stream_push", stream, 0, in, out); });
+}
+
+posemend_status posemend_stream_push_body(posemend_stream* stream, uint32_t body_id, const posemend_joint in[17],
+                                          posemend_joint out[17]) {
+  return guarded("posemend_stream_push_body", [&] { stream_push("posemend_stream_push_body", stream, body_id, in, out); });
 }
 
 posemend_status posemend_stream_reset(posemend_stream* stream) {
   return guarded("posemend_stream_reset", [&] {
     require(stream, "posemend_stream_reset", "stream");
-    stream->stream->reset();
+    stream->bodies->reset();
+  });
+}
+
+posemend_status posemend_stream_remove_body(posemend_stream* stream, uint32_t body_id, int32_t* out_removed) {
+  return guarded("posemend_stream_remove_body", [&] {
+    require(stream, "posemend_stream_remove_body", "stream");
+    const bool removed = stream->bodies->remove(body_id);
+    if (out_removed != nullptr) *out_removed = removed ? 1 : 0;
+  });
+}
+
+posemend_status posemend_stream_set_body_limits(posemend_stream* stream, int32_t max_bodies, int64_t timeout_frames) {
+  return guarded("posemend_stream_set_body_limits", [&] {
+    const char* fn = "posemend_stream_set_body_limits";
+    require(stream, fn, "stream");
+    StreamBodyLimits limits;
+    limits.max_bodies = max_bodies;
+    limits.timeout_frames = timeout_frames;
+    try {
+      stream->bodies->set_limits(limits);
+    } catch (const std::invalid_argument& e) {
+      fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": " + e.what());
+    }
+  });
+}
+
+posemend_status posemend_stream_body_count(const posemend_stream* stream, int32_t* out_count) {
+  return guarded("posemend_stream_body_count", [&] {
+    require(stream, "posemend_stream_body_count", "stream");
+    require(out_count, "posemend_stream_body_count", "out_count");
+    *out_count = stream->bodies->live();
   });
 }
 

@@ -61,6 +61,19 @@ class AgainstTheCommandLine(unittest.TestCase):
                         worst = support.assert_close(self, got, cli_stream(MODELS[name][0], frames, **options), what="stream")
                         print(f"stream {name} {options}: {worst:.3g} at most from posemend stream", file=sys.stderr)
 
+    def test_bodies_equal_posemend_stream_with_body_ids(self):
+        backwards = FRAMES[::-1].copy()
+        text = "".join(f"body={b},{line}\n" for a_line, b_line in zip(support.stream_lines(FRAMES).splitlines(),
+                                                                    support.stream_lines(backwards).splitlines())
+                       for b, line in ((3, a_line), (9, b_line)))
+        out = support.run(["stream", "--model", MODELS["live"][0]], stdin=text).splitlines()
+        self.assertEqual([line.split(",", 1)[0] for line in out[:2]], ["body=3", "body=9"])
+        cli = np.array([[float(v) for v in line.split(",")[1:]] for line in out]).reshape(-1, 2, 17, 8)
+        with posemend.Model(MODELS["live"][0]) as model, posemend.Stream(model) as s:
+            got = np.stack([np.stack([s.push(a, body=3), s.push(b, body=9)]) for a, b in zip(FRAMES, backwards)])
+        worst = support.assert_close(self, got, cli, what="bodies")
+        print(f"stream bodies: {worst:.3g} at most from posemend stream", file=sys.stderr)
+
     def test_denoise_equals_posemend_denoise(self):
         for name in MODELS:
             with posemend.Model(MODELS[name][0]) as model:
@@ -200,6 +213,32 @@ class Errors(unittest.TestCase):
                 s.push(bad)
             got += [s.push(f) for f in FRAMES[3:6]]
             np.testing.assert_array_equal(np.stack(got), want)
+
+    def test_bodies_keep_their_own_state_and_are_bounded(self):
+        backwards = FRAMES[::-1].copy()
+        want_a, want_b = binding_stream(self.model, FRAMES), binding_stream(self.model, backwards)
+        with posemend.Stream(self.model) as s:
+            got_a, got_b = [], []
+            for a, b in zip(FRAMES, backwards):  # one library code path for both: equal, not close
+                got_a.append(s.push(a, body=7))
+                got_b.append(s.push(b))  # body 0
+            np.testing.assert_array_equal(np.stack(got_a), want_a)
+            np.testing.assert_array_equal(np.stack(got_b), want_b)
+            self.assertEqual(s.body_count, 2)
+            s.set_body_limits(max_bodies=2, timeout_frames=0)
+            with self.assertRaises(posemend.Error) as e:
+                s.push(FRAMES[0], body=np.uint32(4000000000))
+            self.assertEqual(e.exception.status_name, "POSEMEND_ERROR_LIMIT")
+            self.assertIn("body 4000000000 refused: 2 bodies are live", e.exception.message)
+            self.assertEqual((s.remove_body(7), s.remove_body(7)), (True, False))
+            np.testing.assert_array_equal(s.push(FRAMES[0], body=4000000000), want_a[0])  # a new body starts afresh
+            for bad in (-1, 2 ** 32, 1.0, "3", True):
+                with self.assertRaisesRegex(ValueError, r"body: expected an integer in \[0, 4294967295\]"):
+                    s.push(FRAMES[0], body=bad)
+            with self.assertRaisesRegex(posemend.Error, "POSEMEND_ERROR_INVALID_ARGUMENT: .*max_bodies is 0"):
+                s.set_body_limits(max_bodies=0)
+            s.reset()
+            self.assertEqual(s.body_count, 0)
 
     def test_a_closed_model_is_a_value_error(self):
         self.model.close()

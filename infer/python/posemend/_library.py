@@ -9,7 +9,7 @@ import ctypes
 import os
 import threading
 
-ABI_VERSION = 4  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
+ABI_VERSION = 5  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
 JOINT_COUNT = 17
 FEATURE_COUNT = 112
 _LIBRARY_NAMES = ("libposemend.so.0", "libposemend.so")
@@ -61,6 +61,10 @@ _SIGNATURES = {
     "posemend_stream_destroy": (None, [_handle]),
     "posemend_stream_push": (_status, [_handle, _floats, _floats]),
     "posemend_stream_reset": (_status, [_handle]),
+    "posemend_stream_push_body": (_status, [_handle, ctypes.c_uint32, _floats, _floats]),
+    "posemend_stream_remove_body": (_status, [_handle, ctypes.c_uint32, _i32]),
+    "posemend_stream_set_body_limits": (_status, [_handle, ctypes.c_int32, ctypes.c_int64]),
+    "posemend_stream_body_count": (_status, [_handle, _i32]),
 }
 
 _lock = threading.Lock()

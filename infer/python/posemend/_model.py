@@ -120,8 +120,22 @@ class Model(_Handle):
         return _returned(out, structured)
 
 
+_BODY_MAX = 0xFFFFFFFF
+
+
+def _body_id(body):
+    """A sensor body id as the C ABI's uint32_t; ValueError otherwise (ctypes would wrap it)."""
+    if isinstance(body, bool) or not isinstance(body, (int, np.integer)) or not 0 <= int(body) <= _BODY_MAX:
+        raise ValueError(f"body: expected an integer in [0, {_BODY_MAX}] (the sensor's body id), got {body!r}")
+    return int(body)
+
+
 class Stream(_Handle):
-    """One skeleton, frame by frame, strictly causal (posemend_stream_*). Keyword options as
+    """Frame by frame, strictly causal (posemend_stream_*), one state per body: push(frame) is
+    body 0, push(frame, body=ID) the sensor's body ID (each keeps its own state, as a stream of its
+    own would). At most max_bodies live (default 16; a new one beyond raises posemend.Error with
+    status_name POSEMEND_ERROR_LIMIT); a body without a frame among the last timeout_frames pushed
+    (all bodies; default 300, 0 = never) is dropped: set_body_limits(). Keyword options as
     Model.denoise (filter "sg" runs as sg-causal). One thread at a time per stream."""
     _destroy, _what = "posemend_stream_destroy", "the stream"
 
@@ -134,17 +148,38 @@ class Stream(_Handle):
         _library.check(self._lib.posemend_stream_create(model.handle, ctypes.byref(o), ctypes.byref(handle)))
         self._handle = handle
 
-    def push(self, frame):
-        """One (17, 8) frame (or 17 JOINT_DTYPE joints) in, the denoised frame out. A frame
-        with a non-finite value or a confidence outside [0, 1] raises posemend.Error and leaves
-        the stream unchanged."""
+    def push(self, frame, body=None):
+        """One (17, 8) frame (or 17 JOINT_DTYPE joints) of `body` (None: body 0) in, the
+        denoised frame out. A frame with a non-finite value or a confidence outside [0, 1]
+        raises posemend.Error and leaves the stream unchanged."""
         array, structured = _frames_array(frame, "frame", ())
         out = np.empty_like(array)
-        _library.check(self._lib.posemend_stream_push(self.handle, _floats(array), _floats(out)))
+        if body is None:
+            _library.check(self._lib.posemend_stream_push(self.handle, _floats(array), _floats(out)))
+        else:
+            _library.check(self._lib.posemend_stream_push_body(self.handle, _body_id(body), _floats(array), _floats(out)))
         return _returned(out, structured)
 
+    def remove_body(self, body):
+        """Frees a body's state (the sensor lost it); True if it was live."""
+        removed = ctypes.c_int32()
+        _library.check(self._lib.posemend_stream_remove_body(self.handle, _body_id(body), ctypes.byref(removed)))
+        return bool(removed.value)
+
+    def set_body_limits(self, max_bodies=16, timeout_frames=300):
+        """At most max_bodies (1 .. 1024) live; a body silent for timeout_frames frames of the
+        stream (0 = never) is dropped."""
+        _library.check(self._lib.posemend_stream_set_body_limits(self.handle, int(max_bodies), int(timeout_frames)))
+
+    @property
+    def body_count(self):
+        """The bodies live now."""
+        count = ctypes.c_int32()
+        _library.check(self._lib.posemend_stream_body_count(self.handle, ctypes.byref(count)))
+        return count.value
+
     def reset(self):
-        """Forgets every frame pushed (a new recording, a lost subject)."""
+        """Forgets every frame pushed, of every body (a new recording)."""
         _library.check(self._lib.posemend_stream_reset(self.handle))
 
 

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   posemend_model* model = NULL;
   posemend_stream* stream = NULL;
   posemend_options options;
-  posemend_joint in[POSEMEND_JOINT_COUNT], out[POSEMEND_JOINT_COUNT];
+  posemend_joint in[POSEMEND_JOINT_COUNT], out[POSEMEND_JOINT_COUNT], out7[POSEMEND_JOINT_COUNT];
   float features[2 * POSEMEND_FEATURE_COUNT];
   int f, j, k;
   double fps = 0;
@@ -92,6 +92,14 @@ int main(int argc, char** argv) {
     ++failures;
   }
   CHECK(posemend_stream_reset(stream) == POSEMEND_OK);
+  /* Two bodies (ABI 5): a new body's first frame gives what body 0's first gives; a third body
+   * beyond a cap of 2 is refused. */
+  figure(0, in);
+  CHECK(posemend_stream_push(stream, in, out) == POSEMEND_OK);
+  CHECK(posemend_stream_push_body(stream, 7, in, out7) == POSEMEND_OK);
+  CHECK(memcmp(out, out7, sizeof out) == 0);
+  CHECK(posemend_stream_set_body_limits(stream, 2, 0) == POSEMEND_OK);
+  CHECK(posemend_stream_push_body(stream, 8, in, out7) == POSEMEND_ERROR_LIMIT);
   posemend_stream_destroy(stream);
 
   memset(features, 0, sizeof features);

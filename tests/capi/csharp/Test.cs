@@ -21,6 +21,37 @@ static class Test {
     }
   }
 
+  // Two bodies in one Denoiser (ABI 5): body 3 gets the recording, body 4000000000 the recording
+  // backwards, interleaved; body 3's output equals the single-body run's byte for byte (the same
+  // library code on the same frames). Then the cap (Status.Limit) and RemoveBody.
+  static void Bodies(Posemend.Model model, Posemend.Options options, List<Posemend.Joint> joints, List<Posemend.Joint> alone) {
+    int frames = joints.Count / Posemend.JointCount;
+    Posemend.Joint[] input = new Posemend.Joint[Posemend.JointCount], output = new Posemend.Joint[Posemend.JointCount];
+    bool equal = true;
+    using (Posemend.Denoiser d = new Posemend.Denoiser(model, options)) {
+      for (int f = 0; f < frames; ++f) {
+        joints.CopyTo(f * Posemend.JointCount, input, 0, Posemend.JointCount);
+        d.Push(3, input, output);
+        for (int j = 0; j < Posemend.JointCount; ++j) equal = equal && output[j].Equals(alone[f * Posemend.JointCount + j]);
+        joints.CopyTo((frames - 1 - f) * Posemend.JointCount, input, 0, Posemend.JointCount);
+        d.Push(4000000000u, input, output);
+      }
+      Check(equal, "body 3 interleaved with another equals the recording alone");
+      Check(d.BodyCount == 2, "two bodies live, got " + d.BodyCount);
+      d.SetBodyLimits(2, 0);
+      try {
+        d.Push(5, input, output);
+        Check(false, "a third body beyond a cap of 2 throws");
+      } catch (Posemend.PosemendException e) {
+        Check(e.Status == Posemend.Status.Limit && e.Message.Contains("body 5 refused"), "cap: " + e.Message);
+      }
+      Check(d.RemoveBody(4000000000u) && !d.RemoveBody(4000000000u), "RemoveBody: true, then false");
+      d.Push(5, input, output);
+      Check(d.BodyCount == 2, "a freed place takes body 5");
+    }
+    Console.WriteLine("csharp bodies ok");
+  }
+
   static int Main(string[] args) {
     if (args.Length != 3) {
       Console.Error.WriteLine("usage: Test.exe MODEL.pmd IN.csv OUT.csv");
@@ -88,6 +119,7 @@ static class Test {
       } catch (Posemend.PosemendException e) {
         Check(e.Status == Posemend.Status.InvalidArgument && e.Message.Contains("sg_window"), "even sg_window: " + e.Message);
       }
+      List<Posemend.Joint> alone = new List<Posemend.Joint>();
       using (Posemend.Denoiser denoiser = new Posemend.Denoiser(model, options))
       using (StreamWriter w = new StreamWriter(args[2])) {
         w.WriteLine("frame,joint,x,y,z,qx,qy,qz,qw,confidence");
@@ -96,6 +128,7 @@ static class Test {
         for (int f = 0; f < frames; ++f) {
           joints.CopyTo(f * Posemend.JointCount, input, 0, Posemend.JointCount);
           denoiser.Push(input, output);
+          alone.AddRange(output);
           for (int j = 0; j < Posemend.JointCount; ++j) {
             Posemend.Joint o = output[j];
             Check(!float.IsNaN(o.px) && !float.IsInfinity(o.px) && o.confidence == 1f, "finite output");
@@ -117,6 +150,7 @@ static class Test {
         }
         denoiser.Reset();
       }
+      Bodies(model, options, joints, alone);
     }
     if (failures != 0) {
       Console.Error.WriteLine(failures + " checks failed");
