@@ -262,9 +262,11 @@ class StreamLoop {
       pushed = bodies_.push(in.body.value_or(0), in.position_m.data(), in.rotation.data(), in.confidence.data(),
                             out_.position_m.data(), out_.rotation.data());
     } catch (const StreamBodyLimitError& e) {
+      note_expired(line_number);
       refuse(where, std::string(e.what()) + " (--max-bodies, --body-timeout)");
       return true;
     } catch (const std::invalid_argument& e) {  // the parsers refuse these first; kept as a safety net
+      note_expired(line_number);
       refuse(where, e.what());
       return true;
     }

@@ -169,6 +169,9 @@ class Stream(_Handle):
     def set_body_limits(self, max_bodies=16, timeout_frames=300):
         """At most max_bodies (1 .. 1024) live; a body silent for timeout_frames frames of the
         stream (0 = never) is dropped."""
+        for name, value, bits in (("max_bodies", max_bodies, 31), ("timeout_frames", timeout_frames, 63)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not -2 ** bits <= int(value) < 2 ** bits:
+                raise ValueError(f"{name}: expected an integer, got {value!r}")  # ctypes would wrap it silently
         _library.check(self._lib.posemend_stream_set_body_limits(self.handle, int(max_bodies), int(timeout_frames)))
 
     @property
