@@ -132,15 +132,15 @@ TEST_F(Bodies, RemovingOrLosingOneBodyLeavesTheOtherUnchanged) {
   for (int f = 0; f < a_.frames; ++f) {
     EXPECT_TRUE(push_body(bodies, 1, a_, f) == want_a[static_cast<std::size_t>(f)]) << "frame " << f;
     if (f == 10) {
-      EXPECT_TRUE(bodies.remove(2));  // body 2 left the view; it comes back at frame 11, afresh
+      EXPECT_TRUE(bodies.remove(2));  // body 2 left the view; it comes back with its frame 10, afresh
       EXPECT_FALSE(bodies.remove(2));
     }
     got_b.push_back(push_body(bodies, 2, b_, f));  // b_ has a lost frame (17): body 2's own restart
   }
-  // Body 2 after its removal is a fresh stream from frame 11 on.
-  const std::vector<Frame> want_b = alone(denoiser_, filter, b_, 11);
-  for (int f = 11; f < b_.frames; ++f)
-    EXPECT_TRUE(got_b[static_cast<std::size_t>(f)] == want_b[static_cast<std::size_t>(f - 11)]) << "body 2 frame " << f;
+  // Body 2 after its removal is a fresh stream from frame 10 on.
+  const std::vector<Frame> want_b = alone(denoiser_, filter, b_, 10);
+  for (int f = 10; f < b_.frames; ++f)
+    EXPECT_TRUE(got_b[static_cast<std::size_t>(f)] == want_b[static_cast<std::size_t>(f - 10)]) << "body 2 frame " << f;
   EXPECT_FALSE(got_b[12] == alone(denoiser_, filter, b_)[12]);  // without the removal it would differ
 }
 
@@ -245,8 +245,9 @@ class BodiesCli : public Bodies {
   int stream(const std::string& input, const std::string& options, std::string& out, std::string& err) {
     std::ofstream(dir_ / "in.txt") << input;
     std::string ignored;
-    const int rc = run_command(q(test::posemend_binary()) + " stream --model " + q(dir_ / "live.pmd") + " " + options + " < " +
-                                   q(dir_ / "in.txt") + " > " + q(dir_ / "out.txt") + " 2> " + q(dir_ / "err.txt"),
+    // In braces: run_command appends 2>&1, which must not undo the redirections.
+    const int rc = run_command("{ " + q(test::posemend_binary()) + " stream --model " + q(dir_ / "live.pmd") + " " + options + " < " +
+                                   q(dir_ / "in.txt") + " > " + q(dir_ / "out.txt") + " 2> " + q(dir_ / "err.txt") + "; }",
                                &ignored);
     out = read_text_file(dir_ / "out.txt");
     err = read_text_file(dir_ / "err.txt");
