@@ -77,6 +77,7 @@ constexpr const char* kStreamHelp =
     "line carries its id back. A frame with no joint tracked restarts that body's window only. A body\n"
     "with no frame among the last --body-timeout frames (of all bodies) is dropped and its state freed\n"
     "(a note on stderr); a new body while --max-bodies are live is refused (an error, no output line).\n"
+    "\n"
     "Blank lines and lines starting with '#' are skipped. A malformed line gets one error on stderr\n"
     "(stdin:LINE:COL: error: ...) and no output line; the stream goes on. A frame is refused unless every\n"
     "number is finite, every joint lies within 1000 m of the origin and every non-zero quaternion has a\n"

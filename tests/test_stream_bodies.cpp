@@ -342,5 +342,29 @@ TEST_F(BodiesCli, TheCapRefusesANewBodyAndTheTimeoutDropsASilentOne) {
   EXPECT_NE(err.find("--body-timeout"), std::string::npos) << err;
 }
 
+TEST_F(BodiesCli, SensorLayoutLinesTakeABodyIdWithTheirOwnColumns) {
+  // One frame of the Kinect v2 fixture (25 points, one per line there) on one line.
+  std::istringstream fixture(read_text_file(test::test_data("sensors/kinect_v2.txt")));
+  std::string frame;
+  int points = 0;
+  for (std::string l; points < 25 && std::getline(fixture, l);)
+    if (!l.empty() && l[0] != '#') {
+      frame += l + " ";
+      ++points;
+    }
+  ASSERT_EQ(points, 25);
+  std::string out, err;
+  // Body 5's first frame and body 0's first frame: both fresh, so the same text but the id.
+  ASSERT_EQ(stream("body=5 " + frame + "\n" + frame + "\n", "--layout kinect-v2 --filter none", out, err), 0) << err;
+  const std::vector<std::string> lines = lines_of(out);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[0], "body=5," + lines[1]);
+  // An error in the points is located at the line's own column, the id field counted.
+  std::string bad = frame;
+  bad.replace(0, 1, "x");
+  EXPECT_EQ(stream("body=5," + bad + "\n", "--layout kinect-v2", out, err), 1);
+  EXPECT_NE(err.find("stdin:1:8: error: "), std::string::npos) << err;
+}
+
 }  // namespace
 }  // namespace posemend::test_stream_bodies
