@@ -1,8 +1,11 @@
 // posemend evaluate: the paper's tables and the baselines on the held-out test split (train/evaluate.h).
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
-
 #include <cstdlib>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
@@ -46,16 +49,49 @@ constexpr const char* kEvaluateHelpTail =
     "  --no-deployment      skip the deployment protocol\n"
     "  --msr DIR            MSR Action3D folder for the Kinect analog of Tables 3 and 5 (default:\n"
     "                       $POSEMEND_SHARED or ../shared, data/kinect/msr-action3d, when present)\n"
+    "  --msr-subjects LIST  only these MSR subjects in the Kinect analogs: 1-5, 6-10 or 1,3,5 (default:\n"
+    "                       all; choose settings on some subjects, read the figures on the others)\n"
     "  --no-kinect          skip the Kinect analogs\n"
     "  --noise FILE         sensor noise parameters (posemend fit-noise): the deployment protocol's fourth\n"
     "                       test noise, and the occlusion process that hides joints in the honest Kinect\n"
     "                       analog (default: configs/noise/kinect_v1_msr.json when present; else no sensor\n"
     "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
+// "--msr-subjects 1-5" / "6,8,10": ascending, unique subject numbers in [1, 99].
+std::vector<int> msr_subjects_option(const std::string& text) {
+  std::vector<int> out;
+  std::size_t at = 0;
+  const auto bad = [&](const std::string& why) {
+    return UsageError("--msr-subjects " + text + ": " + why + " (expected subject numbers 1-99 as 1-5 or 1,3,5)");
+  };
+  const auto number = [&](std::size_t& i) {
+    std::size_t j = i;
+    while (j < text.size() && j - i < 3 && std::isdigit(static_cast<unsigned char>(text[j])) != 0) ++j;
+    if (j == i) throw bad("expected a number at character " + std::to_string(i + 1));
+    const int v = std::stoi(text.substr(i, j - i));
+    if (v < 1 || v > 99) throw bad(std::to_string(v) + " is not a subject number");
+    i = j;
+    return v;
+  };
+  while (true) {
+    const int lo = number(at);
+    int hi = lo;
+    if (at < text.size() && text[at] == '-') hi = number(++at);
+    if (hi < lo) throw bad("the range " + std::to_string(lo) + "-" + std::to_string(hi) + " is empty");
+    for (int v = lo; v <= hi; ++v) out.push_back(v);
+    if (at == text.size()) break;
+    if (text[at] != ',') throw bad("unexpected character at " + std::to_string(at + 1));
+    ++at;
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--msr-subjects", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
     std::fputs(kEvaluateHelp, stdout);
     std::fputs(savgol_options_help(23).c_str(), stdout);
@@ -77,6 +113,7 @@ int run_evaluate(int argc, char** argv) {
     params = read_sensor_noise_file(noise_file);
     c.deployment_sensor = params;
   }
+  if (a.has("--msr-subjects") && a.has("--no-kinect")) throw UsageError("--msr-subjects is for the Kinect analogs, which --no-kinect skips");
   if (!a.has("--no-kinect")) {
     std::string msr = a.get("--msr");
     if (msr.empty()) {
@@ -87,6 +124,10 @@ int run_evaluate(int argc, char** argv) {
       throw UsageError("--msr " + msr + ": not a directory");
     }
     c.msr_dir = msr;
+    if (a.has("--msr-subjects")) {
+      if (msr.empty()) throw UsageError("--msr-subjects: no MSR Action3D folder (give --msr DIR)");
+      c.msr_subjects = msr_subjects_option(a.get("--msr-subjects"));
+    }
     c.msr_mapping = config_dir() + "/skeletons/msr_action3d.tsv";
     c.kinect_hide_source = noise_file.empty() ? "SensorNoiseParams defaults" : "occlusion process of " + noise_file;
     c.kinect_hide = [params, seed = c.seed](int frames, double fps, std::uint64_t key) {

@@ -146,6 +146,52 @@ PointSequence hold_last(const PointSequence& in) {
   return run_causal(filter, in);
 }
 
+HoldBoneFilter::HoldBoneFilter(std::vector<int> parents) : parents_(std::move(parents)) {
+  check_joints(static_cast<int>(parents_.size()), "HoldBoneFilter");
+  for (std::size_t j = 0; j < parents_.size(); ++j)
+    POSEMEND_CHECK(parents_[j] >= -1 && parents_[j] < static_cast<int>(j),
+                   "HoldBoneFilter: the parent of joint " + std::to_string(j) + " is " + std::to_string(parents_[j]) + ", expected -1 or below it");
+  reset();
+}
+
+void HoldBoneFilter::reset() {
+  offset_.assign(parents_.size() * 3, 0.0);
+  have_.assign(parents_.size(), 0);
+}
+
+void HoldBoneFilter::push(std::span<const double> xyz, std::span<const std::uint8_t> valid, std::span<double> out_xyz,
+                          std::span<std::uint8_t> out_valid) {
+  check_frame(static_cast<int>(parents_.size()), xyz, valid, out_xyz, out_valid);
+  for (std::size_t j = 0; j < parents_.size(); ++j) {
+    const int p = parents_[j];
+    // The parent's output of this frame (already written: p < j); the origin for a root.
+    const auto base = [&](std::size_t c) { return p < 0 ? 0.0 : out_xyz[3 * uz(p) + c]; };
+    if (usable(xyz, valid, j)) {
+      for (std::size_t c = 0; c < 3; ++c) {
+        out_xyz[3 * j + c] = xyz[3 * j + c];
+        offset_[3 * j + c] = xyz[3 * j + c] - base(c);
+      }
+      have_[j] = 1;
+      out_valid[j] = 1;
+    } else if (have_[j] != 0) {
+      for (std::size_t c = 0; c < 3; ++c) out_xyz[3 * j + c] = base(c) + offset_[3 * j + c];
+      out_valid[j] = 1;
+    } else {
+      for (std::size_t c = 0; c < 3; ++c) out_xyz[3 * j + c] = xyz[3 * j + c];
+      out_valid[j] = 0;
+    }
+  }
+}
+
+PointSequence hold_last_bone(const PointSequence& in, std::vector<int> parents) {
+  check_sequence(in);
+  POSEMEND_CHECK(static_cast<int>(parents.size()) == in.joints, "hold_last_bone: one parent per joint");
+  HoldBoneFilter filter(std::move(parents));
+  return run_causal(filter, in);
+}
+
+std::vector<int> kinect17_parents() { return {kJointParent.begin(), kJointParent.end()}; }
+
 // ---------------------------------------------------------------------------------------------
 // (b) interpolation
 

@@ -68,6 +68,29 @@ class HoldLastFilter {
 
 PointSequence hold_last(const PointSequence& in);
 
+// (a') Hold the last valid bone. An invalid joint keeps the offset from its parent that it had in
+// its last valid frame, added to the parent's output of this frame: a hidden wrist follows its
+// elbow, a hidden elbow its shoulder (the parent itself may be held). `parents[j]` < j, -1 for a
+// root (which is held like hold_last); joints are processed in index order. Before a joint's first
+// valid frame it passes through with valid = 0, as in hold_last. Causal, latency 0.
+class HoldBoneFilter {
+ public:
+  explicit HoldBoneFilter(std::vector<int> parents);
+  void push(std::span<const double> xyz, std::span<const std::uint8_t> valid, std::span<double> out_xyz,
+            std::span<std::uint8_t> out_valid);
+  void reset();
+  int latency_frames() const { return 0; }
+
+ private:
+  std::vector<int> parents_;
+  std::vector<double> offset_;      // joints x 3: the last valid offset from the parent's output
+  std::vector<std::uint8_t> have_;  // joints
+};
+
+PointSequence hold_last_bone(const PointSequence& in, std::vector<int> parents);
+// The Kinect17 skeleton's parents (kJointParent) as hold_last_bone takes them.
+std::vector<int> kinect17_parents();
+
 // ---------------------------------------------------------------------------------------------
 // (b) Linear interpolation over gaps (offline). An invalid run between valid frames a and b gets
 // p_a + (f - a) / (b - a) * (p_b - p_a); a leading run takes the first valid value, a trailing

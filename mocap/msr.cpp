@@ -1,6 +1,7 @@
 #include "mocap/msr.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -22,6 +23,20 @@ bool is_msr_file_name(const std::string& path) {
   const std::string name = std::filesystem::path(path).filename().string();
   static constexpr std::string_view kSuffix = "_skeleton3D.txt";
   return name.size() > kSuffix.size() && name.compare(name.size() - kSuffix.size(), kSuffix.size(), kSuffix) == 0;
+}
+
+int msr_subject_of(const std::string& path) {
+  if (!is_msr_file_name(path)) return -1;
+  const std::string name = std::filesystem::path(path).filename().string();
+  const auto two_digits = [&](std::size_t at) {
+    return std::isdigit(static_cast<unsigned char>(name[at])) != 0 && std::isdigit(static_cast<unsigned char>(name[at + 1])) != 0;
+  };
+  // "aAA_sSS_eEE" and the suffix: the name is longer than 11 characters.
+  if (name[0] != 'a' || !two_digits(1) || name.compare(3, 2, "_s") != 0 || !two_digits(5) || name.compare(7, 2, "_e") != 0 ||
+      !two_digits(9))
+    return -1;
+  const int subject = (name[5] - '0') * 10 + (name[6] - '0');
+  return subject >= 1 ? subject : -1;
 }
 
 const PointVocabulary& msr_vocabulary() {

@@ -114,4 +114,8 @@ MsrRecording read_msr(const std::string& path, const MsrMapping& mapping, double
 // True when `path`'s file name looks like an MSR Action3D skeleton file (`*_skeleton3D.txt`).
 bool is_msr_file_name(const std::string& path);
 
+// The subject number of an MSR Action3D file named `aAA_sSS_eEE_skeleton3D.txt` (SS, 1-99), or -1
+// when the file name does not follow that pattern.
+int msr_subject_of(const std::string& path);
+
 }  // namespace posemend

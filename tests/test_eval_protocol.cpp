@@ -8,6 +8,8 @@
 
 #include "mocap/sensor_noise.h"
 #include "support/test_support.h"
+#include "mocap/msr.h"
+#include "train/eval_kinect.h"
 #include "train/evaluate.h"
 #include "train/noise_config.h"
 #include "train/prepare.h"
@@ -156,6 +158,36 @@ TEST(EvalProtocol, NoiseOptionErrors) {
   EXPECT_EQ(test::run_command(test::posemend_binary() + " evaluate --folds a.h5 --no-kinect", &out), 2) << out;
   EXPECT_NE(out.find("--folds takes pairs"), std::string::npos) << out;
   fs::remove_all(dir);
+}
+
+// --msr-subjects: the Kinect analogs read the files of those subjects only; its errors.
+TEST(EvalProtocol, MsrSubjectsSelectTheFiles) {
+  const std::string dir = test::temp_dir("eval_msr_subjects");
+  fs::create_directories(dir + "/msr");
+  std::string out;
+  const std::string base = test::posemend_binary() + " evaluate --models " + dir + "/none.h5 --data " + dir + "/none.h5 --msr " + dir + "/msr";
+  for (const char* bad : {"0", "3-1", "1,", "1;2", "100", "a"}) {
+    EXPECT_EQ(test::run_command(base + " --msr-subjects '" + bad + "'", &out), 2) << bad << ": " << out;
+    EXPECT_NE(out.find("--msr-subjects " + std::string(bad) + ": "), std::string::npos) << out;
+  }
+  EXPECT_EQ(test::run_command(base + " --no-kinect --msr-subjects 1-5", &out), 2) << out;
+  EXPECT_NE(out.find("--no-kinect skips"), std::string::npos) << out;
+  fs::remove_all(dir);
+  POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d");
+  const std::string mapping = test::source_dir() + "/configs/skeletons/msr_action3d.tsv";
+  const std::vector<PoseSequence> all = msr_tracked_runs(msr, mapping, 7);
+  const std::vector<PoseSequence> low = msr_tracked_runs(msr, mapping, 7, {1, 2, 3, 4, 5});
+  const std::vector<PoseSequence> high = msr_tracked_runs(msr, mapping, 7, {6, 7, 8, 9, 10});
+  EXPECT_EQ(low.size() + high.size(), all.size());
+  EXPECT_GT(low.size(), 100u);
+  EXPECT_GT(high.size(), 100u);
+  for (const PoseSequence& q : high) EXPECT_GE(msr_subject_of(q.name + "_skeleton3D.txt"), 6) << q.name;
+  try {
+    msr_tracked_runs(msr, mapping, 7, {42});
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("no MSR Action3D file (*_skeleton3D.txt) of the subjects asked for"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace test_eval_protocol

@@ -75,6 +75,38 @@ TEST(Filters, HoldLastFillsGapsWithTheLastValidValue) {
   EXPECT_EQ(HoldLastFilter(1).latency_frames(), 0);
 }
 
+// A chain root -> a -> b: a hidden joint keeps its last offset from its parent's output, so it
+// follows the parent (held or not); a root is held like hold_last; before its first valid frame a
+// joint passes through invalid.
+TEST(Filters, HoldLastBoneFollowsTheParent) {
+  PointSequence in;
+  in.resize(4, 3);
+  for (int f = 0; f < 4; ++f) {
+    in.set_point(f, 0, Vec3(f, 0, 0));                // the root moves along x
+    in.set_point(f, 1, Vec3(f, 1, 0));                // a: 1 above it
+    in.set_point(f, 2, Vec3(f + 0.5, 2, 0));          // b: 1 above a, 0.5 to the side
+  }
+  in.valid[in.at(0, 2)] = 0;                           // b before its first valid frame
+  in.valid[in.at(2, 2)] = in.valid[in.at(3, 2)] = 0;   // b hidden in frames 2, 3
+  in.valid[in.at(3, 1)] = 0;                           // a hidden in frame 3
+  in.valid[in.at(3, 0)] = 0;                           // the root hidden in frame 3
+  const PointSequence out = hold_last_bone(in, {-1, 0, 1});
+  EXPECT_EQ(out.valid[out.at(0, 2)], 0);
+  EXPECT_EQ(out.point(0, 2), in.point(0, 2));
+  EXPECT_LT((out.point(2, 2) - Vec3(2.5, 2, 0)).norm(), 1e-12) << "b follows a";
+  EXPECT_LT((out.point(3, 0) - Vec3(2, 0, 0)).norm(), 1e-12) << "the root is held";
+  EXPECT_LT((out.point(3, 1) - Vec3(2, 1, 0)).norm(), 1e-12) << "a follows the held root";
+  EXPECT_LT((out.point(3, 2) - Vec3(2.5, 2, 0)).norm(), 1e-12) << "b follows the held a";
+  for (int f = 1; f < 4; ++f)
+    for (int j = 0; j < 3; ++j) EXPECT_EQ(out.valid[out.at(f, j)], 1) << f << " " << j;
+  // With a root only it is hold_last.
+  const PointSequence ramp = ramp_with_gaps("xx..xxx.x..");
+  const PointSequence a = hold_last(ramp), b = hold_last_bone(ramp, {-1});
+  EXPECT_EQ(a.xyz, b.xyz);
+  EXPECT_EQ(a.valid, b.valid);
+  EXPECT_THROW(HoldBoneFilter({0}), std::logic_error) << "a parent must come before its child";
+}
+
 TEST(Filters, InterpolationFillsGapsLinearlyAndHoldsAtTheEdges) {
   const PointSequence in = ramp_with_gaps("xx..xxx.x..xxx");
   const PointSequence out = interpolate_gaps(in);

@@ -318,6 +318,14 @@ TEST(Msr, FileNamePattern) {
   EXPECT_TRUE(is_msr_file_name("/x/a01_s02_e03_skeleton3D.txt"));
   EXPECT_FALSE(is_msr_file_name("/x/files_used_in_cvpr12_paper.txt"));
   EXPECT_FALSE(is_msr_file_name("_skeleton3D.txt"));
+  // The subject of aAA_sSS_eEE (evaluate --msr-subjects), or -1.
+  EXPECT_EQ(msr_subject_of("/x/a01_s02_e03_skeleton3D.txt"), 2);
+  EXPECT_EQ(msr_subject_of("a20_s10_e01_skeleton3D.txt"), 10);
+  EXPECT_EQ(msr_subject_of("a20_s00_e01_skeleton3D.txt"), -1);
+  EXPECT_EQ(msr_subject_of("a20_sx0_e01_skeleton3D.txt"), -1);
+  EXPECT_EQ(msr_subject_of("b20_s10_e01_skeleton3D.txt"), -1);
+  EXPECT_EQ(msr_subject_of("a20_s10_e1_skeleton3D.txt"), -1);
+  EXPECT_EQ(msr_subject_of("a20_s10_e01_skeleton.txt"), -1);
 }
 
 // ---- The real dataset ------------------------------------------------------------------------

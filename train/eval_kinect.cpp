@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "mocap/error.h"
 #include "mocap/msr.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"
@@ -52,11 +53,18 @@ std::vector<Method> model_and_input_methods(const std::vector<LoadedModel>& mode
 
 }  // namespace
 
-std::vector<PoseSequence> msr_tracked_runs(const std::string& dir, const std::string& mapping_path, int min_frames) {
+std::vector<PoseSequence> msr_tracked_runs(const std::string& dir, const std::string& mapping_path, int min_frames,
+                                           const std::vector<int>& subjects) {
   const MsrMapping mapping = read_msr_mapping(mapping_path);
   std::vector<std::string> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir))
-    if (is_msr_file_name(e.path().string())) files.push_back(e.path().string());
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    const std::string path = e.path().string();
+    if (is_msr_file_name(path) &&
+        (subjects.empty() || std::find(subjects.begin(), subjects.end(), msr_subject_of(path)) != subjects.end()))
+      files.push_back(path);
+  }
+  if (files.empty())
+    throw InputError({dir}, std::string("no MSR Action3D file (*_skeleton3D.txt)") + (subjects.empty() ? "" : " of the subjects asked for"));
   std::sort(files.begin(), files.end());
   std::vector<PoseSequence> runs;
   for (const std::string& file : files) {
@@ -157,6 +165,8 @@ void kinect_honest_protocol(const std::vector<PoseSequence>& runs, const std::ve
   std::vector<Method> methods = model_and_input_methods(models);
   using P = const PointSequence&;
   methods.push_back(filter_method("hold last valid", "0", [](P p, const Scene&, const SceneNoise&, std::string*) { return hold_last(p); }));
+  methods.push_back(
+      filter_method("hold last bone", "0", [](P p, const Scene&, const SceneNoise&, std::string*) { return hold_last_bone(p, kinect17_parents()); }));
   methods.push_back(filter_method("linear interpolation (offline)", "offline",
                                   [](P p, const Scene&, const SceneNoise&, std::string*) { return interpolate_gaps(p); }));
   for (Method& m : tuned_baselines(tuned, baseline_noise)) methods.push_back(std::move(m));

@@ -15,8 +15,10 @@
 namespace posemend {
 
 // The runs of consecutive frames in which every joint is tracked, at least `min_frames` long, of
-// every MSR Action3D file in `dir` (in file-name order).
-std::vector<PoseSequence> msr_tracked_runs(const std::string& dir, const std::string& mapping_path, int min_frames);
+// every MSR Action3D file in `dir` (in file-name order); with `subjects` not empty, of the files of
+// those subjects only (msr_subject_of). Throws InputError naming `dir` when no file is left.
+std::vector<PoseSequence> msr_tracked_runs(const std::string& dir, const std::string& mapping_path, int min_frames,
+                                           const std::vector<int>& subjects = {});
 
 // (a): fills res.kinect_rows, kinect_runs and the kinect_cells of the models' and the input's
 // entries of res.methods.

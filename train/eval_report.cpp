@@ -115,10 +115,21 @@ void deployment_table(const EvalResult& r, std::ostringstream& o) {
   }
 }
 
+// " of subjects 6 7 8", or "" when every MSR subject was used.
+std::string msr_subjects_text(const EvalResult& r) {
+  if (r.kinect_subjects.empty()) return "";
+  std::string t = " of subjects";
+  for (int s : r.kinect_subjects) {
+    t += ' ';
+    t += std::to_string(s);
+  }
+  return t;
+}
+
 void kinect_tables(const EvalResult& r, std::ostringstream& o) {
   if (r.kinect_rows == 0) return;
   for (int table = 0; table < 2; ++table) {
-    o << "\nKinect test data: " << r.kinect_rows << " fully tracked MSR Action3D frames in " << r.kinect_runs
+    o << "\nKinect test data: " << r.kinect_rows << " fully tracked MSR Action3D frames" << msr_subjects_text(r) << " in " << r.kinect_runs
       << " runs, with the noise model (" << (table == 0 ? "the paper's Table 3" : "with the Savitzky-Golay filter, the paper's Table 5") << ")\n";
     o << "  method                                          both  occlusions  displacements\n";
     for (const auto& m : r.methods) {
@@ -160,7 +171,7 @@ void kinect_honest_table(const EvalResult& r, std::ostringstream& o) {
   bool any = false;
   for (const auto& m : r.methods) any = any || !m.kinect_hidden_cells.empty();
   if (!any) return;
-  o << "\nKinect, honest: " << r.kinect_rows << " fully tracked MSR Action3D frames, " << r.kinect_hidden_joints
+  o << "\nKinect, honest: " << r.kinect_rows << " fully tracked MSR Action3D frames" << msr_subjects_text(r) << ", " << r.kinect_hidden_joints
     << " tracked joint-frames hidden (" << r.kinect_hide_source << "), scored against the sensor's own values\n";
   o << "  method                                     hidden joints mm  visible drift mm  doubling  MAE     setting\n";
   for (const auto& m : r.methods) {
@@ -193,6 +204,7 @@ nlohmann::json EvalResult::to_json() const {
       j["folds"].push_back({{"data", f.data}, {"data_hash", f.data_hash}, {"model", f.model}, {"test_subjects", f.test_subjects}, {"test_rows", f.test_rows}});
   }
   j["kinect_hide_source"] = kinect_hide_source;
+  j["kinect_subjects"] = kinect_subjects;  // [] = every MSR subject
   for (const auto& m : methods) {
     nlohmann::json mj = {{"name", m.name}, {"kind", m.kind}, {"latency_frames", m.latency}, {"cells", cells_json(m.cells)}};
     if (!m.file.empty()) {

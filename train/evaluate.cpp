@@ -162,6 +162,7 @@ std::vector<Method> baselines(const TunedFilters& tuned, const EvalConfig& confi
   std::snprintf(tuned_name, sizeof tuned_name, "One Euro tuned %.2g/%.2g/1.0 (+hold)", paper_tuned.min_cutoff_hz, paper_tuned.beta);
   std::vector<Method> b = {
       filter_method("hold last valid", "0", [](P p, S, N, std::string*) { return hold_last(p); }),
+      filter_method("hold last bone", "0", [](P p, S, N, std::string*) { return hold_last_bone(p, kinect17_parents()); }),
       filter_method("linear interpolation (offline)", "offline", [](P p, S, N, std::string*) { return interpolate_gaps(p); }),
       filter_method("One Euro 1.0/0.0/1.0 (+hold)", "0", [](P p, S s, N, std::string*) { return one_euro(hold_last(p), s.fps); }),
       filter_method(tuned_name, "0", [paper_tuned](P p, S s, N, std::string*) { return one_euro(hold_last(p), s.fps, paper_tuned); }),
@@ -305,7 +306,8 @@ EvalResult evaluate_models(const std::vector<std::string>& model_paths, const st
   }
   if (!config.msr_dir.empty()) {
     if (progress) std::fprintf(stderr, "evaluate: Kinect (MSR Action3D) frames\n");
-    const std::vector<PoseSequence> runs = msr_tracked_runs(config.msr_dir, config.msr_mapping, config.sg_window);
+    const std::vector<PoseSequence> runs = msr_tracked_runs(config.msr_dir, config.msr_mapping, config.sg_window, config.msr_subjects);
+    res.kinect_subjects = config.msr_subjects;
     kinect_paper_protocol(runs, models, config, res);
     if (config.kinect_hide) {
       PipelineSettings settings;  // the file's alignment; first-frame scale per run, as a recording gives

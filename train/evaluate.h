@@ -51,6 +51,9 @@ struct EvalConfig {
   int tune_sequences = 20;       // training sequences used to tune the One Euro filter
   std::string msr_dir;           // MSR Action3D folder for the Kinect analog of Tables 3 and 5 ("" = skip)
   std::string msr_mapping;       // configs/skeletons/msr_action3d.tsv
+  // MSR subjects used by the Kinect analogs (msr_subject_of); empty: all. Lets a choice be made
+  // on some subjects (e.g. 1-5) and the figures read on the others (6-10).
+  std::vector<int> msr_subjects;
   // The honest Kinect analog's hiding masks: one per frame of a run of `frames` frames at `fps`
   // (bit i = feature joint i), keyed on the run's index. Empty: the honest Kinect analog is skipped.
   // The command binds it to sample_occlusion_masks with the fitted sensor noise parameters.
@@ -100,6 +103,7 @@ struct EvalResult {
   long kinect_rows = 0;          // fully tracked MSR frames used
   int kinect_runs = 0;
   long kinect_hidden_joints = 0;   // (joint, frame) pairs hidden in the honest Kinect analog
+  std::vector<int> kinect_subjects;  // the MSR subjects used (EvalConfig::msr_subjects); empty: all
   std::string kinect_hide_source;
   std::vector<MethodResult> methods;
   std::vector<ExamplePose> examples;
