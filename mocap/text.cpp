@@ -12,6 +12,7 @@
 #include <unistd.h>
 #endif
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <limits>
@@ -52,6 +53,9 @@ std::string read_text_file(const std::string& path) {
   if (std::filesystem::is_directory(st)) throw InputError({path, 0, 0}, "is a directory, expected a file");
   if (!std::filesystem::is_regular_file(st))
     throw InputError({path, 0, 0}, "is not a regular file (a device, pipe or socket), expected a file");
+  // The size first, as the POSIX path checks fstat's: a file over the limit is refused unread.
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec) check_text_size(path, static_cast<std::size_t>(std::min<std::uintmax_t>(size, std::numeric_limits<std::size_t>::max())));
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError({path, 0, 0}, "cannot open file for reading");
   std::ostringstream data;
