@@ -69,7 +69,7 @@ void Denoiser::run_sequence(std::span<const float> features, std::span<const std
   std::vector<float> held;
   if (f.residual()) {  // the residual input: occluded features held at their last observed value
     held.resize(features.size());
-    hold_occluded(features.data(), occluded.data(), rows, held.data());
+    hold_occluded(features.data(), occluded.data(), rows, held.data(), f.hold);
     features = held;
   }
   // The network's input rows, a chunk at a time, then run_features (the network and the head).
@@ -179,7 +179,8 @@ StreamDenoiser::StreamDenoiser(const Denoiser& denoiser, const FilterSettings& f
       in_(kFeatureCount),
       out_(kFeatureCount),
       filtered_(kFeatureCount),
-      window_(static_cast<std::size_t>(denoiser.formulation().inputs())) {
+      window_(static_cast<std::size_t>(denoiser.formulation().inputs())),
+      hold_(denoiser.formulation().hold) {
   if (denoiser.formulation().lookahead > 0)
     throw std::invalid_argument("the model looks " + std::to_string(denoiser.formulation().lookahead) +
                                 " frames ahead: it runs offline only (posemend denoise), not in a live stream");

@@ -37,12 +37,22 @@ Formulation read_formulation(ConfigNode& n) {
   f.window = static_cast<int>(n.integer("window", f.window, "frames the network sees (K: the frame and the K - 1 before it)", 1, 64));
   f.lookahead = static_cast<int>(n.integer("lookahead", f.lookahead, "frames of look-ahead (L, offline only; 0: causal)", 0, 63));
   if (f.lookahead >= f.window) n.fail("lookahead", strprintf("expected less than the window (%d), got %d", f.window, f.lookahead));
+  f.hold = n.choice("hold", "value", {"value", "bone"},
+                    "residual: an occluded joint's position is held at its last observed value (value) or at its last "
+                    "observed offset from its parent (bone)") == "bone"
+               ? Formulation::Hold::kBone
+               : Formulation::Hold::kValue;
+  if (f.hold == Formulation::Hold::kBone && !f.residual()) n.fail("hold", "bone is for the residual formulation (kind residual)");
   return f;
 }
 
 nlohmann::json formulation_to_json(const Formulation& f) {
-  return {{"kind", f.residual() ? "residual" : "plain"}, {"bound", f.bound},          {"occluded_bound", f.occluded_bound},
-          {"window", f.window},                              {"lookahead", f.lookahead}};
+  return {{"kind", f.residual() ? "residual" : "plain"},
+          {"bound", f.bound},
+          {"occluded_bound", f.occluded_bound},
+          {"window", f.window},
+          {"lookahead", f.lookahead},
+          {"hold", f.hold == Formulation::Hold::kBone ? "bone" : "value"}};
 }
 
 void observed_features(std::uint16_t occluded, float* out) {
@@ -61,18 +71,24 @@ void HoldState::push(const float* features, std::uint16_t occluded, float* out) 
   observed_features(occluded, observed);
   for (int k = 0; k < kFeatureCount; ++k) {
     const auto i = static_cast<std::size_t>(k);
+    // bone: a position feature is kept as the offset from the parent's position feature of this
+    // frame's output (already written: a parent's feature joint comes before its children's); the
+    // waist, the features' origin, is the parent of the torso and the hips.
+    const int joint = k / kFeaturesPerJoint, axis = k % kFeaturesPerJoint;
+    const int parent = kJointParent[static_cast<std::size_t>(joint + 1)] - 1;  // feature joint, -1: the waist
+    const float base = hold_ == Formulation::Hold::kBone && axis < 3 && parent >= 0 ? out[parent * kFeaturesPerJoint + axis] : 0.0f;
     if (observed[k] > 0.0f) {
-      last_[i] = features[k];
+      last_[i] = features[k] - base;
       have_[i] = true;
       out[k] = features[k];
     } else {
-      out[k] = have_[i] ? last_[i] : features[k];
+      out[k] = have_[i] ? base + last_[i] : features[k];
     }
   }
 }
 
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out) {
-  HoldState hold;
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode) {
+  HoldState hold(mode);
   hold.reset();
   for (long t = 0; t < n; ++t)
     hold.push(features + static_cast<std::size_t>(t) * kFeatureCount, occluded[t], out + static_cast<std::size_t>(t) * kFeatureCount);

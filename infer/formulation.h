@@ -26,7 +26,13 @@ namespace posemend {
 
 struct Formulation {
   enum class Kind { kPlain, kResidual };
+  // How the residual input holds an occluded joint's position (rotations always keep their last
+  // observed value): value = its last observed feature; bone = its last observed offset from its
+  // parent added to the parent's (held) position of this frame, so that a hidden wrist follows its
+  // elbow and a hidden hip the waist (the world-space baseline is mocap/filters.h HoldBoneFilter).
+  enum class Hold { kValue, kBone };
   Kind kind = Kind::kPlain;
+  Hold hold = Hold::kValue;
   double bound = 0.05;           // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
   double occluded_bound = 1.0;   // residual: the most an occluded feature moves from its held value
   int window = 1;       // K frames, 1..64
@@ -58,16 +64,20 @@ void observed_features(std::uint16_t occluded, float* out112);
 // every feature that observed_features marks occluded takes its last observed value at an
 // earlier frame of the sequence, or keeps the occlusion encoding when it was never observed.
 // The residual formulation's input; training, denoise and evaluate apply it per sequence.
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out);
+// `hold`: Formulation::hold (bone: positions as offsets from the parent, see there).
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out,
+                   Formulation::Hold hold = Formulation::Hold::kValue);
 
 // The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence.
 class HoldState {
  public:
+  explicit HoldState(Formulation::Hold hold = Formulation::Hold::kValue) : hold_(hold) {}
   void reset() { have_.fill(false); }
   void push(const float* features, std::uint16_t occluded, float* out);  // out: 112, may alias
 
  private:
-  std::array<float, 112> last_{};
+  Formulation::Hold hold_;
+  std::array<float, 112> last_{};  // the last observed feature (bone: a position is the offset from the parent)
   std::array<bool, 112> have_{};
 };
 

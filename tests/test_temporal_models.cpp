@@ -3,6 +3,7 @@
 // its reset on a lost body, and what a stream refuses (look-ahead) and run_features checks (the row width).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -108,6 +109,66 @@ TEST(Hold, OccludedFeaturesKeepTheirLastObservedValueWithinTheSequence) {
   EXPECT_EQ(kept, 2.0f) << "held from frame 1";
   EXPECT_EQ(again, 4.0f) << "observed again";
   EXPECT_EQ(other, 3.0f) << "another joint is untouched";
+}
+
+// hold "bone": an occluded joint's position keeps its last observed offset from its parent, whose
+// position of the same frame may itself be held; its rotation keeps its value, as with "value".
+TEST(Hold, BoneHoldFollowsTheParentDownTheChain) {
+  std::vector<float> frames = numbered_frames(4);  // every feature of frame t is t + 1
+  const int elbow = kLeftElbow - 1, wrist = kLeftWrist - 1, shoulder = kLeftShoulder - 1;  // feature joints
+  ASSERT_EQ(kJointParent[kLeftWrist] - 1, elbow);
+  ASSERT_EQ(kJointParent[kLeftElbow] - 1, shoulder);
+  const auto at = [](int t, int joint, int axis) { return static_cast<std::size_t>(t * kFeatureCount + joint * kFeaturesPerJoint + axis); };
+  for (int c = 0; c < 3; ++c) {
+    frames[at(1, wrist, c)] = 7.0f;  // 5 from the elbow (2) in frame 1
+    frames[at(2, elbow, c)] = 3.5f;  // 0.5 from the shoulder (3) in frame 2
+  }
+  // The wrist occluded in frames 2 and 3, the elbow in frame 3.
+  const std::vector<std::uint16_t> masks{0, 0, static_cast<std::uint16_t>(1u << wrist),
+                                         static_cast<std::uint16_t>((1u << wrist) | (1u << elbow))};
+  for (int t : {2, 3})
+    for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(t, wrist, k)] = 0.0f;
+  for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(3, elbow, k)] = 0.0f;
+  std::vector<float> bone(frames.size()), value(frames.size());
+  hold_occluded(frames.data(), masks.data(), 4, bone.data(), Formulation::Hold::kBone);
+  hold_occluded(frames.data(), masks.data(), 4, value.data(), Formulation::Hold::kValue);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_EQ(bone[at(2, wrist, c)], 8.5f) << "elbow 3.5 + 5";
+    EXPECT_EQ(bone[at(3, elbow, c)], 4.5f) << "shoulder 4 + 0.5";
+    EXPECT_EQ(bone[at(3, wrist, c)], 9.5f) << "the held elbow 4.5 + 5";
+    EXPECT_EQ(value[at(2, wrist, c)], 7.0f);
+    EXPECT_EQ(value[at(3, wrist, c)], 7.0f);
+    EXPECT_EQ(value[at(3, elbow, c)], 3.5f);
+  }
+  EXPECT_EQ(bone[at(3, wrist, 3)], 2.0f) << "a rotation is held at its value (frame 1's)";
+  EXPECT_EQ(bone[at(3, shoulder, 0)], 4.0f) << "observed joints pass through";
+  // The stream's one-frame state gives the same rows (the very same code per frame).
+  HoldState stream(Formulation::Hold::kBone);
+  stream.reset();
+  std::vector<float> row(kFeatureCount);
+  for (int t = 0; t < 4; ++t) {
+    stream.push(frames.data() + static_cast<std::size_t>(t) * kFeatureCount, masks[static_cast<std::size_t>(t)], row.data());
+    EXPECT_TRUE(std::equal(row.begin(), row.end(), bone.begin() + t * kFeatureCount)) << "frame " << t;
+  }
+}
+
+TEST(TrainConfigFormulation, HoldIsValueOrBoneAndBoneNeedsTheResidualFormulation) {
+  const nlohmann::json bone = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "bone"}})");
+  const TrainConfig c = TrainConfig::from_json(&bone, "t.json");
+  EXPECT_EQ(c.formulation.hold, Formulation::Hold::kBone);
+  EXPECT_EQ(formulation_to_json(c.formulation).at("hold"), "bone");
+  EXPECT_EQ(TrainConfig::from_json(nullptr, "-").formulation.hold, Formulation::Hold::kValue);
+  for (const auto& [text, message] :
+       {std::pair<const char*, const char*>{R"({"formulation": {"hold": "bone"}})", "/formulation/hold: bone is for the residual formulation"},
+        {R"({"formulation": {"kind": "residual", "hold": "parent"}})", "/formulation/hold"}}) {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    try {
+      TrainConfig::from_json(&j, "t.json");
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(TrainingWindows, NeverCrossASequenceBoundaryAndPadTheFirstFrames) {

@@ -468,7 +468,7 @@ double validation_mae(const nn::Model& model, nn::Workspace& ws, const TrainingD
 // The residual formulation's input (infer/formulation.h): every loaded variant with its occluded
 // features held at their last observed value, sequence by sequence. Throws InputError when a
 // variant's occlusion masks are missing.
-void hold_training_variants(TrainingData& d) {
+void hold_training_variants(TrainingData& d, Formulation::Hold hold) {
   for (std::vector<float>* v : {&d.occlusions, &d.displacements, &d.both, &d.sensor}) {
     if (v->empty()) continue;
     const std::vector<std::uint16_t>& masks = d.masks_of(*v);
@@ -476,7 +476,7 @@ void hold_training_variants(TrainingData& d) {
       const long first = d.sequence_first[s];
       if (first < 0) continue;
       float* rows = v->data() + static_cast<std::size_t>(first) * kFeatureCount;
-      hold_occluded(rows, masks.data() + first, d.sequence_rows[s], rows);
+      hold_occluded(rows, masks.data() + first, d.sequence_rows[s], rows, hold);
     }
   }
 }
@@ -760,7 +760,7 @@ RunInputs read_run_inputs(const TrainConfig& c, const std::string& data_path) {
   else if (c.input == "mix-sensor") variants = {"occlusions", "displacements", "both", "sensor"};
   else variants = {c.input};
   RunInputs in{read_training_data(data_path, variants, c.split), "", {}, {}};
-  if (c.formulation.residual()) hold_training_variants(in.d);
+  if (c.formulation.residual()) hold_training_variants(in.d, c.formulation.hold);
   in.config_dump = c.resolved.dump() + "|" + in.d.hash;
   in.rows = training_rows(c, in.d);
   const TrainingRows& tr = in.rows;

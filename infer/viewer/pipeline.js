@@ -431,7 +431,7 @@ export function savgolFilterFeatures(features, window, order, mode = 'centered')
 // The network's input rows (infer/formulation.h, formulation.cpp).
 
 // The paper's formulation: one frame's 112 features in.
-export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0 });
+export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0, hold: 'value' });
 
 // Floats per frame block (112, or 128 with the residual formulation's 16 visibility flags) and
 // per row (window blocks).
@@ -457,8 +457,10 @@ export function observedFeatures(occluded, out = new Float32Array(FEATURE_COUNT)
 }
 
 // hold_occluded: each occluded feature takes its last observed value at an earlier frame of the
-// sequence (the occlusion encoding until first observed). Returns a new Float32Array.
-export function holdOccluded(features, occluded, frames) {
+// sequence (the occlusion encoding until first observed); with hold 'bone' a position feature
+// keeps its last observed offset from its parent's position of the same frame (infer/formulation.h
+// Formulation::Hold). Returns a new Float32Array.
+export function holdOccluded(features, occluded, frames, hold = 'value') {
   const out = new Float32Array(features);
   const last = new Float32Array(FEATURE_COUNT);
   const have = new Uint8Array(FEATURE_COUNT);
@@ -467,11 +469,14 @@ export function holdOccluded(features, occluded, frames) {
     observedFeatures(occluded[t], observed);
     const o = t * FEATURE_COUNT;
     for (let k = 0; k < FEATURE_COUNT; ++k) {
+      const joint = Math.floor(k / FEATURES_PER_JOINT), axis = k % FEATURES_PER_JOINT;
+      const parent = JOINT_PARENTS[joint + 1] - 1;  // feature joint; -1: the waist, the origin
+      const base = hold === 'bone' && axis < 3 && parent >= 0 ? out[o + parent * FEATURES_PER_JOINT + axis] : 0;
       if (observed[k] > 0) {
-        last[k] = features[o + k];
+        last[k] = Math.fround(features[o + k] - base);
         have[k] = 1;
       } else if (have[k]) {
-        out[o + k] = last[k];
+        out[o + k] = base + last[k];
       }
     }
   }
@@ -483,7 +488,7 @@ export function holdOccluded(features, occluded, frames) {
 // features (held, for a residual model) then, residual, its 16 flags (1 tracked, 0 occluded).
 export function networkInputs(enc, form) {
   if (form.kind !== 'residual' && form.window === 1) return enc.features;
-  const features = form.kind === 'residual' ? holdOccluded(enc.features, enc.occluded, enc.frames) : enc.features;
+  const features = form.kind === 'residual' ? holdOccluded(enc.features, enc.occluded, enc.frames, form.hold) : enc.features;
   const block = frameInputs(form);
   const width = form.window * block;
   const rows = new Float32Array(enc.frames * width);
@@ -787,5 +792,7 @@ export function formulationFromMetadata(meta, name = 'model.onnx') {
     throw new Error(`${name}: /formulation/window: expected an integer in [1, 64], got ${f.window}`);
   if (!Number.isInteger(f.lookahead) || f.lookahead < 0 || f.lookahead >= f.window)
     throw new Error(`${name}: /formulation/lookahead: expected an integer in [0, ${f.window - 1}], got ${f.lookahead}`);
-  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead });
+  const hold = f.hold ?? 'value';
+  if (hold !== 'value' && hold !== 'bone') throw new Error(`${name}: /formulation/hold: '${hold}', expected value or bone`);
+  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold });
 }

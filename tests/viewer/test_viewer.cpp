@@ -126,7 +126,8 @@ class Recordings : public ::testing::Test {
   }
   // The live formulation (configs/sensor.json's: residual, a causal window; here K = 4 and a
   // small width), z-scores fitted on the recording's network input rows, untrained; h5 + onnx.
-  void make_live_model() {
+  // `hold`: how occluded positions are held (the port builds the held rows itself).
+  void make_live_model(Formulation::Hold hold = Formulation::Hold::kValue) {
     model_ = dir_ + "/live.h5";
     onnx_ = dir_ + "/live.onnx";
     Formulation f;
@@ -134,6 +135,7 @@ class Recordings : public ::testing::Test {
     f.bound = 0.2;
     f.occluded_bound = 0.5;
     f.window = 4;
+    f.hold = hold;
     ModelFile m = test::fitted_formulation_file(cmu_, f, 64, 13, 7);
     m.training = {{"note", "viewer test model: residual window 4, not trained"}};
     save_model(model_, m);
@@ -346,13 +348,14 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
 }
 
 // The live model (issue 12): the port builds the residual windowed rows itself (the causal hold of
-// occluded features, the visibility flags, the window padded at the start), the exported graph
+// occluded features, here the bone hold of configs/sensor.json; the visibility flags; the window
+// padded at the start), the exported graph
 // applies the residual head, and the result is native `posemend denoise`'s within check_port's
 // 1e-4: the same float network in another runtime (sums in another order, about 1e-6) and the
 // JSON's rounding to 1e-6, as for the paper's model above.
 TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   if (const std::string m = missing_port_inputs(); !m.empty()) GTEST_SKIP() << m;
-  make_live_model();
+  make_live_model(Formulation::Hold::kBone);
   const auto [none, sg, causal, unity] = denoise_port_recordings("live");
   std::string out;
   const nlohmann::json cases = nlohmann::json::array({
@@ -367,7 +370,7 @@ TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   std::printf("%s", out.c_str());
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 6) << out;
-  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0}"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0,\"hold\":\"bone\"}"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
   EXPECT_GT(std::stoi(m[1]), 0);
@@ -384,7 +387,7 @@ TEST_F(Recordings, PageInChromiumDrawsThreeSkeletonsPlaysAndDenoisesLikeTheNativ
 
 // The same page with an exported live model (residual, window 4, untrained): the page reads the
 // formulation from the model's metadata and its in-browser denoising equals the native output
-// within 1e-4, with filters none and sg.
+// within 1e-4, with filters none and sg (with the value hold; the node test above has the bone one).
 TEST_F(Recordings, PageInChromiumDenoisesWithAnExportedLiveModelLikeTheNativeCode) {
   if (const std::string m = missing_browser_inputs(); !m.empty()) GTEST_SKIP() << m;
   make_live_model();
