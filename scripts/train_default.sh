@@ -9,7 +9,8 @@
 #   3. export it as the deployment artifact in fp16 (the shipped file) and in fp32 (to measure what
 #      fp16 costs);
 #   4. evaluate the trained model and both artifacts on the held-out subjects, against the classic
-#      filters tuned on the training subjects, and on the real Kinect frames when present.
+#      filters tuned on the training subjects, and on the real Kinect frames when present (MSR
+#      subjects 6-10, which the selection of the settings did not read).
 #   4b. denoise the synthetic walk of tests/data/walk with both artifacts and print their largest
 #      difference.
 # With --repeat it trains a second time into OUT_DIR/runs/live-repeat and compares the two fp32
@@ -72,8 +73,10 @@ ls -l "$out/live.pmd" "$out/runs/live/live_fp32.pmd"
 
 echo
 echo "== 4. evaluate on the held-out subjects (the trained model, its fp32 and fp16 artifacts) =="
+# The Kinect analogs on MSR subjects 6-10: the selection (README, Results: the live model) read
+# subjects 1-5 only.
 $pm evaluate --models "$out/runs/live/model.h5" "$out/runs/live/live_fp32.pmd" "$out/live.pmd" --data "$out/sensor.h5" \
-  --json "$out/evaluation.json" | tee "$out/evaluation.txt"
+  --msr-subjects 6-10 --json "$out/evaluation.json" | tee "$out/evaluation.txt"
 
 echo
 echo "== 4b. fp16 against fp32 on one recording (the synthetic Kinect v2 walk of tests/data/walk) =="
