@@ -130,6 +130,7 @@ public static class Posemend {
     [DllImport(Library)] public static extern Status posemend_model_window(IntPtr model, out int frames);
     [DllImport(Library)] public static extern Status posemend_model_lookahead(IntPtr model, out int frames);
     [DllImport(Library)] public static extern Status posemend_model_is_residual(IntPtr model, out int residual);
+    [DllImport(Library)] public static extern Status posemend_model_hold(IntPtr model, out int hold);
     [DllImport(Library)] public static extern Status posemend_model_denoise_frames(IntPtr model, [In] Joint[] input, [Out] Joint[] output, UIntPtr frames, ref Options options);
     [DllImport(Library)] public static extern Status posemend_stream_create(IntPtr model, ref Options options, out IntPtr stream);
     [DllImport(Library)] public static extern void posemend_stream_destroy(IntPtr stream);
@@ -173,6 +174,8 @@ public static class Posemend {
     public int Window { get { int n; Check(Native.posemend_model_window(Handle, out n)); return n; } }
     public int Lookahead { get { int n; Check(Native.posemend_model_lookahead(Handle, out n)); return n; } }
     public bool IsResidual { get { int n; Check(Native.posemend_model_is_residual(Handle, out n)); return n != 0; } }
+    // True when an occluded joint's position is held at its offset from its parent (bone).
+    public bool HoldsBone { get { int n; Check(Native.posemend_model_hold(Handle, out n)); return n != 0; } }
     // rows x InputCount network inputs in, rows x OutputCount estimated features out (for the
     // paper's network: 112 raw features in and out).
     public void RunFeatures(float[] input, float[] output) {

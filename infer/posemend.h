@@ -45,7 +45,8 @@ extern "C" {
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
  * 5: more than one body per stream: posemend_stream_push_body, posemend_stream_remove_body,
  *    posemend_stream_set_body_limits, posemend_stream_body_count and the status
- *    POSEMEND_ERROR_LIMIT were added; posemend_stream_push is body 0's push and
+ *    POSEMEND_ERROR_LIMIT were added; posemend_model_hold (how a residual model's input holds an
+ *    occluded position) was added; posemend_stream_push is body 0's push and
  *    posemend_stream_reset forgets every body. Structs and the other signatures are unchanged:
  *    a caller of ABI 4 that pushes one body gets exactly the output it got before.
  * 4: every formulation a .pmd holds opens (the paper's plain network, and the residual and
@@ -156,7 +157,11 @@ POSEMEND_API posemend_status posemend_model_fps(const posemend_model* model, dou
  * one: the frame's 112 features (feature layout version 1, see posemend_feature_count; for a
  * residual model the features an occlusion hides, i.e. an occluded joint's position and rotation
  * and its parent's rotation, HELD at their last observed value in the sequence, the occlusion
- * encoding until first observed), then, residual only, 16 visibility flags, one per joint but the
+ * encoding until first observed; when posemend_model_hold says 1 (bone), an occluded joint's three
+ * position features are instead its last observed offset from its parent joint's position
+ * features added to the parent's (possibly held) position features of frame t: joint order makes
+ * a parent come first; the waist, whose features are the origin, is the parent of torso and
+ * hips), then, residual only, 16 visibility flags, one per joint but the
  * waist in joint order (joint 1 .. 16): 1 tracked, 0 occluded (a flag >= 0.5 counts as tracked).
  * Frames before the first of a sequence repeat the first, frames after the last the last.
  * input_count = K * B: 112 for the paper's network, 1152
@@ -169,6 +174,8 @@ POSEMEND_API posemend_status posemend_model_output_count(const posemend_model* m
 POSEMEND_API posemend_status posemend_model_window(const posemend_model* model, int32_t* out_frames);    /* K, 1 .. 64 */
 POSEMEND_API posemend_status posemend_model_lookahead(const posemend_model* model, int32_t* out_frames); /* L, 0 = causal */
 POSEMEND_API posemend_status posemend_model_is_residual(const posemend_model* model, int32_t* out_residual); /* 1 or 0 */
+/* 0: occluded positions held at their value; 1: at their offset from the parent (bone). ABI 5. */
+POSEMEND_API posemend_status posemend_model_hold(const posemend_model* model, int32_t* out_hold);
 
 /* The network on assembled input rows (the layout above): rows x input_count floats in, rows x
  * output_count out, row-major; in and out may be the same buffer (output rows are never wider).

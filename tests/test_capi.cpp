@@ -270,6 +270,7 @@ Formulation live_formulation(int window = 4) {
   f.bound = 0.2;
   f.occluded_bound = 0.5;
   f.window = window;
+  f.hold = Formulation::Hold::kBone;  // configs/sensor.json's
   return f;
 }
 PoseSequence live_sequence(int frames = 60) {
@@ -336,6 +337,10 @@ TEST_F(CApiLive, OpensAndReportsItsFormulation) {
   ASSERT_EQ(posemend_model_window(model_, &window), POSEMEND_OK);
   ASSERT_EQ(posemend_model_lookahead(model_, &lookahead), POSEMEND_OK);
   ASSERT_EQ(posemend_model_is_residual(model_, &residual), POSEMEND_OK);
+  int32_t hold = -1;
+  ASSERT_EQ(posemend_model_hold(model_, &hold), POSEMEND_OK);
+  EXPECT_EQ(hold, 1) << "bone";
+  EXPECT_EQ(posemend_model_hold(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
   EXPECT_EQ(inputs, 4 * (112 + 16));
   EXPECT_EQ(outputs, 112);
   EXPECT_EQ(window, 4);
@@ -906,7 +911,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 28);  // ABI 4 added 6, ABI 5 the 4 body calls
+  EXPECT_EQ(exported, 29);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
@@ -924,8 +929,8 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     // Every command that builds the target; the link is the one making the shared library, not
     // the symbolic links made after it.
     std::istringstream commands(out);
-    for (std::string line; std::getline(commands, line);)
-      if (line.find("-shared") != std::string::npos && line.find("libposemend.so") != std::string::npos) link = line;
+    for (std::string command; std::getline(commands, command);)
+      if (command.find("-shared") != std::string::npos && command.find("libposemend.so") != std::string::npos) link = command;
   }
   ASSERT_TRUE(link.find("-shared") != std::string::npos && link.find("libposemend.so") != std::string::npos)
       << "no link command found for posemend_shared in " << build << ":\n" << link;
@@ -1104,8 +1109,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
         << out;
     EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
     EXPECT_NE(out.find("csharp bodies ok"), std::string::npos) << out;
-    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1"
-                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0"),
+    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1 bone 1"
+                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0 bone 0"),
               std::string::npos)
         << out;
     // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back:

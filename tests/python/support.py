@@ -60,10 +60,11 @@ class TempDir:
 
 
 # Small trained models: a paper-style network (one frame, 112 features in) and a live one
-# (residual, a causal window of 4 frames: 4 x 128 inputs), 2 epochs on the synthetic prepared file.
+# (residual with the bone hold of configs/sensor.json, a causal window of 4 frames: 4 x 128
+# inputs), 2 epochs on the synthetic prepared file.
 MODEL_CONFIGS = {
     "paper": '{"model": {"width": 32}, "cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
-    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4}, '
+    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4, "hold": "bone"}, '
             '"cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
 }
 

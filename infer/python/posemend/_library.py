@@ -55,6 +55,7 @@ _SIGNATURES = {
     "posemend_model_window": (_status, [_handle, _i32]),
     "posemend_model_lookahead": (_status, [_handle, _i32]),
     "posemend_model_is_residual": (_status, [_handle, _i32]),
+    "posemend_model_hold": (_status, [_handle, _i32]),
     "posemend_model_run_inputs": (_status, [_handle, _floats, ctypes.c_size_t, _floats, ctypes.c_size_t, ctypes.c_size_t]),
     "posemend_model_denoise_frames": (_status, [_handle, _floats, _floats, ctypes.c_size_t, ctypes.POINTER(Options)]),
     "posemend_stream_create": (_status, [_handle, ctypes.POINTER(Options), ctypes.POINTER(_handle)]),

@@ -87,6 +87,8 @@ class Model(_Handle):
         self.window = self._query("window")
         self.lookahead = self._query("lookahead")
         self.is_residual = bool(self._query("is_residual"))
+        # "bone": occluded positions held at their offset from the parent; "value": at their value.
+        self.hold = "bone" if self._query("hold") else "value"
 
     def _query(self, name, kind=ctypes.c_int32):
         value = kind()
