@@ -173,23 +173,30 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
   EXPECT_EQ(s.points[3].name, "blocks=2_width=512");
   EXPECT_EQ(s.points[3].config.folds, 3);
   EXPECT_EQ(s.points[3].config.epochs, 6) << "from fast.json";
-  // The live model's selection (README, Results: the live model): every point validates on whole
-  // held-out training subjects, and configs/sensor.json is the grid point the leaderboard ranked
-  // first, but for its final model (retrained rather than the best fold's).
-  const std::string selection = test::source_dir() + "/configs/sweep_sensor.json";
-  const nlohmann::json lj = read_json_file(selection);
-  const SweepConfig l = SweepConfig::from_json(&lj, selection);
-  ASSERT_EQ(l.points.size(), 8u);
-  for (const SweepPoint& p : l.points) {
-    EXPECT_EQ(p.config.group, "subject") << p.name;
-    EXPECT_EQ(p.config.final_model, "best-fold") << p.name;
+  // The live model's selection (README, Results: the live model): every point of the three sweeps
+  // validates on whole held-out training subjects; the first two hold the value hold fixed (so
+  // they reproduce with the current configs/sensor.json as base), and configs/sensor.json is the
+  // point of the third the README's rule chose, but for its final model (retrained rather than
+  // the best fold's).
+  std::vector<SweepPoint> points;
+  for (const auto& [file, count] : {std::pair<const char*, std::size_t>{"sweep_sensor.json", 8}, {"sweep_sensor_bounds.json", 4}, {"sweep_sensor_hold.json", 3}}) {
+    const std::string selection = test::source_dir() + "/configs/" + file;
+    const nlohmann::json lj = read_json_file(selection);
+    const SweepConfig l = SweepConfig::from_json(&lj, selection);
+    EXPECT_EQ(l.points.size(), count) << file;
+    for (const SweepPoint& p : l.points) {
+      EXPECT_EQ(p.config.group, "subject") << p.name;
+      EXPECT_EQ(p.config.final_model, "best-fold") << p.name;
+      EXPECT_EQ(p.overrides.count("/formulation/hold"), 1u) << file << ": " << p.name << " fixes the hold";
+    }
+    points.insert(points.end(), l.points.begin(), l.points.end());
   }
   const std::string live_file = test::source_dir() + "/configs/sensor.json";
   const nlohmann::json live_json = read_json_file(live_file);
   nlohmann::json live = TrainConfig::from_json(&live_json, live_file).resolved;
-  const auto chosen = std::find_if(l.points.begin(), l.points.end(),
-                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_occluded_bound=0.25_window=9"; });
-  ASSERT_NE(chosen, l.points.end());
+  const auto chosen = std::find_if(points.begin(), points.end(),
+                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_hold=bone_occluded_bound=0.01"; });
+  ASSERT_NE(chosen, points.end());
   nlohmann::json point = chosen->config.resolved;
   EXPECT_EQ(point["cross_validation"]["final"], "best-fold");
   point["cross_validation"]["final"] = live["cross_validation"]["final"];

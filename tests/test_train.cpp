@@ -89,10 +89,17 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(fast.model.width, 256);
   EXPECT_EQ(fast.folds, 3);
   EXPECT_EQ(fast.epochs, 6);
-  // The live model (issue 12): residual, a causal window of 9 frames, the paper's and the sensor
-  // noise, its settings selected by configs/sweep_sensor.json (folds grouped by subject).
+  // The live model (issue 12): residual with the bone hold, a causal window of 9 frames, the
+  // paper's and the sensor noise, its settings selected by the configs/sweep_sensor*.json sweeps
+  // (folds grouped by subject) and MSR subjects 1-5; sensor_value.json is the model before the
+  // bone hold (the README's ablation).
   const TrainConfig sensor = load("sensor.json");
   EXPECT_TRUE(sensor.formulation.residual());
+  EXPECT_EQ(sensor.formulation.hold, Formulation::Hold::kBone);
+  EXPECT_EQ(sensor.formulation.occluded_bound, 0.01);
+  const TrainConfig before = load("sensor_value.json");
+  EXPECT_EQ(before.formulation.hold, Formulation::Hold::kValue);
+  EXPECT_EQ(before.formulation.occluded_bound, 0.25);
   EXPECT_EQ(sensor.formulation.window, 9);
   EXPECT_EQ(sensor.formulation.lookahead, 0);
   EXPECT_EQ(sensor.input, "mix-sensor");
@@ -101,6 +108,8 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   const TrainConfig sensor_fast = load("sensor_fast.json");
   EXPECT_TRUE(sensor_fast.formulation.residual());
   EXPECT_EQ(sensor_fast.formulation.window, 1);
+  EXPECT_EQ(sensor_fast.formulation.hold, Formulation::Hold::kBone) << "the live model's hold and bounds";
+  EXPECT_EQ(sensor_fast.formulation.occluded_bound, sensor.formulation.occluded_bound);
   EXPECT_TRUE(fast.formulation.is_paper()) << "the shipped paper configs stay plain";
 }
 
