@@ -30,15 +30,14 @@ namespace {
 // mpirun as this machine needs it: CI runs as root (which OpenMPI refuses unless told), two
 // ranks on a 2-core machine that others share (--oversubscribe), and the shared-memory and
 // self transports only (a container has no usable network transport to probe). In an ASan
-// build, LeakSanitizer is told to ignore what OpenMPI's own libraries keep at exit (a file in
-// `dir`); posemend's leaks are still reported.
-std::string mpirun(const std::string& dir, int ranks) {
+// build the ranks run without LeakSanitizer: OpenMPI's plugins leak at exit from code it has
+// already unloaded (dlclose), so the reports name "<unknown module>" and no suppression can
+// match them (seen in the sanitize build of scripts/test.sh). AddressSanitizer's other checks
+// stay on, and the same sweep and training code is leak-checked by the tests without MPI.
+std::string mpirun(const std::string& /*dir*/, int ranks) {
   // Appended piece by piece: GCC 12 warns falsely (-Warray-bounds) on literal + std::to_string.
   std::string cmd;
-  if (POSEMEND_TEST_ASAN) {
-    std::ofstream(dir + "/lsan.supp") << "leak:libmpi.so\nleak:libopen-pal.so\nleak:libopen-rte.so\nleak:libhwloc.so\nleak:libpmix.so\nleak:libevent\n";
-    cmd += "LSAN_OPTIONS=suppressions=" + dir + "/lsan.supp:print_suppressions=0 ";
-  }
+  if (POSEMEND_TEST_ASAN) cmd += "ASAN_OPTIONS=detect_leaks=0 ";
   cmd +=
       "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_btl_vader_single_copy_mechanism=none "
       "mpirun --oversubscribe --bind-to none --mca btl self,vader -np ";
