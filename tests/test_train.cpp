@@ -97,6 +97,10 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_TRUE(sensor.formulation.residual());
   EXPECT_EQ(sensor.formulation.hold, Formulation::Hold::kBone);
   EXPECT_EQ(sensor.formulation.occluded_bound, 0.01);
+  const TrainConfig offline = load("sensor_offline.json");  // the look-ahead variant
+  EXPECT_EQ(offline.formulation.lookahead, 4);
+  EXPECT_EQ(offline.formulation.window, 9);
+  EXPECT_EQ(offline.formulation.hold, Formulation::Hold::kBone);
   const TrainConfig before = load("sensor_value.json");
   EXPECT_EQ(before.formulation.hold, Formulation::Hold::kValue);
   EXPECT_EQ(before.formulation.occluded_bound, 0.25);
