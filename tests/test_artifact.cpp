@@ -27,7 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 PoseSequence walk(int frames) {
   PoseSequence s = test::walking_figure(frames, 30, 0.3);
@@ -296,32 +296,32 @@ TEST(Artifact, HeaderErrorsNameTheJsonPath) {
 // form still works; a bad model writes nothing.
 TEST(ArtifactCli, ExportWritesTheArtifactAndDenoiseReadsIt) {
   const std::string dir = test::temp_dir("artifact-cli");
-  const std::string bin = q(test::posemend_binary());
+  const std::string bin = shell_quote(test::posemend_binary());
   save_model(dir + "/m.h5", test_model());
   std::string out;
-  ASSERT_EQ(test::run_command(bin + " export " + q(dir + "/m.h5") + " --out " + q(dir + "/m.pmd"), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m.pmd"), &out), 0) << out;
   EXPECT_EQ(out, "artifact        " + dir + "/m.pmd (" + std::to_string(fs::file_size(dir + "/m.pmd")) + " bytes)\n");
   EXPECT_EQ(read_text_file(dir + "/m.pmd"), artifact_bytes(load_model(dir + "/m.h5"), ArtifactPrecision::kFp32));
-  ASSERT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --out " + q(dir + "/m16.bin") + " --format artifact --precision fp16", &out), 0)
+  ASSERT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m16.bin") + " --format artifact --precision fp16", &out), 0)
       << out;
   EXPECT_EQ(read_artifact_file(dir + "/m16.bin").precision, ArtifactPrecision::kFp16);
-  ASSERT_EQ(test::run_command(bin + " export " + q(dir + "/m.h5") + " --out " + q(dir + "/m.onnx"), &out), 0) << out;
-  ASSERT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --onnx " + q(dir + "/old.onnx"), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m.onnx"), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/old.onnx"), &out), 0) << out;
   EXPECT_EQ(read_text_file(dir + "/m.onnx"), read_text_file(dir + "/old.onnx"));
-  EXPECT_EQ(test::run_command(bin + " export " + q(dir + "/m.h5") + " --out " + q(dir + "/m.bin"), &out), 2);
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m.bin"), &out), 2);
   EXPECT_NE(out.find("cannot tell the output format from '" + dir + "/m.bin'; give --format artifact|onnx or a .pmd or .onnx name"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(bin + " export " + q(dir + "/m.h5") + " --out " + q(dir + "/x.onnx") + " --precision fp16", &out), 2);
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/x.onnx") + " --precision fp16", &out), 2);
   EXPECT_NE(out.find("--precision is the artifact's"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(bin + " export " + q(dir + "/m.h5") + " --onnx " + q(dir + "/x.onnx") + " --out " + q(dir + "/y.onnx"), &out), 2);
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/x.onnx") + " --out " + shell_quote(dir + "/y.onnx"), &out), 2);
   EXPECT_NE(out.find("--onnx FILE is the old form of --out FILE --format onnx"), std::string::npos) << out;
   std::ofstream(dir + "/text.h5") << "not hdf5";
-  EXPECT_EQ(test::run_command(bin + " export " + q(dir + "/text.h5") + " --out " + q(dir + "/t.pmd"), &out), 1);
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/text.h5") + " --out " + shell_quote(dir + "/t.pmd"), &out), 1);
   EXPECT_FALSE(fs::exists(dir + "/t.pmd"));
   // denoise takes either file, with the same result (fp32).
   const std::string csv = dir + "/walk.csv";
-  ASSERT_EQ(test::run_command(bin + " convert " + q(test::test_data("sensors/kinect_v2.txt")) + " --layout kinect-v2 --convention native --out " + q(csv), &out), 0) << out;
-  ASSERT_EQ(test::run_command(bin + " denoise --model " + q(dir + "/m.h5") + " " + q(csv) + " --out " + q(dir + "/a.csv"), &out), 0) << out;
-  ASSERT_EQ(test::run_command(bin + " denoise --model " + q(dir + "/m.pmd") + " " + q(csv) + " --out " + q(dir + "/b.csv"), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " convert " + shell_quote(test::test_data("sensors/kinect_v2.txt")) + " --layout kinect-v2 --convention native --out " + shell_quote(csv), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " denoise --model " + shell_quote(dir + "/m.h5") + " " + shell_quote(csv) + " --out " + shell_quote(dir + "/a.csv"), &out), 0) << out;
+  ASSERT_EQ(test::run_command(bin + " denoise --model " + shell_quote(dir + "/m.pmd") + " " + shell_quote(csv) + " --out " + shell_quote(dir + "/b.csv"), &out), 0) << out;
   EXPECT_EQ(read_text_file(dir + "/a.csv"), read_text_file(dir + "/b.csv"));
   fs::remove_all(dir);
 }

@@ -45,7 +45,7 @@ using test::run_command;
 using test::temp_dir;
 
 std::size_t u(int i) { return static_cast<std::size_t>(i); }
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 // The environment prefix for a program not built with the sanitizers (the C consumer, mono) that
 // loads this build's libposemend; empty unless POSEMEND_SANITIZE. The library then needs the ASan
@@ -56,8 +56,8 @@ std::string q(const std::string& s) { return "'" + s + "'"; }
 std::string sanitizer_env(const std::string& lsan_suppressions = "") {
   const std::string preload = POSEMEND_SANITIZER_PRELOAD;
   if (preload.empty()) return "";
-  std::string env = "LD_PRELOAD=" + q(preload) + " ASAN_OPTIONS=detect_leaks=1 ";
-  if (!lsan_suppressions.empty()) env += "LSAN_OPTIONS=" + q("suppressions=" + lsan_suppressions + ":print_suppressions=0") + " ";
+  std::string env = "LD_PRELOAD=" + shell_quote(preload) + " ASAN_OPTIONS=detect_leaks=1 ";
+  if (!lsan_suppressions.empty()) env += "LSAN_OPTIONS=" + shell_quote("suppressions=" + lsan_suppressions + ":print_suppressions=0") + " ";
   return env;
 }
 
@@ -250,7 +250,7 @@ TEST(CApiModel, AnHdf5ModelIsRefusedWithTheExportCommand) {
                                                     "(libposemend) reads no HDF5: export it first: posemend export " +
                                                     h5 + " --out " + dir + "/trained.pmd");
   std::string out;
-  ASSERT_EQ(run_command(q(test::posemend_binary()) + " export " + q(h5) + " --out " + q(dir + "/trained.pmd"), &out), 0) << out;
+  ASSERT_EQ(run_command(shell_quote(test::posemend_binary()) + " export " + shell_quote(h5) + " --out " + shell_quote(dir + "/trained.pmd"), &out), 0) << out;
   ASSERT_EQ(posemend_model_open((dir + "/trained.pmd").c_str(), &m), POSEMEND_OK) << posemend_last_error();
   posemend_model_close(m);
   std::filesystem::remove_all(dir);
@@ -902,7 +902,7 @@ TEST_F(CApiLive, TheBodyCapGivesALimitStatusAndTheTimeoutFreesASilentBody) {
 TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
   std::string out;
   if (run_command("command -v nm", &out) != 0) GTEST_SKIP() << "nm not found";
-  ASSERT_EQ(run_command(std::string("nm -D --defined-only ") + q(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  ASSERT_EQ(run_command(std::string("nm -D --defined-only ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
   std::istringstream lines(out);
   std::string line;
   int exported = 0;
@@ -913,7 +913,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
   }
   EXPECT_EQ(exported, 29);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold
   // The full symbol table (not stripped): no function of train/ was linked in.
-  ASSERT_EQ(run_command(std::string("nm -C ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
+  ASSERT_EQ(run_command(std::string("nm -C ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
     EXPECT_EQ(out.find(train_symbol), std::string::npos) << train_symbol;
   EXPECT_NE(out.find("posemend::StreamDenoiser::push("), std::string::npos);  // the check can see C++ names
@@ -925,7 +925,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
   if (std::filesystem::exists(link_txt)) {
     link = read_text_file(link_txt);
   } else if (std::filesystem::exists(build + "/build.ninja")) {
-    ASSERT_EQ(run_command("ninja -C " + q(build) + " -t commands posemend_shared", &out), 0) << out;
+    ASSERT_EQ(run_command("ninja -C " + shell_quote(build) + " -t commands posemend_shared", &out), 0) << out;
     // Every command that builds the target; the link is the one making the shared library, not
     // the symbolic links made after it.
     std::istringstream commands(out);
@@ -945,14 +945,14 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
 TEST(CApiLibrary, NeedsNoHdf5) {
   std::string out;
   if (run_command("command -v readelf", &out) != 0) GTEST_SKIP() << "readelf not found (Debian: apt-get install binutils)";
-  ASSERT_EQ(run_command(std::string("readelf -d ") + q(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  ASSERT_EQ(run_command(std::string("readelf -d ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
   EXPECT_NE(out.find("(NEEDED)"), std::string::npos) << out;  // the check can see the list
   EXPECT_NE(out.find("libc.so"), std::string::npos) << out;
   EXPECT_EQ(out.find("hdf5"), std::string::npos) << out;
   EXPECT_EQ(out.find("libsz"), std::string::npos) << out;  // HDF5's szip, which it would bring
   // Nothing of HDF5 was linked statically either: no H5 function in the symbol table.
   if (run_command("command -v nm", &out) != 0) return;
-  ASSERT_EQ(run_command(std::string("nm ") + q(POSEMEND_CAPI_LIBRARY), &out), 0);
+  ASSERT_EQ(run_command(std::string("nm ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0);
   EXPECT_NE(out.find(" posemend_model_open"), std::string::npos);  // the check can see C names
   EXPECT_EQ(out.find(" H5"), std::string::npos) << "an HDF5 function (H5Fopen, H5open, ...) in libposemend";
 }
@@ -964,7 +964,7 @@ TEST(CApiLibrary, NeedsNoHdf5) {
 // consumer's path ("" after a failed assertion).
 std::string install_and_build_consumer(const std::string& dir) {
   const std::string consumer = test::build_c_consumer(
-      {POSEMEND_CMAKE_COMMAND, POSEMEND_CAPI_BUILD_DIR, dir, "-DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER), ""});
+      {POSEMEND_CMAKE_COMMAND, POSEMEND_CAPI_BUILD_DIR, dir, "-DCMAKE_C_COMPILER=" + shell_quote(POSEMEND_C_COMPILER), ""});
   EXPECT_TRUE(std::filesystem::exists(dir + "/prefix/share/posemend/Posemend.cs"));
   return consumer;
 }
@@ -973,11 +973,11 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
   POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
   const std::string dir = temp_dir("capi-install");
   std::string out;
-  if (run_command(q(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  if (run_command(shell_quote(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
   const std::string consumer = install_and_build_consumer(dir);
   ASSERT_FALSE(consumer.empty());
   // The consumer finds the installed library, not the build tree's (its RUNPATH is the prefix).
-  ASSERT_EQ(run_command("ldd " + q(consumer), &out), 0);
+  ASSERT_EQ(run_command("ldd " + shell_quote(consumer), &out), 0);
   EXPECT_NE(out.find(dir + "/prefix"), std::string::npos) << out;
   if (!std::string(POSEMEND_SANITIZER_PRELOAD).empty()) {
     // Run with the sanitizer runtimes preloaded, the uninstrumented consumer hangs at exit now and
@@ -990,8 +990,8 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
   // As a user would: the trained model file exported with the command line first.
   const std::string h5 = dir + "/model.h5", model = dir + "/model.pmd";
   save_model(h5, test::fitted_resnet_file(synthetic_sequence(40), 64, 7, 3));
-  ASSERT_EQ(run_command(q(test::posemend_binary()) + " export " + q(h5) + " --out " + q(model), &out), 0) << out;
-  ASSERT_EQ(run_command(q(consumer) + " " + q(model), &out), 0) << out;
+  ASSERT_EQ(run_command(shell_quote(test::posemend_binary()) + " export " + shell_quote(h5) + " --out " + shell_quote(model), &out), 0) << out;
+  ASSERT_EQ(run_command(shell_quote(consumer) + " " + shell_quote(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
   std::filesystem::remove_all(dir);
 }
@@ -1012,19 +1012,19 @@ TEST(CApiInstall, TheConsumerRunsOnHaswellAndOnACpuWithoutAvxUnderQemu) {
   if (run_command("command -v qemu-x86_64", &out) != 0) {
     GTEST_SKIP() << "qemu-x86_64 not found (Debian: apt-get install qemu-user; scripts/setup.sh installs it)";
   }
-  if (run_command(q(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  if (run_command(shell_quote(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
   const std::string dir = temp_dir("capi-qemu");
   const std::string consumer = install_and_build_consumer(dir);
   ASSERT_FALSE(consumer.empty());
   const std::string model = dir + "/model.pmd";
   write_random_model(model, synthetic_sequence(40));
   const auto checksum = test::consumer_checksum;
-  ASSERT_EQ(run_command(q(consumer) + " " + q(model), &out), 0) << out;
+  ASSERT_EQ(run_command(shell_quote(consumer) + " " + shell_quote(model), &out), 0) << out;
   const double here = checksum(out);
   ASSERT_TRUE(std::isfinite(here)) << out;
   for (const char* cpu : {"Haswell", "Nehalem"}) {
-    const std::string cmd = "env -u POSEMEND_ISA qemu-x86_64 -cpu " + std::string(cpu) + " " + q(consumer) + " " +
-                            q(model) + " 2>&1";
+    const std::string cmd = "env -u POSEMEND_ISA qemu-x86_64 -cpu " + std::string(cpu) + " " + shell_quote(consumer) + " " +
+                            shell_quote(model) + " 2>&1";
     EXPECT_EQ(run_command(cmd, &out), 0) << cmd << "\n" << out;
     EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << cpu << ": " << out;
     EXPECT_NEAR(checksum(out), here, 1e-5 * std::abs(here)) << cpu << ": " << out;
@@ -1082,8 +1082,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
     write_file_atomically(dir + "/in.csv", csv.str());
   }
   const std::string exe = dir + "/Test.exe";
-  ASSERT_EQ(run_command("mcs -nologo -warnaserror -out:" + q(exe) + " " + q(test::source_dir() + "/tests/capi/csharp/Test.cs") + " " +
-                            q(test::source_dir() + "/infer/Posemend.cs"),
+  ASSERT_EQ(run_command("mcs -nologo -warnaserror -out:" + shell_quote(exe) + " " + shell_quote(test::source_dir() + "/tests/capi/csharp/Test.cs") + " " +
+                            shell_quote(test::source_dir() + "/infer/Posemend.cs"),
                         &out),
             0)
       << out;
@@ -1102,8 +1102,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
     } else {
       write_random_model(model, synthetic_sequence(60));
     }
-    ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + q(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + q(exe) + " " + q(model) +
-                              " " + q(dir + "/in.csv") + " " + q(dir + "/out.csv"),
+    ASSERT_EQ(run_command(sanitizer_env(lsan) + "LD_LIBRARY_PATH=" + shell_quote(POSEMEND_CAPI_LIBRARY_DIR) + " mono " + shell_quote(exe) + " " + shell_quote(model) +
+                              " " + shell_quote(dir + "/in.csv") + " " + shell_quote(dir + "/out.csv"),
                           &out),
               0)
         << out;

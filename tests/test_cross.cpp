@@ -33,7 +33,7 @@ namespace {
 
 using test::run_command;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 struct Platform {
   std::string name;        // for messages
@@ -60,22 +60,22 @@ std::string cross_build(const Platform& p, const std::string& dir) {
   std::string out, extra;
   if (run_command("command -v ninja", &out) == 0) extra += " -G Ninja";
   if (run_command("command -v ccache", &out) == 0) extra += " -DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache";
-  const std::string configure = q(cmake) + " -S " + q(test::source_dir()) + " -B " + q(build) + extra +
-                                " -DCMAKE_TOOLCHAIN_FILE=" + q(test::source_dir() + "/cmake/toolchains/" + p.toolchain + ".cmake") +
+  const std::string configure = shell_quote(cmake) + " -S " + shell_quote(test::source_dir()) + " -B " + shell_quote(build) + extra +
+                                " -DCMAKE_TOOLCHAIN_FILE=" + shell_quote(test::source_dir() + "/cmake/toolchains/" + p.toolchain + ".cmake") +
                                 " -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_RUNTIME_ONLY=ON -DPOSEMEND_OPENMP=OFF -DPOSEMEND_UNITY=ON";
   EXPECT_EQ(run_command(configure, &out), 0) << configure << "\n" << out;
   if (::testing::Test::HasFailure()) return "";
-  EXPECT_EQ(run_command(q(cmake) + " --build " + q(build) + " --target posemend_shared", &out), 0) << out;
+  EXPECT_EQ(run_command(shell_quote(cmake) + " --build " + shell_quote(build) + " --target posemend_shared", &out), 0) << out;
   return ::testing::Test::HasFailure() ? "" : build;
 }
 
 // This build's consumer on the same model: the reference values.
 std::vector<double> host_values(const std::string& dir, const std::string& model) {
   const std::string consumer = test::build_c_consumer(
-      {POSEMEND_CMAKE_COMMAND, POSEMEND_CAPI_BUILD_DIR, dir, "-DCMAKE_C_COMPILER=" + q(POSEMEND_C_COMPILER), ""});
+      {POSEMEND_CMAKE_COMMAND, POSEMEND_CAPI_BUILD_DIR, dir, "-DCMAKE_C_COMPILER=" + shell_quote(POSEMEND_C_COMPILER), ""});
   std::string out;
   if (consumer.empty()) return {};
-  EXPECT_EQ(run_command(q(consumer) + " " + q(model) + " " + q(dir + "/values.txt"), &out), 0) << out;
+  EXPECT_EQ(run_command(shell_quote(consumer) + " " + shell_quote(model) + " " + shell_quote(dir + "/values.txt"), &out), 0) << out;
   return ::testing::Test::HasFailure() ? std::vector<double>{} : test::read_consumer_values(dir + "/values.txt");
 }
 
@@ -92,14 +92,14 @@ void run_on(const Platform& p) {
   const std::string build = cross_build(p, tmp.path());
   ASSERT_FALSE(build.empty());
   const std::string consumer = test::build_c_consumer(
-      {POSEMEND_CMAKE_COMMAND, build, tmp / "target", "-DCMAKE_TOOLCHAIN_FILE=" + q(test::source_dir() + "/cmake/toolchains/" + p.toolchain + ".cmake"),
+      {POSEMEND_CMAKE_COMMAND, build, tmp / "target", "-DCMAKE_TOOLCHAIN_FILE=" + shell_quote(test::source_dir() + "/cmake/toolchains/" + p.toolchain + ".cmake"),
        p.exe_suffix});
   ASSERT_FALSE(consumer.empty());
   if (!p.dll.empty())
     std::filesystem::copy_file(tmp / ("target/prefix/" + p.dll), std::filesystem::path(consumer).parent_path() / std::filesystem::path(p.dll).filename());
   std::string out;
   const std::string values = tmp / "target-values.txt";
-  const std::string cmd = p.runner + " " + q(consumer) + " " + q(model) + " " + q(values);
+  const std::string cmd = p.runner + " " + shell_quote(consumer) + " " + shell_quote(model) + " " + shell_quote(values);
   ASSERT_EQ(run_command(cmd, &out), 0) << cmd << "\n" << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
   const std::vector<double> there = test::read_consumer_values(values);
@@ -114,7 +114,7 @@ void run_on(const Platform& p) {
 // own, so that nothing is written to the user's ~/.wine, and its server stopped at the end.
 TEST(CrossBuild, WindowsDllRunsTheCConsumerUnderWine) {
   const test::TempDir wine("cross-wine");
-  const std::string env = "WINEPREFIX=" + q(wine.path()) + " WINEARCH=win64 WINEDEBUG=-all ";
+  const std::string env = "WINEPREFIX=" + shell_quote(wine.path()) + " WINEARCH=win64 WINEDEBUG=-all ";
   struct ServerStop {
     std::string env;
     ~ServerStop() { run_command(env + "wineserver -k", nullptr); }

@@ -35,7 +35,7 @@ using test::run_command;
 std::string shipped_model() { return test::source_dir() + "/models/live.pmd"; }
 std::string model_card() { return test::source_dir() + "/models/MODEL_CARD.md"; }
 std::string walk_fixture() { return test::test_data("walk/walk_kinect_v2.txt"); }
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 // A command line with $POSEMEND_MODEL unset, whatever the environment of the tests holds.
 std::string without_env(const std::string& cmd) { return "env -u POSEMEND_MODEL " + cmd; }
 
@@ -164,22 +164,22 @@ TEST(DefaultModelFile, StreamsThroughTheCLibraryLikeStreamDenoiser) {
 // posemend denoise without --model: the default model, said on stderr; the same bytes as with it.
 TEST(DefaultModelCli, DenoiseWithoutModelUsesTheShippedFile) {
   const std::string dir = test::temp_dir("default-model-denoise");
-  const std::string in = q(walk_fixture()) + " --layout kinect-v2 --filter sg-causal --convention native";
+  const std::string in = shell_quote(walk_fixture()) + " --layout kinect-v2 --filter sg-causal --convention native";
   std::string out;
-  ASSERT_EQ(run_command(without_env(q(posemend_binary()) + " denoise " + in + " --out " + q(dir + "/default.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(without_env(shell_quote(posemend_binary()) + " denoise " + in + " --out " + shell_quote(dir + "/default.csv")), &out), 0) << out;
   EXPECT_NE(out.find("no --model: the default model "), std::string::npos) << out;
   EXPECT_NE(out.find("live.pmd"), std::string::npos) << out;
-  ASSERT_EQ(run_command(q(posemend_binary()) + " denoise --model " + q(shipped_model()) + " " + in + " --out " + q(dir + "/given.csv"), &out), 0)
+  ASSERT_EQ(run_command(shell_quote(posemend_binary()) + " denoise --model " + shell_quote(shipped_model()) + " " + in + " --out " + shell_quote(dir + "/given.csv"), &out), 0)
       << out;
   EXPECT_EQ(out.find("no --model"), std::string::npos) << out;
   EXPECT_EQ(finite_frames_of_csv(dir + "/default.csv"), 90);
   EXPECT_EQ(read_text_file(dir + "/default.csv"), read_text_file(dir + "/given.csv")) << "the default model is not the shipped file";
   // $POSEMEND_MODEL decides when set: a missing file is an error, not a fall-back.
-  EXPECT_EQ(run_command("POSEMEND_MODEL=" + q(dir + "/none.pmd") + " " + q(posemend_binary()) + " denoise " + in + " --out " +
-                            q(dir + "/env.csv"), &out), 1) << out;
+  EXPECT_EQ(run_command("POSEMEND_MODEL=" + shell_quote(dir + "/none.pmd") + " " + shell_quote(posemend_binary()) + " denoise " + in + " --out " +
+                            shell_quote(dir + "/env.csv"), &out), 1) << out;
   EXPECT_NE(out.find("none.pmd: error: no such file (named by $POSEMEND_MODEL)"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir + "/env.csv"));
-  ASSERT_EQ(run_command(without_env(q(posemend_binary()) + " denoise --help"), &out), 0) << out;
+  ASSERT_EQ(run_command(without_env(shell_quote(posemend_binary()) + " denoise --help"), &out), 0) << out;
   EXPECT_NE(out.find("omitted: the"), std::string::npos) << out;
   EXPECT_NE(out.find("live.pmd"), std::string::npos) << out;
   fs::remove_all(dir);
@@ -188,13 +188,13 @@ TEST(DefaultModelCli, DenoiseWithoutModelUsesTheShippedFile) {
 // posemend stream without --model: the same frames as with --model naming the shipped file.
 TEST(DefaultModelCli, StreamWithoutModelUsesTheShippedFile) {
   const std::string dir = test::temp_dir("default-model-stream");
-  const std::string in = " --layout kinect-v2 --filter sg-causal < " + q(walk_fixture());
+  const std::string in = " --layout kinect-v2 --filter sg-causal < " + shell_quote(walk_fixture());
   std::string out;
   // Frames to a file; the notes and the latency report (stderr) to the captured output.
-  auto frames_to = [](const std::string& cmd, const std::string& file) { return "{ " + cmd + " > " + q(file) + "; }"; };
-  ASSERT_EQ(run_command(frames_to(without_env(q(posemend_binary()) + " stream" + in), dir + "/default.txt"), &out), 0) << out;
+  auto frames_to = [](const std::string& cmd, const std::string& file) { return "{ " + cmd + " > " + shell_quote(file) + "; }"; };
+  ASSERT_EQ(run_command(frames_to(without_env(shell_quote(posemend_binary()) + " stream" + in), dir + "/default.txt"), &out), 0) << out;
   EXPECT_NE(out.find("posemend stream: no --model: the default model "), std::string::npos) << out;
-  ASSERT_EQ(run_command(frames_to(q(posemend_binary()) + " stream --model " + q(shipped_model()) + in, dir + "/given.txt"), &out), 0)
+  ASSERT_EQ(run_command(frames_to(shell_quote(posemend_binary()) + " stream --model " + shell_quote(shipped_model()) + in, dir + "/given.txt"), &out), 0)
       << out;
   const std::string got = read_text_file(dir + "/default.txt");
   EXPECT_EQ(got, read_text_file(dir + "/given.txt"));
@@ -206,7 +206,7 @@ TEST(DefaultModelCli, StreamWithoutModelUsesTheShippedFile) {
     EXPECT_EQ(line.find("nan"), std::string::npos) << "frame " << frames;
   }
   EXPECT_EQ(frames, 90);
-  ASSERT_EQ(run_command(without_env(q(posemend_binary()) + " stream --help"), &out), 0) << out;
+  ASSERT_EQ(run_command(without_env(shell_quote(posemend_binary()) + " stream --help"), &out), 0) << out;
   EXPECT_NE(out.find("live.pmd"), std::string::npos) << out;
   fs::remove_all(dir);
 }
@@ -256,13 +256,13 @@ TEST(DefaultModelInstall, InstalledCliUsesTheInstalledCopy) {
   const std::string dir = test::temp_dir("default-model-install");
   const std::string prefix = dir + "/prefix";
   std::string out;
-  ASSERT_EQ(run_command(q(POSEMEND_CMAKE_COMMAND) + " --install " + q(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + q(prefix), &out), 0) << out;
+  ASSERT_EQ(run_command(shell_quote(POSEMEND_CMAKE_COMMAND) + " --install " + shell_quote(POSEMEND_CAPI_BUILD_DIR) + " --prefix " + shell_quote(prefix), &out), 0) << out;
   const std::string installed = prefix + "/share/posemend/live.pmd";
   ASSERT_TRUE(fs::is_regular_file(installed)) << out;
   EXPECT_TRUE(fs::is_regular_file(prefix + "/share/posemend/MODEL_CARD.md"));
   EXPECT_EQ(read_text_file(installed), read_text_file(shipped_model()));
-  ASSERT_EQ(run_command(without_env(q(prefix + "/bin/posemend") + " denoise " + q(walk_fixture()) + " --layout kinect-v2 --out " +
-                                    q(dir + "/o.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(without_env(shell_quote(prefix + "/bin/posemend") + " denoise " + shell_quote(walk_fixture()) + " --layout kinect-v2 --out " +
+                                    shell_quote(dir + "/o.csv")), &out), 0) << out;
   // The executable's own path as the system gives it (/proc/self/exe: symbolic links resolved).
   const std::string expected = (fs::canonical(prefix + "/bin").parent_path() / "share/posemend/live.pmd").string();
   EXPECT_NE(out.find("the default model " + expected + " (installed)"), std::string::npos) << out;

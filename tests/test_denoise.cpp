@@ -68,7 +68,7 @@ int count_lines(const std::string& s) {
 // Runs `cmd` with its own redirections kept (run_command adds 2>&1 outside).
 int sh(const std::string& cmd, std::string* out = nullptr) { return run_command("{ " + cmd + "; }", out); }
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 // A fixture with a temp dir, a clean CSV input and both models.
 class DenoiseCli : public ::testing::Test {
@@ -95,7 +95,7 @@ class DenoiseCli : public ::testing::Test {
 
 TEST_F(DenoiseCli, CsvOutputParsesBackAndTheIdentityModelReturnsTheInput) {
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.csv") + " --filter none"), &out), 0)
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(identity_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/out.csv") + " --filter none"), &out), 0)
       << out;
   EXPECT_NE(out.find("60 frames at 30 Hz (csv), filter none, scale first-frame"), std::string::npos) << out;
   const PoseCsv back = read_pose_csv(dir_ + "/out.csv");
@@ -122,7 +122,7 @@ TEST_F(DenoiseCli, ApplyKeepsTheJointsThePolicyDoesNotReplace) {
   auto moved = [&](const std::string& apply, float lo, float hi) {
     std::string out;
     const std::string out_csv = dir_ + "/apply.csv";
-    EXPECT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in_csv) + " --out " + q(out_csv) + " --filter none " + apply), &out), 0)
+    EXPECT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(in_csv) + " --out " + shell_quote(out_csv) + " --filter none " + apply), &out), 0)
         << out;
     const PoseCsv back = read_pose_csv(out_csv);
     double worst = 0;
@@ -154,16 +154,16 @@ TEST_F(DenoiseCli, AnotherFrameRateThanTheModelsIsWarnedAbout) {
   write_pose_csv(fast, in60, Convention::kNative);
   const std::string warning = "warning: the input runs at 60 Hz, the model was trained at 30 Hz; resample with --fps 30";
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in60) + " --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(in60) + " --out " + shell_quote(dir_ + "/o.csv")), &out), 0) << out;
   EXPECT_NE(out.find(warning), std::string::npos) << out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(in60) + " --fps 30 --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(in60) + " --fps 30 --out " + shell_quote(dir_ + "/o.csv")), &out), 0) << out;
   EXPECT_EQ(out.find("warning"), std::string::npos) << out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/o.csv")), &out), 0) << out;
   EXPECT_EQ(out.find("warning"), std::string::npos) << out;
 }
 
 TEST_F(DenoiseCli, UnityConventionMirrorsTheCsvOutput) {
-  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/u.csv") +
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(identity_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/u.csv") +
                                 " --filter none --convention unity"),
                         nullptr),
             0);
@@ -175,8 +175,8 @@ TEST_F(DenoiseCli, UnityConventionMirrorsTheCsvOutput) {
 
 TEST_F(DenoiseCli, BvhOutputReadsBackAndItsForwardKinematicsReproducesTheJoints) {
   // Identity model on a rigid figure: the BVH reproduces the denoised joints to float rounding.
-  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.bvh") + " --filter none"), nullptr), 0);
-  ASSERT_EQ(run_command(denoise("--model " + q(identity_) + " " + q(csv_) + " --out " + q(dir_ + "/out.csv") + " --filter none"), nullptr), 0);
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(identity_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/out.bvh") + " --filter none"), nullptr), 0);
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(identity_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/out.csv") + " --filter none"), nullptr), 0);
   const BvhFile bvh = read_bvh(dir_ + "/out.bvh");
   ASSERT_EQ(bvh.joints.size(), u(kJointCount));
   ASSERT_EQ(bvh.frames, 60);
@@ -207,10 +207,10 @@ TEST_F(DenoiseCli, BvhOutputReadsBackAndItsForwardKinematicsReproducesTheJoints)
 
 TEST_F(DenoiseCli, BvhOfARandomModelStillAimsEveryOneChildBoneExactly) {
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/r.bvh") + " --filter sg --bvh-out-units cm"), &out), 0)
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/r.bvh") + " --filter sg --bvh-out-units cm"), &out), 0)
       << out;
   EXPECT_NE(out.find("BVH (centimetres, ZYX) reproduces the denoised joints to mean"), std::string::npos) << out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/r.csv") + " --filter sg"), nullptr), 0);
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/r.csv") + " --filter sg"), nullptr), 0);
   const BvhFile bvh = read_bvh(dir_ + "/r.bvh");
   const SegmentTrack fk = bvh_to_segments(bvh, 0.01);
   const PoseSequence d = read_pose_csv(dir_ + "/r.csv").sequence;
@@ -280,7 +280,7 @@ TEST(Kinect17Bvh, EulerZyxRoundTrips) {
 
 TEST_F(DenoiseCli, CompareJsonHasInputOutputAndGroundTruth) {
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/v.json") +
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/v.json") +
                                 " --compare --corrupt both --seed 3"),
                         &out),
             0)
@@ -321,7 +321,7 @@ TEST_F(DenoiseCli, CompareJsonHasInputOutputAndGroundTruth) {
 }
 
 TEST_F(DenoiseCli, PlainJsonHasTheOutputOnly) {
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(csv_) + " --out " + q(dir_ + "/p.json")), nullptr), 0);
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/p.json")), nullptr), 0);
   const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/p.json"));
   EXPECT_TRUE(doc["sequences"].contains("output"));
   EXPECT_FALSE(doc["sequences"].contains("input"));
@@ -334,7 +334,7 @@ TEST_F(DenoiseCli, PlainJsonHasTheOutputOnly) {
 TEST_F(DenoiseCli, MsrFixtureDenoises) {
   std::string out;
   const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.json") + " --compare"), &out), 0)
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(msr) + " --out " + shell_quote(dir_ + "/m.json") + " --compare"), &out), 0)
       << out;
   EXPECT_NE(out.find("3 frames at 15 Hz (msr)"), std::string::npos) << out;
   const nlohmann::json doc = nlohmann::json::parse(read_file(dir_ + "/m.json"));
@@ -350,7 +350,7 @@ TEST_F(DenoiseCli, MsrFixtureDenoises) {
 TEST_F(DenoiseCli, MsrCsvOutputComesBackInTheInputsCameraFrame) {
   const std::string msr = test::test_data("msr/a00_s00_e00_skeleton3D.txt");
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.csv")), &out), 0) << out;
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(msr) + " --out " + shell_quote(dir_ + "/m.csv")), &out), 0) << out;
   EXPECT_NE(out.find("in the msr-action3d camera frame"), std::string::npos) << out;
   const PoseCsv csv = read_pose_csv(dir_ + "/m.csv");
   EXPECT_EQ(csv.frame, "msr-action3d");
@@ -361,13 +361,13 @@ TEST_F(DenoiseCli, MsrCsvOutputComesBackInTheInputsCameraFrame) {
     EXPECT_LT((csv.sequence.position_m[PoseSequence::at(f, kWaist)] - hip_centre).norm(), 1e-6) << "frame " << f;
   }
   // Read back by posemend, the file is in the internal frame again: the waist where read_msr puts it.
-  ASSERT_EQ(run_command(posemend_binary() + " convert " + q(dir_ + "/m.csv") + " --out " + q(dir_ + "/i.csv") +
+  ASSERT_EQ(run_command(posemend_binary() + " convert " + shell_quote(dir_ + "/m.csv") + " --out " + shell_quote(dir_ + "/i.csv") +
                             " --convention native", &out), 0) << out;
   const PoseSequence internal = read_pose_csv(dir_ + "/i.csv").sequence;
   for (int f = 0; f < rec.sequence.frames; ++f)
     EXPECT_LT((internal.position_m[PoseSequence::at(f, kWaist)] - rec.sequence.position_m[PoseSequence::at(f, kWaist)]).norm(), 1e-6);
   // --convention asks for the internal frame instead.
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/n.csv") + " --convention native"), &out), 0);
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(msr) + " --out " + shell_quote(dir_ + "/n.csv") + " --convention native"), &out), 0);
   const PoseCsv native = read_pose_csv(dir_ + "/n.csv");
   EXPECT_EQ(native.frame, "");
   EXPECT_LT((native.sequence.position_m[PoseSequence::at(0, kWaist)] - rec.sequence.position_m[PoseSequence::at(0, kWaist)]).norm(), 1e-6);
@@ -385,7 +385,7 @@ TEST_F(DenoiseCli, SensorRecordingsDenoiseBackIntoTheirCameraFrames) {
                                    {test::test_data("sensors/mediapipe_pose.txt"), " --layout mediapipe-pose", "mediapipe-pose"}};
   for (const Case& c : cases) {
     std::string out;
-    ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(c.input) + c.extra + " --out " + q(dir_ + "/s.csv") +
+    ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(c.input) + c.extra + " --out " + shell_quote(dir_ + "/s.csv") +
                                   " --filter none"), &out), 0) << out;
     const PoseCsv csv = read_pose_csv(dir_ + "/s.csv");
     EXPECT_EQ(csv.frame, c.frame);
@@ -412,8 +412,8 @@ TEST_F(DenoiseCli, StreamReadsSensorPointLines) {
   text += "0.1 0.2 2.5 2\n";
   std::ofstream(dir_ + "/k.txt") << text;
   std::string ignored;
-  const int rc = sh(posemend_binary() + " stream --model " + q(random_) + " --layout kinect-v2 --filter none < " + q(dir_ + "/k.txt") +
-                        " > " + q(dir_ + "/out.txt") + " 2> " + q(dir_ + "/err.txt"), &ignored);
+  const int rc = sh(posemend_binary() + " stream --model " + shell_quote(random_) + " --layout kinect-v2 --filter none < " + shell_quote(dir_ + "/k.txt") +
+                        " > " + shell_quote(dir_ + "/out.txt") + " 2> " + shell_quote(dir_ + "/err.txt"), &ignored);
   EXPECT_EQ(rc, 1);
   const std::string err = read_file(dir_ + "/err.txt");
   EXPECT_NE(err.find("stdin:3:1: error: one point on the line, expected one frame per line (75 or 100 values for layout 'kinect-v2')"),
@@ -432,7 +432,7 @@ TEST_F(DenoiseCli, StreamReadsSensorPointLines) {
 TEST_F(DenoiseCli, RealMsrRecordingDenoisesToCsv) {
   POSEMEND_REQUIRE_SHARED(msr, "data/kinect/msr-action3d/a01_s01_e01_skeleton3D.txt");
   std::string out;
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(msr) + " --out " + q(dir_ + "/m.csv") + " --scale running-median"), &out), 0)
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(msr) + " --out " + shell_quote(dir_ + "/m.csv") + " --scale running-median"), &out), 0)
       << out;
   const PoseSequence back = read_pose_csv(dir_ + "/m.csv").sequence;
   const MsrRecording rec = read_msr(msr, read_msr_mapping(msr_mapping_path()));
@@ -447,22 +447,22 @@ TEST_F(DenoiseCli, UsageErrorsArePinned) {
   struct Case {
     std::string args, expected;
   };
-  const std::string m = " --model " + q(random_) + " ";
+  const std::string m = " --model " + shell_quote(random_) + " ";
   const std::vector<Case> cases = {
-      {m + q(csv_) + " --out " + q(dir_ + "/x.txt"),
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.txt"),
        "cannot tell the output format from '" + dir_ + "/x.txt'; give --format csv|bvh|json or a .csv, .bvh or .json name"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --compare", "--compare needs JSON output (--format json or OUT.json)"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --filter kalman",
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --compare", "--compare needs JSON output (--format json or OUT.json)"},
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --filter kalman",
        "--filter: unknown filter 'kalman', expected none, sg, sg-causal, one-euro"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.csv") + " --sg-window 6", "--sg-window/--sg-order:"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --corrupt noise",
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --sg-window 6", "--sg-window/--sg-order:"},
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.json") + " --corrupt noise",
        "--corrupt: unknown variant 'noise', expected occlusions, displacements or both"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.json") + " --seed 4", "--seed is the seed of --corrupt; give --corrupt too"},
-      {m + q(test::test_data("msr/a00_s00_e00_skeleton3D.txt")) + " --out " + q(dir_ + "/x.json") + " --corrupt both",
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.json") + " --seed 4", "--seed is the seed of --corrupt; give --corrupt too"},
+      {m + shell_quote(test::test_data("msr/a00_s00_e00_skeleton3D.txt")) + " --out " + shell_quote(dir_ + "/x.json") + " --corrupt both",
        "--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (msr) is a real, already noisy one"},
-      {m + q(csv_) + " --out " + q(dir_ + "/x.bvh") + " --convention unity",
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.bvh") + " --convention unity",
        "--convention unity does not apply to BVH output (BVH is right-handed, y up: native)"},
-      {m + " --out " + q(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording"},
+      {m + " --out " + shell_quote(dir_ + "/x.csv"), "no input, expected SKELETON.asf MOTION.amc, MOTION.bvh, POSES.csv or a sensor recording"},
   };
   for (const Case& c : cases) {
     std::string out;
@@ -481,14 +481,14 @@ TEST_F(DenoiseCli, InputErrorsNameTheFileAndLineAndLeaveNoOutput) {
   const std::string bad = dir_ + "/bad.csv";
   std::ofstream(bad) << text;
   std::string out;
-  EXPECT_EQ(run_command(denoise("--model " + q(random_) + " " + q(bad) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(bad) + " --out " + shell_quote(dir_ + "/o.csv")), &out), 1);
   EXPECT_EQ(out.rfind(bad + ":3:", 0), 0u) << out;
   EXPECT_NE(out.find("error:"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/o.csv"));
   // A model that is not one.
-  EXPECT_EQ(run_command(denoise("--model " + q(csv_) + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_EQ(run_command(denoise("--model " + shell_quote(csv_) + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/o.csv")), &out), 1);
   EXPECT_NE(out.find(csv_), std::string::npos) << out;
-  EXPECT_EQ(run_command(denoise("--model " + q(dir_ + "/none.h5") + " " + q(csv_) + " --out " + q(dir_ + "/o.csv")), &out), 1);
+  EXPECT_EQ(run_command(denoise("--model " + shell_quote(dir_ + "/none.h5") + " " + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/o.csv")), &out), 1);
   EXPECT_NE(out.find(dir_ + "/none.h5"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/o.csv"));
 }
@@ -619,8 +619,8 @@ TEST_F(StreamCli, RealMsrRecordingOneLinePerFrameRecoversFromAMalformedLineAndRe
   text.insert(at, "0.1,0.2,oops\n");
   std::ofstream(dir_ + "/in.txt") << text;
   std::string ignored;
-  const int rc = sh(posemend_binary() + " stream --model " + q(random_) + " < " + q(dir_ + "/in.txt") + " > " + q(dir_ + "/out.txt") +
-                        " 2> " + q(dir_ + "/err.txt"),
+  const int rc = sh(posemend_binary() + " stream --model " + shell_quote(random_) + " < " + shell_quote(dir_ + "/in.txt") + " > " + shell_quote(dir_ + "/out.txt") +
+                        " 2> " + shell_quote(dir_ + "/err.txt"),
                     &ignored);
   EXPECT_EQ(rc, 1);  // a line was rejected
   const std::string out = read_file(dir_ + "/out.txt");
@@ -650,12 +650,12 @@ TEST_F(StreamCli, OfflineSgCausalEqualsTheStream) {
   write_pose_csv(s, dir_ + "/s.csv", Convention::kNative);
   const PoseSequence as_read = read_pose_csv(dir_ + "/s.csv").sequence;
   std::ofstream(dir_ + "/s.txt") << stream_lines(as_read);
-  ASSERT_EQ(run_command(denoise("--model " + q(random_) + " " + q(dir_ + "/s.csv") + " --out " + q(dir_ + "/off.csv") +
+  ASSERT_EQ(run_command(denoise("--model " + shell_quote(random_) + " " + shell_quote(dir_ + "/s.csv") + " --out " + shell_quote(dir_ + "/off.csv") +
                                 " --filter sg-causal --scale running-median"),
                         nullptr),
             0);
-  ASSERT_EQ(sh(posemend_binary() + " stream --model " + q(random_) + " --filter sg-causal < " + q(dir_ + "/s.txt") + " > " +
-               q(dir_ + "/on.txt") + " 2> /dev/null"),
+  ASSERT_EQ(sh(posemend_binary() + " stream --model " + shell_quote(random_) + " --filter sg-causal < " + shell_quote(dir_ + "/s.txt") + " > " +
+               shell_quote(dir_ + "/on.txt") + " 2> /dev/null"),
             0);
   const PoseSequence off = read_pose_csv(dir_ + "/off.csv").sequence;
   std::istringstream lines(read_file(dir_ + "/on.txt"));
@@ -689,8 +689,8 @@ TEST_F(StreamCli, JsonPositionsOnlyInputGetsRotationsAndJsonOutput) {
   }
   text += "\n# a comment\n";
   std::ofstream(dir_ + "/j.txt") << text;
-  ASSERT_EQ(sh(posemend_binary() + " stream --model " + q(identity_) + " --input-format json --filter none < " + q(dir_ + "/j.txt") + " > " +
-               q(dir_ + "/j.out") + " 2> /dev/null"),
+  ASSERT_EQ(sh(posemend_binary() + " stream --model " + shell_quote(identity_) + " --input-format json --filter none < " + shell_quote(dir_ + "/j.txt") + " > " +
+               shell_quote(dir_ + "/j.out") + " 2> /dev/null"),
             0);
   std::istringstream lines(read_file(dir_ + "/j.out"));
   std::string line;
@@ -730,9 +730,9 @@ TEST_F(StreamCli, ImplausibleFramesAreRefusedAndDoNotPoisonTheFrames) {
   std::ofstream(dir_ + "/valid.txt") << valid;
   std::ofstream(dir_ + "/mixed.txt") << mixed;
   for (const char* filter : {"sg-causal", "one-euro"}) {
-    const std::string run = posemend_binary() + " stream --model " + q(random_) + " --filter " + filter;
-    ASSERT_EQ(sh(run + " < " + q(dir_ + "/valid.txt") + " > " + q(dir_ + "/a.txt") + " 2> /dev/null"), 0) << filter;
-    EXPECT_EQ(sh(run + " < " + q(dir_ + "/mixed.txt") + " > " + q(dir_ + "/b.txt") + " 2> " + q(dir_ + "/err.txt")), 1) << filter;
+    const std::string run = posemend_binary() + " stream --model " + shell_quote(random_) + " --filter " + filter;
+    ASSERT_EQ(sh(run + " < " + shell_quote(dir_ + "/valid.txt") + " > " + shell_quote(dir_ + "/a.txt") + " 2> /dev/null"), 0) << filter;
+    EXPECT_EQ(sh(run + " < " + shell_quote(dir_ + "/mixed.txt") + " > " + shell_quote(dir_ + "/b.txt") + " 2> " + shell_quote(dir_ + "/err.txt")), 1) << filter;
     const std::string err = read_file(dir_ + "/err.txt");
     EXPECT_NE(err.find("stdin:11:1: error: joint 'waist' position (1e+06, "), std::string::npos) << err;
     EXPECT_NE(err.find("stdin:12:1: error: joint 'waist' position ("), std::string::npos) << err;
@@ -758,9 +758,9 @@ TEST_F(StreamCli, AnOverlongLineIsRefusedAndTheStreamGoesOn) {
   }
   std::ofstream(dir_ + "/valid.txt") << valid;
   std::ofstream(dir_ + "/mixed.txt") << mixed;
-  const std::string run = posemend_binary() + " stream --model " + q(random_) + " --filter none";
-  ASSERT_EQ(sh(run + " < " + q(dir_ + "/valid.txt") + " > " + q(dir_ + "/a.txt") + " 2> /dev/null"), 0);
-  EXPECT_EQ(sh(run + " < " + q(dir_ + "/mixed.txt") + " > " + q(dir_ + "/b.txt") + " 2> " + q(dir_ + "/err.txt")), 1);
+  const std::string run = posemend_binary() + " stream --model " + shell_quote(random_) + " --filter none";
+  ASSERT_EQ(sh(run + " < " + shell_quote(dir_ + "/valid.txt") + " > " + shell_quote(dir_ + "/a.txt") + " 2> /dev/null"), 0);
+  EXPECT_EQ(sh(run + " < " + shell_quote(dir_ + "/mixed.txt") + " > " + shell_quote(dir_ + "/b.txt") + " 2> " + shell_quote(dir_ + "/err.txt")), 1);
   const std::string err = read_file(dir_ + "/err.txt");
   EXPECT_NE(err.find("stdin:6: error: the line is longer than 1048576 bytes; refused unread"), std::string::npos) << err;
   EXPECT_NE(err.find("stream: 12 frames, 1 line(s) rejected"), std::string::npos) << err;
@@ -769,15 +769,15 @@ TEST_F(StreamCli, AnOverlongLineIsRefusedAndTheStreamGoesOn) {
 
 TEST_F(StreamCli, UsageErrorsArePinned) {
   std::string out;
-  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --input-format xml < /dev/null", &out), 2);
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + shell_quote(random_) + " --input-format xml < /dev/null", &out), 2);
   EXPECT_NE(out.find("posemend stream: --input-format: unknown format 'xml', expected csv or json"), std::string::npos) << out;
-  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " --filter sg < /dev/null", &out), 2);
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + shell_quote(random_) + " --filter sg < /dev/null", &out), 2);
   EXPECT_NE(out.find("posemend stream: --filter: unknown filter 'sg', expected none, sg-causal, one-euro"), std::string::npos) << out;
   // Without --model the default model is used (tests/test_default_model.cpp); $POSEMEND_MODEL
   // naming no file is an input error.
-  EXPECT_EQ(run_command("POSEMEND_MODEL=" + q(dir_ + "/none.pmd") + " " + posemend_binary() + " stream < /dev/null", &out), 1);
+  EXPECT_EQ(run_command("POSEMEND_MODEL=" + shell_quote(dir_ + "/none.pmd") + " " + posemend_binary() + " stream < /dev/null", &out), 1);
   EXPECT_NE(out.find("none.pmd: error: no such file (named by $POSEMEND_MODEL)"), std::string::npos) << out;
-  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + q(random_) + " < /dev/null", &out), 0);
+  EXPECT_EQ(run_command(posemend_binary() + " stream --model " + shell_quote(random_) + " < /dev/null", &out), 0);
   EXPECT_NE(out.find("stream: 0 frames, 0 line(s) rejected; no latency to report"), std::string::npos) << out;
 }
 

@@ -180,7 +180,7 @@ std::vector<float> read_raw(const std::string& path) {
   return v;
 }
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 std::string onnx_dir() { return test::source_dir() + "/tests/onnx"; }
 
@@ -209,12 +209,12 @@ float compare_with_runtime(const std::string& dir, const ModelFile& m, const std
   const std::string h5 = dir + "/m.h5", onnx = dir + "/m.onnx", in = dir + "/in.f32", out = dir + "/out.f32";
   save_model(h5, m);
   std::string log;
-  EXPECT_EQ(test::run_command(q(test::posemend_binary()) + " export --model " + q(h5) + " --onnx " + q(onnx), &log), 0) << log;
+  EXPECT_EQ(test::run_command(shell_quote(test::posemend_binary()) + " export --model " + shell_quote(h5) + " --onnx " + shell_quote(onnx), &log), 0) << log;
   const ModelFile back = load_model(h5);
   nn::Workspace ws;
   const nn::Matrix ours = nn::forward(back.model, as_columns(rows), ws);
   write_raw(in, rows);
-  EXPECT_EQ(test::run_command("node " + q(onnx_dir() + "/run_onnx.mjs") + " " + q(onnx) + " " + q(in) + " " + q(out), &log), 0) << log;
+  EXPECT_EQ(test::run_command("node " + shell_quote(onnx_dir() + "/run_onnx.mjs") + " " + shell_quote(onnx) + " " + shell_quote(in) + " " + shell_quote(out), &log), 0) << log;
   const std::vector<float> theirs = read_raw(out);
   EXPECT_EQ(theirs.size(), rows.size()) << log;
   if (theirs.size() != rows.size()) return INFINITY;
@@ -319,7 +319,7 @@ TEST(OnnxExport, PassesOnnxChecker) {
         "assert not missing, missing\n"
         "print(m.ir_version, m.opset_import[0].version, m.graph.input[0].type.tensor_type.shape.dim[0].dim_param)\n";
     std::ofstream(dir + "/check.py") << py;
-    EXPECT_EQ(test::run_command("/usr/bin/python3 " + q(dir + "/check.py"), &out), 0) << out;
+    EXPECT_EQ(test::run_command("/usr/bin/python3 " + shell_quote(dir + "/check.py"), &out), 0) << out;
     EXPECT_EQ(out, "8 13 N\n");
   }
   fs::remove_all(dir);
@@ -452,11 +452,11 @@ TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
   const std::string h5 = dir + "/m.h5", onnx = dir + "/m.onnx", in = dir + "/in.f32", out = dir + "/out.f32";
   save_model(h5, m);
   std::string log;
-  ASSERT_EQ(test::run_command(q(test::posemend_binary()) + " export --model " + q(h5) + " --onnx " + q(onnx), &log), 0) << log;
+  ASSERT_EQ(test::run_command(shell_quote(test::posemend_binary()) + " export --model " + shell_quote(h5) + " --onnx " + shell_quote(onnx), &log), 0) << log;
   const Denoiser d(load_model(h5));
   const LiveRows r = live_rows(d);
   write_raw(in, r.rows);
-  ASSERT_EQ(test::run_command("node " + q(onnx_dir() + "/run_onnx.mjs") + " " + q(onnx) + " " + q(in) + " " + q(out) + " " +
+  ASSERT_EQ(test::run_command("node " + shell_quote(onnx_dir() + "/run_onnx.mjs") + " " + shell_quote(onnx) + " " + shell_quote(in) + " " + shell_quote(out) + " " +
                                   std::to_string(f.inputs()),
                               &log),
             0)
@@ -493,23 +493,23 @@ INSTANTIATE_TEST_SUITE_P(Formulations, OnnxRuntimeLive,
 
 TEST(OnnxExportCli, HelpAndErrors) {
   const std::string dir = test::temp_dir("onnx-cli");
-  const std::string bin = q(test::posemend_binary());
+  const std::string bin = shell_quote(test::posemend_binary());
   std::string out;
   EXPECT_EQ(test::run_command(bin + " export --help", &out), 0);
   EXPECT_NE(out.find("usage: posemend export MODEL.h5 --out FILE [--format artifact|onnx]"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5"), &out), 2);
+  EXPECT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/m.h5"), &out), 2);
   EXPECT_NE(out.find("missing required option --out"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/nope.h5") + " --onnx " + q(dir + "/m.onnx"), &out), 1);
+  EXPECT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/nope.h5") + " --onnx " + shell_quote(dir + "/m.onnx"), &out), 1);
   EXPECT_EQ(out, dir + "/nope.h5: error: model file not found\n");
   std::ofstream(dir + "/text.h5") << "not hdf5";
-  EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/text.h5") + " --onnx " + q(dir + "/m.onnx"), &out), 1);
+  EXPECT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/text.h5") + " --onnx " + shell_quote(dir + "/m.onnx"), &out), 1);
   EXPECT_EQ(out, dir + "/text.h5: error: not an HDF5 file (or unreadable)\n");
   EXPECT_FALSE(fs::exists(dir + "/m.onnx")) << "no file written for a bad model";
   // An unwritable destination: an error naming it, and no temporary left behind.
   save_model(dir + "/m.h5", make_model(spec_of(nn::ModelKind::resnet, 8, 1, 1, nn::ActivationKind::relu), random_rows(10, 4)));
-  EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --onnx " + q(dir + "/no/such/dir/m.onnx"), &out), 1);
+  EXPECT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/no/such/dir/m.onnx"), &out), 1);
   EXPECT_NE(out.find(dir + "/no/such/dir/m.onnx: error: the folder '" + dir + "/no/such/dir' does not exist"), std::string::npos) << out;
-  EXPECT_EQ(test::run_command(bin + " export --model " + q(dir + "/m.h5") + " --onnx " + q(dir + "/m.onnx"), &out), 0) << out;
+  EXPECT_EQ(test::run_command(bin + " export --model " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/m.onnx"), &out), 0) << out;
   EXPECT_TRUE(fs::exists(dir + "/m.onnx"));
   std::size_t files = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++files;

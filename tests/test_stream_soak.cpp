@@ -37,7 +37,7 @@ constexpr int kSoakDivisor = POSEMEND_TEST_ASAN ? 5 : 1;
 constexpr int kCsvFrames = 100000 / kSoakDivisor;
 constexpr int kJsonFrames = 20000 / kSoakDivisor;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 // Frame `f` as a stream line (7 significant digits): the figure's frame f % period, shifted by
 // f * 1e-6 m so that every frame is distinct (a marker of its place in the stream).
@@ -149,12 +149,12 @@ void soak(bool json) {
   const Soak s = make_soak(fig, json, frames);
   std::ofstream(dir + "/mixed.txt", std::ios::binary) << s.input;
   std::ofstream(dir + "/valid.txt", std::ios::binary) << s.valid_only;
-  const std::string run = test::posemend_binary() + " stream --model " + q(model) +
+  const std::string run = test::posemend_binary() + " stream --model " + shell_quote(model) +
                           (json ? " --input-format json --filter one-euro" : " --filter sg-causal");
   std::string ignored;
-  ASSERT_EQ(test::run_command("{ " + run + " < " + q(dir + "/valid.txt") + " > " + q(dir + "/ref.txt") + " 2> /dev/null; }", &ignored), 0);
-  const int rc = test::run_command("{ " + run + " < " + q(dir + "/mixed.txt") + " > " + q(dir + "/out.txt") + " 2> " +
-                                       q(dir + "/err.txt") + "; }",
+  ASSERT_EQ(test::run_command("{ " + run + " < " + shell_quote(dir + "/valid.txt") + " > " + shell_quote(dir + "/ref.txt") + " 2> /dev/null; }", &ignored), 0);
+  const int rc = test::run_command("{ " + run + " < " + shell_quote(dir + "/mixed.txt") + " > " + shell_quote(dir + "/out.txt") + " 2> " +
+                                       shell_quote(dir + "/err.txt") + "; }",
                                    &ignored);
   EXPECT_EQ(rc, 1) << "expected the documented status for rejected lines; " << ignored;
   const std::string err = read_text_file(dir + "/err.txt");

@@ -37,7 +37,7 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 
 // A stand-in for the built page: the files `view` requires, `bulk_bytes` of script in one.
 void write_fake_viewer(const std::string& dir, std::size_t bulk_bytes) {
@@ -225,10 +225,10 @@ TEST_F(ViewServer, OutWritesThePageFolderWholeOrNotAtAll) {
   write_fake_viewer(dir_ + "/big", 400000);
   const std::string page = dir_ + "/page";
   std::string out;
-  const std::string view = test::posemend_binary() + " view " + q(json_) + " --no-serve --out " + q(page);
-  std::ofstream(dir_ + "/full.sh") << "trap '' XFSZ\nulimit -f 100\nexport POSEMEND_VIEWER_DIR=" << q(dir_ + "/big") << "\nexec "
+  const std::string view = test::posemend_binary() + " view " + shell_quote(json_) + " --no-serve --out " + shell_quote(page);
+  std::ofstream(dir_ + "/full.sh") << "trap '' XFSZ\nulimit -f 100\nexport POSEMEND_VIEWER_DIR=" << shell_quote(dir_ + "/big") << "\nexec "
                                     << view << "\n";
-  EXPECT_EQ(test::run_command("bash " + q(dir_ + "/full.sh"), &out), 1) << out;
+  EXPECT_EQ(test::run_command("bash " + shell_quote(dir_ + "/full.sh"), &out), 1) << out;
   EXPECT_NE(out.find("error"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(page)) << "a partial page folder was left";
   for (const auto& e : fs::directory_iterator(dir_)) EXPECT_EQ(e.path().filename().string().find("page."), std::string::npos) << e.path();
@@ -244,7 +244,7 @@ TEST_F(ViewServer, OutWritesThePageFolderWholeOrNotAtAll) {
   // A folder of other files is never replaced.
   fs::create_directories(dir_ + "/mine");
   std::ofstream(dir_ + "/mine/notes.txt") << "keep me";
-  EXPECT_EQ(test::run_command(test::posemend_binary() + " view " + q(json_) + " --no-serve --out " + q(dir_ + "/mine"), &out), 1);
+  EXPECT_EQ(test::run_command(test::posemend_binary() + " view " + shell_quote(json_) + " --no-serve --out " + shell_quote(dir_ + "/mine"), &out), 1);
   EXPECT_NE(out.find("is not a viewer page folder"), std::string::npos) << out;
   EXPECT_TRUE(fs::exists(dir_ + "/mine/notes.txt"));
 }

@@ -12,21 +12,20 @@
 namespace posemend::test {
 
 namespace {
-std::string q(const std::string& s) { return "'" + s + "'"; }
 }  // namespace
 
 std::string build_c_consumer(const ConsumerBuild& b) {
   const std::string prefix = b.dir + "/prefix", build = b.dir + "/consumer-build";
   std::string out;
-  EXPECT_EQ(run_command(q(b.cmake) + " --install " + q(b.library_build) + " --prefix " + q(prefix), &out), 0) << out;
+  EXPECT_EQ(run_command(shell_quote(b.cmake) + " --install " + shell_quote(b.library_build) + " --prefix " + shell_quote(prefix), &out), 0) << out;
   EXPECT_TRUE(std::filesystem::exists(prefix + "/include/posemend.h")) << out;
   const std::string consumer = source_dir() + "/tests/capi/consumer";
-  EXPECT_EQ(run_command(q(b.cmake) + " -S " + q(consumer) + " -B " + q(build) + " -DCMAKE_PREFIX_PATH=" + q(prefix) + " " +
+  EXPECT_EQ(run_command(shell_quote(b.cmake) + " -S " + shell_quote(consumer) + " -B " + shell_quote(build) + " -DCMAKE_PREFIX_PATH=" + shell_quote(prefix) + " " +
                             b.compiler_args + " -DCMAKE_BUILD_TYPE=Release",
                         &out),
             0)
       << out;
-  EXPECT_EQ(run_command(q(b.cmake) + " --build " + q(build), &out), 0) << out;
+  EXPECT_EQ(run_command(shell_quote(b.cmake) + " --build " + shell_quote(build), &out), 0) << out;
   if (::testing::Test::HasFailure()) return "";
   return build + "/consumer" + b.exe_suffix;
 }

@@ -50,6 +50,8 @@ class TempDir {
 };
 // Runs a shell command, returns its exit status and captures stdout+stderr.
 int run_command(const std::string& cmd, std::string* output);
+// `s` as one POSIX shell word for run_command: single-quoted, each ' inside written as '\''.
+std::string shell_quote(const std::string& s);
 
 }  // namespace posemend::test
 

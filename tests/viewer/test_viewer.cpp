@@ -41,7 +41,7 @@ namespace fs = std::filesystem;
 using test::posemend_binary;
 using test::run_command;
 
-std::string q(const std::string& s) { return "'" + s + "'"; }
+using test::shell_quote;
 std::string viewer_src() { return test::source_dir() + "/infer/viewer"; }
 std::string viewer_build() { return POSEMEND_VIEWER_BUILD_DIR; }
 
@@ -122,7 +122,7 @@ class Recordings : public ::testing::Test {
     onnx_ = dir_ + "/model.onnx";
     write_model(model_, cmu_, scale);
     std::string out;
-    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + shell_quote(model_) + " --onnx " + shell_quote(onnx_), &out), 0) << out;
   }
   // The live formulation (configs/sensor.json's: residual, a causal window; here K = 4 and a
   // small width), z-scores fitted on the recording's network input rows, untrained; h5 + onnx.
@@ -140,7 +140,7 @@ class Recordings : public ::testing::Test {
     m.training = {{"note", "viewer test model: residual window 4, not trained"}};
     save_model(model_, m);
     std::string out;
-    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + shell_quote(model_) + " --onnx " + shell_quote(onnx_), &out), 0) << out;
   }
   // A model trained on the real CMU set (prepare, then configs/fast.json cut to 2 folds of 3
   // epochs: about 10 s), so that the browser shows real denoising; h5 + onnx as make_model.
@@ -149,21 +149,21 @@ class Recordings : public ::testing::Test {
     model_ = dir_ + "/run/model.h5";
     onnx_ = dir_ + "/model.onnx";
     std::string out;
-    ASSERT_EQ(run_command(posemend_binary() + " prepare --cmu " + q(cmu) + " --out " + q(dir_ + "/cmu.h5"), &out), 0) << out;
-    ASSERT_EQ(run_command(posemend_binary() + " train --config " + q(test::source_dir() + "/configs/fast.json") +
-                              " --set /epochs=3 --set /cross_validation/folds=2 --data " + q(dir_ + "/cmu.h5") + " --out " +
-                              q(dir_ + "/run") + " --quiet",
+    ASSERT_EQ(run_command(posemend_binary() + " prepare --cmu " + shell_quote(cmu) + " --out " + shell_quote(dir_ + "/cmu.h5"), &out), 0) << out;
+    ASSERT_EQ(run_command(posemend_binary() + " train --config " + shell_quote(test::source_dir() + "/configs/fast.json") +
+                              " --set /epochs=3 --set /cross_validation/folds=2 --data " + shell_quote(dir_ + "/cmu.h5") + " --out " +
+                              shell_quote(dir_ + "/run") + " --quiet",
                           &out),
               0)
         << out;
-    ASSERT_EQ(run_command(posemend_binary() + " export --model " + q(model_) + " --onnx " + q(onnx_), &out), 0) << out;
+    ASSERT_EQ(run_command(posemend_binary() + " export --model " + shell_quote(model_) + " --onnx " + shell_quote(onnx_), &out), 0) << out;
   }
   // posemend denoise on the CMU trial with the noise model, --compare, into dir_/NAME.
   std::string denoise_cmu(const std::string& name, const std::string& extra) {
     const std::string out_path = dir_ + "/" + name;
     std::string out;
-    EXPECT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(asf_) + " " + q(amc_) +
-                              " --fps 30 --corrupt both --seed 3 --compare --format json --out " + q(out_path) + " " + extra,
+    EXPECT_EQ(run_command(posemend_binary() + " denoise --model " + shell_quote(model_) + " " + shell_quote(asf_) + " " + shell_quote(amc_) +
+                              " --fps 30 --corrupt both --seed 3 --compare --format json --out " + shell_quote(out_path) + " " + extra,
                           &out),
               0)
         << out;
@@ -190,8 +190,8 @@ class Recordings : public ::testing::Test {
   // posemend denoise on the MSR recording (running median, no filter) into dir_/msr.json.
   void denoise_msr() {
     std::string out;
-    ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(msr_) +
-                              " --compare --format json --filter none --scale running-median --out " + q(dir_ + "/msr.json"),
+    ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + shell_quote(model_) + " " + shell_quote(msr_) +
+                              " --compare --format json --filter none --scale running-median --out " + shell_quote(dir_ + "/msr.json"),
                           &out),
               0)
         << out;
@@ -213,8 +213,8 @@ class Recordings : public ::testing::Test {
     const std::string shot = std::string(POSEMEND_ARTIFACT_DIR) + "/" + shot_name;
     fs::remove(shot);
     std::string out;
-    const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/browser_test.mjs") + " --posemend " + q(posemend_binary()) +
-                                   " --json " + q(none) + " --json-sg " + q(sg) + " --onnx " + q(onnx_) + " --screenshot " + q(shot),
+    const int rc = run_command("node " + shell_quote(test::source_dir() + "/tests/viewer/browser_test.mjs") + " --posemend " + shell_quote(posemend_binary()) +
+                                   " --json " + shell_quote(none) + " --json-sg " + shell_quote(sg) + " --onnx " + shell_quote(onnx_) + " --screenshot " + shell_quote(shot),
                                &out);
     std::printf("%s", out.c_str());
     if (rc == 77) GTEST_SKIP() << out;
@@ -235,16 +235,16 @@ TEST(ViewCommand, RefusesWhatIsNotAViewerJsonNamingTheFileAndThePath) {
   const std::string dir = test::temp_dir("view-bad");
   const std::string view = posemend_binary() + " view ";
   std::string out;
-  EXPECT_EQ(run_command(view + q(dir + "/none.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/none.json") + " --no-serve --out " + shell_quote(dir + "/page"), &out), 1);
   EXPECT_NE(out.find(dir + "/none.json: error: cannot open file"), std::string::npos) << out;
 
   write_file_atomically(dir + "/text.json", "frame,joint\n");
-  EXPECT_EQ(run_command(view + q(dir + "/text.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/text.json") + " --no-serve --out " + shell_quote(dir + "/page"), &out), 1);
   EXPECT_NE(out.find(dir + "/text.json:1:2: error: invalid JSON: syntax error"), std::string::npos) << out;
   EXPECT_NE(out.find("expected a posemend-viewer document"), std::string::npos) << out;
 
   write_file_atomically(dir + "/other.json", R"({"format": "something-else", "frames": 1})");
-  EXPECT_EQ(run_command(view + q(dir + "/other.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/other.json") + " --no-serve --out " + shell_quote(dir + "/page"), &out), 1);
   EXPECT_NE(out.find(dir + "/other.json: error: /format: expected \"posemend-viewer\""), std::string::npos) << out;
 
   // A real document with one joint missing in frame 1.
@@ -257,21 +257,21 @@ TEST(ViewCommand, RefusesWhatIsNotAViewerJsonNamingTheFileAndThePath) {
                         {"sequences", {{"output", {frame, frame}}}}, {"occluded", {nlohmann::json::array(), {3}}}};
   doc["sequences"]["output"][1]["positions"].erase(16);
   write_file_atomically(dir + "/short.json", doc.dump());
-  EXPECT_EQ(run_command(view + q(dir + "/short.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/short.json") + " --no-serve --out " + shell_quote(dir + "/page"), &out), 1);
   EXPECT_NE(out.find(dir + "/short.json: error: /sequences/output/1/positions: expected 17 joints"), std::string::npos) << out;
   doc["sequences"]["output"][1] = frame;
   doc["occluded"][1] = {17};
   write_file_atomically(dir + "/occ.json", doc.dump());
-  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --no-serve --out " + q(dir + "/page"), &out), 1);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/occ.json") + " --no-serve --out " + shell_quote(dir + "/page"), &out), 1);
   EXPECT_NE(out.find(dir + "/occ.json: error: /occluded/1: expected a list of joint indices 0..16"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(dir + "/page")) << "nothing is written for bad input";
 
   // Usage.
   EXPECT_EQ(run_command(view, &out), 2);
   EXPECT_NE(out.find("posemend view: no input, expected FILE.json"), std::string::npos) << out;
-  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --no-serve", &out), 2);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/occ.json") + " --no-serve", &out), 2);
   EXPECT_NE(out.find("--no-serve writes the page folder only: give --out DIR"), std::string::npos) << out;
-  EXPECT_EQ(run_command(view + q(dir + "/occ.json") + " --port 70000", &out), 2);
+  EXPECT_EQ(run_command(view + shell_quote(dir + "/occ.json") + " --port 70000", &out), 2);
   EXPECT_NE(out.find("--port: 70000 is out of range, expected 0 to 65535"), std::string::npos) << out;
   fs::remove_all(dir);
 }
@@ -286,12 +286,12 @@ TEST_F(Recordings, ViewWritesAPageFolderThatOpensFromFile) {
   occluded.confidence[PoseSequence::at(6, kLeftWrist)] = 0.0f;
   write_pose_csv(occluded, dir_ + "/walk.csv", Convention::kNative);
   std::string out;
-  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(dir_ + "/walk.csv") + " --compare --out " +
-                            q(dir_ + "/walk.json"),
+  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + shell_quote(model_) + " " + shell_quote(dir_ + "/walk.csv") + " --compare --out " +
+                            shell_quote(dir_ + "/walk.json"),
                         &out),
             0)
       << out;
-  ASSERT_EQ(run_command(posemend_binary() + " view " + q(dir_ + "/walk.json") + " --no-serve --out " + q(dir_ + "/page"), &out), 0) << out;
+  ASSERT_EQ(run_command(posemend_binary() + " view " + shell_quote(dir_ + "/walk.json") + " --no-serve --out " + shell_quote(dir_ + "/page"), &out), 0) << out;
   EXPECT_NE(out.find("open file://" + dir_ + "/page/index.html"), std::string::npos) << out;
   for (const char* f : {"index.html", "style.css", "viewer.bundle.js", "vendor/ort.wasm.min.js", "vendor/ort-wasm-simd-threaded.wasm",
                         "data/walk.json", "recording.js"})
@@ -317,8 +317,8 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
   PoseSequence corrupted;
   corrupt_sequence_world(cmu_, corrupted, WorldNoiseParams{}, NoiseVariant::kBoth, 9);
   write_pose_csv(corrupted, dir_ + "/cmu.csv", Convention::kNative);
-  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + q(model_) + " " + q(dir_ + "/cmu.csv") +
-                            " --format json --filter sg --out " + q(dir_ + "/csv.json"),
+  ASSERT_EQ(run_command(posemend_binary() + " denoise --model " + shell_quote(model_) + " " + shell_quote(dir_ + "/cmu.csv") +
+                            " --format json --filter sg --out " + shell_quote(dir_ + "/csv.json"),
                         &out),
             0)
       << out;
@@ -337,7 +337,7 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
        {"features", dir_ + "/msr_features.f32"}},
   });
   write_file_atomically(dir_ + "/cases.json", cases.dump(1));
-  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + q(onnx_) + " " + q(dir_ + "/cases.json"), &out);
+  const int rc = run_command("node " + shell_quote(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + shell_quote(onnx_) + " " + shell_quote(dir_ + "/cases.json"), &out);
   std::printf("%s", out.c_str());
   EXPECT_EQ(rc, 0) << out;
   // Every case reported, and the recordings had occluded joints to encode.
@@ -366,7 +366,7 @@ TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
       {{"name", "live: msr a01_s01_e01, running median"}, {"json", dir_ + "/msr.json"}, {"filter", "none"}, {"scale", "running-median"}},
   });
   write_file_atomically(dir_ + "/cases.json", cases.dump(1));
-  const int rc = run_command("node " + q(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + q(onnx_) + " " + q(dir_ + "/cases.json"), &out);
+  const int rc = run_command("node " + shell_quote(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + shell_quote(onnx_) + " " + shell_quote(dir_ + "/cases.json"), &out);
   std::printf("%s", out.c_str());
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 6) << out;
