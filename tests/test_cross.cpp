@@ -117,7 +117,10 @@ TEST(CrossBuild, WindowsDllRunsTheCConsumerUnderWine) {
   const std::string env = "WINEPREFIX=" + shell_quote(wine.path()) + " WINEARCH=win64 WINEDEBUG=-all ";
   struct ServerStop {
     std::string env;
-    ~ServerStop() { run_command(env + "wineserver -k", nullptr); }
+    // Only where wine is installed: a skipped test has no server to stop.
+    ~ServerStop() {
+      if (run_command("command -v wineserver >/dev/null", nullptr) == 0) run_command(env + "wineserver -k", nullptr);
+    }
   } stop{env};
   run_on({"Windows x86-64 (mingw-w64, wine)", "x86_64-w64-mingw32",
           {"x86_64-w64-mingw32-gcc-posix", "x86_64-w64-mingw32-g++-posix", "wine", "wineserver"},
