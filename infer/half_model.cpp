@@ -141,8 +141,10 @@ HalfModel::HalfModel(const nn::Model& model, HalfFormat format) : format_(format
           } else if constexpr (std::is_same_v<L, nn::Activation>) {
             s.kind = Step::Kind::activation;
             s.act = l.act;
+          } else if constexpr (!std::is_same_v<L, nn::ResidualBlock>) {
+            POSEMEND_NN_CHECK(false, "HalfModel: layer " + std::to_string(li) +
+                                         " is a temporal layer; 16-bit weights run dense and residual networks only (use fp32)");
           } else {
-            static_assert(std::is_same_v<L, nn::ResidualBlock>);
             POSEMEND_NN_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
             s.kind = Step::Kind::residual;
             for (const nn::Dense& d : l.dense) {

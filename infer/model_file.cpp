@@ -41,8 +41,12 @@ void check_values(const std::string& path, const std::string& name, const std::v
 
 double model_parameter_count(const nn::ModelSpec& s) {
   const double in = static_cast<double>(s.inputs), out = static_cast<double>(s.outputs), w = static_cast<double>(s.width);
-  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1)
-                                                        : static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
+  const double layers = static_cast<double>(s.blocks) * static_cast<double>(s.layers_per_block);
+  if (s.kind == nn::ModelKind::tcn) {
+    const double k = static_cast<double>(s.kernel), channels = in / static_cast<double>(s.steps);
+    return (k * channels * w + w) + layers * (k * w * w + w) + (w * out + out);
+  }
+  const double hidden = s.kind == nn::ModelKind::simple ? static_cast<double>(s.blocks - 1) : layers;
   return (in * w + w) + hidden * (w * w + w) + (w * out + out);
 }
 
@@ -139,8 +143,7 @@ ModelFile load_model(const ModelObjects& f, const std::string& path) {
     m.formulation = read_formulation(fn);
     fn.finish();
   }
-  m.spec.inputs = m.formulation.inputs();
-  m.spec.outputs = m.formulation.outputs();
+  apply_formulation(m.spec, m.formulation);
   // Each array's count is checked before the model is built: a few bytes of architecture can ask
   // for petabytes. Means finite; standard deviations finite and > 0 (the model divides by the
   // input's).

@@ -67,8 +67,8 @@ namespace opset_f { constexpr int domain = 1, version = 2; }
 namespace entry_f { constexpr int key = 1, value = 2; }
 namespace graph_f { constexpr int node = 1, name = 2, initializer = 5, doc_string = 10, input = 11, output = 12; }
 namespace node_f { constexpr int input = 1, output = 2, name = 3, op_type = 4, attribute = 5; }
-namespace attr_f { constexpr int name = 1, f = 2, i = 3, type = 20; }
-namespace attr_type { constexpr int kFloat = 1, kInt = 2; }
+namespace attr_f { constexpr int name = 1, f = 2, i = 3, ints = 8, type = 20; }
+namespace attr_type { constexpr int kFloat = 1, kInt = 2, kInts = 7; }
 namespace tensor_f { constexpr int dims = 1, data_type = 2, name = 8, raw_data = 9; }
 namespace value_info_f { constexpr int name = 1, type = 2; }
 namespace type_f { constexpr int tensor_type = 1; }
@@ -83,6 +83,7 @@ struct Attribute {
   bool is_float = true;
   float f = 0;
   std::int64_t i = 0;
+  std::vector<std::int64_t> ints = {};  // non-empty: an INTS attribute (is_float, f and i unused)
 };
 
 struct Node {
@@ -113,10 +114,10 @@ class GraphBuilder {
     initializers_.message_field(graph_f::initializer, t);
     return name;
   }
-  // A 1-D int64 initializer (Slice's starts, ends and axes).
-  std::string int64_initializer(const std::string& name, const std::vector<std::int64_t>& v) {
+  // A 1-D int64 initializer (Slice's starts, ends and axes; Reshape's shape), or a scalar.
+  std::string int64_initializer(const std::string& name, const std::vector<std::int64_t>& v, bool scalar = false) {
     Message t;
-    t.int_field(tensor_f::dims, static_cast<std::int64_t>(v.size()));
+    if (!scalar) t.int_field(tensor_f::dims, static_cast<std::int64_t>(v.size()));
     t.int_field(tensor_f::data_type, kInt64Type);
     t.bytes_field(tensor_f::name, name);
     std::string raw;
@@ -159,7 +160,10 @@ class GraphBuilder {
       for (const Attribute& a : nd.attrs) {
         Message am;
         am.bytes_field(attr_f::name, a.name);
-        if (a.is_float) {
+        if (!a.ints.empty()) {
+          for (const std::int64_t v : a.ints) am.int_field(attr_f::ints, v);
+          am.int_field(attr_f::type, attr_type::kInts);
+        } else if (a.is_float) {
           am.float_field(attr_f::f, a.f);
           am.int_field(attr_f::type, attr_type::kFloat);
         } else {
@@ -220,6 +224,33 @@ std::string dense(GraphBuilder& g, const nn::Dense& d, const float* params, cons
   return activation(g, d.act, y);
 }
 
+// A temporal conv on [N, in_channels, steps]: Conv with left padding (kernel - 1) * dilation
+// (causal), nn/layers.h TemporalConv's tap order, then the activation.
+std::string temporal_conv(GraphBuilder& g, const nn::TemporalConv& c, const float* params, const std::string& prefix,
+                          const std::string& x) {
+  // W_onnx[o][ch][i] = W(o, i * in + ch), W column-major out x (kernel * in).
+  const nn::ConstMatMap w(params + c.dense.weight_offset, c.out_channels, c.kernel * c.in_channels);
+  std::vector<float> k(static_cast<std::size_t>(c.out_channels * c.in_channels * c.kernel));
+  for (nn::Index o = 0; o < c.out_channels; ++o)
+    for (nn::Index ch = 0; ch < c.in_channels; ++ch)
+      for (nn::Index i = 0; i < c.kernel; ++i)
+        k[static_cast<std::size_t>((o * c.in_channels + ch) * c.kernel + i)] = w(o, i * c.in_channels + ch);
+  const std::string wi = g.initializer(prefix + "_W", {c.out_channels, c.in_channels, c.kernel}, k.data(), k.size());
+  const std::string b = g.initializer(prefix + "_b", {c.out_channels}, params + c.dense.bias_offset,
+                                      static_cast<std::size_t>(c.out_channels));
+  const std::string y = g.node("Conv", {x, wi, b},
+                               {{"kernel_shape", false, 0, 0, {c.kernel}},
+                                {"dilations", false, 0, 0, {c.dilation}},
+                                {"pads", false, 0, 0, {(c.kernel - 1) * c.dilation, 0}}});
+  return activation(g, c.dense.act, y);
+}
+
+// [N, steps * channels] (the window's blocks, oldest first) -> [N, channels, steps].
+std::string to_temporal(GraphBuilder& g, const std::string& x, nn::Index steps, nn::Index channels, const std::string& prefix) {
+  const std::string shape = g.int64_initializer(prefix + "_shape", {0, steps, channels});
+  return g.node("Transpose", {g.node("Reshape", {x, shape})}, {{"perm", false, 0, 0, {0, 2, 1}}});
+}
+
 // Columns [first, first + count) of a [N, C] value.
 std::string slice_columns(GraphBuilder& g, const std::string& x, std::int64_t first, std::int64_t count, const std::string& name) {
   const std::string starts = g.int64_initializer(name + "_starts", {first});
@@ -276,10 +307,29 @@ std::string onnx_model_bytes(const ModelFile& mf) {
 
   GraphBuilder g;
   std::string x = "features";
+  bool temporal = false;  // x is [N, channels, steps] (between a temporal layer and its TakeStep)
   for (std::size_t i = 0; i < model.layers.size(); ++i) {
     const std::string prefix = "layer" + std::to_string(i);
     const nn::Layer& layer = model.layers[i];
-    if (const auto* z = std::get_if<nn::ZScore>(&layer)) {
+    const bool takes_temporal = std::holds_alternative<nn::TemporalConv>(layer) || std::holds_alternative<nn::TemporalBlock>(layer) ||
+                                std::holds_alternative<nn::TakeStep>(layer);
+    if (temporal && !takes_temporal)
+      throw std::invalid_argument("ONNX export: layer " + std::to_string(i) + " follows a temporal layer without a TakeStep");
+    if (const auto* c = std::get_if<nn::TemporalConv>(&layer)) {
+      if (!temporal) x = to_temporal(g, x, c->steps, c->in_channels, prefix);
+      temporal = true;
+      x = temporal_conv(g, *c, params, prefix, x);
+    } else if (const auto* tb = std::get_if<nn::TemporalBlock>(&layer)) {
+      if (!temporal) x = to_temporal(g, x, tb->steps, tb->channels, prefix);
+      temporal = true;
+      std::string h = x;
+      for (std::size_t k = 0; k < tb->conv.size(); ++k) h = temporal_conv(g, tb->conv[k], params, prefix + "_" + std::to_string(k), h);
+      x = g.node("Add", {x, h});
+    } else if (const auto* ts = std::get_if<nn::TakeStep>(&layer)) {
+      if (!temporal) x = to_temporal(g, x, ts->steps, ts->channels, prefix);
+      temporal = false;
+      x = g.node("Gather", {x, g.int64_initializer(prefix + "_step", {ts->step}, true)}, {{"axis", false, 0, 2}});
+    } else if (const auto* z = std::get_if<nn::ZScore>(&layer)) {
       const std::string mean = g.vector_initializer(prefix + "_mean", z->mean);
       const std::string sd = g.vector_initializer(prefix + "_std", z->std);
       if (z->direction == nn::ZScoreDirection::normalise) {

@@ -16,6 +16,10 @@
 //     Dense (+ act)       -> Gemm(X, W, b) (+ Relu | LeakyRelu(alpha) | Elu(alpha))
 //     ResidualBlock       -> its Dense layers as above, then Add(block input, last output)
 //     Activation          -> Relu | LeakyRelu | Elu (nothing for identity)
+//     temporal layers (a tcn): the row is first Reshape'd to [N, K, C] and Transpose'd to
+//     [N, C, K]; TemporalConv -> Conv(kernel_shape k, dilations d, pads [(k - 1) d, 0]: causal)
+//     (+ act); TemporalBlock -> its convs, then Add(block input, last output); TakeStep ->
+//     Gather(axis 2, the step) back to [N, C]
 //     ZScore denormalise  -> Mul(std), Add(mean)
 //   then, for a residual model, the head (nn/residual_head.h) on the chain's 224 outputs, with
 //   x and the visibility sliced from the input row's current block (Slice, GreaterOrEqual, Cast,

@@ -8,7 +8,7 @@ namespace {
 
 // The spellings of nn's enums (nn/ sees neither JSON nor mocap/enum_names.h). Hidden
 // activations only: identity is the output layer's.
-constexpr EnumNames<nn::ModelKind, 2> kModelKindNames{"model kind", {"simple", "resnet"}};
+constexpr EnumNames<nn::ModelKind, 3> kModelKindNames{"model kind", {"simple", "resnet", "tcn"}};
 constexpr EnumNames<nn::Init, 2> kInitNames{"initialisation", {"he", "glorot"}};
 enum class HiddenActivation { relu, leaky_relu, elu };
 constexpr EnumNames<HiddenActivation, 3> kHiddenActivationNames{"activation", {"relu", "leaky_relu", "elu"}};
@@ -72,10 +72,13 @@ nlohmann::json filter_settings_to_json(const FilterSettings& f) {
 
 nn::ModelSpec read_model_spec(ConfigNode& n) {
   nn::ModelSpec s;
-  s.kind = read_enum(n, "kind", s.kind, kModelKindNames, "architecture: input dense + residual blocks, or a dense stack");
+  s.kind = read_enum(n, "kind", s.kind, kModelKindNames,
+                     "architecture: input dense + residual blocks, a dense stack, or a causal temporal convolution network over the window");
   s.width = n.integer("width", s.width, "hidden width", 1, 1 << 16);
   s.blocks = n.integer("blocks", s.blocks, "resnet: residual blocks; simple: hidden dense layers", 0, 1000);
-  s.layers_per_block = n.integer("layers_per_block", s.layers_per_block, "resnet: dense layers inside each residual block", 1, 100);
+  s.layers_per_block = n.integer("layers_per_block", s.layers_per_block, "resnet: dense layers inside each residual block; tcn: convs", 1, 100);
+  s.kernel = n.integer("kernel", s.kernel, "tcn: taps of each causal convolution (block b dilates by 2^b)", 1, 64);
+  if (s.kind == nn::ModelKind::tcn && s.blocks > 16) n.fail("blocks", "a tcn takes at most 16 blocks (dilation 2^block)");
   s.activation.kind = to_kind(read_enum(n, "activation", to_hidden(s.activation.kind), kHiddenActivationNames, "hidden activation"));
   s.activation.alpha = static_cast<float>(n.number("activation_alpha", nn::kDefaultActivationAlpha, "leaky ReLU slope or ELU scale", 0, 10));
   s.init = read_enum(n, "init", s.init, kInitNames, "weight initialisation");
@@ -90,7 +93,7 @@ nn::ModelSpec read_model_spec(ConfigNode& n) {
 }
 
 nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
-  return {{"kind", kModelKindNames.name(s.kind)},
+  nlohmann::json j = {{"kind", kModelKindNames.name(s.kind)},
           {"width", s.width},
           {"blocks", s.blocks},
           {"layers_per_block", s.layers_per_block},
@@ -98,6 +101,9 @@ nlohmann::json model_spec_to_json(const nn::ModelSpec& s) {
           {"activation_alpha", s.activation.alpha},
           {"init", kInitNames.name(s.init)},
           {"zscore", s.zscore}};
+  // kernel only for a tcn: the other kinds' architecture JSON (and their files' bytes) stay as before.
+  if (s.kind == nn::ModelKind::tcn) j["kernel"] = s.kernel;
+  return j;
 }
 
 }  // namespace posemend
@@ -111,8 +117,13 @@ void read_network_sections(ConfigNode& root, const std::string& model_key, nn::M
   ConfigNode f = root.child("formulation");
   formulation = read_formulation(f);
   f.finish();
+  apply_formulation(spec, formulation);
+}
+
+void apply_formulation(nn::ModelSpec& spec, const Formulation& formulation) {
   spec.inputs = formulation.inputs();
   spec.outputs = formulation.outputs();
+  spec.steps = formulation.window;
 }
 
 }  // namespace posemend

@@ -44,5 +44,7 @@ nlohmann::json model_spec_to_json(const nn::ModelSpec& spec);
 // The network's two sections of `root`: `model_key` (read_model_spec) and "formulation"
 // (read_formulation), each finished; the spec's inputs and outputs are the formulation's.
 void read_network_sections(ConfigNode& root, const std::string& model_key, nn::ModelSpec& spec, Formulation& formulation);
+// The spec's sizes from the formulation: inputs, outputs and (for a tcn) the window's steps.
+void apply_formulation(nn::ModelSpec& spec, const Formulation& formulation);
 
 }  // namespace posemend

@@ -196,6 +196,9 @@ Index input_size(const Layer& layer) {
         if constexpr (std::is_same_v<L, Dense>) return l.inputs;
         if constexpr (std::is_same_v<L, Activation>) return l.size;
         if constexpr (std::is_same_v<L, ResidualBlock>) return l.width;
+        if constexpr (std::is_same_v<L, TemporalConv>) return l.steps * l.in_channels;
+        if constexpr (std::is_same_v<L, TemporalBlock>) return l.steps * l.channels;
+        if constexpr (std::is_same_v<L, TakeStep>) return l.steps * l.channels;
       },
       layer);
 }
@@ -208,6 +211,9 @@ Index output_size(const Layer& layer) {
         if constexpr (std::is_same_v<L, Dense>) return l.outputs;
         if constexpr (std::is_same_v<L, Activation>) return l.size;
         if constexpr (std::is_same_v<L, ResidualBlock>) return l.width;
+        if constexpr (std::is_same_v<L, TemporalConv>) return l.steps * l.out_channels;
+        if constexpr (std::is_same_v<L, TemporalBlock>) return l.steps * l.channels;
+        if constexpr (std::is_same_v<L, TakeStep>) return l.channels;
       },
       layer);
 }
@@ -221,6 +227,12 @@ Index parameter_count(const Layer& layer) {
         } else if constexpr (std::is_same_v<L, ResidualBlock>) {
           Index n = 0;
           for (const Dense& d : l.dense) n += d.parameter_count();
+          return n;
+        } else if constexpr (std::is_same_v<L, TemporalConv>) {
+          return l.dense.parameter_count();
+        } else if constexpr (std::is_same_v<L, TemporalBlock>) {
+          Index n = 0;
+          for (const TemporalConv& c : l.conv) n += c.dense.parameter_count();
           return n;
         } else {
           return 0;
@@ -251,6 +263,10 @@ void initialise(const Layer& layer, Init init, std::mt19937_64& rng, float* para
   if (const auto* d = std::get_if<Dense>(&layer)) initialise_dense(*d, init, rng, params);
   if (const auto* r = std::get_if<ResidualBlock>(&layer)) {
     for (const Dense& d : r->dense) initialise_dense(d, init, rng, params);
+  }
+  if (const auto* c = std::get_if<TemporalConv>(&layer)) initialise_dense(c->dense, init, rng, params);
+  if (const auto* t = std::get_if<TemporalBlock>(&layer)) {
+    for (const TemporalConv& c : t->conv) initialise_dense(c.dense, init, rng, params);
   }
 }
 
@@ -283,6 +299,20 @@ Index scratch_floats(const ZScore&, Index) { return 0; }
 Index scratch_floats(const Dense&, Index) { return 0; }
 Index scratch_floats(const Activation&, Index) { return 0; }
 Index scratch_floats(const ResidualBlock& l, Index batch) { return 2 * l.width * batch; }
+Index inner_floats(const TemporalConv& l, Index batch) { return l.kernel * l.in_channels * l.steps * batch; }
+Index inner_floats(const TemporalBlock& l, Index batch) {
+  Index n = 0;
+  for (const TemporalConv& c : l.conv) n += l.steps * l.channels * batch + inner_floats(c, batch);
+  return n;
+}
+Index inner_floats(const TakeStep&, Index) { return 0; }
+Index scratch_floats(const TemporalConv& l, Index batch) { return l.kernel * l.in_channels * l.steps * batch; }
+Index scratch_floats(const TemporalBlock& l, Index batch) {
+  Index conv = 0;
+  for (const TemporalConv& c : l.conv) conv = std::max(conv, scratch_floats(c, batch));
+  return 2 * l.steps * l.channels * batch + conv;
+}
+Index scratch_floats(const TakeStep&, Index) { return 0; }
 
 // ---------------------------------------------------------------------------------------------
 // ZScore
@@ -411,6 +441,211 @@ void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x,
         dense_backward(d, params, x, inner_out(0), src, s[cur], grads, dx, InputGrad::accumulate);
       }
     }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// TemporalConv
+
+namespace {
+
+void check_contiguous(const char* what, const ConstMatRef& m) {
+  POSEMEND_NN_CHECK(m.outerStride() == m.rows() || m.cols() <= 1,
+                    std::string(what) + ": needs a contiguous matrix, got " + shape_of(m) + " with outer stride " +
+                        std::to_string(m.outerStride()));
+}
+
+// The source step of tap i at step t, or -1 in the zero padding.
+Index tap_source(const TemporalConv& l, Index t, Index i) { return t - (l.kernel - 1 - i) * l.dilation; }
+
+// cols (kernel * in x steps * batch): column (b, t) holds x's steps t - (kernel - 1 - i) * dilation,
+// i = 0 .. kernel - 1, each in_channels long, zeros in the padding.
+void im2col(const TemporalConv& l, const ConstMatRef& x, float* cols) {
+  const Index in = l.in_channels;
+  parallel_for(x.cols(), worth_threads(x.size() * l.kernel), [&](Index b) {
+    const float* xb = x.col(b).data();
+    for (Index t = 0; t < l.steps; ++t) {
+      float* dst = cols + (b * l.steps + t) * l.kernel * in;
+      for (Index i = 0; i < l.kernel; ++i, dst += in) {
+        const Index s = tap_source(l, t, i);
+        if (s < 0) {
+          std::fill(dst, dst + in, 0.0f);
+        } else {
+          std::copy(xb + s * in, xb + (s + 1) * in, dst);
+        }
+      }
+    }
+  });
+}
+
+// dx (+)= the sum over taps of dcols, scattered back to the source steps (each column by one
+// thread, taps in a fixed order).
+void col2im(const TemporalConv& l, const float* dcols, MatRef dx, bool accumulate) {
+  const Index in = l.in_channels;
+  parallel_for(dx.cols(), worth_threads(dx.size() * l.kernel), [&](Index b) {
+    float* db = dx.col(b).data();
+    if (!accumulate) std::fill(db, db + l.steps * in, 0.0f);
+    for (Index t = 0; t < l.steps; ++t) {
+      const float* src = dcols + (b * l.steps + t) * l.kernel * in;
+      for (Index i = 0; i < l.kernel; ++i, src += in) {
+        const Index s = tap_source(l, t, i);
+        if (s < 0) continue;
+        float* d = db + s * in;
+        for (Index c = 0; c < in; ++c) d[c] += src[c];
+      }
+    }
+  });
+}
+
+void check_conv(const char* what, const TemporalConv& l, const ConstMatRef& x, const ConstMatRef& y) {
+  check_io(what, l.steps * l.in_channels, l.steps * l.out_channels, x, y);
+  POSEMEND_NN_CHECK(l.dense.inputs == l.kernel * l.in_channels && l.dense.outputs == l.out_channels,
+                    std::string(what) + ": its Dense is " + shape_str(l.dense.outputs, l.dense.inputs) + ", expected " +
+                        shape_str(l.out_channels, l.kernel * l.in_channels));
+  check_contiguous(what, y);
+}
+
+// The conv's backward with the incoming gradient in src (steps * out x batch, contiguous) and
+// delta (same shape, may alias src) as the pre-activation gradient; dcols is the scratch.
+void conv_backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+                   const float* inner, const ConstMatRef& src, MatRef delta, float* grads, MatRef dx, InputGrad mode,
+                   float* dcols) {
+  const Index cols = l.steps * x.cols();
+  const Index rows = l.kernel * l.in_channels;
+  const ConstMatMap col_in(inner, rows, cols);
+  const ConstMatMap yv(y.data(), l.out_channels, cols);
+  const ConstMatMap sv(src.data(), l.out_channels, cols);
+  MatMap dv(delta.data(), l.out_channels, cols);
+  MatMap dcv(dcols, rows, cols);
+  dense_backward(l.dense, params, col_in, yv, sv, dv, grads, dcv, mode == InputGrad::skip ? InputGrad::skip : InputGrad::assign);
+  if (mode != InputGrad::skip) col2im(l, dcols, dx, mode == InputGrad::accumulate);
+}
+
+}  // namespace
+
+void forward(const TemporalConv& l, const float* params, const ConstMatRef& x, MatRef y, float* inner) {
+  check_conv("TemporalConv forward", l, x, y);
+  im2col(l, x, inner);
+  const Index cols = l.steps * x.cols();
+  const ConstMatMap col_in(inner, l.kernel * l.in_channels, cols);
+  MatMap yv(y.data(), l.out_channels, cols);
+  forward(l.dense, params, col_in, yv, nullptr);
+}
+
+void backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch) {
+  check_conv("TemporalConv backward", l, x, y);
+  check_io("TemporalConv backward (gradient)", l.steps * l.in_channels, l.steps * l.out_channels, x, dy);
+  check_contiguous("TemporalConv backward (gradient)", dy);
+  check_dx("TemporalConv backward", x, dx, mode);
+  conv_backward(l, params, x, y, inner, dy, dy, grads, dx, mode, scratch);
+}
+
+// ---------------------------------------------------------------------------------------------
+// TemporalBlock: the ResidualBlock's structure over convs. inner holds, per conv i, its output
+// (steps * channels x batch) then its im2col matrix.
+
+namespace {
+
+struct BlockInner {
+  const TemporalBlock& l;
+  float* inner;
+  Index batch;
+  Index offset(std::size_t i) const {
+    Index o = 0;
+    for (std::size_t j = 0; j < i; ++j) o += l.steps * l.channels * batch + inner_floats(l.conv[j], batch);
+    return o;
+  }
+  MatMap out(std::size_t i) const { return MatMap(inner + offset(i), l.steps * l.channels, batch); }
+  float* cols(std::size_t i) const { return inner + offset(i) + l.steps * l.channels * batch; }
+};
+
+void check_block(const char* what, const TemporalBlock& l, const ConstMatRef& x, const ConstMatRef& y) {
+  check_io(what, l.steps * l.channels, l.steps * l.channels, x, y);
+  POSEMEND_NN_CHECK(!l.conv.empty(), std::string(what) + ": the block has no convolutions");
+  for (const TemporalConv& c : l.conv) {
+    POSEMEND_NN_CHECK(c.steps == l.steps && c.in_channels == l.channels && c.out_channels == l.channels,
+                      std::string(what) + ": a block of " + std::to_string(l.channels) + " channels over " +
+                          std::to_string(l.steps) + " steps holds a conv " + std::to_string(c.in_channels) + " -> " +
+                          std::to_string(c.out_channels) + " over " + std::to_string(c.steps));
+  }
+}
+
+}  // namespace
+
+void forward(const TemporalBlock& l, const float* params, const ConstMatRef& x, MatRef y, float* inner) {
+  check_block("TemporalBlock forward", l, x, y);
+  const Index batch = x.cols();
+  const BlockInner in{l, inner, batch};
+  for (std::size_t i = 0; i < l.conv.size(); ++i) {
+    MatMap out = in.out(i);
+    if (i == 0) {
+      forward(l.conv[i], params, x, out, in.cols(i));
+    } else {
+      forward(l.conv[i], params, in.out(i - 1), out, in.cols(i));
+    }
+  }
+  const MatMap last = in.out(l.conv.size() - 1);
+  parallel_for(batch, worth_threads(y.size()), [&](Index j) { y.col(j) = x.col(j) + last.col(j); });
+}
+
+void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch) {
+  check_block("TemporalBlock backward", l, x, y);
+  check_io("TemporalBlock backward (gradient)", l.steps * l.channels, l.steps * l.channels, x, dy);
+  check_contiguous("TemporalBlock backward (gradient)", dy);
+  check_dx("TemporalBlock backward", x, dx, mode);
+  const Index batch = x.cols();
+  const Index rows = l.steps * l.channels;
+  const BlockInner in{l, const_cast<float*>(inner), batch};
+  MatMap s[2] = {MatMap(scratch, rows, batch), MatMap(scratch + rows * batch, rows, batch)};
+  float* dcols = scratch + 2 * rows * batch;
+  // As ResidualBlock: dy stays intact for the skip; s[cur] holds dL/d(output of conv i).
+  int cur = 0;
+  const auto k = static_cast<Index>(l.conv.size());
+  for (Index i = k - 1; i >= 0; --i) {
+    const auto ui = static_cast<std::size_t>(i);
+    const TemporalConv& c = l.conv[ui];
+    const ConstMatRef src = i == k - 1 ? ConstMatRef(dy) : ConstMatRef(s[cur]);
+    if (i > 0) {
+      conv_backward(c, params, in.out(ui - 1), in.out(ui), in.cols(ui), src, s[cur], grads, s[1 - cur], InputGrad::assign,
+                    dcols);
+      cur = 1 - cur;
+    } else if (mode == InputGrad::skip) {
+      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::skip, dcols);
+    } else {
+      add_into(dx, dy, mode == InputGrad::accumulate);
+      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::accumulate, dcols);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// TakeStep
+
+namespace {
+void check_take(const char* what, const TakeStep& l, const ConstMatRef& x, const ConstMatRef& y) {
+  check_io(what, l.steps * l.channels, l.channels, x, y);
+  POSEMEND_NN_CHECK(l.step >= 0 && l.step < l.steps,
+                    std::string(what) + ": step " + std::to_string(l.step) + " of " + std::to_string(l.steps));
+}
+}  // namespace
+
+void forward(const TakeStep& l, const float*, const ConstMatRef& x, MatRef y, float*) {
+  check_take("TakeStep forward", l, x, y);
+  y = x.middleRows(l.step * l.channels, l.channels);
+}
+
+void backward(const TakeStep& l, const float*, const ConstMatRef& x, const ConstMatRef& y, const float*, MatRef dy,
+              float*, MatRef dx, InputGrad mode, float*) {
+  check_take("TakeStep backward", l, x, y);
+  check_dx("TakeStep backward", x, dx, mode);
+  if (mode == InputGrad::skip) return;
+  if (mode == InputGrad::assign) {
+    dx.setZero();
+    dx.middleRows(l.step * l.channels, l.channels) = dy;
+  } else {
+    dx.middleRows(l.step * l.channels, l.channels) += dy;
   }
 }
 

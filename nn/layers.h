@@ -108,7 +108,50 @@ struct ZScore {
   Vector std;   // features, > 0
 };
 
-using Layer = std::variant<ZScore, Dense, Activation, ResidualBlock>;
+// ---------------------------------------------------------------------------------------------
+// Temporal layers (the temporal convolution network, nn/model.h ModelKind::tcn)
+//
+// A window of `steps` time steps travels as ONE column per sample: steps blocks of `channels`
+// rows, oldest first (step t's channels at rows t * channels ...), the layout of the windowed
+// network input (infer/formulation.h window_input). A contiguous `steps * C x batch` matrix is
+// therefore also a `C x (steps * batch)` matrix whose column b * steps + t is step t of sample
+// b: a convolution is one product over steps * batch columns.
+
+// Causal dilated 1-D convolution over the window, the activation fused:
+//   y[t] = act(b + sum_{i = 0}^{kernel - 1} W_i x[t - (kernel - 1 - i) * dilation]),
+// with x[s] = 0 for s < 0 (the window's first steps see zero padding, never another sequence).
+// W_i (out_channels x in_channels) is the column block i of `dense`'s weights: dense is
+// (kernel * in_channels) -> out_channels and runs on the im2col matrix whose column (b, t) holds
+// the kernel taps oldest first. Tap i is kernel index i of an ONNX Conv with left padding
+// (kernel - 1) * dilation (W_onnx[o][c][i] = W(o, i * in_channels + c)).
+// Keeps the im2col matrix (kernel * in_channels x steps * batch) for backward. Requires
+// contiguous input, output and gradient matrices (outer stride = rows; checked).
+struct TemporalConv {
+  Index steps = 1;
+  Index in_channels = 0;
+  Index out_channels = 0;
+  Index kernel = 1;
+  Index dilation = 1;
+  Dense dense;  // kernel * in_channels -> out_channels, with the activation
+};
+
+// h_out = h + act(C_k(... act(C_1(h)))), every C_i a causal conv of channels -> channels over
+// the same steps (each with its own dilation). Keeps each conv's output and im2col matrix.
+struct TemporalBlock {
+  Index steps = 1;
+  Index channels = 0;
+  std::vector<TemporalConv> conv;  // k >= 1
+};
+
+// y = x's block `step` (channels x batch) of a steps * channels window: the network's head reads
+// the newest step, whose receptive field covers the window.
+struct TakeStep {
+  Index steps = 1;
+  Index channels = 0;
+  Index step = 0;  // 0 .. steps - 1
+};
+
+using Layer = std::variant<ZScore, Dense, Activation, ResidualBlock, TemporalConv, TemporalBlock, TakeStep>;
 
 Index input_size(const Layer& layer);
 Index output_size(const Layer& layer);
@@ -131,15 +174,24 @@ Index inner_floats(const ZScore&, Index batch);
 Index inner_floats(const Dense&, Index batch);
 Index inner_floats(const Activation&, Index batch);
 Index inner_floats(const ResidualBlock& l, Index batch);  // k * width * batch
+Index inner_floats(const TemporalConv& l, Index batch);    // kernel * in_channels * steps * batch
+Index inner_floats(const TemporalBlock& l, Index batch);   // per conv: its output and its im2col
+Index inner_floats(const TakeStep&, Index batch);
 Index scratch_floats(const ZScore&, Index batch);
 Index scratch_floats(const Dense&, Index batch);
 Index scratch_floats(const Activation&, Index batch);
 Index scratch_floats(const ResidualBlock& l, Index batch);  // 2 * width * batch
+Index scratch_floats(const TemporalConv& l, Index batch);    // the im2col gradient
+Index scratch_floats(const TemporalBlock& l, Index batch);   // 2 outputs + one conv's scratch
+Index scratch_floats(const TakeStep&, Index batch);
 
 void forward(const ZScore& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
 void forward(const Dense& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
 void forward(const Activation& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
 void forward(const ResidualBlock& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
+void forward(const TemporalConv& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
+void forward(const TemporalBlock& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
+void forward(const TakeStep& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
 
 void backward(const ZScore& l, const float* params, const ConstMatRef& x, const ConstMatRef& y, const float* inner,
               MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
@@ -148,6 +200,12 @@ void backward(const Dense& l, const float* params, const ConstMatRef& x, const C
 void backward(const Activation& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
               const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
 void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+void backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+void backward(const TakeStep& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
               const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
 
 }  // namespace posemend::nn

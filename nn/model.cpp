@@ -28,6 +28,46 @@ Dense dense(Index in, Index out, ActivationSpec act) {
   return d;
 }
 
+// A conv's sizes: positive, and its Dense the im2col product (kernel * in -> out).
+void check_conv(const TemporalConv& c, const std::string& what) {
+  POSEMEND_NN_CHECK(c.steps >= 1 && c.in_channels >= 1 && c.out_channels >= 1 && c.kernel >= 1 && c.dilation >= 1,
+                    "assemble: " + what + " needs positive steps, channels, kernel and dilation, got " +
+                        std::to_string(c.steps) + ", " + std::to_string(c.in_channels) + " -> " +
+                        std::to_string(c.out_channels) + ", " + std::to_string(c.kernel) + ", " +
+                        std::to_string(c.dilation));
+  POSEMEND_NN_CHECK(c.dense.inputs == c.kernel * c.in_channels && c.dense.outputs == c.out_channels,
+                    "assemble: " + what + "'s Dense is " + shape_str(c.dense.outputs, c.dense.inputs) + ", expected " +
+                        shape_str(c.out_channels, c.kernel * c.in_channels));
+  validate(c.dense.act);
+}
+
+TemporalConv conv(Index steps, Index in, Index out, Index kernel, Index dilation, ActivationSpec act) {
+  TemporalConv c;
+  c.steps = steps;
+  c.in_channels = in;
+  c.out_channels = out;
+  c.kernel = kernel;
+  c.dilation = dilation;
+  c.dense = dense(kernel * in, out, act);
+  return c;
+}
+
+// The tcn body: input conv (dilation 1), blocks of layers_per_block convs with dilation 2^b,
+// the newest step, and the head.
+void add_tcn_body(const ModelSpec& spec, std::vector<Layer>& layers) {
+  const Index channels = spec.inputs / spec.steps;
+  layers.emplace_back(conv(spec.steps, channels, spec.width, spec.kernel, 1, spec.activation));
+  for (Index b = 0; b < spec.blocks; ++b) {
+    TemporalBlock block;
+    block.steps = spec.steps;
+    block.channels = spec.width;
+    for (Index i = 0; i < spec.layers_per_block; ++i)
+      block.conv.push_back(conv(spec.steps, spec.width, spec.width, spec.kernel, Index{1} << b, spec.activation));
+    layers.emplace_back(std::move(block));
+  }
+  layers.emplace_back(TakeStep{spec.steps, spec.width, spec.steps - 1});
+}
+
 void assign_offsets(Dense& d, Index& next) {
   d.weight_offset = next;
   next += d.outputs * d.inputs;
@@ -47,8 +87,16 @@ void validate(const ModelSpec& spec) {
   need(spec.inputs >= 1, "inputs", "expected a positive size", spec.inputs);
   need(spec.outputs >= 1, "outputs", "expected a positive size", spec.outputs);
   need(spec.width >= 1, "width", "expected a positive width", spec.width);
+  need(spec.steps >= 1 && spec.steps <= 1024, "steps", "expected 1 .. 1024 time steps", spec.steps);
   if (spec.kind == ModelKind::simple) {
     need(spec.blocks >= 1, "blocks", "a simple model needs at least one hidden layer", spec.blocks);
+  } else if (spec.kind == ModelKind::tcn) {
+    need(spec.inputs % spec.steps == 0, "inputs", "a tcn needs inputs divisible by its " + std::to_string(spec.steps) + " steps",
+         spec.inputs);
+    need(spec.blocks >= 0 && spec.blocks <= 16, "blocks", "a tcn takes 0 .. 16 residual blocks (dilation 2^block)",
+         spec.blocks);
+    need(spec.layers_per_block >= 1, "layers_per_block", "expected at least one conv per block", spec.layers_per_block);
+    need(spec.kernel >= 1 && spec.kernel <= 64, "kernel", "expected a kernel of 1 .. 64 taps", spec.kernel);
   } else {
     need(spec.blocks >= 0, "blocks", "expected a non-negative number of residual blocks", spec.blocks);
     need(spec.layers_per_block >= 1, "layers_per_block", "expected at least one dense layer per block",
@@ -84,6 +132,23 @@ Model assemble(std::vector<Layer> layers, Init init, std::uint64_t seed) {
         validate(rd.act);
         assign_offsets(rd, next);
       }
+    } else if (auto* c = std::get_if<TemporalConv>(&layer)) {
+      check_conv(*c, "TemporalConv");
+      assign_offsets(c->dense, next);
+    } else if (auto* t = std::get_if<TemporalBlock>(&layer)) {
+      POSEMEND_NN_CHECK(!t->conv.empty(), "assemble: TemporalBlock has no convolutions");
+      for (TemporalConv& tc : t->conv) {
+        POSEMEND_NN_CHECK(tc.steps == t->steps && tc.in_channels == t->channels && tc.out_channels == t->channels,
+                          "assemble: TemporalBlock of " + std::to_string(t->channels) + " channels over " +
+                              std::to_string(t->steps) + " steps holds a conv " + std::to_string(tc.in_channels) +
+                              " -> " + std::to_string(tc.out_channels) + " over " + std::to_string(tc.steps));
+        check_conv(tc, "TemporalBlock's conv");
+        assign_offsets(tc.dense, next);
+      }
+    } else if (auto* ts = std::get_if<TakeStep>(&layer)) {
+      POSEMEND_NN_CHECK(ts->steps >= 1 && ts->channels >= 1 && ts->step >= 0 && ts->step < ts->steps,
+                        "assemble: TakeStep of step " + std::to_string(ts->step) + " of " + std::to_string(ts->steps) +
+                            " steps, " + std::to_string(ts->channels) + " channels");
     } else if (auto* a = std::get_if<Activation>(&layer)) {
       validate(a->act);
     } else if (auto* z = std::get_if<ZScore>(&layer)) {
@@ -105,10 +170,13 @@ Model build_model(const ModelSpec& spec) {
   validate(spec);
   std::vector<Layer> layers;
   if (spec.zscore) layers.emplace_back(identity_zscore(spec.inputs, ZScoreDirection::normalise));
-  layers.emplace_back(dense(spec.inputs, spec.width, spec.activation));
-  if (spec.kind == ModelKind::simple) {
+  if (spec.kind == ModelKind::tcn) {
+    add_tcn_body(spec, layers);
+  } else if (spec.kind == ModelKind::simple) {
+    layers.emplace_back(dense(spec.inputs, spec.width, spec.activation));
     for (Index i = 1; i < spec.blocks; ++i) layers.emplace_back(dense(spec.width, spec.width, spec.activation));
   } else {
+    layers.emplace_back(dense(spec.inputs, spec.width, spec.activation));
     for (Index b = 0; b < spec.blocks; ++b) {
       ResidualBlock block;
       block.width = spec.width;
@@ -142,6 +210,10 @@ Index weight_count(const Model& model) {
     if (const auto* d = std::get_if<Dense>(&layer)) n += d->inputs * d->outputs;
     if (const auto* r = std::get_if<ResidualBlock>(&layer)) {
       for (const Dense& rd : r->dense) n += rd.inputs * rd.outputs;
+    }
+    if (const auto* c = std::get_if<TemporalConv>(&layer)) n += c->steps * c->dense.inputs * c->dense.outputs;
+    if (const auto* t = std::get_if<TemporalBlock>(&layer)) {
+      for (const TemporalConv& tc : t->conv) n += tc.steps * tc.dense.inputs * tc.dense.outputs;
     }
   }
   return n;

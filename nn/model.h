@@ -11,6 +11,12 @@
 // Bodies:
 //   simple: Dense(in -> W) + act, (blocks - 1) x [Dense(W -> W) + act], Dense(W -> out)
 //   resnet: Dense(in -> W) + act, blocks x ResidualBlock(W, layers_per_block), Dense(W -> out)
+//   tcn:    over `steps` time steps of inputs / steps channels each (nn/layers.h, temporal layers):
+//           TemporalConv(channels -> W, kernel, dilation 1) + act,
+//           blocks x TemporalBlock(W, layers_per_block convs of dilation 2^b, b = 0 .. blocks - 1),
+//           TakeStep(the newest step), Dense(W -> out). Receptive field
+//           1 + (kernel - 1) * (1 + layers_per_block * (2^blocks - 1)) steps: the newest step sees
+//           the whole window when that is >= steps.
 // The paper's network is resnet with width 1000, blocks 1, layers_per_block 1, relu.
 //
 // Determinism. Same seed + same data order + ONE thread gives bit-identical weights (tested).
@@ -32,7 +38,7 @@
 
 namespace posemend::nn {
 
-enum class ModelKind { simple, resnet };
+enum class ModelKind { simple, resnet, tcn };
 
 struct ModelSpec {
   ModelKind kind = ModelKind::resnet;
@@ -40,7 +46,9 @@ struct ModelSpec {
   Index outputs = 112;                                // features per output sample
   Index width = 1000;                                 // hidden width
   Index blocks = 1;                                   // resnet: residual blocks (>= 0); simple: hidden dense layers (>= 1)
-  Index layers_per_block = 1;                         // resnet: dense layers inside each block (>= 1)
+  Index layers_per_block = 1;                         // resnet: dense layers inside each block (>= 1); tcn: convs per block
+  Index steps = 1;                                    // tcn: time steps of the input window (inputs = steps x channels)
+  Index kernel = 3;                                   // tcn: taps of each causal convolution (1 .. 64)
   ActivationSpec activation{ActivationKind::relu};    // hidden activation everywhere
   Init init = Init::he;                               // weight initialisation
   std::uint64_t seed = 0;                             // initialisation seed
@@ -126,7 +134,8 @@ void backward(const Model& model, const ConstMatRef& input, const ConstMatRef& d
 void backward(Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
               Matrix* d_input = nullptr);
 
-// Weights of all Dense layers = multiply-adds of one forward pass per sample. A training step
+// Multiply-adds of one forward pass per sample: the weights of every Dense, and of every
+// temporal conv times its steps. A training step
 // (forward, dW and dX products) costs about 6 * weight_count() FLOP per sample.
 Index weight_count(const Model& model);
 

@@ -97,6 +97,11 @@ std::vector<bool> sign_pattern(const Model& model, const Workspace& ws) {
       const ConstVecMap inner = ws.layer_inner(model, i);
       add(inner.data(), inner.size());
     }
+    if (const auto* c = std::get_if<TemporalConv>(&layer); c && kinked(c->dense.act)) add(out.data(), out.size());
+    if (const auto* t = std::get_if<TemporalBlock>(&layer); t && kinked(t->conv.front().dense.act)) {
+      const ConstVecMap inner = ws.layer_inner(model, i);  // each conv's output and im2col copies of them
+      add(inner.data(), inner.size());
+    }
   }
   return signs;
 }
@@ -222,6 +227,17 @@ ResidualBlock block(Index width, Index layers, ActivationSpec act) {
   return b;
 }
 
+TemporalConv tconv(Index steps, Index in, Index out, Index kernel, Index dilation, ActivationSpec act) {
+  TemporalConv c;
+  c.steps = steps;
+  c.in_channels = in;
+  c.out_channels = out;
+  c.kernel = kernel;
+  c.dilation = dilation;
+  c.dense = dense(kernel * in, out, act);
+  return c;
+}
+
 ZScore zscore(Index n, ZScoreDirection dir, std::mt19937_64& rng) {
   ZScore z;
   z.direction = dir;
@@ -275,6 +291,56 @@ TEST(NnGradients, ResidualBlockOneAndThreeLayers) {
       check_layer(block(6, layers, act), seed++);
     }
   }
+}
+
+TEST(NnGradients, TemporalConvKernelsDilationsActivations) {
+  std::uint64_t seed = 130;
+  for (const ActivationSpec& act : kAll) {
+    for (const auto& [kernel, dilation] : {std::pair<Index, Index>{1, 1}, {2, 1}, {3, 2}, {2, 4}}) {
+      SCOPED_TRACE(to_string(act.kind) + " kernel " + std::to_string(kernel) + " dilation " + std::to_string(dilation));
+      check_layer(tconv(5, 3, 4, kernel, dilation, act), seed++);
+    }
+  }
+}
+
+TEST(NnGradients, TemporalBlockOneAndTwoConvs) {
+  std::uint64_t seed = 150;
+  for (const ActivationSpec& act : {kRelu, kLeaky, kElu}) {
+    for (Index convs : {1, 2}) {
+      SCOPED_TRACE(to_string(act.kind) + " x" + std::to_string(convs));
+      TemporalBlock b{4, 3, {}};
+      for (Index i = 0; i < convs; ++i) b.conv.push_back(tconv(4, 3, 3, 2, i + 1, act));
+      check_layer(b, seed++);
+    }
+  }
+}
+
+TEST(NnGradients, TakeStepEveryStep) {
+  for (Index step = 0; step < 3; ++step) check_layer(TakeStep{3, 4, step}, 170 + static_cast<std::uint64_t>(step));
+}
+
+TEST(NnGradients, WholeTcnWithFittedZScore) {
+  std::mt19937_64 rng(180);
+  ModelSpec spec;
+  spec.kind = ModelKind::tcn;
+  spec.steps = 6;
+  spec.inputs = 6 * 4;
+  spec.outputs = 5;
+  spec.width = 5;
+  spec.blocks = 2;
+  spec.layers_per_block = 2;
+  spec.kernel = 2;
+  spec.activation = kLeaky;
+  spec.seed = 181;
+  Model model = build_model(spec);
+  // z-score in, input conv, two blocks, the newest step, the head, z-score out.
+  ASSERT_EQ(model.layers.size(), 7u);
+  EXPECT_EQ(std::get<TemporalBlock>(model.layers[3]).conv[1].dilation, 2);
+  EXPECT_EQ(std::get<TakeStep>(model.layers[4]).step, 5);
+  const Matrix data_in = (random_matrix(spec.inputs, 50, rng) * 0.3f).array() + 0.2f;
+  const Matrix data_out = (random_matrix(5, 50, rng) * 2.0f).array() - 1.0f;
+  fit_zscore(model, data_in, data_out);
+  EXPECT_TRUE(check_model(model, data_in.leftCols(3), 182));
 }
 
 TEST(NnGradients, ZScoreBothDirections) {
@@ -505,6 +571,86 @@ TEST(NnForward, DenseAndResidualBlockMatchTheirDefinitions) {
   zd.direction = ZScoreDirection::denormalise;
   const Model roundtrip = assemble({zn, zd}, Init::he, 0);
   EXPECT_TRUE(Matrix(forward(roundtrip, z, ws)).isApprox(z, 1e-6f));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Temporal layers: what the convolution computes
+
+// TemporalConv against the direct sum of its definition (nn/layers.h), causality (changing step
+// s changes no output before s) and the zero padding (step 0 sees only its own newest tap).
+TEST(NnTemporal, ConvIsTheCausalDilatedSumWithZeroPadding) {
+  std::mt19937_64 rng(190);
+  const Index steps = 7, in = 3, out = 4, kernel = 3, dilation = 2, batch = 2;
+  Model model = assemble({tconv(steps, in, out, kernel, dilation, kLeaky)}, Init::glorot, 191);
+  model.params += random_matrix(model.parameter_count(), 1, rng, 0.2f);
+  const TemporalConv& c = std::get<TemporalConv>(model.layers[0]);
+  const ConstMatMap w(model.params.data() + c.dense.weight_offset, out, kernel * in);
+  const ConstVecMap b(model.params.data() + c.dense.bias_offset, out);
+  Matrix x = random_matrix(steps * in, batch, rng);
+  Workspace ws;
+  const Matrix y = forward(model, x, ws);
+  for (Index n = 0; n < batch; ++n) {
+    for (Index t = 0; t < steps; ++t) {
+      Eigen::VectorXd z = b.cast<double>();
+      for (Index i = 0; i < kernel; ++i) {
+        const Index src = t - (kernel - 1 - i) * dilation;
+        if (src < 0) continue;
+        z += (w.middleCols(i * in, in).cast<double>() * x.col(n).segment(src * in, in).cast<double>());
+      }
+      for (Index o = 0; o < out; ++o) {
+        const double expected = z[o] > 0 ? z[o] : 0.1 * z[o];
+        EXPECT_NEAR(y(t * out + o, n), expected, 1e-5) << "sample " << n << " step " << t << " channel " << o;
+      }
+    }
+  }
+  // Causality: moving step 4 changes no output of steps 0..3 and changes step 4's.
+  Matrix x2 = x;
+  x2.col(0).segment(4 * in, in).array() += 1.0f;
+  const Matrix y2 = forward(model, x2, ws);
+  EXPECT_EQ(Matrix(y2.col(0).head(4 * out)), Matrix(y.col(0).head(4 * out)));
+  EXPECT_GT((y2.col(0).segment(4 * out, out) - y.col(0).segment(4 * out, out)).norm(), 1e-3f);
+  EXPECT_EQ(Matrix(y2.col(1)), Matrix(y.col(1)));
+}
+
+// A tcn's output is the newest step's: it moves with every step inside the receptive field.
+TEST(NnTemporal, TcnHeadSeesTheWholeWindow) {
+  ModelSpec spec;
+  spec.kind = ModelKind::tcn;
+  spec.steps = 9;
+  spec.inputs = 9 * 2;
+  spec.outputs = 3;
+  spec.width = 6;
+  spec.blocks = 3;  // receptive field 1 + 2 * (1 + 7) = 17 >= 9
+  spec.kernel = 3;
+  spec.activation = kElu;
+  spec.seed = 200;
+  const Model model = build_model(spec);
+  std::mt19937_64 rng(201);
+  const Matrix x = random_matrix(spec.inputs, 1, rng);
+  Workspace ws;
+  const Matrix y = forward(model, x, ws);
+  for (Index t = 0; t < spec.steps; ++t) {
+    Matrix moved = x;
+    moved.col(0).segment(t * 2, 2).array() += 0.5f;
+    EXPECT_GT((Matrix(forward(model, moved, ws)) - y).norm(), 1e-6f) << "step " << t << " does not reach the output";
+  }
+}
+
+TEST(NnTemporal, BadSpecsAreRefusedByField) {
+  ModelSpec spec;
+  spec.kind = ModelKind::tcn;
+  spec.steps = 4;
+  spec.inputs = 10;  // not 4 x channels
+  EXPECT_THROW(build_model(spec), ShapeError);
+  spec.inputs = 12;
+  spec.kernel = 0;
+  EXPECT_THROW(build_model(spec), ShapeError);
+  spec.kernel = 3;
+  spec.blocks = 17;
+  EXPECT_THROW(build_model(spec), ShapeError);
+  spec.blocks = 1;
+  spec.width = 4;
+  EXPECT_EQ(build_model(spec).parameter_count(), (3 * 3 * 4 + 4) + (3 * 4 * 4 + 4) + (4 * 112 + 112));
 }
 
 }  // namespace test_nn_layers

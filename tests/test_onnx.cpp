@@ -431,6 +431,7 @@ struct LiveCase {
   const char* name;
   bool residual;
   int window, lookahead;
+  nn::ModelKind kind = nn::ModelKind::resnet;
 };
 void PrintTo(const LiveCase& c, std::ostream* os) { *os << c.name; }
 
@@ -448,7 +449,7 @@ TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
   const LiveCase& c = GetParam();
   const std::string dir = test::temp_dir("onnx-live");
   const Formulation f = formulation_of(c.residual, c.window, c.lookahead);
-  const ModelFile m = test::fitted_formulation_file(test::walking_figure(90), f, 48, 3, 4);
+  const ModelFile m = test::fitted_formulation_file(test::walking_figure(90), f, 48, 3, 4, 0.05f, "first-frame", c.kind);
   const std::string h5 = dir + "/m.h5", onnx = dir + "/m.onnx", in = dir + "/in.f32", out = dir + "/out.f32";
   save_model(h5, m);
   std::string log;
@@ -488,7 +489,9 @@ TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
 INSTANTIATE_TEST_SUITE_P(Formulations, OnnxRuntimeLive,
                          ::testing::Values(LiveCase{"residual_window4", true, 4, 0}, LiveCase{"residual_window1", true, 1, 0},
                                            LiveCase{"plain_window3", false, 3, 0}, LiveCase{"residual_window3_lookahead1", true, 3, 1},
-                                           LiveCase{"sensor_json_shape", true, 9, 0}),
+                                           LiveCase{"sensor_json_shape", true, 9, 0},
+                                           LiveCase{"tcn_residual_window9", true, 9, 0, nn::ModelKind::tcn},
+                                           LiveCase{"tcn_plain_window5_lookahead2", false, 5, 2, nn::ModelKind::tcn}),
                          [](const ::testing::TestParamInfo<LiveCase>& case_info) { return std::string(case_info.param.name); });
 
 TEST(OnnxExportCli, HelpAndErrors) {

@@ -3,6 +3,7 @@
 #include <random>
 #include <variant>
 
+#include "infer/settings_json.h"
 #include "mocap/pipeline.h"
 
 namespace posemend::test {
@@ -31,11 +32,15 @@ ModelFile fitted_resnet_file(const PoseSequence& fit, int width, unsigned seed, 
 }
 
 ModelFile fitted_formulation_file(const PoseSequence& fit, const Formulation& f, int width, unsigned seed, unsigned noise_seed,
-                                  float output_std, const std::string& scale) {
+                                  float output_std, const std::string& scale, nn::ModelKind kind) {
   ModelFile m = fitted_resnet_file(fit, width, seed, noise_seed, scale);
   m.formulation = f;
-  m.spec.inputs = f.inputs();
-  m.spec.outputs = f.outputs();
+  m.spec.kind = kind;
+  if (kind == nn::ModelKind::tcn) {
+    m.spec.blocks = 2;
+    m.spec.kernel = 3;
+  }
+  apply_formulation(m.spec, f);
   m.model = nn::build_model(m.spec);
   EncodedSequence enc = encode_sequence(fit, PipelineSettings{});
   std::mt19937 rng(noise_seed);

@@ -23,8 +23,10 @@ ModelFile fitted_resnet_file(const PoseSequence& fit, int width, unsigned seed, 
 // `fit` (with noise; occlusions held and flagged as the formulation says) and whose output
 // de-normalisation has standard deviation `output_std` (so that a residual head's tanh is not
 // saturated by an untrained network), formulation f, pipeline as above.
+// `kind` tcn makes a temporal convolution network (kernel 3, blocks 2) over the formulation's window.
 ModelFile fitted_formulation_file(const PoseSequence& fit, const Formulation& f, int width, unsigned seed, unsigned noise_seed,
-                                  float output_std = 0.05f, const std::string& scale = "first-frame");
+                                  float output_std = 0.05f, const std::string& scale = "first-frame",
+                                  nn::ModelKind kind = nn::ModelKind::resnet);
 
 // Makes a model of width 2 x kFeatureCount (as fitted_resnet_file builds it) the identity on raw
 // features: the first Dense [I; -I], the last Dense [I, -I], every other weight and bias zero, so
