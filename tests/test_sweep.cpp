@@ -78,7 +78,7 @@ TEST(SweepConfig, ErrorsNameTheJsonPath) {
   // A pointer that is not a key of the train config.
   EXPECT_EQ(sweep_error(R"({"grid": {"/model/depth": [1, 2]}})"),
             "s.json: error: /grid/~1model~1depth: \"/model/depth\" is not a key of the train config; /model has activation, "
-            "activation_alpha, blocks, init, kind, layers_per_block, width, zscore");
+            "activation_alpha, blocks, init, kernel, kind, layers_per_block, width, zscore");
   EXPECT_EQ(sweep_error(R"({"points": [{"/model/width": 8}, {"/lr": 0.1}]})").substr(0, 87),
             "s.json: error: /points/1/~1lr: \"/lr\" is not a key of the train config; / has batch_size");
   EXPECT_EQ(sweep_error(R"({"grid": {"model/width": [8]}})"),
