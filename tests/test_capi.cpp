@@ -392,6 +392,37 @@ TEST_F(CApiLive, Fp16ArtifactMatchesItsRoundedWeightsAndStaysNearFp32) {
   EXPECT_GT(vs32, 0.0) << "the fp16 weights were rounded";
 }
 
+// A temporal convolution network (model kind tcn) through the C ABI: its fp16 artifact streams
+// like StreamDenoiser on the fp16-rounded model, and offline like Denoiser::denoise.
+TEST(CApiTcn, Fp16ArtifactStreamsAndDenoisesLikeTheNativeDenoiser) {
+  const std::string dir = temp_dir("capi-tcn");
+  const ModelFile file = test::fitted_formulation_file(synthetic_sequence(90), live_formulation(), 24, 11, 5, 0.05f,
+                                                       "first-frame", nn::ModelKind::tcn);
+  write_artifact(dir + "/tcn.pmd", file, ArtifactPrecision::kFp16);
+  posemend_model* model = nullptr;
+  ASSERT_EQ(posemend_model_open((dir + "/tcn.pmd").c_str(), &model), POSEMEND_OK) << posemend_last_error();
+  const Denoiser reference(fp16_rounded(file));
+  const PoseSequence seq = live_sequence();
+  const PoseSequence rounded = float_rounded(seq);
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  posemend_stream* st = nullptr;
+  ASSERT_EQ(posemend_stream_create(model, &o, &st), POSEMEND_OK) << posemend_last_error();
+  EXPECT_LE(max_difference(c_stream(st, seq), reference_stream(reference, filter_of(o), rounded)), kLiveTolerance);
+  posemend_stream_destroy(st);
+  std::vector<posemend_joint> in(u(seq.frames * kJointCount)), got(in.size());
+  for (int f = 0; f < seq.frames; ++f) {
+    const auto c = c_frame(seq, f);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)));
+  }
+  ASSERT_EQ(posemend_model_denoise_frames(model, in.data(), got.data(), u(seq.frames), &o), POSEMEND_OK) << posemend_last_error();
+  PoseSequence native_in = rounded;
+  native_in.fps = reference.fps();
+  const PoseSequence want = reference.denoise(native_in, filter_of(o));
+  EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}), kLiveTolerance);
+  posemend_model_close(model);
+  std::filesystem::remove_all(dir);
+}
+
 // Offline: posemend_model_denoise_frames against Denoiser::denoise (the hold over the whole
 // sequence, each frame's window padded at the sequence's start), every filter, fp32 and fp16.
 TEST_F(CApiLive, BatchFramesEqualDenoiserDenoise) {

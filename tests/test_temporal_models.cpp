@@ -12,6 +12,7 @@
 #include "infer/denoiser.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
+#include "infer/settings_json.h"
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "support/synthetic_prepared.h"
@@ -35,12 +36,13 @@ Formulation formulation(const std::string& kind, int window, int lookahead = 0) 
 }
 
 // An untrained model of the formulation (identity z-scores, He weights from `seed`).
-ModelFile formulated_model(const Formulation& f, int width, unsigned seed) {
+ModelFile formulated_model(const Formulation& f, int width, unsigned seed, nn::ModelKind kind = nn::ModelKind::resnet) {
   ModelFile mf;
   mf.formulation = f;
+  mf.spec.kind = kind;
   mf.spec.width = width;
-  mf.spec.inputs = f.inputs();
-  mf.spec.outputs = f.outputs();
+  mf.spec.blocks = kind == nn::ModelKind::tcn ? 2 : 1;
+  apply_formulation(mf.spec, f);
   mf.spec.seed = seed;
   mf.model = nn::build_model(mf.spec);
   mf.pipeline = {{"skeleton", "kinect17"}, {"joint_order", kinect17_joint_order()}, {"feature_layout_version", kFeatureLayoutVersion},
@@ -213,10 +215,13 @@ TEST(TrainConfigFormulation, DefaultsToPlainAndNamesTheJsonPathOfAnError) {
 
 // A residual windowed model trains from whole sequences, deterministically, and its file records
 // the formulation; the denoiser reads it back and evaluates it per sequence.
-TEST(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
+class TrainResidualWindowed : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
   const std::string dir = test::temp_dir("train-residual");
   test::write_synthetic_prepared(dir + "/s.h5");
-  nlohmann::json j = nlohmann::json::parse(R"({"model": {"width": 16}, "epochs": 4, "batch_size": 32, "threads": 1,
+  const std::string kind = GetParam();
+  nlohmann::json j = nlohmann::json::parse(R"({"model": {"kind": ")" + kind + R"(", "width": 16}, "epochs": 4, "batch_size": 32, "threads": 1,
       "formulation": {"kind": "residual", "bound": 0.3, "window": 3},
       "cross_validation": {"folds": 2}, "early_stopping": {"patience": 0}})");
   const TrainConfig c = TrainConfig::from_json(&j, "r.json");
@@ -226,6 +231,8 @@ TEST(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
   EXPECT_EQ(m.formulation.window, 3);
   EXPECT_FLOAT_EQ(static_cast<float>(m.formulation.bound), 0.3f);
   EXPECT_EQ(m.model.inputs(), 3 * (kFeatureCount + kFeatureJointCount));
+  EXPECT_EQ(m.spec.kind == nn::ModelKind::tcn, kind == "tcn");
+  if (kind == "tcn") EXPECT_EQ(std::get<nn::TemporalConv>(m.model.layers[1]).steps, 3) << "the file's tcn runs over the window";
   EXPECT_EQ(m.model.outputs(), 2 * kFeatureCount);
   ASSERT_FALSE(m.metrics.empty());
   EXPECT_LT(m.metrics.back().train_loss, m.metrics.front().train_loss) << "the loss falls";
@@ -239,6 +246,8 @@ TEST(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
   for (const Vec3& p : out.position_m) EXPECT_TRUE(p.allFinite());
   std::filesystem::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(Kinds, TrainResidualWindowed, ::testing::Values("resnet", "tcn"));
 
 TEST(ModelFileFormulation, RoundTripsAndAPaperModelKeepsNoAttribute) {
   const std::string dir = test::temp_dir("formulation-file");
@@ -259,8 +268,10 @@ TEST(ModelFileFormulation, RoundTripsAndAPaperModelKeepsNoAttribute) {
 
 // The stream holds the last K frames; offline denoise pads the same way. With the running-median
 // scale the offline encoding equals the live one, so the two agree frame by frame.
-TEST(StreamWindow, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
-  const Denoiser den(formulated_model(formulation("residual", 4), 32, 5));
+class StreamWindowKinds : public ::testing::TestWithParam<nn::ModelKind> {};
+
+TEST_P(StreamWindowKinds, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
+  const Denoiser den(formulated_model(formulation("residual", 4), 32, 5, GetParam()));
   PoseSequence seq = test::walking_figure(40);
   for (int f = 2; f < 40; f += 3) seq.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
   for (int f = 10; f < 18; ++f) seq.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
@@ -278,6 +289,9 @@ TEST(StreamWindow, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
     for (int j = 0; j < kJointCount; ++j) EXPECT_NEAR((p[static_cast<std::size_t>(j)] - offline.position_m[PoseSequence::at(f, j)]).norm(), 0.0, 1e-5) << f << " " << j;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Kinds, StreamWindowKinds, ::testing::Values(nn::ModelKind::resnet, nn::ModelKind::tcn),
+                         [](const ::testing::TestParamInfo<nn::ModelKind>& i) { return i.param == nn::ModelKind::tcn ? std::string("tcn") : std::string("resnet"); });
 
 // A model that reads only the OLDEST frame of its window of 4 (the first Dense's other columns
 // zero) against the same network on one frame, both streamed over a sequence in which the body is
