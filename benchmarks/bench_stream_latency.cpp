@@ -34,6 +34,7 @@
 
 #include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
+#include "infer/settings_json.h"
 #include "mocap/pipeline.h"
 #include "mocap/retarget.h"
 
@@ -79,8 +80,9 @@ Percentiles time_network(const Denoiser& d, const PoseSequence& s, int warmup, i
 // The stream of a trained model file against the paper network's sg-causal p50 of this run.
 void time_model_file(const std::string& path, const PoseSequence& s, int warmup, int frames, double paper_sg_p50) {
   const Denoiser d = Denoiser::load(path);
-  std::printf("\n%s: %s, %ld weights\n", path.c_str(), d.model().formulation.describe().c_str(),
-              static_cast<long>(nn::weight_count(d.model().model)));
+  std::printf("\n%s: %s %s, %ld parameters, %ld multiply-adds per frame\n", path.c_str(),
+              model_spec_to_json(d.model().spec).at("kind").get<std::string>().c_str(), d.model().formulation.describe().c_str(),
+              static_cast<long>(d.model().model.parameter_count()), static_cast<long>(nn::weight_count(d.model().model)));
   for (const auto kind : {FilterSettings::Kind::kNone, FilterSettings::Kind::kOneEuro, FilterSettings::Kind::kSgCausal}) {
     const Percentiles p = time_stream(d, s, kind, warmup, frames);
     std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx the paper network's sg-causal p50)\n",
