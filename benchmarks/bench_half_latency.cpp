@@ -1,8 +1,8 @@
 // Per-frame end-to-end latency of live denoising with fp32 weights (infer/denoiser.h
-// StreamDenoiser, Eigen GEMV) against 16-bit weights (infer/half_model.h: fp16 and bf16 with
-// fp32 accumulation) in the same run, on ONE thread, for the paper's network (112 -> 1000 ReLU
+// StreamDenoiser, Eigen GEMV) against reduced weights (infer/half_model.h: fp16, bf16 and int8
+// with one scale per output row, all with fp32 accumulation) in the same run, on ONE thread, for the paper's network (112 -> 1000 ReLU
 // -> one residual block of 1000 -> 112, z-score inside; random weights fitted to a synthetic
-// walk, or a trained model with --model), plus the accuracy cost of the 16-bit weights.
+// walk, or a trained model with --model), plus the accuracy cost of the reduced weights.
 //
 // Latency: a synthetic walking figure (1,000 distinct frames, cycled, a few joints occluded);
 // every frame timed alone with steady_clock after a warm-up; p50, p99 and max over --frames
@@ -172,13 +172,14 @@ int main(int argc, char** argv) {
   const PoseSequence s = walking(1000);
   const Denoiser d = model_path.empty() ? paper_network(s) : Denoiser::load(model_path);
   // The same model with half-size weights: StreamDenoiser then runs them (Denoiser::half()).
-  const Denoiser d16(d.model(), WeightPrecision::kFp16), d_bf16(d.model(), WeightPrecision::kBf16);
-  const std::vector<const Denoiser*> reduced{&d16, &d_bf16};
-  std::printf("bench_half_latency: %s (%ld weights: %.2f MB fp32, %.2f MB as 16-bit incl. padding), SIMD kernel %s,\n"
+  const Denoiser d16(d.model(), WeightPrecision::kFp16), d_bf16(d.model(), WeightPrecision::kBf16),
+      d8(d.model(), WeightPrecision::kInt8);
+  const std::vector<const Denoiser*> reduced{&d16, &d_bf16, &d8};
+  std::printf("bench_half_latency: %s (%ld weights: %.2f MB fp32, %.2f MB as 16-bit, %.2f MB as int8 + scales, incl. padding), SIMD kernel %s,\n"
               "one thread, %d frames timed one by one after %d of warm-up, %d round(s); load average %s\n\n",
               model_path.empty() ? "the paper's network, random weights" : model_path.c_str(),
               static_cast<long>(nn::weight_count(d.model().model)), 4e-6 * static_cast<double>(nn::weight_count(d.model().model)),
-              1e-6 * static_cast<double>(d16.half()->weight_bytes()), HalfModel::simd() ? nn::to_string(nn::active_isa()) : "OFF (scalar)", frames,
+              1e-6 * static_cast<double>(d16.half()->weight_bytes()), 1e-6 * static_cast<double>(d8.half()->weight_bytes()), HalfModel::simd() ? nn::to_string(nn::active_isa()) : "OFF (scalar)", frames,
               warmup, rounds, load_average().c_str());
 
   const EncodedSequence enc = encode_sequence(s, PipelineSettings{});
@@ -254,7 +255,7 @@ int main(int argc, char** argv) {
     std::printf("  %-52s %9.1f\n", variants[v].name.c_str(), best);
   }
 
-  std::printf("\naccuracy cost of 16-bit weights (outputs on corrupted rows, raw feature units):\n");
+  std::printf("\naccuracy cost of the reduced weights (outputs on corrupted rows, raw feature units):\n");
   print_accuracy(d, reduced, corrupted("synthetic walk", enc, 0));
   const std::string cmu = shared_dir() + "/data/cmu";
   if (no_cmu) {

@@ -13,7 +13,8 @@
 //
 // --model FILE also times a trained model (a model.h5 or .pmd artifact: the live model ships as
 // models/live.pmd, residual with a window of 9 frames) on the same frames, as a ratio to the
-// paper's network of the same run.
+// paper's network of the same run, and with its weights as fp16 and int8 (--precision) as a
+// ratio to its own fp32 stream of the same run.
 //
 // Needs Debian's python3-torch for the PyTorch lines (bash benchmarks/setup_bench.sh installs
 // it); without it they are skipped with a message.
@@ -81,10 +82,18 @@ void time_model_file(const std::string& path, const PoseSequence& s, int warmup,
   const Denoiser d = Denoiser::load(path);
   std::printf("\n%s: %s, %ld weights\n", path.c_str(), d.model().formulation.describe().c_str(),
               static_cast<long>(nn::weight_count(d.model().model)));
+  double sg_p50 = 0;
   for (const auto kind : {FilterSettings::Kind::kNone, FilterSettings::Kind::kOneEuro, FilterSettings::Kind::kSgCausal}) {
     const Percentiles p = time_stream(d, s, kind, warmup, frames);
     std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx the paper network's sg-causal p50)\n",
                 ("stream, " + std::string(kFilterNames.name(kind))).c_str(), p.p50, p.p99, p.max, p.p50 / paper_sg_p50);
+    sg_p50 = p.p50;
+  }
+  for (const WeightPrecision w : {WeightPrecision::kFp16, WeightPrecision::kInt8}) {
+    const Denoiser reduced(d.model(), w);
+    const Percentiles p = time_stream(reduced, s, FilterSettings::Kind::kSgCausal, warmup, frames);
+    std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx this model's fp32 sg-causal p50)\n",
+                (std::string("stream --precision ") + to_string(w) + ", sg-causal").c_str(), p.p50, p.p99, p.max, p.p50 / sg_p50);
   }
   std::fflush(stdout);
 }
@@ -155,11 +164,20 @@ int main(int argc, char** argv) {
   // benchmarks/bench_half_latency.cpp).
   const Denoiser d16(d.model(), WeightPrecision::kFp16);
   const Percentiles sg16 = time_stream(d16, s, FilterSettings::Kind::kSgCausal, warmup, frames);
-  std::printf("%-52s %9.1f %9.1f %9.1f\n", "stream --precision fp16, sg-causal", sg16.p50, sg16.p99, sg16.max);
+  std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32)\n", "stream --precision fp16, sg-causal", sg16.p50, sg16.p99, sg16.max,
+              sg16.p50 / sg.p50);
+  // int8 weights, one fp32 scale per output row (a quarter of fp32's bytes).
+  const Denoiser d8(d.model(), WeightPrecision::kInt8);
+  const Percentiles sg8 = time_stream(d8, s, FilterSettings::Kind::kSgCausal, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32, %.2fx fp16)\n", "stream --precision int8, sg-causal", sg8.p50, sg8.p99, sg8.max,
+              sg8.p50 / sg.p50, sg8.p50 / sg16.p50);
   std::fflush(stdout);
 
-  std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us)\n",
-              sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50, sg16.p50 <= 60.0 ? "met" : "NOT met", sg16.p50);
+  std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us), int8 %s (%.1f us)\n",
+              sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50, sg16.p50 <= 60.0 ? "met" : "NOT met", sg16.p50,
+              sg8.p50 <= 60.0 ? "met" : "NOT met", sg8.p50);
+  std::printf("issue 13's floor: the paper network at most 25 us p50 end to end: fp16 %s, int8 %s\n", sg16.p50 <= 25.0 ? "met" : "NOT met",
+              sg8.p50 <= 25.0 ? "met" : "NOT met");
   if (!model_file.empty()) time_model_file(model_file, s, warmup, frames, sg.p50);
 
   if (no_torch) {
@@ -182,9 +200,10 @@ int main(int argc, char** argv) {
       std::printf("  %-6s failed: %s\n", cfg, t.error.c_str());
       continue;
     }
-    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx fp32, %.2fx fp16; "
+    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx fp32, %.2fx fp16, %.2fx int8; "
                 "torch / posemend network alone = %.2fx\n",
-                cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / sg16.p50, t.median_us / net.p50);
+                cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / sg16.p50, t.median_us / sg8.p50,
+                t.median_us / net.p50);
   }
   std::printf("load average after: %s\n", load_average().c_str());
   return 0;

@@ -60,7 +60,9 @@ constexpr const char* kDenoiseHelpTail =
     "                        occluded joints, 25% of joints displaced by 3 cm); not for MSR recordings\n"
     "  --seed N              seed of --corrupt (default 1)\n"
     "  --fps F               resample the input to F frames/s first (default: keep the source's rate)\n"
-    "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n";
+    "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n"
+    "  --precision P         fp32 (default) | fp16 | bf16 | int8: the network's weights (a reduced copy made\n"
+    "                        on load, fp32 arithmetic, one frame at a time; README \"Measured\")\n";
 
 NoiseVariant parse_variant(const std::string& s) {
   try {
@@ -201,7 +203,7 @@ std::string write_denoised(const Args& a, const DenoiseRequest& r, const LoadedM
 int run_denoise(int argc, char** argv) {
   std::vector<std::string> options = {"--model", "--out",   "--format", "--filter", "--sg-window",  "--sg-order",
                                       "--min-cutoff", "--beta", "--d-cutoff", "--scale", "--convention", "--corrupt",
-                                      "--seed", "--fps", "--bvh-out-units", "--apply", "--apply-threshold"};
+                                      "--seed", "--fps", "--bvh-out-units", "--apply", "--apply-threshold", "--precision"};
   for (const auto& o : motion_value_options()) options.push_back(o);
   const Args a(argc, argv, options, {"--compare", "--strict"});
   if (a.help()) {
@@ -223,7 +225,8 @@ int run_denoise(int argc, char** argv) {
   if (r.variant && !clean_format)
     throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + r.source_options.format +
                      ") is a real, already noisy one");
-  const Denoiser denoiser = Denoiser::load(model_path_from_args(a, "denoise"));
+  const WeightPrecision precision = precision_from_args(a);
+  const Denoiser denoiser = Denoiser::load(model_path_from_args(a, "denoise"), precision, WeightUse::kEverywhere);
   PipelineSettings settings = denoiser.pipeline();
   if (r.scale) settings.scale = *r.scale;
   const LoadedMotion loaded = load_any_motion(inputs, r.source_options);

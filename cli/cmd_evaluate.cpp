@@ -10,6 +10,7 @@
 #include "cli/commands.h"
 #include "cli/config_dir.h"
 #include "cli/filter_options.h"
+#include "cli/model_option.h"
 #include "mocap/pose_csv.h"
 #include "mocap/sensor_noise.h"
 #include "train/evaluate.h"
@@ -56,7 +57,9 @@ constexpr const char* kEvaluateHelpTail =
     "                       test noise, and the occlusion process that hides joints in the honest Kinect\n"
     "                       analog (default: configs/noise/kinect_v1_msr.json when present; else no sensor\n"
     "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
-    "  --json FILE          write every figure, with the model files' hashes, as JSON\n";
+    "  --json FILE          write every figure, with the model files' hashes, as JSON\n"
+    "  --precision P        fp32 (default) | fp16 | bf16 | int8: the models' network weights, as\n"
+    "                       `denoise --precision` runs them (what a deployment precision costs)\n";
 // "--msr-subjects 1-5" / "6,8,10": ascending, unique subject numbers in [1, 99].
 std::vector<int> msr_subjects_option(const std::string& text) {
   std::vector<int> out;
@@ -91,7 +94,7 @@ std::vector<int> msr_subjects_option(const std::string& text) {
 }  // namespace
 
 int run_evaluate(int argc, char** argv) {
-  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--msr-subjects", "--noise"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
+  const Args a(argc, argv, {"--data", "--split", "--sg-window", "--sg-order", "--json", "--msr", "--msr-subjects", "--noise", "--precision"}, {"--no-deployment", "--no-kinect", "--quiet"}, {"--models", "--folds"});
   if (a.help()) {
     std::fputs(kEvaluateHelp, stdout);
     std::fputs(savgol_options_help(23).c_str(), stdout);
@@ -102,6 +105,7 @@ int run_evaluate(int argc, char** argv) {
   c.split = a.get("--split");
   savgol_from_args(a, c.sg_window, c.sg_order);
   c.deployment = !a.has("--no-deployment");
+  c.precision = precision_from_args(a);
   // The sensor noise: the deployment protocol's fourth noise and the honest Kinect analog's hiding.
   if (a.has("--noise") && !c.deployment && a.has("--no-kinect"))
     throw UsageError("--noise is for the deployment protocol and the Kinect analog, which --no-deployment and --no-kinect skip");

@@ -104,9 +104,10 @@ constexpr const char* kStreamHelpTail =
     "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
     "  --convention C        native (default) | unity (x mirrored), of input and output alike (with --layout:\n"
     "                        of the output only)\n"
-    "  --precision P         fp32 (default) | fp16 | bf16: the network's weights for live use; fp16 reads\n"
-    "                        half the bytes per frame (about 3x faster on the paper's network) for ~1e-3\n"
-    "                        output difference (benchmarks/bench_half_latency)\n";
+    "  --precision P         fp32 (default) | fp16 | bf16 | int8: the network's weights for live use; fp16\n"
+    "                        reads half the bytes per frame (about 3x faster on the paper's network) for\n"
+    "                        ~1e-3 output difference; int8 (one scale per output row) a quarter, for a\n"
+    "                        larger difference (README \"Measured\"; benchmarks/bench_half_latency)\n";
 
 // One line of sensor points (--layout): one frame, mapped onto Kinect17 (rotations from the
 // positions). Errors are located at the stream's line.
@@ -196,13 +197,7 @@ StreamFormat stream_format_from_args(const Args& a) {
 // The model for a live stream: one that looks ahead runs offline only.
 Denoiser load_stream_model(const Args& a) {
   const std::string model_path = model_path_from_args(a, "stream");
-  WeightPrecision precision = WeightPrecision::kFp32;
-  try {
-    precision = parse_weight_precision(a.get("--precision", "fp32"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--precision: ") + e.what());
-  }
-  Denoiser denoiser = Denoiser::load(model_path, precision);
+  Denoiser denoiser = Denoiser::load(model_path, precision_from_args(a));
   if (denoiser.formulation().lookahead > 0)
     throw InputError({model_path, 0, 0}, "the model looks " + std::to_string(denoiser.formulation().lookahead) +
                                              " frames ahead (formulation " + denoiser.formulation().describe() +

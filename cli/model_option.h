@@ -1,12 +1,16 @@
 // The --model option of `denoise` and `stream`: the file given, or the default model
-// (infer/default_model.h: $POSEMEND_MODEL, the installed copy, the source tree's) when omitted.
+// (infer/default_model.h: $POSEMEND_MODEL, the installed copy, the source tree's) when omitted;
+// and their --precision (the network's weights, infer/denoiser.h WeightPrecision; evaluate has it too).
 #pragma once
 
 #include <cstdio>
 #include <string>
 
+#include <stdexcept>
+
 #include "cli/commands.h"
 #include "infer/default_model.h"
+#include "infer/denoiser.h"
 
 namespace posemend::cli {
 
@@ -24,6 +28,15 @@ inline std::string model_path_from_args(const Args& a, const char* command) {
   const DefaultModel m = default_model();
   std::fprintf(stderr, "posemend %s: no --model: the default model %s (%s)\n", command, m.path.c_str(), m.origin.c_str());
   return m.path;
+}
+
+// --precision (default fp32); a bad name is a UsageError naming the option.
+inline WeightPrecision precision_from_args(const Args& a) {
+  try {
+    return parse_weight_precision(a.get("--precision", "fp32"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--precision: ") + e.what());
+  }
 }
 
 }  // namespace posemend::cli

@@ -55,7 +55,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 5;  // 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
+  public const int AbiVersion = 6;  // 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -71,6 +71,8 @@ public static class Posemend {
   public enum Filter { None = 0, SgCausal = 1, OneEuro = 2, Sg = 3 }
   public enum Convention { Native = 0, Unity = 1 }
   public enum Apply { All = 0, Occluded = 1, LowConfidence = 2 }  // options.apply (ABI 3)
+  // posemend_precision: the network's weights, converted on open (ABI 6).
+  public enum Precision { Fp32 = 0, Fp16 = 1, Bf16 = 2, Int8 = 3 }
 
   // posemend_joint: position (metres), rotation quaternion (x, y, z, w), confidence (0 = occluded).
   [StructLayout(LayoutKind.Sequential)]
@@ -121,6 +123,7 @@ public static class Posemend {
     [DllImport(Library)] public static extern IntPtr posemend_last_error();
     [DllImport(Library)] public static extern Status posemend_options_default(out Options options);
     [DllImport(Library)] public static extern Status posemend_model_open([MarshalAs(UnmanagedType.LPStr)] string path, out IntPtr model);
+    [DllImport(Library)] public static extern Status posemend_model_open_precision([MarshalAs(UnmanagedType.LPStr)] string path, int precision, out IntPtr model);
     [DllImport(Library)] public static extern void posemend_model_close(IntPtr model);
     [DllImport(Library)] public static extern Status posemend_model_fps(IntPtr model, out double fps);
     [DllImport(Library)] public static extern Status posemend_model_run_features(IntPtr model, [In] float[] input, [Out] float[] output, UIntPtr rows);
@@ -153,11 +156,14 @@ public static class Posemend {
   public sealed class Model : IDisposable {
     IntPtr handle;
     Model(IntPtr h) { handle = h; }
-    public static Model Open(string path) {
+    public static Model Open(string path) { return Open(path, Precision.Fp32); }
+    // The network's weights as `precision` for every call on the model (posemend.h,
+    // posemend_model_open_precision): Int8 reads a quarter of fp32's bytes per frame.
+    public static Model Open(string path, Precision precision) {
       if (Native.posemend_abi_version() != AbiVersion)
         throw new PosemendException(Status.InvalidArgument, "libposemend ABI " + Native.posemend_abi_version() + ", this binding expects " + AbiVersion);
       IntPtr h;
-      Check(Native.posemend_model_open(path, out h));
+      Check(Native.posemend_model_open_precision(path, (int)precision, out h));
       return new Model(h);
     }
     public IntPtr Handle {

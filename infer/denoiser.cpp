@@ -16,12 +16,48 @@ WeightPrecision parse_weight_precision(const std::string& s) {
   if (s == "fp32") return WeightPrecision::kFp32;
   if (s == "fp16") return WeightPrecision::kFp16;
   if (s == "bf16") return WeightPrecision::kBf16;
-  throw std::invalid_argument("precision '" + s + "', expected fp32, fp16 or bf16");
+  if (s == "int8") return WeightPrecision::kInt8;
+  throw std::invalid_argument("precision '" + s + "', expected fp32, fp16, bf16 or int8");
 }
 
-Denoiser::Denoiser(ModelFile model, WeightPrecision streaming) : model_(std::move(model)) {
-  if (streaming != WeightPrecision::kFp32)
-    half_.emplace(model_.model, streaming == WeightPrecision::kFp16 ? HalfFormat::fp16 : HalfFormat::bf16);
+const char* to_string(WeightPrecision p) {
+  switch (p) {
+    case WeightPrecision::kFp32:
+      return "fp32";
+    case WeightPrecision::kFp16:
+      return "fp16";
+    case WeightPrecision::kBf16:
+      return "bf16";
+    case WeightPrecision::kInt8:
+      return "int8";
+  }
+  return "?";
+}
+
+namespace {
+WeightFormat format_of(WeightPrecision p) {
+  switch (p) {
+    case WeightPrecision::kFp16:
+      return WeightFormat::fp16;
+    case WeightPrecision::kBf16:
+      return WeightFormat::bf16;
+    default:
+      return WeightFormat::int8;
+  }
+}
+// A residual model's head on one frame: the network's raw output (224 floats), the frame's
+// features x and observed flags (112 each) in, the estimate (112) out.
+void apply_head(const Formulation& f, const float* raw, const float* x, const float* observed, float* out) {
+  nn::forward(f.head(), Eigen::Map<const nn::Matrix>(raw, 2 * kFeatureCount, 1), Eigen::Map<const nn::Matrix>(x, kFeatureCount, 1),
+              Eigen::Map<const nn::Matrix>(observed, kFeatureCount, 1), Eigen::Map<nn::Matrix>(out, kFeatureCount, 1));
+}
+}  // namespace
+
+Denoiser::Denoiser(ModelFile model, WeightPrecision streaming, WeightUse use) : model_(std::move(model)) {
+  if (streaming != WeightPrecision::kFp32) {
+    half_.emplace(model_.model, format_of(streaming));
+    half_offline_ = use == WeightUse::kEverywhere;
+  }
   // The one reader of the pipeline attribute (load_model checked it; a ModelFile built in memory
   // is checked here): an unknown value is an error, never a silent default.
   const ModelPipeline p = read_model_pipeline(model_.pipeline, "model (pipeline)");
@@ -39,6 +75,7 @@ void Denoiser::run_features(std::span<const float> in, std::span<float> out, nn:
     throw std::invalid_argument(strprintf("run_features: %zu input and %zu output floats are not rows of the network's %zu inputs "
                                           "(%s) and %d outputs",
                                           in.size(), out.size(), width, f.describe().c_str(), kFeatureCount));
+  if (half_offline_) return run_features_half(in, out);
   // Chunk by chunk, so that in and out may share a buffer: a chunk's output rows (112 floats
   // each, never wider than an input row) end before the next chunk's input rows begin, and the
   // head's x and observed are copied out of the chunk's input before its output is written.
@@ -57,6 +94,28 @@ void Denoiser::run_features(std::span<const float> in, std::span<float> out, nn:
     observed.resize(kFeatureCount, n);
     for (nn::Index t = 0; t < n; ++t) head_inputs_of_row(f, input.col(t).data(), x.col(t).data(), observed.col(t).data());
     nn::predict(model_.model, ws, f.head(), input, x, observed, o);
+  }
+}
+
+// run_features through the reduced copy: each row's network output (then its head) into a
+// per-row buffer before the output row is written, so in and out may share a buffer as above.
+void Denoiser::run_features_half(std::span<const float> in, std::span<float> out) const {
+  const Formulation& f = formulation();
+  const auto width = static_cast<std::size_t>(f.inputs());
+  const std::size_t rows = in.size() / width;
+  HalfModel::Scratch scratch;
+  std::vector<float> raw(static_cast<std::size_t>(f.outputs()));
+  float x[kFeatureCount], observed[kFeatureCount];
+  for (std::size_t r = 0; r < rows; ++r) {
+    const float* row = in.data() + r * width;
+    float* o = out.data() + r * kFeatureCount;
+    if (f.residual()) head_inputs_of_row(f, row, x, observed);
+    half_->run(std::span<const float>(row, width), raw, scratch);
+    if (!f.residual()) {
+      std::copy(raw.begin(), raw.end(), o);
+      continue;
+    }
+    apply_head(f, raw.data(), x, observed, o);
   }
 }
 
@@ -102,8 +161,7 @@ void Denoiser::run_frame(const float* input, const float* x, std::uint16_t occlu
   }
   float observed[kFeatureCount];
   observed_features(occluded, observed);
-  nn::forward(f.head(), Eigen::Map<const nn::Matrix>(raw.data(), 2 * kFeatureCount, 1), Eigen::Map<const nn::Matrix>(x, kFeatureCount, 1),
-              Eigen::Map<const nn::Matrix>(observed, kFeatureCount, 1), Eigen::Map<nn::Matrix>(out, kFeatureCount, 1));
+  apply_head(f, raw.data(), x, observed, out);
 }
 
 PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings,

@@ -19,20 +19,27 @@
 
 namespace posemend {
 
-// The weights live streaming uses at batch 1: fp32 as trained, or a half-size copy (fp16 or
-// bf16, fp32 arithmetic) that halves the bytes read per frame (infer/half_model.h). On the
-// paper's network fp16 costs about 1e-3 in the outputs and 0.0005% in MAE; measured in
-// benchmarks/bench_half_latency.cpp. Offline and batched runs always use fp32.
-enum class WeightPrecision { kFp32, kFp16, kBf16 };
-WeightPrecision parse_weight_precision(const std::string& s);  // fp32 | fp16 | bf16; std::invalid_argument
+// The weights live streaming uses at batch 1: fp32 as trained, or a reduced copy (fp16 or bf16:
+// half the bytes read per frame; int8 with per-row scales: a quarter; fp32 arithmetic throughout;
+// infer/half_model.h). On the paper's network fp16 costs about 1e-3 in the outputs and 0.0005% in
+// MAE; measured in benchmarks/bench_half_latency.cpp (int8 too). Offline and batched runs use
+// fp32 unless the Denoiser is made with WeightUse::kEverywhere (`denoise --precision`, the C ABI's
+// posemend_model_open_precision): then they run the reduced copy too, one row at a time.
+enum class WeightPrecision { kFp32, kFp16, kBf16, kInt8 };
+WeightPrecision parse_weight_precision(const std::string& s);  // fp32 | fp16 | bf16 | int8; std::invalid_argument
+const char* to_string(WeightPrecision p);
+// Where a reduced precision applies: to StreamDenoiser only, or to every run of the network.
+enum class WeightUse { kStreaming, kEverywhere };
 
 class Denoiser {
  public:
-  explicit Denoiser(ModelFile model, WeightPrecision streaming = WeightPrecision::kFp32);
+  explicit Denoiser(ModelFile model, WeightPrecision streaming = WeightPrecision::kFp32,
+                    WeightUse use = WeightUse::kStreaming);
   // An HDF5 model file or a deployment artifact (load_model tells them apart; posemend_infer).
   // The HDF5-free runtime builds one from read_artifact (infer/artifact.h) instead.
-  static Denoiser load(const std::string& path, WeightPrecision streaming = WeightPrecision::kFp32) {
-    return Denoiser(load_model(path), streaming);
+  static Denoiser load(const std::string& path, WeightPrecision streaming = WeightPrecision::kFp32,
+                       WeightUse use = WeightUse::kStreaming) {
+    return Denoiser(load_model(path), streaming, use);
   }
   // The half-size copy used by StreamDenoiser, or null for fp32.
   const HalfModel* half() const { return half_ ? &*half_ : nullptr; }
@@ -49,7 +56,8 @@ class Denoiser {
   // A residual row's head takes x and the visibility from the row's current-frame block
   // (head_inputs_of_row). For the paper's network both widths are 112: raw features in and out.
   // in and out may be the same buffer. Throws std::invalid_argument, naming both sizes, when
-  // they are not whole rows of those widths. Thread-safe with one workspace per thread.
+  // they are not whole rows of those widths. Thread-safe with one workspace per thread. With
+  // WeightUse::kEverywhere and a reduced precision: the half() copy, row by row.
   void run_features(std::span<const float> in, std::span<float> out, nn::Workspace& ws) const;
 
   // Any formulation on ONE sequence in time order: features rows x 112 (row-major), occluded one
@@ -77,6 +85,9 @@ class Denoiser {
   PipelineSettings pipeline_;
   double fps_ = 30;
   std::optional<HalfModel> half_;
+  bool half_offline_ = false;  // WeightUse::kEverywhere: run_features runs half_ too
+
+  void run_features_half(std::span<const float> in, std::span<float> out) const;
 };
 
 // What StreamDenoiser::push did with a frame.

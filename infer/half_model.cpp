@@ -38,9 +38,49 @@ void activate(const nn::ActivationSpec& act, float* y, nn::Index n) {
 }
 
 
+// The portable product: y[o] = sum_i widen(w[o][i]) x[i], in input order.
+template <class T, class Widen>
+void scalar_rows_impl(const T* w, nn::Index rows, nn::Index inputs, nn::Index stride, const float* x, float* y, Widen widen) {
+  for (nn::Index o = 0; o < rows; ++o) {
+    const T* row = w + o * stride;
+    float acc = 0.0f;
+    for (nn::Index i = 0; i < inputs; ++i) acc += widen(row[i]) * x[i];
+    y[o] = acc;
+  }
+}
+
 }  // namespace
 
-const char* to_string(HalfFormat format) { return format == HalfFormat::fp16 ? "fp16" : "bf16"; }
+const char* to_string(WeightFormat format) {
+  switch (format) {
+    case WeightFormat::fp16:
+      return "fp16";
+    case WeightFormat::bf16:
+      return "bf16";
+    case WeightFormat::int8:
+      return "int8";
+  }
+  return "?";
+}
+
+float quantise_int8_row(std::span<const float> row, std::span<std::int8_t> q) {
+  POSEMEND_NN_CHECK(q.size() == row.size(), "quantise_int8_row: " + std::to_string(row.size()) + " weights, " +
+                                                std::to_string(q.size()) + " int8 slots");
+  float amax = 0.0f;
+  for (std::size_t i = 0; i < row.size(); ++i) {
+    POSEMEND_NN_CHECK(std::isfinite(row[i]), "HalfModel: weight " + std::to_string(row[i]) + " (input " + std::to_string(i) +
+                                                 ") is not finite: int8 needs finite weights");
+    amax = std::max(amax, std::abs(row[i]));
+  }
+  const float scale = amax / 127.0f;
+  for (std::size_t i = 0; i < row.size(); ++i) {
+    // nearbyint rounds to nearest even in the default rounding mode; the clamp only matters when
+    // amax / 127 rounded down so that amax / scale lands a hair above 127.
+    const float v = scale > 0.0f ? std::nearbyint(row[i] / scale) : 0.0f;
+    q[i] = static_cast<std::int8_t>(std::clamp(v, -127.0f, 127.0f));
+  }
+  return scale;
+}
 
 // Round to nearest even with integer arithmetic (F. Giesen's float_to_half_fast3_rtne), so the
 // stored weights are the same bits with or without F16C.
@@ -83,7 +123,42 @@ std::uint16_t float_to_bf16(float f) {
 
 float bf16_to_float(std::uint16_t h) { return std::bit_cast<float>(static_cast<std::uint32_t>(h) << 16); }
 
-bool HalfModel::simd() { return nn::detail::kernels().half_gemv != nullptr; }
+bool HalfModel::simd() {
+  const nn::detail::Kernels& k = nn::detail::kernels();
+  return k.half_gemv != nullptr && k.int8_gemv != nullptr;
+}
+
+void HalfModel::store_half_rows(const nn::ConstMatMap& w, const HDense& h) {
+  weights_.resize(h.offset + static_cast<std::size_t>(h.outputs * h.stride), 0);
+  const bool fp16 = format_ == WeightFormat::fp16;
+  for (nn::Index o = 0; o < h.outputs; ++o) {
+    std::uint16_t* row = weights_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
+    for (nn::Index i = 0; i < h.inputs; ++i) {
+      const float v = w(o, i);
+      const std::uint16_t q = fp16 ? float_to_fp16(v) : float_to_bf16(v);
+      const float back = fp16 ? fp16_to_float(q) : bf16_to_float(q);
+      POSEMEND_NN_CHECK(!std::isfinite(v) || std::isfinite(back),
+                        std::string("HalfModel: weight ") + std::to_string(v) + " (output " + std::to_string(o) +
+                            ", input " + std::to_string(i) + ") is out of " + to_string(format_) + " range");
+      row[i] = q;
+    }
+  }
+}
+
+void HalfModel::store_int8_rows(const nn::ConstMatMap& w, HDense& h) {
+  weights8_.resize(h.offset + static_cast<std::size_t>(h.outputs * h.stride), 0);
+  h.scale.resize(static_cast<std::size_t>(h.outputs));
+  std::vector<float> row(static_cast<std::size_t>(h.inputs));
+  for (nn::Index o = 0; o < h.outputs; ++o) {
+    for (nn::Index i = 0; i < h.inputs; ++i) row[static_cast<std::size_t>(i)] = w(o, i);
+    std::int8_t* q = weights8_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
+    try {
+      h.scale[static_cast<std::size_t>(o)] = quantise_int8_row(row, std::span<std::int8_t>(q, row.size()));
+    } catch (const nn::ShapeError& e) {
+      throw nn::ShapeError(std::string(e.what()) + " (output " + std::to_string(o) + ")");
+    }
+  }
+}
 
 void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into) {
   POSEMEND_NN_CHECK(d.inputs > 0 && d.outputs > 0, "HalfModel: Dense of " + nn::shape_str(d.outputs, d.inputs));
@@ -91,26 +166,60 @@ void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<H
   h.inputs = d.inputs;
   h.outputs = d.outputs;
   h.stride = round_up(d.inputs);
-  h.offset = weights_.size();
+  h.offset = format_ == WeightFormat::int8 ? weights8_.size() : weights_.size();
   h.act = d.act;
   const nn::ConstMatMap w = nn::weight_map(d, params);  // outputs x inputs, column-major
   const nn::ConstVecMap b = nn::bias_map(d, params);
   h.bias.assign(b.data(), b.data() + b.size());
-  weights_.resize(h.offset + static_cast<std::size_t>(h.outputs * h.stride), 0);
-  for (nn::Index o = 0; o < d.outputs; ++o) {
-    std::uint16_t* row = weights_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
-    for (nn::Index i = 0; i < d.inputs; ++i) {
-      const float v = w(o, i);
-      const std::uint16_t q = format_ == HalfFormat::fp16 ? float_to_fp16(v) : float_to_bf16(v);
-      const float back = format_ == HalfFormat::fp16 ? fp16_to_float(q) : bf16_to_float(q);
-      POSEMEND_NN_CHECK(!std::isfinite(v) || std::isfinite(back),
-                        std::string("HalfModel: weight ") + std::to_string(v) + " (output " + std::to_string(o) +
-                            ", input " + std::to_string(i) + ") is out of " + to_string(format_) + " range");
-      row[i] = q;
-    }
+  if (format_ == WeightFormat::int8) {
+    store_int8_rows(w, h);
+  } else {
+    store_half_rows(w, h);
   }
   max_width_ = std::max({max_width_, h.stride, round_up(h.outputs)});
   into.push_back(std::move(h));
+}
+
+std::size_t HalfModel::weight_bytes() const {
+  std::size_t scales = 0;
+  for (const Step& s : steps_)
+    for (const HDense& d : s.dense) scales += d.scale.size() * sizeof(float);
+  return weights_.size() * sizeof(std::uint16_t) + weights8_.size() * sizeof(std::int8_t) + scales;
+}
+
+// One layer of the chain into its step: layer kinds HalfModel does not run (any other member of
+// nn::Layer) are refused at run time with a ShapeError naming the layer's index.
+void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float* params, Step& s) {
+  std::visit(
+      [&](const auto& l) {
+        using L = std::decay_t<decltype(l)>;
+        if constexpr (std::is_same_v<L, nn::ZScore>) {
+          POSEMEND_NN_CHECK(l.std.size() == l.mean.size(), "HalfModel: ZScore mean and std sizes differ");
+          s.kind = l.direction == nn::ZScoreDirection::normalise ? Step::Kind::zscore_normalise
+                                                                 : Step::Kind::zscore_denormalise;
+          s.mean.assign(l.mean.data(), l.mean.data() + l.mean.size());
+          s.std.assign(l.std.data(), l.std.data() + l.std.size());
+        } else if constexpr (std::is_same_v<L, nn::Dense>) {
+          s.kind = Step::Kind::dense;
+          add_dense(l, params, s.dense);
+        } else if constexpr (std::is_same_v<L, nn::Activation>) {
+          s.kind = Step::Kind::activation;
+          s.act = l.act;
+        } else if constexpr (std::is_same_v<L, nn::ResidualBlock>) {
+          POSEMEND_NN_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
+          s.kind = Step::Kind::residual;
+          for (const nn::Dense& d : l.dense) {
+            POSEMEND_NN_CHECK(d.inputs == l.width && d.outputs == l.width,
+                              "HalfModel: ResidualBlock of width " + std::to_string(l.width) + " holds a Dense of " +
+                                  nn::shape_str(d.outputs, d.inputs));
+            add_dense(d, params, s.dense);
+          }
+        } else {
+          throw nn::ShapeError("HalfModel: layer " + std::to_string(index) + " is of a kind (nn::Layer alternative " +
+                               std::to_string(layer.index()) + ") that reduced-precision inference does not run; use fp32");
+        }
+      },
+      layer);
 }
 
 HalfModel::HalfModel(const nn::Model& model, HalfFormat format) : format_(format) {
@@ -126,34 +235,7 @@ HalfModel::HalfModel(const nn::Model& model, HalfFormat format) : format_(format
                                                          std::to_string(size));
     Step s;
     s.size = size;
-    std::visit(
-        [&](const auto& l) {
-          using L = std::decay_t<decltype(l)>;
-          if constexpr (std::is_same_v<L, nn::ZScore>) {
-            POSEMEND_NN_CHECK(l.std.size() == l.mean.size(), "HalfModel: ZScore mean and std sizes differ");
-            s.kind = l.direction == nn::ZScoreDirection::normalise ? Step::Kind::zscore_normalise
-                                                                   : Step::Kind::zscore_denormalise;
-            s.mean.assign(l.mean.data(), l.mean.data() + l.mean.size());
-            s.std.assign(l.std.data(), l.std.data() + l.std.size());
-          } else if constexpr (std::is_same_v<L, nn::Dense>) {
-            s.kind = Step::Kind::dense;
-            add_dense(l, params, s.dense);
-          } else if constexpr (std::is_same_v<L, nn::Activation>) {
-            s.kind = Step::Kind::activation;
-            s.act = l.act;
-          } else {
-            static_assert(std::is_same_v<L, nn::ResidualBlock>);
-            POSEMEND_NN_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
-            s.kind = Step::Kind::residual;
-            for (const nn::Dense& d : l.dense) {
-              POSEMEND_NN_CHECK(d.inputs == l.width && d.outputs == l.width,
-                                "HalfModel: ResidualBlock of width " + std::to_string(l.width) + " holds a Dense of " +
-                                    nn::shape_str(d.outputs, d.inputs));
-              add_dense(d, params, s.dense);
-            }
-          }
-        },
-        layer);
+    add_layer(layer, li, params, s);
     size = nn::output_size(layer);
     max_width_ = std::max(max_width_, round_up(size));
     steps_.push_back(std::move(s));
@@ -171,19 +253,24 @@ void HalfModel::prepare(Scratch& scratch) const {
 
 template <bool kSimd>
 void HalfModel::dense_forward(const HDense& d, const float* x, float* y, bool reverse) const {
-  const std::uint16_t* w = weights_.data() + d.offset;
-  if constexpr (kSimd) {
-    // The path's kernel (nn/kernels.h: AVX2 or AVX-512, chosen at run time); run() only takes
-    // this branch when there is one.
-    nn::detail::kernels().half_gemv(format_ == HalfFormat::fp16, w, d.outputs, d.stride, reverse, x, y);
+  if (format_ == WeightFormat::int8) {
+    const std::int8_t* w = weights8_.data() + d.offset;
+    if constexpr (kSimd) {
+      nn::detail::kernels().int8_gemv(w, d.outputs, d.stride, reverse, x, y);
+    } else {
+      scalar_rows_impl(w, d.outputs, d.inputs, d.stride, x, y, [](std::int8_t q) { return static_cast<float>(q); });
+    }
+    for (nn::Index o = 0; o < d.outputs; ++o) y[o] *= d.scale[static_cast<std::size_t>(o)];
   } else {
-    (void)reverse;
-    const bool fp16 = format_ == HalfFormat::fp16;
-    for (nn::Index o = 0; o < d.outputs; ++o) {
-      const std::uint16_t* row = w + o * d.stride;
-      float acc = 0.0f;
-      for (nn::Index i = 0; i < d.inputs; ++i) acc += (fp16 ? fp16_to_float(row[i]) : bf16_to_float(row[i])) * x[i];
-      y[o] = acc;
+    const std::uint16_t* w = weights_.data() + d.offset;
+    if constexpr (kSimd) {
+      // The path's kernel (nn/kernels.h: AVX2 or AVX-512, chosen at run time); run() only takes
+      // this branch when there is one.
+      nn::detail::kernels().half_gemv(format_ == WeightFormat::fp16, w, d.outputs, d.stride, reverse, x, y);
+    } else if (format_ == WeightFormat::fp16) {
+      scalar_rows_impl(w, d.outputs, d.inputs, d.stride, x, y, fp16_to_float);
+    } else {
+      scalar_rows_impl(w, d.outputs, d.inputs, d.stride, x, y, bf16_to_float);
     }
   }
   for (nn::Index o = 0; o < d.outputs; ++o) y[o] += d.bias[static_cast<std::size_t>(o)];

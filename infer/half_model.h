@@ -1,21 +1,31 @@
 // A reduced-precision copy of an nn::Model for batch-1 live inference: the weights of every
-// Dense are stored as 16-bit floats (IEEE fp16 or bfloat16), everything else (biases,
-// activations, residual sums, z-score, every accumulation) stays fp32.
+// Dense are stored as 16-bit floats (IEEE fp16 or bfloat16) or as int8 with one fp32 scale per
+// output row; everything else (biases, activations, residual sums, z-score, every accumulation)
+// stays fp32.
 //
 // Why. At batch 1 the network is a chain of matrix-vector products, bound by reading the weights
 // (the paper's network: 1.22 M weights, 4.9 MB in fp32). Halving the bytes read roughly halves
 // the time; the products are accumulated in fp32, so the only error is the rounding of each
-// weight to 16 bits (relative 2^-11 for fp16, 2^-8 for bf16).
+// weight to 16 bits (relative 2^-11 for fp16, 2^-8 for bf16). int8 quarters the bytes.
 //
-// Layout. One contiguous, 64-byte aligned buffer of uint16_t holds every Dense's weights in the
-// order the forward pass reads them. A Dense of `outputs x inputs` is stored ROW-MAJOR (one row
-// per output, inputs contiguous), each row padded with zeros to a multiple of 32 halves
-// (64 bytes), so each row starts on a cache line and the kernel needs no tail handling.
+// int8 (symmetric, per output channel). Row o of a Dense gets scale_o = max_i |w_oi| / 127 (an
+// all-zero row: scale 0, every q 0) and q_oi = round_to_nearest_even(w_oi / scale_o), clamped to
+// [-127, 127]. The product dequantises on the fly: each q is widened exactly to fp32 and FMA'd with
+// the fp32 activations, and the row's fp32 sum is multiplied by scale_o (then the fp32 bias is
+// added). So |w_oi - scale_o q_oi| <= scale_o / 2, and a row's product is off the fp32 one by at
+// most scale_o / 2 * sum_i |x_i| plus fp32 summation rounding (tests/test_int8_weights.cpp).
 //
-// Kernels, chosen at run time (nn/kernels.h half_gemv: nn/half_gemv_avx512.cpp and
-// nn/half_gemv_avx2.cpp). On AVX-512 rows are processed four at a time with two accumulators
-// each (8 independent FMA chains; AVX2: four 8-wide accumulators each) and a software prefetch
-// of the next four rows; weights are widened with vcvtph2ps (fp16) or a 16-bit shift (bf16). Successive calls with one
+// Layout. One contiguous, 64-byte aligned buffer holds every Dense's weights in the order the
+// forward pass reads them (uint16_t for fp16/bf16, int8 for int8). A Dense of `outputs x inputs`
+// is stored ROW-MAJOR (one row per output, inputs contiguous), each row padded with zeros to a
+// multiple of 32 elements (64 bytes of halves, 32 of int8), so each row starts 32-byte aligned
+// and the kernel needs no tail handling.
+//
+// Kernels, chosen at run time (nn/kernels.h half_gemv and int8_gemv: nn/half_gemv_avx512.cpp and
+// nn/half_gemv_avx2.cpp, one loop per ISA for every format). On AVX-512 rows are processed four
+// at a time with two accumulators each (8 independent FMA chains; AVX2: four 8-wide accumulators
+// each) and a software prefetch of the next four rows; weights are widened with vcvtph2ps (fp16),
+// a 16-bit shift (bf16) or vpmovsxbd + vcvtdq2ps (int8). Successive calls with one
 // Scratch visit the rows in alternating order (same results) so that the rows read last, still
 // in L2, are read first. A portable scalar path (run_scalar) computes the same thing with the same
 // rounded weights; it is what runs on the portable path, and tests call it
@@ -51,8 +61,15 @@ struct AlignedAllocator {
 };
 }  // namespace detail
 
-enum class HalfFormat { fp16, bf16 };
-const char* to_string(HalfFormat format);
+// The stored weights' format. HalfFormat is the name from before int8 (kept for callers).
+enum class WeightFormat { fp16, bf16, int8 };
+using HalfFormat = WeightFormat;
+const char* to_string(WeightFormat format);
+
+// Per-row symmetric int8 quantisation (the header's rule): q gets row.size() values, returns
+// the row's scale (0 for an all-zero row). Throws nn::ShapeError if a weight is not finite.
+// Exposed for tests.
+float quantise_int8_row(std::span<const float> row, std::span<std::int8_t> q);
 
 // Round-to-nearest-even conversions (portable bit manipulation; NaN stays NaN, overflow gives
 // infinity, fp16 subnormals are kept). Exposed for tests.
@@ -74,15 +91,16 @@ class HalfModel {
   };
 
   // Converts `model` (any chain of ZScore / Dense / Activation / ResidualBlock layers). Throws
-  // nn::ShapeError if the chain is empty or its sizes do not connect, or if a weight is out of
-  // the format's range (|w| > 65504 for fp16: would become infinity).
+  // nn::ShapeError if the chain is empty, holds another layer kind, or its sizes do not connect,
+  // or if a weight is out of the format's range (|w| > 65504 for fp16: would become infinity;
+  // int8: a non-finite weight).
   explicit HalfModel(const nn::Model& model, HalfFormat format = HalfFormat::fp16);
 
   HalfFormat format() const { return format_; }
   nn::Index inputs() const { return inputs_; }
   nn::Index outputs() const { return outputs_; }
-  // Bytes of the 16-bit weight buffer (padding included).
-  std::size_t weight_bytes() const { return weights_.size() * sizeof(std::uint16_t); }
+  // Bytes of the weight buffer (padding included; int8: with the fp32 row scales).
+  std::size_t weight_bytes() const;
 
   // True when run() uses a SIMD kernel: the AVX2 or AVX-512 path chosen at run time
   // (nn/cpu_features.h); false on the portable path.
@@ -99,8 +117,9 @@ class HalfModel {
  private:
   struct HDense {
     nn::Index inputs = 0, outputs = 0;
-    nn::Index stride = 0;         // halves per stored row: inputs rounded up to 32
-    std::size_t offset = 0;       // first half of row 0 in weights_
+    nn::Index stride = 0;         // elements per stored row: inputs rounded up to 32
+    std::size_t offset = 0;       // first element of row 0 in weights_ (int8: weights8_)
+    std::vector<float> scale;     // int8: outputs row scales; else empty
     nn::ActivationSpec act;
     std::vector<float> bias;      // outputs
   };
@@ -116,13 +135,17 @@ class HalfModel {
   template <bool kSimd>
   void dense_forward(const HDense& d, const float* x, float* y, bool reverse) const;
   void add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into);
+  void store_half_rows(const nn::ConstMatMap& w, const HDense& h);
+  void store_int8_rows(const nn::ConstMatMap& w, HDense& h);
+  void add_layer(const nn::Layer& layer, std::size_t index, const float* params, Step& s);
   void prepare(Scratch& scratch) const;
 
   HalfFormat format_;
   nn::Index inputs_ = 0, outputs_ = 0;
   nn::Index max_width_ = 0;  // widest layer input/output, rounded up to 32
   std::vector<Step> steps_;
-  std::vector<std::uint16_t, detail::AlignedAllocator<std::uint16_t>> weights_;  // every Dense, in run order
+  std::vector<std::uint16_t, detail::AlignedAllocator<std::uint16_t>> weights_;  // fp16/bf16: every Dense, in run order
+  std::vector<std::int8_t, detail::AlignedAllocator<std::int8_t>> weights8_;     // int8: every Dense, in run order
 };
 
 }  // namespace posemend

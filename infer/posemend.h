@@ -43,6 +43,9 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 6: posemend_model_open_precision (the network's weights as fp16, bf16 or int8, converted on
+ *    open) and the enum posemend_precision were added. Structs and the other signatures are
+ *    unchanged: posemend_model_open is posemend_model_open_precision with POSEMEND_PRECISION_FP32.
  * 5: more than one body per stream: posemend_stream_push_body, posemend_stream_remove_body,
  *    posemend_stream_set_body_limits, posemend_stream_body_count and the status
  *    POSEMEND_ERROR_LIMIT were added; posemend_model_hold (how a residual model's input holds an
@@ -55,7 +58,7 @@ extern "C" {
  *    input width, widths checked) were added. Structs and the other signatures are unchanged:
  *    a caller of ABI 3 runs the paper's model exactly as before.
  * 3: options.apply and options.apply_threshold. 2: options.fps. */
-#define POSEMEND_ABI_VERSION 5
+#define POSEMEND_ABI_VERSION 6
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -84,6 +87,15 @@ typedef enum posemend_apply {
   POSEMEND_APPLY_OCCLUDED = 1,       /* joints with confidence 0 only: tracked joints keep the sensor's values */
   POSEMEND_APPLY_LOW_CONFIDENCE = 2  /* joints with confidence below options.apply_threshold */
 } posemend_apply;
+
+/* The weights a model runs its network with (posemend_model_open_precision; ABI 6). Every
+ * product accumulates in fp32; biases, z-scores and the residual head stay fp32. */
+typedef enum posemend_precision {
+  POSEMEND_PRECISION_FP32 = 0, /* the artifact's weights as stored (an fp16 .pmd widened) */
+  POSEMEND_PRECISION_FP16 = 1, /* IEEE half: half the bytes read per frame */
+  POSEMEND_PRECISION_BF16 = 2, /* bfloat16: as fast as fp16, less accurate */
+  POSEMEND_PRECISION_INT8 = 3  /* int8 with one fp32 scale per output row (max |w| / 127): a quarter */
+} posemend_precision;
 
 typedef enum posemend_convention {
   POSEMEND_CONVENTION_NATIVE = 0,
@@ -147,6 +159,12 @@ POSEMEND_API posemend_status posemend_options_default(posemend_options* options)
  * POSEMEND_ERROR_FILE names the file (and the byte offset or JSON path of what is wrong).
  * May be called from any thread. */
 POSEMEND_API posemend_status posemend_model_open(const char* path, posemend_model** out_model);
+/* posemend_model_open, then the network's weights converted to `precision` (posemend_precision)
+ * for every call on the model: streams, posemend_model_run_inputs / run_features and
+ * posemend_model_denoise_frames (the batch calls then run one row at a time). README "Measured"
+ * gives the accuracy and latency of each. An unknown precision is POSEMEND_ERROR_INVALID_ARGUMENT
+ * naming it (nothing is opened). (Added in ABI 6.) */
+POSEMEND_API posemend_status posemend_model_open_precision(const char* path, int32_t precision, posemend_model** out_model);
 POSEMEND_API void posemend_model_close(posemend_model* model);
 /* The frame rate the model was trained at (Hz); the One Euro filter runs at this rate. */
 POSEMEND_API posemend_status posemend_model_fps(const posemend_model* model, double* out_fps);

@@ -1,5 +1,5 @@
-// The AVX2 half-precision weight product of nn/kernels.h (half_gemv): the AVX-512 one
-// (nn/half_gemv_avx512.cpp) at half the width, F16C for fp16. Compiled with -mavx2 -mfma -mf16c
+// The AVX2 reduced-precision weight products of nn/kernels.h (half_gemv, int8_gemv): the AVX-512
+// ones (nn/half_gemv_avx512.cpp) at half the width, F16C for fp16, vpmovsxbd for int8. Compiled with -mavx2 -mfma -mf16c
 // (nn/CMakeLists.txt), reached only through kernels_avx2().
 #include <immintrin.h>
 
@@ -21,6 +21,12 @@ struct WidenBf16 {
     return _mm256_castsi256_ps(_mm256_slli_epi32(w, 16));
   }
 };
+// 8 int8 weights at p (8-byte aligned), sign-extended and converted exactly.
+struct WidenInt8 {
+  static __m256 load(const std::int8_t* p) {
+    return _mm256_cvtepi32_ps(_mm256_cvtepi8_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p))));
+  }
+};
 
 float reduce(__m256 v) {
   const __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
@@ -30,20 +36,20 @@ float reduce(__m256 v) {
 
 // Four rows at a time, four accumulators per row (one per 8 of the 32 halves of a step): 16
 // independent FMA chains; prefetch of the next four rows as in the AVX-512 kernel.
-template <class Widen>
-void gemv(const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x, float* y) {
+template <class Widen, class T>
+void gemv(const T* w, Index rows, Index stride, bool reverse, const float* x, float* y) {
   const Index blocks = rows / 4;
   for (Index bi = 0; bi < blocks; ++bi) {
     const Index r = 4 * (reverse ? blocks - 1 - bi : bi);
-    const std::uint16_t* row[4] = {w + r * stride, w + (r + 1) * stride, w + (r + 2) * stride, w + (r + 3) * stride};
+    const T* row[4] = {w + r * stride, w + (r + 1) * stride, w + (r + 2) * stride, w + (r + 3) * stride};
     const bool prefetch = bi + 1 < blocks;
-    const std::uint16_t* next = reverse ? row[0] - 4 * stride : row[0] + 4 * stride;
+    const T* next = reverse ? row[0] - 4 * stride : row[0] + 4 * stride;
     __m256 acc[4][4];
     for (auto& a : acc) {
       for (auto& v : a) v = _mm256_setzero_ps();
     }
     for (Index k = 0; k < stride; k += 32) {
-      if (prefetch) {
+      if (prefetch && k * sizeof(T) % 64 == 0) {  // one prefetch per line (int8: every other step)
         for (int q = 0; q < 4; ++q) _mm_prefetch(reinterpret_cast<const char*>(next + q * stride + k), _MM_HINT_T0);
       }
       for (int h = 0; h < 4; ++h) {
@@ -56,7 +62,7 @@ void gemv(const std::uint16_t* w, Index rows, Index stride, bool reverse, const 
     }
   }
   for (Index r = 4 * blocks; r < rows; ++r) {
-    const std::uint16_t* w0 = w + r * stride;
+    const T* w0 = w + r * stride;
     __m256 a[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
     for (Index k = 0; k < stride; k += 32) {
       for (int h = 0; h < 4; ++h) a[h] = _mm256_fmadd_ps(Widen::load(w0 + k + 8 * h), _mm256_load_ps(x + k + 8 * h), a[h]);
@@ -74,6 +80,10 @@ void half_gemv_avx2(bool fp16, const std::uint16_t* w, Index rows, Index stride,
   } else {
     gemv<WidenBf16>(w, rows, stride, reverse, x, y);
   }
+}
+
+void int8_gemv_avx2(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y) {
+  gemv<WidenInt8>(w, rows, stride, reverse, x, y);
 }
 
 }  // namespace posemend::nn::detail

@@ -67,6 +67,11 @@ struct Kernels {
   // results). nullptr on the portable path (HalfModel's scalar loop).
   void (*half_gemv)(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
                     float* y);
+  // The same for int8 weight rows (infer/half_model.h's int8 format): y[r] = sum_k float(w[r][k]) x[k],
+  // rows of `stride` int8 (a multiple of 32, 32-byte aligned), each int8 widened exactly to fp32
+  // and FMA'd with x in fp32. The row's scale is applied by the caller, the same on every path.
+  // nullptr on the portable path.
+  void (*int8_gemv)(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
 };
 
 // The table for `isa`, or nullptr when this CPU (or this build: non-x86) lacks it.

@@ -16,6 +16,7 @@ namespace posemend::nn::detail {
 
 void half_gemv_avx512(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
                       float* y);
+void int8_gemv_avx512(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
 
 namespace avx512 {
 #include "nn/eigen_product.inc"
@@ -30,7 +31,8 @@ const Kernels& kernels_avx512() {
                          &avx512::adam,
                          &avx512::bias_act,
                          &avx512::act_grad,
-                         &half_gemv_avx512};
+                         &half_gemv_avx512,
+                         &int8_gemv_avx512};
   return k;
 }
 

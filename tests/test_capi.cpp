@@ -392,6 +392,53 @@ TEST_F(CApiLive, Fp16ArtifactMatchesItsRoundedWeightsAndStaysNearFp32) {
   EXPECT_GT(vs32, 0.0) << "the fp16 weights were rounded";
 }
 
+// posemend_model_open_precision (ABI 6): int8 weights give what the C++ Denoiser with int8
+// weights everywhere gives, streamed and offline (kLiveTolerance: the same code on the same
+// quantised weights); they move the output by more than rounding and by less than 2 cm, 4 times
+// fp16's 5e-3 m bound above (int8 rounds each weight by up to 2^-8 of its row's largest weight,
+// fp16 by 2^-11 of itself; measured here: the figure printed). FP32 is posemend_model_open; an
+// unknown precision opens nothing.
+TEST_F(CApiLive, OpenPrecisionInt8MatchesTheInt8DenoiserAndStaysNearFp32) {
+  posemend_model *m8 = nullptr, *m32 = nullptr;
+  ASSERT_EQ(posemend_model_open_precision((dir_ + "/live.pmd").c_str(), POSEMEND_PRECISION_INT8, &m8), POSEMEND_OK) << posemend_last_error();
+  ASSERT_EQ(posemend_model_open_precision((dir_ + "/live.pmd").c_str(), POSEMEND_PRECISION_FP32, &m32), POSEMEND_OK) << posemend_last_error();
+  const Denoiser reference8(file_, WeightPrecision::kInt8, WeightUse::kEverywhere);
+  const PoseSequence rounded = float_rounded(seq_);
+  const posemend_options o = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  const auto got8 = streamed(m8, o, seq_);
+  EXPECT_LE(max_difference(got8, reference_stream(reference8, filter_of(o), rounded)), kLiveTolerance);
+  const double vs32 = max_difference(got8, reference_stream(*reference_, filter_of(o), rounded));
+  std::printf("int8 weights against the fp32 model, live stream: %.3g m / quaternion component at most\n", vs32);
+  EXPECT_LT(vs32, 2e-2);
+  EXPECT_GT(vs32, 1e-5) << "the int8 weights were not used";
+  const auto got32 = streamed(m32, o, seq_), plain = streamed(model_, o, seq_);
+  ASSERT_EQ(got32.size(), plain.size());
+  EXPECT_EQ(std::memcmp(got32.data(), plain.data(), got32.size() * sizeof(posemend_joint)), 0) << "FP32 is posemend_model_open";
+
+  std::vector<posemend_joint> in(u(seq_.frames * kJointCount)), got(in.size());
+  for (int f = 0; f < seq_.frames; ++f) {
+    const auto c = c_frame(seq_, f);
+    std::copy(c.begin(), c.end(), in.begin() + static_cast<std::ptrdiff_t>(PoseSequence::at(f, 0)));
+  }
+  const posemend_options sg = options_with(POSEMEND_FILTER_SG);
+  ASSERT_EQ(posemend_model_denoise_frames(m8, in.data(), got.data(), u(seq_.frames), &sg), POSEMEND_OK) << posemend_last_error();
+  PoseSequence native_in = rounded;
+  native_in.fps = reference_->fps();
+  const PoseSequence want = reference8.denoise(native_in, filter_of(sg));
+  EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}), kLiveTolerance) << "offline";
+  posemend_model_close(m8);
+  posemend_model_close(m32);
+
+  for (const int32_t bad : {-1, 4}) {
+    posemend_model* none = nullptr;
+    EXPECT_EQ(posemend_model_open_precision((dir_ + "/live.pmd").c_str(), bad, &none), POSEMEND_ERROR_INVALID_ARGUMENT);
+    EXPECT_EQ(none, nullptr);
+    EXPECT_EQ(std::string(posemend_last_error()), "posemend_model_open_precision: precision " + std::to_string(bad) +
+                                                      " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8)");
+  }
+  EXPECT_EQ(posemend_model_open_precision(nullptr, POSEMEND_PRECISION_INT8, &m8), POSEMEND_ERROR_NULL_ARGUMENT);
+}
+
 // Offline: posemend_model_denoise_frames against Denoiser::denoise (the hold over the whole
 // sequence, each frame's window padded at the sequence's start), every filter, fp32 and fp16.
 TEST_F(CApiLive, BatchFramesEqualDenoiserDenoise) {
@@ -911,7 +958,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 29);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold
+  EXPECT_EQ(exported, 30);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold, ABI 6 posemend_model_open_precision
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})

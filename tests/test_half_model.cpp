@@ -8,7 +8,8 @@
 //     order of fp32 sums differs);
 //   against the original fp32 model: fp16 4e-3 * s, bf16 3e-2 * s (weight rounding 2^-11 and
 //     2^-8 relative, growing through up to five layers; measured maxima over these cases:
-//     1.2e-3 and 8.3e-3);
+//     1.2e-3 and 8.3e-3); int8 5e-2 * s (each weight within 2^-8 of its row's largest; measured maximum 2.4e-2;
+//     the per-row bound itself is tested in tests/test_int8_weights.cpp);
 //   scalar fallback against SIMD: 2e-5 * s.
 #include <gtest/gtest.h>
 
@@ -120,11 +121,22 @@ std::vector<float> run_fp32(const nn::Model& m, const std::vector<float>& in, nn
   return std::vector<float>(y.data(), y.data() + y.size());
 }
 
-// The model with every Dense weight rounded to `format` (biases untouched: they stay fp32).
+// The model with every Dense weight rounded to `format` (biases untouched: they stay fp32);
+// int8: each output row replaced by scale * q (fp32 products, within 2^-24 of the dequantised value).
 nn::Model rounded(const nn::Model& m, HalfFormat format) {
   nn::Model r = m;
   auto round_dense = [&](const nn::Dense& d) {
     float* w = r.params.data() + d.weight_offset;
+    if (format == HalfFormat::int8) {
+      std::vector<float> row(static_cast<std::size_t>(d.inputs));
+      std::vector<std::int8_t> q(row.size());
+      for (Index o = 0; o < d.outputs; ++o) {  // column-major: row o is w[o + i * outputs]
+        for (Index i = 0; i < d.inputs; ++i) row[static_cast<std::size_t>(i)] = w[o + i * d.outputs];
+        const float scale = quantise_int8_row(row, q);
+        for (Index i = 0; i < d.inputs; ++i) w[o + i * d.outputs] = scale * static_cast<float>(q[static_cast<std::size_t>(i)]);
+      }
+      return;
+    }
     for (Index i = 0; i < d.inputs * d.outputs; ++i)
       w[i] = format == HalfFormat::fp16 ? fp16_to_float(float_to_fp16(w[i])) : bf16_to_float(float_to_bf16(w[i]));
   };
@@ -206,13 +218,13 @@ TEST(HalfModel, MatchesTheFp32ModelForEveryActivationAndBlockCount) {
   for (const Case& c : cases()) {
     const nn::Model m = make_model(c.spec, rng);
     const auto rows = inputs_for(c.spec.inputs, rng);
-    for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16}) {
+    for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16, HalfFormat::int8}) {
       SCOPED_TRACE(c.name + " " + to_string(format));
       const HalfModel h(m, format);
       ASSERT_EQ(h.inputs(), c.spec.inputs);
       ASSERT_EQ(h.outputs(), c.spec.outputs);
       const nn::Model mr = rounded(m, format);
-      const float tol = format == HalfFormat::fp16 ? 4e-3f : 3e-2f;
+      const float tol = format == HalfFormat::fp16 ? 4e-3f : format == HalfFormat::bf16 ? 3e-2f : 5e-2f;
       HalfModel::Scratch scratch;
       nn::Workspace ws;
       float worst = 0.0f;
@@ -245,7 +257,7 @@ TEST(HalfModel, ScalarFallbackEqualsEverySimdPath) {
     EXPECT_EQ(HalfModel::simd(), isa != nn::Isa::portable);
     for (const Case& c : cases()) {
       const nn::Model m = make_model(c.spec, rng);
-      for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16}) {
+      for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16, HalfFormat::int8}) {
         SCOPED_TRACE(c.name + " " + to_string(format) + " " + to_string(isa));
         const HalfModel h(m, format);
         HalfModel::Scratch a, b;
@@ -359,7 +371,7 @@ TEST(HalfModel, AlternatingRowOrderGivesIdenticalResults) {
   // each row's sum is the same, so the outputs are bit-identical.
   std::mt19937_64 rng(16);
   const nn::Model m = make_model(nn::ModelSpec{}, rng);
-  for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16}) {
+  for (HalfFormat format : {HalfFormat::fp16, HalfFormat::bf16, HalfFormat::int8}) {
     const HalfModel h(m, format);
     HalfModel::Scratch s;
     const auto rows = inputs_for(112, rng);

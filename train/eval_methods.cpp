@@ -60,16 +60,17 @@ std::map<std::string, Cell> evaluate_method(const Method& m, const Scene& s,
   return cells;
 }
 
-LoadedModel load_evaluated_model(const std::string& path) {
+LoadedModel load_evaluated_model(const std::string& path, WeightPrecision precision) {
   LoadedModel m;
   m.path = path;
   m.hash = file_hash(path);
-  m.den = std::make_shared<const Denoiser>(Denoiser::load(path));
+  m.den = std::make_shared<const Denoiser>(Denoiser::load(path, precision, WeightUse::kEverywhere));
   try {
     m.label = "trained on " + m.den->model().training.at("config").at("data").at("input").get<std::string>();
   } catch (const std::exception&) {
     m.label = path;
   }
+  if (precision != WeightPrecision::kFp32) m.label += std::string(" (") + to_string(precision) + " weights)";
   return m;
 }
 

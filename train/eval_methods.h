@@ -75,7 +75,8 @@ struct LoadedModel {
   std::string path, hash, label;  // label: "trained on <input>" (or the path)
   std::shared_ptr<const Denoiser> den;
 };
-LoadedModel load_evaluated_model(const std::string& path);
+// `precision`: the network's weights for every row (WeightUse::kEverywhere; fp32 as trained).
+LoadedModel load_evaluated_model(const std::string& path, WeightPrecision precision = WeightPrecision::kFp32);
 
 // The model on every noise row of the scene: per run (a sequence in time order, with its
 // occlusion masks) for windowed and residual models, all rows at once for the paper's. out: rows x 112.

@@ -287,7 +287,7 @@ std::vector<int> subjects_of(const TestSet& t, const Selection& sel) {
 EvalResult evaluate_models(const std::vector<std::string>& model_paths, const std::string& data_path, const EvalConfig& config, bool progress) {
   const TestSet t = load_test_set(data_path, config.split, static_cast<std::size_t>(config.tune_sequences));
   std::vector<LoadedModel> models;
-  for (const std::string& p : model_paths) models.push_back(load_evaluated_model(p));
+  for (const std::string& p : model_paths) models.push_back(load_evaluated_model(p, config.precision));
   EvalResult res;
   res.data = data_path;
   res.data_hash = t.d.hash;

@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "infer/denoiser.h"
 #include "mocap/filters.h"
 #include "mocap/savgol.h"
 #include "mocap/noise.h"
@@ -59,6 +60,9 @@ struct EvalConfig {
   // The command binds it to sample_occlusion_masks with the fitted sensor noise parameters.
   std::function<std::vector<std::uint16_t>(int frames, double fps, std::uint64_t run_key)> kinect_hide;
   std::string kinect_hide_source;  // what the masks come from (reported)
+  // The models' network weights (`evaluate --precision`): fp32, or a reduced copy (fp16, bf16,
+  // int8) for every row, to measure what a deployment precision costs.
+  WeightPrecision precision = WeightPrecision::kFp32;
   EvalConfig() {
     world_noise.occlusion_prob = 0.535;
     world_noise.displacement_prob = 1.0;

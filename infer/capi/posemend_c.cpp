@@ -281,17 +281,45 @@ posemend_status posemend_options_default(posemend_options* options) {
   });
 }
 
-posemend_status posemend_model_open(const char* path, posemend_model** out_model) {
-  return guarded("posemend_model_open", [&] {
-    require(path, "posemend_model_open", "path");
-    require(out_model, "posemend_model_open", "out_model");
+namespace {
+// The library's precision numbers (posemend_precision) as the Denoiser's.
+WeightPrecision weight_precision(std::int32_t precision) {
+  switch (precision) {
+    case POSEMEND_PRECISION_FP32:
+      return WeightPrecision::kFp32;
+    case POSEMEND_PRECISION_FP16:
+      return WeightPrecision::kFp16;
+    case POSEMEND_PRECISION_BF16:
+      return WeightPrecision::kBf16;
+    case POSEMEND_PRECISION_INT8:
+      return WeightPrecision::kInt8;
+    default:
+      fail(POSEMEND_ERROR_INVALID_ARGUMENT, "posemend_model_open_precision: precision " + std::to_string(precision) +
+                                                " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8)");
+  }
+}
+
+posemend_status open_model(const char* function, const char* path, std::int32_t precision, posemend_model** out_model) {
+  return guarded(function, [&] {
+    require(path, function, "path");
+    require(out_model, function, "out_model");
+    const WeightPrecision weights = weight_precision(precision);
     auto m = std::make_unique<posemend_model>();
     // A deployment artifact (infer/artifact.h); an HDF5 model file is refused with the export
     // command that converts it (this library links no HDF5).
     // Every formulation (ABI 4): Denoiser and StreamDenoiser run the window, the hold and the head.
-    m->denoiser = std::make_shared<const Denoiser>(read_artifact(path));
+    m->denoiser = std::make_shared<const Denoiser>(read_artifact(path), weights, WeightUse::kEverywhere);
     *out_model = m.release();
   });
+}
+}  // namespace
+
+posemend_status posemend_model_open(const char* path, posemend_model** out_model) {
+  return open_model("posemend_model_open", path, POSEMEND_PRECISION_FP32, out_model);
+}
+
+posemend_status posemend_model_open_precision(const char* path, int32_t precision, posemend_model** out_model) {
+  return open_model("posemend_model_open_precision", path, precision, out_model);
 }
 
 void posemend_model_close(posemend_model* model) { delete model; }

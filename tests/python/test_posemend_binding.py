@@ -139,6 +139,17 @@ class Semantics(unittest.TestCase):
         self.assertLessEqual(np.max((error - tolerance)[tracked]), 0, f"tracked joints moved by {error[tracked].max():.3g} m")
         self.assertGreater(np.abs(out[..., :3][~tracked] - FRAMES[..., :3][~tracked]).max(), 1e-3, "occluded joints are estimated")
 
+    def test_int8_weights_stay_near_fp32(self):
+        # posemend_model_open_precision (ABI 6): the same frames through int8 weights (one scale
+        # per output row) move by more than float rounding and by less than 2 cm.
+        with posemend.Model(MODELS["live"][0], precision="int8") as q:
+            self.assertEqual(q.precision, "int8")
+            diff = np.abs(q.denoise(FRAMES, filter="none")[..., :3] - self.model.denoise(FRAMES, filter="none")[..., :3]).max()
+        self.assertGreater(diff, 1e-6)
+        self.assertLess(diff, 0.02)
+        with self.assertRaisesRegex(ValueError, "precision 'int4', expected one of fp32, fp16, bf16, int8"):
+            posemend.Model(MODELS["live"][0], precision="int4")
+
     def test_reset_starts_afresh_and_a_closed_model_leaves_its_streams_working(self):
         s = posemend.Stream(self.model, filter="sg-causal")
         first = [s.push(f) for f in FRAMES[:10]]

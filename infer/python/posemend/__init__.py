@@ -20,7 +20,7 @@ The library is found by load_library(PATH), then $POSEMEND_LIBRARY, then where `
 put it, then a build tree of the checkout (see posemend._library)."""
 from ._library import ABI_VERSION, FEATURE_COUNT, JOINT_COUNT, Error, library_path, load_library
 from ._model import JOINT_DTYPE, Model, Stream, joint_names
-from ._options import APPLY, CONVENTIONS, FILTERS
+from ._options import APPLY, CONVENTIONS, FILTERS, PRECISIONS
 from ._options import NAMES as OPTION_NAMES
 from ._prepared import Prepared, read_prepared
 
@@ -31,4 +31,4 @@ def version():
 
 
 __all__ = ["ABI_VERSION", "APPLY", "CONVENTIONS", "Error", "FEATURE_COUNT", "FILTERS", "JOINT_COUNT", "JOINT_DTYPE", "Model",
-           "OPTION_NAMES", "Prepared", "Stream", "joint_names", "library_path", "load_library", "read_prepared", "version"]
+           "OPTION_NAMES", "PRECISIONS", "Prepared", "Stream", "joint_names", "library_path", "load_library", "read_prepared", "version"]

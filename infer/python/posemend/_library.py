@@ -9,7 +9,7 @@ import ctypes
 import os
 import threading
 
-ABI_VERSION = 5  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
+ABI_VERSION = 6  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
 JOINT_COUNT = 17
 FEATURE_COUNT = 112
 _LIBRARY_NAMES = ("libposemend.so.0", "libposemend.so")
@@ -48,6 +48,7 @@ _SIGNATURES = {
     "posemend_joint_name": (ctypes.c_char_p, [ctypes.c_int32]),
     "posemend_options_default": (_status, [ctypes.POINTER(Options)]),
     "posemend_model_open": (_status, [ctypes.c_char_p, ctypes.POINTER(_handle)]),
+    "posemend_model_open_precision": (_status, [ctypes.c_char_p, ctypes.c_int32, ctypes.POINTER(_handle)]),
     "posemend_model_close": (None, [_handle]),
     "posemend_model_fps": (_status, [_handle, ctypes.POINTER(ctypes.c_double)]),
     "posemend_model_input_count": (_status, [_handle, _i32]),

@@ -71,13 +71,18 @@ class _Handle:
 class Model(_Handle):
     """A posemend deployment artifact (.pmd; `posemend export MODEL.h5 --out MODEL.pmd`), open
     until close() or the end of a `with` block (streams made from it stay usable). Read-only:
-    any number of threads and streams."""
+    any number of threads and streams. `precision`: the network's weights, converted on open, for
+    every call (one of PRECISIONS: "fp32", "fp16", "bf16", "int8"; posemend.h
+    posemend_model_open_precision)."""
     _destroy = "posemend_model_close"
 
-    def __init__(self, path):
+    def __init__(self, path, precision="fp32"):
         self._lib = _library.load_library()
+        if precision not in _options.PRECISIONS:
+            raise ValueError(f"precision {precision!r}, expected one of {', '.join(_options.PRECISIONS)}")
         handle = ctypes.c_void_p()
-        _library.check(self._lib.posemend_model_open(os.fsencode(path), ctypes.byref(handle)))
+        _library.check(self._lib.posemend_model_open_precision(os.fsencode(path), _options.PRECISIONS[precision], ctypes.byref(handle)))
+        self.precision = precision
         self._handle = handle
         self.path = os.fspath(path)
         self._what = f"the model {self.path}"

@@ -74,6 +74,16 @@ static class Test {
       Check(e.Message.Contains("/nonexistent/model.pmd"), "missing model: the message names the file: " + e.Message);
     }
 
+    // The network's weights as int8 (ABI 6): opens and answers the formulation queries.
+    using (Posemend.Model q8 = Posemend.Model.Open(args[0], Posemend.Precision.Int8))
+      Check(q8.Fps > 0 && q8.OutputCount == 112, "an int8 model opens");
+    try {
+      Posemend.Model.Open(args[0], (Posemend.Precision)9);
+      Check(false, "an unknown precision throws");
+    } catch (Posemend.PosemendException e) {
+      Check(e.Status == Posemend.Status.InvalidArgument && e.Message.Contains("precision 9"), "unknown precision: " + e.Message);
+    }
+
     // Frames in.
     List<Posemend.Joint> joints = new List<Posemend.Joint>();
     foreach (string line in File.ReadAllLines(args[1])) {
