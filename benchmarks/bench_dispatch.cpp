@@ -1,7 +1,7 @@
 // The run-time dispatched paths (nn/kernels.h) against the portable one, in the same run: the
 // paper network's full training step (batch 256 and 1024, 1 and 2 threads), one fp32 GEMM of its
 // hidden layer (1000 x 256 x 1000), Adam over its 1.23 M parameters, bias + ReLU over a 1000 x 256
-// activation, and batch-1 inference with fp16 weights (HalfModel). Each rep times every path in
+// activation, and batch-1 inference with fp16 and int8 weights (HalfModel). Each rep times every path in
 // turn (so a load spike on the shared machine hits all of them alike); prints per path the median
 // of the reps and its ratio to the portable path's median. No assertions: ratios to read.
 //
@@ -106,5 +106,7 @@ int main(int argc, char** argv) {
   std::vector<float> in(112, 0.5f), out(112);
   // run() takes the path's kernel, or the scalar loop on the portable path.
   compare("half fp16 batch-1 forward", "poses/s", 1.0, reps, target_s, [&] { half.run(in, out, scratch); });
+  const HalfModel q8(dense, HalfFormat::int8);
+  compare("int8 batch-1 forward", "poses/s", 1.0, reps, target_s, [&] { q8.run(in, out, scratch); });
   return 0;
 }

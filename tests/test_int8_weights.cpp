@@ -20,6 +20,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <iostream>
 #include <limits>
 #include <random>
@@ -284,6 +285,38 @@ TEST(Int8Weights, StreamStaysCloseToFp32) {
   EXPECT_GT(worst, 0.0) << "the int8 copy is not used";
 }
 
+// WeightUse: kStreaming leaves the batch path in fp32 (the same bits as the fp32 Denoiser);
+// kEverywhere runs every row through the int8 copy (the same bits as HalfModel::run per row).
+TEST(Int8Weights, WeightUseDecidesWhatTheBatchPathRuns) {
+  ModelFile mf;
+  mf.spec.width = 64;
+  mf.spec.seed = 4;
+  mf.model = nn::build_model(mf.spec);
+  nn::Matrix x = nn::Matrix::Random(112, 64), y = nn::Matrix::Random(112, 64);
+  nn::fit_zscore(mf.model, x, y);
+  const Denoiser exact(mf), streaming(mf, WeightPrecision::kInt8), everywhere(mf, WeightPrecision::kInt8, WeightUse::kEverywhere);
+  const std::vector<float> rows(x.data(), x.data() + x.size());
+  std::vector<float> a(rows.size()), b(rows.size()), c(rows.size()), inplace = rows;
+  nn::Workspace ws;
+  exact.run_features(rows, a, ws);
+  streaming.run_features(rows, b, ws);
+  everywhere.run_features(rows, c, ws);
+  everywhere.run_features(inplace, inplace, ws);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(c, inplace);
+  const HalfModel* h = everywhere.half();
+  ASSERT_TRUE(h != nullptr);
+  HalfModel::Scratch s;
+  std::vector<float> one(112);
+  float worst = 0;
+  for (std::size_t r = 0; r < 64; ++r) {
+    h->run(std::span<const float>(rows.data() + r * 112, 112), one, s);
+    EXPECT_TRUE(std::equal(one.begin(), one.end(), c.begin() + static_cast<std::ptrdiff_t>(r * 112))) << "row " << r;
+    for (std::size_t i = 0; i < 112; ++i) worst = std::max(worst, std::abs(c[r * 112 + i] - a[r * 112 + i]));
+  }
+  EXPECT_GT(worst, 0.0f) << "the batch path did not run the int8 copy";
+}
+
 TEST(Int8Weights, PrecisionNamesAndTheStreamOption) {
   EXPECT_EQ(parse_weight_precision("int8"), WeightPrecision::kInt8);
   EXPECT_STREQ(to_string(WeightPrecision::kInt8), "int8");
@@ -311,6 +344,22 @@ TEST(Int8Weights, PrecisionNamesAndTheStreamOption) {
   EXPECT_EQ(std::count(frames[0].begin(), frames[0].end(), '\n'), 90);
   EXPECT_EQ(frames[0].find("nan"), std::string::npos);
   EXPECT_NE(frames[0], frames[1]) << "--precision int8 gave the fp32 frames";
+
+  // denoise --precision: the same checks on the offline path; evaluate refuses a bad name too.
+  const std::string walk = " " + test::shell_quote(test::test_data("walk/walk_kinect_v2.txt")) + " --layout kinect-v2";
+  EXPECT_EQ(test::run_command(bin + " denoise" + model + walk + " --precision fp8 --out " + test::shell_quote(dir / "bad.csv"), &out), 2) << out;
+  EXPECT_NE(out.find("--precision: precision 'fp8', expected fp32, fp16, bf16 or int8"), std::string::npos) << out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.csv"));
+  std::string denoised[2];
+  for (int i = 0; i < 2; ++i) {
+    const std::string file = dir / (i == 0 ? "int8.csv" : "fp32.csv");
+    ASSERT_EQ(test::run_command(bin + " denoise" + model + walk + (i == 0 ? " --precision int8" : "") + " --out " + test::shell_quote(file), &out), 0) << out;
+    denoised[i] = read_text_file(file);
+  }
+  EXPECT_EQ(denoised[0].find("nan"), std::string::npos);
+  EXPECT_NE(denoised[0], denoised[1]) << "denoise --precision int8 gave the fp32 frames";
+  EXPECT_EQ(test::run_command(bin + " evaluate --models m.pmd --data d.h5 --precision int4", &out), 2) << out;
+  EXPECT_NE(out.find("--precision: precision 'int4'"), std::string::npos) << out;
 }
 
 }  // namespace test_int8_weights
