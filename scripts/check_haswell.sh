@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the default build's numerical test binaries (nn, the dispatched kernels, half-precision
+# Runs the default build's numerical test binaries (nn, the dispatched kernels, half-precision and int8
 # inference, Savitzky-Golay, filters, the pose pipeline) under qemu-x86_64 emulating an Intel
 # Haswell: AVX2 and FMA, no AVX-512, so the run-time dispatch (nn/kernels.h) takes its avx2 path.
 # It shows that the suite's exact comparisons and derived tolerances hold on such a CPU too, not
@@ -19,7 +19,7 @@ if ! grep -q '^POSEMEND_NATIVE:BOOL=OFF$' "$dir/CMakeCache.txt" 2>/dev/null; the
   echo "check_haswell: $dir is a -march=native build or none (cmake -S . -B $dir -DPOSEMEND_NATIVE=OFF)" >&2
   exit 1
 fi
-files=(test_nn_dispatch test_half_model test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol
+files=(test_nn_dispatch test_half_model test_int8_weights test_nn_gemm test_nn_layers test_nn_model test_nn_optim test_nn_parallel test_savgol
        test_filters test_pipeline)
 cmake --build "$dir" -j"$(nproc)" --target posemend_tests
 # Every test is in one executable (tests/CMakeLists.txt): each file's suites, named in its
