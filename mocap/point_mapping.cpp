@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "mocap/limits.h"
+#include "mocap/mapping_file.h"
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 
@@ -12,49 +13,30 @@ namespace posemend {
 
 namespace {
 
-bool parse_axis(std::string_view s, Vec3& axis) {
-  if (s.size() != 2 || (s[0] != '+' && s[0] != '-') || s[1] < 'x' || s[1] > 'z') return false;
-  axis = Vec3::Unit(s[1] - 'x') * (s[0] == '-' ? -1.0 : 1.0);
-  return true;
-}
-
-void expect_line_end(TextScanner& s, const char* expected) {
-  if (!s.at_line_end()) {
-    const Token extra = s.token();
-    s.fail(extra, "unexpected '" + std::string(extra.text) + "', expected " + expected);
-  }
-}
-
-// The state of one parse: what has been seen, for the checks that span lines.
+// The state of one parse: what has been seen, for the checks that span lines. The grammar shared
+// with segment mappings (source, joint lines, comments, all 17 joints) is MappingFileReader's.
 class MappingParser {
  public:
   MappingParser(std::string_view text, const std::string& file_name, const PointVocabulary* defaults)
-      : s_(text, file_name), defaults_(defaults) {
+      : r_(text, file_name, "empty mapping file, expected 'source NAME', 'axes AX AY AZ' and one line per Kinect17 joint",
+           "a statement (source, points, structural, midpoint, units, confidence, axes, leaf)"),
+        s_(r_.scanner()),
+        defaults_(defaults) {
     m_.file = file_name;
     m_.leaf_target.fill(-1);
   }
 
   PointMapping run() {
-    s_.skip_empty_lines('#');
-    if (s_.at_end()) s_.fail_here("empty mapping file, expected 'source NAME', 'axes AX AY AZ' and one line per Kinect17 joint");
-    while (true) {
-      s_.skip_empty_lines('#');
-      if (s_.at_end()) break;
-      statement(s_.token());
-    }
-    if (!seen_axes_) s_.fail_here("no 'axes AX AY AZ' line, expected how camera space maps to the internal frame");
-    for (int j = 0; j < kJointCount; ++j)
-      if (!seen_[idx(j)])
-        s_.fail_here("joint '" + std::string(kJointNames[idx(j)]) + "' is not mapped, expected all 17 Kinect17 joints");
+    r_.read([this](const Token& first) { statement(first); },
+            [this] {
+              if (!seen_axes_) s_.fail_here("no 'axes AX AY AZ' line, expected how camera space maps to the internal frame");
+            });
+    m_.source = r_.source();
     return std::move(m_);
   }
 
  private:
   void statement(const Token& first) {
-    if (first.text == "source") {
-      m_.source = std::string(s_.rest_of_line().text);
-      return;
-    }
     if (first.text == "points") return points_line(first);
     if (first.text == "structural") return structural_line(first);
     if (first.text == "midpoint") return midpoint_line(first);
@@ -107,11 +89,10 @@ class MappingParser {
     if (m_.point_index(name.text) >= 0) s_.fail(name, "point '" + std::string(name.text) + "' already exists, expected a new name");
     const int a = point(s_.token());
     const int b = point(s_.token());
-    expect_line_end(s_, "the end of the line after 'midpoint NAME POINT_A POINT_B'");
+    r_.end_line("the end of the line after 'midpoint NAME POINT_A POINT_B'");
     m_.points.names.emplace_back(name.text);
     m_.points.structural.push_back(0);
     m_.points.derived.push_back({a, b});
-    s_.next_line();
   }
 
   void structural_line(const Token& first) {
@@ -131,8 +112,7 @@ class MappingParser {
 
   void units_line() {
     m_.metres_per_unit = number_in("metres per unit", limits::kMinMetresPerUnit, limits::kMaxMetresPerUnit, "m");
-    expect_line_end(s_, "the end of the line after 'units M'");
-    s_.next_line();
+    r_.end_line("the end of the line after 'units M'");
   }
 
   void confidence_line() {
@@ -140,8 +120,7 @@ class MappingParser {
     m_.confidence.max = number_in("confidence max", 1e-6, 1e6, "");
     if (m_.confidence.tracked_from > m_.confidence.max)
       s_.fail_here("confidence tracked_from is above max, expected 'confidence FROM MAX' with FROM <= MAX");
-    expect_line_end(s_, "the end of the line after 'confidence FROM MAX'");
-    s_.next_line();
+    r_.end_line("the end of the line after 'confidence FROM MAX'");
   }
 
   void axes_line(const Token& first) {
@@ -151,60 +130,42 @@ class MappingParser {
     for (int r = 0; r < 3; ++r) {
       const Token a = s_.token();
       Vec3 axis;
-      if (!parse_axis(a.text, axis)) s_.fail(a, "camera axis '" + std::string(a.text) + "', expected +x, -x, +y, -y, +z or -z");
+      if (!parse_signed_axis(a.text, axis)) s_.fail(a, "camera axis '" + std::string(a.text) + "', expected +x, -x, +y, -y, +z or -z");
       const int k = a.text[1] - 'x';
       if (used[idx(k)]) s_.fail(a, "camera axis " + std::string(1, a.text[1]) + " used twice, expected a permutation of x, y, z");
       used[idx(k)] = true;
       m_.camera_to_internal.row(r) = axis.transpose();
     }
-    expect_line_end(s_, "the end of the line after three axes");
-    s_.next_line();
+    r_.end_line("the end of the line after three axes");
   }
 
   void leaf_line() {
     used_points_ = true;
     const Token jt = s_.token();
-    const int j = joint_index(jt.text);
-    if (j < 0) s_.fail(jt, "unknown Kinect17 joint '" + std::string(jt.text) + "', expected a name from mocap/kinect17.h");
+    const int j = r_.joint(jt);
     if (kJointChild[idx(j)] >= 0)
       s_.fail(jt, "joint '" + std::string(jt.text) + "' is not a leaf, expected head, left_wrist, right_wrist, left_ankle or right_ankle");
     if (seen_leaf_[idx(j)]) s_.fail(jt, "leaf target of '" + std::string(jt.text) + "' given twice");
     seen_leaf_[idx(j)] = true;
     m_.leaf_target[idx(j)] = point(s_.token());
-    expect_line_end(s_, "the end of the line after 'leaf JOINT POINT'");
-    s_.next_line();
+    r_.end_line("the end of the line after 'leaf JOINT POINT'");
   }
 
   void joint_line(const Token& first) {
     used_points_ = true;
-    const int j = joint_index(first.text);
-    if (j < 0)
-      s_.fail(first, "unknown Kinect17 joint '" + std::string(first.text) +
-                         "', expected a statement (source, points, structural, midpoint, units, confidence, axes, leaf) or a name "
-                         "from mocap/kinect17.h");
-    if (seen_[idx(j)]) s_.fail(first, "joint '" + std::string(first.text) + "' mapped twice");
-    seen_[idx(j)] = true;
-    MsrJointSource& js = m_.joints[idx(j)];
+    MsrJointSource& js = m_.joints[idx(r_.joint_head(first))];
     js.where = s_.location(first);
-    const Token parent = s_.token();
-    const int want_parent = kJointParent[idx(j)];
-    const std::string want_parent_name = want_parent < 0 ? "-" : std::string(kJointNames[idx(want_parent)]);
-    if (parent.text != want_parent_name)
-      s_.fail(parent, "parent of '" + std::string(first.text) + "' is '" + std::string(parent.text) +
-                          "', the Kinect17 layout has '" + want_parent_name + "'");
     js.point_a = point(s_.token());
-    const Token t = s_.token();
-    js.t = s_.to_double(t, "fraction t");
-    if (js.t < 0 || js.t > 1) s_.fail(t, "fraction t = " + std::string(t.text) + ", expected a value in [0, 1]");
+    js.t = r_.fraction();
     js.point_b = point(s_.token());
-    expect_line_end(s_, "the end of the line after JOINT PARENT POINT_A T POINT_B");
-    s_.next_line();
+    r_.end_line("the end of the line after JOINT PARENT POINT_A T POINT_B");
   }
 
-  TextScanner s_;
+  MappingFileReader r_;
+  TextScanner& s_;
   const PointVocabulary* defaults_;
   PointMapping m_;
-  std::array<bool, kJointCount> seen_{}, seen_leaf_{};
+  std::array<bool, kJointCount> seen_leaf_{};
   bool seen_axes_ = false;
   bool used_points_ = false;
 };

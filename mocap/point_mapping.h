@@ -2,8 +2,8 @@
 // MSR Action3D / Kinect v1, Kinect v2, Azure Kinect, Nuitrack, MediaPipe Pose, OpenPose BODY_25.
 // One mapping file per layout (configs/skeletons/*.tsv) says which points a Kinect17 joint is made
 // of, how camera space turns into the internal frame, the unit of the positions and what the
-// sensor's confidence column means. The file format is parsed here once; mocap/msr.h reads its
-// mapping through it.
+// sensor's confidence column means. The format's own statements are parsed here, the grammar it
+// shares with segment mappings by mocap/mapping_file.h; mocap/msr.h reads its mapping through it.
 #pragma once
 
 #include <array>

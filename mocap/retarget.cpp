@@ -3,64 +3,24 @@
 #include <cmath>
 #include <limits>
 
+#include "mocap/mapping_file.h"
 #include "mocap/text.h"
 
 namespace posemend {
 
-namespace {
-
-bool parse_axis(std::string_view s, Vec3& axis) {
-  static constexpr std::pair<std::string_view, int> kAxes[] = {{"+x", 0}, {"-x", 0}, {"+y", 1},
-                                                               {"-y", 1}, {"+z", 2}, {"-z", 2}};
-  for (const auto& [name, a] : kAxes)
-    if (s == name) {
-      axis = Vec3::Unit(a) * (name[0] == '-' ? -1.0 : 1.0);
-      return true;
-    }
-  return false;
-}
-
-std::string axis_text(const Vec3& a) {
-  for (int i = 0; i < 3; ++i)
-    if (std::abs(a[i]) > 0.5) return std::string(a[i] > 0 ? "+" : "-") + "xyz"[i];
-  return "?";
-}
-
-}  // namespace
-
 SkeletonMapping parse_mapping(std::string_view text, const std::string& file_name) {
-  TextScanner s(text, file_name);
+  MappingFileReader r(text, file_name, "empty mapping file, expected 'source NAME' and one line per Kinect17 joint");
+  TextScanner& s = r.scanner();
   SkeletonMapping m;
   m.file = file_name;
-  std::array<bool, kJointCount> seen{};
-  s.skip_empty_lines('#');
-  if (s.at_end()) s.fail_here("empty mapping file, expected 'source NAME' and one line per Kinect17 joint");
-  while (true) {
-    s.skip_empty_lines('#');
-    if (s.at_end()) break;
-    const Token first = s.token();
-    if (first.text == "source") {
-      m.source = std::string(s.rest_of_line().text);
-      continue;
-    }
-    const int j = joint_index(first.text);
-    if (j < 0) s.fail(first, "unknown Kinect17 joint '" + std::string(first.text) + "', expected a name from mocap/kinect17.h");
-    if (seen[static_cast<std::size_t>(j)]) s.fail(first, "joint '" + std::string(first.text) + "' mapped twice");
-    seen[static_cast<std::size_t>(j)] = true;
+  r.read([&](const Token& first) {
+    const int j = r.joint_head(first);
     JointSource& js = m.joints[static_cast<std::size_t>(j)];
     js.where = s.location(first);
-    const Token parent = s.token();
-    const int want_parent = kJointParent[static_cast<std::size_t>(j)];
-    const std::string want_parent_name = want_parent < 0 ? "-" : std::string(kJointNames[static_cast<std::size_t>(want_parent)]);
-    if (parent.text != want_parent_name)
-      s.fail(parent, "parent of '" + std::string(first.text) + "' is '" + std::string(parent.text) +
-                         "', the Kinect17 layout has '" + want_parent_name + "'");
     const Token pos = s.token();
     if (pos.empty()) s.fail(pos, "missing position segment, expected JOINT PARENT SEGMENT T ROTATION_SEGMENT AXIS");
     js.position_segment = std::string(pos.text);
-    const Token t = s.token();
-    js.t = s.to_double(t, "fraction t");
-    if (js.t < 0 || js.t > 1) s.fail(t, "fraction t = " + std::string(t.text) + ", expected a value in [0, 1]");
+    js.t = r.fraction();
     const Token rot = s.token();
     if (rot.empty()) s.fail(rot, "missing rotation segment, expected JOINT PARENT SEGMENT T ROTATION_SEGMENT AXIS");
     js.rotation_segment = std::string(rot.text);
@@ -69,20 +29,14 @@ SkeletonMapping parse_mapping(std::string_view text, const std::string& file_nam
       if (axis.text != "frame") s.fail(axis, "the waist's axis is '" + std::string(axis.text) + "', expected 'frame'");
     } else {
       Vec3 a;
-      if (!parse_axis(axis.text, a)) s.fail(axis, "canonical axis '" + std::string(axis.text) + "', expected +x, -x, +y, -y, +z or -z");
+      if (!parse_signed_axis(axis.text, a)) s.fail(axis, "canonical axis '" + std::string(axis.text) + "', expected +x, -x, +y, -y, +z or -z");
       if (!a.isApprox(canonical_axis(j)))
         s.fail(axis, "canonical axis of '" + std::string(first.text) + "' is " + std::string(axis.text) +
-                         ", the Kinect17 layout has " + axis_text(canonical_axis(j)));
+                         ", the Kinect17 layout has " + signed_axis_text(canonical_axis(j)));
     }
-    if (!s.at_line_end()) {
-      const Token extra = s.token();
-      s.fail(extra, "unexpected '" + std::string(extra.text) + "', expected the end of the line");
-    }
-    s.next_line();
-  }
-  for (int j = 0; j < kJointCount; ++j)
-    if (!seen[static_cast<std::size_t>(j)])
-      s.fail_here("joint '" + std::string(kJointNames[static_cast<std::size_t>(j)]) + "' is not mapped, expected all 17 Kinect17 joints");
+    r.end_line("the end of the line");
+  });
+  m.source = r.source();
   return m;
 }
 

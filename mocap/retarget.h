@@ -39,7 +39,8 @@ struct SkeletonMapping {
 //   source NAME
 //   JOINT PARENT POSITION_SEGMENT T ROTATION_SEGMENT CANONICAL_AXIS     (one line per joint)
 // PARENT and CANONICAL_AXIS (+x -x +y -y +z -z, or `frame` for the waist) must agree with the
-// feature layout (mocap/kinect17.h); they are stated so that the file reads on its own.
+// feature layout (mocap/kinect17.h); they are stated so that the file reads on its own. Read by
+// mocap/mapping_file.h, the reader point mappings share; errors are InputErrors at the token.
 SkeletonMapping parse_mapping(std::string_view text, const std::string& file_name);
 SkeletonMapping read_mapping(const std::string& path);
 
