@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "infer/h5.h"
 #include "infer/settings_json.h"
 #include "mocap/augment.h"
 #include "mocap/motion_source.h"
@@ -16,6 +15,7 @@
 #include "mocap/retarget.h"
 #include "mocap/text.h"
 #include "train/noise_config.h"
+#include "train/prepared_file.h"
 
 namespace posemend {
 
@@ -231,160 +231,97 @@ void read_trial(const CmuTrial& trial, std::size_t index, const PrepareConfig& c
   r.ok = true;
 }
 
-// Everything the file holds per row and per sequence, appended sequence by sequence.
-struct Assembled {
-  std::vector<std::string> names, subjects, amc_hashes, asf_hashes, augmentation;
-  std::vector<std::int64_t> starts, lengths, source;
-  std::vector<std::int32_t> row_sequence, row_frame, row_subject;
-  std::vector<double> sequence_scale;
-  std::vector<float> clean, sensor;
-  std::vector<std::uint16_t> occluded_sensor;
-  std::vector<double> scale, waist_pos, waist_rot, waist_res;
-  std::vector<std::uint8_t> split_subject;
-
-  void append(const CmuTrial& trial, const TrialResult& r, EncodedPart& part, std::int64_t source_index) {
-    const auto seq_index = static_cast<std::int32_t>(names.size());
-    const EncodedSequence& enc = part.encoded;
-    names.push_back(part.augmentation.empty() ? trial.name : trial.name + "+aug" + std::to_string(seq_index));
-    subjects.push_back(trial.subject);
-    amc_hashes.push_back(r.amc_hash);
-    asf_hashes.push_back(r.asf_hash);
-    augmentation.push_back(part.augmentation);
-    source.push_back(source_index < 0 ? seq_index : source_index);
-    starts.push_back(static_cast<std::int64_t>(row_frame.size()));
-    lengths.push_back(enc.frames);
-    sequence_scale.push_back(enc.frames > 0 ? enc.transforms[0].scale_m : 0.0);
-    int subject_number = -1;
-    try {
-      subject_number = std::stoi(trial.subject);
-    } catch (const std::exception&) {
-      subject_number = -1;  // a non-numeric subject folder: see /sequences/subject
-    }
-    for (int f = 0; f < enc.frames; ++f) {
-      row_sequence.push_back(seq_index);
-      row_frame.push_back(f);
-      row_subject.push_back(subject_number);
-      const FrameTransform& t = enc.transforms[static_cast<std::size_t>(f)];
-      scale.push_back(t.scale_m);
-      waist_pos.insert(waist_pos.end(), {t.waist_position_m.x(), t.waist_position_m.y(), t.waist_position_m.z()});
-      waist_rot.insert(waist_rot.end(), {t.waist_rotation.x(), t.waist_rotation.y(), t.waist_rotation.z(), t.waist_rotation.w()});
-      waist_res.insert(waist_res.end(), {t.waist_residual.x(), t.waist_residual.y(), t.waist_residual.z(), t.waist_residual.w()});
-      split_subject.push_back(r.test && part.augmentation.empty() ? 1 : 0);
-    }
-    clean.insert(clean.end(), enc.features.begin(), enc.features.end());
-    sensor.insert(sensor.end(), part.sensor.begin(), part.sensor.end());
-    occluded_sensor.insert(occluded_sensor.end(), part.sensor_occluded.begin(), part.sensor_occluded.end());
-    part = {};  // free as we go
+// Appends one encoded sequence (an original, or an augmented copy of original `source_index`) to
+// what the file holds per row and per sequence; frees the part as it goes.
+void append_part(PreparedArrays& a, const CmuTrial& trial, const TrialResult& r, EncodedPart& part, std::int64_t source_index) {
+  const auto seq_index = static_cast<std::int32_t>(a.names.size());
+  const EncodedSequence& enc = part.encoded;
+  a.names.push_back(part.augmentation.empty() ? trial.name : trial.name + "+aug" + std::to_string(seq_index));
+  a.subjects.push_back(trial.subject);
+  a.amc_hashes.push_back(r.amc_hash);
+  a.asf_hashes.push_back(r.asf_hash);
+  a.augmentation.push_back(part.augmentation);
+  a.source.push_back(source_index < 0 ? seq_index : source_index);
+  a.starts.push_back(static_cast<std::int64_t>(a.row_frame.size()));
+  a.lengths.push_back(enc.frames);
+  a.sequence_scale_m.push_back(enc.frames > 0 ? enc.transforms[0].scale_m : 0.0);
+  int subject_number = -1;
+  try {
+    subject_number = std::stoi(trial.subject);
+  } catch (const std::exception&) {
+    subject_number = -1;  // a non-numeric subject folder: see /sequences/subject
   }
-};
-
-std::string joint_list() {
-  std::string joints;
-  for (int j = 1; j < kJointCount; ++j) {
-    if (j > 1) joints += ',';
-    joints += kJointNames[static_cast<std::size_t>(j)];
+  for (int f = 0; f < enc.frames; ++f) {
+    a.row_sequence.push_back(seq_index);
+    a.row_frame.push_back(f);
+    a.row_subject.push_back(subject_number);
+    const FrameTransform& t = enc.transforms[static_cast<std::size_t>(f)];
+    a.row_scale_m.push_back(t.scale_m);
+    a.waist_position_m.insert(a.waist_position_m.end(), {t.waist_position_m.x(), t.waist_position_m.y(), t.waist_position_m.z()});
+    a.waist_rotation.insert(a.waist_rotation.end(), {t.waist_rotation.x(), t.waist_rotation.y(), t.waist_rotation.z(), t.waist_rotation.w()});
+    a.waist_residual.insert(a.waist_residual.end(), {t.waist_residual.x(), t.waist_residual.y(), t.waist_residual.z(), t.waist_residual.w()});
+    a.split_subject.push_back(r.test && part.augmentation.empty() ? 1 : 0);
   }
-  return joints;
+  a.clean.insert(a.clean.end(), enc.features.begin(), enc.features.end());
+  a.sensor.insert(a.sensor.end(), part.sensor.begin(), part.sensor.end());
+  a.occluded_sensor.insert(a.occluded_sensor.end(), part.sensor_occluded.begin(), part.sensor_occluded.end());
+  part = {};  // free as we go
 }
 
-struct Variants {
-  std::vector<float> occ, disp, both;
-  std::vector<std::uint16_t> occluded, occluded_both;
-  std::vector<std::uint8_t> split_random;
-};
-
-void write_prepared(const std::string& tmp, const Assembled& a, const Variants& v, const PrepareConfig& config, const PrepareSummary& sum) {
-  h5::File f = h5::File::create(tmp);
-  const hsize_t rows = a.row_frame.size();
-  const bool sensor = config.noise_model == "sensor", augmented = config.augment.any();
-  f.create_group("/features");
-  f.write("/features/clean", a.clean, {rows, kFeatureCount}, true);
-  f.write("/features/occlusions", v.occ, {rows, kFeatureCount}, true);
-  f.write("/features/displacements", v.disp, {rows, kFeatureCount}, true);
-  f.write("/features/both", v.both, {rows, kFeatureCount}, true);
-  if (sensor) f.write("/features/sensor", a.sensor, {rows, kFeatureCount}, true);
-  f.create_group("/rows");
-  f.write("/rows/sequence", a.row_sequence, {rows});
-  f.write("/rows/frame", a.row_frame, {rows});
-  f.write("/rows/subject", a.row_subject, {rows});
-  f.write("/rows/scale_m", a.scale, {rows});
-  f.write("/rows/waist_position_m", a.waist_pos, {rows, 3});
-  f.write("/rows/waist_rotation", a.waist_rot, {rows, 4});
-  f.write("/rows/waist_residual", a.waist_res, {rows, 4});
-  f.write("/rows/occluded", v.occluded, {rows});
-  f.write("/rows/occluded_both", v.occluded_both, {rows});
-  if (sensor) f.write("/rows/occluded_sensor", a.occluded_sensor, {rows});
-  f.create_group("/splits");
-  f.write("/splits/subject", a.split_subject, {rows});
-  f.write("/splits/random_frames", v.split_random, {rows});
-  f.create_group("/sequences");
-  f.write_strings("/sequences/name", a.names);
-  f.write_strings("/sequences/subject", a.subjects);
-  f.write_strings("/sequences/amc_hash", a.amc_hashes);
-  f.write_strings("/sequences/asf_hash", a.asf_hashes);
-  f.write("/sequences/start", a.starts, {a.starts.size()});
-  f.write("/sequences/length", a.lengths, {a.lengths.size()});
-  f.write("/sequences/scale_m", a.sequence_scale, {a.sequence_scale.size()});
-  if (augmented) {
-    f.write_strings("/sequences/augmentation", a.augmentation);
-    f.write("/sequences/source", a.source, {a.source.size()});
+// The attributes of a file made with `config`.
+PreparedAttributes prepared_attributes(const PrepareConfig& config, const PrepareSummary& sum) {
+  PreparedAttributes t;
+  t.fps = config.fps;
+  t.pipeline = config.pipeline;
+  t.default_split = config.split_mode == "subject" ? "subject" : "random_frames";
+  PreparedProvenance& p = t.provenance.emplace();
+  p.noise_json = config.resolved["noise"].dump();
+  p.seed = static_cast<std::int64_t>(config.seed);
+  p.config_json = config.resolved.dump();
+  p.mae_occlusions = sum.mae_occlusions;
+  p.mae_displacements = sum.mae_displacements;
+  p.mae_both = sum.mae_both;
+  p.trials_skipped = sum.skipped;
+  if (config.noise_model == "sensor") {
+    p.sensor_noise_json = sensor_noise_to_json(config.sensor).dump();
+    p.mae_sensor = sum.mae_sensor;
   }
-  f.set_attribute("/", "format", std::string("posemend-prepared"));
-  f.set_attribute("/", "format_version", static_cast<std::int64_t>(kPreparedFormatVersion));
-  f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
-  f.set_attribute("/", "joint_names", joint_list());
-  f.set_attribute("/", "fps", config.fps);
-  f.set_attribute("/", "alignment", std::string(kWaistAlignmentNames.name(config.pipeline.alignment)));
-  f.set_attribute("/", "scale_mode", std::string(kScaleModeNames.name(config.pipeline.scale)));
-  f.set_attribute("/", "noise", config.resolved["noise"].dump());
-  f.set_attribute("/", "seed", static_cast<std::int64_t>(config.seed));
-  f.set_attribute("/", "default_split", config.split_mode == "subject" ? std::string("subject") : std::string("random_frames"));
-  f.set_attribute("/", "config", config.resolved.dump());
-  f.set_attribute("/", "mae_occlusions", sum.mae_occlusions);
-  f.set_attribute("/", "mae_displacements", sum.mae_displacements);
-  f.set_attribute("/", "mae_both", sum.mae_both);
-  f.set_attribute("/", "trials_skipped", static_cast<std::int64_t>(sum.skipped));
-  if (sensor) {
-    f.set_attribute("/", "sensor_noise", sensor_noise_to_json(config.sensor).dump());
-    f.set_attribute("/", "mae_sensor", sum.mae_sensor);
-  }
-  if (augmented) f.set_attribute("/", "augment", config.resolved["augment"].dump());
-  f.close();  // checked: a failed flush must not be renamed into place
+  if (config.augment.any()) p.augment_json = config.resolved["augment"].dump();
+  return t;
 }
 
 // The paper's three variants (keyed on the global row index) and its random split, in which the
-// augmented rows (from `original_rows` on) are training rows too.
-Variants paper_variants(const std::vector<float>& clean, std::size_t original_rows, const PrepareConfig& config) {
+// augmented rows (from `original_rows` on) are training rows too, from `a.clean`.
+void paper_variants(PreparedArrays& a, std::size_t original_rows, const PrepareConfig& config) {
+  const std::vector<float>& clean = a.clean;
   const std::size_t n = clean.size() / kFeatureCount;
-  Variants v;
-  v.split_random.assign(n, 0);
+  a.split_random_frames.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     noise_rng::Generator g(noise_rng::key(config.seed, i, 99));
-    v.split_random[i] = g.uniform() < config.random_test_fraction && i < original_rows ? 1 : 0;
+    a.split_random_frames[i] = g.uniform() < config.random_test_fraction && i < original_rows ? 1 : 0;
   }
-  v.occ.resize(clean.size());
-  v.disp.resize(clean.size());
-  v.both.resize(clean.size());
+  a.occlusions.resize(clean.size());
+  a.displacements.resize(clean.size());
+  a.both.resize(clean.size());
   std::vector<RowCorruption> occ_masks(n), both_masks(n);
   const std::size_t chunk = 4096;
 #pragma omp parallel for schedule(static)
   for (std::size_t first = 0; first < n; first += chunk) {
     const std::size_t rows = std::min(chunk, n - first);
-    const std::size_t a = first * kFeatureCount, len = rows * kFeatureCount;
-    const std::span<const float> in(clean.data() + a, len);
-    corrupt_rows(in, std::span<float>(v.occ.data() + a, len), first, config.noise, NoiseVariant::kOcclusions, config.seed,
+    const std::size_t at = first * kFeatureCount, len = rows * kFeatureCount;
+    const std::span<const float> in(clean.data() + at, len);
+    corrupt_rows(in, std::span<float>(a.occlusions.data() + at, len), first, config.noise, NoiseVariant::kOcclusions, config.seed,
                  std::span<RowCorruption>(occ_masks.data() + first, rows));
-    corrupt_rows(in, std::span<float>(v.disp.data() + a, len), first, config.noise, NoiseVariant::kDisplacements, config.seed);
-    corrupt_rows(in, std::span<float>(v.both.data() + a, len), first, config.noise, NoiseVariant::kBoth, config.seed,
+    corrupt_rows(in, std::span<float>(a.displacements.data() + at, len), first, config.noise, NoiseVariant::kDisplacements, config.seed);
+    corrupt_rows(in, std::span<float>(a.both.data() + at, len), first, config.noise, NoiseVariant::kBoth, config.seed,
                  std::span<RowCorruption>(both_masks.data() + first, rows));
   }
-  v.occluded.resize(n);
-  v.occluded_both.resize(n);
+  a.occluded.resize(n);
+  a.occluded_both.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    v.occluded[i] = occ_masks[i].occluded;
-    v.occluded_both[i] = both_masks[i].occluded;
+    a.occluded[i] = occ_masks[i].occluded;
+    a.occluded_both[i] = both_masks[i].occluded;
   }
-  return v;
 }
 
 }  // namespace
@@ -423,7 +360,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   if (tty) std::fprintf(stderr, "\n");
 
   PrepareSummary sum;
-  Assembled a;
+  PreparedArrays a;
   std::vector<std::int64_t> original_index(trials.size(), -1);
   for (std::size_t i = 0; i < trials.size(); ++i) {
     TrialResult& r = results[i];
@@ -436,37 +373,31 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
     ++sum.trials;
     sum.source_frames += r.source_frames;
     original_index[i] = static_cast<std::int64_t>(a.names.size());
-    a.append(trials[i], r, r.original, -1);
+    append_part(a, trials[i], r, r.original, -1);
   }
   if (sum.trials == 0) throw InputError({cmu_dir, 0, 0}, "no trial could be read (" + std::to_string(sum.skipped) + " skipped)");
-  const long original_rows = static_cast<long>(a.row_frame.size());
+  const long original_rows = static_cast<long>(a.rows());
   // Augmented copies after every original, so the originals keep their rows (and paper noise).
   for (std::size_t i = 0; i < trials.size(); ++i)
     for (EncodedPart& part : results[i].copies) {
-      a.append(trials[i], results[i], part, original_index[i]);
+      append_part(a, trials[i], results[i], part, original_index[i]);
       ++sum.augmented_sequences;
     }
   results.clear();
-  const std::size_t n = a.row_frame.size();
-  sum.rows = static_cast<long>(n);
+  if (!config.augment.any()) {  // the provenance of copies only when there are copies (older files keep their layout)
+    a.augmentation.clear();
+    a.source.clear();
+  }
+  sum.rows = static_cast<long>(a.rows());
   sum.augmented_rows = sum.rows - original_rows;
   for (auto s : a.split_subject) sum.test_rows += s;
 
-  const Variants v = paper_variants(a.clean, static_cast<std::size_t>(original_rows), config);
-  sum.mae_occlusions = mean_absolute_error(a.clean, v.occ);
-  sum.mae_displacements = mean_absolute_error(a.clean, v.disp);
-  sum.mae_both = mean_absolute_error(a.clean, v.both);
+  paper_variants(a, static_cast<std::size_t>(original_rows), config);
+  sum.mae_occlusions = mean_absolute_error(a.clean, a.occlusions);
+  sum.mae_displacements = mean_absolute_error(a.clean, a.displacements);
+  sum.mae_both = mean_absolute_error(a.clean, a.both);
   if (config.noise_model == "sensor") sum.mae_sensor = mean_absolute_error(a.clean, a.sensor);
-
-  // Write to a temporary name, rename when complete.
-  const std::string tmp = temporary_path_for(out_path);
-  try {
-    write_prepared(tmp, a, v, config, sum);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
-  commit_temporary_file(tmp, out_path);
+  write_prepared_file(out_path, a, prepared_attributes(config, sum));
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;
 }

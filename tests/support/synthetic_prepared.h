@@ -1,4 +1,4 @@
-// A prepared training file with the real layout (train/prepare.h) and small, learnable,
+// A prepared training file, written by the production writer (train/prepared_file.h), with small, learnable,
 // synthetic content, for tests of training, sweeps and evaluation that must run without
 // ../shared: smooth per-sequence curves, corrupted with the real noise model.
 #pragma once
