@@ -1,7 +1,6 @@
 // posemend inspect: how often real sensor skeletons have occluded joints (the paper's Figure 3),
 // for one MSR Action3D file, one Kinect17 CSV, or a folder of them.
 #include <algorithm>
-#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -18,6 +17,7 @@
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
+#include "train/occlusion_stats.h"
 
 namespace posemend::cli {
 
@@ -46,112 +46,8 @@ constexpr const char* kInspectHelp =
     "  --verbose         one line per file\n";
 
 
-struct OcclusionStats {
-  long msr_files = 0, csv_files = 0, sensor_files = 0;
-  long frames = 0, no_skeleton = 0;
-  std::array<long, kJointCount + 1> histogram{};  // [k]: frames with a skeleton and k occluded joints
-  std::array<long, kJointCount> per_joint{};      // frames with a skeleton where the joint is occluded
-
-  long skeleton_frames() const { return frames - no_skeleton; }
-  long with_occlusion() const { return skeleton_frames() - histogram[0]; }
-  int max_occluded() const {
-    for (int k = kJointCount; k > 0; --k)
-      if (histogram[idx(k)] > 0) return k;
-    return 0;
-  }
-
-  // `skeleton_missing` (per frame, optional) flags frames without a skeleton; without it, a frame
-  // whose 17 joints are all occluded is one.
-  void add(const PoseSequence& seq, const std::vector<char>* skeleton_missing) {
-    for (int f = 0; f < seq.frames; ++f) {
-      ++frames;
-      int occluded = 0;
-      for (int j = 0; j < kJointCount; ++j) occluded += seq.confidence[PoseSequence::at(f, j)] == 0.0f ? 1 : 0;
-      const bool none = skeleton_missing != nullptr ? (*skeleton_missing)[idx(f)] != 0 : occluded == kJointCount;
-      if (none) {
-        ++no_skeleton;
-        continue;
-      }
-      ++histogram[idx(occluded)];
-      for (int j = 0; j < kJointCount; ++j) per_joint[idx(j)] += seq.confidence[PoseSequence::at(f, j)] == 0.0f ? 1 : 0;
-    }
-  }
-};
-
-double share(long part, long whole) { return whole > 0 ? static_cast<double>(part) / static_cast<double>(whole) : 0.0; }
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const auto c = static_cast<unsigned char>(ch);
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
-}
-
-std::string format_json(const std::string& input, const OcclusionStats& st) {
-  std::string j = "{\n";
-  char buf[128];
-  auto num = [&](const char* key, long v, bool comma = true) {
-    std::snprintf(buf, sizeof buf, "  \"%s\": %ld%s\n", key, v, comma ? "," : "");
-    j += buf;
-  };
-  j += "  \"input\": " + json_string(input) + ",\n";
-  num("msr_files", st.msr_files);
-  num("csv_files", st.csv_files);
-  if (st.sensor_files > 0) num("sensor_files", st.sensor_files);
-  num("frames", st.frames);
-  num("frames_with_skeleton", st.skeleton_frames());
-  num("frames_without_skeleton", st.no_skeleton);
-  j += "  \"occluded_joints_histogram\": [";
-  for (int k = 0; k <= kJointCount; ++k) j += (k > 0 ? ", " : "") + std::to_string(st.histogram[idx(k)]);
-  j += "],\n";
-  num("frames_with_occlusion", st.with_occlusion());
-  std::snprintf(buf, sizeof buf, "  \"share_with_occlusion\": %.6f,\n", share(st.with_occlusion(), st.skeleton_frames()));
-  j += buf;
-  num("max_occluded_per_frame", st.max_occluded());
-  j += "  \"per_joint_occlusion_rate\": {";
-  for (int k = 0; k < kJointCount; ++k) {
-    std::snprintf(buf, sizeof buf, "%s\"%s\": %.6f", k > 0 ? ", " : "", std::string(kJointNames[idx(k)]).c_str(),
-                  share(st.per_joint[idx(k)], st.skeleton_frames()));
-    j += buf;
-  }
-  j += "}\n}\n";
-  return j;
-}
-
 void print_report(const std::string& input, const OcclusionStats& st, long failed) {
-  std::printf("input            %s (%ld MSR file%s, %ld CSV file%s%s%s)\n", input.c_str(), st.msr_files,
-              st.msr_files == 1 ? "" : "s", st.csv_files, st.csv_files == 1 ? "" : "s",
-              st.sensor_files > 0 ? (", " + std::to_string(st.sensor_files) + " other sensor recording(s)").c_str() : "",
-              failed > 0 ? (", " + std::to_string(failed) + " unreadable").c_str() : "");
-  std::printf("frames           %ld: %ld with a skeleton, %ld without (counted apart, %.2f%%)\n", st.frames,
-              st.skeleton_frames(), st.no_skeleton, 100 * share(st.no_skeleton, st.frames));
-  std::printf("occluded Kinect17 joints per frame (frames with a skeleton):\n");
-  std::printf("  occluded    frames    share\n");
-  const int top = std::max(st.max_occluded(), 1);
-  long most = 1;
-  for (int k = 0; k <= top; ++k) most = std::max(most, st.histogram[idx(k)]);
-  for (int k = 0; k <= top; ++k) {
-    const long n = st.histogram[idx(k)];
-    const int bar = static_cast<int>(40 * n / most);
-    std::printf("  %8d  %8ld  %6.2f%%  %s\n", k, n, 100 * share(n, st.skeleton_frames()), std::string(idx(bar), '#').c_str());
-  }
-  std::printf("with occlusion   %ld of %ld frames (%.2f%%), 1 to %d occluded joints per pose\n", st.with_occlusion(),
-              st.skeleton_frames(), 100 * share(st.with_occlusion(), st.skeleton_frames()), st.max_occluded());
-  std::printf("per-joint occlusion rate (frames with a skeleton):\n");
-  for (int k = 0; k < kJointCount; ++k)
-    std::printf("  %-15s %6.2f%%  (%ld)\n", std::string(kJointNames[idx(k)]).c_str(),
-                100 * share(st.per_joint[idx(k)], st.skeleton_frames()), st.per_joint[idx(k)]);
+  std::fputs(occlusion_stats_report(input, st, failed).c_str(), stdout);
 }
 
 bool is_csv(const std::filesystem::path& p) { return p.extension() == ".csv"; }
@@ -174,7 +70,7 @@ int inspect_sensor_recording(const Args& a, const std::string& input, const std:
   st.sensor_files = 1;
   print_report(input, st, 0);
   if (!json_out.empty()) {
-    write_file_atomically(json_out, format_json(input, st));
+    write_file_atomically(json_out, occlusion_stats_json(input, st));
     std::printf("written          %s\n", json_out.c_str());
   }
   return 0;
@@ -258,7 +154,7 @@ int run_inspect(int argc, char** argv) {
     return 1;
   }
   if (!json_out.empty()) {
-    write_file_atomically(json_out, format_json(input, st));
+    write_file_atomically(json_out, occlusion_stats_json(input, st));
     std::printf("written          %s\n", json_out.c_str());
   }
   return 0;
