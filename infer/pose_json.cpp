@@ -290,4 +290,53 @@ std::string format_stream_json_line(const StreamFrame& frame) {
   return s;
 }
 
+void validate_viewer_json(const nlohmann::json& doc, const std::string& file) {
+  auto fail = [&file](const std::string& path, const std::string& what) {
+    throw InputError({file, 0, 0}, path + ": " + what);
+  };
+  if (!doc.is_object()) fail("/", "expected a JSON object (a posemend-viewer document from posemend denoise --format json)");
+  if (!doc.contains("format") || doc["format"] != "posemend-viewer")
+    fail("/format", "expected \"posemend-viewer\" (write one with posemend denoise --format json), got " +
+                        (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
+  if (doc.contains("format_version") && doc["format_version"] != 1)
+    fail("/format_version", "version " + doc["format_version"].dump() + " is not supported (supported: 1)");
+  if (!doc.contains("fps") || !doc["fps"].is_number() || !(doc["fps"].get<double>() > 0)) fail("/fps", "expected a positive number");
+  if (!doc.contains("frames") || !doc["frames"].is_number_integer() || doc["frames"].get<long>() < 1)
+    fail("/frames", "expected a positive integer");
+  const auto frames = static_cast<std::size_t>(doc["frames"].get<long>());
+  if (doc.contains("convention") && doc["convention"] != "native" && doc["convention"] != "unity")
+    fail("/convention", "expected \"native\" or \"unity\"");
+  if (!doc.contains("sequences") || !doc["sequences"].is_object()) fail("/sequences", "expected an object");
+  const nlohmann::json& seqs = doc["sequences"];
+  if (!seqs.contains("output")) fail("/sequences/output", "missing");
+  for (const auto& [key, seq] : seqs.items()) {
+    const std::string at = "/sequences/" + key;
+    if (key != "output" && key != "input" && key != "ground_truth") fail(at, "unknown sequence (expected output, input, ground_truth)");
+    if (!seq.is_array() || seq.size() != frames) fail(at, "expected " + std::to_string(frames) + " frames");
+    for (std::size_t f = 0; f < frames; ++f) {
+      for (const auto& [field, width] : {std::pair<const char*, std::size_t>{"positions", 3}, {"rotations", 4}}) {
+        const std::string fat = at + "/" + std::to_string(f) + "/" + field;
+        if (!seq[f].is_object() || !seq[f].contains(field) || !seq[f][field].is_array() || seq[f][field].size() != 17)
+          fail(fat, "expected 17 joints");
+        for (std::size_t j = 0; j < 17; ++j) {
+          const nlohmann::json& v = seq[f][field][j];
+          bool ok = v.is_array() && v.size() == width;
+          for (std::size_t k = 0; ok && k < width; ++k) ok = v[k].is_number();
+          if (!ok) fail(fat + "/" + std::to_string(j), "expected " + std::to_string(width) + " numbers");
+        }
+      }
+    }
+  }
+  if (doc.contains("occluded")) {
+    const nlohmann::json& occ = doc["occluded"];
+    if (!occ.is_array() || occ.size() != frames) fail("/occluded", "expected " + std::to_string(frames) + " lists of joint indices");
+    for (std::size_t f = 0; f < frames; ++f) {
+      bool ok = occ[f].is_array();
+      for (std::size_t k = 0; ok && k < occ[f].size(); ++k)
+        ok = occ[f][k].is_number_integer() && occ[f][k].get<long>() >= 0 && occ[f][k].get<long>() < 17;
+      if (!ok) fail("/occluded/" + std::to_string(f), "expected a list of joint indices 0..16");
+    }
+  }
+}
+
 }  // namespace posemend

@@ -53,6 +53,13 @@ namespace posemend {
 nlohmann::json viewer_json(const PoseSequence& output, const PoseSequence* input, const PoseSequence* ground_truth,
                            const PoseSequence* occlusion_source, Convention convention);
 
+// The reader's check of a viewer document (`posemend view`): the format and its version, a
+// positive fps and frame count, a known convention, an "output" sequence (and only the three
+// sequence names), every sequence `frames` long with 17 positions of 3 numbers and 17 rotations
+// of 4 per frame, and "occluded" (if present) a list of joint indices 0..16 per frame. Throws
+// InputError naming `file` and the JSON path of the first defect ("/sequences/input/3/rotations").
+void validate_viewer_json(const nlohmann::json& doc, const std::string& file);
+
 // The stream's plausibility limits. A depth sensor sees a few metres; 1 km from the sensor's
 // origin is no body, and keeps every value the pipeline derives from a frame (bone lengths,
 // features, filter states) far from overflow: the file readers' position limit (mocap/limits.h).

@@ -19,6 +19,11 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "mocap/error.h"
+#include "mocap/text.h"
+
 namespace posemend::viewer {
 
 namespace fs = std::filesystem;
@@ -268,6 +273,75 @@ void send_response(int fd, Response r) {
 }
 
 }  // namespace
+
+namespace {
+
+// Writes the page folder's files into `out` (an empty folder): the built page, data/NAME and
+// recording.js (the recording as a script, which a file:// page can load where it cannot fetch).
+void write_page_files(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
+  std::error_code ec;
+  fs::create_directories(out / "data", ec);
+  if (ec) throw InputError({out.string(), 0, 0}, "cannot create the page folder: " + ec.message());
+  for (const auto& entry : fs::recursive_directory_iterator(viewer)) {
+    const fs::path rel = fs::relative(entry.path(), viewer);
+    if (entry.is_directory()) {
+      fs::create_directories(out / rel, ec);
+      if (ec) throw InputError({(out / rel).string(), 0, 0}, "cannot create the folder: " + ec.message());
+    } else if (entry.is_regular_file() && rel != "NOT_BUILT.txt") {
+      write_file_atomically((out / rel).string(), read_text_file(entry.path().string()));
+    }
+  }
+  write_file_atomically((out / "data" / name).string(), json_text);
+  // The JSON text is a JavaScript expression; escape the two line separators JSON allows raw.
+  std::string script = "window.posemendRecording = {\"name\": " + nlohmann::json(name).dump() + ", \"data\": ";
+  for (std::size_t i = 0; i < json_text.size(); ++i) {
+    if (json_text.compare(i, 3, "\xE2\x80\xA8") == 0 || json_text.compare(i, 3, "\xE2\x80\xA9") == 0) {
+      script += json_text[i + 2] == '\xA8' ? "\\u2028" : "\\u2029";
+      i += 2;
+    } else {
+      script += json_text[i];
+    }
+  }
+  while (!script.empty() && (script.back() == '\n' || script.back() == ' ')) script.pop_back();
+  script += "};\n";
+  write_file_atomically((out / "recording.js").string(), script);
+}
+
+}  // namespace
+
+// The folder is written beside `out` and renamed into place, so a failure leaves `out` as it was.
+void write_page_folder(const fs::path& viewer, const fs::path& out, const std::string& name, const std::string& json_text) {
+  std::error_code ec;
+  const bool exists = fs::exists(out, ec);
+  if (exists) {
+    const bool empty = fs::is_directory(out, ec) && fs::is_empty(out, ec);
+    const bool page = fs::is_regular_file(out / "index.html", ec) && fs::is_regular_file(out / "recording.js", ec);
+    if (!empty && !page)
+      throw InputError({out.string(), 0, 0}, "exists and is not a viewer page folder; give a new or empty folder for --out");
+  }
+  const std::string tag = ".tmp-" + std::to_string(::getpid());
+  const fs::path tmp = out.string() + tag, old = out.string() + ".old" + tag;
+  fs::remove_all(tmp, ec);
+  try {
+    fs::create_directories(tmp, ec);
+    if (ec) throw InputError({tmp.string(), 0, 0}, "cannot create the page folder: " + ec.message());
+    write_page_files(viewer, tmp, name, json_text);
+    if (exists) {
+      fs::rename(out, old, ec);
+      if (ec) throw InputError({out.string(), 0, 0}, "cannot replace the page folder: " + ec.message());
+    }
+    fs::rename(tmp, out, ec);
+    if (ec) {
+      if (exists) fs::rename(old, out, ec);
+      throw InputError({out.string(), 0, 0}, "cannot move the page folder into place: " + ec.message());
+    }
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove_all(tmp, ignored);
+    throw;
+  }
+  if (exists) fs::remove_all(old, ec);
+}
 
 // Percent-encoding of a URL path segment or query value (unreserved characters kept).
 std::string url_encode(const std::string& s) {

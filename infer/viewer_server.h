@@ -1,4 +1,4 @@
-// The viewer's HTTP server (for `posemend view`): a small HTTP/1.0 server of the page folder
+// The viewer's HTTP server and page folder (for `posemend view`): a small HTTP/1.0 server of the page folder
 // on 127.0.0.1, for a browser on this machine, made to withstand one that is not friendly.
 //  - GET and HEAD of regular files under `root` only (no "..", no escaping the root through
 //    links), or of the recording at /data/NAME when it is served from its own place;
@@ -27,6 +27,15 @@ inline constexpr std::size_t kMaxHeadBytes = 16384;
 // when not empty, is the file served as /data/`data_name`. Throws std::runtime_error when the
 // port cannot be bound.
 int serve(const std::filesystem::path& root, long port, const std::string& data_name, const std::filesystem::path& data_file);
+
+// Writes the page folder `out` whole or not at all: the built page of `viewer_dir` (every file but
+// NOT_BUILT.txt), the recording `json_text` as data/`data_name` and as recording.js (a script a
+// file:// page can load where it cannot fetch). Written into a temporary folder beside `out`,
+// renamed into place when complete (removed on failure, e.g. a full disk). An existing `out` is
+// replaced only when it is empty or an earlier page folder (index.html and recording.js), never a
+// folder of other files. Throws InputError naming the folder.
+void write_page_folder(const std::filesystem::path& viewer_dir, const std::filesystem::path& out, const std::string& data_name,
+                       const std::string& json_text);
 
 // Percent-encoding of a URL path segment or query value (unreserved characters kept).
 std::string url_encode(const std::string& s);
