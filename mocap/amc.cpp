@@ -32,16 +32,9 @@ struct BoneLookup {
   }
 };
 
-}  // namespace
-
-AmcMotion parse_amc(std::string_view text, const std::string& file_name, const AsfSkeleton& skeleton,
-                    const AmcOptions& options) {
-  TextScanner s(text, file_name);
-  AmcMotion m;
-  m.file = file_name;
-  m.channel_count = skeleton.channel_count;
-  bool degrees = skeleton.degrees;
-
+// The header: keywords, one a line (:FULLY-SPECIFIED, :DEGREES, :RADIANS), before the first
+// frame. Returns whether angles are in degrees (`degrees`, the skeleton's, unless a keyword says).
+bool read_header(TextScanner& s, bool degrees) {
   s.skip_empty_lines('#');
   if (s.at_end()) s.fail_here("empty file, expected an AMC motion (:FULLY-SPECIFIED, :DEGREES, then numbered frames)");
   while (!s.at_end() && s.peek() == ':') {
@@ -57,6 +50,40 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     s.next_line();
     s.skip_empty_lines('#');
   }
+  return degrees;
+}
+
+// A file that ends inside its last frame (numbered `frame_number`, at least the second): the
+// bones the frame lacks take the previous frame's values, with a warning naming them and `line`.
+void complete_last_frame(AmcMotion& m, const AsfSkeleton& skeleton, const std::vector<int>& needed, const std::vector<int>& seen_in_frame,
+                         int line, int frame_number) {
+  std::string missing;
+  const std::size_t cc = static_cast<std::size_t>(m.channel_count);
+  double* last = m.values.data() + static_cast<std::size_t>(m.frames - 1) * cc;
+  const double* previous = last - cc;  // (not last[i - cc] with an unsigned i < cc: that wraps)
+  for (int seg : needed) {
+    const auto si = static_cast<std::size_t>(seg);
+    if (seen_in_frame[si] == m.frames - 1) continue;
+    missing += (missing.empty() ? "'" : ", '") + skeleton.names[si] + "'";
+    const auto off = static_cast<std::size_t>(skeleton.channel_offset[si]);
+    for (std::size_t k = 0; k < skeleton.dof[si].size(); ++k) last[off + k] = previous[off + k];
+  }
+  if (!missing.empty())
+    m.warnings.push_back(m.file + ":" + std::to_string(line) + ": warning: the file ends inside frame " + std::to_string(frame_number) +
+                         " (missing " + missing + "), completed from frame " + std::to_string(frame_number - 1));
+}
+
+}  // namespace
+
+AmcMotion parse_amc(std::string_view text, const std::string& file_name, const AsfSkeleton& skeleton,
+                    const AmcOptions& options) {
+  TextScanner s(text, file_name);
+  AmcMotion m;
+  m.file = file_name;
+  m.channel_count = skeleton.channel_count;
+  bool degrees = skeleton.degrees;
+
+  degrees = read_header(s, degrees);
   const double to_rad = degrees ? std::numbers::pi / 180.0 : 1.0;
   // Plausibility limits in the file's own units (mocap/limits.h).
   const double angle_limit = degrees ? limits::kMaxAngleDeg : limits::kMaxAngleDeg * std::numbers::pi / 180.0;
@@ -152,21 +179,7 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     finish_frame(at_end);
     return m;
   }
-  std::string missing;
-  const std::size_t cc = static_cast<std::size_t>(m.channel_count);
-  double* last = m.values.data() + static_cast<std::size_t>(m.frames - 1) * cc;
-  const double* previous = last - cc;  // (not last[i - cc] with an unsigned i < cc: that wraps)
-  for (int seg : needed) {
-    const auto si = static_cast<std::size_t>(seg);
-    if (seen_in_frame[si] == m.frames - 1) continue;
-    missing += (missing.empty() ? "'" : ", '") + skeleton.names[si] + "'";
-    const auto off = static_cast<std::size_t>(skeleton.channel_offset[si]);
-    for (std::size_t k = 0; k < skeleton.dof[si].size(); ++k) last[off + k] = previous[off + k];
-  }
-  if (!missing.empty())
-    m.warnings.push_back(file_name + ":" + std::to_string(at_end.line) + ": warning: the file ends inside frame " +
-                         std::to_string(expected_number - 1) + " (missing " + missing + "), completed from frame " +
-                         std::to_string(expected_number - 2));
+  complete_last_frame(m, skeleton, needed, seen_in_frame, at_end.line, expected_number - 1);
   return m;
 }
 

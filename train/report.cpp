@@ -96,21 +96,28 @@ ReportSummary write_report(const std::string& evaluation_json, const std::vector
 }
 
 namespace {
-ReportSummary write_report_files(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir,
-                                 std::vector<std::string>& written) {
-  // Not const: operator[] on a const json with a missing key is undefined behaviour (ASan: a
-  // read of freed memory); on a mutable one it reads as null, which the tables print as "-".
-  nlohmann::json ev = read_json_file(evaluation_json);
-  if (!ev.contains("methods") || !ev["methods"].is_array()) throw InputError({evaluation_json, 0, 0}, "/methods: expected the output of posemend evaluate --json");
-  std::filesystem::create_directories(out_dir);
+
+// One report being written: the evaluation (mutable: operator[] on a const json with a missing
+// key is undefined behaviour, ASan: a read of freed memory; on a mutable one it reads as null,
+// which the tables print as "-"), the markdown so far and the figures written so far.
+struct ReportWriter {
+  nlohmann::json ev;
+  std::string out_dir;
+  std::vector<std::string>& written;
   ReportSummary sum;
-  auto figure = [&](const std::string& name, const std::string& svg) {
+  std::ostringstream md;
+
+  std::string figure(const std::string& name, const std::string& svg) {
     write_file_atomically(out_dir + "/" + name, svg);
     written.push_back(out_dir + "/" + name);
     sum.figures.push_back(name);
     return name;
-  };
-  std::ostringstream md;
+  }
+};
+
+void header(ReportWriter& w, const std::string& evaluation_json) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
   md << "# posemend report\n\n";
   md << "Evaluation `" << evaluation_json << "` of `" << ev.value("data", std::string("?")) << "` (hash " << ev.value("data_hash", std::string("?"))
      << "), test split `" << ev.value("split", std::string("?")) << "`: " << ev.value("test_rows", 0L) << " rows in "
@@ -119,8 +126,12 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
   for (auto& m : ev["methods"])
     if (m.value("kind", std::string()) == "model") md << "- " << m["name"].get<std::string>() << ": `" << m.value("file", std::string()) << "` (hash " << m.value("hash", std::string()) << ")\n";
   md << "\n";
+}
 
-  // Tables 2 and 4.
+// Tables 2 and 4, and the physical units after decoding.
+void error_tables(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
   for (int t = 0; t < 2; ++t) {
     md << (t == 0 ? "## MAE over the 112 normalised features (the paper's Table 2)\n\n" : "## With the Savitzky-Golay filter (the paper's Table 4)\n\n");
     md << "| method | both | occlusions | displacements |\n|---|---|---|---|\n";
@@ -147,6 +158,12 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     md << " | " << cell(val(m["cells"]["both"]["rotation_deg"]), 1) << " | " << cell(val(m["cells"]["both"]["jitter_mm_per_frame2"]), 1) << " |\n";
   }
   md << "\n";
+}
+
+// The deployment protocol and the real Kinect frames, when the evaluation has them.
+void protocol_tables(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
   bool deploy = false, kinect = false;
   for (auto& m : ev["methods"]) {
     deploy = deploy || m.contains("deployment");
@@ -174,8 +191,12 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     }
     md << "\n";
   }
+}
 
-  // Error distributions (Figures 11-13): per model, per test noise, the model against the input.
+// Error distributions (Figures 11-13): per model, per test noise, the model against the input.
+void error_distributions(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
   md << "## Error distributions (the paper's Figures 11-13)\n\nPer-pose MAE over the features: red, the corrupted input; blue, the model's output.\n\n";
   const double bin = ev.value("histogram_bin", 0.005);
   nlohmann::json* input = nullptr;  // mutable: see ev
@@ -188,44 +209,51 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
       svg::Series a{"corrupt", "#d62728", {}, (*input)["cells"][n]["mae_histogram"].get<std::vector<double>>()};
       svg::Series b{m["name"].get<std::string>(), "#1f77b4", {}, m["cells"][n]["mae_histogram"].get<std::vector<double>>()};
       const std::string name = "errors_" + slug(m["name"].get<std::string>()) + "_" + n + ".svg";
-      figure(name, svg::histogram_chart(m["name"].get<std::string>() + ", test noise: " + n, "per-pose MAE", bin, {a, b}));
+      w.figure(name, svg::histogram_chart(m["name"].get<std::string>() + ", test noise: " + n, "per-pose MAE", bin, {a, b}));
       md << "![" << name << "](" << name << ")\n";
     }
     md << "\n";
   }
+}
 
-  // Per-joint errors.
-  {
-    std::vector<std::string> labels;
-    for (int j = 1; j < kJointCount; ++j) labels.emplace_back(kJointNames[static_cast<std::size_t>(j)]);
-    std::vector<svg::Series> groups;
-    int k = 0;
-    for (auto& m : ev["methods"]) {
-      const std::string kind = m.value("kind", std::string());
-      if (kind == "baseline" && m["name"].get<std::string>().rfind("hold", 0) != 0 && m["name"].get<std::string>().rfind("linear", 0) != 0) continue;
-      groups.push_back({m["name"].get<std::string>(), kPalette[k++ % 10], {}, m["cells"]["both"]["per_joint_mm"].get<std::vector<double>>()});
-    }
-    const std::string name = "per_joint.svg";
-    figure(name, svg::bar_chart("Per-joint position error, test noise both", "MPJPE (mm)", labels, groups));
-    md << "## Per-joint errors\n\n![" << name << "](" << name << ")\n\n";
+// The per-joint errors of the models and the hold and interpolation baselines.
+void per_joint_figure(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
+  std::vector<std::string> labels;
+  for (int j = 1; j < kJointCount; ++j) labels.emplace_back(kJointNames[static_cast<std::size_t>(j)]);
+  std::vector<svg::Series> groups;
+  int k = 0;
+  for (auto& m : ev["methods"]) {
+    const std::string kind = m.value("kind", std::string());
+    if (kind == "baseline" && m["name"].get<std::string>().rfind("hold", 0) != 0 && m["name"].get<std::string>().rfind("linear", 0) != 0) continue;
+    groups.push_back({m["name"].get<std::string>(), kPalette[k++ % 10], {}, m["cells"]["both"]["per_joint_mm"].get<std::vector<double>>()});
   }
+  const std::string name = "per_joint.svg";
+  w.figure(name, svg::bar_chart("Per-joint position error, test noise both", "MPJPE (mm)", labels, groups));
+  md << "## Per-joint errors\n\n![" << name << "](" << name << ")\n\n";
+}
 
-  // Baselines.
-  {
-    std::vector<std::string> labels;
-    std::vector<svg::Series> groups(3);
-    const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c"};
-    for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)] = {kNoises[i], colours[i], {}, {}};
-    for (auto& m : ev["methods"]) {
-      labels.push_back(m["name"].get<std::string>() + " [" + m.value("latency_frames", std::string("?")) + "]");
-      for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)].y.push_back(val(m["cells"][kNoises[i]]["mpjpe_mm"]));
-    }
-    const std::string name = "baselines.svg";
-    figure(name, svg::bar_chart("Models and classic filters [latency in frames]", "MPJPE (mm)", labels, groups));
-    md << "## Against the classic filters\n\n![" << name << "](" << name << ")\n\n";
+// Every method against the classic filters, with its latency.
+void baselines_figure(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
+  std::vector<std::string> labels;
+  std::vector<svg::Series> groups(3);
+  const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c"};
+  for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)] = {kNoises[i], colours[i], {}, {}};
+  for (auto& m : ev["methods"]) {
+    labels.push_back(m["name"].get<std::string>() + " [" + m.value("latency_frames", std::string("?")) + "]");
+    for (int i = 0; i < 3; ++i) groups[static_cast<std::size_t>(i)].y.push_back(val(m["cells"][kNoises[i]]["mpjpe_mm"]));
   }
+  const std::string name = "baselines.svg";
+  w.figure(name, svg::bar_chart("Models and classic filters [latency in frames]", "MPJPE (mm)", labels, groups));
+  md << "## Against the classic filters\n\n![" << name << "](" << name << ")\n\n";
+}
 
-  // Training curves.
+// Training curves, one figure per run folder, with its cross-validation figure if any.
+void training_curves(ReportWriter& w, const std::vector<std::string>& run_dirs) {
+  std::ostringstream& md = w.md;
   if (!run_dirs.empty()) md << "## Training\n\n";
   for (const std::string& dir : run_dirs) {
     const Metrics mt = read_metrics(dir + "/metrics.csv");
@@ -240,7 +268,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     }
     const std::string base = std::filesystem::path(dir).filename().string();
     const std::string name = "training_" + slug(base) + ".svg";
-    figure(name, svg::line_chart("Training of " + base, "epoch", "MAE (raw features)", s, true));
+    w.figure(name, svg::line_chart("Training of " + base, "epoch", "MAE (raw features)", s, true));
     md << "- `" << dir << "`";
     if (std::filesystem::exists(dir + "/cv.json")) {
       nlohmann::json cv = read_json_file(dir + "/cv.json");  // mutable: see ev
@@ -249,8 +277,12 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     }
     md << "\n\n  ![" << name << "](" << name << ")\n\n";
   }
+}
 
-  // Example poses (Figures 14-15).
+// Example poses (Figures 14-15).
+void example_poses(ReportWriter& w) {
+  nlohmann::json& ev = w.ev;
+  std::ostringstream& md = w.md;
   if (ev.contains("examples") && !ev["examples"].empty()) {
     md << "## Example poses (the paper's Figures 14-15)\n\nGreen: ground truth; red: corrupted input; blue: predicted. Dashed rings: occluded joints, at their true position (the corrupted input has no position for them: its encoding puts them at the waist, so they are not drawn).\n\n";
     std::vector<int> parents(kJointParent.begin(), kJointParent.end());
@@ -261,7 +293,7 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
         if (occ & (1 << j)) marked.push_back(j + 1);
       const std::string title = e["model"].get<std::string>() + ", " + e["noise"].get<std::string>() + ", " + e["sequence"].get<std::string>();
       const std::string name = "example_" + slug(e["model"].get<std::string>()) + "_" + e["noise"].get<std::string>() + ".svg";
-      figure(name, svg::skeleton_chart(title, parents,
+      w.figure(name, svg::skeleton_chart(title, parents,
                                        {{"ground truth", "#2ca02c", e["clean"].get<std::vector<double>>()},
                                         {"corrupted", "#d62728", e["corrupt"].get<std::vector<double>>(), true},
                                         {"predicted", "#1f77b4", e["predicted"].get<std::vector<double>>()}},
@@ -270,9 +302,25 @@ ReportSummary write_report_files(const std::string& evaluation_json, const std::
     }
     md << "\n";
   }
-  sum.report_path = out_dir + "/report.md";
-  write_file_atomically(sum.report_path, md.str());
-  return sum;
+}
+
+ReportSummary write_report_files(const std::string& evaluation_json, const std::vector<std::string>& run_dirs, const std::string& out_dir,
+                                 std::vector<std::string>& written) {
+  ReportWriter w{read_json_file(evaluation_json), out_dir, written, {}, {}};
+  if (!w.ev.contains("methods") || !w.ev["methods"].is_array())
+    throw InputError({evaluation_json, 0, 0}, "/methods: expected the output of posemend evaluate --json");
+  std::filesystem::create_directories(out_dir);
+  header(w, evaluation_json);
+  error_tables(w);
+  protocol_tables(w);
+  error_distributions(w);
+  per_joint_figure(w);
+  baselines_figure(w);
+  training_curves(w, run_dirs);
+  example_poses(w);
+  w.sum.report_path = out_dir + "/report.md";
+  write_file_atomically(w.sum.report_path, w.md.str());
+  return w.sum;
 }
 }  // namespace
 
