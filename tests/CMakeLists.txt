@@ -133,6 +133,12 @@ endif()
 # preloaded into the interpreter); the release build runs them.
 find_program(POSEMEND_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(POSEMEND_PYTHON3 NAMES python3)
+# The floor "no production function over 120 lines" (issue 10): a plain scan of the C++ under
+# mocap/, nn/, train/, infer/ and cli/ (scripts/check_function_length.py; about 0.5 CPU-s).
+if(POSEMEND_PYTHON3)
+  add_test(NAME Style.NoProductionFunctionOver120Lines
+    COMMAND ${POSEMEND_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check_function_length.py ${PROJECT_SOURCE_DIR})
+endif()
 foreach(_suite binding prepared)
   set(_name Python.${_suite})
   if(POSEMEND_FUZZ OR POSEMEND_SANITIZE OR NOT POSEMEND_PYTHON3)
