@@ -16,15 +16,6 @@
 namespace posemend::test_mapping_file {
 namespace {
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
-
 struct Kind {
   const char* name;
   std::string text;  // a shipped mapping
@@ -79,7 +70,7 @@ int line_count(const std::string& text) { return static_cast<int>(std::count(tex
 TEST(MappingFile, SharedDefectsGiveTheSameLocatedErrorInEveryKind) {
   for (const Kind& kind : kinds()) {
     SCOPED_TRACE(kind.name);
-    const auto err = [&](const std::string& text) { return error_of([&] { kind.parse(text); }); };
+    const auto err = [&](const std::string& text) { return test::input_error_of([&] { kind.parse(text); }); };
     EXPECT_EQ(err(kind.text), "no error");
     std::string where;
     std::string bad = with_token(kind.text, "left_knee", 1, "waist", where);

@@ -45,14 +45,7 @@ float conf(const PoseSequence& s, int f, int j) { return s.confidence[PoseSequen
 
 double angle_of(const Quat& q) { return Eigen::AngleAxisd(q.normalized()).angle(); }
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
-}
+std::string error_of(const std::function<void()>& f) { return test::input_error_of(f); }
 
 // The T-pose of the fixtures in the internal frame, 2.5 m in front of the sensor: the subject
 // faces it (-z from the subject to the sensor... the subject faces +z, the sensor at z = 0 behind

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "infer/pose_json.h"
+#include "support/test_support.h"
 
 namespace posemend::test_viewer_json {
 namespace {
@@ -23,12 +24,7 @@ nlohmann::json written(int frames, bool with_input) {
 }
 
 std::string error_of(const nlohmann::json& doc) {
-  try {
-    validate_viewer_json(doc, "v.json");
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "no error";
+  return test::input_error_of([&] { validate_viewer_json(doc, "v.json"); });
 }
 
 std::string error_after(const std::function<void(nlohmann::json&)>& edit) {

@@ -3,8 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
 
+#include "mocap/error.h"
 #include "mocap/geometry.h"
 #include "train/stop.h"
 
@@ -48,6 +50,15 @@ class TempDir {
  private:
   std::string path_;
 };
+// The message of the InputError `f` throws, or "no error" (for pinning a reader's error text).
+inline std::string input_error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
 // Runs a shell command, returns its exit status and captures stdout+stderr.
 int run_command(const std::string& cmd, std::string* output);
 // `s` as one POSIX shell word for run_command: single-quoted, each ' inside written as '\''.
