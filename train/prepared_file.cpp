@@ -91,21 +91,24 @@ void write_attributes(h5::File& f, const PreparedAttributes& t) {
   f.set_attribute("/", "fps", t.fps);
   f.set_attribute("/", "alignment", std::string(kWaistAlignmentNames.name(t.pipeline.alignment)));
   f.set_attribute("/", "scale_mode", std::string(kScaleModeNames.name(t.pipeline.scale)));
-  f.set_attribute("/", "default_split", t.default_split);
-  if (!t.provenance) return;
-  const PreparedProvenance& p = *t.provenance;
-  f.set_attribute("/", "noise", p.noise_json);
-  f.set_attribute("/", "seed", p.seed);
-  f.set_attribute("/", "config", p.config_json);
-  f.set_attribute("/", "mae_occlusions", p.mae_occlusions);
-  f.set_attribute("/", "mae_displacements", p.mae_displacements);
-  f.set_attribute("/", "mae_both", p.mae_both);
-  f.set_attribute("/", "trials_skipped", p.trials_skipped);
-  if (!p.sensor_noise_json.empty()) {
-    f.set_attribute("/", "sensor_noise", p.sensor_noise_json);
-    f.set_attribute("/", "mae_sensor", p.mae_sensor);
+  // The order prepare has always written them in, so that its files keep their bytes.
+  const PreparedProvenance* p = t.provenance ? &*t.provenance : nullptr;
+  if (p != nullptr) {
+    f.set_attribute("/", "noise", p->noise_json);
+    f.set_attribute("/", "seed", p->seed);
   }
-  if (!p.augment_json.empty()) f.set_attribute("/", "augment", p.augment_json);
+  f.set_attribute("/", "default_split", t.default_split);
+  if (p == nullptr) return;
+  f.set_attribute("/", "config", p->config_json);
+  f.set_attribute("/", "mae_occlusions", p->mae_occlusions);
+  f.set_attribute("/", "mae_displacements", p->mae_displacements);
+  f.set_attribute("/", "mae_both", p->mae_both);
+  f.set_attribute("/", "trials_skipped", p->trials_skipped);
+  if (!p->sensor_noise_json.empty()) {
+    f.set_attribute("/", "sensor_noise", p->sensor_noise_json);
+    f.set_attribute("/", "mae_sensor", p->mae_sensor);
+  }
+  if (!p->augment_json.empty()) f.set_attribute("/", "augment", p->augment_json);
 }
 
 }  // namespace
