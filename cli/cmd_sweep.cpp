@@ -1,11 +1,10 @@
 // posemend sweep: many trainings of one base config and their leaderboard (train/sweep.h).
-#include <atomic>
-#include <csignal>
 #include <cstdio>
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
 #include "cli/runner_option.h"
+#include "cli/stop_signals.h"
 #include "mocap/limits.h"
 #include "train/sweep.h"
 
@@ -41,9 +40,6 @@ constexpr const char* kSweepHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bars\n";
 
-// Set by SIGINT and SIGTERM, read by the sweep (and its in-process training) through its StopToken.
-std::atomic<bool> g_sweep_stop{false};
-void on_sweep_stop(int) { g_sweep_stop.store(true); }
 }  // namespace
 
 int run_sweep(int argc, char** argv) {
@@ -72,11 +68,10 @@ int run_sweep(int argc, char** argv) {
     for (const auto& p : config.points) std::printf("  %s/%s  %s\n", config.out.c_str(), p.name.c_str(), p.overrides.dump().c_str());
     return 0;
   }
+  const StopSignals signals;  // read by the sweep (and its in-process training)
   SweepOptions options;
-  options.stop.flag = &g_sweep_stop;
+  options.stop = signals.token();
   options.progress = !a.has("--quiet");
-  std::signal(SIGINT, on_sweep_stop);
-  std::signal(SIGTERM, on_sweep_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
   SweepSummary s;
   if (runner == Runner::mpi) {
     const MpiComm comm;
@@ -86,8 +81,6 @@ int run_sweep(int argc, char** argv) {
   } else {
     s = run_sweep(config, options);
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;
   if (s.failed > 0) {
     std::fprintf(stderr, "posemend sweep: %d of %zu points failed (see above and %s/leaderboard.md)\n", s.failed, s.results.size(), config.out.c_str());

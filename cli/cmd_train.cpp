@@ -1,12 +1,11 @@
 // posemend train: a model from a JSON config on the prepared file (train/trainer.h).
-#include <atomic>
-#include <csignal>
 #include <cstdio>
 #include <filesystem>
 
 #include "cli/commands.h"
 #include "cli/config_option.h"
 #include "cli/runner_option.h"
+#include "cli/stop_signals.h"
 #include "infer/json_config.h"
 #include "mocap/error.h"
 #include "mocap/limits.h"
@@ -40,9 +39,6 @@ constexpr const char* kTrainHelp =
     "  --print-config    print every key with its default and description, and exit\n"
     "  --quiet           no progress bar\n";
 
-// Set by SIGINT and SIGTERM, read by the trainer through its StopToken.
-std::atomic<bool> g_train_stop{false};
-void on_train_stop(int) { g_train_stop.store(true); }
 }  // namespace
 
 int run_train(int argc, char** argv) {
@@ -86,20 +82,17 @@ int run_train(int argc, char** argv) {
     }
   }
   const TrainConfig config = TrainConfig::from_json(cfg.get(), cfg.file);
-  std::signal(SIGINT, on_train_stop);
-  std::signal(SIGTERM, on_train_stop);  // a service manager's stop: saved like Ctrl-C, same exit status
+  const StopSignals signals;  // read by the trainer
   TrainSummary s;
   if (runner == Runner::mpi) {
     const MpiComm comm;
     s = run_on_every_rank(comm, "train", [&] {
-      return train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}}, &comm);
+      return train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), signals.token(), &comm);
     });
     if (comm.rank() != 0) return s.interrupted ? 130 : 0;  // rank 0 reports
   } else {
-    s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), StopToken{&g_train_stop, {}});
+    s = train_model(config, data, out, a.has("--resume"), !a.has("--quiet"), signals.token());
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (s.interrupted) return 130;
   std::printf("validation MAE  %.5f +- %.5f (%zu folds)\nmodel           %s\n", s.cv_mean, s.cv_std, s.folds.size(), s.model_path.c_str());
   return 0;
