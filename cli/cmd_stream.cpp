@@ -24,7 +24,6 @@
 #include "mocap/geometry.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
-#include "mocap/point_rows.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 
@@ -107,53 +106,6 @@ constexpr const char* kStreamHelpTail =
     "  --precision P         fp32 (default) | fp16 | bf16: the network's weights for live use; fp16 reads\n"
     "                        half the bytes per frame (about 3x faster on the paper's network) for ~1e-3\n"
     "                        output difference (benchmarks/bench_half_latency)\n";
-
-// One line of sensor points (--layout): one frame, mapped onto Kinect17 (rotations from the
-// positions). Errors are located at the stream's line.
-StreamFrame parse_points_line(const std::string& given, long line_number, const PointMapping& m) {
-  // A leading body=N field is blanked out, so that the columns of errors stay the line's own.
-  std::size_t rest = 0;
-  const std::optional<std::uint32_t> body = take_stream_body_field(given, {"stdin", static_cast<int>(line_number), 0}, rest);
-  std::string line = given;
-  std::fill(line.begin(), line.begin() + static_cast<std::ptrdiff_t>(rest), ' ');
-  int values = 0;  // one point's worth ("x y z [c]") would read as the start of a point-per-line file
-  for (std::size_t i = 0; i < line.size();) {
-    i = line.find_first_not_of(" \t\r,", i);
-    if (i == std::string::npos) break;
-    ++values;
-    i = line.find_first_of(" \t\r,", i);
-  }
-  if (values == 3 || values == 4)
-    throw InputError({"stdin", static_cast<int>(line_number), 1},
-                     "one point on the line, expected one frame per line (" + std::to_string(3 * m.point_count()) + " or " +
-                         std::to_string(4 * m.point_count()) + " values for layout '" + m.source + "')");
-  SensorPoints points;
-  try {
-    points = parse_point_rows(line, "stdin", m);
-  } catch (const InputError& e) {
-    throw InputError({"stdin", static_cast<int>(line_number), e.where().column}, e.message());
-  }
-  POSEMEND_CHECK(points.frames == 1, "a line of 3N or 4N values is one frame");
-  const PoseSequence s = map_sensor_points(points, m, "stdin", 30.0);
-  StreamFrame f;
-  std::copy(s.position_m.begin(), s.position_m.end(), f.position_m.begin());
-  std::copy(s.rotation.begin(), s.rotation.end(), f.rotation.begin());
-  std::copy(s.confidence.begin(), s.confidence.end(), f.confidence.begin());
-  f.has_rotations = true;
-  f.body = body;
-  return f;
-}
-
-// The denoised frame in the sensor's camera frame.
-void to_camera(StreamFrame& f, const PointMapping& m) {
-  PoseSequence s;
-  s.resize(1);
-  std::copy(f.position_m.begin(), f.position_m.end(), s.position_m.begin());
-  std::copy(f.rotation.begin(), f.rotation.end(), s.rotation.begin());
-  const PoseSequence c = to_camera_frame(s, m);
-  std::copy(c.position_m.begin(), c.position_m.end(), f.position_m.begin());
-  std::copy(c.rotation.begin(), c.rotation.end(), f.rotation.begin());
-}
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;
@@ -244,7 +196,7 @@ class StreamLoop {
     const auto t_parse = Clock::now();
     StreamFrame in;
     try {
-      in = format_.points ? parse_points_line(line, line_number, *format_.points)
+      in = format_.points ? parse_stream_points_line(line, {"stdin", static_cast<int>(line_number), 0}, *format_.points)
                           : format_.json ? parse_stream_json_line(line, where) : parse_stream_csv_line(line, where);
     } catch (const InputError& e) {
       refuse(e.where(), e.message());
@@ -326,7 +278,7 @@ class StreamLoop {
   bool write_frame() {
     if (format_.unity) mirror_frame(out_);
     StreamFrame written = out_;
-    if (format_.sensor_frame) to_camera(written, *format_.points);
+    if (format_.sensor_frame) stream_frame_to_camera(written, *format_.points);
     text_ = format_.json ? format_stream_json_line(written) : format_stream_csv_line(written);
     text_.push_back('\n');
     if (std::fwrite(text_.data(), 1, text_.size(), stdout) != text_.size() || std::fflush(stdout) != 0) {

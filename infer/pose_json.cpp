@@ -7,6 +7,7 @@
 
 #include "infer/json_config.h"
 #include "mocap/error.h"
+#include "mocap/point_rows.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -288,6 +289,49 @@ std::string format_stream_json_line(const StreamFrame& frame) {
   }
   s += "]}";
   return s;
+}
+
+StreamFrame parse_stream_points_line(std::string_view given, const SourceLocation& where, const PointMapping& m) {
+  // A leading body=N field is blanked out, so that the columns of errors stay the line's own.
+  std::size_t rest = 0;
+  const std::optional<std::uint32_t> body = take_stream_body_field(given, {where.file, where.line, 0}, rest);
+  std::string line(given);
+  std::fill(line.begin(), line.begin() + static_cast<std::ptrdiff_t>(rest), ' ');
+  int values = 0;  // one point's worth ("x y z [c]") would read as the start of a point-per-line file
+  for (std::size_t i = 0; i < line.size();) {
+    i = line.find_first_not_of(" \t\r,", i);
+    if (i == std::string::npos) break;
+    ++values;
+    i = line.find_first_of(" \t\r,", i);
+  }
+  if (values == 3 || values == 4)
+    throw InputError({where.file, where.line, 1}, "one point on the line, expected one frame per line (" + std::to_string(3 * m.point_count()) +
+                                                      " or " + std::to_string(4 * m.point_count()) + " values for layout '" + m.source + "')");
+  SensorPoints points;
+  try {
+    points = parse_point_rows(line, where.file, m);
+  } catch (const InputError& e) {
+    throw InputError({where.file, where.line, e.where().column}, e.message());
+  }
+  POSEMEND_CHECK(points.frames == 1, "a line of 3N or 4N values is one frame");
+  const PoseSequence s = map_sensor_points(points, m, where.file, 30.0);
+  StreamFrame f;
+  std::copy(s.position_m.begin(), s.position_m.end(), f.position_m.begin());
+  std::copy(s.rotation.begin(), s.rotation.end(), f.rotation.begin());
+  std::copy(s.confidence.begin(), s.confidence.end(), f.confidence.begin());
+  f.has_rotations = true;
+  f.body = body;
+  return f;
+}
+
+void stream_frame_to_camera(StreamFrame& f, const PointMapping& m) {
+  PoseSequence s;
+  s.resize(1);
+  std::copy(f.position_m.begin(), f.position_m.end(), s.position_m.begin());
+  std::copy(f.rotation.begin(), f.rotation.end(), s.rotation.begin());
+  const PoseSequence c = to_camera_frame(s, m);
+  std::copy(c.position_m.begin(), c.position_m.end(), f.position_m.begin());
+  std::copy(c.rotation.begin(), c.rotation.end(), f.rotation.begin());
 }
 
 void validate_viewer_json(const nlohmann::json& doc, const std::string& file) {

@@ -42,6 +42,7 @@
 #include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/limits.h"
+#include "mocap/point_mapping.h"
 #include "mocap/pose_csv.h"
 
 namespace posemend {
@@ -90,6 +91,15 @@ std::optional<std::uint32_t> take_stream_body_field(std::string_view line, const
 // at the offending column (CSV) or at the line (JSON), saying what was wrong and what was expected.
 StreamFrame parse_stream_csv_line(std::string_view line, const SourceLocation& where);
 StreamFrame parse_stream_json_line(std::string_view line, const SourceLocation& where);
+
+// One line of a sensor layout's points (`stream --layout`): one frame, 3N or 4N values
+// (mocap/point_rows.h, optionally after a body=N field), mapped onto Kinect17 with `mapping`
+// (rotations from the positions, the internal frame). A line of one point's 3 or 4 values is
+// refused: a stream has one frame per line. Errors are InputErrors at `where`'s file and line
+// and the offending column.
+StreamFrame parse_stream_points_line(std::string_view line, const SourceLocation& where, const PointMapping& mapping);
+// A frame in the internal frame turned into `mapping`'s camera frame (to_camera_frame).
+void stream_frame_to_camera(StreamFrame& frame, const PointMapping& mapping);
 
 // Format one frame (always with rotations, the body id first when set; no line end). Numbers in the shortest form that reads
 // back to the same float (9 significant digits at most).

@@ -12,6 +12,7 @@
 #include <fstream>
 
 #include "infer/json_config.h"
+#include "infer/pose_json.h"
 #include "infer/sensor_json.h"
 #include "mocap/error.h"
 #include "mocap/motion_source.h"
@@ -305,6 +306,35 @@ TEST(SensorDetection, FormatsAreToldFromTheContent) {
             dir + "/k2.dat: error: rows of 4 numbers, but in which layout? expected --layout NAME (kinect-v1, kinect-v2, "
                   "azure-kinect, nuitrack, mediapipe-pose, openpose-body25, msr-action3d) or --mapping FILE");
   std::filesystem::remove_all(dir);
+}
+
+// ---- One frame per line: what `stream --layout` reads (infer/pose_json.h) ---------------------
+
+TEST(SensorStreamLines, APointsLineIsTheFrameTheRowsReaderMaps) {
+  const PointMapping m = layout("kinect-v2");  // 25 points, tracking state 0..2
+  std::string line;
+  for (int k = 0; k < 25; ++k) line += strprintf("%s%.3f %.3f %.3f %d", k > 0 ? " " : "", 0.01 * k - 0.1, 0.9 + 0.02 * k, 2.5 - 0.01 * k, k == 7 ? 0 : 2);
+  const StreamFrame f = parse_stream_points_line("body=7 " + line, {"stdin", 3, 0}, m);
+  const PoseSequence want = map_sensor_points(parse_point_rows(line, "x", m), m, "x", 30.0);
+  ASSERT_TRUE(f.body.has_value());
+  EXPECT_EQ(*f.body, 7u);
+  EXPECT_TRUE(f.has_rotations);
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_LT((f.position_m[static_cast<std::size_t>(j)] - pos(want, 0, j)).norm(), 1e-12) << j;
+    EXPECT_EQ(f.confidence[static_cast<std::size_t>(j)], conf(want, 0, j)) << j;
+  }
+  // Back to the camera frame: what from_camera_frame turns into the internal one again.
+  StreamFrame c = f;
+  stream_frame_to_camera(c, m);
+  PoseSequence one;
+  one.resize(1);
+  std::copy(c.position_m.begin(), c.position_m.end(), one.position_m.begin());
+  std::copy(c.rotation.begin(), c.rotation.end(), one.rotation.begin());
+  const PoseSequence back = from_camera_frame(one, m);
+  for (int j = 0; j < kJointCount; ++j) EXPECT_LT((pos(back, 0, j) - f.position_m[static_cast<std::size_t>(j)]).norm(), 1e-12) << j;
+  EXPECT_EQ(error_of([&] { parse_stream_points_line("0.1 0.2 2.5 2", {"stdin", 3, 0}, m); }),
+            "stdin:3:1: error: one point on the line, expected one frame per line (75 or 100 values for layout 'kinect-v2')");
+  EXPECT_EQ(error_of([&] { parse_stream_points_line("body=1 " + line + " x", {"stdin", 4, 0}, m); }).rfind("stdin:4:", 0), 0u);
 }
 
 // ---- Malformed input: one defect per case, the message pinned -------------------------------
