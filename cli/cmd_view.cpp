@@ -111,8 +111,11 @@ int run_view(int argc, char** argv) {
                 }().c_str());
     if (!serve_page) {
       std::string url = "file://";
-      for (const auto& part : out / "index.html")
-        if (part != "/") url += "/" + viewer::url_encode(part.string());
+      for (const auto& part : out / "index.html") {
+        if (part == "/") continue;
+        url += '/';  // (appended apart: GCC 12's -Wrestrict misreads "/" + string here)
+        url += viewer::url_encode(part.string());
+      }
       std::printf("open %s\n", url.c_str());
       return 0;
     }
