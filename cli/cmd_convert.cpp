@@ -41,23 +41,6 @@ constexpr const char* kConvertHelp =
 
 MotionSourceOptions source_options(const Args& a) { return motion_options(a); }
 
-// Largest change of any Kinect17 bone's length over the sequence, metres.
-double bone_length_spread(const PoseSequence& seq) {
-  std::array<double, kJointCount> lo{}, hi{};
-  lo.fill(1e300);
-  hi.fill(-1e300);
-  for (int f = 0; f < seq.frames; ++f) {
-    const auto len = bone_lengths(seq, f);
-    for (int j = 1; j < kJointCount; ++j) {
-      lo[static_cast<std::size_t>(j)] = std::min(lo[static_cast<std::size_t>(j)], len[static_cast<std::size_t>(j)]);
-      hi[static_cast<std::size_t>(j)] = std::max(hi[static_cast<std::size_t>(j)], len[static_cast<std::size_t>(j)]);
-    }
-  }
-  double spread = 0;
-  for (int j = 1; j < kJointCount; ++j) spread = std::max(spread, hi[static_cast<std::size_t>(j)] - lo[static_cast<std::size_t>(j)]);
-  return spread;
-}
-
 int convert_folder(const Args& a, Convention convention) {
   const std::string dir = a.get("--cmu");
   const std::string out_dir = a.get("--out-dir");
@@ -77,7 +60,7 @@ int convert_folder(const Args& a, Convention convention) {
       LoadedMotion m = load_motion({t.asf, t.amc}, opts);
       for (const auto& w : m.warnings) std::fprintf(stderr, "%s\n", w.c_str());
       PoseSequence seq = fps > 0 ? resample(m.sequence, fps) : m.sequence;
-      const double spread = bone_length_spread(seq);
+      const double spread = bone_length_spread_m(seq);
       frames_in += m.sequence.frames;
       frames_out += seq.frames;
       seconds += (m.sequence.frames - 1) / m.sequence.fps;

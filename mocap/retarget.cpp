@@ -1,5 +1,6 @@
 #include "mocap/retarget.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -172,6 +173,22 @@ std::array<double, kJointCount> bone_lengths(const PoseSequence& seq, int frame)
     len[static_cast<std::size_t>(j)] =
         (seq.position_m[PoseSequence::at(frame, j)] - seq.position_m[PoseSequence::at(frame, kJointParent[static_cast<std::size_t>(j)])]).norm();
   return len;
+}
+
+double bone_length_spread_m(const PoseSequence& seq) {
+  std::array<double, kJointCount> lo{}, hi{};
+  lo.fill(1e300);
+  hi.fill(-1e300);
+  for (int f = 0; f < seq.frames; ++f) {
+    const auto len = bone_lengths(seq, f);
+    for (int j = 1; j < kJointCount; ++j) {
+      lo[static_cast<std::size_t>(j)] = std::min(lo[static_cast<std::size_t>(j)], len[static_cast<std::size_t>(j)]);
+      hi[static_cast<std::size_t>(j)] = std::max(hi[static_cast<std::size_t>(j)], len[static_cast<std::size_t>(j)]);
+    }
+  }
+  double spread = 0;
+  for (int j = 1; j < kJointCount; ++j) spread = std::max(spread, hi[static_cast<std::size_t>(j)] - lo[static_cast<std::size_t>(j)]);
+  return spread;
 }
 
 }  // namespace posemend

@@ -83,5 +83,8 @@ void rotations_from_positions(PoseSequence& seq, const std::vector<Vec3>* leaf_t
 
 // Lengths of the 16 Kinect17 bones (joint j to its parent, j = 1..16) in frame f, metres.
 std::array<double, kJointCount> bone_lengths(const PoseSequence& seq, int frame);
+// The largest change of any bone's length over the sequence (max - min over the frames), metres:
+// 0 for a rigid skeleton (what `convert` reports of a retargeted trial).
+double bone_length_spread_m(const PoseSequence& seq);
 
 }  // namespace posemend

@@ -1,6 +1,7 @@
 // ASF/AMC parsing, forward kinematics and retargeting to Kinect17.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -252,6 +253,20 @@ TEST(CmuData, RestPoseRotationsAreTheAxisAlignment) {
   for (int j = 0; j < kJointCount; ++j)
     EXPECT_LT(rotation_angle_between(tpose.rotation[static_cast<std::size_t>(j)], Quat::Identity()), 1e-6)
         << kJointNames[static_cast<std::size_t>(j)];
+}
+
+TEST(BoneLengths, SpreadIsTheLargestChangeOfOneBone) {
+  PoseSequence s;
+  s.fps = 30;
+  s.resize(3);
+  for (int f = 0; f < 3; ++f)
+    for (int j = 0; j < kJointCount; ++j) s.position_m[PoseSequence::at(f, j)] = Vec3(0.1 * j, 0.05 * j * j, 0.3 * f);  // moved, rigid
+  EXPECT_NEAR(bone_length_spread_m(s), 0.0, 1e-12);
+  s.position_m[PoseSequence::at(1, kHead)] += (s.position_m[PoseSequence::at(1, kHead)] - s.position_m[PoseSequence::at(1, kNeck)]).normalized() * 0.04;
+  s.position_m[PoseSequence::at(2, kLeftWrist)] += Vec3(0, 0, 0.5);  // the wrist's bone grows, the elbow's is untouched
+  const double wrist = (s.position_m[PoseSequence::at(2, kLeftWrist)] - s.position_m[PoseSequence::at(2, kLeftElbow)]).norm() -
+                       (s.position_m[PoseSequence::at(0, kLeftWrist)] - s.position_m[PoseSequence::at(0, kLeftElbow)]).norm();
+  EXPECT_NEAR(bone_length_spread_m(s), std::max(0.04, wrist), 1e-12);
 }
 
 TEST(Mapping, ErrorsNameTheLine) {
