@@ -7,6 +7,7 @@
 
 #include "infer/json_config.h"
 #include "mocap/error.h"
+#include "mocap/point_rows.h"
 #include "mocap/text.h"
 
 namespace posemend {
@@ -288,6 +289,98 @@ std::string format_stream_json_line(const StreamFrame& frame) {
   }
   s += "]}";
   return s;
+}
+
+StreamFrame parse_stream_points_line(std::string_view given, const SourceLocation& where, const PointMapping& m) {
+  // A leading body=N field is blanked out, so that the columns of errors stay the line's own.
+  std::size_t rest = 0;
+  const std::optional<std::uint32_t> body = take_stream_body_field(given, {where.file, where.line, 0}, rest);
+  std::string line(given);
+  std::fill(line.begin(), line.begin() + static_cast<std::ptrdiff_t>(rest), ' ');
+  int values = 0;  // one point's worth ("x y z [c]") would read as the start of a point-per-line file
+  for (std::size_t i = 0; i < line.size();) {
+    i = line.find_first_not_of(" \t\r,", i);
+    if (i == std::string::npos) break;
+    ++values;
+    i = line.find_first_of(" \t\r,", i);
+  }
+  if (values == 3 || values == 4)
+    throw InputError({where.file, where.line, 1}, "one point on the line, expected one frame per line (" + std::to_string(3 * m.point_count()) +
+                                                      " or " + std::to_string(4 * m.point_count()) + " values for layout '" + m.source + "')");
+  SensorPoints points;
+  try {
+    points = parse_point_rows(line, where.file, m);
+  } catch (const InputError& e) {
+    throw InputError({where.file, where.line, e.where().column}, e.message());
+  }
+  POSEMEND_CHECK(points.frames == 1, "a line of 3N or 4N values is one frame");
+  const PoseSequence s = map_sensor_points(points, m, where.file, 30.0);
+  StreamFrame f;
+  std::copy(s.position_m.begin(), s.position_m.end(), f.position_m.begin());
+  std::copy(s.rotation.begin(), s.rotation.end(), f.rotation.begin());
+  std::copy(s.confidence.begin(), s.confidence.end(), f.confidence.begin());
+  f.has_rotations = true;
+  f.body = body;
+  return f;
+}
+
+void stream_frame_to_camera(StreamFrame& f, const PointMapping& m) {
+  PoseSequence s;
+  s.resize(1);
+  std::copy(f.position_m.begin(), f.position_m.end(), s.position_m.begin());
+  std::copy(f.rotation.begin(), f.rotation.end(), s.rotation.begin());
+  const PoseSequence c = to_camera_frame(s, m);
+  std::copy(c.position_m.begin(), c.position_m.end(), f.position_m.begin());
+  std::copy(c.rotation.begin(), c.rotation.end(), f.rotation.begin());
+}
+
+void validate_viewer_json(const nlohmann::json& doc, const std::string& file) {
+  auto fail = [&file](const std::string& path, const std::string& what) {
+    throw InputError({file, 0, 0}, path + ": " + what);
+  };
+  if (!doc.is_object()) fail("/", "expected a JSON object (a posemend-viewer document from posemend denoise --format json)");
+  if (!doc.contains("format") || doc["format"] != "posemend-viewer")
+    fail("/format", "expected \"posemend-viewer\" (write one with posemend denoise --format json), got " +
+                        (doc.contains("format") ? doc["format"].dump() : std::string("nothing")));
+  if (doc.contains("format_version") && doc["format_version"] != 1)
+    fail("/format_version", "version " + doc["format_version"].dump() + " is not supported (supported: 1)");
+  if (!doc.contains("fps") || !doc["fps"].is_number() || !(doc["fps"].get<double>() > 0)) fail("/fps", "expected a positive number");
+  if (!doc.contains("frames") || !doc["frames"].is_number_integer() || doc["frames"].get<long>() < 1)
+    fail("/frames", "expected a positive integer");
+  const auto frames = static_cast<std::size_t>(doc["frames"].get<long>());
+  if (doc.contains("convention") && doc["convention"] != "native" && doc["convention"] != "unity")
+    fail("/convention", "expected \"native\" or \"unity\"");
+  if (!doc.contains("sequences") || !doc["sequences"].is_object()) fail("/sequences", "expected an object");
+  const nlohmann::json& seqs = doc["sequences"];
+  if (!seqs.contains("output")) fail("/sequences/output", "missing");
+  for (const auto& [key, seq] : seqs.items()) {
+    const std::string at = "/sequences/" + key;
+    if (key != "output" && key != "input" && key != "ground_truth") fail(at, "unknown sequence (expected output, input, ground_truth)");
+    if (!seq.is_array() || seq.size() != frames) fail(at, "expected " + std::to_string(frames) + " frames");
+    for (std::size_t f = 0; f < frames; ++f) {
+      for (const auto& [field, width] : {std::pair<const char*, std::size_t>{"positions", 3}, {"rotations", 4}}) {
+        const std::string fat = at + "/" + std::to_string(f) + "/" + field;
+        if (!seq[f].is_object() || !seq[f].contains(field) || !seq[f][field].is_array() || seq[f][field].size() != 17)
+          fail(fat, "expected 17 joints");
+        for (std::size_t j = 0; j < 17; ++j) {
+          const nlohmann::json& v = seq[f][field][j];
+          bool ok = v.is_array() && v.size() == width;
+          for (std::size_t k = 0; ok && k < width; ++k) ok = v[k].is_number();
+          if (!ok) fail(fat + "/" + std::to_string(j), "expected " + std::to_string(width) + " numbers");
+        }
+      }
+    }
+  }
+  if (doc.contains("occluded")) {
+    const nlohmann::json& occ = doc["occluded"];
+    if (!occ.is_array() || occ.size() != frames) fail("/occluded", "expected " + std::to_string(frames) + " lists of joint indices");
+    for (std::size_t f = 0; f < frames; ++f) {
+      bool ok = occ[f].is_array();
+      for (std::size_t k = 0; ok && k < occ[f].size(); ++k)
+        ok = occ[f][k].is_number_integer() && occ[f][k].get<long>() >= 0 && occ[f][k].get<long>() < 17;
+      if (!ok) fail("/occluded/" + std::to_string(f), "expected a list of joint indices 0..16");
+    }
+  }
 }
 
 }  // namespace posemend

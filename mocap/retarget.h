@@ -39,7 +39,8 @@ struct SkeletonMapping {
 //   source NAME
 //   JOINT PARENT POSITION_SEGMENT T ROTATION_SEGMENT CANONICAL_AXIS     (one line per joint)
 // PARENT and CANONICAL_AXIS (+x -x +y -y +z -z, or `frame` for the waist) must agree with the
-// feature layout (mocap/kinect17.h); they are stated so that the file reads on its own.
+// feature layout (mocap/kinect17.h); they are stated so that the file reads on its own. Read by
+// mocap/mapping_file.h, the reader point mappings share; errors are InputErrors at the token.
 SkeletonMapping parse_mapping(std::string_view text, const std::string& file_name);
 SkeletonMapping read_mapping(const std::string& path);
 
@@ -82,5 +83,8 @@ void rotations_from_positions(PoseSequence& seq, const std::vector<Vec3>* leaf_t
 
 // Lengths of the 16 Kinect17 bones (joint j to its parent, j = 1..16) in frame f, metres.
 std::array<double, kJointCount> bone_lengths(const PoseSequence& seq, int frame);
+// The largest change of any bone's length over the sequence (max - min over the frames), metres:
+// 0 for a rigid skeleton (what `convert` reports of a retargeted trial).
+double bone_length_spread_m(const PoseSequence& seq);
 
 }  // namespace posemend
