@@ -421,6 +421,7 @@ TEST(CApiTcn, Fp16ArtifactStreamsAndDenoisesLikeTheNativeDenoiser) {
   EXPECT_LE(max_difference(got, Frames{want.position_m, want.rotation}), kLiveTolerance);
   posemend_model_close(model);
   std::filesystem::remove_all(dir);
+}
 
 // posemend_model_open_precision (ABI 6): int8 weights give what the C++ Denoiser with int8
 // weights everywhere gives, streamed and offline (kLiveTolerance: the same code on the same

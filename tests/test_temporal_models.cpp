@@ -232,7 +232,9 @@ TEST_P(TrainResidualWindowed, LearnsIsDeterministicAndRecordsItsFormulation) {
   EXPECT_FLOAT_EQ(static_cast<float>(m.formulation.bound), 0.3f);
   EXPECT_EQ(m.model.inputs(), 3 * (kFeatureCount + kFeatureJointCount));
   EXPECT_EQ(m.spec.kind == nn::ModelKind::tcn, kind == "tcn");
-  if (kind == "tcn") EXPECT_EQ(std::get<nn::TemporalConv>(m.model.layers[1]).steps, 3) << "the file's tcn runs over the window";
+  if (kind == "tcn") {
+    EXPECT_EQ(std::get<nn::TemporalConv>(m.model.layers[1]).steps, 3) << "the file's tcn runs over the window";
+  }
   EXPECT_EQ(m.model.outputs(), 2 * kFeatureCount);
   ASSERT_FALSE(m.metrics.empty());
   EXPECT_LT(m.metrics.back().train_loss, m.metrics.front().train_loss) << "the loss falls";
