@@ -215,8 +215,12 @@ void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float
             add_dense(d, params, s.dense);
           }
         } else {
-          throw nn::ShapeError("HalfModel: layer " + std::to_string(index) + " is of a kind (nn::Layer alternative " +
-                               std::to_string(layer.index()) + ") that reduced-precision inference does not run; use fp32");
+          constexpr bool temporal =
+              std::is_same_v<L, nn::TemporalConv> || std::is_same_v<L, nn::TemporalBlock> || std::is_same_v<L, nn::TakeStep>;
+          throw nn::ShapeError("HalfModel: layer " + std::to_string(index) +
+                               (temporal ? std::string(" is a temporal layer (model kind tcn)")
+                                         : " is of a kind (nn::Layer alternative " + std::to_string(layer.index()) + ")") +
+                               " that reduced-precision weights (fp16, bf16, int8) do not run; use fp32");
         }
       },
       layer);

@@ -336,6 +336,20 @@ TEST(StreamWindow, StartsAfreshAfterALostBody) {
   EXPECT_GT(gap(lost - 1), 1e-4);
 }
 
+// A tcn runs in fp32 only: 16-bit and int8 streaming weights refuse it by name.
+TEST(Refusals, ReducedPrecisionWeightsOfATcn) {
+  const ModelFile m = formulated_model(formulation("residual", 4), 8, 3, nn::ModelKind::tcn);
+  for (const WeightPrecision p : {WeightPrecision::kFp16, WeightPrecision::kBf16, WeightPrecision::kInt8}) {
+    try {
+      const Denoiser d(m, p);
+      ADD_FAILURE() << "a tcn was accepted with reduced-precision weights";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("is a temporal layer (model kind tcn)"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(Denoiser(m, WeightPrecision::kFp32));
+}
+
 TEST(Refusals, LookAheadInAStreamAndRunFeaturesOfAWindowedModel) {
   const Denoiser ahead(formulated_model(formulation("plain", 3, 1), 8, 1));
   EXPECT_THROW(StreamDenoiser(ahead, FilterSettings{}), std::invalid_argument);
