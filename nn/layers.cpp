@@ -523,6 +523,20 @@ void conv_backward(const TemporalConv& l, const float* params, const ConstMatRef
 
 }  // namespace
 
+TemporalConv temporal_conv(Index steps, Index in_channels, Index out_channels, Index kernel, Index dilation,
+                           ActivationSpec act) {
+  TemporalConv c;
+  c.steps = steps;
+  c.in_channels = in_channels;
+  c.out_channels = out_channels;
+  c.kernel = kernel;
+  c.dilation = dilation;
+  c.dense.inputs = kernel * in_channels;
+  c.dense.outputs = out_channels;
+  c.dense.act = act;
+  return c;
+}
+
 void forward(const TemporalConv& l, const float* params, const ConstMatRef& x, MatRef y, float* inner) {
   check_conv("TemporalConv forward", l, x, y);
   im2col(l, x, inner);

@@ -135,6 +135,10 @@ struct TemporalConv {
   Dense dense;  // kernel * in_channels -> out_channels, with the activation
 };
 
+// A conv with its Dense sized for the im2col product (offsets assigned by assemble).
+TemporalConv temporal_conv(Index steps, Index in_channels, Index out_channels, Index kernel, Index dilation,
+                           ActivationSpec act);
+
 // h_out = h + act(C_k(... act(C_1(h)))), every C_i a causal conv of channels -> channels over
 // the same steps (each with its own dilation). Keeps each conv's output and im2col matrix.
 struct TemporalBlock {

@@ -41,28 +41,17 @@ void check_conv(const TemporalConv& c, const std::string& what) {
   validate(c.dense.act);
 }
 
-TemporalConv conv(Index steps, Index in, Index out, Index kernel, Index dilation, ActivationSpec act) {
-  TemporalConv c;
-  c.steps = steps;
-  c.in_channels = in;
-  c.out_channels = out;
-  c.kernel = kernel;
-  c.dilation = dilation;
-  c.dense = dense(kernel * in, out, act);
-  return c;
-}
-
 // The tcn body: input conv (dilation 1), blocks of layers_per_block convs with dilation 2^b,
 // the newest step, and the head.
 void add_tcn_body(const ModelSpec& spec, std::vector<Layer>& layers) {
   const Index channels = spec.inputs / spec.steps;
-  layers.emplace_back(conv(spec.steps, channels, spec.width, spec.kernel, 1, spec.activation));
+  layers.emplace_back(temporal_conv(spec.steps, channels, spec.width, spec.kernel, 1, spec.activation));
   for (Index b = 0; b < spec.blocks; ++b) {
     TemporalBlock block;
     block.steps = spec.steps;
     block.channels = spec.width;
     for (Index i = 0; i < spec.layers_per_block; ++i)
-      block.conv.push_back(conv(spec.steps, spec.width, spec.width, spec.kernel, Index{1} << b, spec.activation));
+      block.conv.push_back(temporal_conv(spec.steps, spec.width, spec.width, spec.kernel, Index{1} << b, spec.activation));
     layers.emplace_back(std::move(block));
   }
   layers.emplace_back(TakeStep{spec.steps, spec.width, spec.steps - 1});

@@ -227,17 +227,6 @@ ResidualBlock block(Index width, Index layers, ActivationSpec act) {
   return b;
 }
 
-TemporalConv tconv(Index steps, Index in, Index out, Index kernel, Index dilation, ActivationSpec act) {
-  TemporalConv c;
-  c.steps = steps;
-  c.in_channels = in;
-  c.out_channels = out;
-  c.kernel = kernel;
-  c.dilation = dilation;
-  c.dense = dense(kernel * in, out, act);
-  return c;
-}
-
 ZScore zscore(Index n, ZScoreDirection dir, std::mt19937_64& rng) {
   ZScore z;
   z.direction = dir;
@@ -298,7 +287,7 @@ TEST(NnGradients, TemporalConvKernelsDilationsActivations) {
   for (const ActivationSpec& act : kAll) {
     for (const auto& [kernel, dilation] : {std::pair<Index, Index>{1, 1}, {2, 1}, {3, 2}, {2, 4}}) {
       SCOPED_TRACE(to_string(act.kind) + " kernel " + std::to_string(kernel) + " dilation " + std::to_string(dilation));
-      check_layer(tconv(5, 3, 4, kernel, dilation, act), seed++);
+      check_layer(temporal_conv(5, 3, 4, kernel, dilation, act), seed++);
     }
   }
 }
@@ -309,7 +298,7 @@ TEST(NnGradients, TemporalBlockOneAndTwoConvs) {
     for (Index convs : {1, 2}) {
       SCOPED_TRACE(to_string(act.kind) + " x" + std::to_string(convs));
       TemporalBlock b{4, 3, {}};
-      for (Index i = 0; i < convs; ++i) b.conv.push_back(tconv(4, 3, 3, 2, i + 1, act));
+      for (Index i = 0; i < convs; ++i) b.conv.push_back(temporal_conv(4, 3, 3, 2, i + 1, act));
       check_layer(b, seed++);
     }
   }
@@ -581,7 +570,7 @@ TEST(NnForward, DenseAndResidualBlockMatchTheirDefinitions) {
 TEST(NnTemporal, ConvIsTheCausalDilatedSumWithZeroPadding) {
   std::mt19937_64 rng(190);
   const Index steps = 7, in = 3, out = 4, kernel = 3, dilation = 2, batch = 2;
-  Model model = assemble({tconv(steps, in, out, kernel, dilation, kLeaky)}, Init::glorot, 191);
+  Model model = assemble({temporal_conv(steps, in, out, kernel, dilation, kLeaky)}, Init::glorot, 191);
   model.params += random_matrix(model.parameter_count(), 1, rng, 0.2f);
   const TemporalConv& c = std::get<TemporalConv>(model.layers[0]);
   const ConstMatMap w(model.params.data() + c.dense.weight_offset, out, kernel * in);
