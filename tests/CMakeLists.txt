@@ -64,7 +64,16 @@ if(POSEMEND_VIEWER_TESTS)
 endif()
 add_executable(posemend_tests ${POSEMEND_TEST_SOURCES})
 posemend_test_pch(posemend_tests)
-set_target_properties(posemend_tests PROPERTIES UNITY_BUILD ${POSEMEND_UNITY} UNITY_BUILD_BATCH_SIZE 8)
+# The sanitize build (POSEMEND_FUZZ) compiles them in batches of 16, where each batch's
+# instantiations of the shared templates cost more (instrumented). Measured there (clang 14,
+# libraries built, `ninja tests/posemend_tests` after removing the batches' objects, -j2, the
+# same quiet machine): batches of 8 (7) 119.6 s wall and 214 CPU-s, of 16 (4) 104.1 s and 189.
+if(POSEMEND_FUZZ)
+  set(_posemend_test_batch 16)
+else()
+  set(_posemend_test_batch 8)
+endif()
+set_target_properties(posemend_tests PROPERTIES UNITY_BUILD ${POSEMEND_UNITY} UNITY_BUILD_BATCH_SIZE ${_posemend_test_batch})
 target_link_libraries(posemend_tests PRIVATE posemend_test_support GTest::gtest_main posemend_warnings)
 add_dependencies(posemend_tests posemend)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
