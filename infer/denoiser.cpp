@@ -7,32 +7,22 @@
 #include "infer/pose_json.h"
 #include "nn/train_step.h"
 
+#include "mocap/enum_names.h"
 #include "mocap/error.h"
 #include "mocap/text.h"
 
 namespace posemend {
 
+namespace {
+constexpr EnumNames<WeightPrecision, 4> kWeightPrecisionNames{"weight precision", {"fp32", "fp16", "bf16", "int8"}};
+}  // namespace
+
 WeightPrecision parse_weight_precision(const std::string& s) {
-  if (s == "fp32") return WeightPrecision::kFp32;
-  if (s == "fp16") return WeightPrecision::kFp16;
-  if (s == "bf16") return WeightPrecision::kBf16;
-  if (s == "int8") return WeightPrecision::kInt8;
-  throw std::invalid_argument("precision '" + s + "', expected fp32, fp16, bf16 or int8");
+  if (const auto p = kWeightPrecisionNames.find(s)) return *p;
+  throw std::invalid_argument("precision '" + s + "', expected " + kWeightPrecisionNames.alternatives());
 }
 
-const char* to_string(WeightPrecision p) {
-  switch (p) {
-    case WeightPrecision::kFp32:
-      return "fp32";
-    case WeightPrecision::kFp16:
-      return "fp16";
-    case WeightPrecision::kBf16:
-      return "bf16";
-    case WeightPrecision::kInt8:
-      return "int8";
-  }
-  return "?";
-}
+const char* to_string(WeightPrecision p) { return kWeightPrecisionNames.name(p).data(); }
 
 namespace {
 WeightFormat format_of(WeightPrecision p) {

@@ -226,7 +226,7 @@ std::string dense(GraphBuilder& g, const nn::Dense& d, const float* params, cons
 
 // A temporal conv on [N, in_channels, steps]: Conv with left padding (kernel - 1) * dilation
 // (causal), nn/layers.h TemporalConv's tap order, then the activation.
-std::string temporal_conv(GraphBuilder& g, const nn::TemporalConv& c, const float* params, const std::string& prefix,
+std::string conv_node(GraphBuilder& g, const nn::TemporalConv& c, const float* params, const std::string& prefix,
                           const std::string& x) {
   // W_onnx[o][ch][i] = W(o, i * in + ch), W column-major out x (kernel * in).
   const nn::ConstMatMap w(params + c.dense.weight_offset, c.out_channels, c.kernel * c.in_channels);
@@ -318,12 +318,12 @@ std::string onnx_model_bytes(const ModelFile& mf) {
     if (const auto* c = std::get_if<nn::TemporalConv>(&layer)) {
       if (!temporal) x = to_temporal(g, x, c->steps, c->in_channels, prefix);
       temporal = true;
-      x = temporal_conv(g, *c, params, prefix, x);
+      x = conv_node(g, *c, params, prefix, x);
     } else if (const auto* tb = std::get_if<nn::TemporalBlock>(&layer)) {
       if (!temporal) x = to_temporal(g, x, tb->steps, tb->channels, prefix);
       temporal = true;
       std::string h = x;
-      for (std::size_t k = 0; k < tb->conv.size(); ++k) h = temporal_conv(g, tb->conv[k], params, prefix + "_" + std::to_string(k), h);
+      for (std::size_t k = 0; k < tb->conv.size(); ++k) h = conv_node(g, tb->conv[k], params, prefix + "_" + std::to_string(k), h);
       x = g.node("Add", {x, h});
     } else if (const auto* ts = std::get_if<nn::TakeStep>(&layer)) {
       if (!temporal) x = to_temporal(g, x, ts->steps, ts->channels, prefix);
