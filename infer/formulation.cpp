@@ -14,11 +14,25 @@ int Formulation::frame_inputs() const { return kFeatureCount + (residual() ? kFe
 int Formulation::outputs() const { return residual() ? 2 * kFeatureCount : kFeatureCount; }
 
 nn::ResidualHead Formulation::head() const {
-  return nn::ResidualHead{kFeatureCount, static_cast<float>(bound), static_cast<float>(occluded_bound)};
+  nn::ResidualHead h{kFeatureCount, static_cast<float>(bound), static_cast<float>(occluded_bound), {}};
+  if (follow_parent) h.follow = parent_position_features();
+  return h;
+}
+
+std::vector<nn::Index> parent_position_features() {
+  std::vector<nn::Index> follow(static_cast<std::size_t>(kFeatureCount), -1);
+  for (int joint = 0; joint < kFeatureJointCount; ++joint) {
+    const int parent = kJointParent[static_cast<std::size_t>(joint + 1)] - 1;  // feature joint, -1: the waist
+    if (parent < 0) continue;
+    for (int axis = 0; axis < 3; ++axis)
+      follow[static_cast<std::size_t>(joint * kFeaturesPerJoint + axis)] = parent * kFeaturesPerJoint + axis;
+  }
+  return follow;
 }
 
 std::string Formulation::describe() const {
   std::string s = residual() ? strprintf("residual (bounds %g, %g)", bound, occluded_bound) : "plain";
+  if (follow_parent) s += ", following parents";
   if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
   if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
   return s;
@@ -43,16 +57,22 @@ Formulation read_formulation(ConfigNode& n) {
                ? Formulation::Hold::kBone
                : Formulation::Hold::kValue;
   if (f.hold == Formulation::Hold::kBone && !f.residual()) n.fail("hold", "bone is for the residual formulation (kind residual)");
+  f.follow_parent = n.boolean("follow_parent", f.follow_parent,
+                              "residual: an occluded joint's position also takes its parent's whole move, so that the "
+                              "offset held from the parent stays attached to the corrected parent");
+  if (f.follow_parent && !f.residual()) n.fail("follow_parent", "true is for the residual formulation (kind residual)");
   return f;
 }
 
 nlohmann::json formulation_to_json(const Formulation& f) {
-  return {{"kind", f.residual() ? "residual" : "plain"},
-          {"bound", f.bound},
-          {"occluded_bound", f.occluded_bound},
-          {"window", f.window},
-          {"lookahead", f.lookahead},
-          {"hold", f.hold == Formulation::Hold::kBone ? "bone" : "value"}};
+  nlohmann::json j = {{"kind", f.residual() ? "residual" : "plain"},
+                      {"bound", f.bound},
+                      {"occluded_bound", f.occluded_bound},
+                      {"window", f.window},
+                      {"lookahead", f.lookahead},
+                      {"hold", f.hold == Formulation::Hold::kBone ? "bone" : "value"}};
+  if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
+  return j;
 }
 
 void observed_features(std::uint16_t occluded, float* out) {

@@ -16,6 +16,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -35,6 +36,10 @@ struct Formulation {
   Hold hold = Hold::kValue;
   double bound = 0.05;           // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
   double occluded_bound = 1.0;   // residual: the most an occluded feature moves from its held value
+  // residual: an occluded joint's position also takes its parent's whole move (correction, or
+  // its own followed move when hidden too; nn/residual_head.h follow), so the offset held from
+  // the parent stays attached to the parent's corrected position.
+  bool follow_parent = false;
   int window = 1;       // K frames, 1..64
   int lookahead = 0;    // L frames, 0..K-1 (0: causal)
 
@@ -50,6 +55,11 @@ struct Formulation {
   nn::ResidualHead head() const;
   std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
 };
+
+// The head's follow map for follow_parent (112 entries): each position feature of a joint whose
+// parent is a feature joint follows the parent's same axis; the rest (rotations, the waist's
+// children) follow none.
+std::vector<nn::Index> parent_position_features();
 
 // Reads (and documents) the section; errors name the JSON path.
 Formulation read_formulation(ConfigNode& node);

@@ -259,6 +259,30 @@ std::string slice_columns(GraphBuilder& g, const std::string& x, std::int64_t fi
   return g.node("Slice", {x, starts, ends, axes});
 }
 
+// The head's following (nn/residual_head.h follow, Formulation::follow_parent) as a fixed number
+// of passes: move = own + hidden_share * (move P), P the 112 x 112 0/1 matrix that takes each
+// feature's followed feature (one 1 per followed column, so the product is exact). After as
+// many passes as the deepest chain of followers, every entry is the native head's sequential
+// sum: the same operations in the same order (to the rounding of a contracted multiply-add).
+std::string follow_parents(GraphBuilder& g, const std::string& own, const std::string& hidden_share) {
+  const std::vector<nn::Index> follow = parent_position_features();
+  std::vector<float> pick(static_cast<std::size_t>(kFeatureCount * kFeatureCount), 0.0f);  // row-major [112, 112]
+  std::vector<int> depth(follow.size(), 0);
+  int passes = 0;
+  for (std::size_t f = 0; f < follow.size(); ++f) {
+    if (follow[f] < 0) continue;
+    const auto p = static_cast<std::size_t>(follow[f]);
+    pick[p * static_cast<std::size_t>(kFeatureCount) + f] = 1.0f;
+    depth[f] = depth[p] + 1;
+    passes = std::max(passes, depth[f]);
+  }
+  const std::string m = g.initializer("head_follow", {kFeatureCount, kFeatureCount}, pick.data(), pick.size());
+  std::string move = own;
+  for (int i = 0; i < passes; ++i)
+    move = g.node("Add", {own, g.node("Mul", {hidden_share, g.node("MatMul", {move, m})})});
+  return move;
+}
+
 // The residual head (nn/residual_head.h) on the chain's raw output [N, 224], with x and the
 // visibility from the current frame's block of the input row, as Denoiser::run_features takes
 // them (head_inputs_of_row): x = the block's 112 features; a joint is tracked where its flag is
@@ -286,8 +310,11 @@ std::string residual_head(GraphBuilder& g, const Formulation& f, const std::stri
   };
   const std::string offset = bounded(0, f.occluded_bound, "head_occluded_bound");
   const std::string correction = bounded(kFeatureCount, f.bound, "head_bound");
-  const std::string mixed = g.node("Add", {g.node("Mul", {observed, correction}), g.node("Mul", {g.node("Sub", {one, observed}), offset})});
-  return g.node("Add", {x, mixed});
+  const std::string hidden_share = g.node("Sub", {one, observed});
+  const std::string own = g.node("Add", {g.node("Mul", {observed, correction}), g.node("Mul", {hidden_share, offset})});
+  std::string move = own;
+  if (f.follow_parent) move = follow_parents(g, own, hidden_share);
+  return g.node("Add", {x, move});
 }
 
 std::string json_text(const nlohmann::json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }

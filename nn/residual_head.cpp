@@ -10,6 +10,14 @@ void validate(const ResidualHead& head) {
                     "ResidualHead.bound: expected a finite bound > 0, got " + std::to_string(head.bound));
   POSEMEND_NN_CHECK(head.occluded_bound > 0.0f && std::isfinite(head.occluded_bound),
                     "ResidualHead.occluded_bound: expected a finite bound > 0, got " + std::to_string(head.occluded_bound));
+  POSEMEND_NN_CHECK(head.follow.empty() || static_cast<Index>(head.follow.size()) == head.features,
+                    "ResidualHead.follow: expected 0 or " + std::to_string(head.features) + " entries, got " +
+                        std::to_string(head.follow.size()));
+  for (std::size_t f = 0; f < head.follow.size(); ++f) {
+    const Index p = head.follow[f];
+    POSEMEND_NN_CHECK(p >= -1 && p < static_cast<Index>(f), "ResidualHead.follow[" + std::to_string(f) +
+                                                                "]: expected -1 or an earlier feature, got " + std::to_string(p));
+  }
 }
 
 namespace {
@@ -32,11 +40,23 @@ void forward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& x
   POSEMEND_NN_CHECK(y.rows() == h.features && y.cols() == x.cols(), "ResidualHead forward: y is " + shape_of(y));
   const Index f = h.features;
   const float b = h.bound, big = h.occluded_bound;
+  Vector move(h.follow.empty() ? 0 : f);
   for (Index j = 0; j < x.cols(); ++j) {
     const auto v = raw.col(j).head(f).array();
     const auto c = raw.col(j).tail(f).array();
     const auto m = observed.col(j).array();
-    y.col(j).array() = x.col(j).array() + m * (b * (c / b).tanh()) + (1.0f - m) * (big * (v / big).tanh());
+    if (h.follow.empty()) {
+      y.col(j).array() = x.col(j).array() + m * (b * (c / b).tanh()) + (1.0f - m) * (big * (v / big).tanh());
+      continue;
+    }
+    // Following: the moves d first, in feature order (d[p] is final when d[f] takes it), then
+    // y = x + d (the ONNX graph's order, infer/onnx_export.cpp follow_parents).
+    move = m * (b * (c / b).tanh()) + (1.0f - m) * (big * (v / big).tanh());
+    for (std::size_t k = 0; k < h.follow.size(); ++k) {
+      const Index fi = static_cast<Index>(k), p = h.follow[k];
+      if (p >= 0) move(fi) += (1.0f - observed(fi, j)) * move(p);
+    }
+    y.col(j) = x.col(j) + move;
   }
 }
 
@@ -48,9 +68,18 @@ void backward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& 
   if (want_dx) POSEMEND_NN_CHECK(dx.rows() == h.features && dx.cols() == dy.cols(), "ResidualHead backward: dx is " + shape_of(dx));
   const Index f = h.features;
   const float b = h.bound, big = h.occluded_bound;
+  Vector carried(f);  // dL/dd: dy plus what the followers pass back
   for (Index j = 0; j < dy.cols(); ++j) {
     const auto m = observed.col(j).array();
-    const auto g = dy.col(j).array();
+    carried = dy.col(j);
+    if (!h.follow.empty()) {
+      // d[f] enters y[f] and, through (1 - m[f]), d[follow[f]]: back in reverse feature order.
+      for (Index fi = f - 1; fi >= 0; --fi) {
+        const Index p = h.follow[static_cast<std::size_t>(fi)];
+        if (p >= 0) carried(p) += (1.0f - observed(fi, j)) * carried(fi);
+      }
+    }
+    const auto g = carried.array();
     const auto t = (raw.col(j).tail(f).array() / b).tanh();
     const auto u = (raw.col(j).head(f).array() / big).tanh();
     draw.col(j).head(f).array() = (1.0f - m) * (1.0f - u * u) * g;

@@ -15,6 +15,14 @@
 // as an offset from what x holds bounded by B (B >> b: a joint moves while it is hidden; bounded
 // so that a pose unlike any in training cannot send a hidden joint arbitrarily far). A chain
 // output of 0 returns x exactly.
+//
+// Following (optional, `follow`): a feature f with follow[f] = p >= 0 also takes the whole move
+// of feature p wherever f is occluded. With d = y - x computed in feature order (p < f, so p's
+// is final when f's is formed),
+//   d[f] = observed * b * tanh(c / b) + (1 - observed) * (B * tanh(v / B) + d[p]),
+// so a hidden wrist moves with its elbow's correction (which, hidden too, moves with its
+// shoulder's): the held offset from the parent stays, and the parent's correction is not lost.
+// Observed features (observed = 1) are unchanged by it.
 #pragma once
 
 #include "nn/tensor.h"
@@ -25,9 +33,11 @@ struct ResidualHead {
   Index features = 0;  // F
   float bound = 0.2f;           // b > 0, in the features' units
   float occluded_bound = 1.0f;  // B > 0, in the features' units
+  std::vector<Index> follow;    // empty (none), or F entries: -1 or the feature (< f) whose move f follows
 };
 
-// Throws ShapeError unless features >= 1 and both bounds are finite and > 0.
+// Throws ShapeError unless features >= 1, both bounds are finite and > 0, and follow is empty or
+// has F entries, each -1 or in [0, f).
 void validate(const ResidualHead& head);
 
 // requires raw: 2F x B, x and observed: F x B, y: F x B (not aliasing the others).

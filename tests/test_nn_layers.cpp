@@ -17,6 +17,7 @@
 #include <optional>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nn/layers.h"
@@ -480,13 +481,37 @@ namespace {
 }  // namespace
 
 TEST(NnGradients, ResidualHeadOnObservedOccludedAndBlendedFeatures) {
-  EXPECT_TRUE(check_residual_head(ResidualHead{5, 0.2f, 0.5f}, 3, 81));
-  EXPECT_TRUE(check_residual_head(ResidualHead{7, 1.5f, 3.0f}, 4, 82));
+  EXPECT_TRUE(check_residual_head(ResidualHead{5, 0.2f, 0.5f, {}}, 3, 81));
+  EXPECT_TRUE(check_residual_head(ResidualHead{7, 1.5f, 3.0f, {}}, 4, 82));
+  // Following: a chain 0 <- 2 <- 5 <- 6, a branch 1 <- 3, and 4 alone (observed cycles through
+  // 0, 1 and 0.3, so every link is seen occluded, observed and blended).
+  EXPECT_TRUE(check_residual_head(ResidualHead{7, 0.2f, 0.5f, {-1, -1, 0, 1, -1, 2, 5}}, 5, 84));
+}
+
+TEST(NnResidualHead, AnOccludedFeatureFollowsTheWholeMoveOfTheFeatureItFollows) {
+  std::mt19937_64 rng(85);
+  const ResidualHead plain{4, 0.05f, 1.0f, {}}, following{4, 0.05f, 1.0f, {-1, 0, 1, -1}};
+  const Matrix raw = random_matrix(8, 3, rng, 0.5f), x = random_matrix(4, 3, rng);
+  Matrix observed = Matrix::Ones(4, 3);
+  observed(1, 0) = 0.0f;                       // column 0: 1 hidden, follows observed 0
+  observed(1, 1) = observed(2, 1) = 0.0f;      // column 1: 1 and 2 hidden, 2 follows 1 follows 0
+  observed(0, 2) = 0.0f;                       // column 2: 0 hidden, its followers observed
+  Matrix y0(4, 3), y(4, 3);
+  forward(plain, raw, x, observed, y0);
+  forward(following, raw, x, observed, y);
+  const Matrix d0 = y0 - x;  // each feature's own move
+  EXPECT_NEAR(y(1, 0), y0(1, 0) + d0(0, 0), 1e-6f);
+  EXPECT_NEAR(y(1, 1), y0(1, 1) + d0(0, 1), 1e-6f);
+  EXPECT_NEAR(y(2, 1), y0(2, 1) + d0(1, 1) + d0(0, 1), 1e-6f) << "a chain of hidden features adds up";
+  for (const auto& [i, j] : {std::pair{0, 0}, {2, 0}, {3, 0}, {0, 1}, {3, 1}, {0, 2}, {1, 2}, {2, 2}, {3, 2}})
+    EXPECT_EQ(y(i, j), y0(i, j)) << "observed features, and features that follow none, are unchanged: " << i << "," << j;
+  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 2, -1, -1}}, raw, x, observed, y), ShapeError) << "a later feature";
+  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 0}}, raw, x, observed, y), ShapeError) << "too few entries";
 }
 
 TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheValueOffset) {
   std::mt19937_64 rng(83);
-  const ResidualHead head{6, 0.05f, 100.0f};
+  const ResidualHead head{6, 0.05f, 100.0f, {}};
   Matrix raw = random_matrix(12, 4, rng, 10.0f);
   raw.col(0).setZero();  // no correction and no offset: the input comes back exactly
   const Matrix x = random_matrix(6, 4, rng);
@@ -506,8 +531,8 @@ TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheVal
         EXPECT_LE(std::fabs(y(i, j) - x(i, j)), head.bound * (1.0f + 1e-6f)) << "observed: within the bound";
       }
     }
-  EXPECT_THROW(forward(ResidualHead{6, 0.0f}, raw, x, observed, y), ShapeError);
-  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f}, raw, x, observed, y), ShapeError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.0f, 1.0f, {}}, raw, x, observed, y), ShapeError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f, {}}, raw, x, observed, y), ShapeError);
 }
 
 TEST(NnLoss, ValuesMatchHandComputedMeans) {

@@ -432,6 +432,7 @@ struct LiveCase {
   bool residual;
   int window, lookahead;
   nn::ModelKind kind = nn::ModelKind::resnet;
+  bool follow_parent = false;  // with hold bone (the head's following: the graph's follow passes)
 };
 void PrintTo(const LiveCase& c, std::ostream* os) { *os << c.name; }
 
@@ -448,7 +449,11 @@ TEST_P(OnnxRuntimeLive, MatchesTheDenoisersEstimate) {
   REQUIRE_ONNX_RUNTIME();
   const LiveCase& c = GetParam();
   const std::string dir = test::temp_dir("onnx-live");
-  const Formulation f = formulation_of(c.residual, c.window, c.lookahead);
+  Formulation f = formulation_of(c.residual, c.window, c.lookahead);
+  if (c.follow_parent) {
+    f.follow_parent = true;
+    f.hold = Formulation::Hold::kBone;
+  }
   const ModelFile m = test::fitted_formulation_file(test::walking_figure(90), f, 48, 3, 4, 0.05f, "first-frame", c.kind);
   const std::string h5 = dir + "/m.h5", onnx = dir + "/m.onnx", in = dir + "/in.f32", out = dir + "/out.f32";
   save_model(h5, m);
@@ -491,7 +496,8 @@ INSTANTIATE_TEST_SUITE_P(Formulations, OnnxRuntimeLive,
                                            LiveCase{"plain_window3", false, 3, 0}, LiveCase{"residual_window3_lookahead1", true, 3, 1},
                                            LiveCase{"sensor_json_shape", true, 9, 0},
                                            LiveCase{"tcn_residual_window9", true, 9, 0, nn::ModelKind::tcn},
-                                           LiveCase{"tcn_plain_window5_lookahead2", false, 5, 2, nn::ModelKind::tcn}),
+                                           LiveCase{"tcn_plain_window5_lookahead2", false, 5, 2, nn::ModelKind::tcn},
+                                           LiveCase{"residual_bone_follow_window9", true, 9, 0, nn::ModelKind::resnet, true}),
                          [](const ::testing::TestParamInfo<LiveCase>& case_info) { return std::string(case_info.param.name); });
 
 TEST(OnnxExportCli, HelpAndErrors) {

@@ -173,6 +173,32 @@ TEST(TrainConfigFormulation, HoldIsValueOrBoneAndBoneNeedsTheResidualFormulation
   }
 }
 
+TEST(TrainConfigFormulation, FollowParentIsResidualOnlyWrittenOnlyWhenOnAndBuildsTheParentMap) {
+  const nlohmann::json on = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "bone", "follow_parent": true}})");
+  const Formulation f = TrainConfig::from_json(&on, "t.json").formulation;
+  EXPECT_TRUE(f.follow_parent);
+  EXPECT_EQ(formulation_to_json(f).at("follow_parent"), true);
+  EXPECT_FALSE(formulation_to_json(TrainConfig::from_json(nullptr, "-").formulation).contains("follow_parent"))
+      << "off: the attribute's bytes are those of earlier models";
+  // The map: the left elbow's x follows the left shoulder's x; rotations and the waist's
+  // children (torso, hips) follow none.
+  const nn::ResidualHead h = f.head();
+  ASSERT_EQ(h.follow.size(), std::size_t{kFeatureCount});
+  const auto pos = [](int joint, int axis) { return static_cast<std::size_t>((joint - 1) * kFeaturesPerJoint + axis); };
+  EXPECT_EQ(h.follow[pos(kLeftElbow, 0)], static_cast<nn::Index>(pos(kLeftShoulder, 0)));
+  EXPECT_EQ(h.follow[pos(kRightWrist, 2)], static_cast<nn::Index>(pos(kRightElbow, 2)));
+  EXPECT_EQ(h.follow[pos(kLeftElbow, 3)], -1) << "a rotation";
+  EXPECT_EQ(h.follow[pos(kLeftHip, 0)], -1) << "a child of the waist";
+  EXPECT_NO_THROW(nn::validate(h));
+  const nlohmann::json plain = nlohmann::json::parse(R"({"formulation": {"follow_parent": true}})");
+  try {
+    TrainConfig::from_json(&plain, "t.json");
+    ADD_FAILURE() << "no error for follow_parent on the plain formulation";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/formulation/follow_parent: true is for the residual formulation"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainingWindows, NeverCrossASequenceBoundaryAndPadTheFirstFrames) {
   const std::string dir = test::temp_dir("windows");
   test::write_synthetic_prepared(dir + "/s.h5", 4, 10);
