@@ -7,7 +7,10 @@
 // waiting). For each point it prints samples/s (median of the reps after warm-up; min-max in
 // brackets), the ratios posemend/tuned and posemend/asis, posemend's GFLOP/s (6 * weights per
 // sample, torch_reference.py's gflops_6W convention) and its share of the product-only bound
-// (the step's eight matrix products timed alone, same shapes, same threads).
+// (the step's eight matrix products timed alone, same shapes, same threads). Where the CPU has
+// a bf16 path (nn/precision.h: AVX512-BF16), the same step with bf16 products is timed at each
+// point right after the fp32 one and printed against the same PyTorch fp32 runs (issue 13's
+// floor: 2x tuned PyTorch).
 //
 // Then (and alone with --products-only) one 1000 x 1000 x 256 product, nn::gemm (the own
 // AVX-512 kernel on AVX-512 builds) against Eigen's product, in GFLOP/s.
@@ -56,6 +59,7 @@
 #include "nn/cpu_features.h"
 #include "nn/gemm_avx512.h"
 #include "nn/model.h"
+#include "nn/precision.h"
 #include "nn/train_step.h"
 
 using namespace posemend::nn;
@@ -70,10 +74,16 @@ namespace {
 struct PosemendPoint {
   Stats sps;            // samples/s of the full step
   Stats product_sps;    // samples/s bound of the step's products alone
+  Stats bf16_sps;       // the same step with bf16 products (nn/precision.h), when the CPU has a path
+  bool bf16 = false;
   double weights = 0.0;
 };
 
-PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const TrainingPairs& data) {
+// Why the bf16 step cannot run here ("" when it can).
+std::string bf16_unavailable() { return precision_unavailable(Precision::bf16, cpu_features(), active_isa()); }
+
+PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const TrainingPairs& data,
+                               bool with_bf16 = false) {
   set_threads(threads);
   PaperTrainStep run(data, batch);
   PosemendPoint p;
@@ -100,6 +110,12 @@ PosemendPoint measure_posemend(Index batch, int threads, int reps, double target
     gemm(false, true, 1.0f, g2, x0, 0.0f, dw1);
   };
   p.product_sps = stats(rates(time_reps(products, reps, target_s), static_cast<double>(batch)));
+  if (with_bf16 && bf16_unavailable().empty()) {
+    const ScopedPrecision bf16(Precision::bf16);
+    PaperTrainStep mixed(data, batch);
+    p.bf16_sps = stats(rates(time_reps([&] { mixed.step(); }, reps, target_s), static_cast<double>(batch)));
+    p.bf16 = true;
+  }
   return p;
 }
 
@@ -374,7 +390,7 @@ int main(int argc, char** argv) {
   std::vector<Row> rows;
   for (const Index batch : {Index{256}, Index{1024}}) {
     for (const int threads : {1, 2}) {
-      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, data), {}, {}, {}};
+      Row r{batch, threads, measure_posemend(batch, threads, reps, target_s, data, true), {}, {}, {}};
       if (torch) {
         r.tuned = run_torch("tuned", batch, threads, reps);
         r.asis = run_torch("asis", batch, threads, reps);
@@ -424,6 +440,21 @@ int main(int argc, char** argv) {
       if (torch && !t->ok && !(t == &r.haswell && !coretype_unset)) std::printf("      %s\n", t->error.c_str());
     }
   }
+  // bf16 mixed precision (issue 13 item 2: bf16 products, fp32 accumulation, master weights and
+  // Adam): the same step, same points, against the same PyTorch fp32 runs.
+  if (const std::string why = bf16_unavailable(); !why.empty()) {
+    std::printf("\nbf16 step not measured: %s\n", why.c_str());
+  } else {
+    std::printf("\nbf16 mixed-precision step (bf16 products, fp32 accumulation and Adam), same points:\n");
+    std::printf("%5s %3s | %23s %7s | %6s %6s %6s\n", "batch", "thr", "posemend bf16", "/fp32", "/tuned", "/asis",
+                "/Hasw");
+    for (const Row& r : rows) {
+      std::printf("%5ld %3d | %7.0f [%6.0f-%6.0f] %7.2f | %s %s %s\n", static_cast<long>(r.batch), r.threads,
+                  r.p.bf16_sps.median, r.p.bf16_sps.min, r.p.bf16_sps.max, r.p.bf16_sps.median / r.p.sps.median,
+                  ratio(r.p.bf16_sps.median, r.tuned).c_str(), ratio(r.p.bf16_sps.median, r.asis).c_str(),
+                  ratio(r.p.bf16_sps.median, r.haswell).c_str());
+    }
+  }
   if (!coretype_unset) std::printf("(OPENBLAS_CORETYPE is set here, so 'asis' already runs as the machine documents it)\n");
   std::printf("GFLOP/s = samples/s x 6 x %.0f weights; prod%% = step rate / rate of the step's products alone "
               "(prodGF/s, same convention)\n",
@@ -450,7 +481,7 @@ int main(int argc, char** argv) {
   }
   if (const double amx = amx_bf16_peak_gflops(); amx > 0) {
     std::printf("for reference, one core's AMX bf16 peak (TDPBF16PS, operands in tiles): %.0f GFLOP/s = %.1fx the fp32 FMA "
-                "peak; posemend's step is float32 and does not use it\n",
+                "peak; posemend's steps do not use AMX (its bf16 step runs on AVX512-BF16, vdpbf16ps)\n",
                 amx, peak > 0 ? amx / peak : 0.0);
   }
   products_only(reps, target_s);
