@@ -181,7 +181,7 @@ public static class Posemend {
     public int Lookahead { get { int n; Check(Native.posemend_model_lookahead(Handle, out n)); return n; } }
     public bool IsResidual { get { int n; Check(Native.posemend_model_is_residual(Handle, out n)); return n != 0; } }
     // True when an occluded joint's position is held at its offset from its parent (bone).
-    public bool HoldsBone { get { int n; Check(Native.posemend_model_hold(Handle, out n)); return n != 0; } }
+    public bool HoldsBone { get { int n; Check(Native.posemend_model_hold(Handle, out n)); return n == 1; } }
     // rows x InputCount network inputs in, rows x OutputCount estimated features out (for the
     // paper's network: 112 raw features in and out).
     public void RunFeatures(float[] input, float[] output) {

@@ -51,17 +51,23 @@ Formulation read_formulation(ConfigNode& n) {
   f.window = static_cast<int>(n.integer("window", f.window, "frames the network sees (K: the frame and the K - 1 before it)", 1, 64));
   f.lookahead = static_cast<int>(n.integer("lookahead", f.lookahead, "frames of look-ahead (L, offline only; 0: causal)", 0, 63));
   if (f.lookahead >= f.window) n.fail("lookahead", strprintf("expected less than the window (%d), got %d", f.window, f.lookahead));
-  f.hold = n.choice("hold", "value", {"value", "bone"},
-                    "residual: an occluded joint's position is held at its last observed value (value) or at its last "
-                    "observed offset from its parent (bone)") == "bone"
-               ? Formulation::Hold::kBone
-               : Formulation::Hold::kValue;
-  if (f.hold == Formulation::Hold::kBone && !f.residual()) n.fail("hold", "bone is for the residual formulation (kind residual)");
+  const std::string hold = n.choice("hold", "value", {"value", "bone", "interp"},
+                                    "residual: an occluded joint's position is held at its last observed value (value), at "
+                                    "its last observed offset from its parent (bone), or, offline, interpolated between its "
+                                    "last and next observed values (interp, needs a lookahead)");
+  f.hold = hold == "bone" ? Formulation::Hold::kBone : hold == "interp" ? Formulation::Hold::kInterp : Formulation::Hold::kValue;
+  if (f.hold != Formulation::Hold::kValue && !f.residual()) n.fail("hold", hold + " is for the residual formulation (kind residual)");
+  if (f.hold == Formulation::Hold::kInterp && f.lookahead < 1)
+    n.fail("hold", "interp looks at the rest of the sequence: it is for offline models, with a lookahead of at least 1");
   f.follow_parent = n.boolean("follow_parent", f.follow_parent,
                               "residual: an occluded joint's position also takes its parent's whole move, so that the "
                               "offset held from the parent stays attached to the corrected parent");
   if (f.follow_parent && !f.residual()) n.fail("follow_parent", "true is for the residual formulation (kind residual)");
   return f;
+}
+
+const char* hold_name(Formulation::Hold hold) {
+  return hold == Formulation::Hold::kBone ? "bone" : hold == Formulation::Hold::kInterp ? "interp" : "value";
 }
 
 nlohmann::json formulation_to_json(const Formulation& f) {
@@ -70,7 +76,7 @@ nlohmann::json formulation_to_json(const Formulation& f) {
                       {"occluded_bound", f.occluded_bound},
                       {"window", f.window},
                       {"lookahead", f.lookahead},
-                      {"hold", f.hold == Formulation::Hold::kBone ? "bone" : "value"}};
+                      {"hold", hold_name(f.hold)}};
   if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
   return j;
 }
@@ -96,7 +102,8 @@ void HoldState::push(const float* features, std::uint16_t occluded, float* out) 
     // waist, the features' origin, is the parent of the torso and the hips.
     const int joint = k / kFeaturesPerJoint, axis = k % kFeaturesPerJoint;
     const int parent = kJointParent[static_cast<std::size_t>(joint + 1)] - 1;  // feature joint, -1: the waist
-    const float base = hold_ == Formulation::Hold::kBone && axis < 3 && parent >= 0 ? out[parent * kFeaturesPerJoint + axis] : 0.0f;
+    const bool bone = hold_ != Formulation::Hold::kValue;  // interp's causal part is bone
+    const float base = bone && axis < 3 && parent >= 0 ? out[parent * kFeaturesPerJoint + axis] : 0.0f;
     if (observed[k] > 0.0f) {
       last_[i] = features[k] - base;
       have_[i] = true;
@@ -107,11 +114,56 @@ void HoldState::push(const float* features, std::uint16_t occluded, float* out) 
   }
 }
 
+namespace {
+
+// interp's second pass over the bone-held frames: each run of frames in which a joint is occluded
+// gets its three position features as its parent's position of that frame plus an offset from
+// the parent, interpolated linearly between the offsets observed at the frames around the run
+// (the first observed one before a sequence's first observation, the last one after its last:
+// the bone hold again, on the parent's final positions). Joints go in feature order, so a
+// parent's frames are final before its children's; the waist is the features' origin. Only
+// observed values are read back: out holds them unchanged.
+void interpolate_occluded_positions(const std::uint16_t* occluded, long n, float* out) {
+  auto at = [out](long t, int k) -> float& { return out[static_cast<std::size_t>(t) * kFeatureCount + static_cast<std::size_t>(k)]; };
+  for (int j = 0; j < kFeatureJointCount; ++j) {
+    const auto bit = static_cast<std::uint16_t>(1u << j);
+    const int parent = kJointParent[static_cast<std::size_t>(j + 1)] - 1;  // feature joint, -1: the waist
+    const auto base = [&](long t, int axis) { return parent >= 0 ? at(t, parent * kFeaturesPerJoint + axis) : 0.0f; };
+    long t = 0;
+    while (t < n) {
+      if (!(occluded[t] & bit)) {
+        ++t;
+        continue;
+      }
+      long end = t;
+      while (end < n && (occluded[end] & bit)) ++end;
+      const long before = t - 1;  // observed, or -1 at a sequence's start
+      if (before >= 0 || end < n) {
+        for (int axis = 0; axis < 3; ++axis) {
+          const int k = j * kFeaturesPerJoint + axis;
+          const float off_before = before >= 0 ? at(before, k) - base(before, axis) : 0.0f;
+          const float off_after = end < n ? at(end, k) - base(end, axis) : 0.0f;
+          for (long u = t; u < end; ++u) {
+            float off = before < 0 ? off_after : off_before;
+            if (before >= 0 && end < n)
+              off = off_before + static_cast<float>(u - before) / static_cast<float>(end - before) * (off_after - off_before);
+            at(u, k) = base(u, axis) + off;
+          }
+        }
+      }
+      t = end;
+    }
+  }
+}
+
+}  // namespace
+
 void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode) {
   HoldState hold(mode);
   hold.reset();
   for (long t = 0; t < n; ++t)
     hold.push(features + static_cast<std::size_t>(t) * kFeatureCount, occluded[t], out + static_cast<std::size_t>(t) * kFeatureCount);
+  if (mode == Formulation::Hold::kInterp) interpolate_occluded_positions(occluded, n, out);
 }
 
 void frame_input(const Formulation& f, const float* features, std::uint16_t occluded, float* out) {

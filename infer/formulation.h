@@ -31,7 +31,12 @@ struct Formulation {
   // observed value): value = its last observed feature; bone = its last observed offset from its
   // parent added to the parent's (held) position of this frame, so that a hidden wrist follows its
   // elbow and a hidden hip the waist (the world-space baseline is mocap/filters.h HoldBoneFilter).
-  enum class Hold { kValue, kBone };
+  // interp (offline: needs a look-ahead) = bone, with the offset from the parent interpolated
+  // across each gap: an occluded position is its parent's position of that frame plus the offset,
+  // linear in time between the offsets observed before and after the gap (before the first
+  // observation: the first offset; after the last: the last, i.e. bone). A hidden wrist thus
+  // follows its elbow and turns from where it was to where it reappears.
+  enum class Hold { kValue, kBone, kInterp };
   Kind kind = Kind::kPlain;
   Hold hold = Hold::kValue;
   double bound = 0.05;           // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
@@ -64,6 +69,7 @@ std::vector<nn::Index> parent_position_features();
 // Reads (and documents) the section; errors name the JSON path.
 Formulation read_formulation(ConfigNode& node);
 nlohmann::json formulation_to_json(const Formulation& f);
+const char* hold_name(Formulation::Hold hold);  // "value", "bone", "interp"
 
 // Which of a frame's 112 features are the sensor's (1) or the occlusion encoding (0): an
 // occluded joint's position and rotation, and the rotation of its parent (mocap/noise.h
@@ -74,11 +80,13 @@ void observed_features(std::uint16_t occluded, float* out112);
 // every feature that observed_features marks occluded takes its last observed value at an
 // earlier frame of the sequence, or keeps the occlusion encoding when it was never observed.
 // The residual formulation's input; training, denoise and evaluate apply it per sequence.
-// `hold`: Formulation::hold (bone: positions as offsets from the parent, see there).
+// `hold`: Formulation::hold (bone: positions as offsets from the parent; interp: looks at the
+// whole sequence, see there).
 void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out,
                    Formulation::Hold hold = Formulation::Hold::kValue);
 
-// The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence.
+// The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence. Causal:
+// interp holds as bone here (an interp model has a look-ahead, which streams refuse).
 class HoldState {
  public:
   explicit HoldState(Formulation::Hold hold = Formulation::Hold::kValue) : hold_(hold) {}

@@ -192,7 +192,9 @@ POSEMEND_API posemend_status posemend_model_output_count(const posemend_model* m
 POSEMEND_API posemend_status posemend_model_window(const posemend_model* model, int32_t* out_frames);    /* K, 1 .. 64 */
 POSEMEND_API posemend_status posemend_model_lookahead(const posemend_model* model, int32_t* out_frames); /* L, 0 = causal */
 POSEMEND_API posemend_status posemend_model_is_residual(const posemend_model* model, int32_t* out_residual); /* 1 or 0 */
-/* 0: occluded positions held at their value; 1: at their offset from the parent (bone). ABI 5. */
+/* 0: occluded positions held at their value; 1: at their offset from the parent (bone). ABI 5.
+ * 2: interp, an offline model (it has a look-ahead, so streams refuse it): bone, then every
+ * occluded position observed again later interpolated between its last and next observed values. */
 POSEMEND_API posemend_status posemend_model_hold(const posemend_model* model, int32_t* out_hold);
 
 /* The network on assembled input rows (the layout above): rows x input_count floats in, rows x

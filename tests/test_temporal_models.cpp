@@ -154,6 +154,60 @@ TEST(Hold, BoneHoldFollowsTheParentDownTheChain) {
   }
 }
 
+// interp: in a gap observed again later, the offset from the parent goes in a straight line from
+// the offset before the gap to the offset after it, added to the parent's position of each frame
+// (per axis); a gap at the start takes the first offset, a gap to the end the last (bone);
+// rotations are held, observed frames pass through; in place (out aliasing the input) too.
+TEST(Hold, InterpFillsAGapWithTheParentPlusAnInterpolatedOffsetAndHoldsByBoneAfterTheLast) {
+  const int wrist = kLeftWrist - 1, elbow = kLeftElbow - 1;
+  const long n = 8;
+  std::vector<float> frames(static_cast<std::size_t>(n * kFeatureCount), 1.0f);
+  const auto at = [](long t, int joint, int axis) { return static_cast<std::size_t>(t * kFeatureCount + joint * kFeaturesPerJoint + axis); };
+  const auto elbow_at = [](long t) { return t == 3 ? 10.0f : 2.0f + 0.5f * static_cast<float>(t); };  // a jump in frame 3
+  for (long t = 0; t < n; ++t)
+    for (int c = 0; c < 3; ++c) {
+      frames[at(t, wrist, c)] = 10.0f * static_cast<float>(t) + static_cast<float>(c);
+      frames[at(t, elbow, c)] = elbow_at(t);
+    }
+  // The wrist occluded in frame 0, frames 2-4 and frames 6-7 (the end).
+  std::vector<std::uint16_t> masks(static_cast<std::size_t>(n), 0);
+  for (long t : {0L, 2L, 3L, 4L, 6L, 7L}) {
+    masks[static_cast<std::size_t>(t)] = static_cast<std::uint16_t>(1u << wrist);
+    for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(t, wrist, k)] = 0.0f;
+  }
+  frames[at(1, wrist, 3)] = 0.25f;  // a rotation component seen in frame 1
+  std::vector<float> out(frames.size());
+  hold_occluded(frames.data(), masks.data(), n, out.data(), Formulation::Hold::kInterp);
+  for (int c = 0; c < 3; ++c) {
+    const float fc = static_cast<float>(c);
+    const float off1 = 10.0f + fc - elbow_at(1), off5 = 50.0f + fc - elbow_at(5);  // the offsets around the gap
+    EXPECT_FLOAT_EQ(out[at(0, wrist, c)], elbow_at(0) + off1) << "before the first observation: the first offset";
+    for (long t : {2L, 3L, 4L})
+      EXPECT_NEAR(out[at(t, wrist, c)], elbow_at(t) + off1 + static_cast<float>(t - 1) / 4.0f * (off5 - off1), 1e-5f) << t;
+    EXPECT_NEAR(out[at(3, wrist, c)], 36.5f + fc, 1e-5f) << "with the elbow's jump, not the straight line's 30";
+    EXPECT_FLOAT_EQ(out[at(5, wrist, c)], 50.0f + fc) << "observed";
+    EXPECT_FLOAT_EQ(out[at(7, wrist, c)], elbow_at(7) + off5) << "after the last: bone held";
+  }
+  EXPECT_FLOAT_EQ(out[at(3, wrist, 3)], 0.25f) << "a rotation is held at its last observed value";
+  std::vector<float> in_place = frames;
+  hold_occluded(in_place.data(), masks.data(), n, in_place.data(), Formulation::Hold::kInterp);
+  EXPECT_TRUE(std::equal(in_place.begin(), in_place.end(), out.begin())) << "the same when out is the input";
+}
+
+TEST(TrainConfigFormulation, InterpHoldIsOfflineOnly) {
+  const nlohmann::json ok = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "interp", "window": 9, "lookahead": 4}})");
+  const Formulation f = TrainConfig::from_json(&ok, "t.json").formulation;
+  EXPECT_EQ(f.hold, Formulation::Hold::kInterp);
+  EXPECT_EQ(formulation_to_json(f).at("hold"), "interp");
+  const nlohmann::json causal = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "interp", "window": 9}})");
+  try {
+    TrainConfig::from_json(&causal, "t.json");
+    ADD_FAILURE() << "no error for a causal interp model";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/formulation/hold: interp looks at the rest of the sequence"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainConfigFormulation, HoldIsValueOrBoneAndBoneNeedsTheResidualFormulation) {
   const nlohmann::json bone = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "bone"}})");
   const TrainConfig c = TrainConfig::from_json(&bone, "t.json");

@@ -189,10 +189,12 @@ std::vector<Method> baselines(const TunedFilters& tuned, const EvalConfig& confi
 // The paper's tables and the honest protocol: every method on every test noise of the file.
 void paper_and_honest_protocol(const TestSet& t, const Scene& s, const std::vector<LoadedModel>& models, const TunedFilters& tuned,
                                const EvalConfig& config, EvalResult& res, bool progress) {
-  const std::string latency = "0, sg: " + std::to_string((config.sg_window - 1) / 2);
   for (const LoadedModel& lm : models) {
     if (progress) std::fprintf(stderr, "evaluate: %s\n", lm.path.c_str());
-    const std::vector<Method> ms = model_methods(lm, latency);
+    // Frames the model waits for: its look-ahead L, or the whole sequence (an interp hold).
+    const Formulation& f = lm.den->formulation();
+    const std::string wait = f.hold == Formulation::Hold::kInterp ? "offline" : std::to_string(f.lookahead);
+    const std::vector<Method> ms = model_methods(lm, wait + ", sg: " + std::to_string((config.sg_window - 1) / 2));
     MethodResult plain = result_of(ms[0]);
     plain.cells = evaluate_method(ms[0], s, [&](const SceneNoise& n, const Estimate& e) { add_example(t, t.test, s, lm.label, n, e, res); });
     MethodResult hybrid = result_of(ms[1]);

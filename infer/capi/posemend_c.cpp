@@ -348,7 +348,9 @@ posemend_status posemend_model_is_residual(const posemend_model* model, int32_t*
   return model_query("posemend_model_is_residual", model, out, [](const Formulation& f) { return f.residual() ? 1 : 0; });
 }
 posemend_status posemend_model_hold(const posemend_model* model, int32_t* out) {
-  return model_query("posemend_model_hold", model, out, [](const Formulation& f) { return f.hold == Formulation::Hold::kBone ? 1 : 0; });
+  return model_query("posemend_model_hold", model, out, [](const Formulation& f) {
+    return f.hold == Formulation::Hold::kBone ? 1 : f.hold == Formulation::Hold::kInterp ? 2 : 0;
+  });
 }
 
 posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count, float* out,

@@ -793,6 +793,8 @@ export function formulationFromMetadata(meta, name = 'model.onnx') {
   if (!Number.isInteger(f.lookahead) || f.lookahead < 0 || f.lookahead >= f.window)
     throw new Error(`${name}: /formulation/lookahead: expected an integer in [0, ${f.window - 1}], got ${f.lookahead}`);
   const hold = f.hold ?? 'value';
+  if (hold === 'interp')
+    throw new Error(`${name}: /formulation/hold: 'interp' (an offline model that interpolates gaps) is not ported to the viewer; denoise with posemend denoise`);
   if (hold !== 'value' && hold !== 'bone') throw new Error(`${name}: /formulation/hold: '${hold}', expected value or bone`);
   return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold });
 }

@@ -93,7 +93,7 @@ class Model(_Handle):
         self.lookahead = self._query("lookahead")
         self.is_residual = bool(self._query("is_residual"))
         # "bone": occluded positions held at their offset from the parent; "value": at their value.
-        self.hold = "bone" if self._query("hold") else "value"
+        self.hold = {0: "value", 1: "bone", 2: "interp"}[self._query("hold")]
 
     def _query(self, name, kind=ctypes.c_int32):
         value = kind()
