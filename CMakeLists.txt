@@ -24,9 +24,14 @@ include(cmake/Options.cmake)
 include(cmake/Dependencies.cmake)
 include(cmake/Fuzz.cmake)
 include(cmake/Revision.cmake)
+include(cmake/IncludeRoots.cmake)
 
-# One folder, one target. mocap and nn depend on Eigen (and OpenMP) only; train and infer
-# build on both; infer never links train.
+# One folder, one target (core: three small ones). core is the base; mocap and nn build on it
+# and Eigen (and OpenMP) only, never on each other; train and infer build on all of them; infer
+# never links train. Each target's include root holds its public headers only
+# (cmake/IncludeRoots.cmake), so an include against this order fails to compile, and the ctest
+# Layering.NoUpwardIncludes (scripts/check_layering.py) checks the order itself.
+add_subdirectory(core)
 add_subdirectory(mocap)
 add_subdirectory(nn)
 add_subdirectory(infer)

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "core/text.h"
 #include "mocap/amc.h"
 #include "mocap/asf.h"
 #include "mocap/motion_source.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 
 using namespace posemend;
 using Clock = std::chrono::steady_clock;

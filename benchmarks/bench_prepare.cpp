@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <string>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "train/prepare.h"
 
 int main(int argc, char** argv) {

@@ -13,16 +13,16 @@
 #include "cli/filter_options.h"
 #include "cli/model_option.h"
 #include "cli/motion_options.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "infer/sensor_json.h"
-#include "mocap/error.h"
 #include "mocap/kinect17_bvh.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
 
 namespace posemend::cli {
 

@@ -5,9 +5,9 @@
 #include <filesystem>
 
 #include "cli/commands.h"
+#include "core/error.h"
 #include "infer/artifact.h"
 #include "infer/onnx_export.h"
-#include "mocap/error.h"
 
 namespace posemend::cli {
 

@@ -4,8 +4,8 @@
 
 #include "cli/commands.h"
 #include "cli/config_dir.h"
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 #include "train/fit_noise.h"
 #include "train/noise_config.h"
 

@@ -13,10 +13,10 @@
 #include "cli/motion_options.h"
 #include "infer/sensor_json.h"
 #include "mocap/limits.h"
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
+#include "core/text.h"
 #include "train/occlusion_stats.h"
 
 namespace posemend::cli {

@@ -6,8 +6,8 @@
 #include "cli/config_option.h"
 #include "cli/runner_option.h"
 #include "cli/stop_signals.h"
-#include "infer/json_config.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/json_config.h"
 #include "mocap/limits.h"
 #include "train/trainer.h"
 

@@ -9,11 +9,11 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
-#include "infer/json_config.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "infer/pose_json.h"
 #include "infer/viewer_server.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
 
 namespace posemend::cli {
 

@@ -6,9 +6,9 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend::cli {
 

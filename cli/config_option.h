@@ -6,7 +6,7 @@
 #include <string>
 
 #include "cli/commands.h"
-#include "infer/json_config.h"
+#include "core/json_config.h"
 
 namespace posemend::cli {
 

@@ -5,12 +5,12 @@
 #include <cstring>
 #include <filesystem>
 
+#include "core/error.h"
+#include "core/text.h"
 #include "infer/build_info.h"
 #include "infer/half_model.h"
 #include "infer/settings_json.h"
-#include "mocap/error.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -58,7 +58,7 @@ ModelFileFormat model_file_format_of(std::string_view first_bytes);
 // The artifact's bytes for `m` (a valid model, as load_model gives). Throws InputError naming
 // `source` if a weight does not fit fp16 (|w| > 65504) when `precision` is fp16.
 std::string artifact_bytes(const ModelFile& m, ArtifactPrecision precision, const std::string& source = "model");
-// artifact_bytes written atomically (mocap/text.h write_file_atomically); `source` names the
+// artifact_bytes written atomically (core/text.h write_file_atomically); `source` names the
 // model in errors (default: `path`).
 void write_artifact(const std::string& path, const ModelFile& m, ArtifactPrecision precision, const std::string& source = "");
 

@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <system_error>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 // The build's places (infer/CMakeLists.txt): the configured install folder of the model, the same
 // folder relative to the installed executable's, and the source tree's models/ folder.

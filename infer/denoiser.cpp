@@ -7,9 +7,9 @@
 #include "infer/pose_json.h"
 #include "nn/train_step.h"
 
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/enum_names.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cstring>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -19,7 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "nn/residual_head.h"
 
 namespace posemend {

@@ -64,11 +64,11 @@ const char* to_string(WeightFormat format) {
 }
 
 float quantise_int8_row(std::span<const float> row, std::span<std::int8_t> q) {
-  POSEMEND_NN_CHECK(q.size() == row.size(), "quantise_int8_row: " + std::to_string(row.size()) + " weights, " +
+  POSEMEND_CHECK(q.size() == row.size(), "quantise_int8_row: " + std::to_string(row.size()) + " weights, " +
                                                 std::to_string(q.size()) + " int8 slots");
   float amax = 0.0f;
   for (std::size_t i = 0; i < row.size(); ++i) {
-    POSEMEND_NN_CHECK(std::isfinite(row[i]), "HalfModel: weight " + std::to_string(row[i]) + " (input " + std::to_string(i) +
+    POSEMEND_CHECK(std::isfinite(row[i]), "HalfModel: weight " + std::to_string(row[i]) + " (input " + std::to_string(i) +
                                                  ") is not finite: int8 needs finite weights");
     amax = std::max(amax, std::abs(row[i]));
   }
@@ -137,8 +137,8 @@ void HalfModel::store_half_rows(const nn::ConstMatMap& w, const HDense& h) {
       const float v = w(o, i);
       const std::uint16_t q = fp16 ? float_to_fp16(v) : float_to_bf16(v);
       const float back = fp16 ? fp16_to_float(q) : bf16_to_float(q);
-      POSEMEND_NN_CHECK(!std::isfinite(v) || std::isfinite(back),
-                        std::string("HalfModel: weight ") + std::to_string(v) + " (output " + std::to_string(o) +
+      POSEMEND_CHECK(!std::isfinite(v) || std::isfinite(back),
+                     std::string("HalfModel: weight ") + std::to_string(v) + " (output " + std::to_string(o) +
                             ", input " + std::to_string(i) + ") is out of " + to_string(format_) + " range");
       row[i] = q;
     }
@@ -154,14 +154,14 @@ void HalfModel::store_int8_rows(const nn::ConstMatMap& w, HDense& h) {
     std::int8_t* q = weights8_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
     try {
       h.scale[static_cast<std::size_t>(o)] = quantise_int8_row(row, std::span<std::int8_t>(q, row.size()));
-    } catch (const nn::ShapeError& e) {
-      throw nn::ShapeError(std::string(e.what()) + " (output " + std::to_string(o) + ")");
+    } catch (const CheckError& e) {
+      throw CheckError(std::string(e.what()) + " (output " + std::to_string(o) + ")");
     }
   }
 }
 
 void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into) {
-  POSEMEND_NN_CHECK(d.inputs > 0 && d.outputs > 0, "HalfModel: Dense of " + nn::shape_str(d.outputs, d.inputs));
+  POSEMEND_CHECK(d.inputs > 0 && d.outputs > 0, "HalfModel: Dense of " + nn::shape_str(d.outputs, d.inputs));
   HDense h;
   h.inputs = d.inputs;
   h.outputs = d.outputs;
@@ -188,13 +188,13 @@ std::size_t HalfModel::weight_bytes() const {
 }
 
 // One layer of the chain into its step: layer kinds HalfModel does not run (any other member of
-// nn::Layer) are refused at run time with a ShapeError naming the layer's index.
+// nn::Layer) are refused at run time with a CheckError naming the layer's index.
 void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float* params, Step& s) {
   std::visit(
       [&](const auto& l) {
         using L = std::decay_t<decltype(l)>;
         if constexpr (std::is_same_v<L, nn::ZScore>) {
-          POSEMEND_NN_CHECK(l.std.size() == l.mean.size(), "HalfModel: ZScore mean and std sizes differ");
+          POSEMEND_CHECK(l.std.size() == l.mean.size(), "HalfModel: ZScore mean and std sizes differ");
           s.kind = l.direction == nn::ZScoreDirection::normalise ? Step::Kind::zscore_normalise
                                                                  : Step::Kind::zscore_denormalise;
           s.mean.assign(l.mean.data(), l.mean.data() + l.mean.size());
@@ -206,18 +206,18 @@ void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float
           s.kind = Step::Kind::activation;
           s.act = l.act;
         } else if constexpr (std::is_same_v<L, nn::ResidualBlock>) {
-          POSEMEND_NN_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
+          POSEMEND_CHECK(!l.dense.empty(), "HalfModel: ResidualBlock has no dense layers");
           s.kind = Step::Kind::residual;
           for (const nn::Dense& d : l.dense) {
-            POSEMEND_NN_CHECK(d.inputs == l.width && d.outputs == l.width,
-                              "HalfModel: ResidualBlock of width " + std::to_string(l.width) + " holds a Dense of " +
+            POSEMEND_CHECK(d.inputs == l.width && d.outputs == l.width,
+                           "HalfModel: ResidualBlock of width " + std::to_string(l.width) + " holds a Dense of " +
                                   nn::shape_str(d.outputs, d.inputs));
             add_dense(d, params, s.dense);
           }
         } else {
           constexpr bool temporal =
               std::is_same_v<L, nn::TemporalConv> || std::is_same_v<L, nn::TemporalBlock> || std::is_same_v<L, nn::TakeStep>;
-          throw nn::ShapeError("HalfModel: layer " + std::to_string(index) +
+          throw CheckError("HalfModel: layer " + std::to_string(index) +
                                (temporal ? std::string(" is a temporal layer (model kind tcn)")
                                          : " is of a kind (nn::Layer alternative " + std::to_string(layer.index()) + ")") +
                                " that reduced-precision weights (fp16, bf16, int8) do not run; use fp32");
@@ -227,14 +227,14 @@ void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float
 }
 
 HalfModel::HalfModel(const nn::Model& model, HalfFormat format) : format_(format) {
-  POSEMEND_NN_CHECK(!model.layers.empty(), "HalfModel: the model has no layers");
+  POSEMEND_CHECK(!model.layers.empty(), "HalfModel: the model has no layers");
   const float* params = model.params.data();
   nn::Index size = nn::input_size(model.layers.front());
   inputs_ = size;
   max_width_ = round_up(size);
   for (std::size_t li = 0; li < model.layers.size(); ++li) {
     const nn::Layer& layer = model.layers[li];
-    POSEMEND_NN_CHECK(nn::input_size(layer) == size, "HalfModel: layer " + std::to_string(li) + " takes " +
+    POSEMEND_CHECK(nn::input_size(layer) == size, "HalfModel: layer " + std::to_string(li) + " takes " +
                                                          std::to_string(nn::input_size(layer)) + " features, the previous gives " +
                                                          std::to_string(size));
     Step s;
@@ -340,8 +340,8 @@ void HalfModel::run_impl(const float* in, float* out, Scratch& scratch) const {
 }
 
 void HalfModel::run(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
-  POSEMEND_NN_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
-                    "HalfModel::run: in has " + std::to_string(in.size()) + " floats, out " + std::to_string(out.size()) +
+  POSEMEND_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
+                 "HalfModel::run: in has " + std::to_string(in.size()) + " floats, out " + std::to_string(out.size()) +
                         "; the model maps " + std::to_string(inputs_) + " to " + std::to_string(outputs_));
   if (simd()) {
     run_impl<true>(in.data(), out.data(), scratch);
@@ -351,8 +351,8 @@ void HalfModel::run(std::span<const float> in, std::span<float> out, Scratch& sc
 }
 
 void HalfModel::run_scalar(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
-  POSEMEND_NN_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
-                    "HalfModel::run_scalar: in has " + std::to_string(in.size()) + " floats, out " +
+  POSEMEND_CHECK(static_cast<nn::Index>(in.size()) == inputs_ && static_cast<nn::Index>(out.size()) == outputs_,
+                 "HalfModel::run_scalar: in has " + std::to_string(in.size()) + " floats, out " +
                         std::to_string(out.size()) + "; the model maps " + std::to_string(inputs_) + " to " +
                         std::to_string(outputs_));
   run_impl<false>(in.data(), out.data(), scratch);
@@ -360,8 +360,8 @@ void HalfModel::run_scalar(std::span<const float> in, std::span<float> out, Scra
 
 void HalfModel::run_rows(std::span<const float> in, std::span<float> out, Scratch& scratch) const {
   const auto ni = static_cast<std::size_t>(inputs_), no = static_cast<std::size_t>(outputs_);
-  POSEMEND_NN_CHECK(in.size() % ni == 0 && out.size() % no == 0 && in.size() / ni == out.size() / no,
-                    "HalfModel::run_rows: " + std::to_string(in.size()) + " input floats and " +
+  POSEMEND_CHECK(in.size() % ni == 0 && out.size() % no == 0 && in.size() / ni == out.size() / no,
+                 "HalfModel::run_rows: " + std::to_string(in.size()) + " input floats and " +
                         std::to_string(out.size()) + " output floats are not rows of " + std::to_string(inputs_) +
                         " and " + std::to_string(outputs_));
   const std::size_t rows = in.size() / ni;

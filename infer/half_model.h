@@ -67,7 +67,7 @@ using HalfFormat = WeightFormat;
 const char* to_string(WeightFormat format);
 
 // Per-row symmetric int8 quantisation (the header's rule): q gets row.size() values, returns
-// the row's scale (0 for an all-zero row). Throws nn::ShapeError if a weight is not finite.
+// the row's scale (0 for an all-zero row). Throws CheckError if a weight is not finite.
 // Exposed for tests.
 float quantise_int8_row(std::span<const float> row, std::span<std::int8_t> q);
 
@@ -91,7 +91,7 @@ class HalfModel {
   };
 
   // Converts `model` (any chain of ZScore / Dense / Activation / ResidualBlock layers). Throws
-  // nn::ShapeError if the chain is empty, holds another layer kind, or its sizes do not connect,
+  // CheckError if the chain is empty, holds another layer kind, or its sizes do not connect,
   // or if a weight is out of the format's range (|w| > 65504 for fp16: would become infinity;
   // int8: a non-finite weight).
   explicit HalfModel(const nn::Model& model, HalfFormat format = HalfFormat::fp16);
@@ -106,7 +106,7 @@ class HalfModel {
   // (nn/cpu_features.h); false on the portable path.
   static bool simd();
 
-  // One sample: in has inputs() floats, out outputs() floats (checked: nn::ShapeError); in and
+  // One sample: in has inputs() floats, out outputs() floats (checked: CheckError); in and
   // out may alias. Uses the SIMD kernel when simd(), else run_scalar.
   void run(std::span<const float> in, std::span<float> out, Scratch& scratch) const;
   // The portable path, always available.

@@ -2,9 +2,9 @@
 
 #include <stdexcept>
 
+#include "core/text.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

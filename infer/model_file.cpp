@@ -5,9 +5,9 @@
 #include <filesystem>
 
 #include "infer/build_info.h"
-#include "infer/json_config.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/json_config.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
 #include "posemend_git_revision.h"  // generated (cmake/GitRevision.cmake)
 

@@ -25,8 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "core/json_config.h"
 #include "infer/formulation.h"
-#include "infer/json_config.h"
 #include "infer/settings_json.h"
 #include "nn/model.h"
 

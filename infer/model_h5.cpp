@@ -3,11 +3,11 @@
 // artifact (infer/artifact.h), told apart by their first bytes.
 #include <cstdio>
 
+#include "core/h5.h"
+#include "core/text.h"
 #include "infer/artifact.h"
 #include "infer/build_info.h"
-#include "infer/h5.h"
 #include "infer/model_file.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -10,10 +10,10 @@
 #include <variant>
 #include <vector>
 
+#include "core/error.h"
+#include "core/text.h"
 #include "infer/formulation.h"
-#include "mocap/error.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -39,7 +39,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/limits.h"
 #include "mocap/point_mapping.h"

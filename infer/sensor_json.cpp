@@ -5,10 +5,10 @@
 #include <filesystem>
 #include <memory>
 
-#include "infer/json_config.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -21,8 +21,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/text.h"
 
 namespace posemend::viewer {
 

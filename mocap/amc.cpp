@@ -3,9 +3,9 @@
 #include <numbers>
 #include <cmath>
 
+#include "core/text.h"
 #include "mocap/fast_sincos.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -5,8 +5,8 @@
 #include <functional>
 #include <limits>
 
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

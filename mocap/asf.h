@@ -9,7 +9,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/geometry.h"
 
 namespace posemend {

@@ -1,6 +1,6 @@
 #include "mocap/augment.h"
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/geometry.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"

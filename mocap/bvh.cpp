@@ -11,9 +11,9 @@
 #include <limits>
 #include <unordered_map>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

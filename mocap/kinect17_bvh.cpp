@@ -6,8 +6,8 @@
 
 #include <Eigen/SVD>
 
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/text.h"
 
 namespace posemend {
 

@@ -16,9 +16,9 @@
 #include <string>
 #include <string_view>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

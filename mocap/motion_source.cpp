@@ -4,15 +4,15 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/amc.h"
 #include "mocap/asf.h"
 #include "mocap/bvh.h"
-#include "mocap/error.h"
 #include "mocap/msr.h"
 #include "mocap/point_rows.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -7,9 +7,9 @@
 #include <filesystem>
 #include <limits>
 
+#include "core/text.h"
 #include "mocap/limits.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

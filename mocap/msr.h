@@ -54,7 +54,7 @@
 #include <string_view>
 #include <vector>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/point_mapping.h"
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend {
 

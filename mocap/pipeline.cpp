@@ -4,7 +4,7 @@
 #include <cmath>
 #include <functional>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend {
 

@@ -4,10 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#include "core/text.h"
 #include "mocap/limits.h"
 #include "mocap/mapping_file.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

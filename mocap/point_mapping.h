@@ -11,7 +11,7 @@
 #include <string_view>
 #include <vector>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {

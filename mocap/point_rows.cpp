@@ -3,8 +3,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "core/text.h"
 #include "mocap/limits.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

@@ -9,8 +9,8 @@
 #include <string>
 #include <string_view>
 
+#include "core/text.h"  // write_file_atomically
 #include "mocap/kinect17.h"
-#include "mocap/text.h"  // write_file_atomically
 
 namespace posemend {
 

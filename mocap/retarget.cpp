@@ -4,8 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/text.h"
 #include "mocap/mapping_file.h"
-#include "mocap/text.h"
 
 namespace posemend {
 

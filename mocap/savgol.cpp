@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/limits.h"
 

@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend {
 

@@ -26,10 +26,6 @@
 
 namespace posemend::nn {
 
-void nn_check_failed(const char* file, int line, const std::string& message) {
-  throw ShapeError(std::string(file) + ":" + std::to_string(line) + ": " + message);
-}
-
 std::string shape_str(Index rows, Index cols) { return std::to_string(rows) + " x " + std::to_string(cols); }
 
 bool detail::own_gemm_available() { return detail::kernels().gemm_large != nullptr; }
@@ -68,15 +64,15 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
   const Index ka = transpose_a ? a.rows() : a.cols();
   const Index kb = transpose_b ? b.cols() : b.rows();
   const Index n = transpose_b ? b.rows() : b.cols();
-  POSEMEND_NN_CHECK(ka == kb && c.rows() == m && c.cols() == n,
-                    "gemm: op(A) is " + shape_str(m, ka) + ", op(B) is " + shape_str(kb, n) + ", C is " +
+  POSEMEND_CHECK(ka == kb && c.rows() == m && c.cols() == n,
+                 "gemm: op(A) is " + shape_str(m, ka) + ", op(B) is " + shape_str(kb, n) + ", C is " +
                         shape_of(c));
   const double macs = static_cast<double>(m) * static_cast<double>(n) * static_cast<double>(ka);
   // One column (batch 1, live inference): a matrix-vector product, bound by reading A once;
   // Eigen runs it as GEMV, unthreaded, in a fixed order.
   const detail::Kernels& k = detail::kernels();
   if (tl_precision == Precision::bf16) {
-    POSEMEND_NN_CHECK(k.gemm_bf16 != nullptr, "gemm: bf16 products requested on a path without them");
+    POSEMEND_CHECK(k.gemm_bf16 != nullptr, "gemm: bf16 products requested on a path without them");
     k.gemm_bf16(transpose_a, transpose_b, m, n, ka, alpha, a.data(), a.outerStride(), b.data(), b.outerStride(), beta,
                 c.data(), c.outerStride(), detail::available_threads());
     return;

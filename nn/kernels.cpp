@@ -48,7 +48,7 @@ const Kernels& kernels() {
 
 ScopedIsa::ScopedIsa(Isa isa) : previous_(g_forced.load(std::memory_order_acquire)) {
   const Kernels* k = kernels_for(isa);
-  POSEMEND_NN_CHECK(k != nullptr, std::string("ScopedIsa: this CPU or build has no ") + to_string(isa) + " path");
+  POSEMEND_CHECK(k != nullptr, std::string("ScopedIsa: this CPU or build has no ") + to_string(isa) + " path");
   g_forced.store(k, std::memory_order_release);
 }
 

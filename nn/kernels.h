@@ -82,7 +82,7 @@ const Kernels& kernels();
 
 // Forces a path for the scope (tests and benchmarks comparing paths in one process). Not
 // thread-safe against kernels running concurrently; the path must be one kernels_for() has
-// (checked: ShapeError naming the path).
+// (checked: CheckError naming the path).
 class ScopedIsa {
  public:
   explicit ScopedIsa(Isa isa);

@@ -138,14 +138,14 @@ void dense_backward(const Dense& l, const float* params, const ConstMatRef& x, c
 }
 
 void check_io(const char* what, Index in, Index out, const ConstMatRef& x, const ConstMatRef& y) {
-  POSEMEND_NN_CHECK(x.rows() == in && y.rows() == out && x.cols() == y.cols(),
-                    std::string(what) + ": input is " + shape_of(x) + " and output " + shape_of(y) + ", expected " +
+  POSEMEND_CHECK(x.rows() == in && y.rows() == out && x.cols() == y.cols(),
+                 std::string(what) + ": input is " + shape_of(x) + " and output " + shape_of(y) + ", expected " +
                         std::to_string(in) + " x batch and " + std::to_string(out) + " x batch");
 }
 
 void check_dx(const char* what, const ConstMatRef& x, const ConstMatRef& dx, InputGrad mode) {
-  POSEMEND_NN_CHECK(mode == InputGrad::skip || (dx.rows() == x.rows() && dx.cols() == x.cols()),
-                    std::string(what) + ": input gradient is " + shape_of(dx) + ", input is " + shape_of(x));
+  POSEMEND_CHECK(mode == InputGrad::skip || (dx.rows() == x.rows() && dx.cols() == x.cols()),
+                 std::string(what) + ": input gradient is " + shape_of(dx) + ", input is " + shape_of(x));
 }
 
 // out = a + b (assign) or out += a + b... kept tiny: out (+)= a.
@@ -180,11 +180,11 @@ std::string to_string(ActivationKind kind) {
 
 void validate(const ActivationSpec& spec) {
   if (spec.kind == ActivationKind::leaky_relu) {
-    POSEMEND_NN_CHECK(spec.alpha >= 0.0f && spec.alpha < 1.0f,
-                      "leaky_relu slope must be in [0, 1), got " + std::to_string(spec.alpha));
+    POSEMEND_CHECK(spec.alpha >= 0.0f && spec.alpha < 1.0f,
+                   "leaky_relu slope must be in [0, 1), got " + std::to_string(spec.alpha));
   }
   if (spec.kind == ActivationKind::elu) {
-    POSEMEND_NN_CHECK(spec.alpha > 0.0f, "elu alpha must be > 0, got " + std::to_string(spec.alpha));
+    POSEMEND_CHECK(spec.alpha > 0.0f, "elu alpha must be > 0, got " + std::to_string(spec.alpha));
   }
 }
 
@@ -271,11 +271,11 @@ void initialise(const Layer& layer, Init init, std::mt19937_64& rng, float* para
 }
 
 void fit(ZScore& z, const ConstMatRef& data, float min_std) {
-  POSEMEND_NN_CHECK(data.cols() >= 1, "ZScore fit: data is " + shape_of(data) + ", needs at least one sample");
-  POSEMEND_NN_CHECK(z.mean.size() == 0 || z.mean.size() == data.rows(),
-                    "ZScore fit: data is " + shape_of(data) + ", layer has " + std::to_string(z.mean.size()) +
+  POSEMEND_CHECK(data.cols() >= 1, "ZScore fit: data is " + shape_of(data) + ", needs at least one sample");
+  POSEMEND_CHECK(z.mean.size() == 0 || z.mean.size() == data.rows(),
+                 "ZScore fit: data is " + shape_of(data) + ", layer has " + std::to_string(z.mean.size()) +
                         " features");
-  POSEMEND_NN_CHECK(min_std > 0.0f, "ZScore fit: min_std must be > 0, got " + std::to_string(min_std));
+  POSEMEND_CHECK(min_std > 0.0f, "ZScore fit: min_std must be > 0, got " + std::to_string(min_std));
   const Index f = data.rows();
   const Index n = data.cols();
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(f);
@@ -399,7 +399,7 @@ void backward(const Activation& l, const float*, const ConstMatRef& x, const Con
 
 void forward(const ResidualBlock& l, const float* params, const ConstMatRef& x, MatRef y, float* inner) {
   check_io("ResidualBlock forward", l.width, l.width, x, y);
-  POSEMEND_NN_CHECK(!l.dense.empty(), "ResidualBlock has no dense layers");
+  POSEMEND_CHECK(!l.dense.empty(), "ResidualBlock has no dense layers");
   const Index batch = x.cols();
   for (std::size_t i = 0; i < l.dense.size(); ++i) {
     MatMap out(inner + static_cast<Index>(i) * l.width * batch, l.width, batch);
@@ -450,8 +450,8 @@ void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x,
 namespace {
 
 void check_contiguous(const char* what, const ConstMatRef& m) {
-  POSEMEND_NN_CHECK(m.outerStride() == m.rows() || m.cols() <= 1,
-                    std::string(what) + ": needs a contiguous matrix, got " + shape_of(m) + " with outer stride " +
+  POSEMEND_CHECK(m.outerStride() == m.rows() || m.cols() <= 1,
+                 std::string(what) + ": needs a contiguous matrix, got " + shape_of(m) + " with outer stride " +
                         std::to_string(m.outerStride()));
 }
 
@@ -499,8 +499,8 @@ void col2im(const TemporalConv& l, const float* dcols, MatRef dx, bool accumulat
 
 void check_conv(const char* what, const TemporalConv& l, const ConstMatRef& x, const ConstMatRef& y) {
   check_io(what, l.steps * l.in_channels, l.steps * l.out_channels, x, y);
-  POSEMEND_NN_CHECK(l.dense.inputs == l.kernel * l.in_channels && l.dense.outputs == l.out_channels,
-                    std::string(what) + ": its Dense is " + shape_str(l.dense.outputs, l.dense.inputs) + ", expected " +
+  POSEMEND_CHECK(l.dense.inputs == l.kernel * l.in_channels && l.dense.outputs == l.out_channels,
+                 std::string(what) + ": its Dense is " + shape_str(l.dense.outputs, l.dense.inputs) + ", expected " +
                         shape_str(l.out_channels, l.kernel * l.in_channels));
   check_contiguous(what, y);
 }
@@ -576,10 +576,10 @@ struct BlockInner {
 
 void check_block(const char* what, const TemporalBlock& l, const ConstMatRef& x, const ConstMatRef& y) {
   check_io(what, l.steps * l.channels, l.steps * l.channels, x, y);
-  POSEMEND_NN_CHECK(!l.conv.empty(), std::string(what) + ": the block has no convolutions");
+  POSEMEND_CHECK(!l.conv.empty(), std::string(what) + ": the block has no convolutions");
   for (const TemporalConv& c : l.conv) {
-    POSEMEND_NN_CHECK(c.steps == l.steps && c.in_channels == l.channels && c.out_channels == l.channels,
-                      std::string(what) + ": a block of " + std::to_string(l.channels) + " channels over " +
+    POSEMEND_CHECK(c.steps == l.steps && c.in_channels == l.channels && c.out_channels == l.channels,
+                   std::string(what) + ": a block of " + std::to_string(l.channels) + " channels over " +
                           std::to_string(l.steps) + " steps holds a conv " + std::to_string(c.in_channels) + " -> " +
                           std::to_string(c.out_channels) + " over " + std::to_string(c.steps));
   }
@@ -640,8 +640,8 @@ void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x,
 namespace {
 void check_take(const char* what, const TakeStep& l, const ConstMatRef& x, const ConstMatRef& y) {
   check_io(what, l.steps * l.channels, l.channels, x, y);
-  POSEMEND_NN_CHECK(l.step >= 0 && l.step < l.steps,
-                    std::string(what) + ": step " + std::to_string(l.step) + " of " + std::to_string(l.steps));
+  POSEMEND_CHECK(l.step >= 0 && l.step < l.steps,
+                 std::string(what) + ": step " + std::to_string(l.step) + " of " + std::to_string(l.steps));
 }
 }  // namespace
 

@@ -51,7 +51,7 @@ struct ActivationSpec {
 };
 
 std::string to_string(ActivationKind kind);
-// Throws ShapeError (std::invalid_argument) if alpha is out of range for the kind.
+// Throws CheckError (std::invalid_argument) if alpha is out of range for the kind.
 void validate(const ActivationSpec& spec);
 
 // ---------------------------------------------------------------------------------------------

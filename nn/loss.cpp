@@ -22,13 +22,13 @@ std::string to_string(LossKind kind) {
 namespace {
 
 void check(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target) {
-  POSEMEND_NN_CHECK(prediction.rows() == target.rows() && prediction.cols() == target.cols() && prediction.size() > 0,
-                    "loss: prediction is " + shape_of(prediction) + " but target is " + shape_of(target));
-  POSEMEND_NN_CHECK(spec.feature_weights.size() == 0 || spec.feature_weights.size() == prediction.rows(),
-                    "loss: " + std::to_string(spec.feature_weights.size()) + " feature weights for " +
+  POSEMEND_CHECK(prediction.rows() == target.rows() && prediction.cols() == target.cols() && prediction.size() > 0,
+                 "loss: prediction is " + shape_of(prediction) + " but target is " + shape_of(target));
+  POSEMEND_CHECK(spec.feature_weights.size() == 0 || spec.feature_weights.size() == prediction.rows(),
+                 "loss: " + std::to_string(spec.feature_weights.size()) + " feature weights for " +
                         std::to_string(prediction.rows()) + " output features");
-  POSEMEND_NN_CHECK(spec.kind != LossKind::huber || spec.huber_delta > 0.0f,
-                    "loss: huber delta must be > 0, got " + std::to_string(spec.huber_delta));
+  POSEMEND_CHECK(spec.kind != LossKind::huber || spec.huber_delta > 0.0f,
+                 "loss: huber delta must be > 0, got " + std::to_string(spec.huber_delta));
 }
 
 // One column: its loss sum (double, rows in order) and, WithGrad, its gradient. Templated on
@@ -107,8 +107,8 @@ double run(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, Mat
 
 double loss(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction) {
   check(spec, prediction, target);
-  POSEMEND_NN_CHECK(dloss_dprediction.rows() == prediction.rows() && dloss_dprediction.cols() == prediction.cols(),
-                    "loss: gradient is " + shape_of(dloss_dprediction) + " but prediction is " + shape_of(prediction));
+  POSEMEND_CHECK(dloss_dprediction.rows() == prediction.rows() && dloss_dprediction.cols() == prediction.cols(),
+                 "loss: gradient is " + shape_of(dloss_dprediction) + " but prediction is " + shape_of(prediction));
   return run<true>(spec, prediction, target, &dloss_dprediction);
 }
 

@@ -9,7 +9,7 @@ namespace posemend::nn {
 namespace {
 
 void need(bool ok, const std::string& field, const std::string& what, Index got) {
-  POSEMEND_NN_CHECK(ok, "ModelSpec." + field + ": " + what + ", got " + std::to_string(got));
+  POSEMEND_CHECK(ok, "ModelSpec." + field + ": " + what + ", got " + std::to_string(got));
 }
 
 ZScore identity_zscore(Index features, ZScoreDirection direction) {
@@ -30,13 +30,13 @@ Dense dense(Index in, Index out, ActivationSpec act) {
 
 // A conv's sizes: positive, and its Dense the im2col product (kernel * in -> out).
 void check_conv(const TemporalConv& c, const std::string& what) {
-  POSEMEND_NN_CHECK(c.steps >= 1 && c.in_channels >= 1 && c.out_channels >= 1 && c.kernel >= 1 && c.dilation >= 1,
-                    "assemble: " + what + " needs positive steps, channels, kernel and dilation, got " +
+  POSEMEND_CHECK(c.steps >= 1 && c.in_channels >= 1 && c.out_channels >= 1 && c.kernel >= 1 && c.dilation >= 1,
+                 "assemble: " + what + " needs positive steps, channels, kernel and dilation, got " +
                         std::to_string(c.steps) + ", " + std::to_string(c.in_channels) + " -> " +
                         std::to_string(c.out_channels) + ", " + std::to_string(c.kernel) + ", " +
                         std::to_string(c.dilation));
-  POSEMEND_NN_CHECK(c.dense.inputs == c.kernel * c.in_channels && c.dense.outputs == c.out_channels,
-                    "assemble: " + what + "'s Dense is " + shape_str(c.dense.outputs, c.dense.inputs) + ", expected " +
+  POSEMEND_CHECK(c.dense.inputs == c.kernel * c.in_channels && c.dense.outputs == c.out_channels,
+                 "assemble: " + what + "'s Dense is " + shape_str(c.dense.outputs, c.dense.inputs) + ", expected " +
                         shape_str(c.out_channels, c.kernel * c.in_channels));
   validate(c.dense.act);
 }
@@ -98,25 +98,25 @@ Index Model::inputs() const { return layers.empty() ? 0 : input_size(layers.fron
 Index Model::outputs() const { return layers.empty() ? 0 : output_size(layers.back()); }
 
 Model assemble(std::vector<Layer> layers, Init init, std::uint64_t seed) {
-  POSEMEND_NN_CHECK(!layers.empty(), "assemble: a model needs at least one layer");
+  POSEMEND_CHECK(!layers.empty(), "assemble: a model needs at least one layer");
   for (std::size_t i = 0; i + 1 < layers.size(); ++i) {
-    POSEMEND_NN_CHECK(output_size(layers[i]) == input_size(layers[i + 1]),
-                      "assemble: layer " + std::to_string(i) + " outputs " + std::to_string(output_size(layers[i])) +
+    POSEMEND_CHECK(output_size(layers[i]) == input_size(layers[i + 1]),
+                   "assemble: layer " + std::to_string(i) + " outputs " + std::to_string(output_size(layers[i])) +
                           " features but layer " + std::to_string(i + 1) + " takes " +
                           std::to_string(input_size(layers[i + 1])));
   }
   Index next = 0;
   for (Layer& layer : layers) {
     if (auto* d = std::get_if<Dense>(&layer)) {
-      POSEMEND_NN_CHECK(d->inputs >= 1 && d->outputs >= 1,
-                        "assemble: Dense is " + shape_str(d->outputs, d->inputs) + ", needs positive sizes");
+      POSEMEND_CHECK(d->inputs >= 1 && d->outputs >= 1,
+                     "assemble: Dense is " + shape_str(d->outputs, d->inputs) + ", needs positive sizes");
       validate(d->act);
       assign_offsets(*d, next);
     } else if (auto* r = std::get_if<ResidualBlock>(&layer)) {
-      POSEMEND_NN_CHECK(!r->dense.empty(), "assemble: ResidualBlock has no dense layers");
+      POSEMEND_CHECK(!r->dense.empty(), "assemble: ResidualBlock has no dense layers");
       for (Dense& rd : r->dense) {
-        POSEMEND_NN_CHECK(rd.inputs == r->width && rd.outputs == r->width,
-                          "assemble: ResidualBlock of width " + std::to_string(r->width) + " holds a Dense " +
+        POSEMEND_CHECK(rd.inputs == r->width && rd.outputs == r->width,
+                       "assemble: ResidualBlock of width " + std::to_string(r->width) + " holds a Dense " +
                               shape_str(rd.outputs, rd.inputs));
         validate(rd.act);
         assign_offsets(rd, next);
@@ -125,24 +125,24 @@ Model assemble(std::vector<Layer> layers, Init init, std::uint64_t seed) {
       check_conv(*c, "TemporalConv");
       assign_offsets(c->dense, next);
     } else if (auto* t = std::get_if<TemporalBlock>(&layer)) {
-      POSEMEND_NN_CHECK(!t->conv.empty(), "assemble: TemporalBlock has no convolutions");
+      POSEMEND_CHECK(!t->conv.empty(), "assemble: TemporalBlock has no convolutions");
       for (TemporalConv& tc : t->conv) {
-        POSEMEND_NN_CHECK(tc.steps == t->steps && tc.in_channels == t->channels && tc.out_channels == t->channels,
-                          "assemble: TemporalBlock of " + std::to_string(t->channels) + " channels over " +
+        POSEMEND_CHECK(tc.steps == t->steps && tc.in_channels == t->channels && tc.out_channels == t->channels,
+                       "assemble: TemporalBlock of " + std::to_string(t->channels) + " channels over " +
                               std::to_string(t->steps) + " steps holds a conv " + std::to_string(tc.in_channels) +
                               " -> " + std::to_string(tc.out_channels) + " over " + std::to_string(tc.steps));
         check_conv(tc, "TemporalBlock's conv");
         assign_offsets(tc.dense, next);
       }
     } else if (auto* ts = std::get_if<TakeStep>(&layer)) {
-      POSEMEND_NN_CHECK(ts->steps >= 1 && ts->channels >= 1 && ts->step >= 0 && ts->step < ts->steps,
-                        "assemble: TakeStep of step " + std::to_string(ts->step) + " of " + std::to_string(ts->steps) +
+      POSEMEND_CHECK(ts->steps >= 1 && ts->channels >= 1 && ts->step >= 0 && ts->step < ts->steps,
+                     "assemble: TakeStep of step " + std::to_string(ts->step) + " of " + std::to_string(ts->steps) +
                             " steps, " + std::to_string(ts->channels) + " channels");
     } else if (auto* a = std::get_if<Activation>(&layer)) {
       validate(a->act);
     } else if (auto* z = std::get_if<ZScore>(&layer)) {
-      POSEMEND_NN_CHECK(z->mean.size() >= 1 && z->std.size() == z->mean.size() && (z->std.array() > 0.0f).all(),
-                        "assemble: ZScore needs mean and std of one size with std > 0, got " +
+      POSEMEND_CHECK(z->mean.size() >= 1 && z->std.size() == z->mean.size() && (z->std.array() > 0.0f).all(),
+                     "assemble: ZScore needs mean and std of one size with std > 0, got " +
                             std::to_string(z->mean.size()) + " and " + std::to_string(z->std.size()));
     }
   }
@@ -181,12 +181,12 @@ Model build_model(const ModelSpec& spec) {
 void fit_zscore(Model& model, const ConstMatRef& inputs, const ConstMatRef& targets, const ZScoreOptions& options) {
   ZScore* in = model.layers.empty() ? nullptr : std::get_if<ZScore>(&model.layers.front());
   ZScore* out = model.layers.empty() ? nullptr : std::get_if<ZScore>(&model.layers.back());
-  POSEMEND_NN_CHECK(in != nullptr && out != nullptr && in != out && in->direction == ZScoreDirection::normalise &&
+  POSEMEND_CHECK(in != nullptr && out != nullptr && in != out && in->direction == ZScoreDirection::normalise &&
                         out->direction == ZScoreDirection::denormalise,
-                    "fit_zscore: the model has no ZScore input and output layers (build it with zscore = true)");
-  POSEMEND_NN_CHECK(inputs.rows() == model.inputs() && targets.rows() == model.outputs() &&
+                 "fit_zscore: the model has no ZScore input and output layers (build it with zscore = true)");
+  POSEMEND_CHECK(inputs.rows() == model.inputs() && targets.rows() == model.outputs() &&
                         inputs.cols() == targets.cols(),
-                    "fit_zscore: inputs are " + shape_of(inputs) + " and targets " + shape_of(targets) +
+                 "fit_zscore: inputs are " + shape_of(inputs) + " and targets " + shape_of(targets) +
                         ", the model maps " + std::to_string(model.inputs()) + " x N to " +
                         std::to_string(model.outputs()) + " x N");
   fit(*in, inputs, options.min_std);
@@ -232,14 +232,14 @@ void Workspace::prepare(const Model& model, Index batch) {
 }
 
 ConstMatMap Workspace::layer_output(const Model& model, std::size_t i) const {
-  POSEMEND_NN_CHECK(i < out_.size() && i < model.layers.size(),
-                    "Workspace::layer_output: layer " + std::to_string(i) + " of " + std::to_string(out_.size()));
+  POSEMEND_CHECK(i < out_.size() && i < model.layers.size(),
+                 "Workspace::layer_output: layer " + std::to_string(i) + " of " + std::to_string(out_.size()));
   return ConstMatMap(out_[i].data(), output_size(model.layers[i]), batch_);
 }
 
 ConstVecMap Workspace::layer_inner(const Model& model, std::size_t i) const {
-  POSEMEND_NN_CHECK(i < inner_.size() && i < model.layers.size(),
-                    "Workspace::layer_inner: layer " + std::to_string(i) + " of " + std::to_string(inner_.size()));
+  POSEMEND_CHECK(i < inner_.size() && i < model.layers.size(),
+                 "Workspace::layer_inner: layer " + std::to_string(i) + " of " + std::to_string(inner_.size()));
   const Index n = std::visit([this](const auto& l) { return inner_floats(l, batch_); }, model.layers[i]);
   return ConstVecMap(inner_[i].data(), n);
 }
@@ -253,9 +253,9 @@ MatMap Workspace::loss_gradient(const Model& model) {
 // Forward / backward
 
 ConstMatMap forward(const Model& model, const ConstMatRef& input, Workspace& ws) {
-  POSEMEND_NN_CHECK(!model.layers.empty(), "forward: the model has no layers");
-  POSEMEND_NN_CHECK(input.rows() == model.inputs() && input.cols() >= 1,
-                    "forward: input is " + shape_of(input) + ", the model expects " +
+  POSEMEND_CHECK(!model.layers.empty(), "forward: the model has no layers");
+  POSEMEND_CHECK(input.rows() == model.inputs() && input.cols() >= 1,
+                 "forward: input is " + shape_of(input) + ", the model expects " +
                         std::to_string(model.inputs()) + " x batch (batch >= 1)");
   const Index batch = input.cols();
   ws.prepare(model, batch);
@@ -277,20 +277,20 @@ ConstMatMap forward(const Model& model, const ConstMatRef& input, Workspace& ws)
 void backward(const Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
               Eigen::Ref<Vector> grads, Matrix* d_input) {
   const Index batch = ws.batch_;
-  POSEMEND_NN_CHECK(ws.model_ == &model && ws.out_.size() == model.layers.size() && batch >= 1,
-                    "backward: the workspace does not hold a forward pass of this model");
-  POSEMEND_NN_CHECK(input.rows() == model.inputs() && input.cols() == batch,
-                    "backward: input is " + shape_of(input) + ", the forward pass was " +
+  POSEMEND_CHECK(ws.model_ == &model && ws.out_.size() == model.layers.size() && batch >= 1,
+                 "backward: the workspace does not hold a forward pass of this model");
+  POSEMEND_CHECK(input.rows() == model.inputs() && input.cols() == batch,
+                 "backward: input is " + shape_of(input) + ", the forward pass was " +
                         shape_str(model.inputs(), batch));
-  POSEMEND_NN_CHECK(dloss_doutput.rows() == model.outputs() && dloss_doutput.cols() == batch,
-                    "backward: dloss_doutput is " + shape_of(dloss_doutput) + ", the output is " +
+  POSEMEND_CHECK(dloss_doutput.rows() == model.outputs() && dloss_doutput.cols() == batch,
+                 "backward: dloss_doutput is " + shape_of(dloss_doutput) + ", the output is " +
                         shape_str(model.outputs(), batch));
-  POSEMEND_NN_CHECK(grads.size() == model.parameter_count(),
-                    "backward: gradient buffer has " + std::to_string(grads.size()) + " entries, the model " +
+  POSEMEND_CHECK(grads.size() == model.parameter_count(),
+                 "backward: gradient buffer has " + std::to_string(grads.size()) + " entries, the model " +
                         std::to_string(model.parameter_count()) + " parameters");
   if (d_input != nullptr) {
-    POSEMEND_NN_CHECK(d_input->rows() == model.inputs() && d_input->cols() == batch,
-                      "backward: d_input is " + shape_of(*d_input) + ", the input is " + shape_of(input));
+    POSEMEND_CHECK(d_input->rows() == model.inputs() && d_input->cols() == batch,
+                   "backward: d_input is " + shape_of(*d_input) + ", the input is " + shape_of(input));
   }
   // Below the first layer with parameters no gradient is needed unless d_input is wanted.
   std::size_t first_param = model.layers.size();

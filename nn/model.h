@@ -55,7 +55,7 @@ struct ModelSpec {
   bool zscore = true;                                 // z-score in, de-normalise out (identity until fitted)
 };
 
-// Throws ShapeError (std::invalid_argument) naming the bad field.
+// Throws CheckError (std::invalid_argument) naming the bad field.
 void validate(const ModelSpec& spec);
 
 struct Model {

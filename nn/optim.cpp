@@ -26,8 +26,8 @@ void for_chunks(Index n, const F& f) {
 }
 
 void check_sizes(const char* what, Index n, const VecRef& params, const ConstVecRef& grads) {
-  POSEMEND_NN_CHECK(params.size() == n && grads.size() == n,
-                    std::string(what) + ": optimiser holds " + std::to_string(n) + " parameters, got " +
+  POSEMEND_CHECK(params.size() == n && grads.size() == n,
+                 std::string(what) + ": optimiser holds " + std::to_string(n) + " parameters, got " +
                         std::to_string(params.size()) + " parameters and " + std::to_string(grads.size()) +
                         " gradients");
 }
@@ -36,9 +36,9 @@ void check_sizes(const char* what, Index n, const VecRef& params, const ConstVec
 
 Adam::Adam(Index parameter_count, const AdamConfig& config)
     : config_(config), m_(Vector::Zero(parameter_count)), v_(Vector::Zero(parameter_count)) {
-  POSEMEND_NN_CHECK(config.beta1 >= 0.0f && config.beta1 < 1.0f && config.beta2 >= 0.0f && config.beta2 < 1.0f &&
+  POSEMEND_CHECK(config.beta1 >= 0.0f && config.beta1 < 1.0f && config.beta2 >= 0.0f && config.beta2 < 1.0f &&
                         config.eps > 0.0f && config.weight_decay >= 0.0f,
-                    "Adam: betas must be in [0, 1), eps > 0 and weight_decay >= 0");
+                 "Adam: betas must be in [0, 1), eps > 0 and weight_decay >= 0");
 }
 
 void Adam::step(VecRef params, const ConstVecRef& grads, float lr) {
@@ -62,8 +62,8 @@ void Adam::step(VecRef params, const ConstVecRef& grads, float lr) {
 }
 
 void Adam::restore(const Vector& first_moment, const Vector& second_moment, std::int64_t steps) {
-  POSEMEND_NN_CHECK(first_moment.size() == m_.size() && second_moment.size() == v_.size() && steps >= 0,
-                    "Adam state does not fit: " + std::to_string(first_moment.size()) + " moments for " +
+  POSEMEND_CHECK(first_moment.size() == m_.size() && second_moment.size() == v_.size() && steps >= 0,
+                 "Adam state does not fit: " + std::to_string(first_moment.size()) + " moments for " +
                         std::to_string(m_.size()) + " parameters");
   m_ = first_moment;
   v_ = second_moment;
@@ -71,16 +71,16 @@ void Adam::restore(const Vector& first_moment, const Vector& second_moment, std:
 }
 
 void Sgd::restore(const Vector& momentum_buffer, std::int64_t steps) {
-  POSEMEND_NN_CHECK(momentum_buffer.size() == u_.size() && steps >= 0,
-                    "SGD state does not fit: " + std::to_string(momentum_buffer.size()) + " values for " +
+  POSEMEND_CHECK(momentum_buffer.size() == u_.size() && steps >= 0,
+                 "SGD state does not fit: " + std::to_string(momentum_buffer.size()) + " values for " +
                         std::to_string(u_.size()) + " parameters");
   u_ = momentum_buffer;
   t_ = steps;
 }
 
 Sgd::Sgd(Index parameter_count, const SgdConfig& config) : config_(config), u_(Vector::Zero(parameter_count)) {
-  POSEMEND_NN_CHECK(config.momentum >= 0.0f && config.weight_decay >= 0.0f,
-                    "Sgd: momentum and weight_decay must be >= 0");
+  POSEMEND_CHECK(config.momentum >= 0.0f && config.weight_decay >= 0.0f,
+                 "Sgd: momentum and weight_decay must be >= 0");
 }
 
 void Sgd::step(VecRef params, const ConstVecRef& grads, float lr) {
@@ -109,21 +109,21 @@ void step(Optimizer& optimizer, VecRef params, const ConstVecRef& grads, float l
 float ConstantLr::lr(int, double) const { return base; }
 
 float StepLr::lr(int epoch, double) const {
-  POSEMEND_NN_CHECK(every_epochs >= 1, "StepLr: every_epochs must be >= 1, got " + std::to_string(every_epochs));
+  POSEMEND_CHECK(every_epochs >= 1, "StepLr: every_epochs must be >= 1, got " + std::to_string(every_epochs));
   const int k = std::max(epoch, 0) / every_epochs;
   return static_cast<float>(static_cast<double>(base) * std::pow(static_cast<double>(gamma), k));
 }
 
 float CosineLr::lr(int epoch, double) const {
-  POSEMEND_NN_CHECK(total_epochs >= 1, "CosineLr: total_epochs must be >= 1, got " + std::to_string(total_epochs));
+  POSEMEND_CHECK(total_epochs >= 1, "CosineLr: total_epochs must be >= 1, got " + std::to_string(total_epochs));
   const double e = std::clamp(epoch, 0, total_epochs);
   const double c = 0.5 * (1.0 + std::cos(std::numbers::pi * e / total_epochs));
   return static_cast<float>(static_cast<double>(min_lr) + static_cast<double>(base - min_lr) * c);
 }
 
 float PlateauLr::lr(int, double last_val_loss) {
-  POSEMEND_NN_CHECK(patience >= 0 && factor > 0.0f && factor < 1.0f,
-                    "PlateauLr: patience must be >= 0 and factor in (0, 1)");
+  POSEMEND_CHECK(patience >= 0 && factor > 0.0f && factor < 1.0f,
+                 "PlateauLr: patience must be >= 0 and factor in (0, 1)");
   if (std::isnan(current)) current = base;
   if (std::isfinite(last_val_loss)) {
     if (last_val_loss < best * (1.0 - static_cast<double>(threshold))) {

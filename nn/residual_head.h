@@ -27,7 +27,7 @@ struct ResidualHead {
   float occluded_bound = 1.0f;  // B > 0, in the features' units
 };
 
-// Throws ShapeError unless features >= 1 and both bounds are finite and > 0.
+// Throws CheckError unless features >= 1 and both bounds are finite and > 0.
 void validate(const ResidualHead& head);
 
 // requires raw: 2F x B, x and observed: F x B, y: F x B (not aliasing the others).

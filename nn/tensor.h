@@ -1,5 +1,6 @@
-// Basic types of the nn library: float32 matrices with the batch as columns, views into them,
-// the one GEMM entry point, and the always-on check for API misuse.
+// Basic types of the nn library: float32 matrices with the batch as columns, views into them and
+// the one GEMM entry point. API misuse (wrong shapes, bad specs, calls out of order) is checked
+// with the project's one always-on check, POSEMEND_CHECK (core/error.h: throws CheckError).
 //
 // Layout. Every activation matrix is column-major `features x batch`: one column is one sample,
 // so a sample-contiguous array of N poses (N x 112 floats, row-major, as datasets store them)
@@ -11,10 +12,10 @@
 #include <Eigen/Core>
 
 #include <cstddef>
-#include <stdexcept>
 #include <string>
 #include <type_traits>
 
+#include "core/error.h"
 #include "nn/index.h"
 
 namespace posemend::nn {
@@ -29,15 +30,6 @@ using MatMap = Eigen::Map<Matrix>;
 using ConstMatMap = Eigen::Map<const Matrix>;
 using VecMap = Eigen::Map<Vector>;
 using ConstVecMap = Eigen::Map<const Vector>;
-
-// Thrown by every always-on check for programmer misuse (wrong shapes, bad specs, calling
-// out of order). what() reads `nn/file.cpp:LINE: message`.
-class ShapeError : public std::invalid_argument {
- public:
-  using std::invalid_argument::invalid_argument;
-};
-
-[[noreturn]] void nn_check_failed(const char* file, int line, const std::string& message);
 
 // "R x C" for messages.
 std::string shape_str(Index rows, Index cols);
@@ -54,10 +46,3 @@ void gemm(bool transpose_a, bool transpose_b, float alpha, const ConstMatRef& a,
           float beta, MatRef c);
 
 }  // namespace posemend::nn
-
-// Always-on check for API misuse: throws posemend::nn::ShapeError (a std::invalid_argument) whose
-// message names the file, the line and `message` (build it with the shapes involved).
-#define POSEMEND_NN_CHECK(cond, message)                                          \
-  do {                                                                            \
-    if (!(cond)) ::posemend::nn::nn_check_failed(__FILE__, __LINE__, (message)); \
-  } while (false)

@@ -21,8 +21,8 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
 
 double evaluate(const Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs,
                 const ConstMatRef& targets, Index max_batch) {
-  POSEMEND_NN_CHECK(inputs.cols() == targets.cols() && inputs.cols() >= 1 && max_batch >= 1,
-                    "evaluate: inputs are " + shape_of(inputs) + " and targets " + shape_of(targets));
+  POSEMEND_CHECK(inputs.cols() == targets.cols() && inputs.cols() >= 1 && max_batch >= 1,
+                 "evaluate: inputs are " + shape_of(inputs) + " and targets " + shape_of(targets));
   double total = 0.0;
   for (Index start = 0; start < inputs.cols(); start += max_batch) {
     const Index n = std::min(max_batch, inputs.cols() - start);
@@ -57,8 +57,8 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
 
 void predict(const Model& model, Workspace& ws, const ResidualHead& head, const ConstMatRef& inputs, const ConstMatRef& x,
              const ConstMatRef& observed, MatRef y, Index max_batch) {
-  POSEMEND_NN_CHECK(inputs.cols() == x.cols() && y.cols() == x.cols() && max_batch >= 1,
-                    "predict: inputs are " + shape_of(inputs) + ", x " + shape_of(x) + " and y " + shape_of(y));
+  POSEMEND_CHECK(inputs.cols() == x.cols() && y.cols() == x.cols() && max_batch >= 1,
+                 "predict: inputs are " + shape_of(inputs) + ", x " + shape_of(x) + " and y " + shape_of(y));
   for (Index start = 0; start < inputs.cols(); start += max_batch) {
     const Index n = std::min(max_batch, inputs.cols() - start);
     const ConstMatMap raw = forward(model, inputs.middleCols(start, n), ws);

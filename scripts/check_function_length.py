@@ -3,7 +3,7 @@
 
 Usage: scripts/check_function_length.py [--max N] [--all] [ROOT]
 
-Production code is the C++ under ROOT's mocap/, nn/, train/, infer/ and cli/ (not tests/,
+Production code is the C++ under ROOT's core/, mocap/, nn/, train/, infer/ and cli/ (not tests/,
 benchmarks/ or build folders). A function is a brace body whose head (the text since the last
 ';', '{' or '}') looks like a definition: it has a parameter list and is neither a control
 statement (if, for, while, switch, catch, ...), a type (class, struct, enum, union,
@@ -19,7 +19,7 @@ import os
 import re
 import sys
 
-PRODUCTION_DIRS = ("mocap", "nn", "train", "infer", "cli")
+PRODUCTION_DIRS = ("core", "mocap", "nn", "train", "infer", "cli")
 EXTENSIONS = (".cpp", ".h", ".hpp", ".cc")
 NOT_FUNCTIONS = {"if", "for", "while", "switch", "catch", "do", "else", "try", "namespace", "class", "struct", "enum",
                  "union", "return", "case", "default", "extern", "typedef", "using", "static_assert", "requires",

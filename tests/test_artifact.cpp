@@ -12,12 +12,12 @@
 #include <functional>
 #include <random>
 
+#include "core/error.h"
+#include "core/text.h"
 #include "infer/artifact.h"
 #include "infer/denoiser.h"
 #include "infer/model_file.h"
 #include "infer/settings_json.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
 #include "support/test_models.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"

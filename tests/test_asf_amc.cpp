@@ -5,11 +5,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/text.h"
 #include "mocap/amc.h"
 #include "mocap/asf.h"
 #include "mocap/motion_source.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 
 namespace test_asf_amc {

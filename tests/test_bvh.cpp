@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include "core/error.h"
 #include "mocap/bvh.h"
-#include "mocap/error.h"
 #include "support/test_support.h"
 
 namespace posemend::test_bvh {

@@ -24,7 +24,7 @@
 #include "mocap/pipeline.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
+#include "core/text.h"
 #include "support/c_consumer.h"
 #include "support/test_models.h"
 #include "support/sanitizers.h"

@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <functional>
 
-#include "infer/h5.h"
-#include "infer/json_config.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/h5.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/prepare.h"

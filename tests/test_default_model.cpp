@@ -18,11 +18,11 @@
 #include "infer/posemend.h"
 #include "infer/default_model.h"
 #include "infer/denoiser.h"
-#include "mocap/error.h"
+#include "core/error.h"
 #include "infer/sensor_json.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
+#include "core/text.h"
 #include "support/test_support.h"
 
 namespace posemend::test_default_model {

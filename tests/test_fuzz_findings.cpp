@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <map>
 
-#include "infer/json_config.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "infer/model_file.h"
 #include "infer/pose_json.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 #include "train/sweep.h"
 

@@ -1,10 +1,10 @@
 #include <gtest/gtest.h>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/fast_sincos.h"
 #include "mocap/geometry.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 
 namespace test_geometry {
 

@@ -327,19 +327,19 @@ TEST(HalfModel, RejectsBadShapes) {
   const HalfModel h(m);
   HalfModel::Scratch s;
   std::vector<float> in(112), out(112), short_in(111), long_out(113);
-  EXPECT_THROW(h.run(short_in, out, s), nn::ShapeError);
-  EXPECT_THROW(h.run(in, long_out, s), nn::ShapeError);
-  EXPECT_THROW(h.run_scalar(short_in, out, s), nn::ShapeError);
+  EXPECT_THROW(h.run(short_in, out, s), CheckError);
+  EXPECT_THROW(h.run(in, long_out, s), CheckError);
+  EXPECT_THROW(h.run_scalar(short_in, out, s), CheckError);
   std::vector<float> rows_in(3 * 112), rows_out(2 * 112), ragged(3 * 112 + 1);
-  EXPECT_THROW(h.run_rows(rows_in, rows_out, s), nn::ShapeError);
-  EXPECT_THROW(h.run_rows(ragged, rows_in, s), nn::ShapeError);
+  EXPECT_THROW(h.run_rows(rows_in, rows_out, s), CheckError);
+  EXPECT_THROW(h.run_rows(ragged, rows_in, s), CheckError);
   try {
     h.run(short_in, out, s);
-  } catch (const nn::ShapeError& e) {
+  } catch (const CheckError& e) {
     EXPECT_NE(std::string(e.what()).find("in has 111 floats, out 112; the model maps 112 to 112"), std::string::npos) << e.what();
   }
 
-  EXPECT_THROW(HalfModel(nn::Model{}), nn::ShapeError);  // no layers
+  EXPECT_THROW(HalfModel(nn::Model{}), CheckError);  // no layers
 
   nn::Model broken;  // Dense 4 -> 5 followed by Dense 6 -> 2: the chain does not connect
   nn::Dense a{4, 5, {}, 0, 20}, b{6, 2, {}, 25, 37};
@@ -348,13 +348,13 @@ TEST(HalfModel, RejectsBadShapes) {
   try {
     HalfModel bad(broken);
     ADD_FAILURE() << "accepted a broken chain";
-  } catch (const nn::ShapeError& e) {
+  } catch (const CheckError& e) {
     EXPECT_NE(std::string(e.what()).find("layer 1 takes 6 features, the previous gives 5"), std::string::npos) << e.what();
   }
 
   nn::Model huge = nn::build_model(nn::ModelSpec{});
   huge.params[3] = 1e5f;  // beyond fp16's 65504; fine for bf16
-  EXPECT_THROW(HalfModel(huge, HalfFormat::fp16), nn::ShapeError);
+  EXPECT_THROW(HalfModel(huge, HalfFormat::fp16), CheckError);
   EXPECT_NO_THROW(HalfModel(huge, HalfFormat::bf16));
 }
 

@@ -28,9 +28,9 @@
 #include <string>
 #include <vector>
 
+#include "core/text.h"
 #include "infer/denoiser.h"
 #include "infer/half_model.h"
-#include "mocap/text.h"
 #include "nn/kernels.h"
 #include "nn/model.h"
 #include "support/test_support.h"
@@ -143,10 +143,10 @@ TEST(Int8Weights, QuantisationFollowsTheRule) {
   try {
     quantise_int8_row(bad, qb);
     ADD_FAILURE() << "a NaN weight was quantised";
-  } catch (const nn::ShapeError& e) {
+  } catch (const CheckError& e) {
     EXPECT_NE(std::string(e.what()).find("(input 1) is not finite"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(quantise_int8_row(row, std::span<std::int8_t>(q.data(), 3)), nn::ShapeError);
+  EXPECT_THROW(quantise_int8_row(row, std::span<std::int8_t>(q.data(), 3)), CheckError);
 }
 
 // A non-finite weight in a model is refused at conversion, naming the output row.
@@ -157,7 +157,7 @@ TEST(Int8Weights, ModelWithInfiniteWeightIsRefused) {
   try {
     const HalfModel h(d.model, WeightFormat::int8);
     ADD_FAILURE() << "accepted an infinite weight";
-  } catch (const nn::ShapeError& e) {
+  } catch (const CheckError& e) {
     EXPECT_NE(std::string(e.what()).find("(input 4) is not finite: int8 needs finite weights (output 2)"), std::string::npos) << e.what();
   }
   EXPECT_NO_THROW(HalfModel(d.model, WeightFormat::bf16));  // bf16 keeps infinities, as before

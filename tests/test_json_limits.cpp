@@ -5,9 +5,9 @@
 #include <fstream>
 #include <string>
 
-#include "infer/json_config.h"
+#include "core/error.h"
+#include "core/json_config.h"
 #include "infer/pose_json.h"
-#include "mocap/error.h"
 #include "support/test_support.h"
 
 namespace test_json_limits {

@@ -6,16 +6,16 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/amc.h"
 #include "mocap/asf.h"
 #include "mocap/bvh.h"
-#include "mocap/error.h"
 #include "mocap/limits.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 #include "mocap/savgol.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 
 namespace test_limits {

@@ -9,9 +9,9 @@
 #include <functional>
 #include <map>
 
-#include "infer/h5.h"
+#include "core/error.h"
+#include "core/h5.h"
 #include "infer/model_file.h"
-#include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"

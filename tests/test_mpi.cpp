@@ -12,8 +12,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "core/text.h"
 #include "infer/model_file.h"
-#include "mocap/text.h"
 #include "support/csv_rows.h"
 #include "support/sanitizers.h"
 #include "support/synthetic_prepared.h"

@@ -8,11 +8,11 @@
 #include <map>
 #include <sstream>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 
 namespace test_msr {

@@ -27,8 +27,8 @@
 #include <sstream>
 #include <string>
 
+#include "core/error.h"
 #include "infer/model_file.h"
-#include "mocap/error.h"
 #include "nn/cpu_features.h"
 #include "nn/kernels.h"
 #include "nn/precision.h"

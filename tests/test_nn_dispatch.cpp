@@ -141,7 +141,7 @@ TEST(Dispatch, EachPathExistsExactlyWhenTheCpuHasIt) {
   for (const Isa isa : {Isa::portable, Isa::avx2, Isa::avx512}) {
     const Kernels* k = kernels_for(isa);
     if (k == nullptr) {
-      EXPECT_THROW(detail::ScopedIsa{isa}, ShapeError) << to_string(isa);
+      EXPECT_THROW(detail::ScopedIsa{isa}, posemend::CheckError) << to_string(isa);
       continue;
     }
     EXPECT_EQ(k->isa, isa);

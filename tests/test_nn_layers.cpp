@@ -506,8 +506,8 @@ TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheVal
         EXPECT_LE(std::fabs(y(i, j) - x(i, j)), head.bound * (1.0f + 1e-6f)) << "observed: within the bound";
       }
     }
-  EXPECT_THROW(forward(ResidualHead{6, 0.0f}, raw, x, observed, y), ShapeError);
-  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f}, raw, x, observed, y), ShapeError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.0f}, raw, x, observed, y), posemend::CheckError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f}, raw, x, observed, y), posemend::CheckError);
 }
 
 TEST(NnLoss, ValuesMatchHandComputedMeans) {
@@ -630,13 +630,13 @@ TEST(NnTemporal, BadSpecsAreRefusedByField) {
   spec.kind = ModelKind::tcn;
   spec.steps = 4;
   spec.inputs = 10;  // not 4 x channels
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.inputs = 12;
   spec.kernel = 0;
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.kernel = 3;
   spec.blocks = 17;
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.blocks = 1;
   spec.width = 4;
   EXPECT_EQ(build_model(spec).parameter_count(), (3 * 3 * 4 + 4) + (3 * 4 * 4 + 4) + (4 * 112 + 112));

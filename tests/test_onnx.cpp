@@ -16,7 +16,7 @@
 
 #include "infer/model_file.h"
 #include "infer/onnx_export.h"
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/motion_source.h"
 #include "mocap/pipeline.h"

@@ -4,11 +4,11 @@
 #include <filesystem>
 #include <fstream>
 
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 
 namespace test_pose_csv {

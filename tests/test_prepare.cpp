@@ -7,9 +7,9 @@
 #include <fstream>
 #include <omp.h>
 
-#include "infer/h5.h"
+#include "core/h5.h"
+#include "core/text.h"
 #include "mocap/pipeline.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 #include "train/dataset.h"
 #include "train/prepare.h"

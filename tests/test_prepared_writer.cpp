@@ -5,8 +5,8 @@
 
 #include <filesystem>
 
-#include "infer/h5.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/h5.h"
 #include "support/test_support.h"
 #include "train/dataset.h"
 #include "train/prepared_file.h"

@@ -6,8 +6,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "support/test_support.h"
 #include "train/report.h"
 

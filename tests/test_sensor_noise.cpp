@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/sensor_noise.h"
 #include "support/walking_figure.h"
 #include "train/noise_config.h"

@@ -11,15 +11,15 @@
 #include <filesystem>
 #include <fstream>
 
-#include "infer/json_config.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "infer/pose_json.h"
 #include "infer/sensor_json.h"
-#include "mocap/error.h"
 #include "mocap/motion_source.h"
 #include "mocap/msr.h"
 #include "mocap/point_mapping.h"
 #include "mocap/point_rows.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 
 namespace test_sensors {

@@ -7,10 +7,10 @@
 #include <sstream>
 #include <string>
 
+#include "core/error.h"
 #include "infer/denoiser.h"
 #include "infer/model_file.h"
 #include "infer/settings_json.h"
-#include "mocap/error.h"
 #include "mocap/filter_settings.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"

@@ -17,7 +17,7 @@
 #include <thread>
 #include <vector>
 
-#include "mocap/text.h"
+#include "core/text.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 

@@ -10,12 +10,12 @@
 #include <map>
 #include <sstream>
 
-#include "infer/h5.h"
+#include "core/error.h"
+#include "core/h5.h"
+#include "core/text.h"
 #include "infer/model_file.h"
-#include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
-#include "mocap/text.h"
 #include "support/csv_rows.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "infer/denoiser.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
 #include "infer/settings_json.h"
-#include "mocap/error.h"
 #include "mocap/kinect17.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"

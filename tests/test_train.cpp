@@ -5,13 +5,13 @@
 #include <filesystem>
 #include <fstream>
 
-#include "infer/h5.h"
+#include "core/error.h"
+#include "core/h5.h"
 #include "infer/model_file.h"
-#include "mocap/error.h"
 #include <map>
+#include "core/text.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
-#include "mocap/text.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
 #include "train/folds.h"

@@ -8,7 +8,7 @@
 
 #include "infer/model_file.h"
 #include "mocap/motion_source.h"
-#include "mocap/text.h"
+#include "core/text.h"
 #include "support/test_models.h"
 #include "support/sanitizers.h"
 #include "support/test_support.h"

@@ -24,8 +24,8 @@
 #include <thread>
 #include <vector>
 
+#include "core/text.h"
 #include "infer/pose_json.h"
-#include "mocap/text.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
 

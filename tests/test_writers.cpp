@@ -14,10 +14,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "infer/h5.h"
+#include "core/h5.h"
 #include "train/report.h"
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/text.h"
 #include "support/test_support.h"
 
 namespace test_writers {
@@ -143,7 +143,7 @@ TEST(CliOptions, AbsurdNumbersAreUsageErrors) {
   fs::remove_all(dir);
 }
 
-// Every writer's temporary file goes beside its output (mocap/text.h temporary_path_for): a
+// Every writer's temporary file goes beside its output (core/text.h temporary_path_for): a
 // missing folder is named as such, not as a temporary file that cannot be opened.
 TEST(FileWriters, AMissingOutputFolderIsNamed) {
   const std::string dir = test::temp_dir("writers_folder");

@@ -2,10 +2,10 @@
 
 #include <cmath>
 
-#include "infer/h5.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/h5.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 #include "train/prepare.h"
 
 namespace posemend {

@@ -2,7 +2,7 @@
 #include <cstdio>
 #include <set>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "train/evaluate.h"
 
 namespace posemend {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/msr.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"

@@ -4,8 +4,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "core/error.h"
 #include "infer/joint_policy.h"
-#include "mocap/error.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"
 

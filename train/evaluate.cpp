@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <set>
 
-#include "infer/h5.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/h5.h"
 #include "mocap/pipeline.h"
 #include "train/dataset.h"
 #include "train/eval_kinect.h"

@@ -8,7 +8,7 @@
 #include <limits>
 #include <set>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/msr.h"
 #include "mocap/pose_csv.h"
 #include "mocap/savgol.h"

@@ -4,7 +4,7 @@
 #include <map>
 #include <numeric>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/noise.h"
 
 namespace posemend {

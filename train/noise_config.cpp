@@ -3,7 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend {
 

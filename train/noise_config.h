@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "mocap/noise.h"
 #include "mocap/sensor_noise.h"
 

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "mocap/text.h"
+#include "core/text.h"
 
 namespace posemend {
 

@@ -8,12 +8,12 @@
 #include <filesystem>
 #include <unistd.h>
 
+#include "core/text.h"
 #include "infer/settings_json.h"
 #include "mocap/augment.h"
 #include "mocap/motion_source.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
-#include "mocap/text.h"
 #include "train/noise_config.h"
 #include "train/prepared_file.h"
 

@@ -36,7 +36,7 @@
 #include <string>
 #include <vector>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/sensor_noise.h"

@@ -2,9 +2,9 @@
 
 #include <cstdio>
 
-#include "infer/h5.h"
+#include "core/h5.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
-#include "mocap/text.h"
 #include "train/prepare.h"
 
 namespace posemend {

@@ -7,11 +7,11 @@
 #include <map>
 #include <sstream>
 
-#include "infer/json_config.h"
-#include "mocap/error.h"
+#include "core/error.h"
+#include "core/json_config.h"
+#include "core/text.h"
 #include "mocap/kinect17.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
 #include "train/svg_chart.h"
 
 namespace posemend {

@@ -20,12 +20,12 @@
 #include <sstream>
 #include <thread>
 
-#include "infer/h5.h"
+#include "core/error.h"
+#include "core/h5.h"
+#include "core/text.h"
 #include "infer/model_file.h"
-#include "mocap/error.h"
 #include "mocap/limits.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
 #include "train/prepare.h"
 #include "train/svg_chart.h"
 

@@ -38,7 +38,7 @@
 #include <string>
 #include <vector>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "nn/model.h"
 #include "train/mpi_comm.h"
 #include "train/trainer.h"

@@ -16,14 +16,14 @@
 #include <set>
 #include <sstream>
 
-#include "infer/h5.h"
-#include "infer/json_config.h"
-#include "mocap/error.h"
+#include "core/h5.h"
+#include "core/json_config.h"
+#include "core/error.h"
 #include "mocap/limits.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
+#include "core/text.h"
 #include "nn/train_step.h"
 #include "train/folds.h"
 

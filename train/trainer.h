@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "core/json_config.h"
 #include "infer/formulation.h"
-#include "infer/json_config.h"
 #include "infer/model_file.h"
 #include "mocap/enum_names.h"
 #include "nn/cpu_features.h"

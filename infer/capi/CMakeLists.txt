@@ -12,8 +12,11 @@ include(CMakePackageConfigHelpers)
 
 add_library(posemend_shared SHARED ${CMAKE_CURRENT_SOURCE_DIR}/posemend_c.cpp)
 target_link_libraries(posemend_shared PRIVATE posemend_runtime posemend_warnings)
+# Its one public header, through a folder of links (cmake/IncludeRoots.cmake) in the build tree as
+# where it is installed: `#include "posemend.h"`, nothing else of infer/.
+posemend_link_headers(_posemend_shared_root posemend_shared.public infer/posemend.h)
 target_include_directories(posemend_shared PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/infer>
+  $<BUILD_INTERFACE:${_posemend_shared_root}/infer>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_definitions(posemend_shared PRIVATE POSEMEND_BUILDING POSEMEND_VERSION_STRING="${PROJECT_VERSION}")
 set_target_properties(posemend_shared PROPERTIES

@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "infer/artifact.h"
 #include "infer/denoiser.h"
 #include "infer/stream_bodies.h"
-#include "mocap/error.h"
 #include "mocap/pose_csv.h"
 #include "mocap/retarget.h"
 

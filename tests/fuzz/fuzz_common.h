@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend::fuzz {
 

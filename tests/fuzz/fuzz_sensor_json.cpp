@@ -2,8 +2,8 @@
 // Azure Kinect offline-processor file, with the shipped layouts, as `denoise` reads them.
 #include <memory>
 
+#include "core/json_config.h"
 #include "fuzz/fuzz_common.h"
-#include "infer/json_config.h"
 #include "infer/sensor_json.h"
 
 namespace {

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "mocap/text.h"
+#include "core/text.h"
 #include "support/test_support.h"
 
 namespace posemend::test {

@@ -6,7 +6,7 @@
 #include <functional>
 #include <string>
 
-#include "mocap/error.h"
+#include "core/error.h"
 #include "mocap/geometry.h"
 #include "train/stop.h"
 

@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/text.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
 #include "mocap/kinect17.h"
@@ -29,7 +30,6 @@
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/pose_csv.h"
-#include "mocap/text.h"
 #include "support/test_models.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"

@@ -1,4 +1,4 @@
-#include "infer/h5.h"
+#include "core/h5.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -6,7 +6,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "mocap/error.h"
+#include "core/error.h"
 
 namespace posemend::h5 {
 

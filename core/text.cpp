@@ -1,4 +1,4 @@
-#include "mocap/text.h"
+#include "core/text.h"
 
 #include <charconv>
 #include <cstdarg>

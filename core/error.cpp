@@ -1,4 +1,4 @@
-#include "mocap/error.h"
+#include "core/error.h"
 
 #include <algorithm>
 
@@ -38,8 +38,8 @@ InputError::InputError(SourceLocation where, const std::string& message)
     : std::runtime_error(format_error(where, message)), where_(std::move(where)), message_(message) {}
 
 void check_failed(const char* expr, const char* file, int line, const std::string& detail) {
-  throw std::logic_error(std::string(file) + ":" + std::to_string(line) + ": internal check failed: " + expr +
-                         (detail.empty() ? std::string() : " (" + detail + ")"));
+  const std::string where = std::string(file) + ":" + std::to_string(line) + ": ";
+  throw CheckError(where + (detail.empty() ? std::string("check failed: ") + expr : detail));
 }
 
 }  // namespace posemend

@@ -1,6 +1,6 @@
 // Errors for bad input from outside (files, configs, frames): one exception type whose text
 // reads like a compiler's, `FILE:LINE:COL: error: what, and what was expected`, so that editors
-// can jump to it. Programmer misuse is not reported this way: see POSEMEND_CHECK.
+// can jump to it. Programmer misuse is not reported this way: see POSEMEND_CHECK and CheckError.
 #pragma once
 
 #include <stdexcept>
@@ -42,8 +42,18 @@ std::string format_error(const SourceLocation& where, const std::string& message
 inline constexpr std::size_t kMaxMessageBytes = 1024;
 std::string printable(std::string_view text, std::size_t max_bytes = kMaxMessageBytes);
 
-// Always-on check for programmer errors (a broken invariant, misuse of an API): throws
-// std::logic_error with the source file and line. Never used for bad input.
+// The one always-on check for programmer errors (a broken invariant, misuse of an API: wrong
+// shapes, a bad spec, a call out of order), used by every layer: POSEMEND_CHECK(cond, detail)
+// throws CheckError. Never used for bad input from outside (that is InputError).
+//
+// CheckError is a std::invalid_argument (so a std::logic_error): a precondition the caller
+// broke. what() reads `FILE:LINE: DETAIL` (build DETAIL with the values involved, e.g. the
+// shapes), or `FILE:LINE: check failed: COND` when DETAIL is empty.
+class CheckError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 [[noreturn]] void check_failed(const char* expr, const char* file, int line, const std::string& detail);
 
 }  // namespace posemend

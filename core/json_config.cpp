@@ -1,12 +1,12 @@
-#include "infer/json_config.h"
+#include "core/json_config.h"
 
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <sstream>
 
-#include "mocap/error.h"
-#include "mocap/text.h"
+#include "core/error.h"
+#include "core/text.h"
 
 namespace posemend {
 
