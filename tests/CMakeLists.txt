@@ -143,10 +143,30 @@ endif()
 find_program(POSEMEND_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(POSEMEND_PYTHON3 NAMES python3)
 # The floor "no production function over 120 lines" (issue 10): a plain scan of the C++ under
-# mocap/, nn/, train/, infer/ and cli/ (scripts/check_function_length.py; about 0.5 CPU-s).
+# core/, mocap/, nn/, train/, infer/ and cli/ (scripts/check_function_length.py; about 0.5 CPU-s).
 if(POSEMEND_PYTHON3)
   add_test(NAME Style.NoProductionFunctionOver120Lines
     COMMAND ${POSEMEND_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check_function_length.py ${PROJECT_SOURCE_DIR})
+endif()
+# The layering (issue 10): every file of core/, nn/, mocap/ and infer/ preprocessed with only the
+# folders its layer may include from (scripts/check_layering.py says which), so an upward
+# include fails here even if the include roots of cmake/IncludeRoots.cmake were loosened. The
+# preprocessor alone (-E), both cores: seconds, not a rebuild. Third-party headers as the build
+# sees them: Eigen, HDF5, the generated revision header, OpenMP's flag.
+if(POSEMEND_PYTHON3)
+  get_target_property(_layering_eigen Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  set(_layering_args "")
+  foreach(_dir ${_layering_eigen} ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS} ${POSEMEND_GENERATED_DIR})
+    list(APPEND _layering_args --isystem ${_dir})
+  endforeach()
+  if(POSEMEND_OPENMP)
+    foreach(_flag ${OpenMP_CXX_FLAGS})
+      list(APPEND _layering_args --flag=${_flag})
+    endforeach()
+  endif()
+  add_test(NAME Layering.NoUpwardIncludes
+    COMMAND ${POSEMEND_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check_layering.py --source-dir ${PROJECT_SOURCE_DIR}
+            --cxx ${CMAKE_CXX_COMPILER} --jobs 2 ${_layering_args})
 endif()
 foreach(_suite binding prepared)
   set(_name Python.${_suite})
