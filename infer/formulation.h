@@ -20,7 +20,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "infer/json_config.h"
+#include "core/json_config.h"
 #include "nn/residual_head.h"
 
 namespace posemend {

@@ -5,18 +5,18 @@
 namespace posemend::nn {
 
 void validate(const ResidualHead& head) {
-  POSEMEND_NN_CHECK(head.features >= 1, "ResidualHead.features: expected a positive size, got " + std::to_string(head.features));
-  POSEMEND_NN_CHECK(head.bound > 0.0f && std::isfinite(head.bound),
-                    "ResidualHead.bound: expected a finite bound > 0, got " + std::to_string(head.bound));
-  POSEMEND_NN_CHECK(head.occluded_bound > 0.0f && std::isfinite(head.occluded_bound),
-                    "ResidualHead.occluded_bound: expected a finite bound > 0, got " + std::to_string(head.occluded_bound));
-  POSEMEND_NN_CHECK(head.follow.empty() || static_cast<Index>(head.follow.size()) == head.features,
-                    "ResidualHead.follow: expected 0 or " + std::to_string(head.features) + " entries, got " +
-                        std::to_string(head.follow.size()));
+  POSEMEND_CHECK(head.features >= 1, "ResidualHead.features: expected a positive size, got " + std::to_string(head.features));
+  POSEMEND_CHECK(head.bound > 0.0f && std::isfinite(head.bound),
+                 "ResidualHead.bound: expected a finite bound > 0, got " + std::to_string(head.bound));
+  POSEMEND_CHECK(head.occluded_bound > 0.0f && std::isfinite(head.occluded_bound),
+                 "ResidualHead.occluded_bound: expected a finite bound > 0, got " + std::to_string(head.occluded_bound));
+  POSEMEND_CHECK(head.follow.empty() || static_cast<Index>(head.follow.size()) == head.features,
+                 "ResidualHead.follow: expected 0 or " + std::to_string(head.features) + " entries, got " +
+                     std::to_string(head.follow.size()));
   for (std::size_t f = 0; f < head.follow.size(); ++f) {
     const Index p = head.follow[f];
-    POSEMEND_NN_CHECK(p >= -1 && p < static_cast<Index>(f), "ResidualHead.follow[" + std::to_string(f) +
-                                                                "]: expected -1 or an earlier feature, got " + std::to_string(p));
+    POSEMEND_CHECK(p >= -1 && p < static_cast<Index>(f), "ResidualHead.follow[" + std::to_string(f) +
+                                                             "]: expected -1 or an earlier feature, got " + std::to_string(p));
   }
 }
 
@@ -26,9 +26,9 @@ void check_shapes(const ResidualHead& h, const ConstMatRef& raw, const ConstMatR
                   const char* what) {
   validate(h);
   const Index f = h.features;
-  POSEMEND_NN_CHECK(raw.rows() == 2 * f && observed.rows() == f && other.rows() == f && raw.cols() == observed.cols() &&
+  POSEMEND_CHECK(raw.rows() == 2 * f && observed.rows() == f && other.rows() == f && raw.cols() == observed.cols() &&
                         raw.cols() == other.cols(),
-                    std::string("ResidualHead ") + what + ": raw is " + shape_of(raw) + ", observed " + shape_of(observed) +
+                 std::string("ResidualHead ") + what + ": raw is " + shape_of(raw) + ", observed " + shape_of(observed) +
                         " and the third " + shape_of(other) + ", expected " + shape_str(2 * f, raw.cols()) + " and " +
                         shape_str(f, raw.cols()) + " twice");
 }
@@ -37,7 +37,7 @@ void check_shapes(const ResidualHead& h, const ConstMatRef& raw, const ConstMatR
 
 void forward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& x, const ConstMatRef& observed, MatRef y) {
   check_shapes(h, raw, observed, x, "forward");
-  POSEMEND_NN_CHECK(y.rows() == h.features && y.cols() == x.cols(), "ResidualHead forward: y is " + shape_of(y));
+  POSEMEND_CHECK(y.rows() == h.features && y.cols() == x.cols(), "ResidualHead forward: y is " + shape_of(y));
   const Index f = h.features;
   const float b = h.bound, big = h.occluded_bound;
   Vector move(h.follow.empty() ? 0 : f);
@@ -63,9 +63,9 @@ void forward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& x
 void backward(const ResidualHead& h, const ConstMatRef& raw, const ConstMatRef& observed, const ConstMatRef& dy, MatRef draw,
               MatRef dx) {
   check_shapes(h, raw, observed, dy, "backward");
-  POSEMEND_NN_CHECK(draw.rows() == 2 * h.features && draw.cols() == dy.cols(), "ResidualHead backward: draw is " + shape_of(draw));
+  POSEMEND_CHECK(draw.rows() == 2 * h.features && draw.cols() == dy.cols(), "ResidualHead backward: draw is " + shape_of(draw));
   const bool want_dx = dx.rows() > 0;
-  if (want_dx) POSEMEND_NN_CHECK(dx.rows() == h.features && dx.cols() == dy.cols(), "ResidualHead backward: dx is " + shape_of(dx));
+  if (want_dx) POSEMEND_CHECK(dx.rows() == h.features && dx.cols() == dy.cols(), "ResidualHead backward: dx is " + shape_of(dx));
   const Index f = h.features;
   const float b = h.bound, big = h.occluded_bound;
   Vector carried(f);  // dL/dd: dy plus what the followers pass back

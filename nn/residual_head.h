@@ -36,7 +36,7 @@ struct ResidualHead {
   std::vector<Index> follow;    // empty (none), or F entries: -1 or the feature (< f) whose move f follows
 };
 
-// Throws ShapeError unless features >= 1, both bounds are finite and > 0, and follow is empty or
+// Throws CheckError unless features >= 1, both bounds are finite and > 0, and follow is empty or
 // has F entries, each -1 or in [0, f).
 void validate(const ResidualHead& head);
 

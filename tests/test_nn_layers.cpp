@@ -505,8 +505,8 @@ TEST(NnResidualHead, AnOccludedFeatureFollowsTheWholeMoveOfTheFeatureItFollows) 
   EXPECT_NEAR(y(2, 1), y0(2, 1) + d0(1, 1) + d0(0, 1), 1e-6f) << "a chain of hidden features adds up";
   for (const auto& [i, j] : {std::pair{0, 0}, {2, 0}, {3, 0}, {0, 1}, {3, 1}, {0, 2}, {1, 2}, {2, 2}, {3, 2}})
     EXPECT_EQ(y(i, j), y0(i, j)) << "observed features, and features that follow none, are unchanged: " << i << "," << j;
-  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 2, -1, -1}}, raw, x, observed, y), ShapeError) << "a later feature";
-  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 0}}, raw, x, observed, y), ShapeError) << "too few entries";
+  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 2, -1, -1}}, raw, x, observed, y), posemend::CheckError) << "a later feature";
+  EXPECT_THROW(forward(ResidualHead{4, 0.05f, 1.0f, {-1, 0}}, raw, x, observed, y), posemend::CheckError) << "too few entries";
 }
 
 TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheValueOffset) {
@@ -531,8 +531,8 @@ TEST(NnResidualHead, ObservedFeaturesMoveAtMostTheBoundAndOccludedOnesTakeTheVal
         EXPECT_LE(std::fabs(y(i, j) - x(i, j)), head.bound * (1.0f + 1e-6f)) << "observed: within the bound";
       }
     }
-  EXPECT_THROW(forward(ResidualHead{6, 0.0f, 1.0f, {}}, raw, x, observed, y), ShapeError);
-  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f, {}}, raw, x, observed, y), ShapeError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.0f, 1.0f, {}}, raw, x, observed, y), posemend::CheckError);
+  EXPECT_THROW(forward(ResidualHead{6, 0.05f, -1.0f, {}}, raw, x, observed, y), posemend::CheckError);
 }
 
 TEST(NnLoss, ValuesMatchHandComputedMeans) {
@@ -655,13 +655,13 @@ TEST(NnTemporal, BadSpecsAreRefusedByField) {
   spec.kind = ModelKind::tcn;
   spec.steps = 4;
   spec.inputs = 10;  // not 4 x channels
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.inputs = 12;
   spec.kernel = 0;
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.kernel = 3;
   spec.blocks = 17;
-  EXPECT_THROW(build_model(spec), ShapeError);
+  EXPECT_THROW(build_model(spec), posemend::CheckError);
   spec.blocks = 1;
   spec.width = 4;
   EXPECT_EQ(build_model(spec).parameter_count(), (3 * 3 * 4 + 4) + (3 * 4 * 4 + 4) + (4 * 112 + 112));
