@@ -6,6 +6,7 @@
 
 #include "mocap/error.h"
 #include "mocap/sensor_noise.h"
+#include "support/test_support.h"
 #include "support/walking_figure.h"
 #include "train/noise_config.h"
 
@@ -192,6 +193,45 @@ TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
   bad = j;
   bad["occlusion"]["rate"]["waist"] = 0;
   EXPECT_NE(error(bad).find("/occlusion/rate/waist: unknown key"), std::string::npos) << error(bad);
+}
+
+// The noise file measured before the AR(2) jitter, the chain-correlated jitter and the burst sizes
+// existed (configs/noise/kinect_v1_msr_2026-12.json, which the paper-era README figures and
+// prepared files were made with) must give the same corruption as the code of that time: its new
+// parameters default to the old model. The golden values were printed by the code of commit c5f4b2e
+// (before the change). Tolerance 1e-12 m: the positions are O(1) m, so this admits only
+// floating-point contraction differences between builds (~1e-16), while any change of a draw or of
+// the process moves them by millimetres; the masks are integers and compared exactly.
+TEST(SensorNoise, AnOldNoiseFileGivesTheOldCorruption) {
+  const SensorNoiseParams p = read_sensor_noise_file(test::source_dir() + "/configs/noise/kinect_v1_msr_2026-12.json");
+  const PoseSequence clean = test::walking_figure(400, 30);
+  PoseSequence out;
+  std::vector<RowCorruption> rc(static_cast<std::size_t>(clean.frames));
+  corrupt_sequence_sensor(clean, out, p, 5, 9, rc);
+  long occluded = 0;
+  std::uint64_t mask_hash = 1469598103934665603ull;
+  double sum = 0, weighted = 0;
+  for (int f = 0; f < clean.frames; ++f) {
+    mask_hash = (mask_hash ^ rc[uj(f)].occluded) * 1099511628211ull;
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      occluded += out.confidence[i] <= 0 ? 1 : 0;
+      const Vec3 d = out.position_m[i] - (out.confidence[i] > 0 ? clean.position_m[i] : Vec3::Zero());
+      sum += d.x() + d.y() + d.z();
+      weighted += (1 + (f % 7) + j) * (d.x() - 2 * d.y() + 3 * d.z());
+    }
+  }
+  const Vec3 head = out.position_m[PoseSequence::at(123, kHead)], knee = out.position_m[PoseSequence::at(321, kLeftKnee)];
+  EXPECT_EQ(occluded, 308);
+  EXPECT_EQ(mask_hash, 3223214404507137899ull);
+  EXPECT_NEAR(sum, -0.91611029390868348, 1e-12);
+  EXPECT_NEAR(weighted, 1.6354977818734719, 1e-12);
+  EXPECT_NEAR(head.x(), -0.074793739623427724, 1e-12);
+  EXPECT_NEAR(head.y(), 1.6919001728911367, 1e-12);
+  EXPECT_NEAR(head.z(), 2.0833119895960914, 1e-12);
+  EXPECT_NEAR(knee.x(), 0.026231039680138901, 1e-12);
+  EXPECT_NEAR(knee.y(), 0.50449931094872391, 1e-12);
+  EXPECT_NEAR(knee.z(), 5.4164261725690768, 1e-12);
 }
 
 }  // namespace test_sensor_noise
