@@ -4,8 +4,9 @@
 //  - occlusion is a per-joint two-state process in time whose run lengths follow a fitted
 //    distribution (a real occluded joint stays lost for several frames), with per-joint rates;
 //  - a child is lost with its parent with a fitted probability, and whole limbs drop out;
-//  - positional jitter is temporally correlated (AR(1) per axis) with a per-joint amplitude and
-//    an amplitude that grows with depth where the data supports it;
+//  - positional jitter is temporally correlated (AR(1) or AR(2) per axis), correlated between a
+//    joint and its parent, with a per-joint amplitude that grows with depth where the data
+//    supports it;
 //  - bone lengths jitter per frame.
 //
 // It works in world space on a whole PoseSequence, in time order, so the corrupted sequence is
@@ -64,13 +65,38 @@ struct SensorNoiseParams {
   // burst_joint_prob[j] (0 for the waist).
   double burst_rate = 0.0;
   std::array<double, kJointCount> burst_joint_prob{};
-  // Positional jitter: AR(1) per axis, x_t = rho * x_{t-1} + sqrt(1 - rho^2) * sigma * n_t, with
+  // A burst that takes fewer joints than this takes none (bursts are then the frames with many
+  // joints lost, and the pairs and triples are the groups'). 0 = every burst counts (the original).
+  int burst_min_joints = 0;
+  // Groups: the pairs and triples a sensor loses together (both hips, a hip and a shoulder, both
+  // shoulders), which independent processes give too rarely. Per frame a group starts with
+  // probability group_rate and lasts a run drawn from run_length_pmf; at its start it takes k
+  // distinct joints, k = 2 + i with probability group_size_pmf[i], drawn one after another with
+  // weights group_joint_weight[j] (normalised over the joints not yet taken; the waist's is 0).
+  // group_rate 0 = no groups (nothing is drawn: the model without them, exactly).
+  double group_rate = 0.0;
+  std::vector<double> group_size_pmf;  // sums to 1 when group_rate > 0
+  std::array<double, kJointCount> group_joint_weight{};
+  // Positional jitter: AR(1) per axis, x_t = rho * x_{t-1} + sqrt(1 - rho^2) * sigma * n_t (or the
+  // AR(2) of jitter_rho2, mixed along the chain by jitter_parent_correlation), with
   // sigma_j(depth) = jitter_sigma_m[j] * (1 + jitter_depth_slope * (depth_m - jitter_ref_depth_m)).
   // Depth is the camera distance; corrupt_sequence_sensor places a virtual sensor in front of the
   // sequence (facing -z, the subject facing +z) with the sequence's mean waist at
   // jitter_ref_depth_m, so depth_m = jitter_ref_depth_m - (z - mean waist z).
   std::array<double, kJointCount> jitter_sigma_m{};
-  double jitter_rho = 0.0;              // lag-1 correlation at `fps`, [0, 1)
+  double jitter_rho = 0.0;              // lag-1 coefficient at `fps`, [0, 1) (any sign with jitter_rho2)
+  // An AR(2) instead: x_t = rho x_{t-1} + rho2 x_{t-2} + e_t, scaled to the variance sigma^2. A pair
+  // of complex poles gives the mid-band power of a sensor's skeleton fit, which no AR(1) gives. It
+  // must be stationary with poles that are complex or real in [0, 1), so that the process has an
+  // equivalent at another frame rate (the same poles in seconds). 0 = the AR(1) above, exactly.
+  double jitter_rho2 = 0.0;
+  // A white share w in [0, 1): the unit process is sqrt(1 - w) times the AR process plus sqrt(w)
+  // times white noise (the sensor's frame-to-frame noise on top of its slower wander). 0 = none.
+  double jitter_white_share = 0.0;
+  // Neighbouring joints jitter together: joint j's unit process is sqrt(1 - c^2) times its own plus
+  // c times its parent's (the waist's is its own), so a joint and its parent correlate by c, their
+  // bone spreads less, and each joint keeps its sigma and its spectrum. [0, 1); 0 = independent.
+  double jitter_parent_correlation = 0.0;
   double jitter_depth_slope = 0.0;      // per metre
   double jitter_ref_depth_m = 2.5;
   // Bone-length jitter: each non-waist joint is moved along its bone so the bone's length is
@@ -81,6 +107,10 @@ struct SensorNoiseParams {
   // Throws std::invalid_argument naming the first field out of range.
   void validate() const;
 };
+
+// Whether (rho, rho2) is a jitter AR(2) SensorNoiseParams accepts: stationary, with complex poles
+// or real poles in [0, 1).
+bool sensor_jitter_ar2_valid(double rho, double rho2);
 
 // The limbs a whole-limb dropout takes: each arm from the shoulder, each leg from the hip.
 inline constexpr std::array<std::array<int, 3>, 4> kSensorLimbs = {{{kLeftShoulder, kLeftElbow, kLeftWrist},

@@ -195,6 +195,96 @@ TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
   EXPECT_NE(error(bad).find("/occlusion/rate/waist: unknown key"), std::string::npos) << error(bad);
 }
 
+// The AR(2) jitter: the asked sigma and the autocorrelation of x_t = rho x_{t-1} + rho2 x_{t-2} + e
+// (r1 = rho / (1 - rho2), r2 = rho r1 + rho2), complex poles giving a negative lag-1 coefficient;
+// and the chain correlation: a joint and its parent correlate by parent_correlation, their sigma
+// and their spectrum unchanged. 50,000 frames per axis: the sampling spread of a correlation is
+// about 1 / sqrt(50,000 / (1 + 2 sum r_k^2)) < 0.01, of an RMS under 1%; tolerances 0.03 and 5%.
+TEST(SensorNoise, JitterIsAnAr2WithTheAskedSpectrumAndParentCorrelation) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {1.0};
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.01;
+  p.jitter_rho = -0.3;
+  p.jitter_rho2 = -0.5;
+  p.jitter_parent_correlation = 0.6;
+  PoseSequence still;
+  still.fps = 15;
+  still.resize(50000);
+  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
+  for (auto& c : still.confidence) c = 1;
+  PoseSequence out;
+  corrupt_sequence_sensor(still, out, p, 3, 1);
+  auto e = [&](int f, int j) { return out.position_m[PoseSequence::at(f, j)] - still.position_m[PoseSequence::at(f, j)]; };
+  double s2 = 0, s1 = 0, s2lag = 0, parent = 0, parent2 = 0;
+  for (int f = 0; f < still.frames; ++f) {
+    const Vec3 x = e(f, kLeftElbow);
+    s2 += x.squaredNorm();
+    if (f > 0) s1 += x.dot(e(f - 1, kLeftElbow));
+    if (f > 1) s2lag += x.dot(e(f - 2, kLeftElbow));
+    parent += x.dot(e(f, kLeftShoulder));
+    parent2 += e(f, kLeftShoulder).squaredNorm();
+  }
+  const double r1 = p.jitter_rho / (1 - p.jitter_rho2), r2 = p.jitter_rho * r1 + p.jitter_rho2;
+  EXPECT_NEAR(std::sqrt(s2 / (3.0 * still.frames)), 0.01, 0.0005);
+  EXPECT_NEAR(std::sqrt(parent2 / (3.0 * still.frames)), 0.01, 0.0005);
+  EXPECT_NEAR(s1 / s2, r1, 0.03);
+  EXPECT_NEAR(s2lag / s2, r2, 0.03);
+  EXPECT_NEAR(parent / std::sqrt(s2 * parent2), 0.6, 0.03);
+  // At 30 Hz the same poles in seconds: z -> z^(1/2), here radius sqrt(0.5) -> 0.5^(1/4) and the
+  // angle halved; the variance is kept.
+  const double radius = std::sqrt(-p.jitter_rho2), angle = std::acos(p.jitter_rho / (2 * radius));
+  const double a1 = 2 * std::sqrt(radius) * std::cos(angle / 2), a2 = -radius;
+  const double q1 = a1 / (1 - a2), q2 = a1 * q1 + a2;
+  still.fps = 30;
+  corrupt_sequence_sensor(still, out, p, 3, 2);
+  s2 = s1 = s2lag = 0;
+  for (int f = 2; f < still.frames; ++f) {
+    s2 += e(f, kHead).squaredNorm();
+    s1 += e(f, kHead).dot(e(f - 1, kHead));
+    s2lag += e(f, kHead).dot(e(f - 2, kHead));
+  }
+  EXPECT_NEAR(std::sqrt(s2 / (3.0 * (still.frames - 2))), 0.01, 0.0005);
+  EXPECT_NEAR(s1 / s2, q1, 0.03);
+  EXPECT_NEAR(s2lag / s2, q2, 0.03);
+}
+
+TEST(SensorNoise, Ar2AndParentCorrelationJsonRoundTripAndAreChecked) {
+  SensorNoiseParams p = simple_params();
+  // Defaults: an older file's JSON is written as before, without the new keys.
+  EXPECT_FALSE(sensor_noise_to_json(p)["jitter"].contains("rho2"));
+  EXPECT_FALSE(sensor_noise_to_json(p)["jitter"].contains("parent_correlation"));
+  p.jitter_rho = -0.3;
+  p.jitter_rho2 = -0.5;
+  p.jitter_parent_correlation = 0.4;
+  const nlohmann::json j = sensor_noise_to_json(p);
+  const SensorNoiseParams q = sensor_noise_from_json(&j, "n.json");
+  EXPECT_NEAR(q.jitter_rho, -0.3, 1e-15);
+  EXPECT_NEAR(q.jitter_rho2, -0.5, 1e-15);
+  EXPECT_NEAR(q.jitter_parent_correlation, 0.4, 1e-15);
+  auto error = [](nlohmann::json bad) {
+    try {
+      sensor_noise_from_json(&bad, "n.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  nlohmann::json bad = j;
+  bad["jitter"]["rho2"] = 0.5;  // with rho -0.3 a real pole of -0.87: no equivalent at another rate
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho2: expected rho and rho2 to make a stationary AR(2)"), std::string::npos)
+      << error(bad);
+  bad = j;
+  bad["jitter"]["rho2"] = -1.5;
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho2: expected a number in [-1, 1]"), std::string::npos) << error(bad);
+  bad = j;
+  bad["jitter"].erase("rho2");  // an AR(1) again: rho must be in [0, 1)
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho: expected a number in [0, 0.999999]"), std::string::npos) << error(bad);
+  bad = j;
+  bad["jitter"]["parent_correlation"] = 1;
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/parent_correlation: expected a number in [0, 0.999999]"), std::string::npos)
+      << error(bad);
+}
+
 // The noise file measured before the AR(2) jitter, the chain-correlated jitter and the burst sizes
 // existed (configs/noise/kinect_v1_msr_2026-12.json, which the paper-era README figures and
 // prepared files were made with) must give the same corruption as the code of that time: its new

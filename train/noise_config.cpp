@@ -71,12 +71,43 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
     }
     p.burst_rate = o.number("burst_rate", p.burst_rate, "per-frame probability that a burst (several joints lost at once) starts", 0, 1);
     read_per_joint(o, "burst_joint_prob", p.burst_joint_prob, false, 1, "probability that a burst takes the joint");
+    p.burst_min_joints = static_cast<int>(o.integer("burst_min_joints", p.burst_min_joints,
+                                                    "a burst taking fewer joints takes none (0: every burst counts)", 0, 16));
+    p.group_rate = o.number("group_rate", p.group_rate,
+                            "per-frame probability that a group (a pair or a triple of joints lost together) starts; 0: no groups", 0, 1);
+    p.group_size_pmf =
+        o.numbers("group_size_pmf", p.group_size_pmf, "P(a group takes k joints), k = 2..size + 1 (sums to 1 when group_rate > 0)");
+    double group_sum = 0;
+    for (std::size_t k = 0; k < p.group_size_pmf.size(); ++k) {
+      if (!(p.group_size_pmf[k] >= 0 && p.group_size_pmf[k] <= 1))
+        o.fail("group_size_pmf/" + std::to_string(k), "expected a probability in [0, 1], got " + std::to_string(p.group_size_pmf[k]));
+      group_sum += p.group_size_pmf[k];
+    }
+    if (p.group_rate > 0 && (p.group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
+      o.fail("group_size_pmf", "expected probabilities summing to 1 (group_rate is > 0), they sum to " + std::to_string(group_sum));
+    read_per_joint(o, "group_joint_weight", p.group_joint_weight, false, 1e6, "weight with which a group takes the joint");
+    double weight_sum = 0;
+    for (double w : p.group_joint_weight) weight_sum += w;
+    if (p.group_rate > 0 && !(weight_sum > 0)) o.fail("group_joint_weight", "expected a weight > 0 for some joint (group_rate is > 0)");
     o.finish();
   }
   {
     ConfigNode n = root.child("jitter");
     read_per_joint(n, "sigma_m", p.jitter_sigma_m, true, 1, "std of the AR(1) positional jitter per axis, metres,");
-    p.jitter_rho = n.number("rho", p.jitter_rho, "lag-1 correlation of the jitter at fps", 0, 0.999999);
+    p.jitter_rho2 = n.number("rho2", p.jitter_rho2, "lag-2 coefficient of an AR(2) jitter at fps (0: the AR(1) of rho)", -1, 1);
+    if (p.jitter_rho2 == 0) {
+      p.jitter_rho = n.number("rho", p.jitter_rho, "lag-1 coefficient of the jitter at fps ([0, 1) for an AR(1))", 0, 0.999999);
+    } else {
+      p.jitter_rho = n.number("rho", p.jitter_rho, "lag-1 coefficient of the jitter at fps ([0, 1) for an AR(1))", -2, 2);
+      if (!sensor_jitter_ar2_valid(p.jitter_rho, p.jitter_rho2))
+        n.fail("rho2", "expected rho and rho2 to make a stationary AR(2) with complex poles or real poles in [0, 1), got rho " +
+                           std::to_string(p.jitter_rho) + ", rho2 " + std::to_string(p.jitter_rho2));
+    }
+    p.jitter_white_share = n.number("white_share", p.jitter_white_share,
+                                    "share of the jitter's variance that is white, on top of the AR process (0: none)", 0, 0.999999);
+    p.jitter_parent_correlation =
+        n.number("parent_correlation", p.jitter_parent_correlation,
+                 "correlation of a joint's jitter with its parent's (neighbouring joints move together; 0: independent)", 0, 0.999999);
     p.jitter_depth_slope = n.number("depth_slope", p.jitter_depth_slope, "relative growth of the jitter std per metre of depth", -10, 10);
     p.jitter_ref_depth_m = n.number("ref_depth_m", p.jitter_ref_depth_m, "depth at which sigma_m holds, metres", 0, 100);
     n.finish();
@@ -106,6 +137,17 @@ nlohmann::json sensor_noise_to_json(const SensorNoiseParams& p) {
                  {"rho", p.jitter_rho},
                  {"depth_slope", p.jitter_depth_slope},
                  {"ref_depth_m", p.jitter_ref_depth_m}};
+  // The later parameters only when they are used, so that an older model's parameters write the
+  // same JSON as before (it is stored in prepared files).
+  if (p.burst_min_joints > 0) j["occlusion"]["burst_min_joints"] = p.burst_min_joints;
+  if (p.group_rate > 0) {
+    j["occlusion"]["group_rate"] = p.group_rate;
+    j["occlusion"]["group_size_pmf"] = p.group_size_pmf;
+    j["occlusion"]["group_joint_weight"] = per_joint_json(p.group_joint_weight, false);
+  }
+  if (p.jitter_rho2 != 0) j["jitter"]["rho2"] = p.jitter_rho2;
+  if (p.jitter_white_share != 0) j["jitter"]["white_share"] = p.jitter_white_share;
+  if (p.jitter_parent_correlation != 0) j["jitter"]["parent_correlation"] = p.jitter_parent_correlation;
   j["bone_length_sigma"] = p.bone_length_sigma;
   return j;
 }
