@@ -285,6 +285,45 @@ TEST(SensorNoise, Ar2AndParentCorrelationJsonRoundTripAndAreChecked) {
       << error(bad);
 }
 
+// Groups: one at a time, each of its size, never a parent with its child; without own rates every
+// frame has 0 or 2 occluded joints. Bad group settings are located JSON errors.
+TEST(SensorNoise, GroupsTakeTheirSizeOfNonAdjacentJointsAndBadOnesAreLocated) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {0.5, 0.3, 0.2};
+  p.group_rate = 0.05;
+  p.group_size_pmf = {1.0};
+  p.group_joint_weight[kLeftHip] = p.group_joint_weight[kLeftKnee] = p.group_joint_weight[kRightShoulder] = 1;
+  const auto masks = sample_occlusion_masks(100000, 15, p, 4, 0);
+  long pairs = 0;
+  for (std::uint16_t m : masks) {
+    const int bits = __builtin_popcount(m);
+    ASSERT_TRUE(bits == 0 || bits == 2) << m;
+    pairs += bits == 2 ? 1 : 0;
+    const bool hip = ((m >> (kLeftHip - 1)) & 1u) != 0, knee = ((m >> (kLeftKnee - 1)) & 1u) != 0;
+    ASSERT_FALSE(hip && knee) << "a group never takes a parent with its child";
+  }
+  EXPECT_GT(pairs, 5000);
+  auto error = [](nlohmann::json bad) {
+    try {
+      sensor_noise_from_json(&bad, "n.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const nlohmann::json j = sensor_noise_to_json(p);
+  EXPECT_NEAR(sensor_noise_from_json(&j, "n.json").group_rate, 0.05, 1e-15);
+  nlohmann::json bad = j;
+  bad["occlusion"]["group_size_pmf"] = {0.5};
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/group_size_pmf: expected probabilities summing to 1"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"].erase("group_joint_weight");
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/group_joint_weight: expected a weight > 0"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"]["burst_min_joints"] = 17;
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/burst_min_joints: expected an integer in [0, 16]"), std::string::npos) << error(bad);
+}
+
 // The noise file measured before the AR(2) jitter, the chain-correlated jitter and the burst sizes
 // existed (configs/noise/kinect_v1_msr_2026-12.json, which the paper-era README figures and
 // prepared files were made with) must give the same corruption as the code of that time: its new
