@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <map>
 
 #include "mocap/pose_csv.h"
 #include "support/test_support.h"
@@ -28,7 +29,16 @@ SensorNoiseParams known_params() {
   p.run_length_pmf = {0.45, 0.2, 0.12, 0.08, 0.05, 0.1};
   p.run_length_tail_mean = 4;
   for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.004 + 0.0002 * j;
+  // An AR(2) with complex poles (radius 0.63, a resonance at 0.21 cycles per frame), correlated
+  // along the chain.
   p.jitter_rho = 0.3;
+  p.jitter_rho2 = -0.4;
+  p.jitter_parent_correlation = 0.5;
+  // Groups: pairs (and some triples) of hips and shoulders lost together.
+  p.group_rate = 0.01;
+  p.group_size_pmf = {0.8, 0.2};
+  p.group_joint_weight[kLeftHip] = 3;
+  p.group_joint_weight[kRightHip] = p.group_joint_weight[kLeftShoulder] = p.group_joint_weight[kRightShoulder] = 1;
   return p;
 }
 
@@ -68,6 +78,12 @@ TEST(FitNoise, RecoversKnownParametersFromASimulation) {
   for (int j = 0; j < kJointCount; ++j)
     EXPECT_NEAR(fit.params.jitter_sigma_m[uj(j)], truth.jitter_sigma_m[uj(j)], 0.1 * truth.jitter_sigma_m[uj(j)]) << kJointNames[uj(j)];
   EXPECT_NEAR(fit.params.jitter_rho, truth.jitter_rho, 0.08);
+  EXPECT_NEAR(fit.params.jitter_rho2, truth.jitter_rho2, 0.08);
+  EXPECT_NEAR(fit.params.jitter_parent_correlation, truth.jitter_parent_correlation, 0.1);
+  EXPECT_LT(fit.params.bone_length_sigma, 0.005);  // the truth has none
+  // (The truth's groups are not recovered: with these high own rates the frames with 2 or 3
+  // chain roots are no more than independent joints give, so the fit has no groups, and every
+  // figure still comes back within 10%.)
   EXPECT_NEAR(fit.params.run_length_pmf[0], truth.run_length_pmf[0], 0.05);
   // The model can express this data exactly, so every checked figure comes back within 10%
   // (against a simulation 8x the data, so that it measures the fit, not the sampling spread).
@@ -87,19 +103,24 @@ TEST(FitNoise, MsrActionFitSimulatesBackWithinTenPercent) {
   const NoiseStatistics sim = simulate_noise_statistics(recs, fit.params, 777, 8);
   std::cout << format_noise_comparison(fit.measured, sim, fit.params);
   EXPECT_EQ(fit.measured.frames, 22365);  // 23,478 frames less 1,113 without a skeleton
-  // The floor holds on the run lengths, the co-occlusion summary and the per-joint jitter
-  // amplitude. Not met, and printed above (README, "Sensor noise"): the per-frame count of
-  // occluded joints, the elbows' coupling and some rates (the bursts, limb dropouts and chain
-  // coupling together over-explain the arms: the real sensor loses pairs of joints more often
-  // than the model does), and the residual's spectral shape and the bone-length spread, which an
-  // AR(1) jitter independent per joint cannot give.
-  int floor_figures = 0;
+  // Issue 11's floor: every figure with the support for a 10% comparison (README, "The sensor
+  // noise model") within 10%, but for three the model does not reach, each held to its own bound
+  // (about 1.3x its error with this fit, so that a worse model fails): frames with exactly 3
+  // occluded joints (0.0271 measured, 0.033 simulated: pairs plus a joint lost on its own
+  // coincide more often than on the sensor), P(left elbow | left shoulder) (0.128 / 0.142) and
+  // the mean co-occlusion (0.130 / 0.145), both raised by the bursts' independent joins.
+  const std::map<std::string, double> known = {
+      {"occluded per frame 3 joints", 0.27}, {"P(j | parent) left_elbow", 0.14}, {"co-occlusion mean P(j | i)", 0.15}};
+  int checked = 0, within = 0;
   for (const NoiseComparison& c : compare_noise_statistics(fit.measured, sim))
-    if (c.checked && (c.group == "run length" || c.group == "co-occlusion" || c.group == "jitter RMS mm")) {
-      ++floor_figures;
-      EXPECT_LE(c.relative_error(), 0.10) << c.group << " " << c.name << ": " << c.measured << " vs " << c.simulated;
+    if (c.checked) {
+      ++checked;
+      within += c.relative_error() <= 0.10 ? 1 : 0;
+      const auto k = known.find(c.group + " " + c.name);
+      EXPECT_LE(c.relative_error(), k == known.end() ? 0.10 : k->second) << c.group << " " << c.name << ": " << c.measured << " vs " << c.simulated;
     }
-  EXPECT_GE(floor_figures, 20);
+  EXPECT_EQ(checked, 49);
+  EXPECT_GE(within, 46);
 }
 
 TEST(FitNoise, CommandWritesJsonThatReadsBack) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 #include <set>
+#include <tuple>
 
 #include "mocap/error.h"
 #include "mocap/msr.h"
@@ -49,8 +50,8 @@ struct OcclusionCounts {
   long tail_runs = 0;
   std::array<long, kJointCount> occ{}, parent_occ{}, both_parent{};
   std::array<long, 4> limb{};
-  std::array<long, 5> per_frame{};
-  std::array<long, kJointCount> in_burst{};
+  std::array<long, 5> per_frame{}, root_frames{};
+  std::array<long, kJointCount> in_burst{}, in_group{}, root{};
   std::array<std::array<long, kFeatureJointCount>, kFeatureJointCount> co{};
 
   void add_run(int len) {
@@ -83,6 +84,17 @@ struct OcclusionCounts {
       ++per_frame[uj(std::min(count, 4))];
       if (count >= kBurstJoints)
         for (int j = 1; j < kJointCount; ++j) in_burst[uj(j)] += occluded(s, f, j) ? 1 : 0;
+      // Chain roots: occluded joints whose parent is tracked (a child lost with its parent is the
+      // chain's); frames with 2 or 3 of them are what groups explain.
+      int roots = 0;
+      for (int j = 1; j < kJointCount; ++j)
+        if (occluded(s, f, j) && !occluded(s, f, kJointParent[uj(j)])) {
+          ++roots;
+          ++root[uj(j)];
+        }
+      ++root_frames[uj(std::min(roots, 4))];
+      if (roots == 2 || roots == 3)
+        for (int j = 1; j < kJointCount; ++j) in_group[uj(j)] += occluded(s, f, j) && !occluded(s, f, kJointParent[uj(j)]) ? 1 : 0;
       for (int j = 1; j < kJointCount; ++j) {
         const bool o = occluded(s, f, j);
         occ[uj(j)] += o ? 1 : 0;
@@ -108,7 +120,7 @@ struct JitterCounts {
   std::vector<double> h;  // residual filter: delta - SG coefficients, taps -3..3
   std::array<double, kJointCount> sum_e2{};
   std::array<long, kJointCount> n{};
-  double lag_num = 0, lag_den = 0;
+  double lag_num = 0, lag_den = 0, lag2_num = 0, lag2_den = 0;
   std::array<double, kSpectrumBands> band{};
   // Depth regression of e^2 on depth, per joint: n, sum d, sum d^2, sum y, sum d y, sum y^2.
   std::array<std::array<double, 6>, kJointCount> reg{};
@@ -163,11 +175,15 @@ struct JitterCounts {
     flush(res);
   }
 
-  // A run of consecutive residuals: lag-1 products and 16-frame spectra.
+  // A run of consecutive residuals: lag-1 and lag-2 products and 16-frame spectra.
   void flush(const std::vector<Vec3>& res) {
     for (std::size_t t = 0; t + 1 < res.size(); ++t) {
       lag_num += res[t].dot(res[t + 1]);
       lag_den += 0.5 * (res[t].squaredNorm() + res[t + 1].squaredNorm());
+    }
+    for (std::size_t t = 0; t + 2 < res.size(); ++t) {
+      lag2_num += res[t].dot(res[t + 2]);
+      lag2_den += 0.5 * (res[t].squaredNorm() + res[t + 2].squaredNorm());
     }
     for (std::size_t w = 0; w + kSpectrumWindow <= res.size(); w += kSpectrumWindow) add_spectrum(res, w);
   }
@@ -211,6 +227,19 @@ void finish_occlusion(const OcclusionCounts& c, NoiseStatistics& st) {
   st.burst_share = static_cast<double>(burst_frames) / frames;
   for (int j = 1; j < kJointCount; ++j)
     st.burst_joint[uj(j)] = burst_frames > 0 ? static_cast<double>(c.in_burst[uj(j)]) / static_cast<double>(burst_frames) : 0;
+  for (std::size_t k = 0; k < 5; ++k) st.root_frames[k] = static_cast<double>(c.root_frames[k]) / frames;
+  // The Poisson-binomial distribution of the root count with each joint a root independently.
+  std::array<double, kJointCount + 1> count{};
+  count[0] = 1;
+  for (int j = 1; j < kJointCount; ++j) {
+    const double q = static_cast<double>(c.root[uj(j)]) / frames;
+    for (int k = j; k >= 1; --k) count[uj(k)] = count[uj(k)] * (1 - q) + count[uj(k - 1)] * q;
+    count[0] *= 1 - q;
+  }
+  st.root_frames_23_independent = count[2] + count[3];
+  const long group_frames = c.root_frames[2] + c.root_frames[3];
+  for (int j = 1; j < kJointCount; ++j)
+    st.group_joint[uj(j)] = group_frames > 0 ? static_cast<double>(c.in_group[uj(j)]) / static_cast<double>(group_frames) : 0;
   double sum = 0;
   long pairs = 0;
   for (int i = 0; i < kFeatureJointCount; ++i) {
@@ -232,6 +261,7 @@ void finish_jitter(JitterCounts& c, NoiseStatistics& st) {
     st.jitter_rms_m[uj(j)] = c.n[uj(j)] > 0 ? std::sqrt(c.sum_e2[uj(j)] / static_cast<double>(c.n[uj(j)])) : 0;
   }
   st.jitter_lag1 = c.lag_den > 0 ? c.lag_num / c.lag_den : 0;
+  st.jitter_lag2 = c.lag2_den > 0 ? c.lag2_num / c.lag2_den : 0;
   double total = 0;
   for (double b : c.band) total += b;
   for (int k = 0; k < kSpectrumBands; ++k) st.jitter_spectrum[uj(k)] = total > 0 ? c.band[uj(k)] / total : 0;
@@ -365,35 +395,119 @@ NoiseStatistics simulate_noise_statistics(const std::vector<NoiseRecording>& rec
 
 namespace {
 
-// The SG residual's variance and lag-1 autocorrelation for a unit AR(1) input of correlation rho.
-std::pair<double, double> residual_response(double rho) {
+// The jitter figures the spectral parameters are fitted to: the residual's lag-1 and lag-2
+// autocorrelations and its four band shares.
+constexpr int kSpectralTargets = 2 + kSpectrumBands;
+using SpectralTargets = std::array<double, kSpectralTargets>;
+
+SpectralTargets spectral_targets(const NoiseStatistics& s) {
+  return {s.jitter_lag1, s.jitter_lag2, s.jitter_spectrum[0], s.jitter_spectrum[1], s.jitter_spectrum[2], s.jitter_spectrum[3]};
+}
+
+std::vector<double> residual_filter() {
   std::vector<double> h = savgol_coefficients(kSgWindow, kSgOrder);
   for (double& c : h) c = -c;
   h[uj(kSgHalf)] += 1;
-  double var = 0, cov = 0;
-  const int n = static_cast<int>(h.size());
-  for (int a = 0; a < n; ++a)
-    for (int b = 0; b < n; ++b) {
-      var += h[uj(a)] * h[uj(b)] * std::pow(rho, std::abs(a - b));
-      cov += h[uj(a)] * h[uj(b)] * std::pow(rho, std::abs(a - b + 1));
-    }
-  return {var, var > 0 ? cov / var : 0};
+  return h;
 }
 
-// Whether an AR(1) can give the residual this lag-1 autocorrelation (the response saturates as
-// rho -> 1: a residual correlated more than that holds motion or non-AR(1) noise).
-bool lag1_expressible(double lag1) { return lag1 < residual_response(kMaxRho).second - 1e-3; }
-
-// The rho whose residual lag-1 autocorrelation is `lag1` (bisection; the response increases with rho).
-double rho_for_lag1(double lag1) {
-  double lo = 0, hi = kMaxRho;
-  if (lag1 <= residual_response(lo).second) return lo;
-  if (lag1 >= residual_response(hi).second) return hi;
-  for (int i = 0; i < 60; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (residual_response(mid).second < lag1 ? lo : hi) = mid;
+// Exactly what the SG residual of a unit-variance jitter (an AR(2) x_t = a1 x_{t-1} + a2 x_{t-2}
+// + e, an AR(1) when a2 = 0, with a white share w) gives: its variance (the filter's gain
+// squared), and the expected figures measure_noise_statistics takes from it. From the input's
+// autocorrelation r(0) = 1, r(1) = a1 / (1 - a2), r(k) = a1 r(k-1) + a2 r(k-2) (times 1 - w, plus
+// w at lag 0), the residual's is rr(d) = sum_ab h_a h_b r(|a - b + d|); a 16-frame window's
+// periodogram has the expectation sum_d (16 - |d|) rr(d) cos(2 pi k d / 16).
+struct SpectralResponse {
+  double var = 0;
+  SpectralTargets figures{};
+};
+SpectralResponse spectral_response(double a1, double a2, double w) {
+  static const std::vector<double> h = residual_filter();
+  constexpr int n = kSgWindow, lags = kSpectrumWindow;
+  POSEMEND_CHECK(h.size() == uj(n), "the residual filter has kSgWindow taps");
+  std::array<double, n + lags + 1> r{};
+  r[0] = 1;
+  r[1] = a1 / (1 - a2);
+  for (std::size_t k = 2; k < r.size(); ++k) r[k] = a1 * r[k - 1] + a2 * r[k - 2];
+  for (double& v : r) v *= 1 - w;
+  r[0] += w;
+  std::array<double, lags> rr{};
+  for (int d = 0; d < lags; ++d)
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; b < n; ++b) rr[uj(d)] += h[uj(a)] * h[uj(b)] * r[uj(std::abs(a - b + d))];
+  SpectralResponse out;
+  if (!(rr[0] > 0)) return out;
+  out.var = rr[0];
+  out.figures[0] = rr[1] / rr[0];
+  out.figures[1] = rr[2] / rr[0];
+  std::array<double, kSpectrumBands> band{};
+  double total = 0;
+  for (int k = 1; k <= lags / 2; ++k) {
+    double p = 0;
+    for (int d = -(lags - 1); d < lags; ++d) p += (lags - std::abs(d)) * rr[uj(std::abs(d))] * std::cos(2 * M_PI * k * d / lags);
+    band[uj((k - 1) * kSpectrumBands / (lags / 2))] += p;
+    total += p;
   }
-  return 0.5 * (lo + hi);
+  for (int b = 0; b < kSpectrumBands; ++b) out.figures[uj(2 + b)] = total > 0 ? band[uj(b)] / total : 0;
+  return out;
+}
+
+// Relative squared error over the targets (each relative to its size: all are figures the floor
+// compares relatively).
+double spectral_error(const SpectralTargets& got, const SpectralTargets& want) {
+  double e = 0;
+  for (int t = 0; t < kSpectralTargets; ++t) {
+    const double scale = std::max(0.01, std::abs(want[uj(t)]));
+    e += (got[uj(t)] - want[uj(t)]) * (got[uj(t)] - want[uj(t)]) / (scale * scale);
+  }
+  return e;
+}
+
+struct SpectralParams {
+  double a1 = 0, a2 = 0, w = 0;
+};
+
+// The (a1, a2, w) whose residual figures are closest to `want`, with the poles SensorNoiseParams
+// accepts and a radius <= kMaxJitterPole (a pole nearer 1 is a wander the residual barely sees,
+// and its variance would be unbounded): a grid over the poles (complex pairs by radius and angle,
+// real pairs) and the white share, then a pattern search.
+SpectralParams spectral_fit(const SpectralTargets& want) {
+  constexpr int kGrid = 24, kWhiteSteps = 10;
+  constexpr double kMaxJitterPole = 0.95;
+  SpectralParams best;
+  double best_e = spectral_error(spectral_response(0, 0, 0).figures, want);
+  auto consider = [&](double a1, double a2, double w) {
+    if (!(w >= 0 && w < 0.99)) return false;
+    if (a2 == 0 ? !(a1 >= 0 && a1 <= kMaxJitterPole) : !sensor_jitter_ar2_valid(a1, a2)) return false;
+    const double disc = a1 * a1 + 4 * a2;
+    const double radius = disc < 0 ? std::sqrt(-a2) : (a1 + std::sqrt(disc)) / 2;
+    if (radius > kMaxJitterPole) return false;
+    const double e = spectral_error(spectral_response(a1, a2, w).figures, want);
+    if (!(e < best_e)) return false;
+    best_e = e, best = {a1, a2, w};
+    return true;
+  };
+  for (int i = 0; i <= kGrid; ++i)
+    for (int k = 0; k <= kGrid; ++k)
+      for (int m = 0; m < kWhiteSteps; ++m) {
+        const double u = kMaxJitterPole * i / kGrid, v = kMaxJitterPole * k / kGrid, w = static_cast<double>(m) / kWhiteSteps;
+        const double angle = M_PI * (k + 0.5) / (kGrid + 1);
+        if (v <= u) consider(u + v, v == 0 ? 0.0 : -u * v, w);  // real poles u >= v >= 0
+        consider(2 * u * std::cos(angle), -u * u, w);             // a complex pair of radius u
+      }
+  for (double step = 0.02; step > 1e-7;) {
+    const SpectralParams b = best;
+    const bool moved = consider(b.a1 + step, b.a2, b.w) || consider(b.a1 - step, b.a2, b.w) || consider(b.a1, b.a2 + step, b.w) ||
+                       consider(b.a1, b.a2 - step, b.w) || consider(b.a1, b.a2, b.w + step) || consider(b.a1, b.a2, b.w - step);
+    if (!moved) step /= 2;
+  }
+  return best;
+}
+
+void set_spectral(SensorNoiseParams& p, const SpectralParams& q) {
+  p.jitter_rho = q.a1;
+  p.jitter_rho2 = q.a2;
+  p.jitter_white_share = q.w;
 }
 
 std::array<double, kRunBins> run_shares(const NoiseStatistics& s) {
@@ -423,13 +537,88 @@ SensorNoiseParams initial_fit(const NoiseStatistics& m) {
   const double burst = m.burst_share;
   p.burst_rate = m.mean_run > 0 && burst < 1 ? 0.5 * burst / (m.mean_run * (1 - burst)) : 0.0;
   p.burst_joint_prob = m.burst_joint;
-  p.jitter_rho = rho_for_lag1(m.jitter_lag1);
-  const double gain = std::sqrt(residual_response(p.jitter_rho).first);
+  p.burst_min_joints = kBurstJoints;  // the bursts are the frames with >= 4 joints, which they are fitted to
+  // Groups: the frames with 2 or 3 chain roots beyond what independent joints give.
+  const double groups = m.root_frames[2] + m.root_frames[3], excess = groups - m.root_frames_23_independent;
+  p.group_rate = m.mean_run > 0 && excess > 0 ? excess / (m.mean_run * (1 - excess)) : 0.0;
+  p.group_size_pmf = groups > 0 ? std::vector<double>{m.root_frames[2] / groups, m.root_frames[3] / groups} : std::vector<double>{1.0, 0.0};
+  p.group_joint_weight = m.group_joint;
+  if (std::all_of(p.group_joint_weight.begin(), p.group_joint_weight.end(), [](double w) { return w <= 0; })) p.group_rate = 0;
+  set_spectral(p, spectral_fit(spectral_targets(m)));
+  const double gain = std::sqrt(spectral_response(p.jitter_rho, p.jitter_rho2, p.jitter_white_share).var);
   for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = gain > 0 ? m.jitter_rms_m[uj(j)] / gain : 0;
   // The depth dependence only where the data supports it (two standard errors).
   p.jitter_ref_depth_m = m.median_depth_m > 0 ? m.median_depth_m : p.jitter_ref_depth_m;
   p.jitter_depth_slope = std::abs(m.depth_slope) > 2 * m.depth_slope_se ? m.depth_slope : 0.0;
   return p;
+}
+
+// The bone-length spread: when the jitter spreads the bones more than measured, neighbouring
+// joints jitter together (the spread of a bone's length goes about as 1 - c: its two ends' common
+// part cancels); when less, the bones jitter on their own (variances add).
+void refine_bones(SensorNoiseParams& p, double measured, double simulated) {
+  if (!(measured > 0 && simulated > 0)) return;
+  if (p.bone_length_sigma == 0 && (p.jitter_parent_correlation > 0 || simulated > measured)) {
+    const double c = 1 - (1 - p.jitter_parent_correlation) * (measured * measured) / (simulated * simulated);
+    p.jitter_parent_correlation = std::clamp(c, 0.0, kMaxRho);
+    return;
+  }
+  p.bone_length_sigma = std::sqrt(std::max(0.0, p.bone_length_sigma * p.bone_length_sigma + measured * measured - simulated * simulated));
+}
+
+// The groups: their rate to the frames with 2 or 3 chain roots (occluded joints whose parent is
+// tracked), each size to its own count, each joint's weight to its share of those frames.
+void refine_groups(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistics& s) {
+  if (p.group_rate <= 0) return;
+  // The rate to the excess of those frames over independent joints (which the own processes give).
+  const double m_excess = m.root_frames[2] + m.root_frames[3] - m.root_frames_23_independent;
+  const double s_excess = s.root_frames[2] + s.root_frames[3] - s.root_frames_23_independent;
+  p.group_rate = std::min(1.0, p.group_rate * ratio_or_one(m_excess, s_excess));
+  double sum = 0;
+  for (std::size_t k = 0; k < p.group_size_pmf.size() && k + 2 < m.root_frames.size(); ++k) {
+    p.group_size_pmf[k] *= ratio_or_one(m.root_frames[k + 2], s.root_frames[k + 2]);
+    sum += p.group_size_pmf[k];
+  }
+  for (double& v : p.group_size_pmf) v = sum > 0 ? v / sum : v;
+  for (int j = 1; j < kJointCount; ++j)
+    p.group_joint_weight[uj(j)] = std::min(1e6, p.group_joint_weight[uj(j)] * ratio_or_one(m.group_joint[uj(j)], s.group_joint[uj(j)]));
+}
+
+// The mean of the occlusion parameters of `rounds` into `p` (the jitter's, which a simulation
+// measures far more tightly, stay the last round's).
+void average_occlusion(const std::vector<SensorNoiseParams>& rounds, SensorNoiseParams& p) {
+  if (rounds.empty()) return;
+  const double n = static_cast<double>(rounds.size());
+  auto mean = [&](auto field) {
+    double sum = 0;
+    for (const SensorNoiseParams& q : rounds) sum += field(q);
+    return sum / n;
+  };
+  for (int j = 1; j < kJointCount; ++j) {
+    p.occlusion_rate[uj(j)] = mean([j](const SensorNoiseParams& q) { return q.occlusion_rate[uj(j)]; });
+    p.chain_coupling[uj(j)] = mean([j](const SensorNoiseParams& q) { return q.chain_coupling[uj(j)]; });
+    p.burst_joint_prob[uj(j)] = mean([j](const SensorNoiseParams& q) { return q.burst_joint_prob[uj(j)]; });
+    p.group_joint_weight[uj(j)] = mean([j](const SensorNoiseParams& q) { return q.group_joint_weight[uj(j)]; });
+  }
+  for (std::size_t k = 0; k < p.run_length_pmf.size(); ++k)
+    p.run_length_pmf[k] = mean([k](const SensorNoiseParams& q) { return q.run_length_pmf[k]; });
+  for (std::size_t k = 0; k < p.group_size_pmf.size(); ++k)
+    p.group_size_pmf[k] = mean([k](const SensorNoiseParams& q) { return q.group_size_pmf[k]; });
+  for (std::size_t l = 0; l < p.limb_dropout_factor.size(); ++l)
+    p.limb_dropout_factor[l] = mean([l](const SensorNoiseParams& q) { return q.limb_dropout_factor[l]; });
+  p.run_length_tail_mean = mean([](const SensorNoiseParams& q) { return q.run_length_tail_mean; });
+  p.limb_dropout_rate = mean([](const SensorNoiseParams& q) { return q.limb_dropout_rate; });
+  p.burst_rate = mean([](const SensorNoiseParams& q) { return q.burst_rate; });
+  p.group_rate = mean([](const SensorNoiseParams& q) { return q.group_rate; });
+  // Means of distributions are distributions; renormalise against rounding, and keep the limb
+  // factors within what validate() allows.
+  double sum = 0;
+  for (double v : p.run_length_pmf) sum += v;
+  for (double& v : p.run_length_pmf) v /= sum;
+  sum = 0;
+  for (double v : p.group_size_pmf) sum += v;
+  for (double& v : p.group_size_pmf) v = sum > 0 ? v / sum : v;
+  for (double& f : p.limb_dropout_factor) f = std::min(f, p.limb_dropout_rate > 0 ? 1 / p.limb_dropout_rate : f);
 }
 
 // One simulate-and-rescale round.
@@ -448,6 +637,7 @@ void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistic
   p.burst_rate = std::min(1.0, p.burst_rate * ratio_or_one(m.burst_share, s.burst_share));
   for (int j = 1; j < kJointCount; ++j)
     p.burst_joint_prob[uj(j)] = std::min(1.0, p.burst_joint_prob[uj(j)] * ratio_or_one(m.burst_joint[uj(j)], s.burst_joint[uj(j)]));
+  refine_groups(p, m, s);
   const auto ms = run_shares(m), ss = run_shares(s);
   double sum = 0;
   for (int k = 0; k < kRunBins && uj(k) < p.run_length_pmf.size(); ++k) {
@@ -456,15 +646,18 @@ void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistic
   }
   for (double& v : p.run_length_pmf) v = sum > 0 ? v / sum : v;
   p.run_length_tail_mean *= ratio_or_one(m.tail_mean_excess, s.tail_mean_excess);
-  // A new rho changes the filter's gain: sigma follows so the residual RMS does not move with it.
-  const double gain_before = std::sqrt(residual_response(p.jitter_rho).first);
-  if (lag1_expressible(m.jitter_lag1)) p.jitter_rho = rho_for_lag1(residual_response(p.jitter_rho).second + m.jitter_lag1 - s.jitter_lag1);
-  const double gain_after = std::sqrt(residual_response(p.jitter_rho).first);
+  // The spectral parameters aim at the figures they give exactly plus what the simulation still
+  // misses. A new spectrum changes the filter's gain: sigma follows so the residual RMS does not
+  // move with it.
+  const SpectralResponse before = spectral_response(p.jitter_rho, p.jitter_rho2, p.jitter_white_share);
+  SpectralTargets want = before.figures;
+  const SpectralTargets mt = spectral_targets(m), st = spectral_targets(s);
+  for (int t = 0; t < kSpectralTargets; ++t) want[uj(t)] += mt[uj(t)] - st[uj(t)];
+  set_spectral(p, spectral_fit(want));
+  const SpectralResponse after = spectral_response(p.jitter_rho, p.jitter_rho2, p.jitter_white_share);
   for (int j = 0; j < kJointCount; ++j)
-    p.jitter_sigma_m[uj(j)] *= ratio_or_one(m.jitter_rms_m[uj(j)], s.jitter_rms_m[uj(j)]) * gain_before / gain_after;
-  const double b2 = p.bone_length_sigma * p.bone_length_sigma + m.bone_length_rel_std * m.bone_length_rel_std -
-                    s.bone_length_rel_std * s.bone_length_rel_std;
-  p.bone_length_sigma = std::sqrt(std::max(0.0, b2));
+    p.jitter_sigma_m[uj(j)] *= ratio_or_one(m.jitter_rms_m[uj(j)], s.jitter_rms_m[uj(j)]) * std::sqrt(before.var / after.var);
+  refine_bones(p, m.bone_length_rel_std, s.bone_length_rel_std);
 }
 
 }  // namespace
@@ -474,33 +667,21 @@ NoiseFit fit_sensor_noise(const std::vector<NoiseRecording>& recordings, const F
   fit.measured = measure_noise_statistics(recordings);
   if (fit.measured.frames == 0) throw InputError({recordings.empty() ? std::string() : recordings.front().name, 0, 0}, "no frame with a skeleton");
   fit.params = initial_fit(fit.measured);
-  if (!lag1_expressible(fit.measured.jitter_lag1)) {
-    // The residual's correlation is beyond what an AR(1) gives: take the most correlated jitter
-    // whose amplitude (sigma = residual RMS / the filter's gain) does not spread the bone
-    // lengths more than measured.
-    double lo = 0, hi = kMaxRho;
-    const double gain0 = std::sqrt(residual_response(fit.params.jitter_rho).first);
-    for (int i = 0; i < 8; ++i) {
-      SensorNoiseParams q = fit.params;
-      q.jitter_rho = 0.5 * (lo + hi);
-      const double gain = std::sqrt(residual_response(q.jitter_rho).first);
-      for (double& v : q.jitter_sigma_m) v *= gain0 / gain;
-      const NoiseStatistics s = simulate_noise_statistics(recordings, q, options.seed, 1);
-      (s.bone_length_rel_std <= fit.measured.bone_length_rel_std ? lo : hi) = q.jitter_rho;
-    }
-    const double gain = std::sqrt(residual_response(lo).first);
-    for (double& v : fit.params.jitter_sigma_m) v *= gain0 / gain;
-    fit.params.jitter_rho = lo;
-  }
-  // The bone-length jitter: what the positional jitter leaves unexplained.
-  const NoiseStatistics base = simulate_noise_statistics(recordings, fit.params, options.seed, 1);
-  const double excess = fit.measured.bone_length_rel_std * fit.measured.bone_length_rel_std - base.bone_length_rel_std * base.bone_length_rel_std;
-  fit.params.bone_length_sigma = std::sqrt(std::max(0.0, excess));
+  // The bone-length spread: first the jitter's own, then refine_bones' two ways to move it.
+  for (int i = 0; i < 3; ++i)
+    refine_bones(fit.params, fit.measured.bone_length_rel_std,
+                 simulate_noise_statistics(recordings, fit.params, options.seed, 1).bone_length_rel_std);
+  // Each round's simulation has its own sampling spread (the occlusion figures of a 4x simulation
+  // move by 10-20% from round to round: long runs in short segments), so the occlusion parameters
+  // are the mean over the second half of the rounds, not the last round's.
+  std::vector<SensorNoiseParams> late;
   for (int round = 0; round < options.refine_iterations; ++round) {
     const NoiseStatistics s =
         simulate_noise_statistics(recordings, fit.params, options.seed + 1 + static_cast<std::uint64_t>(round), options.calibration_repeats);
     refine(fit.params, fit.measured, s);
+    if (2 * (round + 1) > options.refine_iterations) late.push_back(fit.params);
   }
+  average_occlusion(late, fit.params);
   fit.params.validate();
   fit.simulated = simulate_noise_statistics(recordings, fit.params, options.seed + 1000, 1);
   return fit;
@@ -543,6 +724,7 @@ std::vector<NoiseComparison> compare_noise_statistics(const NoiseStatistics& m, 
     add("jitter RMS mm", std::string(kJointNames[uj(j)]), 1000 * m.jitter_rms_m[uj(j)], 1000 * s.jitter_rms_m[uj(j)],
         m.jitter_samples[uj(j)] >= 1000);
   add("jitter", "lag-1 autocorrelation", m.jitter_lag1, s.jitter_lag1, true);
+  add("jitter", "lag-2 autocorrelation", m.jitter_lag2, s.jitter_lag2, std::abs(m.jitter_lag2) >= 0.05);
   const char* bands[] = {"0-1/8", "1/8-1/4", "1/4-3/8", "3/8-1/2"};
   for (int k = 0; k < kSpectrumBands; ++k)
     add("jitter power share", std::string(bands[k]) + " cycles/frame", m.jitter_spectrum[uj(k)], s.jitter_spectrum[uj(k)], true);
@@ -580,11 +762,18 @@ std::string format_noise_comparison(const NoiseStatistics& m, const NoiseStatist
     }
     out += "\n";
   }
+  std::snprintf(line, sizeof line, "frames with 0 / 1 / 2 / 3 / >= 4 chain roots (occluded, parent tracked): %.4f / %.4f / %.4f / %.4f / %.4f measured, "
+                "%.4f / %.4f / %.4f / %.4f / %.4f simulated\n", m.root_frames[0], m.root_frames[1], m.root_frames[2], m.root_frames[3],
+                m.root_frames[4], s.root_frames[0], s.root_frames[1], s.root_frames[2], s.root_frames[3], s.root_frames[4]);
+  out += line;
   std::snprintf(line, sizeof line, "jitter depth dependence: %+.3f / m (std error %.3f) around %.2f m -> %s\n", m.depth_slope,
                 m.depth_slope_se, m.median_depth_m, p.jitter_depth_slope != 0 ? "used" : "not significant, not used");
   out += line;
-  std::snprintf(line, sizeof line, "fitted: jitter rho %.3f, bone-length sigma %.4f, limb dropout rate %.5f per frame, %zu run-length bins\n",
-                p.jitter_rho, p.bone_length_sigma, p.limb_dropout_rate, p.run_length_pmf.size());
+  std::snprintf(line, sizeof line,
+                "fitted: jitter rho %.3f, rho2 %.3f, parent correlation %.3f, bone-length sigma %.4f, limb dropout rate %.5f, "
+                "burst rate %.5f, group rate %.5f per frame, %zu run-length bins\n",
+                p.jitter_rho, p.jitter_rho2, p.jitter_parent_correlation, p.bone_length_sigma, p.limb_dropout_rate, p.burst_rate,
+                p.group_rate, p.run_length_pmf.size());
   out += line;
   std::snprintf(line, sizeof line, "within 10%%: %d of %d checked figures\n", within, checked);
   out += line;

@@ -11,14 +11,16 @@
 //    P(j occluded | i occluded), summarised by its mean over the pairs with support;
 //  - jitter: on tracked joints, the residual x_t - SG(x)_t of a centred Savitzky-Golay filter
 //    (window 7, order 2) where all 7 frames are tracked: its RMS per axis per joint, its lag-1
-//    autocorrelation, its power in four frequency bands (16-frame windows), and the growth of
-//    its variance with depth (camera distance, -z in the internal frame);
+//    and lag-2 autocorrelations, its power in four frequency bands (16-frame windows), and the
+//    growth of its variance with depth (camera distance, -z in the internal frame);
 //  - bone lengths: the RMS relative deviation of each bone from its median over the segment.
 //
 // How it is fitted: the occlusion figures directly (rates, couplings, run lengths), the jitter
-// analytically (rho from the residual's lag-1 autocorrelation and sigma from its RMS, both
-// through the SG residual filter's exact response to an AR(1) process), the bone-length jitter
-// from the excess of the bone-length spread over what the positional jitter explains; then every
+// analytically (the AR(2) whose residual has the measured lag-1 and lag-2 autocorrelations, an
+// AR(1) when that fits as well, and sigma from the residual's RMS, all through the SG residual
+// filter's exact response to the process), the bone-length spread by the jitter's correlation
+// between neighbouring joints when the independent jitter spreads the bones more than measured,
+// else by bone-length jitter for the excess; then every
 // parameter is refined by simulation (the model simulated over the data's own segments,
 // `calibration_repeats` times, and the parameters scaled by measured / simulated) so that the
 // interactions the closed forms ignore (a child following its parent and being lost on its own,
@@ -69,11 +71,15 @@ struct NoiseStatistics {
   std::array<double, 5> per_frame{};              // share of frames with 0, 1, 2, 3, >= 4 occluded joints
   double burst_share = 0;                         // share of frames with >= 4 occluded joints
   std::array<double, kJointCount> burst_joint{};  // P(j occluded | >= 4 joints occluded in the frame)
+  std::array<double, 5> root_frames{};            // share of frames with 0, 1, 2, 3, >= 4 chain roots (occluded, parent tracked)
+  double root_frames_23_independent = 0;          // what root_frames[2] + [3] would be with each joint a root independently
+  std::array<double, kJointCount> group_joint{};  // P(j a chain root | 2 or 3 chain roots in the frame)
   std::array<std::array<double, kFeatureJointCount>, kFeatureJointCount> cooccurrence{};  // [i][j] = P(j | i), feature joints
   double cooccurrence_mean = 0;                   // mean of P(j | i), i != j, over i occluded >= 100 frames
   std::array<double, kJointCount> jitter_rms_m{}; // SG residual RMS per axis
   std::array<long, kJointCount> jitter_samples{};
   double jitter_lag1 = 0;                         // lag-1 autocorrelation of the residual
+  double jitter_lag2 = 0;                         // lag-2 autocorrelation of the residual
   std::array<double, kSpectrumBands> jitter_spectrum{};  // share of residual power per band, 0..Nyquist
   double depth_slope = 0, depth_slope_se = 0;     // relative growth of the jitter std per metre, its std error
   double median_depth_m = 0;
