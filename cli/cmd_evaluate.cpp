@@ -55,7 +55,8 @@ constexpr const char* kEvaluateHelpTail =
     "  --no-kinect          skip the Kinect analogs\n"
     "  --noise FILE         sensor noise parameters (posemend fit-noise): the deployment protocol's fourth\n"
     "                       test noise, and the occlusion process that hides joints in the honest Kinect\n"
-    "                       analog (default: configs/noise/kinect_v1_msr.json when present; else no sensor\n"
+    "                       analog (default: configs/noise/kinect_v1_msr_2026-12.json, the fit the shipped\n"
+    "                       models and the README's figures were made with, when present; else no sensor\n"
     "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n"
     "  --precision P        fp32 (default) | fp16 | bf16 | int8: the models' network weights, as\n"
@@ -110,8 +111,8 @@ int run_evaluate(int argc, char** argv) {
   if (a.has("--noise") && !c.deployment && a.has("--no-kinect"))
     throw UsageError("--noise is for the deployment protocol and the Kinect analog, which --no-deployment and --no-kinect skip");
   std::string noise_file = a.get("--noise");
-  if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr.json"))
-    noise_file = config_dir() + "/noise/kinect_v1_msr.json";
+  if (noise_file.empty() && std::filesystem::is_regular_file(config_dir() + "/noise/kinect_v1_msr_2026-12.json"))
+    noise_file = config_dir() + "/noise/kinect_v1_msr_2026-12.json";
   SensorNoiseParams params;  // the defaults: zero occlusion rates, no jitter
   if (!noise_file.empty()) {
     params = read_sensor_noise_file(noise_file);

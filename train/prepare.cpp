@@ -63,7 +63,7 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
     read_noise_params(n, c.noise);
     c.noise_model = n.choice("model", c.noise_model, {"paper", "sensor"},
                              "paper: the paper's variants only; sensor: also /features/sensor from the sensor noise model");
-    c.sensor_file = n.string("sensor_file", "configs/noise/kinect_v1_msr.json",
+    c.sensor_file = n.string("sensor_file", "configs/noise/kinect_v1_msr_2026-12.json",
                              "the sensor model's parameters (posemend fit-noise); relative: to the working folder, else to the "
                              "folder above the config's");
     if (c.noise_model == "sensor") {
