@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "mocap/sensor_noise.h"
+#include "support/test_support.h"
 #include "support/walking_figure.h"
 #include "train/noise_config.h"
 
@@ -192,6 +193,174 @@ TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
   bad = j;
   bad["occlusion"]["rate"]["waist"] = 0;
   EXPECT_NE(error(bad).find("/occlusion/rate/waist: unknown key"), std::string::npos) << error(bad);
+}
+
+// The AR(2) jitter: the asked sigma and the autocorrelation of x_t = rho x_{t-1} + rho2 x_{t-2} + e
+// (r1 = rho / (1 - rho2), r2 = rho r1 + rho2), complex poles giving a negative lag-1 coefficient;
+// and the chain correlation: a joint and its parent correlate by parent_correlation, their sigma
+// and their spectrum unchanged. 50,000 frames per axis: the sampling spread of a correlation is
+// about 1 / sqrt(50,000 / (1 + 2 sum r_k^2)) < 0.01, of an RMS under 1%; tolerances 0.03 and 5%.
+TEST(SensorNoise, JitterIsAnAr2WithTheAskedSpectrumAndParentCorrelation) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {1.0};
+  for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.01;
+  p.jitter_rho = -0.3;
+  p.jitter_rho2 = -0.5;
+  p.jitter_parent_correlation = 0.6;
+  PoseSequence still;
+  still.fps = 15;
+  still.resize(50000);
+  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
+  for (auto& c : still.confidence) c = 1;
+  PoseSequence out;
+  corrupt_sequence_sensor(still, out, p, 3, 1);
+  auto e = [&](int f, int j) { return out.position_m[PoseSequence::at(f, j)] - still.position_m[PoseSequence::at(f, j)]; };
+  double s2 = 0, s1 = 0, s2lag = 0, parent = 0, parent2 = 0;
+  for (int f = 0; f < still.frames; ++f) {
+    const Vec3 x = e(f, kLeftElbow);
+    s2 += x.squaredNorm();
+    if (f > 0) s1 += x.dot(e(f - 1, kLeftElbow));
+    if (f > 1) s2lag += x.dot(e(f - 2, kLeftElbow));
+    parent += x.dot(e(f, kLeftShoulder));
+    parent2 += e(f, kLeftShoulder).squaredNorm();
+  }
+  const double r1 = p.jitter_rho / (1 - p.jitter_rho2), r2 = p.jitter_rho * r1 + p.jitter_rho2;
+  EXPECT_NEAR(std::sqrt(s2 / (3.0 * still.frames)), 0.01, 0.0005);
+  EXPECT_NEAR(std::sqrt(parent2 / (3.0 * still.frames)), 0.01, 0.0005);
+  EXPECT_NEAR(s1 / s2, r1, 0.03);
+  EXPECT_NEAR(s2lag / s2, r2, 0.03);
+  EXPECT_NEAR(parent / std::sqrt(s2 * parent2), 0.6, 0.03);
+  // At 30 Hz the same poles in seconds: z -> z^(1/2), here radius sqrt(0.5) -> 0.5^(1/4) and the
+  // angle halved; the variance is kept.
+  const double radius = std::sqrt(-p.jitter_rho2), angle = std::acos(p.jitter_rho / (2 * radius));
+  const double a1 = 2 * std::sqrt(radius) * std::cos(angle / 2), a2 = -radius;
+  const double q1 = a1 / (1 - a2), q2 = a1 * q1 + a2;
+  still.fps = 30;
+  corrupt_sequence_sensor(still, out, p, 3, 2);
+  s2 = s1 = s2lag = 0;
+  for (int f = 2; f < still.frames; ++f) {
+    s2 += e(f, kHead).squaredNorm();
+    s1 += e(f, kHead).dot(e(f - 1, kHead));
+    s2lag += e(f, kHead).dot(e(f - 2, kHead));
+  }
+  EXPECT_NEAR(std::sqrt(s2 / (3.0 * (still.frames - 2))), 0.01, 0.0005);
+  EXPECT_NEAR(s1 / s2, q1, 0.03);
+  EXPECT_NEAR(s2lag / s2, q2, 0.03);
+}
+
+TEST(SensorNoise, Ar2AndParentCorrelationJsonRoundTripAndAreChecked) {
+  SensorNoiseParams p = simple_params();
+  // Defaults: an older file's JSON is written as before, without the new keys.
+  EXPECT_FALSE(sensor_noise_to_json(p)["jitter"].contains("rho2"));
+  EXPECT_FALSE(sensor_noise_to_json(p)["jitter"].contains("parent_correlation"));
+  p.jitter_rho = -0.3;
+  p.jitter_rho2 = -0.5;
+  p.jitter_parent_correlation = 0.4;
+  const nlohmann::json j = sensor_noise_to_json(p);
+  const SensorNoiseParams q = sensor_noise_from_json(&j, "n.json");
+  EXPECT_NEAR(q.jitter_rho, -0.3, 1e-15);
+  EXPECT_NEAR(q.jitter_rho2, -0.5, 1e-15);
+  EXPECT_NEAR(q.jitter_parent_correlation, 0.4, 1e-15);
+  auto error = [](nlohmann::json bad) {
+    try {
+      sensor_noise_from_json(&bad, "n.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  nlohmann::json bad = j;
+  bad["jitter"]["rho2"] = 0.5;  // with rho -0.3 a real pole of -0.87: no equivalent at another rate
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho2: expected rho and rho2 to make a stationary AR(2)"), std::string::npos)
+      << error(bad);
+  bad = j;
+  bad["jitter"]["rho2"] = -1.5;
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho2: expected a number in [-1, 1]"), std::string::npos) << error(bad);
+  bad = j;
+  bad["jitter"].erase("rho2");  // an AR(1) again: rho must be in [0, 1)
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/rho: expected a number in [0, 0.999999]"), std::string::npos) << error(bad);
+  bad = j;
+  bad["jitter"]["parent_correlation"] = 1;
+  EXPECT_NE(error(bad).find("n.json: error: /jitter/parent_correlation: expected a number in [0, 0.999999]"), std::string::npos)
+      << error(bad);
+}
+
+// Groups: one at a time, each of its size, never a parent with its child; without own rates every
+// frame has 0 or 2 occluded joints. Bad group settings are located JSON errors.
+TEST(SensorNoise, GroupsTakeTheirSizeOfNonAdjacentJointsAndBadOnesAreLocated) {
+  SensorNoiseParams p;
+  p.run_length_pmf = {0.5, 0.3, 0.2};
+  p.group_rate = 0.05;
+  p.group_size_pmf = {1.0};
+  p.group_joint_weight[kLeftHip] = p.group_joint_weight[kLeftKnee] = p.group_joint_weight[kRightShoulder] = 1;
+  const auto masks = sample_occlusion_masks(100000, 15, p, 4, 0);
+  long pairs = 0;
+  for (std::uint16_t m : masks) {
+    const int bits = __builtin_popcount(m);
+    ASSERT_TRUE(bits == 0 || bits == 2) << m;
+    pairs += bits == 2 ? 1 : 0;
+    const bool hip = ((m >> (kLeftHip - 1)) & 1u) != 0, knee = ((m >> (kLeftKnee - 1)) & 1u) != 0;
+    ASSERT_FALSE(hip && knee) << "a group never takes a parent with its child";
+  }
+  EXPECT_GT(pairs, 5000);
+  auto error = [](nlohmann::json bad) {
+    try {
+      sensor_noise_from_json(&bad, "n.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const nlohmann::json j = sensor_noise_to_json(p);
+  EXPECT_NEAR(sensor_noise_from_json(&j, "n.json").group_rate, 0.05, 1e-15);
+  nlohmann::json bad = j;
+  bad["occlusion"]["group_size_pmf"] = {0.5};
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/group_size_pmf: expected probabilities summing to 1"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"].erase("group_joint_weight");
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/group_joint_weight: expected a weight > 0"), std::string::npos) << error(bad);
+  bad = j;
+  bad["occlusion"]["burst_min_joints"] = 17;
+  EXPECT_NE(error(bad).find("n.json: error: /occlusion/burst_min_joints: expected an integer in [0, 16]"), std::string::npos) << error(bad);
+}
+
+// The noise file measured before the AR(2) jitter, the chain-correlated jitter and the burst sizes
+// existed (configs/noise/kinect_v1_msr_2026-12.json, which the paper-era README figures and
+// prepared files were made with) must give the same corruption as the code of that time: its new
+// parameters default to the old model. The golden values were printed by the code of commit c5f4b2e
+// (before the change). Tolerance 1e-12 m: the positions are O(1) m, so this admits only
+// floating-point contraction differences between builds (~1e-16), while any change of a draw or of
+// the process moves them by millimetres; the masks are integers and compared exactly.
+TEST(SensorNoise, AnOldNoiseFileGivesTheOldCorruption) {
+  const SensorNoiseParams p = read_sensor_noise_file(test::source_dir() + "/configs/noise/kinect_v1_msr_2026-12.json");
+  const PoseSequence clean = test::walking_figure(400, 30);
+  PoseSequence out;
+  std::vector<RowCorruption> rc(static_cast<std::size_t>(clean.frames));
+  corrupt_sequence_sensor(clean, out, p, 5, 9, rc);
+  long occluded = 0;
+  std::uint64_t mask_hash = 1469598103934665603ull;
+  double sum = 0, weighted = 0;
+  for (int f = 0; f < clean.frames; ++f) {
+    mask_hash = (mask_hash ^ rc[uj(f)].occluded) * 1099511628211ull;
+    for (int j = 0; j < kJointCount; ++j) {
+      const std::size_t i = PoseSequence::at(f, j);
+      occluded += out.confidence[i] <= 0 ? 1 : 0;
+      const Vec3 d = out.position_m[i] - (out.confidence[i] > 0 ? clean.position_m[i] : Vec3::Zero());
+      sum += d.x() + d.y() + d.z();
+      weighted += (1 + (f % 7) + j) * (d.x() - 2 * d.y() + 3 * d.z());
+    }
+  }
+  const Vec3 head = out.position_m[PoseSequence::at(123, kHead)], knee = out.position_m[PoseSequence::at(321, kLeftKnee)];
+  EXPECT_EQ(occluded, 308);
+  EXPECT_EQ(mask_hash, 3223214404507137899ull);
+  EXPECT_NEAR(sum, -0.91611029390868348, 1e-12);
+  EXPECT_NEAR(weighted, 1.6354977818734719, 1e-12);
+  EXPECT_NEAR(head.x(), -0.074793739623427724, 1e-12);
+  EXPECT_NEAR(head.y(), 1.6919001728911367, 1e-12);
+  EXPECT_NEAR(head.z(), 2.0833119895960914, 1e-12);
+  EXPECT_NEAR(knee.x(), 0.026231039680138901, 1e-12);
+  EXPECT_NEAR(knee.y(), 0.50449931094872391, 1e-12);
+  EXPECT_NEAR(knee.z(), 5.4164261725690768, 1e-12);
 }
 
 }  // namespace test_sensor_noise
