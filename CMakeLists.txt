@@ -8,7 +8,7 @@ endif()
 
 option(POSEMEND_NATIVE "Compile everything with -march=native (the default build runs on any x86-64 and picks its kernels at run time)" OFF)
 option(POSEMEND_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(POSEMEND_OPENMP "Use OpenMP for threaded kernels" ON)
+option(POSEMEND_OPENMP "OpenMP for the offline code's loops (train/prepare.cpp); the runtime never uses it" ON)
 option(POSEMEND_TESTS "Build the GoogleTest suite" ON)
 option(POSEMEND_BENCHMARKS "Build the benchmarks" ON)
 option(POSEMEND_RUNTIME_ONLY "Build only the runtime and the C library, libposemend (no HDF5, tools, tests or benchmarks): the cross builds of cmake/toolchains" OFF)

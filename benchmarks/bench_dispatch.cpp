@@ -75,13 +75,13 @@ int main(int argc, char** argv) {
   const TrainingPairs data = random_training_pairs();
   for (const Index batch : {Index{256}, Index{1024}}) {
     for (const int threads : {1, 2}) {
-      set_threads(threads);
+      bench::set_threads(threads);
       PaperTrainStep run(data, batch);
       const std::string name = "train step b" + std::to_string(batch) + " t" + std::to_string(threads);
       compare(name.c_str(), "samples/s", static_cast<double>(batch), reps, target_s, [&] { run.step(); });
     }
   }
-  set_threads(1);
+  bench::set_threads(1);
 
   const Matrix w = random(1000, 1000), x = random(1000, 256);
   Matrix y(1000, 256);

@@ -31,7 +31,7 @@ namespace {
 // One row of the table: the step timed in `precision`; returns its samples/s.
 double time_row(const TrainingPairs& data, Index batch, int threads, Precision precision, int reps, double target_s) {
   const ScopedPrecision products(precision);
-  set_threads(threads);
+  posemend::bench::set_threads(threads);
   PaperTrainStep run(data, batch);
   Model& model = run.model;
   const std::vector<double> samples_per_s =

@@ -20,6 +20,7 @@
 #endif
 
 #include "nn/model.h"
+#include "nn/threads.h"
 #include "nn/train_step.h"
 
 namespace posemend::bench {
@@ -41,12 +42,11 @@ inline Stats stats(std::vector<double> v) {
   return {v[n / 2], v[0], v[n - 1]};
 }
 
-// The thread count nn/ uses (nn/parallel.h takes OpenMP's).
+// The thread count nn/ uses (nn/threads.h), and OpenMP's for the offline code's loops.
 inline void set_threads(int n) {
+  nn::set_threads(n);
 #ifdef _OPENMP
   omp_set_num_threads(n);
-#else
-  (void)n;
 #endif
 }
 

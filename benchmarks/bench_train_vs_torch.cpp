@@ -74,7 +74,7 @@ struct PosemendPoint {
 };
 
 PosemendPoint measure_posemend(Index batch, int threads, int reps, double target_s, const TrainingPairs& data) {
-  set_threads(threads);
+  posemend::bench::set_threads(threads);
   PaperTrainStep run(data, batch);
   PosemendPoint p;
   p.weights = static_cast<double>(weight_count(run.model));
@@ -279,9 +279,11 @@ void products_only(int reps, double target_s) {
   std::printf("OpenBLAS: %s\n", blas.sgemm == nullptr ? "libopenblas.so.0 not found (column empty)"
                                   : coretype != nullptr ? (std::string("OPENBLAS_CORETYPE=") + coretype).c_str()
                                                         : "OPENBLAS_CORETYPE unset (its AVX-512 kernels)");
-  std::printf("%7s %22s %22s %22s %8s %8s\n", "threads", "nn::gemm", "Eigen", "OpenBLAS", "/Eigen", "/OpenBLAS");
+  // Eigen's product as the project builds it: EIGEN_DONT_PARALLELIZE (cmake/Dependencies.cmake), so
+  // one thread in both rows; nn::gemm threads Eigen's products itself on paths without AVX-512.
+  std::printf("%7s %22s %22s %22s %8s %8s\n", "threads", "nn::gemm", "Eigen (1 thread)", "OpenBLAS", "/Eigen", "/OpenBLAS");
   for (const int threads : {1, 2}) {
-    set_threads(threads);
+    posemend::bench::set_threads(threads);
     const Stats own = stats(rates(time_reps([&] { gemm(false, false, 1.0f, a, b, 0.0f, c); }, reps, target_s), flop / 1e9));
     const Stats eig = stats(rates(time_reps([&] { ce.noalias() = a * b; }, reps, target_s), flop / 1e9));
     Stats ob{0, 0, 0};
@@ -429,7 +431,7 @@ int main(int argc, char** argv) {
               "(prodGF/s, same convention)\n",
               static_cast<double>(weight_count(build_model(ModelSpec{}))));
   // The arithmetic ceiling: no fp32 implementation of this step can exceed the FMA peak.
-  set_threads(1);
+  posemend::bench::set_threads(1);
   const double peak = fma_peak_gflops();
   if (peak > 0) {
     const double flop_per_sample = 6.0 * static_cast<double>(rows.front().p.weights);

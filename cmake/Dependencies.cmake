@@ -25,7 +25,12 @@ if(NOT POSEMEND_RUNTIME_ONLY AND NOT POSEMEND_MPI STREQUAL "OFF")
   endif()
 endif()
 message(STATUS "posemend: MPI runner ${POSEMEND_HAVE_MPI}")
-if(POSEMEND_OPENMP)
+# OpenMP is for the offline code's own loops only (train/prepare.cpp; the tests and benchmarks get
+# it through posemend_train): the runtime libraries (nn, mocap, infer) compile without it, so
+# libposemend needs no OpenMP library (tests/test_capi.cpp checks its dynamic section). nn has its
+# own threads and thread count (nn/threads.h). A runtime-only build (the cross builds) has no
+# offline code and so never looks for OpenMP.
+if(POSEMEND_OPENMP AND NOT POSEMEND_RUNTIME_ONLY)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
 endif()
 
@@ -34,6 +39,10 @@ add_library(posemend_eigen INTERFACE)
 target_link_libraries(posemend_eigen INTERFACE Eigen3::Eigen)
 get_target_property(_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(posemend_eigen SYSTEM INTERFACE ${_eigen_inc})
+# Eigen never threads its products (with -fopenmp it would, through OpenMP): nn splits the large
+# ones over its own threads (nn/gemm.cpp). Everywhere, so that Eigen's inline code is the same in
+# the runtime's objects (no -fopenmp) and in those of train/, the tests and the CLI (-fopenmp).
+target_compile_definitions(posemend_eigen INTERFACE EIGEN_DONT_PARALLELIZE)
 
 # nlohmann-json through a target of ours: a cross build must not see the host's /usr/include (its
 # package's include folder), only the one library's headers, through a folder of links.
@@ -57,6 +66,6 @@ if(NOT POSEMEND_RUNTIME_ONLY)
 endif()
 
 add_library(posemend_openmp INTERFACE)
-if(POSEMEND_OPENMP)
+if(POSEMEND_OPENMP AND NOT POSEMEND_RUNTIME_ONLY)
   target_link_libraries(posemend_openmp INTERFACE OpenMP::OpenMP_CXX)
 endif()

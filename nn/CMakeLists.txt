@@ -1,4 +1,4 @@
-# nn: layers, losses, optimisers, models. Eigen (and OpenMP) only.
+# nn: layers, losses, optimisers, models. Eigen only (its threads are its own: nn/threads.h).
 file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 # The per-instruction-set kernels (nn/kernels.h): *_avx2.cpp, *_avx512.cpp and *_avx512bf16.cpp
 # get their set's flags and exist on x86 only; every other file keeps the build's baseline flags.
@@ -6,7 +6,7 @@ posemend_isa_sources(POSEMEND_NN_SOURCES)
 add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
 posemend_unity(posemend_nn)
 target_include_directories(posemend_nn PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
+target_link_libraries(posemend_nn PUBLIC posemend_eigen posemend_codegen PRIVATE posemend_warnings)
 if(POSEMEND_X86_KERNELS)
   target_compile_definitions(posemend_nn PRIVATE POSEMEND_X86_KERNELS)
 endif()

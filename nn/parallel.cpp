@@ -22,9 +22,8 @@
 #include <system_error>
 #include <thread>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include "nn/threads.h"
+
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
@@ -193,12 +192,7 @@ class Pool {
 
 int available_threads() {
   if (tl_in_team) return 1;
-#ifdef _OPENMP
-  if (omp_in_parallel()) return 1;
-  return std::max(1, omp_get_max_threads());
-#else
-  return 1;
-#endif
+  return max_threads();
 }
 
 void run_team(int threads, const std::function<void()> &body) {

@@ -6,6 +6,7 @@
 // comes from the static libraries, whose symbols the shared library does not export.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -1035,6 +1036,23 @@ TEST(CApiLibrary, NeedsNoHdf5) {
   EXPECT_EQ(out.find(" H5"), std::string::npos) << "an HDF5 function (H5Fopen, H5open, ...) in libposemend";
 }
 
+// Issue 14: the engines' library links only the C++ runtime. No OpenMP library (libgomp, LLVM's
+// libomp, Intel's libiomp) is in its dynamic section and no OpenMP entry point is left for the
+// loader to find: the runtime libraries compile without OpenMP and nn runs its own threads
+// (nn/threads.h).
+TEST(CApiLibrary, NeedsNoOpenMpRuntime) {
+  std::string out;
+  if (run_command("command -v readelf", &out) != 0) GTEST_SKIP() << "readelf not found (Debian: apt-get install binutils)";
+  ASSERT_EQ(run_command(std::string("readelf -d ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  EXPECT_NE(out.find("(NEEDED)"), std::string::npos) << out;  // the check can see the list
+  EXPECT_NE(out.find("libstdc++"), std::string::npos) << out;
+  for (const char* omp : {"libgomp", "libomp", "libiomp"}) EXPECT_EQ(out.find(omp), std::string::npos) << omp << " needed:\n" << out;
+  if (run_command("command -v nm", &out) != 0) return;
+  ASSERT_EQ(run_command(std::string("nm -D --undefined-only ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0) << out;
+  EXPECT_NE(out.find("memcpy"), std::string::npos) << out;  // the check can see undefined names
+  for (const char* omp : {"GOMP_", " omp_", "__kmpc_"}) EXPECT_EQ(out.find(omp), std::string::npos) << omp << " undefined:\n" << out;
+}
+
 // ------------------------------------------------------------------------------------------
 // Installed package + C99 consumer.
 
@@ -1071,6 +1089,79 @@ TEST(CApiInstall, InstalledPackageBuildsAndRunsACConsumer) {
   ASSERT_EQ(run_command(shell_quote(test::posemend_binary()) + " export " + shell_quote(h5) + " --out " + shell_quote(model), &out), 0) << out;
   ASSERT_EQ(run_command(shell_quote(consumer) + " " + shell_quote(model), &out), 0) << out;
   EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
+  std::filesystem::remove_all(dir);
+}
+
+// The frames tests/capi/consumer/main.c streams (its figure(): a standing figure swaying in x,
+// positions only, every joint tracked), through the library linked into this process with the
+// consumer's options (One Euro); every streamed value in the consumer's order (per frame, per
+// joint: position xyz, rotation xyzw).
+std::vector<double> stream_as_the_consumer(const std::string& model_path) {
+  static const float base[kJointCount][3] = {
+      {0.00f, 1.00f, 0.0f},  {0.00f, 1.20f, 0.0f},  {0.00f, 1.45f, 0.01f}, {0.00f, 1.55f, 0.01f},
+      {0.00f, 1.70f, 0.03f}, {0.18f, 1.43f, 0.0f},  {0.20f, 1.15f, 0.02f}, {0.21f, 0.90f, 0.05f},
+      {-0.18f, 1.43f, 0.0f}, {-0.20f, 1.15f, 0.02f}, {-0.21f, 0.90f, 0.05f}, {0.10f, 0.95f, 0.0f},
+      {0.11f, 0.53f, 0.02f}, {0.11f, 0.13f, 0.0f},  {-0.10f, 0.95f, 0.0f}, {-0.11f, 0.53f, 0.02f},
+      {-0.11f, 0.13f, 0.0f}};
+  posemend_model* model = nullptr;
+  posemend_stream* stream = nullptr;
+  posemend_options options;
+  EXPECT_EQ(posemend_model_open(model_path.c_str(), &model), POSEMEND_OK) << posemend_last_error();
+  EXPECT_EQ(posemend_options_default(&options), POSEMEND_OK);
+  options.filter = POSEMEND_FILTER_ONE_EURO;
+  if (model != nullptr) {
+    EXPECT_EQ(posemend_stream_create(model, &options, &stream), POSEMEND_OK) << posemend_last_error();
+  }
+  std::vector<double> values;
+  for (int f = 0; f < 30 && stream != nullptr; ++f) {
+    std::array<posemend_joint, kJointCount> in{}, out{};
+    const float sway = 0.05f * static_cast<float>(std::sin(0.2 * f));
+    for (std::size_t j = 0; j < in.size(); ++j) {
+      in[j].position[0] = base[j][0] + sway;
+      in[j].position[1] = base[j][1];
+      in[j].position[2] = base[j][2];
+      in[j].confidence = 1.0f;
+    }
+    EXPECT_EQ(posemend_stream_push(stream, in.data(), out.data()), POSEMEND_OK) << posemend_last_error();
+    for (const posemend_joint& j : out) {
+      values.insert(values.end(), {j.position[0], j.position[1], j.position[2]});
+      values.insert(values.end(), {j.rotation[0], j.rotation[1], j.rotation[2], j.rotation[3]});
+    }
+  }
+  posemend_stream_destroy(stream);
+  posemend_model_close(model);
+  return values;
+}
+
+// The default build's library, now without OpenMP, in a C program of its own: with nn's thread
+// count left to its default, or set through OMP_NUM_THREADS (which nn reads itself now) to 1 or 3,
+// the consumer streams what this process's library streams on the same frames. The consumer prints
+// each float with 9 significant digits, which is within 1e-8 of it for these values (under 2 m, or
+// unit-quaternion components); the same library on the same CPU path computes the same bits, so
+// anything above 1e-7 would be a real difference.
+TEST(CApiInstall, TheConsumerStreamsTheSameValuesAtAnyThreadCount) {
+  POSEMEND_SKIP_WITHOUT_EXTERNAL_PROGRAMS();
+  if (!std::string(POSEMEND_SANITIZER_PRELOAD).empty()) GTEST_SKIP() << "sanitizer build: the C consumer runs in the release build only";
+  std::string out;
+  if (run_command(shell_quote(POSEMEND_CMAKE_COMMAND) + " --version", &out) != 0) GTEST_SKIP() << "cmake not runnable: " << out;
+  const std::string dir = temp_dir("capi-threads");
+  const std::string consumer = install_and_build_consumer(dir);
+  ASSERT_FALSE(consumer.empty());
+  const std::string model = dir + "/model.pmd";
+  write_random_model(model, synthetic_sequence(40));
+  const std::vector<double> expected = stream_as_the_consumer(model);
+  ASSERT_EQ(expected.size(), 30u * 17u * 7u);
+  for (const char* env : {"env -u OMP_NUM_THREADS", "env OMP_NUM_THREADS=1", "env OMP_NUM_THREADS=3"}) {
+    const std::string values = dir + "/values.txt";
+    const std::string cmd = std::string(env) + " " + shell_quote(consumer) + " " + shell_quote(model) + " " + shell_quote(values);
+    ASSERT_EQ(run_command(cmd, &out), 0) << cmd << "\n" << out;
+    EXPECT_NE(out.find("consumer ok: 30 frames streamed"), std::string::npos) << out;
+    const std::vector<double> got = test::read_consumer_values(values);
+    ASSERT_EQ(got.size(), expected.size()) << env;
+    double worst = 0;
+    for (std::size_t i = 0; i < got.size(); ++i) worst = std::max(worst, std::abs(got[i] - expected[i]));
+    EXPECT_LE(worst, 1e-7) << env;
+  }
   std::filesystem::remove_all(dir);
 }
 

@@ -227,45 +227,62 @@ TEST(NnGemm, SubMatrixViews) {
   }
 }
 
-TEST(NnGemm, OneAndTwoThreadsGiveBitIdenticalResults) {
+// The paths this CPU has (nn/kernels.h).
+std::vector<Isa> available_paths() {
+  std::vector<Isa> paths;
+  for (const Isa isa : {Isa::portable, Isa::avx2, Isa::avx512})
+    if (detail::kernels_for(isa) != nullptr) paths.push_back(isa);
+  return paths;
+}
+
+// Bit-identical by construction on every path (nn/gemm.cpp): the own kernel splits the output
+// between threads and sums every element in one fixed order; Eigen's products are split by nn into
+// column panels at multiples of 4, which single-threaded Eigen sums exactly as the whole product.
+// The shapes reach both: large ones (the own kernel on the AVX-512 path, Eigen's panels on the
+// others), inner dimensions past Eigen's cache blocking (k = 1000, 900), ragged rows and columns,
+// transposes, alpha and beta; 3 threads split the columns at other places than 2.
+TEST(NnGemm, OneTwoAndThreeThreadsGiveBitIdenticalResultsOnEveryPath) {
   const Case cases[] = {
       {false, false, 1000, 256, 1000, 1.0f, 0.0f}, {false, true, 1000, 1000, 256, 1.0f, 0.0f},
       {true, false, 1000, 256, 1000, 1.0f, 1.0f},  {false, false, 112, 256, 1000, 1.0f, 0.0f},
       {false, true, 112, 1000, 100, 1.0f, 0.0f},   {true, true, 333, 77, 900, -2.0f, 0.5f},
+      {false, false, 37, 523, 700, 1.0f, 0.0f},    {true, false, 2, 1001, 300, 1.0f, 1.0f},
   };
-  std::uint64_t seed = 500;
-  for (const Case& c : cases) {
-    const Operands o = operands(c, seed++);
-    Matrix c1 = o.c0, c2 = o.c0;
-    with_threads(1, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c1); });
-    with_threads(2, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c2); });
-    if (detail::own_gemm_available()) {
-      // Bit-identical by construction: the own kernel splits the output between threads and
-      // sums every element in one fixed order, whatever the thread count (nn/gemm_avx512.h).
-      EXPECT_TRUE(c1 == c2) << name(c) << ": max difference " << (c1 - c2).cwiseAbs().maxCoeff();
-      Matrix c3 = o.c0;  // an odd split too
-      own_kernel()(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta,
-                   c3.data(), c3.rows(), 3);
-      EXPECT_TRUE(c1 == c3) << name(c) << " (3 threads)";
-    } else {
-      // Eigen's threaded product may block and so round differently with 2 threads
-      // (nn/gemm.cpp): both results are within gamma_{k+2} * scale of the exact one
-      // (expect_close), so within twice that of each other.
-      Eigen::MatrixXd value, scale;
-      reference(c, o, value, scale);
-      const Eigen::MatrixXd diff = (c1.cast<double>() - c2.cast<double>()).cwiseAbs();
-      EXPECT_TRUE((diff.array() <= 2.0 * gamma_fp32(c.k + 2) * scale.array()).all()) << name(c);
+  for (const Isa isa : available_paths()) {
+    const detail::ScopedIsa path(isa);
+    std::uint64_t seed = 500;
+    for (const Case& c : cases) {
+      const Operands o = operands(c, seed++);
+      Matrix c1 = o.c0, c2 = o.c0, c3 = o.c0;
+      with_threads(1, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c1); });
+      with_threads(2, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c2); });
+      with_threads(3, [&] { gemm(c.ta, c.tb, c.alpha, o.a, o.b, c.beta, c3); });
+      EXPECT_TRUE(c1 == c2) << to_string(isa) << " " << name(c) << ": max difference " << (c1 - c2).cwiseAbs().maxCoeff();
+      EXPECT_TRUE(c1 == c3) << to_string(isa) << " " << name(c) << " (3 threads): max difference "
+                            << (c1 - c3).cwiseAbs().maxCoeff();
+      if (isa == Isa::avx512) continue;
+      // The panels are Eigen's whole product: the path's Eigen called once gives the same bits.
+      Matrix whole = o.c0;
+      detail::kernels().gemm_eigen(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(),
+                                   c.beta, whole.data(), whole.rows());
+      EXPECT_TRUE(c2 == whole) << to_string(isa) << " " << name(c) << ": max difference from one Eigen call "
+                               << (c2 - whole).cwiseAbs().maxCoeff();
     }
+  }
+  if (const detail::ThreadedGemmFn own = own_kernel(); own != nullptr) {
+    const Case c = cases[5];
+    const Operands o = operands(c, 505);
+    Matrix c1 = o.c0, c3 = o.c0;
+    own(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta, c1.data(), c1.rows(), 1);
+    own(c.ta, c.tb, c.m, c.n, c.k, c.alpha, o.a.data(), o.a.rows(), o.b.data(), o.b.rows(), c.beta, c3.data(), c3.rows(), 3);
+    EXPECT_TRUE(c1 == c3) << name(c) << " (the own kernel, 3 threads)";
   }
 }
 
-// With the own kernel every product, and so the whole training step, is independent of the
-// thread count: three Adam steps of the paper's network (width 1000, batch 256, where every
-// product is large enough to be threaded) give bit-identical weights with 1 and 2 threads.
-TEST(NnGemm, PaperNetworkTrainsBitIdenticallyWithOneAndTwoThreads) {
-  if (!detail::own_gemm_available()) {
-    GTEST_SKIP() << "the AVX-512 path is not in use (CPU without AVX-512, or POSEMEND_ISA caps it): Eigen's GEMM";
-  }
+// Every product, and so the whole training step, is independent of the thread count on every
+// path: three Adam steps of the paper's network (width 1000, batch 256, where every product is
+// large enough to be threaded) give bit-identical weights with 1 and 2 threads.
+TEST(NnGemm, PaperNetworkTrainsBitIdenticallyWithOneAndTwoThreadsOnEveryPath) {
   const Matrix x = random_matrix(112, 256, 600);
   const Matrix y = random_matrix(112, 256, 601);
   auto train = [&] {
@@ -276,10 +293,13 @@ TEST(NnGemm, PaperNetworkTrainsBitIdenticallyWithOneAndTwoThreads) {
     for (int s = 0; s < 3; ++s) train_step(model, ws, opt, LossSpec{}, x, y, 1e-3f);
     return model.params;
   };
-  Vector one, two;
-  with_threads(1, [&] { one = train(); });
-  with_threads(2, [&] { two = train(); });
-  EXPECT_TRUE(one == two) << "max weight difference " << (one - two).cwiseAbs().maxCoeff();
+  for (const Isa isa : available_paths()) {
+    const detail::ScopedIsa path(isa);
+    Vector one, two;
+    with_threads(1, [&] { one = train(); });
+    with_threads(2, [&] { two = train(); });
+    EXPECT_TRUE(one == two) << to_string(isa) << ": max weight difference " << (one - two).cwiseAbs().maxCoeff();
+  }
 }
 
 TEST(NnGemm, RejectsNonConformingShapes) {

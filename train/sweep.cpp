@@ -1,7 +1,6 @@
 #include "train/sweep.h"
 
 #include <fcntl.h>
-#include <omp.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -26,6 +25,7 @@
 #include "mocap/limits.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
+#include "nn/threads.h"
 #include "train/prepare.h"
 #include "train/svg_chart.h"
 
@@ -412,8 +412,7 @@ SweepConfig SweepConfig::from_json(const nlohmann::json* j, const std::string& f
 }
 
 double median_single_pose_seconds(const nn::Model& model, long calls) {
-  const int previous = omp_get_max_threads();
-  omp_set_num_threads(1);
+  const nn::ScopedThreads one_thread(1);
   nn::Workspace ws;
   nn::Matrix x(model.inputs(), 1);
   for (nn::Index i = 0; i < x.rows(); ++i) x(i, 0) = static_cast<float>(std::sin(0.37 * static_cast<double>(i)));
@@ -427,7 +426,6 @@ double median_single_pose_seconds(const nn::Model& model, long calls) {
     sink = sink + y;
     s = std::chrono::duration<double>(t1 - t0).count();
   }
-  omp_set_num_threads(previous);
   std::nth_element(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(t.size() / 2), t.end());
   return t[t.size() / 2];
 }
@@ -617,7 +615,7 @@ std::vector<Plan> plan_sweep(const SweepConfig& c, const std::string& data_hash,
   auto count = [&](PointAction a) { return static_cast<std::size_t>(std::count(action.begin(), action.end(), a)); };
   const std::size_t to_train = count(PointAction::fresh) + count(PointAction::resume);
   *jobs = static_cast<int>(std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(max_jobs), to_train)));
-  const int cores = c.threads > 0 ? c.threads : std::max(1, omp_get_num_procs());
+  const int cores = c.threads > 0 ? c.threads : nn::available_cpus();
   const int per_job = std::max(1, cores / *jobs);
   std::vector<Plan> plans;
   for (std::size_t i = 0; i < n; ++i) {

@@ -1,6 +1,5 @@
 #include "train/trainer.h"
 
-#include <omp.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +23,7 @@
 #include "mocap/noise.h"
 #include "mocap/pose_csv.h"
 #include "mocap/text.h"
+#include "nn/threads.h"
 #include "nn/train_step.h"
 #include "train/folds.h"
 
@@ -979,7 +979,8 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   const bool writer = comm == nullptr || comm->rank() == 0;
   const auto t_start = std::chrono::steady_clock::now();
   check_precision(c, nn::cpu_features(), nn::active_isa());
-  if (c.threads > 0) omp_set_num_threads(c.threads);
+  // nn's count (nn/threads.h), for the rest of the process as OpenMP's was; 0 keeps the default.
+  if (c.threads > 0) nn::set_threads(c.threads);
   const std::string checkpoint = out_dir + "/checkpoint.h5";
   if (!resume && std::filesystem::exists(checkpoint))
     throw InputError({checkpoint, 0, 0}, "a checkpoint of an unfinished run is here: continue it with --resume, or remove it");

@@ -3,11 +3,8 @@
 
 #include <random>
 
-#ifdef _OPENMP
-#include <omp.h>
-#endif
-
 #include "nn/tensor.h"
+#include "nn/threads.h"
 
 namespace posemend::test {
 
@@ -19,28 +16,8 @@ inline nn::Matrix random_matrix(nn::Index rows, nn::Index cols, std::mt19937_64&
   return m;
 }
 
-// Sets the thread count nn/ uses (OpenMP's) for its lifetime, then restores the previous one.
-class ScopedThreads {
- public:
-  explicit ScopedThreads(int threads) {
-#ifdef _OPENMP
-    before_ = omp_get_max_threads();
-    omp_set_num_threads(threads);
-#else
-    (void)threads;
-#endif
-  }
-  ~ScopedThreads() {
-#ifdef _OPENMP
-    omp_set_num_threads(before_);
-#endif
-  }
-  ScopedThreads(const ScopedThreads&) = delete;
-  ScopedThreads& operator=(const ScopedThreads&) = delete;
-
- private:
-  int before_ = 1;
-};
+// Sets the thread count nn/ uses (nn/threads.h) for its lifetime, then restores the previous one.
+using ScopedThreads = nn::ScopedThreads;
 
 // Runs f with `threads` threads, restoring the previous setting.
 template <class F>
