@@ -36,15 +36,19 @@ scripts/setup_viewer.sh --npm || echo "test: viewer packages unavailable; the vi
 
 # What only the tests or the sanitize build use installs in the background while the first build
 # compiles (on a fresh machine, about a minute of unpacking): the ONNX tests' node packages,
-# Debian's chromium for the viewer's test, and clang for the sanitize build. One job, in order,
-# so that two apt-get never run at once. wait_installs waits for it (and prints its log) before
-# the first test run or the sanitize build.
+# Debian's chromium for the viewer's test, clang for the sanitize build, and the cross compilers
+# and wine for tests/test_cross.cpp (the Windows and aarch64 libraries, run in the release build
+# only). One job, in order, so that two apt-get never run at once. wait_installs waits for it (and
+# prints its log) before the first test run or the sanitize build.
 install_log=$(mktemp "${TMPDIR:-/tmp}/posemend-test-installs.XXXXXX")
 (
   scripts/setup_node.sh || echo "test: node packages unavailable; the ONNX runtime tests will skip"
   scripts/setup_viewer.sh --browser || echo "test: chromium unavailable; the viewer tests will skip"
   if [[ " $builds " == *" sanitize "* ]]; then
     scripts/setup.sh --fuzz || echo "test: scripts/setup.sh --fuzz failed"
+  fi
+  if [[ " $builds " == *" release "* ]]; then
+    scripts/setup.sh --cross || echo "test: scripts/setup.sh --cross failed; the cross-build tests will skip"
   fi
 ) >"$install_log" 2>&1 &
 install_pid=$!
@@ -125,7 +129,7 @@ run_fuzz() {
   [[ $status == ok ]] || failed=1
 }
 
-sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|Prepare\.CalibratedNoiseMatchesThePapersCorruptRow|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent)$'
+sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|Prepare\.CalibratedNoiseMatchesThePapersCorruptRow|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent|CrossBuild\..*)$'
 for b in $builds; do
   case "$b" in
     release) run_build release "${POSEMEND_BUILD_DIR:-build}" "" ;;
@@ -133,7 +137,9 @@ for b in $builds; do
     # The viewer test drives node and chromium against the page; the sanitizers see nothing of it.
     # Left out here (they run in the release build): four statistics over whole data sets (every
     # CMU trial, read and prepared; two noise fits of 10^5-10^6 frames), 0.5-6 minutes each under
-    # the sanitizers, whose code paths the smaller tests and the fuzzers already run instrumented.
+    # the sanitizers, whose code paths the smaller tests and the fuzzers already run instrumented;
+    # and the cross builds (tests/test_cross.cpp), which test other platforms' builds of the
+    # library, not this build's code under the sanitizers.
     sanitize)
       wait_installs
       if scripts/setup.sh --fuzz; then

@@ -81,7 +81,12 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # unless the class is defined in the main file, which a file of a unity batch is not.
   target_compile_options(posemend_tests PRIVATE -Wno-subobject-linkage)
 endif()
-gtest_discover_tests(posemend_tests DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 600)
+gtest_discover_tests(posemend_tests DISCOVERY_TIMEOUT 120 TEST_FILTER "-CrossBuild.*" PROPERTIES TIMEOUT 600)
+# The cross builds (tests/test_cross.cpp: the runtime compiled for Windows and aarch64, ~150 CPU-s
+# cold) are the longest test by far: COST makes ctest -j start it first, also on a fresh machine
+# with no timing history, so that the other tests fill the cores around it instead of it running
+# alone at the end. A cold run under load took 221 s, hence the longer timeout.
+gtest_discover_tests(posemend_tests DISCOVERY_TIMEOUT 120 TEST_FILTER "CrossBuild.*" PROPERTIES TIMEOUT 900 COST 10000)
 
 # test_capi runs programs that are not built with the sanitizers (a C consumer, mono) against
 # libposemend; in a sanitizer build they preload the runtimes the library needs (test_capi.cpp).
