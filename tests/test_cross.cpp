@@ -79,14 +79,14 @@ bool step(const std::string& cmd, Outcome& o, std::string* output = nullptr) {
   return ok;
 }
 
-// Configures and builds libposemend for the platform in dir/build on `jobs` jobs, installs it in
+// Configures and builds libposemend for the platform in `build` on `jobs` jobs, installs it in
 // dir/target/prefix, builds the consumer against it and runs it on the model.
-Outcome run_platform(const Platform& p, const std::string& dir, const std::string& model, int jobs) {
+Outcome run_platform(const Platform& p, const std::string& build, const std::string& dir, const std::string& model, int jobs) {
   const auto t0 = std::chrono::steady_clock::now();
   Outcome o;
   std::future<int> prepared;
   if (!p.prepare.empty()) prepared = std::async(std::launch::async, [&] { return run_command(p.prepare, nullptr); });
-  const std::string cmake = shell_quote(POSEMEND_CMAKE_COMMAND), build = dir + "/build";
+  const std::string cmake = shell_quote(POSEMEND_CMAKE_COMMAND);
   const std::string toolchain = "-DCMAKE_TOOLCHAIN_FILE=" + shell_quote(test::source_dir() + "/cmake/toolchains/" + p.toolchain + ".cmake");
   std::string out, extra;
   if (run_command("command -v ninja", &out) == 0) extra += " -G Ninja";
@@ -166,8 +166,11 @@ TEST(CrossBuild, WindowsDllAndAarch64LibraryRunTheCConsumer) {
   const int jobs = std::max(1, cores / static_cast<int>(present.size()));
   std::vector<std::future<Outcome>> running;
   for (const Platform& p : present) {
-    const std::string dir = tmp / p.toolchain;
-    running.push_back(std::async(std::launch::async, [&p, dir, &model, jobs] { return run_platform(p, dir, model, jobs); }));
+    // The library's build folder lives in this build's folder and is kept: a second run rebuilds
+    // only what changed, and its compiles have stable paths, which ccache needs to find them (a
+    // fresh temporary folder per run missed it every time).
+    const std::string build = std::string(POSEMEND_CAPI_BUILD_DIR) + "/cross/" + p.toolchain, dir = tmp / p.toolchain;
+    running.push_back(std::async(std::launch::async, [&p, build, dir, &model, jobs] { return run_platform(p, build, dir, model, jobs); }));
   }
   const std::vector<double> here = host_values(tmp / "host", model);
   ASSERT_EQ(here.size(), 30u * 17u * 7u);
