@@ -1,6 +1,7 @@
-# nn: layers, losses, optimisers, models. core, Eigen (and OpenMP) only: its include root
-# (cmake/IncludeRoots.cmake) holds its own headers, and it sees core's, so an include of mocap/,
-# infer/ or train/ fails to compile. The kernels' .inc files are private (nn's sources only).
+# nn: layers, losses, optimisers, models. core and Eigen only (its threads are its own:
+# nn/threads.h): its include root (cmake/IncludeRoots.cmake) holds its own headers, and it sees
+# core's, so an include of mocap/, infer/ or train/ fails to compile. The kernels' .inc files are
+# private (nn's sources only).
 file(GLOB POSEMEND_NN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 posemend_glob_headers(POSEMEND_NN_HEADERS nn *.h)
 posemend_glob_headers(POSEMEND_NN_PRIVATE_HEADERS nn *.inc)
@@ -11,7 +12,7 @@ add_library(posemend_nn STATIC ${POSEMEND_NN_SOURCES})
 posemend_unity(posemend_nn)
 posemend_include_root(posemend_nn PUBLIC ${POSEMEND_NN_HEADERS})
 posemend_include_root(posemend_nn PRIVATE ${POSEMEND_NN_PRIVATE_HEADERS})
-target_link_libraries(posemend_nn PUBLIC posemend_core posemend_eigen posemend_openmp posemend_codegen PRIVATE posemend_warnings)
+target_link_libraries(posemend_nn PUBLIC posemend_core posemend_eigen posemend_codegen PRIVATE posemend_warnings)
 if(POSEMEND_X86_KERNELS)
   target_compile_definitions(posemend_nn PRIVATE POSEMEND_X86_KERNELS)
 endif()
