@@ -57,6 +57,16 @@ void measure(const std::vector<std::uint16_t>& masks, std::array<double, kJointC
   mean_run = static_cast<double>(frames_occ) / static_cast<double>(runs);
 }
 
+// The located error sensor_noise_from_json gives for a bad noise JSON, or "no error".
+std::string error(nlohmann::json bad) {
+  try {
+    sensor_noise_from_json(&bad, "n.json");
+  } catch (const InputError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
+}
+
 }  // namespace
 
 TEST(SensorNoise, SameSeedAndKeySameNoiseOtherKeyOther) {
@@ -173,14 +183,6 @@ TEST(SensorNoise, JsonRoundTripsAndBadValuesGetTheirPath) {
   EXPECT_EQ(q.run_length_pmf, p.run_length_pmf);
   EXPECT_EQ(q.occlusion_rate, p.occlusion_rate);
   EXPECT_EQ(q.jitter_sigma_m, p.jitter_sigma_m);
-  auto error = [](nlohmann::json bad) {
-    try {
-      sensor_noise_from_json(&bad, "n.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   nlohmann::json bad = j;
   bad["occlusion"]["rate"]["left_hip"] = 1.5;
   EXPECT_NE(error(bad).find("n.json: error: /occlusion/rate/left_hip: expected a number in [0, 1]"), std::string::npos) << error(bad);
@@ -261,14 +263,6 @@ TEST(SensorNoise, Ar2AndParentCorrelationJsonRoundTripAndAreChecked) {
   EXPECT_NEAR(q.jitter_rho, -0.3, 1e-15);
   EXPECT_NEAR(q.jitter_rho2, -0.5, 1e-15);
   EXPECT_NEAR(q.jitter_parent_correlation, 0.4, 1e-15);
-  auto error = [](nlohmann::json bad) {
-    try {
-      sensor_noise_from_json(&bad, "n.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   nlohmann::json bad = j;
   bad["jitter"]["rho2"] = 0.5;  // with rho -0.3 a real pole of -0.87: no equivalent at another rate
   EXPECT_NE(error(bad).find("n.json: error: /jitter/rho2: expected rho and rho2 to make a stationary AR(2)"), std::string::npos)
@@ -303,14 +297,6 @@ TEST(SensorNoise, GroupsTakeTheirSizeOfNonAdjacentJointsAndBadOnesAreLocated) {
     ASSERT_FALSE(hip && knee) << "a group never takes a parent with its child";
   }
   EXPECT_GT(pairs, 5000);
-  auto error = [](nlohmann::json bad) {
-    try {
-      sensor_noise_from_json(&bad, "n.json");
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
   const nlohmann::json j = sensor_noise_to_json(p);
   EXPECT_NEAR(sensor_noise_from_json(&j, "n.json").group_rate, 0.05, 1e-15);
   nlohmann::json bad = j;
