@@ -27,6 +27,17 @@ constexpr std::uint64_t kStreamWhite = 18;   // the jitter's white share (sub = 
 
 std::size_t uj(int j) { return static_cast<std::size_t>(j); }
 
+// Three normal draws, in a fixed order: z first, then y, then x. (Vec3(g.normal(), g.normal(),
+// g.normal()) would leave the order to the compiler, and GCC and clang evaluate the arguments in
+// opposite orders, so a clang build corrupted differently. This is the order GCC gave, which
+// every prepared file and shipped model so far was made with; SensorNoise.AnOldNoiseFile... pins it.)
+Vec3 normal3(Generator& g) {
+  const double z = g.normal();
+  const double y = g.normal();
+  const double x = g.normal();
+  return Vec3(x, y, z);
+}
+
 void check_unit(double p, const std::string& name) {
   if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument("sensor noise: " + name + " must be in [0, 1], got " + std::to_string(p));
 }
@@ -274,7 +285,7 @@ class JitterProcess {
     }
     for (int j = 0; j < kJointCount; ++j) {
       gen_.emplace_back(noise_rng::key(seed, sequence_key, kStreamJitter, uj(j)));
-      own_[uj(j)] = Vec3(gen_[uj(j)].normal(), gen_[uj(j)].normal(), gen_[uj(j)].normal());
+      own_[uj(j)] = normal3(gen_[uj(j)]);
       if (white_ > 0) white_gen_.emplace_back(noise_rng::key(seed, sequence_key, kStreamWhite, uj(j)));
     }
     mix();
@@ -306,7 +317,7 @@ class JitterProcess {
     if (white_ > 0)
       for (int j = 0; j < kJointCount; ++j) {
         Generator& g = white_gen_[uj(j)];
-        const Vec3 n(g.normal(), g.normal(), g.normal());
+        const Vec3 n = normal3(g);
         unit[uj(j)] = std::sqrt(1 - white_) * own_[uj(j)] + std::sqrt(white_) * n;
       }
     if (c_ == 0) {
