@@ -122,6 +122,9 @@ AmcMotion parse_amc(std::string_view text, const std::string& file_name, const A
     const char c0 = first.text[0];
     if (c0 >= '0' && c0 <= '9') {
       const long long number = s.to_int(first, "frame number");
+      if (number > limits::kMaxAmcFrameNumber)
+        s.fail(first, "frame number " + std::to_string(number) + " is beyond " + std::to_string(limits::kMaxAmcFrameNumber) +
+                          ", expected a frame number in 0 .. " + std::to_string(limits::kMaxAmcFrameNumber));
       if (m.frames > 0) finish_frame(first);
       if (expected_number >= 0 && number != expected_number)
         s.fail(first, "frame " + std::to_string(number) + " follows frame " + std::to_string(expected_number - 1) +

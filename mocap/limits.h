@@ -28,6 +28,9 @@ inline constexpr double kMinRateHz = 1 / kMaxFrameTimeS, kMaxRateHz = 1 / kMinFr
 inline constexpr double kMinMetresPerUnit = 1e-5, kMaxMetresPerUnit = 100;
 // Frames one resampling may produce: 9 hours at 30 Hz, about 1 GB of poses.
 inline constexpr long kMaxFrames = 1'000'000;
+// The largest frame number an AMC file may give (a file may start counting anywhere, but below
+// this the numbers and the one after the last stay far inside int).
+inline constexpr long long kMaxAmcFrameNumber = 1'000'000'000;
 // The longest line `stream` reads from its input (a frame of 33 landmarks is under 4 KB): a
 // longer one is refused unread, so no input can make it hold more than this in memory.
 inline constexpr std::size_t kMaxStreamLineBytes = 1 << 20;

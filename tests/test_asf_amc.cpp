@@ -169,6 +169,16 @@ TEST(Amc, TruncatedLastFrameIsCompletedWithAWarningUnlessStrict) {
   EXPECT_NEAR(m.value(1, 9), 7 * M_PI / 180, 1e-15);      // arm as written
 }
 
+// Found by fuzz_amc (UBSan: the number after frame 2147483647 overflowed int): a frame number
+// beyond the limit is a located error, and the limit itself is still a frame.
+TEST(Amc, AFrameNumberBeyondTheLimitIsALocatedError) {
+  EXPECT_NE(amc_error("\t2147483647\t#\n").find("t.amc:1:2: error: frame number 2147483647 is beyond 1000000000"),
+            std::string::npos)
+      << amc_error("\t2147483647\t#\n");
+  EXPECT_NE(amc_error("99999999999999999\n").find("t.amc:1:1: error:"), std::string::npos) << "beyond long long too";
+  EXPECT_EQ(amc_error("1000000000\nroot 0 0 0 0 0 0\nspine 0 0 0\narm 0\n"), "no error");
+}
+
 // ---- The real CMU data (skipped when ../shared is absent) ----
 
 namespace {
