@@ -5,10 +5,15 @@
 
 #include "core/error.h"
 #include "core/text.h"
+#include "infer/settings_json.h"
 #include "mocap/kinect17.h"
 #include "mocap/noise.h"
 
 namespace posemend {
+
+namespace {
+constexpr EnumNames<Formulation::Hold, 3> kHoldNames{"hold", {"value", "bone", "interp"}};
+}  // namespace
 
 int Formulation::frame_inputs() const { return kFeatureCount + (residual() ? kFeatureJointCount : 0); }
 int Formulation::outputs() const { return residual() ? 2 * kFeatureCount : kFeatureCount; }
@@ -51,12 +56,12 @@ Formulation read_formulation(ConfigNode& n) {
   f.window = static_cast<int>(n.integer("window", f.window, "frames the network sees (K: the frame and the K - 1 before it)", 1, 64));
   f.lookahead = static_cast<int>(n.integer("lookahead", f.lookahead, "frames of look-ahead (L, offline only; 0: causal)", 0, 63));
   if (f.lookahead >= f.window) n.fail("lookahead", strprintf("expected less than the window (%d), got %d", f.window, f.lookahead));
-  const std::string hold = n.choice("hold", "value", {"value", "bone", "interp"},
-                                    "residual: an occluded joint's position is held at its last observed value (value), at "
-                                    "its last observed offset from its parent (bone), or, offline, interpolated between its "
-                                    "last and next observed values (interp, needs a lookahead)");
-  f.hold = hold == "bone" ? Formulation::Hold::kBone : hold == "interp" ? Formulation::Hold::kInterp : Formulation::Hold::kValue;
-  if (f.hold != Formulation::Hold::kValue && !f.residual()) n.fail("hold", hold + " is for the residual formulation (kind residual)");
+  f.hold = read_enum(n, "hold", f.hold, kHoldNames,
+                     "residual: an occluded joint's position is held at its last observed value (value), at its last "
+                     "observed offset from its parent (bone), or, offline, interpolated between its last and next "
+                     "observed values (interp, needs a lookahead)");
+  if (f.hold != Formulation::Hold::kValue && !f.residual())
+    n.fail("hold", std::string(kHoldNames.name(f.hold)) + " is for the residual formulation (kind residual)");
   if (f.hold == Formulation::Hold::kInterp && f.lookahead < 1)
     n.fail("hold", "interp looks at the rest of the sequence: it is for offline models, with a lookahead of at least 1");
   f.follow_parent = n.boolean("follow_parent", f.follow_parent,
@@ -66,17 +71,13 @@ Formulation read_formulation(ConfigNode& n) {
   return f;
 }
 
-const char* hold_name(Formulation::Hold hold) {
-  return hold == Formulation::Hold::kBone ? "bone" : hold == Formulation::Hold::kInterp ? "interp" : "value";
-}
-
 nlohmann::json formulation_to_json(const Formulation& f) {
   nlohmann::json j = {{"kind", f.residual() ? "residual" : "plain"},
                       {"bound", f.bound},
                       {"occluded_bound", f.occluded_bound},
                       {"window", f.window},
                       {"lookahead", f.lookahead},
-                      {"hold", hold_name(f.hold)}};
+                      {"hold", kHoldNames.name(f.hold)}};
   if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
   return j;
 }

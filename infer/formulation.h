@@ -69,7 +69,6 @@ std::vector<nn::Index> parent_position_features();
 // Reads (and documents) the section; errors name the JSON path.
 Formulation read_formulation(ConfigNode& node);
 nlohmann::json formulation_to_json(const Formulation& f);
-const char* hold_name(Formulation::Hold hold);  // "value", "bone", "interp"
 
 // Which of a frame's 112 features are the sensor's (1) or the occlusion encoding (0): an
 // occluded joint's position and rotation, and the rotation of its parent (mocap/noise.h
