@@ -15,7 +15,15 @@ if(POSEMEND_NATIVE)
   # fault is in the SLP vectoriser's constant building; turning it off avoids it (Eigen's
   # kernels use intrinsics, not the auto-vectoriser). tests/test_filters.cpp
   # (Filters.ToolchainPassesSmallDoubleAggregatesIntact) pins it.
-  target_compile_options(posemend_codegen INTERFACE -march=native -fno-tree-slp-vectorize)
+  # -ffp-contract=off: with FMA in the instruction set, GCC's default (fast) contracts a * b + c
+  # into one fused operation wherever inlining happens to put the two together, so the same
+  # inline function rounds differently in two places it is inlined into. libposemend and the CLI
+  # link the same runtime objects, but the header code they inline (Eigen's quaternions, the
+  # pipeline's small helpers) is compiled in each, and the C ABI then differed from StreamDenoiser
+  # by one float ulp (1.2e-7 m) where the suite holds them equal (tests/test_capi.cpp). The
+  # default build targets x86-64, which has no FMA, so it never contracts; the kernels use
+  # explicit FMA intrinsics, which this flag leaves alone.
+  target_compile_options(posemend_codegen INTERFACE -march=native -fno-tree-slp-vectorize -ffp-contract=off)
 endif()
 if(POSEMEND_SANITIZE)
   target_compile_options(posemend_codegen INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -2,24 +2,26 @@
 # Set-up, build and the full test suite: the README's test command and what CI runs (.ci/run).
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
 #
-# Two builds by default, each in its own folder:
+# Three builds by default, each in its own folder:
 #   release   Release, the default options (x86-64 baseline, kernels chosen at run time:
 #             nn/kernels.h), all tests                          ($POSEMEND_BUILD_DIR, default build)
+#   native    Release, POSEMEND_NATIVE=ON (-march=native: the compiler may contract and vectorise
+#             every file differently for this CPU, which is what breaks exact float comparisons
+#             between code paths), all tests but the cross builds     (build-native)
 #   sanitize  clang, AddressSanitizer + UndefinedBehaviorSanitizer, no -march (build-fuzz): every
 #             test but the browser viewer's, then every libFuzzer target of tests/fuzz replayed on
 #             fixed inputs by scripts/fuzz.sh (any finding fails). One build serves both, so the
 #             libraries are compiled with sanitizers once.
-# Two more on request (not in CI: each costs a full build):
-#   native    Release, POSEMEND_NATIVE=ON (-march=native), all tests   (build-native)
+# One more on request (not in CI: it costs a full build):
 #   asan      GCC's ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the viewer's (build-asan)
-# POSEMEND_CI_BUILDS selects the builds, in order (default "release sanitize");
+# POSEMEND_CI_BUILDS selects the builds, in order (default "release native sanitize");
 # POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
 # them fails the script; every selected build still runs, and one summary line per build is
 # printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-builds=${POSEMEND_CI_BUILDS:-release sanitize}
+builds=${POSEMEND_CI_BUILDS:-release native sanitize}
 for b in $builds; do
   case "$b" in
     release | sanitize | native | asan) ;;
@@ -149,8 +151,9 @@ for b in $builds; do
       else
         summary+=("test: sanitize FAILED: scripts/setup.sh --fuzz could not install clang"); failed=1
       fi ;;
-    # Benchmarks are timed in the release build only; these builds do not compile them.
-    native) run_build native build-native "" -DPOSEMEND_NATIVE=ON -DPOSEMEND_BENCHMARKS=OFF ;;
+    # Benchmarks are timed in the release build only; these builds do not compile them. The cross
+    # builds (tests/test_cross.cpp) build other platforms' libraries, not this build's code.
+    native) run_build native build-native '^CrossBuild\..*$' -DPOSEMEND_NATIVE=ON -DPOSEMEND_BENCHMARKS=OFF ;;
     asan) run_build asan build-asan "" -DPOSEMEND_SANITIZE=ON -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_VIEWER_TESTS=OFF ;;
   esac
 done
