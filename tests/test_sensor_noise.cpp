@@ -57,6 +57,17 @@ void measure(const std::vector<std::uint16_t>& masks, std::array<double, kJointC
   mean_run = static_cast<double>(frames_occ) / static_cast<double>(runs);
 }
 
+// A figure standing still for 50,000 frames at 15 fps, every joint at (0, 1, 0) and fully
+// confident, so that what corrupt_sequence_sensor adds to it is the jitter alone.
+PoseSequence still_sequence() {
+  PoseSequence still;
+  still.fps = 15;
+  still.resize(50000);
+  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
+  for (auto& c : still.confidence) c = 1;
+  return still;
+}
+
 // The located error sensor_noise_from_json gives for a bad noise JSON, or "no error".
 std::string error(nlohmann::json bad) {
   try {
@@ -159,11 +170,7 @@ TEST(SensorNoise, JitterIsAnAr1WithTheAskedSigmaAndRho) {
   p.run_length_pmf = {1.0};
   for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = 0.01;
   p.jitter_rho = 0.6;
-  PoseSequence still;
-  still.fps = 15;
-  still.resize(50000);
-  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
-  for (auto& c : still.confidence) c = 1;
+  PoseSequence still = still_sequence();
   PoseSequence out;
   corrupt_sequence_sensor(still, out, p, 3, 1);
   double s2 = 0, s1 = 0;
@@ -209,11 +216,7 @@ TEST(SensorNoise, JitterIsAnAr2WithTheAskedSpectrumAndParentCorrelation) {
   p.jitter_rho = -0.3;
   p.jitter_rho2 = -0.5;
   p.jitter_parent_correlation = 0.6;
-  PoseSequence still;
-  still.fps = 15;
-  still.resize(50000);
-  for (auto& x : still.position_m) x = Vec3(0, 1, 0);
-  for (auto& c : still.confidence) c = 1;
+  PoseSequence still = still_sequence();
   PoseSequence out;
   corrupt_sequence_sensor(still, out, p, 3, 1);
   auto e = [&](int f, int j) { return out.position_m[PoseSequence::at(f, j)] - still.position_m[PoseSequence::at(f, j)]; };
