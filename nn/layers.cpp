@@ -188,35 +188,33 @@ void validate(const ActivationSpec& spec) {
   }
 }
 
-Index input_size(const Layer& layer) {
+namespace {
+
+// The input and the output size of a layer, each layer kind's pair in one place.
+struct LayerSizes {
+  Index in, out;
+};
+
+LayerSizes layer_sizes(const Layer& layer) {
   return std::visit(
-      [](const auto& l) -> Index {
+      [](const auto& l) -> LayerSizes {
         using L = std::decay_t<decltype(l)>;
-        if constexpr (std::is_same_v<L, ZScore>) return l.mean.size();
-        if constexpr (std::is_same_v<L, Dense>) return l.inputs;
-        if constexpr (std::is_same_v<L, Activation>) return l.size;
-        if constexpr (std::is_same_v<L, ResidualBlock>) return l.width;
-        if constexpr (std::is_same_v<L, TemporalConv>) return l.steps * l.in_channels;
-        if constexpr (std::is_same_v<L, TemporalBlock>) return l.steps * l.channels;
-        if constexpr (std::is_same_v<L, TakeStep>) return l.steps * l.channels;
+        if constexpr (std::is_same_v<L, ZScore>) return {l.mean.size(), l.mean.size()};
+        if constexpr (std::is_same_v<L, Dense>) return {l.inputs, l.outputs};
+        if constexpr (std::is_same_v<L, Activation>) return {l.size, l.size};
+        if constexpr (std::is_same_v<L, ResidualBlock>) return {l.width, l.width};
+        if constexpr (std::is_same_v<L, TemporalConv>) return {l.steps * l.in_channels, l.steps * l.out_channels};
+        if constexpr (std::is_same_v<L, TemporalBlock>) return {l.steps * l.channels, l.steps * l.channels};
+        if constexpr (std::is_same_v<L, TakeStep>) return {l.steps * l.channels, l.channels};
       },
       layer);
 }
 
-Index output_size(const Layer& layer) {
-  return std::visit(
-      [](const auto& l) -> Index {
-        using L = std::decay_t<decltype(l)>;
-        if constexpr (std::is_same_v<L, ZScore>) return l.mean.size();
-        if constexpr (std::is_same_v<L, Dense>) return l.outputs;
-        if constexpr (std::is_same_v<L, Activation>) return l.size;
-        if constexpr (std::is_same_v<L, ResidualBlock>) return l.width;
-        if constexpr (std::is_same_v<L, TemporalConv>) return l.steps * l.out_channels;
-        if constexpr (std::is_same_v<L, TemporalBlock>) return l.steps * l.channels;
-        if constexpr (std::is_same_v<L, TakeStep>) return l.channels;
-      },
-      layer);
-}
+}  // namespace
+
+Index input_size(const Layer& layer) { return layer_sizes(layer).in; }
+
+Index output_size(const Layer& layer) { return layer_sizes(layer).out; }
 
 Index parameter_count(const Layer& layer) {
   return std::visit(
