@@ -148,7 +148,8 @@ endif()
 find_program(POSEMEND_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(POSEMEND_PYTHON3 NAMES python3)
 # The floor "no production function over 120 lines" (issue 10): a plain scan of the C++ under
-# core/, mocap/, nn/, train/, infer/ and cli/ (scripts/check_function_length.py; about 0.5 CPU-s).
+# core/, mocap/, nn/, train/, infer/ and cli/, nn's .inc kernels too, after the scanner's own probes
+# of every shape of definition (scripts/check_function_length.py; about 1 CPU-s).
 if(POSEMEND_PYTHON3)
   add_test(NAME Style.NoProductionFunctionOver120Lines
     COMMAND ${POSEMEND_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/check_function_length.py ${PROJECT_SOURCE_DIR})
