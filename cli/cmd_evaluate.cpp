@@ -103,7 +103,13 @@ int run_evaluate(int argc, char** argv) {
     return 0;
   }
   EvalConfig c;
-  c.split = a.get("--split");
+  if (a.has("--split")) {
+    try {
+      c.split = kDataSplitNames.parse(a.get("--split"));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--split: ") + e.what());
+    }
+  }
   savgol_from_args(a, c.sg_window, c.sg_order);
   c.deployment = !a.has("--no-deployment");
   c.precision = precision_from_args(a);

@@ -51,7 +51,7 @@ int run_prepare(int argc, char** argv) {
   std::printf(")\n");
   std::printf("corruption MAE  occlusions %.4f   displacements %.4f   both %.4f\n", s.mae_occlusions, s.mae_displacements, s.mae_both);
   std::printf("paper (Table 2) occlusions 0.0618   displacements 0.0127   both 0.0724\n");
-  if (config.noise_model == "sensor") std::printf("sensor noise    MAE %.4f (/features/sensor, %s)\n", s.mae_sensor, config.sensor_file.c_str());
+  if (config.noise_model == NoiseModel::kSensor) std::printf("sensor noise    MAE %.4f (/features/sensor, %s)\n", s.mae_sensor, config.sensor_file.c_str());
   if (config.augment.any())
     std::printf("augmented       %ld copies of training trials, %ld rows (training only)\n", s.augmented_sequences, s.augmented_rows);
   std::printf("time            %.2f s\n", s.seconds);

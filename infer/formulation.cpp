@@ -12,6 +12,7 @@
 namespace posemend {
 
 namespace {
+constexpr EnumNames<Formulation::Kind, 2> kKindNames{"formulation", {"plain", "residual"}};
 constexpr EnumNames<Formulation::Hold, 3> kHoldNames{"hold", {"value", "bone", "interp"}};
 }  // namespace
 
@@ -45,11 +46,9 @@ std::string Formulation::describe() const {
 
 Formulation read_formulation(ConfigNode& n) {
   Formulation f;
-  f.kind = n.choice("kind", "plain", {"plain", "residual"},
-                    "plain: the paper's (features in, features out); residual: visibility flags in, a bounded correction for "
-                    "tracked joints and the value for occluded ones") == "residual"
-               ? Formulation::Kind::kResidual
-               : Formulation::Kind::kPlain;
+  f.kind = read_enum(n, "kind", f.kind, kKindNames,
+                     "plain: the paper's (features in, features out); residual: visibility flags in, a bounded correction for "
+                     "tracked joints and the value for occluded ones");
   f.bound = n.number("bound", f.bound, "residual: the most a correction moves a tracked feature (bone-scale units)", 1e-4, 10);
   f.occluded_bound = n.number("occluded_bound", f.occluded_bound,
                               "residual: the most an occluded feature moves from its last observed value (bone-scale units)", 1e-4, 100);
@@ -72,7 +71,7 @@ Formulation read_formulation(ConfigNode& n) {
 }
 
 nlohmann::json formulation_to_json(const Formulation& f) {
-  nlohmann::json j = {{"kind", f.residual() ? "residual" : "plain"},
+  nlohmann::json j = {{"kind", kKindNames.name(f.kind)},
                       {"bound", f.bound},
                       {"occluded_bound", f.occluded_bound},
                       {"window", f.window},

@@ -157,6 +157,9 @@ TEST(EvalProtocol, NoiseOptionErrors) {
   EXPECT_EQ(test::run_command(base + " --no-kinect --no-deployment --noise " + dir + "/bad.json", &out), 2) << out;
   EXPECT_EQ(test::run_command(test::posemend_binary() + " evaluate --folds a.h5 --no-kinect", &out), 2) << out;
   EXPECT_NE(out.find("--folds takes pairs"), std::string::npos) << out;
+  // --split is one of the data file's split names, checked before any file is read.
+  EXPECT_EQ(test::run_command(base + " --split random-frames", &out), 2) << out;
+  EXPECT_NE(out.find("--split: unknown split 'random-frames', expected subject or random_frames"), std::string::npos) << out;
   fs::remove_all(dir);
 }
 

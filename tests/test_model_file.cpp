@@ -187,7 +187,7 @@ TEST(PreparedFile, RowTransformsAreValidated) {
       write("/rows/waist_position_m", std::vector<double>(waist_rows * 3, 0.5));
     }
     try {
-      read_training_data(path, {"both"}, "");
+      read_training_data(path, {"both"}, std::nullopt);
     } catch (const InputError& e) {
       return std::string(e.what()).substr(path.size());
     }

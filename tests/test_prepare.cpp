@@ -213,10 +213,10 @@ TEST(PrepareSensor, AddsTheSensorVariantAndTrainingOnlyAugmentedCopies) {
   EXPECT_TRUE(std::equal(plain_both.begin(), plain_both.end(), both.begin()));
   EXPECT_FALSE(g.exists("/features/sensor"));
   // Training reads the variant (train's data.input "sensor"); a file without it says how to make one.
-  const TrainingData d = read_training_data(dir + "/s.h5", {"sensor"}, "");
+  const TrainingData d = read_training_data(dir + "/s.h5", {"sensor"}, std::nullopt);
   EXPECT_EQ(d.sensor, sensor);
   try {
-    read_training_data(plain, {"sensor"}, "");
+    read_training_data(plain, {"sensor"}, std::nullopt);
     ADD_FAILURE() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("plain.h5: error: object '/features/sensor' is missing"), std::string::npos) << e.what();

@@ -40,7 +40,7 @@ TEST(PreparedWriter, ReadsBackAndWritesOptionalPartsOnlyWhenGiven) {
   const test::TempDir dir("prepared_writer");
   const std::string plain = dir.path() + "/plain.h5", full = dir.path() + "/full.h5";
   write_prepared_file(plain, five_rows(), {});
-  const TrainingData d = read_training_data(plain, {"occlusions", "both"}, "");
+  const TrainingData d = read_training_data(plain, {"occlusions", "both"}, std::nullopt);
   EXPECT_EQ(d.rows, 5);
   EXPECT_EQ(d.split, "subject");
   EXPECT_EQ(d.sequence_names, (std::vector<std::string>{"a", "b"}));
@@ -67,7 +67,7 @@ TEST(PreparedWriter, ReadsBackAndWritesOptionalPartsOnlyWhenGiven) {
   t.default_split = "random_frames";
   t.provenance.emplace().sensor_noise_json = "{}";
   write_prepared_file(full, a, t);
-  const TrainingData s = read_training_data(full, {"sensor"}, "");
+  const TrainingData s = read_training_data(full, {"sensor"}, std::nullopt);
   EXPECT_EQ(s.split, "random_frames");
   EXPECT_EQ(s.occluded_sensor, a.occluded_sensor);
   const h5::File f = h5::File::open_read(full);

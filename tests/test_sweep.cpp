@@ -167,8 +167,8 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
     const SweepConfig l = SweepConfig::from_json(&lj, selection);
     EXPECT_EQ(l.points.size(), count) << file;
     for (const SweepPoint& p : l.points) {
-      EXPECT_EQ(p.config.group, "subject") << p.name;
-      EXPECT_EQ(p.config.final_model, "best-fold") << p.name;
+      EXPECT_EQ(p.config.group, FoldGroup::kSubject) << p.name;
+      EXPECT_EQ(p.config.final_model, FinalModel::kBestFold) << p.name;
       EXPECT_EQ(p.overrides.count("/formulation/hold"), 1u) << file << ": " << p.name << " fixes the hold";
     }
     points.insert(points.end(), l.points.begin(), l.points.end());

@@ -256,7 +256,7 @@ TEST(TrainConfigFormulation, FollowParentIsResidualOnlyWrittenOnlyWhenOnAndBuild
 TEST(TrainingWindows, NeverCrossASequenceBoundaryAndPadTheFirstFrames) {
   const std::string dir = test::temp_dir("windows");
   test::write_synthetic_prepared(dir + "/s.h5", 4, 10);
-  const TrainingData d = read_training_data(dir + "/s.h5", {"both"}, "");
+  const TrainingData d = read_training_data(dir + "/s.h5", {"both"}, std::nullopt);
   ASSERT_EQ(d.sequence_first, (std::vector<long>{0, 10, 20, 30}));
   ASSERT_EQ(d.sequence_rows, (std::vector<long>{10, 10, 10, 10}));
   nlohmann::json j = nlohmann::json::parse(R"({"formulation": {"kind": "plain", "window": 3}, "data": {"input": "both"}})");

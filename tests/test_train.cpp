@@ -69,6 +69,62 @@ TEST(TrainConfig, EveryErrorNamesItsJsonPath) {
 }
 
 // The shipped configs read without errors and say what the README says they are.
+// Every closed-set setting of the train and prepare configs is an enum with one spelling: each
+// name reads back to its value, the JSON's names are unchanged, and an unknown value is an
+// error at its JSON path listing the names.
+TEST(TrainConfig, EverySettingsEnumReadsItsNamesAndAnUnknownValueIsLocated) {
+  auto read = [](const std::string& text) {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    return TrainConfig::from_json(&j, "t.json");
+  };
+  EXPECT_EQ(read(R"({"data": {"input": "mix-sensor"}})").input, TrainInput::kMixSensor);
+  EXPECT_EQ(read(R"({"data": {"input": "displacements"}})").input, TrainInput::kDisplacements);
+  EXPECT_EQ(read("{}").input, TrainInput::kBoth);
+  EXPECT_EQ(read(R"({"optimizer": {"kind": "sgd"}})").optimizer, OptimizerKind::kSgd);
+  EXPECT_EQ(read(R"({"schedule": {"kind": "plateau"}})").schedule, ScheduleKind::kPlateau);
+  EXPECT_EQ(read(R"({"loss": {"kind": "huber"}})").loss.kind, nn::LossKind::huber);
+  EXPECT_EQ(read(R"({"cross_validation": {"group": "frame", "final": "best-fold"}})").group, FoldGroup::kFrame);
+  EXPECT_EQ(read(R"({"cross_validation": {"final": "best-fold"}})").final_model, FinalModel::kBestFold);
+  EXPECT_FALSE(read(R"({"formulation": {"kind": "plain"}})").formulation.residual());
+  EXPECT_TRUE(read(R"({"formulation": {"kind": "residual"}})").formulation.residual());
+  EXPECT_EQ(config_error(R"({"data": {"input": "noisy"}})"),
+            "t.json: error: /data/input: expected one of occlusions, displacements, both, mix, sensor, mix-sensor, got \"noisy\"");
+  EXPECT_EQ(config_error(R"({"data": {"input": 3}})"), "t.json: error: /data/input: expected a string, got 3");
+  EXPECT_EQ(config_error(R"({"schedule": {"kind": "linear"}})"),
+            "t.json: error: /schedule/kind: expected one of constant, step, cosine, plateau, got \"linear\"");
+  EXPECT_EQ(config_error(R"({"loss": {"kind": "l1"}})"), "t.json: error: /loss/kind: expected one of mae, mse, huber, got \"l1\"");
+  EXPECT_EQ(config_error(R"({"cross_validation": {"group": "sequence"}})"),
+            "t.json: error: /cross_validation/group: expected one of trial, subject, frame, got \"sequence\"");
+  EXPECT_EQ(config_error(R"({"cross_validation": {"final": "best_fold"}})"),
+            "t.json: error: /cross_validation/final: expected one of retrain, best-fold, got \"best_fold\"");
+  EXPECT_FALSE(read("{}").split.has_value());
+  EXPECT_EQ(read(R"({"data": {"split": "random_frames"}})").split, DataSplit::kRandomFrames);
+  EXPECT_EQ(config_error(R"({"data": {"split": "random-frames"}})"),
+            "t.json: error: /data/split: expected one of subject, random_frames, got \"random-frames\"");
+  EXPECT_EQ(config_error(R"({"formulation": {"kind": "Residual"}})"),
+            "t.json: error: /formulation/kind: expected one of plain, residual, got \"Residual\"");
+  // The loss's names are nn's own (nn::to_string, which nn/ keeps for its messages).
+  for (const nn::LossKind k : {nn::LossKind::mae, nn::LossKind::mse, nn::LossKind::huber})
+    EXPECT_EQ(std::string(kLossNames.name(k)), nn::to_string(k));
+  // The prepare config's two.
+  auto prepare_error = [](const std::string& text) {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    try {
+      PrepareConfig::from_json(&j, "p.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const nlohmann::json frames = nlohmann::json::parse(R"({"split": {"mode": "random-frames"}})");
+  EXPECT_EQ(PrepareConfig::from_json(&frames, "p.json").split_mode, DataSplit::kRandomFrames);
+  EXPECT_EQ(PrepareConfig::from_json(&frames, "p.json").resolved["split"]["mode"], "random-frames");
+  EXPECT_EQ(PrepareConfig::from_json(nullptr, "p.json").noise_model, NoiseModel::kPaper);
+  EXPECT_EQ(prepare_error(R"({"split": {"mode": "random_frames"}})"),
+            "p.json: error: /split/mode: expected one of subject, random-frames, got \"random_frames\"");
+  EXPECT_EQ(prepare_error(R"({"noise": {"model": "kinect"}})"), "p.json: error: /noise/model: expected one of paper, sensor, got \"kinect\"");
+}
+
 TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   auto load = [](const std::string& name) {
     const std::string path = test::source_dir() + "/configs/" + name;
@@ -111,8 +167,8 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(before.formulation.occluded_bound, 0.25);
   EXPECT_EQ(sensor.formulation.window, 9);
   EXPECT_EQ(sensor.formulation.lookahead, 0);
-  EXPECT_EQ(sensor.input, "mix-sensor");
-  EXPECT_EQ(sensor.group, "subject");
+  EXPECT_EQ(sensor.input, TrainInput::kMixSensor);
+  EXPECT_EQ(sensor.group, FoldGroup::kSubject);
   EXPECT_EQ(sensor.model.inputs, 9 * (kFeatureCount + kFeatureJointCount));
   const TrainConfig sensor_fast = load("sensor_fast.json");
   EXPECT_TRUE(sensor_fast.formulation.residual());

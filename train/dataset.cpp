@@ -84,7 +84,7 @@ void read_masks_and_sequences(const h5::File& f, const std::vector<std::string>&
 
 }  // namespace
 
-TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split) {
+TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, std::optional<DataSplit> split) {
   const h5::File f = h5::File::open_read(path);
   if (!f.has_attribute("/", "format") || f.string_attribute("/", "format") != "posemend-prepared")
     throw InputError({path, 0, 0}, "not a prepared posemend dataset (attribute 'format' is not \"posemend-prepared\"); make one with posemend prepare");
@@ -117,9 +117,7 @@ TrainingData read_training_data(const std::string& path, const std::vector<std::
   d.sequence = f.read_int32("/rows/sequence");
   d.subject = f.read_int32("/rows/subject");
   d.sequence_names = f.read_strings("/sequences/name");
-  d.split = split.empty() ? f.string_attribute("/", "default_split") : split;
-  if (d.split != "subject" && d.split != "random_frames")
-    throw InputError({path, 0, 0}, "split '" + d.split + "', expected subject or random_frames");
+  d.split = std::string(kDataSplitNames.name(split ? *split : read_enum_attribute(f, path, "default_split", kDataSplitNames)));
   d.test = f.read_uint8("/splits/" + d.split);
   if (static_cast<long>(d.sequence.size()) != d.rows || static_cast<long>(d.test.size()) != d.rows ||
       static_cast<long>(d.subject.size()) != d.rows)

@@ -2,12 +2,19 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "mocap/enum_names.h"
 #include "mocap/pipeline.h"
 
 namespace posemend {
+
+// A prepared file's train/test splits: its /splits/ datasets and its default_split attribute,
+// by these names (data.split of a train config, evaluate's --split).
+enum class DataSplit { kSubject, kRandomFrames };
+inline constexpr EnumNames<DataSplit, 2> kDataSplitNames{"split", {"subject", "random_frames"}};
 
 struct TrainingData {
   std::string path, hash;               // hash: FNV-1a 64 of the file
@@ -25,7 +32,7 @@ struct TrainingData {
   std::vector<long> sequence_first, sequence_rows;
   std::vector<std::uint8_t> test;       // per row: 1 = test row of the chosen split
   std::vector<std::string> sequence_names;
-  std::string split;                    // "subject" or "random_frames"
+  std::string split;                    // the chosen split's name in kDataSplitNames
 
   const float* row(const std::vector<float>& v, long r) const { return v.data() + static_cast<std::size_t>(r) * 112; }
   // The occlusion masks of a loaded variant's features (no_occlusion for displacements); throws
@@ -34,8 +41,9 @@ struct TrainingData {
 };
 
 // Reads the file. `variants` lists the corrupted variants to load ("occlusions",
-// "displacements", "both", "sensor": the last only in files prepared with noise.model "sensor"); `split` is "subject", "random_frames" or "" (the file's default).
+// "displacements", "both", "sensor": the last only in files prepared with noise.model "sensor"); `split` is
+// the test split (none: the file's default_split).
 // Throws InputError naming the file and the object for a missing or malformed part.
-TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, const std::string& split);
+TrainingData read_training_data(const std::string& path, const std::vector<std::string>& variants, std::optional<DataSplit> split);
 
 }  // namespace posemend

@@ -50,7 +50,7 @@ Selection select(const TrainingData& d, std::uint8_t want, std::size_t max_seque
   return s;
 }
 
-TestSet load_test_set(const std::string& path, const std::string& split, std::size_t tune_sequences) {
+TestSet load_test_set(const std::string& path, std::optional<DataSplit> split, std::size_t tune_sequences) {
   TestSet t;
   t.d = read_training_data(path, {"occlusions", "displacements", "both"}, split);
   const h5::File f = h5::File::open_read(path);

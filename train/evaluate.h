@@ -35,12 +35,13 @@
 #include "mocap/noise.h"
 #include "mocap/sensor_noise.h"
 #include "nlohmann/json.hpp"
+#include "train/dataset.h"
 #include "train/eval_metrics.h"
 
 namespace posemend {
 
 struct EvalConfig {
-  std::string split;             // "" = the data file's default
+  std::optional<DataSplit> split;  // none: the data file's default
   int sg_window = kDefaultSavgolWindow, sg_order = kDefaultSavgolOrder;
   bool deployment = true;        // also run the deployment protocol
   WorldNoiseParams world_noise;  // for the deployment protocol (sigma in metres)

@@ -61,12 +61,12 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
     ConfigNode n = root.child("noise");
     c.seed = static_cast<std::uint64_t>(n.integer("seed", static_cast<long>(c.seed), "seed of the counter-based noise", 0));
     read_noise_params(n, c.noise);
-    c.noise_model = n.choice("model", c.noise_model, {"paper", "sensor"},
-                             "paper: the paper's variants only; sensor: also /features/sensor from the sensor noise model");
+    c.noise_model = read_enum(n, "model", c.noise_model, kNoiseModelNames,
+                              "paper: the paper's variants only; sensor: also /features/sensor from the sensor noise model");
     c.sensor_file = n.string("sensor_file", "configs/noise/kinect_v1_msr_2026-12.json",
                              "the sensor model's parameters (posemend fit-noise); relative: to the working folder, else to the "
                              "folder above the config's");
-    if (c.noise_model == "sensor") {
+    if (c.noise_model == NoiseModel::kSensor) {
       c.sensor_file = resolve_sensor_file(c.sensor_file, file);
       c.sensor = read_sensor_noise_file(c.sensor_file);
     }
@@ -75,8 +75,8 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
   read_augment(root.child("augment"), c.augment);
   {
     ConfigNode s = root.child("split");
-    c.split_mode = s.choice("mode", c.split_mode, {"subject", "random-frames"},
-                            "default split: held-out subjects, or the paper's random frames (leaks neighbours)");
+    c.split_mode = read_enum(s, "mode", c.split_mode, kSplitModeNames,
+                             "default split: held-out subjects, or the paper's random frames (leaks neighbours)");
     c.test_subjects = s.strings("test_subjects", c.test_subjects, "subjects held out for testing");
     c.random_test_fraction = s.number("random_test_fraction", c.random_test_fraction, "test share of the random-frames split", 0, 1);
     s.finish();
@@ -88,8 +88,8 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
   c.resolved["pipeline"] = pipeline_settings_to_json(c.pipeline);
   c.resolved["noise"] = noise_params_to_json(c.noise);
   c.resolved["noise"]["seed"] = c.seed;
-  if (c.noise_model != "paper") {  // only when on, so the default file keeps its bytes
-    c.resolved["noise"]["model"] = c.noise_model;
+  if (c.noise_model != NoiseModel::kPaper) {  // only when on, so the default file keeps its bytes
+    c.resolved["noise"]["model"] = kNoiseModelNames.name(c.noise_model);
     c.resolved["noise"]["sensor_file"] = c.sensor_file;
   }
   if (c.augment.any())
@@ -98,7 +98,7 @@ PrepareConfig PrepareConfig::from_json(const nlohmann::json* j, const std::strin
                              {"speed", {c.augment.speed_min, c.augment.speed_max}},
                              {"copies", c.augment.copies}};
   if (c.augment.position_rotations) c.resolved["augment"]["position_rotations"] = true;  // older files keep their bytes
-  c.resolved["split"] = {{"mode", c.split_mode}, {"test_subjects", c.test_subjects}, {"random_test_fraction", c.random_test_fraction}};
+  c.resolved["split"] = {{"mode", kSplitModeNames.name(c.split_mode)}, {"test_subjects", c.test_subjects}, {"random_test_fraction", c.random_test_fraction}};
   c.resolved["mapping"] = c.mapping;
   return c;
 }
@@ -213,7 +213,7 @@ void read_trial(const CmuTrial& trial, std::size_t index, const PrepareConfig& c
   r.warnings = m.warnings;
   r.source_frames = m.sequence.frames;
   const PoseSequence seq = resample(m.sequence, config.fps);
-  const bool sensor = config.noise_model == "sensor";
+  const bool sensor = config.noise_model == NoiseModel::kSensor;
   r.original.encoded = encode_sequence(seq, config.pipeline);
   if (sensor) encode_sensor(seq, config, sequence_key(index, 0), false, r.original);
   for (const auto& s : config.test_subjects) r.test = r.test || s == trial.subject;
@@ -273,7 +273,7 @@ PreparedAttributes prepared_attributes(const PrepareConfig& config, const Prepar
   PreparedAttributes t;
   t.fps = config.fps;
   t.pipeline = config.pipeline;
-  t.default_split = config.split_mode == "subject" ? "subject" : "random_frames";
+  t.default_split = kDataSplitNames.name(config.split_mode);
   PreparedProvenance& p = t.provenance.emplace();
   p.noise_json = config.resolved["noise"].dump();
   p.seed = static_cast<std::int64_t>(config.seed);
@@ -282,7 +282,7 @@ PreparedAttributes prepared_attributes(const PrepareConfig& config, const Prepar
   p.mae_displacements = sum.mae_displacements;
   p.mae_both = sum.mae_both;
   p.trials_skipped = sum.skipped;
-  if (config.noise_model == "sensor") {
+  if (config.noise_model == NoiseModel::kSensor) {
     p.sensor_noise_json = sensor_noise_to_json(config.sensor).dump();
     p.mae_sensor = sum.mae_sensor;
   }
@@ -330,7 +330,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
                                const std::string& mapping_dir, bool progress) {
   const auto t0 = std::chrono::steady_clock::now();
   config.noise.validate();
-  if (config.noise_model == "sensor") config.sensor.validate();
+  if (config.noise_model == NoiseModel::kSensor) config.sensor.validate();
   const std::vector<CmuTrial> trials = find_cmu_trials(cmu_dir);
   MotionSourceOptions opts;
   opts.mapping_dir = mapping_dir;
@@ -396,7 +396,7 @@ PrepareSummary prepare_dataset(const std::string& cmu_dir, const std::string& ou
   sum.mae_occlusions = mean_absolute_error(a.clean, a.occlusions);
   sum.mae_displacements = mean_absolute_error(a.clean, a.displacements);
   sum.mae_both = mean_absolute_error(a.clean, a.both);
-  if (config.noise_model == "sensor") sum.mae_sensor = mean_absolute_error(a.clean, a.sensor);
+  if (config.noise_model == NoiseModel::kSensor) sum.mae_sensor = mean_absolute_error(a.clean, a.sensor);
   write_prepared_file(out_path, a, prepared_attributes(config, sum));
   sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return sum;

@@ -37,9 +37,11 @@
 #include <vector>
 
 #include "core/json_config.h"
+#include "mocap/enum_names.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/sensor_noise.h"
+#include "train/dataset.h"
 
 namespace posemend {
 
@@ -75,16 +77,23 @@ struct AugmentConfig {
   bool any() const { return mirror || bone_scale > 0 || speed_min != 1 || speed_max != 1 || position_rotations; }
 };
 
+// noise.model: the paper's variants only, or also /features/sensor from the sensor noise model.
+enum class NoiseModel { kPaper, kSensor };
+inline constexpr EnumNames<NoiseModel, 2> kNoiseModelNames{"noise model", {"paper", "sensor"}};
+// split.mode: the file's default split, spelled as prepare configs always have (random-frames;
+// the file itself names it kDataSplitNames' way, random_frames).
+inline constexpr EnumNames<DataSplit, 2> kSplitModeNames{"split mode", {"subject", "random-frames"}};
+
 struct PrepareConfig {
   double fps = 30;
   PipelineSettings pipeline;
   NoiseParams noise = calibrated_noise();
   std::uint64_t seed = 20240311;
-  std::string noise_model = "paper";  // "sensor": also the /features/sensor variant
+  NoiseModel noise_model = NoiseModel::kPaper;
   std::string sensor_file;            // the sensor parameters' file, as resolved
-  SensorNoiseParams sensor;           // read from sensor_file when noise_model == "sensor"
+  SensorNoiseParams sensor;           // read from sensor_file when noise_model is kSensor
   AugmentConfig augment;
-  std::string split_mode = "subject";
+  DataSplit split_mode = DataSplit::kSubject;
   std::vector<std::string> test_subjects{"16", "127"};
   double random_test_fraction = 0.1;
   std::string mapping;  // empty: configs/skeletons/cmu_asf.tsv

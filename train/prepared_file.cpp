@@ -5,6 +5,7 @@
 #include "core/h5.h"
 #include "core/text.h"
 #include "mocap/kinect17.h"
+#include "train/dataset.h"
 #include "train/prepare.h"
 
 namespace posemend {
@@ -115,8 +116,7 @@ void write_attributes(h5::File& f, const PreparedAttributes& t) {
 
 void write_prepared_file(const std::string& path, const PreparedArrays& arrays, const PreparedAttributes& attributes) {
   check_sizes(arrays);
-  POSEMEND_CHECK(attributes.default_split == "subject" || attributes.default_split == "random_frames",
-                 "the default split is subject or random_frames");
+  POSEMEND_CHECK(kDataSplitNames.find(attributes.default_split).has_value(), "the default split is subject or random_frames");
   const std::string tmp = temporary_path_for(path);
   try {
     h5::File f = h5::File::create(tmp);

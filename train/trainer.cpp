@@ -48,7 +48,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   read_network_sections(root, "model", c.model, c.formulation);
   {
     ConfigNode o = root.child("optimizer");
-    c.optimizer = o.choice("kind", c.optimizer, {"adam", "sgd"}, "optimiser");
+    c.optimizer = read_enum(o, "kind", c.optimizer, kOptimizerNames, "optimiser");
     c.lr = static_cast<float>(o.number("lr", dflt(c.lr), "base learning rate", 1e-9, 10));
     c.adam.beta1 = static_cast<float>(o.number("beta1", dflt(c.adam.beta1), "Adam: first-moment decay", 0, 0.999999));
     c.adam.beta2 = static_cast<float>(o.number("beta2", dflt(c.adam.beta2), "Adam: second-moment decay", 0, 0.999999999));
@@ -61,7 +61,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   }
   {
     ConfigNode s = root.child("schedule");
-    c.schedule = s.choice("kind", c.schedule, {"constant", "step", "cosine", "plateau"}, "learning-rate schedule");
+    c.schedule = read_enum(s, "kind", c.schedule, kScheduleNames, "learning-rate schedule");
     c.step_epochs = static_cast<int>(s.integer("step_epochs", c.step_epochs, "step: epochs between decays", 1, 100000));
     c.gamma = static_cast<float>(s.number("gamma", dflt(c.gamma), "step: decay factor", 1e-6, 1));
     c.min_lr = static_cast<float>(s.number("min_lr", dflt(c.min_lr), "cosine and plateau: lowest learning rate", 0, 10));
@@ -71,8 +71,7 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   }
   {
     ConfigNode l = root.child("loss");
-    const std::string k = l.choice("kind", "mae", {"mae", "mse", "huber"}, "training loss (MAE is the paper's metric)");
-    c.loss.kind = k == "mae" ? nn::LossKind::mae : k == "mse" ? nn::LossKind::mse : nn::LossKind::huber;
+    c.loss.kind = read_enum(l, "kind", c.loss.kind, kLossNames, "training loss (MAE is the paper's metric)");
     c.loss.huber_delta = static_cast<float>(l.number("huber_delta", dflt(c.loss.huber_delta), "huber: threshold", 1e-9, 1e9));
     c.joint_weights = l.numbers("joint_weights", {}, "empty, or 16 per-joint weights (torso .. right_ankle) on the loss");
     if (!c.joint_weights.empty() && c.joint_weights.size() != kFeatureJointCount)
@@ -98,19 +97,22 @@ TrainConfig TrainConfig::from_json(const nlohmann::json* j, const std::string& f
   c.threads = static_cast<int>(root.integer("threads", c.threads, "threads (0: all cores); runs are bit-identical for any count on AVX-512 builds, else for a fixed count", 0, limits::kMaxThreads));
   {
     ConfigNode d = root.child("data");
-    c.input = d.choice("input", c.input, {"occlusions", "displacements", "both", "mix", "sensor", "mix-sensor"},
-                       "training input variant against the clean target (mix: a random variant per row and epoch; sensor: the "
+    c.input = read_enum(d, "input", c.input, kTrainInputNames,
+                        "training input variant against the clean target (mix: a random variant per row and epoch; sensor: the "
                        "sensor noise, a file prepared with noise.model sensor; mix-sensor: mix and the sensor noise)");
-    c.split = d.choice("split", "", {"", "subject", "random_frames"}, "train/test split (empty: the data file's default)");
+    std::vector<std::string> splits{""};  // "": the data file's default
+    splits.insert(splits.end(), kDataSplitNames.names.begin(), kDataSplitNames.names.end());
+    const std::string split = d.choice("split", "", splits, "train/test split (empty: the data file's default)");
+    if (!split.empty()) c.split = kDataSplitNames.parse(split);
     d.finish();
   }
   {
     ConfigNode v = root.child("cross_validation");
     c.folds = static_cast<int>(v.integer("folds", c.folds, "k folds over the training split (each validates on ~1/k)", 2, 1000));
-    c.group = v.choice("group", c.group, {"trial", "subject", "frame"},
-                       "what a fold keeps together (frame: the paper's, leaks neighbouring frames)");
-    c.final_model = v.choice("final", c.final_model, {"retrain", "best-fold"},
-                             "final model: retrained on the whole training split for the folds' mean best epoch, or the best fold's");
+    c.group = read_enum(v, "group", c.group, kFoldGroupNames,
+                        "what a fold keeps together (frame: the paper's, leaks neighbouring frames)");
+    c.final_model = read_enum(v, "final", c.final_model, kFinalModelNames,
+                              "final model: retrained on the whole training split for the folds' mean best epoch, or the best fold's");
     v.finish();
   }
   c.explode_factor = root.number("explode_factor", c.explode_factor, "stop when an epoch's training loss exceeds this multiple of the first's", 1, 1e12);
@@ -159,9 +161,9 @@ std::string duration_text(double s) {
 
 // ---- the schedule, rebuilt from the config and replayed from the history on resume ----
 nn::LrSchedule make_schedule(const TrainConfig& c, int epochs) {
-  if (c.schedule == "step") return nn::StepLr{c.lr, c.step_epochs, c.gamma};
-  if (c.schedule == "cosine") return nn::CosineLr{c.lr, c.min_lr, epochs};
-  if (c.schedule == "plateau") {
+  if (c.schedule == ScheduleKind::kStep) return nn::StepLr{c.lr, c.step_epochs, c.gamma};
+  if (c.schedule == ScheduleKind::kCosine) return nn::CosineLr{c.lr, c.min_lr, epochs};
+  if (c.schedule == ScheduleKind::kPlateau) {
     nn::PlateauLr p;
     p.base = c.lr;
     p.patience = c.plateau_patience;
@@ -173,7 +175,7 @@ nn::LrSchedule make_schedule(const TrainConfig& c, int epochs) {
 }
 
 nn::Optimizer make_optimizer(const TrainConfig& c, nn::Index n) {
-  if (c.optimizer == "sgd") return nn::Sgd(n, c.sgd);
+  if (c.optimizer == OptimizerKind::kSgd) return nn::Sgd(n, c.sgd);
   return nn::Adam(n, c.adam);
 }
 
@@ -382,14 +384,14 @@ struct Rows {
   std::vector<std::int64_t> train, val;
 };
 
-const std::vector<float>& input_variant(const TrainingData& d, const std::string& input, std::int64_t row, int epoch,
+const std::vector<float>& input_variant(const TrainingData& d, TrainInput input, std::int64_t row, int epoch,
                                         std::uint64_t seed) {
-  if (input == "occlusions") return d.occlusions;
-  if (input == "displacements") return d.displacements;
-  if (input == "both") return d.both;
-  if (input == "sensor") return d.sensor;
+  if (input == TrainInput::kOcclusions) return d.occlusions;
+  if (input == TrainInput::kDisplacements) return d.displacements;
+  if (input == TrainInput::kBoth) return d.both;
+  if (input == TrainInput::kSensor) return d.sensor;
   noise_rng::Generator g(noise_rng::key(seed, static_cast<std::uint64_t>(row), 77, static_cast<std::uint64_t>(epoch)));
-  const auto k = g.below(input == "mix-sensor" ? 4 : 3);
+  const auto k = g.below(input == TrainInput::kMixSensor ? 4 : 3);
   return k == 0 ? d.occlusions : k == 1 ? d.displacements : k == 2 ? d.both : d.sensor;
 }
 
@@ -765,7 +767,9 @@ TrainingRows training_rows(const TrainConfig& c, const TrainingData& d) {
   for (long r = 0; r < d.rows; ++r) {
     if (d.test[static_cast<std::size_t>(r)] != 0) continue;
     t.rows.push_back(r);
-    t.groups.push_back(c.group == "trial" ? d.sequence[static_cast<std::size_t>(r)] : c.group == "subject" ? d.subject[static_cast<std::size_t>(r)] : r);
+    t.groups.push_back(c.group == FoldGroup::kTrial     ? d.sequence[static_cast<std::size_t>(r)]
+                      : c.group == FoldGroup::kSubject ? d.subject[static_cast<std::size_t>(r)]
+                                                       : r);
   }
   std::vector<std::int64_t> g = t.groups;
   std::sort(g.begin(), g.end());
@@ -780,8 +784,8 @@ CheckpointExpect checkpoint_expect(const TrainConfig& c, const std::string& conf
   x.epochs = c.epochs;
   x.batch_size = c.batch_size;
   x.patience = c.patience;
-  x.retrain = c.final_model == "retrain";
-  x.adam = c.optimizer != "sgd";
+  x.retrain = c.final_model == FinalModel::kRetrain;
+  x.adam = c.optimizer == OptimizerKind::kAdam;
   x.parameter_count = nn::build_model(c.model).parameter_count();
   x.train_rows = static_cast<long>(fold_of.size());
   x.val_rows.assign(static_cast<std::size_t>(c.folds), 0);
@@ -800,12 +804,14 @@ void write_run_outputs(const TrainConfig& c, const TrainingData& d, const std::s
   std::strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
   // save_model adds the build's git revision (infer/build_info.h).
   mf.training = {{"config", c.resolved}, {"seed", c.seed}, {"data", data_path}, {"data_hash", d.hash},
-                 {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std}, {"final", c.final_model}};
+                 {"created", when}, {"cv_mean_val_mae", summary.cv_mean}, {"cv_std_val_mae", summary.cv_std},
+                 {"final", std::string(kFinalModelNames.name(c.final_model))}};
   summary.model_path = out_dir + "/model.h5";
   save_model(summary.model_path, mf);
   write_metrics_csv(out_dir + "/metrics.csv", all_metrics);
   nlohmann::json cv = {{"folds", nlohmann::json::array()}, {"mean_val_mae", summary.cv_mean}, {"std_val_mae", summary.cv_std},
-                       {"group", c.group}, {"k", c.folds}, {"final", c.final_model}, {"final_epochs", summary.final_epochs}};
+                       {"group", std::string(kFoldGroupNames.name(c.group))}, {"k", c.folds},
+                       {"final", std::string(kFinalModelNames.name(c.final_model))}, {"final_epochs", summary.final_epochs}};
   for (const auto& r : summary.folds)
     cv["folds"].push_back({{"fold", r.fold + 1}, {"train_rows", r.train_rows}, {"val_rows", r.val_rows}, {"best_epoch", r.best_epoch},
                            {"best_val_mae", r.best_val_mae}, {"seconds", r.seconds}});
@@ -823,9 +829,9 @@ struct RunInputs {
 
 RunInputs read_run_inputs(const TrainConfig& c, const std::string& data_path) {
   std::vector<std::string> variants;
-  if (c.input == "mix") variants = {"occlusions", "displacements", "both"};
-  else if (c.input == "mix-sensor") variants = {"occlusions", "displacements", "both", "sensor"};
-  else variants = {c.input};
+  if (c.input == TrainInput::kMix) variants = {"occlusions", "displacements", "both"};
+  else if (c.input == TrainInput::kMixSensor) variants = {"occlusions", "displacements", "both", "sensor"};
+  else variants = {std::string(kTrainInputNames.name(c.input))};  // a single variant's name is the data file's
   RunInputs in{read_training_data(data_path, variants, c.split), "", {}, {}};
   if (c.formulation.residual()) hold_training_variants(in.d, c.formulation.hold);
   in.config_dump = c.resolved.dump() + "|" + in.d.hash;
@@ -835,7 +841,7 @@ RunInputs read_run_inputs(const TrainConfig& c, const std::string& data_path) {
     throw InputError({c.file, 0, 0}, strprintf("/cross_validation/folds: %d folds need at least %d groups, but the training split of %s has %zu %s%s "
                                                "(lower the folds, or group by a finer unit)",
                                                c.folds, c.folds, data_path.c_str(), tr.group_count,
-                                               c.group == "frame" ? "row" : c.group.c_str(), tr.group_count == 1 ? "" : "s"));
+                                               c.group == FoldGroup::kFrame ? "row" : std::string(kFoldGroupNames.name(c.group)).c_str(), tr.group_count == 1 ? "" : "s"));
   if (tr.rows.size() < static_cast<std::size_t>(c.folds) * 2)
     throw InputError({data_path, 0, 0}, strprintf("%zu training rows are too few for %d folds", tr.rows.size(), c.folds));
   in.fold_of = assign_folds(tr.groups, c.folds, c.seed);
@@ -903,7 +909,7 @@ bool run_folds(TrainRun& t, RunState& state) {
     state = o.state;
     state.folds_done.push_back(r);
     t.all_metrics.emplace_back(strprintf("fold%d", k + 1), o.state.metrics);
-    if (c.final_model == "best-fold" && t.writer()) keep_if_best_fold(t, state, r, o);
+    if (c.final_model == FinalModel::kBestFold && t.writer()) keep_if_best_fold(t, state, r, o);
   }
   return true;
 }
@@ -925,7 +931,7 @@ void summarise_folds(const RunState& state, Log& log, TrainSummary& summary) {
 bool final_model(TrainRun& t, RunState& state, TrainSummary& summary, ModelFile& mf) {
   mf.spec = t.c.model;
   mf.formulation = t.c.formulation;
-  if (t.c.final_model != "retrain") {
+  if (t.c.final_model == FinalModel::kBestFold) {
     if (!t.writer()) return true;  // only rank 0 keeps (and writes) the model
     ModelFile best = load_model(t.out_dir + "/best_fold.h5");
     mf.model = std::move(best.model);
@@ -991,7 +997,7 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
   state.stage = "fold";
   if (resume) {
     state = load_checkpoint(checkpoint, checkpoint_expect(c, in.config_dump, in.fold_of));
-    if (c.final_model != "retrain" && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
+    if (c.final_model == FinalModel::kBestFold && !state.folds_done.empty() && !std::filesystem::exists(out_dir + "/best_fold.h5"))
       throw InputError({out_dir + "/best_fold.h5", 0, 0}, "missing: the best fold's model so far, which --resume of a best-fold run needs");
   }
   // Every rank has read and checked its inputs (and the checkpoint) before rank 0 writes any.
@@ -1008,7 +1014,8 @@ TrainSummary train_model(const TrainConfig& c, const std::string& data_path, con
     log.line(strprintf("resuming: %s %d, %d epochs done", state.stage.c_str(), state.fold + 1, state.epoch));
   } else {
     log.line(strprintf("posemend train: %s, %ld rows (%zu training, split %s), input %s, %s, %d folds grouped by %s", data_path.c_str(), in.d.rows,
-                       in.rows.rows.size(), in.d.split.c_str(), c.input.c_str(), c.formulation.describe().c_str(), c.folds, c.group.c_str()));
+                       in.rows.rows.size(), in.d.split.c_str(), std::string(kTrainInputNames.name(c.input)).c_str(), c.formulation.describe().c_str(), c.folds,
+                       std::string(kFoldGroupNames.name(c.group)).c_str()));
   }
   log.line(strprintf("precision %s: %s", std::string(kPrecisionNames.name(c.precision)).c_str(),
                      c.precision == nn::Precision::bf16 ? "bf16 products with fp32 accumulation (AVX512-BF16), fp32 weights and Adam state"

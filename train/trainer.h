@@ -3,6 +3,7 @@
 // resume, and a final model (retrained on the whole training split, or the best fold's).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,14 +27,33 @@ namespace posemend {
 // master weights, Adam state, elementwise work, validation and the saved model stay fp32.
 inline constexpr EnumNames<nn::Precision, 2> kPrecisionNames{"precision", {"fp32", "bf16"}};
 
+// The train config's closed sets, each with its one spelling (the JSON's, in errors and logs).
+enum class OptimizerKind { kAdam, kSgd };
+inline constexpr EnumNames<OptimizerKind, 2> kOptimizerNames{"optimiser", {"adam", "sgd"}};
+enum class ScheduleKind { kConstant, kStep, kCosine, kPlateau };
+inline constexpr EnumNames<ScheduleKind, 4> kScheduleNames{"schedule", {"constant", "step", "cosine", "plateau"}};
+// nn::LossKind's values in its order (nn/ sees no EnumNames).
+inline constexpr EnumNames<nn::LossKind, 3> kLossNames{"loss", {"mae", "mse", "huber"}};
+// data.input: the input variant trained against the clean target. kMix: a random paper variant
+// (occlusions, displacements, both) per row and epoch; kMixSensor: those and the sensor variant.
+enum class TrainInput { kOcclusions, kDisplacements, kBoth, kMix, kSensor, kMixSensor };
+inline constexpr EnumNames<TrainInput, 6> kTrainInputNames{
+    "input", {"occlusions", "displacements", "both", "mix", "sensor", "mix-sensor"}};
+// cross_validation.group: what a fold keeps together (kFrame: single rows, the paper's).
+enum class FoldGroup { kTrial, kSubject, kFrame };
+inline constexpr EnumNames<FoldGroup, 3> kFoldGroupNames{"fold group", {"trial", "subject", "frame"}};
+// cross_validation.final: the final model retrained on the whole training split, or the best fold's.
+enum class FinalModel { kRetrain, kBestFold };
+inline constexpr EnumNames<FinalModel, 2> kFinalModelNames{"final model", {"retrain", "best-fold"}};
+
 struct TrainConfig {
   nn::ModelSpec model;                   // inputs and outputs: the formulation's
   Formulation formulation;               // plain (the paper's) or residual, and the window
-  std::string optimizer = "adam";        // adam | sgd
+  OptimizerKind optimizer = OptimizerKind::kAdam;
   float lr = 1e-3f;
   nn::AdamConfig adam;
   nn::SgdConfig sgd;
-  std::string schedule = "constant";     // constant | step | cosine | plateau
+  ScheduleKind schedule = ScheduleKind::kConstant;
   int step_epochs = 10;
   float gamma = 0.5f, min_lr = 1e-6f, plateau_factor = 0.5f;
   int plateau_patience = 5;
@@ -45,11 +65,11 @@ struct TrainConfig {
   double min_delta = 0.0;
   std::uint64_t seed = 1;
   int threads = 0;                       // 0 = all cores
-  std::string input = "both";            // occlusions | displacements | both | mix
-  std::string split;                     // "" = the data file's default
+  TrainInput input = TrainInput::kBoth;
+  std::optional<DataSplit> split;        // none: the data file's default
   int folds = 10;
-  std::string group = "trial";           // trial | subject | frame
-  std::string final_model = "retrain";   // retrain | best-fold
+  FoldGroup group = FoldGroup::kTrial;
+  FinalModel final_model = FinalModel::kRetrain;
   double explode_factor = 100.0;         // stop when a loss exceeds this x the first epoch's
   nn::Precision precision = nn::Precision::fp32;  // of the training steps' products
   nlohmann::json resolved;
