@@ -19,6 +19,7 @@
 #include "infer/pose_json.h"
 #include "infer/sensor_json.h"
 #include "mocap/kinect17_bvh.h"
+#include "mocap/enum_names.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
@@ -88,10 +89,17 @@ double mean_position_error(const PoseSequence& a, const PoseSequence& truth, lon
   return n > 0 ? sum / static_cast<double>(n) : 0.0;
 }
 
+// The output's format (--format, or the output's extension) and a BVH output's length unit.
+enum class OutputFormat { kCsv, kBvh, kJson };
+constexpr EnumNames<OutputFormat, 3> kOutputFormatNames{"format", {"csv", "bvh", "json"}};
+enum class BvhUnits { kMetres, kCentimetres };
+constexpr EnumNames<BvhUnits, 2> kBvhUnitNames{"unit", {"m", "cm"}};
+
 // What the command line asks for, checked before any file is read: a wrong command line never
 // waits for a model or a file.
 struct DenoiseRequest {
-  std::string out, format;  // format: csv, bvh or json
+  std::string out;
+  OutputFormat format = OutputFormat::kCsv;
   Convention convention = Convention::kNative;
   FilterSettings filter;
   JointPolicy policy;
@@ -99,19 +107,21 @@ struct DenoiseRequest {
   std::optional<NoiseVariant> variant;  // --corrupt
   long seed = 1;
   std::optional<ScaleMode> scale;
-  std::string bvh_out_units;
+  BvhUnits bvh_out_units = BvhUnits::kMetres;
 };
 
-std::string output_format(const Args& a, const std::string& out) {
-  std::string format = a.get("--format");
-  if (format.empty()) {
-    const std::string ext = lower_extension(out);
-    if (ext == ".csv" || ext == ".bvh" || ext == ".json") format = ext.substr(1);
-    else throw UsageError("cannot tell the output format from '" + out + "'; give --format csv|bvh|json or a .csv, .bvh or .json name");
+OutputFormat output_format(const Args& a, const std::string& out) {
+  if (!a.has("--format")) {
+    const std::string ext = lower_extension(out);  // ".csv"
+    if (ext.size() > 1)
+      if (const auto f = kOutputFormatNames.find(std::string_view(ext).substr(1))) return *f;
+    throw UsageError("cannot tell the output format from '" + out + "'; give --format csv|bvh|json or a .csv, .bvh or .json name");
   }
-  if (format != "csv" && format != "bvh" && format != "json")
-    throw UsageError("--format: unknown format '" + format + "', expected csv, bvh or json");
-  return format;
+  try {
+    return kOutputFormatNames.parse(a.get("--format"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--format: ") + e.what());
+  }
 }
 
 DenoiseRequest denoise_request_from_args(const Args& a) {
@@ -123,9 +133,9 @@ DenoiseRequest denoise_request_from_args(const Args& a) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--convention: ") + e.what());
   }
-  if (r.format == "bvh" && r.convention != Convention::kNative)
+  if (r.format == OutputFormat::kBvh && r.convention != Convention::kNative)
     throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
-  if (a.has("--compare") && r.format != "json") throw UsageError("--compare needs JSON output (--format json or OUT.json)");
+  if (a.has("--compare") && r.format != OutputFormat::kJson) throw UsageError("--compare needs JSON output (--format json or OUT.json)");
   r.filter = filter_settings_from_args(
       a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
       FilterSettings::Kind::kSg);
@@ -141,8 +151,10 @@ DenoiseRequest denoise_request_from_args(const Args& a) {
     throw UsageError(std::string("--scale: ") + e.what());
   }
   a.fps(0);  // checked before any work
-  r.bvh_out_units = a.get("--bvh-out-units", "m");
-  if (r.bvh_out_units != "m" && r.bvh_out_units != "cm") throw UsageError("--bvh-out-units: expected m or cm, got '" + r.bvh_out_units + "'");
+  const std::string units = a.get("--bvh-out-units", std::string(kBvhUnitNames.name(r.bvh_out_units)));
+  const auto u = kBvhUnitNames.find(units);
+  if (!u) throw UsageError("--bvh-out-units: expected " + kBvhUnitNames.alternatives() + ", got '" + units + "'");
+  r.bvh_out_units = *u;
   return r;
 }
 
@@ -171,21 +183,21 @@ PoseSequence checked_source(const Args& a, const DenoiseRequest& r, const Denois
 std::string write_denoised(const Args& a, const DenoiseRequest& r, const LoadedMotion& loaded, const PoseSequence& input,
                            const PoseSequence& output, const PoseSequence* ground_truth) {
   // A sensor's CSV output goes back into its camera frame (the MSR frame: x and z turned back).
-  if (r.format == "csv" && output_in_sensor_frame(a, loaded)) {
+  if (r.format == OutputFormat::kCsv && output_in_sensor_frame(a, loaded)) {
     write_pose_csv(to_camera_frame(output, *loaded.points), r.out, r.convention, loaded.points->source);
     return "; in the " + loaded.points->source + " camera frame";
   }
-  if (r.format == "csv") {
+  if (r.format == OutputFormat::kCsv) {
     write_pose_csv(output, r.out, r.convention);
     return "";
   }
-  if (r.format == "bvh") {
+  if (r.format == OutputFormat::kBvh) {
     Kinect17BvhOptions bo;
-    bo.units_per_metre = r.bvh_out_units == "cm" ? 100.0 : 1.0;
+    bo.units_per_metre = r.bvh_out_units == BvhUnits::kCentimetres ? 100.0 : 1.0;
     const Kinect17Bvh fit = kinect17_to_bvh(output, bo);
     write_bvh_file(fit.bvh, r.out);
     return strprintf("; BVH (%s, ZYX) reproduces the denoised joints to mean %.2f mm, max %.2f mm",
-                     r.bvh_out_units == "cm" ? "centimetres" : "metres", fit.mean_error_m * 1e3, fit.max_error_m * 1e3);
+                     r.bvh_out_units == BvhUnits::kCentimetres ? "centimetres" : "metres", fit.mean_error_m * 1e3, fit.max_error_m * 1e3);
   }
   const PoseSequence out_c = with_convention(output, r.convention);
   const PoseSequence in_c = with_convention(input, r.convention);
@@ -244,8 +256,8 @@ int run_denoise(int argc, char** argv) {
   const std::string extra = write_denoised(a, r, loaded, input, output, ground_truth);
   std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s, network applied to %s joints -> %s (%s%s)%s\n",
               source.name.c_str(), output.frames, output.fps, loaded.format.c_str(), std::string(kFilterNames.name(r.filter.kind)).c_str(),
-              std::string(kScaleModeNames.name(settings.scale)).c_str(), r.policy.describe().c_str(), r.out.c_str(), r.format.c_str(),
-              r.format == "bvh" ? "" : (std::string(", ") + convention_name(r.convention) + " convention").c_str(), extra.c_str());
+              std::string(kScaleModeNames.name(settings.scale)).c_str(), r.policy.describe().c_str(), r.out.c_str(), std::string(kOutputFormatNames.name(r.format)).c_str(),
+              r.format == OutputFormat::kBvh ? "" : (std::string(", ") + convention_name(r.convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {
     long n_in = 0;
     const double e_in = mean_position_error(input, *ground_truth, &n_in);

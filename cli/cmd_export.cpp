@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "infer/artifact.h"
 #include "infer/onnx_export.h"
+#include "mocap/enum_names.h"
 
 namespace posemend::cli {
 
@@ -37,15 +38,21 @@ constexpr const char* kExportHelp =
     "            features held at their last observed value) and decoding the output (and any\n"
     "            temporal filter) stay outside the ONNX model.\n";
 
-std::string export_format(const Args& a, const std::string& out) {
+// What export writes: the deployment artifact (.pmd) or an ONNX model.
+enum class ExportFormat { kArtifact, kOnnx };
+constexpr EnumNames<ExportFormat, 2> kExportFormatNames{"format", {"artifact", "onnx"}};
+
+ExportFormat export_format(const Args& a, const std::string& out) {
   if (a.has("--format")) {
-    const std::string f = a.get("--format");
-    if (f != "artifact" && f != "onnx") throw UsageError("--format: unknown format '" + f + "', expected artifact or onnx");
-    return f;
+    try {
+      return kExportFormatNames.parse(a.get("--format"));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--format: ") + e.what());
+    }
   }
   const std::string ext = lower_extension(out);
-  if (ext == ".pmd") return "artifact";
-  if (ext == ".onnx") return "onnx";
+  if (ext == ".pmd") return ExportFormat::kArtifact;
+  if (ext == ".onnx") return ExportFormat::kOnnx;
   throw UsageError("cannot tell the output format from '" + out + "'; give --format artifact|onnx or a .pmd or .onnx name");
 }
 
@@ -71,8 +78,8 @@ int run_export(int argc, char** argv) {
   if (a.has("--onnx") && (a.has("--out") || a.has("--format")))
     throw UsageError("--onnx FILE is the old form of --out FILE --format onnx; give one of them");
   const std::string out = a.has("--onnx") ? a.get("--onnx") : a.required("--out");
-  const std::string format = a.has("--onnx") ? std::string("onnx") : export_format(a, out);
-  if (a.has("--precision") && format != "artifact") throw UsageError("--precision is the artifact's (--format artifact or a .pmd name)");
+  const ExportFormat format = a.has("--onnx") ? ExportFormat::kOnnx : export_format(a, out);
+  if (a.has("--precision") && format != ExportFormat::kArtifact) throw UsageError("--precision is the artifact's (--format artifact or a .pmd name)");
   ArtifactPrecision precision = ArtifactPrecision::kFp32;
   if (a.has("--precision")) {
     const auto p = kArtifactPrecisionNames.find(a.get("--precision"));
@@ -80,12 +87,12 @@ int run_export(int argc, char** argv) {
     precision = *p;
   }
   if (!std::filesystem::exists(model)) throw InputError({model, 0, 0}, "model file not found");
-  if (format == "onnx") {
+  if (format == ExportFormat::kOnnx) {
     export_onnx(model, out);
   } else {
     write_artifact(out, load_model(model), precision, model);
   }
-  std::printf("%-15s %s (%ju bytes)\n", format == "onnx" ? "onnx" : "artifact", out.c_str(),
+  std::printf("%-15s %s (%ju bytes)\n", std::string(kExportFormatNames.name(format)).c_str(), out.c_str(),
               static_cast<std::uintmax_t>(std::filesystem::file_size(out)));
   return 0;
 }

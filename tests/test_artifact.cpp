@@ -310,6 +310,8 @@ TEST(ArtifactCli, ExportWritesTheArtifactAndDenoiseReadsIt) {
   EXPECT_EQ(read_text_file(dir + "/m.onnx"), read_text_file(dir + "/old.onnx"));
   EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m.bin"), &out), 2);
   EXPECT_NE(out.find("cannot tell the output format from '" + dir + "/m.bin'; give --format artifact|onnx or a .pmd or .onnx name"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/m.bin") + " --format tflite", &out), 2);
+  EXPECT_NE(out.find("--format: unknown format 'tflite', expected artifact or onnx"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/x.onnx") + " --precision fp16", &out), 2);
   EXPECT_NE(out.find("--precision is the artifact's"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/x.onnx") + " --out " + shell_quote(dir + "/y.onnx"), &out), 2);

@@ -452,6 +452,8 @@ TEST_F(DenoiseCli, UsageErrorsArePinned) {
       {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.txt"),
        "cannot tell the output format from '" + dir_ + "/x.txt'; give --format csv|bvh|json or a .csv, .bvh or .json name"},
       {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --compare", "--compare needs JSON output (--format json or OUT.json)"},
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --format xml", "--format: unknown format 'xml', expected csv, bvh or json"},
+      {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.bvh") + " --bvh-out-units mm", "--bvh-out-units: expected m or cm, got 'mm'"},
       {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --filter kalman",
        "--filter: unknown filter 'kalman', expected none, sg, sg-causal, one-euro"},
       {m + shell_quote(csv_) + " --out " + shell_quote(dir_ + "/x.csv") + " --sg-window 6", "--sg-window/--sg-order:"},
