@@ -15,8 +15,9 @@ namespace {
 constexpr const char* kFitNoiseHelp =
     "usage: posemend fit-noise DIR --out noise.json [options]\n"
     "\n"
-    "Fits the sensor noise model (occlusion runs per joint, chain coupling, whole-limb dropouts, bursts,\n"
-    "AR(2) jitter correlated between neighbouring joints with its depth dependence, bone-length jitter)\n"
+    "Fits the sensor noise model (occlusion runs per joint, chain coupling, whole-limb dropouts, bursts of\n"
+    "a few kinds, groups of joints lost together as patterns, AR(2) jitter correlated between neighbouring\n"
+    "joints with its depth dependence, bone-length jitter)\n"
     "to the real recordings in DIR: MSR Action3D\n"
     "files (*_skeleton3D.txt) and Kinect17 CSVs with confidences (*.csv). Frames without a skeleton are\n"
     "skipped; MSR's structural c = 0 points are not occlusions. Prints the measured statistics beside\n"

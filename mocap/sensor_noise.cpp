@@ -24,6 +24,8 @@ constexpr std::uint64_t kStreamBone = 15;    // bone-length jitter (sub = joint)
 constexpr std::uint64_t kStreamBurst = 16;   // bursts (sub 0: starts, sub 1 + j: joint j joins)
 constexpr std::uint64_t kStreamGroup = 17;   // groups (sub 0: starts, sub 1: sizes and joints)
 constexpr std::uint64_t kStreamWhite = 18;   // the jitter's white share (sub = joint)
+constexpr std::uint64_t kStreamPattern = 19; // which group pattern a group takes (sub 0)
+constexpr std::uint64_t kStreamKind = 20;    // which kind a burst is (sub 0)
 
 std::size_t uj(int j) { return static_cast<std::size_t>(j); }
 
@@ -54,12 +56,16 @@ struct Rates {
   std::array<double, kJointCount> start{};   // own-run start probability per visible frame
   std::array<double, kJointCount> follow{};  // probability of following a parent's run
   std::array<double, kJointCount> burst_join{};
+  std::vector<double> kind_cdf;                             // burst_kinds' weights accumulated, normalised
+  std::vector<std::array<double, kJointCount>> kind_join;   // burst_kinds' joint_prob
   std::array<double, 4> limb_start{};
   double burst_start = 0;
   int burst_min = 0;
   double group_start = 0;
   std::vector<double> group_cdf;               // group_size_pmf accumulated (index 0 = 2 joints)
   std::array<double, kJointCount> group_weight{};
+  std::vector<double> pattern_cdf;                            // group_patterns' weights accumulated, normalised
+  std::vector<std::array<bool, kJointCount>> pattern_joints;  // group_patterns' joints
   double rho = 0, rho2 = 0;  // the jitter's AR coefficients at the sequence's rate
 };
 
@@ -119,6 +125,19 @@ Rates derive_rates(const SensorNoiseParams& p, double fps) {
     for (int j : kSensorLimbs[l]) limb_share[uj(j)] = rate * mean_run / (1 + rate * mean_run);
   }
   r.burst_start = p.burst_rate / r.ratio;
+  // With kinds, a burst takes joint j with the kinds' mixture of their probabilities.
+  std::array<double, kJointCount> burst_prob = p.burst_joint_prob;
+  if (!p.burst_kinds.empty()) {
+    double total = 0;
+    for (const SensorBurstKind& k : p.burst_kinds) total += k.weight;
+    burst_prob.fill(0);
+    acc = 0;
+    for (const SensorBurstKind& k : p.burst_kinds) {
+      r.kind_cdf.push_back(total > 0 ? (acc += k.weight) / total : 0.0);
+      r.kind_join.push_back(k.joint_prob);
+      for (int j = 1; j < kJointCount; ++j) burst_prob[uj(j)] += total > 0 ? k.weight / total * k.joint_prob[uj(j)] : 0.0;
+    }
+  }
   const double burst_share = p.burst_rate > 0 ? p.burst_rate * mean_run / (1 + p.burst_rate * mean_run) : 0.0;
   // Groups: a share of frames like any run process; joint j is in a group of k about k w_j / W of
   // the time (fit-noise's simulation refines what this ignores).
@@ -129,6 +148,22 @@ Rates derive_rates(const SensorNoiseParams& p, double fps) {
   for (int j = 1; j < kJointCount; ++j) weight_sum += p.group_joint_weight[uj(j)];
   acc = 0;
   for (double v : p.group_size_pmf) r.group_cdf.push_back(acc += v);
+  // With patterns, joint j is in a group the share of the patterns' weight that holds it.
+  std::array<double, kJointCount> pattern_share{};
+  if (!p.group_patterns.empty()) {
+    double total = 0;
+    for (const SensorGroupPattern& g : p.group_patterns) total += g.weight;
+    acc = 0;
+    for (const SensorGroupPattern& g : p.group_patterns) {
+      r.pattern_cdf.push_back(total > 0 ? (acc += g.weight) / total : 0.0);
+      std::array<bool, kJointCount> in{};
+      for (int j : g.joints) {
+        in[uj(j)] = true;
+        pattern_share[uj(j)] += total > 0 ? g.weight / total : 0.0;
+      }
+      r.pattern_joints.push_back(in);
+    }
+  }
   for (int j = 1; j < kJointCount; ++j) {
     const int parent = kJointParent[uj(j)];
     const double rate = p.occlusion_rate[uj(j)];
@@ -137,8 +172,10 @@ Rates derive_rates(const SensorNoiseParams& p, double fps) {
     // parent's runs and the limb dropouts do not.
     const double q = parent_rate > 0 && rate < 1 ? std::clamp((p.chain_coupling[uj(j)] - rate) / (1 - rate), 0.0, 1.0) : 0.0;
     r.follow[uj(j)] = q;
-    double other = 1 - (1 - q * parent_rate) * (1 - limb_share[uj(j)]) * (1 - burst_share * p.burst_joint_prob[uj(j)]);
-    if (p.group_rate > 0 && weight_sum > 0) {
+    double other = 1 - (1 - q * parent_rate) * (1 - limb_share[uj(j)]) * (1 - burst_share * burst_prob[uj(j)]);
+    if (p.group_rate > 0 && !p.group_patterns.empty()) {
+      other = 1 - (1 - other) * (1 - group_share * std::min(1.0, pattern_share[uj(j)]));
+    } else if (p.group_rate > 0 && weight_sum > 0) {
       double in_group = 0;
       for (std::size_t k = 0; k < p.group_size_pmf.size(); ++k)
         in_group += p.group_size_pmf[k] * std::min(1.0, static_cast<double>(k + 2) * p.group_joint_weight[uj(j)] / weight_sum);
@@ -217,6 +254,14 @@ void pick_group(Generator& g, const Rates& r, std::array<bool, kJointCount>& in_
   }
 }
 
+// A group's joints from the patterns: pattern k with probability weight_k / total.
+void pick_pattern(Generator& g, const Rates& r, std::array<bool, kJointCount>& in_group) {
+  const double u = g.uniform();
+  std::size_t k = 0;
+  while (k + 1 < r.pattern_cdf.size() && u >= r.pattern_cdf[k]) ++k;
+  in_group = r.pattern_joints[k];
+}
+
 std::vector<std::uint16_t> occlusion_masks(int frames, const Rates& r, std::uint64_t seed, std::uint64_t sequence_key) {
   std::vector<std::uint16_t> masks(static_cast<std::size_t>(std::max(frames, 0)), 0);
   std::vector<Generator> own, follow, limb_gen;
@@ -229,8 +274,10 @@ std::vector<std::uint16_t> occlusion_masks(int frames, const Rates& r, std::uint
   std::vector<Generator> join;
   for (int j = 0; j < kJointCount; ++j) join.emplace_back(noise_rng::key(seed, sequence_key, kStreamBurst, 1 + uj(j)));
   RunState burst_state;
+  Generator kind_gen(noise_rng::key(seed, sequence_key, kStreamKind, 0));
   std::array<bool, kJointCount> in_burst{};
   Generator group_gen(noise_rng::key(seed, sequence_key, kStreamGroup, 0)), pick_gen(noise_rng::key(seed, sequence_key, kStreamGroup, 1));
+  Generator pattern_gen(noise_rng::key(seed, sequence_key, kStreamPattern, 0));
   RunState group_state;
   std::array<bool, kJointCount> in_group{};
   std::array<RunState, kJointCount> own_state{};
@@ -244,13 +291,23 @@ std::vector<std::uint16_t> occlusion_masks(int frames, const Rates& r, std::uint
     const bool burst_was = burst_state.left > 0;
     const bool burst_now = burst_state.step(burst_gen, r.burst_start, r);
     if (burst_now && !burst_was) {
+      const std::array<double, kJointCount>* prob = &r.burst_join;
+      if (!r.kind_join.empty()) {
+        const double u = kind_gen.uniform();
+        std::size_t k = 0;
+        while (k + 1 < r.kind_cdf.size() && u >= r.kind_cdf[k]) ++k;
+        prob = &r.kind_join[k];
+      }
       int taken = 0;
-      for (int j = 1; j < kJointCount; ++j) taken += (in_burst[uj(j)] = join[uj(j)].uniform() < r.burst_join[uj(j)]) ? 1 : 0;
+      for (int j = 1; j < kJointCount; ++j) taken += (in_burst[uj(j)] = join[uj(j)].uniform() < (*prob)[uj(j)]) ? 1 : 0;
       if (taken < r.burst_min) in_burst.fill(false);
     }
     const bool group_was = group_state.left > 0;
     const bool group_now = group_state.step(group_gen, r.group_start, r);  // draws nothing when group_start is 0
-    if (group_now && !group_was) pick_group(pick_gen, r, in_group);
+    if (group_now && !group_was) {
+      if (r.pattern_joints.empty()) pick_group(pick_gen, r, in_group);
+      else pick_pattern(pattern_gen, r, in_group);
+    }
     now[0] = false;  // the waist is never occluded
     std::uint16_t mask = 0;
     for (int j = 1; j < kJointCount; ++j) {  // parents come before their children
@@ -360,6 +417,15 @@ void SensorNoiseParams::validate() const {
   for (double f : limb_dropout_factor)
     if (!(f >= 0 && f * limb_dropout_rate <= 1)) throw std::invalid_argument("sensor noise: limb_dropout_factor must be >= 0 and keep the rate <= 1");
   check_unit(burst_rate, "burst_rate");
+  double kind_sum = 0;
+  for (std::size_t k = 0; k < burst_kinds.size(); ++k) {
+    const std::string name = "burst_kinds/" + std::to_string(k);
+    check_nonneg(burst_kinds[k].weight, name + "/weight");
+    kind_sum += burst_kinds[k].weight;
+    for (int j = 0; j < kJointCount; ++j) check_unit(burst_kinds[k].joint_prob[uj(j)], name + "/joint_prob/" + std::string(kJointNames[uj(j)]));
+    if (burst_kinds[k].joint_prob[0] != 0) throw std::invalid_argument("sensor noise: " + name + "/joint_prob/waist must be 0 (the waist is never occluded)");
+  }
+  if (!burst_kinds.empty() && !(kind_sum > 0)) throw std::invalid_argument("sensor noise: burst_kinds' weights must not be all 0");
   if (burst_min_joints < 0 || burst_min_joints >= kJointCount)
     throw std::invalid_argument("sensor noise: burst_min_joints must be in [0, 16], got " + std::to_string(burst_min_joints));
   check_unit(group_rate, "group_rate");
@@ -373,9 +439,30 @@ void SensorNoiseParams::validate() const {
     weight_sum += j > 0 ? group_joint_weight[uj(j)] : 0.0;
   }
   if (group_joint_weight[0] != 0) throw std::invalid_argument("sensor noise: group_joint_weight/waist must be 0 (the waist is never occluded)");
-  if (group_rate > 0 && (group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
+  // The size pmf and the joint weights draw the groups only without patterns.
+  const bool by_weight = group_rate > 0 && group_patterns.empty();
+  if (by_weight && (group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
     throw std::invalid_argument("sensor noise: group_size_pmf must sum to 1 when group_rate > 0, sums to " + std::to_string(group_sum));
-  if (group_rate > 0 && !(weight_sum > 0)) throw std::invalid_argument("sensor noise: group_joint_weight must not be all 0 when group_rate > 0");
+  if (by_weight && !(weight_sum > 0)) throw std::invalid_argument("sensor noise: group_joint_weight must not be all 0 when group_rate > 0");
+  double pattern_sum = 0;
+  for (std::size_t k = 0; k < group_patterns.size(); ++k) {
+    const SensorGroupPattern& g = group_patterns[k];
+    const std::string name = "group_patterns/" + std::to_string(k);
+    check_nonneg(g.weight, name + "/weight");
+    pattern_sum += g.weight;
+    if (g.joints.empty()) throw std::invalid_argument("sensor noise: " + name + "/joints must not be empty");
+    std::array<bool, kJointCount> seen{};
+    for (int j : g.joints) {
+      if (j < 1 || j >= kJointCount) throw std::invalid_argument("sensor noise: " + name + "/joints: joint " + std::to_string(j) + " is not in 1..16");
+      if (seen[uj(j)]) throw std::invalid_argument("sensor noise: " + name + "/joints names " + std::string(kJointNames[uj(j)]) + " twice");
+      seen[uj(j)] = true;
+    }
+    for (int j : g.joints)
+      if (seen[uj(kJointParent[uj(j)])])
+        throw std::invalid_argument("sensor noise: " + name + "/joints holds " + std::string(kJointNames[uj(j)]) + " and its parent (a child lost with its parent is the chain coupling's)");
+  }
+  if (group_rate > 0 && !group_patterns.empty() && !(pattern_sum > 0))
+    throw std::invalid_argument("sensor noise: group_patterns' weights must not be all 0 when group_rate > 0");
   if (jitter_rho2 == 0 && !(jitter_rho >= 0 && jitter_rho < 1))
     throw std::invalid_argument("sensor noise: jitter_rho must be in [0, 1), got " + std::to_string(jitter_rho));
   if (jitter_rho2 != 0 && !ar2_poles_ok(jitter_rho, jitter_rho2))

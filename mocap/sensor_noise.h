@@ -4,6 +4,8 @@
 //  - occlusion is a per-joint two-state process in time whose run lengths follow a fitted
 //    distribution (a real occluded joint stays lost for several frames), with per-joint rates;
 //  - a child is lost with its parent with a fitted probability, and whole limbs drop out;
+//  - bursts lose many joints at once (of a few kinds: the legs, the head with an arm), groups lose
+//    the pairs and triples the sensor loses together (a hip with the arm of its side);
 //  - positional jitter is temporally correlated (AR(1) or AR(2) per axis), correlated between a
 //    joint and its parent, with a per-joint amplitude that grows with depth where the data
 //    supports it;
@@ -28,6 +30,18 @@
 #include "mocap/noise.h"
 
 namespace posemend {
+
+// One set of joints a sensor loses together (SensorNoiseParams::group_patterns).
+struct SensorGroupPattern {
+  std::vector<int> joints;  // distinct Kinect17 joints, 1..16 (not the waist), none the parent of another
+  double weight = 0;        // relative frequency among the patterns, >= 0
+};
+
+// One kind of burst (SensorNoiseParams::burst_kinds).
+struct SensorBurstKind {
+  double weight = 0;                            // relative frequency among the kinds, >= 0
+  std::array<double, kJointCount> joint_prob{};  // P(the burst takes joint j), 0 for the waist
+};
 
 // Parameters of the sensor noise. Joint-indexed arrays are in Kinect17 order (kJointCount = 17);
 // the waist (joint 0) is the root and is never occluded.
@@ -68,6 +82,11 @@ struct SensorNoiseParams {
   // A burst that takes fewer joints than this takes none (bursts are then the frames with many
   // joints lost, and the pairs and triples are the groups'). 0 = every burst counts (the original).
   int burst_min_joints = 0;
+  // Burst kinds: when not empty, a burst is kind k with probability weight_k / (sum of the
+  // weights), and each joint joins it with the kind's joint_prob instead of burst_joint_prob (then
+  // unused). The sensor's bursts are of a few kinds (the legs; the head with one arm), which one
+  // set of independent joins mixes (the neck with the knees). Empty = burst_joint_prob, exactly.
+  std::vector<SensorBurstKind> burst_kinds;
   // Groups: the pairs and triples a sensor loses together (both hips, a hip and a shoulder, both
   // shoulders), which independent processes give too rarely. Per frame a group starts with
   // probability group_rate and lasts a run drawn from run_length_pmf; at its start it takes k
@@ -77,6 +96,12 @@ struct SensorNoiseParams {
   double group_rate = 0.0;
   std::vector<double> group_size_pmf;  // sums to 1 when group_rate > 0
   std::array<double, kJointCount> group_joint_weight{};
+  // Group patterns: when not empty, a group takes one of these sets of joints, pattern k with
+  // probability weight_k / (sum of the weights), instead of group_size_pmf and group_joint_weight's
+  // draws (which are then unused). The sensor's pairs are structured (a hip with the arm on its
+  // own side, both hips, both shoulders), which joints drawn one after another by weight are not.
+  // Empty = the weights' draws above, exactly.
+  std::vector<SensorGroupPattern> group_patterns;
   // Positional jitter: AR(1) per axis, x_t = rho * x_{t-1} + sqrt(1 - rho^2) * sigma * n_t (or the
   // AR(2) of jitter_rho2, mixed along the chain by jitter_parent_correlation), with
   // sigma_j(depth) = jitter_sigma_m[j] * (1 + jitter_depth_slope * (depth_m - jitter_ref_depth_m)).

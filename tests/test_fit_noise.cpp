@@ -104,23 +104,128 @@ TEST(FitNoise, MsrActionFitSimulatesBackWithinTenPercent) {
   std::cout << format_noise_comparison(fit.measured, sim, fit.params);
   EXPECT_EQ(fit.measured.frames, 22365);  // 23,478 frames less 1,113 without a skeleton
   // Issue 11's floor: every figure with the support for a 10% comparison (README, "The sensor
-  // noise model") within 10%, but for three the model does not reach, each held to its own bound
-  // (about 1.3x its error with this fit, so that a worse model fails): frames with exactly 3
-  // occluded joints (0.0271 measured, 0.033 simulated: pairs plus a joint lost on its own
-  // coincide more often than on the sensor), P(left elbow | left shoulder) (0.128 / 0.142) and
-  // the mean co-occlusion (0.130 / 0.145), both raised by the bursts' independent joins.
-  const std::map<std::string, double> known = {
-      {"occluded per frame 3 joints", 0.27}, {"P(j | parent) left_elbow", 0.14}, {"co-occlusion mean P(j | i)", 0.15}};
+  // noise model") within 10%. (The groups as patterns of joints and the bursts as kinds brought
+  // the last three in: frames with exactly 3 occluded joints, P(left elbow | left shoulder) and
+  // the mean co-occlusion.)
   int checked = 0, within = 0;
   for (const NoiseComparison& c : compare_noise_statistics(fit.measured, sim))
     if (c.checked) {
       ++checked;
       within += c.relative_error() <= 0.10 ? 1 : 0;
-      const auto k = known.find(c.group + " " + c.name);
-      EXPECT_LE(c.relative_error(), k == known.end() ? 0.10 : k->second) << c.group << " " << c.name << ": " << c.measured << " vs " << c.simulated;
+      EXPECT_LE(c.relative_error(), 0.10) << c.group << " " << c.name << ": " << c.measured << " vs " << c.simulated;
     }
   EXPECT_EQ(checked, 49);
-  EXPECT_GE(within, 46);
+  EXPECT_GE(within, 49);
+  // The structure the two fitted: the groups are patterns, among them a hip with the elbow of its
+  // own side, and the bursts are kinds, one of them the legs without the head.
+  ASSERT_FALSE(fit.params.group_patterns.empty());
+  ASSERT_FALSE(fit.params.burst_kinds.empty());
+  bool left_elbow_hip = false, legs = false;
+  for (const SensorGroupPattern& g : fit.params.group_patterns)
+    left_elbow_hip = left_elbow_hip || g.joints == std::vector<int>{kLeftElbow, kLeftHip};
+  for (const SensorBurstKind& k : fit.params.burst_kinds)
+    legs = legs || (k.joint_prob[kLeftKnee] > 0.5 && k.joint_prob[kRightKnee] > 0.5 && k.joint_prob[kHead] < 0.1);
+  EXPECT_TRUE(left_elbow_hip);
+  EXPECT_TRUE(legs);
+}
+
+namespace {
+
+// The located error sensor_noise_from_json gives for a bad noise JSON, or "no error".
+std::string error(nlohmann::json bad) {
+  try {
+    sensor_noise_from_json(&bad, "n.json");
+  } catch (const InputError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
+}
+
+// Occlusion by group patterns and burst kinds alone.
+SensorNoiseParams pattern_params() {
+  SensorNoiseParams p;
+  p.run_length_pmf = {0.5, 0.3, 0.2};
+  p.group_rate = 0.05;
+  p.group_patterns = {{{kLeftElbow, kLeftHip}, 3.0}, {{kLeftShoulder, kRightShoulder, kRightHip}, 1.0}};
+  p.burst_rate = 0.01;
+  p.burst_min_joints = 4;
+  SensorBurstKind legs, head_arm;
+  legs.weight = 2;
+  for (int j : {kLeftKnee, kLeftAnkle, kRightKnee, kRightAnkle}) legs.joint_prob[uj(j)] = 1;
+  head_arm.weight = 1;
+  for (int j : {kNeck, kHead, kRightShoulder, kRightElbow, kRightWrist}) head_arm.joint_prob[uj(j)] = 1;
+  p.burst_kinds = {legs, head_arm};
+  return p;
+}
+
+std::uint16_t bits(std::initializer_list<int> joints) {
+  unsigned m = 0;
+  for (int j : joints) m |= 1u << (j - 1);
+  return static_cast<std::uint16_t>(m);
+}
+
+}  // namespace
+
+TEST(FitNoise, GroupPatternsAndBurstKindsTakeTheirJointsTogether) {
+  const SensorNoiseParams p = pattern_params();
+  const auto masks = sample_occlusion_masks(200000, 15, p, 4, 0);
+  EXPECT_EQ(masks, sample_occlusion_masks(200000, 15, p, 4, 0));  // deterministic
+  const std::uint16_t pair = bits({kLeftElbow, kLeftHip}), triple = bits({kLeftShoulder, kRightShoulder, kRightHip});
+  const std::uint16_t legs = bits({kLeftKnee, kLeftAnkle, kRightKnee, kRightAnkle});
+  const std::uint16_t head_arm = bits({kNeck, kHead, kRightShoulder, kRightElbow, kRightWrist});
+  // Every occluded frame is a union of whole patterns and whole kinds (nothing else is on), and
+  // each comes at about its weight's share.
+  std::map<std::uint16_t, long> seen;
+  for (std::uint16_t m : masks) {
+    bool ok = false;
+    for (std::uint16_t g : {std::uint16_t{0}, pair, triple})
+      for (std::uint16_t b : {std::uint16_t{0}, legs, head_arm}) ok = ok || m == (g | b);
+    ASSERT_TRUE(ok) << m;
+    ++seen[m];
+  }
+  const double pair_share = static_cast<double>(seen[pair]) / static_cast<double>(seen[pair] + seen[triple]);
+  const double legs_share = static_cast<double>(seen[legs]) / static_cast<double>(seen[legs] + seen[head_arm]);
+  EXPECT_NEAR(pair_share, 0.75, 0.03);
+  EXPECT_NEAR(legs_share, 2.0 / 3, 0.04);
+  // Written and read back, the same masks.
+  const nlohmann::json j = sensor_noise_to_json(p);
+  EXPECT_EQ(sample_occlusion_masks(20000, 15, sensor_noise_from_json(&j, "n.json"), 4, 0), sample_occlusion_masks(20000, 15, p, 4, 0));
+  EXPECT_FALSE(j["occlusion"].contains("group_size_pmf"));  // unused with patterns
+  EXPECT_EQ(j["occlusion"]["group_patterns"][0]["joints"], nlohmann::json({"left_elbow", "left_hip"}));
+}
+
+TEST(FitNoise, BadGroupPatternsAndBurstKindsAreLocatedErrors) {
+  const nlohmann::json j = sensor_noise_to_json(pattern_params());
+  EXPECT_EQ(error(j), "no error");
+  auto expect = [](const nlohmann::json& bad, const std::string& want) { EXPECT_NE(error(bad).find(want), std::string::npos) << error(bad); };
+  nlohmann::json bad = j;
+  bad["occlusion"]["group_patterns"][1]["joints"][0] = "left_thumb";
+  expect(bad, "n.json: error: /occlusion/group_patterns/1/joints: expected Kinect17 joint names other than the waist, got 'left_thumb'");
+  bad = j;
+  bad["occlusion"]["group_patterns"][0]["joints"] = {"left_hip", "left_hip"};
+  expect(bad, "/occlusion/group_patterns/0/joints: 'left_hip' is named twice");
+  bad = j;
+  bad["occlusion"]["group_patterns"][0]["joints"] = {"left_hip", "left_knee"};
+  expect(bad, "group_patterns/0/joints holds left_knee and its parent");
+  bad = j;
+  bad["occlusion"]["group_patterns"][0].erase("weight");
+  expect(bad, "/occlusion/group_patterns/0/weight: missing");
+  bad = j;
+  bad["occlusion"]["group_patterns"][0]["size"] = 2;
+  expect(bad, "/occlusion/group_patterns/0/size");
+  bad = j;
+  bad["occlusion"]["group_patterns"] = {1, 2};
+  expect(bad, "/occlusion/group_patterns/0: expected an object");
+  bad = j;
+  bad["occlusion"]["burst_kinds"][1]["joint_prob"]["head"] = 1.5;
+  expect(bad, "/occlusion/burst_kinds/1/joint_prob/head");
+  bad = j;
+  bad["occlusion"]["burst_kinds"][0]["weight"] = -1;
+  expect(bad, "/occlusion/burst_kinds/0/weight");
+  bad = j;
+  bad["occlusion"]["burst_kinds"][0]["weight"] = 0;
+  bad["occlusion"]["burst_kinds"][1]["weight"] = 0;
+  expect(bad, "burst_kinds' weights must not be all 0");
 }
 
 TEST(FitNoise, CommandWritesJsonThatReadsBack) {

@@ -1,6 +1,7 @@
 #include "train/fit_noise.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <complex>
 #include <cstdio>
@@ -25,6 +26,8 @@ constexpr int kSpectrumWindow = 16;
 constexpr double kMaxRho = 0.99;
 constexpr int kBurstJoints = 4;  // a frame with this many occluded joints counts towards a burst
 constexpr double kStillSpeed_m_s = 0.3;  // jitter is measured where the joint moves slower
+constexpr double kPatternMinFrames = 20;
+constexpr int kBurstKinds = 3;  // the legs; the head with the left arm; with the right (as the data's bursts fall)  // a set of 2 or 3 chain roots seen in this many frames is a group pattern
 
 bool occluded(const PoseSequence& s, int f, int j) { return s.confidence[PoseSequence::at(f, j)] <= 0; }
 
@@ -53,6 +56,7 @@ struct OcclusionCounts {
   std::array<long, 5> per_frame{}, root_frames{};
   std::array<long, kJointCount> in_burst{}, in_group{}, root{};
   std::array<std::array<long, kFeatureJointCount>, kFeatureJointCount> co{};
+  std::map<std::uint16_t, long> root_sets, burst_sets;
 
   void add_run(int len) {
     ++runs;
@@ -82,17 +86,27 @@ struct OcclusionCounts {
       int count = 0;
       for (int j = 1; j < kJointCount; ++j) count += occluded(s, f, j) ? 1 : 0;
       ++per_frame[uj(std::min(count, 4))];
-      if (count >= kBurstJoints)
-        for (int j = 1; j < kJointCount; ++j) in_burst[uj(j)] += occluded(s, f, j) ? 1 : 0;
+      if (count >= kBurstJoints) {
+        std::uint16_t set = 0;
+        for (int j = 1; j < kJointCount; ++j)
+          if (occluded(s, f, j)) {
+            ++in_burst[uj(j)];
+            set = static_cast<std::uint16_t>(set | (1u << (j - 1)));
+          }
+        ++burst_sets[set];
+      }
       // Chain roots: occluded joints whose parent is tracked (a child lost with its parent is the
       // chain's); frames with 2 or 3 of them are what groups explain.
       int roots = 0;
+      std::uint16_t root_set = 0;
       for (int j = 1; j < kJointCount; ++j)
         if (occluded(s, f, j) && !occluded(s, f, kJointParent[uj(j)])) {
           ++roots;
           ++root[uj(j)];
+          root_set = static_cast<std::uint16_t>(root_set | (1u << (j - 1)));
         }
       ++root_frames[uj(std::min(roots, 4))];
+      if (roots == 2 || roots == 3) ++root_sets[root_set];
       if (roots == 2 || roots == 3)
         for (int j = 1; j < kJointCount; ++j) in_group[uj(j)] += occluded(s, f, j) && !occluded(s, f, kJointParent[uj(j)]) ? 1 : 0;
       for (int j = 1; j < kJointCount; ++j) {
@@ -238,6 +252,8 @@ void finish_occlusion(const OcclusionCounts& c, NoiseStatistics& st) {
   }
   st.root_frames_23_independent = count[2] + count[3];
   const long group_frames = c.root_frames[2] + c.root_frames[3];
+  for (const auto& [set, n] : c.root_sets) st.root_sets[set] = static_cast<double>(n) / frames;
+  for (const auto& [set, n] : c.burst_sets) st.burst_sets[set] = static_cast<double>(n) / frames;
   for (int j = 1; j < kJointCount; ++j)
     st.group_joint[uj(j)] = group_frames > 0 ? static_cast<double>(c.in_group[uj(j)]) / static_cast<double>(group_frames) : 0;
   double sum = 0;
@@ -520,6 +536,76 @@ double limb_total(const NoiseStatistics& s) { return s.limb_all[0] + s.limb_all[
 
 double ratio_or_one(double measured, double simulated) { return measured > 0 && simulated > 0 ? measured / simulated : 1.0; }
 
+// P(set | kind): the kind's independent joins.
+double kind_likelihood(const SensorBurstKind& k, std::uint16_t set) {
+  double l = 1;
+  for (int j = 1; j < kJointCount; ++j) {
+    const double q = std::clamp(k.joint_prob[uj(j)], 0.01, 0.99);
+    l *= ((set >> (j - 1)) & 1u) != 0 ? q : 1 - q;
+  }
+  return l;
+}
+
+// Each burst frame's set of occluded joints shared out among the kinds by its posterior under
+// `kinds` (a fixed classifier): per kind, its share of all frames and P(j | the kind's frames).
+struct KindFigures {
+  std::vector<double> share;
+  std::vector<std::array<double, kJointCount>> joint;
+};
+KindFigures kind_figures(const std::vector<SensorBurstKind>& kinds, const std::map<std::uint16_t, double>& sets) {
+  KindFigures out;
+  out.share.assign(kinds.size(), 0.0);
+  out.joint.assign(kinds.size(), {});
+  std::vector<double> post(kinds.size());
+  for (const auto& [set, share] : sets) {
+    double total = 0;
+    for (std::size_t k = 0; k < kinds.size(); ++k) total += post[k] = kinds[k].weight * kind_likelihood(kinds[k], set);
+    if (!(total > 0)) continue;
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      const double w = share * post[k] / total;
+      out.share[k] += w;
+      for (int j = 1; j < kJointCount; ++j) out.joint[k][uj(j)] += ((set >> (j - 1)) & 1u) != 0 ? w : 0.0;
+    }
+  }
+  for (std::size_t k = 0; k < kinds.size(); ++k)
+    for (int j = 1; j < kJointCount; ++j) out.joint[k][uj(j)] = out.share[k] > 0 ? out.joint[k][uj(j)] / out.share[k] : 0.0;
+  return out;
+}
+
+// The bursts' kinds: a mixture of independent joins fitted to the burst frames' sets by EM,
+// started deterministically from the most frequent set and then, farthest first, the set most
+// unlike the kinds so far (Hamming distance times frequency).
+std::vector<SensorBurstKind> fit_burst_kinds(const std::map<std::uint16_t, double>& sets) {
+  std::vector<std::uint16_t> centres;
+  while (static_cast<int>(centres.size()) < kBurstKinds && centres.size() < sets.size()) {
+    std::uint16_t best = 0;
+    double best_score = -1;
+    for (const auto& [set, share] : sets) {
+      int d = centres.empty() ? 1 : 16;
+      for (std::uint16_t c : centres) d = std::min(d, std::popcount(static_cast<unsigned>(set ^ c)));
+      if (share * d > best_score) best_score = share * d, best = set;
+    }
+    centres.push_back(best);
+  }
+  std::vector<SensorBurstKind> kinds;
+  for (std::uint16_t c : centres) {
+    SensorBurstKind k;
+    k.weight = 1.0 / static_cast<double>(centres.size());
+    for (int j = 1; j < kJointCount; ++j) k.joint_prob[uj(j)] = ((c >> (j - 1)) & 1u) != 0 ? 0.9 : 0.1;
+    kinds.push_back(k);
+  }
+  for (int it = 0; it < 100 && !kinds.empty(); ++it) {
+    const KindFigures f = kind_figures(kinds, sets);
+    double total = 0;
+    for (double v : f.share) total += v;
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      kinds[k].weight = total > 0 ? f.share[k] / total : 0;
+      kinds[k].joint_prob = f.joint[k];
+    }
+  }
+  return kinds;
+}
+
 // The closed-form first guess (see the header).
 SensorNoiseParams initial_fit(const NoiseStatistics& m) {
   SensorNoiseParams p;
@@ -538,12 +624,37 @@ SensorNoiseParams initial_fit(const NoiseStatistics& m) {
   p.burst_rate = m.mean_run > 0 && burst < 1 ? 0.5 * burst / (m.mean_run * (1 - burst)) : 0.0;
   p.burst_joint_prob = m.burst_joint;
   p.burst_min_joints = kBurstJoints;  // the bursts are the frames with >= 4 joints, which they are fitted to
+  if (p.burst_rate > 0) {
+    p.burst_kinds = fit_burst_kinds(m.burst_sets);
+    if (!p.burst_kinds.empty()) p.burst_joint_prob.fill(0);
+  }
   // Groups: the frames with 2 or 3 chain roots beyond what independent joints give.
   const double groups = m.root_frames[2] + m.root_frames[3], excess = groups - m.root_frames_23_independent;
   p.group_rate = m.mean_run > 0 && excess > 0 ? excess / (m.mean_run * (1 - excess)) : 0.0;
   p.group_size_pmf = groups > 0 ? std::vector<double>{m.root_frames[2] / groups, m.root_frames[3] / groups} : std::vector<double>{1.0, 0.0};
   p.group_joint_weight = m.group_joint;
   if (std::all_of(p.group_joint_weight.begin(), p.group_joint_weight.end(), [](double w) { return w <= 0; })) p.group_rate = 0;
+  // The groups as patterns: every set of 2 or 3 chain roots seen often enough, weighted by its
+  // frames (the refinement then takes out what the joints' own runs give by coincidence). The
+  // sensor's pairs are structured (a hip with the arm of its own side, not the other's), which
+  // joints drawn one after another by weight cannot give.
+  if (p.group_rate > 0) {
+    for (const auto& [set, share] : m.root_sets) {
+      if (share * static_cast<double>(m.frames) < kPatternMinFrames) continue;
+      SensorGroupPattern g;
+      for (int j = 1; j < kJointCount; ++j)
+        if ((set >> (j - 1)) & 1u) g.joints.push_back(j);
+      g.weight = share;
+      p.group_patterns.push_back(std::move(g));
+    }
+    double total = 0;
+    for (const SensorGroupPattern& g : p.group_patterns) total += g.weight;
+    for (SensorGroupPattern& g : p.group_patterns) g.weight /= total;
+    if (!p.group_patterns.empty()) {
+      p.group_size_pmf.clear();
+      p.group_joint_weight.fill(0);
+    }
+  }
   set_spectral(p, spectral_fit(spectral_targets(m)));
   const double gain = std::sqrt(spectral_response(p.jitter_rho, p.jitter_rho2, p.jitter_white_share).var);
   for (int j = 0; j < kJointCount; ++j) p.jitter_sigma_m[uj(j)] = gain > 0 ? m.jitter_rms_m[uj(j)] / gain : 0;
@@ -570,6 +681,21 @@ void refine_bones(SensorNoiseParams& p, double measured, double simulated) {
 // tracked), each size to its own count, each joint's weight to its share of those frames.
 void refine_groups(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistics& s) {
   if (p.group_rate <= 0) return;
+  if (!p.group_patterns.empty()) {
+    // Each pattern's own rate (group_rate times its weight) to the frames whose chain roots are
+    // exactly its joints; the weights are then the rates normalised.
+    double total = 0;
+    for (SensorGroupPattern& g : p.group_patterns) {
+      std::uint16_t set = 0;
+      for (int j : g.joints) set = static_cast<std::uint16_t>(set | (1u << (j - 1)));
+      const auto mi = m.root_sets.find(set), si = s.root_sets.find(set);
+      g.weight *= p.group_rate * ratio_or_one(mi == m.root_sets.end() ? 0.0 : mi->second, si == s.root_sets.end() ? 0.0 : si->second);
+      total += g.weight;
+    }
+    p.group_rate = std::min(1.0, total);
+    for (SensorGroupPattern& g : p.group_patterns) g.weight = total > 0 ? g.weight / total : g.weight;
+    return;
+  }
   // The rate to the excess of those frames over independent joints (which the own processes give).
   const double m_excess = m.root_frames[2] + m.root_frames[3] - m.root_frames_23_independent;
   const double s_excess = s.root_frames[2] + s.root_frames[3] - s.root_frames_23_independent;
@@ -604,6 +730,13 @@ void average_occlusion(const std::vector<SensorNoiseParams>& rounds, SensorNoise
     p.run_length_pmf[k] = mean([k](const SensorNoiseParams& q) { return q.run_length_pmf[k]; });
   for (std::size_t k = 0; k < p.group_size_pmf.size(); ++k)
     p.group_size_pmf[k] = mean([k](const SensorNoiseParams& q) { return q.group_size_pmf[k]; });
+  for (std::size_t k = 0; k < p.burst_kinds.size(); ++k) {
+    p.burst_kinds[k].weight = mean([k](const SensorNoiseParams& q) { return q.burst_kinds[k].weight; });
+    for (int j = 1; j < kJointCount; ++j)
+      p.burst_kinds[k].joint_prob[uj(j)] = mean([k, j](const SensorNoiseParams& q) { return q.burst_kinds[k].joint_prob[uj(j)]; });
+  }
+  for (std::size_t k = 0; k < p.group_patterns.size(); ++k)
+    p.group_patterns[k].weight = mean([k](const SensorNoiseParams& q) { return q.group_patterns[k].weight; });
   for (std::size_t l = 0; l < p.limb_dropout_factor.size(); ++l)
     p.limb_dropout_factor[l] = mean([l](const SensorNoiseParams& q) { return q.limb_dropout_factor[l]; });
   p.run_length_tail_mean = mean([](const SensorNoiseParams& q) { return q.run_length_tail_mean; });
@@ -622,7 +755,9 @@ void average_occlusion(const std::vector<SensorNoiseParams>& rounds, SensorNoise
 }
 
 // One simulate-and-rescale round.
-void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistics& s) {
+// `classifier`: the kinds fitted to the measured bursts, which share out the measured and the
+// simulated burst frames alike.
+void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistics& s, const std::vector<SensorBurstKind>& classifier) {
   for (int j = 1; j < kJointCount; ++j) {
     p.occlusion_rate[uj(j)] = std::min(0.95, p.occlusion_rate[uj(j)] * ratio_or_one(m.rate[uj(j)], s.rate[uj(j)]));
     if (m.parent_occluded_frames[uj(j)] > 0)
@@ -635,8 +770,22 @@ void refine(SensorNoiseParams& p, const NoiseStatistics& m, const NoiseStatistic
     p.limb_dropout_factor[l] = std::clamp(p.limb_dropout_factor[l] * own, 0.0, p.limb_dropout_rate > 0 ? 1 / p.limb_dropout_rate : 1.0);
   }
   p.burst_rate = std::min(1.0, p.burst_rate * ratio_or_one(m.burst_share, s.burst_share));
-  for (int j = 1; j < kJointCount; ++j)
-    p.burst_joint_prob[uj(j)] = std::min(1.0, p.burst_joint_prob[uj(j)] * ratio_or_one(m.burst_joint[uj(j)], s.burst_joint[uj(j)]));
+  if (p.burst_kinds.empty()) {
+    for (int j = 1; j < kJointCount; ++j)
+      p.burst_joint_prob[uj(j)] = std::min(1.0, p.burst_joint_prob[uj(j)] * ratio_or_one(m.burst_joint[uj(j)], s.burst_joint[uj(j)]));
+  } else {
+    // Each kind's weight to its share of the burst frames, its joins to its frames' joints.
+    const KindFigures mk = kind_figures(classifier, m.burst_sets), sk = kind_figures(classifier, s.burst_sets);
+    double total = 0;
+    for (std::size_t k = 0; k < p.burst_kinds.size(); ++k) {
+      SensorBurstKind& kind = p.burst_kinds[k];
+      kind.weight *= ratio_or_one(mk.share[k] / std::max(1e-12, m.burst_share), sk.share[k] / std::max(1e-12, s.burst_share));
+      total += kind.weight;
+      for (int j = 1; j < kJointCount; ++j)
+        kind.joint_prob[uj(j)] = std::min(1.0, kind.joint_prob[uj(j)] * ratio_or_one(mk.joint[k][uj(j)], sk.joint[k][uj(j)]));
+    }
+    for (SensorBurstKind& kind : p.burst_kinds) kind.weight = total > 0 ? kind.weight / total : kind.weight;
+  }
   refine_groups(p, m, s);
   const auto ms = run_shares(m), ss = run_shares(s);
   double sum = 0;
@@ -675,10 +824,11 @@ NoiseFit fit_sensor_noise(const std::vector<NoiseRecording>& recordings, const F
   // move by 10-20% from round to round: long runs in short segments), so the occlusion parameters
   // are the mean over the second half of the rounds, not the last round's.
   std::vector<SensorNoiseParams> late;
+  const std::vector<SensorBurstKind> classifier = fit.params.burst_kinds;
   for (int round = 0; round < options.refine_iterations; ++round) {
     const NoiseStatistics s =
         simulate_noise_statistics(recordings, fit.params, options.seed + 1 + static_cast<std::uint64_t>(round), options.calibration_repeats);
-    refine(fit.params, fit.measured, s);
+    refine(fit.params, fit.measured, s, classifier);
     if (2 * (round + 1) > options.refine_iterations) late.push_back(fit.params);
   }
   average_occlusion(late, fit.params);

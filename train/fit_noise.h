@@ -15,7 +15,9 @@
 //    growth of its variance with depth (camera distance, -z in the internal frame);
 //  - bone lengths: the RMS relative deviation of each bone from its median over the segment.
 //
-// How it is fitted: the occlusion figures directly (rates, couplings, run lengths), the jitter
+// How it is fitted: the occlusion figures directly (rates, couplings, run lengths; the groups'
+// patterns from the sets of 2 or 3 chain roots seen in >= 20 frames; the bursts' kinds by EM on
+// the sets of the frames with >= 4 occluded joints, a mixture of independent joins), the jitter
 // analytically (the AR(2) whose residual has the measured lag-1 and lag-2 autocorrelations, an
 // AR(1) when that fits as well, and sigma from the residual's RMS, all through the SG residual
 // filter's exact response to the process), the bone-length spread by the jitter's correlation
@@ -31,6 +33,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -74,6 +77,12 @@ struct NoiseStatistics {
   std::array<double, 5> root_frames{};            // share of frames with 0, 1, 2, 3, >= 4 chain roots (occluded, parent tracked)
   double root_frames_23_independent = 0;          // what root_frames[2] + [3] would be with each joint a root independently
   std::array<double, kJointCount> group_joint{};  // P(j a chain root | 2 or 3 chain roots in the frame)
+  // Frames with 2 or 3 chain roots by their set of roots (bit j - 1 = Kinect17 joint j), as a share
+  // of all frames: the patterns the groups are fitted to.
+  std::map<std::uint16_t, double> root_sets;
+  // Frames with >= 4 occluded joints by their set of occluded joints (bit j - 1 = joint j), as a
+  // share of all frames: the bursts' kinds are fitted to them.
+  std::map<std::uint16_t, double> burst_sets;
   std::array<std::array<double, kFeatureJointCount>, kFeatureJointCount> cooccurrence{};  // [i][j] = P(j | i), feature joints
   double cooccurrence_mean = 0;                   // mean of P(j | i), i != j, over i occluded >= 100 frames
   std::array<double, kJointCount> jitter_rms_m{}; // SG residual RMS per axis

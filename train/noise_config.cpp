@@ -1,5 +1,6 @@
 #include "train/noise_config.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -71,6 +72,19 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
     }
     p.burst_rate = o.number("burst_rate", p.burst_rate, "per-frame probability that a burst (several joints lost at once) starts", 0, 1);
     read_per_joint(o, "burst_joint_prob", p.burst_joint_prob, false, 1, "probability that a burst takes the joint");
+    if (o.has("burst_kinds")) {
+      const nlohmann::json& a = o.array("burst_kinds", "the kinds a burst is (instead of burst_joint_prob)");
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        if (!a[k].is_object()) o.fail("burst_kinds/" + std::to_string(k), "expected an object {\"weight\": w, \"joint_prob\": {...}}");
+        ConfigNode e(&a[k], file, o.path_of("burst_kinds") + "/" + std::to_string(k), nullptr);
+        SensorBurstKind kind;
+        kind.weight = e.number("weight", -1, "relative frequency of the kind among the kinds", 0, 1e6);
+        if (kind.weight < 0) e.fail("weight", "missing, expected a number >= 0");
+        read_per_joint(e, "joint_prob", kind.joint_prob, false, 1, "probability that a burst of this kind takes the joint");
+        e.finish();
+        p.burst_kinds.push_back(kind);
+      }
+    }
     p.burst_min_joints = static_cast<int>(o.integer("burst_min_joints", p.burst_min_joints,
                                                     "a burst taking fewer joints takes none (0: every burst counts)", 0, 16));
     p.group_rate = o.number("group_rate", p.group_rate,
@@ -83,12 +97,34 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
         o.fail("group_size_pmf/" + std::to_string(k), "expected a probability in [0, 1], got " + std::to_string(p.group_size_pmf[k]));
       group_sum += p.group_size_pmf[k];
     }
-    if (p.group_rate > 0 && (p.group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
+    if (o.has("group_patterns")) {
+      const nlohmann::json& a = o.array("group_patterns", "the sets of joints a group takes (instead of group_size_pmf and group_joint_weight)");
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        if (!a[k].is_object()) o.fail("group_patterns/" + std::to_string(k), "expected an object {\"joints\": [...], \"weight\": w}");
+        ConfigNode e(&a[k], file, o.path_of("group_patterns") + "/" + std::to_string(k), nullptr);
+        SensorGroupPattern g;
+        for (const std::string& name : e.strings("joints", {}, "the joints the pattern takes (not the waist, none the parent of another)")) {
+          const auto it = std::find(kJointNames.begin(), kJointNames.end(), name);
+          if (it == kJointNames.end() || it == kJointNames.begin())
+            e.fail("joints", "expected Kinect17 joint names other than the waist, got '" + name + "'");
+          const int joint = static_cast<int>(it - kJointNames.begin());
+          if (std::find(g.joints.begin(), g.joints.end(), joint) != g.joints.end()) e.fail("joints", "'" + name + "' is named twice");
+          g.joints.push_back(joint);
+        }
+        if (g.joints.empty()) e.fail("joints", "expected at least one joint");
+        g.weight = e.number("weight", -1, "relative frequency of the pattern among the patterns", 0, 1e6);
+        if (g.weight < 0) e.fail("weight", "missing, expected a number >= 0");
+        e.finish();
+        p.group_patterns.push_back(std::move(g));
+      }
+    }
+    const bool by_weight = p.group_rate > 0 && p.group_patterns.empty();
+    if (by_weight && (p.group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
       o.fail("group_size_pmf", "expected probabilities summing to 1 (group_rate is > 0), they sum to " + std::to_string(group_sum));
     read_per_joint(o, "group_joint_weight", p.group_joint_weight, false, 1e6, "weight with which a group takes the joint");
     double weight_sum = 0;
     for (double w : p.group_joint_weight) weight_sum += w;
-    if (p.group_rate > 0 && !(weight_sum > 0)) o.fail("group_joint_weight", "expected a weight > 0 for some joint (group_rate is > 0)");
+    if (by_weight && !(weight_sum > 0)) o.fail("group_joint_weight", "expected a weight > 0 for some joint (group_rate is > 0)");
     o.finish();
   }
   {
@@ -140,10 +176,24 @@ nlohmann::json sensor_noise_to_json(const SensorNoiseParams& p) {
   // The later parameters only when they are used, so that an older model's parameters write the
   // same JSON as before (it is stored in prepared files).
   if (p.burst_min_joints > 0) j["occlusion"]["burst_min_joints"] = p.burst_min_joints;
-  if (p.group_rate > 0) {
-    j["occlusion"]["group_rate"] = p.group_rate;
+  if (!p.burst_kinds.empty()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const SensorBurstKind& k : p.burst_kinds) a.push_back({{"weight", k.weight}, {"joint_prob", per_joint_json(k.joint_prob, false)}});
+    j["occlusion"]["burst_kinds"] = a;
+  }
+  if (p.group_rate > 0) j["occlusion"]["group_rate"] = p.group_rate;
+  if (p.group_rate > 0 && p.group_patterns.empty()) {
     j["occlusion"]["group_size_pmf"] = p.group_size_pmf;
     j["occlusion"]["group_joint_weight"] = per_joint_json(p.group_joint_weight, false);
+  }
+  if (!p.group_patterns.empty()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const SensorGroupPattern& g : p.group_patterns) {
+      nlohmann::json names = nlohmann::json::array();
+      for (int joint : g.joints) names.push_back(std::string(kJointNames[uj(joint)]));
+      a.push_back({{"joints", names}, {"weight", g.weight}});
+    }
+    j["occlusion"]["group_patterns"] = a;
   }
   if (p.jitter_rho2 != 0) j["jitter"]["rho2"] = p.jitter_rho2;
   if (p.jitter_white_share != 0) j["jitter"]["white_share"] = p.jitter_white_share;
