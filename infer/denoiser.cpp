@@ -118,7 +118,7 @@ void Denoiser::run_sequence(std::span<const float> features, std::span<const std
   std::vector<float> held;
   if (f.residual()) {  // the residual input: occluded features held at their last observed value
     held.resize(features.size());
-    hold_occluded(features.data(), occluded.data(), rows, held.data(), f.hold);
+    hold_occluded(features.data(), occluded.data(), rows, held.data(), f);
     features = held;
   }
   // The network's input rows, a chunk at a time, then run_features (the network and the head).

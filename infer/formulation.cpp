@@ -39,6 +39,7 @@ std::vector<nn::Index> parent_position_features() {
 std::string Formulation::describe() const {
   std::string s = residual() ? strprintf("residual (bounds %g, %g)", bound, occluded_bound) : "plain";
   if (follow_parent) s += ", following parents";
+  if (interp_value_gap > 0) s += strprintf(", gaps of %d or fewer frames interpolated in value", interp_value_gap);
   if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
   if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
   return s;
@@ -63,6 +64,12 @@ Formulation read_formulation(ConfigNode& n) {
     n.fail("hold", std::string(kHoldNames.name(f.hold)) + " is for the residual formulation (kind residual)");
   if (f.hold == Formulation::Hold::kInterp && f.lookahead < 1)
     n.fail("hold", "interp looks at the rest of the sequence: it is for offline models, with a lookahead of at least 1");
+  f.interp_value_gap = static_cast<int>(n.integer("interp_value_gap", f.interp_value_gap,
+                                                  "interp: gaps of at most this many frames are interpolated in value (the "
+                                                  "joint's own position), longer ones by the offset from the parent; 0: all by the offset",
+                                                  0, 64));
+  if (f.interp_value_gap > 0 && f.hold != Formulation::Hold::kInterp)
+    n.fail("interp_value_gap", strprintf("%d is for the interp hold (hold interp)", f.interp_value_gap));
   f.follow_parent = n.boolean("follow_parent", f.follow_parent,
                               "residual: an occluded joint's position also takes its parent's whole move, so that the "
                               "offset held from the parent stays attached to the corrected parent");
@@ -78,6 +85,7 @@ nlohmann::json formulation_to_json(const Formulation& f) {
                       {"lookahead", f.lookahead},
                       {"hold", kHoldNames.name(f.hold)}};
   if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
+  if (f.interp_value_gap > 0) j["interp_value_gap"] = f.interp_value_gap;  // the same
   return j;
 }
 
@@ -122,8 +130,10 @@ namespace {
 // (the first observed one before a sequence's first observation, the last one after its last:
 // the bone hold again, on the parent's final positions). Joints go in feature order, so a
 // parent's frames are final before its children's; the waist is the features' origin. Only
-// observed values are read back: out holds them unchanged.
-void interpolate_occluded_positions(const std::uint16_t* occluded, long n, float* out) {
+// observed values are read back: out holds them unchanged. A run of at most value_gap frames
+// with observations on both sides is interpolated in value instead: the joint's own position
+// features, linearly between those two frames.
+void interpolate_occluded_positions(const std::uint16_t* occluded, long n, int value_gap, float* out) {
   auto at = [out](long t, int k) -> float& { return out[static_cast<std::size_t>(t) * kFeatureCount + static_cast<std::size_t>(k)]; };
   for (int j = 0; j < kFeatureJointCount; ++j) {
     const auto bit = static_cast<std::uint16_t>(1u << j);
@@ -138,7 +148,14 @@ void interpolate_occluded_positions(const std::uint16_t* occluded, long n, float
       long end = t;
       while (end < n && (occluded[end] & bit)) ++end;
       const long before = t - 1;  // observed, or -1 at a sequence's start
-      if (before >= 0 || end < n) {
+      if (before >= 0 && end < n && end - t <= value_gap) {
+        for (int axis = 0; axis < 3; ++axis) {
+          const int k = j * kFeaturesPerJoint + axis;
+          const float v_before = at(before, k), v_after = at(end, k);
+          for (long u = t; u < end; ++u)
+            at(u, k) = v_before + static_cast<float>(u - before) / static_cast<float>(end - before) * (v_after - v_before);
+        }
+      } else if (before >= 0 || end < n) {
         for (int axis = 0; axis < 3; ++axis) {
           const int k = j * kFeaturesPerJoint + axis;
           const float off_before = before >= 0 ? at(before, k) - base(before, axis) : 0.0f;
@@ -158,12 +175,24 @@ void interpolate_occluded_positions(const std::uint16_t* occluded, long n, float
 
 }  // namespace
 
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode) {
+namespace {
+
+void hold_sequence(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode, int value_gap) {
   HoldState hold(mode);
   hold.reset();
   for (long t = 0; t < n; ++t)
     hold.push(features + static_cast<std::size_t>(t) * kFeatureCount, occluded[t], out + static_cast<std::size_t>(t) * kFeatureCount);
-  if (mode == Formulation::Hold::kInterp) interpolate_occluded_positions(occluded, n, out);
+  if (mode == Formulation::Hold::kInterp) interpolate_occluded_positions(occluded, n, value_gap, out);
+}
+
+}  // namespace
+
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode) {
+  hold_sequence(features, occluded, n, out, mode, 0);
+}
+
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, const Formulation& f) {
+  hold_sequence(features, occluded, n, out, f.hold, f.interp_value_gap);
 }
 
 void frame_input(const Formulation& f, const float* features, std::uint16_t occluded, float* out) {

@@ -39,6 +39,13 @@ struct Formulation {
   enum class Hold { kValue, kBone, kInterp };
   Kind kind = Kind::kPlain;
   Hold hold = Hold::kValue;
+  // interp: a gap of at most this many frames is interpolated in value instead (the joint's own
+  // position features, linearly between the frames around the gap), longer ones by the offset
+  // from the parent as above. Under white noise on every joint a one-frame gap is better bridged
+  // by the joint's two noisy neighbours in time (half their noise) than by its parent's noisy
+  // position plus an offset of four noisy values; over long gaps the parent's motion is what
+  // counts. 0 = every gap by the offset (the original interp).
+  int interp_value_gap = 0;
   double bound = 0.05;           // residual: the most a correction moves an observed feature (feature units: bone-scale lengths)
   double occluded_bound = 1.0;   // residual: the most an occluded feature moves from its held value
   // residual: an occluded joint's position also takes its parent's whole move (correction, or
@@ -83,6 +90,8 @@ void observed_features(std::uint16_t occluded, float* out112);
 // whole sequence, see there).
 void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out,
                    Formulation::Hold hold = Formulation::Hold::kValue);
+// The same with the formulation's hold and its interp_value_gap.
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, const Formulation& f);
 
 // The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence. Causal:
 // interp holds as bone here (an interp model has a look-ahead, which streams refuse).

@@ -501,7 +501,7 @@ TEST_F(CApiLive, RunInputsTakesTheNetworksRowsAndChecksTheirWidth) {
   std::vector<float> held(enc.features.size()), want(enc.features.size());
   nn::Workspace ws;
   reference_->run_sequence(enc.features, enc.occluded, want, ws);
-  hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data(), f.hold);
+  hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data(), f);
   const auto width = u(f.inputs());
   std::vector<float> rows(u(enc.frames) * width), got(enc.features.size());
   for (int t = 0; t < enc.frames; ++t) window_input(f, held.data(), enc.occluded.data(), enc.frames, t, rows.data() + u(t) * width);

@@ -417,7 +417,7 @@ LiveRows live_rows(const Denoiser& d) {
   const Formulation& f = d.formulation();
   const EncodedSequence enc = encode_sequence(s, d.pipeline());
   std::vector<float> held = enc.features;
-  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data(), f.hold);
+  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, held.data(), f);
   const auto width = static_cast<std::size_t>(f.inputs());
   LiveRows r{std::vector<float>(static_cast<std::size_t>(enc.frames) * width), std::vector<float>(enc.features.size())};
   for (int t = 0; t < enc.frames; ++t)

@@ -194,6 +194,65 @@ TEST(Hold, InterpFillsAGapWithTheParentPlusAnInterpolatedOffsetAndHoldsByBoneAft
   EXPECT_TRUE(std::equal(in_place.begin(), in_place.end(), out.begin())) << "the same when out is the input";
 }
 
+// interp with interp_value_gap: a gap of at most that many frames with observations on both
+// sides is the joint's own straight line between them (the elbow's jump in frame 3 is not
+// followed); a longer gap, and a gap at the start or the end, keep the offset interpolation.
+TEST(Hold, InterpValueGapBridgesShortGapsByTheJointsOwnLine) {
+  const int wrist = kLeftWrist - 1, elbow = kLeftElbow - 1;
+  const long n = 10;
+  std::vector<float> frames(static_cast<std::size_t>(n * kFeatureCount), 1.0f);
+  const auto at = [](long t, int joint, int axis) { return static_cast<std::size_t>(t * kFeatureCount + joint * kFeaturesPerJoint + axis); };
+  const auto elbow_at = [](long t) { return t == 3 ? 10.0f : 2.0f + 0.5f * static_cast<float>(t); };
+  for (long t = 0; t < n; ++t)
+    for (int c = 0; c < 3; ++c) {
+      frames[at(t, wrist, c)] = 10.0f * static_cast<float>(t) + static_cast<float>(c);
+      frames[at(t, elbow, c)] = elbow_at(t);
+    }
+  // The wrist occluded in frames 2-4 (3 frames) and 7 (1 frame).
+  std::vector<std::uint16_t> masks(static_cast<std::size_t>(n), 0);
+  for (long t : {2L, 3L, 4L, 7L}) {
+    masks[static_cast<std::size_t>(t)] = static_cast<std::uint16_t>(1u << wrist);
+    for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(t, wrist, k)] = 0.0f;
+  }
+  Formulation f;
+  f.kind = Formulation::Kind::kResidual;
+  f.hold = Formulation::Hold::kInterp;
+  f.window = 9;
+  f.lookahead = 4;
+  std::vector<float> offset(frames.size()), gap1(frames.size()), gap3(frames.size());
+  hold_occluded(frames.data(), masks.data(), n, offset.data(), f);  // interp_value_gap 0: the original
+  f.interp_value_gap = 1;
+  hold_occluded(frames.data(), masks.data(), n, gap1.data(), f);
+  f.interp_value_gap = 3;
+  hold_occluded(frames.data(), masks.data(), n, gap3.data(), f);
+  std::vector<float> plain(frames.size());
+  hold_occluded(frames.data(), masks.data(), n, plain.data(), Formulation::Hold::kInterp);
+  EXPECT_TRUE(std::equal(offset.begin(), offset.end(), plain.begin())) << "gap 0 is the original interp";
+  for (int c = 0; c < 3; ++c) {
+    const float fc = static_cast<float>(c);
+    EXPECT_NEAR(gap1[at(7, wrist, c)], 70.0f + fc, 1e-5f) << "one frame: halfway between frames 6 and 8";
+    EXPECT_NEAR(gap1[at(3, wrist, c)], offset[at(3, wrist, c)], 0.0f) << "three frames: still by the offset";
+    EXPECT_NEAR(offset[at(3, wrist, c)], 36.5f + fc, 1e-5f) << "the offset follows the elbow's jump";
+    for (long t : {2L, 3L, 4L}) EXPECT_NEAR(gap3[at(t, wrist, c)], 10.0f * static_cast<float>(t) + fc, 1e-5f) << t;
+  }
+}
+
+TEST(TrainConfigFormulation, InterpValueGapIsForTheInterpHoldAndRoundTrips) {
+  const nlohmann::json ok = nlohmann::json::parse(
+      R"({"formulation": {"kind": "residual", "hold": "interp", "window": 9, "lookahead": 4, "interp_value_gap": 2}})");
+  const Formulation f = TrainConfig::from_json(&ok, "t.json").formulation;
+  EXPECT_EQ(f.interp_value_gap, 2);
+  EXPECT_EQ(formulation_to_json(f).at("interp_value_gap"), 2);
+  EXPECT_FALSE(formulation_to_json(Formulation{}).contains("interp_value_gap")) << "written only when set: earlier files' bytes stay";
+  const nlohmann::json bone = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "bone", "interp_value_gap": 2}})");
+  try {
+    TrainConfig::from_json(&bone, "t.json");
+    ADD_FAILURE() << "no error for interp_value_gap without the interp hold";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/formulation/interp_value_gap: 2 is for the interp hold"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TrainConfigFormulation, InterpHoldIsOfflineOnly) {
   const nlohmann::json ok = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "interp", "window": 9, "lookahead": 4}})");
   const Formulation f = TrainConfig::from_json(&ok, "t.json").formulation;

@@ -517,7 +517,7 @@ double validation_mae(const nn::Model& model, nn::Workspace& ws, const TrainingD
 // The residual formulation's input (infer/formulation.h): every loaded variant with its occluded
 // features held at their last observed value, sequence by sequence. Throws InputError when a
 // variant's occlusion masks are missing.
-void hold_training_variants(TrainingData& d, Formulation::Hold hold) {
+void hold_training_variants(TrainingData& d, const Formulation& f) {
   for (std::vector<float>* v : {&d.occlusions, &d.displacements, &d.both, &d.sensor}) {
     if (v->empty()) continue;
     const std::vector<std::uint16_t>& masks = d.masks_of(*v);
@@ -525,7 +525,7 @@ void hold_training_variants(TrainingData& d, Formulation::Hold hold) {
       const long first = d.sequence_first[s];
       if (first < 0) continue;
       float* rows = v->data() + static_cast<std::size_t>(first) * kFeatureCount;
-      hold_occluded(rows, masks.data() + first, d.sequence_rows[s], rows, hold);
+      hold_occluded(rows, masks.data() + first, d.sequence_rows[s], rows, f);
     }
   }
 }
@@ -833,7 +833,7 @@ RunInputs read_run_inputs(const TrainConfig& c, const std::string& data_path) {
   else if (c.input == TrainInput::kMixSensor) variants = {"occlusions", "displacements", "both", "sensor"};
   else variants = {std::string(kTrainInputNames.name(c.input))};  // a single variant's name is the data file's
   RunInputs in{read_training_data(data_path, variants, c.split), "", {}, {}};
-  if (c.formulation.residual()) hold_training_variants(in.d, c.formulation.hold);
+  if (c.formulation.residual()) hold_training_variants(in.d, c.formulation);
   in.config_dump = c.resolved.dump() + "|" + in.d.hash;
   in.rows = training_rows(c, in.d);
   const TrainingRows& tr = in.rows;

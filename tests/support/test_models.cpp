@@ -46,7 +46,7 @@ ModelFile fitted_formulation_file(const PoseSequence& fit, const Formulation& f,
   std::mt19937 rng(noise_seed);
   std::normal_distribution<float> noise(0.0f, 0.05f);
   for (float& v : enc.features) v += noise(rng);
-  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, enc.features.data(), f.hold);
+  if (f.residual()) hold_occluded(enc.features.data(), enc.occluded.data(), enc.frames, enc.features.data(), f);
   nn::Matrix in(f.inputs(), enc.frames), out(f.outputs(), enc.frames);
   for (int t = 0; t < enc.frames; ++t) window_input(f, enc.features.data(), enc.occluded.data(), enc.frames, t, in.col(t).data());
   for (Eigen::Index i = 0; i < out.size(); ++i) out.data()[i] = output_std * noise(rng) / 0.05f;
