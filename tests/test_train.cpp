@@ -157,11 +157,13 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(offline.formulation.lookahead, 4);
   EXPECT_EQ(offline.formulation.window, 9);
   EXPECT_EQ(offline.formulation.hold, Formulation::Hold::kBone);
-  // The recommended offline model: gaps interpolated by bone, occluded bound chosen on MSR 1-5.
+  // The recommended offline model: gaps interpolated by bone, occluded bound chosen on MSR 1-5,
+  // gaps of 1-2 frames by the joint's own line (chosen on the subject folds, MSR 1-5 tying).
   const TrainConfig interp = load("sensor_offline_interp.json");
   EXPECT_EQ(interp.formulation.hold, Formulation::Hold::kInterp);
   EXPECT_EQ(interp.formulation.lookahead, 4);
   EXPECT_EQ(interp.formulation.occluded_bound, 0.01);
+  EXPECT_EQ(interp.formulation.interp_value_gap, 2);
   const TrainConfig before = load("sensor_value.json");
   EXPECT_EQ(before.formulation.hold, Formulation::Hold::kValue);
   EXPECT_EQ(before.formulation.occluded_bound, 0.25);
