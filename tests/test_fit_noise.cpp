@@ -133,12 +133,7 @@ namespace {
 
 // The located error sensor_noise_from_json gives for a bad noise JSON, or "no error".
 std::string error(nlohmann::json bad) {
-  try {
-    sensor_noise_from_json(&bad, "n.json");
-  } catch (const InputError& e) {
-    return std::string(e.what());
-  }
-  return std::string("no error");
+  return test::input_error_of([&] { sensor_noise_from_json(&bad, "n.json"); });
 }
 
 // Occlusion by group patterns and burst kinds alone.

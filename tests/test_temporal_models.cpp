@@ -245,12 +245,8 @@ TEST(TrainConfigFormulation, InterpValueGapIsForTheInterpHoldAndRoundTrips) {
   EXPECT_EQ(formulation_to_json(f).at("interp_value_gap"), 2);
   EXPECT_FALSE(formulation_to_json(Formulation{}).contains("interp_value_gap")) << "written only when set: earlier files' bytes stay";
   const nlohmann::json bone = nlohmann::json::parse(R"({"formulation": {"kind": "residual", "hold": "bone", "interp_value_gap": 2}})");
-  try {
-    TrainConfig::from_json(&bone, "t.json");
-    ADD_FAILURE() << "no error for interp_value_gap without the interp hold";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/formulation/interp_value_gap: 2 is for the interp hold"), std::string::npos) << e.what();
-  }
+  const std::string e = test::input_error_of([&] { TrainConfig::from_json(&bone, "t.json"); });
+  EXPECT_NE(e.find("t.json: error: /formulation/interp_value_gap: 2 is for the interp hold"), std::string::npos) << e;
 }
 
 TEST(TrainConfigFormulation, InterpHoldIsOfflineOnly) {
