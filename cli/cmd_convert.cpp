@@ -129,7 +129,7 @@ int run_convert(int argc, char** argv) {
   const bool sensor_frame = output_in_sensor_frame(a, m);
   if (sensor_frame) write_pose_csv(to_camera_frame(seq, *m.points), out, convention, m.points->source);
   else write_pose_csv(seq, out, convention);
-  std::printf("%s: %d frames at %g Hz (%s, mapping %s) -> %s (%s)\n", seq.name.c_str(), seq.frames, seq.fps, m.format.c_str(),
+  std::printf("%s: %d frames at %g Hz (%s, mapping %s) -> %s (%s)\n", seq.name.c_str(), seq.frames, seq.fps, std::string(kMotionFormatNames.name(m.format)).c_str(),
               m.mapping.empty() ? "-" : m.mapping.c_str(), out.c_str(),
               sensor_frame ? (m.points->source + " camera frame").c_str()
                            : (std::string(convention_name(convention)) + " convention").c_str());

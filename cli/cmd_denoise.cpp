@@ -232,10 +232,11 @@ int run_denoise(int argc, char** argv) {
   DenoiseRequest r = denoise_request_from_args(a);
 
   // The input's format (its first bytes only), before the model: a sensor recording cannot be corrupted.
-  r.source_options.format = detect_motion_format(inputs, r.source_options);
-  const bool clean_format = r.source_options.format == "asf" || r.source_options.format == "bvh" || r.source_options.format == "csv";
+  const MotionFormat format = detect_motion_format(inputs, r.source_options);
+  r.source_options.format = format;
+  const bool clean_format = format == MotionFormat::kAsf || format == MotionFormat::kBvh || format == MotionFormat::kCsv;
   if (r.variant && !clean_format)
-    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + r.source_options.format +
+    throw UsageError("--corrupt needs a clean source (ASF/AMC, BVH or CSV); a sensor recording (" + std::string(kMotionFormatNames.name(format)) +
                      ") is a real, already noisy one");
   const WeightPrecision precision = precision_from_args(a);
   const Denoiser denoiser = Denoiser::load(model_path_from_args(a, "denoise"), precision, WeightUse::kEverywhere);
@@ -255,7 +256,7 @@ int run_denoise(int argc, char** argv) {
   const PoseSequence output = denoiser.denoise(input, r.filter, &settings, r.policy);
   const std::string extra = write_denoised(a, r, loaded, input, output, ground_truth);
   std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s, network applied to %s joints -> %s (%s%s)%s\n",
-              source.name.c_str(), output.frames, output.fps, loaded.format.c_str(), std::string(kFilterNames.name(r.filter.kind)).c_str(),
+              source.name.c_str(), output.frames, output.fps, std::string(kMotionFormatNames.name(loaded.format)).c_str(), std::string(kFilterNames.name(r.filter.kind)).c_str(),
               std::string(kScaleModeNames.name(settings.scale)).c_str(), r.policy.describe().c_str(), r.out.c_str(), std::string(kOutputFormatNames.name(r.format)).c_str(),
               r.format == OutputFormat::kBvh ? "" : (std::string(", ") + convention_name(r.convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {

@@ -57,10 +57,10 @@ bool is_csv(const std::filesystem::path& p) { return p.extension() == ".csv"; }
 // MSR/CSV path below.
 int inspect_sensor_recording(const Args& a, const std::string& input, const std::string& json_out) {
   MotionSourceOptions o = motion_options(a);
-  if (o.format.empty() && o.layout.empty()) {
+  if (!o.format && o.layout.empty()) {
     if (std::filesystem::is_directory(input) || !std::filesystem::exists(input)) return -1;
     o.format = detect_motion_format({input}, o);
-    if (o.format == "msr" || o.format == "csv") return -1;
+    if (*o.format == MotionFormat::kMsr || *o.format == MotionFormat::kCsv) return -1;
   }
   if (a.has("--fps")) o.sensor_fps = a.fps(15.0);
   const LoadedMotion m = load_any_motion({input}, o);

@@ -21,6 +21,7 @@
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "infer/stream_bodies.h"
+#include "mocap/enum_names.h"
 #include "mocap/geometry.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
@@ -124,12 +125,17 @@ struct StreamFormat {
   bool unity = false;                  // --convention unity: mirrored in and out
 };
 
+// The line formats of --input-format (default CSV; sensor points come with --layout instead).
+enum class StreamLineFormat { kCsv, kJson };
+constexpr EnumNames<StreamLineFormat, 2> kStreamLineFormatNames{"format", {"csv", "json"}};
+
 StreamFormat stream_format_from_args(const Args& a) {
   StreamFormat f;
-  const std::string input_format = a.get("--input-format", "csv");
-  if (input_format != "csv" && input_format != "json")
-    throw UsageError("--input-format: unknown format '" + input_format + "', expected csv or json");
-  f.json = input_format == "json";
+  try {
+    if (a.has("--input-format")) f.json = kStreamLineFormatNames.parse(a.get("--input-format")) == StreamLineFormat::kJson;
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--input-format: ") + e.what());
+  }
   if (a.has("--layout") || a.has("--mapping")) {
     if (a.has("--input-format")) throw UsageError("--layout gives the input lines' format; give it without --input-format");
     MotionSourceOptions o;

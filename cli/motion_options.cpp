@@ -15,7 +15,7 @@ MotionSourceOptions motion_options(const Args& a) {
   o.mapping_file = a.get("--mapping");
   o.bvh_metres_per_unit = a.bvh_units(o.bvh_metres_per_unit);
   o.strict = a.has("--strict");
-  o.format = a.get("--input-format");
+  if (a.has("--input-format")) o.format = parse_motion_format(a.get("--input-format"));
   o.layout = a.get("--layout");
   if (a.has("--input-fps")) {
     o.sensor_fps = a.get_double("--input-fps", 0, limits::kMinRateHz, limits::kMaxRateHz, "Hz");

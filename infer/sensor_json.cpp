@@ -228,11 +228,11 @@ AzureKinectRecording read_azure_kinect_json(const std::string& path, const Point
 }
 
 LoadedMotion load_any_motion(const std::vector<std::string>& paths, const MotionSourceOptions& options) {
-  const std::string format = detect_motion_format(paths, options);
-  if (format != "openpose-json" && format != "azure-kinect-json") return load_motion(paths, options);
+  const MotionFormat format = detect_motion_format(paths, options);
+  if (format != MotionFormat::kOpenPoseJson && format != MotionFormat::kAzureKinectJson) return load_motion(paths, options);
   LoadedMotion out;
   out.format = format;
-  const bool openpose = format == "openpose-json";
+  const bool openpose = format == MotionFormat::kOpenPoseJson;
   auto mapping = std::make_shared<const PointMapping>(
       read_layout_mapping(options.layout.empty() ? (openpose ? "openpose-body25" : "azure-kinect") : options.layout, options));
   out.mapping = mapping->file;

@@ -47,7 +47,7 @@ struct AzureKinectRecording {
 AzureKinectRecording parse_azure_kinect_json(const nlohmann::json& doc, const std::string& file, const PointMapping& mapping);
 AzureKinectRecording read_azure_kinect_json(const std::string& path, const PointMapping& mapping);
 
-// load_motion for every format of kMotionFormats: OpenPose (layout openpose-body25 unless
+// load_motion for every format of kMotionFormatNames: OpenPose (layout openpose-body25 unless
 // options.layout or mapping_file says otherwise) and Azure Kinect JSON (azure-kinect) here, the
 // rest through load_motion.
 LoadedMotion load_any_motion(const std::vector<std::string>& paths, const MotionSourceOptions& options);

@@ -26,7 +26,8 @@ std::string stem(const std::string& p) { return std::filesystem::path(p).stem().
 
 std::string format_list() {
   std::string out;
-  for (const auto& f : kMotionFormats) out += std::string(out.empty() ? " " : "; ") + f.name + " (" + f.description + ")";
+  for (std::size_t i = 0; i < kMotionFormatNames.names.size(); ++i)
+    out += std::string(i == 0 ? " " : "; ") + std::string(kMotionFormatNames.names[i]) + " (" + std::string(kMotionFormatDescriptions[i]) + ")";
   return out;
 }
 
@@ -92,32 +93,32 @@ bool directory_has_json(const std::string& dir) {
   return false;
 }
 
-std::string detect_from_content(const std::string& path, const MotionSourceOptions& options) {
+MotionFormat detect_from_content(const std::string& path, const MotionSourceOptions& options) {
   if (std::filesystem::is_directory(path)) {
-    if (directory_has_json(path)) return "openpose-json";
+    if (directory_has_json(path)) return MotionFormat::kOpenPoseJson;
     throw InputError({path, 0, 0}, "a folder without .json files, expected OpenPose's per-frame JSON files or one of:" + format_list());
   }
   const std::string head = file_head(path);
   const std::string first = first_data_line(head, false);
   if (!first.empty() && (first[0] == '{' || first[0] == '[')) {
-    if (head.find("\"people\"") != std::string::npos) return "openpose-json";
+    if (head.find("\"people\"") != std::string::npos) return MotionFormat::kOpenPoseJson;
     if (head.find("\"joint_positions\"") != std::string::npos || head.find("\"bone_list\"") != std::string::npos ||
         head.find("\"k4abt_sdk_version\"") != std::string::npos)
-      return "azure-kinect-json";
+      return MotionFormat::kAzureKinectJson;
     throw InputError({path, 0, 0}, "a JSON document of no known kind (neither OpenPose's \"people\" nor Azure Kinect's "
                                    "\"frames\"/\"joint_positions\"), expected one of:" + format_list());
   }
-  if (first.rfind("HIERARCHY", 0) == 0) return "bvh";
-  if (first.rfind("# posemend kinect17 csv", 0) == 0) return "csv";
+  if (first.rfind("HIERARCHY", 0) == 0) return MotionFormat::kBvh;
+  if (first.rfind("# posemend kinect17 csv", 0) == 0) return MotionFormat::kCsv;
   const std::string data = first_data_line(head, true);
-  if (data.rfind("frame,joint,", 0) == 0) return "csv";
-  if (!data.empty() && data[0] == ':') return "asf";
+  if (data.rfind("frame,joint,", 0) == 0) return MotionFormat::kCsv;
+  if (!data.empty() && data[0] == ':') return MotionFormat::kAsf;
   const int numbers = number_count(data);
   if (numbers > 0) {
-    if (!options.layout.empty() || !options.mapping_file.empty()) return "rows";
+    if (!options.layout.empty() || !options.mapping_file.empty()) return MotionFormat::kRows;
     // MSR Action3D files are exactly that: 4 numbers a line, no comments (a *_skeleton3D.txt name
     // settles it). Rows with comments, or of other lengths, are another layout's.
-    if (numbers == 4 && (is_msr_file_name(path) || first_data_line(head, false) == data)) return "msr";
+    if (numbers == 4 && (is_msr_file_name(path) || first_data_line(head, false) == data)) return MotionFormat::kMsr;
     throw InputError({path, 0, 0}, "rows of " + std::to_string(numbers) +
                                        " numbers, but in which layout? expected --layout NAME (" + layout_list() +
                                        ") or --mapping FILE");
@@ -190,16 +191,18 @@ PoseSequence read_rows_motion(const std::string& path, const MotionSourceOptions
 
 }  // namespace
 
-std::string detect_motion_format(const std::vector<std::string>& paths, const MotionSourceOptions& options) {
+MotionFormat parse_motion_format(std::string_view name) {
+  if (const auto f = kMotionFormatNames.find(name)) return *f;
+  throw InputError({"--input-format", 0, 0}, "unknown input format '" + std::string(name) + "', expected one of:" + format_list());
+}
+
+MotionFormat detect_motion_format(const std::vector<std::string>& paths, const MotionSourceOptions& options) {
   if (paths.empty()) throw InputError({"", 0, 0}, "no input, expected one of:" + format_list());
-  if (!options.format.empty()) {
-    for (const auto& f : kMotionFormats)
-      if (options.format == f.name) return options.format;
-    throw InputError({"--input-format", 0, 0}, "unknown input format '" + options.format + "', expected one of:" + format_list());
-  }
-  const std::string format = detect_from_content(paths[0], options);
-  if (format != "asf" && paths.size() != 1)
-    throw InputError({paths[1], 0, 0}, "one input expected for " + format + " ('" + paths[0] + "'), got " + std::to_string(paths.size()));
+  if (options.format) return *options.format;
+  const MotionFormat format = detect_from_content(paths[0], options);
+  if (format != MotionFormat::kAsf && paths.size() != 1)
+    throw InputError({paths[1], 0, 0}, "one input expected for " + std::string(kMotionFormatNames.name(format)) + " ('" + paths[0] +
+                                           "'), got " + std::to_string(paths.size()));
   return format;
 }
 
@@ -218,14 +221,17 @@ PointMapping read_layout_mapping(const std::string& layout, const MotionSourceOp
 LoadedMotion load_motion(const std::vector<std::string>& paths, const MotionSourceOptions& options) {
   LoadedMotion out;
   out.format = detect_motion_format(paths, options);
-  if (out.format == "asf") out.sequence = read_asf_amc(paths, options, out);
-  else if (out.format == "bvh") out.sequence = read_bvh_motion(paths[0], options, out);
-  else if (out.format == "csv") out.sequence = read_csv_motion(paths[0], options, out);
-  else if (out.format == "msr") out.sequence = read_msr_motion(paths[0], options, out);
-  else if (out.format == "rows") out.sequence = read_rows_motion(paths[0], options, out);
-  else
-    throw InputError({paths[0], 0, 0}, "the " + out.format + " format is read by load_any_motion (infer/sensor_json.h), not load_motion");
-  return out;
+  switch (out.format) {
+    case MotionFormat::kAsf: out.sequence = read_asf_amc(paths, options, out); return out;
+    case MotionFormat::kBvh: out.sequence = read_bvh_motion(paths[0], options, out); return out;
+    case MotionFormat::kCsv: out.sequence = read_csv_motion(paths[0], options, out); return out;
+    case MotionFormat::kMsr: out.sequence = read_msr_motion(paths[0], options, out); return out;
+    case MotionFormat::kRows: out.sequence = read_rows_motion(paths[0], options, out); return out;
+    case MotionFormat::kOpenPoseJson:
+    case MotionFormat::kAzureKinectJson: break;
+  }
+  throw InputError({paths[0], 0, 0}, "the " + std::string(kMotionFormatNames.name(out.format)) +
+                                         " format is read by load_any_motion (infer/sensor_json.h), not load_motion");
 }
 
 std::vector<CmuTrial> find_cmu_trials(const std::string& dir) {

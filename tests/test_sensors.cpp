@@ -148,7 +148,7 @@ TEST(SensorLayouts, MappingStatementErrorsAreLocated) {
 
 TEST(SensorRows, KinectV2JointPerLineWithTrackingState) {
   const LoadedMotion m = load_motion({fixture("kinect_v2.txt")}, options("kinect-v2"));
-  EXPECT_EQ(m.format, "rows");
+  EXPECT_EQ(m.format, MotionFormat::kRows);
   const PoseSequence& s = m.sequence;
   ASSERT_EQ(s.frames, 3);
   EXPECT_DOUBLE_EQ(s.fps, 30.0);
@@ -187,7 +187,7 @@ TEST(SensorRows, MediaPipeWorldLandmarksWithDerivedSpine) {
 
 TEST(SensorJson, AzureKinectOfflineProcessorOutput) {
   const LoadedMotion m = load_any_motion({fixture("azure_kinect.json")}, options());
-  EXPECT_EQ(m.format, "azure-kinect-json");
+  EXPECT_EQ(m.format, MotionFormat::kAzureKinectJson);
   const PoseSequence& s = m.sequence;
   ASSERT_EQ(s.frames, 3);
   EXPECT_NEAR(s.fps, 1e6 / 33333, 1e-9);  // from the timestamps
@@ -200,7 +200,7 @@ TEST(SensorJson, AzureKinectOfflineProcessorOutput) {
 
 TEST(SensorJson, OpenPoseFolderOfFrames) {
   const LoadedMotion m = load_any_motion({fixture("openpose")}, options());
-  EXPECT_EQ(m.format, "openpose-json");
+  EXPECT_EQ(m.format, MotionFormat::kOpenPoseJson);
   const PoseSequence& s = m.sequence;
   ASSERT_EQ(s.frames, 3);
   expect_tpose(s, 0, 0, kAtSensor);
@@ -255,7 +255,7 @@ TEST(SensorFrames, CsvWithAFrameReadsBackIntoTheInternalFrame) {
   const LoadedMotion m = load_motion({fixture("kinect_v2.txt")}, options("kinect-v2"));
   write_pose_csv(to_camera_frame(m.sequence, *m.points), dir + "/k.csv", Convention::kNative, "kinect-v2");
   const LoadedMotion back = load_motion({dir + "/k.csv"}, options());
-  EXPECT_EQ(back.format, "csv");
+  EXPECT_EQ(back.format, MotionFormat::kCsv);
   ASSERT_NE(back.points, nullptr);
   EXPECT_EQ(back.points->source, "kinect-v2");
   for (std::size_t i = 0; i < m.sequence.position_m.size(); ++i)
@@ -282,26 +282,28 @@ TEST(SensorDetection, FormatsAreToldFromTheContent) {
     std::filesystem::copy_file(from, dir + "/" + name);
     return dir + "/" + name;
   };
-  EXPECT_EQ(detect({copy(fixture("azure_kinect.json"), "a.dat")}), "azure-kinect-json");
-  EXPECT_EQ(detect({copy(fixture("openpose/tpose_000000000000_keypoints.json"), "o.dat")}), "openpose-json");
-  EXPECT_EQ(detect({fixture("openpose")}), "openpose-json");
-  EXPECT_EQ(detect({copy(test::test_data("msr/a00_s00_e00_skeleton3D.txt"), "m.dat")}), "msr");
-  EXPECT_EQ(detect({copy(fixture("kinect_v2.txt"), "k.dat")}, options("kinect-v2")), "rows");
-  EXPECT_EQ(detect({copy(test::test_data("bvh/chain2.bvh"), "b.dat")}), "bvh");
-  EXPECT_EQ(detect({copy(test::test_data("asf/tiny.asf"), "s.dat"), "x.amc"}), "asf");
+  EXPECT_EQ(detect({copy(fixture("azure_kinect.json"), "a.dat")}), MotionFormat::kAzureKinectJson);
+  EXPECT_EQ(detect({copy(fixture("openpose/tpose_000000000000_keypoints.json"), "o.dat")}), MotionFormat::kOpenPoseJson);
+  EXPECT_EQ(detect({fixture("openpose")}), MotionFormat::kOpenPoseJson);
+  EXPECT_EQ(detect({copy(test::test_data("msr/a00_s00_e00_skeleton3D.txt"), "m.dat")}), MotionFormat::kMsr);
+  EXPECT_EQ(detect({copy(fixture("kinect_v2.txt"), "k.dat")}, options("kinect-v2")), MotionFormat::kRows);
+  EXPECT_EQ(detect({copy(test::test_data("bvh/chain2.bvh"), "b.dat")}), MotionFormat::kBvh);
+  EXPECT_EQ(detect({copy(test::test_data("asf/tiny.asf"), "s.dat"), "x.amc"}), MotionFormat::kAsf);
   std::ofstream(dir + "/c.dat") << "frame,joint,x,y,z,qx,qy,qz,qw,confidence\n";
-  EXPECT_EQ(detect({dir + "/c.dat"}), "csv");
-  // --input-format overrides; unknown names and content list every format.
+  EXPECT_EQ(detect({dir + "/c.dat"}), MotionFormat::kCsv);
+  // --input-format overrides; unknown names (parse_motion_format, which --input-format goes
+  // through) and content list every format.
   MotionSourceOptions o = options();
-  o.format = "rows";
-  EXPECT_EQ(detect({dir + "/c.dat"}, o), "rows");
-  o.format = "kinect";
-  EXPECT_NE(error_of([&] { detect({dir + "/c.dat"}, o); }).find("--input-format: error: unknown input format 'kinect', expected one of: asf (SKELETON.asf MOTION.amc"),
+  o.format = parse_motion_format("rows");
+  EXPECT_EQ(detect({dir + "/c.dat"}, o), MotionFormat::kRows);
+  EXPECT_NE(error_of([&] { parse_motion_format("kinect"); }).find("--input-format: error: unknown input format 'kinect', expected one of: asf (SKELETON.asf MOTION.amc"),
             std::string::npos);
   std::ofstream(dir + "/x.dat") << "hello\n";
   const std::string e = error_of([&] { detect({dir + "/x.dat"}); });
   EXPECT_EQ(e.rfind(dir + "/x.dat: error: cannot tell the format from the content, expected one of (or --input-format NAME):", 0), 0u) << e;
-  for (const auto& f : kMotionFormats) EXPECT_NE(e.find(std::string(f.name) + " (" + f.description + ")"), std::string::npos) << f.name;
+  for (std::size_t i = 0; i < kMotionFormatNames.names.size(); ++i)
+    EXPECT_NE(e.find(std::string(kMotionFormatNames.names[i]) + " (" + std::string(kMotionFormatDescriptions[i]) + ")"), std::string::npos)
+        << kMotionFormatNames.names[i];
   EXPECT_EQ(error_of([&] { detect({copy(fixture("kinect_v2.txt"), "k2.dat")}); }),
             dir + "/k2.dat: error: rows of 4 numbers, but in which layout? expected --layout NAME (kinect-v1, kinect-v2, "
                   "azure-kinect, nuitrack, mediapipe-pose, openpose-body25, msr-action3d) or --mapping FILE");
@@ -457,6 +459,22 @@ TEST(SensorCli, ConvertAndInspectReadTheNewFormats) {
   EXPECT_EQ(test::run_command(bin + " convert '" + fixture("nuitrack.csv") + "' --layout kinect-v9 --out '" + dir + "/x.csv'", &out), 1);
   EXPECT_NE(out.find("--layout: error: unknown layout 'kinect-v9'"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.csv"));
+  // An unknown --input-format is refused by every command that reads motion, before any file is
+  // read, with the whole list of formats (an input error at the option, as before it was typed).
+  const std::string unknown =
+      "--input-format: error: unknown input format 'kinect', expected one of: asf (SKELETON.asf MOTION.amc, Acclaim as "
+      "CMU's); bvh (a BVH file); csv (the paper's Kinect17 CSV); msr (an MSR Action3D skeleton file, 20 lines 'x y z c' per "
+      "frame); rows (sensor point rows 'x y z [confidence]' in a layout, with --layout NAME or --mapping FILE); openpose-json "
+      "(OpenPose --write_json output with --3d, one frame's file or their folder); azure-kinect-json (the Azure Kinect body "
+      "tracking offline processor's JSON)\n";
+  for (const std::string& command :
+       {" convert '" + fixture("nuitrack.csv") + "' --out '" + dir + "/x.csv'", " denoise '" + fixture("nuitrack.csv") + "' --out '" + dir + "/x.csv'",
+        " inspect '" + fixture("nuitrack.csv") + "'", " convert --cmu '" + dir + "/none' --out-dir '" + dir + "/x'"}) {
+    EXPECT_EQ(test::run_command(bin + command + " --input-format kinect", &out), 1) << command;
+    EXPECT_EQ(out, unknown) << command;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.csv"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x"));
   std::filesystem::remove_all(dir);
 }
 

@@ -12,6 +12,7 @@
 #include "infer/model_file.h"
 #include "infer/settings_json.h"
 #include "mocap/filter_settings.h"
+#include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "support/test_models.h"
@@ -45,6 +46,8 @@ TEST(Settings, EveryEnumValueHasOneSpellingThatParsesBack) {
   expect_round_trip(kScaleModeNames);
   expect_round_trip(kFilterNames);
   expect_round_trip(kNoiseVariantNames);
+  expect_round_trip(kMotionFormatNames);
+  for (std::size_t i = 0; i < kMotionFormatDescriptions.size(); ++i) EXPECT_FALSE(kMotionFormatDescriptions[i].empty()) << i;
   EXPECT_EQ(kScaleModeNames.name(ScaleMode::kRunningMedian), "running-median");
   EXPECT_EQ(kFilterNames.name(FilterSettings::Kind::kSgCausal), "sg-causal");
 }
