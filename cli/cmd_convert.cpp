@@ -111,7 +111,7 @@ int run_convert(int argc, char** argv) {
   }
   Convention convention = Convention::kNative;
   try {
-    convention = parse_convention(a.get("--convention", "native"));
+    convention = a.has("--convention") ? parse_convention(a.get("--convention")) : Convention::kNative;
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--convention: ") + e.what());
   }

@@ -129,7 +129,7 @@ DenoiseRequest denoise_request_from_args(const Args& a) {
   r.out = a.required("--out");
   r.format = output_format(a, r.out);
   try {
-    r.convention = parse_convention(a.get("--convention", "native"));
+    r.convention = a.has("--convention") ? parse_convention(a.get("--convention")) : Convention::kNative;
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--convention: ") + e.what());
   }

@@ -145,7 +145,7 @@ StreamFormat stream_format_from_args(const Args& a) {
   }
   f.sensor_frame = f.points && !a.has("--convention");
   try {
-    f.unity = parse_convention(a.get("--convention", "native")) == Convention::kUnity;
+    f.unity = a.has("--convention") && parse_convention(a.get("--convention")) == Convention::kUnity;
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--convention: ") + e.what());
   }

@@ -348,7 +348,7 @@ void validate_viewer_json(const nlohmann::json& doc, const std::string& file) {
   if (!doc.contains("frames") || !doc["frames"].is_number_integer() || doc["frames"].get<long>() < 1)
     fail("/frames", "expected a positive integer");
   const auto frames = static_cast<std::size_t>(doc["frames"].get<long>());
-  if (doc.contains("convention") && doc["convention"] != "native" && doc["convention"] != "unity")
+  if (doc.contains("convention") && (!doc["convention"].is_string() || !kConventionNames.find(doc["convention"].get<std::string>())))
     fail("/convention", "expected \"native\" or \"unity\"");
   if (!doc.contains("sequences") || !doc["sequences"].is_object()) fail("/sequences", "expected an object");
   const nlohmann::json& seqs = doc["sequences"];

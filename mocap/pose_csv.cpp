@@ -14,12 +14,12 @@
 namespace posemend {
 
 Convention parse_convention(const std::string& s) {
-  if (s == "native") return Convention::kNative;
-  if (s == "unity") return Convention::kUnity;
-  throw std::invalid_argument("convention '" + s + "', expected native or unity");
+  if (const auto c = kConventionNames.find(s)) return *c;
+  throw std::invalid_argument("convention '" + s + "', expected " + kConventionNames.alternatives());
 }
 
-const char* convention_name(Convention c) { return c == Convention::kUnity ? "unity" : "native"; }
+// The table's names are string literals, so their views end at a NUL.
+const char* convention_name(Convention c) { return kConventionNames.name(c).data(); }
 
 PoseSequence with_convention(const PoseSequence& seq, Convention to) {
   if (to == Convention::kNative) return seq;

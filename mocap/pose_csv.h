@@ -10,15 +10,19 @@
 #include <string_view>
 
 #include "core/text.h"  // write_file_atomically
+#include "mocap/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {
 
 // native: this project's right-handed frame; unity: the mirror of the paper's equation (1),
 // applied to positions and rotations alike (mocap/geometry.h mirror_x).
+// The spellings are --convention's, the CSV comment line's convention= and the viewer JSON's.
 enum class Convention { kNative, kUnity };
-Convention parse_convention(const std::string& s);  // throws std::invalid_argument
-const char* convention_name(Convention c);
+inline constexpr EnumNames<Convention, 2> kConventionNames{"convention", {"native", "unity"}};
+// std::invalid_argument for another name: "convention 'x', expected native or unity".
+Convention parse_convention(const std::string& s);
+const char* convention_name(Convention c);  // kConventionNames' spelling, NUL-terminated
 
 // The sequence expressed in `to` from native (and back: the mirror is its own inverse).
 PoseSequence with_convention(const PoseSequence& seq, Convention to);

@@ -15,6 +15,7 @@
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
+#include "mocap/pose_csv.h"
 #include "support/test_models.h"
 #include "support/test_support.h"
 #include "support/walking_figure.h"
@@ -47,6 +48,8 @@ TEST(Settings, EveryEnumValueHasOneSpellingThatParsesBack) {
   expect_round_trip(kFilterNames);
   expect_round_trip(kNoiseVariantNames);
   expect_round_trip(kMotionFormatNames);
+  expect_round_trip(kConventionNames);
+  EXPECT_EQ(parse_convention(convention_name(Convention::kUnity)), Convention::kUnity);
   for (std::size_t i = 0; i < kMotionFormatDescriptions.size(); ++i) EXPECT_FALSE(kMotionFormatDescriptions[i].empty()) << i;
   EXPECT_EQ(kScaleModeNames.name(ScaleMode::kRunningMedian), "running-median");
   EXPECT_EQ(kFilterNames.name(FilterSettings::Kind::kSgCausal), "sg-causal");
@@ -57,6 +60,7 @@ TEST(Settings, AnUnknownNameIsAnErrorListingTheSpellings) {
             "unknown scale mode 'median', expected first-frame or running-median");
   EXPECT_EQ(error_of([] { kFilterNames.parse("kalman"); }), "unknown filter 'kalman', expected none, sg, sg-causal or one-euro");
   EXPECT_EQ(error_of([] { kWaistAlignmentNames.parse(""); }), "unknown alignment '', expected full or heading");
+  EXPECT_EQ(error_of([] { parse_convention("left"); }), "convention 'left', expected native or unity");
   EXPECT_THROW(kScaleModeNames.name(static_cast<ScaleMode>(7)), std::logic_error);
   PipelineSettings bad;
   bad.scale = static_cast<ScaleMode>(2);

@@ -50,6 +50,7 @@ TEST(ViewerJson, EachDefectIsNamedByItsJsonPath) {
   EXPECT_EQ(error_after([](nlohmann::json& d) { d["fps"] = 0; }), "v.json: error: /fps: expected a positive number");
   EXPECT_EQ(error_after([](nlohmann::json& d) { d["frames"] = 2.5; }), "v.json: error: /frames: expected a positive integer");
   EXPECT_EQ(error_after([](nlohmann::json& d) { d["convention"] = "left"; }), "v.json: error: /convention: expected \"native\" or \"unity\"");
+  EXPECT_EQ(error_after([](nlohmann::json& d) { d["convention"] = 1; }), "v.json: error: /convention: expected \"native\" or \"unity\"");
   EXPECT_EQ(error_after([](nlohmann::json& d) { d["sequences"].erase("output"); }), "v.json: error: /sequences/output: missing");
   EXPECT_EQ(error_after([](nlohmann::json& d) { d["sequences"]["truth"] = d["sequences"]["output"]; }),
             "v.json: error: /sequences/truth: unknown sequence (expected output, input, ground_truth)");
