@@ -298,7 +298,14 @@ class BvhParser {
     bvh_.frames = static_cast<int>(frames);
     bvh_.frame_time_s = dt;
     if (channels == 0) {
-      // Nothing to read per frame; any further non-blank line is an error below.
+      // Nothing to read per frame, so nothing in the file backs a frame count: a hierarchy
+      // without channels and 'Frames: 22222256' made bvh_to_segments build 22 million poses
+      // (fuzz_bvh's timeout). Only 'Frames: 0' describes it; any further non-blank line is an
+      // error below.
+      if (frames > 0)
+        sc_.fail(count_tok, "Frames: " + std::to_string(frames) +
+                                " for a hierarchy without CHANNELS, which gives its frames no values; expected Frames: 0, or "
+                                "CHANNELS on at least one joint");
       frames_lines(0, 0, frames, count_tok.line);
       return;
     }

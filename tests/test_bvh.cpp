@@ -197,6 +197,17 @@ TEST(BvhErrors, UnbalancedBraces) {
             "f.bvh:8:5: error: expected '{' after JOINT Leg, got 'OFFSET'");
 }
 
+// fuzz_bvh (2026-12-24, a 15 s timeout at 3.2 million executions): a hierarchy without any
+// CHANNELS has nothing per frame, so no value in the file bounds its frame count, and 22 million
+// announced frames became 22 million poses. Such a count is refused; Frames: 0 still reads.
+TEST(BvhErrors, FramesWithoutChannelsAreRefusedBeforeAnyPoseIsBuilt) {
+  const std::string bare = "HIERARCHY\nROOT Hips\n{\n  OFFSET 1 2 3\n}\nMOTION\nFrames: 22222256\nFrame Time: 0.1\n";
+  EXPECT_EQ(error_of(bare),
+            "f.bvh:7:9: error: Frames: 22222256 for a hierarchy without CHANNELS, which gives its frames no values; "
+            "expected Frames: 0, or CHANNELS on at least one joint");
+  EXPECT_EQ(error_of(replaced(bare, "Frames: 22222256", "Frames: 0")), "no error");
+}
+
 TEST(BvhErrors, EndSiteWithChannels) {
   EXPECT_EQ(error_of(replaced(kGood, "      OFFSET 0 -1 0\n", "      OFFSET 0 -1 0\n      CHANNELS 1 Xrotation\n")),
             "f.bvh:12:7: error: End Site of joint 'Leg' has CHANNELS, expected only an OFFSET (an End Site has no "
