@@ -13,7 +13,8 @@
 #   POSEMEND_FUZZ_NICE (niceness of the fuzzing processes, default 0), POSEMEND_FUZZ_RUNS (also
 #   stop each target after this many executions), POSEMEND_FUZZ_RSS_MB (default 2048),
 #   POSEMEND_FUZZ_TESTS=ON (also configure the test suite in the same build: scripts/test.sh's
-#   sanitize stage builds and runs it there before fuzzing).
+#   sanitize stage builds and runs it there before fuzzing), POSEMEND_FUZZ_NATIVE=ON (compile for
+#   this CPU, -march=native: scripts/test.sh's sanitize stage; default OFF).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -42,7 +43,7 @@ if command -v ccache > /dev/null; then
 fi
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
   -DPOSEMEND_FUZZ=ON -DPOSEMEND_TESTS="${POSEMEND_FUZZ_TESTS:-OFF}" -DPOSEMEND_VIEWER_TESTS=OFF \
-  -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF "${launcher[@]}" > /dev/null
+  -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE="${POSEMEND_FUZZ_NATIVE:-OFF}" "${launcher[@]}" > /dev/null
 cmake --build "$build" -j"$(nproc)" --target $(printf 'fuzz_%s ' "${targets[@]}")
 
 # ---- seeds ----

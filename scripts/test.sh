@@ -2,26 +2,30 @@
 # Set-up, build and the full test suite: the README's test command and what CI runs (.ci/run).
 # Tests that need ../shared (or $POSEMEND_SHARED) skip with a message when it is absent.
 #
-# Three builds by default, each in its own folder:
+# Two builds by default, each in its own folder:
 #   release   Release, the default options (x86-64 baseline, kernels chosen at run time:
 #             nn/kernels.h), all tests                          ($POSEMEND_BUILD_DIR, default build)
-#   native    Release, POSEMEND_NATIVE=ON (-march=native: the compiler may contract and vectorise
-#             every file differently for this CPU, which is what breaks exact float comparisons
-#             between code paths), all tests but the cross builds     (build-native)
-#   sanitize  clang, AddressSanitizer + UndefinedBehaviorSanitizer, no -march (build-fuzz): every
-#             test but the browser viewer's, then every libFuzzer target of tests/fuzz replayed on
-#             fixed inputs by scripts/fuzz.sh (any finding fails). One build serves both, so the
-#             libraries are compiled with sanitizers once.
-# One more on request (not in CI: it costs a full build):
+#   sanitize  clang, AddressSanitizer + UndefinedBehaviorSanitizer, -march=native (POSEMEND_NATIVE:
+#             the compiler may contract and vectorise every file differently for this CPU, and
+#             Eigen's packets are as wide as the CPU's, which is what breaks exact float
+#             comparisons between code paths) (build-fuzz): every test but the browser viewer's,
+#             the whole-data-set statistics, the source checks and the cross builds, then every
+#             libFuzzer target of tests/fuzz replayed on fixed inputs by scripts/fuzz.sh (any
+#             finding fails). One build serves both, so the libraries are compiled with
+#             sanitizers once.
+# Issue 15 asked for three (native, portable, sanitizers); a separate GCC -march=native build took
+# CI to 1126 s (stop 23) against the 15-minute budget, so the native code generation is tested in
+# the sanitize build, and the GCC native build runs on request:
+#   native    Release, POSEMEND_NATIVE=ON with GCC, all tests but the cross builds (build-native)
 #   asan      GCC's ASan+UBSan (POSEMEND_SANITIZE=ON), all tests but the viewer's (build-asan)
-# POSEMEND_CI_BUILDS selects the builds, in order (default "release native sanitize");
+# POSEMEND_CI_BUILDS selects the builds, in order (default "release sanitize");
 # POSEMEND_CMAKE_ARGS adds CMake arguments to every build. A failing build or test in any of
 # them fails the script; every selected build still runs, and one summary line per build is
 # printed at the end.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-builds=${POSEMEND_CI_BUILDS:-release native sanitize}
+builds=${POSEMEND_CI_BUILDS:-release sanitize}
 for b in $builds; do
   case "$b" in
     release | sanitize | native | asan) ;;
@@ -131,7 +135,7 @@ run_fuzz() {
   [[ $status == ok ]] || failed=1
 }
 
-sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|Prepare\.CalibratedNoiseMatchesThePapersCorruptRow|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent|CrossBuild\..*)$'
+sanitize_skip='^(CmuData\.EveryTrialParsesIsRigidAndAlignsItsAxes|Prepare\.CalibratedNoiseMatchesThePapersCorruptRow|FitNoise\.RecoversKnownParametersFromASimulation|FitNoise\.MsrActionFitSimulatesBackWithinTenPercent|CrossBuild\..*|Layering\.NoUpwardIncludes)$'
 for b in $builds; do
   case "$b" in
     release) run_build release "${POSEMEND_BUILD_DIR:-build}" "" ;;
@@ -140,13 +144,17 @@ for b in $builds; do
     # Left out here (they run in the release build): four statistics over whole data sets (every
     # CMU trial, read and prepared; two noise fits of 10^5-10^6 frames), 0.5-6 minutes each under
     # the sanitizers, whose code paths the smaller tests and the fuzzers already run instrumented;
-    # and the cross builds (tests/test_cross.cpp), which test other platforms' builds of the
-    # library, not this build's code under the sanitizers.
+    # the cross builds (tests/test_cross.cpp), which test other platforms' builds of the
+    # library, not this build's code under the sanitizers; and the layering check, which reads
+    # the sources with the preprocessor alone (the release build runs it).
+    # POSEMEND_FUZZ_NATIVE=ON is scripts/fuzz.sh's switch for the same -march=native, so that
+    # its configure step keeps this build's flags instead of rebuilding everything.
     sanitize)
       wait_installs
       if scripts/setup.sh --fuzz; then
+        export POSEMEND_FUZZ_NATIVE=${POSEMEND_FUZZ_NATIVE:-ON}
         run_build sanitize build-fuzz "$sanitize_skip" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang -DPOSEMEND_FUZZ=ON \
-          -DPOSEMEND_TESTS=ON -DPOSEMEND_VIEWER_TESTS=OFF -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE=OFF
+          -DPOSEMEND_TESTS=ON -DPOSEMEND_VIEWER_TESTS=OFF -DPOSEMEND_BENCHMARKS=OFF -DPOSEMEND_NATIVE="$POSEMEND_FUZZ_NATIVE"
         run_fuzz
       else
         summary+=("test: sanitize FAILED: scripts/setup.sh --fuzz could not install clang"); failed=1

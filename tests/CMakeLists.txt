@@ -16,6 +16,23 @@ target_link_libraries(posemend_test_support PUBLIC posemend_train posemend_infer
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp PROPERTIES COMPILE_DEFINITIONS
   "POSEMEND_SHARED_DEFAULT=\"${POSEMEND_SHARED_DEFAULT}\";POSEMEND_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";POSEMEND_TEST_DATA=\"${CMAKE_CURRENT_SOURCE_DIR}/data\";POSEMEND_BINARY=\"$<TARGET_FILE:posemend>\"")
 
+# The tests' own code (posemend_tests, posemend_test_support and their precompiled header) at -O1
+# in optimised GCC and clang builds; the libraries keep the build type's level, and the tests'
+# heavy computing runs in them. Measured on this suite (GCC 12, the 8 unity batches of the tests
+# compiled cold, user+sys CPU seconds, -j2): -O3 190 -> -O1 120; the whole ctest was no slower
+# (144 s summed test time at -O1 against 171 at -O3 on a busier machine; NnGemm, EvalProtocol,
+# StreamSoak and HalfModel's suites 12.4 -> 12.2 CPU-s). The precompiled header carries the
+# optimisation level it was compiled with (GCC restores it when it loads one), so it must be
+# compiled at the same level: the flag is on test_support, whose header the tests reuse. The
+# sanitize build (POSEMEND_FUZZ, cmake/Fuzz.cmake) sets its own levels.
+set(POSEMEND_TEST_OPT "-O1" CACHE STRING "Optimisation flag of the tests' own sources in optimised builds (empty: the build type's)")
+if(POSEMEND_TEST_OPT AND NOT POSEMEND_FUZZ AND CMAKE_BUILD_TYPE MATCHES "^(Release|RelWithDebInfo|MinSizeRel)$")
+  set(_posemend_test_opt ${POSEMEND_TEST_OPT})
+else()
+  set(_posemend_test_opt "")
+endif()
+target_compile_options(posemend_test_support PRIVATE ${_posemend_test_opt})
+
 # One precompiled header of the heavy third-party headers (GoogleTest, nlohmann-json, Eigen, the
 # standard library), built once with test_support and reused by every test: about half of a
 # test's compile time was spent parsing them. Project headers stay out of it (they change).
@@ -64,6 +81,7 @@ if(POSEMEND_VIEWER_TESTS)
 endif()
 add_executable(posemend_tests ${POSEMEND_TEST_SOURCES})
 posemend_test_pch(posemend_tests)
+target_compile_options(posemend_tests PRIVATE ${_posemend_test_opt})
 # The sanitize build (POSEMEND_FUZZ) compiles them in batches of 16, where each batch's
 # instantiations of the shared templates cost more (instrumented). Measured there (clang 14,
 # libraries built, `ninja tests/posemend_tests` after removing the batches' objects, -j2, the

@@ -79,6 +79,12 @@ bool step(const std::string& cmd, Outcome& o, std::string* output = nullptr) {
   return ok;
 }
 
+// The cross libraries are compiled at -O1, not Release's -O3: the test asks whether the code builds
+// and computes the same values on those platforms, and it is the longest test of the suite (its
+// compiles are its whole cost). Measured cold, user+sys CPU seconds of the library's build, -j2:
+// mingw-w64 122 -> 100, aarch64 97 -> 76. The README (*Windows and aarch64 builds*) builds the shipped -O3 ones.
+const std::string kCrossOptimisation = " '-DCMAKE_CXX_FLAGS_RELEASE=-O1 -DNDEBUG' '-DCMAKE_C_FLAGS_RELEASE=-O1 -DNDEBUG'";
+
 // Configures and builds libposemend for the platform in `build` on `jobs` jobs, installs it in
 // dir/target/prefix, builds the consumer against it and runs it on the model.
 Outcome run_platform(const Platform& p, const std::string& build, const std::string& dir, const std::string& model, int jobs) {
@@ -95,7 +101,7 @@ Outcome run_platform(const Platform& p, const std::string& build, const std::str
   const std::string consumer = consumer_build + "/consumer" + p.exe_suffix, values = dir + "/values.txt";
   const bool ok =
       step(cmake + " -S " + shell_quote(test::source_dir()) + " -B " + shell_quote(build) + extra + " " + toolchain +
-               " -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_RUNTIME_ONLY=ON -DPOSEMEND_UNITY=ON",
+               " -DCMAKE_BUILD_TYPE=Release -DPOSEMEND_RUNTIME_ONLY=ON -DPOSEMEND_UNITY=ON" + kCrossOptimisation,
            o) &&
       step(cmake + " --build " + shell_quote(build) + " --target posemend_shared --parallel " + std::to_string(jobs), o) &&
       step(cmake + " --install " + shell_quote(build) + " --prefix " + shell_quote(prefix), o) &&
