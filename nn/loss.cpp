@@ -50,7 +50,10 @@ double column_loss(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef
     float d = 0.0f;
     if constexpr (Kind == LossKind::mae) {
       value = ae;
-      d = e > 0.0f ? 1.0f : (e < 0.0f ? -1.0f : 0.0f);
+      // sign(e) (0 for 0 and NaN) without a branch: the nested ?: compiled to two jumps on the
+      // sign of the error, which a training batch makes random, and the mispredictions made this
+      // loop ~0.6 ms of a 1024-sample paper-network step (perf, 2026-12-24). Same values.
+      d = static_cast<float>(static_cast<int>(e > 0.0f) - static_cast<int>(e < 0.0f));
     } else if constexpr (Kind == LossKind::mse) {
       value = e * e;
       d = 2.0f * e;

@@ -556,6 +556,22 @@ TEST(NnLoss, ValuesMatchHandComputedMeans) {
   EXPECT_FLOAT_EQ(g(1, 1), 0.0f);
 }
 
+// The MAE gradient is sign(e) / n entry by entry, 0 where the error is +-0 or NaN (the loss's
+// branch-free sign must keep the old three-way ?:'s values).
+TEST(NnLoss, MaeGradientIsTheSignOverTheCountWithZeroAtTheKink) {
+  Matrix p(2, 3), t(2, 3), g(2, 3);
+  p << 1.5f, -2.0f, 0.25f, 0.0f, -0.0f, std::numeric_limits<float>::quiet_NaN();
+  t << 0.5f, 1.0f, 0.25f, 0.0f, 0.0f, 0.0f;
+  g.setConstant(7.0f);
+  (void)loss(LossSpec{}, p, t, g);
+  EXPECT_EQ(g(0, 0), 1.0f / 6.0f);
+  EXPECT_EQ(g(0, 1), -1.0f / 6.0f);
+  EXPECT_EQ(g(0, 2), 0.0f);  // e == 0
+  EXPECT_EQ(g(1, 0), 0.0f);  // 0 - 0
+  EXPECT_EQ(g(1, 1), 0.0f);  // -0 - 0 = -0
+  EXPECT_EQ(g(1, 2), 0.0f);  // NaN error
+}
+
 // Forward semantics (the gradient checks only prove backward consistent with forward).
 TEST(NnForward, DenseAndResidualBlockMatchTheirDefinitions) {
   std::mt19937_64 rng(80);
