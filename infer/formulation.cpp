@@ -175,24 +175,12 @@ void interpolate_occluded_positions(const std::uint16_t* occluded, long n, int v
 
 }  // namespace
 
-namespace {
-
-void hold_sequence(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode, int value_gap) {
-  HoldState hold(mode);
+void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, const Formulation& f) {
+  HoldState hold(f.hold);
   hold.reset();
   for (long t = 0; t < n; ++t)
     hold.push(features + static_cast<std::size_t>(t) * kFeatureCount, occluded[t], out + static_cast<std::size_t>(t) * kFeatureCount);
-  if (mode == Formulation::Hold::kInterp) interpolate_occluded_positions(occluded, n, value_gap, out);
-}
-
-}  // namespace
-
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, Formulation::Hold mode) {
-  hold_sequence(features, occluded, n, out, mode, 0);
-}
-
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, const Formulation& f) {
-  hold_sequence(features, occluded, n, out, f.hold, f.interp_value_gap);
+  if (f.hold == Formulation::Hold::kInterp) interpolate_occluded_positions(occluded, n, f.interp_value_gap, out);
 }
 
 void frame_input(const Formulation& f, const float* features, std::uint16_t occluded, float* out) {

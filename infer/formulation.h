@@ -86,11 +86,8 @@ void observed_features(std::uint16_t occluded, float* out112);
 // every feature that observed_features marks occluded takes its last observed value at an
 // earlier frame of the sequence, or keeps the occlusion encoding when it was never observed.
 // The residual formulation's input; training, denoise and evaluate apply it per sequence.
-// `hold`: Formulation::hold (bone: positions as offsets from the parent; interp: looks at the
-// whole sequence, see there).
-void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out,
-                   Formulation::Hold hold = Formulation::Hold::kValue);
-// The same with the formulation's hold and its interp_value_gap.
+// The formulation's hold (bone: positions as offsets from the parent; interp: looks at the whole
+// sequence, see there) and its interp_value_gap.
 void hold_occluded(const float* features, const std::uint16_t* occluded, long n, float* out, const Formulation& f);
 
 // The same, one frame at a time (StreamDenoiser); reset() at a gap starts a new sequence. Causal:

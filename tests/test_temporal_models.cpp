@@ -59,6 +59,14 @@ std::vector<float> numbered_frames(int n) {
   return v;
 }
 
+// A residual formulation with the given hold (hold_occluded reads only the hold and its gap).
+Formulation residual_hold(Formulation::Hold hold) {
+  Formulation f;
+  f.kind = Formulation::Kind::kResidual;
+  f.hold = hold;
+  return f;
+}
+
 // The frame numbers a window holds (feature 0 of each block).
 std::vector<int> window_frames(const Formulation& f, const std::vector<float>& frames, const std::vector<std::uint16_t>& masks, long t) {
   std::vector<float> in(static_cast<std::size_t>(f.inputs()));
@@ -103,7 +111,7 @@ TEST(Hold, OccludedFeaturesKeepTheirLastObservedValueWithinTheSequence) {
   for (int t : {0, 2})
     for (int k = 0; k < kFeaturesPerJoint; ++k) frames[static_cast<std::size_t>(t * kFeatureCount + 3 * kFeaturesPerJoint + k)] = 0.0f;
   std::vector<float> held(frames.size());
-  hold_occluded(frames.data(), masks.data(), 4, held.data());
+  hold_occluded(frames.data(), masks.data(), 4, held.data(), residual_hold(Formulation::Hold::kValue));
   const std::size_t j3 = 3 * kFeaturesPerJoint;
   const float never = held.at(j3), kept = held.at(2 * kFeatureCount + j3), again = held.at(3 * kFeatureCount + j3),
               other = held.at(2 * kFeatureCount);
@@ -132,8 +140,8 @@ TEST(Hold, BoneHoldFollowsTheParentDownTheChain) {
     for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(t, wrist, k)] = 0.0f;
   for (int k = 0; k < kFeaturesPerJoint; ++k) frames[at(3, elbow, k)] = 0.0f;
   std::vector<float> bone(frames.size()), value(frames.size());
-  hold_occluded(frames.data(), masks.data(), 4, bone.data(), Formulation::Hold::kBone);
-  hold_occluded(frames.data(), masks.data(), 4, value.data(), Formulation::Hold::kValue);
+  hold_occluded(frames.data(), masks.data(), 4, bone.data(), residual_hold(Formulation::Hold::kBone));
+  hold_occluded(frames.data(), masks.data(), 4, value.data(), residual_hold(Formulation::Hold::kValue));
   for (int c = 0; c < 3; ++c) {
     EXPECT_EQ(bone[at(2, wrist, c)], 8.5f) << "elbow 3.5 + 5";
     EXPECT_EQ(bone[at(3, elbow, c)], 4.5f) << "shoulder 4 + 0.5";
@@ -177,7 +185,7 @@ TEST(Hold, InterpFillsAGapWithTheParentPlusAnInterpolatedOffsetAndHoldsByBoneAft
   }
   frames[at(1, wrist, 3)] = 0.25f;  // a rotation component seen in frame 1
   std::vector<float> out(frames.size());
-  hold_occluded(frames.data(), masks.data(), n, out.data(), Formulation::Hold::kInterp);
+  hold_occluded(frames.data(), masks.data(), n, out.data(), residual_hold(Formulation::Hold::kInterp));
   for (int c = 0; c < 3; ++c) {
     const float fc = static_cast<float>(c);
     const float off1 = 10.0f + fc - elbow_at(1), off5 = 50.0f + fc - elbow_at(5);  // the offsets around the gap
@@ -190,7 +198,7 @@ TEST(Hold, InterpFillsAGapWithTheParentPlusAnInterpolatedOffsetAndHoldsByBoneAft
   }
   EXPECT_FLOAT_EQ(out[at(3, wrist, 3)], 0.25f) << "a rotation is held at its last observed value";
   std::vector<float> in_place = frames;
-  hold_occluded(in_place.data(), masks.data(), n, in_place.data(), Formulation::Hold::kInterp);
+  hold_occluded(in_place.data(), masks.data(), n, in_place.data(), residual_hold(Formulation::Hold::kInterp));
   EXPECT_TRUE(std::equal(in_place.begin(), in_place.end(), out.begin())) << "the same when out is the input";
 }
 
@@ -225,9 +233,6 @@ TEST(Hold, InterpValueGapBridgesShortGapsByTheJointsOwnLine) {
   hold_occluded(frames.data(), masks.data(), n, gap1.data(), f);
   f.interp_value_gap = 3;
   hold_occluded(frames.data(), masks.data(), n, gap3.data(), f);
-  std::vector<float> plain(frames.size());
-  hold_occluded(frames.data(), masks.data(), n, plain.data(), Formulation::Hold::kInterp);
-  EXPECT_TRUE(std::equal(offset.begin(), offset.end(), plain.begin())) << "gap 0 is the original interp";
   for (int c = 0; c < 3; ++c) {
     const float fc = static_cast<float>(c);
     EXPECT_NEAR(gap1[at(7, wrist, c)], 70.0f + fc, 1e-5f) << "one frame: halfway between frames 6 and 8";

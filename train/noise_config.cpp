@@ -30,6 +30,30 @@ nlohmann::json per_joint_json(const std::array<double, kJointCount>& values, boo
   return o;
 }
 
+// Each element of o's array `key`, when o has one, read by `read` from a node of its own (in
+// `file`, at the JSON path key/index; its unknown keys are errors); an element that is not an object is
+// an error naming its index and the `shape` expected.
+template <class Read>
+void for_each_object(ConfigNode& o, const std::string& file, const std::string& key, const std::string& what, const std::string& shape,
+                     Read read) {
+  if (!o.has(key)) return;
+  const nlohmann::json& a = o.array(key, what);
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const std::string index = "/" + std::to_string(k);
+    if (!a[k].is_object()) o.fail(key + index, "expected an object " + shape);
+    ConfigNode e(&a[k], file, o.path_of(key) + index, nullptr);
+    read(e);
+    e.finish();
+  }
+}
+
+// A weight that must be given (no default): a number in [0, 1e6].
+double required_weight(ConfigNode& e, const std::string& what) {
+  const double w = e.number("weight", -1, what, 0, 1e6);
+  if (w < 0) e.fail("weight", "missing, expected a number >= 0");
+  return w;
+}
+
 const std::array<const char*, 4> kLimbNames = {"left_arm", "right_arm", "left_leg", "right_leg"};  // kSensorLimbs' order
 
 nlohmann::json limb_json(const std::array<double, 4>& v) {
@@ -72,19 +96,13 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
     }
     p.burst_rate = o.number("burst_rate", p.burst_rate, "per-frame probability that a burst (several joints lost at once) starts", 0, 1);
     read_per_joint(o, "burst_joint_prob", p.burst_joint_prob, false, 1, "probability that a burst takes the joint");
-    if (o.has("burst_kinds")) {
-      const nlohmann::json& a = o.array("burst_kinds", "the kinds a burst is (instead of burst_joint_prob)");
-      for (std::size_t k = 0; k < a.size(); ++k) {
-        if (!a[k].is_object()) o.fail("burst_kinds/" + std::to_string(k), "expected an object {\"weight\": w, \"joint_prob\": {...}}");
-        ConfigNode e(&a[k], file, o.path_of("burst_kinds") + "/" + std::to_string(k), nullptr);
-        SensorBurstKind kind;
-        kind.weight = e.number("weight", -1, "relative frequency of the kind among the kinds", 0, 1e6);
-        if (kind.weight < 0) e.fail("weight", "missing, expected a number >= 0");
-        read_per_joint(e, "joint_prob", kind.joint_prob, false, 1, "probability that a burst of this kind takes the joint");
-        e.finish();
-        p.burst_kinds.push_back(kind);
-      }
-    }
+    for_each_object(o, file, "burst_kinds", "the kinds a burst is (instead of burst_joint_prob)", "{\"weight\": w, \"joint_prob\": {...}}",
+                    [&](ConfigNode& e) {
+                      SensorBurstKind kind;
+                      kind.weight = required_weight(e, "relative frequency of the kind among the kinds");
+                      read_per_joint(e, "joint_prob", kind.joint_prob, false, 1, "probability that a burst of this kind takes the joint");
+                      p.burst_kinds.push_back(kind);
+                    });
     p.burst_min_joints = static_cast<int>(o.integer("burst_min_joints", p.burst_min_joints,
                                                     "a burst taking fewer joints takes none (0: every burst counts)", 0, 16));
     p.group_rate = o.number("group_rate", p.group_rate,
@@ -97,27 +115,22 @@ SensorNoiseParams sensor_noise_from_json(const nlohmann::json* j, const std::str
         o.fail("group_size_pmf/" + std::to_string(k), "expected a probability in [0, 1], got " + std::to_string(p.group_size_pmf[k]));
       group_sum += p.group_size_pmf[k];
     }
-    if (o.has("group_patterns")) {
-      const nlohmann::json& a = o.array("group_patterns", "the sets of joints a group takes (instead of group_size_pmf and group_joint_weight)");
-      for (std::size_t k = 0; k < a.size(); ++k) {
-        if (!a[k].is_object()) o.fail("group_patterns/" + std::to_string(k), "expected an object {\"joints\": [...], \"weight\": w}");
-        ConfigNode e(&a[k], file, o.path_of("group_patterns") + "/" + std::to_string(k), nullptr);
-        SensorGroupPattern g;
-        for (const std::string& name : e.strings("joints", {}, "the joints the pattern takes (not the waist, none the parent of another)")) {
-          const auto it = std::find(kJointNames.begin(), kJointNames.end(), name);
-          if (it == kJointNames.end() || it == kJointNames.begin())
-            e.fail("joints", "expected Kinect17 joint names other than the waist, got '" + name + "'");
-          const int joint = static_cast<int>(it - kJointNames.begin());
-          if (std::find(g.joints.begin(), g.joints.end(), joint) != g.joints.end()) e.fail("joints", "'" + name + "' is named twice");
-          g.joints.push_back(joint);
-        }
-        if (g.joints.empty()) e.fail("joints", "expected at least one joint");
-        g.weight = e.number("weight", -1, "relative frequency of the pattern among the patterns", 0, 1e6);
-        if (g.weight < 0) e.fail("weight", "missing, expected a number >= 0");
-        e.finish();
-        p.group_patterns.push_back(std::move(g));
-      }
-    }
+    for_each_object(
+        o, file, "group_patterns", "the sets of joints a group takes (instead of group_size_pmf and group_joint_weight)",
+        "{\"joints\": [...], \"weight\": w}", [&](ConfigNode& e) {
+          SensorGroupPattern g;
+          for (const std::string& name : e.strings("joints", {}, "the joints the pattern takes (not the waist, none the parent of another)")) {
+            const auto it = std::find(kJointNames.begin(), kJointNames.end(), name);
+            if (it == kJointNames.end() || it == kJointNames.begin())
+              e.fail("joints", "expected Kinect17 joint names other than the waist, got '" + name + "'");
+            const int joint = static_cast<int>(it - kJointNames.begin());
+            if (std::find(g.joints.begin(), g.joints.end(), joint) != g.joints.end()) e.fail("joints", "'" + name + "' is named twice");
+            g.joints.push_back(joint);
+          }
+          if (g.joints.empty()) e.fail("joints", "expected at least one joint");
+          g.weight = required_weight(e, "relative frequency of the pattern among the patterns");
+          p.group_patterns.push_back(std::move(g));
+        });
     const bool by_weight = p.group_rate > 0 && p.group_patterns.empty();
     if (by_weight && (p.group_size_pmf.empty() || std::abs(group_sum - 1) > 1e-6))
       o.fail("group_size_pmf", "expected probabilities summing to 1 (group_rate is > 0), they sum to " + std::to_string(group_sum));
