@@ -83,7 +83,7 @@ int run_export(int argc, char** argv) {
   ArtifactPrecision precision = ArtifactPrecision::kFp32;
   if (a.has("--precision")) {
     const auto p = kArtifactPrecisionNames.find(a.get("--precision"));
-    if (!p) throw UsageError("--precision: unknown precision '" + a.get("--precision") + "', expected fp32 or fp16");
+    if (!p) throw UsageError("--precision: unknown precision '" + a.get("--precision") + "', expected " + kArtifactPrecisionNames.alternatives());
     precision = *p;
   }
   if (!std::filesystem::exists(model)) throw InputError({model, 0, 0}, "model file not found");

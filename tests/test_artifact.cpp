@@ -314,6 +314,9 @@ TEST(ArtifactCli, ExportWritesTheArtifactAndDenoiseReadsIt) {
   EXPECT_NE(out.find("--format: unknown format 'tflite', expected artifact or onnx"), std::string::npos) << out;
   EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/x.onnx") + " --precision fp16", &out), 2);
   EXPECT_NE(out.find("--precision is the artifact's"), std::string::npos) << out;
+  EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --out " + shell_quote(dir + "/x.pmd") + " --precision int4", &out), 2);
+  EXPECT_NE(out.find("--precision: unknown precision 'int4', expected fp32 or fp16"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(dir + "/x.pmd"));
   EXPECT_EQ(test::run_command(bin + " export " + shell_quote(dir + "/m.h5") + " --onnx " + shell_quote(dir + "/x.onnx") + " --out " + shell_quote(dir + "/y.onnx"), &out), 2);
   EXPECT_NE(out.find("--onnx FILE is the old form of --out FILE --format onnx"), std::string::npos) << out;
   std::ofstream(dir + "/text.h5") << "not hdf5";
