@@ -19,7 +19,7 @@
 #include "infer/pose_json.h"
 #include "infer/sensor_json.h"
 #include "mocap/kinect17_bvh.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"
 #include "mocap/noise.h"

@@ -8,7 +8,7 @@
 #include "core/error.h"
 #include "infer/artifact.h"
 #include "infer/onnx_export.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 
 namespace posemend::cli {
 

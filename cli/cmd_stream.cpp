@@ -21,7 +21,7 @@
 #include "infer/denoiser.h"
 #include "infer/pose_json.h"
 #include "infer/stream_bodies.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/geometry.h"
 #include "mocap/limits.h"
 #include "mocap/motion_source.h"

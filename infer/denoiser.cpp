@@ -9,7 +9,7 @@
 
 #include "core/error.h"
 #include "core/text.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 
 namespace posemend {
 

@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <string>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 
 namespace posemend {
 

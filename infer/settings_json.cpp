@@ -6,7 +6,8 @@ namespace posemend {
 
 namespace {
 
-// The spellings of nn's enums (nn/ sees neither JSON nor mocap/enum_names.h). Hidden
+// The spellings of the network settings nn/ defines, beside the JSON that reads them (nn/ sees no
+// JSON; its run-time switch POSEMEND_ISA is spelled in nn/cpu_features.cpp). Hidden
 // activations only: identity is the output layer's.
 constexpr EnumNames<nn::ModelKind, 3> kModelKindNames{"model kind", {"simple", "resnet", "tcn"}};
 constexpr EnumNames<nn::Init, 2> kInitNames{"initialisation", {"he", "glorot"}};

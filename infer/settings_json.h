@@ -1,6 +1,6 @@
 // The typed settings (mocap/pipeline.h, mocap/filter_settings.h, nn::ModelSpec) as JSON. mocap/
 // and nn/ see no JSON, so their enums' one spelling lives beside the enum (EnumNames,
-// mocap/enum_names.h) and the JSON glue lives here, on ConfigNode (core/json_config.h): every
+// core/enum_names.h) and the JSON glue lives here, on ConfigNode (core/json_config.h): every
 // key is type- and range-checked, named by its JSON path in errors, and documented for the
 // reference config.
 #pragma once
@@ -10,7 +10,7 @@
 
 #include "core/json_config.h"
 #include "infer/formulation.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/filter_settings.h"
 #include "mocap/pipeline.h"
 #include "nn/model.h"

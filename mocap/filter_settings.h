@@ -3,7 +3,7 @@
 // (mocap/filters.h); JSON and command-line glue read into this type and call validate().
 #pragma once
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/filters.h"
 #include "mocap/savgol.h"
 

@@ -13,7 +13,7 @@
 #include <string_view>
 #include <vector>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/kinect17.h"
 #include "mocap/point_mapping.h"
 #include "mocap/pose_csv.h"

@@ -39,7 +39,7 @@
 #include <cstdint>
 #include <span>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {

@@ -20,7 +20,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {

@@ -10,7 +10,7 @@
 #include <string_view>
 
 #include "core/text.h"  // write_file_atomically
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/kinect17.h"
 
 namespace posemend {

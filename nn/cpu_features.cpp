@@ -6,6 +6,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "core/enum_names.h"
+
 #if defined(__x86_64__) || defined(__i386__)
 #include <cpuid.h>
 #define POSEMEND_X86 1
@@ -20,6 +22,9 @@
 namespace posemend::nn {
 
 namespace {
+
+// POSEMEND_ISA's values, in Isa's order (string literals: to_string returns their data()).
+constexpr EnumNames<Isa, 3> kIsaNames{"instruction set", {"portable", "avx2", "avx512"}};
 
 #if POSEMEND_X86
 struct Regs {
@@ -106,11 +111,8 @@ Isa best_isa(const CpuFeatures& features) {
 }
 
 Isa parse_isa(std::string_view value) {
-  if (value == "portable") return Isa::portable;
-  if (value == "avx2") return Isa::avx2;
-  if (value == "avx512") return Isa::avx512;
-  throw std::invalid_argument("POSEMEND_ISA=" + std::string(value) +
-                              ": unknown instruction set; expected portable, avx2 or avx512");
+  if (const auto isa = kIsaNames.find(value)) return *isa;
+  throw std::invalid_argument("POSEMEND_ISA=" + std::string(value) + ": unknown instruction set; expected " + kIsaNames.alternatives());
 }
 
 Isa resolve_isa(Isa best, const char* cap) {
@@ -138,17 +140,7 @@ Isa active_isa() {
   return resolved.isa;
 }
 
-const char* to_string(Isa isa) {
-  switch (isa) {
-    case Isa::portable:
-      return "portable";
-    case Isa::avx2:
-      return "avx2";
-    case Isa::avx512:
-      return "avx512";
-  }
-  return "?";
-}
+const char* to_string(Isa isa) { return kIsaNames.name(isa).data(); }
 
 std::string describe_cpu() {
   const CpuFeatures& f = cpu_features();

@@ -1,4 +1,4 @@
-// The typed settings: each enum's one spelling (mocap/enum_names.h) and its JSON glue
+// The typed settings: each enum's one spelling (core/enum_names.h) and its JSON glue
 // (infer/settings_json.h, train/noise_config.h); unknown values are errors everywhere, the
 // denoiser included; the viewer's pipeline.js reads the same strings.
 #include <gtest/gtest.h>

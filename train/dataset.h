@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/pipeline.h"
 
 namespace posemend {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 
 namespace posemend {
 

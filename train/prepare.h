@@ -37,7 +37,7 @@
 #include <vector>
 
 #include "core/json_config.h"
-#include "mocap/enum_names.h"
+#include "core/enum_names.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/sensor_noise.h"

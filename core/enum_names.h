@@ -1,7 +1,7 @@
 // The one spelling of each value of a settings enum (a closed set: scale modes, filters, noise
 // variants, ...). Every command, file reader and writer, the C ABI and the exporters go through
 // these, so a value is spelled, parsed and rejected the same way everywhere. The JSON glue is
-// in infer/settings_json.h (mocap/ does not see JSON).
+// in infer/settings_json.h (core/enum_names.h itself stays free of JSON).
 #pragma once
 
 #include <array>
