@@ -5,10 +5,10 @@
 #include <filesystem>
 
 #include "cli/commands.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "infer/artifact.h"
 #include "infer/onnx_export.h"
-#include "core/enum_names.h"
 
 namespace posemend::cli {
 

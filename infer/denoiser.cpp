@@ -7,9 +7,9 @@
 #include "infer/pose_json.h"
 #include "nn/train_step.h"
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
-#include "core/enum_names.h"
 
 namespace posemend {
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 #include "infer/formulation.h"
-#include "core/enum_names.h"
 #include "mocap/filter_settings.h"
 #include "mocap/pipeline.h"
 #include "nn/model.h"

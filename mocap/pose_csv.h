@@ -9,8 +9,8 @@
 #include <string>
 #include <string_view>
 
-#include "core/text.h"  // write_file_atomically
 #include "core/enum_names.h"
+#include "core/text.h"  // write_file_atomically
 #include "mocap/kinect17.h"
 
 namespace posemend {

@@ -36,8 +36,8 @@
 #include <string>
 #include <vector>
 
-#include "core/json_config.h"
 #include "core/enum_names.h"
+#include "core/json_config.h"
 #include "mocap/noise.h"
 #include "mocap/pipeline.h"
 #include "mocap/sensor_noise.h"

@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "core/enum_names.h"
 #include "core/json_config.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
-#include "core/enum_names.h"
 #include "nn/cpu_features.h"
 #include "nn/loss.h"
 #include "nn/model.h"
