@@ -97,6 +97,22 @@ void time_model_file(const std::string& path, const PoseSequence& s, int warmup,
     std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx this model's fp32 sg-causal p50)\n",
                 (std::string("stream --precision ") + to_string(w) + ", sg-causal").c_str(), p.p50, p.p99, p.max, p.p50 / sg_p50);
   }
+  if (d.model().formulation.project_bones) {
+    // What the bone projection costs: the same model without it, fp16 (the shipped weights),
+    // interleaved round by round so that a change in the machine's load hits both alike.
+    ModelFile free = d.model();
+    free.formulation.project_bones = false;
+    const Denoiser with(d.model(), WeightPrecision::kFp16), without(free, WeightPrecision::kFp16);
+    std::vector<double> on, off;
+    for (int round = 0; round < 5; ++round) {
+      on.push_back(time_stream(with, s, FilterSettings::Kind::kSgCausal, warmup, frames / 5).p50);
+      off.push_back(time_stream(without, s, FilterSettings::Kind::kSgCausal, warmup, frames / 5).p50);
+    }
+    std::sort(on.begin(), on.end());
+    std::sort(off.begin(), off.end());
+    std::printf("%-52s %9.1f  against %.1f without it: %+.1f us (%.3fx; median of 5 interleaved rounds' p50)\n",
+                "stream --precision fp16, sg-causal, bones projected", on[2], off[2], on[2] - off[2], on[2] / off[2]);
+  }
   std::fflush(stdout);
 }
 

@@ -161,13 +161,18 @@ PoseSequence Denoiser::denoise(const PoseSequence& in, const FilterSettings& fil
   std::vector<float> out(enc.features.size());
   nn::Workspace ws;
   run_sequence(enc.features, enc.occluded, out, ws);
-  if (policy.kind != JointPolicy::Kind::kAll)
-    for (int f = 0; f < enc.frames; ++f) {
-      const auto r = static_cast<std::size_t>(f);
-      float* row = out.data() + r * kFeatureCount;
-      apply_to_joints(enc.features.data() + r * kFeatureCount, row,
-                      policy.replaced(in.confidence.data() + PoseSequence::at(f, 0), enc.occluded[r]), enc.occluded[r], row);
+  BoneLengths bones;
+  for (int f = 0; f < enc.frames; ++f) {
+    const auto r = static_cast<std::size_t>(f);
+    float* row = out.data() + r * kFeatureCount;
+    const float* confidence = in.confidence.data() + PoseSequence::at(f, 0);
+    const std::uint16_t replaced = policy.replaced(confidence, enc.occluded[r]);
+    if (policy.kind != JointPolicy::Kind::kAll) apply_to_joints(enc.features.data() + r * kFeatureCount, row, replaced, enc.occluded[r], row);
+    if (formulation().project_bones) {
+      bones.observe(in.position_m.data() + PoseSequence::at(f, 0), confidence);
+      project_feature_bones(row, bones, enc.transforms[r].scale_m, static_cast<std::uint16_t>(~replaced));
     }
+  }
   if (filter.kind == FilterSettings::Kind::kSg || filter.kind == FilterSettings::Kind::kSgCausal)
     savgol_filter_features(out, out, filter.sg_window, filter.sg_order,
                            filter.kind == FilterSettings::Kind::kSg ? SavgolMode::kCentered : SavgolMode::kCausal);
@@ -305,15 +310,22 @@ StreamPushResult StreamDenoiser::push(const Vec3* position_m, const Quat* rotati
   };
   if (!all_finite(in_)) return gap();
   if (lost) window_empty_ = true;
-  if (window_empty_) hold_.reset();
+  if (window_empty_) {
+    hold_.reset();
+    bones_.reset();
+  }
   if (denoiser_.formulation().residual()) hold_.push(in_.data(), occluded, in_.data());
   push_window(occluded);
   denoiser_.run_frame(window_.data(), in_.data(), occluded, out_.data(), raw_, ws_, denoiser_.half(), &half_scratch_);
   if (!all_finite(out_)) return gap();
   // The joints the policy keeps take the frame's own features (a residual model's in_ holds the
   // held values of occluded joints only, which every policy replaces).
-  if (policy_.kind != JointPolicy::Kind::kAll)
-    apply_to_joints(in_.data(), out_.data(), policy_.replaced(confidence, occluded), occluded, out_.data());
+  const std::uint16_t replaced = policy_.replaced(confidence, occluded);
+  if (policy_.kind != JointPolicy::Kind::kAll) apply_to_joints(in_.data(), out_.data(), replaced, occluded, out_.data());
+  if (denoiser_.formulation().project_bones) {
+    bones_.observe(position_m, confidence);
+    project_feature_bones(out_.data(), bones_, t.scale_m, static_cast<std::uint16_t>(~replaced));
+  }
   // Only finite features reach the filter, so its window stays finite; what can still go wrong
   // is an overflow of its weighted sum, which filter_features() catches.
   bool clean = filter_features();

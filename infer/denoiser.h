@@ -12,6 +12,7 @@
 #include "infer/half_model.h"
 #include "infer/joint_policy.h"
 #include "infer/model_file.h"
+#include "mocap/bone_prior.h"
 #include "mocap/filter_settings.h"
 #include "mocap/kinect17.h"
 #include "mocap/pipeline.h"
@@ -76,7 +77,9 @@ class Denoiser {
   // the joint policy (which joints take the network's estimate; the others keep the input's
   // features), filter, decode. `settings` overrides the model's pipeline (e.g. running median for
   // a sensor recording). The result has confidence 1 everywhere: every joint is an estimate (the
-  // network's, or the sensor's own where the policy keeps it).
+  // network's, or the sensor's own where the policy keeps it). A formulation with project_bones
+  // projects each frame's estimate onto the bone lengths of frames 0..t (the joints the policy
+  // keeps stay fixed), as the stream does.
   PoseSequence denoise(const PoseSequence& in, const FilterSettings& filter, const PipelineSettings* settings = nullptr,
                        const JointPolicy& policy = {}) const;
 
@@ -139,6 +142,7 @@ class StreamDenoiser {
   std::vector<float> window_, raw_;  // the network input (K frames, oldest first); the network's raw output
   bool window_empty_ = true;
   HoldState hold_;  // residual models: occluded features held since the window started
+  BoneLengths bones_;  // project_bones: the bones' lengths since the window started
   std::array<Vec3, kJointCount> last_position_m_;  // the last answered frame, for kDropped
   std::array<Quat, kJointCount> last_rotation_;
   bool have_last_ = false;

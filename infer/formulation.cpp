@@ -42,6 +42,7 @@ std::string Formulation::describe() const {
   if (interp_value_gap > 0) s += strprintf(", gaps of %d or fewer frames interpolated in value", interp_value_gap);
   if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
   if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
+  if (project_bones) s += ", bones projected";
   return s;
 }
 
@@ -74,6 +75,9 @@ Formulation read_formulation(ConfigNode& n) {
                               "residual: an occluded joint's position also takes its parent's whole move, so that the "
                               "offset held from the parent stays attached to the corrected parent");
   if (f.follow_parent && !f.residual()) n.fail("follow_parent", "true is for the residual formulation (kind residual)");
+  f.project_bones = n.boolean("project_bones", f.project_bones,
+                              "the estimate's bones are projected onto the lengths the sensor has shown so far in the "
+                              "sequence (the running mean of each tracked bone), after the network and the joint policy");
   return f;
 }
 
@@ -86,6 +90,7 @@ nlohmann::json formulation_to_json(const Formulation& f) {
                       {"hold", kHoldNames.name(f.hold)}};
   if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
   if (f.interp_value_gap > 0) j["interp_value_gap"] = f.interp_value_gap;  // the same
+  if (f.project_bones) j["project_bones"] = true;                            // the same
   return j;
 }
 

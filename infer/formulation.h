@@ -52,12 +52,19 @@ struct Formulation {
   // its own followed move when hidden too; nn/residual_head.h follow), so the offset held from
   // the parent stays attached to the parent's corrected position.
   bool follow_parent = false;
+  // Any kind: the estimate's bones are projected onto the lengths the sensor has shown so far in
+  // the sequence (mocap/bone_prior.h: the running mean of each bone over the frames that tracked
+  // both its ends), after the network and the joint policy, before the filter. A step after the
+  // network, not in it: training and its validation MAE do not see it, the ONNX graph leaves it
+  // to the caller (the viewer's port applies it), and the joints the policy keeps stay fixed.
+  bool project_bones = false;
   int window = 1;       // K frames, 1..64
   int lookahead = 0;    // L frames, 0..K-1 (0: causal)
 
   bool residual() const { return kind == Kind::kResidual; }
   // The paper's network (one frame's 112 features in, 112 out): the rows every path took before
   // the live formulations, and what the C ABI's ABI 3 call posemend_model_run_features takes.
+  // (Whatever project_bones says: it is a step after the network.)
   bool is_paper() const { return kind == Kind::kPlain && window == 1 && lookahead == 0; }
   int frame_inputs() const;  // 112, or 128 (residual)
   int inputs() const { return window * frame_inputs(); }
@@ -66,6 +73,8 @@ struct Formulation {
   int current_block() const { return window - 1 - lookahead; }
   nn::ResidualHead head() const;
   std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
+  // Anything but the paper's plain default, so the model file records it.
+  bool is_default() const { return is_paper() && !project_bones; }
 };
 
 // The head's follow map for follow_parent (112 entries): each position feature of a joint whose

@@ -19,7 +19,7 @@ void save_model(const std::string& path, const ModelFile& m) {
     f.set_attribute("/", "format_version", static_cast<std::int64_t>(kModelFormatVersion));
     f.set_attribute("/", "feature_layout_version", static_cast<std::int64_t>(kFeatureLayoutVersion));
     f.set_attribute("/", "architecture", model_spec_to_json(m.spec).dump());
-    if (!m.formulation.is_paper()) f.set_attribute("/", "formulation", formulation_to_json(m.formulation).dump());
+    if (!m.formulation.is_default()) f.set_attribute("/", "formulation", formulation_to_json(m.formulation).dump());
     f.set_attribute("/", "pipeline", m.pipeline.dump());
     nlohmann::json training = m.training;
     if (training.is_object() && !training.contains("git_revision")) training["git_revision"] = std::string(build_git_revision());

@@ -13,7 +13,9 @@
 #include "infer/denoiser.h"
 #include "infer/formulation.h"
 #include "infer/model_file.h"
+#include "infer/joint_policy.h"
 #include "infer/settings_json.h"
+#include "mocap/bone_prior.h"
 #include "mocap/kinect17.h"
 #include "support/synthetic_prepared.h"
 #include "support/test_support.h"
@@ -413,7 +415,11 @@ TEST(ModelFileFormulation, RoundTripsAndAPaperModelKeepsNoAttribute) {
 class StreamWindowKinds : public ::testing::TestWithParam<nn::ModelKind> {};
 
 TEST_P(StreamWindowKinds, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
-  const Denoiser den(formulated_model(formulation("residual", 4), 32, 5, GetParam()));
+ for (const bool project : {false, true}) {
+  SCOPED_TRACE(project ? "bones projected" : "bones free");
+  Formulation form = formulation("residual", 4);
+  form.project_bones = project;
+  const Denoiser den(formulated_model(form, 32, 5, GetParam()));
   PoseSequence seq = test::walking_figure(40);
   for (int f = 2; f < 40; f += 3) seq.confidence[PoseSequence::at(f, kRightElbow)] = 0.0f;
   for (int f = 10; f < 18; ++f) seq.confidence[PoseSequence::at(f, kLeftWrist)] = 0.0f;
@@ -430,6 +436,57 @@ TEST_P(StreamWindowKinds, EqualsOfflineDenoiseForACausalResidualWindowedModel) {
     // Batch 1 against batches of 40: the products may round differently (tolerance ~1e-6 m).
     for (int j = 0; j < kJointCount; ++j) EXPECT_NEAR((p[static_cast<std::size_t>(j)] - offline.position_m[PoseSequence::at(f, j)]).norm(), 0.0, 1e-5) << f << " " << j;
   }
+ }
+}
+
+// project_bones (Formulation, mocap/bone_prior.h): after the network, each frame's bones take the
+// mean lengths the sensor showed in frames 0..t, except where the joint policy keeps the
+// sensor's joints, which stay exactly where they were; the file records the setting even on the
+// paper's plain network, and the JSON carries it only when on.
+TEST(ProjectBones, GivesTheEstimatesBonesTheObservedLengthsKeepsPolicyJointsAndIsRecorded) {
+  Formulation form = formulation("residual", 3);
+  form.hold = Formulation::Hold::kBone;
+  form.project_bones = true;
+  const Denoiser den(formulated_model(form, 32, 5));
+  PoseSequence seq = test::walking_figure(30);
+  for (int f = 4; f < 30; f += 5) seq.confidence[PoseSequence::at(f, kLeftElbow)] = 0.0f;
+  const PoseSequence all = den.denoise(seq, FilterSettings{});
+  JointPolicy occluded_only;
+  occluded_only.kind = JointPolicy::Kind::kOccluded;
+  const PoseSequence kept = den.denoise(seq, FilterSettings{}, nullptr, occluded_only);
+  BoneLengths lengths;
+  double worst = 0;
+  for (int f = 0; f < seq.frames; ++f) {
+    lengths.observe(&seq.position_m[PoseSequence::at(f, 0)], &seq.confidence[PoseSequence::at(f, 0)]);
+    for (int j = 1; j < kJointCount; ++j) {
+      const double l = (all.position_m[PoseSequence::at(f, j)] - all.position_m[PoseSequence::at(f, kJointParent[static_cast<std::size_t>(j)])]).norm();
+      worst = std::max(worst, std::abs(l - lengths.length(j)));
+      if (seq.confidence[PoseSequence::at(f, j)] > 0)
+        EXPECT_NEAR((kept.position_m[PoseSequence::at(f, j)] - seq.position_m[PoseSequence::at(f, j)]).norm(), 0.0, 1e-6) << f << " " << j;
+    }
+  }
+  EXPECT_LT(worst, 2e-3) << "an untrained network's bones, projected onto the walk's (metres)";
+  // Off, the same network's bones are its own: the projection is what made them the walk's.
+  form.project_bones = false;
+  const PoseSequence free = Denoiser(formulated_model(form, 32, 5)).denoise(seq, FilterSettings{});
+  double free_worst = 0;
+  for (int f = 0; f < seq.frames; ++f)
+    for (int j = 1; j < kJointCount; ++j)
+      free_worst = std::max(free_worst, std::abs((free.position_m[PoseSequence::at(f, j)] - free.position_m[PoseSequence::at(f, kJointParent[static_cast<std::size_t>(j)])]).norm() -
+                                                 (seq.position_m[PoseSequence::at(f, j)] - seq.position_m[PoseSequence::at(f, kJointParent[static_cast<std::size_t>(j)])]).norm()));
+  EXPECT_GT(free_worst, 10 * worst);
+  // The records.
+  EXPECT_EQ(formulation_to_json(den.formulation()).at("project_bones"), true);
+  EXPECT_FALSE(formulation_to_json(form).contains("project_bones")) << "off: earlier models' bytes";
+  EXPECT_NE(den.formulation().describe().find("bones projected"), std::string::npos);
+  const std::string dir = test::temp_dir("project-bones");
+  Formulation paper;
+  paper.project_bones = true;
+  save_model(dir + "/p.h5", formulated_model(paper, 8, 3));
+  const ModelFile back = load_model(dir + "/p.h5");
+  EXPECT_TRUE(back.formulation.project_bones);
+  EXPECT_TRUE(back.formulation.is_paper()) << "the network is still the paper's";
+  std::filesystem::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, StreamWindowKinds, ::testing::Values(nn::ModelKind::resnet, nn::ModelKind::tcn),

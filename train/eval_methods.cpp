@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "infer/joint_policy.h"
+#include "mocap/bone_prior.h"
 #include "mocap/noise.h"
 #include "train/prepare.h"
 
@@ -100,6 +101,42 @@ void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n,
   POSEMEND_CHECK(covered == s.rows(), "a scene's runs cover its rows");
 }
 
+void project_model_rows(const Scene& s, const SceneNoise& n, std::vector<float>& rows, bool keep_observed) {
+  const bool masked = n.mask.size() == s.rows();
+  for (const auto& [b, e] : s.runs) {
+    BoneLengths bones;
+    for (std::size_t r = b; r < e; ++r) {
+      const std::uint16_t occluded = masked ? n.mask[r] : 0;
+      const double scale = s.tf[r].scale_m;
+      std::array<Vec3, kJointCount> observed;
+      observed[0] = Vec3::Zero();
+      for (int i = 0; i < kFeatureJointCount; ++i) {
+        const float* t = n.x.data() + r * kFeatureCount + static_cast<std::size_t>(i * kFeaturesPerJoint);
+        observed[static_cast<std::size_t>(i + 1)] = scale * Vec3(t[0], t[1], t[2]);
+      }
+      bones.observe(observed.data(), observed_joints_of_mask(occluded));
+      project_feature_bones(rows.data() + r * kFeatureCount, bones, scale, keep_observed ? static_cast<std::uint16_t>(~occluded) : 0);
+    }
+  }
+}
+
+Method with_projected_bones(Method m) {
+  m.name.insert(m.name.size() - (m.name.ends_with(")") ? 1 : 0), m.name.ends_with(")") ? ", bones" : " (bones)");
+  m.run = [run = m.run](const Scene& s, const SceneNoise& n) {
+    Estimate e = run(s, n);
+    const bool masked = n.mask.size() == s.rows();
+    for (const auto& [b, end] : s.runs) {
+      BoneLengths bones;
+      for (std::size_t r = b; r < end; ++r) {
+        bones.observe(n.w.p.data() + r * kJointCount, observed_joints_of_mask(masked ? n.mask[r] : 0));
+        project_bone_lengths(e.world.p.data() + r * kJointCount, bones, 1.0, 0);
+      }
+    }
+    return e;
+  };
+  return m;
+}
+
 std::vector<Method> model_methods(const LoadedModel& model, const std::string& latency) {
   // One network pass per scene and noise, shared by the two methods (the method list lives no
   // longer than the protocol's scenes).
@@ -121,19 +158,22 @@ std::vector<Method> model_methods(const LoadedModel& model, const std::string& l
   plain.hash = model.hash;
   plain.latency = latency;
   plain.histogram = true;
-  plain.run = [predict](const Scene& s, const SceneNoise& n) {
+  const bool project = den->formulation().project_bones;
+  plain.run = [predict, project](const Scene& s, const SceneNoise& n) {
     Estimate e;
     e.features = predict(s, n);
+    if (project) project_model_rows(s, n, e.features, false);
     return e;
   };
   Method hybrid = plain;
   hybrid.kind = "model-occluded-only";
   hybrid.name = model.label + ", occluded only";
   hybrid.histogram = false;
-  hybrid.run = [predict](const Scene& s, const SceneNoise& n) {
+  hybrid.run = [predict, project](const Scene& s, const SceneNoise& n) {
     Estimate e;
     e.features = n.x;
     blend_occluded(e.features, predict(s, n), n.mask);
+    if (project) project_model_rows(s, n, e.features, true);
     return e;
   };
   return {plain, hybrid};
@@ -221,7 +261,7 @@ TunedFilters tune_filters(const Scene& tune) {
 std::vector<Method> tuned_baselines(const TunedFilters& tuned, const std::string& tuned_for) {
   auto key = [tuned_for](const SceneNoise& n) { return tuned_for.empty() ? n.name : tuned_for; };
   const std::string note = tuned_for.empty() ? "" : " (tuned for " + tuned_for + ")";
-  return {
+  std::vector<Method> m = {
       filter_method("One Euro tuned on training (+hold)", "0",
                     [tuned, key, note](const PointSequence& p, const Scene& s, const SceneNoise& n, std::string* setting) {
                       const OneEuroParams& q = tuned.one_euro.at(key(n));
@@ -235,6 +275,11 @@ std::vector<Method> tuned_baselines(const TunedFilters& tuned, const std::string
                       return kinect_holt(hold_last(p), q);
                     }),
   };
+  // The same filters with the live model's bone-length projection after them: how much of a
+  // projected model's lead is the projection's.
+  m.push_back(with_projected_bones(m[0]));
+  m.push_back(with_projected_bones(m[1]));
+  return m;
 }
 
 std::string one_euro_text(const OneEuroParams& p) {

@@ -82,6 +82,15 @@ LoadedModel load_evaluated_model(const std::string& path, WeightPrecision precis
 // occlusion masks) for windowed and residual models, all rows at once for the paper's. out: rows x 112.
 void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n, std::vector<float>& out);
 
+// The formulation's bone projection (Formulation::project_bones) on a model's estimate rows of a
+// scene, run by run, as Denoiser::denoise applies it: the lengths from the input rows' observed
+// bones (features times the row's scale: metres), fixed: nothing but the waist, or
+// (keep_observed) the joints the input observed.
+void project_model_rows(const Scene& s, const SceneNoise& n, std::vector<float>& rows, bool keep_observed);
+// A position filter with the projection after it, on its world poses (lengths from the decoded
+// input's observed bones): "<name>, bones)" for a name ending in ")".
+Method with_projected_bones(Method m);
+
 // The model, and the same model used only on the occluded joints (its estimate for those joints
 // and the rotations the occlusion encoding reset, the input elsewhere). The two share one network
 // pass per scene and noise.
@@ -108,7 +117,7 @@ TunedFilters tune_filters(const Scene& tune);
 OneEuroParams tune_one_euro(const Scene& tune, const SceneNoise& noise);
 // The baselines with training-tuned settings: One Euro and Kinect Holt (after hold-last) with the
 // settings tuned for noise `tuned_for`, or for each scene noise's own name when it is empty; each
-// cell's `setting` names the parameters used.
+// cell's `setting` names the parameters used. Then the same two with_projected_bones.
 std::vector<Method> tuned_baselines(const TunedFilters& tuned, const std::string& tuned_for);
 std::string one_euro_text(const OneEuroParams& p);
 std::string holt_text(const KinectSmoothingParams& p);

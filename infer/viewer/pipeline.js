@@ -431,7 +431,7 @@ export function savgolFilterFeatures(features, window, order, mode = 'centered')
 // The network's input rows (infer/formulation.h, formulation.cpp).
 
 // The paper's formulation: one frame's 112 features in.
-export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0, hold: 'value' });
+export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0, hold: 'value', projectBones: false });
 
 // Floats per frame block (112, or 128 with the residual formulation's 16 visibility flags) and
 // per row (window blocks).
@@ -513,6 +513,67 @@ export function networkInputs(enc, form) {
 // runNetwork(rows: Float32Array(n * width), n, width) -> Promise<Float32Array(n * 112)>, the
 // estimated features of each row's frame (an exported residual model applies its head inside).
 // The recording may be in either convention; the result is in the recording's convention.
+// ---------------------------------------------------------------------------------------------
+// The bone-length projection (mocap/bone_prior.h, Formulation::project_bones).
+
+export const BONE_PROJECTION_SWEEPS = 20; // kBoneProjectionSweeps
+
+// Each frame's estimate (features, frames x 112, changed in place) projected onto the running
+// mean length of every bone whose two ends the recording (native convention) tracked in frames
+// 0..f: BONE_PROJECTION_SWEEPS sweeps over the bones in joint order, each bone's length error
+// split between its two ends, the waist (the origin of the features) fixed.
+export function projectBones(features, rec, enc) {
+  const sum = new Float64Array(JOINT_COUNT);
+  const count = new Float64Array(JOINT_COUNT);
+  const p = Array.from({ length: JOINT_COUNT }, () => [0, 0, 0]);
+  for (let f = 0; f < enc.frames; ++f) {
+    const a = frameArrays(rec, f);
+    for (let j = 1; j < JOINT_COUNT; ++j) {
+      const q = JOINT_PARENTS[j];
+      if (!(a.confidence[j] > 0) || !(a.confidence[q] > 0)) continue;
+      const u = a.positions[j];
+      const v = a.positions[q];
+      const l = Math.sqrt((u[0] - v[0]) ** 2 + (u[1] - v[1]) ** 2 + (u[2] - v[2]) ** 2);
+      if (!Number.isFinite(l)) continue;
+      sum[j] += l;
+      count[j] += 1;
+    }
+    const row = f * FEATURE_COUNT;
+    const scale = enc.transforms[f].scale;
+    p[0] = [0, 0, 0];
+    for (let j = 1; j < JOINT_COUNT; ++j) {
+      const o = row + (j - 1) * FEATURES_PER_JOINT;
+      p[j] = [features[o], features[o + 1], features[o + 2]];
+    }
+    for (let sweep = 0; sweep < BONE_PROJECTION_SWEEPS; ++sweep)
+      for (let j = 1; j < JOINT_COUNT; ++j) {
+        const target = count[j] > 0 ? sum[j] / count[j] / scale : 0;
+        if (!(target > 0)) continue;
+        const q = JOINT_PARENTS[j];
+        const c = p[j];
+        const b = p[q];
+        const d = [c[0] - b[0], c[1] - b[1], c[2] - b[2]];
+        const l = Math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        if (!(l > 1e-12 * target)) continue;
+        const k = (l - target) / l;
+        for (let i = 0; i < 3; ++i) {
+          if (q === 0) c[i] -= d[i] * k;
+          else {
+            c[i] -= 0.5 * d[i] * k;
+            b[i] += 0.5 * d[i] * k;
+          }
+        }
+      }
+    for (let j = 1; j < JOINT_COUNT; ++j) {
+      const o = row + (j - 1) * FEATURES_PER_JOINT;
+      features[o] = p[j][0];
+      features[o + 1] = p[j][1];
+      features[o + 2] = p[j][2];
+    }
+  }
+  return features;
+}
+
 export async function denoiseRecording(rec, settings, runNetwork, filter = { kind: 'none' }) {
   const native = rec.convention === 'unity' ? mirrorRecording(rec) : rec;
   const enc = encodeSequence(native, settings);
@@ -521,6 +582,7 @@ export async function denoiseRecording(rec, settings, runNetwork, filter = { kin
   let out = await runNetwork(networkInputs(enc, form), enc.frames, width);
   if (!(out instanceof Float32Array) || out.length !== enc.features.length)
     throw new Error(`the network returned ${out?.length} values for ${enc.frames} rows of 112`);
+  if (form.projectBones) out = projectBones(out, native, enc);
   const kind = filter.kind ?? 'none';
   if (kind === 'sg' || kind === 'sg-causal')
     out = savgolFilterFeatures(out, filter.window ?? 7, filter.order ?? 2, kind === 'sg' ? 'centered' : 'causal');
@@ -796,5 +858,7 @@ export function formulationFromMetadata(meta, name = 'model.onnx') {
   if (hold === 'interp')
     throw new Error(`${name}: /formulation/hold: 'interp' (an offline model that interpolates gaps) is not ported to the viewer; denoise with posemend denoise`);
   if (hold !== 'value' && hold !== 'bone') throw new Error(`${name}: /formulation/hold: '${hold}', expected value or bone`);
-  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold });
+  const projectBones = f.project_bones ?? false;
+  if (typeof projectBones !== 'boolean') throw new Error(`${name}: /formulation/project_bones: expected true or false, got ${JSON.stringify(projectBones)}`);
+  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold, projectBones });
 }

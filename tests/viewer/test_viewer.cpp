@@ -127,7 +127,7 @@ class Recordings : public ::testing::Test {
   // The live formulation (configs/sensor.json's: residual, a causal window; here K = 4 and a
   // small width), z-scores fitted on the recording's network input rows, untrained; h5 + onnx.
   // `hold`: how occluded positions are held (the port builds the held rows itself).
-  void make_live_model(Formulation::Hold hold = Formulation::Hold::kValue) {
+  void make_live_model(Formulation::Hold hold = Formulation::Hold::kValue, bool project_bones = false) {
     model_ = dir_ + "/live.h5";
     onnx_ = dir_ + "/live.onnx";
     Formulation f;
@@ -136,6 +136,7 @@ class Recordings : public ::testing::Test {
     f.occluded_bound = 0.5;
     f.window = 4;
     f.hold = hold;
+    f.project_bones = project_bones;
     ModelFile m = test::fitted_formulation_file(cmu_, f, 64, 13, 7);
     m.training = {{"note", "viewer test model: residual window 4, not trained"}};
     save_model(model_, m);
@@ -349,13 +350,13 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
 
 // The live model (issue 12): the port builds the residual windowed rows itself (the causal hold of
 // occluded features, here the bone hold of configs/sensor.json; the visibility flags; the window
-// padded at the start), the exported graph
-// applies the residual head, and the result is native `posemend denoise`'s within check_port's
+// padded at the start), the exported graph applies the residual head, the port projects the
+// bones onto the recording's lengths (project_bones, as configs/sensor.json), and the result is native `posemend denoise`'s within check_port's
 // 1e-4: the same float network in another runtime (sums in another order, about 1e-6) and the
 // JSON's rounding to 1e-6, as for the paper's model above.
 TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   if (const std::string m = missing_port_inputs(); !m.empty()) GTEST_SKIP() << m;
-  make_live_model(Formulation::Hold::kBone);
+  make_live_model(Formulation::Hold::kBone, true);
   const auto [none, sg, causal, unity] = denoise_port_recordings("live");
   std::string out;
   const nlohmann::json cases = nlohmann::json::array({
@@ -370,7 +371,7 @@ TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   std::printf("%s", out.c_str());
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 6) << out;
-  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0,\"hold\":\"bone\"}"), std::string::npos) << out;
+  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0,\"hold\":\"bone\",\"projectBones\":true}"), std::string::npos) << out;
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
   EXPECT_GT(std::stoi(m[1]), 0);
