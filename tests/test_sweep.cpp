@@ -170,6 +170,7 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
       EXPECT_EQ(p.config.group, FoldGroup::kSubject) << p.name;
       EXPECT_EQ(p.config.final_model, FinalModel::kBestFold) << p.name;
       EXPECT_EQ(p.overrides.count("/formulation/hold"), 1u) << file << ": " << p.name << " fixes the hold";
+      EXPECT_EQ(p.overrides.count("/formulation/project_bones"), 1u) << file << ": " << p.name << " fixes the projection";
     }
     points.insert(points.end(), l.points.begin(), l.points.end());
   }
@@ -177,12 +178,17 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
   const nlohmann::json live_json = read_json_file(live_file);
   nlohmann::json live = TrainConfig::from_json(&live_json, live_file).resolved;
   const auto chosen = std::find_if(points.begin(), points.end(),
-                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_hold=bone_occluded_bound=0.01"; });
+                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_hold=bone_occluded_bound=0.01_project_bones=false"; });
   ASSERT_NE(chosen, points.end());
   nlohmann::json point = chosen->config.resolved;
   EXPECT_EQ(point["cross_validation"]["final"], "best-fold");
   point["cross_validation"]["final"] = live["cross_validation"]["final"];
-  EXPECT_EQ(point, live) << "configs/sensor.json is the selected point";
+  // The sweeps keep the bone projection off (their MSR columns in the README were measured
+  // without it); it was chosen after them, on validation subjects (README, the bone-length
+  // projection), and is the one other difference.
+  EXPECT_EQ(point["formulation"]["project_bones"], false);
+  point["formulation"]["project_bones"] = true;
+  EXPECT_EQ(point, live) << "configs/sensor.json is the selected point, bones projected";
 }
 
 TEST(Sweep, TinySweepWritesASortedLeaderboardAndPlotAndARerunSkips) {

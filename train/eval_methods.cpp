@@ -121,7 +121,7 @@ void project_model_rows(const Scene& s, const SceneNoise& n, std::vector<float>&
 }
 
 Method with_projected_bones(Method m) {
-  m.name.insert(m.name.size() - (m.name.ends_with(")") ? 1 : 0), m.name.ends_with(")") ? ", bones" : " (bones)");
+  m.name.insert(m.name.size() - (m.name.ends_with(")") ? 1 : 0), m.name.ends_with(")") ? "+bones" : " (+bones)");
   m.run = [run = m.run](const Scene& s, const SceneNoise& n) {
     Estimate e = run(s, n);
     const bool masked = n.mask.size() == s.rows();

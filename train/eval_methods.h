@@ -88,7 +88,7 @@ void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n,
 // (keep_observed) the joints the input observed.
 void project_model_rows(const Scene& s, const SceneNoise& n, std::vector<float>& rows, bool keep_observed);
 // A position filter with the projection after it, on its world poses (lengths from the decoded
-// input's observed bones): "<name>, bones)" for a name ending in ")".
+// input's observed bones): "<name>+bones)" for a name ending in ")".
 Method with_projected_bones(Method m);
 
 // The model, and the same model used only on the occluded joints (its estimate for those joints
