@@ -145,7 +145,9 @@ void soak(bool json) {
   const std::string dir = test::temp_dir(json ? "soak_json" : "soak_csv");
   const PoseSequence fig = test::walking_figure(90, 30.0);
   const std::string model = dir + "/m.h5";
-  save_model(model, test::fitted_resnet_file(fig, 8, 7, 3, "running-median"));
+  ModelFile m = test::fitted_resnet_file(fig, 8, 7, 3, "running-median");
+  m.formulation.project_bones = json;  // the JSON soak streams through the bone projection too
+  save_model(model, m);
   const Soak s = make_soak(fig, json, frames);
   std::ofstream(dir + "/mixed.txt", std::ios::binary) << s.input;
   std::ofstream(dir + "/valid.txt", std::ios::binary) << s.valid_only;
