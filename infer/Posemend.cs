@@ -55,7 +55,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 6;  // 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
+  public const int AbiVersion = 7;  // 7: Model.ProjectsBones; 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -134,6 +134,7 @@ public static class Posemend {
     [DllImport(Library)] public static extern Status posemend_model_lookahead(IntPtr model, out int frames);
     [DllImport(Library)] public static extern Status posemend_model_is_residual(IntPtr model, out int residual);
     [DllImport(Library)] public static extern Status posemend_model_hold(IntPtr model, out int hold);
+    [DllImport(Library)] public static extern Status posemend_model_projects_bones(IntPtr model, out int projects);
     [DllImport(Library)] public static extern Status posemend_model_denoise_frames(IntPtr model, [In] Joint[] input, [Out] Joint[] output, UIntPtr frames, ref Options options);
     [DllImport(Library)] public static extern Status posemend_stream_create(IntPtr model, ref Options options, out IntPtr stream);
     [DllImport(Library)] public static extern void posemend_stream_destroy(IntPtr stream);
@@ -182,6 +183,8 @@ public static class Posemend {
     public bool IsResidual { get { int n; Check(Native.posemend_model_is_residual(Handle, out n)); return n != 0; } }
     // True when an occluded joint's position is held at its offset from its parent (bone).
     public bool HoldsBone { get { int n; Check(Native.posemend_model_hold(Handle, out n)); return n == 1; } }
+    // Streams and Denoise project each estimate's bones onto the lengths seen so far (RunFeatures does not).
+    public bool ProjectsBones { get { int n; Check(Native.posemend_model_projects_bones(Handle, out n)); return n != 0; } }
     // rows x InputCount network inputs in, rows x OutputCount estimated features out (for the
     // paper's network: 112 raw features in and out).
     public void RunFeatures(float[] input, float[] output) {

@@ -43,6 +43,9 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 7: posemend_model_projects_bones (whether streams and batch denoising project each estimate's
+ *    bones onto the lengths seen so far, configs/sensor.json's live model since 2026-12-24; the
+ *    network calls never do) was added. Structs and the other signatures are unchanged.
  * 6: posemend_model_open_precision (the network's weights as fp16, bf16 or int8, converted on
  *    open) and the enum posemend_precision were added. Structs and the other signatures are
  *    unchanged: posemend_model_open is posemend_model_open_precision with POSEMEND_PRECISION_FP32.
@@ -58,7 +61,7 @@ extern "C" {
  *    input width, widths checked) were added. Structs and the other signatures are unchanged:
  *    a caller of ABI 3 runs the paper's model exactly as before.
  * 3: options.apply and options.apply_threshold. 2: options.fps. */
-#define POSEMEND_ABI_VERSION 6
+#define POSEMEND_ABI_VERSION 7
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -196,10 +199,16 @@ POSEMEND_API posemend_status posemend_model_is_residual(const posemend_model* mo
  * 2: interp, an offline model (it has a look-ahead, so streams refuse it): bone, then every
  * occluded position observed again later interpolated between its last and next observed values. */
 POSEMEND_API posemend_status posemend_model_hold(const posemend_model* model, int32_t* out_hold);
+/* 1: streams and posemend_denoise project each frame's estimate onto the bone lengths the sensor
+ * has shown so far (each bone's running mean over the frames that tracked both its ends; README
+ * "Results: the live model"), after the joint policy, before the filter, the joints the policy
+ * keeps fixed; 0: they do not. posemend_model_run_inputs and run_features return the network's
+ * estimate without it: a caller who assembles rows itself applies it itself. ABI 7. */
+POSEMEND_API posemend_status posemend_model_projects_bones(const posemend_model* model, int32_t* out_projects);
 
 /* The network on assembled input rows (the layout above): rows x input_count floats in, rows x
  * output_count out, row-major; in and out may be the same buffer (output rows are never wider).
- * No filter. rows may be 0. input_count and output_count are the caller's widths and must equal
+ * No filter and no bone projection (posemend_model_projects_bones). rows may be 0. input_count and output_count are the caller's widths and must equal
  * the model's, else POSEMEND_ERROR_INVALID_ARGUMENT naming both. Thread-safe. (Added in ABI 4.) */
 POSEMEND_API posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count,
                                                        float* out, size_t output_count, size_t rows);

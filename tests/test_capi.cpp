@@ -264,7 +264,7 @@ TEST(CApiModel, AnHdf5ModelIsRefusedWithTheExportCommand) {
 // A residual model with a window of 4 (z-scores fitted, untrained), and the frames it is run
 // on: the walking figure with a wrist occluded for 12 frames, an elbow every third frame, and
 // one frame (30) in which the body is lost (no joint tracked), so the hold, the ring and its
-// restart are all exercised.
+// restart (and the bone lengths' with it) are all exercised, with the bones projected.
 Formulation live_formulation(int window = 4) {
   Formulation f;
   f.kind = Formulation::Kind::kResidual;
@@ -272,6 +272,7 @@ Formulation live_formulation(int window = 4) {
   f.occluded_bound = 0.5;
   f.window = window;
   f.hold = Formulation::Hold::kBone;  // configs/sensor.json's
+  f.project_bones = true;             // and so
   return f;
 }
 PoseSequence live_sequence(int frames = 60) {
@@ -342,6 +343,10 @@ TEST_F(CApiLive, OpensAndReportsItsFormulation) {
   ASSERT_EQ(posemend_model_hold(model_, &hold), POSEMEND_OK);
   EXPECT_EQ(hold, 1) << "bone";
   EXPECT_EQ(posemend_model_hold(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
+  int32_t projects = -1;
+  ASSERT_EQ(posemend_model_projects_bones(model_, &projects), POSEMEND_OK);
+  EXPECT_EQ(projects, 1);
+  EXPECT_EQ(posemend_model_projects_bones(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
   EXPECT_EQ(inputs, 4 * (112 + 16));
   EXPECT_EQ(outputs, 112);
   EXPECT_EQ(window, 4);
@@ -522,7 +527,7 @@ TEST_F(CApiLive, RunInputsTakesTheNetworksRowsAndChecksTheirWidth) {
   EXPECT_TRUE(std::equal(got.begin(), got.end(), inplace.begin()));
   EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), kFeatureCount, got.data(), kFeatureCount, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(std::string(posemend_last_error()).find("rows of 112 inputs and 112 outputs given; the model (residual (bounds 0.2, 0.5), "
-                                                    "window 4) takes rows of 512 inputs and gives 112 outputs"),
+                                                    "window 4, bones projected) takes rows of 512 inputs and gives 112 outputs"),
             std::string::npos)
       << posemend_last_error();
   EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), width, got.data(), 224, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
@@ -990,7 +995,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 30);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold, ABI 6 posemend_model_open_precision
+  EXPECT_EQ(exported, 31);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold, ABI 6 posemend_model_open_precision, ABI 7 posemend_model_projects_bones
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
@@ -1278,8 +1283,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
         << out;
     EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
     EXPECT_NE(out.find("csharp bodies ok"), std::string::npos) << out;
-    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1 bone 1"
-                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0 bone 0"),
+    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1 bone 1 projects 1"
+                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0 bone 0 projects 0"),
               std::string::npos)
         << out;
     // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back:

@@ -352,6 +352,9 @@ posemend_status posemend_model_hold(const posemend_model* model, int32_t* out) {
     return f.hold == Formulation::Hold::kBone ? 1 : f.hold == Formulation::Hold::kInterp ? 2 : 0;
   });
 }
+posemend_status posemend_model_projects_bones(const posemend_model* model, int32_t* out) {
+  return model_query("posemend_model_projects_bones", model, out, [](const Formulation& f) { return f.project_bones ? 1 : 0; });
+}
 
 posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count, float* out,
                                           size_t output_count, size_t rows) {
