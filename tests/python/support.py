@@ -64,7 +64,7 @@ class TempDir:
 # inputs), 2 epochs on the synthetic prepared file.
 MODEL_CONFIGS = {
     "paper": '{"model": {"width": 32}, "cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
-    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4, "hold": "bone"}, '
+    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4, "hold": "bone", "project_bones": true}, '
             '"cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
 }
 

@@ -104,6 +104,7 @@ class Semantics(unittest.TestCase):
         self.assertEqual((self.model.input_count, self.model.output_count, self.model.window, self.model.is_residual), (512, 112, 4, True))
         self.assertEqual((self.model.fps, self.model.lookahead), (30.0, 0))
         self.assertEqual((self.paper.hold, self.model.hold), ("value", "bone"))
+        self.assertEqual((self.paper.projects_bones, self.model.projects_bones), (False, True))
         self.assertEqual(posemend.joint_names()[:2], ("waist", "torso"))
         self.assertGreaterEqual(posemend.load_library().posemend_abi_version(), posemend.ABI_VERSION)
 

@@ -94,6 +94,9 @@ class Model(_Handle):
         self.is_residual = bool(self._query("is_residual"))
         # "bone": occluded positions held at their offset from the parent; "value": at their value.
         self.hold = {0: "value", 1: "bone", 2: "interp"}[self._query("hold")]
+        # Streams and denoise project each estimate's bones onto the lengths seen so far (ABI 7);
+        # run_inputs / run_features return the network's estimate without it.
+        self.projects_bones = bool(self._query("projects_bones"))
 
     def _query(self, name, kind=ctypes.c_int32):
         value = kind()
