@@ -164,6 +164,8 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(interp.formulation.lookahead, 4);
   EXPECT_EQ(interp.formulation.occluded_bound, 0.01);
   EXPECT_EQ(interp.formulation.interp_value_gap, 2);
+  EXPECT_TRUE(interp.formulation.project_bones) << "chosen on validation subjects 02 + 14 and MSR 1-5 (README)";
+  EXPECT_TRUE(sensor.formulation.project_bones) << "the live model projects its bones (README)";
   const TrainConfig before = load("sensor_value.json");
   EXPECT_EQ(before.formulation.hold, Formulation::Hold::kValue);
   EXPECT_EQ(before.formulation.occluded_bound, 0.25);
