@@ -73,7 +73,8 @@ struct Formulation {
   int current_block() const { return window - 1 - lookahead; }
   nn::ResidualHead head() const;
   std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
-  // Anything but the paper's plain default, so the model file records it.
+  // The paper's plain formulation with nothing after the network: what a model file without the
+  // formulation attribute means (so save_model writes the attribute for anything else).
   bool is_default() const { return is_paper() && !project_bones; }
 };
 

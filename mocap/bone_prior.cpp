@@ -27,12 +27,6 @@ double BoneLengths::length(int j) const {
   return count_[i] > 0 ? sum_[i] / static_cast<double>(count_[i]) : 0.0;
 }
 
-bool BoneLengths::any() const {
-  for (long c : count_)
-    if (c > 0) return true;
-  return false;
-}
-
 std::uint32_t observed_joints(const float* confidence) {
   std::uint32_t bits = 0;
   for (int j = 0; j < kJointCount; ++j)

@@ -35,7 +35,6 @@ class BoneLengths {
   // The bone from kJointParent[j] to joint j (j in 1..16): its mean length so far, 0 while
   // neither end pair has been observed.
   double length(int joint) const;
-  bool any() const;
 
  private:
   std::array<double, kJointCount> sum_{};

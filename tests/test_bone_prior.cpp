@@ -39,12 +39,10 @@ TEST(BoneLengths, AreTheRunningMeanOfTheBonesWhoseEndsWereBothObserved) {
     b[static_cast<std::size_t>(j)] = Vec3(0, 0.3 * j, 0);
   }
   BoneLengths l;
-  EXPECT_FALSE(l.any());
   EXPECT_EQ(l.length(kLeftWrist), 0.0) << "unknown until observed";
   l.observe(a.data(), kAllJoints);
   // The second frame did not track the left elbow: neither of its two bones counts.
   l.observe(b.data(), kAllJoints & ~(1u << kLeftElbow));
-  EXPECT_TRUE(l.any());
   EXPECT_NEAR(l.length(kTorso), (bone(a, kTorso) + bone(b, kTorso)) / 2, 1e-12);
   EXPECT_NEAR(l.length(kLeftElbow), bone(a, kLeftElbow), 1e-12);
   EXPECT_NEAR(l.length(kLeftWrist), bone(a, kLeftWrist), 1e-12);
@@ -56,7 +54,7 @@ TEST(BoneLengths, AreTheRunningMeanOfTheBonesWhoseEndsWereBothObserved) {
   EXPECT_EQ(observed_joints_of_mask(static_cast<std::uint16_t>(1u << (kHead - 1))), kAllJoints & ~(1u << kHead))
       << "feature joint i is joint i + 1; the waist counts as observed";
   l.reset();
-  EXPECT_FALSE(l.any());
+  for (int j = 1; j < kJointCount; ++j) EXPECT_EQ(l.length(j), 0.0) << "reset forgets joint " << j;
 }
 
 // On the walking figure with white noise (9 mm per axis, the paper's displacement), projected onto

@@ -506,14 +506,6 @@ export function networkInputs(enc, form) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The whole denoiser (infer/denoiser.cpp Denoiser::denoise).
-
-// filter: { kind: 'none'|'sg'|'sg-causal', window = 7, order = 2 }.
-// settings.formulation (settingsFromMetadata; the paper's when absent) says how the rows are built.
-// runNetwork(rows: Float32Array(n * width), n, width) -> Promise<Float32Array(n * 112)>, the
-// estimated features of each row's frame (an exported residual model applies its head inside).
-// The recording may be in either convention; the result is in the recording's convention.
-// ---------------------------------------------------------------------------------------------
 // The bone-length projection (mocap/bone_prior.h, Formulation::project_bones).
 
 export const BONE_PROJECTION_SWEEPS = 20; // kBoneProjectionSweeps
@@ -574,6 +566,14 @@ export function projectBones(features, rec, enc) {
   return features;
 }
 
+// ---------------------------------------------------------------------------------------------
+// The whole denoiser (infer/denoiser.cpp Denoiser::denoise).
+
+// filter: { kind: 'none'|'sg'|'sg-causal', window = 7, order = 2 }.
+// settings.formulation (settingsFromMetadata; the paper's when absent) says how the rows are built.
+// runNetwork(rows: Float32Array(n * width), n, width) -> Promise<Float32Array(n * 112)>, the
+// estimated features of each row's frame (an exported residual model applies its head inside).
+// The recording may be in either convention; the result is in the recording's convention.
 export async function denoiseRecording(rec, settings, runNetwork, filter = { kind: 'none' }) {
   const native = rec.convention === 'unity' ? mirrorRecording(rec) : rec;
   const enc = encodeSequence(native, settings);
