@@ -124,6 +124,9 @@ OutputFormat output_format(const Args& a, const std::string& out) {
   }
 }
 
+const std::vector<FilterSettings::Kind> kDenoiseFilters = {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal,
+                                                           FilterSettings::Kind::kOneEuro};
+
 DenoiseRequest denoise_request_from_args(const Args& a) {
   DenoiseRequest r;
   r.out = a.required("--out");
@@ -136,9 +139,7 @@ DenoiseRequest denoise_request_from_args(const Args& a) {
   if (r.format == OutputFormat::kBvh && r.convention != Convention::kNative)
     throw UsageError("--convention unity does not apply to BVH output (BVH is right-handed, y up: native)");
   if (a.has("--compare") && r.format != OutputFormat::kJson) throw UsageError("--compare needs JSON output (--format json or OUT.json)");
-  r.filter = filter_settings_from_args(
-      a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSg, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
-      FilterSettings::Kind::kSg);
+  r.filter = filter_settings_from_args(a, kDenoiseFilters, FilterSettings{});  // checked now; the model's filter is the fallback once loaded
   r.policy = joint_policy_from_args(a);
   r.source_options = motion_options(a);
   r.source_options.csv_convention = r.convention;
@@ -240,6 +241,9 @@ int run_denoise(int argc, char** argv) {
                      ") is a real, already noisy one");
   const WeightPrecision precision = precision_from_args(a);
   const Denoiser denoiser = Denoiser::load(model_path_from_args(a, "denoise"), precision, WeightUse::kEverywhere);
+  // Without --filter: the model's own filter, else centred Savitzky-Golay (the paper's).
+  bool model_filter = false;
+  r.filter = model_filter_from_args(a, kDenoiseFilters, denoiser.formulation(), FilterSettings::Kind::kSg, &model_filter);
   PipelineSettings settings = denoiser.pipeline();
   if (r.scale) settings.scale = *r.scale;
   const LoadedMotion loaded = load_any_motion(inputs, r.source_options);
@@ -256,7 +260,7 @@ int run_denoise(int argc, char** argv) {
   const PoseSequence output = denoiser.denoise(input, r.filter, &settings, r.policy);
   const std::string extra = write_denoised(a, r, loaded, input, output, ground_truth);
   std::printf("%s: %d frames at %g Hz (%s), filter %s, scale %s, network applied to %s joints -> %s (%s%s)%s\n",
-              source.name.c_str(), output.frames, output.fps, std::string(kMotionFormatNames.name(loaded.format)).c_str(), std::string(kFilterNames.name(r.filter.kind)).c_str(),
+              source.name.c_str(), output.frames, output.fps, std::string(kMotionFormatNames.name(loaded.format)).c_str(), (std::string(kFilterNames.name(r.filter.kind)) + (model_filter ? " (the model's)" : "")).c_str(),
               std::string(kScaleModeNames.name(settings.scale)).c_str(), r.policy.describe().c_str(), r.out.c_str(), std::string(kOutputFormatNames.name(r.format)).c_str(),
               r.format == OutputFormat::kBvh ? "" : (std::string(", ") + convention_name(r.convention) + " convention").c_str(), extra.c_str());
   if (ground_truth != nullptr) {

@@ -317,14 +317,15 @@ int run_stream(int argc, char** argv) {
   }
   if (!a.positional().empty()) throw UsageError("unexpected argument '" + a.positional().front() + "'; frames come on stdin");
   const StreamFormat format = stream_format_from_args(a);
-  const FilterSettings filter = filter_settings_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
-                                                          FilterSettings::Kind::kSgCausal);
   const JointPolicy policy = joint_policy_from_args(a);
   const double stream_fps = a.fps(0);  // 0: the model's own rate
   StreamBodyLimits limits;
   limits.max_bodies = static_cast<int>(a.get_int("--max-bodies", limits.max_bodies, 1, kMaxStreamBodies));
   limits.timeout_frames = a.get_int("--body-timeout", static_cast<long>(limits.timeout_frames), 0, std::numeric_limits<long>::max());
   const Denoiser denoiser = load_stream_model(a);
+  // Without --filter: the model's own filter, else causal Savitzky-Golay.
+  const FilterSettings filter = model_filter_from_args(a, {FilterSettings::Kind::kNone, FilterSettings::Kind::kSgCausal, FilterSettings::Kind::kOneEuro},
+                                                       denoiser.formulation(), FilterSettings::Kind::kSgCausal);
   StreamBodies bodies(denoiser, filter, stream_fps, policy, limits);
 
   std::ios::sync_with_stdio(false);

@@ -19,9 +19,9 @@ void savgol_from_args(const Args& a, int& window, int& order) {
   order = static_cast<int>(o);
 }
 
-FilterSettings filter_settings_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, FilterSettings::Kind fallback) {
-  const std::string name = a.get("--filter", std::string(kFilterNames.name(fallback)));
-  FilterSettings f;
+FilterSettings filter_settings_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, const FilterSettings& fallback) {
+  const std::string name = a.get("--filter", std::string(kFilterNames.name(fallback.kind)));
+  FilterSettings f = fallback;
   bool ok = false;
   std::string list;
   for (const FilterSettings::Kind k : allowed) {
@@ -44,6 +44,17 @@ FilterSettings filter_settings_from_args(const Args& a, const std::vector<Filter
     throw UsageError(std::string("--min-cutoff/--beta/--d-cutoff: ") + e.what());
   }
   return f;
+}
+
+FilterSettings model_filter_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, const Formulation& model,
+                                      FilterSettings::Kind command_default, bool* from_model) {
+  FilterSettings fallback;
+  fallback.kind = command_default;
+  // An explicit --filter starts from that filter's default parameters (as the C ABI's explicit
+  // filters do); without it the parameter options adjust the model's own filter.
+  const bool own = !a.has("--filter");
+  if (from_model != nullptr) *from_model = own && model.filter.kind != FilterSettings::Kind::kNone;
+  return filter_settings_from_args(a, allowed, own ? model.filter_or(fallback) : fallback);
 }
 
 JointPolicy joint_policy_from_args(const Args& a) {

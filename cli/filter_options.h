@@ -7,14 +7,22 @@
 #include <vector>
 
 #include "cli/commands.h"
+#include "infer/formulation.h"
 #include "infer/joint_policy.h"
 #include "mocap/filter_settings.h"
 
 namespace posemend::cli {
 
-// --filter (one of `allowed`, `fallback` when absent), --sg-window, --sg-order, --min-cutoff,
-// --beta, --d-cutoff. UsageError naming the options on a bad value.
-FilterSettings filter_settings_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, FilterSettings::Kind fallback);
+// --filter (one of `allowed`), --sg-window, --sg-order, --min-cutoff, --beta, --d-cutoff, each
+// option that is absent taking `fallback`'s value (the model's own filter, or the command's
+// default: Formulation::filter_or). UsageError naming the options on a bad value.
+FilterSettings filter_settings_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, const FilterSettings& fallback);
+// The same for a model: without --filter, the model's own filter (Formulation::filter), which
+// --sg-window ... --d-cutoff adjust, or when it has none a filter of kind `command_default`;
+// with --filter, that filter with its default parameters and the options given. `*from_model`
+// (optional) says whether the model's own filter was taken.
+FilterSettings model_filter_from_args(const Args& a, const std::vector<FilterSettings::Kind>& allowed, const Formulation& model,
+                                      FilterSettings::Kind command_default, bool* from_model = nullptr);
 // --sg-window and --sg-order alone into `window` and `order` (whose values are the defaults).
 void savgol_from_args(const Args& a, int& window, int& order);
 

@@ -55,7 +55,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 7;  // 7: Model.ProjectsBones; 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
+  public const int AbiVersion = 8;  // 8: Filter.Model (the default), Model.OwnFilter(); 7: Model.ProjectsBones; 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -68,7 +68,7 @@ public static class Posemend {
     Ok = 0, NullArgument = 1, InvalidArgument = 2, File = 3, OutOfMemory = 4, Internal = 5,
     Limit = 6  // a new body beyond the Denoiser's max bodies (ABI 5)
   }
-  public enum Filter { None = 0, SgCausal = 1, OneEuro = 2, Sg = 3 }
+  public enum Filter { None = 0, SgCausal = 1, OneEuro = 2, Sg = 3, Model = 4 }  // Model: the model's own (ABI 8; the default)
   public enum Convention { Native = 0, Unity = 1 }
   public enum Apply { All = 0, Occluded = 1, LowConfidence = 2 }  // options.apply (ABI 3)
   // posemend_precision: the network's weights, converted on open (ABI 6).
@@ -135,6 +135,7 @@ public static class Posemend {
     [DllImport(Library)] public static extern Status posemend_model_is_residual(IntPtr model, out int residual);
     [DllImport(Library)] public static extern Status posemend_model_hold(IntPtr model, out int hold);
     [DllImport(Library)] public static extern Status posemend_model_projects_bones(IntPtr model, out int projects);
+    [DllImport(Library)] public static extern Status posemend_model_filter(IntPtr model, ref Options options);
     [DllImport(Library)] public static extern Status posemend_model_denoise_frames(IntPtr model, [In] Joint[] input, [Out] Joint[] output, UIntPtr frames, ref Options options);
     [DllImport(Library)] public static extern Status posemend_stream_create(IntPtr model, ref Options options, out IntPtr stream);
     [DllImport(Library)] public static extern void posemend_stream_destroy(IntPtr stream);
@@ -185,6 +186,9 @@ public static class Posemend {
     public bool HoldsBone { get { int n; Check(Native.posemend_model_hold(Handle, out n)); return n == 1; } }
     // Streams and Denoise project each estimate's bones onto the lengths seen so far (RunFeatures does not).
     public bool ProjectsBones { get { int n; Check(Native.posemend_model_projects_bones(Handle, out n)); return n != 0; } }
+    // What Filter.Model runs with this model: the options with filter and that filter's fields set
+    // to the model's own filter (or SgCausal when it has none), the rest as `options` has them.
+    public Options OwnFilter(Options options) { Check(Native.posemend_model_filter(Handle, ref options)); return options; }
     // rows x InputCount network inputs in, rows x OutputCount estimated features out (for the
     // paper's network: 112 raw features in and out).
     public void RunFeatures(float[] input, float[] output) {

@@ -43,6 +43,9 @@ std::string Formulation::describe() const {
   if (window > 1 || lookahead > 0) s += strprintf(", window %d", window);
   if (lookahead > 0) s += strprintf(", look-ahead %d", lookahead);
   if (project_bones) s += ", bones projected";
+  if (filter.kind == FilterSettings::Kind::kOneEuro)
+    s += strprintf(", One Euro %g/%g/%g after", filter.one_euro.min_cutoff_hz, filter.one_euro.beta, filter.one_euro.d_cutoff_hz);
+  if (filter.kind == FilterSettings::Kind::kSgCausal) s += strprintf(", causal Savitzky-Golay %d/%d after", filter.sg_window, filter.sg_order);
   return s;
 }
 
@@ -78,6 +81,11 @@ Formulation read_formulation(ConfigNode& n) {
   f.project_bones = n.boolean("project_bones", f.project_bones,
                               "the estimate's bones are projected onto the lengths the sensor has shown so far in the "
                               "sequence (the running mean of each tracked bone), after the network and the joint policy");
+  ConfigNode filter = n.child("filter");  // the model's own filter (kind none: the caller's default)
+  f.filter = read_filter_settings(filter);
+  filter.finish();
+  if (f.filter.kind == FilterSettings::Kind::kSg)
+    filter.fail("kind", "\"sg\" looks ahead; a model's own filter is causal: none, sg-causal or one-euro");
   return f;
 }
 
@@ -91,6 +99,7 @@ nlohmann::json formulation_to_json(const Formulation& f) {
   if (f.follow_parent) j["follow_parent"] = true;  // written only when on: earlier models' bytes stay
   if (f.interp_value_gap > 0) j["interp_value_gap"] = f.interp_value_gap;  // the same
   if (f.project_bones) j["project_bones"] = true;                            // the same
+  if (f.filter.kind != FilterSettings::Kind::kNone) j["filter"] = filter_settings_to_json(f.filter);  // the same
   return j;
 }
 

@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/json_config.h"
+#include "mocap/filter_settings.h"
 #include "nn/residual_head.h"
 
 namespace posemend {
@@ -58,6 +59,12 @@ struct Formulation {
   // network, not in it: training and its validation MAE do not see it, the ONNX graph leaves it
   // to the caller (the viewer's port applies it), and the joints the policy keeps stay fixed.
   bool project_bones = false;
+  // Any kind: the model's own temporal filter after the bone projection (kind none, sg-causal or
+  // one-euro: causal ones, so that a stream and a batch run agree), chosen with the model and
+  // used wherever the caller does not choose one (denoise and stream without --filter, the C ABI's
+  // POSEMEND_FILTER_MODEL, the viewer's port, evaluate's model rows). Kind none: the callers'
+  // own defaults, as before it existed.
+  FilterSettings filter;
   int window = 1;       // K frames, 1..64
   int lookahead = 0;    // L frames, 0..K-1 (0: causal)
 
@@ -75,7 +82,9 @@ struct Formulation {
   std::string describe() const;  // "plain", "residual (bound 0.25), window 5"
   // The paper's plain formulation with nothing after the network: what a model file without the
   // formulation attribute means (so save_model writes the attribute for anything else).
-  bool is_default() const { return is_paper() && !project_bones; }
+  bool is_default() const { return is_paper() && !project_bones && filter.kind == FilterSettings::Kind::kNone; }
+  // The filter a caller that chose none runs: the model's own, else `fallback` (kind and parameters).
+  FilterSettings filter_or(const FilterSettings& fallback) const { return filter.kind == FilterSettings::Kind::kNone ? fallback : filter; }
 };
 
 // The head's follow map for follow_parent (112 entries): each position feature of a joint whose

@@ -43,6 +43,11 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 8: POSEMEND_FILTER_MODEL (the model's own filter, configs/sensor.json's live model's One Euro
+ *    since 2026-12-25; sg-causal for a model without one) was added and is the new default of
+ *    posemend_options_default, so a caller of the defaults runs the filter the model was chosen
+ *    with; posemend_model_filter tells which. A caller that sets options.filter explicitly gets
+ *    exactly what it got before.
  * 7: posemend_model_projects_bones (whether streams and batch denoising project each estimate's
  *    bones onto the lengths seen so far, configs/sensor.json's live model since 2026-12-24; the
  *    network calls never do) was added. Structs and the other signatures are unchanged.
@@ -61,7 +66,7 @@ extern "C" {
  *    input width, widths checked) were added. Structs and the other signatures are unchanged:
  *    a caller of ABI 3 runs the paper's model exactly as before.
  * 3: options.apply and options.apply_threshold. 2: options.fps. */
-#define POSEMEND_ABI_VERSION 7
+#define POSEMEND_ABI_VERSION 8
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -80,7 +85,10 @@ typedef enum posemend_filter {
   POSEMEND_FILTER_NONE = 0,
   POSEMEND_FILTER_SG_CAUSAL = 1, /* causal Savitzky-Golay on the network's output features */
   POSEMEND_FILTER_ONE_EURO = 2,  /* One Euro filter on the decoded positions (causal) */
-  POSEMEND_FILTER_SG = 3         /* centred Savitzky-Golay: batch calls only (a stream uses sg-causal) */
+  POSEMEND_FILTER_SG = 3,        /* centred Savitzky-Golay: batch calls only (a stream uses sg-causal) */
+  POSEMEND_FILTER_MODEL = 4      /* the model's own filter and its parameters (posemend_model_filter; the
+                                    options' sg and one_euro fields do not apply), or sg-causal with the
+                                    options' sg fields when the model has none (ABI 8) */
 } posemend_filter;
 
 /* Which joints the network's estimate replaces (the others keep the input's values, before the
@@ -121,7 +129,7 @@ typedef struct posemend_joint {
  * another version of this header). */
 typedef struct posemend_options {
   uint32_t struct_size;
-  int32_t filter;              /* posemend_filter; default POSEMEND_FILTER_SG_CAUSAL */
+  int32_t filter;              /* posemend_filter; default POSEMEND_FILTER_MODEL (ABI 8; before: SG_CAUSAL) */
   int32_t convention;          /* posemend_convention; default POSEMEND_CONVENTION_NATIVE */
   int32_t sg_window;           /* odd, >= 3; default 7 */
   int32_t sg_order;            /* in [0, sg_window - 1]; default 2 */
@@ -205,6 +213,12 @@ POSEMEND_API posemend_status posemend_model_hold(const posemend_model* model, in
  * keeps fixed; 0: they do not. posemend_model_run_inputs and run_features return the network's
  * estimate without it: a caller who assembles rows itself applies it itself. ABI 7. */
 POSEMEND_API posemend_status posemend_model_projects_bones(const posemend_model* model, int32_t* out_projects);
+/* What POSEMEND_FILTER_MODEL runs with this model: sets options->filter (NONE, SG_CAUSAL or
+ * ONE_EURO) and that filter's fields (sg_window and sg_order, or the three one_euro fields) to the
+ * model's own filter, or to sg-causal with the options' sg fields left as they are when the model
+ * has none; the other fields are untouched. options->struct_size must be set (fill it with
+ * posemend_options_default first). ABI 8. */
+POSEMEND_API posemend_status posemend_model_filter(const posemend_model* model, posemend_options* options);
 
 /* The network on assembled input rows (the layout above): rows x input_count floats in, rows x
  * output_count out, row-major; in and out may be the same buffer (output rows are never wider).

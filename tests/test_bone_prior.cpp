@@ -125,7 +125,7 @@ TEST(BoneProjection, OnAFeatureRowEqualsTheWorldProjection) {
   project_bone_lengths(world.data(), l, 1.0, 1u << kLeftHip);
   for (int i = 0; i < kFeatureJointCount; ++i)
     for (int c = 0; c < 3; ++c)
-      EXPECT_NEAR(row[static_cast<std::size_t>(i * kFeaturesPerJoint + c)] * scale, world[static_cast<std::size_t>(i + 1)][c] - world[0][c], 1e-6) << i << " " << c;
+      EXPECT_NEAR(static_cast<double>(row[static_cast<std::size_t>(i * kFeaturesPerJoint + c)]) * scale, world[static_cast<std::size_t>(i + 1)][c] - world[0][c], 1e-6) << i << " " << c;
   EXPECT_EQ(row[3], 0.25f);
 }
 

@@ -214,7 +214,7 @@ TEST(CApiQueries, VersionsCountsAndNames) {
   posemend_options o;
   ASSERT_EQ(posemend_options_default(&o), POSEMEND_OK);
   EXPECT_EQ(o.struct_size, sizeof(posemend_options));
-  EXPECT_EQ(o.filter, POSEMEND_FILTER_SG_CAUSAL);
+  EXPECT_EQ(o.filter, POSEMEND_FILTER_MODEL) << "ABI 8: the model's own filter (sg-causal for a model without one)";
   EXPECT_EQ(o.sg_window, 7);
   EXPECT_EQ(o.sg_order, 2);
   EXPECT_EQ(sizeof(posemend_options), 64u);  // the C# binding's layout
@@ -273,6 +273,8 @@ Formulation live_formulation(int window = 4) {
   f.window = window;
   f.hold = Formulation::Hold::kBone;  // configs/sensor.json's
   f.project_bones = true;             // and so
+  f.filter.kind = FilterSettings::Kind::kOneEuro;  // and its own filter, as configs/sensor.json's
+  f.filter.one_euro = {4.0, 64.0, 1.0};
   return f;
 }
 PoseSequence live_sequence(int frames = 60) {
@@ -378,6 +380,59 @@ TEST_F(CApiLive, StreamEqualsStreamDenoiser) {
   ASSERT_EQ(posemend_stream_reset(st), POSEMEND_OK);
   EXPECT_LE(max_difference(c_stream(st, seq_), reference_stream(*reference_, filter_of(o), rounded)), kLiveTolerance);
   posemend_stream_destroy(st);
+}
+
+// The model's own filter (ABI 8): posemend_model_filter reports it, the default options
+// (POSEMEND_FILTER_MODEL) run it in streams and batch calls, exactly as the explicit One Euro
+// options with its parameters do, and a model without one runs sg-causal for it.
+TEST_F(CApiLive, TheDefaultFilterIsTheModelsOwn) {
+  posemend_options o;
+  ASSERT_EQ(posemend_options_default(&o), POSEMEND_OK);
+  posemend_options own = o;
+  ASSERT_EQ(posemend_model_filter(model_, &own), POSEMEND_OK) << posemend_last_error();
+  EXPECT_EQ(own.filter, POSEMEND_FILTER_ONE_EURO);
+  EXPECT_EQ(own.one_euro_min_cutoff_hz, 4.0);
+  EXPECT_EQ(own.one_euro_beta, 64.0);
+  EXPECT_EQ(own.one_euro_d_cutoff_hz, 1.0);
+  EXPECT_EQ(own.sg_window, o.sg_window) << "the other fields untouched";
+  const PoseSequence rounded = float_rounded(seq_);
+  auto c_difference = [](const std::vector<posemend_joint>& x, const std::vector<posemend_joint>& y) {
+    double worst = 0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(double(x[i].position[k]) - double(y[i].position[k])));
+    return worst;
+  };
+  const auto by_default = streamed(model_, o, seq_);
+  EXPECT_EQ(c_difference(by_default, streamed(model_, own, seq_)), 0.0) << "the same filter, the same code";
+  EXPECT_LE(max_difference(by_default, reference_stream(*reference_, file_.formulation.filter, rounded)), kLiveTolerance);
+  EXPECT_GT(c_difference(by_default, streamed(model_, options_with(POSEMEND_FILTER_NONE), seq_)), 1e-4) << "the filter smooths";
+  // Batch: posemend_model_denoise_frames with the defaults equals it with the explicit options.
+  std::vector<posemend_joint> in(u(seq_.frames * kJointCount)), a(in.size()), b(in.size());
+  for (int f = 0; f < seq_.frames; ++f) {
+    const auto c = c_frame(seq_, f);
+    std::copy(c.begin(), c.end(), in.begin() + f * kJointCount);
+  }
+  ASSERT_EQ(posemend_model_denoise_frames(model_, in.data(), a.data(), u(seq_.frames), &o), POSEMEND_OK) << posemend_last_error();
+  ASSERT_EQ(posemend_model_denoise_frames(model_, in.data(), b.data(), u(seq_.frames), &own), POSEMEND_OK) << posemend_last_error();
+  EXPECT_EQ(c_difference(a, b), 0.0);
+  // Errors.
+  EXPECT_EQ(posemend_model_filter(nullptr, &own), POSEMEND_ERROR_NULL_ARGUMENT);
+  EXPECT_EQ(posemend_model_filter(model_, nullptr), POSEMEND_ERROR_NULL_ARGUMENT);
+  posemend_options bad = o;
+  bad.struct_size = 8;
+  EXPECT_EQ(posemend_model_filter(model_, &bad), POSEMEND_ERROR_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(posemend_last_error()).find("struct_size is 8"), std::string::npos) << posemend_last_error();
+  // A model without a filter of its own: the default is sg-causal.
+  Formulation plain_live = live_formulation();
+  plain_live.filter = FilterSettings{};
+  write_artifact(dir_ + "/nofilter.pmd", test::fitted_formulation_file(synthetic_sequence(90), plain_live, 48, 11, 5), ArtifactPrecision::kFp32);
+  posemend_model* m = nullptr;
+  ASSERT_EQ(posemend_model_open((dir_ + "/nofilter.pmd").c_str(), &m), POSEMEND_OK) << posemend_last_error();
+  posemend_options none_own = o;
+  ASSERT_EQ(posemend_model_filter(m, &none_own), POSEMEND_OK);
+  EXPECT_EQ(none_own.filter, POSEMEND_FILTER_SG_CAUSAL);
+  EXPECT_EQ(c_difference(streamed(m, o, seq_), streamed(m, options_with(POSEMEND_FILTER_SG_CAUSAL), seq_)), 0.0);
+  posemend_model_close(m);
 }
 
 // The fp16 artifact: the same as the stream over the fp16-rounded weights (kLiveTolerance), and
@@ -527,7 +582,7 @@ TEST_F(CApiLive, RunInputsTakesTheNetworksRowsAndChecksTheirWidth) {
   EXPECT_TRUE(std::equal(got.begin(), got.end(), inplace.begin()));
   EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), kFeatureCount, got.data(), kFeatureCount, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
   EXPECT_NE(std::string(posemend_last_error()).find("rows of 112 inputs and 112 outputs given; the model (residual (bounds 0.2, 0.5), "
-                                                    "window 4, bones projected) takes rows of 512 inputs and gives 112 outputs"),
+                                                    "window 4, bones projected, One Euro 4/64/1 after) takes rows of 512 inputs and gives 112 outputs"),
             std::string::npos)
       << posemend_last_error();
   EXPECT_EQ(posemend_model_run_inputs(model_, rows.data(), width, got.data(), 224, 1), POSEMEND_ERROR_INVALID_ARGUMENT);
@@ -995,7 +1050,7 @@ TEST(CApiLibrary, ExportsOnlyTheCApiAndHoldsNothingOfTrain) {
     EXPECT_EQ(name.rfind("posemend_", 0), 0u) << "exported: " << line;
     ++exported;
   }
-  EXPECT_EQ(exported, 31);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold, ABI 6 posemend_model_open_precision, ABI 7 posemend_model_projects_bones
+  EXPECT_EQ(exported, 32);  // ABI 4 added 6, ABI 5 the 4 body calls and posemend_model_hold, ABI 6 posemend_model_open_precision, ABI 7 posemend_model_projects_bones, ABI 8 posemend_model_filter
   // The full symbol table (not stripped): no function of train/ was linked in.
   ASSERT_EQ(run_command(std::string("nm -C ") + shell_quote(POSEMEND_CAPI_LIBRARY), &out), 0);
   for (const char* train_symbol : {"posemend::train_model(", "posemend::run_sweep(", "posemend::prepare_dataset(", "TrainConfig"})
@@ -1283,8 +1338,8 @@ TEST(CApiCSharp, MonoBindingStreamsARealRecordingLikeStreamDenoiser) {
         << out;
     EXPECT_NE(out.find("csharp ok: " + std::to_string(seq.frames) + " frames"), std::string::npos) << out;
     EXPECT_NE(out.find("csharp bodies ok"), std::string::npos) << out;
-    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1 bone 1 projects 1"
-                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0 bone 0 projects 0"),
+    EXPECT_NE(out.find(live ? "model inputs 512 outputs 112 window 4 lookahead 0 residual 1 bone 1 projects 1 filter OneEuro 4/64"
+                            : "model inputs 112 outputs 112 window 1 lookahead 0 residual 0 bone 0 projects 0 filter SgCausal 1/0"),
               std::string::npos)
         << out;
     // The C# output equals StreamDenoiser (sg-causal) on the same float frames, mirrored back:

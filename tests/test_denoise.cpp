@@ -643,6 +643,51 @@ TEST_F(StreamCli, RealMsrRecordingOneLinePerFrameRecoversFromAMalformedLineAndRe
   }
 }
 
+// The model's own filter (Formulation::filter, configs/sensor.json's One Euro): without --filter,
+// denoise and stream run it, exactly as the explicit options with its parameters; a parameter
+// option alone changes it; a model without one keeps the commands' own defaults (sg, sg-causal).
+TEST_F(DenoiseCli, WithoutFilterOptionsTheModelsOwnFilterRuns) {
+  ModelFile m = test::fitted_resnet_file(clean_, 64, 7, 3, "first-frame");
+  m.formulation.filter.kind = FilterSettings::Kind::kOneEuro;
+  m.formulation.filter.one_euro = {4.0, 64.0, 1.0};
+  const std::string own = dir_ + "/own.h5";
+  save_model(own, m);
+  PoseSequence noisy = clean_;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0.0, 0.01);
+  for (Vec3& p : noisy.position_m) p += Vec3(n(rng), n(rng), n(rng));
+  const std::string in = dir_ + "/noisy.csv";
+  write_pose_csv(noisy, in, Convention::kNative);
+  auto run = [&](const std::string& model, const std::string& options, std::string* said = nullptr) {
+    const std::string out = dir_ + "/o" + std::to_string(std::hash<std::string>{}(model + options)) + ".csv";
+    std::string text;
+    EXPECT_EQ(run_command(denoise("--model " + shell_quote(model) + " " + shell_quote(in) + " --out " + shell_quote(out) + " " + options), &text), 0) << text;
+    if (said != nullptr) *said = text;
+    return read_file(out);
+  };
+  std::string said;
+  const std::string by_default = run(own, "", &said);
+  EXPECT_NE(said.find("filter one-euro (the model's)"), std::string::npos) << said;
+  EXPECT_EQ(by_default, run(own, "--filter one-euro --min-cutoff 4 --beta 64 --d-cutoff 1"));
+  EXPECT_NE(by_default, run(own, "--filter none")) << "it filters";
+  EXPECT_EQ(run(own, "--beta 8"), run(own, "--filter one-euro --min-cutoff 4 --beta 8"));
+  EXPECT_NE(run(own, "--filter sg"), by_default) << "an explicit --filter wins";
+  EXPECT_EQ(run(random_, ""), run(random_, "--filter sg")) << "no filter of its own: denoise's default, sg";
+  // stream, the same.
+  std::ofstream(dir_ + "/s.txt") << stream_lines(read_pose_csv(in).sequence);
+  auto stream = [&](const std::string& model, const std::string& options) {
+    const std::string out = dir_ + "/stream.txt";
+    EXPECT_EQ(sh(posemend_binary() + " stream --model " + shell_quote(model) + " " + options + " < " + shell_quote(dir_ + "/s.txt") + " > " +
+                 shell_quote(out) + " 2> /dev/null"),
+              0);
+    return read_file(out);
+  };
+  const std::string streamed = stream(own, "");
+  EXPECT_EQ(streamed, stream(own, "--filter one-euro --min-cutoff 4 --beta 64"));
+  EXPECT_NE(streamed, stream(own, "--filter sg-causal"));
+  EXPECT_EQ(stream(random_, ""), stream(random_, "--filter sg-causal")) << "no filter of its own: stream's default, sg-causal";
+}
+
 TEST_F(StreamCli, OfflineSgCausalEqualsTheStream) {
   // Both strictly causal with the running-median scale: the same frames give the same poses
   // (up to the GEMM's summation order at batch 1 vs batch N and the 9-digit text).

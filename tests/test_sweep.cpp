@@ -171,6 +171,7 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
       EXPECT_EQ(p.config.final_model, FinalModel::kBestFold) << p.name;
       EXPECT_EQ(p.overrides.count("/formulation/hold"), 1u) << file << ": " << p.name << " fixes the hold";
       EXPECT_EQ(p.overrides.count("/formulation/project_bones"), 1u) << file << ": " << p.name << " fixes the projection";
+      EXPECT_EQ(p.overrides.count("/formulation/filter/kind"), 1u) << file << ": " << p.name << " fixes the model's own filter (none)";
     }
     points.insert(points.end(), l.points.begin(), l.points.end());
   }
@@ -178,17 +179,20 @@ TEST(SweepConfig, GridExpandsToTheProductWithStableNames) {
   const nlohmann::json live_json = read_json_file(live_file);
   nlohmann::json live = TrainConfig::from_json(&live_json, live_file).resolved;
   const auto chosen = std::find_if(points.begin(), points.end(),
-                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_hold=bone_occluded_bound=0.01_project_bones=false"; });
+                                   [](const SweepPoint& p) { return p.name == "final=best-fold_bound=0.05_kind=none_hold=bone_occluded_bound=0.01_project_bones=false"; });
   ASSERT_NE(chosen, points.end());
   nlohmann::json point = chosen->config.resolved;
   EXPECT_EQ(point["cross_validation"]["final"], "best-fold");
   point["cross_validation"]["final"] = live["cross_validation"]["final"];
-  // The sweeps keep the bone projection off (their MSR columns in the README were measured
-  // without it); it was chosen after them, on validation subjects (README, the bone-length
-  // projection), and is the one other difference.
+  // The sweeps keep the bone projection and the model's own filter off (their MSR columns in the
+  // README were measured without them); both were chosen after them, on validation subjects
+  // (README, the bone-length projection and the model's own filter), and are the other differences.
   EXPECT_EQ(point["formulation"]["project_bones"], false);
   point["formulation"]["project_bones"] = true;
-  EXPECT_EQ(point, live) << "configs/sensor.json is the selected point, bones projected";
+  EXPECT_EQ(point["formulation"]["filter"]["kind"], "none");
+  point["formulation"]["filter"] = live["formulation"]["filter"];
+  EXPECT_EQ(live["formulation"]["filter"]["kind"], "one-euro");
+  EXPECT_EQ(point, live) << "configs/sensor.json is the selected point, bones projected, its One Euro filter";
 }
 
 TEST(Sweep, TinySweepWritesASortedLeaderboardAndPlotAndARerunSkips) {

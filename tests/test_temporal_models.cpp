@@ -489,6 +489,57 @@ TEST(ProjectBones, GivesTheEstimatesBonesTheObservedLengthsKeepsPolicyJointsAndI
   std::filesystem::remove_all(dir);
 }
 
+// The model's own filter (Formulation::filter): read from the formulation section (causal kinds
+// only), written only when set (a model without one keeps its bytes), kept by the model file,
+// named by describe(), and the fallback of a caller that chose none (filter_or).
+TEST(ModelFilter, IsReadWrittenOnlyWhenSetKeptByTheFileAndCausal) {
+  auto read = [](const std::string& text) {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    ConfigNode n(&j, "t.json", "/formulation", nullptr);
+    Formulation f = read_formulation(n);
+    n.finish();
+    return f;
+  };
+  const Formulation f = read(R"({"kind": "residual", "filter": {"kind": "one-euro", "one_euro": {"min_cutoff_hz": 4, "beta": 64}}})");
+  EXPECT_EQ(f.filter.kind, FilterSettings::Kind::kOneEuro);
+  EXPECT_EQ(f.filter.one_euro.min_cutoff_hz, 4.0);
+  EXPECT_EQ(f.filter.one_euro.beta, 64.0);
+  EXPECT_EQ(f.filter.one_euro.d_cutoff_hz, 1.0);
+  EXPECT_NE(f.describe().find("One Euro 4/64/1 after"), std::string::npos) << f.describe();
+  const nlohmann::json j = formulation_to_json(f);
+  EXPECT_EQ(j.at("filter").at("one_euro").at("beta"), 64.0);
+  EXPECT_EQ(read(j.dump()).filter.one_euro.min_cutoff_hz, 4.0) << "round trip";
+  EXPECT_FALSE(formulation_to_json(Formulation{}).contains("filter")) << "none: earlier models' bytes";
+  EXPECT_TRUE(Formulation{}.is_default());
+  Formulation paper;
+  paper.filter = f.filter;
+  EXPECT_FALSE(paper.is_default()) << "so the file records it";
+  FilterSettings sg;
+  sg.kind = FilterSettings::Kind::kSg;
+  EXPECT_EQ(paper.filter_or(sg).kind, FilterSettings::Kind::kOneEuro);
+  EXPECT_EQ(Formulation{}.filter_or(sg).kind, FilterSettings::Kind::kSg);
+  const std::string dir = test::temp_dir("model-filter");
+  save_model(dir + "/p.h5", formulated_model(paper, 8, 3));
+  const ModelFile back = load_model(dir + "/p.h5");
+  EXPECT_EQ(back.formulation.filter.kind, FilterSettings::Kind::kOneEuro);
+  EXPECT_EQ(back.formulation.filter.one_euro.beta, 64.0);
+  std::filesystem::remove_all(dir);
+  // Errors name the path: an offline filter, an unknown kind, a bad parameter, an unknown key.
+  auto error = [&](const std::string& text) {
+    try {
+      read(text);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error(R"({"filter": {"kind": "sg"}})").find("/formulation/filter/kind: \"sg\" looks ahead"), std::string::npos) << error(R"({"filter": {"kind": "sg"}})");
+  EXPECT_NE(error(R"({"filter": {"kind": "median"}})").find("/formulation/filter/kind"), std::string::npos);
+  EXPECT_NE(error(R"({"filter": {"kind": "one-euro", "one_euro": {"beta": -1}}})").find("beta must be finite and >= 0"), std::string::npos);
+  EXPECT_NE(error(R"({"filter": {"kind": "one-euro", "cutoff": 3}})").find("/formulation/filter/cutoff"), std::string::npos)
+      << error(R"({"filter": {"kind": "one-euro", "cutoff": 3}})");
+}
+
 INSTANTIATE_TEST_SUITE_P(Kinds, StreamWindowKinds, ::testing::Values(nn::ModelKind::resnet, nn::ModelKind::tcn),
                          [](const ::testing::TestParamInfo<nn::ModelKind>& i) { return i.param == nn::ModelKind::tcn ? std::string("tcn") : std::string("resnet"); });
 

@@ -166,6 +166,9 @@ TEST(TrainConfig, ShippedConfigsReadAndMatchTheirDescription) {
   EXPECT_EQ(interp.formulation.interp_value_gap, 2);
   EXPECT_TRUE(interp.formulation.project_bones) << "chosen on validation subjects 02 + 14 and MSR 1-5 (README)";
   EXPECT_TRUE(sensor.formulation.project_bones) << "the live model projects its bones (README)";
+  EXPECT_EQ(sensor.formulation.filter.kind, FilterSettings::Kind::kOneEuro) << "its own filter, chosen on validation subjects 02 + 14 (README)";
+  EXPECT_EQ(sensor.formulation.filter.one_euro.min_cutoff_hz, 4.0);
+  EXPECT_EQ(sensor.formulation.filter.one_euro.beta, 64.0);
   const TrainConfig before = load("sensor_value.json");
   EXPECT_EQ(before.formulation.hold, Formulation::Hold::kValue);
   EXPECT_EQ(before.formulation.occluded_bound, 0.25);

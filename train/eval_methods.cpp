@@ -137,6 +137,24 @@ Method with_projected_bones(Method m) {
   return m;
 }
 
+void apply_model_filter(const Scene& s, const FilterSettings& f, Estimate& e) {
+  if (f.kind == FilterSettings::Kind::kSgCausal || f.kind == FilterSettings::Kind::kSg)
+    e.features = sg_per_run(s.runs, e.features, f.sg_window, f.sg_order, SavgolMode::kCausal);
+  if (f.kind != FilterSettings::Kind::kOneEuro) return;
+  const std::vector<std::uint16_t> all_valid(s.rows(), 0);
+  e.world = filter_positions(decode_rows(s, e.features), all_valid, s.runs,
+                             [&](const PointSequence& p) { return one_euro(p, s.fps, f.one_euro); });
+  for (std::size_t r = 0; r < s.rows(); ++r) {
+    const FrameTransform& t = s.tf[r];
+    const Quat to_body = t.waist_rotation.conjugate();
+    for (int i = 0; i < kFeatureJointCount; ++i) {
+      const Vec3 p = to_body * (e.world.p[r * kJointCount + static_cast<std::size_t>(i + 1)] - t.waist_position_m) / t.scale_m;
+      float* o = e.features.data() + r * kFeatureCount + static_cast<std::size_t>(i * kFeaturesPerJoint);
+      for (int c = 0; c < 3; ++c) o[c] = static_cast<float>(p[c]);
+    }
+  }
+}
+
 std::vector<Method> model_methods(const LoadedModel& model, const std::string& latency) {
   // One network pass per scene and noise, shared by the two methods (the method list lives no
   // longer than the protocol's scenes).
@@ -159,21 +177,24 @@ std::vector<Method> model_methods(const LoadedModel& model, const std::string& l
   plain.latency = latency;
   plain.histogram = true;
   const bool project = den->formulation().project_bones;
-  plain.run = [predict, project](const Scene& s, const SceneNoise& n) {
+  const FilterSettings filter = den->formulation().filter;
+  plain.run = [predict, project, filter](const Scene& s, const SceneNoise& n) {
     Estimate e;
     e.features = predict(s, n);
     if (project) project_model_rows(s, n, e.features, false);
+    apply_model_filter(s, filter, e);
     return e;
   };
   Method hybrid = plain;
   hybrid.kind = "model-occluded-only";
   hybrid.name = model.label + ", occluded only";
   hybrid.histogram = false;
-  hybrid.run = [predict, project](const Scene& s, const SceneNoise& n) {
+  hybrid.run = [predict, project, filter](const Scene& s, const SceneNoise& n) {
     Estimate e;
     e.features = n.x;
     blend_occluded(e.features, predict(s, n), n.mask);
     if (project) project_model_rows(s, n, e.features, true);
+    apply_model_filter(s, filter, e);
     return e;
   };
   return {plain, hybrid};
@@ -238,7 +259,7 @@ OneEuroParams tune_one_euro(const Scene& tune, const SceneNoise& n) {
   OneEuroParams tuned{1.0, 0.0, 1.0};
   double best = std::numeric_limits<double>::infinity();
   for (double mc : {0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0})
-    for (double beta : {0.0, 0.1, 0.5, 2.0, 8.0, 32.0}) {
+    for (double beta : {0.0, 0.1, 0.5, 2.0, 8.0, 32.0, 64.0, 128.0, 256.0}) {
       const OneEuroParams p{mc, beta, 1.0};
       const double e = tuning_error(tune, n, [&](const PointSequence& x) { return one_euro(hold_last(x), tune.fps, p); });
       if (e < best) {

@@ -87,6 +87,12 @@ void run_model_per_run(const Denoiser& den, const Scene& s, const SceneNoise& n,
 // bones (features times the row's scale: metres), fixed: nothing but the waist, or
 // (keep_observed) the joints the input observed.
 void project_model_rows(const Scene& s, const SceneNoise& n, std::vector<float>& rows, bool keep_observed);
+// The model's own filter (Formulation::filter) on its estimate rows of a scene, as a stream runs
+// it: Savitzky-Golay on the features, causal; or One Euro on the decoded world positions of every
+// joint (the waist too) at the scene's rate, e.world then holding them and the position features
+// re-encoded from them with each row's transform (so the MAE and the millimetres score one
+// estimate). Kind none: nothing.
+void apply_model_filter(const Scene& s, const FilterSettings& filter, Estimate& e);
 // A position filter with the projection after it, on its world poses (lengths from the decoded
 // input's observed bones): "<name>+bones)" for a name ending in ")".
 Method with_projected_bones(Method m);

@@ -173,12 +173,11 @@ std::vector<long> mae_histogram(const std::vector<float>& a, const std::vector<f
   return h;
 }
 
-std::vector<float> sg_per_run(const RowRuns& runs, const std::vector<float>& features, int window, int order) {
+std::vector<float> sg_per_run(const RowRuns& runs, const std::vector<float>& features, int window, int order, SavgolMode mode) {
   std::vector<float> out(features.size());
   for (const auto& [b, e] : runs) {
     const std::span<const float> in(features.data() + b * kFeatureCount, (e - b) * kFeatureCount);
-    savgol_filter_features(in, std::span<float>(out.data() + b * kFeatureCount, (e - b) * kFeatureCount), window, order,
-                           SavgolMode::kCentered);
+    savgol_filter_features(in, std::span<float>(out.data() + b * kFeatureCount, (e - b) * kFeatureCount), window, order, mode);
   }
   return out;
 }

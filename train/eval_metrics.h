@@ -28,6 +28,7 @@
 
 #include "mocap/filters.h"
 #include "mocap/kinect17.h"
+#include "mocap/savgol.h"
 
 namespace posemend {
 
@@ -102,8 +103,9 @@ void find_doubling(GapCurve& g);
 double feature_mae(const std::vector<float>& a, const std::vector<float>& b);
 std::vector<long> mae_histogram(const std::vector<float>& a, const std::vector<float>& b);
 
-// The centred Savitzky-Golay filter on the features of each run.
-std::vector<float> sg_per_run(const RowRuns& runs, const std::vector<float>& features, int window, int order);
+// The Savitzky-Golay filter (centred, or causal) on the features of each run.
+std::vector<float> sg_per_run(const RowRuns& runs, const std::vector<float>& features, int window, int order,
+                              SavgolMode mode = SavgolMode::kCentered);
 
 // A position filter on each run of `input`, the masked joints invalid (the waist always valid);
 // rotations are kept as they are.

@@ -260,7 +260,7 @@ void deployment_protocol(const Scene& s, const std::vector<LoadedModel>& models,
       e.world.p.resize(sc.clean_w.p.size());
       e.world.q.resize(sc.clean_w.q.size());
       for (std::size_t r = 0; r < sc.runs.size(); ++r) {
-        const PoseSequence o = den->denoise(n.sequences[r], FilterSettings{}, &live);
+        const PoseSequence o = den->denoise(n.sequences[r], den->formulation().filter_or(FilterSettings{}), &live);  // its own filter, if any
         std::copy(o.position_m.begin(), o.position_m.end(), e.world.p.begin() + static_cast<std::ptrdiff_t>(sc.runs[r].first * kJointCount));
         std::copy(o.rotation.begin(), o.rotation.end(), e.world.q.begin() + static_cast<std::ptrdiff_t>(sc.runs[r].first * kJointCount));
       }

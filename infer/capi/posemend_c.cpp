@@ -102,6 +102,7 @@ posemend_status guarded(const char* function, F&& body) noexcept {
 // Checked options into FilterSettings (null: defaults).
 struct ResolvedOptions {
   FilterSettings filter;
+  bool model_filter = false;  // POSEMEND_FILTER_MODEL: `filter` is the fallback (sg-causal) for a model without its own
   JointPolicy policy;
   bool unity = false;
   double fps = 0;  // 0: the model's
@@ -110,7 +111,7 @@ struct ResolvedOptions {
 posemend_options default_options() {
   posemend_options o{};
   o.struct_size = sizeof(posemend_options);
-  o.filter = POSEMEND_FILTER_SG_CAUSAL;
+  o.filter = POSEMEND_FILTER_MODEL;
   o.convention = POSEMEND_CONVENTION_NATIVE;
   const FilterSettings d;
   o.sg_window = d.sg_window;
@@ -137,7 +138,11 @@ ResolvedOptions resolve(const posemend_options* given, const char* function) {
     case POSEMEND_FILTER_SG_CAUSAL: r.filter.kind = FilterSettings::Kind::kSgCausal; break;
     case POSEMEND_FILTER_ONE_EURO: r.filter.kind = FilterSettings::Kind::kOneEuro; break;
     case POSEMEND_FILTER_SG: r.filter.kind = FilterSettings::Kind::kSg; break;
-    default: bad("filter is " + std::to_string(o.filter) + ", expected 0 (none), 1 (sg-causal), 2 (one-euro) or 3 (sg)");
+    case POSEMEND_FILTER_MODEL:
+      r.filter.kind = FilterSettings::Kind::kSgCausal;
+      r.model_filter = true;
+      break;
+    default: bad("filter is " + std::to_string(o.filter) + ", expected 0 (none), 1 (sg-causal), 2 (one-euro), 3 (sg) or 4 (the model's)");
   }
   if (o.convention != POSEMEND_CONVENTION_NATIVE && o.convention != POSEMEND_CONVENTION_UNITY)
     bad("convention is " + std::to_string(o.convention) + ", expected 0 (native) or 1 (unity)");
@@ -172,6 +177,11 @@ ResolvedOptions resolve(const posemend_options* given, const char* function) {
     bad(std::string("apply_threshold: ") + e.what());
   }
   return r;
+}
+
+// The filter a call runs with `den`: the options' own, or (POSEMEND_FILTER_MODEL) the model's.
+FilterSettings filter_for(const ResolvedOptions& o, const Denoiser& den) {
+  return o.model_filter ? den.formulation().filter_or(o.filter) : o.filter;
 }
 
 // Checks one input frame: finite values, confidence in [0, 1]. Returns true when every rotation
@@ -356,6 +366,32 @@ posemend_status posemend_model_projects_bones(const posemend_model* model, int32
   return model_query("posemend_model_projects_bones", model, out, [](const Formulation& f) { return f.project_bones ? 1 : 0; });
 }
 
+posemend_status posemend_model_filter(const posemend_model* model, posemend_options* options) {
+  return guarded("posemend_model_filter", [&] {
+    const char* fn = "posemend_model_filter";
+    require(model, fn, "model");
+    require(options, fn, "options");
+    if (options->struct_size != sizeof(posemend_options))
+      fail(POSEMEND_ERROR_INVALID_ARGUMENT, std::string(fn) + ": options.struct_size is " + std::to_string(options->struct_size) + ", expected " +
+                                                std::to_string(sizeof(posemend_options)) + " (fill the options with posemend_options_default)");
+    const FilterSettings& f = model->denoiser->formulation().filter;
+    switch (f.kind) {
+      case FilterSettings::Kind::kOneEuro:
+        options->filter = POSEMEND_FILTER_ONE_EURO;
+        options->one_euro_min_cutoff_hz = f.one_euro.min_cutoff_hz;
+        options->one_euro_beta = f.one_euro.beta;
+        options->one_euro_d_cutoff_hz = f.one_euro.d_cutoff_hz;
+        break;
+      case FilterSettings::Kind::kSgCausal:
+        options->filter = POSEMEND_FILTER_SG_CAUSAL;
+        options->sg_window = f.sg_window;
+        options->sg_order = f.sg_order;
+        break;
+      default: options->filter = POSEMEND_FILTER_SG_CAUSAL;  // none of its own (a formulation's filter is causal)
+    }
+  });
+}
+
 posemend_status posemend_model_run_inputs(const posemend_model* model, const float* in, size_t input_count, float* out,
                                           size_t output_count, size_t rows) {
   return guarded("posemend_model_run_inputs",
@@ -414,7 +450,7 @@ posemend_status posemend_model_denoise_frames(const posemend_model* model, const
                     derived.rotation.begin() + static_cast<std::ptrdiff_t>((f + 1) * kJointCount),
                     seq.rotation.begin() + static_cast<std::ptrdiff_t>(f * kJointCount));
     }
-    const PoseSequence result = model->denoiser->denoise(seq, o.filter, nullptr, o.policy);
+    const PoseSequence result = model->denoiser->denoise(seq, filter_for(o, *model->denoiser), nullptr, o.policy);
     for (std::size_t i = 0; i < joints; ++i) write_joint(result.position_m[i], result.rotation[i], o.unity, out[i]);
   });
 }
@@ -429,7 +465,7 @@ posemend_status posemend_stream_create(const posemend_model* model, const poseme
     auto s = std::make_unique<posemend_stream>();
     s->denoiser = model->denoiser;
     s->unity = o.unity;
-    s->bodies = std::make_unique<StreamBodies>(*s->denoiser, o.filter, o.fps, o.policy);
+    s->bodies = std::make_unique<StreamBodies>(*s->denoiser, filter_for(o, *s->denoiser), o.fps, o.policy);
     s->one.fps = s->denoiser->fps();
     s->one.resize(1);
     *out_stream = s.release();

@@ -431,7 +431,7 @@ export function savgolFilterFeatures(features, window, order, mode = 'centered')
 // The network's input rows (infer/formulation.h, formulation.cpp).
 
 // The paper's formulation: one frame's 112 features in.
-export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0, hold: 'value', projectBones: false });
+export const PAPER_FORMULATION = Object.freeze({ kind: 'plain', window: 1, lookahead: 0, hold: 'value', projectBones: false, filter: null });
 
 // Floats per frame block (112, or 128 with the residual formulation's 16 visibility flags) and
 // per row (window blocks).
@@ -567,17 +567,49 @@ export function projectBones(features, rec, enc) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// The One Euro filter on decoded positions (mocap/filters.h OneEuroFilter, every joint valid):
+// per coordinate, the derivative against the previous filtered value, low-passed at dCutoffHz,
+// sets the cutoff minCutoffHz + beta |dx|; the first frame passes through. In place.
+
+function oneEuroAlpha(cutoffHz, rateHz) {
+  const tau = 1 / (2 * Math.PI * cutoffHz);
+  return 1 / (1 + tau * rateHz);
+}
+
+export function oneEuroPositions(positions, frames, fps, { minCutoffHz = 1, beta = 0, dCutoffHz = 1 } = {}) {
+  if (!(minCutoffHz > 0) || !(dCutoffHz > 0) || !(beta >= 0) || !(fps > 0))
+    throw new Error(`One Euro: expected cutoffs > 0, beta >= 0 and a rate > 0, got ${minCutoffHz}, ${beta}, ${dCutoffHz} at ${fps} Hz`);
+  const n = JOINT_COUNT * 3;
+  const alphaD = oneEuroAlpha(dCutoffHz, fps);
+  const xHat = positions.slice(0, n);
+  const dxHat = new Float64Array(n);
+  for (let f = 1; f < frames; ++f)
+    for (let i = 0; i < n; ++i) {
+      const x = positions[f * n + i];
+      const dx = (x - xHat[i]) * fps;
+      dxHat[i] = alphaD * dx + (1 - alphaD) * dxHat[i];
+      const a = oneEuroAlpha(minCutoffHz + beta * Math.abs(dxHat[i]), fps);
+      xHat[i] = a * x + (1 - a) * xHat[i];
+      positions[f * n + i] = xHat[i];
+    }
+  return positions;
+}
+
+// ---------------------------------------------------------------------------------------------
 // The whole denoiser (infer/denoiser.cpp Denoiser::denoise).
 
-// filter: { kind: 'none'|'sg'|'sg-causal', window = 7, order = 2 }.
+// filter: { kind: 'none'|'sg'|'sg-causal'|'one-euro', window = 7, order = 2, minCutoffHz = 1,
+// beta = 0, dCutoffHz = 1 }; omitted (undefined): the model's own (settings.formulation.filter,
+// Formulation::filter), else none.
 // settings.formulation (settingsFromMetadata; the paper's when absent) says how the rows are built.
 // runNetwork(rows: Float32Array(n * width), n, width) -> Promise<Float32Array(n * 112)>, the
 // estimated features of each row's frame (an exported residual model applies its head inside).
 // The recording may be in either convention; the result is in the recording's convention.
-export async function denoiseRecording(rec, settings, runNetwork, filter = { kind: 'none' }) {
+export async function denoiseRecording(rec, settings, runNetwork, filter = undefined) {
   const native = rec.convention === 'unity' ? mirrorRecording(rec) : rec;
   const enc = encodeSequence(native, settings);
   const form = settings.formulation ?? PAPER_FORMULATION;
+  filter = filter ?? form.filter ?? { kind: 'none' };
   const width = inputWidth(form);
   let out = await runNetwork(networkInputs(enc, form), enc.frames, width);
   if (!(out instanceof Float32Array) || out.length !== enc.features.length)
@@ -586,8 +618,9 @@ export async function denoiseRecording(rec, settings, runNetwork, filter = { kin
   const kind = filter.kind ?? 'none';
   if (kind === 'sg' || kind === 'sg-causal')
     out = savgolFilterFeatures(out, filter.window ?? 7, filter.order ?? 2, kind === 'sg' ? 'centered' : 'causal');
-  else if (kind !== 'none') throw new Error(`filter '${kind}', expected none, sg or sg-causal`);
+  else if (kind !== 'none' && kind !== 'one-euro') throw new Error(`filter '${kind}', expected none, sg, sg-causal or one-euro`);
   const result = decodeSequence(enc, out, rec.fps);
+  if (kind === 'one-euro') oneEuroPositions(result.positions, result.frames, rec.fps, filter);
   return rec.convention === 'unity' ? mirrorRecording(result) : result;
 }
 
@@ -839,6 +872,21 @@ export function settingsFromMetadata(meta, name = 'model.onnx') {
   return { alignment, scale, fps: meta.fps !== undefined ? Number(meta.fps) : 30, formulation: formulationFromMetadata(meta, name) };
 }
 
+// The model's own filter (Formulation::filter, infer/settings_json.cpp filter_settings_to_json:
+// kind, sg_window, sg_order, one_euro {min_cutoff_hz, beta, d_cutoff_hz}): the filter object
+// denoiseRecording takes, or null (none of its own).
+function filterFromFormulation(j, name) {
+  if (j === undefined || j.kind === 'none') return null;
+  const path = `${name}: /formulation/filter`;
+  if (j.kind !== 'sg-causal' && j.kind !== 'one-euro') throw new Error(`${path}/kind: '${j.kind}', expected none, sg-causal or one-euro`);
+  const e = j.one_euro ?? {};
+  const filter = { kind: j.kind, window: j.sg_window ?? 7, order: j.sg_order ?? 2, minCutoffHz: e.min_cutoff_hz ?? 1, beta: e.beta ?? 0, dCutoffHz: e.d_cutoff_hz ?? 1 };
+  for (const [k, v] of Object.entries(filter))
+    if (k !== 'kind' && !Number.isFinite(v)) throw new Error(`${path}: ${k} is ${JSON.stringify(v)}, expected a number`);
+  if (filter.kind === 'sg-causal') validateSavgol(filter.window, filter.order);
+  return Object.freeze(filter);
+}
+
 // The formulation an export records (infer/onnx_export.cpp, metadata 'formulation': kind, window,
 // lookahead, bounds); a model without it is the paper's.
 export function formulationFromMetadata(meta, name = 'model.onnx') {
@@ -860,5 +908,5 @@ export function formulationFromMetadata(meta, name = 'model.onnx') {
   if (hold !== 'value' && hold !== 'bone') throw new Error(`${name}: /formulation/hold: '${hold}', expected value or bone`);
   const projectBones = f.project_bones ?? false;
   if (typeof projectBones !== 'boolean') throw new Error(`${name}: /formulation/project_bones: expected true or false, got ${JSON.stringify(projectBones)}`);
-  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold, projectBones });
+  return Object.freeze({ kind: f.kind, window: f.window, lookahead: f.lookahead, hold, projectBones, filter: filterFromFormulation(f.filter, name) });
 }

@@ -338,7 +338,10 @@ async function maybeDenoise() {
   $('model-status').classList.remove('error');
   refreshInference();
   try {
-    const filter = { kind: $('filter').value, window: 7, order: 2 };
+    const chosen = $('filter').value;
+    const own = state.model.settings.formulation?.filter;
+    // "model": the model's own filter (its formulation's; none when it has none).
+    const filter = chosen === 'model' ? own ?? { kind: 'none' } : { kind: chosen, window: 7, order: 2 };
     const { session, settings } = state.model;
     const ort = await loadOrt();
     let networkMs = 0;
@@ -352,7 +355,7 @@ async function maybeDenoise() {
     inf.ms = performance.now() - t0;
     inf.networkMs = networkMs;
     inf.rows = state.toDenoise.frames;
-    inf.filter = filter.kind;
+    inf.filter = chosen === 'model' ? `${filter.kind} (the model's)` : filter.kind;
     inf.result = result; // in the recording's convention
     state.seqs.output = forDisplay(result);
     inf.comparison = state.fileOutput ? compare(state.seqs.output, state.fileOutput) : null;

@@ -60,11 +60,12 @@ class TempDir:
 
 
 # Small trained models: a paper-style network (one frame, 112 features in) and a live one
-# (residual with the bone hold of configs/sensor.json, a causal window of 4 frames: 4 x 128
-# inputs), 2 epochs on the synthetic prepared file.
+# (residual with the bone hold, the bone projection and the One Euro filter of configs/sensor.json,
+# a causal window of 4 frames: 4 x 128 inputs), 2 epochs on the synthetic prepared file.
 MODEL_CONFIGS = {
     "paper": '{"model": {"width": 32}, "cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
-    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4, "hold": "bone", "project_bones": true}, '
+    "live": '{"model": {"width": 32}, "formulation": {"kind": "residual", "window": 4, "hold": "bone", "project_bones": true, '
+            '"filter": {"kind": "one-euro", "one_euro": {"min_cutoff_hz": 4, "beta": 64}}}, '
             '"cross_validation": {"folds": 2}, "epochs": 2, "threads": 1}',
 }
 

@@ -53,7 +53,8 @@ class AgainstTheCommandLine(unittest.TestCase):
     def test_stream_equals_posemend_stream(self):
         for name in MODELS:
             with posemend.Model(MODELS[name][0]) as model:
-                for options in [{"filter": f} for f in FILTERS] + [{"filter": "one-euro", "convention": "unity", "fps": 60},
+                # {}: both defaults, the model's own filter (ABI 8; sg-causal for the paper's model).
+                for options in [{"filter": f} for f in FILTERS] + [{}, {"filter": "one-euro", "convention": "unity", "fps": 60},
                                                                     {"filter": "none", "apply": "occluded"}]:
                     with self.subTest(model=name, **options):
                         frames = support.mirror(FRAMES) if options.get("convention") == "unity" else FRAMES
@@ -105,6 +106,9 @@ class Semantics(unittest.TestCase):
         self.assertEqual((self.model.fps, self.model.lookahead), (30.0, 0))
         self.assertEqual((self.paper.hold, self.model.hold), ("value", "bone"))
         self.assertEqual((self.paper.projects_bones, self.model.projects_bones), (False, True))
+        # The model's own filter, what filter="model" (the default) runs (ABI 8).
+        self.assertEqual(self.model.filter, {"filter": "one-euro", "one_euro_min_cutoff_hz": 4.0, "one_euro_beta": 64.0, "one_euro_d_cutoff_hz": 1.0})
+        self.assertEqual(self.paper.filter, {"filter": "sg-causal", "sg_window": 7, "sg_order": 2})
         self.assertEqual(posemend.joint_names()[:2], ("waist", "torso"))
         self.assertGreaterEqual(posemend.load_library().posemend_abi_version(), posemend.ABI_VERSION)
 
@@ -196,7 +200,7 @@ class Errors(unittest.TestCase):
             self.model.denoise(FRAMES, filtr="sg")
         with self.assertRaisesRegex(TypeError, "unknown option 'bogus'"):
             posemend.Stream(self.model, bogus=1)
-        with self.assertRaisesRegex(ValueError, "option filter='median': expected one of none, sg-causal, one-euro, sg"):
+        with self.assertRaisesRegex(ValueError, "option filter='median': expected one of none, sg-causal, one-euro, sg, model"):
             self.model.denoise(FRAMES, filter="median")
         with self.assertRaisesRegex(TypeError, "option sg_window=7.5: expected an integer"):
             self.model.denoise(FRAMES, sg_window=7.5)

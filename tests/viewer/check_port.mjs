@@ -4,7 +4,8 @@
 //
 // usage: node check_port.mjs MODEL.onnx CASES.json
 //   CASES.json: [{ "name", "json": viewer JSON written by posemend denoise (its input is the
-//                  recording, its output the native result), "filter": "none"|"sg"|"sg-causal",
+//                  recording, its output the native result), "filter": "none"|"sg"|"sg-causal"|
+//                  "model" (the model's own: native denoise without --filter),
 //                  "scale": optional override of the model's scale mode,
 //                  "csv": optional: the recording as the paper's CSV instead of the JSON's input,
 //                  "features": optional raw float32 rows (frames x 112) of the native encoding of
@@ -43,7 +44,8 @@ async function main() {
     const doc = P.validateViewerJson(JSON.parse(readFileSync(c.json, 'utf8')), c.json);
     const settings = { ...modelSettings, ...(c.scale ? { scale: c.scale } : {}) };
     const rec = c.csv ? P.parsePaperCsv(readFileSync(c.csv, 'utf8'), c.csv) : P.recordingToDenoise(doc);
-    const result = await P.denoiseRecording(rec, settings, run, { kind: c.filter ?? 'none' });
+    // "model": the model's own filter (denoiseRecording without one), as native denoise without --filter.
+    const result = await P.denoiseRecording(rec, settings, run, c.filter === 'model' ? undefined : { kind: c.filter ?? 'none' });
     const native = P.recordingFromViewer(doc, 'output', false);
     const line = {
       name: c.name,

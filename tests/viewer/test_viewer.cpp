@@ -127,7 +127,7 @@ class Recordings : public ::testing::Test {
   // The live formulation (configs/sensor.json's: residual, a causal window; here K = 4 and a
   // small width), z-scores fitted on the recording's network input rows, untrained; h5 + onnx.
   // `hold`: how occluded positions are held (the port builds the held rows itself).
-  void make_live_model(Formulation::Hold hold = Formulation::Hold::kValue, bool project_bones = false) {
+  void make_live_model(Formulation::Hold hold = Formulation::Hold::kValue, bool project_bones = false, const FilterSettings& filter = {}) {
     model_ = dir_ + "/live.h5";
     onnx_ = dir_ + "/live.onnx";
     Formulation f;
@@ -137,6 +137,7 @@ class Recordings : public ::testing::Test {
     f.window = 4;
     f.hold = hold;
     f.project_bones = project_bones;
+    f.filter = filter;
     ModelFile m = test::fitted_formulation_file(cmu_, f, 64, 13, 7);
     m.training = {{"note", "viewer test model: residual window 4, not trained"}};
     save_model(model_, m);
@@ -356,10 +357,15 @@ TEST_F(Recordings, JavaScriptPortWithOnnxRuntimeWebEqualsNativeDenoising) {
 // JSON's rounding to 1e-6, as for the paper's model above.
 TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   if (const std::string m = missing_port_inputs(); !m.empty()) GTEST_SKIP() << m;
-  make_live_model(Formulation::Hold::kBone, true);
+  FilterSettings own;  // the model's own filter, as configs/sensor.json's (4 Hz, beta 64)
+  own.kind = FilterSettings::Kind::kOneEuro;
+  own.one_euro = {4.0, 64.0, 1.0};
+  make_live_model(Formulation::Hold::kBone, true, own);
   const auto [none, sg, causal, unity] = denoise_port_recordings("live");
+  const std::string model_filter = denoise_cmu("live_own.json", "");
   std::string out;
   const nlohmann::json cases = nlohmann::json::array({
+      {{"name", "live: cmu 02_01, the model's own filter (one-euro)"}, {"json", model_filter}, {"filter", "model"}},
       {{"name", "live: cmu 02_01, both noises, filter none"}, {"json", none}, {"filter", "none"}},
       {{"name", "live: cmu 02_01, filter sg"}, {"json", sg}, {"filter", "sg"}},
       {{"name", "live: cmu 02_01, filter sg-causal, running median"}, {"json", causal}, {"filter", "sg-causal"}, {"scale", "running-median"}},
@@ -370,8 +376,14 @@ TEST_F(Recordings, JavaScriptPortRunsAnExportedLiveModelLikeNativeDenoising) {
   const int rc = run_command("node " + shell_quote(test::source_dir() + "/tests/viewer/check_port.mjs") + " " + shell_quote(onnx_) + " " + shell_quote(dir_ + "/cases.json"), &out);
   std::printf("%s", out.c_str());
   EXPECT_EQ(rc, 0) << out;
-  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 6) << out;
-  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0,\"hold\":\"bone\",\"projectBones\":true}"), std::string::npos) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '\n'), 7) << out;
+  EXPECT_NE(out.find("\"formulation\":{\"kind\":\"residual\",\"window\":4,\"lookahead\":0,\"hold\":\"bone\",\"projectBones\":true,"
+                     "\"filter\":{\"kind\":\"one-euro\",\"window\":7,\"order\":2,\"minCutoffHz\":4,\"beta\":64,\"dCutoffHz\":1}}"),
+            std::string::npos)
+      << out;
+  // The filter did something: the model's own output is not the unfiltered one.
+  EXPECT_NE(nlohmann::json::parse(read_text_file(model_filter)).at("sequences").at("output"),
+            nlohmann::json::parse(read_text_file(none)).at("sequences").at("output"));
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex("\"occluded_joints\":(\\d+)"))) << out;
   EXPECT_GT(std::stoi(m[1]), 0);

@@ -9,7 +9,7 @@ import ctypes
 import os
 import threading
 
-ABI_VERSION = 7  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
+ABI_VERSION = 8  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
 JOINT_COUNT = 17
 FEATURE_COUNT = 112
 _LIBRARY_NAMES = ("libposemend.so.0", "libposemend.so")
@@ -58,6 +58,7 @@ _SIGNATURES = {
     "posemend_model_is_residual": (_status, [_handle, _i32]),
     "posemend_model_hold": (_status, [_handle, _i32]),
     "posemend_model_projects_bones": (_status, [_handle, _i32]),
+    "posemend_model_filter": (_status, [_handle, ctypes.POINTER(Options)]),
     "posemend_model_run_inputs": (_status, [_handle, _floats, ctypes.c_size_t, _floats, ctypes.c_size_t, ctypes.c_size_t]),
     "posemend_model_denoise_frames": (_status, [_handle, _floats, _floats, ctypes.c_size_t, ctypes.POINTER(Options)]),
     "posemend_stream_create": (_status, [_handle, ctypes.POINTER(Options), ctypes.POINTER(_handle)]),

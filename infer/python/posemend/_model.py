@@ -97,6 +97,16 @@ class Model(_Handle):
         # Streams and denoise project each estimate's bones onto the lengths seen so far (ABI 7);
         # run_inputs / run_features return the network's estimate without it.
         self.projects_bones = bool(self._query("projects_bones"))
+        # What filter="model" (the default) runs with this model (ABI 8): the options naming it,
+        # e.g. {"filter": "one-euro", "one_euro_min_cutoff_hz": 4.0, "one_euro_beta": 64.0, ...}.
+        self.filter = self._own_filter()
+
+    def _own_filter(self):
+        o = _options.make({})
+        _library.check(self._lib.posemend_model_filter(self.handle, ctypes.byref(o)))
+        kind = {v: k for k, v in _options.FILTERS.items()}[o.filter]
+        fields = {"one-euro": ("one_euro_min_cutoff_hz", "one_euro_beta", "one_euro_d_cutoff_hz"), "sg-causal": ("sg_window", "sg_order")}
+        return {"filter": kind, **{f: getattr(o, f) for f in fields.get(kind, ())}}
 
     def _query(self, name, kind=ctypes.c_int32):
         value = kind()

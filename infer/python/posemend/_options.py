@@ -6,7 +6,7 @@ import numbers
 
 from . import _library
 
-FILTERS = {"none": 0, "sg-causal": 1, "one-euro": 2, "sg": 3}
+FILTERS = {"none": 0, "sg-causal": 1, "one-euro": 2, "sg": 3, "model": 4}  # model: the model's own (ABI 8; the default)
 CONVENTIONS = {"native": 0, "unity": 1}
 APPLY = {"all": 0, "occluded": 1, "low-confidence": 2}
 PRECISIONS = {"fp32": 0, "fp16": 1, "bf16": 2, "int8": 3}  # posemend_precision (ABI 6)

@@ -106,9 +106,11 @@ static class Test {
       Check(model.Fps > 0, "model fps");
       // The formulation queries (ABI 4); the C++ test checks the printed line against the model.
       int inputs = model.InputCount;
-      Console.WriteLine(string.Format(inv, "model inputs {0} outputs {1} window {2} lookahead {3} residual {4} bone {5} projects {6}", inputs,
+      Posemend.Options own = model.OwnFilter(Posemend.Options.Default());  // what Filter.Model runs (ABI 8)
+      Console.WriteLine(string.Format(inv, "model inputs {0} outputs {1} window {2} lookahead {3} residual {4} bone {5} projects {6} filter {7} {8}/{9}", inputs,
                                       model.OutputCount, model.Window, model.Lookahead, model.IsResidual ? 1 : 0,
-                                      model.HoldsBone ? 1 : 0, model.ProjectsBones ? 1 : 0));
+                                      model.HoldsBone ? 1 : 0, model.ProjectsBones ? 1 : 0, (Posemend.Filter)own.filter,
+                                      own.one_euro_min_cutoff_hz, own.one_euro_beta));
       float[] row = new float[2 * inputs], estimate = new float[2 * model.OutputCount];
       for (int k = 0; k < row.Length; ++k) row[k] = 1f;  // residual flags 1: every joint tracked
       model.RunFeatures(row, estimate);
