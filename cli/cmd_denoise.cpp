@@ -46,7 +46,9 @@ constexpr const char* kDenoiseHelpOptions =
     "  --out FILE            output; its format is --format or the extension (.csv, .bvh, .json)\n"
     "  --format F            csv: the paper's CSV; bvh: Kinect17 hierarchy, ZYX Euler channels, metres\n"
     "                        (Blender: import at scale 1); json: the viewer format (infer/pose_json.h)\n"
-    "  --filter F            none | sg (centred Savitzky-Golay, the paper) | sg-causal | one-euro (default sg)\n"
+    "  --filter F            none | sg (centred Savitzky-Golay, the paper) | sg-causal | one-euro (default:\n"
+    "                        the model's own filter, e.g. the default model's One Euro; sg for a model\n"
+    "                        without one); without --filter the options below adjust the model's own\n"
     ;
 // After the filter options (filter_options.h prints them with their defaults).
 constexpr const char* kDenoiseHelpTail =

@@ -97,7 +97,9 @@ constexpr const char* kStreamHelpOptions =
     "  --max-bodies N        bodies live at once, 1 .. 1024 (default 16)\n"
     "  --body-timeout N      frames of the stream (every body's) after which a body without one is\n"
     "                        dropped; 0 = never (default 300)\n"
-    "  --filter F            none | sg-causal (default; causal Savitzky-Golay) | one-euro\n"
+    "  --filter F            none | sg-causal (causal Savitzky-Golay) | one-euro (default: the model's own\n"
+    "                        filter, e.g. the default model's One Euro; sg-causal for a model without\n"
+    "                        one); without --filter the options below adjust the model's own\n"
     ;
 // After the filter options (filter_options.h prints them with their defaults).
 constexpr const char* kStreamHelpTail =
