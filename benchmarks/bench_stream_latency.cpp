@@ -97,6 +97,14 @@ void time_model_file(const std::string& path, const PoseSequence& s, int warmup,
     std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx this model's fp32 sg-causal p50)\n",
                 (std::string("stream --precision ") + to_string(w) + ", sg-causal").c_str(), p.p50, p.p99, p.max, p.p50 / sg_p50);
   }
+  if (const FilterSettings::Kind own = d.model().formulation.filter.kind; own != FilterSettings::Kind::kNone) {
+    // What a stream without --filter runs: fp16 (the shipped weights) with the model's own filter.
+    const Denoiser shipped(d.model(), WeightPrecision::kFp16);
+    const Percentiles p = time_stream(shipped, s, own, warmup, frames);
+    std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx this model's fp32 sg-causal p50)\n",
+                ("stream --precision fp16, its own filter (" + std::string(kFilterNames.name(own)) + ")").c_str(), p.p50, p.p99, p.max,
+                p.p50 / sg_p50);
+  }
   if (d.model().formulation.project_bones) {
     // What the bone projection costs: the same model without it, fp16 (the shipped weights),
     // interleaved round by round so that a change in the machine's load hits both alike.
