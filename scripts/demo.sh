@@ -65,8 +65,8 @@ if [[ ! -d "$cmu" ]]; then
     rec=(tests/data/walk/walk_kinect_v2.txt --layout kinect-v2)
     name=walk_kinect_v2
   fi
-  $pm denoise "${rec[@]}" --filter sg-causal --compare --out "$out/$name.json"
-  $pm denoise "${rec[@]}" --filter sg-causal --out "$out/$name.bvh"
+  $pm denoise "${rec[@]}" --compare --out "$out/$name.json"   # the model's own filter (One Euro)
+  $pm denoise "${rec[@]}" --out "$out/$name.bvh"
   if [[ -d "$msr" ]]; then
     echo
     echo "== 6b. inspect: occlusions in real Kinect v1 recordings (MSR Action3D) =="

@@ -11,7 +11,8 @@ public class RecordedSkeletonPlayer : MonoBehaviour {
   public string recording = "walk.csv";
   [Tooltip("A posemend model artifact (.pmd: posemend export model.h5 --out denoiser.pmd) under StreamingAssets; empty: draw the recording as it is")]
   public string model = "";
-  public Posemend.Filter filter = Posemend.Filter.OneEuro;
+  [Tooltip("Model: the model's own filter (the default model's One Euro, 4 Hz, beta 64); or one of the others with its default parameters")]
+  public Posemend.Filter filter = Posemend.Filter.Model;
   public Color boneColor = Color.green;
   public float jointRadius = 0.03f;
 
