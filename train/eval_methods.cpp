@@ -238,11 +238,11 @@ double tuning_error(const Scene& tune, const SceneNoise& n, const std::function<
 KinectSmoothingParams tune_holt(const Scene& tune, const SceneNoise& n) {
   KinectSmoothingParams best_p;
   double best = std::numeric_limits<double>::infinity();
-  for (double smoothing : {0.25, 0.5, 0.75})
-    for (double correction : {0.1, 0.3, 0.6})
+  for (double smoothing : {0.0, 0.1, 0.25, 0.5, 0.75})
+    for (double correction : {0.1, 0.3, 0.6, 0.9})
       for (double prediction : {0.0, 0.25, 0.5})
-        for (double jitter : {0.01, 0.05})
-          for (double deviation : {0.02, 0.05, 0.1}) {
+        for (double jitter : {0.003, 0.01, 0.05})
+          for (double deviation : {0.005, 0.02, 0.05, 0.1}) {
             const KinectSmoothingParams p{smoothing, correction, prediction, jitter, deviation};
             const double e = tuning_error(tune, n, [&](const PointSequence& x) { return kinect_holt(hold_last(x), p); });
             if (e < best) {
