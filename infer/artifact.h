@@ -17,7 +17,8 @@
 //   architecture (nn::ModelSpec, as a config's model section); formulation (infer/formulation.h);
 //   pipeline (skeleton, joint_order, feature_layout_version, alignment, scale, fps: as the HDF5
 //   file's pipeline attribute); filter (the exporting build's filter defaults: kind, sg_window,
-//   sg_order, one_euro; informational, the callers choose their filter); git_revision (the
+//   sg_order, one_euro; informational: the filter a caller runs when it names none is the
+//   model's own, formulation/filter, Formulation::filter); git_revision (the
 //   revision the model was trained with); precision "fp32" | "fp16" (of params);
 //   tensors: [{"name", "dtype", "count"}], the slots of infer/model_file.h model_array_slots in
 //   order: "params" of dtype `precision`, then the four z-score vectors (fp32 always).
