@@ -10,10 +10,11 @@
 #   4c. the honest protocol: held-out subjects 49, 17, 16, 10, 124 (dance, acrobatics, martial
 #      arts, sport, walking), the sensor noise fitted to real Kinect recordings and training-only
 #      augmentation (configs/prepare_sensor.json); a fast model trained on the sensor variant,
-#      one on the paper's noise, and the fast variant of the live model (configs/sensor_fast.json:
-#      residual, occlusion-aware, on both noises), against classic filters tuned on training
-#      subjects only (configs/sensor.json is the full live model: ~5 minutes more; its
-#      settings come from `posemend sweep --config configs/sweep_sensor.json`, ~15 minutes);
+#      one on the paper's noise, and the live model itself (configs/sensor.json: residual,
+#      occlusion-aware, a causal window of 9 frames, its bones projected and its own One Euro
+#      filter; about 80 s on 2 cores), against classic filters tuned on training subjects only
+#      (its settings come from `posemend sweep --config configs/sweep_sensor*.json` and validation
+#      subjects: README, Results: the live model);
 #   5. write the report (report.md with SVG figures);
 #   6. denoise one real Kinect recording and inspect the real recordings' occlusions (when present);
 #   7. write the browser viewer's page for one corrupted CMU walk (ground truth, input, denoised).
@@ -105,7 +106,7 @@ $pm evaluate --models "$out/runs/both-random-frames/model.h5" --data "$out/cmu.h
 echo
 echo "== 4c. the honest protocol: unseen motion types, sensor noise, filters tuned on training subjects =="
 $pm prepare --cmu "$cmu" --out "$out/sensor.h5" --config configs/prepare_sensor.json | tail -n 3
-for run in sensor:configs/fast_sensor.json both:configs/fast.json live:configs/sensor_fast.json; do
+for run in sensor:configs/fast_sensor.json both:configs/fast.json live:configs/sensor.json; do
   rm -rf "$out/honest/${run%%:*}"
   $pm train --config "${run#*:}" --data "$out/sensor.h5" --out "$out/honest/${run%%:*}" --quiet |
     grep -E "^(cross-validation|wrote)"
