@@ -30,7 +30,7 @@
 //     void Start() {
 //       model = Posemend.Model.Open(modelPath);
 //       var options = Posemend.Options.Default();
-//       options.filter = (int)Posemend.Filter.OneEuro;
+//       // options.filter is Filter.Model by default: the model's own filter (ABI 8).
 //       options.convention = (int)Posemend.Convention.Unity;
 //       denoiser = new Posemend.Denoiser(model, options);
 //     }

@@ -10,7 +10,8 @@
 
 A joint's 8 values are x, y, z (metres), qx, qy, qz, qw (its global rotation) and confidence
 (0 = occluded); posemend.JOINT_DTYPE is the same as a structured type. Options (keywords of
-Model.denoise and Stream) mirror posemend_options: filter (none, sg-causal, one-euro, sg),
+Model.denoise and Stream) mirror posemend_options: filter (model, the default: the model's own,
+Model.filter; none, sg-causal, one-euro, sg),
 convention (native, unity), sg_window, sg_order, apply (all, occluded, low-confidence),
 apply_threshold, one_euro_min_cutoff_hz, one_euro_beta, one_euro_d_cutoff_hz, fps. A failed
 library call raises posemend.Error (status name and the library's message); a wrong shape is a

@@ -131,7 +131,7 @@ class Model(_Handle):
     def denoise(self, frames, **options):
         """A whole recording offline: (N, 17, 8) frames (or N x 17 JOINT_DTYPE) in, the denoised
         frames out in the same form. Options: see posemend.OPTION_NAMES (default filter
-        sg-causal; filter="sg" looks ahead)."""
+        "model": the model's own, Model.filter, else sg-causal; filter="sg" looks ahead)."""
         array, structured = _frames_array(frames, "frames", (None,))
         o = _options.make(options)
         out = np.empty_like(array)
