@@ -35,6 +35,7 @@
 
 #include "benchmarks/latency_support.h"
 #include "infer/denoiser.h"
+#include "nn/kernels.h"
 #include "infer/settings_json.h"
 #include "mocap/pipeline.h"
 #include "mocap/retarget.h"
@@ -91,7 +92,7 @@ void time_model_file(const std::string& path, const PoseSequence& s, int warmup,
                 ("stream, " + std::string(kFilterNames.name(kind))).c_str(), p.p50, p.p99, p.max, p.p50 / paper_sg_p50);
     sg_p50 = p.p50;
   }
-  for (const WeightPrecision w : {WeightPrecision::kFp16, WeightPrecision::kInt8}) {
+  for (const WeightPrecision w : {WeightPrecision::kFp16, WeightPrecision::kInt8, WeightPrecision::kW8a8}) {
     const Denoiser reduced(d.model(), w);
     const Percentiles p = time_stream(reduced, s, FilterSettings::Kind::kSgCausal, warmup, frames);
     std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx this model's fp32 sg-causal p50)\n",
@@ -197,13 +198,19 @@ int main(int argc, char** argv) {
   const Percentiles sg8 = time_stream(d8, s, FilterSettings::Kind::kSgCausal, warmup, frames);
   std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32, %.2fx fp16)\n", "stream --precision int8, sg-causal", sg8.p50, sg8.p99, sg8.max,
               sg8.p50 / sg.p50, sg8.p50 / sg16.p50);
+  // int8 weights and activations (integer products: AVX512-VNNI where the CPU has it, else the
+  // portable integer loop).
+  const Denoiser dw(d.model(), WeightPrecision::kW8a8);
+  const Percentiles sgw = time_stream(dw, s, FilterSettings::Kind::kSgCausal, warmup, frames);
+  std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32, %.2fx int8; %s)\n", "stream --precision w8a8, sg-causal", sgw.p50, sgw.p99, sgw.max,
+              sgw.p50 / sg.p50, sgw.p50 / sg8.p50, nn::detail::kernels().w8a8_gemv != nullptr ? "AVX512-VNNI" : "portable integer loop");
   std::fflush(stdout);
 
   std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us), int8 %s (%.1f us)\n",
               sg.p50 <= 60.0 ? "met" : "NOT met", sg.p50, sg16.p50 <= 60.0 ? "met" : "NOT met", sg16.p50,
               sg8.p50 <= 60.0 ? "met" : "NOT met", sg8.p50);
-  std::printf("issue 13's floor: the paper network at most 25 us p50 end to end: fp16 %s, int8 %s\n", sg16.p50 <= 25.0 ? "met" : "NOT met",
-              sg8.p50 <= 25.0 ? "met" : "NOT met");
+  std::printf("issue 13's floor: the paper network at most 25 us p50 end to end: fp16 %s, int8 %s, w8a8 %s\n", sg16.p50 <= 25.0 ? "met" : "NOT met",
+              sg8.p50 <= 25.0 ? "met" : "NOT met", sgw.p50 <= 25.0 ? "met" : "NOT met");
   if (!model_file.empty()) time_model_file(model_file, s, warmup, frames, sg.p50);
 
   if (no_torch) {

@@ -64,8 +64,9 @@ constexpr const char* kDenoiseHelpTail =
     "  --seed N              seed of --corrupt (default 1)\n"
     "  --fps F               resample the input to F frames/s first (default: keep the source's rate)\n"
     "  --bvh-out-units U     m (default) | cm: length unit of a BVH OUTPUT\n"
-    "  --precision P         fp32 (default) | fp16 | bf16 | int8: the network's weights (a reduced copy made\n"
-    "                        on load, fp32 arithmetic, one frame at a time; README \"Measured\")\n";
+    "  --precision P         fp32 (default) | fp16 | bf16 | int8 | w8a8: the network's weights (a reduced copy\n"
+    "                        made on load, fp32 arithmetic, w8a8: int8 activations too and integer\n"
+    "                        products; one frame at a time; README \"Measured\")\n";
 
 NoiseVariant parse_variant(const std::string& s) {
   try {

@@ -59,7 +59,7 @@ constexpr const char* kEvaluateHelpTail =
     "                       models and the README's figures were made with, when present; else no sensor\n"
     "                       column, and the built-in SensorNoiseParams defaults, which hide nothing)\n"
     "  --json FILE          write every figure, with the model files' hashes, as JSON\n"
-    "  --precision P        fp32 (default) | fp16 | bf16 | int8: the models' network weights, as\n"
+    "  --precision P        fp32 (default) | fp16 | bf16 | int8 | w8a8: the models' network weights, as\n"
     "                       `denoise --precision` runs them (what a deployment precision costs)\n";
 // "--msr-subjects 1-5" / "6,8,10": ascending, unique subject numbers in [1, 99].
 std::vector<int> msr_subjects_option(const std::string& text) {

@@ -106,10 +106,11 @@ constexpr const char* kStreamHelpTail =
     "  --fps F               the rate the frames arrive at, for One Euro's cutoffs (default: the model's)\n"
     "  --convention C        native (default) | unity (x mirrored), of input and output alike (with --layout:\n"
     "                        of the output only)\n"
-    "  --precision P         fp32 (default) | fp16 | bf16 | int8: the network's weights for live use; fp16\n"
+    "  --precision P         fp32 (default) | fp16 | bf16 | int8 | w8a8: the network's weights for live use; fp16\n"
     "                        reads half the bytes per frame (about 3x faster on the paper's network) for\n"
     "                        ~1e-3 output difference; int8 (one scale per output row) a quarter, for a\n"
-    "                        larger difference (README \"Measured\"; benchmarks/bench_half_latency)\n";
+    "                        larger difference; w8a8: int8 weights and activations, integer products\n"
+    "                        (AVX512-VNNI where the CPU has it), the fastest (README \"Measured\")\n";
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;

@@ -55,7 +55,7 @@ using System.Runtime.InteropServices;
 
 public static class Posemend {
   public const string Library = "posemend";
-  public const int AbiVersion = 8;  // 8: Filter.Model (the default), Model.OwnFilter(); 7: Model.ProjectsBones; 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
+  public const int AbiVersion = 9;  // 9: Precision.W8a8; 8: Filter.Model (the default), Model.OwnFilter(); 7: Model.ProjectsBones; 6: Model.Open(path, precision); 5: bodies (Push(bodyId, ..), RemoveBody, SetBodyLimits); 4: any formulation, the model queries, run_inputs
   public const int JointCount = 17;
   public const int FeatureCount = 112;
 
@@ -72,7 +72,7 @@ public static class Posemend {
   public enum Convention { Native = 0, Unity = 1 }
   public enum Apply { All = 0, Occluded = 1, LowConfidence = 2 }  // options.apply (ABI 3)
   // posemend_precision: the network's weights, converted on open (ABI 6).
-  public enum Precision { Fp32 = 0, Fp16 = 1, Bf16 = 2, Int8 = 3 }
+  public enum Precision { Fp32 = 0, Fp16 = 1, Bf16 = 2, Int8 = 3, W8a8 = 4 }  // W8a8: ABI 9
 
   // posemend_joint: position (metres), rotation quaternion (x, y, z, w), confidence (0 = occluded).
   [StructLayout(LayoutKind.Sequential)]

@@ -14,7 +14,7 @@
 namespace posemend {
 
 namespace {
-constexpr EnumNames<WeightPrecision, 4> kWeightPrecisionNames{"weight precision", {"fp32", "fp16", "bf16", "int8"}};
+constexpr EnumNames<WeightPrecision, 5> kWeightPrecisionNames{"weight precision", {"fp32", "fp16", "bf16", "int8", "w8a8"}};
 }  // namespace
 
 WeightPrecision parse_weight_precision(const std::string& s) {
@@ -31,6 +31,8 @@ WeightFormat format_of(WeightPrecision p) {
       return WeightFormat::fp16;
     case WeightPrecision::kBf16:
       return WeightFormat::bf16;
+    case WeightPrecision::kW8a8:
+      return WeightFormat::w8a8;
     default:
       return WeightFormat::int8;
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <type_traits>
 #include <variant>
@@ -16,6 +17,47 @@ namespace {
 constexpr nn::Index kPad = 32;  // halves per 64-byte line
 
 nn::Index round_up(nn::Index n) { return (n + kPad - 1) / kPad * kPad; }
+constexpr nn::Index kPadW8a8 = 64;  // int8 per vpdpbusd step
+nn::Index round_up_w8a8(nn::Index n) { return (n + kPadW8a8 - 1) / kPadW8a8 * kPadW8a8; }
+
+// w8a8: x[0, n) quantised to u = q + 128 (the header's rule, with the division done as one
+// multiplication by 127 / max |x| and the rounding to nearest even by the 1.5 * 2^23 trick, so
+// that the loops vectorise on the baseline instruction set), u[n, stride) = 128 (q = 0; those
+// weights are 0). Returns sx = max |x| / 127, or NaN when x holds a non-finite value.
+float quantise_activations(const float* x, nn::Index n, nn::Index stride, std::uint8_t* u) {
+  float m[8] = {};
+  nn::Index i = 0;
+  for (; i + 8 <= n; i += 8)
+    for (int l = 0; l < 8; ++l) {
+      const float a = std::abs(x[i + l]);
+      m[l] = m[l] > a ? m[l] : a;
+    }
+  float amax = 0.0f;
+  for (; i < n; ++i) amax = std::max(amax, std::abs(x[i]));
+  for (const float v : m) amax = std::max(amax, v);
+  for (nn::Index k = 0; k < n; ++k)
+    if (!std::isfinite(x[k])) return std::numeric_limits<float>::quiet_NaN();
+  const float sx = amax / 127.0f;
+  const float inv = amax > 0.0f ? 127.0f / amax : 0.0f;
+  constexpr float kRound = 12582912.0f;  // 1.5 * 2^23: (v + kRound) - kRound is v rounded to nearest even, |v| <= 2^22
+  for (nn::Index k = 0; k < n; ++k) {
+    const float q = std::clamp((x[k] * inv + kRound) - kRound, -127.0f, 127.0f);
+    u[k] = static_cast<std::uint8_t>(static_cast<std::int32_t>(q) + 128);
+  }
+  std::fill(u + n, u + stride, std::uint8_t{128});
+  return sx;
+}
+
+// The portable w8a8 product: the same integer sums as nn/kernels.h w8a8_gemv.
+void w8a8_rows_portable(const std::int8_t* w, const std::int32_t* row_sum, nn::Index rows, nn::Index stride, const std::uint8_t* u,
+                        float sx, float* y) {
+  for (nn::Index o = 0; o < rows; ++o) {
+    const std::int8_t* row = w + o * stride;
+    std::int32_t acc = 0;
+    for (nn::Index i = 0; i < stride; ++i) acc += static_cast<std::int32_t>(row[i]) * static_cast<std::int32_t>(u[i]);
+    y[o] = static_cast<float>(acc - 128 * row_sum[o]) * sx;
+  }
+}
 
 // The activations of nn/layers.cpp, elementwise in fp32 (same formulas, so identity/relu/leaky
 // give the same bits for the same pre-activation; elu uses std::expm1 like Eigen's expm1 up to
@@ -59,6 +101,8 @@ const char* to_string(WeightFormat format) {
       return "bf16";
     case WeightFormat::int8:
       return "int8";
+    case WeightFormat::w8a8:
+      return "w8a8";
   }
   return "?";
 }
@@ -158,6 +202,12 @@ void HalfModel::store_int8_rows(const nn::ConstMatMap& w, HDense& h) {
       throw CheckError(std::string(e.what()) + " (output " + std::to_string(o) + ")");
     }
   }
+  if (format_ != WeightFormat::w8a8) return;
+  h.row_sum.assign(static_cast<std::size_t>(h.outputs), 0);
+  for (nn::Index o = 0; o < h.outputs; ++o) {
+    const std::int8_t* q = weights8_.data() + h.offset + static_cast<std::size_t>(o * h.stride);
+    for (nn::Index i = 0; i < h.inputs; ++i) h.row_sum[static_cast<std::size_t>(o)] += q[i];
+  }
 }
 
 void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into) {
@@ -165,13 +215,14 @@ void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<H
   HDense h;
   h.inputs = d.inputs;
   h.outputs = d.outputs;
-  h.stride = round_up(d.inputs);
-  h.offset = format_ == WeightFormat::int8 ? weights8_.size() : weights_.size();
+  const bool int8 = format_ == WeightFormat::int8 || format_ == WeightFormat::w8a8;
+  h.stride = format_ == WeightFormat::w8a8 ? round_up_w8a8(d.inputs) : round_up(d.inputs);
+  h.offset = int8 ? weights8_.size() : weights_.size();
   h.act = d.act;
   const nn::ConstMatMap w = nn::weight_map(d, params);  // outputs x inputs, column-major
   const nn::ConstVecMap b = nn::bias_map(d, params);
   h.bias.assign(b.data(), b.data() + b.size());
-  if (format_ == WeightFormat::int8) {
+  if (int8) {
     store_int8_rows(w, h);
   } else {
     store_half_rows(w, h);
@@ -183,7 +234,7 @@ void HalfModel::add_dense(const nn::Dense& d, const float* params, std::vector<H
 std::size_t HalfModel::weight_bytes() const {
   std::size_t scales = 0;
   for (const Step& s : steps_)
-    for (const HDense& d : s.dense) scales += d.scale.size() * sizeof(float);
+    for (const HDense& d : s.dense) scales += d.scale.size() * sizeof(float) + d.row_sum.size() * sizeof(std::int32_t);
   return weights_.size() * sizeof(std::uint16_t) + weights8_.size() * sizeof(std::int8_t) + scales;
 }
 
@@ -251,13 +302,26 @@ void HalfModel::prepare(Scratch& scratch) const {
   const auto stride = static_cast<std::size_t>(max_width_);
   if (scratch.stride_ < stride) {
     scratch.data_.assign(3 * stride, 0.0f);
+    scratch.quantised_.assign(static_cast<std::size_t>(round_up_w8a8(max_width_)), 0);
     scratch.stride_ = stride;
   }
 }
 
 template <bool kSimd>
-void HalfModel::dense_forward(const HDense& d, const float* x, float* y, bool reverse) const {
-  if (format_ == WeightFormat::int8) {
+void HalfModel::dense_forward(const HDense& d, const float* x, float* y, bool reverse, std::uint8_t* quantised) const {
+  if (format_ == WeightFormat::w8a8) {
+    const std::int8_t* w = weights8_.data() + d.offset;
+    const float sx = quantise_activations(x, d.inputs, d.stride, quantised);
+    const auto kernel = kSimd ? nn::detail::kernels().w8a8_gemv : nullptr;
+    if (!std::isfinite(sx)) {
+      std::fill(y, y + d.outputs, std::numeric_limits<float>::quiet_NaN());  // as an fp32 product would give
+    } else if (kernel != nullptr) {
+      kernel(w, d.row_sum.data(), d.outputs, d.stride, reverse, quantised, sx, y);
+    } else {
+      w8a8_rows_portable(w, d.row_sum.data(), d.outputs, d.stride, quantised, sx, y);
+    }
+    for (nn::Index o = 0; o < d.outputs; ++o) y[o] *= d.scale[static_cast<std::size_t>(o)];
+  } else if (format_ == WeightFormat::int8) {
     const std::int8_t* w = weights8_.data() + d.offset;
     if constexpr (kSimd) {
       nn::detail::kernels().int8_gemv(w, d.outputs, d.stride, reverse, x, y);
@@ -316,7 +380,7 @@ void HalfModel::run_impl(const float* in, float* out, Scratch& scratch) const {
         break;
       case Step::Kind::dense: {
         const int next = (cur_i + 1) % 3;
-        dense_forward<kSimd>(s.dense.front(), cur, buf[next], reverse);
+        dense_forward<kSimd>(s.dense.front(), cur, buf[next], reverse, scratch.quantised_.data());
         cur_i = next;
         cur = buf[next];
         break;
@@ -327,7 +391,7 @@ void HalfModel::run_impl(const float* in, float* out, Scratch& scratch) const {
         const float* x = cur;
         int dst = a;
         for (const HDense& d : s.dense) {
-          dense_forward<kSimd>(d, x, buf[dst], reverse);
+          dense_forward<kSimd>(d, x, buf[dst], reverse, scratch.quantised_.data());
           x = buf[dst];
           dst = dst == a ? b : a;
         }

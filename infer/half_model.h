@@ -15,6 +15,14 @@
 // added). So |w_oi - scale_o q_oi| <= scale_o / 2, and a row's product is off the fp32 one by at
 // most scale_o / 2 * sum_i |x_i| plus fp32 summation rounding (tests/test_int8_weights.cpp).
 //
+// w8a8 (int8 weights and activations, 2026-12-25): the weights as int8 above, and each Dense's
+// input vector quantised on the fly the same way, one scale per vector: sx = max_i |x_i| / 127,
+// q_i = round_to_nearest_even(x_i / sx) in [-127, 127]. The product is an integer sum,
+// sum_i w_oi q_i, exact (AVX512-VNNI's vpdpbusd on u = q + 128, less 128 sum_i w_oi; or the same
+// integer loop portably), times sx and then scale_o. So every path gives the same bits; the error
+// against fp32 adds the activations' rounding (|x_i - sx q_i| <= sx / 2) to the weights'. Rows
+// are padded to 64 int8 (the VNNI step).
+//
 // Layout. One contiguous, 64-byte aligned buffer holds every Dense's weights in the order the
 // forward pass reads them (uint16_t for fp16/bf16, int8 for int8). A Dense of `outputs x inputs`
 // is stored ROW-MAJOR (one row per output, inputs contiguous), each row padded with zeros to a
@@ -62,7 +70,7 @@ struct AlignedAllocator {
 }  // namespace detail
 
 // The stored weights' format. HalfFormat is the name from before int8 (kept for callers).
-enum class WeightFormat { fp16, bf16, int8 };
+enum class WeightFormat { fp16, bf16, int8, w8a8 };
 using HalfFormat = WeightFormat;
 const char* to_string(WeightFormat format);
 
@@ -86,6 +94,7 @@ class HalfModel {
    private:
     friend class HalfModel;
     std::vector<float, detail::AlignedAllocator<float>> data_;
+    std::vector<std::uint8_t, detail::AlignedAllocator<std::uint8_t>> quantised_;  // w8a8: one input vector as q + 128
     std::size_t stride_ = 0;  // floats per buffer
     std::uint64_t calls_ = 0; // runs so far: odd ones visit the rows in reverse (see run_impl)
   };
@@ -99,7 +108,8 @@ class HalfModel {
   HalfFormat format() const { return format_; }
   nn::Index inputs() const { return inputs_; }
   nn::Index outputs() const { return outputs_; }
-  // Bytes of the weight buffer (padding included; int8: with the fp32 row scales).
+  // Bytes of the weight buffer (padding included; int8: with the fp32 row scales; w8a8: and the
+  // int32 row sums).
   std::size_t weight_bytes() const;
 
   // True when run() uses a SIMD kernel: the AVX2 or AVX-512 path chosen at run time
@@ -119,7 +129,8 @@ class HalfModel {
     nn::Index inputs = 0, outputs = 0;
     nn::Index stride = 0;         // elements per stored row: inputs rounded up to 32
     std::size_t offset = 0;       // first element of row 0 in weights_ (int8: weights8_)
-    std::vector<float> scale;     // int8: outputs row scales; else empty
+    std::vector<float> scale;     // int8, w8a8: outputs row scales; else empty
+    std::vector<std::int32_t> row_sum;  // w8a8: sum of each row's int8 weights
     nn::ActivationSpec act;
     std::vector<float> bias;      // outputs
   };
@@ -133,7 +144,7 @@ class HalfModel {
   template <bool kSimd>
   void run_impl(const float* in, float* out, Scratch& scratch) const;
   template <bool kSimd>
-  void dense_forward(const HDense& d, const float* x, float* y, bool reverse) const;
+  void dense_forward(const HDense& d, const float* x, float* y, bool reverse, std::uint8_t* quantised) const;
   void add_dense(const nn::Dense& d, const float* params, std::vector<HDense>& into);
   void store_half_rows(const nn::ConstMatMap& w, const HDense& h);
   void store_int8_rows(const nn::ConstMatMap& w, HDense& h);
@@ -145,7 +156,7 @@ class HalfModel {
   nn::Index max_width_ = 0;  // widest layer input/output, rounded up to 32
   std::vector<Step> steps_;
   std::vector<std::uint16_t, detail::AlignedAllocator<std::uint16_t>> weights_;  // fp16/bf16: every Dense, in run order
-  std::vector<std::int8_t, detail::AlignedAllocator<std::int8_t>> weights8_;     // int8: every Dense, in run order
+  std::vector<std::int8_t, detail::AlignedAllocator<std::int8_t>> weights8_;     // int8, w8a8: every Dense, in run order
 };
 
 }  // namespace posemend

@@ -43,6 +43,8 @@ extern "C" {
 #endif
 
 /* The ABI version: bumped whenever a struct, a signature or a call's contract below changes.
+ * 9: POSEMEND_PRECISION_W8A8 (int8 weights and activations) was added. Structs and signatures
+ *    are unchanged.
  * 8: POSEMEND_FILTER_MODEL (the model's own filter, configs/sensor.json's live model's One Euro
  *    since 2026-12-25; sg-causal for a model without one) was added and is the new default of
  *    posemend_options_default, so a caller of the defaults runs the filter the model was chosen
@@ -66,7 +68,7 @@ extern "C" {
  *    input width, widths checked) were added. Structs and the other signatures are unchanged:
  *    a caller of ABI 3 runs the paper's model exactly as before.
  * 3: options.apply and options.apply_threshold. 2: options.fps. */
-#define POSEMEND_ABI_VERSION 8
+#define POSEMEND_ABI_VERSION 9
 #define POSEMEND_JOINT_COUNT 17
 #define POSEMEND_FEATURE_COUNT 112 /* per pose: 16 joints (all but the waist) x (tx ty tz qx qy qz qw) */
 #define POSEMEND_FEATURE_LAYOUT_VERSION 1
@@ -100,12 +102,16 @@ typedef enum posemend_apply {
 } posemend_apply;
 
 /* The weights a model runs its network with (posemend_model_open_precision; ABI 6). Every
- * product accumulates in fp32; biases, z-scores and the residual head stay fp32. */
+ * product accumulates in fp32 (W8A8: in int32, exactly); biases, z-scores and the residual head
+ * stay fp32. */
 typedef enum posemend_precision {
   POSEMEND_PRECISION_FP32 = 0, /* the artifact's weights as stored (an fp16 .pmd widened) */
   POSEMEND_PRECISION_FP16 = 1, /* IEEE half: half the bytes read per frame */
   POSEMEND_PRECISION_BF16 = 2, /* bfloat16: as fast as fp16, less accurate */
-  POSEMEND_PRECISION_INT8 = 3  /* int8 with one fp32 scale per output row (max |w| / 127): a quarter */
+  POSEMEND_PRECISION_INT8 = 3, /* int8 with one fp32 scale per output row (max |w| / 127): a quarter */
+  POSEMEND_PRECISION_W8A8 = 4  /* int8 weights as INT8, and each layer's input quantised to int8 too
+                                  (one scale per vector): integer products, AVX512-VNNI where the
+                                  CPU has it, the same bits on every CPU (ABI 9) */
 } posemend_precision;
 
 typedef enum posemend_convention {

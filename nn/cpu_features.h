@@ -29,6 +29,7 @@ struct CpuFeatures {
   bool avx2_fma = false;     // AVX, AVX2, FMA, F16C, and the OS saves ymm state
   bool avx512 = false;       // AVX-512 F, BW, VL, DQ, and the OS saves zmm + opmask state
   bool avx512_bf16 = false;  // AVX512-BF16 (vdpbf16ps), with avx512
+  bool avx512_vnni = false;  // AVX512-VNNI (vpdpbusd), with avx512
   bool amx_bf16 = false;     // AMX-TILE + AMX-BF16, OS state enabled and permission granted
   std::string model;         // the CPU's brand string ("" if it has none)
 };

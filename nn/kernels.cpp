@@ -20,7 +20,7 @@ namespace portable {
 namespace {
 
 const Kernels kPortable{Isa::portable,       &portable::gemm_eigen, nullptr, nullptr, &portable::adam,
-                        &portable::bias_act, &portable::act_grad,   nullptr, nullptr};
+                        &portable::bias_act, &portable::act_grad,   nullptr, nullptr, nullptr};
 
 std::atomic<const Kernels*> g_forced{nullptr};
 

@@ -72,6 +72,13 @@ struct Kernels {
   // and FMA'd with x in fp32. The row's scale is applied by the caller, the same on every path.
   // nullptr on the portable path.
   void (*int8_gemv)(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
+  // int8 weight rows times int8 activations (infer/half_model.h's w8a8 format): x holds the
+  // activations as u = q + 128 (uint8, q in [-127, 127]), row_sum[r] = sum_k w[r][k], and
+  // y[r] = float(sum_k w[r][k] u[k] - 128 row_sum[r]) * sx, the integer sum exact (so every path
+  // gives the same bits). Rows of `stride` int8, a multiple of 64, 64-byte aligned. nullptr
+  // unless the CPU has AVX512-VNNI (vpdpbusd): HalfModel then runs the same integer loop portably.
+  void (*w8a8_gemv)(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                    const std::uint8_t* x, float sx, float* y);
 };
 
 // The table for `isa`, or nullptr when this CPU (or this build: non-x86) lacks it.

@@ -21,7 +21,7 @@ namespace avx2 {
 
 const Kernels& kernels_avx2() {
   static const Kernels k{Isa::avx2,         &avx2::gemm_eigen, nullptr, nullptr, &avx2::adam, &avx2::bias_act,
-                         &avx2::act_grad, &half_gemv_avx2, &int8_gemv_avx2};
+                         &avx2::act_grad, &half_gemv_avx2, &int8_gemv_avx2, nullptr};
   return k;
 }
 

@@ -2,7 +2,7 @@
 // -mf16c (nn/CMakeLists.txt), reached only through kernels_avx512(). Large products go to the own
 // kernel (nn/gemm_avx512.cpp), the rest to a private AVX-512 Eigen (nn/eigen_product.inc). The
 // bf16 product (nn/gemm_avx512bf16.cpp, its own flags) is in the table only on a CPU with
-// AVX512-BF16.
+// AVX512-BF16, the w8a8 product (nn/gemv_avx512vnni.cpp) only on one with AVX512-VNNI.
 #include "nn/kernels.h"
 
 #define Eigen posemend_eigen_avx512
@@ -17,6 +17,8 @@ namespace posemend::nn::detail {
 void half_gemv_avx512(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
                       float* y);
 void int8_gemv_avx512(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
+void w8a8_gemv_avx512vnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                          const std::uint8_t* x, float sx, float* y);
 
 namespace avx512 {
 #include "nn/eigen_product.inc"
@@ -32,7 +34,8 @@ const Kernels& kernels_avx512() {
                          &avx512::bias_act,
                          &avx512::act_grad,
                          &half_gemv_avx512,
-                         &int8_gemv_avx512};
+                         &int8_gemv_avx512,
+                         cpu_features().avx512_vnni ? &w8a8_gemv_avx512vnni : nullptr};
   return k;
 }
 

@@ -521,14 +521,23 @@ TEST_F(CApiLive, OpenPrecisionInt8MatchesTheInt8DenoiserAndStaysNearFp32) {
   posemend_model_close(m8);
   posemend_model_close(m32);
 
-  for (const int32_t bad : {-1, 4}) {
+  for (const int32_t bad : {-1, 5}) {
     posemend_model* none = nullptr;
     EXPECT_EQ(posemend_model_open_precision((dir_ + "/live.pmd").c_str(), bad, &none), POSEMEND_ERROR_INVALID_ARGUMENT);
     EXPECT_EQ(none, nullptr);
     EXPECT_EQ(std::string(posemend_last_error()), "posemend_model_open_precision: precision " + std::to_string(bad) +
-                                                      " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8)");
+                                                      " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8, 4 w8a8)");
   }
   EXPECT_EQ(posemend_model_open_precision(nullptr, POSEMEND_PRECISION_INT8, &m8), POSEMEND_ERROR_NULL_ARGUMENT);
+  // W8A8 (ABI 9): the C ABI streams what the W8A8 Denoiser streams, and not what int8 does.
+  posemend_model* mw = nullptr;
+  ASSERT_EQ(posemend_model_open_precision((dir_ + "/live.pmd").c_str(), POSEMEND_PRECISION_W8A8, &mw), POSEMEND_OK) << posemend_last_error();
+  const Denoiser reference_w(file_, WeightPrecision::kW8a8, WeightUse::kEverywhere);
+  const posemend_options ow = options_with(POSEMEND_FILTER_SG_CAUSAL);
+  const auto got_w = streamed(mw, ow, seq_);
+  EXPECT_LE(max_difference(got_w, reference_stream(reference_w, filter_of(ow), rounded)), kLiveTolerance);
+  EXPECT_GT(max_difference(got_w, reference_stream(reference8, filter_of(ow), rounded)), 1e-6) << "the activations were quantised too";
+  posemend_model_close(mw);
 }
 
 // Offline: posemend_model_denoise_frames against Denoiser::denoise (the hold over the whole

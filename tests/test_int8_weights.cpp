@@ -324,7 +324,7 @@ TEST(Int8Weights, PrecisionNamesAndTheStreamOption) {
     parse_weight_precision("int4");
     ADD_FAILURE() << "int4 accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "precision 'int4', expected fp32, fp16, bf16 or int8");
+    EXPECT_STREQ(e.what(), "precision 'int4', expected fp32, fp16, bf16, int8 or w8a8");
   }
   // posemend stream --precision: a bad name exits 2 naming the option; int8 streams the walk
   // fixture (90 frames, finite) through the shipped model, and not as fp32 does.
@@ -334,7 +334,7 @@ TEST(Int8Weights, PrecisionNamesAndTheStreamOption) {
   const std::string in = " --layout kinect-v2 --filter sg-causal < " + test::shell_quote(test::test_data("walk/walk_kinect_v2.txt"));
   std::string out;
   EXPECT_EQ(test::run_command(bin + " stream" + model + " --precision int4" + in, &out), 2) << out;
-  EXPECT_NE(out.find("--precision: precision 'int4', expected fp32, fp16, bf16 or int8"), std::string::npos) << out;
+  EXPECT_NE(out.find("--precision: precision 'int4', expected fp32, fp16, bf16, int8 or w8a8"), std::string::npos) << out;
   std::string frames[2];
   for (int i = 0; i < 2; ++i) {
     const std::string file = dir.path() + (i == 0 ? "/int8.txt" : "/fp32.txt");
@@ -348,7 +348,7 @@ TEST(Int8Weights, PrecisionNamesAndTheStreamOption) {
   // denoise --precision: the same checks on the offline path; evaluate refuses a bad name too.
   const std::string walk = " " + test::shell_quote(test::test_data("walk/walk_kinect_v2.txt")) + " --layout kinect-v2";
   EXPECT_EQ(test::run_command(bin + " denoise" + model + walk + " --precision fp8 --out " + test::shell_quote(dir / "bad.csv"), &out), 2) << out;
-  EXPECT_NE(out.find("--precision: precision 'fp8', expected fp32, fp16, bf16 or int8"), std::string::npos) << out;
+  EXPECT_NE(out.find("--precision: precision 'fp8', expected fp32, fp16, bf16, int8 or w8a8"), std::string::npos) << out;
   EXPECT_FALSE(std::filesystem::exists(dir / "bad.csv"));
   std::string denoised[2];
   for (int i = 0; i < 2; ++i) {

@@ -303,9 +303,11 @@ WeightPrecision weight_precision(std::int32_t precision) {
       return WeightPrecision::kBf16;
     case POSEMEND_PRECISION_INT8:
       return WeightPrecision::kInt8;
+    case POSEMEND_PRECISION_W8A8:
+      return WeightPrecision::kW8a8;
     default:
       fail(POSEMEND_ERROR_INVALID_ARGUMENT, "posemend_model_open_precision: precision " + std::to_string(precision) +
-                                                " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8)");
+                                                " is not a posemend_precision (0 fp32, 1 fp16, 2 bf16, 3 int8, 4 w8a8)");
   }
 }
 

@@ -9,7 +9,7 @@ import ctypes
 import os
 import threading
 
-ABI_VERSION = 8  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
+ABI_VERSION = 9  # the posemend.h this binding was written against (POSEMEND_ABI_VERSION)
 JOINT_COUNT = 17
 FEATURE_COUNT = 112
 _LIBRARY_NAMES = ("libposemend.so.0", "libposemend.so")

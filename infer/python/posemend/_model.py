@@ -72,7 +72,7 @@ class Model(_Handle):
     """A posemend deployment artifact (.pmd; `posemend export MODEL.h5 --out MODEL.pmd`), open
     until close() or the end of a `with` block (streams made from it stay usable). Read-only:
     any number of threads and streams. `precision`: the network's weights, converted on open, for
-    every call (one of PRECISIONS: "fp32", "fp16", "bf16", "int8"; posemend.h
+    every call (one of PRECISIONS: "fp32", "fp16", "bf16", "int8", "w8a8"; posemend.h
     posemend_model_open_precision)."""
     _destroy = "posemend_model_close"
 

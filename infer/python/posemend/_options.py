@@ -9,7 +9,7 @@ from . import _library
 FILTERS = {"none": 0, "sg-causal": 1, "one-euro": 2, "sg": 3, "model": 4}  # model: the model's own (ABI 8; the default)
 CONVENTIONS = {"native": 0, "unity": 1}
 APPLY = {"all": 0, "occluded": 1, "low-confidence": 2}
-PRECISIONS = {"fp32": 0, "fp16": 1, "bf16": 2, "int8": 3}  # posemend_precision (ABI 6)
+PRECISIONS = {"fp32": 0, "fp16": 1, "bf16": 2, "int8": 3, "w8a8": 4}  # posemend_precision (ABI 6; w8a8: ABI 9)
 _ENUMS = {"filter": FILTERS, "convention": CONVENTIONS, "apply": APPLY}
 _NUMBERS = {"sg_window": int, "sg_order": int, "one_euro_min_cutoff_hz": float, "one_euro_beta": float,
             "one_euro_d_cutoff_hz": float, "fps": float, "apply_threshold": float}
