@@ -147,12 +147,18 @@ class Semantics(unittest.TestCase):
     def test_int8_weights_stay_near_fp32(self):
         # posemend_model_open_precision (ABI 6): the same frames through int8 weights (one scale
         # per output row) move by more than float rounding and by less than 2 cm.
-        with posemend.Model(MODELS["live"][0], precision="int8") as q:
-            self.assertEqual(q.precision, "int8")
-            diff = np.abs(q.denoise(FRAMES, filter="none")[..., :3] - self.model.denoise(FRAMES, filter="none")[..., :3]).max()
-        self.assertGreater(diff, 1e-6)
-        self.assertLess(diff, 0.02)
-        with self.assertRaisesRegex(ValueError, "precision 'int4', expected one of fp32, fp16, bf16, int8"):
+        # w8a8 (ABI 9): int8 activations too; near fp32 as well, and not int8's output.
+        fp32 = self.model.denoise(FRAMES, filter="none")[..., :3]
+        outputs = {}
+        for name in ("int8", "w8a8"):
+            with posemend.Model(MODELS["live"][0], precision=name) as q:
+                self.assertEqual(q.precision, name)
+                outputs[name] = q.denoise(FRAMES, filter="none")[..., :3]
+            diff = np.abs(outputs[name] - fp32).max()
+            self.assertGreater(diff, 1e-6, name)
+            self.assertLess(diff, 0.02, name)
+        self.assertGreater(np.abs(outputs["w8a8"] - outputs["int8"]).max(), 1e-7)
+        with self.assertRaisesRegex(ValueError, "precision 'int4', expected one of fp32, fp16, bf16, int8, w8a8"):
             posemend.Model(MODELS["live"][0], precision="int4")
 
     def test_reset_starts_afresh_and_a_closed_model_leaves_its_streams_working(self):
