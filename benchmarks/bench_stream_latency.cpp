@@ -233,10 +233,10 @@ int main(int argc, char** argv) {
       std::printf("  %-6s failed: %s\n", cfg, t.error.c_str());
       continue;
     }
-    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx fp32, %.2fx fp16, %.2fx int8; "
-                "torch / posemend network alone = %.2fx\n",
+    std::printf("  %-6s median %.1f us [%.1f-%.1f]: torch network / posemend end to end (p50) = %.2fx fp32, %.2fx fp16, %.2fx int8, "
+                "%.2fx w8a8; torch / posemend network alone = %.2fx\n",
                 cfg, t.median_us, t.min_us, t.max_us, t.median_us / sg.p50, t.median_us / sg16.p50, t.median_us / sg8.p50,
-                t.median_us / net.p50);
+                t.median_us / sgw.p50, t.median_us / net.p50);
   }
   std::printf("load average after: %s\n", load_average().c_str());
   return 0;
