@@ -271,7 +271,7 @@ void HalfModel::add_layer(const nn::Layer& layer, std::size_t index, const float
           throw CheckError("HalfModel: layer " + std::to_string(index) +
                                (temporal ? std::string(" is a temporal layer (model kind tcn)")
                                          : " is of a kind (nn::Layer alternative " + std::to_string(layer.index()) + ")") +
-                               " that reduced-precision weights (fp16, bf16, int8) do not run; use fp32");
+                               " that reduced-precision weights (fp16, bf16, int8, w8a8) do not run; use fp32");
         }
       },
       layer);
