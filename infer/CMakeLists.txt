@@ -30,6 +30,10 @@ target_link_libraries(posemend_runtime PUBLIC posemend_mocap posemend_nn posemen
 # The git revision header (cmake/Revision.cmake), for model_file.cpp alone.
 add_dependencies(posemend_runtime posemend_git_revision)
 set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model_file.cpp PROPERTIES INCLUDE_DIRECTORIES ${POSEMEND_GENERATED_DIR})
+# The reduced-precision copy's scalar arithmetic in one rounding per operation whatever the
+# target: w8a8 rounds its activations by (x * inv + 1.5 * 2^23) - 1.5 * 2^23, which an FMA would
+# fuse (infer/half_model.h), so that one rule gives the same integers in every build.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/half_model.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 if(POSEMEND_RUNTIME_ONLY)
   add_subdirectory(capi)
