@@ -12,8 +12,8 @@ namespace posemend::nn::detail {
 
 void w8a8_gemv_avx512vnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
                           const std::uint8_t* x, float sx, float* y) {
-  // Four rows at a time, two accumulators each, and a prefetch of the next four rows, as the
-  // int8 kernel (nn/half_gemv_avx512.cpp).
+  // Four rows at a time, one accumulator each (vpdpbusd's 32-bit lanes), and a prefetch of the
+  // next four rows, as the int8 kernel (nn/half_gemv_avx512.cpp).
   const Index blocks = rows / 4;
   for (Index bi = 0; bi < blocks; ++bi) {
     const Index r = 4 * (reverse ? blocks - 1 - bi : bi);

@@ -138,7 +138,7 @@ Method with_projected_bones(Method m) {
 }
 
 void apply_model_filter(const Scene& s, const FilterSettings& f, Estimate& e) {
-  if (f.kind == FilterSettings::Kind::kSgCausal || f.kind == FilterSettings::Kind::kSg)
+  if (f.kind == FilterSettings::Kind::kSgCausal)  // a formulation's filter is causal (read_formulation refuses sg)
     e.features = sg_per_run(s.runs, e.features, f.sg_window, f.sg_order, SavgolMode::kCausal);
   if (f.kind != FilterSettings::Kind::kOneEuro) return;
   const std::vector<std::uint16_t> all_valid(s.rows(), 0);
