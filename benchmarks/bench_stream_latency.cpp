@@ -45,6 +45,15 @@ using namespace posemend::bench;
 
 namespace {
 
+// Which w8a8 integer product this process runs (nn/kernels.h: w8a8_gemv).
+const char* w8a8_path() {
+  const nn::detail::Kernels& k = nn::detail::kernels();
+  if (k.w8a8_gemv == nullptr) return "portable integer loop";
+  const nn::CpuFeatures& f = nn::cpu_features();
+  if (k.isa == nn::Isa::avx512 && f.avx512_vnni) return "AVX512-VNNI";
+  return f.avx_vnni ? "AVX-VNNI" : "AVX2 vpmaddwd";
+}
+
 Percentiles time_stream(const Denoiser& d, const PoseSequence& s, FilterSettings::Kind kind, int warmup, int frames) {
   FilterSettings fs;
   fs.kind = kind;
@@ -198,12 +207,12 @@ int main(int argc, char** argv) {
   const Percentiles sg8 = time_stream(d8, s, FilterSettings::Kind::kSgCausal, warmup, frames);
   std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32, %.2fx fp16)\n", "stream --precision int8, sg-causal", sg8.p50, sg8.p99, sg8.max,
               sg8.p50 / sg.p50, sg8.p50 / sg16.p50);
-  // int8 weights and activations (integer products: AVX512-VNNI where the CPU has it, else the
-  // portable integer loop).
+  // int8 weights and activations (integer products: AVX512-VNNI where the CPU has it, else AVX2,
+  // else the portable integer loop).
   const Denoiser dw(d.model(), WeightPrecision::kW8a8);
   const Percentiles sgw = time_stream(dw, s, FilterSettings::Kind::kSgCausal, warmup, frames);
   std::printf("%-52s %9.1f %9.1f %9.1f  (%.2fx fp32, %.2fx int8; %s)\n", "stream --precision w8a8, sg-causal", sgw.p50, sgw.p99, sgw.max,
-              sgw.p50 / sg.p50, sgw.p50 / sg8.p50, nn::detail::kernels().w8a8_gemv != nullptr ? "AVX512-VNNI" : "portable integer loop");
+              sgw.p50 / sg.p50, sgw.p50 / sg8.p50, w8a8_path());
   std::fflush(stdout);
 
   std::printf("\nfloor (issue 5): p50 <= 60 us end to end with sg-causal: fp32 %s (%.1f us), fp16 %s (%.1f us), int8 %s (%.1f us)\n",

@@ -110,7 +110,7 @@ constexpr const char* kStreamHelpTail =
     "                        reads half the bytes per frame (about 3x faster on the paper's network) for\n"
     "                        ~1e-3 output difference; int8 (one scale per output row) a quarter, for a\n"
     "                        larger difference; w8a8: int8 weights and activations, integer products\n"
-    "                        (AVX512-VNNI where the CPU has it), the fastest (README \"Measured\")\n";
+    "                        (AVX512-VNNI, else AVX2), the fastest (README \"Measured\")\n";
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty()) return 0;

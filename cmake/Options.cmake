@@ -31,7 +31,7 @@ if(POSEMEND_SANITIZE)
 endif()
 
 # Run-time dispatch (nn/kernels.h, nn/cpu_features.h). posemend_isa_sources(LIST_VAR) gives the
-# files of LIST_VAR named *_avx2.cpp, *_avx512.cpp, *_avx512bf16.cpp and *_avx512vnni.cpp their instruction set's
+# files of LIST_VAR named *_avx2.cpp, *_avxvnni.cpp, *_avx512.cpp, *_avx512bf16.cpp and *_avx512vnni.cpp their instruction set's
 # flags on x86-64, and removes them elsewhere. -fno-tree-slp-vectorize: the GCC 12 fault described
 # above also appears with -march=x86-64-v4, i.e. with these sets; the loop vectoriser is unaffected.
 # -ffp-contract=off and -fno-math-errno: see nn/elementwise.inc.
@@ -43,17 +43,21 @@ endif()
 set(POSEMEND_AVX2_FLAGS -mavx2 -mfma -mf16c -fno-tree-slp-vectorize -ffp-contract=off -fno-math-errno)
 set(POSEMEND_AVX512_FLAGS -mavx512f -mavx512bw -mavx512vl -mavx512dq -mavx2 -mfma -mf16c -fno-tree-slp-vectorize
   -ffp-contract=off -fno-math-errno)
+set(POSEMEND_AVXVNNI_FLAGS ${POSEMEND_AVX2_FLAGS} -mavxvnni)
 set(POSEMEND_AVX512BF16_FLAGS ${POSEMEND_AVX512_FLAGS} -mavx512bf16)
 set(POSEMEND_AVX512VNNI_FLAGS ${POSEMEND_AVX512_FLAGS} -mavx512vnni)
 function(posemend_isa_sources list_var)
   set(kept "")
   foreach(src ${${list_var}})
-    if(src MATCHES "_avx2\\.cpp$" OR src MATCHES "_avx512\\.cpp$" OR src MATCHES "_avx512bf16\\.cpp$" OR src MATCHES "_avx512vnni\\.cpp$")
+    if(src MATCHES "_avx2\\.cpp$" OR src MATCHES "_avxvnni\\.cpp$" OR src MATCHES "_avx512\\.cpp$" OR src MATCHES "_avx512bf16\\.cpp$"
+       OR src MATCHES "_avx512vnni\\.cpp$")
       if(NOT POSEMEND_X86_KERNELS)
         continue()
       endif()
       if(src MATCHES "_avx2\\.cpp$")
         set_source_files_properties(${src} PROPERTIES COMPILE_OPTIONS "${POSEMEND_AVX2_FLAGS}")
+      elseif(src MATCHES "_avxvnni\\.cpp$")
+        set_source_files_properties(${src} PROPERTIES COMPILE_OPTIONS "${POSEMEND_AVXVNNI_FLAGS}")
       elseif(src MATCHES "_avx512bf16\\.cpp$")
         set_source_files_properties(${src} PROPERTIES COMPILE_OPTIONS "${POSEMEND_AVX512BF16_FLAGS}")
       elseif(src MATCHES "_avx512vnni\\.cpp$")

@@ -27,7 +27,7 @@ namespace posemend {
 // fp32 unless the Denoiser is made with WeightUse::kEverywhere (`denoise --precision`, the C ABI's
 // posemend_model_open_precision): then they run the reduced copy too, one row at a time.
 // w8a8: the int8 weights with each Dense's input quantised to int8 too (one scale per vector;
-// integer products, AVX512-VNNI where the CPU has it; infer/half_model.h).
+// integer products: AVX512-VNNI, else AVX2, else a portable loop; infer/half_model.h).
 enum class WeightPrecision { kFp32, kFp16, kBf16, kInt8, kW8a8 };
 WeightPrecision parse_weight_precision(const std::string& s);  // fp32 | fp16 | bf16 | int8 | w8a8; std::invalid_argument
 const char* to_string(WeightPrecision p);

@@ -18,8 +18,8 @@
 // w8a8 (int8 weights and activations, 2026-12-25): the weights as int8 above, and each Dense's
 // input vector quantised on the fly the same way, one scale per vector: sx = max_i |x_i| / 127,
 // q_i = round_to_nearest_even(x_i / sx) in [-127, 127]. The product is an integer sum,
-// sum_i w_oi q_i, exact (AVX512-VNNI's vpdpbusd on u = q + 128, less 128 sum_i w_oi; or the same
-// integer loop portably), times sx and then scale_o. So every path gives the same bits; the error
+// sum_i w_oi q_i, exact (AVX512-VNNI's vpdpbusd on u = q + 128, less 128 sum_i w_oi; on other
+// AVX2 CPUs vpmaddwd on both widened to 16 bits; or the same integer loop portably), times sx and then scale_o. So every path gives the same bits; the error
 // against fp32 adds the activations' rounding (|x_i - sx q_i| <= sx / 2) to the weights'. Rows
 // are padded to 64 int8 (the VNNI step).
 //

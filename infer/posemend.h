@@ -110,8 +110,8 @@ typedef enum posemend_precision {
   POSEMEND_PRECISION_BF16 = 2, /* bfloat16: as fast as fp16, less accurate */
   POSEMEND_PRECISION_INT8 = 3, /* int8 with one fp32 scale per output row (max |w| / 127): a quarter */
   POSEMEND_PRECISION_W8A8 = 4  /* int8 weights as INT8, and each layer's input quantised to int8 too
-                                  (one scale per vector): integer products, AVX512-VNNI where the
-                                  CPU has it, the same bits on every CPU (ABI 9) */
+                                  (one scale per vector): integer products (AVX512-VNNI, else
+                                  AVX2), the same bits on every CPU (ABI 9) */
 } posemend_precision;
 
 typedef enum posemend_convention {

@@ -91,6 +91,7 @@ CpuFeatures detect() {
   f.avx512 = f.avx2_fma && zmm_state && bit(l7.b, 16) && bit(l7.b, 17) && bit(l7.b, 30) && bit(l7.b, 31);
   f.avx512_bf16 = f.avx512 && bit(l7s1.a, 5);
   f.avx512_vnni = f.avx512 && bit(l7.c, 11);
+  f.avx_vnni = f.avx2_fma && bit(l7s1.a, 4);
   if (tile_state && bit(l7.d, 24) && bit(l7.d, 22)) f.amx_bf16 = request_amx_permission();
   return f;
 }
@@ -151,6 +152,7 @@ std::string describe_cpu() {
   if (f.avx512) s += " avx512";
   if (f.avx512_bf16) s += " avx512-bf16";
   if (f.avx512_vnni) s += " avx512-vnni";
+  if (f.avx_vnni) s += " avx-vnni";
   if (f.amx_bf16) s += " amx-bf16";
   if (!f.avx2_fma) s += " baseline only";
   return s + "; path " + to_string(active_isa());

@@ -30,6 +30,7 @@ struct CpuFeatures {
   bool avx512 = false;       // AVX-512 F, BW, VL, DQ, and the OS saves zmm + opmask state
   bool avx512_bf16 = false;  // AVX512-BF16 (vdpbf16ps), with avx512
   bool avx512_vnni = false;  // AVX512-VNNI (vpdpbusd), with avx512
+  bool avx_vnni = false;     // AVX-VNNI (vpdpbusd on ymm, VEX), with avx2_fma
   bool amx_bf16 = false;     // AMX-TILE + AMX-BF16, OS state enabled and permission granted
   std::string model;         // the CPU's brand string ("" if it has none)
 };

@@ -75,14 +75,23 @@ struct Kernels {
   // int8 weight rows times int8 activations (infer/half_model.h's w8a8 format): x holds the
   // activations as u = q + 128 (uint8, q in [-127, 127]), row_sum[r] = sum_k w[r][k], and
   // y[r] = float(sum_k w[r][k] u[k] - 128 row_sum[r]) * sx, the integer sum exact (so every path
-  // gives the same bits). Rows of `stride` int8, a multiple of 64, 64-byte aligned. nullptr
-  // unless the CPU has AVX512-VNNI (vpdpbusd): HalfModel then runs the same integer loop portably.
+  // gives the same bits). Rows of `stride` int8, a multiple of 64, 64-byte aligned. vpdpbusd on a
+  // CPU with AVX512-VNNI (zmm) or AVX-VNNI (ymm), vpmaddwd on 16-bit widened operands on the
+  // others with AVX2 (all exact: w8a8_kernel); nullptr on the portable path (HalfModel then runs
+  // the same integer loop).
   void (*w8a8_gemv)(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
                     const std::uint8_t* x, float sx, float* y);
 };
 
 // The table for `isa`, or nullptr when this CPU (or this build: non-x86) lacks it.
 const Kernels* kernels_for(Isa isa);
+
+// Each x86 w8a8 kernel by name, so that tests can check every one the CPU can run against the
+// integer loop (the tables hold only the best): nullptr where the CPU or the build lacks its set.
+enum class W8a8Kernel { avx2, avx_vnni, avx512_vnni };
+using W8a8Fn = void (*)(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                        const std::uint8_t* x, float sx, float* y);
+W8a8Fn w8a8_kernel(W8a8Kernel which);
 
 // The table in use: a ScopedIsa's while one is alive, else active_isa()'s.
 const Kernels& kernels();

@@ -13,6 +13,10 @@ namespace posemend::nn::detail {
 void half_gemv_avx2(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
                     float* y);
 void int8_gemv_avx2(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
+void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                    const std::uint8_t* x, float sx, float* y);
+void w8a8_gemv_avxvnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                       const std::uint8_t* x, float sx, float* y);
 
 namespace avx2 {
 #include "nn/eigen_product.inc"
@@ -21,7 +25,8 @@ namespace avx2 {
 
 const Kernels& kernels_avx2() {
   static const Kernels k{Isa::avx2,         &avx2::gemm_eigen, nullptr, nullptr, &avx2::adam, &avx2::bias_act,
-                         &avx2::act_grad, &half_gemv_avx2, &int8_gemv_avx2, nullptr};
+                         &avx2::act_grad, &half_gemv_avx2, &int8_gemv_avx2,
+                         cpu_features().avx_vnni ? &w8a8_gemv_avxvnni : &w8a8_gemv_avx2};
   return k;
 }
 

@@ -2,7 +2,8 @@
 // -mf16c (nn/CMakeLists.txt), reached only through kernels_avx512(). Large products go to the own
 // kernel (nn/gemm_avx512.cpp), the rest to a private AVX-512 Eigen (nn/eigen_product.inc). The
 // bf16 product (nn/gemm_avx512bf16.cpp, its own flags) is in the table only on a CPU with
-// AVX512-BF16, the w8a8 product (nn/gemv_avx512vnni.cpp) only on one with AVX512-VNNI.
+// AVX512-BF16; the w8a8 product is nn/gemv_avx512vnni.cpp's on one with AVX512-VNNI, else that of
+// the AVX2 table (nn/kernels.h w8a8_kernel: AVX-VNNI's or vpmaddwd's; every AVX-512 CPU has AVX2).
 #include "nn/kernels.h"
 
 #define Eigen posemend_eigen_avx512
@@ -19,6 +20,10 @@ void half_gemv_avx512(bool fp16, const std::uint16_t* w, Index rows, Index strid
 void int8_gemv_avx512(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
 void w8a8_gemv_avx512vnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
                           const std::uint8_t* x, float sx, float* y);
+void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                    const std::uint8_t* x, float sx, float* y);
+void w8a8_gemv_avxvnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                       const std::uint8_t* x, float sx, float* y);
 
 namespace avx512 {
 #include "nn/eigen_product.inc"
@@ -35,7 +40,9 @@ const Kernels& kernels_avx512() {
                          &avx512::act_grad,
                          &half_gemv_avx512,
                          &int8_gemv_avx512,
-                         cpu_features().avx512_vnni ? &w8a8_gemv_avx512vnni : nullptr};
+                         cpu_features().avx512_vnni ? &w8a8_gemv_avx512vnni
+                         : cpu_features().avx_vnni  ? &w8a8_gemv_avxvnni
+                                                    : &w8a8_gemv_avx2};
   return k;
 }
 

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Checks that the per-instruction-set objects of the run-time dispatch (nn/*_avx2.cpp,
-# nn/*_avx512.cpp, nn/*_avx512bf16.cpp, nn/kernels.h) define no weak or unique symbol that other objects could share:
+# nn/*_avxvnni.cpp, nn/*_avx512.cpp, nn/*_avx512bf16.cpp, nn/*_avx512vnni.cpp; nn/kernels.h) define no weak or unique symbol that other objects could share:
 # an inline function or template instantiated there is compiled with AVX2/AVX-512 flags, and if the
 # linker kept that copy for the portable code, a CPU without those sets would fault in it. Symbols
 # of the ISA's own namespaces (avx2::, avx512::, the renamed Eigen posemend_eigen_avx*) are
-# theirs alone; type information objects are data, not code. Usage: check_isa_objects.sh OBJECT... (others than *_avx2/*_avx512/*_avx512bf16 are ignored).
+# theirs alone; type information objects are data, not code. Usage: check_isa_objects.sh OBJECT... (other objects are ignored).
 # (one argument with ;-separated paths also works). Exit 77 (skipped) without nm.
 set -euo pipefail
 command -v nm >/dev/null || { echo "check_isa_objects: nm not found: skipped"; exit 77; }
@@ -18,7 +18,8 @@ for arg in "$@"; do
 done
 for obj in "${objects[@]}"; do
   case "$obj" in
-    *_avx2.cpp.o | *_avx2.cpp.obj | *_avx512.cpp.o | *_avx512.cpp.obj | *_avx512bf16.cpp.o | *_avx512bf16.cpp.obj) ;;
+    *_avx2.cpp.o | *_avx2.cpp.obj | *_avxvnni.cpp.o | *_avxvnni.cpp.obj | *_avx512.cpp.o | *_avx512.cpp.obj | \
+      *_avx512bf16.cpp.o | *_avx512bf16.cpp.obj | *_avx512vnni.cpp.o | *_avx512vnni.cpp.obj) ;;
     *) continue ;;
   esac
   checked=$((checked + 1))
@@ -32,5 +33,5 @@ for obj in "${objects[@]}"; do
   fi
 done
 echo "check_isa_objects: $checked ISA objects checked"
-((checked > 0)) || { echo "check_isa_objects: no *_avx2/*_avx512/*_avx512bf16 object given"; exit 1; }
+((checked > 0)) || { echo "check_isa_objects: no per-instruction-set object given"; exit 1; }
 exit "$bad"

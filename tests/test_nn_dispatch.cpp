@@ -127,6 +127,8 @@ TEST(Dispatch, FeaturesAgreeWithProcCpuinfo) {
   EXPECT_EQ(c.avx2_fma, has("avx") && has("avx2") && has("fma") && has("f16c"));
   EXPECT_EQ(c.avx512, c.avx2_fma && has("avx512f") && has("avx512bw") && has("avx512vl") && has("avx512dq"));
   EXPECT_EQ(c.avx512_bf16, c.avx512 && has("avx512_bf16"));
+  EXPECT_EQ(c.avx512_vnni, c.avx512 && has("avx512_vnni"));
+  EXPECT_EQ(c.avx_vnni, c.avx2_fma && has("avx_vnni"));
   if (!(has("amx_tile") && has("amx_bf16"))) {
     EXPECT_FALSE(c.amx_bf16);
   }
@@ -266,7 +268,8 @@ INSTANTIATE_TEST_SUITE_P(Paths, DispatchPath, ::testing::ValuesIn(kSimdPaths),
 // ---------------------------------------------------------------------------------------------
 // This binary on emulated CPUs (Debian's qemu-user): a Haswell (AVX2, FMA, F16C, no AVX-512) must
 // get the avx2 path and a Nehalem (no AVX at all) the portable one, and every test above must
-// pass there: no instruction of a set the emulated CPU lacks runs (qemu raises SIGILL on one).
+// pass there, with the w8a8 products' (tests/test_w8a8.cpp: on the Haswell the AVX2 table's is
+// vpmaddwd, no VNNI): no instruction of a set the emulated CPU lacks runs (qemu raises SIGILL on one).
 
 namespace {
 
@@ -284,7 +287,7 @@ void run_under_qemu(const char* cpu, const char* expected) {
   }
   const std::string self = POSEMEND_TEST_BINARY;
   const std::string cmd = "env -u POSEMEND_ISA POSEMEND_EXPECT_ISA=" + std::string(expected) + " qemu-x86_64 -cpu " +
-                          cpu + " '" + self + "' --gtest_filter='Dispatch*:Paths/*' 2>&1";
+                          cpu + " '" + self + "' --gtest_filter='Dispatch*:Paths/*:W8a8.*' 2>&1";
   const int status = posemend::test::run_command(cmd, &out);
   EXPECT_EQ(status, 0) << cmd << "\n" << out;
   EXPECT_NE(out.find("[  PASSED  ]"), std::string::npos) << out;

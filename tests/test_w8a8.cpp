@@ -1,5 +1,5 @@
-// int8 weights and int8 activations (infer/half_model.h, WeightFormat::w8a8): the VNNI kernel
-// against the integer loop it replaces (exactly: the sums are integers), the product on every
+// int8 weights and int8 activations (infer/half_model.h, WeightFormat::w8a8): the SIMD kernels
+// against the integer loop they replace (exactly: the sums are integers), the product on every
 // path against the exact fp32-weight product within the bound the two quantisations allow, and
 // the precision's name.
 //
@@ -58,41 +58,64 @@ const std::vector<std::pair<Index, Index>> kShapes = {{1, 1}, {3, 31}, {4, 64}, 
 
 }  // namespace
 
-// The VNNI kernel (skipped where the CPU lacks AVX512-VNNI) gives the integer loop's result to
-// the bit: the same integer sums and the same single float multiplication.
-TEST(W8a8, VnniKernelGivesTheIntegerLoopsResultExactly) {
-  const nn::detail::Kernels* k = nn::detail::kernels_for(nn::Isa::avx512);
-  if (k == nullptr || k->w8a8_gemv == nullptr) GTEST_SKIP() << "this CPU lacks AVX512-VNNI: the w8a8 product runs the portable integer loop";
-  std::mt19937_64 rng(4);
-  std::uniform_int_distribution<int> wq(-127, 127), xq(1, 255);
-  for (const Index rows : {1, 3, 4, 5, 64, 1000})
-    for (const Index stride : {64, 128, 1024}) {
-      std::vector<std::int8_t, detail::AlignedAllocator<std::int8_t>> w(static_cast<std::size_t>(rows * stride));
-      std::vector<std::uint8_t, detail::AlignedAllocator<std::uint8_t>> x(static_cast<std::size_t>(stride));
-      std::vector<std::int32_t> sums(static_cast<std::size_t>(rows), 0);
-      for (Index r = 0; r < rows; ++r)
-        for (Index i = 0; i < stride; ++i) {
-          w[static_cast<std::size_t>(r * stride + i)] = static_cast<std::int8_t>(wq(rng));
-          sums[static_cast<std::size_t>(r)] += w[static_cast<std::size_t>(r * stride + i)];
-        }
-      for (auto& v : x) v = static_cast<std::uint8_t>(xq(rng));
-      const float sx = 0.0123f;
-      std::vector<float> got(static_cast<std::size_t>(rows)), back(got.size());
-      k->w8a8_gemv(w.data(), sums.data(), rows, stride, false, x.data(), sx, got.data());
-      k->w8a8_gemv(w.data(), sums.data(), rows, stride, true, x.data(), sx, back.data());
-      for (Index r = 0; r < rows; ++r) {
-        std::int32_t d = 0;
-        for (Index i = 0; i < stride; ++i)
-          d += static_cast<std::int32_t>(w[static_cast<std::size_t>(r * stride + i)]) * (static_cast<std::int32_t>(x[static_cast<std::size_t>(i)]) - 128);
-        const float want = static_cast<float>(d) * sx;
-        EXPECT_EQ(got[static_cast<std::size_t>(r)], want) << rows << "x" << stride << " row " << r;
-        EXPECT_EQ(back[static_cast<std::size_t>(r)], want) << "reversed row order";
-      }
+// Each SIMD kernel the CPU can run (nn/kernels.h w8a8_kernel: AVX2's vpmaddwd, AVX-VNNI's and
+// AVX512-VNNI's vpdpbusd; one the CPU lacks is skipped with a message), and the one each path's
+// table holds, gives the integer loop's result to the bit: the same integer sums and the same single float multiplication. Activations include
+// 0 and 255 and weights +-127, the extremes of a 16-bit pair sum (which vpmaddubsw would
+// saturate).
+TEST(W8a8, SimdKernelsGiveTheIntegerLoopsResultExactly) {
+  using nn::detail::W8a8Kernel;
+  std::vector<std::pair<std::string, nn::detail::W8a8Fn>> kernels;
+  for (const auto& [which, name] : {std::pair{W8a8Kernel::avx2, "AVX2 (vpmaddwd)"}, std::pair{W8a8Kernel::avx_vnni, "AVX-VNNI"},
+                                    std::pair{W8a8Kernel::avx512_vnni, "AVX512-VNNI"}}) {
+    if (const nn::detail::W8a8Fn fn = nn::detail::w8a8_kernel(which)) {
+      kernels.emplace_back(name, fn);
+    } else {
+      std::cout << "[  SKIPPED ] the " << name << " w8a8 kernel: this CPU lacks its instruction set\n";
     }
+  }
+  for (const nn::Isa isa : {nn::Isa::avx2, nn::Isa::avx512}) {
+    const nn::detail::Kernels* k = nn::detail::kernels_for(isa);
+    if (k != nullptr && k->w8a8_gemv != nullptr) kernels.emplace_back(std::string(to_string(isa)) + " table", k->w8a8_gemv);
+  }
+  for (const auto& [name, kernel] : kernels) {
+    SCOPED_TRACE(name);
+    std::mt19937_64 rng(4);
+    std::uniform_int_distribution<int> wq(-127, 127), xq(0, 255);
+    for (const Index rows : {1, 3, 4, 5, 64, 1000})
+      for (const Index stride : {64, 128, 1024}) {
+        std::vector<std::int8_t, detail::AlignedAllocator<std::int8_t>> w(static_cast<std::size_t>(rows * stride));
+        std::vector<std::uint8_t, detail::AlignedAllocator<std::uint8_t>> x(static_cast<std::size_t>(stride));
+        std::vector<std::int32_t> sums(static_cast<std::size_t>(rows), 0);
+        for (auto& v : x) v = static_cast<std::uint8_t>(xq(rng));
+        x[0] = 255;
+        x[1] = 255;
+        x[2] = 0;
+        for (Index r = 0; r < rows; ++r)
+          for (Index i = 0; i < stride; ++i) {
+            // Row 0 all +127 (with the 255s: the largest pair sums), row 1 all -127.
+            const int q = r == 0 ? 127 : r == 1 ? -127 : wq(rng);
+            w[static_cast<std::size_t>(r * stride + i)] = static_cast<std::int8_t>(q);
+            sums[static_cast<std::size_t>(r)] += q;
+          }
+        const float sx = 0.0123f;
+        std::vector<float> got(static_cast<std::size_t>(rows)), back(got.size());
+        kernel(w.data(), sums.data(), rows, stride, false, x.data(), sx, got.data());
+        kernel(w.data(), sums.data(), rows, stride, true, x.data(), sx, back.data());
+        for (Index r = 0; r < rows; ++r) {
+          std::int32_t d = 0;
+          for (Index i = 0; i < stride; ++i)
+            d += static_cast<std::int32_t>(w[static_cast<std::size_t>(r * stride + i)]) * (static_cast<std::int32_t>(x[static_cast<std::size_t>(i)]) - 128);
+          const float want = static_cast<float>(d) * sx;
+          EXPECT_EQ(got[static_cast<std::size_t>(r)], want) << rows << "x" << stride << " row " << r;
+          EXPECT_EQ(back[static_cast<std::size_t>(r)], want) << "reversed row order";
+        }
+      }
+  }
+  if (kernels.empty()) GTEST_SKIP() << "no w8a8 SIMD kernel on this CPU or build: the w8a8 product runs the portable integer loop";
 }
 
-// On every path (portable; AVX2, whose w8a8 product is the portable loop; AVX-512 with VNNI where
-// the CPU has it), within the bound above against the exact product of the original weights, the
+// On every path (portable; AVX2; AVX-512, with VNNI where the CPU has it), within the bound above against the exact product of the original weights, the
 // bound of the right order (the worst row uses more than 1e-3 of it), and the paths agree (they
 // compute the same integers; compared within 4 roundings to stay independent of how a compiler
 // vectorises the scaling loops).
