@@ -15,18 +15,22 @@ using detail::worth_threads;
 
 // Elementwise passes run over blocks of rows so that a reduction over the batch (the bias
 // gradient) is done by one thread per row, always in column order: the result does not depend on
-// the thread count. 512 rows = 2 KiB contiguous per column: long enough for the hardware
-// prefetcher (64-row blocks, 4 cache lines per column, made these passes ~2x slower), and a
-// 1,000-wide layer still splits in two for two threads.
+// the thread count, nor on the blocking (each element, and each row's sum, sees the same
+// operations in the same order). With threads, blocks of 512 rows = 2 KiB contiguous per column:
+// long enough for the hardware prefetcher (64-row blocks, 4 cache lines per column, made these
+// passes ~2x slower), and a 1,000-wide layer still splits in two for two threads. On one thread
+// the block is every row, so each column is one contiguous run and the pass one stream per
+// matrix: a relu gradient pass over 1000 x 1024 from memory took 0.65 ms so against 0.84 ms in
+// 512-row blocks (Zen 5, medians of 9).
 constexpr Index kRowBlock = 512;
-
-Index row_blocks(Index rows) { return (rows + kRowBlock - 1) / kRowBlock; }
 
 template <class F>
 void for_row_blocks(Index rows, Index cols, const F& f) {
-  parallel_for(row_blocks(rows), worth_threads(rows * cols), [&](Index block) {
-    const Index r0 = block * kRowBlock;
-    f(r0, std::min(kRowBlock, rows - r0));
+  const bool parallel = worth_threads(rows * cols) && detail::available_threads() > 1;
+  const Index block = parallel ? kRowBlock : std::max<Index>(rows, 1);
+  parallel_for((rows + block - 1) / block, parallel, [&](Index b) {
+    const Index r0 = b * block;
+    f(r0, std::min(block, rows - r0));
   });
 }
 
