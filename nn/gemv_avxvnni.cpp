@@ -11,11 +11,7 @@ namespace posemend::nn::detail {
 
 namespace {
 
-std::int32_t reduce_epi32(__m256i v) {
-  const __m128i s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  const __m128i h = _mm_add_epi32(s, _mm_unpackhi_epi64(s, s));
-  return _mm_cvtsi128_si32(_mm_add_epi32(h, _mm_shuffle_epi32(h, 1)));
-}
+#include "nn/reduce_avx2.inc"
 
 __m256i load(const void* p) { return _mm256_load_si256(static_cast<const __m256i*>(p)); }
 

@@ -90,11 +90,7 @@ void int8_gemv_avx2(const std::int8_t* w, Index rows, Index stride, bool reverse
 
 namespace {
 
-std::int32_t reduce_epi32(__m256i v) {
-  const __m128i s = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
-  const __m128i h = _mm_add_epi32(s, _mm_unpackhi_epi64(s, s));
-  return _mm_cvtsi128_si32(_mm_add_epi32(h, _mm_shuffle_epi32(h, 1)));
-}
+#include "nn/reduce_avx2.inc"
 
 // 16 bytes at p (16-byte aligned), zero- or sign-extended to 16 int16.
 __m256i widen_u8(const std::uint8_t* p) { return _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(p))); }
