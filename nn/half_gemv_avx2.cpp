@@ -5,6 +5,8 @@
 // the AVX-512 table of a CPU without AVX512-VNNI.
 #include <immintrin.h>
 
+#include <cstdint>
+
 #include "nn/kernels.h"
 
 namespace posemend::nn::detail {
@@ -90,44 +92,28 @@ void int8_gemv_avx2(const std::int8_t* w, Index rows, Index stride, bool reverse
 
 namespace {
 
-#include "nn/reduce_avx2.inc"
-
-// 16 bytes at p (16-byte aligned), zero- or sign-extended to 16 int16.
-__m256i widen_u8(const std::uint8_t* p) { return _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(p))); }
-__m256i widen_i8(const std::int8_t* p) { return _mm256_cvtepi8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(p))); }
-
-}  // namespace
+#include "nn/w8a8_rows.inc"
 
 // Without VNNI, vpmaddubsw's 16-bit pair sums would saturate (255 x 127 x 2 > 32767), so both
 // operands are widened to 16 bits and vpmaddwd adds each pair of products into a 32-bit lane:
-// exact (|u w| <= 255 x 127), the same integers as the portable loop and vpdpbusd. Four rows at a
-// time share each widened activation vector; a prefetch of the next four rows as the other kernels.
+// exact (|u w| <= 255 x 127), the same integers as the portable loop and vpdpbusd.
+struct DotAvx2 {
+  using Acc = __m256i;
+  static constexpr Index kBytes = 16;
+  static Acc zero() { return _mm256_setzero_si256(); }
+  static Acc dot(Acc acc, const std::uint8_t* x, const std::int8_t* w) {
+    const __m256i u = _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(x)));
+    const __m256i v = _mm256_cvtepi8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(w)));
+    return _mm256_add_epi32(acc, _mm256_madd_epi16(u, v));
+  }
+  static std::int32_t sum(Acc a, Acc b) { return reduce_epi32(_mm256_add_epi32(a, b)); }
+};
+
+}  // namespace
+
 void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
                     const std::uint8_t* x, float sx, float* y) {
-  const Index blocks = rows / 4;
-  for (Index bi = 0; bi < blocks; ++bi) {
-    const Index r = 4 * (reverse ? blocks - 1 - bi : bi);
-    const std::int8_t* row[4] = {w + r * stride, w + (r + 1) * stride, w + (r + 2) * stride, w + (r + 3) * stride};
-    const bool prefetch = bi + 1 < blocks;
-    const std::int8_t* next = reverse ? row[0] - 4 * stride : row[0] + 4 * stride;
-    __m256i acc[4] = {_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
-    for (Index k = 0; k < stride; k += 64) {
-      if (prefetch) {
-        for (int q = 0; q < 4; ++q) _mm_prefetch(reinterpret_cast<const char*>(next + q * stride + k), _MM_HINT_T0);
-      }
-      for (Index h = 0; h < 64; h += 16) {
-        const __m256i u = widen_u8(x + k + h);
-        for (int q = 0; q < 4; ++q) acc[q] = _mm256_add_epi32(acc[q], _mm256_madd_epi16(u, widen_i8(row[q] + k + h)));
-      }
-    }
-    for (int q = 0; q < 4; ++q) y[r + q] = static_cast<float>(reduce_epi32(acc[q]) - 128 * row_sum[r + q]) * sx;
-  }
-  for (Index r = 4 * blocks; r < rows; ++r) {
-    const std::int8_t* w0 = w + r * stride;
-    __m256i a = _mm256_setzero_si256();
-    for (Index k = 0; k < stride; k += 16) a = _mm256_add_epi32(a, _mm256_madd_epi16(widen_u8(x + k), widen_i8(w0 + k)));
-    y[r] = static_cast<float>(reduce_epi32(a) - 128 * row_sum[r]) * sx;
-  }
+  w8a8_rows<DotAvx2>(w, row_sum, rows, stride, reverse, x, sx, y);
 }
 
 }  // namespace posemend::nn::detail

@@ -41,15 +41,6 @@ const Kernels* kernels_for(Isa isa) {
   return nullptr;
 }
 
-#ifdef POSEMEND_X86_KERNELS
-void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
-                    const std::uint8_t* x, float sx, float* y);
-void w8a8_gemv_avxvnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
-                       const std::uint8_t* x, float sx, float* y);
-void w8a8_gemv_avx512vnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
-                          const std::uint8_t* x, float sx, float* y);
-#endif
-
 W8a8Fn w8a8_kernel(W8a8Kernel which) {
 #ifdef POSEMEND_X86_KERNELS
   const CpuFeatures& f = cpu_features();

@@ -92,6 +92,14 @@ enum class W8a8Kernel { avx2, avx_vnni, avx512_vnni };
 using W8a8Fn = void (*)(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
                         const std::uint8_t* x, float sx, float* y);
 W8a8Fn w8a8_kernel(W8a8Kernel which);
+// Those kernels (x86 only: nn/half_gemv_avx2.cpp, nn/gemv_avxvnni.cpp, nn/gemv_avx512vnni.cpp),
+// declared here for the tables and w8a8_kernel; reach them only through those.
+void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                    const std::uint8_t* x, float sx, float* y);
+void w8a8_gemv_avxvnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                       const std::uint8_t* x, float sx, float* y);
+void w8a8_gemv_avx512vnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
+                          const std::uint8_t* x, float sx, float* y);
 
 // The table in use: a ScopedIsa's while one is alive, else active_isa()'s.
 const Kernels& kernels();

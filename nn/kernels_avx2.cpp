@@ -13,10 +13,6 @@ namespace posemend::nn::detail {
 void half_gemv_avx2(bool fp16, const std::uint16_t* w, Index rows, Index stride, bool reverse, const float* x,
                     float* y);
 void int8_gemv_avx2(const std::int8_t* w, Index rows, Index stride, bool reverse, const float* x, float* y);
-void w8a8_gemv_avx2(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
-                    const std::uint8_t* x, float sx, float* y);
-void w8a8_gemv_avxvnni(const std::int8_t* w, const std::int32_t* row_sum, Index rows, Index stride, bool reverse,
-                       const std::uint8_t* x, float sx, float* y);
 
 namespace avx2 {
 #include "nn/eigen_product.inc"
