@@ -1,6 +1,8 @@
 // Parse + forward kinematics + Kinect17 retargeting throughput over the shared CMU set on one
 // thread, against a plain-Python parse and a vectorised numpy kinematics of the same trials run
-// in the same invocation (benchmarks/numpy_amc_reference.py). File reading is timed apart.
+// in the same invocation (benchmarks/numpy_amc_reference.py). File reading is timed apart. The
+// set is timed twice: with the C library allocator's defaults, then with freed memory kept as
+// posemend's commands run (core/allocator.h); the ratios and the floor use the second.
 // Usage: bench_convert [CMU_DIR] [--reps N] [--python-trials N]
 #include <algorithm>
 #include <chrono>
@@ -9,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/allocator.h"
 #include "core/text.h"
 #include "mocap/amc.h"
 #include "mocap/asf.h"
@@ -24,7 +27,7 @@ int main(int argc, char** argv) {
   int reps = 3, python_trials = 25;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--reps" && i + 1 < argc) reps = std::atoi(argv[++i]);
+    if (a == "--reps" && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
     else if (a == "--python-trials" && i + 1 < argc) python_trials = std::atoi(argv[++i]);
     else dir = a;
   }
@@ -48,44 +51,62 @@ int main(int argc, char** argv) {
   }
   const double read_s = std::chrono::duration<double>(Clock::now() - r0).count();
 
-  std::vector<double> times;
-  long frames = 0;
-  double parse_s = 0, fk_s = 0, retarget_s = 0;
-  for (int rep = 0; rep < reps; ++rep) {
-    frames = 0;
-    parse_s = fk_s = retarget_s = 0;
-    const auto t0 = Clock::now();
-    std::string last;
-    AsfSkeleton sk;
-    for (std::size_t i = 0; i < trials.size(); ++i) {
-      const auto a = Clock::now();
-      if (trials[i].asf != last) {
-        sk = AsfSkeleton::build(parse_asf(asf_text[i], trials[i].asf));
-        last = trials[i].asf;
+  // One timing of the whole set: best and median of `reps` passes, and the phases of the last.
+  struct Timing {
+    double best = 0, median = 0, parse_s = 0, fk_s = 0, retarget_s = 0;
+    long frames = 0;
+  };
+  auto measure = [&] {
+    Timing t;
+    std::vector<double> times(static_cast<std::size_t>(reps));
+    for (double& time : times) {
+      t.frames = 0;
+      t.parse_s = t.fk_s = t.retarget_s = 0;
+      const auto t0 = Clock::now();
+      std::string last;
+      AsfSkeleton sk;
+      for (std::size_t i = 0; i < trials.size(); ++i) {
+        const auto a = Clock::now();
+        if (trials[i].asf != last) {
+          sk = AsfSkeleton::build(parse_asf(asf_text[i], trials[i].asf));
+          last = trials[i].asf;
+        }
+        const AmcMotion m = parse_amc(amc_text[i], trials[i].amc, sk);
+        const auto b = Clock::now();
+        const SegmentTrack tr = amc_forward_kinematics(sk, m);
+        const auto c = Clock::now();
+        const PoseSequence seq = Retargeter(mapping, tr).run(tr, trials[i].name);
+        const auto d = Clock::now();
+        t.frames += seq.frames;
+        t.parse_s += std::chrono::duration<double>(b - a).count();
+        t.fk_s += std::chrono::duration<double>(c - b).count();
+        t.retarget_s += std::chrono::duration<double>(d - c).count();
       }
-      const AmcMotion m = parse_amc(amc_text[i], trials[i].amc, sk);
-      const auto b = Clock::now();
-      const SegmentTrack tr = amc_forward_kinematics(sk, m);
-      const auto c = Clock::now();
-      const PoseSequence seq = Retargeter(mapping, tr).run(tr, trials[i].name);
-      const auto d = Clock::now();
-      frames += seq.frames;
-      parse_s += std::chrono::duration<double>(b - a).count();
-      fk_s += std::chrono::duration<double>(c - b).count();
-      retarget_s += std::chrono::duration<double>(d - c).count();
+      time = std::chrono::duration<double>(Clock::now() - t0).count();
     }
-    times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-  }
-  std::sort(times.begin(), times.end());
-  const double best = times.front();
-  const double ours = static_cast<double>(frames) / best;
+    std::sort(times.begin(), times.end());
+    t.best = times.front();
+    t.median = times[times.size() / 2];
+    return t;
+  };
   const double mb = static_cast<double>(bytes) / 1e6;
-  const auto per = [&](double s) { return static_cast<double>(frames) / s; };
-  std::printf("posemend (1 thread): %zu trials, %ld frames, %.1f MB of AMC\n", trials.size(), frames, mb);
-  std::printf("  end to end      %9.0f frames/s  %6.1f MB/s  (best of %d: %.3f s; median %.3f s)\n", ours, mb / best, reps,
-              best, times[times.size() / 2]);
-  std::printf("  parse           %9.0f frames/s\n  kinematics      %9.0f frames/s\n  retarget        %9.0f frames/s\n",
-              per(parse_s), per(fk_s), per(retarget_s));
+  auto report = [&](const char* what, const Timing& t) {
+    const auto per = [&](double s) { return static_cast<double>(t.frames) / s; };
+    std::printf("posemend (1 thread, %s): %zu trials, %ld frames, %.1f MB of AMC\n", what, trials.size(), t.frames, mb);
+    std::printf("  end to end      %9.0f frames/s  %6.1f MB/s  (best of %d: %.3f s; median %.3f s)\n", per(t.best),
+                mb / t.best, reps, t.best, t.median);
+    std::printf("  parse           %9.0f frames/s\n  kinematics      %9.0f frames/s\n  retarget        %9.0f frames/s\n",
+                per(t.parse_s), per(t.fk_s), per(t.retarget_s));
+    return per(t.best);
+  };
+  // First with the C library's allocator defaults (as a host application may run the library),
+  // then as posemend's commands run (cli/main.cpp: core/allocator.h keep_freed_memory).
+  const Timing defaults = measure();
+  report("the allocator's defaults", defaults);
+  posemend::keep_freed_memory();
+  const Timing kept = measure();
+  const double ours = report("freed memory kept, as posemend's commands run", kept);
+  std::printf("  kept / defaults: %.2fx end to end\n", defaults.best / kept.best);
   std::printf("  file reading    %.3f s (%.0f MB/s, not included)\n", read_s, mb / read_s);
 
   // Baseline, same run: Python parse + numpy kinematics on the first N trials.
@@ -108,7 +129,8 @@ int main(int argc, char** argv) {
     std::printf("baseline (python parse + numpy FK, first %d trials, %0.f frames):\n", python_trials, field("frames"));
     std::printf("  parse %9.0f frames/s   FK %9.0f frames/s   end to end %9.0f frames/s\n", py_parse, py_fk, py_total);
     std::printf("ratio posemend / baseline: parse %.1fx, kinematics %.1fx (ours incl. quaternions), end to end %.1fx\n",
-                per(parse_s) / py_parse, per(fk_s) / py_fk, ours / py_total);
+                static_cast<double>(kept.frames) / kept.parse_s / py_parse, static_cast<double>(kept.frames) / kept.fk_s / py_fk,
+                ours / py_total);
   } else {
     std::printf("baseline: python3 with numpy not available, no ratio\n");
   }

@@ -10,11 +10,13 @@
 #include <filesystem>
 #include <string>
 
+#include "core/allocator.h"
 #include "core/json_config.h"
 #include "train/prepare.h"
 
 int main(int argc, char** argv) {
   using namespace posemend;
+  keep_freed_memory();  // as `posemend prepare` runs (cli/main.cpp, core/allocator.h)
   std::string dir = std::string(POSEMEND_SHARED_DEFAULT) + "/data/cmu";
   if (const char* env = std::getenv("POSEMEND_SHARED")) dir = std::string(env) + "/data/cmu";
   if (argc > 1) dir = argv[1];

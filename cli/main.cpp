@@ -8,6 +8,7 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "core/allocator.h"
 #include "nn/cpu_features.h"
 
 namespace {
@@ -32,7 +33,10 @@ int run(int argc, char** argv);
 
 }  // namespace
 
-int main(int argc, char** argv) { return checked_stdout(run(argc, argv)); }
+int main(int argc, char** argv) {
+  posemend::keep_freed_memory();  // trial after trial without page faults (core/allocator.h)
+  return checked_stdout(run(argc, argv));
+}
 
 namespace {
 
