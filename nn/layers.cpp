@@ -20,8 +20,8 @@ using detail::worth_threads;
 // long enough for the hardware prefetcher (64-row blocks, 4 cache lines per column, made these
 // passes ~2x slower), and a 1,000-wide layer still splits in two for two threads. On one thread
 // the block is every row, so each column is one contiguous run and the pass one stream per
-// matrix: a relu gradient pass over 1000 x 1024 from memory took 0.65 ms so against 0.84 ms in
-// 512-row blocks (Zen 5, medians of 9).
+// matrix: a relu gradient pass over 1000 x 1024 from memory took 0.65 ms against 0.84 ms in
+// 512-row blocks (Zen 5, medians of 9; README "Batch 1024 on one thread, session 15").
 constexpr Index kRowBlock = 512;
 
 template <class F>
