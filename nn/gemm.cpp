@@ -39,6 +39,13 @@ std::string shape_str(Index rows, Index cols) { return std::to_string(rows) + " 
 
 bool detail::own_gemm_available() { return detail::kernels().gemm_large != nullptr; }
 
+Index detail::gemm_k_block(Index k, Index max_kc, Index grain) {
+  if (k <= 0) return 0;
+  const Index blocks = (k + max_kc - 1) / max_kc;
+  const Index size = (k + blocks - 1) / blocks;
+  return (size + grain - 1) / grain * grain;
+}
+
 namespace {
 thread_local Precision tl_precision = Precision::fp32;
 

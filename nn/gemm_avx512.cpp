@@ -37,7 +37,7 @@ namespace {
 // The fp32 kernel of the driver: panels of floats, one per inner step.
 struct Fp32 {
   using Elem = float;
-  static constexpr Index kMaxKc = 384;  // inner-dimension block
+  static constexpr Index kMaxKc = kFp32MaxKc;  // inner-dimension block
   static constexpr Index kKGrain = 1;
   static Index depth(Index kc) { return kc; }
 

@@ -43,6 +43,17 @@ void gemm_own(bool transpose_a, bool transpose_b, Index m, Index n, Index k, flo
 void gemm_own_bf16(bool transpose_a, bool transpose_b, Index m, Index n, Index k, float alpha, const float* a,
                    Index lda, const float* b, Index ldb, float beta, float* c, Index ldc, int threads);
 
+// The own kernels' inner-dimension blocking, a function of k alone: ceil(k / max_kc) blocks of
+// one size, rounded up to a multiple of grain (the last block takes the rest). Each element of C
+// is summed block by block in increasing k (above), so a product over a slice of K that starts
+// and ends on these block boundaries, added to C (beta = 1) after the preceding slices', gives
+// the whole product's bits; nn::batch_gradient relies on it (nn/train_step.h). Portable code
+// (nn/gemm.cpp); nn/gemm_driver.inc calls it with its kernel's constants below.
+Index gemm_k_block(Index k, Index max_kc, Index grain);
+inline constexpr Index kFp32MaxKc = 384;  // fp32 kernel: one B micro-panel of kc x 14 floats in L1
+inline constexpr Index kBf16MaxKc = 768;  // bf16 kernel: the same bytes, two inner steps per uint32
+inline constexpr Index kBf16KGrain = 2;   // bf16 blocks are whole pairs of inner steps
+
 // Below this many multiply-adds (m * n * k) nn::gemm uses Eigen's product instead: packing
 // does not pay for itself, and Eigen never threads such a small product (its threshold is far
 // above this), so the result does not depend on the thread count either.

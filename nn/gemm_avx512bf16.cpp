@@ -74,8 +74,8 @@ __m512i strided_pair(const float* src, Index ld, Index p, Index kc, __mmask16 m)
 
 struct Bf16Pairs {
   using Elem = std::uint32_t;
-  static constexpr Index kMaxKc = 768;
-  static constexpr Index kKGrain = 2;  // blocks of whole pairs (but the last)
+  static constexpr Index kMaxKc = kBf16MaxKc;
+  static constexpr Index kKGrain = kBf16KGrain;  // blocks of whole pairs (but the last)
   static Index depth(Index kc) { return (kc + 1) / 2; }
 
   // One step, a pair of inner indices: 16 rows' pairs of A, one column's pair of B in every

@@ -205,10 +205,11 @@ struct Problem {
 Index ceil_div(Index a, Index b) { return (a + b - 1) / b; }
 Index round_up(Index a, Index b) { return ceil_div(a, b) * b; }
 
-// The K blocking: a function of k alone (so of neither the thread count nor the C range).
+// The K blocking: a function of k alone (so of neither the thread count nor the C range);
+// nn/gemm_avx512.h gemm_k_block.
 template <class K>
 Index k_block(Index k) {
-  return round_up(ceil_div(k, ceil_div(k, K::kMaxKc)), K::kKGrain);
+  return gemm_k_block(k, K::kMaxKc, K::kKGrain);
 }
 
 // Packs rows [m0, m1) of op(A) for one K block into 32-row panels at ap + (i - m0) * depth(kc).

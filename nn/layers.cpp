@@ -102,17 +102,18 @@ void bias_activation(MatRef y, const float* b, const ActivationSpec& act) {
 }
 
 // dst = src * act'(.) where the derivative is read from the activation's output y; if db is
-// given, db = sum over the batch of dst (assigned), summed in column order by the thread that owns
-// the row block. src and dst may be the same view. Dispatched like bias_activation.
+// given, db = sum over the batch of dst (assigned, or added to db's content with add_db), summed
+// in column order by the thread that owns the row block, so that a sum continued from an earlier
+// slice's is the sum over both. src and dst may be the same view. Dispatched like bias_activation.
 void activation_grad(const ActivationSpec& act, const ConstMatRef& y, const ConstMatRef& src, MatRef dst,
-                     float* db) {
+                     float* db, bool add_db = false) {
   const Index cols = y.cols();
   const float alpha = act.alpha;
   detail::SimpleAct simple{};
   const bool dispatched = simple_act(act, simple);
   const auto kernel = detail::kernels().act_grad;
   for_row_blocks(y.rows(), cols, [&](Index r0, Index nr) {
-    if (db != nullptr) VecMap(db + r0, nr).setZero();
+    if (db != nullptr && !add_db) VecMap(db + r0, nr).setZero();
     for (Index j = 0; j < cols; ++j) {
       if (dispatched) {
         kernel(simple, alpha, y.col(j).data() + r0, src.col(j).data() + r0, dst.col(j).data() + r0,
@@ -132,10 +133,12 @@ void activation_grad(const ActivationSpec& act, const ConstMatRef& y, const Cons
 // Dense backward with the incoming gradient read from src and the pre-activation gradient
 // written to delta (may alias src).
 void dense_backward(const Dense& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-                    const ConstMatRef& src, MatRef delta, float* grads, MatRef dx, InputGrad mode) {
-  activation_grad(l.act, y, src, delta, grads + l.bias_offset);
+                    const ConstMatRef& src, MatRef delta, float* grads, MatRef dx, InputGrad mode,
+                    ParamGrad grad_mode) {
+  const bool add = grad_mode == ParamGrad::accumulate;
+  activation_grad(l.act, y, src, delta, grads + l.bias_offset, add);
   MatMap dw(grads + l.weight_offset, l.outputs, l.inputs);
-  gemm(false, true, 1.0f, delta, x, 0.0f, dw);
+  gemm(false, true, 1.0f, delta, x, add ? 1.0f : 0.0f, dw);
   if (mode != InputGrad::skip) {
     gemm(true, false, 1.0f, weights(l, params), delta, mode == InputGrad::accumulate ? 1.0f : 0.0f, dx);
   }
@@ -333,7 +336,7 @@ void forward(const ZScore& l, const float*, const ConstMatRef& x, MatRef y, floa
 }
 
 void backward(const ZScore& l, const float*, const ConstMatRef& x, const ConstMatRef& y, const float*, MatRef dy,
-              float*, MatRef dx, InputGrad mode, float*) {
+              float*, MatRef dx, InputGrad mode, float*, ParamGrad) {
   check_io("ZScore backward", l.mean.size(), l.mean.size(), x, y);
   check_dx("ZScore backward", x, dx, mode);
   if (mode == InputGrad::skip) return;
@@ -367,11 +370,11 @@ void forward(const Dense& l, const float* params, const ConstMatRef& x, MatRef y
 }
 
 void backward(const Dense& l, const float* params, const ConstMatRef& x, const ConstMatRef& y, const float*,
-              MatRef dy, float* grads, MatRef dx, InputGrad mode, float*) {
+              MatRef dy, float* grads, MatRef dx, InputGrad mode, float*, ParamGrad grad_mode) {
   check_io("Dense backward", l.inputs, l.outputs, x, y);
   check_io("Dense backward (gradient)", l.inputs, l.outputs, x, dy);
   check_dx("Dense backward", x, dx, mode);
-  dense_backward(l, params, x, y, dy, dy, grads, dx, mode);
+  dense_backward(l, params, x, y, dy, dy, grads, dx, mode, grad_mode);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -384,7 +387,7 @@ void forward(const Activation& l, const float*, const ConstMatRef& x, MatRef y, 
 }
 
 void backward(const Activation& l, const float*, const ConstMatRef& x, const ConstMatRef& y, const float*,
-              MatRef dy, float*, MatRef dx, InputGrad mode, float*) {
+              MatRef dy, float*, MatRef dx, InputGrad mode, float*, ParamGrad) {
   check_io("Activation backward", l.size, l.size, x, y);
   check_dx("Activation backward", x, dx, mode);
   if (mode == InputGrad::skip) return;
@@ -417,7 +420,7 @@ void forward(const ResidualBlock& l, const float* params, const ConstMatRef& x, 
 }
 
 void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch) {
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch, ParamGrad grad_mode) {
   check_io("ResidualBlock backward", l.width, l.width, x, y);
   check_io("ResidualBlock backward (gradient)", l.width, l.width, x, dy);
   check_dx("ResidualBlock backward", x, dx, mode);
@@ -433,14 +436,15 @@ void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x,
     const Dense& d = l.dense[static_cast<std::size_t>(i)];
     const ConstMatRef src = i == k - 1 ? ConstMatRef(dy) : ConstMatRef(s[cur]);
     if (i > 0) {
-      dense_backward(d, params, inner_out(i - 1), inner_out(i), src, s[cur], grads, s[1 - cur], InputGrad::assign);
+      dense_backward(d, params, inner_out(i - 1), inner_out(i), src, s[cur], grads, s[1 - cur], InputGrad::assign,
+                       grad_mode);
       cur = 1 - cur;
     } else {
       if (mode == InputGrad::skip) {
-        dense_backward(d, params, x, inner_out(0), src, s[cur], grads, dx, InputGrad::skip);
+        dense_backward(d, params, x, inner_out(0), src, s[cur], grads, dx, InputGrad::skip, grad_mode);
       } else {
         add_into(dx, dy, mode == InputGrad::accumulate);
-        dense_backward(d, params, x, inner_out(0), src, s[cur], grads, dx, InputGrad::accumulate);
+        dense_backward(d, params, x, inner_out(0), src, s[cur], grads, dx, InputGrad::accumulate, grad_mode);
       }
     }
   }
@@ -511,7 +515,7 @@ void check_conv(const char* what, const TemporalConv& l, const ConstMatRef& x, c
 // delta (same shape, may alias src) as the pre-activation gradient; dcols is the scratch.
 void conv_backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
                    const float* inner, const ConstMatRef& src, MatRef delta, float* grads, MatRef dx, InputGrad mode,
-                   float* dcols) {
+                   float* dcols, ParamGrad grad_mode) {
   const Index cols = l.steps * x.cols();
   const Index rows = l.kernel * l.in_channels;
   const ConstMatMap col_in(inner, rows, cols);
@@ -519,7 +523,8 @@ void conv_backward(const TemporalConv& l, const float* params, const ConstMatRef
   const ConstMatMap sv(src.data(), l.out_channels, cols);
   MatMap dv(delta.data(), l.out_channels, cols);
   MatMap dcv(dcols, rows, cols);
-  dense_backward(l.dense, params, col_in, yv, sv, dv, grads, dcv, mode == InputGrad::skip ? InputGrad::skip : InputGrad::assign);
+  dense_backward(l.dense, params, col_in, yv, sv, dv, grads, dcv, mode == InputGrad::skip ? InputGrad::skip : InputGrad::assign,
+                 grad_mode);
   if (mode != InputGrad::skip) col2im(l, dcols, dx, mode == InputGrad::accumulate);
 }
 
@@ -549,12 +554,12 @@ void forward(const TemporalConv& l, const float* params, const ConstMatRef& x, M
 }
 
 void backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch) {
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch, ParamGrad grad_mode) {
   check_conv("TemporalConv backward", l, x, y);
   check_io("TemporalConv backward (gradient)", l.steps * l.in_channels, l.steps * l.out_channels, x, dy);
   check_contiguous("TemporalConv backward (gradient)", dy);
   check_dx("TemporalConv backward", x, dx, mode);
-  conv_backward(l, params, x, y, inner, dy, dy, grads, dx, mode, scratch);
+  conv_backward(l, params, x, y, inner, dy, dy, grads, dx, mode, scratch, grad_mode);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -606,7 +611,7 @@ void forward(const TemporalBlock& l, const float* params, const ConstMatRef& x, 
 }
 
 void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch) {
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch, ParamGrad grad_mode) {
   check_block("TemporalBlock backward", l, x, y);
   check_io("TemporalBlock backward (gradient)", l.steps * l.channels, l.steps * l.channels, x, dy);
   check_contiguous("TemporalBlock backward (gradient)", dy);
@@ -625,13 +630,14 @@ void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x,
     const ConstMatRef src = i == k - 1 ? ConstMatRef(dy) : ConstMatRef(s[cur]);
     if (i > 0) {
       conv_backward(c, params, in.out(ui - 1), in.out(ui), in.cols(ui), src, s[cur], grads, s[1 - cur], InputGrad::assign,
-                    dcols);
+                    dcols, grad_mode);
       cur = 1 - cur;
     } else if (mode == InputGrad::skip) {
-      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::skip, dcols);
+      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::skip, dcols, grad_mode);
     } else {
       add_into(dx, dy, mode == InputGrad::accumulate);
-      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::accumulate, dcols);
+      conv_backward(c, params, x, in.out(0), in.cols(0), src, s[cur], grads, dx, InputGrad::accumulate, dcols,
+                    grad_mode);
     }
   }
 }
@@ -653,7 +659,7 @@ void forward(const TakeStep& l, const float*, const ConstMatRef& x, MatRef y, fl
 }
 
 void backward(const TakeStep& l, const float*, const ConstMatRef& x, const ConstMatRef& y, const float*, MatRef dy,
-              float*, MatRef dx, InputGrad mode, float*) {
+              float*, MatRef dx, InputGrad mode, float*, ParamGrad) {
   check_take("TakeStep backward", l, x, y);
   check_dx("TakeStep backward", x, dx, mode);
   if (mode == InputGrad::skip) return;

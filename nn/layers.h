@@ -15,11 +15,12 @@
 //     requires x: input_size x batch, y: output_size x batch (not aliasing x),
 //              inner: inner_floats(l, batch) floats;
 //     ensures  y (every entry) and inner are written; params unchanged.
-//   backward(l, params, x, y, inner, dy, grads, dx, mode, scratch)
+//   backward(l, params, x, y, inner, dy, grads, dx, mode, scratch, grad_mode)
 //     requires x, y, inner exactly as left by forward with the same params;
 //              dy: dL/dy, output_size x batch;
-//     ensures  the layer's parameter gradients are ASSIGNED into grads (at the layer's
-//              offsets; other entries untouched);
+//     ensures  the layer's parameter gradients are ASSIGNED into grads (grad_mode assign) or
+//              ADDED to them (grad_mode accumulate: a batch passed in several column slices,
+//              nn/train_step.h), at the layer's offsets; other entries untouched;
 //              dx (input_size x batch) is ASSIGNED (mode assign), ACCUMULATED += (mode
 //              accumulate) or not touched (mode skip; pass any view, e.g. an empty one);
 //              dy is used as scratch: its content on return is unspecified.
@@ -173,6 +174,12 @@ void fit(ZScore& z, const ConstMatRef& data, float min_std);
 // Uniform forward/backward contract (see the top of this file).
 
 enum class InputGrad { skip, assign, accumulate };
+// What backward does with the parameter gradients: assign them, or add them to grads' content.
+// Adding a slice's gradient after another's gives the same bits as one pass over both where the
+// sums over the batch run in column order across the slice boundary: the bias sums always, and
+// the weight-gradient products when the boundary is one of their inner-dimension blocks'
+// (nn/gemm_avx512.h gemm_k_block).
+enum class ParamGrad { assign, accumulate };
 
 Index inner_floats(const ZScore&, Index batch);
 Index inner_floats(const Dense&, Index batch);
@@ -198,18 +205,25 @@ void forward(const TemporalBlock& l, const float* params, const ConstMatRef& x, 
 void forward(const TakeStep& l, const float* params, const ConstMatRef& x, MatRef y, float* inner);
 
 void backward(const ZScore& l, const float* params, const ConstMatRef& x, const ConstMatRef& y, const float* inner,
-              MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const Dense& l, const float* params, const ConstMatRef& x, const ConstMatRef& y, const float* inner,
-              MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const Activation& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const ResidualBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const TemporalConv& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const TemporalBlock& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 void backward(const TakeStep& l, const float* params, const ConstMatRef& x, const ConstMatRef& y,
-              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch);
+              const float* inner, MatRef dy, float* grads, MatRef dx, InputGrad mode, float* scratch,
+              ParamGrad grad_mode = ParamGrad::assign);
 
 }  // namespace posemend::nn

@@ -72,10 +72,11 @@ double column_loss(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef
   return column;
 }
 
+// The sum of the entry losses added to `sum` (column sums in column order) and, if grad is
+// non-null, the gradient of the mean over n entries.
 template <LossKind Kind, bool Weighted, bool WithGrad>
-double run_kind(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad) {
+double run_kind(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad, double n, double sum) {
   const Index cols = p.cols();
-  const auto n = static_cast<double>(p.size());
   const auto inv_n = static_cast<float>(1.0 / n);
   // Columns in parallel, each summed by one unit; the column sums are added in column order, so
   // the value does not depend on the thread count.
@@ -83,41 +84,51 @@ double run_kind(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t
   detail::parallel_for(cols, detail::worth_threads(p.size()), [&](Index j) {
     sums[static_cast<std::size_t>(j)] = column_loss<Kind, Weighted, WithGrad>(spec, p, t, grad, j, inv_n);
   });
-  double total = 0.0;
+  double total = sum;
   for (const double c : sums) total += c;
-  return total / n;
+  return total;
 }
 
-// Value (double) and, if grad is non-null, the gradient.
+// run_kind for spec's kind and weighting.
 template <bool WithGrad>
-double run(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad) {
+double run(const LossSpec& spec, const ConstMatRef& p, const ConstMatRef& t, MatRef* grad, double n, double sum) {
   const bool weighted = spec.feature_weights.size() > 0;
   switch (spec.kind) {
     case LossKind::mae:
-      return weighted ? run_kind<LossKind::mae, true, WithGrad>(spec, p, t, grad)
-                      : run_kind<LossKind::mae, false, WithGrad>(spec, p, t, grad);
+      return weighted ? run_kind<LossKind::mae, true, WithGrad>(spec, p, t, grad, n, sum)
+                      : run_kind<LossKind::mae, false, WithGrad>(spec, p, t, grad, n, sum);
     case LossKind::mse:
-      return weighted ? run_kind<LossKind::mse, true, WithGrad>(spec, p, t, grad)
-                      : run_kind<LossKind::mse, false, WithGrad>(spec, p, t, grad);
+      return weighted ? run_kind<LossKind::mse, true, WithGrad>(spec, p, t, grad, n, sum)
+                      : run_kind<LossKind::mse, false, WithGrad>(spec, p, t, grad, n, sum);
     case LossKind::huber:
       break;
   }
-  return weighted ? run_kind<LossKind::huber, true, WithGrad>(spec, p, t, grad)
-                  : run_kind<LossKind::huber, false, WithGrad>(spec, p, t, grad);
+  return weighted ? run_kind<LossKind::huber, true, WithGrad>(spec, p, t, grad, n, sum)
+                  : run_kind<LossKind::huber, false, WithGrad>(spec, p, t, grad, n, sum);
 }
 
 }  // namespace
 
-double loss(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction) {
+double loss_slice(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction,
+                  Index total_columns, double running_sum) {
   check(spec, prediction, target);
   POSEMEND_CHECK(dloss_dprediction.rows() == prediction.rows() && dloss_dprediction.cols() == prediction.cols(),
                  "loss: gradient is " + shape_of(dloss_dprediction) + " but prediction is " + shape_of(prediction));
-  return run<true>(spec, prediction, target, &dloss_dprediction);
+  POSEMEND_CHECK(total_columns >= prediction.cols(), "loss: a slice of " + std::to_string(prediction.cols()) +
+                                                         " columns of a batch of " + std::to_string(total_columns));
+  const double n = static_cast<double>(prediction.rows()) * static_cast<double>(total_columns);
+  return run<true>(spec, prediction, target, &dloss_dprediction, n, running_sum);
+}
+
+double loss(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction) {
+  const double sum = loss_slice(spec, prediction, target, dloss_dprediction, prediction.cols(), 0.0);
+  return sum / (static_cast<double>(prediction.rows()) * static_cast<double>(prediction.cols()));
 }
 
 double loss_value(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target) {
   check(spec, prediction, target);
-  return run<false>(spec, prediction, target, nullptr);
+  const auto n = static_cast<double>(prediction.size());
+  return run<false>(spec, prediction, target, nullptr, n, 0.0) / n;
 }
 
 }  // namespace posemend::nn

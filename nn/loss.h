@@ -30,6 +30,14 @@ std::string to_string(LossKind kind);
 // all have the same shape (checked); dloss_dprediction may alias prediction.
 double loss(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction);
 
+// loss() for one column slice of a batch of total_columns columns passed in slices: the
+// gradient is ASSIGNED as the whole batch's mean gives it (scaled by 1 / (rows * total_columns)),
+// and the result is running_sum plus the slice's entry losses, unnormalised, summed as loss() sums
+// them (column sums in column order). Slices passed in order, each with the previous result,
+// end with the whole batch's sum, and sum / (rows * total_columns) is loss()'s value to the bit.
+double loss_slice(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target, MatRef dloss_dprediction,
+                  Index total_columns, double running_sum);
+
 // The loss value only.
 double loss_value(const LossSpec& spec, const ConstMatRef& prediction, const ConstMatRef& target);
 

@@ -275,7 +275,7 @@ ConstMatMap forward(const Model& model, const ConstMatRef& input, Workspace& ws)
 }
 
 void backward(const Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
-              Eigen::Ref<Vector> grads, Matrix* d_input) {
+              Eigen::Ref<Vector> grads, Matrix* d_input, ParamGrad grad_mode) {
   const Index batch = ws.batch_;
   POSEMEND_CHECK(ws.model_ == &model && ws.out_.size() == model.layers.size() && batch >= 1,
                  "backward: the workspace does not hold a forward pass of this model");
@@ -316,25 +316,25 @@ void backward(const Model& model, const ConstMatRef& input, const ConstMatRef& d
     if (i == 0) {
       if (d_input != nullptr) {
         std::visit([&](const auto& l) {
-          backward(l, params, x, y, inner, dy, g, *d_input, InputGrad::accumulate, scratch);
+          backward(l, params, x, y, inner, dy, g, *d_input, InputGrad::accumulate, scratch, grad_mode);
         }, layer);
       } else {
         MatMap none(nullptr, 0, 0);
-        std::visit([&](const auto& l) { backward(l, params, x, y, inner, dy, g, none, InputGrad::skip, scratch); },
+        std::visit([&](const auto& l) { backward(l, params, x, y, inner, dy, g, none, InputGrad::skip, scratch, grad_mode); },
                    layer);
       }
     } else {
       const InputGrad mode = i > stop ? InputGrad::assign : InputGrad::skip;
       MatMap dx = view(ws.grad_[1 - cur], in, batch);
-      std::visit([&](const auto& l) { backward(l, params, x, y, inner, dy, g, dx, mode, scratch); }, layer);
+      std::visit([&](const auto& l) { backward(l, params, x, y, inner, dy, g, dx, mode, scratch, grad_mode); }, layer);
       cur = 1 - cur;
     }
   }
 }
 
 void backward(Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
-              Matrix* d_input) {
-  backward(model, input, dloss_doutput, ws, Eigen::Ref<Vector>(model.grads), d_input);
+              Matrix* d_input, ParamGrad grad_mode) {
+  backward(model, input, dloss_doutput, ws, Eigen::Ref<Vector>(model.grads), d_input, grad_mode);
 }
 
 }  // namespace posemend::nn

@@ -105,7 +105,7 @@ class Workspace {
  private:
   friend ConstMatMap forward(const Model&, const ConstMatRef&, Workspace&);
   friend void backward(const Model&, const ConstMatRef&, const ConstMatRef&, Workspace&, Eigen::Ref<Vector>,
-                       Matrix*);
+                       Matrix*, ParamGrad);
   void prepare(const Model& model, Index batch);
 
   Index batch_ = 0;
@@ -125,14 +125,16 @@ ConstMatMap forward(const Model& model, const ConstMatRef& input, Workspace& ws)
 // Back-propagates dloss_doutput (outputs() x batch) through the forward pass stored in ws.
 // Requires: ws was last used by forward(model, input, ws) with this same model, the same input
 // and unchanged parameters (shapes and model identity are checked).
-// Ensures: every entry of grads (size parameter_count()) is ASSIGNED dLoss/dparams (not
-// accumulated); if d_input is given (inputs() x batch), dLoss/dinput is ACCUMULATED into it
-// (+=). Computing d_input costs one extra product; it is skipped when d_input is null.
+// Ensures: every entry of grads (size parameter_count()) is ASSIGNED dLoss/dparams
+// (grad_mode assign), or dLoss/dparams is ADDED to it (grad_mode accumulate: the batch's
+// columns passed in slices, see nn/layers.h ParamGrad); if d_input is given (inputs() x batch),
+// dLoss/dinput is ACCUMULATED into it (+=). Computing d_input costs one extra product; it is
+// skipped when d_input is null.
 void backward(const Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
-              Eigen::Ref<Vector> grads, Matrix* d_input = nullptr);
+              Eigen::Ref<Vector> grads, Matrix* d_input = nullptr, ParamGrad grad_mode = ParamGrad::assign);
 // Same, into model.grads.
 void backward(Model& model, const ConstMatRef& input, const ConstMatRef& dloss_doutput, Workspace& ws,
-              Matrix* d_input = nullptr);
+              Matrix* d_input = nullptr, ParamGrad grad_mode = ParamGrad::assign);
 
 // Multiply-adds of one forward pass per sample: the weights of every Dense, and of every
 // temporal conv times its steps. A training step

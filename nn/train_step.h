@@ -16,7 +16,27 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
 
 // train_step without the update: the loss, with its gradient in model.grads (a data-parallel
 // caller sums the gradients of several batch slices, then steps once).
+//
+// A large batch runs forward and backward in column slices of gradient_chunk(model, batch)
+// columns, the parameter gradients added slice after slice (nn/layers.h ParamGrad), so that the
+// activations of one slice stay in cache between its forward and backward passes. The result is
+// the one-pass result to the bit: the slices end on the weight-gradient products' K blocks, the
+// bias sums and the loss continue in column order. `chunk` (>= 1) forces a slice width (the
+// bits then match the one pass only where the rule above holds: tests).
 double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs, const ConstMatRef& targets);
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs, const ConstMatRef& targets,
+                      Index chunk);
+
+// The slice width batch_gradient uses for this model and batch on the calling thread: batch (one
+// pass) unless the products are bf16 (nn/precision.h) on the own kernel, every layer's weight
+// gradient sums over the batch columns alone (Dense, ResidualBlock; not the temporal layers, whose
+// products sum over steps x batch), and one K block of the weight-gradient product over `batch`
+// (nn/gemm_avx512.h gemm_k_block) has at least kGradientChunkPerThread columns per thread of nn's
+// pool; then that K block. Measured on Zen 5 (README "Batch 1024 in slices"): the paper network
+// at batch 1024, one thread, bf16, 3% faster in slices of 512; on two threads slices of 512 were
+// 5% slower, and fp32 (K blocks of at most 384) gained nothing.
+inline constexpr Index kGradientChunkPerThread = 512;
+Index gradient_chunk(const Model& model, Index batch);
 
 // The loss of the model on (inputs, targets), processed in chunks of at most max_batch
 // columns; the mean over all entries, like loss().
@@ -35,6 +55,9 @@ double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossS
                   const ConstMatRef& targets, float lr);
 double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ResidualHead& head, HeadScratch& scratch,
                       const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed, const ConstMatRef& targets);
+double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ResidualHead& head, HeadScratch& scratch,
+                      const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed, const ConstMatRef& targets,
+                      Index chunk);
 
 // The model and head's estimate for inputs (chunks of at most max_batch columns) into y (F x N).
 void predict(const Model& model, Workspace& ws, const ResidualHead& head, const ConstMatRef& inputs, const ConstMatRef& x,
