@@ -66,6 +66,18 @@ Model resnet(Index features, Index outputs, const Matrix& in, const Matrix& targ
   return m;
 }
 
+// A small temporal network (nn/layers.h temporal layers): 6 channels over 4 steps.
+Model small_tcn() {
+  ModelSpec tcn;
+  tcn.kind = ModelKind::tcn;
+  tcn.inputs = 24;
+  tcn.outputs = 6;
+  tcn.steps = 4;
+  tcn.width = 8;
+  tcn.seed = 2;
+  return posemend::nn::build_model(tcn);
+}
+
 struct Result {
   Vector grads;
   double loss = 0.0;
@@ -98,13 +110,7 @@ TEST(BatchSlices, TheRuleSlicesOnlyABf16BatchOfColumnSumsWithAKBlockOfAtLeast512
   std::mt19937_64 rng(1);
   const Matrix in = random_matrix(12, 64, rng), target = random_matrix(12, 64, rng);
   const Model m = resnet(12, 12, in, target);
-  ModelSpec tcn;
-  tcn.kind = ModelKind::tcn;
-  tcn.inputs = 24;
-  tcn.outputs = 6;
-  tcn.steps = 4;
-  tcn.width = 8;
-  const Model temporal = posemend::nn::build_model(tcn);
+  const Model temporal = small_tcn();
   EXPECT_EQ(posemend::nn::gradient_chunk(m, 1024), 1024) << "fp32 products: one pass";
   if (const std::string why = bf16_unavailable(); !why.empty()) GTEST_SKIP() << "no bf16 products here: " << why;
   const ScopedPrecision bf16(Precision::bf16);
@@ -184,17 +190,10 @@ TEST(BatchSlices, Bf16SlicesThroughTheResidualHeadGiveTheOnePassBits) {
 TEST(BatchSlices, AnySlicingAddsUpToTheOnePassGradientForEveryLayerKind) {
   const Index batch = 700;
   std::mt19937_64 rng(11);
-  ModelSpec tcn;
-  tcn.kind = ModelKind::tcn;
-  tcn.inputs = 24;
-  tcn.outputs = 6;
-  tcn.steps = 4;
-  tcn.width = 8;
-  tcn.seed = 2;
   for (const bool temporal : {false, true}) {
     const Index inputs = temporal ? 24 : 12, outputs = temporal ? 6 : 12;
     const Matrix in = random_matrix(inputs, batch, rng), target = random_matrix(outputs, batch, rng);
-    Model m = temporal ? posemend::nn::build_model(tcn) : resnet(inputs, outputs, in, target);
+    Model m = temporal ? small_tcn() : resnet(inputs, outputs, in, target);
     const Result whole = sliced(m, in, target, batch);
     ASSERT_TRUE(whole.grads.allFinite());
     for (const Index chunk : {Index{1}, Index{300}, Index{699}}) {
