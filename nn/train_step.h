@@ -33,8 +33,8 @@ double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, co
 // products sum over steps x batch), and one K block of the weight-gradient product over `batch`
 // (nn/gemm_avx512.h gemm_k_block) has at least kGradientChunkPerThread columns per thread of nn's
 // pool; then that K block. Measured on Zen 5 (README "Batch 1024 in slices"): the paper network
-// at batch 1024, one thread, bf16, 3% faster in slices of 512; on two threads slices of 512 were
-// 5% slower, and fp32 (K blocks of at most 384) gained nothing.
+// at batch 1024, one thread, bf16, 4.6% faster in slices of 512 (bench_train_vs_torch); on two
+// threads slices of 512 were 5% slower, and fp32 (K blocks of at most 384) gained nothing.
 inline constexpr Index kGradientChunkPerThread = 512;
 Index gradient_chunk(const Model& model, Index batch);
 
