@@ -25,10 +25,20 @@ double entries(const ConstMatRef& targets) {
 
 ParamGrad grad_mode(Index c0) { return c0 == 0 ? ParamGrad::assign : ParamGrad::accumulate; }
 
+// The batch's loss from slice(c0, n, sum), run over [0, batch) in slices of `chunk` columns, each
+// returning the running loss sum (nn/loss.h loss_slice) continued from `sum`.
+template <class Slice>
+double over_slices(Index chunk, const ConstMatRef& targets, const Slice& slice) {
+  const Index batch = targets.cols();
+  double sum = 0.0;
+  for (Index c0 = 0; c0 < batch; c0 += chunk) sum = slice(c0, std::min(chunk, batch - c0), sum);
+  return sum / entries(targets);
+}
+
 }  // namespace
 
 Index gradient_chunk(const Model& model, Index batch) {
-  if (product_precision() != Precision::bf16 || batch <= 1) return batch;
+  if (product_precision() != Precision::bf16) return batch;
   if (!std::all_of(model.layers.begin(), model.layers.end(), sums_over_columns)) return batch;
   const Index block = detail::gemm_k_block(batch, detail::kBf16MaxKc, detail::kBf16KGrain);
   if (block >= batch || block < kGradientChunkPerThread * detail::available_threads()) return batch;
@@ -41,20 +51,17 @@ double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, co
 
 double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, const ConstMatRef& inputs, const ConstMatRef& targets,
                       Index chunk) {
-  POSEMEND_CHECK(chunk >= 1 && inputs.cols() == targets.cols(),
+  POSEMEND_CHECK(chunk >= 1 && inputs.cols() >= 1 && inputs.cols() == targets.cols(),
                  "batch_gradient: slices of " + std::to_string(chunk) + " columns, inputs " + shape_of(inputs) + ", targets " +
                         shape_of(targets));
-  const Index batch = inputs.cols();
-  double sum = 0.0;
-  for (Index c0 = 0; c0 < batch; c0 += chunk) {
-    const Index n = std::min(chunk, batch - c0);
+  return over_slices(chunk, targets, [&](Index c0, Index n, double sum) {
     const ConstMatRef in = inputs.middleCols(c0, n);
     const ConstMatMap prediction = forward(model, in, ws);
     MatMap dloss = ws.loss_gradient(model);
-    sum = loss_slice(loss_spec, prediction, targets.middleCols(c0, n), dloss, batch, sum);
+    sum = loss_slice(loss_spec, prediction, targets.middleCols(c0, n), dloss, targets.cols(), sum);
     backward(model, in, dloss, ws, nullptr, grad_mode(c0));
-  }
-  return sum / entries(targets);
+    return sum;
+  });
 }
 
 double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec,
@@ -87,17 +94,14 @@ double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, co
                       const ConstMatRef& inputs, const ConstMatRef& x, const ConstMatRef& observed, const ConstMatRef& targets,
                       Index chunk) {
   const Index batch = inputs.cols();
-  POSEMEND_CHECK(chunk >= 1 && x.cols() == batch && observed.cols() == batch && targets.cols() == batch,
+  POSEMEND_CHECK(chunk >= 1 && batch >= 1 && x.cols() == batch && observed.cols() == batch && targets.cols() == batch,
                  "batch_gradient: slices of " + std::to_string(chunk) + " columns, inputs " + shape_of(inputs) + ", x " +
                         shape_of(x) + ", observed " + shape_of(observed) + ", targets " + shape_of(targets));
   const Index width = std::min(chunk, batch);
   scratch.y.resize(head.features, width);
   scratch.dy.resize(head.features, width);
   scratch.draw.resize(2 * head.features, width);
-  MatMap none(nullptr, 0, 0);
-  double sum = 0.0;
-  for (Index c0 = 0; c0 < batch; c0 += chunk) {
-    const Index n = std::min(chunk, batch - c0);
+  return over_slices(chunk, targets, [&](Index c0, Index n, double sum) {
     const ConstMatRef in = inputs.middleCols(c0, n);
     const ConstMatRef obs = observed.middleCols(c0, n);
     auto y = scratch.y.leftCols(n);
@@ -106,10 +110,11 @@ double batch_gradient(Model& model, Workspace& ws, const LossSpec& loss_spec, co
     const ConstMatMap raw = forward(model, in, ws);
     forward(head, raw, x.middleCols(c0, n), obs, y);
     sum = loss_slice(loss_spec, y, targets.middleCols(c0, n), dy, batch, sum);
+    MatMap none(nullptr, 0, 0);
     backward(head, raw, obs, dy, draw, none);
     backward(model, in, draw, ws, nullptr, grad_mode(c0));
-  }
-  return sum / entries(targets);
+    return sum;
+  });
 }
 
 double train_step(Model& model, Workspace& ws, Optimizer& optimizer, const LossSpec& loss_spec, const ResidualHead& head,

@@ -205,13 +205,20 @@ TEST(BatchSlices, AnySlicingAddsUpToTheOnePassGradientForEveryLayerKind) {
   }
 }
 
-TEST(BatchSlices, ASliceWidthBelowOneIsRefused) {
+TEST(BatchSlices, ASliceWidthBelowOneOrAnEmptyBatchIsRefused) {
   std::mt19937_64 rng(4);
   const Matrix in = random_matrix(12, 8, rng), target = random_matrix(12, 8, rng);
   Model m = resnet(12, 12, in, target);
   Workspace ws;
   const posemend::nn::LossSpec mae;
   EXPECT_THROW(posemend::nn::batch_gradient(m, ws, mae, in, target, 0), std::invalid_argument);
+  // No slice to run is no gradient, not a NaN loss over the previous gradient.
+  const Matrix none(12, 0);
+  EXPECT_THROW(posemend::nn::batch_gradient(m, ws, mae, none, none, 512), std::invalid_argument);
+  const posemend::nn::ResidualHead head{12, 0.2f, 0.5f, {}};
+  posemend::nn::HeadScratch scratch;
+  Model wide = resnet(12, 24, in, target);
+  EXPECT_THROW(posemend::nn::batch_gradient(wide, ws, mae, head, scratch, none, none, none, none, 512), std::invalid_argument);
 }
 
 }  // namespace test_batch_slices
